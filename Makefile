@@ -1,0 +1,63 @@
+# Two commands: `make test` and `make demo`. Each sets up what is missing (stamp files), then runs.
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+STAMPS := $(VENV)/.stamps
+WS := ros_ws
+PKG_SOURCES := $(shell find $(WS)/src -type f -not -path '*/__pycache__/*' -not -path '*/test/*')
+CLI_SOURCES := $(shell find tools/hrm_ros2cli -type f -not -path '*/__pycache__/*' -not -path '*.egg-info*')
+KEY_FILE ?= $(HOME)/.config/hrm_ground_test/operator.key
+IN_ENV := source ./env.sh &&
+
+.PHONY: help setup test lint demo bench clean
+
+help:
+	@echo "make test   set up (venv, workspace, key file) if needed, lint, run every test"
+	@echo "make demo   set up if needed, run the paper's experiment through the node graph"
+	@echo "make bench  set up if needed, run the benchmarks and write bench/RESULTS.md"
+
+setup: $(STAMPS)/deps $(STAMPS)/ros2cli $(WS)/install/.built $(KEY_FILE)
+
+$(STAMPS)/deps: requirements.txt constraints.txt
+	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install -q --disable-pip-version-check -r requirements.txt -c constraints.txt
+	@mkdir -p $(STAMPS) && touch $@
+
+# Our `ros2` subset goes into the venv only when no real ros2 is on PATH outside it.
+$(STAMPS)/ros2cli: $(STAMPS)/deps $(CLI_SOURCES)
+	@if PATH="$$(echo "$$PATH" | tr ':' '\n' | grep -v "$(CURDIR)/$(VENV)/bin" | paste -sd:)" \
+	    command -v ros2 >/dev/null; then \
+	  echo "a real ros2 is on PATH: not installing the hrm_ros2cli subset"; \
+	else \
+	  $(VENV)/bin/python -m pip install -q --disable-pip-version-check --no-deps -e tools/hrm_ros2cli; \
+	fi
+	@touch $@
+
+$(WS)/install/.built: $(STAMPS)/deps $(PKG_SOURCES)
+	source $(VENV)/bin/activate && cd $(WS) && \
+	  colcon --log-base log build --base-paths src --event-handlers console_cohesion- summary- \
+	  > /dev/null
+	@touch $@
+
+$(KEY_FILE):
+	@mkdir -p "$(dir $(KEY_FILE))" && chmod 700 "$(dir $(KEY_FILE))"
+	@( umask 077 && $(VENV)/bin/python -c "import secrets; print(secrets.token_hex(32))" > "$@" )
+	@echo "created operator key $@ (mode 600)"
+
+lint: $(STAMPS)/deps
+	$(VENV)/bin/ruff check .
+
+test: setup lint
+	$(IN_ENV) python -m pytest -q
+
+demo: setup
+	$(IN_ENV) python -m hrm_bringup.demo --out outputs
+
+bench: setup
+	$(IN_ENV) python bench/run_all.py
+
+clean:
+	rm -rf $(WS)/build $(WS)/install $(WS)/log outputs
