@@ -18,7 +18,10 @@ setup(
     zip_safe=True,
     maintainer='HRM ground test maintainers',
     maintainer_email='hrm-ground-test@users.noreply.github.com',
-    description='MIL-STD-1553B and UDP link protocols, topic names and QoS, and the 1553B bus monitor node of the HRM ground test rig.',
+    description=(
+        'MIL-STD-1553B and UDP link protocols, topic names and QoS, and the 1553B bus '
+        'monitor node of the HRM ground test rig.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -1,1 +1,1 @@
-"""MIL-STD-1553B and UDP link protocols, topic names and QoS, and the 1553B bus monitor node of the HRM ground test rig."""
+"""HRM ground test links: MIL-STD-1553B and UDP protocols, topic names and QoS, bus monitor."""

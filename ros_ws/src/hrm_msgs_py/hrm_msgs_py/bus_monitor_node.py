@@ -1,0 +1,174 @@
+"""Bus monitor node (`ros2 run hrm_msgs_py bus_monitor`): the 1553B monitor terminal of the rig.
+
+Subscribes to the bus topics, prints one line per transfer on stdout and republishes the same
+line as std_msgs/String on topics.BUS_MONITOR_TOPIC: a line is what a user wants to `ros2 topic
+echo` or grep, and one string per transfer keeps the summary readable without a custom message
+type; the per-bus counts (transfers, no responses, errors by class, status flags) go to
+/diagnostics where tools expect structured health data.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from std_msgs.msg import String, UInt32MultiArray
+
+from hrm_msgs_py.bus_monitor import BusMonitor, MonitorEvent
+from hrm_msgs_py.conversions import line_to_msg, segment_from_msg, topic_qos
+from hrm_msgs_py.errors import ConfigError, LinkError
+from hrm_msgs_py.mil1553 import Bus
+from hrm_msgs_py.topics import (
+    BUS_MONITOR_TOPIC,
+    BUS_TOPICS,
+    DIAGNOSTICS_TOPIC,
+    GROUND_BUS_TOPIC,
+    JOINT_BUS_TOPIC,
+)
+
+_CHANNEL_TOPICS = {
+    **{f'joint_{bus.value}': JOINT_BUS_TOPIC[bus] for bus in Bus},
+    **{f'ground_{bus.value}': GROUND_BUS_TOPIC[bus] for bus in Bus},
+}
+
+
+@dataclass(frozen=True)
+class BusMonitorConfig:
+    """Validated parameters of the bus monitor node."""
+
+    channels: tuple[str, ...]
+    response_timeout_s: float
+    diagnostics_period_s: float
+    print_lines: bool
+
+    def __post_init__(self) -> None:
+        unknown = [c for c in self.channels if c not in _CHANNEL_TOPICS]
+        if unknown or not self.channels or len(set(self.channels)) != len(self.channels):
+            raise ConfigError('channels', self.channels,
+                              f'a non-empty list without repeats of {sorted(_CHANNEL_TOPICS)}')
+        if not 1e-4 <= self.response_timeout_s <= 10.0:
+            raise ConfigError('response_timeout_s', self.response_timeout_s, '1e-4 .. 10 s')
+        if not 0.05 <= self.diagnostics_period_s <= 60.0:
+            raise ConfigError('diagnostics_period_s', self.diagnostics_period_s, '0.05 .. 60 s')
+
+
+def _float_descriptor(description: str, low: float, high: float) -> ParameterDescriptor:
+    return ParameterDescriptor(
+        description=description,
+        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
+    )
+
+
+class BusMonitorNode(Node):
+    """Monitor terminal on every configured bus channel."""
+
+    def __init__(self, node_name: str = 'bus_monitor') -> None:
+        super().__init__(node_name)
+        self.config = self._read_config()
+        self._monitors: dict[str, BusMonitor] = {}
+        for channel in self.config.channels:
+            topic = _CHANNEL_TOPICS[channel]
+            kind, bus = BUS_TOPICS[topic]
+            self._monitors[topic] = BusMonitor(kind, bus, self.config.response_timeout_s)
+            self.create_subscription(UInt32MultiArray, topic,
+                                     lambda msg, topic=topic: self._on_segment(topic, msg),
+                                     topic_qos(topic))
+        self._summary_pub = self.create_publisher(String, BUS_MONITOR_TOPIC,
+                                                  topic_qos(BUS_MONITOR_TOPIC))
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                                      topic_qos(DIAGNOSTICS_TOPIC))
+        self._last_counts = {topic: {} for topic in self._monitors}
+        self.create_timer(self.config.response_timeout_s / 2.0, self._on_poll)
+        self.create_timer(self.config.diagnostics_period_s, self._on_diagnostics)
+        self.get_logger().info(
+            f'monitoring {", ".join(_CHANNEL_TOPICS[c] for c in self.config.channels)}')
+
+    def _read_config(self) -> BusMonitorConfig:
+        channels = self.declare_parameter(
+            'channels', list(_CHANNEL_TOPICS),
+            ParameterDescriptor(description='bus channels to monitor, of '
+                                f'{", ".join(_CHANNEL_TOPICS)}', read_only=True)).value
+        timeout = self.declare_parameter(
+            'response_timeout_s', 0.2,
+            _float_descriptor('time [s] after which an unanswered command is a no-response',
+                              1e-4, 10.0)).value
+        period = self.declare_parameter(
+            'diagnostics_period_s', 1.0,
+            _float_descriptor('period [s] of the /diagnostics report', 0.05, 60.0)).value
+        print_lines = self.declare_parameter(
+            'print_lines', True,
+            ParameterDescriptor(description='print one line per transfer on stdout')).value
+        return BusMonitorConfig(tuple(channels), float(timeout), float(period), bool(print_lines))
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_segment(self, topic: str, msg: UInt32MultiArray) -> None:
+        monitor = self._monitors[topic]
+        try:
+            segment = segment_from_msg(msg)
+        except LinkError as error:
+            events = [monitor.report_error(error, self._now_s(), 'carrier message')]
+        else:
+            events = monitor.on_segment(segment, self._now_s())
+        self._emit(events)
+
+    def _on_poll(self) -> None:
+        now_s = self._now_s()
+        for monitor in self._monitors.values():
+            self._emit(monitor.poll(now_s))
+
+    def _emit(self, events: list[MonitorEvent]) -> None:
+        for event in events:
+            if self.config.print_lines:
+                print(event.line, flush=True)
+            self._summary_pub.publish(line_to_msg(event.line))
+
+    def _on_diagnostics(self) -> None:
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        for topic, monitor in self._monitors.items():
+            counts = dict(monitor.counts)
+            previous = self._last_counts[topic]
+            new_trouble = any(counts.get(key, 0) > previous.get(key, 0)
+                              for key in ('errors', 'no_responses'))
+            self._last_counts[topic] = counts
+            status = DiagnosticStatus()
+            status.level = DiagnosticStatus.WARN if new_trouble else DiagnosticStatus.OK
+            status.name = f'{self.get_name()}: {monitor.channel} bus ({topic})'
+            status.hardware_id = topic
+            status.message = ('errors or no responses in the last period' if new_trouble
+                              else 'ok')
+            status.values = [KeyValue(key=key, value=str(value))
+                             for key, value in sorted(counts.items())]
+            array.status.append(status)
+        self._diagnostics_pub.publish(array)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of `ros2 run hrm_msgs_py bus_monitor`."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = BusMonitorNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ConfigError, InvalidParameterValueException) as error:
+        print(f'bus_monitor: bad parameter: {error}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

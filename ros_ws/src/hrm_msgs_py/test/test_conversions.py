@@ -1,0 +1,44 @@
+"""Tests of conversions: segments and datagrams through real std_msgs messages, QoS profiles."""
+
+from hrm_msgs_py import rig_protocol as rp
+from hrm_msgs_py.conversions import (
+    datagram_from_msg,
+    datagram_to_msg,
+    line_to_msg,
+    qos_profile,
+    segment_from_msg,
+    segment_to_msg,
+    topic_qos,
+)
+from hrm_msgs_py.mil1553 import StatusWord, rt_segment
+from hrm_msgs_py.topics import QosSpec
+from hrm_msgs_py.udp_link import encode_datagram
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
+
+
+def test_segment_message_round_trip():
+    """A segment becomes a UInt32MultiArray labelled 'rt' with one element per word, and back."""
+    segment = rt_segment(StatusWord(3, busy=True), (1, 0xFFFF))
+    msg = segment_to_msg(segment)
+    assert isinstance(msg, UInt32MultiArray)
+    assert msg.layout.dim[0].label == 'rt' and list(msg.data) == list(segment.words)
+    assert segment_from_msg(msg) == segment
+
+
+def test_datagram_message_round_trip():
+    """Datagram bytes become a UInt8MultiArray and come back identical."""
+    raw = encode_datagram(rp.Stop(5), sender_id=1, sequence=2, stamp_ns=3, key=b'k' * 32)
+    msg = datagram_to_msg(raw)
+    assert isinstance(msg, UInt8MultiArray) and len(msg.data) == len(raw)
+    assert datagram_from_msg(msg) == raw
+
+
+def test_qos_profiles():
+    """QosSpec maps to reliability, durability and depth; topic_qos looks a topic up."""
+    profile = qos_profile(QosSpec(depth=3, reliable=False, transient_local=True))
+    assert profile.depth == 3
+    assert profile.reliability == ReliabilityPolicy.BEST_EFFORT
+    assert profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert topic_qos('/hrm/joint_bus/a').reliability == ReliabilityPolicy.RELIABLE
+    assert line_to_msg('x').data == 'x'
