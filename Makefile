@@ -37,8 +37,8 @@ $(STAMPS)/ros2cli: $(STAMPS)/deps $(CLI_SOURCES)
 	@touch $@
 
 $(WS)/install/.built: $(STAMPS)/deps $(PKG_SOURCES)
-	source $(VENV)/bin/activate && cd $(WS) && \
-	  colcon --log-base log build --base-paths src --event-handlers console_cohesion- summary- \
+	source $(VENV)/bin/activate && cd $(WS) && flock .build.lock \
+	  colcon --log-base log build --symlink-install --base-paths src --event-handlers console_cohesion- summary- \
 	  > /dev/null
 	@touch $@
 
