@@ -8,6 +8,11 @@ import pytest
 import yaml
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, PoseWithCovariance
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header, String, UInt8MultiArray
+
 from hrm_ros2cli.errors import FieldError
 from hrm_ros2cli.message_yaml import (
     message_to_csv,
@@ -15,10 +20,6 @@ from hrm_ros2cli.message_yaml import (
     message_to_yaml,
     set_message_fields,
 )
-from hypothesis import given, settings
-from hypothesis import strategies as st
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Header, String, UInt8MultiArray
 
 _FINITE = st.floats(allow_nan=False, allow_infinity=False, width=64)
 _NAMES = st.lists(st.text(alphabet='abcxyz_019', min_size=1, max_size=6), max_size=4)

@@ -3,9 +3,10 @@
 import math
 
 import pytest
-from hrm_ros2cli.rate_stats import RateMonitor, RateStats, interval_stats
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from hrm_ros2cli.rate_stats import RateMonitor, RateStats, interval_stats
 
 
 def test_format_is_ros2cli_two_lines() -> None:

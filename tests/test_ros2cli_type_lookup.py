@@ -2,9 +2,10 @@
 
 import pytest
 from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import JointState
+
 from hrm_ros2cli.errors import InvalidMessageTypeError
 from hrm_ros2cli.type_lookup import full_type_name, get_message_class, split_type_name
-from sensor_msgs.msg import JointState
 
 
 @pytest.mark.parametrize('name', ['sensor_msgs/msg/JointState', 'sensor_msgs/JointState'])

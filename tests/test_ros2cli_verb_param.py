@@ -5,8 +5,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from hrm_ros2cli.verb_param import parameter_label_and_value
 from rcl_interfaces.msg import ParameterType, ParameterValue
+
+from hrm_ros2cli.verb_param import parameter_label_and_value
 
 _SPEC = importlib.util.spec_from_file_location(
     'ros2cli_harness', Path(__file__).resolve().parent / 'ros2cli_support' / 'harness.py')

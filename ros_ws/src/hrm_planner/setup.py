@@ -9,6 +9,7 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
+    package_data={PACKAGE: ['data/*.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
@@ -18,11 +19,13 @@ setup(
     zip_safe=True,
     maintainer='HRM ground test maintainers',
     maintainer_email='hrm-ground-test@users.noreply.github.com',
-    description='Simulation notebook: the 7-DOF modified D-H model, the pre-selected minimum distance index and escape-velocity IK (Pinocchio + coal), and the planner node.',
+    description=('Simulation notebook: 7-DOF modified D-H model, pre-selected minimum '
+                 'distance index, escape-velocity IK (Pinocchio + coal), planner node.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'hrm-plan = hrm_planner.cli:main'
+            'hrm-plan = hrm_planner.cli:main',
+            'notebook_planner = hrm_planner.notebook_node:main',
         ],
     },
 )

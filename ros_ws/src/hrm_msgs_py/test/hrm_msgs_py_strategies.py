@@ -1,7 +1,8 @@
 """Hypothesis strategies shared by the hrm_msgs_py tests (UDP payloads of every type)."""
 
-from hrm_msgs_py import rig_protocol as rp
 from hypothesis import strategies as st
+
+from hrm_msgs_py import rig_protocol as rp
 
 u16 = st.integers(0, 0xFFFF)
 u32 = st.integers(0, 0xFFFFFFFF)

@@ -9,12 +9,13 @@ import sys
 import time
 
 import rclpy
+from rclpy.node import Node
+from std_msgs.msg import UInt32MultiArray
+
 from hrm_msgs_py import rig_protocol as rp
 from hrm_msgs_py.conversions import segment_to_msg, topic_qos
 from hrm_msgs_py.mil1553 import Bus, BusSegment, StatusWord, bc_segment, rt_segment
 from hrm_msgs_py.topics import GROUND_BUS_TOPIC, JOINT_BUS_TOPIC
-from rclpy.node import Node
-from std_msgs.msg import UInt32MultiArray
 
 
 def main() -> int:

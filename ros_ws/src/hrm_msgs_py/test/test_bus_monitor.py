@@ -1,6 +1,7 @@
 """Tests of bus_monitor (core): pairing segments into transfers, lines, errors, no-responses."""
 
 import pytest
+
 from hrm_msgs_py import rig_protocol as rp
 from hrm_msgs_py.bus_monitor import BusMonitor, format_message
 from hrm_msgs_py.errors import EncodeRangeError, ParityError, SegmentOrderError

@@ -10,11 +10,12 @@ from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from hrm_msgs_py.conversions import topic_qos
-from hrm_msgs_py.topics import BUS_MONITOR_TOPIC, DIAGNOSTICS_TOPIC
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import String
+
+from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.topics import BUS_MONITOR_TOPIC, DIAGNOSTICS_TOPIC
 
 HERE = Path(__file__).resolve().parent
 MONITOR_ARGS = ['--ros-args', '-p', 'response_timeout_s:=0.3', '-p', 'diagnostics_period_s:=0.2']

@@ -1,11 +1,12 @@
 """Tests of carrier: bus segments to (label, data) of the UInt32MultiArray and back."""
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
 from hrm_msgs_py.carrier import segment_from_array, segment_to_array
 from hrm_msgs_py.errors import LengthError, WordFormatError
 from hrm_msgs_py.mil1553 import BusSegment
-from hypothesis import given
-from hypothesis import strategies as st
 
 
 @given(st.sampled_from(['bc', 'rt']), st.lists(st.integers(0, 2**32 - 1), min_size=1,

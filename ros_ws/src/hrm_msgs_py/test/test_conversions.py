@@ -1,5 +1,8 @@
 """Tests of conversions: segments and datagrams through real std_msgs messages, QoS profiles."""
 
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
+
 from hrm_msgs_py import rig_protocol as rp
 from hrm_msgs_py.conversions import (
     datagram_from_msg,
@@ -13,8 +16,6 @@ from hrm_msgs_py.conversions import (
 from hrm_msgs_py.mil1553 import StatusWord, rt_segment
 from hrm_msgs_py.topics import QosSpec
 from hrm_msgs_py.udp_link import encode_datagram
-from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
-from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
 
 def test_segment_message_round_trip():

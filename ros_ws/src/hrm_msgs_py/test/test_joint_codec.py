@@ -3,6 +3,9 @@
 import math
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
 from hrm_msgs_py.errors import EncodeRangeError, WordCountMismatch, WordFormatError
 from hrm_msgs_py.joint_codec import (
     ANGLE_LSB_RAD,
@@ -19,8 +22,6 @@ from hrm_msgs_py.joint_codec import (
     encode_velocity_rad_s,
     worst_case_tool_error_m,
 )
-from hypothesis import given
-from hypothesis import strategies as st
 
 
 @given(st.floats(ANGLE_MIN_RAD, ANGLE_MAX_RAD))

@@ -1,6 +1,9 @@
 """Tests of mil1553: wire words, command/status words, message formats, parsing, timing."""
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from hrm_msgs_py.errors import (
     AddressMismatch,
     EncodeRangeError,
@@ -35,8 +38,6 @@ from hrm_msgs_py.mil1553 import (
     transfer_segments,
     transfer_time_us,
 )
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 rt_addresses = st.integers(0, 30)
 data_subaddresses = st.integers(1, 30)

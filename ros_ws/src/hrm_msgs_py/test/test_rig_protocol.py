@@ -4,6 +4,10 @@ import math
 import struct
 
 import pytest
+from hrm_msgs_py_strategies import faults, health, payloads, seven_faults, u16
+from hypothesis import given
+from hypothesis import strategies as st
+
 from hrm_msgs_py import rig_protocol as rp
 from hrm_msgs_py.errors import (
     EncodeRangeError,
@@ -16,9 +20,6 @@ from hrm_msgs_py.errors import (
 from hrm_msgs_py.joint_codec import ANGLE_LSB_RAD, VELOCITY_LSB_RAD_S
 from hrm_msgs_py.mil1553 import MAX_DATA_WORDS, CommandWord
 from hrm_msgs_py.topics import CENTRAL_CONTROLLER_GROUND_RT_ADDRESS
-from hrm_msgs_py_strategies import faults, health, payloads, seven_faults, u16
-from hypothesis import given
-from hypothesis import strategies as st
 
 angles = st.floats(-4.8, 4.8)
 velocities = st.floats(-10.0, 10.0)

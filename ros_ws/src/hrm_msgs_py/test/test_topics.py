@@ -1,6 +1,7 @@
 """Tests of topics: names, QoS, the joint -> RT map and the link table."""
 
 import pytest
+
 from hrm_msgs_py import topics
 from hrm_msgs_py.errors import UnknownTopicError
 from hrm_msgs_py.mil1553 import Bus

@@ -5,6 +5,10 @@ import struct
 import zlib
 
 import pytest
+from hrm_msgs_py_strategies import payloads
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from hrm_msgs_py import rig_protocol as rp
 from hrm_msgs_py.errors import (
     CrcError,
@@ -28,9 +32,6 @@ from hrm_msgs_py.udp_link import (
     load_key,
     split_task_text,
 )
-from hrm_msgs_py_strategies import payloads
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 KEY = bytes(range(32))
 OTHER_KEY = bytes(range(1, 33))

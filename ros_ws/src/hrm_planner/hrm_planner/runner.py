@@ -1,0 +1,241 @@
+"""Run a scenario in simulated time (no ROS graph) and build the result of the format.
+
+The joints are ideal integrators of the commanded velocity, sampled at the control period; the
+planner is the same object the notebook node runs online.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from hrm_planner.distance_index import BruteForceDistanceIndex
+from hrm_planner.kinematics import ArmKinematics
+from hrm_planner.obstacles import Obstacle
+from hrm_planner.planner import EscapeVelocityPlanner, PlannerConfig, PlanStatus, Reference
+from hrm_planner.scenario import Scenario, resolve_scenario
+
+ProgressCallback = Callable[[float, float], None]  # (simulated time [s], progress 0..1)
+
+
+@dataclass
+class RunRecord:
+    """The trajectory of one run and what the planner said about it."""
+
+    scenario: Scenario
+    success: bool
+    reason: str
+    t_s: list[float] = field(default_factory=list)
+    q_rad: list[list[float]] = field(default_factory=list)
+    qdot_rad_s: list[list[float]] = field(default_factory=list)
+    min_clearance_m: list[float] = field(default_factory=list)  # true minimum, every sample
+    step_time_s: list[float] = field(default_factory=list)
+    final_position_error_m: float = math.nan
+    lower_bound_s: float = math.nan
+    tool_path_m: list[list[float]] = field(default_factory=list)
+    candidates: list[CandidateOutcome] = field(default_factory=list)
+
+    def to_result(self) -> dict[str, Any]:
+        """The result JSON of the scenario format (plus a few documented extras)."""
+        steps = np.array(self.step_time_s) if self.step_time_s else np.zeros(1)
+        clearance = [c for c in self.min_clearance_m if math.isfinite(c)]
+        return {
+            'scenario': self.scenario.name,
+            'success': self.success,
+            'reason': self.reason,
+            't_s': self.t_s,
+            'q_rad': self.q_rad,
+            'min_clearance_m': min(clearance) if clearance else None,
+            'final_position_error_m': self.final_position_error_m,
+            'step_time_s': {
+                'mean': float(steps.mean()),
+                'p50': float(np.percentile(steps, 50)),
+                'p99': float(np.percentile(steps, 99)),
+                'max': float(steps.max()),
+            },
+            'duration_s': self.t_s[-1] if self.t_s else 0.0,
+            'lower_bound_s': self.lower_bound_s,
+            'tool_path_m': self.tool_path_m,
+            'candidates': [asdict(c) for c in self.candidates],
+            'scenario_resolved': resolve_scenario(self.scenario),
+        }
+
+
+def refusal_result(
+    name: str, reason: str, q_rad: list[list[float]], scenario_resolved: dict[str, Any] | None
+) -> dict[str, Any]:
+    """A refusal of the format, decided before any motion; q_rad is [q_initial] when known."""
+    return {
+        'scenario': name,
+        'success': False,
+        'reason': reason,
+        't_s': [0.0],
+        'q_rad': q_rad,
+        'min_clearance_m': None,
+        'final_position_error_m': None,
+        'step_time_s': {'mean': 0.0, 'p50': 0.0, 'p99': 0.0, 'max': 0.0},
+        'scenario_resolved': scenario_resolved,
+    }
+
+
+@dataclass(frozen=True)
+class CandidateOutcome:
+    """How one candidate reference did in closed-loop simulation."""
+
+    label: str
+    success: bool
+    reason: str
+    duration_s: float
+    tool_path_length_m: float
+    min_h_dmin_m: float
+
+
+def simulate(
+    scenario: Scenario,
+    config: PlannerConfig,
+    reference: Reference,
+    progress: ProgressCallback | None = None,
+    deadline_s: float | None = None,
+) -> RunRecord:
+    """Execute one reference in closed loop; the joints integrate the commanded velocity.
+
+    The run ends at the scenario's time limit, or at `deadline_s` when that comes first.
+    """
+    planner = EscapeVelocityPlanner(scenario, config, reference)
+    dt = planner.config.control_period_s
+    record = RunRecord(
+        scenario,
+        False,
+        '',
+        lower_bound_s=planner.lower_bound_s,
+        tool_path_m=planner.tool_path.points_m[
+            :: max(1, len(planner.tool_path.points_m) // 60)
+        ].tolist(),
+    )
+    q = np.array(scenario.q_initial_rad, dtype=float)
+    failures = sorted(scenario.joint_failures, key=lambda f: f.t_s)
+    end_s = scenario.time_limit_s if deadline_s is None else min(deadline_s, scenario.time_limit_s)
+    steps = math.floor(end_s / dt + 1e-9)
+    status, reason = PlanStatus.FAILED, f'time limit {end_s:g} s reached'
+    for k in range(steps + 1):
+        t = k * dt
+        while failures and failures[0].t_s <= t:
+            planner.fail_joint(failures.pop(0).joint)
+        started = time.perf_counter()
+        out = planner.step(t, q)
+        record.step_time_s.append(time.perf_counter() - started)
+        record.t_s.append(round(t, 9))
+        record.q_rad.append(q.tolist())
+        record.qdot_rad_s.append(out.qdot_rad_s.tolist())
+        record.min_clearance_m.append(out.h_dmin_m)
+        if progress is not None:
+            progress(t, out.progress)
+        if out.status is not PlanStatus.RUNNING or k == steps:
+            if out.status is not PlanStatus.RUNNING:
+                status, reason = out.status, out.reason
+            break
+        q = q + out.qdot_rad_s * dt
+    record.success = status is PlanStatus.REACHED
+    record.reason = reason
+    record.final_position_error_m = float(
+        np.linalg.norm(
+            planner.kinematics.tool_position_at(np.array(record.q_rad[-1])) - planner.goal_tool_m
+        )
+    )
+    return record
+
+
+def choose_reference(
+    scenario: Scenario,
+    config: PlannerConfig,
+    progress: ProgressCallback | None = None,
+) -> tuple[Reference | None, str | None, list[CandidateOutcome], RunRecord | None]:
+    """Simulate every candidate reference and pick one: (reference, refusal, outcomes, record).
+
+    Candidates come in order of preference (planner.candidate_references); the first run that
+    reaches the target within max_time_ratio x the lower bound is taken; else the fastest run that
+    reaches it; else the run that ends closest to the target without collision.
+    """
+    planner = EscapeVelocityPlanner(scenario, config)
+    refusal = planner.refusal()
+    if refusal is not None:
+        return None, refusal, [], None
+    budget_s = config.max_time_ratio * planner.lower_bound_s + 1e-9
+    deadline_s = 2.0 * budget_s + 20.0  # a candidate slower than this is not worth finishing
+    runs = []
+    for reference in planner.candidate_references():
+        record = simulate(scenario, config, reference, progress, deadline_s)
+        outcome = CandidateOutcome(
+            reference.label,
+            record.success,
+            record.reason,
+            record.t_s[-1],
+            reference.tool_path.length_m,
+            min(record.min_clearance_m),
+        )
+        runs.append((reference, outcome, record))
+        if outcome.success and outcome.duration_s <= budget_s:
+            break  # candidates come in order of preference: the first good one is taken
+    reached = [r for r in runs if r[1].success]
+    if reached and reached[-1][1].duration_s <= budget_s:
+        best = reached[-1]
+    elif reached:
+        best = min(reached, key=lambda r: r[1].duration_s)
+    else:
+        best = min(runs, key=lambda r: (r[1].min_h_dmin_m < 0.0, r[2].final_position_error_m))
+        if deadline_s < scenario.time_limit_s:  # give the pick all the time the scenario allows
+            best = (best[0], best[1], simulate(scenario, config, best[0], progress))
+    return best[0], None, [r[1] for r in runs], best[2]
+
+
+def run_scenario(
+    scenario: Scenario,
+    config: PlannerConfig | None = None,
+    progress: ProgressCallback | None = None,
+) -> RunRecord:
+    """Plan (choose a reference by simulation) and execute a scenario in simulated time.
+
+    The returned record carries the true minimum clearance of every sample (brute force, all
+    pairs), not only the pre-selected index the controller used.
+    """
+    config = config or PlannerConfig()
+    _, refusal, outcomes, record = choose_reference(scenario, config, progress)
+    if refusal is not None or record is None:
+        q = np.array(scenario.q_initial_rad, dtype=float)
+        return RunRecord(
+            scenario,
+            False,
+            refusal or 'refused: no candidate reference',
+            t_s=[0.0],
+            q_rad=[q.tolist()],
+        )
+    record.candidates = outcomes
+    checker = PlanningChecker(scenario)
+    record.min_clearance_m = [
+        checker.min_clearance_m(np.array(q), t)
+        for t, q in zip(record.t_s, record.q_rad, strict=True)
+    ]
+    return record
+
+
+class PlanningChecker:
+    """True minimum clearance of a configuration (all pairs, exact), for records and plots."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self._kinematics = ArmKinematics(scenario.robot)
+        self._index = BruteForceDistanceIndex(
+            scenario.robot.segment_radius_m,
+            [Obstacle(o) for o in scenario.obstacles],
+            scenario.safety_threshold_m,
+        )
+
+    def min_clearance_m(self, q_rad: np.ndarray, t_s: float) -> float:
+        """Smallest clearance of any moving segment to any obstacle [m] (inf without obstacles)."""
+        self._kinematics.update(q_rad)
+        p_a, p_b = self._kinematics.segment_endpoints_m()
+        return self._index.min_clearance_m(p_a, p_b, t_s)

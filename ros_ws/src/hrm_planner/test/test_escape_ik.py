@@ -1,0 +1,127 @@
+"""Escape-velocity IK: Eq. 8 in its limits, continuity, damping, and the safety projection."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hrm_planner.escape_ik import (
+    CriticalPoint,
+    EscapeGains,
+    activation,
+    damped_pinv,
+    escape_velocity_ik,
+    project_safe,
+    scale_to_speed_limit,
+)
+
+GAINS = EscapeGains(threshold_m=0.05)
+
+
+def _point(rng: np.random.Generator, clearance_m: float, n: int = 7) -> CriticalPoint:
+    normal = rng.normal(size=3)
+    return CriticalPoint(
+        rng.normal(size=(3, n)), normal / np.linalg.norm(normal), clearance_m, np.zeros(3)
+    )
+
+
+def test_damped_pinv_is_exact_away_from_singularity() -> None:
+    """Well-conditioned: equals numpy's pseudo-inverse."""
+    A = np.random.default_rng(0).normal(size=(3, 7))
+    np.testing.assert_allclose(damped_pinv(A, 0.05, 0.05), np.linalg.pinv(A), atol=1e-12)
+
+
+def test_damped_pinv_bounded_at_singularity() -> None:
+    """At a singular matrix the inverse stays bounded by 1/(2*damping)."""
+    A = np.array([[1.0, 0, 0], [0, 1e-9, 0]])
+    inv = damped_pinv(A, 0.05, 0.05)
+    assert np.linalg.norm(inv, 2) <= 1.0 / (2 * 0.05) + 1e-9
+
+
+def test_activation_is_c1_and_bounded() -> None:
+    """a_n is 0 above the threshold, 1 at contact, monotone and with a continuous slope."""
+    d = np.linspace(-0.01, 0.07, 2001)
+    a = np.array([activation(x, 0.05) for x in d])
+    assert a[d >= 0.05].max() == 0.0 and a[d <= 0].min() == 1.0
+    assert np.all(np.diff(a) <= 1e-15)
+    slope = np.diff(a) / np.diff(d)
+    assert np.max(np.abs(np.diff(slope))) < 1.0  # no jump in slope anywhere
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 10_000))
+def test_no_critical_point_is_plain_pseudo_inverse(seed: int) -> None:
+    """Safe arm: theta_dot = J+ X_dot + N posture, and the task is met exactly."""
+    rng = np.random.default_rng(seed)
+    J, x_dot = rng.normal(size=(3, 7)), rng.normal(size=3)
+    qdot = escape_velocity_ik(J, x_dot, np.zeros(7), [], GAINS)
+    np.testing.assert_allclose(qdot, np.linalg.pinv(J) @ x_dot, atol=1e-9)
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 10_000), clearance=st.floats(0.0, 0.049))
+def test_escape_term_stays_in_null_space(seed: int, clearance: float) -> None:
+    """The escape term never changes the tool velocity (J qdot = X_dot) for a redundant arm."""
+    rng = np.random.default_rng(seed)
+    J, x_dot = rng.normal(size=(3, 7)), rng.normal(size=3)
+    qdot = escape_velocity_ik(J, x_dot, rng.normal(size=7), [_point(rng, clearance)], GAINS)
+    np.testing.assert_allclose(J @ qdot, x_dot, atol=1e-8)
+
+
+def test_escape_moves_link_away_at_contact() -> None:
+    """At zero clearance the link point's normal speed reaches the escape speed a_o."""
+    rng = np.random.default_rng(4)
+    J, x_dot = rng.normal(size=(2, 7)), rng.normal(size=2) * 0.01
+    point = _point(rng, 0.0)
+    qdot = escape_velocity_ik(J, x_dot, np.zeros(7), [point], GAINS)
+    assert point.normal @ point.jacobian @ qdot == pytest.approx(GAINS.escape_speed_m_s, abs=1e-6)
+
+
+def test_moving_obstacle_velocity_enters_escape() -> None:
+    """An obstacle approaching along the normal adds its speed to the wanted escape speed."""
+    rng = np.random.default_rng(5)
+    J = rng.normal(size=(2, 7))
+    base = _point(rng, 0.0)
+    moving = CriticalPoint(base.jacobian, base.normal, 0.0, 0.03 * base.normal)
+    qdot = escape_velocity_ik(J, np.zeros(2), np.zeros(7), [moving], GAINS)
+    assert moving.normal @ moving.jacobian @ qdot == pytest.approx(
+        GAINS.escape_speed_m_s + 0.03, abs=1e-6
+    )
+
+
+def test_joint_velocity_continuous_across_threshold() -> None:
+    """Crossing the threshold changes theta_dot by O(step), with no jump."""
+    rng = np.random.default_rng(6)
+    J, x_dot = rng.normal(size=(3, 7)), rng.normal(size=3)
+    base = _point(rng, 0.0)
+    outputs = []
+    for d in np.linspace(0.0505, 0.0495, 21):
+        point = CriticalPoint(base.jacobian, base.normal, float(d), np.zeros(3))
+        outputs.append(escape_velocity_ik(J, x_dot, np.zeros(7), [point], GAINS))
+    jumps = np.linalg.norm(np.diff(outputs, axis=0), axis=1)
+    assert jumps.max() < 1e-4
+
+
+def test_project_safe_meets_damper_and_box() -> None:
+    """The projection makes every damper and the joint box hold."""
+    rng = np.random.default_rng(7)
+    points = [_point(rng, 0.01), _point(rng, 0.02)]
+    qdot = rng.normal(size=7)
+    lower, upper = -np.full(7, 0.5), np.full(7, 0.5)
+    out = project_safe(qdot, points, GAINS, lower, upper, iterations=50)
+    assert np.all(out >= lower - 1e-12) and np.all(out <= upper + 1e-12)
+    for p in points:
+        floor = -GAINS.damper_gain_1_s * (p.clearance_m - GAINS.stop_distance_m)
+        assert p.normal @ p.jacobian @ out >= floor - 1e-3
+
+
+def test_speed_scaling_preserves_direction() -> None:
+    """Uniform scaling: the largest joint is at the limit, direction unchanged."""
+    qdot = np.array([0.1, -0.05, 0.02])
+    scaled, scale = scale_to_speed_limit(qdot, 0.035)
+    assert np.max(np.abs(scaled)) == pytest.approx(0.035)
+    np.testing.assert_allclose(scaled / scale, qdot)
+    same, one = scale_to_speed_limit(qdot * 0.1, 0.035)
+    assert one == 1.0 and np.array_equal(same, qdot * 0.1)

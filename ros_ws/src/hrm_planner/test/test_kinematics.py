@@ -1,0 +1,98 @@
+"""Pinocchio FK and Jacobians against an independent numpy D-H FK and finite differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from dh_reference import frame_origins
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hrm_planner.kinematics import ArmKinematics
+from hrm_planner.robot import DHRow, RobotSpec, default_robot_spec
+
+angles = st.lists(st.floats(-4.7, 4.7), min_size=7, max_size=7)
+
+
+def _rows(robot: RobotSpec) -> list[tuple[float, float, float, float]]:
+    return [(r.alpha_rad, r.a_m, r.theta_offset_rad, r.d_m) for r in robot.dh_rows]
+
+
+def random_robot(seed: int) -> RobotSpec:
+    """A random 7-row modified D-H arm (lengths up to 1 m, any angles)."""
+    rng = np.random.default_rng(seed)
+    rows = tuple(
+        DHRow(
+            rng.uniform(-np.pi, np.pi),
+            rng.uniform(0, 1),
+            rng.uniform(-np.pi, np.pi),
+            rng.uniform(-0.5, 0.5),
+        )
+        for _ in range(7)
+    )
+    return RobotSpec(rows, tuple(rng.uniform(0.01, 0.1, 8)), tuple(rng.uniform(-0.2, 0.2, 3)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(q=angles, seed=st.integers(0, 10_000))
+def test_fk_matches_independent_dh(q: list[float], seed: int) -> None:
+    """Every frame origin and the tool point match the numpy D-H FK to 1e-12 m."""
+    robot = random_robot(seed)
+    k = ArmKinematics(robot)
+    k.update(np.array(q))
+    expected = frame_origins(_rows(robot), robot.tool_offset, np.array(q))
+    np.testing.assert_allclose(k.origins_m, expected, atol=1e-12)
+
+
+@pytest.mark.parametrize('seed', range(5))
+def test_point_jacobian_matches_finite_differences(seed: int) -> None:
+    """The Jacobian of a point on each segment equals central differences of the reference FK."""
+    robot = random_robot(seed)
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-3, 3, 7)
+    k = ArmKinematics(robot)
+    k.update(q)
+    eps = 1e-6
+    for segment in range(1, 8):
+        fraction = rng.uniform()
+
+        def point(qq: np.ndarray, seg: int = segment, f: float = fraction) -> np.ndarray:
+            o = frame_origins(_rows(robot), robot.tool_offset, qq)
+            return o[seg] + f * (o[seg + 1] - o[seg])
+
+        numeric = np.column_stack(
+            [(point(q + eps * e) - point(q - eps * e)) / (2 * eps) for e in np.eye(7)]
+        )
+        np.testing.assert_allclose(k.point_jacobian(segment, point(q)), numeric, atol=1e-7)
+
+
+def test_segment_zero_never_moves() -> None:
+    """The base column's Jacobian is zero."""
+    k = ArmKinematics(default_robot_spec())
+    assert not k.point_jacobian(0, np.array([0.0, 0.0, 0.1])).any()
+
+
+def test_default_arm_paper_configuration_is_planar() -> None:
+    """With joints 1, 2, 6, 7 at 0, -180, 0, 90 deg, joints 3-5 keep the arm in one plane."""
+    k = ArmKinematics(default_robot_spec())
+    rng = np.random.default_rng(3)
+    normals = []
+    for _ in range(5):
+        q = np.radians([0, -180, 0, 0, 0, 0, 90])
+        q[2:5] = rng.uniform(-2, 2, 3)
+        k.update(q)
+        J = k.tool_jacobian()[:, 2:5]
+        u, s, _ = np.linalg.svd(J)
+        assert s[2] < 1e-12 * s[0]
+        normals.append(u[:, 2] * np.sign(u[:, 2] @ u[:, 2].round(6)))
+    for n in normals[1:]:
+        assert abs(abs(n @ normals[0]) - 1.0) < 1e-12
+
+
+def test_tool_position_at_leaves_step_state() -> None:
+    """tool_position_at does not disturb the cached configuration."""
+    k = ArmKinematics(default_robot_spec())
+    k.update(np.full(7, 0.3))
+    before = k.tool_position_m.copy()
+    k.tool_position_at(np.zeros(7))
+    np.testing.assert_array_equal(k.tool_position_m, before)
