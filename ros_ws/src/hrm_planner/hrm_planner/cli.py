@@ -118,14 +118,17 @@ def main(argv: list[str] | None = None) -> int:
         write_trajectory_csv(
             args.csv, record.t_s, record.q_rad, record.qdot_rad_s, record.min_clearance_m
         )
-    clearance = result['min_clearance_m']
-    summary = (
-        f'{scenario.name}: success={record.success} reason="{record.reason}" '
-        f'duration={result.get("duration_s", 0.0):.2f} s '
-        f'(lower bound {record.lower_bound_s:.2f} s) '
-        f'final error={1000 * record.final_position_error_m:.2f} mm '
-        f'min clearance={clearance if clearance is None else f"{clearance:.4f} m"}'
-    )
+    if record.reason.startswith('refused:'):
+        summary = f'{scenario.name}: {record.reason}'
+    else:
+        clearance = result['min_clearance_m']
+        clearance_text = 'none (no obstacles)' if clearance is None else f'{clearance:.4f} m'
+        summary = (
+            f'{scenario.name}: success={record.success} reason="{record.reason}" '
+            f'duration={result["duration_s"]:.2f} s (lower bound {record.lower_bound_s:.2f} s) '
+            f'final error={1000 * record.final_position_error_m:.2f} mm '
+            f'min clearance={clearance_text}'
+        )
     if not args.quiet:
         print(summary)
     if record.success:

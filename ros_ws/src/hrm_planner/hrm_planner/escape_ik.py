@@ -105,9 +105,17 @@ def escape_velocity_ik(
 
 
 def clearance_rate_floor(point: CriticalPoint, gains: EscapeGains) -> float:
-    """Lowest allowed d_dot of the link point along n (velocity damper, NEO style) [m/s]."""
+    """Lowest allowed d_dot of the link point along n (velocity damper, NEO style) [m/s].
+
+    The bound is divided by the activation a_n(d), so it comes in from minus infinity at the
+    threshold (no jump in theta_dot when a distance crosses it) and is the plain damper
+    -k (d - d_stop) at contact.
+    """
     margin_m = point.clearance_m - gains.stop_distance_m
-    return -gains.damper_gain_1_s * margin_m + float(point.normal @ point.obstacle_velocity_m_s)
+    weight = max(activation(point.clearance_m, gains.threshold_m), 1e-12)
+    return -gains.damper_gain_1_s * margin_m / weight + float(
+        point.normal @ point.obstacle_velocity_m_s
+    )
 
 
 def project_safe(

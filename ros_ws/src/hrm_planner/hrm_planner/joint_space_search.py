@@ -24,11 +24,12 @@ ClearanceCheck = Callable[[np.ndarray, float], bool]  # (q (7,), t [s]) -> clear
 class SearchSettings:
     """RRT settings; angles in radians."""
 
-    step_rad: float = 0.17  # longest extension (L-infinity)
+    step_rad: float = 0.25  # longest extension (L-infinity)
     check_step_rad: float = 0.017  # edge collision checks every ~1 deg of the largest joint move
     goal_bias: float = 0.2
     max_nodes: int = 1500
-    shortcut_rounds: int = 200
+    shortcut_rounds: int = 300
+    attempts: int = 3  # independent searches; the quickest path is kept
     seed: int = 0
 
 
@@ -65,9 +66,33 @@ def search_joint_path(
     clear: ClearanceCheck,
     settings: SearchSettings | None = None,
 ) -> np.ndarray | None:
-    """Vertices (k, 7) of a clear polyline, or None when the search found none."""
+    """Vertices (k, 7) of the quickest clear polyline found, or None when none was found."""
     cfg = settings or SearchSettings()
-    rng = np.random.default_rng(cfg.seed)
+    best: np.ndarray | None = None
+    best_s = np.inf
+    for attempt in range(cfg.attempts):
+        rng = np.random.default_rng(cfg.seed + attempt)
+        path = _search_once(
+            q_start_rad, q_goal_rad, active, limits_rad, speed_rad_s, clear, cfg, rng
+        )
+        if path is not None:
+            duration_s = _path_times(list(path), speed_rad_s)[-1]
+            if duration_s < best_s:
+                best, best_s = path, duration_s
+    return best
+
+
+def _search_once(
+    q_start_rad: np.ndarray,
+    q_goal_rad: np.ndarray,
+    active: np.ndarray,
+    limits_rad: np.ndarray,
+    speed_rad_s: float,
+    clear: ClearanceCheck,
+    cfg: SearchSettings,
+    rng: np.random.Generator,
+) -> np.ndarray | None:
+    """One RRT run from start toward goal, then shortcutting."""
     lo, hi = limits_rad[active, 0], limits_rad[active, 1]
     nodes = [np.array(q_start_rad, dtype=float)]
     parents = [-1]
@@ -137,7 +162,7 @@ def _shortcut(
         if direct_s >= t_b - t_a - 1e-9:
             continue
         if _edge_is_clear(q_a, q_b, t_a, speed_rad_s, clear, cfg.check_step_rad):
-            path = [*path[:i + 1], q_a, q_b, *path[j + 1:]]
+            path = [*path[: i + 1], q_a, q_b, *path[j + 1 :]]
     return _drop_collinear(path)
 
 

@@ -16,24 +16,24 @@ import numpy as np
 
 from hrm_planner.escape_ik import damped_pinv
 from hrm_planner.kinematics import ArmKinematics
-from hrm_planner.reference import ToolPath
+from hrm_planner.reference import ToolPath, node_slopes, sample_uniform
 
 
 @dataclass(frozen=True)
 class JointPath:
-    """q(sigma) on a grid: sigma (M,), q_rad (M, 7); `clipped` when a joint limit bent it."""
+    """q(sigma) on a uniform grid: sigma (M,), q_rad (M, 7); `clipped` when a joint limit bent
+    it."""
 
     sigma: np.ndarray
     q_rad: np.ndarray
     clipped: bool = False
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, '_slopes', node_slopes(self.q_rad))
+
     def at(self, sigma: float) -> tuple[np.ndarray, np.ndarray]:
-        """(q (7,), dq/dsigma (7,)) by linear interpolation on the grid."""
-        s = min(max(sigma, 0.0), 1.0)
-        i = int(np.clip(np.searchsorted(self.sigma, s, side='right') - 1, 0, len(self.sigma) - 2))
-        width = self.sigma[i + 1] - self.sigma[i]
-        slope = (self.q_rad[i + 1] - self.q_rad[i]) / width
-        return self.q_rad[i] + slope * (s - self.sigma[i]), slope
+        """(q (7,), dq/dsigma (7,))."""
+        return sample_uniform(self.q_rad, self._slopes, sigma)
 
 
 def sweep_joint_path(

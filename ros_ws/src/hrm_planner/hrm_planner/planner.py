@@ -46,7 +46,7 @@ class PlannerConfig:
     control_period_s: float = 0.05
     position_gain_1_s: float = 2.0  # tool position feedback
     posture_gain_1_s: float = 1.5  # null-space pull towards the joint posture path
-    speed_fraction: float = 0.97  # peak planned joint speed / limit, the rest is for feedback
+    speed_fraction: float = 0.99  # peak planned joint speed / limit, the rest is for feedback
     ramp_s: float = 1.0  # acceleration ramps of the time law
     max_critical_points: int = 8
     escape_speed_m_s: float = 0.04
@@ -60,6 +60,7 @@ class PlannerConfig:
     reach_fraction: float = 0.5  # reached when errors are below this fraction of the tolerances
     stall_time_s: float = 20.0  # no improvement after the path for this long: stop
     path_stall_s: float = 8.0  # no progress along the path for this long: stop
+    rate_filter_s: float = 0.3  # time constant of the reference clock rate
     path_intervals: int = 600  # samples of the tool and joint paths
     # Tool path candidates, from the shortest clear polyline (1.0) to the tool curve of the
     # joint-space line (0.0); runner.choose_reference takes the shortest one that succeeds
@@ -480,8 +481,10 @@ class EscapeVelocityPlanner:
             qdot, critical, self.gains, room * (lo - q[active]), room * (hi - q[active])
         )
         qdot, scale = scale_to_speed_limit(qdot, s.max_joint_speed_rad_s)
-        # The reference clock runs only as fast as the arm could follow it this step.
-        self._rate = scale * float(np.clip(1.5 - tool_error / 0.04, 0.1, 1.0))
+        # The reference clock runs only as fast as the arm could follow it, low-pass filtered so
+        # that speed scaling and clock rate do not chatter against each other.
+        wanted_rate = scale * float(np.clip(1.5 - tool_error / 0.04, 0.1, 1.0))
+        self._rate += (wanted_rate - self._rate) * min(1.0, dt / cfg.rate_filter_s)
         self._tau_s += dt * self._rate
         full = np.zeros(N_JOINTS)
         full[active] = qdot

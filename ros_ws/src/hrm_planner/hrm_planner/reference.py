@@ -15,11 +15,33 @@ import coal
 import numpy as np
 
 
+def node_slopes(points: np.ndarray) -> np.ndarray:
+    """d points / d sigma at the nodes of a uniform grid on [0, 1] (central differences)."""
+    return np.gradient(points, 1.0 / (len(points) - 1), axis=0)
+
+
+def sample_uniform(
+    points: np.ndarray, slopes: np.ndarray, sigma: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(value, derivative) of a curve sampled on a uniform grid of sigma in [0, 1]: the value
+    interpolated linearly, the derivative interpolated between node slopes, so a velocity
+    feed-forward taken from it has no steps at the grid points."""
+    intervals = len(points) - 1
+    s = min(max(sigma, 0.0), 1.0) * intervals
+    i = min(int(s), intervals - 1)
+    f = s - i
+    value = points[i] + f * (points[i + 1] - points[i])
+    return value, slopes[i] + f * (slopes[i + 1] - slopes[i])
+
+
 @dataclass(frozen=True)
 class ToolPath:
     """Tool points (M+1, 3) at sigma = 0, 1/M, ..., 1."""
 
     points_m: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, '_slopes', node_slopes(self.points_m))
 
     @property
     def length_m(self) -> float:
@@ -27,12 +49,8 @@ class ToolPath:
         return float(np.sum(np.linalg.norm(np.diff(self.points_m, axis=0), axis=1)))
 
     def at(self, sigma: float) -> tuple[np.ndarray, np.ndarray]:
-        """(point (3,), d point / d sigma (3,)) by linear interpolation."""
-        intervals = len(self.points_m) - 1
-        s = min(max(sigma, 0.0), 1.0) * intervals
-        i = min(int(s), intervals - 1)
-        slope = (self.points_m[i + 1] - self.points_m[i]) * intervals
-        return self.points_m[i] + slope * ((s - i) / intervals), slope
+        """(point (3,), d point / d sigma (3,))."""
+        return sample_uniform(self.points_m, self._slopes, sigma)
 
 
 def polyline_samples(vertices_m: np.ndarray, intervals: int) -> ToolPath:

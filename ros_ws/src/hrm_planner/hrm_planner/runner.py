@@ -51,7 +51,7 @@ class RunRecord:
             't_s': self.t_s,
             'q_rad': self.q_rad,
             'min_clearance_m': min(clearance) if clearance else None,
-            'final_position_error_m': self.final_position_error_m,
+            'final_position_error_m': _finite_or_none(self.final_position_error_m),
             'step_time_s': {
                 'mean': float(steps.mean()),
                 'p50': float(np.percentile(steps, 50)),
@@ -59,11 +59,16 @@ class RunRecord:
                 'max': float(steps.max()),
             },
             'duration_s': self.t_s[-1] if self.t_s else 0.0,
-            'lower_bound_s': self.lower_bound_s,
+            'lower_bound_s': _finite_or_none(self.lower_bound_s),
             'tool_path_m': self.tool_path_m,
             'candidates': [asdict(c) for c in self.candidates],
             'scenario_resolved': resolve_scenario(self.scenario),
         }
+
+
+def _finite_or_none(value: float) -> float | None:
+    """JSON has no NaN: an undefined number is written as null."""
+    return value if math.isfinite(value) else None
 
 
 def refusal_result(

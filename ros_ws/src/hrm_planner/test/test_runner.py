@@ -1,0 +1,99 @@
+"""The planner end to end on the shipped scenarios, judged by the independent checker."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scenarios_dir import shipped_scenario
+
+from hrm_planner.planner import PlannerConfig
+from hrm_planner.runner import run_scenario
+from hrm_planner.trajectory_check import check_trajectory
+
+
+def _check(record):
+    result = record.to_result()
+    return result, check_trajectory(result['scenario_resolved'], result['t_s'], result['q_rad'])
+
+
+@pytest.fixture(scope='module')
+def paper_run():
+    return run_scenario(shipped_scenario('paper_fig4'))
+
+
+def test_paper_fig4_meets_every_bound(paper_run) -> None:
+    """paper_fig4: reached, no collision at or between samples, limits, speeds, final errors."""
+    result, report = _check(paper_run)
+    assert result['success'] and result['reason'] == 'reached'
+    assert report.ok, report.violations
+    assert report.min_clearance_m > 0.0
+    assert report.final_position_error_m <= 0.010
+    assert report.max_joint_speed_rad_s <= math.radians(2.0) * (1 + 1e-6)
+
+
+def test_paper_fig4_within_115_percent_of_lower_bound(paper_run) -> None:
+    """Duration <= 1.15 x (largest joint travel / speed limit) = 1.15 x 57.495 s."""
+    lower_bound_s = (40.68 + 74.31) / 2.0
+    assert paper_run.lower_bound_s == pytest.approx(lower_bound_s)
+    assert paper_run.t_s[-1] <= 1.15 * lower_bound_s
+
+
+def test_paper_fig4_without_escape_collides() -> None:
+    """The same task with the escape term (and all avoidance) switched off hits the obstacle."""
+    record = run_scenario(shipped_scenario('paper_fig4'), PlannerConfig(avoid_obstacles=False))
+    _, report = _check(record)
+    assert report.collision and report.min_clearance_m < 0.0
+
+
+def test_joint_velocity_continuous_across_threshold(paper_run) -> None:
+    """Where the clearance crosses the threshold, theta_dot changes no more than elsewhere."""
+    q = np.array(paper_run.q_rad)
+    qdot = np.diff(q, axis=0) / 0.05
+    jumps = np.abs(np.diff(qdot, axis=0)).max(axis=1)  # per-step change [rad/s]
+    d = np.array(paper_run.min_clearance_m)
+    crossings = np.flatnonzero(np.diff(np.sign(d - 0.05)) != 0)
+    assert len(crossings) >= 2  # the run goes below the threshold and out again
+    limit_rad_s = math.radians(2.0)
+    for k in crossings:
+        window = jumps[max(k - 2, 0) : k + 2]
+        assert window.max() < 0.05 * limit_rad_s
+
+
+@pytest.mark.parametrize(
+    'name', ['moving_obstacle', 'free_7dof_three_obstacles', 'free_7dof_six_obstacles']
+)
+def test_shipped_scenarios_pass_the_checker(name: str) -> None:
+    """Moving obstacle and full 7-DOF scenes: reached and clean by the independent checker."""
+    result, report = _check(run_scenario(shipped_scenario(name)))
+    assert result['success'], result['reason']
+    assert report.ok, report.violations
+
+
+def test_moving_obstacle_hits_the_plain_tracker() -> None:
+    """The moving obstacle is really in the way: without avoidance the arm is hit."""
+    record = run_scenario(shipped_scenario('moving_obstacle'), PlannerConfig(avoid_obstacles=False))
+    assert _check(record)[1].collision
+
+
+def test_joint_failure_finishes_with_six_joints() -> None:
+    """Joint 2 fails at 4 s: it stays where it was and the others reach the tool target."""
+    scenario = shipped_scenario('joint_failure')
+    record = run_scenario(scenario)
+    result, report = _check(record)
+    assert result['success'], result['reason']
+    assert report.ok, report.violations
+    q = np.array(record.q_rad)
+    t = np.array(record.t_s)
+    after = q[t >= 4.0, 1]
+    assert np.ptp(after) == 0.0
+
+
+def test_infeasible_target_is_refused_without_motion() -> None:
+    """Target inside a box: refusal result, one sample at q_initial."""
+    scenario = shipped_scenario('infeasible_target')
+    result = run_scenario(scenario).to_result()
+    assert not result['success'] and result['reason'].startswith('refused: target')
+    assert result['t_s'] == [0.0]
+    assert result['q_rad'] == [list(scenario.q_initial_rad)]
