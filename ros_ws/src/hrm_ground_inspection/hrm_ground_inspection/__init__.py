@@ -1,1 +1,1 @@
-"""Ground inspection equipment: 1553B ground-bus controller, UDP relay to the simulation notebook, and MCAP recorder."""
+"""Ground inspection equipment: 1553B ground-bus BC, UDP relay to the notebook, MCAP recorder."""

@@ -1,0 +1,16 @@
+# Parameters of /ground_inspection (ros2 run hrm_ground_inspection ground_inspection
+#   --ros-args --params-file <share>/hrm_ground_inspection/config/ground_inspection.yaml).
+# Times are simulated time (the node runs with use_sim_time:=true in the rig).
+/**:
+  ros__parameters:
+    frame_period_s: 0.05          # ground bus frame (20 Hz), read-only
+    health_every_frames: 4        # GroundHealth (SA 4) poll every 4th frame, read-only
+    response_timeout_s: 0.02      # no-response deadline of one transfer (sim)
+    response_timeout_wall_s: 0.01   # ... and at least this much wall time (DDS latency guard)
+    command_max_age_s: 0.25       # joint commands older than this are not forwarded
+    max_commands_per_frame: 2     # queued JointCommandSets sent per frame
+    switch_after_failures: 3      # primary-bus failures before switching the primary bus
+    bag_chunk_bytes: 32768        # MCAP chunk size: a crash loses at most one chunk
+    bag_flush_period_s: 1.0       # open chunk + metadata.yaml written out this often
+    diagnostics_period_s: 1.0
+    # key_file defaults to $HRM_KEY_FILE (env.sh sets it); bag_path to outputs/bag_<time>.

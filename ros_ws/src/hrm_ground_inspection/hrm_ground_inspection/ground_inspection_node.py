@@ -1,0 +1,397 @@
+"""Ground inspection node (`ros2 run hrm_ground_inspection ground_inspection`, /ground_inspection).
+
+Bus controller of the ground bus A/B toward the central controller (RT 10), UDP peer of the
+simulation notebook, and recorder of every link transfer into an MCAP rosbag2 bag. The logic is
+in relay.GroundInspectionRelay and recorder.BagRecorder; this node wires topics and timers:
+
+- the frame timer ticks twice per `frame_period_s` of the node clock (simulated time with
+  use_sim_time): frame starts and no-response deadlines (see relay.py);
+- ground bus topics in (RT answers) and out (BC segments), UDP datagrams in and out;
+- topics.GROUND_TELEMETRY_TOPIC (sensor_msgs/JointState) with each frame's decoded telemetry;
+- raw (serialized) subscriptions of `record_topics` into the bag, stamped with the node clock at
+  receipt; the open chunk and metadata.yaml are written out every `bag_flush_period_s`;
+- /diagnostics every `diagnostics_period_s`: ground bus health and utilization, UDP link
+  counters, relay state, recorder totals.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
+
+from hrm_ground_inspection.conversions import (
+    diagnostic_status,
+    message_class,
+    recorded_topic,
+    telemetry_to_joint_state,
+)
+from hrm_ground_inspection.errors import ConfigError, GroundInspectionError
+from hrm_ground_inspection.recorder import BagRecorder
+from hrm_ground_inspection.relay import (
+    GroundInspectionRelay,
+    RelayConfig,
+    RelayStep,
+    worst_case_frame_load,
+)
+from hrm_msgs_py.conversions import (
+    datagram_from_msg,
+    datagram_to_msg,
+    segment_from_msg,
+    segment_to_msg,
+    topic_qos,
+)
+from hrm_msgs_py.errors import LinkError
+from hrm_msgs_py.mil1553 import Bus
+from hrm_msgs_py.rig_protocol import RigState
+from hrm_msgs_py.topics import (
+    DIAGNOSTICS_TOPIC,
+    GROUND_BUS_TOPIC,
+    GROUND_TELEMETRY_TOPIC,
+    JOINT_STATES_TOPIC,
+    LINK_TOPICS,
+    TOPICS,
+    UDP_INSPECTION_TO_NOTEBOOK,
+    UDP_NOTEBOOK_TO_INSPECTION,
+)
+from hrm_msgs_py.udp_link import load_key
+
+DEFAULT_RECORD_TOPICS: tuple[str, ...] = (*LINK_TOPICS, JOINT_STATES_TOPIC,
+                                          GROUND_TELEMETRY_TOPIC)
+DEFAULT_KEY_FILE = '~/.config/hrm_ground_test/operator.key'
+_KNOWN_TOPICS = tuple(spec.name for spec in TOPICS)
+
+
+def default_bag_path() -> str:
+    """outputs/bag_<local wall time>, as rosbag2 names its default folders."""
+    return 'outputs/bag_' + time.strftime('%Y_%m_%d-%H_%M_%S')
+
+
+@dataclass(frozen=True)
+class GroundInspectionConfig:
+    """Validated parameters of the node (the relay's plus key, bag and diagnostics settings)."""
+
+    relay: RelayConfig
+    key_file: str
+    bag_path: str
+    bag_chunk_bytes: int
+    bag_flush_period_s: float
+    record_topics: tuple[str, ...]
+    diagnostics_period_s: float
+
+    def __post_init__(self) -> None:
+        if not 1024 <= self.bag_chunk_bytes <= 64 * 1024 * 1024:
+            raise ConfigError('bag_chunk_bytes', self.bag_chunk_bytes, '1024 .. 67108864')
+        if not 0.05 <= self.bag_flush_period_s <= 600.0:
+            raise ConfigError('bag_flush_period_s', self.bag_flush_period_s, '0.05 .. 600 s')
+        if not 0.05 <= self.diagnostics_period_s <= 60.0:
+            raise ConfigError('diagnostics_period_s', self.diagnostics_period_s, '0.05 .. 60 s')
+        unknown = [t for t in self.record_topics if t not in _KNOWN_TOPICS]
+        if unknown or not self.record_topics or len(set(self.record_topics)) != len(
+                self.record_topics):
+            raise ConfigError('record_topics', list(self.record_topics),
+                              f'a non-empty list without repeats of topics.py names; unknown: '
+                              f'{unknown}')
+
+
+def _float(description: str, low: float, high: float, read_only: bool = False
+           ) -> ParameterDescriptor:
+    return ParameterDescriptor(
+        description=description, read_only=read_only,
+        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)])
+
+
+def _int(description: str, low: int, high: int, read_only: bool = False) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, read_only=read_only,
+                               integer_range=[IntegerRange(from_value=low, to_value=high,
+                                                           step=1)])
+
+
+class GroundInspectionNode(Node):
+    """The ground inspection equipment: ground-bus BC, notebook UDP peer, link recorder."""
+
+    def __init__(self, node_name: str = 'ground_inspection', **kwargs: object) -> None:
+        super().__init__(node_name, **kwargs)
+        self.config = self._read_config()
+        key = self._load_key(self.config.key_file)
+        self.relay = GroundInspectionRelay(self.config.relay, key)
+        self.recorder: BagRecorder | None = None
+        if self.config.bag_path:
+            try:
+                self.recorder = BagRecorder(
+                    self.config.bag_path, [recorded_topic(t) for t in self.config.record_topics],
+                    self.config.bag_chunk_bytes, {'recorder_node': self.get_fully_qualified_name(),
+                                                  'timestamps': 'node clock at receipt'})
+            except GroundInspectionError as error:
+                raise ConfigError('bag_path', self.config.bag_path, str(error)) from None
+        self._bus_pubs = {bus: self.create_publisher(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
+                                                     topic_qos(GROUND_BUS_TOPIC[bus]))
+                          for bus in Bus}
+        self._udp_pub = self.create_publisher(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK,
+                                              topic_qos(UDP_INSPECTION_TO_NOTEBOOK))
+        self._telemetry_pub = self.create_publisher(JointState, GROUND_TELEMETRY_TOPIC,
+                                                    topic_qos(GROUND_TELEMETRY_TOPIC))
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                                      topic_qos(DIAGNOSTICS_TOPIC))
+        for bus in Bus:
+            topic = GROUND_BUS_TOPIC[bus]
+            self.create_subscription(UInt32MultiArray, topic,
+                                     lambda msg, bus=bus: self._on_bus(bus, msg),
+                                     topic_qos(topic))
+        self.create_subscription(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION, self._on_datagram,
+                                 topic_qos(UDP_NOTEBOOK_TO_INSPECTION))
+        if self.recorder is not None:
+            for topic in self.config.record_topics:
+                spec = recorded_topic(topic)
+                self.create_subscription(message_class(spec.type_name), topic,
+                                         lambda data, topic=topic: self._on_record(topic, data),
+                                         topic_qos(topic), raw=True)
+            self.create_timer(self.config.bag_flush_period_s, self.recorder.flush)
+        self.create_timer(self.config.relay.frame_period_s / 2.0, self._on_tick)
+        self.create_timer(self.config.diagnostics_period_s, self._on_diagnostics)
+        self._last_counts: dict[str, float] = {}
+        self._last_diag_s: float | None = None
+        load = worst_case_frame_load(self.config.relay)
+        self.get_logger().info(
+            f'ground bus BC: frame {self.config.relay.frame_period_s * 1e3:.0f} ms, worst-case '
+            f'frame load {load.busy_us:.0f} us ({load.utilization:.1%}); operator key '
+            f'{"loaded" if key else "NOT loaded: ESTOP/START datagrams will be refused"}; '
+            f'bag {self.recorder.bag_dir if self.recorder else "disabled"}')
+
+    def _read_config(self) -> GroundInspectionConfig:
+        declare = self.declare_parameter
+        defaults = RelayConfig()
+        relay = RelayConfig(
+            frame_period_s=float(declare(
+                'frame_period_s', defaults.frame_period_s,
+                _float('ground bus frame period [s] (simulated time)', 0.005, 1.0,
+                       read_only=True)).value),
+            health_every_frames=int(declare(
+                'health_every_frames', defaults.health_every_frames,
+                _int('poll GroundHealth (SA 4) every this many frames', 1, 100,
+                     read_only=True)).value),
+            response_timeout_s=float(declare(
+                'response_timeout_s', defaults.response_timeout_s,
+                _float('no-response deadline of a transfer [s] (simulated time)', 1e-4,
+                       1.0)).value),
+            command_max_age_s=float(declare(
+                'command_max_age_s', defaults.command_max_age_s,
+                _float('joint commands older than this [s] are not forwarded', 0.005,
+                       10.0)).value),
+            max_commands_per_frame=int(declare(
+                'max_commands_per_frame', defaults.max_commands_per_frame,
+                _int('queued joint command sets sent per frame (older ones superseded)', 1,
+                     8)).value),
+            response_timeout_wall_s=float(declare(
+                'response_timeout_wall_s', 0.01,
+                _float('a no-response also needs this much wall time [s] since the command '
+                       '(DDS latency guard at high real-time factors; 0 = off)', 0.0,
+                       1.0)).value),
+            switch_after_failures=int(declare(
+                'switch_after_failures', defaults.switch_after_failures,
+                _int('consecutive primary-bus failures before the other bus becomes primary',
+                     1, 1000)).value),
+        )
+        key_file = declare(
+            'key_file', os.environ.get('HRM_KEY_FILE', DEFAULT_KEY_FILE),
+            ParameterDescriptor(description="operator key file (hex, mode 600) to check the "
+                                "tags of ESTOP/START/RESUME from the notebook; '' = no key",
+                                read_only=True)).value
+        bag_path = declare(
+            'bag_path', default_bag_path(),
+            ParameterDescriptor(description="bag folder to record into (must not exist or be "
+                                "empty); '' disables recording", read_only=True)).value
+        chunk = declare('bag_chunk_bytes', 32 * 1024,
+                        _int('MCAP chunk size [bytes]: a crash loses at most one chunk', 1024,
+                             64 * 1024 * 1024, read_only=True)).value
+        flush = declare('bag_flush_period_s', 1.0,
+                        _float('write out the open chunk and metadata.yaml this often [s]',
+                               0.05, 600.0, read_only=True)).value
+        topics = declare('record_topics', list(DEFAULT_RECORD_TOPICS),
+                         ParameterDescriptor(description='topics to record (names from '
+                                             'hrm_msgs_py.topics)', read_only=True)).value
+        diagnostics = declare('diagnostics_period_s', 1.0,
+                              _float('period of /diagnostics [s]', 0.05, 60.0)).value
+        return GroundInspectionConfig(relay, str(key_file), str(bag_path), int(chunk),
+                                      float(flush), tuple(topics), float(diagnostics))
+
+    @staticmethod
+    def _load_key(key_file: str) -> bytes | None:
+        if not key_file:
+            return None
+        try:
+            return load_key(Path(key_file).expanduser())
+        except LinkError as error:
+            raise ConfigError('key_file', key_file, str(error)) from None
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _emit(self, step: RelayStep) -> None:
+        for send in step.bus_sends:
+            self._bus_pubs[send.bus].publish(segment_to_msg(send.segment))
+        for datagram in step.datagrams:
+            self._udp_pub.publish(datagram_to_msg(datagram))
+        if step.telemetry is not None:
+            self._telemetry_pub.publish(telemetry_to_joint_state(step.telemetry))
+        for warning in step.warnings:
+            self.get_logger().warning(warning, throttle_duration_sec=1.0)
+
+    def _on_tick(self) -> None:
+        self._emit(self.relay.on_tick(self._now_s(), time.monotonic()))
+
+    def _on_bus(self, bus: Bus, msg: UInt32MultiArray) -> None:
+        try:
+            segment = segment_from_msg(msg)
+        except LinkError as error:
+            self.relay.counters['bad_carrier'] += 1
+            self.get_logger().warning(f'bad carrier message on ground bus {bus.name}: {error}',
+                                      throttle_duration_sec=1.0)
+            return
+        self._emit(self.relay.on_bus_segment(bus, segment, self._now_s(), time.monotonic()))
+
+    def _on_datagram(self, msg: UInt8MultiArray) -> None:
+        outcome = self.relay.on_datagram(datagram_from_msg(msg), self._now_s())
+        if not outcome.accepted and outcome.kind != 'JOINT_COMMAND':
+            self.get_logger().warning(f'datagram {outcome.kind} dropped: {outcome.reason}',
+                                      throttle_duration_sec=1.0)
+        elif outcome.reason:
+            self.get_logger().info(f'{outcome.kind}: {outcome.reason}')
+        for reply in outcome.replies:
+            self._udp_pub.publish(datagram_to_msg(reply))
+
+    def _on_record(self, topic: str, data: bytes) -> None:
+        self.recorder.write(topic, data, self.get_clock().now().nanoseconds)
+
+    def _on_diagnostics(self) -> None:
+        now_s = self._now_s()
+        period_s = (now_s - self._last_diag_s) if self._last_diag_s is not None else (
+            self.config.diagnostics_period_s)
+        self._last_diag_s = now_s
+        counts = self._snapshot()
+        delta = {key: value - self._last_counts.get(key, 0) for key, value in counts.items()}
+        self._last_counts = counts
+        name = self.get_name()
+        bc = self.relay.bc
+        bus_values: dict[str, object] = {
+            'primary_bus': bc.primary.name, 'frames': bc.frames,
+            'frame_overruns': bc.frame_overruns, 'bus_switches': bc.bus_switches,
+            'frames_skipped': self.relay.counters['frames_skipped'],
+            'last_error': bc.last_error or 'none',
+            'frame_period_s': self.config.relay.frame_period_s,
+            'worst_case_frame_utilization':
+                f'{worst_case_frame_load(self.config.relay).utilization:.4f}',
+        }
+        for bus, channel in bc.counters.items():
+            for field in ('transfers', 'no_responses', 'message_errors', 'retries',
+                          'unexpected_responses', 'late_responses'):
+                bus_values[f'bus_{bus.value}_{field}'] = getattr(channel, field)
+            busy_delta = delta.get(f'busy_us_{bus.value}', 0.0)
+            bus_values[f'bus_{bus.value}_utilization'] = (
+                f'{busy_delta / (period_s * 1e6):.4f}' if period_s > 0 else 'n/a')
+        trouble = sum(delta.get(f'{k}_{b.value}', 0) for k in ('no_responses', 'message_errors')
+                      for b in Bus)
+        polled = delta.get('telemetry_out', 0) > 0
+        bus_level = (DiagnosticStatus.ERROR if not polled else
+                     DiagnosticStatus.WARN if trouble else DiagnosticStatus.OK)
+        bus_message = ('no joint state polled in the last period' if not polled else
+                       f'{trouble} no-responses/message errors in the last period' if trouble
+                       else 'ok')
+        counters = self.relay.counters
+        udp_values = {key: value for key, value in counters.items()
+                      if key.startswith(('datagrams_', 'bad:'))}
+        udp_values['telemetry_rate_hz'] = (f'{delta.get("telemetry_out", 0) / period_s:.2f}'
+                                           if period_s > 0 else 'n/a')
+        bad = delta.get('datagrams_bad', 0)
+        health = self.relay.health
+        relay_values: dict[str, object] = {
+            key: value for key, value in counters.items()
+            if key.startswith(('commands_', 'rig_command:', 'failed:', 'estop', 'refused',
+                               'unexpected_type', 'bad_rt_data', 'bad_carrier'))}
+        relay_values['estop_latched'] = self.relay.estop_latched
+        relay_values['last_forwarded_sequence'] = self.relay.last_forwarded_sequence
+        relay_values['rig_state'] = health.rig_state.name if health else 'unknown'
+        if health is not None:
+            relay_values['joints_online_mask'] = f'0x{health.joints_online_mask:02X}'
+            relay_values['joint_faults'] = ' '.join(f'{int(f):#06x}' for f in health.joint_faults)
+            for label, bus_health in (('joint_bus_a', health.bus_a),
+                                      ('joint_bus_b', health.bus_b)):
+                for field in ('transfers', 'no_responses', 'message_errors', 'retries'):
+                    relay_values[f'{label}_{field}'] = getattr(bus_health, field)
+        rig_state = health.rig_state if health else None
+        relay_level = (DiagnosticStatus.ERROR if rig_state is RigState.FAULT else
+                       DiagnosticStatus.WARN if self.relay.estop_latched or rig_state in (
+                           RigState.ESTOP, RigState.WATCHDOG_HOLD) else DiagnosticStatus.OK)
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [
+            diagnostic_status(f'{name}: ground bus', 'ground_bus', bus_level, bus_message,
+                              bus_values),
+            diagnostic_status(f'{name}: UDP link to notebook', 'udp_notebook',
+                              DiagnosticStatus.WARN if bad else DiagnosticStatus.OK,
+                              f'{bad} bad datagrams in the last period' if bad else 'ok',
+                              udp_values),
+            diagnostic_status(f'{name}: relay', 'ground_inspection', relay_level,
+                              f'rig {relay_values["rig_state"]}'
+                              + (', e-stop latched' if self.relay.estop_latched else ''),
+                              relay_values),
+        ]
+        if self.recorder is not None:
+            stats = self.recorder.stats
+            values = {'bag_path': str(self.recorder.bag_dir), 'messages': stats.messages,
+                      'bytes': stats.bytes, 'chunks': stats.chunks,
+                      **{f'count:{topic}': count for topic, count in stats.per_topic.items()}}
+            array.status.append(diagnostic_status(f'{name}: recorder', 'recorder',
+                                                  DiagnosticStatus.OK, 'recording', values))
+        self._diagnostics_pub.publish(array)
+
+    def _snapshot(self) -> dict[str, float]:
+        counts: dict[str, float] = dict(self.relay.counters)
+        for bus, channel in self.relay.bc.counters.items():
+            counts[f'busy_us_{bus.value}'] = channel.busy_us
+            counts[f'no_responses_{bus.value}'] = channel.no_responses
+            counts[f'message_errors_{bus.value}'] = channel.message_errors
+        return counts
+
+    def destroy_node(self) -> None:
+        """Close the bag (summary, footer, final metadata.yaml) before the node goes."""
+        if self.recorder is not None:
+            self.recorder.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of `ros2 run hrm_ground_inspection ground_inspection`."""
+    rclpy.init(args=args)
+    node = None
+    executor = SingleThreadedExecutor()
+    try:
+        node = GroundInspectionNode()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ConfigError, InvalidParameterValueException) as error:
+        print(f'ground_inspection: bad parameter: {error}', file=sys.stderr)
+        return 2
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,398 @@
+"""Ground inspection relay core: UDP peer of the notebook and bus controller of the ground bus.
+
+Notebook -> rig (datagrams on topics.UDP_NOTEBOOK_TO_INSPECTION):
+
+- JOINT_COMMAND (JointCommandSet, untagged): queued and forwarded in the next ground-bus frame as
+  GroundJointCommands (SA 1) with sequence = datagram sequence mod 2**16, so the central
+  controller's applied_sequence names the notebook datagram it applied. Every command is sent
+  once: up to `max_commands_per_frame` queued commands go out in one frame (older ones are
+  superseded and counted), commands older than `command_max_age_s` are dropped as stale (a dead
+  notebook must not keep the rig moving: the central controller's watchdog then holds the arm).
+  A command stream implies RUN: RigCommand RUN (SA 2) is sent before the first command, and again
+  when the polled health still reports HOLD or WATCHDOG_HOLD while commands flow.
+- ESTOP (operator type, HMAC tag checked with the operator key, replay-guarded): RigCommand ESTOP
+  in the next frame (repeated each frame until the central controller has answered it) and the
+  relay latches the e-stop: joint commands are refused until a tagged START or RESUME from the
+  notebook clears the latch (RUN is then sent again with the next command). Answered with ACK.
+- Other operator types are refused with a NAK; other types, malformed or CRC-bad datagrams,
+  wrong tags and replays are counted and dropped and change no state.
+
+Rig -> notebook: every frame polls GroundJointState (SA 3) and, every `health_every_frames`
+frames, GroundHealth (SA 4). When the frame's state poll succeeded (and a health report exists),
+a JointTelemetrySet datagram stamped with the poll's sim time goes to the notebook
+(topics.UDP_INSPECTION_TO_NOTEBOOK), and the decoded telemetry is returned for viewing.
+
+Times: `now_s` is simulated time, `wall_s` monotonic wall time (only for the BC's wall guard
+on no-response deadlines, see bus_controller). Frames: the node calls `on_tick` twice per frame
+period (node clock, simulated time); a frame starts on the first tick at or after each multiple
+of `frame_period_s`, the other ticks check the BC's no-response deadline. Pure Python (no rclpy).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter, deque
+from dataclasses import dataclass, field
+
+from hrm_ground_inspection.bus_controller import (
+    BcStep,
+    BusController,
+    PlannedTransfer,
+    SendSegment,
+    TransferResult,
+)
+from hrm_ground_inspection.errors import ConfigError
+from hrm_msgs_py.errors import LinkError, ReplayError, TagError
+from hrm_msgs_py.mil1553 import Bus, BusSegment, FrameLoad, frame_load, transfer_time_us
+from hrm_msgs_py.rig_protocol import (
+    SA_GROUND_HEALTH,
+    SA_GROUND_JOINT_COMMANDS,
+    SA_GROUND_JOINT_STATE,
+    SA_RIG_COMMAND,
+    Ack,
+    EStop,
+    GroundHealth,
+    GroundJointCommands,
+    GroundJointState,
+    JointCommandSet,
+    JointTelemetrySet,
+    MessageType,
+    Nak,
+    Resume,
+    RigCommand,
+    RigCommandMessage,
+    RigState,
+    Start,
+    decode_ground_health,
+    decode_ground_joint_state,
+    encode_ground_joint_commands,
+    encode_rig_command,
+    ground_command_word,
+)
+from hrm_msgs_py.udp_link import Datagram, DatagramWriter, ReplayGuard, decode_datagram
+
+JOINT_COMMANDS = 'joint_commands'
+RIG_COMMAND = 'rig_command'
+JOINT_STATE = 'joint_state'
+HEALTH = 'health'
+
+
+@dataclass(frozen=True)
+class RelayConfig:
+    """Validated settings of the relay (the node's parameters)."""
+
+    frame_period_s: float = 0.05
+    health_every_frames: int = 4
+    response_timeout_s: float = 0.02
+    command_max_age_s: float = 0.25
+    max_commands_per_frame: int = 2
+    switch_after_failures: int = 3
+    response_timeout_wall_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0.005 <= self.frame_period_s <= 1.0:
+            raise ConfigError('frame_period_s', self.frame_period_s, '0.005 .. 1.0 s')
+        if not 0.0001 <= self.response_timeout_s < self.frame_period_s:
+            raise ConfigError('response_timeout_s', self.response_timeout_s,
+                              f'1e-4 s .. below frame_period_s ({self.frame_period_s} s)')
+        if not 0.0 <= self.response_timeout_wall_s <= 1.0:
+            raise ConfigError('response_timeout_wall_s', self.response_timeout_wall_s,
+                              '0 .. 1.0 s')
+        if not self.frame_period_s <= self.command_max_age_s <= 10.0:
+            raise ConfigError('command_max_age_s', self.command_max_age_s,
+                              f'frame_period_s ({self.frame_period_s} s) .. 10 s')
+        for name, low, high in (('health_every_frames', 1, 100),
+                                ('max_commands_per_frame', 1, 8),
+                                ('switch_after_failures', 1, 1000)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise ConfigError(name, value, f'int {low} .. {high}')
+
+
+def worst_case_frame_load(config: RelayConfig, all_retried: bool = False) -> FrameLoad:
+    """Bus load of the fullest frame: rig command, max joint command sets, state and health.
+
+    With `all_retried` every transfer first times out on one bus and is repeated on the other
+    (both attempts on one channel: an upper bound for either channel).
+    """
+    commands = [ground_command_word(False, SA_RIG_COMMAND),
+                *[ground_command_word(False, SA_GROUND_JOINT_COMMANDS)]
+                * config.max_commands_per_frame,
+                ground_command_word(True, SA_GROUND_JOINT_STATE),
+                ground_command_word(True, SA_GROUND_HEALTH)]
+    times_us = [transfer_time_us(command) for command in commands]
+    if all_retried:
+        times_us += [transfer_time_us(command, responded=False) for command in commands]
+    return frame_load(times_us, config.frame_period_s)
+
+
+@dataclass(frozen=True)
+class GroundTelemetry:
+    """Decoded telemetry of one frame: the poll's sim time, joint state and latest health."""
+
+    stamp_s: float
+    state: GroundJointState
+    health: GroundHealth
+
+
+@dataclass(frozen=True)
+class DatagramOutcome:
+    """What became of one received datagram: accepted or why not, and the replies to send."""
+
+    accepted: bool
+    kind: str
+    reason: str = ''
+    replies: tuple[bytes, ...] = ()
+
+
+@dataclass(frozen=True)
+class RelayStep:
+    """Outputs of one input: bus segments, datagrams to the notebook, telemetry, warnings."""
+
+    bus_sends: tuple[SendSegment, ...] = ()
+    datagrams: tuple[bytes, ...] = ()
+    telemetry: GroundTelemetry | None = None
+    warnings: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class _PendingCommand:
+    received_s: float
+    message: GroundJointCommands
+
+
+@dataclass
+class _Outputs:
+    sends: list[SendSegment] = field(default_factory=list)
+    datagrams: list[bytes] = field(default_factory=list)
+    telemetry: GroundTelemetry | None = None
+    warnings: list[str] = field(default_factory=list)
+
+    def step(self) -> RelayStep:
+        return RelayStep(tuple(self.sends), tuple(self.datagrams), self.telemetry,
+                         tuple(self.warnings))
+
+
+def _stamp_ns(now_s: float) -> int:
+    return max(0, round(now_s * 1e9))
+
+
+class GroundInspectionRelay:
+    """The relay: feed it datagrams, ground-bus segments and ticks; publish what it returns."""
+
+    def __init__(self, config: RelayConfig, key: bytes | None = None,
+                 writer: DatagramWriter | None = None) -> None:
+        self.config = config
+        self.bc = BusController(config.response_timeout_s, config.switch_after_failures,
+                                response_timeout_wall_s=config.response_timeout_wall_s)
+        self.counters: Counter[str] = Counter()
+        """datagrams_in/out, bad:<error class>, commands_*, estops, rig_command:<name>, ..."""
+        self._key = key
+        self._writer = writer or DatagramWriter()
+        self._guard = ReplayGuard()
+        self._last_command_sequence: dict[int, int] = {}
+        self._pending: deque[_PendingCommand] = deque()
+        self._frame_index: int | None = None
+        self._frame_state_fresh = False
+        self.estop_latched = False
+        self._estop_pending = False
+        self._rig_sent: RigCommand | None = None
+        self._rig_sequence = 0
+        self._run_sent_frame = -1
+        self.state: GroundJointState | None = None
+        self.state_stamp_s = math.nan
+        self.health: GroundHealth | None = None
+        self._health_frame = -1
+        self.last_forwarded_sequence: int | None = None
+
+    # ---- UDP side ---------------------------------------------------------------------------
+
+    def on_datagram(self, data: bytes, now_s: float) -> DatagramOutcome:
+        """Check and act on one datagram from the notebook (bad ones change no state)."""
+        self.counters['datagrams_in'] += 1
+        try:
+            datagram = decode_datagram(data, key=self._key)
+        except TagError as error:
+            refused = MessageType[error.type_name] if error.type_name in MessageType.__members__ \
+                else 0
+            return self._bad(error, [self._nak(error.sequence, int(refused), str(error), now_s)])
+        except LinkError as error:
+            return self._bad(error)
+        kind = datagram.message_type.name
+        payload = datagram.payload
+        if isinstance(payload, JointCommandSet):
+            return self._on_joint_command(datagram.sender_id, datagram.sequence, payload, now_s)
+        if datagram.tag_verified:
+            try:
+                self._guard.accept(datagram.sender_id, datagram.sequence)
+            except ReplayError as error:
+                return self._bad(error, [self._nak(datagram.sequence,
+                                                   int(datagram.message_type), str(error),
+                                                   now_s)])
+            if isinstance(payload, EStop):
+                self.counters['estops'] += 1
+                self.estop_latched = True
+                self._estop_pending = True
+                self._pending.clear()
+                return DatagramOutcome(True, kind, 'e-stop latched',
+                                       (self._ack(datagram, now_s),))
+            if isinstance(payload, Start | Resume):
+                self.counters['estop_clears'] += int(self.estop_latched)
+                self.estop_latched = False
+                self._rig_sent = None
+                return DatagramOutcome(True, kind, 'e-stop latch cleared',
+                                       (self._ack(datagram, now_s),))
+            reason = f'{kind} is not handled by ground inspection (send it to the notebook)'
+            self.counters['refused'] += 1
+            return DatagramOutcome(False, kind, reason,
+                                   (self._nak(datagram.sequence, int(datagram.message_type),
+                                              reason, now_s),))
+        self.counters['unexpected_type'] += 1
+        return DatagramOutcome(False, kind, f'{kind} datagram is not expected from the notebook')
+
+    def _on_joint_command(self, sender_id: int, sequence: int, payload: JointCommandSet,
+                          now_s: float) -> DatagramOutcome:
+        last = self._last_command_sequence.get(sender_id)
+        if last is not None and sequence <= last:
+            self.counters['commands_out_of_order'] += 1
+            return DatagramOutcome(False, 'JOINT_COMMAND',
+                                   f'sequence {sequence} not after {last} (replay or reordered)')
+        try:
+            message = GroundJointCommands(sequence & 0xFFFF, payload.positions_rad,
+                                          payload.velocities_rad_s)
+        except LinkError as error:
+            return self._bad(error)
+        self._last_command_sequence[sender_id] = sequence
+        if self.estop_latched:
+            self.counters['commands_refused_estop'] += 1
+            return DatagramOutcome(False, 'JOINT_COMMAND', 'e-stop latched')
+        self.counters['commands_received'] += 1
+        self._pending.append(_PendingCommand(now_s, message))
+        return DatagramOutcome(True, 'JOINT_COMMAND')
+
+    def _bad(self, error: LinkError, replies: list[bytes] | None = None) -> DatagramOutcome:
+        self.counters['datagrams_bad'] += 1
+        self.counters[f'bad:{type(error).__name__}'] += 1
+        return DatagramOutcome(False, 'malformed', f'{type(error).__name__}: {error}',
+                               tuple(replies or ()))
+
+    def _ack(self, datagram: Datagram, now_s: float) -> bytes:
+        self.counters['datagrams_out'] += 1
+        return self._writer.encode(Ack(datagram.sequence, int(datagram.message_type)),
+                                   _stamp_ns(now_s))
+
+    def _nak(self, sequence: int, refused_type: int, reason: str, now_s: float) -> bytes:
+        self.counters['datagrams_out'] += 1
+        return self._writer.encode(Nak(sequence, refused_type, reason[:400]), _stamp_ns(now_s))
+
+    # ---- ground bus side --------------------------------------------------------------------
+
+    def on_tick(self, now_s: float, wall_s: float = 0.0) -> RelayStep:
+        """Start a frame at each frame boundary; otherwise check the BC's response deadline."""
+        out = _Outputs()
+        frame_index = math.floor(now_s / self.config.frame_period_s + 1e-9)
+        if self._frame_index is None or frame_index > self._frame_index:
+            if self._frame_index is not None and frame_index > self._frame_index + 1:
+                self.counters['frames_skipped'] += frame_index - self._frame_index - 1
+            if self._frame_state_fresh:
+                self._finish_frame(out)
+            self._frame_index = frame_index
+            self._absorb(self.bc.start_frame(self._plan_frame(now_s, frame_index), now_s,
+                                             wall_s), now_s, out)
+        else:
+            self._absorb(self.bc.on_tick(now_s, wall_s), now_s, out)
+        return out.step()
+
+    def on_bus_segment(self, bus: Bus, segment: BusSegment, now_s: float,
+                       wall_s: float = 0.0) -> RelayStep:
+        """A segment seen on the ground bus; BC segments (our own echo) are ignored."""
+        out = _Outputs()
+        if segment.source == 'rt':
+            self._absorb(self.bc.on_rt_segment(bus, segment, now_s, wall_s), now_s, out)
+        return out.step()
+
+    def _plan_frame(self, now_s: float, frame_index: int) -> list[PlannedTransfer]:
+        fresh = [c for c in self._pending if now_s - c.received_s <= self.config.command_max_age_s]
+        self.counters['commands_stale'] += len(self._pending) - len(fresh)
+        self._pending.clear()
+        excess = max(0, len(fresh) - self.config.max_commands_per_frame)
+        self.counters['commands_superseded'] += excess
+        fresh = fresh[excess:]
+        transfers: list[PlannedTransfer] = []
+        rig = self._rig_command(bool(fresh))
+        if rig is not None:
+            self._rig_sequence = (self._rig_sequence + 1) & 0xFFFF
+            words = encode_rig_command(RigCommandMessage(rig, self._rig_sequence))
+            transfers.append(PlannedTransfer(RIG_COMMAND, ground_command_word(False,
+                                                                              SA_RIG_COMMAND),
+                                             tuple(words)))
+        for command in fresh:
+            transfers.append(PlannedTransfer(
+                JOINT_COMMANDS, ground_command_word(False, SA_GROUND_JOINT_COMMANDS),
+                tuple(encode_ground_joint_commands(command.message))))
+        transfers.append(PlannedTransfer(JOINT_STATE,
+                                         ground_command_word(True, SA_GROUND_JOINT_STATE)))
+        if self.health is None or frame_index % self.config.health_every_frames == 0:
+            transfers.append(PlannedTransfer(HEALTH, ground_command_word(True, SA_GROUND_HEALTH)))
+        return transfers
+
+    def _rig_command(self, commands_flowing: bool) -> RigCommand | None:
+        if self._estop_pending:
+            return RigCommand.ESTOP
+        if self.estop_latched or not commands_flowing:
+            return None
+        if self._rig_sent is not RigCommand.RUN:
+            return RigCommand.RUN
+        held = self.health is not None and self.health.rig_state in (RigState.HOLD,
+                                                                     RigState.WATCHDOG_HOLD)
+        return RigCommand.RUN if held and self._health_frame > self._run_sent_frame else None
+
+    def _absorb(self, step: BcStep, now_s: float, out: _Outputs) -> None:
+        out.sends.extend(step.sends)
+        for result in step.results:
+            self._on_result(result, now_s, out)
+        if step.frame_done and self._frame_state_fresh:
+            self._finish_frame(out)
+
+    def _on_result(self, result: TransferResult, now_s: float, out: _Outputs) -> None:
+        name = result.transfer.name
+        if not result.ok:
+            self.counters[f'failed:{name}'] += 1
+            out.warnings.append(f'{name} transfer failed: {result.failure}')
+            return
+        try:
+            if name == JOINT_STATE:
+                self.state = decode_ground_joint_state(result.data)
+                self.state_stamp_s = now_s
+                self._frame_state_fresh = True
+            elif name == HEALTH:
+                self.health = decode_ground_health(result.data)
+                self._health_frame = self._frame_index
+        except LinkError as error:
+            self.counters['bad_rt_data'] += 1
+            out.warnings.append(f'{name} data rejected: {type(error).__name__}: {error}')
+            return
+        if name == JOINT_COMMANDS:
+            self.counters['commands_forwarded'] += 1
+            self.last_forwarded_sequence = result.transfer.data[0]
+        elif name == RIG_COMMAND:
+            command = RigCommand(result.transfer.data[0])
+            self.counters[f'rig_command:{command.name}'] += 1
+            self._rig_sent = command
+            if command is RigCommand.ESTOP:
+                self._estop_pending = False
+            elif command is RigCommand.RUN:
+                self._run_sent_frame = self._frame_index
+
+    def _finish_frame(self, out: _Outputs) -> None:
+        self._frame_state_fresh = False
+        if self.state is None or self.health is None:
+            return
+        telemetry = GroundTelemetry(self.state_stamp_s, self.state, self.health)
+        payload = JointTelemetrySet(self.state_stamp_s, self.state.positions_rad,
+                                    self.state.velocities_rad_s, self.health.joint_faults,
+                                    self.health.rig_state)
+        out.datagrams.append(self._writer.encode(payload, _stamp_ns(self.state_stamp_s)))
+        out.telemetry = telemetry
+        self.counters['telemetry_out'] += 1
+        self.counters['datagrams_out'] += 1

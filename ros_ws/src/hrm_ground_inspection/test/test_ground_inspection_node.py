@@ -1,0 +1,235 @@
+"""Tests of ground_inspection_node: relays between a fake RT 10 and a fake notebook, records."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from ground_rt_double import GroundRtDouble
+from rclpy.clock import ClockType
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
+
+from hrm_ground_inspection.ground_inspection_node import GroundInspectionNode
+from hrm_ground_inspection.recorder import mcap_is_complete
+from hrm_msgs_py.conversions import (
+    datagram_from_msg,
+    datagram_to_msg,
+    segment_from_msg,
+    segment_to_msg,
+    topic_qos,
+)
+from hrm_msgs_py.mil1553 import Bus
+from hrm_msgs_py.rig_protocol import JointCommandSet, JointTelemetrySet, RigCommand
+from hrm_msgs_py.topics import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    GROUND_BUS_TOPIC,
+    GROUND_TELEMETRY_TOPIC,
+    UDP_INSPECTION_TO_NOTEBOOK,
+    UDP_NOTEBOOK_TO_INSPECTION,
+)
+from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram
+
+RTF = 2.0
+
+
+class FakeCentralControllerRt(Node):
+    """Answers ground-bus BC segments like RT 10, on the bus they came on."""
+
+    def __init__(self, context: object) -> None:
+        super().__init__('fake_central_controller_rt', context=context)
+        self.rt = GroundRtDouble(silent_on=Bus.A)
+        self.pubs = {bus: self.create_publisher(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
+                                                topic_qos(GROUND_BUS_TOPIC[bus])) for bus in Bus}
+        for bus in Bus:
+            self.create_subscription(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
+                                     lambda msg, bus=bus: self.on_segment(bus, msg),
+                                     topic_qos(GROUND_BUS_TOPIC[bus]))
+
+    def on_segment(self, bus: Bus, msg: UInt32MultiArray) -> None:
+        """Answer BC segments (ignore RT ones, including our own)."""
+        segment = segment_from_msg(msg)
+        if segment.source == 'bc':
+            reply = self.rt.answer(bus, segment)
+            if reply is not None:
+                self.pubs[bus].publish(segment_to_msg(reply))
+
+
+class FakeNotebook(Node):
+    """Publishes /clock at RTF 5 and a JointCommandSet per 50 ms sim; keeps what comes back."""
+
+    def __init__(self, context: object) -> None:
+        super().__init__('fake_notebook', context=context)
+        self.writer = DatagramWriter()
+        self.sent: list[JointCommandSet] = []
+        self.telemetry: list[JointTelemetrySet] = []
+        self.joint_states: list[JointState] = []
+        self.diagnostics: list[DiagnosticArray] = []
+        self.start_wall = time.monotonic()
+        self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, topic_qos(CLOCK_TOPIC))
+        self.udp_pub = self.create_publisher(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION,
+                                             topic_qos(UDP_NOTEBOOK_TO_INSPECTION))
+        self.create_subscription(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK, self.on_udp,
+                                 topic_qos(UDP_INSPECTION_TO_NOTEBOOK))
+        self.create_subscription(JointState, GROUND_TELEMETRY_TOPIC, self.joint_states.append,
+                                 topic_qos(GROUND_TELEMETRY_TOPIC))
+        self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.diagnostics.append,
+                                 topic_qos(DIAGNOSTICS_TOPIC))
+        wall = rclpy.clock.Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.002, self.on_clock, clock=wall)
+        self.create_timer(0.05 / RTF, self.on_command, clock=wall)
+        self.sending = False
+
+    def sim_s(self) -> float:
+        """Simulated time: RTF times the wall time since start, from 1 s."""
+        return 1.0 + RTF * (time.monotonic() - self.start_wall)
+
+    def on_clock(self) -> None:
+        """Publish /clock."""
+        ns = round(self.sim_s() * 1e9)
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = ns // 10**9, ns % 10**9
+        self.clock_pub.publish(msg)
+
+    def on_command(self) -> None:
+        """Send the next JointCommandSet while `sending`."""
+        if not self.sending:
+            return
+        i = len(self.sent)
+        command = JointCommandSet(self.sim_s(), tuple(0.001 * i + 0.1 * j for j in range(7)),
+                                  (0.02,) * 7)
+        self.sent.append(command)
+        self.udp_pub.publish(datagram_to_msg(self.writer.encode(command,
+                                                                round(self.sim_s() * 1e9))))
+
+    def on_udp(self, msg: UInt8MultiArray) -> None:
+        """Keep telemetry datagrams."""
+        payload = decode_datagram(datagram_from_msg(msg)).payload
+        if isinstance(payload, JointTelemetrySet):
+            self.telemetry.append(payload)
+
+
+def test_node_relays_both_ways_and_records_every_link(tmp_path):
+    """Commands reach RT 10 via bus B (A dead), telemetry reaches the notebook, bag has all."""
+    bag = tmp_path / 'bag'
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    node = None
+    try:
+        node = GroundInspectionNode(context=context, parameter_overrides=[
+            Parameter('use_sim_time', value=True), Parameter('key_file', value=''),
+            Parameter('bag_path', value=str(bag)), Parameter('bag_flush_period_s', value=0.5)])
+        rt, notebook = FakeCentralControllerRt(context), FakeNotebook(context)
+        for n in (node, rt, notebook):
+            executor.add_node(n)
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline and (
+                notebook.count_subscribers(UDP_NOTEBOOK_TO_INSPECTION) < 2
+                or rt.count_publishers(GROUND_BUS_TOPIC[Bus.B]) < 2):
+            executor.spin_once(timeout_sec=0.01)
+        notebook.sending = True
+        while time.monotonic() < deadline + 10.0 and len(notebook.sent) < 40:
+            executor.spin_once(timeout_sec=0.01)
+        notebook.sending = False
+        settle = time.monotonic() + 0.5
+        while time.monotonic() < settle:
+            executor.spin_once(timeout_sec=0.01)
+        relay = node.relay
+        counters = dict(relay.counters)
+        bc_counts = {bus: vars(c).copy() for bus, c in relay.bc.counters.items()}
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    sent_sequences = list(range(1, len(notebook.sent) + 1))
+    forwarded = [c.sequence for c in rt.rt.commands]
+    assert len(sent_sequences) == 40
+    assert set(forwarded) <= set(sent_sequences) and forwarded == sorted(forwarded)
+    assert set(range(12, 41)) <= set(forwarded), (forwarded, counters, bc_counts)
+    by_sequence = dict(zip(sent_sequences, notebook.sent, strict=True))
+    for command in rt.rt.commands:
+        expected = by_sequence[command.sequence].positions_rad
+        assert max(abs(a - b) for a, b in zip(command.positions_rad, expected,
+                                              strict=True)) < 1e-8
+    assert rt.rt.rig_commands[0].command is RigCommand.RUN
+    assert relay.bc.primary is Bus.B and bc_counts[Bus.A]['no_responses'] >= 1
+    assert len(notebook.telemetry) >= 20 and len(notebook.joint_states) >= 20
+    last = notebook.telemetry[-1]
+    assert max(abs(a - b) for a, b in zip(last.positions_rad, rt.rt.positions_rad,
+                                          strict=True)) < 1e-8
+    assert notebook.joint_states[-1].name == [f'joint{i}' for i in range(1, 8)]
+    names = {s.name for d in notebook.diagnostics for s in d.status}
+    assert {'ground_inspection: ground bus', 'ground_inspection: recorder'} <= names
+    assert mcap_is_complete(bag / 'bag_0.mcap')
+    with AnyReader([bag], default_typestore=get_typestore(Stores.EMPTY)) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        bus_b = [reader.deserialize(raw, c.msgtype) for c, _t, raw in reader.messages()
+                 if c.topic == GROUND_BUS_TOPIC[Bus.B]]
+        stamps = [t for _c, t, _raw in reader.messages()]
+    assert counts[UDP_NOTEBOOK_TO_INSPECTION] == 40
+    assert counts[UDP_INSPECTION_TO_NOTEBOOK] >= len(notebook.telemetry)
+    assert counts[GROUND_TELEMETRY_TOPIC] >= len(notebook.joint_states)
+    assert counts[GROUND_BUS_TOPIC[Bus.A]] >= 3 and len(bus_b) > 100
+    assert sum(1 for m in bus_b if m.layout.dim[0].label == 'bc' and m.data.size == 30) == len(
+        forwarded)
+    assert min(stamps) >= 1_000_000_000
+
+
+def _command(*overrides: str) -> list[str]:
+    """`ros2 run hrm_ground_inspection ground_inspection --ros-args -p ...`."""
+    params = [arg for item in overrides for arg in ('-p', item)]
+    if shutil.which('ros2'):
+        base = ['ros2', 'run', 'hrm_ground_inspection', 'ground_inspection']
+    else:
+        base = [sys.executable, '-m', 'hrm_ground_inspection.ground_inspection_node']
+    return [*base, '--ros-args', *params]
+
+
+def test_bad_parameter_stops_the_node_naming_it(tmp_path):
+    """A frame period outside its range stops the node with exit code 2 naming it."""
+    result = subprocess.run(_command('frame_period_s:=5.0', f'bag_path:={tmp_path / "b"}'),
+                            env=os.environ.copy(), capture_output=True, text=True, timeout=60)
+    assert result.returncode != 0 and 'frame_period_s' in result.stderr
+    result = subprocess.run(_command(f'key_file:={tmp_path / "missing.key"}', "bag_path:=''"),
+                            env=os.environ.copy(), capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and 'key_file' in result.stderr
+
+
+def test_process_closes_its_bag_on_sigint(tmp_path):
+    """Started with ros2 run, the node records until SIGINT, then leaves a complete bag."""
+    bag = tmp_path / 'proc_bag'
+    process = subprocess.Popen(_command(f'bag_path:={bag}', "key_file:=''"),
+                               env=os.environ.copy(), stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline and not (bag / 'metadata.yaml').exists():
+            time.sleep(0.05)
+        time.sleep(1.0)
+    finally:
+        process.send_signal(signal.SIGINT)
+        try:
+            process.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait(timeout=10)
+    output = process.stdout.read()
+    assert process.returncode == 0, output
+    assert mcap_is_complete(bag / 'proc_bag_0.mcap')
+    with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.EMPTY)) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert counts[GROUND_BUS_TOPIC[Bus.A]] > 0 and counts[GROUND_BUS_TOPIC[Bus.B]] > 0

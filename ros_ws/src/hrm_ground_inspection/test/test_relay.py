@@ -1,0 +1,287 @@
+"""Tests of relay: datagrams -> ground bus segments and back, bad input dropped, e-stop latch."""
+
+import copy
+import math
+import random
+import struct
+import zlib
+
+import pytest
+from ground_rt_double import GroundRtDouble
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hrm_ground_inspection.errors import ConfigError
+from hrm_ground_inspection.relay import (
+    GroundInspectionRelay,
+    RelayConfig,
+    RelayStep,
+    worst_case_frame_load,
+)
+from hrm_msgs_py.joint_codec import ANGLE_LSB_RAD, VELOCITY_LSB_RAD_S
+from hrm_msgs_py.mil1553 import Bus, decode_bc_segment
+from hrm_msgs_py.rig_protocol import (
+    Ack,
+    EStop,
+    JointCommandSet,
+    JointFault,
+    JointTelemetrySet,
+    MessageType,
+    Nak,
+    Pause,
+    RigCommand,
+    RigState,
+    Start,
+    Status,
+    TaskState,
+)
+from hrm_msgs_py.udp_link import (
+    HEADER,
+    MAGIC,
+    VERSION,
+    DatagramWriter,
+    decode_datagram,
+    encode_datagram,
+)
+
+KEY = bytes(range(32))
+PERIOD = 0.05
+
+
+def command(i: int) -> JointCommandSet:
+    """A joint command set whose values depend on i."""
+    return JointCommandSet(i * PERIOD, tuple(0.01 * i + 0.1 * j for j in range(7)),
+                           tuple(0.001 * j for j in range(7)))
+
+
+def run_frame(relay: GroundInspectionRelay, rt: GroundRtDouble, now_s: float) -> list[RelayStep]:
+    """Start a frame at now_s, let the RT double answer on the bus it was asked on."""
+    steps = [relay.on_tick(now_s)]
+    t = now_s
+    while relay.bc.busy:
+        sends = steps[-1].bus_sends
+        reply = rt.answer(sends[-1].bus, sends[-1].segment) if sends else None
+        if reply is None:
+            t += relay.config.response_timeout_s
+            steps.append(relay.on_tick(t))
+        else:
+            t += 1e-4
+            steps.append(relay.on_bus_segment(sends[-1].bus, reply, t))
+    return steps
+
+
+def datagrams_of(steps: list[RelayStep]) -> list[object]:
+    """Decoded datagrams (payloads) the relay sent to the notebook in these steps."""
+    return [decode_datagram(d).payload for s in steps for d in s.datagrams]
+
+
+def snapshot(relay: GroundInspectionRelay) -> dict:
+    """Relay state that a bad datagram must not change (everything but the counters)."""
+    state = {k: copy.deepcopy(v) for k, v in vars(relay).items()
+             if k not in ('counters', 'bc', '_writer', '_guard')}
+    state['guard'] = (dict(relay._guard._highest), dict(relay._guard._seen))
+    return state
+
+
+def test_joint_command_datagram_becomes_ground_joint_commands():
+    """A JointCommandSet is sent as RUN then SA 1 with the same values (codec LSB) and seq."""
+    relay, rt, notebook = GroundInspectionRelay(RelayConfig(), KEY), GroundRtDouble(), \
+        DatagramWriter()
+    payload = command(3)
+    assert relay.on_datagram(notebook.encode(payload, 0), 0.01).accepted
+    run_frame(relay, rt, 0.05)
+    assert [r.command for r in rt.rig_commands] == [RigCommand.RUN]
+    sent = rt.commands[-1]
+    assert sent.sequence == notebook.last_sequence
+    assert all(abs(a - b) <= ANGLE_LSB_RAD for a, b in zip(sent.positions_rad,
+                                                           payload.positions_rad, strict=True))
+    assert all(abs(a - b) <= VELOCITY_LSB_RAD_S for a, b in zip(
+        sent.velocities_rad_s, payload.velocities_rad_s, strict=True))
+    assert relay.counters['commands_forwarded'] == 1 and relay.last_forwarded_sequence == 1
+
+
+def test_frame_polls_state_and_sends_telemetry_to_the_notebook():
+    """Each frame's state poll (+ health) becomes one JointTelemetrySet and decoded telemetry."""
+    relay, rt = GroundInspectionRelay(RelayConfig()), GroundRtDouble(rig_state=RigState.RUN)
+    steps = run_frame(relay, rt, 0.1)
+    (telemetry,) = datagrams_of(steps)
+    assert isinstance(telemetry, JointTelemetrySet)
+    assert telemetry.positions_rad == pytest.approx(rt.positions_rad, abs=ANGLE_LSB_RAD)
+    assert telemetry.joint_faults[6] == JointFault.ENCODER and telemetry.rig_state is RigState.RUN
+    decoded = [s.telemetry for s in steps if s.telemetry is not None]
+    assert len(decoded) == 1 and decoded[0].state.frame_counter == 1
+    assert math.isclose(telemetry.sim_time_s, decoded[0].stamp_s)
+    kinds = [decode_bc_segment(s.segment).command.subaddress for st_ in steps
+             for s in st_.bus_sends]
+    assert kinds == [3, 4]
+
+
+def test_health_is_polled_every_fourth_frame():
+    """SA 4 goes out in frames 0, 4, 8 (and SA 3 in every frame)."""
+    relay, rt = GroundInspectionRelay(RelayConfig()), GroundRtDouble()
+    health_frames = []
+    for frame in range(9):
+        steps = run_frame(relay, rt, frame * PERIOD)
+        subs = [decode_bc_segment(s.segment).command.subaddress for st_ in steps
+                for s in st_.bus_sends]
+        assert subs.count(3) == 1
+        if 4 in subs:
+            health_frames.append(frame)
+    assert health_frames == [0, 4, 8]
+
+
+def test_no_response_on_bus_a_is_retried_on_bus_b():
+    """With bus A dead the frame still completes on B and telemetry still flows."""
+    relay, rt, notebook = GroundInspectionRelay(RelayConfig()), GroundRtDouble(silent_on=Bus.A), \
+        DatagramWriter()
+    relay.on_datagram(notebook.encode(command(1), 0), 0.0)
+    steps = run_frame(relay, rt, 0.05)
+    buses = [s.bus for st_ in steps for s in st_.bus_sends]
+    assert buses[:2] == [Bus.A, Bus.B]
+    assert rt.commands and len(datagrams_of(steps)) == 1
+    assert relay.bc.counters[Bus.A].no_responses >= 1
+    assert 1 <= relay.bc.counters[Bus.B].retries <= relay.bc.counters[Bus.A].no_responses
+
+
+def test_queued_commands_each_sent_once_and_stale_ones_dropped():
+    """Two commands in one frame both go out; a third beyond the limit and old ones do not."""
+    relay, rt, notebook = GroundInspectionRelay(RelayConfig(max_commands_per_frame=2)), \
+        GroundRtDouble(), DatagramWriter()
+    for i in range(3):
+        relay.on_datagram(notebook.encode(command(i), 0), 0.04)
+    run_frame(relay, rt, 0.05)
+    assert [c.sequence for c in rt.commands] == [2, 3]
+    assert relay.counters['commands_superseded'] == 1
+    relay.on_datagram(notebook.encode(command(4), 0), 0.06)
+    run_frame(relay, rt, 0.5)
+    assert [c.sequence for c in rt.commands] == [2, 3]
+    assert relay.counters['commands_stale'] == 1
+
+
+def test_estop_latches_and_start_clears():
+    """A tagged ESTOP sends RigCommand ESTOP, refuses commands until a tagged START."""
+    relay, rt = GroundInspectionRelay(RelayConfig(), KEY), GroundRtDouble()
+    notebook = DatagramWriter(key=KEY)
+    replies = relay.on_datagram(notebook.encode(EStop(), 0), 0.0).replies
+    assert isinstance(decode_datagram(replies[0]).payload, Ack)
+    relay.on_datagram(notebook.encode(command(1), 0), 0.01)
+    run_frame(relay, rt, 0.05)
+    assert [r.command for r in rt.rig_commands] == [RigCommand.ESTOP] and rt.commands == []
+    assert relay.counters['commands_refused_estop'] == 1
+    relay.on_datagram(notebook.encode(Start(7), 0), 0.06)
+    relay.on_datagram(notebook.encode(command(2), 0), 0.07)
+    run_frame(relay, rt, 0.1)
+    assert [r.command for r in rt.rig_commands] == [RigCommand.ESTOP, RigCommand.RUN]
+    assert len(rt.commands) == 1
+
+
+def test_run_is_repeated_when_health_still_reports_hold():
+    """Commands flowing while the polled rig state says WATCHDOG_HOLD send RUN again."""
+    relay, rt, notebook = GroundInspectionRelay(RelayConfig(health_every_frames=1)), \
+        GroundRtDouble(), DatagramWriter()
+    relay.on_datagram(notebook.encode(command(0), 0), 0.0)
+    run_frame(relay, rt, 0.05)
+    rt.rig_state = RigState.WATCHDOG_HOLD
+    relay.on_datagram(notebook.encode(command(1), 0), 0.06)
+    run_frame(relay, rt, 0.1)
+    relay.on_datagram(notebook.encode(command(2), 0), 0.11)
+    run_frame(relay, rt, 0.15)
+    assert [r.command for r in rt.rig_commands] == [RigCommand.RUN, RigCommand.RUN]
+    relay.on_datagram(notebook.encode(command(3), 0), 0.16)
+    run_frame(relay, rt, 0.2)
+    assert len(rt.rig_commands) == 2
+
+
+def _bad_datagrams() -> list[tuple[str, bytes]]:
+    """One datagram per class of bad input, with the error class expected."""
+    good = DatagramWriter(sender_id=5, next_sequence=50).encode(command(1), 0)
+    flipped = bytearray(good)
+    flipped[30] ^= 0x04
+    nan = JointCommandSet(0.0, (0.0,) * 7, (0.0,) * 7).to_bytes()
+    nan = nan[:8] + bytes.fromhex('000000000000f87f') + nan[16:]
+    head = HEADER.pack(MAGIC, VERSION, int(MessageType.JOINT_COMMAND), 0, 5, 60, 0, len(nan))
+    nan_datagram = head + nan + struct.pack('<I', zlib.crc32(head + nan))
+    wrong_key = DatagramWriter(key=b'x' * 32).encode(EStop(), 0)
+    untagged_status = DatagramWriter().encode(Status(1, TaskState.IDLE, 0.0, 1.0, 0.0), 0)
+    return [('CrcError', bytes(flipped)), ('LengthError', good[:20]),
+            ('PayloadError', nan_datagram), ('TagError', wrong_key),
+            ('unexpected', untagged_status), ('LengthError', b'')]
+
+
+@pytest.mark.parametrize('expected, data', _bad_datagrams())
+def test_bad_datagrams_are_dropped_and_change_no_state(expected, data):
+    """Malformed, CRC-bad, NaN, wrong-tag or unexpected datagrams are counted, state unchanged."""
+    relay, rt = GroundInspectionRelay(RelayConfig(), KEY), GroundRtDouble()
+    relay.on_datagram(DatagramWriter(sender_id=5).encode(command(0), 0), 0.0)
+    before = snapshot(relay)
+    outcome = relay.on_datagram(data, 0.01)
+    assert not outcome.accepted
+    assert snapshot(relay) == before
+    if expected == 'unexpected':
+        assert relay.counters['unexpected_type'] == 1
+    else:
+        assert relay.counters[f'bad:{expected}'] == 1 and expected in outcome.reason
+    if expected == 'TagError':
+        assert isinstance(decode_datagram(outcome.replies[0]).payload, Nak)
+    run_frame(relay, rt, 0.05)
+    assert len(rt.commands) == 1
+
+
+def test_replayed_estop_and_reordered_commands_are_refused():
+    """A replayed tagged datagram gets a NAK; an older command sequence is dropped."""
+    relay = GroundInspectionRelay(RelayConfig(), KEY)
+    estop = encode_datagram(EStop(), sender_id=9, sequence=4, stamp_ns=0, key=KEY)
+    assert relay.on_datagram(estop, 0.0).accepted
+    outcome = relay.on_datagram(estop, 0.01)
+    assert not outcome.accepted and relay.counters['bad:ReplayError'] == 1
+    assert isinstance(decode_datagram(outcome.replies[0]).payload, Nak)
+    relay2 = GroundInspectionRelay(RelayConfig())
+    writer = DatagramWriter(sender_id=3, next_sequence=10)
+    late = writer.encode(command(0), 0)
+    assert relay2.on_datagram(writer.encode(command(1), 0), 0.0).accepted
+    assert not relay2.on_datagram(late, 0.0).accepted
+    assert relay2.counters['commands_out_of_order'] == 1
+
+
+def test_operator_commands_without_a_key_or_not_for_the_relay_are_refused():
+    """Without a key ESTOP cannot be verified (NAK); a tagged PAUSE is refused with a reason."""
+    relay = GroundInspectionRelay(RelayConfig(), key=None)
+    outcome = relay.on_datagram(DatagramWriter(key=KEY).encode(EStop(), 0), 0.0)
+    assert not outcome.accepted and not relay.estop_latched
+    relay2 = GroundInspectionRelay(RelayConfig(), KEY)
+    outcome = relay2.on_datagram(DatagramWriter(key=KEY).encode(Pause(1), 0), 0.0)
+    nak = decode_datagram(outcome.replies[0]).payload
+    assert isinstance(nak, Nak) and 'not handled' in nak.reason
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_random_bit_flips_never_change_state(seed):
+    """Any single bit flip of a valid command datagram is dropped by the CRC, state unchanged."""
+    rng = random.Random(seed)
+    relay = GroundInspectionRelay(RelayConfig(), KEY)
+    data = bytearray(DatagramWriter().encode(command(rng.randrange(10)), 0))
+    bit = rng.randrange(len(data) * 8)
+    data[bit // 8] ^= 1 << (bit % 8)
+    before = snapshot(relay)
+    assert not relay.on_datagram(bytes(data), 0.0).accepted
+    assert snapshot(relay) == before
+
+
+def test_frames_skipped_by_a_coarse_clock_are_counted():
+    """A tick that jumps over frame boundaries starts one frame and counts the skipped ones."""
+    relay, rt = GroundInspectionRelay(RelayConfig()), GroundRtDouble()
+    run_frame(relay, rt, 0.0)
+    run_frame(relay, rt, 0.2)
+    assert relay.counters['frames_skipped'] == 3 and relay.bc.frames == 2
+
+
+def test_config_validation_and_schedule_fit():
+    """Bad settings name the parameter; the fullest frame fits its 50 ms period."""
+    with pytest.raises(ConfigError, match='response_timeout_s'):
+        RelayConfig(response_timeout_s=0.06)
+    with pytest.raises(ConfigError, match='health_every_frames'):
+        RelayConfig(health_every_frames=0)
+    load = worst_case_frame_load(RelayConfig())
+    assert load.busy_us == 88 + 2 * 628 + 648 + 388 + 5 * 4
+    assert load.fits and worst_case_frame_load(RelayConfig(), all_retried=True).fits
