@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--out', type=Path, required=True, help='result JSON to write')
     parser.add_argument('--plot', type=Path, help="write the paper's Fig. 4 as a PNG")
     parser.add_argument('--csv', type=Path, help='write the trajectory as CSV')
-    parser.add_argument('--quiet', action='store_true', help='no progress bar')
+    parser.add_argument('--quiet', action='store_true', help='no progress bar on stderr')
     args = parser.parse_args(argv)
 
     try:
@@ -129,8 +129,7 @@ def main(argv: list[str] | None = None) -> int:
             f'final error={1000 * record.final_position_error_m:.2f} mm '
             f'min clearance={clearance_text}'
         )
-    if not args.quiet:
-        print(summary)
+    print(summary)
     if record.success:
         return 0
     return EXIT_REFUSED if record.reason.startswith('refused:') else EXIT_FAILED

@@ -68,6 +68,8 @@ def search_joint_path(
 ) -> np.ndarray | None:
     """Vertices (k, 7) of the quickest clear polyline found, or None when none was found."""
     cfg = settings or SearchSettings()
+    if _edge_is_clear(q_start_rad, q_goal_rad, 0.0, speed_rad_s, clear, cfg.check_step_rad):
+        return np.array([q_start_rad, q_goal_rad], dtype=float)
     best: np.ndarray | None = None
     best_s = np.inf
     for attempt in range(cfg.attempts):

@@ -73,8 +73,8 @@ def test_shipped_scenarios_pass_the_checker(name: str) -> None:
 
 def test_moving_obstacle_hits_the_plain_tracker() -> None:
     """The moving obstacle is really in the way: without avoidance the arm is hit."""
-    record = run_scenario(shipped_scenario('moving_obstacle'), PlannerConfig(avoid_obstacles=False))
-    assert _check(record)[1].collision
+    blind = PlannerConfig(avoid_obstacles=False)
+    assert _check(run_scenario(shipped_scenario('moving_obstacle'), blind))[1].collision
 
 
 def test_joint_failure_finishes_with_six_joints() -> None:

@@ -1,0 +1,109 @@
+"""The online planner: refusals before motion, task dimension from the Jacobian, limits in every
+command, joint failure and obstacle updates."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+from scenarios_dir import shipped
+
+from hrm_planner.errors import PlannerError
+from hrm_planner.planner import EscapeVelocityPlanner, PlannerConfig, PlanStatus
+from hrm_planner.scenario import parse_scenario
+
+
+def _planner(changes: dict | None = None) -> EscapeVelocityPlanner:
+    data = copy.deepcopy(shipped('paper_fig4'))
+    data.update(changes or {})
+    return EscapeVelocityPlanner(parse_scenario(data))
+
+
+@pytest.mark.parametrize(
+    ('changes', 'expected'),
+    [
+        ({'q_initial_deg': [0, -180, -170, -74.31, 24.57, 0, 90]},
+         'refused: start configuration outside the joint limits (joints [3])'),
+        ({'q_target_deg': [0, -180, -139.92, 40.68, 10.0, 0, 90]},
+         'refused: target configuration outside the joint limits (joints [5])'),
+        ({'q_target_deg': [5, -180, -139.92, 40.68, 20.57, 0, 90]},
+         'refused: target configuration moves locked joints [1]'),
+        ({'time_limit_s': 30.0}, 'refused: target unreachable within time_limit_s=30'),
+        ({'obstacles': [{'shape': 'sphere', 'radius_m': 0.2, 'position_m': [0.3, -0.88, 1.03]}]},
+         'refused: start configuration in collision'),
+        ({'obstacles': [{'shape': 'sphere', 'radius_m': 0.2, 'position_m': [0.3, -0.84, 1.07]}]},
+         'refused: start configuration in collision'),
+        ({'obstacles': [{'shape': 'sphere', 'radius_m': 0.1, 'position_m': [0.4, -1.83, 1.23]}]},
+         'refused: target configuration in collision'),
+    ],
+)
+def test_refusals_name_the_reason(changes: dict, expected: str) -> None:
+    """Each unsafe task is refused before any motion, with the reason spelled out."""
+    assert _planner(changes).refusal().startswith(expected)
+
+
+def test_paper_task_is_accepted() -> None:
+    """The shipped paper task passes every pre-motion check."""
+    assert _planner().refusal() is None
+
+
+def test_task_dimension_from_the_jacobian_rank() -> None:
+    """Air-bearing table: 2 task coordinates; all joints free: 3; after failures: what is left."""
+    assert _planner().task_dimension == 2
+    free = _planner({'locked_joints_deg': {}, 'joint_limits_deg': {}})
+    assert free.task_dimension == 3
+    planar = _planner()
+    planar.fail_joint(4)
+    planar.fail_joint(5)
+    assert planar.task_dimension == 1
+
+
+def test_every_command_within_speed_and_position_limits() -> None:
+    """Stepping the ideal arm: |theta_dot| <= limit, joints inside limits, locked joints still."""
+    planner = _planner()
+    s = planner.scenario
+    q = s.q_initial_rad.copy()
+    dt = planner.config.control_period_s
+    for k in range(800):
+        out = planner.step(k * dt, q)
+        assert np.max(np.abs(out.qdot_rad_s)) <= s.max_joint_speed_rad_s * (1 + 1e-12)
+        assert not out.qdot_rad_s[[0, 1, 5, 6]].any()
+        q = q + out.qdot_rad_s * dt
+        assert np.all(q >= s.joint_limits_rad[:, 0]) and np.all(q <= s.joint_limits_rad[:, 1])
+        if out.status is not PlanStatus.RUNNING:
+            break
+
+
+def test_failed_joint_gets_no_command() -> None:
+    """A failed joint is locked: its command is zero from the failure on."""
+    planner = _planner()
+    q = planner.scenario.q_initial_rad.copy()
+    planner.fail_joint(4)
+    for k in range(40):
+        out = planner.step(k * 0.05, q)
+        assert out.qdot_rad_s[3] == 0.0
+        q = q + out.qdot_rad_s * 0.05
+
+
+def test_update_obstacle_moves_it_and_rejects_bad_input() -> None:
+    """An update places the obstacle at the given time; bad index or NaN raise, change nothing."""
+    planner = _planner()
+    planner.update_obstacle(0, np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.1, 0.0]), 10.0)
+    np.testing.assert_allclose(planner.obstacles[0].position_at(12.0), [1.0, 0.2, 0.0])
+    with pytest.raises(PlannerError, match='out of range'):
+        planner.update_obstacle(3, np.zeros(3), np.zeros(3), 0.0)
+    with pytest.raises(PlannerError, match='finite'):
+        planner.update_obstacle(0, np.array([math.nan, 0, 0]), np.zeros(3), 0.0)
+    np.testing.assert_allclose(planner.obstacles[0].position_at(12.0), [1.0, 0.2, 0.0])
+
+
+def test_blind_config_has_no_searched_candidate() -> None:
+    """avoid_obstacles=False: only the geometric candidates, no joint-space search around
+    obstacles (the seeing planner has it as its last candidate)."""
+    data = copy.deepcopy(shipped('paper_fig4'))
+    blind = EscapeVelocityPlanner(parse_scenario(data), PlannerConfig(avoid_obstacles=False))
+    seeing = EscapeVelocityPlanner(parse_scenario(data))
+    assert [r.label for r in blind.candidate_references()] == [
+        r.label for r in seeing.candidate_references()][:3]
