@@ -1,0 +1,55 @@
+"""Regenerate the README's table of shipped scenario results and the Fig. 4 plot.
+
+Run: `source env.sh && python docs/make_scenario_table.py` (about a minute). Every number comes
+from the independent checker (hrm_planner.trajectory_check) applied to the planner's trajectory.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+from hrm_planner.planner import PlannerConfig
+from hrm_planner.plotting import plot_fig4
+from hrm_planner.runner import run_scenario
+from hrm_planner.scenario import load_scenario
+from hrm_planner.trajectory_check import check_trajectory
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _row(path: Path, config: PlannerConfig) -> str:
+    scenario = load_scenario(path)
+    record = run_scenario(scenario, config)
+    result = record.to_result()
+    if record.reason.startswith('refused:'):
+        return f'| {scenario.name} | refused | - | - | - | - | {record.reason} |'
+    report = check_trajectory(result['scenario_resolved'], result['t_s'], result['q_rad'])
+    ratio = record.t_s[-1] / record.lower_bound_s if record.lower_bound_s > 0 else math.nan
+    clearance_m = report.min_clearance_m
+    clearance = f'{clearance_m:.3f}' if math.isfinite(clearance_m) else '-'
+    if scenario.name == 'paper_fig4' and config.avoid_obstacles:
+        plot_fig4(record.t_s, record.q_rad, list(scenario.moving_joints), record.min_clearance_m,
+                  scenario.safety_threshold_m, 'paper_fig4 (hrm-plan)', ROOT / 'docs' / 'fig4.png',
+                  max_joint_speed_rad_s=scenario.max_joint_speed_rad_s)
+    verdict = 'yes' if report.ok else f'no: {report.violations[0].split(";")[0]}'
+    return (f'| {scenario.name} | {verdict} | '
+            f'{record.t_s[-1]:.1f} | {ratio:.3f} | {clearance} | '
+            f'{1000 * report.final_position_error_m:.2f} | {record.reason} |')
+
+
+def main() -> int:
+    header = ('| scenario | success by the checker | duration [s] | / lower bound '
+              '| min clearance [m] '
+              '| final error [mm] | reason |\n|---|---|---|---|---|---|---|')
+    for label, config in (('escape-velocity planner', PlannerConfig()),
+                          ('plain tracker, no avoidance', PlannerConfig(avoid_obstacles=False))):
+        print(f'\n{label}:\n\n{header}')
+        for path in sorted((ROOT / 'scenarios').glob('*.yaml')):
+            print(_row(path, config))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
