@@ -67,6 +67,8 @@ class PlannerConfig:
     # within max_time_ratio times the lower bound.
     blend_candidates: tuple[float, ...] = (1.0, 0.5)
     plan_clearance_fraction: float = 0.6  # searched paths keep this fraction of the threshold
+    moving_time_window_s: float = 2.0  # moving obstacles: checked this long around the
+    moving_time_window_fraction: float = 0.15  # planned passing time (+ this fraction of it)
     corner_fraction: float = 0.04  # corners of joint polylines are rounded over this much of sigma
     max_time_ratio: float = 1.10
     # False: the plain pseudo-inverse tracker, blind to obstacles (no escape term, no damper, no
@@ -272,11 +274,21 @@ class EscapeVelocityPlanner:
             return
         margin_m = cfg.plan_clearance_fraction * s.safety_threshold_m
         time_scale = 1.0 / cfg.speed_fraction  # the time law runs a little under the limit
+        # Moving obstacles are checked over a window around the planned passing time: the
+        # executed timing differs from the estimate (ramps, corners, escape slow-downs).
+        moving = any(o.is_moving for o in self.obstacles)
 
         def clear(q: np.ndarray, t_s: float) -> bool:
             k.update(q)
             p_a, p_b = k.segment_endpoints_m()
-            return self.index.query(p_a, p_b, t_s * time_scale).h_dmin_m >= margin_m
+            t_plan = t_s * time_scale
+            if not moving:
+                return self.index.query(p_a, p_b, t_plan).h_dmin_m >= margin_m
+            window_s = cfg.moving_time_window_s + cfg.moving_time_window_fraction * t_plan
+            return all(
+                self.index.query(p_a, p_b, max(t, 0.0)).h_dmin_m >= margin_m
+                for t in (t_plan - window_s, t_plan, t_plan + window_s)
+            )
 
         q_saved = k.q_rad.copy()
         vertices = search_joint_path(
@@ -320,18 +332,25 @@ class EscapeVelocityPlanner:
                     f'refused: {label} configuration moves locked joints {mismatched} (locked at '
                     f'{[round(math.degrees(s.locked_joints_rad[j]), 6) for j in mismatched]} deg)'
                 )
-        for label, q, t_s in (
-            ('start', self.q_start_rad, 0.0),
-            ('target', self.q_goal_rad, self.timing.duration_s),
+        # The start is checked against every obstacle where it is now; the target only against
+        # the static ones: a moving obstacle that passes the target region at some time is for the
+        # plan to time around, not a reason to refuse.
+        static = [i for i, o in enumerate(self.obstacles) if not o.is_moving]
+        static_index = PreselectedDistanceIndex(
+            s.robot.segment_radius_m, [self.obstacles[i] for i in static], s.safety_threshold_m
+        )
+        for label, q, index, names in (
+            ('start', self.q_start_rad, self.index, list(range(len(self.obstacles)))),
+            ('target', self.q_goal_rad, static_index, static),
         ):
             self.kinematics.update(q)
             p_a, p_b = self.kinematics.segment_endpoints_m()
-            report = self.index.query(p_a, p_b, t_s)
+            report = index.query(p_a, p_b, 0.0)
             if report.h_dmin_m < 0.0:
                 pair = report.pairs[0]
                 return (
                     f'refused: {label} configuration in collision (segment '
-                    f'{pair.segment_index} with obstacle {pair.obstacle_index}, '
+                    f'{pair.segment_index} with obstacle {names[pair.obstacle_index]}, '
                     f'clearance {pair.clearance_m:.4f} m)'
                 )
         if self.lower_bound_s > s.time_limit_s:
@@ -406,11 +425,13 @@ class EscapeVelocityPlanner:
             )
         joint_error = np.abs(q - self.q_goal_rad)[self.active]
         max_joint_error = float(joint_error.max()) if joint_error.size else 0.0
-        if (
-            sigma >= 1.0
-            and goal_error <= cfg.reach_fraction * s.goal_tolerance_m
-            and max_joint_error <= cfg.reach_fraction * s.goal_joint_tolerance_rad
-        ):
+        # With a failed joint the target configuration is out of reach by definition: the task
+        # is then the tool position alone.
+        joints_done = (
+            bool(self.failed_joints)
+            or max_joint_error <= cfg.reach_fraction * s.goal_joint_tolerance_rad
+        )
+        if sigma >= 1.0 and goal_error <= cfg.reach_fraction * s.goal_tolerance_m and joints_done:
             return self._hold(
                 report, PlanStatus.REACHED, self._reached_reason(), tool_error, goal_error, sigma
             )
