@@ -18,6 +18,7 @@ What this module adds to the literal equation, each for a known failure of it:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -63,6 +64,14 @@ def damped_pinv(A: np.ndarray, singular_floor: float, damping_max: float) -> np.
     return (Vt.T * inv_s) @ U.T
 
 
+@functools.cache
+def _identity(n: int) -> np.ndarray:
+    """A read-only n x n identity, built once: this runs every control step."""
+    eye = np.eye(n)
+    eye.setflags(write=False)
+    return eye
+
+
 def activation(clearance_m: float, threshold_m: float) -> float:
     """a_n(d): 0 at and above the threshold, 1 at zero clearance, C1-smooth in between."""
     if clearance_m >= threshold_m:
@@ -87,7 +96,7 @@ def escape_velocity_ik(
     """
     n = J.shape[1]
     J_pinv = damped_pinv(J, gains.singular_floor, gains.damping_max)  # (n, m)
-    null = np.eye(n) - J_pinv @ J  # (n, n)
+    null = _identity(n) - J_pinv @ J  # (n, n)
     qdot = J_pinv @ x_dot + null @ qdot_posture
     if not critical:
         return qdot

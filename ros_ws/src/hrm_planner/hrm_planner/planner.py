@@ -76,6 +76,10 @@ class PlannerConfig:
     avoid_obstacles: bool = True
 
 
+_IDENTITY_3 = np.eye(3)
+_IDENTITY_3.setflags(write=False)
+
+
 class PlanStatus(StrEnum):
     """Where a run stands."""
 
@@ -190,7 +194,7 @@ class EscapeVelocityPlanner:
     def _task_basis(self, J_active: np.ndarray) -> np.ndarray:
         """Orthonormal basis (3, r) of the task subspace at this configuration."""
         if self.task_dimension >= 3:
-            return np.eye(3)
+            return _IDENTITY_3
         u, _, _ = np.linalg.svd(J_active, full_matrices=True)
         return u[:, : self.task_dimension]
 
