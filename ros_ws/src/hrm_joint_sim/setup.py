@@ -18,11 +18,13 @@ setup(
     zip_safe=True,
     maintainer='HRM ground test maintainers',
     maintainer_email='hrm-ground-test@users.noreply.github.com',
-    description='Joint controllers (1553B remote terminals) and the central controller (bus controller) of the HRM ground test rig.',
+    description=('Joint controllers (1553B remote terminals) and the central controller '
+                 '(bus controller) of the HRM ground test rig.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'joint_controller = hrm_joint_sim.joint_controller_node:main',
+            'central_controller = hrm_joint_sim.central_controller_node:main',
         ],
     },
 )

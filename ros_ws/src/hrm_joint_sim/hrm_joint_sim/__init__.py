@@ -1,1 +1,2 @@
-"""Joint controllers (1553B remote terminals) and the central controller (bus controller) of the HRM ground test rig."""
+"""Joint controllers (1553B remote terminals) and the central controller (bus controller) of the
+HRM ground test rig."""

@@ -1,0 +1,433 @@
+"""Central controller core: joint-bus BC, ground-bus RT 10, rig state machine, safe hold.
+
+Rig state, evaluated at the start of each minor frame (highest priority first):
+
+    ESTOP          latched by RigCommand ESTOP; only RigCommand RUN clears it
+    FAULT          latched when a joint is offline (answered once, then silent on both buses
+                   for `offline_after_frames` frames) or reports a servo fault (tracking
+                   error, encoder); RigCommand RUN clears it once no joint is faulty. A joint
+                   that has never answered (still starting) is not online (see the mask in
+                   GroundHealth) but does not fault the rig: it stays in HOLD.
+    HOLD           latched by RigCommand HOLD until RigCommand RUN; also the start-up state
+                   until every joint has answered and the first ground joint command arrived
+    WATCHDOG_HOLD  no new ground joint command (a new sequence number) within `watchdog_s`
+    RUN            tracking the latest ground joint commands
+
+In every state but RUN each joint gets a HOLD command (it stops within its acceleration limit and
+holds). In RUN each joint gets TRACK with the set-point extrapolated from the ground command by
+its velocity, for at most `command_extrapolation_s` after the command arrived, so the joints
+follow a smooth path between 20 Hz ground commands.
+
+Ground bus (this controller is RT `CENTRAL_CONTROLLER_GROUND_RT_ADDRESS`): SA 1 ground joint
+commands (a repeated sequence number is accepted but does not feed the watchdog; an older one,
+within half the u16 range, is a replay: refused with message error and counted), SA 2 rig
+command (a repeat of the last sequence is ignored), SA 3 joint state, SA 4 health.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+from hrm_joint_sim.bus_controller import BusController, Outcome, Send, TransferResult
+from hrm_joint_sim.bus_schedule import (
+    ScheduleConfig,
+    ScheduledTransfer,
+    TransferKind,
+    minor_frame,
+)
+from hrm_joint_sim.errors import ConfigError
+from hrm_joint_sim.remote_terminal import RemoteTerminal
+from hrm_msgs_py.errors import LinkError
+from hrm_msgs_py.mil1553 import Bus, BusSegment, decode_bc_segment, transfer_time_us
+from hrm_msgs_py.rig_protocol import (
+    GROUND_HEALTH_WORDS,
+    GROUND_JOINT_COMMANDS_WORDS,
+    GROUND_JOINT_STATE_WORDS,
+    RIG_COMMAND_WORDS,
+    SA_GROUND_HEALTH,
+    SA_GROUND_JOINT_COMMANDS,
+    SA_GROUND_JOINT_STATE,
+    SA_RIG_COMMAND,
+    BusHealth,
+    GroundHealth,
+    GroundJointCommands,
+    GroundJointState,
+    JointCommand,
+    JointFault,
+    JointMode,
+    RigCommand,
+    RigState,
+    decode_ground_joint_commands,
+    decode_joint_telemetry,
+    decode_rig_command,
+    encode_ground_health,
+    encode_ground_joint_state,
+    encode_joint_command,
+    saturate_u16,
+)
+from hrm_msgs_py.topics import CENTRAL_CONTROLLER_GROUND_RT_ADDRESS, JOINT_COUNT, JOINT_RT_ADDRESS
+
+SERVO_FAULTS = JointFault.TRACKING_ERROR | JointFault.ENCODER
+"""Joint faults that put the rig in FAULT (the others are informational)."""
+
+
+@dataclass(frozen=True)
+class CentralConfig:
+    """Configuration of the central controller core (times in simulated seconds)."""
+
+    schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
+    response_timeout_s: float = 0.02
+    watchdog_s: float = 0.5
+    command_extrapolation_s: float = 0.1
+    offline_after_frames: int = 3
+    initial_positions_rad: tuple[float, ...] = (0.0,) * JOINT_COUNT
+
+    def __post_init__(self) -> None:
+        frame = self.schedule.minor_frame_s
+        if not (math.isfinite(self.response_timeout_s)
+                and 1e-4 <= self.response_timeout_s <= 0.45 * frame):
+            raise ConfigError('response_timeout_s', self.response_timeout_s,
+                              f'in [1e-4, 0.45 * minor_frame_s = {0.45 * frame}] s (a command '
+                              'and its retry must fit in one frame)')
+        if not (math.isfinite(self.watchdog_s) and 2 * frame <= self.watchdog_s <= 60.0):
+            raise ConfigError('watchdog_s', self.watchdog_s, f'in [{2 * frame}, 60] s')
+        if not (math.isfinite(self.command_extrapolation_s)
+                and 0.0 <= self.command_extrapolation_s <= self.watchdog_s):
+            raise ConfigError('command_extrapolation_s', self.command_extrapolation_s,
+                              f'in [0, watchdog_s = {self.watchdog_s}] s')
+        if not 1 <= self.offline_after_frames <= 1000:
+            raise ConfigError('offline_after_frames', self.offline_after_frames, '1..1000')
+        if len(self.initial_positions_rad) != JOINT_COUNT or not all(
+                math.isfinite(q) for q in self.initial_positions_rad):
+            raise ConfigError('initial_positions_rad', self.initial_positions_rad,
+                              f'{JOINT_COUNT} finite angles')
+
+
+@dataclass
+class JointRecord:
+    """What the central controller knows of one joint from its polled telemetry."""
+
+    position_rad: float
+    velocity_rad_s: float = 0.0
+    faults: JointFault = JointFault.NONE
+    frame_counter: int = 0
+    telemetry_time_s: float | None = None
+    silent_frames: int = 0
+    bit_word: int = 0
+    last_silent_frame: int = -1
+
+
+@dataclass(frozen=True)
+class JointStateSample:
+    """Joint positions and velocities after a completed minor frame (for /joint_states)."""
+
+    time_s: float
+    positions_rad: tuple[float, ...]
+    velocities_rad_s: tuple[float, ...]
+
+
+def _sequence_newer(sequence: int, last: int) -> bool:
+    """u16 serial-number comparison: True when `sequence` is ahead of `last`."""
+    return 0 < (sequence - last) % 0x10000 < 0x8000
+
+
+class GroundRtApplication:
+    """The central controller's ground-bus subaddresses (see the module docstring)."""
+
+    receive_word_counts: ClassVar[dict[int, int]] = {
+        SA_GROUND_JOINT_COMMANDS: GROUND_JOINT_COMMANDS_WORDS, SA_RIG_COMMAND: RIG_COMMAND_WORDS}
+    transmit_word_counts: ClassVar[dict[int, int]] = {
+        SA_GROUND_JOINT_STATE: GROUND_JOINT_STATE_WORDS, SA_GROUND_HEALTH: GROUND_HEALTH_WORDS}
+
+    def __init__(self, controller: CentralController) -> None:
+        self.controller = controller
+
+    def receive(self, subaddress: int, data: tuple[int, ...], now_s: float) -> bool:
+        """Ground joint commands or a rig command; False refuses it (message error)."""
+        try:
+            if subaddress == SA_GROUND_JOINT_COMMANDS:
+                return self.controller.ground_joint_commands(
+                    decode_ground_joint_commands(data), now_s)
+            message = decode_rig_command(data)
+        except LinkError as error:
+            self.controller.record_bad_ground_message(subaddress, error)
+            return False
+        self.controller.rig_command(message.command, message.sequence, now_s)
+        return True
+
+    def transmit(self, subaddress: int, now_s: float) -> list[int]:
+        """Joint state (SA 3) or health (SA 4)."""
+        if subaddress == SA_GROUND_JOINT_STATE:
+            return encode_ground_joint_state(self.controller.ground_joint_state())
+        return encode_ground_health(self.controller.ground_health())
+
+    def subsystem_fault(self) -> bool:
+        """The rig is in FAULT."""
+        return self.controller.rig_state is RigState.FAULT
+
+    def bit_word(self) -> int:
+        """Rig state in the low byte, joints-online mask in the high byte."""
+        return int(self.controller.rig_state) | (self.controller.joints_online_mask() << 8)
+
+    def synchronize(self, data: int | None, now_s: float) -> None:
+        """Counted only: the joint bus keeps its own frame timing."""
+        self.controller.counts['ground_synchronize'] += 1
+
+    def reset(self, now_s: float) -> None:
+        """Counted only: a terminal reset never clears an e-stop or a fault."""
+        self.controller.counts['ground_reset'] += 1
+
+
+class CentralController:
+    """BC of the joint bus and RT of the ground bus; pure, driven by the node's callbacks."""
+
+    def __init__(self, config: CentralConfig) -> None:
+        self.config = config
+        joints = config.schedule.joints
+        self.bc = BusController(tuple(JOINT_RT_ADDRESS[j] for j in joints),
+                                config.response_timeout_s)
+        self.ground_rt = RemoteTerminal(CENTRAL_CONTROLLER_GROUND_RT_ADDRESS,
+                                        GroundRtApplication(self))
+        self.joints: dict[int, JointRecord] = {
+            j: JointRecord(config.initial_positions_rad[j - 1]) for j in joints}
+        self.counts: Counter[str] = Counter()
+        """ground_commands_new / _repeated / _replayed, bad_ground_messages, rig_commands,
+        bad_telemetry, frames, overruns, watchdog_holds, ..."""
+        self.rig_state = RigState.HOLD
+        self._all_joints_mask = sum(1 << (j - 1) for j in joints)
+        self._latched: RigState | None = None
+        self._ground_command: GroundJointCommands | None = None
+        self._ground_command_time_s: float | None = None
+        self._applied_sequence = 0
+        self._last_rig_sequence: int | None = None
+        self._frame_index = 0
+        self._frame_start_s = 0.0
+        self._sample: JointStateSample | None = None
+        self._frame_publish_pending = False
+        self.last_fault_reason = ''
+        self.last_bad_ground_message = ''
+        self.ground_busy_us: dict[Bus, float] = dict.fromkeys(Bus, 0.0)
+
+    # ---- ground bus --------------------------------------------------------------------------
+
+    def on_ground_segment(self, bus: Bus, segment: BusSegment, now_s: float) -> BusSegment | None:
+        """A segment seen on the ground bus; returns this RT's answer (and accounts bus time)."""
+        bus = Bus(bus)
+        answer = self.ground_rt.on_bc_segment(bus, segment, now_s)
+        if segment.source == 'bc':
+            try:
+                head = decode_bc_segment(segment)
+            except LinkError:
+                return answer
+            mine = head.command.rt_address == CENTRAL_CONTROLLER_GROUND_RT_ADDRESS
+            responded = answer is not None or not mine or not head.expected_status_addresses
+            self.ground_busy_us[bus] += (
+                transfer_time_us(head.command, head.tx_command, responded, self.bc.timing)
+                + self.bc.timing.intermessage_gap_us)
+        return answer
+
+    def ground_joint_commands(self, message: GroundJointCommands, now_s: float) -> bool:
+        """Take a ground joint command set; a replayed (older) sequence is refused."""
+        if self._ground_command is not None:
+            last = self._ground_command.sequence
+            if message.sequence == last:
+                self.counts['ground_commands_repeated'] += 1
+                return True
+            if not _sequence_newer(message.sequence, last):
+                self.counts['ground_commands_replayed'] += 1
+                return False
+        self.counts['ground_commands_new'] += 1
+        self._ground_command = message
+        self._ground_command_time_s = now_s
+        return True
+
+    def rig_command(self, command: RigCommand, sequence: int, now_s: float) -> None:
+        """Apply a rig command (a repeat of the last sequence is ignored)."""
+        if sequence == self._last_rig_sequence:
+            self.counts['rig_commands_repeated'] += 1
+            return
+        self._last_rig_sequence = sequence
+        self.counts[f'rig_command_{command.name.lower()}'] += 1
+        if command is RigCommand.ESTOP:
+            self._latched = RigState.ESTOP
+        elif command is RigCommand.HOLD:
+            if self._latched is None:
+                self._latched = RigState.HOLD
+        elif self._latched is not RigState.FAULT or not self._faulty_joints():
+            self._latched = None
+            self.last_fault_reason = ''
+        self._update_state(now_s)
+
+    def record_bad_ground_message(self, subaddress: int, error: LinkError) -> None:
+        """Count an undecodable ground message (it changes no state)."""
+        self.counts['bad_ground_messages'] += 1
+        self.last_bad_ground_message = f'SA{subaddress}: {type(error).__name__}: {error}'
+
+    def ground_joint_state(self) -> GroundJointState:
+        """SA 3 payload: frame counter, applied sequence, measured joint state."""
+        positions, velocities = self._vectors()
+        return GroundJointState(self._frame_index & 0xFFFF, self._applied_sequence,
+                                positions, velocities)
+
+    def ground_health(self) -> GroundHealth:
+        """SA 4 payload: rig state, joint faults, online mask, joint-bus counters."""
+        faults = tuple(self.joints[j].faults if j in self.joints else JointFault.NONE
+                       for j in range(1, JOINT_COUNT + 1))
+        return GroundHealth(self.rig_state, faults, self.joints_online_mask(),
+                            self.bus_health(Bus.A), self.bus_health(Bus.B))
+
+    def bus_health(self, bus: Bus) -> BusHealth:
+        """Joint-bus counters of one channel, saturated to u16."""
+        counts = self.bc.counts[bus]
+        return BusHealth(saturate_u16(counts['transfers']), saturate_u16(counts['no_responses']),
+                         saturate_u16(counts['message_errors'] + counts['bad_responses']),
+                         saturate_u16(counts['retries']))
+
+    def joints_online_mask(self) -> int:
+        """Bit j-1 set when joint j answered within the last `offline_after_frames` frames."""
+        mask = 0
+        for joint, record in self.joints.items():
+            if record.telemetry_time_s is not None and (
+                    record.silent_frames < self.config.offline_after_frames):
+                mask |= 1 << (joint - 1)
+        return mask
+
+    # ---- joint bus ---------------------------------------------------------------------------
+
+    def start_frame(self, now_s: float) -> list[Send]:
+        """Start the next minor frame: update the rig state, command and poll every joint.
+
+        A previous frame still open is closed first (its leftovers are no-responses) so its
+        joint state is still published.
+        """
+        self.bc.end_frame()
+        self._absorb(now_s)
+        self._update_state(now_s)
+        self.counts['frames'] += 1
+        self._frame_start_s = now_s
+        items: list[tuple[ScheduledTransfer, tuple[int, ...]]] = []
+        for transfer in minor_frame(self.config.schedule, self._frame_index):
+            data: tuple[int, ...] = ()
+            if transfer.kind is TransferKind.SYNC:
+                frames = self.config.schedule.frames_per_major
+                data = ((self._frame_index // frames) & 0xFFFF,)
+            elif transfer.kind is TransferKind.JOINT_COMMAND:
+                data = tuple(encode_joint_command(self.joint_command(transfer.joint, now_s)))
+            items.append((transfer, data))
+        self._frame_index += 1
+        if self.rig_state is RigState.RUN and self._ground_command is not None:
+            self._applied_sequence = self._ground_command.sequence
+        overruns = self.bc.overruns
+        sends = self.bc.start_frame(items, now_s)
+        if self.bc.overruns > overruns:
+            self.counts['overruns'] += 1
+        self._frame_publish_pending = True
+        self._absorb(now_s)
+        return sends
+
+    def on_joint_segment(self, bus: Bus, segment: BusSegment, now_s: float) -> list[Send]:
+        """An RT answer on the joint bus."""
+        sends = self.bc.on_rt_segment(bus, segment, now_s)
+        self._absorb(now_s)
+        return sends
+
+    def poll(self, now_s: float) -> list[Send]:
+        """Deadline check of the open transfer."""
+        sends = self.bc.poll(now_s)
+        self._absorb(now_s)
+        return sends
+
+    def take_joint_state(self) -> JointStateSample | None:
+        """The joint state of the frame just completed, once per frame."""
+        sample, self._sample = self._sample, None
+        return sample
+
+    def joint_command(self, joint: int, now_s: float) -> JointCommand:
+        """The command for `joint` in the current rig state."""
+        record = self.joints[joint]
+        command = self._ground_command
+        if self.rig_state is not RigState.RUN or command is None:
+            return JointCommand(JointMode.HOLD, record.position_rad, 0.0)
+        elapsed_s = min(max(now_s - self._ground_command_time_s, 0.0),
+                        self.config.command_extrapolation_s)
+        velocity = command.velocities_rad_s[joint - 1]
+        return JointCommand(JointMode.TRACK, command.positions_rad[joint - 1]
+                            + velocity * elapsed_s, velocity)
+
+    # ---- internals ---------------------------------------------------------------------------
+
+    def _vectors(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        positions = tuple(self.joints[j].position_rad if j in self.joints
+                          else self.config.initial_positions_rad[j - 1]
+                          for j in range(1, JOINT_COUNT + 1))
+        velocities = tuple(self.joints[j].velocity_rad_s if j in self.joints else 0.0
+                           for j in range(1, JOINT_COUNT + 1))
+        return positions, velocities
+
+    def _faulty_joints(self) -> list[str]:
+        reasons = []
+        for joint, record in self.joints.items():
+            if record.telemetry_time_s is not None and (
+                    record.silent_frames >= self.config.offline_after_frames):
+                reasons.append(f'joint{joint} offline (silent on both buses for '
+                               f'{record.silent_frames} frames)')
+            elif record.faults & SERVO_FAULTS:
+                reasons.append(f'joint{joint} fault {record.faults!r}')
+        return reasons
+
+    def _update_state(self, now_s: float) -> None:
+        faulty = self._faulty_joints()
+        if faulty and self._latched is not RigState.ESTOP:
+            if self._latched is not RigState.FAULT:
+                self.counts['faults'] += 1
+            self._latched = RigState.FAULT
+            self.last_fault_reason = '; '.join(faulty)
+        previous = self.rig_state
+        if self._latched is not None:
+            self.rig_state = self._latched
+        elif self._ground_command is None or self.joints_online_mask() != self._all_joints_mask:
+            self.rig_state = RigState.HOLD
+        elif now_s - self._ground_command_time_s > self.config.watchdog_s:
+            self.rig_state = RigState.WATCHDOG_HOLD
+        else:
+            self.rig_state = RigState.RUN
+        if self.rig_state is RigState.WATCHDOG_HOLD and previous is not RigState.WATCHDOG_HOLD:
+            self.counts['watchdog_holds'] += 1
+
+    def _absorb(self, now_s: float) -> None:
+        """Fold completed transfer outcomes into the joint records."""
+        for outcome in self.bc.take_outcomes():
+            self._apply(outcome, now_s)
+        if self._frame_publish_pending and self.bc.frame_done:
+            self._frame_publish_pending = False
+            positions, velocities = self._vectors()
+            self._sample = JointStateSample(now_s, positions, velocities)
+
+    def _apply(self, outcome: Outcome, now_s: float) -> None:
+        transfer = outcome.transfer
+        if transfer.joint is None:
+            return
+        record = self.joints[transfer.joint]
+        if outcome.result is TransferResult.OK:
+            if transfer.kind is TransferKind.TELEMETRY_POLL:
+                try:
+                    telemetry = decode_joint_telemetry(outcome.data)
+                except LinkError:
+                    self.counts['bad_telemetry'] += 1
+                    return
+                record.position_rad = telemetry.position_rad
+                record.velocity_rad_s = telemetry.velocity_rad_s
+                record.faults = telemetry.faults
+                record.frame_counter = telemetry.frame_counter
+                record.telemetry_time_s = now_s
+                record.silent_frames = 0
+            elif transfer.kind is TransferKind.HEALTH_BIT and outcome.data:
+                record.bit_word = outcome.data[0]
+        elif outcome.result in (TransferResult.NO_RESPONSE, TransferResult.BAD_RESPONSE) and (
+                transfer.kind in (TransferKind.JOINT_COMMAND, TransferKind.TELEMETRY_POLL)) and (
+                record.last_silent_frame != self._frame_index):
+            record.last_silent_frame = self._frame_index
+            record.silent_frames += 1

@@ -1,0 +1,254 @@
+"""Central controller node (`ros2 run hrm_joint_sim central_controller`).
+
+Bus controller of the joint bus (minor frame `minor_frame_s`, default 50 ms = 20 Hz simulated;
+major frame `major_frame_s`, default 1 s), remote terminal 10 of the ground bus, publisher of
+/joint_states (one message per completed minor frame, from the polled telemetry) and of
+/diagnostics (rig state, joint-bus and ground-bus health and utilization, per-joint status).
+
+No-response deadline: a transfer not answered `response_timeout_s` (default 20 ms simulated)
+after its command is a no-response and is retried on the other bus (see bus_controller: the
+frame's commands go out together at the frame start, the retries together at the deadline).
+The deadline runs on a timer that is reset when commands go out and cancelled while nothing is
+open, so the node does no work between frames.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt32MultiArray
+
+from hrm_joint_sim.bus_controller import Send
+from hrm_joint_sim.bus_schedule import ScheduleConfig, major_frame_utilization, schedule_load
+from hrm_joint_sim.central_controller import CentralConfig, CentralController
+from hrm_joint_sim.conversions import diagnostic_array, diagnostic_status, joint_state_msg
+from hrm_joint_sim.errors import ConfigError
+from hrm_joint_sim.node_main import run_node
+from hrm_joint_sim.parameters import declare_float, declare_int
+from hrm_msgs_py.conversions import segment_from_msg, segment_to_msg, topic_qos
+from hrm_msgs_py.errors import LinkError
+from hrm_msgs_py.mil1553 import Bus
+from hrm_msgs_py.rig_protocol import RigState
+from hrm_msgs_py.topics import (
+    DIAGNOSTICS_TOPIC,
+    GROUND_BUS_TOPIC,
+    JOINT_BUS_TOPIC,
+    JOINT_COUNT,
+    JOINT_RT_ADDRESS,
+    JOINT_STATES_TOPIC,
+)
+
+
+@dataclass(frozen=True)
+class CentralNodeConfig:
+    """Validated parameters of the central controller node."""
+
+    core: CentralConfig
+    diagnostics_period_s: float
+
+    def __post_init__(self) -> None:
+        if not 0.05 <= self.diagnostics_period_s <= 60.0:
+            raise ConfigError('diagnostics_period_s', self.diagnostics_period_s, 'in [0.05, 60] s')
+
+
+class CentralControllerNode(Node):
+    """BC of the joint bus, RT 10 of the ground bus, /joint_states publisher."""
+
+    def __init__(self, **node_kwargs: object) -> None:
+        super().__init__('central_controller', **node_kwargs)
+        self.config = self._read_config()
+        self.core = CentralController(self.config.core)
+        schedule = self.config.core.schedule
+        self.load = schedule_load(schedule)
+        self.major_utilization = major_frame_utilization(schedule)
+        self.bad_segments = 0
+        self._joint_pubs = {bus: self.create_publisher(UInt32MultiArray, JOINT_BUS_TOPIC[bus],
+                                                       topic_qos(JOINT_BUS_TOPIC[bus]))
+                            for bus in Bus}
+        self._ground_pubs = {bus: self.create_publisher(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
+                                                        topic_qos(GROUND_BUS_TOPIC[bus]))
+                             for bus in Bus}
+        for bus in Bus:
+            self.create_subscription(UInt32MultiArray, JOINT_BUS_TOPIC[bus],
+                                     lambda msg, bus=bus: self._on_joint_segment(bus, msg),
+                                     topic_qos(JOINT_BUS_TOPIC[bus]))
+            self.create_subscription(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
+                                     lambda msg, bus=bus: self._on_ground_segment(bus, msg),
+                                     topic_qos(GROUND_BUS_TOPIC[bus]))
+        self._joint_states_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC,
+                                                       topic_qos(JOINT_STATES_TOPIC))
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                                      topic_qos(DIAGNOSTICS_TOPIC))
+        self._deadline_timer = self.create_timer(self.config.core.response_timeout_s,
+                                                 self._on_deadline)
+        self._deadline_timer.cancel()
+        self.create_timer(schedule.minor_frame_s, self._on_frame)
+        self.create_timer(self.config.diagnostics_period_s, self._on_diagnostics)
+        self._last_diag: tuple[float, dict[Bus, float], dict[Bus, float]] | None = None
+        self._last_rig_state = self.core.rig_state
+        self.get_logger().info(
+            f'joint bus frame {schedule.minor_frame_s * 1e3:.1f} ms / major '
+            f'{schedule.major_frame_s:.3f} s: busiest minor frame '
+            f'{self.load.nominal.busy_us:.0f} us ({self.load.nominal.utilization:.2%}), with '
+            f'every transfer retried {self.load.worst_case_retries.busy_us:.0f} us '
+            f'({self.load.worst_case_retries.utilization:.2%}); fits: '
+            f'{self.load.worst_case_retries.fits}')
+
+    def _read_config(self) -> CentralNodeConfig:
+        minor = declare_float(self, 'minor_frame_s', 0.05,
+                              'joint-bus minor frame = control period [s, simulated]',
+                              0.001, 1.0)
+        major = declare_float(self, 'major_frame_s', 1.0,
+                              'joint-bus major frame [s], a whole multiple of minor_frame_s',
+                              0.008, 60.0)
+        timeout = declare_float(self, 'response_timeout_s', 0.02,
+                                'no-response deadline after a command [s, simulated], '
+                                '<= 0.45 * minor_frame_s', 1e-4, 0.45)
+        watchdog = declare_float(self, 'watchdog_s', 0.5,
+                                 'hold the arm when no new ground command came for this long [s]',
+                                 0.002, 60.0, read_only=True)
+        extrapolation = declare_float(self, 'command_extrapolation_s', 0.1,
+                                      'longest extrapolation of a ground set-point [s]',
+                                      0.0, 60.0)
+        offline = declare_int(self, 'offline_after_frames', 3,
+                              'frames silent on both buses before a joint is offline (FAULT)',
+                              1, 1000)
+        initial = self.declare_parameter(
+            'initial_positions_rad', [0.0] * JOINT_COUNT,
+            ParameterDescriptor(description='joint angles [rad] reported until the first poll',
+                                read_only=True)).value
+        diagnostics = declare_float(self, 'diagnostics_period_s', 1.0, '/diagnostics period [s]',
+                                    0.05, 60.0)
+        core = CentralConfig(ScheduleConfig(minor, major), timeout, watchdog, extrapolation,
+                             offline, tuple(float(q) for q in initial))
+        return CentralNodeConfig(core, diagnostics)
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _publish(self, sends: list[Send], frame_start: bool = False) -> None:
+        for send in sends:
+            self._joint_pubs[send.bus].publish(segment_to_msg(send.segment))
+        if not self.core.bc.awaiting_answer:
+            self._deadline_timer.cancel()
+        elif frame_start or self._deadline_timer.is_canceled():
+            self._deadline_timer.reset()
+        sample = self.core.take_joint_state()
+        if sample is not None:
+            self._joint_states_pub.publish(
+                joint_state_msg(sample, self.get_clock().now().to_msg()))
+        if self.core.rig_state is not self._last_rig_state:
+            message = f'rig state {self._last_rig_state.name} -> {self.core.rig_state.name}'
+            if self.core.rig_state is RigState.FAULT:
+                self.get_logger().error(f'{message}: {self.core.last_fault_reason}')
+            else:
+                self.get_logger().info(message)
+            self._last_rig_state = self.core.rig_state
+
+    def _segment(self, topic: str, msg: UInt32MultiArray):
+        try:
+            return segment_from_msg(msg)
+        except LinkError as error:
+            self.bad_segments += 1
+            self.get_logger().warn(f'bad carrier message on {topic}: {error}')
+            return None
+
+    def _on_frame(self) -> None:
+        self._publish(self.core.start_frame(self._now_s()), frame_start=True)
+
+    def _on_deadline(self) -> None:
+        self._publish(self.core.poll(self._now_s()))
+
+    def _on_joint_segment(self, bus: Bus, msg: UInt32MultiArray) -> None:
+        segment = self._segment(JOINT_BUS_TOPIC[bus], msg)
+        if segment is not None and segment.source == 'rt':
+            self._publish(self.core.on_joint_segment(bus, segment, self._now_s()))
+
+    def _on_ground_segment(self, bus: Bus, msg: UInt32MultiArray) -> None:
+        segment = self._segment(GROUND_BUS_TOPIC[bus], msg)
+        if segment is None or segment.source != 'bc':
+            return
+        bad_before = self.core.counts['bad_ground_messages']
+        answer = self.core.on_ground_segment(bus, segment, self._now_s())
+        if answer is not None:
+            self._ground_pubs[bus].publish(segment_to_msg(answer))
+        if self.core.counts['bad_ground_messages'] > bad_before:
+            self.get_logger().warn(f'refused ground message: {self.core.last_bad_ground_message}')
+
+    def _on_diagnostics(self) -> None:
+        now = self.get_clock().now()
+        now_s = now.nanoseconds * 1e-9
+        core = self.core
+        joint_busy = dict(core.bc.busy_us)
+        ground_busy = dict(core.ground_busy_us)
+        previous = self._last_diag
+        self._last_diag = (now_s, joint_busy, ground_busy)
+        elapsed_s = now_s - previous[0] if previous is not None else 0.0
+        statuses: list[DiagnosticStatus] = []
+        state = core.rig_state
+        level = {RigState.RUN: 'ok', RigState.HOLD: 'ok', RigState.WATCHDOG_HOLD: 'warn',
+                 RigState.ESTOP: 'error', RigState.FAULT: 'error'}[state]
+        message = state.name + (f': {core.last_fault_reason}' if core.last_fault_reason else '')
+        rig_values: dict[str, object] = dict(core.counts)
+        rig_values.update({'rig_state': state.name, 'joints_online_mask':
+                           f'0x{core.joints_online_mask():02X}',
+                           'frame_overruns': core.bc.overruns,
+                           'bad_carrier_messages': self.bad_segments,
+                           'last_bad_ground_message': core.last_bad_ground_message})
+        statuses.append(diagnostic_status(f'{self.get_name()}: rig', 'central_controller',
+                                          level, message, rig_values))
+        for bus in Bus:
+            counts = core.bc.counts[bus]
+            used = (joint_busy[bus] - previous[1][bus]) if previous is not None else 0.0
+            utilization = used / (elapsed_s * 1e6) if elapsed_s > 0 else 0.0
+            trouble = counts['no_responses'] + counts['message_errors'] + counts['bad_responses']
+            values: dict[str, object] = dict(counts)
+            values.update({
+                'utilization': utilization,
+                'schedule_busiest_minor_frame_us': self.load.nominal.busy_us,
+                'schedule_busiest_minor_frame_utilization': self.load.nominal.utilization,
+                'schedule_worst_case_with_retries_us': self.load.worst_case_retries.busy_us,
+                'schedule_major_frame_utilization': self.major_utilization,
+                'rts_preferring_this_bus': sum(1 for b in core.bc.preferred.values() if b is bus),
+            })
+            statuses.append(diagnostic_status(
+                f'{self.get_name()}: joint bus {bus.name}', JOINT_BUS_TOPIC[bus],
+                'warn' if trouble else 'ok',
+                f'utilization {utilization:.2%}, {trouble} failed transfers', values))
+        for bus in Bus:
+            used = (ground_busy[bus] - previous[2][bus]) if previous is not None else 0.0
+            utilization = used / (elapsed_s * 1e6) if elapsed_s > 0 else 0.0
+            values = {key.split(':', 1)[1]: count
+                      for key, count in core.ground_rt.counts.items()
+                      if key.startswith(bus.value + ':')}
+            values['utilization'] = utilization
+            statuses.append(diagnostic_status(
+                f'{self.get_name()}: ground bus {bus.name} (RT 10)', GROUND_BUS_TOPIC[bus], 'ok',
+                f'utilization {utilization:.2%}', values))
+        mask = core.joints_online_mask()
+        for joint, record in sorted(core.joints.items()):
+            online = bool(mask & (1 << (joint - 1)))
+            statuses.append(diagnostic_status(
+                f'{self.get_name()}: joint{joint}', f'joint{joint}',
+                'ok' if online and not record.faults else ('warn' if online else 'error'),
+                ('online' if online else 'offline') + f' {record.faults!r}',
+                {'position_rad': record.position_rad, 'velocity_rad_s': record.velocity_rad_s,
+                 'faults': repr(record.faults), 'bit_word': f'0x{record.bit_word:04X}',
+                 'silent_frames': record.silent_frames,
+                 'telemetry_frame_counter': record.frame_counter,
+                 'preferred_bus': core.bc.preferred[JOINT_RT_ADDRESS[joint]].name}))
+        self._diagnostics_pub.publish(diagnostic_array(now.to_msg(), statuses))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of `ros2 run hrm_joint_sim central_controller`."""
+    return run_node('central_controller', CentralControllerNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

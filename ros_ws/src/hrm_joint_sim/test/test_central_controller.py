@@ -1,0 +1,184 @@
+"""Tests of central_controller: tracking through the buses, watchdog, e-stop, faults, ground RT."""
+
+import math
+
+import pytest
+from joint_sim_harness import Rig
+
+from hrm_joint_sim.central_controller import CentralConfig
+from hrm_joint_sim.errors import ConfigError
+from hrm_joint_sim.remote_terminal import LinkFaults
+from hrm_joint_sim.servo import ServoConfig
+from hrm_msgs_py.mil1553 import Bus, StatusWord, bc_segment, decode_rt_segment
+from hrm_msgs_py.rig_protocol import (
+    GroundJointCommands,
+    RigCommand,
+    RigCommandMessage,
+    RigState,
+    decode_ground_health,
+    decode_ground_joint_state,
+    encode_ground_joint_commands,
+    encode_rig_command,
+    ground_command_word,
+)
+
+SPEED = math.radians(2.0)
+SERVO = ServoConfig()
+RAMP_START_S = 0.1
+"""The first frame polls the joints (HOLD until all answered); the ramp starts after it."""
+
+
+def _ramp(rig: Rig, frames: int) -> None:
+    """Command every joint on a 2 deg/s ramp starting at 0.1 s, one ground command per frame."""
+    for _ in range(frames):
+        t = rig.time_s
+        rig.ground_command([SPEED * max(t - RAMP_START_S, 0.0)] * 7,
+                           [SPEED if t >= RAMP_START_S else 0.0] * 7)
+        rig.run_frame()
+
+
+def _target(t: float) -> float:
+    return SPEED * max(t - RAMP_START_S, 0.0)
+
+
+def _rig_command(rig: Rig, command: RigCommand, sequence: int) -> None:
+    segment = bc_segment(ground_command_word(False, 2),
+                         encode_rig_command(RigCommandMessage(command, sequence)))
+    rig.cc.on_ground_segment(Bus.A, segment, rig.time_s)
+
+
+def test_joint_states_follow_a_ramp_within_limits():
+    """Measured joints lag the 2 deg/s ramp by little and never exceed the speed limit."""
+    rig = Rig()
+    _ramp(rig, 100)
+    assert rig.cc.rig_state is RigState.RUN
+    last = rig.samples[-1]
+    for q in last.positions_rad:
+        assert q == pytest.approx(_target(last.time_s), abs=0.005)
+    for sample in rig.samples:
+        assert all(abs(v) <= SERVO.speed_limit_rad_s + 1e-12 for v in sample.velocities_rad_s)
+    assert len(rig.samples) == 100
+
+
+def test_watchdog_holds_every_joint_when_ground_commands_stop():
+    """No new ground command for watchdog_s: WATCHDOG_HOLD and the arm comes to rest."""
+    rig = Rig()
+    _ramp(rig, 40)
+    for _ in range(40):
+        rig.run_frame()
+    assert rig.cc.rig_state is RigState.WATCHDOG_HOLD
+    still = rig.samples[-1]
+    assert all(abs(v) < 1e-9 for v in still.velocities_rad_s)
+    rig.run_frame()
+    assert rig.samples[-1].positions_rad == still.positions_rad
+
+
+def test_repeated_sequence_does_not_feed_the_watchdog():
+    """The same command sequence re-sent every frame still lets the watchdog expire."""
+    rig = Rig()
+    rig.ground_command([0.01] * 7, [0.0] * 7)
+    rig.run_frame()
+    for _ in range(15):
+        rig.sequence -= 1
+        rig.ground_command([0.01] * 7, [0.0] * 7)
+        rig.run_frame()
+    assert rig.cc.rig_state is RigState.WATCHDOG_HOLD
+    assert rig.cc.counts['ground_commands_repeated'] == 15
+
+
+def test_replayed_older_sequence_is_refused_with_message_error():
+    """An older sequence answers ME and changes no set-point."""
+    rig = Rig()
+    rig.sequence = 10
+    rig.ground_command([0.01] * 7, [0.0] * 7)
+    old = GroundJointCommands(5, [0.5] * 7, [0.0] * 7)
+    answer = rig.cc.on_ground_segment(
+        Bus.B, bc_segment(ground_command_word(False, 1), encode_ground_joint_commands(old)), 0.0)
+    assert decode_rt_segment(answer).status == StatusWord(10, message_error=True)
+    assert rig.cc.counts['ground_commands_replayed'] == 1
+    rig.run_frame()
+    rig.run_frame()
+    assert rig.cc.rig_state is RigState.RUN
+    assert rig.cc.joint_command(1, rig.time_s).position_rad == pytest.approx(0.01)
+
+
+def test_estop_is_latched_until_run():
+    """ESTOP holds the arm even with fresh commands; RUN re-arms it."""
+    rig = Rig()
+    _ramp(rig, 10)
+    _rig_command(rig, RigCommand.ESTOP, 1)
+    _ramp(rig, 10)
+    assert rig.cc.rig_state is RigState.ESTOP
+    assert rig.cc.joint_command(1, rig.time_s).mode.name == 'HOLD'
+    _rig_command(rig, RigCommand.RUN, 2)
+    _ramp(rig, 1)
+    assert rig.cc.rig_state is RigState.RUN
+
+
+def test_joint3_dead_on_bus_a_is_retried_on_b_and_keeps_tracking():
+    """Joint 3 no-response on A: retries counted on B, joint 3 still follows the ramp."""
+    rig = Rig()
+    rig.rts[2].set_faults(LinkFaults(dead_bus='a'))
+    _ramp(rig, 60)
+    assert rig.cc.rig_state is RigState.RUN
+    assert rig.cc.bc.counts[Bus.B]['retries'] >= 1 and rig.cc.bc.preferred[3] is Bus.B
+    assert rig.samples[-1].positions_rad[2] == pytest.approx(_target(rig.samples[-1].time_s),
+                                                             abs=0.005)
+    health = rig.cc.ground_health()
+    assert health.bus_b.retries >= 1 and health.bus_a.no_responses >= 1
+    assert health.joints_online_mask == 0x7F
+
+
+def test_joint3_dead_on_both_buses_faults_the_rig_and_holds_the_others():
+    """Joint 3 silent: offline after 3 frames, FAULT latched, every joint commanded HOLD."""
+    rig = Rig()
+    _ramp(rig, 20)
+    rig.rts[2].set_faults(LinkFaults(no_response=True))
+    _ramp(rig, 40)
+    assert rig.cc.rig_state is RigState.FAULT
+    assert 'joint3 offline' in rig.cc.last_fault_reason
+    assert rig.cc.joints_online_mask() == 0x7F & ~0x04
+    assert all(abs(v) < 1e-9 for i, v in enumerate(rig.samples[-1].velocities_rad_s) if i != 2)
+    _rig_command(rig, RigCommand.RUN, 1)
+    assert rig.cc.rig_state is RigState.FAULT
+    rig.rts[2].set_faults(LinkFaults())
+    _ramp(rig, 1)
+    _rig_command(rig, RigCommand.RUN, 2)
+    _ramp(rig, 1)
+    assert rig.cc.rig_state is RigState.RUN
+
+
+def test_rig_holds_until_every_joint_has_answered():
+    """A joint that never answered keeps the rig in HOLD, not FAULT."""
+    rig = Rig()
+    rig.rts[6].set_faults(LinkFaults(no_response=True))
+    _ramp(rig, 20)
+    assert rig.cc.rig_state is RigState.HOLD and rig.cc.joints_online_mask() == 0x3F
+    rig.rts[6].set_faults(LinkFaults())
+    _ramp(rig, 2)
+    assert rig.cc.rig_state is RigState.RUN
+
+
+def test_ground_state_and_health_answers_decode():
+    """SA 3 and SA 4 polls answer decodable joint state and health from RT 10."""
+    rig = Rig(initial_rad=(0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7))
+    rig.run_frame()
+    state_answer = rig.cc.on_ground_segment(Bus.A, bc_segment(ground_command_word(True, 3)), 0.0)
+    content = decode_rt_segment(state_answer, 30, 10)
+    state = decode_ground_joint_state(content.data)
+    assert state.positions_rad == pytest.approx((0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7), abs=1e-6)
+    health_answer = rig.cc.on_ground_segment(Bus.B, bc_segment(ground_command_word(True, 4)),
+                                             0.0)
+    health = decode_ground_health(decode_rt_segment(health_answer, 17, 10).data)
+    assert health.rig_state is RigState.HOLD and health.joints_online_mask == 0x7F
+    assert rig.cc.ground_busy_us[Bus.A] == pytest.approx((1 + 1 + 30) * 20 + 8 + 4)
+
+
+@pytest.mark.parametrize('kwargs,name', [({'watchdog_s': 0.05}, 'watchdog_s'),
+                                         ({'response_timeout_s': 0.03}, 'response_timeout_s'),
+                                         ({'offline_after_frames': 0}, 'offline_after_frames')])
+def test_bad_central_config_names_the_field(kwargs, name):
+    """Out-of-range settings are ConfigErrors naming the parameter."""
+    with pytest.raises(ConfigError) as info:
+        CentralConfig(**kwargs)
+    assert info.value.parameter == name
