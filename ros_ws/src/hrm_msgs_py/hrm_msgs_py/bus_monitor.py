@@ -1,9 +1,11 @@
 """Bus monitor core: pairs the segments seen on one 1553B channel into transfers, describes them.
 
-A BC segment opens a transfer; the RT segments it expects close it. It ends as "no response" when
-the BC starts the next transfer first, or when `poll` finds it open longer than the response
-timeout. A segment that fails to decode gives an error event and changes nothing else (the open
-transfer stays open, no counter but the error count moves).
+A BC segment opens a transfer; the RT segments it expects close it. Several transfers may be open
+at once (the central controller puts a whole minor frame's commands on the bus back to back): an RT
+segment closes the oldest open transfer waiting for a status from that RT address. A transfer ends
+as "no response" when `poll` finds it open longer than the response timeout. A segment that fails
+to decode gives an error event and changes nothing else (open transfers stay open, no counter but
+the error count moves).
 """
 
 from __future__ import annotations
@@ -79,7 +81,7 @@ class BusMonitor:
         self.response_timeout_s = response_timeout_s
         self.counts: Counter[str] = Counter()
         """transfers, no_responses, errors, error:<class>, flag:<status flag> counts."""
-        self._open: _OpenTransfer | None = None
+        self._open: list[_OpenTransfer] = []  # oldest first
 
     def on_segment(self, segment: BusSegment, time_s: float) -> list[MonitorEvent]:
         """Feed one segment seen on the bus at `time_s`; returns the events it completes."""
@@ -88,40 +90,47 @@ class BusMonitor:
                 head = decode_bc_segment(segment)
             except LinkError as error:
                 return [self.report_error(error, time_s, 'BC segment')]
-            events = self._close_unanswered(time_s)
-            self._open = _OpenTransfer(head, [segment], time_s)
+            opened = _OpenTransfer(head, [segment], time_s)
             if not head.expected_status_addresses:
-                events.append(self._finish(time_s))
-            return events
-        if self._open is None:
-            return [self.report_error(SegmentOrderError(('rt',), ('bc', 'rt'),
-                                                  'RT segment without an open command'),
-                                time_s, 'RT segment')]
-        answered = len(self._open.segments) - 1
-        addresses = self._open.head.expected_status_addresses
+                return [self._finish(opened, time_s)]
+            self._open.append(opened)
+            return []
         try:
-            decode_rt_segment(segment, self._open.head.rt_data_words if answered == 0 else 0,
+            address = decode_rt_segment(segment).status.rt_address
+        except LinkError as error:
+            return [self.report_error(error, time_s, 'RT segment')]
+        waiting = [
+            pending
+            for pending in self._open
+            if pending.head.expected_status_addresses[len(pending.segments) - 1] == address
+        ]
+        if not waiting:
+            reason = f'RT segment from RT{address} without an open command to it'
+            error = SegmentOrderError(('rt',), ('bc', 'rt'), reason)
+            return [self.report_error(error, time_s, 'RT segment')]
+        pending = waiting[0]
+        answered = len(pending.segments) - 1
+        addresses = pending.head.expected_status_addresses
+        try:
+            decode_rt_segment(segment, pending.head.rt_data_words if answered == 0 else 0,
                               addresses[answered])
         except LinkError as error:
             return [self.report_error(error, time_s, 'RT segment')]
-        self._open.segments.append(segment)
-        if len(self._open.segments) - 1 == len(addresses):
-            return [self._finish(time_s)]
+        pending.segments.append(segment)
+        if len(pending.segments) - 1 == len(addresses):
+            self._open.remove(pending)
+            return [self._finish(pending, time_s)]
         return []
 
     def poll(self, time_s: float) -> list[MonitorEvent]:
-        """Close the open transfer as no-response once it has waited the response timeout."""
-        if self._open is not None and time_s - self._open.start_time_s >= self.response_timeout_s:
-            return self._close_unanswered(time_s)
-        return []
+        """Close as no-response every open transfer that has waited the response timeout."""
+        expired = [p for p in self._open if time_s - p.start_time_s >= self.response_timeout_s]
+        for pending in expired:
+            self._open.remove(pending)
+        return [self._finish(pending, time_s, timed_out=True) for pending in expired]
 
-    def _close_unanswered(self, time_s: float) -> list[MonitorEvent]:
-        if self._open is None:
-            return []
-        return [self._finish(time_s, timed_out=True)]
-
-    def _finish(self, time_s: float, timed_out: bool = False) -> MonitorEvent:
-        pending, self._open = self._open, None
+    def _finish(self, pending: _OpenTransfer, time_s: float,
+                timed_out: bool = False) -> MonitorEvent:
         try:
             transfer = parse_transfer(pending.segments, timed_out=timed_out)
         except LinkError as error:

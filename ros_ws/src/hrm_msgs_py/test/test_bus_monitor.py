@@ -39,17 +39,32 @@ def test_telemetry_poll_decoded_from_rt_data():
     assert monitor.counts['flag:service_request'] == 1
 
 
-def test_no_response_by_timeout_and_by_next_command():
-    """An unanswered command ends as NO RESPONSE at the timeout or when the BC moves on."""
+def test_no_response_by_timeout():
+    """An unanswered command ends as NO RESPONSE once it has waited the response timeout."""
     monitor = _monitor()
     monitor.on_segment(bc_segment(rp.joint_telemetry_word(2)), 0.0)
     assert monitor.poll(0.05) == []
     (event,) = monitor.poll(0.1)
     assert event.line.endswith('| NO RESPONSE') and event.transfer.no_response
-    monitor.on_segment(bc_segment(rp.joint_telemetry_word(4)), 1.0)
-    (event,) = monitor.on_segment(bc_segment(rp.joint_telemetry_word(5)), 1.01)
-    assert 'RT04' in event.line and 'NO RESPONSE' in event.line
-    assert monitor.counts['no_responses'] == 2
+    assert monitor.counts['no_responses'] == 1
+
+
+def test_back_to_back_commands_pair_by_address_oldest_first():
+    """A frame's commands sent at once: answers close the oldest open transfer of their RT;
+    the RT that stays silent times out alone."""
+    monitor = _monitor()
+    telemetry = rp.JointTelemetry(0.5, 0.0)
+    monitor.on_segment(bc_segment(rp.joint_command_word(3), rp.encode_joint_command(COMMAND)), 0.0)
+    monitor.on_segment(bc_segment(rp.joint_telemetry_word(3)), 0.0)
+    monitor.on_segment(bc_segment(rp.joint_telemetry_word(4)), 0.0)
+    (first,) = monitor.on_segment(rt_segment(StatusWord(3)), 0.001)
+    assert first.decoded == COMMAND
+    (second,) = monitor.on_segment(
+        rt_segment(StatusWord(3), rp.encode_joint_telemetry(telemetry)), 0.002)
+    assert second.decoded == telemetry
+    (silent,) = monitor.poll(0.2)
+    assert 'RT04' in silent.line and silent.transfer.no_response
+    assert monitor.counts['transfers'] == 3 and monitor.counts['no_responses'] == 1
 
 
 def test_bad_segments_give_errors_and_change_nothing():
