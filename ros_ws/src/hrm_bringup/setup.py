@@ -18,11 +18,13 @@ setup(
     zip_safe=True,
     maintainer='HRM ground test maintainers',
     maintainer_email='hrm-ground-test@users.noreply.github.com',
-    description='Bring-up of the whole HRM ground test node graph as separate processes, and the simulated clock.',
+    description=('Bring-up of the whole HRM ground test node graph as separate processes, and '
+                 'the simulated clock.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'sim_clock = hrm_bringup.sim_clock_node:main',
+            'bringup = hrm_bringup.bringup:main',
         ],
     },
 )

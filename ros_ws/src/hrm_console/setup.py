@@ -18,11 +18,12 @@ setup(
     zip_safe=True,
     maintainer='HRM ground test maintainers',
     maintainer_email='hrm-ground-test@users.noreply.github.com',
-    description='Operator console of the HRM ground test rig: loads a scenario and commands the rig over the UDP link.',
+    description=('Operator console of the HRM ground test rig: loads a scenario and commands '
+                 'the rig over the UDP link.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'console = hrm_console.console_node:main',
         ],
     },
 )

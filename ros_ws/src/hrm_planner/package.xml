@@ -14,6 +14,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
   <exec_depend>hrm_msgs_py</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

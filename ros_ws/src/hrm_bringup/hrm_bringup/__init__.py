@@ -1,1 +1,2 @@
-"""Bring-up of the whole HRM ground test node graph as separate processes, and the simulated clock."""
+"""Bring-up of the whole HRM ground test node graph as separate processes, the simulated clock
+and the demo."""

@@ -1,0 +1,180 @@
+"""Bring-up of the whole rig (`ros2 run hrm_bringup bringup [--real-time-factor F] [--bag PATH]
+[--no-monitor] [--scenario S | --initial-deg Q1..Q7] [--log-dir DIR]`).
+
+Starts every node as its own process the way `ros2 run` starts it (graph.graph_children), waits
+until every node name is visible in the ROS graph (an rclpy node in this process watches it) and
+prints 'all N nodes up'; then runs until Ctrl-C / SIGTERM or until one node dies ('node <name>
+(pid N) exited with code C: stopping the graph'), and tears everything down (process_group).
+Exit code 0 after Ctrl-C/SIGTERM, 1 when a node died, 2 on bad arguments, 3 when the graph did
+not come up in time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import rclpy
+from ament_index_python.packages import get_package_share_directory
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
+
+from hrm_bringup.graph import PAPER_INITIAL_DEG, GraphOptions, graph_children, node_names
+from hrm_bringup.process_group import BringupError, ChildExit, ChildSpec, ProcessGroup
+
+EXIT_NODE_DIED = 1
+EXIT_USAGE = 2
+EXIT_NOT_UP = 3
+
+
+def share_directory(package: str) -> Path:
+    """The installed share directory of a package."""
+    return Path(get_package_share_directory(package))
+
+
+class GraphWatcher:
+    """An rclpy node (own context) that lists the node names visible in the graph."""
+
+    def __init__(self, name: str = 'hrm_bringup_watcher') -> None:
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = Node(name, context=self.context, start_parameter_services=False)
+
+    def visible(self) -> set[str]:
+        """Fully qualified names of the nodes discovered so far."""
+        return {f'{ns.rstrip("/")}/{name}' for name, ns in
+                self.node.get_node_names_and_namespaces()}
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def wait_until_up(group: ProcessGroup, watcher: GraphWatcher, names: Sequence[str],
+                  timeout_s: float) -> ChildExit | None:
+    """Wait until every name is visible; a child dying first is returned. BringupError on
+    timeout, naming the nodes still missing."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        died = group.poll()
+        if died is not None:
+            return died
+        missing = [n for n in names if n not in watcher.visible()]
+        if not missing:
+            return None
+        if time.monotonic() > deadline:
+            raise BringupError(f'nodes not up after {timeout_s:g} s: {", ".join(missing)}')
+        time.sleep(0.1)
+
+
+class RunningGraph:
+    """The graph's processes plus the watcher: start, wait until up, watch, stop."""
+
+    def __init__(self, options: GraphOptions, log_dir: Path | None,
+                 startup_timeout_s: float = 60.0) -> None:
+        self.children: list[ChildSpec] = graph_children(options, share_directory)
+        self.names = node_names(self.children)
+        self.group = ProcessGroup(log_dir=log_dir)
+        self.startup_timeout_s = startup_timeout_s
+        self.watcher: GraphWatcher | None = None
+
+    def __enter__(self) -> RunningGraph:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.stop()
+
+    def start(self) -> ChildExit | None:
+        """Start every node and wait until all are visible (a node that died is returned)."""
+        self.watcher = GraphWatcher()
+        self.group.start_all(self.children)
+        return wait_until_up(self.group, self.watcher, self.names, self.startup_timeout_s)
+
+    def stop(self) -> dict[str, int]:
+        """Tear every process down; returns name -> exit code."""
+        codes = self.group.stop()
+        if self.watcher is not None:
+            self.watcher.close()
+            self.watcher = None
+        return codes
+
+
+def _initial_positions(args: argparse.Namespace) -> tuple[float, ...]:
+    if args.scenario is not None:
+        from hrm_planner.scenario import load_scenario  # the bring-up needs it only here
+        return tuple(float(q) for q in load_scenario(args.scenario).q_initial_rad)
+    return tuple(math.radians(v) for v in args.initial_deg)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The bring-up's command line."""
+    parser = argparse.ArgumentParser(prog='bringup', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--real-time-factor', type=float, default=1.0,
+                        help='simulated seconds per wall second (1.0)')
+    parser.add_argument('--bag', default='', help='record the links into this bag folder')
+    parser.add_argument('--no-monitor', action='store_true', help='without the bus monitor')
+    start = parser.add_mutually_exclusive_group()
+    start.add_argument('--scenario', type=Path, default=None,
+                       help="start the joints at this scenario's q_initial")
+    start.add_argument('--initial-deg', type=float, nargs=7, default=list(PAPER_INITIAL_DEG),
+                       metavar='Q', help='initial joint angles [deg] (default: the paper\'s)')
+    parser.add_argument('--log-dir', type=Path, default=None,
+                        help='one log file per node here (default: a new temporary folder)')
+    parser.add_argument('--startup-timeout', type=float, default=60.0,
+                        help='wall seconds for every node to appear (60)')
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of `ros2 run hrm_bringup bringup`."""
+    argv = list(sys.argv if argv is None else argv)
+    args = build_parser().parse_args(remove_ros_args(argv)[1:])
+    try:
+        options = GraphOptions(real_time_factor=args.real_time_factor, bag_path=args.bag,
+                               monitor=not args.no_monitor,
+                               initial_positions_rad=_initial_positions(args))
+    except (BringupError, OSError, ValueError) as error:
+        print(f'bringup: {error}', file=sys.stderr)
+        return EXIT_USAGE
+    log_dir = args.log_dir or Path(tempfile.mkdtemp(prefix='hrm_bringup_'))
+    stopping: list[int] = []
+
+    def on_signal(signum: int, _frame: object) -> None:
+        stopping.append(signum)
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    graph = RunningGraph(options, log_dir, args.startup_timeout)
+    code = 0
+    try:
+        print(f'starting {len(graph.children)} nodes (logs in {log_dir})', flush=True)
+        died = graph.start()
+        if died is None and not stopping:
+            print(f'all {len(graph.names)} nodes up', flush=True)
+        while died is None and not stopping:
+            time.sleep(0.1)
+            died = graph.group.poll()
+        if died is not None:
+            print(f'{died.describe()}: stopping the graph', flush=True)
+            code = EXIT_NODE_DIED
+    except BringupError as error:
+        print(f'bringup: {error}: stopping the graph', file=sys.stderr, flush=True)
+        code = EXIT_NOT_UP
+    except ExternalShutdownException:
+        pass
+    finally:
+        graph.stop()
+        print('graph stopped', flush=True)
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

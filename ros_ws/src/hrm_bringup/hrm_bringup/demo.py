@@ -1,0 +1,404 @@
+"""The main job (`make demo` = `python -m hrm_bringup.demo --out outputs`): the paper's experiment
+through the whole node graph.
+
+Brings the graph up (bring-up core, simulated time at --real-time-factor, the links recorded into
+<out>/bag), has the operator console run the scenario (default scenarios/paper_fig4.yaml) as a
+user would (`ros2 run hrm_console console run ...`), waits for the end, tears the graph down, then
+writes into <out>/: scenario.yaml (resolve_scenario: every default written out), the bag,
+fig4.png (the EXECUTED joint angles and velocities read back from the bag's /joint_states, the
+minimum distance recomputed with runner.PlanningChecker), summary.json and summary.md.
+
+The executed trajectory is checked with the independent checker (trajectory_check) after two
+documented adjustments for measured data: the checker wants q_rad[0] == q_initial exactly and
+locked joints exactly at their locked angle (1e-9 rad), while the encoders quantize (2**-20 rad);
+so the checked trajectory starts with q_initial at t = 0 (the START instant) followed by the
+measured samples, and locked joints are set to their locked angle. The measured deviation of the
+locked joints and of the start are reported beside the check.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.serialization import deserialize_message
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt8MultiArray
+
+from hrm_bringup.bringup import RunningGraph
+from hrm_bringup.graph import GraphOptions
+from hrm_bringup.process_group import BringupError
+from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.errors import LinkError
+from hrm_msgs_py.mil1553 import Bus
+from hrm_msgs_py.rig_protocol import JointCommandSet, MessageType, Status, TaskState
+from hrm_msgs_py.topics import (
+    DIAGNOSTICS_TOPIC,
+    JOINT_BUS_TOPIC,
+    JOINT_STATES_TOPIC,
+    UDP_CONSOLE_TO_NOTEBOOK,
+    UDP_NOTEBOOK_TO_CONSOLE,
+    UDP_NOTEBOOK_TO_INSPECTION,
+)
+from hrm_msgs_py.udp_link import decode_datagram
+from hrm_planner.errors import PlannerError
+from hrm_planner.plotting import plot_fig4
+from hrm_planner.runner import PlanningChecker
+from hrm_planner.scenario import Scenario, load_scenario, resolve_scenario
+from hrm_planner.trajectory_check import check_trajectory
+
+JOINT_BUS_TOPIC_A = JOINT_BUS_TOPIC[Bus.A]
+FINAL_STATES = {TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED, TaskState.ESTOPPED}
+STAND_IN = {
+    'name': 'paper_fig4_stand_in',
+    'description': 'the paper task without its obstacle (stand-in until scenarios/paper_fig4.yaml '
+                   'ships)',
+    'locked_joints_deg': {1: 0.0, 2: -180.0, 6: 0.0, 7: 90.0},
+    'q_initial_deg': [0, -180, -136.93, -74.31, 24.57, 0, 90],
+    'q_target_deg': [0, -180, -139.92, 40.68, 20.57, 0, 90],
+    'joint_limits_deg': {3: [-165, -90], 4: [-120, 120], 5: [20, 165]},
+    'max_joint_speed_deg_s': 2.0,
+}
+
+
+class DemoError(Exception):
+    """The demo could not run to the end; the message says where it stopped."""
+
+
+@dataclass(frozen=True)
+class BagContents:
+    """What the demo reads back from the bag (times are bag timestamps: sim time of receipt)."""
+
+    topics: dict[str, int]  # topic -> message count
+    joint_t_s: np.ndarray  # (n,) /joint_states header stamps [s, sim]
+    joint_q_rad: np.ndarray  # (n, 7)
+    joint_v_rad_s: np.ndarray  # (n, 7)
+    start_s: float | None  # receipt of the console's START
+    end_s: float | None  # first final STATUS of the task
+    notebook_commands: int  # JointCommandSet datagrams the notebook sent
+    joint_bus_a_segments: int
+
+
+def default_scenario_path() -> Path:
+    """scenarios/paper_fig4.yaml of the repository ($HRM_ROOT or the working directory)."""
+    return Path(os.environ.get('HRM_ROOT', '.')) / 'scenarios' / 'paper_fig4.yaml'
+
+
+def read_bag(bag_dir: Path) -> BagContents:
+    """Read the recorded links back: rosbags reads the bag; the CDR is decoded with rclpy, because
+    rosbags 0.11 rejects Fast DDS's CDR of a message that ends in an empty float64 sequence (the
+    trailing alignment padding fails its size check), e.g. a JointState without efforts."""
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    t, q, v = [], [], []
+    start_s = end_s = None
+    commands = segments = 0
+    with AnyReader([bag_dir], default_typestore=typestore) as reader:
+        topics = {c.topic: c.msgcount for c in reader.connections}
+        for connection, stamp_ns, raw in reader.messages():
+            topic = connection.topic
+            if topic == JOINT_STATES_TOPIC:
+                msg = deserialize_message(raw, JointState)
+                t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+                q.append(list(msg.position))
+                v.append(list(msg.velocity))
+            elif topic == JOINT_BUS_TOPIC_A:
+                segments += 1
+            elif topic in (UDP_CONSOLE_TO_NOTEBOOK, UDP_NOTEBOOK_TO_CONSOLE,
+                           UDP_NOTEBOOK_TO_INSPECTION):
+                data = bytes(deserialize_message(raw, UInt8MultiArray).data)
+                try:
+                    datagram = decode_datagram(data, verify_tag=False)
+                except LinkError:
+                    continue
+                if topic == UDP_NOTEBOOK_TO_INSPECTION:
+                    commands += isinstance(datagram.payload, JointCommandSet)
+                elif datagram.message_type is MessageType.START and start_s is None:
+                    start_s = stamp_ns * 1e-9
+                elif (isinstance(datagram.payload, Status) and start_s is not None
+                      and end_s is None and datagram.payload.state in FINAL_STATES):
+                    end_s = stamp_ns * 1e-9
+    order = np.argsort(t, kind='stable')
+    return BagContents(topics, np.array(t)[order], np.array(q).reshape(-1, 7)[order],
+                       np.array(v).reshape(-1, 7)[order], start_s, end_s, commands, segments)
+
+
+def executed_trajectory(bag: BagContents, scenario: Scenario, settle_s: float = 1.0
+                        ) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
+    """(t_s from START, q_rad, deviations) of the executed motion, prepared for the checker."""
+    if bag.start_s is None:
+        raise DemoError('the bag holds no START from the console')
+    end_s = (bag.end_s if bag.end_s is not None else bag.joint_t_s[-1]) + settle_s
+    keep = (bag.joint_t_s > bag.start_s) & (bag.joint_t_s <= end_s)
+    t = np.concatenate([[0.0], bag.joint_t_s[keep] - bag.start_s])
+    q = np.vstack([scenario.q_initial_rad, bag.joint_q_rad[keep]])
+    before = bag.joint_q_rad[bag.joint_t_s <= bag.start_s]
+    deviations = {'start_deviation_rad': float(np.abs(before[-1] - scenario.q_initial_rad).max())
+                  if len(before) else math.nan}
+    locked = 0.0
+    for joint, angle in scenario.locked_joints_rad.items():
+        locked = max(locked, float(np.abs(q[1:, joint - 1] - angle).max(initial=0.0)))
+        q[:, joint - 1] = angle
+    deviations['locked_joint_max_deviation_rad'] = locked
+    unique = np.concatenate([[True], np.diff(t) > 0.0])
+    return t[unique], q[unique], deviations
+
+
+class DiagnosticsCollector:
+    """Keeps the latest bus-utilization values published on /diagnostics during the run."""
+
+    def __init__(self, graph: RunningGraph) -> None:
+        assert graph.watcher is not None
+        self.values: dict[str, dict[str, str]] = {}
+        self._lock = threading.Lock()
+        node = graph.watcher.node
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
+                                 topic_qos(DIAGNOSTICS_TOPIC))
+        self._executor = SingleThreadedExecutor(context=graph.watcher.context)
+        self._executor.add_node(node)
+        self._thread = threading.Thread(target=self._spin, daemon=True, name='diagnostics')
+        self._running = True
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while self._running:
+            try:
+                self._executor.spin_once(timeout_sec=0.1)
+            except (ExternalShutdownException, RuntimeError):  # the context shut down
+                return
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        with self._lock:
+            for status in msg.status:
+                found = {kv.key: kv.value for kv in status.values if 'utilization' in kv.key}
+                if found:
+                    self.values[status.name] = found
+
+    def stop(self) -> dict[str, dict[str, str]]:
+        self._running = False
+        self._thread.join(timeout=2.0)
+        with self._lock:
+            return dict(self.values)
+
+
+def _console_command(scenario_path: Path, summary_path: Path, timeout_s: float) -> list[str]:
+    return ['ros2', 'run', 'hrm_console', 'console', 'run', str(scenario_path),
+            '--summary-json', str(summary_path), '--real-time-timeout', f'{timeout_s:g}',
+            '--print-period', '5', '--ros-args', '-p', 'use_sim_time:=true']
+
+
+def run_console(graph: RunningGraph, command: list[str], timeout_s: float) -> int:
+    """Run the console as a process; a node of the graph dying stops it (DemoError)."""
+    console = subprocess.Popen(command, env=os.environ.copy(), start_new_session=True)
+    deadline = time.monotonic() + timeout_s + 30.0
+    try:
+        while True:
+            code = console.poll()
+            if code is not None:
+                return code
+            died = graph.group.poll()
+            if died is not None:
+                raise DemoError(f'{died.describe()} during the run')
+            if time.monotonic() > deadline:
+                raise DemoError('the console did not finish in time')
+            time.sleep(0.1)
+    finally:
+        if console.poll() is None:
+            console.terminate()
+            try:
+                console.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                console.kill()
+                console.wait()
+
+
+def _markdown(summary: dict[str, Any]) -> str:
+    rows = [
+        ('scenario', summary['scenario']),
+        ('success', summary['success']),
+        ('console final state', summary['console']['final_state']),
+        ('final end error', f"{summary['final_position_error_mm']:.2f} mm"),
+        ('minimum clearance (independent checker)', summary['min_clearance_m_text']),
+        ('checker ok / violations', f"{summary['check']['ok']} / "
+                                    f"{'; '.join(summary['check']['violations']) or 'none'}"),
+        ('largest joint speed: finite differences / reported by the joints',
+         f"{math.degrees(summary['check']['max_joint_speed_rad_s']):.3f} / "
+         f"{math.degrees(summary['check']['max_reported_velocity_rad_s']):.3f} deg/s"),
+        ('command-to-first-motion latency', summary['latency_text']),
+        ('bus utilization', summary['bus_utilization_text']),
+        ('simulated task duration (speed-limit lower bound)',
+         f"{summary['task_duration_sim_s']:.2f} s ({summary['lower_bound_s']:.2f} s)"),
+        ('run wall time (START to end)', f"{summary['run_wall_s']:.2f} s"),
+        ('real-time factor achieved (set)', f"{summary['real_time_factor_achieved']:.2f} "
+                                            f"({summary['real_time_factor_set']:g})"),
+        ('demo wall time (bring-up to outputs)', f"{summary['demo_wall_s']:.1f} s"),
+        ('bag', f"{summary['bag']['path']} ({summary['bag']['messages']} messages, "
+                f"{len(summary['bag']['topics'])} topics)"),
+    ]
+    lines = ['# Demo: the paper experiment through the node graph', '',
+             '| quantity | value |', '|---|---|']
+    lines += [f'| {name} | {value} |' for name, value in rows]
+    return '\n'.join(lines) + '\n'
+
+
+def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
+             monitor: bool, timeout_s: float) -> dict[str, Any]:
+    """Run the whole demo; returns the summary written to <out>/summary.json."""
+    demo_started = time.monotonic()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    note = ''
+    if scenario_path is None:
+        scenario_path = default_scenario_path()
+        if not scenario_path.is_file():
+            scenario_path = Path(tempfile.mkdtemp(prefix='hrm_demo_')) / 'stand_in.yaml'
+            scenario_path.write_text(yaml.safe_dump(STAND_IN, sort_keys=False))
+            note = ('scenarios/paper_fig4.yaml not found: ran the obstacle-free stand-in '
+                    f'{scenario_path}')
+            print(f'demo: {note}', flush=True)
+    scenario = load_scenario(scenario_path)
+    (out_dir / 'scenario.yaml').write_text(yaml.safe_dump(resolve_scenario(scenario),
+                                                          sort_keys=False))
+    bag_dir = out_dir / 'bag'
+    if bag_dir.exists():
+        shutil.rmtree(bag_dir)
+    console_summary_path = out_dir / 'console_summary.json'
+    console_summary_path.unlink(missing_ok=True)
+    options = GraphOptions(real_time_factor=real_time_factor, bag_path=str(bag_dir.resolve()),
+                           monitor=monitor,
+                           initial_positions_rad=tuple(float(v) for v in scenario.q_initial_rad))
+    print(f'demo: bringing up the graph (real-time factor {real_time_factor:g}, logs in '
+          f'{out_dir / "logs"})', flush=True)
+    with RunningGraph(options, out_dir / 'logs') as graph:
+        died = graph.start()
+        if died is not None:
+            raise DemoError(f'{died.describe()} during start-up')
+        print(f'demo: all {len(graph.names)} nodes up; running {scenario_path}', flush=True)
+        collector = DiagnosticsCollector(graph)
+        console_code = run_console(graph, _console_command(
+            scenario_path, console_summary_path, timeout_s), timeout_s)
+        utilization = collector.stop()
+        print('demo: stopping the graph', flush=True)
+    if not console_summary_path.is_file():
+        raise DemoError(f'the console exited with code {console_code} without a summary')
+    console = json.loads(console_summary_path.read_text())
+    bag = read_bag(bag_dir)
+    t_s, q_rad, deviations = executed_trajectory(bag, scenario)
+    resolved = resolve_scenario(scenario)
+    report = check_trajectory(resolved, t_s.tolist(), q_rad.tolist())
+    checker = PlanningChecker(scenario)
+    clearance = [checker.min_clearance_m(q, t) for t, q in zip(t_s, q_rad, strict=True)]
+    plot_fig4(t_s, q_rad, scenario.moving_joints, clearance, scenario.safety_threshold_m,
+              f'{scenario.name}: executed through the node graph (from the bag)',
+              out_dir / 'fig4.png', max_joint_speed_rad_s=scenario.max_joint_speed_rad_s)
+    summary = _summary(scenario, note, console, console_code, bag, bag_dir, t_s, report,
+                       deviations, utilization, real_time_factor,
+                       time.monotonic() - demo_started)
+    (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    (out_dir / 'summary.md').write_text(_markdown(summary))
+    return summary
+
+
+def _summary(scenario: Scenario, note: str, console: dict[str, Any], console_code: int,
+             bag: BagContents, bag_dir: Path, t_s: np.ndarray, report: Any,
+             deviations: dict[str, float], utilization: dict[str, dict[str, str]],
+             real_time_factor: float, demo_wall_s: float) -> dict[str, Any]:
+    bag_latency_s = None
+    if bag.start_s is not None:
+        moving = np.flatnonzero((bag.joint_t_s > bag.start_s)
+                                & (np.abs(bag.joint_v_rad_s).max(axis=1) > 1e-5))
+        if moving.size:
+            bag_latency_s = float(bag.joint_t_s[moving[0]] - bag.start_s)
+    duration_sim_s = float(t_s[-1])
+    moving_rows = [j - 1 for j in scenario.moving_joints]
+    travel = np.abs(scenario.q_target_rad - scenario.q_initial_rad)[moving_rows]
+    lower_bound_s = float(travel.max(initial=0.0)) / scenario.max_joint_speed_rad_s
+    run_wall_s = console.get('run_wall_s') or math.nan
+    sim_run_s = (bag.end_s - bag.start_s) if bag.end_s is not None and bag.start_s else math.nan
+    clearance = report.min_clearance_m
+    latency_sim, latency_wall = console.get('latency_sim_s'), console.get('latency_wall_s')
+    util_text = '; '.join(f'{name}: ' + ', '.join(f'{k} {float(v):.2%}' for k, v in values.items())
+                          for name, values in sorted(utilization.items())) or 'not reported'
+    return {
+        'scenario': scenario.name,
+        'note': note,
+        'success': bool(console.get('final_state') == 'SUCCEEDED' and report.ok),
+        'console': {**console, 'process_exit_code': console_code},
+        'final_position_error_m': report.final_position_error_m,
+        'final_position_error_mm': 1000.0 * report.final_position_error_m,
+        'final_joint_error_rad': report.final_joint_error_rad,
+        'min_clearance_m': clearance if math.isfinite(clearance) else None,
+        'min_clearance_m_text': (f'{clearance:.4f} m' if math.isfinite(clearance)
+                                 else 'no obstacle (infinite)'),
+        'check': {'ok': report.ok, 'violations': list(report.violations),
+                  'collision': report.collision, 'max_joint_speed_rad_s':
+                      report.max_joint_speed_rad_s, 'speed_violations': report.speed_violations,
+                  'joint_limit_violations': report.joint_limit_violations,
+                  'samples': report.samples, **deviations,
+                  'max_reported_velocity_rad_s': float(np.abs(bag.joint_v_rad_s).max(
+                      initial=0.0))},
+        'latency_sim_s': latency_sim,
+        'latency_wall_s': latency_wall,
+        'latency_sim_from_bag_s': bag_latency_s,
+        'latency_text': (f'{latency_sim * 1000:.0f} ms sim, {latency_wall * 1000:.0f} ms wall '
+                         f'(bag: {bag_latency_s * 1000:.0f} ms sim)'
+                         if latency_sim is not None and latency_wall is not None
+                         and bag_latency_s is not None else 'no motion seen'),
+        'bus_utilization': utilization,
+        'bus_utilization_text': util_text,
+        'task_duration_sim_s': duration_sim_s,
+        'lower_bound_s': lower_bound_s,
+        'run_wall_s': run_wall_s,
+        'real_time_factor_set': real_time_factor,
+        'real_time_factor_achieved': sim_run_s / run_wall_s if run_wall_s else math.nan,
+        'demo_wall_s': demo_wall_s,
+        'bag': {'path': str(bag_dir), 'topics': bag.topics,
+                'messages': int(sum(bag.topics.values())),
+                'notebook_commands': bag.notebook_commands,
+                'joint_bus_a_segments': bag.joint_bus_a_segments},
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """`python -m hrm_bringup.demo --out outputs [--scenario S] [--real-time-factor F]`."""
+    parser = argparse.ArgumentParser(prog='hrm_bringup.demo', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--out', type=Path, default=Path('outputs'))
+    parser.add_argument('--scenario', type=Path, default=None,
+                        help='scenario YAML (default scenarios/paper_fig4.yaml)')
+    parser.add_argument('--real-time-factor', type=float, default=1.0,
+                        help='simulated seconds per wall second (1.0: what the rig sustains '
+                             'on 2 cores, see graph.py)')
+    parser.add_argument('--monitor', action='store_true', help='also run the bus monitor')
+    parser.add_argument('--timeout', type=float, default=300.0,
+                        help='wall seconds the console may take (300)')
+    args = parser.parse_args(argv)
+    try:
+        summary = run_demo(args.out, args.scenario, args.real_time_factor, args.monitor,
+                           args.timeout)
+    except (DemoError, BringupError, PlannerError, OSError) as error:
+        print(f'demo: FAILED: {error}', file=sys.stderr)
+        return 1
+    print((args.out / 'summary.md').read_text())
+    print(f'demo: outputs in {args.out.resolve()}/ (scenario.yaml, bag/, fig4.png, summary.json, '
+          f'summary.md, logs/)', flush=True)
+    return 0 if summary['success'] else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

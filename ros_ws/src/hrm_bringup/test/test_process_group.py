@@ -1,0 +1,109 @@
+"""Tests of hrm_bringup.process_group with dummy processes (no ROS): exits are reported with the
+child's name and code, and a teardown leaves no process behind, stubborn ones and grandchildren
+included."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hrm_bringup.process_group import BringupError, ChildExit, ChildSpec, ProcessGroup
+
+PY = sys.executable
+SLEEPER = [PY, '-c', 'import time\nwhile True: time.sleep(0.05)']
+IGNORES_INT = [PY, '-c', 'import signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n'
+               'while True: time.sleep(0.05)']
+IGNORES_INT_TERM = [PY, '-c', 'import signal, time\n'
+                    'for s in (signal.SIGINT, signal.SIGTERM): signal.signal(s, signal.SIG_IGN)\n'
+                    'while True: time.sleep(0.05)']
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f'/proc/{pid}/stat') as stat:
+        return stat.read().split()[2] != 'Z'
+
+
+def _wait_exit(group: ProcessGroup, timeout_s: float = 10.0) -> ChildExit:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        died = group.poll()
+        if died is not None:
+            return died
+        time.sleep(0.02)
+    raise AssertionError('no child exited')
+
+
+def test_first_exit_is_named_with_its_code(tmp_path: Path):
+    """A child exiting with code 3 is reported once, by name, pid and code; logs are written."""
+    with ProcessGroup(log_dir=tmp_path) as group:
+        group.start(ChildSpec('sleeper', tuple(SLEEPER)))
+        pid = group.start(ChildSpec('quitter', (PY, '-c', 'print("bye"); raise SystemExit(3)')))
+        died = _wait_exit(group)
+        assert died == ChildExit('quitter', pid, 3)
+        assert died.describe() == f'node quitter (pid {pid}) exited with code 3'
+        assert group.poll() is None and group.alive() == ['sleeper']
+    assert (tmp_path / 'quitter.log').read_text() == 'bye\n'
+
+
+def test_sigkill_is_named_with_the_signal():
+    """A child killed with SIGKILL is reported with code -9 and the signal's name."""
+    with ProcessGroup() as group:
+        pid = group.start(ChildSpec('victim', tuple(SLEEPER)))
+        os.kill(pid, signal.SIGKILL)
+        died = _wait_exit(group)
+        assert died.returncode == -9 and died.describe().endswith('(killed by SIGKILL)')
+    assert ChildExit('n', 1, 247).describe().endswith('code 247 (killed by SIGKILL)')
+
+
+def test_stop_escalates_and_leaves_nothing_behind():
+    """SIGINT stops the polite child; SIGTERM, then SIGKILL, the stubborn ones; every pid gone."""
+    group = ProcessGroup(interrupt_s=1.0, terminate_s=1.0)
+    pids = [group.start(ChildSpec(name, tuple(argv))) for name, argv in (
+        ('polite', SLEEPER), ('no_int', IGNORES_INT), ('no_int_term', IGNORES_INT_TERM))]
+    time.sleep(0.5)  # let the children install their handlers
+    started = time.monotonic()
+    codes = group.stop()
+    assert codes['polite'] != 0 and codes['no_int'] == -signal.SIGTERM
+    assert codes['no_int_term'] == -signal.SIGKILL
+    assert 1.8 < time.monotonic() - started < 6.0
+    assert not any(_alive(pid) for pid in pids)
+
+
+def test_grandchildren_are_stopped_with_their_group(tmp_path: Path):
+    """A grandchild that ignores SIGINT and SIGTERM is still killed at teardown."""
+    script = ('import subprocess, sys, time\n'
+              f'p = subprocess.Popen({IGNORES_INT_TERM!r})\n'
+              'print(p.pid, flush=True)\n'
+              'time.sleep(60)')
+    group = ProcessGroup(log_dir=tmp_path, interrupt_s=0.5, terminate_s=0.5)
+    group.start(ChildSpec('parent', (PY, '-c', script)))
+    deadline = time.monotonic() + 10.0
+    text = ''
+    while not text.strip() and time.monotonic() < deadline:
+        time.sleep(0.05)
+        text = (tmp_path / 'parent.log').read_text()
+    grandchild = int(text.split()[0])
+    assert _alive(grandchild)
+    group.stop()
+    assert not _alive(grandchild)
+
+
+def test_bad_specs_are_refused():
+    """An empty command, a duplicate name and a missing executable raise BringupError."""
+    with pytest.raises(BringupError):
+        ChildSpec('x', ())
+    with ProcessGroup() as group:
+        group.start(ChildSpec('a', tuple(SLEEPER)))
+        with pytest.raises(BringupError, match='started twice'):
+            group.start(ChildSpec('a', tuple(SLEEPER)))
+        with pytest.raises(BringupError, match='cannot start b'):
+            group.start(ChildSpec('b', ('/nonexistent/hrm_binary',)))

@@ -1,0 +1,327 @@
+"""Operator console (`ros2 run hrm_console console <command> ...`, node /operator_console).
+
+The node is the console's end of the UDP link to the notebook: it signs every operator datagram
+with the HMAC key, collects ACK/NAK/STATUS datagrams and the measured /joint_states. `main` runs
+one command (see console_core) by spinning the node until the answer it waits for arrives; all
+waits are in wall time and bounded (--timeout, --real-time-timeout), callbacks only store.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import secrets
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
+from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt8MultiArray
+
+from hrm_console.console_core import (
+    FINAL_STATES,
+    ConsoleError,
+    ExitCode,
+    RunSummary,
+    command_payload,
+    final_exit_code,
+    format_status,
+    key_path,
+    motion_started,
+    needs_task_id,
+    parse_args,
+    progress_bar,
+    task_payloads,
+)
+from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
+from hrm_msgs_py.errors import KeyFileError, LinkError
+from hrm_msgs_py.rig_protocol import Ack, Nak, Payload, Start, Status, Stop, TaskState
+from hrm_msgs_py.topics import (
+    JOINT_STATES_TOPIC,
+    UDP_CONSOLE_TO_NOTEBOOK,
+    UDP_NOTEBOOK_TO_CONSOLE,
+)
+from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram, load_key
+
+
+class OperatorConsoleNode(Node):
+    """The console's link endpoint: signed commands out, answers and joint states in."""
+
+    def __init__(self, key: bytes, node_name: str = 'operator_console',
+                 **node_kwargs: object) -> None:
+        super().__init__(node_name, **node_kwargs)
+        self._writer = DatagramWriter(key=key)
+        self._pub = self.create_publisher(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK,
+                                          topic_qos(UDP_CONSOLE_TO_NOTEBOOK))
+        self.create_subscription(UInt8MultiArray, UDP_NOTEBOOK_TO_CONSOLE, self._on_datagram,
+                                 topic_qos(UDP_NOTEBOOK_TO_CONSOLE))
+        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_state,
+                                 topic_qos(JOINT_STATES_TOPIC))
+        self.replies: dict[int, Ack | Nak] = {}
+        self.status: Status | None = None
+        self.status_count = 0
+        self.status_listeners: list[Callable[[Status], None]] = []
+        self.q_rad: list[float] | None = None
+        self.bad_datagrams = 0
+        self.motion_after_s: float | None = None  # watch for motion after this wall time
+        self.first_motion: tuple[float, float] | None = None  # (wall time, sim stamp [s])
+
+    def link_ready(self) -> bool:
+        """Both directions of the UDP link have a peer."""
+        return (self._pub.get_subscription_count() > 0
+                and self.count_publishers(UDP_NOTEBOOK_TO_CONSOLE) > 0)
+
+    def send(self, payload: Payload) -> int:
+        """Sign and send one operator datagram; returns its sequence number."""
+        stamp_ns = max(0, self.get_clock().now().nanoseconds)
+        self._pub.publish(datagram_to_msg(self._writer.encode(payload, stamp_ns)))
+        return self._writer.last_sequence
+
+    def _on_datagram(self, msg: UInt8MultiArray) -> None:
+        try:
+            datagram = decode_datagram(datagram_from_msg(msg), verify_tag=False)
+        except LinkError as error:
+            self.bad_datagrams += 1
+            self.get_logger().warning(f'dropped a bad datagram from the notebook: {error}')
+            return
+        payload = datagram.payload
+        if isinstance(payload, Ack | Nak):
+            self.replies[payload.sequence] = payload
+        elif isinstance(payload, Status):
+            self.status = payload
+            self.status_count += 1
+            for listener in self.status_listeners:
+                listener(payload)
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        self.q_rad = list(msg.position)
+        if (self.motion_after_s is not None and self.first_motion is None
+                and motion_started(msg.velocity)):
+            stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            self.first_motion = (time.monotonic(), stamp_s)
+
+    def now_sim_s(self) -> float:
+        """The node clock (sim time when use_sim_time is set) [s]."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+
+class ConsoleRunner:
+    """Runs one console command on the node; every wait is bounded in wall time."""
+
+    def __init__(self, node: OperatorConsoleNode, timeout_s: float) -> None:
+        self.node = node
+        self.timeout_s = timeout_s
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(node)
+
+    def spin_until(self, done: Callable[[], bool], timeout_s: float,
+                   watch_notebook: bool = False) -> bool:
+        """Spin until done() or the wall timeout; returns done(). With `watch_notebook`, a
+        notebook silent (no STATUS) for the answer timeout ends the wait with NO_ANSWER."""
+        deadline = time.monotonic() + timeout_s
+        count, heard = self.node.status_count, time.monotonic()
+        while not done():
+            now = time.monotonic()
+            left = deadline - now
+            if left <= 0.0:
+                return False
+            if watch_notebook:
+                if self.node.status_count != count:
+                    count, heard = self.node.status_count, now
+                elif now - heard > self.timeout_s:
+                    raise ConsoleError(f'the notebook sent no STATUS for {self.timeout_s:g} s '
+                                       f'(is it still running?)', ExitCode.NO_ANSWER)
+            self.executor.spin_once(timeout_sec=min(left, 0.05))
+        return True
+
+    def connect(self) -> None:
+        """Wait until the notebook is on both directions of the link."""
+        if not self.spin_until(self.node.link_ready, self.timeout_s):
+            raise ConsoleError(f'no notebook on {UDP_CONSOLE_TO_NOTEBOOK} / '
+                               f'{UDP_NOTEBOOK_TO_CONSOLE} within {self.timeout_s:g} s',
+                               ExitCode.NO_ANSWER)
+        end = time.monotonic() + 0.3  # let the peer's side of the match settle too
+        self.spin_until(lambda: time.monotonic() >= end, 1.0)
+
+    def command(self, payload: Payload) -> Ack:
+        """Send a command and wait for its ACK; a NAK raises REFUSED with the rig's reason."""
+        sequence = self.node.send(payload)
+        if not self.spin_until(lambda: sequence in self.node.replies, self.timeout_s):
+            raise ConsoleError(f'no answer to {type(payload).TYPE.name} (sequence {sequence}) '
+                               f'within {self.timeout_s:g} s', ExitCode.NO_ANSWER)
+        reply = self.node.replies.pop(sequence)
+        if isinstance(reply, Nak):
+            reason = reply.reason.removeprefix('refused: ')
+            raise ConsoleError(f'the rig refused {type(payload).TYPE.name}: {reason}',
+                               ExitCode.REFUSED)
+        return reply
+
+    def current_status(self) -> Status:
+        """Wait for the next STATUS from the notebook."""
+        count = self.node.status_count
+        if not self.spin_until(lambda: self.node.status_count > count, self.timeout_s):
+            raise ConsoleError(f'no STATUS from the notebook within {self.timeout_s:g} s',
+                               ExitCode.NO_ANSWER)
+        assert self.node.status is not None
+        return self.node.status
+
+
+def _print_err(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def run_task(runner: ConsoleRunner, args: argparse.Namespace,
+             scenario_text: str) -> tuple[ExitCode, RunSummary]:
+    """`console run`: load, wait for READY, START, follow the status to a final state."""
+    node = runner.node
+    task_id = args.task_id or (secrets.randbits(31) | 1)
+    summary = RunSummary(task_id)
+    node.status_listeners.append(summary.observe)
+    started_wall = time.monotonic()
+    deadline = started_wall + args.real_time_timeout
+    tty = sys.stderr.isatty()
+    for chunk in task_payloads(task_id, scenario_text):
+        runner.command(chunk)
+    print(f'task {task_id}: {args.scenario} sent, the notebook is planning', flush=True)
+
+    def ours() -> Status | None:
+        status = node.status
+        return status if status is not None and status.task_id == task_id else None
+
+    def settled() -> bool:
+        status = ours()
+        return status is not None and (status.state is TaskState.READY
+                                       or status.state in FINAL_STATES)
+
+    if not runner.spin_until(settled, deadline - time.monotonic(), watch_notebook=True):
+        raise ConsoleError(f'task {task_id} not READY within the run timeout', ExitCode.NO_ANSWER)
+    status = ours()
+    assert status is not None
+    if status.state in FINAL_STATES:
+        summary.final_state, summary.fault = status.state.name, status.fault
+        code = final_exit_code(status)
+        _print_err(f'task {task_id} {status.state.name}: {status.fault}')
+        return code, summary
+    node.motion_after_s = time.monotonic()
+    summary.start_sent_sim_s = node.now_sim_s()
+    summary.start_sent_wall_s = time.time()
+    start_wall = time.monotonic()
+    runner.command(Start(task_id))
+    print(f'task {task_id}: started', flush=True)
+    last_line, last_state = 0.0, None
+    heard_count, heard_wall = node.status_count, time.monotonic()
+    try:
+        while True:
+            runner.spin_until(lambda: False, 0.05)
+            if time.monotonic() - heard_wall > args.timeout:
+                raise ConsoleError(f'the notebook sent no STATUS for {args.timeout:g} s '
+                                   f'(is it still running?)', ExitCode.NO_ANSWER)
+            if node.status_count != heard_count:
+                heard_count, heard_wall = node.status_count, time.monotonic()
+            status = ours()
+            if status is not None and (status.state is not last_state or
+                                       time.monotonic() - last_line >= args.print_period
+                                       or tty):
+                if tty:
+                    sys.stderr.write('\r' + progress_bar(status, node.q_rad)[:200] + '\x1b[K')
+                    sys.stderr.flush()
+                else:
+                    print(format_status(status, node.q_rad), flush=True)
+                last_line, last_state = time.monotonic(), status.state
+                if status.state in FINAL_STATES:
+                    break
+            if time.monotonic() > deadline:
+                runner.node.send(Stop(task_id))
+                raise ConsoleError(f'task {task_id} not finished within '
+                                   f'{args.real_time_timeout:g} s: sent STOP',
+                                   ExitCode.NO_ANSWER)
+    except KeyboardInterrupt:
+        runner.node.send(Stop(task_id))
+        runner.spin_until(lambda: False, 0.2)
+        raise
+    finally:
+        if tty:
+            sys.stderr.write('\n')
+    summary.run_wall_s = time.monotonic() - start_wall
+    if node.first_motion is not None:
+        summary.first_motion_sim_s = node.first_motion[1]
+        summary.latency_wall_s = node.first_motion[0] - start_wall
+        summary.latency_sim_s = node.first_motion[1] - summary.start_sent_sim_s
+    summary.final_state, summary.fault = status.state.name, status.fault
+    code = final_exit_code(status)
+    print(f'task {task_id} {status.state.name}'
+          + (f': {status.fault}' if status.fault else '')
+          + f' (end error {1000 * status.end_error_m:.2f} mm)', flush=True)
+    return code, summary
+
+
+def execute(args: argparse.Namespace, node: OperatorConsoleNode) -> ExitCode:
+    """Run the parsed command; ConsoleError carries failures."""
+    runner = ConsoleRunner(node, args.timeout)
+    if args.command == 'run':
+        try:
+            text = args.scenario.read_text(encoding='utf-8')
+        except (OSError, UnicodeDecodeError) as error:
+            raise ConsoleError(f'cannot read scenario {args.scenario}: {error}',
+                               ExitCode.USAGE) from None
+        runner.connect()
+        code, summary = ExitCode.NO_ANSWER, None
+        try:
+            code, summary = run_task(runner, args, text)
+        finally:
+            if args.summary_json is not None and summary is not None:
+                summary.exit_code = int(code)
+                args.summary_json.write_text(json.dumps(asdict(summary), indent=2) + '\n')
+        return code
+    runner.connect()
+    if args.command == 'status':
+        print(format_status(runner.current_status(), node.q_rad), flush=True)
+        return ExitCode.OK
+    task_id = 0
+    if needs_task_id(args):
+        task_id = args.task if args.task is not None else runner.current_status().task_id
+    payload = command_payload(args, task_id)
+    runner.command(payload)
+    print(f'{type(payload).TYPE.name} accepted' + (f' (task {task_id})' if task_id else ''),
+          flush=True)
+    return ExitCode.OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of `ros2 run hrm_console console <command> ...`."""
+    argv = list(sys.argv if argv is None else argv)
+    try:
+        args = parse_args(remove_ros_args(argv)[1:])
+    except ConsoleError as error:
+        _print_err(f'console: {error}')
+        return int(error.exit_code)
+    path = key_path(args.key_file, os.environ)
+    try:
+        key = load_key(path)
+    except KeyFileError as error:
+        _print_err(f'console: operator key: {error}')
+        return int(ExitCode.USAGE)
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = OperatorConsoleNode(key)
+        return int(execute(args, node))
+    except ConsoleError as error:
+        _print_err(f'console: {error}')
+        return int(error.exit_code)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 130
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,15 @@
+# Parameters of the notebook planner node (ros2 run hrm_planner notebook_planner
+#   --ros-args --params-file <share>/hrm_planner/config/notebook_planner.yaml).
+# Times are simulated seconds (the graph runs with use_sim_time:=true).
+/**:
+  ros__parameters:
+    key_file: ''                 # '' = $HRM_KEY_FILE or ~/.config/hrm_ground_test/operator.key
+    control_period_s: 0.05       # 20 Hz closed loop (read-only)
+    telemetry_timeout_s: 0.15    # 3 control periods: older telemetry -> hold + fault
+    status_period_s: 0.2         # STATUS to the console at 5 Hz
+    start_tolerance_deg: 1.0     # START refused when the arm is further from q_initial
+    command_lead_s: 0.05         # position command = measured + velocity * lead
+    rig_run_timeout_s: 2.0       # after START the rig must report RUN within this
+    marker_period_s: 0.2
+    diagnostics_period_s: 1.0
+    trajectory_samples: 200

@@ -1,0 +1,357 @@
+"""Notebook planner node (`ros2 run hrm_planner notebook_planner`, node /notebook_planner).
+
+The simulation notebook of the rig: operator commands arrive over the UDP link from the console,
+measured joint states over the UDP link from the ground inspection; the task session
+(`notebook_session`) runs the planner core online in closed loop and the node sends its joint
+commands back over UDP. A thin adapter: parameters -> SessionConfig -> NotebookSession; the
+reference is chosen in a worker process (seconds of CPU, kept off the executor's GIL) while the
+session reports LOADING.
+
+Publishes /robot_description (latched; the default arm at start-up, the task's arm on load), the
+planned tool path and joint trajectory (latched), /min_distance (the TRUE minimum clearance over
+all segment-obstacle pairs, from runner.PlanningChecker: a few exact distances per step for the
+shipped scenarios; inf without obstacles; the pre-selected index H_dmin the controller used is on
+/diagnostics), markers of the arm capsules, obstacles and closest points, and /diagnostics.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import queue
+import sys
+import time
+from concurrent.futures import Future, ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Path as PathMsg
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from std_msgs.msg import Float64, String, UInt8MultiArray
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
+from hrm_msgs_py.errors import KeyFileError
+from hrm_msgs_py.rig_protocol import TaskState
+from hrm_msgs_py.topics import (
+    DIAGNOSTICS_TOPIC,
+    MIN_DISTANCE_TOPIC,
+    PLANNER_MARKERS_TOPIC,
+    PLANNER_TOOL_PATH_TOPIC,
+    PLANNER_TRAJECTORY_TOPIC,
+    ROBOT_DESCRIPTION_TOPIC,
+    UDP_CONSOLE_TO_NOTEBOOK,
+    UDP_INSPECTION_TO_NOTEBOOK,
+    UDP_NOTEBOOK_TO_CONSOLE,
+    UDP_NOTEBOOK_TO_INSPECTION,
+)
+from hrm_msgs_py.udp_link import load_key
+from hrm_planner.conversions import (
+    arm_markers,
+    closest_point_markers,
+    diagnostics_msg,
+    marker_array,
+    min_distance_msg,
+    obstacle_markers,
+    robot_description_msg,
+    tool_path_msg,
+    trajectory_msg,
+)
+from hrm_planner.kinematics import ArmKinematics
+from hrm_planner.notebook_session import (
+    LoadRequest,
+    NotebookSession,
+    PlanResult,
+    SessionConfig,
+    SessionError,
+    plan_task,
+)
+from hrm_planner.planner import PlannerConfig
+from hrm_planner.robot import RobotSpec, default_robot_spec
+from hrm_planner.scenario import DEFAULT_JOINT_LIMIT_DEG, DEFAULT_MAX_JOINT_SPEED_DEG_S
+from hrm_planner.urdf import robot_to_urdf
+
+DEFAULT_KEY_FILE = '~/.config/hrm_ground_test/operator.key'
+
+
+def default_key_file() -> str:
+    """$HRM_KEY_FILE, else the set-up's default path."""
+    return os.environ.get('HRM_KEY_FILE') or os.path.expanduser(DEFAULT_KEY_FILE)
+
+
+@dataclass(frozen=True)
+class NotebookConfig:
+    """Validated parameters of the notebook node."""
+
+    key_file: str
+    session: SessionConfig
+    marker_period_s: float
+    diagnostics_period_s: float
+    trajectory_samples: int
+
+
+def _float(description: str, low: float, high: float, read_only: bool = False
+           ) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, read_only=read_only,
+                               floating_point_range=[FloatingPointRange(
+                                   from_value=low, to_value=high, step=0.0)])
+
+
+class NotebookPlannerNode(Node):
+    """The simulation notebook: UDP peer of the console and of the ground inspection."""
+
+    def __init__(self, node_name: str = 'notebook_planner', **node_kwargs: object) -> None:
+        super().__init__(node_name, **node_kwargs)
+        self.config = self._read_config()
+        key = load_key(self.config.key_file)
+        self.session = NotebookSession(key, self.config.session, PlannerConfig(
+            control_period_s=self.config.session.control_period_s))
+        self._plans: queue.SimpleQueue[PlanResult] = queue.SimpleQueue()
+        # Planning runs in a worker process: seconds of CPU that would otherwise fight the
+        # executor thread for the GIL (and it can use another core).
+        self._pool = ProcessPoolExecutor(max_workers=1,
+                                         mp_context=multiprocessing.get_context('spawn'))
+        self._group = MutuallyExclusiveCallbackGroup()
+        self._to_inspection = self.create_publisher(
+            UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION, topic_qos(UDP_NOTEBOOK_TO_INSPECTION))
+        self._to_console = self.create_publisher(
+            UInt8MultiArray, UDP_NOTEBOOK_TO_CONSOLE, topic_qos(UDP_NOTEBOOK_TO_CONSOLE))
+        self._description_pub = self.create_publisher(
+            String, ROBOT_DESCRIPTION_TOPIC, topic_qos(ROBOT_DESCRIPTION_TOPIC))
+        self._path_pub = self.create_publisher(PathMsg, PLANNER_TOOL_PATH_TOPIC,
+                                               topic_qos(PLANNER_TOOL_PATH_TOPIC))
+        self._trajectory_pub = self.create_publisher(JointTrajectory, PLANNER_TRAJECTORY_TOPIC,
+                                                     topic_qos(PLANNER_TRAJECTORY_TOPIC))
+        self._distance_pub = self.create_publisher(Float64, MIN_DISTANCE_TOPIC,
+                                                   topic_qos(MIN_DISTANCE_TOPIC))
+        self._marker_pub = self.create_publisher(MarkerArray, PLANNER_MARKERS_TOPIC,
+                                                 topic_qos(PLANNER_MARKERS_TOPIC))
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                                      topic_qos(DIAGNOSTICS_TOPIC))
+        self.create_subscription(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK, self._on_operator,
+                                 topic_qos(UDP_CONSOLE_TO_NOTEBOOK), callback_group=self._group)
+        self.create_subscription(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK, self._on_telemetry,
+                                 topic_qos(UDP_INSPECTION_TO_NOTEBOOK),
+                                 callback_group=self._group)
+        self.create_timer(self.config.session.control_period_s, self._on_control,
+                          callback_group=self._group)
+        self.create_timer(self.config.marker_period_s, self._on_markers,
+                          callback_group=self._group)
+        self.create_timer(self.config.diagnostics_period_s, self._on_diagnostics,
+                          callback_group=self._group)
+        self._robot = default_robot_spec()
+        self._kinematics = ArmKinematics(self._robot)
+        self._publish_description(self._robot, np.radians([DEFAULT_JOINT_LIMIT_DEG] * 7),
+                                  math.radians(DEFAULT_MAX_JOINT_SPEED_DEG_S))
+        self._last_h_dmin_m = math.inf
+        self._step_wall_s: list[float] = []
+        self._ticks = 0
+        self.get_logger().info(
+            f'notebook ready: control period {self.config.session.control_period_s:g} s, '
+            f'operator key {self.config.key_file}')
+
+    def _read_config(self) -> NotebookConfig:
+        key_file = self.declare_parameter(
+            'key_file', '', ParameterDescriptor(
+                description='operator HMAC key file (hex, mode 600); empty: $HRM_KEY_FILE or '
+                            f'{DEFAULT_KEY_FILE}', read_only=True)).value
+        period = self.declare_parameter(
+            'control_period_s', 0.05, _float('control step of the closed loop [s, sim time]',
+                                             0.001, 1.0, read_only=True)).value
+        timeout = self.declare_parameter(
+            'telemetry_timeout_s', 0.15, _float(
+                'joint telemetry older than this [s] is stale: the arm holds', 0.001, 60.0)).value
+        status_period = self.declare_parameter(
+            'status_period_s', 0.2, _float('period of STATUS to the console [s]', 0.001,
+                                           60.0)).value
+        tolerance_deg = self.declare_parameter(
+            'start_tolerance_deg', 1.0, _float(
+                'START is refused when a joint is further than this from the task\'s initial '
+                'configuration [deg]', 0.0, 180.0)).value
+        lead = self.declare_parameter(
+            'command_lead_s', 0.05, _float(
+                'position command = measured + velocity * this [s]', 0.0, 1.0)).value
+        rig_run_timeout = self.declare_parameter(
+            'rig_run_timeout_s', 2.0, _float(
+                'after START, the rig must report RUN within this [s] or the task fails', 0.001,
+                60.0)).value
+        marker_period = self.declare_parameter(
+            'marker_period_s', 0.2, _float('period of the marker array [s]', 0.01, 60.0)).value
+        diagnostics_period = self.declare_parameter(
+            'diagnostics_period_s', 1.0, _float('period of /diagnostics [s]', 0.05, 60.0)).value
+        samples = self.declare_parameter(
+            'trajectory_samples', 200, ParameterDescriptor(
+                description='points of the published JointTrajectory', integer_range=[
+                    IntegerRange(from_value=2, to_value=10000, step=1)])).value
+        session = SessionConfig(
+            control_period_s=float(period), telemetry_timeout_s=float(timeout),
+            status_period_s=float(status_period),
+            start_tolerance_rad=math.radians(float(tolerance_deg)),
+            command_lead_s=float(lead), rig_run_timeout_s=float(rig_run_timeout))
+        return NotebookConfig(str(key_file) or default_key_file(), session,
+                              float(marker_period), float(diagnostics_period), int(samples))
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _log(self, lines: tuple[str, ...], warn: bool = False) -> None:
+        logger = self.get_logger()
+        for line in lines:
+            if warn:
+                logger.warning(line)
+            else:
+                logger.info(line)
+
+    def _send_console(self, datagrams: tuple[bytes, ...]) -> None:
+        for datagram in datagrams:
+            self._to_console.publish(datagram_to_msg(datagram))
+
+    def _send_inspection(self, datagrams: tuple[bytes, ...]) -> None:
+        for datagram in datagrams:
+            self._to_inspection.publish(datagram_to_msg(datagram))
+
+    def _on_operator(self, msg: UInt8MultiArray) -> None:
+        outcome = self.session.on_operator_datagram(datagram_from_msg(msg), self._now_s())
+        self._log(outcome.log, warn=not outcome.accepted)
+        self._send_inspection(outcome.to_inspection)
+        self._send_console(outcome.replies)
+        if outcome.load is not None:
+            self._start_planning(outcome.load)
+
+    def _start_planning(self, request: LoadRequest) -> None:
+        scenario = request.scenario
+        self._robot = scenario.robot
+        self._kinematics = ArmKinematics(scenario.robot)
+        self._publish_description(scenario.robot, scenario.joint_limits_rad,
+                                  scenario.max_joint_speed_rad_s)
+        self.get_logger().info(f'task {request.task_id} ({scenario.name!r}) loaded: planning')
+        future = self._pool.submit(plan_task, request, self.session.planner_config)
+        future.add_done_callback(lambda done: self._plans.put(self._plan_result(request, done)))
+
+    @staticmethod
+    def _plan_result(request: LoadRequest, done: Future) -> PlanResult:
+        """The worker's result, or a refusal naming why the worker failed."""
+        try:
+            return done.result()
+        except Exception as error:  # a crashed or broken worker refuses the task
+            return PlanResult(request.task_id, request.scenario, None,
+                              f'refused: the planning worker failed: {error!r}', (), 0.0)
+
+    def destroy_node(self) -> None:
+        """Stop the planning worker too."""
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        super().destroy_node()
+
+    def _publish_description(self, robot: RobotSpec, limits_rad: np.ndarray,
+                             speed_rad_s: float) -> None:
+        self._description_pub.publish(robot_description_msg(
+            robot_to_urdf(robot, np.asarray(limits_rad), speed_rad_s)))
+
+    def _on_telemetry(self, msg: UInt8MultiArray) -> None:
+        self._log(self.session.on_telemetry_datagram(datagram_from_msg(msg), self._now_s()),
+                  warn=True)
+
+    def _on_control(self) -> None:
+        now_s = self._now_s()
+        while not self._plans.empty():
+            result = self._plans.get()
+            self._log(self.session.plan_ready(result))
+            if self.session.plan is result and result.reference is not None:
+                stamp = self.get_clock().now().to_msg()
+                self._path_pub.publish(tool_path_msg(result.reference.tool_path.points_m, stamp))
+                self._trajectory_pub.publish(trajectory_msg(result.reference, stamp,
+                                                            self.config.trajectory_samples))
+        started = time.perf_counter()
+        output = self.session.tick(now_s)
+        self._ticks += 1
+        self._send_inspection(output.to_inspection)
+        self._send_console(output.to_console)
+        self._log(output.log, warn=self.session.state in (TaskState.FAILED, TaskState.STOPPED))
+        if output.step is not None:
+            self._last_h_dmin_m = output.step.h_dmin_m
+            self._distance_pub.publish(min_distance_msg(output.min_clearance_m))
+            self._step_wall_s.append(time.perf_counter() - started)
+
+    def _on_markers(self) -> None:
+        telemetry = self.session.telemetry
+        if telemetry is None:
+            return
+        stamp = self.get_clock().now().to_msg()
+        planner = self.session.planner
+        if planner is not None:
+            kinematics, obstacles = planner.kinematics, planner.obstacles
+            t_s = self.session.task_time_s
+        else:
+            kinematics, obstacles, t_s = self._kinematics, [], 0.0
+            kinematics.update(np.array(telemetry.positions_rad))
+        report = self.session.last_step.report if (
+            self.session.last_step is not None and planner is not None) else None
+        markers = [*arm_markers(kinematics, self._robot.segment_radius_m, stamp),
+                   *obstacle_markers(obstacles, t_s, stamp), *closest_point_markers(report, stamp)]
+        self._marker_pub.publish(marker_array(markers))
+
+    def _on_diagnostics(self) -> None:
+        session, now_s = self.session, self._now_s()
+        counters = session.counters
+        age = session.telemetry_age_s(now_s)
+        trouble = session.fault or (age > session.config.telemetry_timeout_s
+                                    and session.state is TaskState.RUNNING)
+        level = DiagnosticStatus.WARN if trouble else DiagnosticStatus.OK
+        steps = sorted(self._step_wall_s)
+        self._step_wall_s.clear()
+        values: dict[str, object] = {
+            'state': session.state.name, 'task_id': session.task_id, 'fault': session.fault,
+            'progress': f'{session.progress:.4f}',
+            'end_error_m': f'{session.end_error_m:.6f}',
+            'min_clearance_m': f'{session.min_clearance_m:.6f}',
+            'h_dmin_m': f'{self._last_h_dmin_m:.6f}',
+            'telemetry_age_s': f'{age:.4f}',
+            'control_ticks': self._ticks,
+            'step_wall_p50_s': f'{steps[len(steps) // 2]:.6f}' if steps else 'n/a',
+            'step_wall_max_s': f'{steps[-1]:.6f}' if steps else 'n/a',
+            **{name: getattr(counters, name) for name in (
+                'operator_datagrams', 'acks', 'naks', 'bad_datagrams', 'tag_failures', 'replays',
+                'telemetry_datagrams', 'bad_telemetry', 'out_of_order_telemetry', 'stale_ticks',
+                'steps', 'commands_sent', 'status_sent')},
+            'failed_joints': counters.failed_joints,
+        }
+        message = session.fault or session.state.name.lower()
+        self._diagnostics_pub.publish(diagnostics_msg(
+            self.get_clock().now().to_msg(), f'{self.get_name()}: task session', 'notebook',
+            level, message, values))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of `ros2 run hrm_planner notebook_planner`."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = NotebookPlannerNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (SessionError, InvalidParameterValueException) as error:
+        print(f'notebook_planner: bad parameter: {error}', file=sys.stderr)
+        return 2
+    except KeyFileError as error:
+        print(f'notebook_planner: operator key: {error} (make setup creates it; '
+              f'or set the key_file parameter / HRM_KEY_FILE)', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
+

@@ -1,0 +1,230 @@
+"""Process-level tests of the node graph: the bring-up starts every node as its own process the
+way `ros2 run` does; users' tools see them; killing any node stops the whole graph and names it;
+the demo's bag holds every link and every command the notebook sent reaches the joint bus."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import yaml
+from rclpy.serialization import deserialize_message
+from rosbags.highlevel import AnyReader
+from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
+
+from hrm_bringup.graph import GraphOptions, graph_children, node_names
+from hrm_msgs_py.conversions import segment_from_msg
+from hrm_msgs_py.mil1553 import decode_bc_segment
+from hrm_msgs_py.rig_protocol import (
+    SA_GROUND_JOINT_COMMANDS,
+    SA_JOINT_COMMAND,
+    JointCommandSet,
+    JointMode,
+    decode_ground_joint_commands,
+    decode_joint_command,
+)
+from hrm_msgs_py.topics import (
+    GROUND_BUS_TOPIC,
+    JOINT_BUS_TOPIC,
+    JOINT_STATES_TOPIC,
+    LINK_TOPICS,
+    UDP_NOTEBOOK_TO_INSPECTION,
+)
+from hrm_msgs_py.udp_link import decode_datagram
+
+REPO = Path(__file__).resolve().parents[1]
+EXPECTED_NODES = node_names(graph_children(GraphOptions(monitor=False), lambda p: Path('/')))
+EXTRAPOLATION_S = 0.1  # central controller: longest extrapolation of a ground set-point
+
+
+def _descendants(pid: int) -> list[int]:
+    """Every live process below pid (from /proc)."""
+    children: dict[int, list[int]] = {}
+    for stat in Path('/proc').glob('[0-9]*/stat'):
+        try:
+            fields = stat.read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = [], [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.append(child)
+            todo.append(child)
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f'/proc/{pid}/stat') as stat:
+            return stat.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except OSError:
+        return False
+
+
+class BringUp:
+    """`ros2 run hrm_bringup bringup` as a process, its output collected line by line."""
+
+    def __init__(self, tmp_path: Path) -> None:
+        self.out_path = tmp_path / 'bringup.out'
+        self._out = open(self.out_path, 'w')  # noqa: SIM115 (closed in stop)
+        self.process = subprocess.Popen(
+            ['ros2', 'run', 'hrm_bringup', 'bringup', '--real-time-factor', '1',
+             '--no-monitor', '--log-dir', str(tmp_path / 'logs')],
+            env=os.environ.copy(), stdout=self._out, stderr=subprocess.STDOUT,
+            start_new_session=True)
+
+    def output(self) -> str:
+        return self.out_path.read_text()
+
+    def wait_for(self, text: str, timeout_s: float) -> str:
+        deadline = time.monotonic() + timeout_s
+        while text not in self.output():
+            if time.monotonic() > deadline or self.process.poll() is not None:
+                raise AssertionError(f'no {text!r} in the bring-up output:\n{self.output()}')
+            time.sleep(0.1)
+        return self.output()
+
+    def stop(self) -> None:
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.process.pid, signal.SIGKILL)
+                self.process.wait()
+        self._out.close()
+
+
+@pytest.fixture
+def bringup(tmp_path: Path) -> Iterator[BringUp]:
+    graph = BringUp(tmp_path)
+    try:
+        yield graph
+    finally:
+        graph.stop()
+
+
+def test_nodes_listed_and_joint_states_echoed(bringup: BringUp):
+    """Every node is its own process and `ros2 node list` names it; `ros2 topic echo
+    /joint_states --once` prints a JointState; Ctrl-C stops everything with exit code 0."""
+    bringup.wait_for(f'all {len(EXPECTED_NODES)} nodes up', 90.0)
+    deadline, listed = time.monotonic() + 60.0, []
+    while not set(EXPECTED_NODES) <= set(listed) and time.monotonic() < deadline:
+        listed = subprocess.run(['ros2', 'node', 'list'], env=os.environ.copy(),
+                                capture_output=True, text=True, timeout=60).stdout.split()
+    assert set(EXPECTED_NODES) <= set(listed), listed
+    echo = subprocess.run(['ros2', 'topic', 'echo', JOINT_STATES_TOPIC, '--once'],
+                          env=os.environ.copy(), capture_output=True, text=True, timeout=60)
+    assert echo.returncode == 0, echo.stderr
+    assert re.search(r'^name:\n- joint1\n', echo.stdout, re.M) and 'position:' in echo.stdout
+    processes = _descendants(bringup.process.pid)
+    bringup.process.send_signal(signal.SIGINT)
+    assert bringup.process.wait(timeout=40) == 0
+    assert 'graph stopped' in bringup.output()
+    assert not [pid for pid in processes if _alive(pid)]
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ').decode()
+    except OSError:
+        return ''
+
+
+@pytest.mark.parametrize('victim, executable, argument', [
+    ('joint_controller_4', '/lib/hrm_joint_sim/joint_controller ', 'joint_index:=4 '),
+    ('notebook_planner', '/lib/hrm_planner/notebook_planner ', ''),
+])
+def test_killing_a_node_stops_the_graph(bringup: BringUp, victim: str, executable: str,
+                                        argument: str):
+    """SIGKILL of one node's process: the bring-up names it, stops every other node, exits 1."""
+    bringup.wait_for(f'all {len(EXPECTED_NODES)} nodes up', 90.0)
+    processes = _descendants(bringup.process.pid)
+    node_pids = [pid for pid in processes
+                 if executable in _cmdline(pid) + ' ' and argument in _cmdline(pid) + ' '
+                 and 'ros2 run' not in _cmdline(pid)]
+    assert len(node_pids) == 1, node_pids
+    os.kill(node_pids[0], signal.SIGKILL)
+    assert bringup.process.wait(timeout=60) == 1
+    output = bringup.output()
+    assert re.search(rf'node {victim} \(pid \d+\) exited with code 247 \(killed by SIGKILL\): '
+                     'stopping the graph', output), output
+    assert not [pid for pid in processes if _alive(pid)]
+
+
+def _short_scenario(tmp_path: Path) -> Path:
+    """The paper task's start, a target 6 deg away on joints 3-5: a few seconds of motion."""
+    data = yaml.safe_load((REPO / 'scenarios' / 'paper_fig4.yaml').read_text())
+    data.update(name='paper_fig4_short', obstacles=[],
+                q_target_deg=[0, -180, -134.93, -68.31, 27.57, 0, 90])
+    path = tmp_path / 'short.yaml'
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_demo_bag_holds_every_link_and_the_commands(tmp_path: Path):
+    """The demo (short task) succeeds; its bag holds every link topic and /joint_states, every
+    command the notebook sent is on the ground bus with its sequence, and the joint bus carries
+    each commanded set-point (extrapolated by its velocity for at most 0.1 s) to every joint."""
+    out = tmp_path / 'out'
+    result = subprocess.run([sys.executable, '-m', 'hrm_bringup.demo', '--out', str(out),
+                             '--scenario', str(_short_scenario(tmp_path)),
+                             '--real-time-factor', '1', '--timeout', '120'],
+                            env=os.environ.copy(), capture_output=True, text=True, timeout=280)
+    summary = json.loads((out / 'summary.json').read_text())
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert summary['success'] and summary['final_position_error_m'] < 0.01
+    assert (out / 'fig4.png').stat().st_size > 10_000 and (out / 'scenario.yaml').is_file()
+    assert summary['latency_sim_s'] is not None and summary['latency_sim_s'] > 0.0
+
+    notebook: dict[int, JointCommandSet] = {}
+    ground: dict[int, tuple[float, ...]] = {}
+    joint_bus: list[tuple[int, float]] = []  # (rt, commanded position) of TRACK commands
+    with AnyReader([out / 'bag']) as reader:
+        topics = {c.topic for c in reader.connections if c.msgcount > 0}
+        assert set(LINK_TOPICS) | {JOINT_STATES_TOPIC} <= topics
+        for connection, _, raw in reader.messages():
+            if connection.topic == UDP_NOTEBOOK_TO_INSPECTION:
+                datagram = decode_datagram(bytes(deserialize_message(raw, UInt8MultiArray).data),
+                                           verify_tag=False)
+                if isinstance(datagram.payload, JointCommandSet):
+                    notebook[datagram.sequence & 0xFFFF] = datagram.payload
+                continue
+            if connection.topic not in (*GROUND_BUS_TOPIC.values(), *JOINT_BUS_TOPIC.values()):
+                continue
+            segment = segment_from_msg(deserialize_message(raw, UInt32MultiArray))
+            if segment.source != 'bc':
+                continue
+            content = decode_bc_segment(segment)
+            command = content.command
+            if command.transmit or not content.data:
+                continue
+            if connection.topic in GROUND_BUS_TOPIC.values():
+                if command.subaddress == SA_GROUND_JOINT_COMMANDS:
+                    message = decode_ground_joint_commands(content.data)
+                    ground[message.sequence] = message.positions_rad
+            elif command.subaddress == SA_JOINT_COMMAND:
+                joint = decode_joint_command(content.data)
+                if joint.mode is JointMode.TRACK:
+                    joint_bus.append((command.rt_address, joint.position_rad))
+    assert notebook and set(notebook) <= set(ground)
+    for sequence, sent in notebook.items():
+        assert ground[sequence] == pytest.approx(sent.positions_rad, abs=1e-7)
+    by_rt: dict[int, list[float]] = {}
+    for rt, position in joint_bus:
+        by_rt.setdefault(rt, []).append(position)
+    moving = [c for c in notebook.values() if any(abs(v) > 1e-6 for v in c.velocities_rad_s)]
+    for sent in moving:
+        for index, (p, v) in enumerate(zip(sent.positions_rad, sent.velocities_rad_s,
+                                           strict=True)):
+            low, high = sorted((p, p + v * EXTRAPOLATION_S))
+            assert any(low - 1e-6 <= x <= high + 1e-6 for x in by_rt[index + 1]), (index, p, v)
