@@ -50,13 +50,19 @@ $(KEY_FILE):
 lint: $(STAMPS)/deps
 	$(VENV)/bin/ruff check .
 
-test: setup lint
+test: setup $(STAMPS)/bench-deps lint
 	$(IN_ENV) python -m pytest -q
 
 demo: setup
 	$(IN_ENV) python -m hrm_bringup.demo --out outputs
 
-bench: setup
+# Benchmark-only peers (pink, NEO's solver stack): their own requirements file, never imported
+# by the packages.
+$(STAMPS)/bench-deps: $(STAMPS)/deps requirements-bench.txt constraints.txt
+	$(VENV)/bin/python -m pip install -q --disable-pip-version-check -r requirements-bench.txt -c constraints.txt
+	@touch $@
+
+bench: setup $(STAMPS)/bench-deps
 	$(IN_ENV) python bench/run_all.py
 
 clean:

@@ -17,6 +17,7 @@ from hrm_planner.runner import PlanningChecker
 from hrm_planner.scenario import parse_scenario
 
 SHAPES = ('sphere', 'box', 'capsule')
+CLUTTER_CLEARANCE_M = 0.12  # clutter stays this far from the straight motion
 
 
 def _obstacle(rng: np.random.Generator, center_m: np.ndarray) -> dict[str, Any]:
@@ -34,8 +35,45 @@ def _obstacle(rng: np.random.Generator, center_m: np.ndarray) -> dict[str, Any]:
             'rpy_deg': rpy}
 
 
-def random_scene(seed: int, n_obstacles: int = 3, moving_fraction: float = 0.0) -> dict[str, Any]:
-    """A scenario mapping: 7 free joints, obstacles touching the straight joint-space motion."""
+def _clutter(seed: int, scene: dict[str, Any], n_clutter: int) -> list[dict[str, Any]]:
+    """Small spheres and boxes around the arm, each at least CLUTTER_CLEARANCE_M from every
+    moving segment along the straight joint-space motion (the index must cull them fast)."""
+    rng = np.random.default_rng([seed, 1])
+    scenario = parse_scenario(scene)
+    kinematics = ArmKinematics(scenario.robot)
+    points = []
+    for f in np.linspace(0.0, 1.0, 21):
+        kinematics.update(scenario.q_initial_rad + f * (scenario.q_target_rad
+                                                        - scenario.q_initial_rad))
+        origins = kinematics.origins_m
+        for u in np.linspace(0.0, 1.0, 6):
+            points.append(origins[1:-1] + u * (origins[2:] - origins[1:-1]))
+    arm = np.concatenate(points)  # (m, 3) points along the moving segments
+    reach_m = float(np.max(np.linalg.norm(arm, axis=1))) + 0.3
+    radius_m = max(scenario.robot.segment_radius_m)
+    clutter: list[dict[str, Any]] = []
+    while len(clutter) < n_clutter:
+        center = rng.uniform(-reach_m, reach_m, 3)
+        size = float(rng.uniform(0.01, 0.04))
+        if float(np.min(np.linalg.norm(arm - center, axis=1))) < (
+                CLUTTER_CLEARANCE_M + radius_m + 2.0 * size):
+            continue
+        position = [round(float(v), 4) for v in center]
+        if rng.uniform() < 0.5:
+            clutter.append({'shape': 'sphere', 'radius_m': round(size, 3), 'position_m': position})
+        else:
+            clutter.append({'shape': 'box', 'size_m': [round(2.0 * size, 3)] * 3,
+                            'position_m': position})
+    return clutter
+
+
+def random_scene(seed: int, n_obstacles: int = 3, moving_fraction: float = 0.0,
+                 n_clutter: int = 0) -> dict[str, Any]:
+    """A scenario mapping: 7 free joints, obstacles touching the straight joint-space motion.
+
+    `n_clutter` more obstacles (drawn from their own seeded stream, so the rest of the scene is
+    the same as without them) fill the workspace away from the motion, for scaling benchmarks.
+    """
     rng = np.random.default_rng(seed)
     for _ in range(100):
         q_initial = rng.uniform(-150, 150, 7)
@@ -71,7 +109,10 @@ def random_scene(seed: int, n_obstacles: int = 3, moving_fraction: float = 0.0) 
             if clear_start and clear_goal:
                 obstacles.append(candidate)
         if len(obstacles) == n_obstacles:
-            return {**base, 'obstacles': obstacles}
+            scene = {**base, 'obstacles': obstacles}
+            if n_clutter:
+                scene['obstacles'] = [*obstacles, *_clutter(seed, scene, n_clutter)]
+            return scene
     raise RuntimeError(f'no scene found for seed {seed}')
 
 

@@ -1,0 +1,201 @@
+"""Our escape-velocity planner against pink, NEO and the plain pseudo-inverse floor (issue 5,
+item 3).
+
+Run: `source env.sh && python bench/bench_peers.py [--quick] [--scenes N] [--workers W]`
+
+Every planner runs every scene (the shipped scenarios and N seeded random 7-DOF scenes) in the
+same worker process, one after the other, and every trajectory is scored by the one independent
+checker (`trajectory_check.check_trajectory`: FK from the D-H table, coal clearance at and between
+samples, limits, speeds, final errors). Success = the checker's `ok`. Ours and the floor run the
+full `runner.run_scenario` (the reference is chosen by closed-loop simulation first: that planning
+time is the "wall per scene" column, not a control step). Scenes are spread over W worker
+processes (each scene whole in one), so step times of all planners are measured side by side.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+import warnings
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+from bench_common import SCENARIO_DIR, markdown_table, stats_us
+from peers import NeoPeer, PeerError, PinkPeer, run_peer
+from scene_generator import random_scene
+
+from hrm_planner.planner import PlannerConfig
+from hrm_planner.runner import run_scenario
+from hrm_planner.scenario import Scenario, parse_scenario, resolve_scenario
+from hrm_planner.trajectory_check import check_trajectory
+
+PLANNERS = ('ours (escape velocity)', PinkPeer.name, NeoPeer.name, 'floor (plain pseudo-inverse)')
+SEED_BASE = 1000
+
+
+def _ours(config: PlannerConfig) -> Callable[[Scenario], tuple[list, list, list, str]]:
+    def run(scenario: Scenario) -> tuple[list, list, list, str]:
+        record = run_scenario(scenario, config)
+        return record.t_s, record.q_rad, record.step_time_s, record.reason
+    return run
+
+
+def _peer(make: Callable[[Scenario], Any]) -> Callable[[Scenario], tuple[list, list, list, str]]:
+    def run(scenario: Scenario) -> tuple[list, list, list, str]:
+        result = run_peer(make, scenario)
+        return result.t_s, result.q_rad, result.step_time_s, result.reason
+    return run
+
+
+def scene_job(job: tuple[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    """All planners on one scene, each scored by the checker: one row per planner."""
+    warnings.simplefilter('ignore')
+    label, data = job
+    scenario = parse_scenario(data)
+    resolved = resolve_scenario(scenario)
+    runners = dict(zip(PLANNERS, (_ours(PlannerConfig()), _peer(PinkPeer), _peer(NeoPeer),
+                                  _ours(PlannerConfig(avoid_obstacles=False))), strict=True))
+    rows = []
+    for name, runner in runners.items():
+        started = time.perf_counter()
+        try:
+            t_s, q_rad, steps, reason = runner(scenario)
+        except PeerError as error:
+            q0 = list(scenario.q_initial_rad)
+            t_s, q_rad, steps, reason = [0.0], [q0], [], f'peer error: {error}'
+        wall = time.perf_counter() - started
+        check = check_trajectory(resolved, t_s, q_rad)
+        rows.append({'scene': label, 'planner': name, 'ok': check.ok, 'reason': reason,
+                     'collision': check.collision, 'min_clearance_m': check.min_clearance_m,
+                     'tool_path_m': check.tool_path_length_m, 'duration_s': check.duration_s,
+                     'steps_s': steps, 'wall_s': wall, 'moved': len(t_s) > 1})
+    return rows
+
+
+def jobs(quick: bool, scenes: int) -> list[tuple[str, dict[str, Any]]]:
+    """(label, scenario mapping): shipped scenarios, then seeded random scenes."""
+    import yaml
+
+    shipped = sorted(SCENARIO_DIR.glob('*.yaml'))
+    if quick:
+        shipped = [p for p in shipped if p.stem == 'free_7dof_three_obstacles']
+    out = [(p.stem, yaml.safe_load(p.read_text())) for p in shipped]
+    for seed in range(SEED_BASE, SEED_BASE + scenes):
+        data = random_scene(seed)
+        if quick:  # a short task: half the joint travel
+            q0 = np.array(data['q_initial_deg'])
+            data['q_target_deg'] = (q0 + 0.3 * (np.array(data['q_target_deg']) - q0)).tolist()
+            data['obstacles'] = []
+        out.append((f'random {seed}', data))
+    return out
+
+
+def _fmt_clearance(value: float) -> str:
+    return 'no obstacles' if math.isinf(value) else f'{1000 * value:.1f} mm'
+
+
+def aggregate(rows: list[dict[str, Any]], planners: tuple[str, ...]) -> tuple[list, dict]:
+    """One table row per planner over the given result rows, and the numbers for the targets."""
+    table, numbers = [], {}
+    for name in planners:
+        mine = [r for r in rows if r['planner'] == name]
+        if not mine:
+            continue
+        ok = [r for r in mine if r['ok']]
+        steps = [s for r in mine for s in r['steps_s']]
+        st = stats_us(steps)
+        clearances = [r['min_clearance_m'] for r in mine if math.isfinite(r['min_clearance_m'])]
+        numbers[name] = {'success': len(ok) / len(mine),
+                         'collisions': sum(r['collision'] for r in mine), 'p50_us': st['p50']}
+        table.append((
+            name, len(mine), f'{len(ok)} ({100 * len(ok) / len(mine):.0f}%)',
+            numbers[name]['collisions'],
+            _fmt_clearance(min(clearances)) if clearances else '-',
+            _fmt_clearance(float(np.median(clearances))) if clearances else '-',
+            float(np.median([r['tool_path_m'] for r in ok])) if ok else '-',
+            float(np.median([r['duration_s'] for r in ok])) if ok else '-',
+            st['p50'], st['p99'], float(np.median([r['wall_s'] for r in mine]))))
+    return table, numbers
+
+
+HEADERS = ('planner', 'scenes', 'success (checker ok)', 'scenes with collision',
+           'min clearance (worst scene)', 'min clearance (median scene)',
+           'tool path [m] (median, successes)', 'duration [s] (median, successes)',
+           'step p50 [us]', 'step p99 [us]', 'wall per scene [s] (median)')
+
+
+def run(quick: bool = False, scenes: int = 100, workers: int | None = None) -> str:
+    """The comparison tables as markdown."""
+    scenes = 2 if quick else scenes
+    workers = 1 if quick else (workers or os.cpu_count() or 1)
+    job_list = jobs(quick, scenes)
+    started = time.perf_counter()
+    if workers > 1:
+        with ProcessPoolExecutor(workers) as pool:
+            results = list(pool.map(scene_job, job_list))
+    else:
+        results = [scene_job(job) for job in job_list]
+    wall = time.perf_counter() - started
+    rows = [row for result in results for row in result]
+    shipped_rows = [r for r in rows if not r['scene'].startswith('random')]
+    random_rows = [r for r in rows if r['scene'].startswith('random')]
+    per_shipped = [(r['scene'], r['planner'], r['ok'], r['collision'],
+                    _fmt_clearance(r['min_clearance_m']), r['tool_path_m'], r['duration_s'],
+                    stats_us(r['steps_s'])['p50'], r['reason'][:60]) for r in shipped_rows]
+    random_table, numbers = aggregate(random_rows, PLANNERS)
+    parts = [
+        '### Peers side by side',
+        '',
+        f'{len(job_list)} scenes ({len(job_list) - scenes} shipped, {scenes} seeded random '
+        f'7-DOF scenes, seeds {SEED_BASE}..{SEED_BASE + scenes - 1}), {workers} worker '
+        f'process(es), {wall:.0f} s wall. Every trajectory scored by `check_trajectory`.',
+        '',
+        '#### Shipped scenarios',
+        '',
+        markdown_table(('scenario', 'planner', 'ok', 'collision', 'min clearance',
+                        'tool path [m]', 'duration [s]', 'step p50 [us]', 'reason'),
+                       per_shipped),
+        '',
+        f'#### {scenes} random scenes',
+        '',
+        markdown_table(HEADERS, random_table),
+    ]
+    ours = numbers.get(PLANNERS[0])
+    peer_numbers = [numbers[p] for p in PLANNERS[1:3] if p in numbers]
+    if ours and peer_numbers:
+        best_success = max(p['success'] for p in peer_numbers)
+        best_collisions = min(p['collisions'] for p in peer_numbers)
+        fastest = min(p['p50_us'] for p in peer_numbers)
+        ratio = fastest / ours['p50_us']
+        fewer = ours['collisions'] < best_collisions or ours['collisions'] == 0
+        parts += ['', 'Targets on the random scenes:', '',
+                  f"- success rate {100 * ours['success']:.0f}% vs best peer "
+                  f"{100 * best_success:.0f}%: "
+                  f"{'met' if ours['success'] >= best_success else 'MISSED'}",
+                  f"- scenes with collision {ours['collisions']} vs fewest of the peers "
+                  f"{best_collisions}: "
+                  f"{'met' if fewer else 'MISSED'}"
+                  + (' (none anywhere: fewer is not possible)'
+                     if ours['collisions'] == best_collisions == 0 else ' (target: fewer)'),
+                  f"- step p50 {ours['p50_us']:.0f} us vs fastest peer {fastest:.0f} us: "
+                  f"{ratio:.1f}x lower, {'met' if ratio >= 5.0 else 'MISSED'} (target >= 5x)"]
+    return '\n'.join(parts)
+
+
+def main(argv: list[str]) -> None:
+    """Command line entry: print the tables."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--quick', action='store_true', help='tiny input (tests)')
+    parser.add_argument('--scenes', type=int, default=100)
+    parser.add_argument('--workers', type=int, default=None)
+    args = parser.parse_args(argv)
+    print(run(args.quick, args.scenes, args.workers))
+
+
+if __name__ == '__main__':
+    main(sys.argv[1:])

@@ -1,0 +1,34 @@
+"""bench/bench_common.py: percentiles and tables."""
+
+import importlib
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+
+BENCH_DIR = Path(__file__).resolve().parents[1] / 'bench'
+
+
+def bench_module(name: str) -> ModuleType:
+    """A module of bench/ (the scripts import each other by bare name, so bench/ goes on the
+    path)."""
+    if str(BENCH_DIR) not in sys.path:
+        sys.path.insert(0, str(BENCH_DIR))
+    return importlib.import_module(name)
+
+
+def test_stats_us_matches_numpy():
+    """Percentiles are numpy's, converted from seconds to microseconds."""
+    rng = np.random.default_rng(3)
+    samples = rng.uniform(1e-6, 1e-3, 501)
+    s = bench_module('bench_common').stats_us(samples)
+    assert s['p50'] == np.percentile(samples * 1e6, 50)
+    assert s['p99'] == np.percentile(samples * 1e6, 99)
+    assert s['max'] == samples.max() * 1e6 and s['n'] == 501
+
+
+def test_markdown_table_shape():
+    """Header, separator and one line per row, floats at 4 significant digits."""
+    text = bench_module('bench_common').markdown_table(('a', 'b'), [(1, 0.123456), ('x', 2.0)])
+    assert text.splitlines() == ['| a | b |', '|---|---|', '| 1 | 0.1235 |', '| x | 2 |']
