@@ -10,11 +10,11 @@ that deadline is 1/F as long in wall time, while an answer through DDS between t
 processes takes about a millisecond of wall time. So the bring-up gives both bus controllers the
 longest deadline their frames allow (`bus_response_timeout_s`, a quarter of the 50 ms frame) and
 real-time factors above ~5 leave no margin on this 2-core machine. Every node wakes on every
-/clock message, so the clock publishes one message per `clock_step_sim_s` (5 ms) of simulated
-time: fine enough for the 12.5 ms deadlines, 2.5 times fewer wake-ups than the clock's own
-2 ms default at a real-time factor of 1. With 11 Python processes on 2 cores an answer is
-sometimes late for a few frames in a row; the central controller declares a joint offline (rig
-FAULT, the task stops) only after `offline_after_frames` (10, i.e. 0.5 s) silent frames.
+/clock message, so the clock publishes one message per `clock_step_sim_s` (10 ms) of simulated
+time: enough for the 12.5 ms deadlines, 5 times fewer wake-ups than the clock's own 2 ms default
+at a real-time factor of 1. With 11 Python processes on 2 cores an answer is sometimes late for
+several frames in a row; the central controller declares a joint offline (rig FAULT, the task
+stops) only after `offline_after_frames` (20, i.e. 1 s) silent frames.
 """
 
 from __future__ import annotations
@@ -40,8 +40,8 @@ class GraphOptions:
     monitor: bool = True
     initial_positions_rad: tuple[float, ...] = tuple(math.radians(v) for v in PAPER_INITIAL_DEG)
     bus_response_timeout_s: float = 0.0125
-    clock_step_sim_s: float = 0.005
-    offline_after_frames: int = 10
+    clock_step_sim_s: float = 0.01
+    offline_after_frames: int = 20
     ros2: str = 'ros2'
 
     def __post_init__(self) -> None:

@@ -44,7 +44,7 @@ def test_command_lines(tmp_path):
     clock = children['sim_clock']
     assert clock[:5] == ('ros2', 'run', 'hrm_bringup', 'sim_clock', '--ros-args')
     assert 'use_sim_time:=true' not in clock and 'real_time_factor:=4.0' in clock
-    assert 'publish_period_s:=0.00125' in clock  # 5 ms of sim time at 4x
+    assert 'publish_period_s:=0.0025' in clock  # 10 ms of sim time at 4x
     joint3 = children['joint_controller_3']
     assert joint3[:4] == ('ros2', 'run', 'hrm_joint_sim', 'joint_controller')
     assert 'use_sim_time:=true' in joint3 and 'joint_index:=3' in joint3

@@ -67,6 +67,7 @@ from hrm_msgs_py.rig_protocol import (
     encode_ground_joint_state,
     encode_joint_command,
     saturate_u16,
+    unwrap_sample_time_s,
 )
 from hrm_msgs_py.topics import CENTRAL_CONTROLLER_GROUND_RT_ADDRESS, JOINT_COUNT, JOINT_RT_ADDRESS
 
@@ -113,7 +114,7 @@ class JointRecord:
     position_rad: float
     velocity_rad_s: float = 0.0
     faults: JointFault = JointFault.NONE
-    frame_counter: int = 0
+    sample_time_s: float | None = None  # when the joint measured its last telemetry (sim)
     telemetry_time_s: float | None = None
     silent_frames: int = 0
     bit_word: int = 0
@@ -403,8 +404,36 @@ class CentralController:
             self._apply(outcome, now_s)
         if self._frame_publish_pending and self.bc.frame_done:
             self._frame_publish_pending = False
-            positions, velocities = self._vectors()
-            self._sample = JointStateSample(now_s, positions, velocities)
+            # Stamped with when the joints measured (their own sample times, which every node's
+            # sim clock reaches at a slightly different wall moment), each joint's position
+            # brought to one common instant along its reported velocity (an answer retried on the
+            # other bus was measured ~20 ms later), and only when every joint that is online
+            # answered in this frame: a stale position under a fresh stamp would fake a stop and
+            # then a jump.
+            offline_s = self.config.offline_after_frames * self.config.schedule.minor_frame_s
+            stale = [
+                joint
+                for joint, record in self.joints.items()
+                if record.telemetry_time_s is None
+                or self._frame_start_s - offline_s <= record.telemetry_time_s < self._frame_start_s
+            ]
+            if stale:
+                self.counts['joint_states_skipped'] += 1
+            else:
+                positions, velocities = self._vectors()
+                sampled = {
+                    j: r.sample_time_s
+                    for j, r in self.joints.items()
+                    if r.sample_time_s is not None
+                    and r.telemetry_time_s is not None
+                    and r.telemetry_time_s >= self._frame_start_s
+                }
+                stamp_s = min(sampled.values()) if sampled else self._frame_start_s
+                positions = tuple(
+                    q - v * (sampled[j] - stamp_s) if j in sampled else q
+                    for j, (q, v) in enumerate(zip(positions, velocities, strict=True), start=1)
+                )
+                self._sample = JointStateSample(stamp_s, positions, velocities)
 
     def _apply(self, outcome: Outcome, now_s: float) -> None:
         transfer = outcome.transfer
@@ -421,7 +450,7 @@ class CentralController:
                 record.position_rad = telemetry.position_rad
                 record.velocity_rad_s = telemetry.velocity_rad_s
                 record.faults = telemetry.faults
-                record.frame_counter = telemetry.frame_counter
+                record.sample_time_s = unwrap_sample_time_s(telemetry.sample_time_ticks, now_s)
                 record.telemetry_time_s = now_s
                 record.silent_frames = 0
             elif transfer.kind is TransferKind.HEALTH_BIT and outcome.data:

@@ -140,8 +140,7 @@ class CentralControllerNode(Node):
             self._deadline_timer.reset()
         sample = self.core.take_joint_state()
         if sample is not None:
-            self._joint_states_pub.publish(
-                joint_state_msg(sample, self.get_clock().now().to_msg()))
+            self._joint_states_pub.publish(joint_state_msg(sample))
         if self.core.rig_state is not self._last_rig_state:
             message = f'rig state {self._last_rig_state.name} -> {self.core.rig_state.name}'
             if self.core.rig_state is RigState.FAULT:
@@ -240,7 +239,7 @@ class CentralControllerNode(Node):
                 {'position_rad': record.position_rad, 'velocity_rad_s': record.velocity_rad_s,
                  'faults': repr(record.faults), 'bit_word': f'0x{record.bit_word:04X}',
                  'silent_frames': record.silent_frames,
-                 'telemetry_frame_counter': record.frame_counter,
+                 'telemetry_sample_time_s': record.sample_time_s,
                  'preferred_bus': core.bc.preferred[JOINT_RT_ADDRESS[joint]].name}))
         self._diagnostics_pub.publish(diagnostic_array(now.to_msg(), statuses))
 

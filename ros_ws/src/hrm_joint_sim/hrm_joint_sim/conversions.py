@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 from builtin_interfaces.msg import Time
@@ -16,10 +17,13 @@ LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
           'error': DiagnosticStatus.ERROR}
 
 
-def joint_state_msg(sample: JointStateSample, stamp: Time) -> JointState:
-    """sensor_msgs/JointState of one frame's polled telemetry (names joint1..joint7)."""
+def joint_state_msg(sample: JointStateSample) -> JointState:
+    """sensor_msgs/JointState of one frame's polled telemetry (names joint1..joint7), stamped
+    with the simulated time the joints measured it."""
     msg = JointState()
-    msg.header.stamp = stamp
+    seconds = math.floor(sample.time_s)
+    msg.header.stamp = Time(sec=int(seconds), nanosec=min(round((sample.time_s - seconds) * 1e9),
+                                                           999_999_999))
     msg.name = list(JOINT_NAMES)
     msg.position = [float(q) for q in sample.positions_rad]
     msg.velocity = [float(v) for v in sample.velocities_rad_s]

@@ -21,6 +21,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import UInt32MultiArray
 
 from hrm_joint_sim.conversions import diagnostic_array, diagnostic_status
@@ -29,7 +30,12 @@ from hrm_joint_sim.node_main import run_node
 from hrm_joint_sim.parameters import declare_bool, declare_float, declare_int, declare_string
 from hrm_joint_sim.remote_terminal import JointRtApplication, LinkFaults, RemoteTerminal
 from hrm_joint_sim.servo import Servo, ServoConfig, ServoFaultInjection
-from hrm_msgs_py.conversions import segment_from_msg, segment_to_msg, topic_qos
+from hrm_msgs_py.conversions import (
+    segment_from_msg,
+    segment_source_of_cdr,
+    segment_to_msg,
+    topic_qos,
+)
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC, JOINT_BUS_TOPIC, JOINT_RT_ADDRESS
@@ -100,8 +106,8 @@ class JointControllerNode(Node):
                             for bus in Bus}
         for bus in Bus:
             self.create_subscription(UInt32MultiArray, JOINT_BUS_TOPIC[bus],
-                                     lambda msg, bus=bus: self._on_segment(bus, msg),
-                                     topic_qos(JOINT_BUS_TOPIC[bus]))
+                                     lambda raw, bus=bus: self._on_raw_segment(bus, raw),
+                                     topic_qos(JOINT_BUS_TOPIC[bus]), raw=True)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))
         self.create_timer(self.config.update_period_s, self._on_update)
@@ -184,6 +190,13 @@ class JointControllerNode(Node):
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_raw_segment(self, bus: Bus, raw: bytes) -> None:
+        """The other terminals' answers are skipped undecoded: a remote terminal only acts on
+        what the bus controller sends."""
+        if segment_source_of_cdr(raw) == 'rt':
+            return
+        self._on_segment(bus, deserialize_message(raw, UInt32MultiArray))
 
     def _on_segment(self, bus: Bus, msg: UInt32MultiArray) -> None:
         try:

@@ -53,6 +53,7 @@ from hrm_msgs_py.rig_protocol import (
     JointTelemetry,
     decode_joint_command,
     encode_joint_telemetry,
+    sample_time_word,
 )
 
 RESET_BUSY_S = 0.002
@@ -319,12 +320,13 @@ class JointRtApplication:
         return True
 
     def transmit(self, subaddress: int, now_s: float) -> list[int]:
-        """Telemetry words: encoder position, velocity, faults, frame counter."""
+        """Telemetry words: encoder position, velocity, faults, and the servo's own time of that
+        state (0.1 ms ticks; the servo integrates whole 5 ms steps, so it is not the poll time)."""
         self.servo.advance_to(now_s)
         state = self.servo.state()
         self.frame_counter = (self.frame_counter + 1) & 0xFFFF
         return encode_joint_telemetry(JointTelemetry(state.measured_rad, state.velocity_rad_s,
-                                                     state.faults, self.frame_counter))
+                                                     state.faults, sample_time_word(state.time_s)))
 
     def subsystem_fault(self) -> bool:
         """Servo fault (tracking error, encoder)."""

@@ -44,12 +44,13 @@ def _command_segment(rt: int = RT, position_rad: float = 0.1) -> BusSegment:
 
 def test_telemetry_poll_answers_status_and_six_data_words_in_protocol_units():
     """SA 2 transmit: clean status word of RT 3 and telemetry decoding to the joint angle."""
-    answer = _terminal(0.25).on_bc_segment(Bus.A, bc_segment(joint_telemetry_word(RT)), 0.0)
+    answer = _terminal(0.25).on_bc_segment(Bus.A, bc_segment(joint_telemetry_word(RT)), 70.0123)
     content = decode_rt_segment(answer, 6, RT)
     assert content.status == StatusWord(RT)
     telemetry = decode_joint_telemetry(content.data)
     assert abs(telemetry.position_rad - 0.25) <= 2.0**-20
-    assert telemetry.frame_counter == 1
+    # The servo's own time: the last whole 5 ms step before the poll, in 0.1 ms ticks.
+    assert telemetry.sample_time_ticks == 700100 % 65536
 
 
 def test_joint_command_is_applied_and_acknowledged_with_status_only():

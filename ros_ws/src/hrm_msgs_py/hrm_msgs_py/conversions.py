@@ -31,6 +31,20 @@ def segment_from_msg(msg: UInt32MultiArray) -> BusSegment:
     return segment_from_array(label, msg.data)
 
 
+_CDR_LE_HEADER = b'\x00\x01'
+
+
+def segment_source_of_cdr(raw: bytes) -> str | None:
+    """The source label ('bc' / 'rt') of a serialized segment message, read straight from its
+    little-endian CDR bytes (header, dim count, label length, label), or None when the bytes do
+    not have that shape. Lets a remote terminal skip the other terminals' answers, which are
+    most of the traffic on a bus topic, without deserializing them."""
+    if len(raw) < 15 or raw[:2] != _CDR_LE_HEADER or raw[8:12] != b'\x03\x00\x00\x00':
+        return None
+    label = raw[12:14]
+    return label.decode() if label in (b'bc', b'rt') and raw[14] == 0 else None
+
+
 def datagram_to_msg(datagram: bytes) -> UInt8MultiArray:
     """Carrier message of one UDP datagram (one element per byte)."""
     msg = UInt8MultiArray()

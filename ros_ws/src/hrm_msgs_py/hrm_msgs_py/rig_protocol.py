@@ -188,18 +188,21 @@ class JointCommand:
 
 @dataclass(frozen=True)
 class JointTelemetry:
-    """RT->BC joint telemetry: measured position [rad], velocity [rad/s], faults, frame counter."""
+    """RT->BC joint telemetry: measured position [rad], velocity [rad/s], faults, and the
+    simulated time of the sample in ticks of SAMPLE_TIME_TICK_S modulo 2**16 (the joint's own
+    clock, so the bus controller can stamp joint states with when they were measured, not when
+    they arrived; 0.1 ms keeps a 50 ms finite-difference speed within 0.2 %)."""
 
     position_rad: float
     velocity_rad_s: float
     faults: JointFault = JointFault.NONE
-    frame_counter: int = 0
+    sample_time_ticks: int = 0
 
     def __post_init__(self) -> None:
         encode_angle_rad(self.position_rad)
         encode_velocity_rad_s(self.velocity_rad_s)
         object.__setattr__(self, 'faults', JointFault(_u16('faults', int(self.faults))))
-        _u16('frame_counter', self.frame_counter)
+        _u16('sample_time_ticks', self.sample_time_ticks)
 
 
 def encode_joint_command(command: JointCommand) -> list[int]:
@@ -219,7 +222,7 @@ def encode_joint_telemetry(telemetry: JointTelemetry) -> list[int]:
     """The 6 data words of a joint telemetry message (SA 2, transmit)."""
     return [*encode_angle_rad(telemetry.position_rad),
             *encode_velocity_rad_s(telemetry.velocity_rad_s),
-            int(telemetry.faults), telemetry.frame_counter]
+            int(telemetry.faults), telemetry.sample_time_ticks]
 
 
 def decode_joint_telemetry(words: Sequence[int]) -> JointTelemetry:
@@ -227,6 +230,22 @@ def decode_joint_telemetry(words: Sequence[int]) -> JointTelemetry:
     words = _check_words(words, JOINT_TELEMETRY_WORDS, 'joint telemetry')
     return JointTelemetry(decode_angle_rad(words[0:2]), decode_velocity_rad_s(words[2:4]),
                           JointFault(words[4]), words[5])
+
+
+SAMPLE_TIME_TICK_S = 1e-4
+
+
+def sample_time_word(time_s: float) -> int:
+    """A simulated time as the 16-bit tick count of the telemetry (modulo 2**16)."""
+    return round(time_s / SAMPLE_TIME_TICK_S) & 0xFFFF
+
+
+def unwrap_sample_time_s(sample_time_ticks: int, near_s: float) -> float:
+    """The time [s] whose tick count is `sample_time_ticks`, nearest to `near_s` (valid while
+    the two clocks are within 3.2 s of each other: the count wraps every 6.55 s)."""
+    near_ticks = round(near_s / SAMPLE_TIME_TICK_S)
+    difference = ((near_ticks - sample_time_ticks + 0x8000) & 0xFFFF) - 0x8000
+    return (near_ticks - difference) * SAMPLE_TIME_TICK_S
 
 
 def joint_command_word(rt_address: int) -> CommandWord:

@@ -43,3 +43,18 @@ def test_qos_profiles():
     assert profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
     assert topic_qos('/hrm/joint_bus/a').reliability == ReliabilityPolicy.RELIABLE
     assert line_to_msg('x').data == 'x'
+
+
+def test_segment_source_read_from_cdr_bytes():
+    """The label read straight from serialized bytes matches the segment's source."""
+    from rclpy.serialization import serialize_message
+
+    from hrm_msgs_py import rig_protocol as rp
+    from hrm_msgs_py.conversions import segment_source_of_cdr, segment_to_msg
+    from hrm_msgs_py.mil1553 import StatusWord, bc_segment, rt_segment
+
+    bc = serialize_message(segment_to_msg(bc_segment(rp.joint_telemetry_word(2))))
+    rt = serialize_message(segment_to_msg(rt_segment(StatusWord(2))))
+    assert segment_source_of_cdr(bc) == 'bc' and segment_source_of_cdr(rt) == 'rt'
+    assert segment_source_of_cdr(rt[:10]) is None
+    assert segment_source_of_cdr(b'\x01' + rt[1:]) is None

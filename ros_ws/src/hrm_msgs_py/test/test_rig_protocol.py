@@ -183,3 +183,13 @@ def test_payload_construction_checks():
 def test_saturate_u16():
     """Counters clamp to 0..65535."""
     assert [rp.saturate_u16(v) for v in (-3, 7, 70000)] == [0, 7, 0xFFFF]
+
+
+def test_sample_time_unwraps_to_the_nearest_time():
+    """The 16-bit sample time (0.1 ms ticks) comes back as the nearest time, across the wrap
+    and with the sampling clock a little ahead of or behind the reader's."""
+    for sample_s, reader_s in ((12.345, 12.360), (65.530, 65.541), (65.540, 65.531),
+                               (1000.0, 999.98), (3.0, 3.0)):
+        word = rp.sample_time_word(sample_s)
+        assert 0 <= word <= 0xFFFF
+        assert rp.unwrap_sample_time_s(word, reader_s) == pytest.approx(sample_s, abs=1e-9)

@@ -5,6 +5,7 @@
   ros__parameters:
     key_file: ''                 # '' = $HRM_KEY_FILE or ~/.config/hrm_ground_test/operator.key
     control_period_s: 0.05       # 20 Hz closed loop (read-only)
+    command_speed_fraction: 0.97 # margin under the speed limit for measured speeds (read-only)
     telemetry_timeout_s: 0.15    # 3 control periods: older telemetry -> hold + fault
     status_period_s: 0.2         # STATUS to the console at 5 Hz
     start_tolerance_deg: 1.0     # START refused when the arm is further from q_initial

@@ -96,6 +96,7 @@ class NotebookConfig:
     marker_period_s: float
     diagnostics_period_s: float
     trajectory_samples: int
+    command_speed_fraction: float
 
 
 def _float(description: str, low: float, high: float, read_only: bool = False
@@ -113,7 +114,8 @@ class NotebookPlannerNode(Node):
         self.config = self._read_config()
         key = load_key(self.config.key_file)
         self.session = NotebookSession(key, self.config.session, PlannerConfig(
-            control_period_s=self.config.session.control_period_s))
+            control_period_s=self.config.session.control_period_s,
+            command_speed_fraction=self.config.command_speed_fraction))
         self._plans: queue.SimpleQueue[PlanResult] = queue.SimpleQueue()
         # Planning runs in a worker process: seconds of CPU that would otherwise fight the
         # executor thread for the GIL (and it can use another core).
@@ -187,6 +189,11 @@ class NotebookPlannerNode(Node):
             'marker_period_s', 0.2, _float('period of the marker array [s]', 0.01, 60.0)).value
         diagnostics_period = self.declare_parameter(
             'diagnostics_period_s', 1.0, _float('period of /diagnostics [s]', 0.05, 60.0)).value
+        speed_fraction = self.declare_parameter(
+            'command_speed_fraction', 0.97, _float(
+                'joint commands stay below this fraction of the scenario speed limit, a margin '
+                'for sampling jitter and servo lag in the measured speeds', 0.5, 1.0,
+                read_only=True)).value
         samples = self.declare_parameter(
             'trajectory_samples', 200, ParameterDescriptor(
                 description='points of the published JointTrajectory', integer_range=[
@@ -197,7 +204,8 @@ class NotebookPlannerNode(Node):
             start_tolerance_rad=math.radians(float(tolerance_deg)),
             command_lead_s=float(lead), rig_run_timeout_s=float(rig_run_timeout))
         return NotebookConfig(str(key_file) or default_key_file(), session,
-                              float(marker_period), float(diagnostics_period), int(samples))
+                              float(marker_period), float(diagnostics_period), int(samples),
+                              float(speed_fraction))
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

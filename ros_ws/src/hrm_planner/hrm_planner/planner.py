@@ -47,6 +47,9 @@ class PlannerConfig:
     position_gain_1_s: float = 2.0  # tool position feedback
     posture_gain_1_s: float = 1.5  # null-space pull towards the joint posture path
     speed_fraction: float = 0.99  # peak planned joint speed / limit, the rest is for feedback
+    # Commands never exceed this fraction of the speed limit: 1 for ideal joints; on the rig the
+    # notebook keeps a margin so measured speeds (sampling jitter, servo lag) stay inside it.
+    command_speed_fraction: float = 1.0
     ramp_s: float = 1.0  # acceleration ramps of the time law
     max_critical_points: int = 8
     escape_speed_m_s: float = 0.04
@@ -505,7 +508,8 @@ class EscapeVelocityPlanner:
         qdot = project_safe(
             qdot, critical, self.gains, room * (lo - q[active]), room * (hi - q[active])
         )
-        qdot, scale = scale_to_speed_limit(qdot, s.max_joint_speed_rad_s)
+        speed_limit_rad_s = cfg.command_speed_fraction * s.max_joint_speed_rad_s
+        qdot, scale = scale_to_speed_limit(qdot, speed_limit_rad_s)
         # The reference clock runs only as fast as the arm could follow it, low-pass filtered so
         # that speed scaling and clock rate do not chatter against each other.
         wanted_rate = scale * float(np.clip(1.5 - tool_error / 0.04, 0.1, 1.0))
