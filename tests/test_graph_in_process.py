@@ -17,7 +17,6 @@ import pytest
 import rclpy
 import yaml
 from rclpy.context import Context
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -28,6 +27,7 @@ from hrm_console.console_node import OperatorConsoleNode
 from hrm_ground_inspection.ground_inspection_node import GroundInspectionNode
 from hrm_joint_sim.central_controller_node import CentralControllerNode
 from hrm_joint_sim.joint_controller_node import JointControllerNode
+from hrm_joint_sim.node_main import make_executor, spin_until_shutdown
 from hrm_msgs_py.conversions import topic_qos
 from hrm_msgs_py.rig_protocol import Ack, Start, TaskState
 from hrm_msgs_py.topics import JOINT_STATES_TOPIC
@@ -39,8 +39,8 @@ from hrm_planner.trajectory_check import check_trajectory
 
 REPO = Path(__file__).resolve().parents[1]
 SPEED_DEG_S = 8.0
-REAL_TIME_FACTOR = 1.0
-CLOCK_PERIOD_S = 0.005  # every node handles every /clock message: fewer in one process
+REAL_TIME_FACTOR = 0.4  # one Python process serves the whole rig: give it wall time
+CLOCK_PERIOD_S = 0.01  # every node handles every /clock message: fewer in one process
 RESPONSE_TIMEOUT_S = 0.0125  # one executor serves every terminal: slower answers than processes
 
 
@@ -78,8 +78,8 @@ def test_paper_task_through_the_links(key_file: Path):
     context = Context()
     rclpy.init(context=context)
     nodes: list[Node] = []
-    executor = MultiThreadedExecutor(num_threads=4, context=context)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
+    executor = make_executor(context)  # the events executor, as the nodes' own main() uses
+    spinner = threading.Thread(target=spin_until_shutdown, args=(executor, context), daemon=True)
     try:
         nodes.append(SimClockNode(context=context, parameter_overrides=[
             Parameter('real_time_factor', value=REAL_TIME_FACTOR),
@@ -91,7 +91,7 @@ def test_paper_task_through_the_links(key_file: Path):
         nodes.append(CentralControllerNode(context=context, parameter_overrides=[
             *sim, Parameter('initial_positions_rad', value=q0),
             Parameter('response_timeout_s', value=RESPONSE_TIMEOUT_S),
-            Parameter('offline_after_frames', value=10)]))
+            Parameter('offline_after_frames', value=20)]))
         nodes.append(GroundInspectionNode(context=context, parameter_overrides=[
             *sim, Parameter('bag_path', value=''), Parameter('key_file', value=str(key_file)),
             Parameter('response_timeout_s', value=RESPONSE_TIMEOUT_S)]))

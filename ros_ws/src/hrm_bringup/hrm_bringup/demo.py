@@ -83,6 +83,10 @@ class DemoError(Exception):
     """The demo could not run to the end; the message says where it stopped."""
 
 
+# The measured joint states are stamped in 0.1 ms ticks over 50 ms frames (0.2 %), and a servo at
+# its limit moves at exactly the limit: the speed check of measured data allows 0.5 %.
+MEASURED_SPEED_TOLERANCE_REL = 0.005
+
 @dataclass(frozen=True)
 class BagContents:
     """What the demo reads back from the bag (times are bag timestamps: sim time of receipt)."""
@@ -301,7 +305,8 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
     bag = read_bag(bag_dir)
     t_s, q_rad, deviations = executed_trajectory(bag, scenario)
     resolved = resolve_scenario(scenario)
-    report = check_trajectory(resolved, t_s.tolist(), q_rad.tolist())
+    report = check_trajectory(resolved, t_s.tolist(), q_rad.tolist(),
+                              speed_tolerance_rel=MEASURED_SPEED_TOLERANCE_REL)
     checker = PlanningChecker(scenario)
     clearance = [checker.min_clearance_m(q, t) for t, q in zip(t_s, q_rad, strict=True)]
     plot_fig4(t_s, q_rad, scenario.moving_joints, clearance, scenario.safety_threshold_m,

@@ -204,8 +204,13 @@ class _ClearanceChecker:
 
 
 def check_trajectory(scenario_resolved: dict[str, Any], t_s: Sequence[float],
-                     q_rad: Sequence[Sequence[float]]) -> CheckReport:
-    """Check a trajectory against its resolved scenario; see the module docstring."""
+                     q_rad: Sequence[Sequence[float]],
+                     speed_tolerance_rel: float = SPEED_TOLERANCE_REL) -> CheckReport:
+    """Check a trajectory against its resolved scenario; see the module docstring.
+
+    `speed_tolerance_rel` stays at 1e-6 for planned trajectories; a trajectory measured on the
+    rig is stamped at a finite resolution and may be given the matching tolerance.
+    """
     s = parse_scenario(scenario_resolved)
     t = np.asarray(t_s, dtype=float)
     q = np.asarray(q_rad, dtype=float)
@@ -240,7 +245,7 @@ def check_trajectory(scenario_resolved: dict[str, Any], t_s: Sequence[float],
     increasing = dt > 0.0
     speeds = np.abs(np.diff(q, axis=0)[increasing]) / dt[increasing][:, None]
     max_speed = float(speeds.max()) if speeds.size else 0.0
-    too_fast = speeds > s.max_joint_speed_rad_s * (1.0 + SPEED_TOLERANCE_REL)
+    too_fast = speeds > s.max_joint_speed_rad_s * (1.0 + speed_tolerance_rel)
     if too_fast.any():
         violations.append(
             f'speed: {int(too_fast.sum())} interval-joint entries above '
