@@ -12,8 +12,12 @@ case ":${AMENT_PREFIX_PATH:-}:" in
   *":$VIRTUAL_ENV:"*) ;;
   *) export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;;
 esac
+# colcon's setup scripts read unset variables: source them with nounset off (make runs `-u`).
+case $- in *u*) _hrm_nounset=1; set +u ;; *) _hrm_nounset= ;; esac
 # shellcheck disable=SC1091
 source "$_hrm_root/ros_ws/install/local_setup.bash"
+[ -n "$_hrm_nounset" ] && set -u
+unset _hrm_nounset
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export HRM_ROOT="$_hrm_root"
 export HRM_KEY_FILE="${HRM_KEY_FILE:-$HOME/.config/hrm_ground_test/operator.key}"
