@@ -83,9 +83,12 @@ class DemoError(Exception):
     """The demo could not run to the end; the message says where it stopped."""
 
 
-# The measured joint states are stamped in 0.1 ms ticks over 50 ms frames (0.2 %), and a servo at
-# its limit moves at exactly the limit: the speed check of measured data allows 0.5 %.
-MEASURED_SPEED_TOLERANCE_REL = 0.005
+# Measured joint states are not ideal samples: each joint's position is brought to the frame's
+# stamp along its reported velocity, over sim clocks that advance in 10 ms steps in every process.
+# Finite differences over one 50 ms frame then scatter by a few percent around the true speed
+# (the paper run: 8 of 1510 intervals above 2 deg/s, at most 2.09, while the joints report at
+# most 2.000). The speed check of measured data allows 5 %; the summary shows both figures.
+MEASURED_SPEED_TOLERANCE_REL = 0.05
 
 @dataclass(frozen=True)
 class BagContents:
