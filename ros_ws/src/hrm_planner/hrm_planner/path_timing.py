@@ -21,12 +21,10 @@ from hrm_planner.reference import ToolPath, node_slopes, sample_uniform
 
 @dataclass(frozen=True)
 class JointPath:
-    """q(sigma) on a uniform grid: sigma (M,), q_rad (M, 7); `clipped` when a joint limit bent
-    it."""
+    """q(sigma) on a uniform grid: sigma (M,), q_rad (M, 7)."""
 
     sigma: np.ndarray
     q_rad: np.ndarray
-    clipped: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, '_slopes', node_slopes(self.q_rad))
@@ -58,7 +56,6 @@ def sweep_joint_path(
     q = np.array(q_start_rad, dtype=float)
     path = [q.copy()]
     lo, hi = limits_rad[active, 0], limits_rad[active, 1]
-    clipped = False
     for s in sigma[1:]:
         x_target, _ = tool_path.at(float(s))
         q_line = q_start_rad + s * (q_goal_rad - q_start_rad)
@@ -71,9 +68,7 @@ def sweep_joint_path(
             null = np.eye(J.shape[1]) - J_pinv @ J
             error = basis.T @ (x_target - kinematics.tool_position_m)
             step = J_pinv @ error + posture_pull * (null @ (q_line - q)[active])
-            wanted = q[active] + step
-            q[active] = np.clip(wanted, lo, hi)
-            clipped = clipped or bool(np.any(np.abs(wanted - q[active]) > 1e-9))
+            q[active] = np.clip(q[active] + step, lo, hi)
         path.append(q.copy())
     kinematics.update(q_saved)
     q_path = np.array(path)
@@ -81,7 +76,7 @@ def sweep_joint_path(
     blend = np.clip((sigma - 0.8) / 0.2, 0.0, 1.0)
     blend = blend * blend * (3.0 - 2.0 * blend)
     q_path += np.outer(blend, q_goal_rad - q_path[-1])
-    return JointPath(sigma, q_path, clipped)
+    return JointPath(sigma, q_path)
 
 
 @dataclass(frozen=True)

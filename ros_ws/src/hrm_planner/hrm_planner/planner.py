@@ -310,20 +310,6 @@ class EscapeVelocityPlanner:
         if vertices is not None and len(vertices) > 2:
             yield self._joint_polyline(vertices, f'joint search ({len(vertices) - 2} via points)')
 
-    def _sweep_clearance(self, reference: Reference, samples: int = 40) -> float:
-        """Smallest pre-selected-index clearance along a reference's geometric motion [m]."""
-        k = self.kinematics
-        smallest = math.inf
-        q_saved = k.q_rad.copy()
-        for f in np.linspace(0.0, 1.0, samples):
-            q, _ = reference.joint_path.at(float(f))
-            t_s = float(np.interp(f, reference.timing.sigma, reference.timing.t_s))
-            k.update(q)
-            p_a, p_b = k.segment_endpoints_m()
-            smallest = min(smallest, self.index.query(p_a, p_b, t_s).h_dmin_m)
-        k.update(q_saved)
-        return smallest
-
     def refusal(self) -> str | None:
         """Why the task cannot be done safely, decided before any motion; None when it can."""
         s = self.scenario

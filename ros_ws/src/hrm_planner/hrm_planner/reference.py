@@ -65,21 +65,6 @@ def polyline_samples(vertices_m: np.ndarray, intervals: int) -> ToolPath:
     return ToolPath(points)
 
 
-def tool_path_is_clear(
-    path: ToolPath,
-    radius_m: float,
-    obstacles: list[tuple[coal.CollisionGeometry, coal.Transform3s]],
-    stride: int = 10,
-) -> bool:
-    """The tool sphere swept along the path (capsules of `stride` samples) misses all obstacles."""
-    points = path.points_m
-    last = len(points) - 1
-    for i in range(0, last, stride):
-        if not _segment_is_clear(points[i], points[min(i + stride, last)], radius_m, obstacles):
-            return False
-    return True
-
-
 def _segment_is_clear(
     p_a: np.ndarray,
     p_b: np.ndarray,

@@ -12,7 +12,6 @@ from hrm_planner.reference import (
     plan_tool_path,
     polyline_samples,
     sample_uniform,
-    tool_path_is_clear,
 )
 
 
@@ -64,5 +63,6 @@ def test_via_point_found_around_a_sphere_in_the_task_plane() -> None:
                               np.zeros(3), 5.0)
     assert vertices.shape == (3, 3)
     assert vertices[1, 2] == pytest.approx(0.0)
-    assert tool_path_is_clear(polyline_samples(vertices, 100), 0.05, obstacles, stride=1)
-    assert not tool_path_is_clear(polyline_samples(vertices[[0, 2]], 100), 0.05, obstacles)
+    # Every point of the path keeps the tool sphere (0.05 m) off the sphere (0.1 m at x = 0.5).
+    points = polyline_samples(vertices, 400).points_m
+    assert np.min(np.linalg.norm(points - [0.5, 0.0, 0.0], axis=1)) > 0.15
