@@ -29,7 +29,7 @@ HIDDEN_NODE_PREFIX = '_'
 DEFAULT_SPIN_TIME_S = 0.5
 GRAPH_STABLE_S = 0.3
 MAX_DISCOVERY_S = 3.0
-TARGET_TIMEOUT_S = 3.0
+TARGET_TIMEOUT_S = 6.0  # a named node or topic: Fast DDS on a busy host has taken 2.4 s
 _POLL_S = 0.05
 
 
