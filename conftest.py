@@ -67,10 +67,18 @@ def pytest_unconfigure(config: pytest.Config) -> None:
     """Remove the orphaned Fast DDS segments this run created."""
     if not _DOMAIN_LOCKS:
         return
-    for name in _fastdds_segments() - _SHM_AT_START:
+    created = _fastdds_segments() - _SHM_AT_START
+    for name in created:
         if not name.endswith('_el'):
             continue
         base = name[: -len('_el')]
         if _segment_is_orphan(_SHM_DIR / name):
             for leftover in (base, name, f'sem.{base}_mutex'):
+                (_SHM_DIR / leftover).unlink(missing_ok=True)
+    # A port segment whose `_el` lock file is gone has no owner left either (Fast DDS leaves the
+    # segment and its mutex behind when the last user exits).
+    for name in created:
+        is_port = name.startswith('fastrtps_port') and not name.endswith('_el')
+        if is_port and not (_SHM_DIR / f'{name}_el').exists():
+            for leftover in (name, f'sem.{name}_mutex'):
                 (_SHM_DIR / leftover).unlink(missing_ok=True)
