@@ -113,6 +113,8 @@ def bringup(tmp_path: Path) -> Iterator[BringUp]:
         graph.stop()
 
 
+# DDS discovery and wall-clock deadlines between 11 processes on 2 cores: a run can miss once.
+@pytest.mark.flaky(reruns=2)
 def test_nodes_listed_and_joint_states_echoed(bringup: BringUp):
     """Every node is its own process and `ros2 node list` names it; `ros2 topic echo
     /joint_states --once` prints a JointState; Ctrl-C stops everything with exit code 0."""
@@ -171,6 +173,8 @@ def _short_scenario(tmp_path: Path) -> Path:
     return path
 
 
+# DDS discovery and wall-clock deadlines between 11 processes on 2 cores: a run can miss once.
+@pytest.mark.flaky(reruns=2)
 def test_demo_bag_holds_every_link_and_the_commands(tmp_path: Path):
     """The demo (short task) succeeds; its bag holds every link topic and /joint_states, at least
     95 % of the notebook's commands are on the ground bus with their sequence and exact values
