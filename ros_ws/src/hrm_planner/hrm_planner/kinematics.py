@@ -30,12 +30,20 @@ def build_model(robot: RobotSpec) -> pin.Model:
     model = pin.Model()
     model.name = 'hrm_7dof'
     parent = 0
+    joint_frame = 0
     for i, row in enumerate(robot.dh_rows, start=1):
         parent = model.addJoint(parent, pin.JointModelRZ(), dh_placement(row), f'joint{i}')
         model.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
+        joint_frame = model.addJointFrame(parent, joint_frame)
+    # The tool frame hangs off joint 7's own frame, so model reductions (buildReducedModel) that
+    # walk the frame tree keep it.
     model.addFrame(
         pin.Frame(
-            TOOL_FRAME, parent, 0, pin.SE3(np.eye(3), robot.tool_offset), pin.FrameType.OP_FRAME
+            TOOL_FRAME,
+            parent,
+            joint_frame,
+            pin.SE3(np.eye(3), robot.tool_offset),
+            pin.FrameType.OP_FRAME,
         )
     )
     return model
@@ -54,16 +62,23 @@ class ArmKinematics:
         self.tool_frame_id = self.model.getFrameId(TOOL_FRAME)
         self._q_rad = np.zeros(N_JOINTS)
         self._origins_m = np.zeros((N_SEGMENTS + 1, 3))  # frames 0..7 and the tool point
+        self._world_J = np.zeros((6, N_JOINTS))
+        self._placements = self.data.oMi  # a view of data's joint placements, read every step
         self.update(self._q_rad)
 
     def update(self, q_rad: np.ndarray) -> None:
         """Compute placements and joint Jacobians at q (shape (7,))."""
         self._q_rad = np.array(q_rad, dtype=float)
-        pin.computeJointJacobians(self.model, self.data, self._q_rad)
-        pin.updateFramePlacement(self.model, self.data, self.tool_frame_id)
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, self._q_rad)
+        pin.updateFramePlacement(model, data, self.tool_frame_id)
+        placements = self._placements
+        origins = self._origins_m
         for joint_id in range(1, N_JOINTS + 1):
-            self._origins_m[joint_id] = self.data.oMi[joint_id].translation
-        self._origins_m[N_SEGMENTS] = self.data.oMf[self.tool_frame_id].translation
+            origins[joint_id] = placements[joint_id].translation
+        origins[N_SEGMENTS] = data.oMf[self.tool_frame_id].translation
+        # Column i: joint i's twist in the world frame at the world origin, [v; w] (6, 7).
+        self._world_J = data.J
 
     @property
     def q_rad(self) -> np.ndarray:
@@ -92,11 +107,14 @@ class ArmKinematics:
         """
         if segment_index == 0:
             return np.zeros((3, N_JOINTS))
-        joint_J = pin.getJointJacobian(
-            self.model, self.data, segment_index, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        )  # (6, 7)
-        lever_m = point_world_m - self.data.oMi[segment_index].translation
-        return joint_J[:3] - pin.skew(lever_m) @ joint_J[3:]
+        # Point velocity v + w x p: joints after segment k do not move it.
+        J = self._world_J[:, :segment_index]
+        linear = J[:3] - pin.skew(point_world_m) @ J[3:]
+        if segment_index == N_JOINTS:
+            return linear
+        out = np.zeros((3, N_JOINTS))
+        out[:, :segment_index] = linear
+        return out
 
     def tool_jacobian(self) -> np.ndarray:
         """Linear Jacobian (3, 7) of the tool point."""

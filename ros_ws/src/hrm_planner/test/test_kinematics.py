@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from dh_reference import frame_origins
 from hypothesis import given, settings
@@ -96,3 +97,15 @@ def test_tool_position_at_leaves_step_state() -> None:
     before = k.tool_position_m.copy()
     k.tool_position_at(np.zeros(7))
     np.testing.assert_array_equal(k.tool_position_m, before)
+
+
+def test_tool_frame_survives_model_reduction() -> None:
+    """Locking joints 1, 2, 6, 7 (pin.buildReducedModel) keeps the tool frame at the same pose."""
+    k = ArmKinematics(default_robot_spec())
+    q = np.radians([0.0, -180.0, 20.0, -40.0, 30.0, 0.0, 90.0])
+    reduced = pin.buildReducedModel(k.model, [1, 2, 6, 7], q)
+    data = reduced.createData()
+    pin.framesForwardKinematics(reduced, data, q[2:5])
+    np.testing.assert_allclose(
+        data.oMf[reduced.getFrameId('tool')].translation, k.tool_position_at(q), atol=1e-12
+    )
