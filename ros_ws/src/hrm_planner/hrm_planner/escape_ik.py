@@ -18,9 +18,8 @@ What this module adds to the literal equation, each for a known failure of it:
 
 from __future__ import annotations
 
-import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -45,31 +44,82 @@ class CriticalPoint:
     normal: np.ndarray  # (3,) unit, from the obstacle towards the link
     clearance_m: float
     obstacle_velocity_m_s: np.ndarray  # (3,)
+    # d(clearance)/dt per joint velocity, normal^T J (n,); the escape row and the damper use it
+    normal_row: np.ndarray = field(init=False, repr=False)
+    obstacle_normal_speed_m_s: float = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, 'normal_row', self.normal @ self.jacobian)
+        object.__setattr__(
+            self, 'obstacle_normal_speed_m_s', float(self.normal @ self.obstacle_velocity_m_s)
+        )
 
 
 def damped_pinv(A: np.ndarray, singular_floor: float, damping_max: float) -> np.ndarray:
-    """Damped least-squares inverse of A (m, n) -> (n, m).
+    """Damped least-squares inverse of A (m, n) -> (n, m), m <= n.
 
     Damping is zero while the smallest singular value exceeds `singular_floor` (an exact
-    pseudo-inverse there) and grows smoothly to `damping_max` at a singular configuration.
+    pseudo-inverse there) and grows smoothly to `damping_max` at a singular configuration:
+    A+ = A^T (A A^T + lambda^2 I)^-1. Up to three rows (every control step) the Gram matrix is
+    inverted in closed form, which costs a fraction of an SVD.
     """
+    m = A.shape[0]
     if A.size == 0:
-        return np.zeros((A.shape[1], A.shape[0]))
-    U, s, Vt = np.linalg.svd(A, full_matrices=False)
-    s_min = s[-1]
-    damping_sq = 0.0
-    if s_min < singular_floor:
-        damping_sq = (1.0 - (s_min / singular_floor) ** 2) * damping_max**2
-    inv_s = s / (s * s + damping_sq)  # with no damping every s >= singular_floor > 0
-    return (Vt.T * inv_s) @ U.T
+        return np.zeros((A.shape[1], m))
+    gram = A @ A.T
+    if m > 3:
+        s_min_sq = float(np.linalg.eigvalsh(gram)[0])
+        return np.linalg.solve(gram + _damping_sq(s_min_sq, singular_floor, damping_max)
+                               * np.eye(m), A).T
+    g = gram.tolist()
+    if m == 1:
+        s_min_sq = g[0][0]
+        return A.T / (s_min_sq + _damping_sq(s_min_sq, singular_floor, damping_max))
+    if m == 2:
+        (a, b), (_, c) = g
+        s_min_sq = 0.5 * (a + c - math.hypot(a - c, 2.0 * b))
+        damping_sq = _damping_sq(s_min_sq, singular_floor, damping_max)
+        a, c = a + damping_sq, c + damping_sq
+        det = a * c - b * b
+        return A.T @ np.array([[c / det, -b / det], [-b / det, a / det]])
+    damping_sq = _damping_sq(_smallest_eigenvalue_3(g), singular_floor, damping_max)
+    return A.T @ _inverse_symmetric_3(g, damping_sq)
 
 
-@functools.cache
-def _identity(n: int) -> np.ndarray:
-    """A read-only n x n identity, built once: this runs every control step."""
-    eye = np.eye(n)
-    eye.setflags(write=False)
-    return eye
+def _damping_sq(s_min_sq: float, singular_floor: float, damping_max: float) -> float:
+    """lambda^2 for the smallest squared singular value: 0 above the floor, damping_max^2 at 0."""
+    floor_sq = singular_floor * singular_floor
+    if s_min_sq >= floor_sq:
+        return 0.0
+    return (1.0 - max(s_min_sq, 0.0) / floor_sq) * damping_max * damping_max
+
+
+def _smallest_eigenvalue_3(g: list[list[float]]) -> float:
+    """Smallest eigenvalue of a symmetric 3x3 matrix (nested lists), trigonometric closed form."""
+    (a, b, c), (_, d, e), (_, _, f) = g
+    off = b * b + c * c + e * e
+    mean = (a + d + f) / 3.0
+    a, d, f = a - mean, d - mean, f - mean
+    p = math.sqrt((a * a + d * d + f * f + 2.0 * off) / 6.0)
+    if p == 0.0:
+        return mean
+    det = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c)
+    r = min(max(det / (2.0 * p * p * p), -1.0), 1.0)
+    return mean + 2.0 * p * math.cos(math.acos(r) / 3.0 + 2.0 * math.pi / 3.0)
+
+
+def _inverse_symmetric_3(g: list[list[float]], diagonal_add: float) -> np.ndarray:
+    """(G + diagonal_add I)^-1 of a symmetric 3x3 G (nested lists), by its adjugate."""
+    (a, b, c), (_, d, e), (_, _, f) = g
+    a, d, f = a + diagonal_add, d + diagonal_add, f + diagonal_add
+    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
+    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
+    inv_det = 1.0 / (a * c00 + b * c01 + c * c02)
+    return np.array([
+        [c00 * inv_det, c01 * inv_det, c02 * inv_det],
+        [c01 * inv_det, c11 * inv_det, c12 * inv_det],
+        [c02 * inv_det, c12 * inv_det, c22 * inv_det],
+    ])
 
 
 def activation(clearance_m: float, threshold_m: float) -> float:
@@ -94,23 +144,19 @@ def escape_velocity_ik(
     `qdot_posture` (n,) is projected into the null space of J (a secondary task); the escape
     rows act in the remaining null space, weighted per critical point.
     """
-    n = J.shape[1]
     J_pinv = damped_pinv(J, gains.singular_floor, gains.damping_max)  # (n, m)
-    null = _identity(n) - J_pinv @ J  # (n, n)
-    qdot = J_pinv @ x_dot + null @ qdot_posture
+    # The null-space projector N = I - J+ J is applied as v - J+ (J v): no (n, n) matrix.
+    qdot = J_pinv @ (x_dot - J @ qdot_posture) + qdot_posture
     if not critical:
         return qdot
-    rows = np.empty((len(critical), n))
-    wanted = np.empty(len(critical))
-    for i, point in enumerate(critical):
-        weight = activation(point.clearance_m, gains.threshold_m)
-        row = point.normal @ point.jacobian  # (n,) normal speed of the closest point per joint
-        escape_speed = gains.escape_speed_m_s * weight + float(
-            point.normal @ point.obstacle_velocity_m_s
-        )
-        rows[i] = weight * (row @ null)
-        wanted[i] = weight * (escape_speed - float(row @ qdot))
-    return qdot + damped_pinv(rows, gains.singular_floor, gains.damping_max) @ wanted
+    weights = np.array([activation(p.clearance_m, gains.threshold_m) for p in critical])
+    rows = np.array([p.normal_row for p in critical])  # (c, n) normal speed per joint
+    escape_speed = gains.escape_speed_m_s * weights + np.array(
+        [p.obstacle_normal_speed_m_s for p in critical]
+    )
+    rows_null = (rows - (rows @ J_pinv) @ J) * weights[:, None]  # weighted rows of J_o N
+    wanted = weights * (escape_speed - rows @ qdot)
+    return qdot + damped_pinv(rows_null, gains.singular_floor, gains.damping_max) @ wanted
 
 
 def clearance_rate_floor(point: CriticalPoint, gains: EscapeGains) -> float:
@@ -122,9 +168,7 @@ def clearance_rate_floor(point: CriticalPoint, gains: EscapeGains) -> float:
     """
     margin_m = point.clearance_m - gains.stop_distance_m
     weight = max(activation(point.clearance_m, gains.threshold_m), 1e-12)
-    return -gains.damper_gain_1_s * margin_m / weight + float(
-        point.normal @ point.obstacle_velocity_m_s
-    )
+    return -gains.damper_gain_1_s * margin_m / weight + point.obstacle_normal_speed_m_s
 
 
 def project_safe(
@@ -140,24 +184,26 @@ def project_safe(
     Alternating projections: the violated damper half-spaces (least-squares correction) and the box
     from the joint position limits. A few rounds suffice for the handful of active constraints.
     """
-    rows = [point.normal @ point.jacobian for point in critical]
-    floors = [clearance_rate_floor(point, gains) for point in critical]
-    out = np.clip(qdot, qdot_lower, qdot_upper)
+    out = np.minimum(np.maximum(qdot, qdot_lower), qdot_upper)
+    if not critical:
+        return out
+    rows = np.array([point.normal_row for point in critical])  # (c, n)
+    floors = np.array([clearance_rate_floor(point, gains) for point in critical])
     for _ in range(iterations):
-        violated = [i for i, row in enumerate(rows) if float(row @ out) < floors[i] - 1e-12]
-        if not violated:
+        deficit = floors - rows @ out
+        violated = deficit > 1e-12
+        if not violated.any():
             break
-        A = np.array([rows[i] for i in violated])
-        deficit = np.array([floors[i] - float(rows[i] @ out) for i in violated])
-        out = out + damped_pinv(A, gains.singular_floor, gains.damping_max) @ deficit
-        out = np.clip(out, qdot_lower, qdot_upper)
+        correction = damped_pinv(rows[violated], gains.singular_floor, gains.damping_max)
+        out = np.minimum(np.maximum(out + correction @ deficit[violated], qdot_lower), qdot_upper)
     return out
 
 
 def scale_to_speed_limit(qdot: np.ndarray, max_speed_rad_s: float) -> tuple[np.ndarray, float]:
     """Uniformly scale qdot so no joint exceeds the limit; returns (qdot, scale <= 1)."""
-    peak = float(np.max(np.abs(qdot))) if qdot.size else 0.0
-    if peak <= max_speed_rad_s or peak == 0.0 or not math.isfinite(peak):
+    values = qdot.tolist()
+    peak = max(map(abs, values), default=0.0)
+    if peak <= max_speed_rad_s or not all(map(math.isfinite, values)):
         return qdot, 1.0
     scale = max_speed_rad_s / peak
     return qdot * scale, scale

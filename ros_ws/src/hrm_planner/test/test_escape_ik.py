@@ -40,6 +40,35 @@ def test_damped_pinv_bounded_at_singularity() -> None:
     assert np.linalg.norm(inv, 2) <= 1.0 / (2 * 0.05) + 1e-9
 
 
+def _svd_damped_pinv(A: np.ndarray, floor: float, damping_max: float) -> np.ndarray:
+    """The textbook form V diag(s / (s^2 + lambda^2)) U^T, as an independent reference."""
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    damping_sq = (1.0 - (s[-1] / floor) ** 2) * damping_max**2 if s[-1] < floor else 0.0
+    return (Vt.T * (s / (s * s + damping_sq))) @ U.T
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    rows=st.integers(1, 5),
+    near_singular=st.booleans(),
+    scale=st.floats(0.01, 5.0),
+)
+def test_damped_pinv_agrees_with_svd_form(
+    seed: int, rows: int, near_singular: bool, scale: float
+) -> None:
+    """The closed-form Gram inverse (1-3 rows) and the eigvalsh path (more) equal the SVD form,
+    damped or not."""
+    rng = np.random.default_rng(seed)
+    A = scale * rng.normal(size=(rows, 7))
+    if near_singular and rows > 1:
+        A[-1] = rng.uniform(-1, 1) * A[0] + 10 ** rng.uniform(-12, -1) * rng.normal(size=7)
+    expected = _svd_damped_pinv(A, 0.05, 0.05)
+    np.testing.assert_allclose(
+        damped_pinv(A, 0.05, 0.05), expected, atol=1e-9 * max(1.0, np.abs(expected).max())
+    )
+
+
 def test_activation_is_c1_and_bounded() -> None:
     """a_n is 0 above the threshold, 1 at contact, monotone and with a continuous slope."""
     d = np.linspace(-0.01, 0.07, 2001)
