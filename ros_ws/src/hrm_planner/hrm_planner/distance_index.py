@@ -47,7 +47,7 @@ class DistanceReport:
     h_dmin_m: float  # smallest clearance among `pairs`, math.inf when none
     safe: bool  # no pair under the threshold: the controller uses the plain pseudo-inverse
     narrowphase_calls: int  # exact coal distance queries made
-    candidates: int  # (segment, obstacle) pairs left for the narrowphase
+    candidates: int  # (segment, obstacle) pairs the broadphase kept (>= narrowphase_calls)
     # smallest clearance among the pairs computed exactly, above the threshold too: the true
     # minimum for BruteForce (and its logging use), an upper bound on it for the others
     min_clearance_m: float = math.inf
@@ -138,22 +138,32 @@ class _IndexBase:
             raise DistanceIndexError(
                 'p_a_m/p_b_m', f'need shape ({N_SEGMENTS}, 3), got {p_a_m.shape}/{p_b_m.shape}')
 
-    def _report(self, pairs: list[ClosestPair], calls: int, candidates: int) -> DistanceReport:
+    def _report(self, pairs: list[ClosestPair], calls: int, candidates: int,
+                least: float = math.inf) -> DistanceReport:
+        """Report the pairs under the threshold; `least` bounds the clearance of pairs left out."""
+        if not pairs:
+            return DistanceReport((), math.inf, True, calls, candidates, least)
         below = sorted((p for p in pairs if p.clearance_m < self.threshold_m),
                        key=lambda p: (p.clearance_m, p.segment_index, p.obstacle_index))
-        least = min((p.clearance_m for p in pairs), default=math.inf)
+        least = min(least, min((p.clearance_m for p in pairs), default=math.inf))
         if not below:
             return DistanceReport((), math.inf, True, calls, candidates, least)
         return DistanceReport(tuple(below), below[0].clearance_m, False, calls, candidates, least)
 
 
 class PreselectedDistanceIndex(_IndexBase):
-    """H_dmin: inflated segment AABBs cull safe pairs; exact coal distances in segment frames."""
+    """H_dmin: inflated segment AABBs cull safe pairs, then (for more than a few survivors) the
+    obstacles' bounding spheres against the segment axes; exact coal distances, in segment
+    frames, only for the pairs left. Witness points and normals only for pairs under the
+    threshold: the others only bound `min_clearance_m`."""
+
+    SPHERE_CULL_FROM = 6  # candidate pairs from which the vectorized sphere test pays off
 
     def __init__(self, radii_m: Sequence[float], obstacles: Obstacles, threshold_m: float) -> None:
         super().__init__(radii_m, obstacles, threshold_m)
         moving = self.radii_m[FIRST_MOVING_SEGMENT:]
         self._inflation_m = (moving + self.threshold_m)[:, None]  # (7, 1)
+        self._moving_radii_m = moving
         self._capsules = [coal.Capsule(float(r), 0.0) for r in self.radii_m]
         self._world_T_segment = coal.Transform3s()
         self._geometries = [o.geometry for o in self.obstacles.obstacles]
@@ -172,10 +182,16 @@ class PreselectedDistanceIndex(_IndexBase):
         upper = np.maximum(a, b)
         upper += self._inflation_m
         rows, obstacles = self.obstacles.candidate_pairs(lower, upper, t_s)
-        if rows.size == 0:
+        candidates = rows.size
+        if candidates == 0:
             return self._safe
-        centers = self.obstacles.centers_at(t_s) if self.obstacles.any_moving else None
+        centers = self.obstacles.centers_at(t_s)  # (n, 3)
+        any_moving = self.obstacles.any_moving
+        least = math.inf
+        if candidates >= self.SPHERE_CULL_FROM:
+            rows, obstacles = self._sphere_cull(a, b, rows, obstacles, centers)
         world_T_segment = self._world_T_segment
+        threshold = self.threshold_m
         pairs: list[ClosestPair] = []
         frame_segment = -1
         half_length = 0.0
@@ -190,13 +206,16 @@ class PreselectedDistanceIndex(_IndexBase):
                 if capsule.halfLength != half_length:
                     capsule.halfLength = half_length
             world_T_obstacle = self._world_T_obstacle[j]
-            if centers is not None and self._moving[j]:
+            if any_moving and self._moving[j]:
                 world_T_obstacle.setTranslation(centers[j])
             segment_T_obstacle = world_T_segment.inverseTimes(world_T_obstacle)
             result = self._result
             result.clear()
             clearance = coal.distance(capsule, self._identity, self._geometries[j],
                                       segment_T_obstacle, self._request, result)
+            if clearance >= threshold:
+                least = min(least, clearance)
+                continue
             p_obstacle = result.getNearestPoint2()  # segment frame
             normal = _flipped_unit(result.normal)  # segment frame, obstacle -> segment
             if normal is None:
@@ -207,7 +226,22 @@ class PreselectedDistanceIndex(_IndexBase):
             pairs.append(ClosestPair(
                 s, j, float(clearance), world_T_segment.transform(result.getNearestPoint1()),
                 world_T_segment.transform(p_obstacle), rotation @ normal))
-        return self._report(pairs, len(pairs), len(pairs))
+        return self._report(pairs, rows.size, candidates, least)
+
+    def _sphere_cull(self, a: np.ndarray, b: np.ndarray, rows: np.ndarray,
+                     obstacles: np.ndarray, centers_m: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """Drop the pairs whose obstacle bounding sphere is at least the threshold away from the
+        segment capsule (their clearance can only be larger)."""
+        start = a[rows]
+        axis = b[rows] - start
+        offset = centers_m[obstacles] - start
+        along = (offset * axis).sum(axis=1) / np.maximum((axis * axis).sum(axis=1), 1e-300)
+        offset -= np.minimum(np.maximum(along, 0.0), 1.0)[:, None] * axis
+        bound = (np.sqrt((offset * offset).sum(axis=1))
+                 - self.obstacles.bounding_radii_m[obstacles] - self._moving_radii_m[rows])
+        keep = bound < self.threshold_m
+        return rows[keep], obstacles[keep]
 
 
 class BruteForceDistanceIndex(_IndexBase):

@@ -46,17 +46,21 @@ class Obstacle:
             assert spec.radius_m is not None
             self.geometry = coal.Sphere(spec.radius_m)
             half = np.full(3, spec.radius_m)
+            bounding_radius = spec.radius_m
         elif spec.shape == 'box':
             assert spec.size_m is not None
             size = np.array(spec.size_m, dtype=float)
             self.geometry = coal.Box(*size)
             half = np.abs(self.rotation) @ (0.5 * size)
+            bounding_radius = 0.5 * float(np.linalg.norm(size))
         else:
             assert spec.radius_m is not None and spec.length_m is not None
             self.geometry = coal.Capsule(spec.radius_m, spec.length_m)
             half = np.abs(self.rotation[:, 2]) * (0.5 * spec.length_m) + spec.radius_m
+            bounding_radius = 0.5 * spec.length_m + spec.radius_m
         self.aabb_half_extent_m = half  # world-aligned, (3,)
         self.aabb_half_extent_m.setflags(write=False)
+        self.bounding_radius_m = bounding_radius  # sphere about the frame origin holding the shape
 
     @property
     def is_moving(self) -> bool:
@@ -87,7 +91,9 @@ class ObstacleSet:
         self.velocities_m_s = np.array([o.velocity_m_s for o in self.obstacles]).reshape(n, 3)
         self.half_extents_m = np.array(
             [o.aabb_half_extent_m for o in self.obstacles]).reshape(n, 3)
-        for array in (self.positions_m, self.velocities_m_s, self.half_extents_m):
+        self.bounding_radii_m = np.array([o.bounding_radius_m for o in self.obstacles])
+        for array in (self.positions_m, self.velocities_m_s, self.half_extents_m,
+                      self.bounding_radii_m):
             array.setflags(write=False)
         self.any_moving = bool(np.any(self.velocities_m_s != 0.0))
         # Stacked bounds (6, n) = [lower; -upper] at t = 0: "box k overlaps obstacle j" is then the

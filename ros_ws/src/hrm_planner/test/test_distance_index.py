@@ -80,7 +80,7 @@ def test_h_dmin_equals_brute_force(seed: int, n: int, threshold_m: float, t_s: f
         assert not report.safe and report.closest == report.pairs[0]
     else:
         assert report.safe and report.pairs == () and report.h_dmin_m == math.inf
-    assert report.narrowphase_calls == report.candidates <= 7 * n
+    assert report.narrowphase_calls <= report.candidates <= 7 * n
     assert [p.clearance_m for p in report.pairs] == sorted(p.clearance_m for p in report.pairs)
 
 

@@ -173,3 +173,39 @@ def test_touching_boxes_count_as_overlapping() -> None:
     assert rows.tolist() == [0]
     rows, _ = obstacle_set.candidate_pairs(lower, np.array([[0.4999, 1.0, 1.0]]), 0.0)
     assert rows.tolist() == []
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(rpys, st.sampled_from(['sphere', 'box', 'capsule']), st.integers(0, 10_000))
+def test_bounding_sphere_holds_the_shape_tightly(
+    rpy: tuple[float, float, float], shape: str, seed: int
+) -> None:
+    """From far points in every direction, coal's distance to the shape is never below
+    far - bounding radius, and it reaches it along the shape's extreme point."""
+    rng = np.random.default_rng(seed)
+    size = tuple(rng.uniform(0.02, 0.5, 3))
+    spec = ObstacleSpec(
+        shape, (0.3, -0.2, 0.5), rpy_rad=rpy,
+        radius_m=None if shape == 'box' else float(size[0]),
+        length_m=float(size[1]) if shape == 'capsule' else None,
+        size_m=size if shape == 'box' else None,
+    )
+    obstacle = Obstacle(spec)
+    far_m = 10.0
+    point = coal.Sphere(0.0)
+    request, result = coal.DistanceRequest(), coal.DistanceResult()
+    tightest = math.inf
+    directions = rng.normal(size=(400, 3))
+    extreme = obstacle.rotation @ {
+        'sphere': np.array([0.0, 0.0, 1.0]),
+        'box': 0.5 * np.array(size) / np.linalg.norm(0.5 * np.array(size)),
+        'capsule': np.array([0.0, 0.0, 1.0]),
+    }[shape]
+    for u in [*directions / np.linalg.norm(directions, axis=1)[:, None], extreme]:
+        result.clear()
+        pose = coal.Transform3s(np.eye(3), obstacle.position_m + far_m * u)
+        d = coal.distance(point, pose, obstacle.geometry, obstacle.transform_at(0.0), request,
+                          result)
+        assert d >= far_m - obstacle.bounding_radius_m - 1e-9
+        tightest = min(tightest, d - (far_m - obstacle.bounding_radius_m))
+    assert tightest < 1e-6
