@@ -10,6 +10,7 @@ joint speed and acceleration bounds along that fixed path (forward/backward pass
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,6 +88,11 @@ class PathTiming:
     t_s: np.ndarray
     sigma_dot: np.ndarray
 
+    def __post_init__(self) -> None:
+        # Python lists for `at`, which runs every control step: bisect and float arithmetic.
+        object.__setattr__(self, '_lists', (self.sigma.tolist(), self.t_s.tolist(),
+                                            self.sigma_dot.tolist()))
+
     @property
     def duration_s(self) -> float:
         """Time to the end of the path [s]."""
@@ -94,17 +100,16 @@ class PathTiming:
 
     def at(self, tau_s: float) -> tuple[float, float]:
         """(sigma, d sigma / d tau) at reference time tau."""
-        if tau_s >= self.t_s[-1]:
+        sigma, t, sigma_dot = self._lists
+        if tau_s >= t[-1]:
             return 1.0, 0.0
         if tau_s <= 0.0:
-            return 0.0, float(self.sigma_dot[0])
-        i = int(np.searchsorted(self.t_s, tau_s, side='right') - 1)
-        dt = self.t_s[i + 1] - self.t_s[i]
-        f = (tau_s - self.t_s[i]) / dt
-        rate = (1 - f) * self.sigma_dot[i] + f * self.sigma_dot[i + 1]
+            return 0.0, sigma_dot[0]
+        i = bisect.bisect_right(t, tau_s) - 1
+        f = (tau_s - t[i]) / (t[i + 1] - t[i])
+        rate = (1 - f) * sigma_dot[i] + f * sigma_dot[i + 1]
         # Constant acceleration on the interval: sigma(t) exact for the trapezoid rule used.
-        sigma = self.sigma[i] + (tau_s - self.t_s[i]) * 0.5 * (self.sigma_dot[i] + rate)
-        return float(sigma), float(rate)
+        return sigma[i] + (tau_s - t[i]) * 0.5 * (sigma_dot[i] + rate), rate
 
 
 def smooth_corners(q_rad: np.ndarray, width: int) -> np.ndarray:

@@ -34,7 +34,12 @@ from hrm_planner.path_timing import (
     sweep_joint_path,
     time_optimal_timing,
 )
-from hrm_planner.reference import ToolPath, plan_tool_path, polyline_samples
+from hrm_planner.reference import (
+    ToolPath,
+    node_slopes,
+    plan_tool_path,
+    polyline_samples,
+)
 from hrm_planner.robot import N_JOINTS
 from hrm_planner.scenario import Scenario, joints_outside_limits, locked_joint_mismatches
 
@@ -81,6 +86,11 @@ class PlannerConfig:
 
 _IDENTITY_3 = np.eye(3)
 _IDENTITY_3.setflags(write=False)
+
+
+def _norm(v: np.ndarray) -> float:
+    """Euclidean norm of a short vector (cheaper than np.linalg.norm per control step)."""
+    return math.sqrt(float(v @ v))
 
 
 class PlanStatus(StrEnum):
@@ -142,6 +152,28 @@ class Reference:
     joint_path: JointPath
     timing: PathTiming
 
+    def __post_init__(self) -> None:
+        # Both paths and their slopes on one sigma grid, as rows [tool, q, dtool, dq] (M, 20)
+        # with their forward differences: a control step samples everything with four numpy ops.
+        tool, joints = self.tool_path.points_m, self.joint_path.q_rad
+        table = None
+        if len(tool) == len(joints):
+            values = np.hstack((tool, joints))
+            table = np.hstack((values, node_slopes(values)))
+            object.__setattr__(self, '_steps', np.diff(table, axis=0))
+        object.__setattr__(self, '_table', table)
+
+    def at(self, sigma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(tool point (3,), its d/dsigma (3,), joints q (7,), dq/dsigma (7,)) at sigma, as
+        `ToolPath.at` and `JointPath.at` give them."""
+        if self._table is None:
+            return (*self.tool_path.at(sigma), *self.joint_path.at(sigma))
+        intervals = len(self._steps)
+        s = min(max(sigma, 0.0), 1.0) * intervals
+        i = min(int(s), intervals - 1)
+        row = self._table[i] + (s - i) * self._steps[i]
+        return row[:3], row[10:13], row[3:10], row[13:]
+
 
 class EscapeVelocityPlanner:
     """Tracks a reference with Eq. 8, escaping obstacles in the null space.
@@ -182,6 +214,7 @@ class EscapeVelocityPlanner:
         self.task_dimension = generic_rank(
             self.kinematics, self.active, self.q_start_rad, scenario.joint_limits_rad
         )
+        self._update_active_limits()
         self.reference = reference or next(iter(self.candidate_references()))
         self._tau_s = 0.0
         self._rate = 1.0
@@ -388,9 +421,20 @@ class EscapeVelocityPlanner:
         self.task_dimension = generic_rank(
             self.kinematics, self.active, self.kinematics.q_rad, self.scenario.joint_limits_rad
         )
+        self._update_active_limits()
+
+    def _update_active_limits(self) -> None:
+        """Per-step constants of the working joints: their limits, and whether all 7 work."""
+        self._all_active = bool(self.active.all())
+        limits = self.scenario.joint_limits_rad[self.active]
+        self._lower_rad, self._upper_rad = limits[:, 0].copy(), limits[:, 1].copy()
 
     def step(self, t_s: float, q_rad: np.ndarray) -> StepOutput:
-        """The joint velocity command for the measured configuration q (7,) at time t."""
+        """The joint velocity command for the measured configuration q (7,) at time t.
+
+        This runs every control period: scalars stay Python floats and the working-joint
+        selection is skipped when every joint works (see bench/bench_step_cost.py).
+        """
         cfg, s = self.config, self.scenario
         dt = cfg.control_period_s
         q = np.asarray(q_rad, dtype=float)
@@ -399,13 +443,11 @@ class EscapeVelocityPlanner:
         p_a, p_b = k.segment_endpoints_m()
         report = self.index.query(p_a, p_b, t_s)
         tool = k.tool_position_m
-        goal_error = float(np.linalg.norm(tool - self.goal_tool_m))
+        goal_error = _norm(tool - self.goal_tool_m)
 
         sigma, dsigma = self.timing.at(self._tau_s)
-        x_ref, dx_dsigma = self.tool_path.at(sigma)
-        q_ref, dq_dsigma = self.reference.joint_path.at(sigma)
-        dq_ref = dq_dsigma * dsigma
-        tool_error = float(np.linalg.norm(x_ref - tool))
+        x_ref, dx_dsigma, q_ref, dq_dsigma = self.reference.at(sigma)
+        tool_error = _norm(x_ref - tool)
 
         if report.h_dmin_m < 0.0 and cfg.avoid_obstacles:
             return self._hold(
@@ -416,93 +458,58 @@ class EscapeVelocityPlanner:
                 goal_error,
                 sigma,
             )
-        joint_error = np.abs(q - self.q_goal_rad)[self.active]
-        max_joint_error = float(joint_error.max()) if joint_error.size else 0.0
-        # With a failed joint the target configuration is out of reach by definition: the task
-        # is then the tool position alone.
-        joints_done = (
-            bool(self.failed_joints)
-            or max_joint_error <= cfg.reach_fraction * s.goal_joint_tolerance_rad
-        )
-        if sigma >= 1.0 and goal_error <= cfg.reach_fraction * s.goal_tolerance_m and joints_done:
+        if sigma >= 1.0:
+            held = self._end_of_path(t_s, q, report, tool_error, goal_error)
+            if held is not None:
+                return held
+        elif sigma > self._progress_mark[0] + 1e-3:
+            self._progress_mark = (sigma, t_s)
+        elif t_s - self._progress_mark[1] > cfg.path_stall_s:
             return self._hold(
-                report, PlanStatus.REACHED, self._reached_reason(), tool_error, goal_error, sigma
+                report,
+                PlanStatus.FAILED,
+                f'stalled on the path at {100 * sigma:.1f}% for {cfg.path_stall_s:g} s, holding',
+                tool_error,
+                goal_error,
+                sigma,
             )
-        if sigma < 1.0:
-            if sigma > self._progress_mark[0] + 1e-3:
-                self._progress_mark = (sigma, t_s)
-            elif t_s - self._progress_mark[1] > cfg.path_stall_s:
-                return self._hold(
-                    report,
-                    PlanStatus.FAILED,
-                    f'stalled on the path at {100 * sigma:.1f}% for '
-                    f'{cfg.path_stall_s:g} s, holding',
-                    tool_error,
-                    goal_error,
-                    sigma,
-                )
+
+        J_tool = k.tool_jacobian()  # (3, 7)
+        posture_error = q_ref - q
+        q_working = q
+        if not self._all_active:
+            active = self.active
+            J_tool, q_working = J_tool[:, active], q[active]
+            posture_error, dq_dsigma = posture_error[active], dq_dsigma[active]
+        x_dot = dx_dsigma * (dsigma * self._rate) + cfg.position_gain_1_s * (x_ref - tool)
+        if self.task_dimension >= 3:
+            J_task = J_tool
         else:
-            if goal_error < self._best_goal_error_m - 1e-4:
-                self._best_goal_error_m, self._best_error_time_s = goal_error, t_s
-            elif t_s - self._best_error_time_s > cfg.stall_time_s:
-                if goal_error <= s.goal_tolerance_m and self.failed_joints:
-                    return self._hold(
-                        report,
-                        PlanStatus.REACHED,
-                        self._reached_reason(),
-                        tool_error,
-                        goal_error,
-                        sigma,
-                    )
-                return self._hold(
-                    report,
-                    PlanStatus.FAILED,
-                    f'stalled: tool {goal_error:.4f} m from the target for '
-                    f'{cfg.stall_time_s:g} s, holding',
-                    tool_error,
-                    goal_error,
-                    sigma,
-                )
-
-        active = self.active
-        J_tool = k.tool_jacobian()[:, active]  # (3, n)
-        basis = self._task_basis(J_tool)  # (3, r)
-        J_task = basis.T @ J_tool  # (r, n)
-        x_dot = basis.T @ (
-            dx_dsigma * dsigma * self._rate + cfg.position_gain_1_s * (x_ref - tool)
-        )
-        qdot_posture = dq_ref[active] * self._rate + cfg.posture_gain_1_s * (q_ref - q)[active]
-
-        critical = (
-            [
-                CriticalPoint(
-                    jacobian=k.point_jacobian(pair.segment_index, pair.point_on_segment_m)[
-                        :, active
-                    ],
-                    normal=pair.normal,
-                    clearance_m=pair.clearance_m,
-                    obstacle_velocity_m_s=self.obstacles[pair.obstacle_index].velocity_m_s,
-                )
-                for pair in report.pairs[: cfg.max_critical_points]
-            ]
-            if cfg.avoid_obstacles
-            else []
-        )
+            basis = self._task_basis(J_tool)  # (3, r)
+            J_task, x_dot = basis.T @ J_tool, basis.T @ x_dot  # (r, n), (r,)
+        qdot_posture = dq_dsigma * (dsigma * self._rate) + cfg.posture_gain_1_s * posture_error
+        critical = self._critical_points(report) if report.pairs and cfg.avoid_obstacles else []
         qdot = escape_velocity_ik(J_task, x_dot, qdot_posture, critical, self.gains)
-        lo, hi = s.joint_limits_rad[active, 0], s.joint_limits_rad[active, 1]
         room = cfg.limit_step_fraction / dt
         qdot = project_safe(
-            qdot, critical, self.gains, room * (lo - q[active]), room * (hi - q[active])
+            qdot,
+            critical,
+            self.gains,
+            room * (self._lower_rad - q_working),
+            room * (self._upper_rad - q_working),
         )
         speed_limit_rad_s = cfg.command_speed_fraction * s.max_joint_speed_rad_s
         qdot, scale = scale_to_speed_limit(qdot, speed_limit_rad_s)
         # The reference clock runs only as fast as the arm could follow it, low-pass filtered so
         # that speed scaling and clock rate do not chatter against each other.
-        wanted_rate = scale * float(np.clip(1.5 - tool_error / 0.04, 0.1, 1.0))
+        wanted_rate = scale * min(max(1.5 - tool_error / 0.04, 0.1), 1.0)
         self._rate += (wanted_rate - self._rate) * min(1.0, dt / cfg.rate_filter_s)
         self._tau_s += dt * self._rate
-        full = np.zeros(N_JOINTS)
-        full[active] = qdot
+        if self._all_active:
+            full = qdot
+        else:
+            full = np.zeros(N_JOINTS)
+            full[self.active] = qdot
         return StepOutput(
             full,
             PlanStatus.RUNNING,
@@ -513,6 +520,63 @@ class EscapeVelocityPlanner:
             sigma,
             scale,
             report,
+        )
+
+    def _critical_points(self, report: DistanceReport) -> list[CriticalPoint]:
+        """The closest pairs under the threshold, with their point Jacobians, for Eq. 8."""
+        k = self.kinematics
+        points = []
+        for pair in report.pairs[: self.config.max_critical_points]:
+            jacobian = k.point_jacobian(pair.segment_index, pair.point_on_segment_m)
+            points.append(
+                CriticalPoint(
+                    jacobian=jacobian if self._all_active else jacobian[:, self.active],
+                    normal=pair.normal,
+                    clearance_m=pair.clearance_m,
+                    obstacle_velocity_m_s=self.obstacles[pair.obstacle_index].velocity_m_s,
+                )
+            )
+        return points
+
+    def _end_of_path(
+        self,
+        t_s: float,
+        q: np.ndarray,
+        report: DistanceReport,
+        tool_error: float,
+        goal_error: float,
+    ) -> StepOutput | None:
+        """Past the end of the path: reached, stalled, or None to keep closing the error."""
+        cfg, s = self.config, self.scenario
+        joint_error = np.abs(q - self.q_goal_rad)[self.active]
+        max_joint_error = float(joint_error.max()) if joint_error.size else 0.0
+        # With a failed joint the target configuration is out of reach by definition: the task
+        # is then the tool position alone.
+        joints_done = (
+            bool(self.failed_joints)
+            or max_joint_error <= cfg.reach_fraction * s.goal_joint_tolerance_rad
+        )
+        if goal_error <= cfg.reach_fraction * s.goal_tolerance_m and joints_done:
+            return self._hold(
+                report, PlanStatus.REACHED, self._reached_reason(), tool_error, goal_error, 1.0
+            )
+        if goal_error < self._best_goal_error_m - 1e-4:
+            self._best_goal_error_m, self._best_error_time_s = goal_error, t_s
+            return None
+        if t_s - self._best_error_time_s <= cfg.stall_time_s:
+            return None
+        if goal_error <= s.goal_tolerance_m and self.failed_joints:
+            return self._hold(
+                report, PlanStatus.REACHED, self._reached_reason(), tool_error, goal_error, 1.0
+            )
+        return self._hold(
+            report,
+            PlanStatus.FAILED,
+            f'stalled: tool {goal_error:.4f} m from the target for {cfg.stall_time_s:g} s, '
+            'holding',
+            tool_error,
+            goal_error,
+            1.0,
         )
 
     def _reached_reason(self) -> str:

@@ -107,3 +107,24 @@ def test_blind_config_has_no_searched_candidate() -> None:
     seeing = EscapeVelocityPlanner(parse_scenario(data))
     assert [r.label for r in blind.candidate_references()] == [
         r.label for r in seeing.candidate_references()][:3]
+
+
+def test_reference_table_samples_like_its_paths() -> None:
+    """Reference.at (one stacked table) equals ToolPath.at and JointPath.at, ends included."""
+    reference = _planner().reference
+    for sigma in [-0.1, 0.0, 1e-9, 0.123456, 0.5, 0.999999, 1.0, 1.3]:
+        x, dx, q, dq = reference.at(sigma)
+        for got, want in zip(
+            (x, dx, q, dq), (*reference.tool_path.at(sigma), *reference.joint_path.at(sigma))
+        ):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+def test_timing_at_interpolates_the_grid() -> None:
+    """PathTiming.at hits the grid values at the grid times and is 1 after the end."""
+    timing = _planner().timing
+    for i in (0, 1, len(timing.t_s) // 2, len(timing.t_s) - 2):
+        sigma, rate = timing.at(float(timing.t_s[i]) + (1e-12 if i == 0 else 0.0))
+        assert sigma == pytest.approx(timing.sigma[i], abs=1e-9)
+        assert rate == pytest.approx(timing.sigma_dot[i], abs=1e-9)
+    assert timing.at(timing.duration_s + 1.0) == (1.0, 0.0)
