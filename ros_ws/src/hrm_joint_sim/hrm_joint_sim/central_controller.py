@@ -115,6 +115,7 @@ class JointRecord:
     velocity_rad_s: float = 0.0
     faults: JointFault = JointFault.NONE
     sample_time_s: float | None = None  # when the joint measured its last telemetry (sim)
+    previous_sample: tuple[float, float] | None = None  # (sample time, position) before that
     telemetry_time_s: float | None = None
     silent_frames: int = 0
     bit_word: int = 0
@@ -182,6 +183,30 @@ class GroundRtApplication:
         self.controller.counts['ground_reset'] += 1
 
 
+def position_at_stamp(stamp_s: float, sample_time_s: float, position_rad: float,
+                      velocity_rad_s: float, previous: tuple[float, float] | None) -> float:
+    """A joint's position at `stamp_s` (<= its sample time), from its last two samples.
+
+    Interpolated between the previous and the last sample when the stamp lies between them:
+    a linear interpolant of samples of a motion never faster than v_max is itself never faster,
+    so finite differences of the stamped positions stay within the joint's speed limit.
+    Otherwise (no earlier sample) brought back along the reported velocity.
+    """
+    if previous is not None and previous[0] <= stamp_s < sample_time_s:
+        previous_time_s, previous_rad = previous
+        fraction = (stamp_s - previous_time_s) / (sample_time_s - previous_time_s)
+        return previous_rad + fraction * (position_rad - previous_rad)
+    return position_rad - velocity_rad_s * (sample_time_s - stamp_s)
+
+
+def missed_frames(since_first_start_s: float, frames_started: int, minor_frame_s: float) -> int:
+    """Minor frames the schedule had by now that never started: a frame timer that runs late
+    (an overloaded host) skips frames. Counted against the schedule from the first frame: a
+    frame started late, but before the next one was due, is not missed (jitter)."""
+    due = math.floor(since_first_start_s / minor_frame_s + 1e-6) + 1
+    return max(0, due - frames_started)
+
+
 class CentralController:
     """BC of the joint bus and RT of the ground bus; pure, driven by the node's callbacks."""
 
@@ -196,7 +221,7 @@ class CentralController:
             j: JointRecord(config.initial_positions_rad[j - 1]) for j in joints}
         self.counts: Counter[str] = Counter()
         """ground_commands_new / _repeated / _replayed, bad_ground_messages, rig_commands,
-        bad_telemetry, frames, overruns, watchdog_holds, ..."""
+        bad_telemetry, frames, missed_frames, overruns, watchdog_holds, ..."""
         self.rig_state = RigState.HOLD
         self._all_joints_mask = sum(1 << (j - 1) for j in joints)
         self._latched: RigState | None = None
@@ -206,6 +231,7 @@ class CentralController:
         self._last_rig_sequence: int | None = None
         self._frame_index = 0
         self._frame_start_s = 0.0
+        self._first_frame_s = 0.0
         self._sample: JointStateSample | None = None
         self._frame_publish_pending = False
         self.last_fault_reason = ''
@@ -307,7 +333,12 @@ class CentralController:
         self.bc.end_frame()
         self._absorb(now_s)
         self._update_state(now_s)
+        if not self.counts['frames']:
+            self._first_frame_s = now_s
         self.counts['frames'] += 1
+        self.counts['missed_frames'] = max(self.counts['missed_frames'], missed_frames(
+            now_s - self._first_frame_s, self.counts['frames'],
+            self.config.schedule.minor_frame_s))
         self._frame_start_s = now_s
         items: list[tuple[ScheduledTransfer, tuple[int, ...]]] = []
         for transfer in minor_frame(self.config.schedule, self._frame_index):
@@ -406,8 +437,8 @@ class CentralController:
             self._frame_publish_pending = False
             # Stamped with when the joints measured (their own sample times, which every node's
             # sim clock reaches at a slightly different wall moment), each joint's position
-            # brought to one common instant along its reported velocity (an answer retried on the
-            # other bus was measured ~20 ms later), and only when every joint that is online
+            # brought to one common instant (an answer retried on the other bus was measured
+            # ~20 ms later) by `position_at_stamp`, and only when every joint that is online
             # answered in this frame: a stale position under a fresh stamp would fake a stop and
             # then a jump.
             offline_s = self.config.offline_after_frames * self.config.schedule.minor_frame_s
@@ -430,7 +461,8 @@ class CentralController:
                 }
                 stamp_s = min(sampled.values()) if sampled else self._frame_start_s
                 positions = tuple(
-                    q - v * (sampled[j] - stamp_s) if j in sampled else q
+                    position_at_stamp(stamp_s, sampled[j], q, v, self.joints[j].previous_sample)
+                    if j in sampled else q
                     for j, (q, v) in enumerate(zip(positions, velocities, strict=True), start=1)
                 )
                 self._sample = JointStateSample(stamp_s, positions, velocities)
@@ -447,10 +479,13 @@ class CentralController:
                 except LinkError:
                     self.counts['bad_telemetry'] += 1
                     return
+                sample_time_s = unwrap_sample_time_s(telemetry.sample_time_ticks, now_s)
+                if record.sample_time_s is not None and sample_time_s > record.sample_time_s:
+                    record.previous_sample = (record.sample_time_s, record.position_rad)
                 record.position_rad = telemetry.position_rad
                 record.velocity_rad_s = telemetry.velocity_rad_s
                 record.faults = telemetry.faults
-                record.sample_time_s = unwrap_sample_time_s(telemetry.sample_time_ticks, now_s)
+                record.sample_time_s = sample_time_s
                 record.telemetry_time_s = now_s
                 record.silent_frames = 0
             elif transfer.kind is TransferKind.HEALTH_BIT and outcome.data:

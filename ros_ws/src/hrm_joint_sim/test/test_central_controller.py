@@ -2,10 +2,11 @@
 
 import math
 
+import numpy as np
 import pytest
 from joint_sim_harness import Rig
 
-from hrm_joint_sim.central_controller import CentralConfig
+from hrm_joint_sim.central_controller import CentralConfig, position_at_stamp
 from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.remote_terminal import LinkFaults
 from hrm_joint_sim.servo import ServoConfig
@@ -182,3 +183,50 @@ def test_bad_central_config_names_the_field(kwargs, name):
     with pytest.raises(ConfigError) as info:
         CentralConfig(**kwargs)
     assert info.value.parameter == name
+
+
+def test_late_frames_are_counted_as_missed():
+    """Frames on time miss none; a frame started 3.2 periods after the last one missed 2."""
+    rig = Rig()
+    _ramp(rig, 10)
+    assert rig.cc.counts['missed_frames'] == 0
+    rig.time_s += 2.2 * rig.cc.config.schedule.minor_frame_s
+    rig.run_frame()
+    assert rig.cc.counts['missed_frames'] == 2
+    assert rig.cc.counts['frames'] == 11
+
+
+def test_frame_jitter_is_not_a_missed_frame():
+    """A frame 0.6 periods late followed by one on schedule misses none."""
+    rig = Rig()
+    _ramp(rig, 5)
+    frame_s = rig.cc.config.schedule.minor_frame_s
+    rig.time_s += 0.6 * frame_s
+    rig.run_frame()
+    rig.time_s -= 0.6 * frame_s
+    rig.run_frame()
+    assert rig.cc.counts['missed_frames'] == 0
+
+
+def test_stamped_positions_never_exceed_the_true_speed():
+    """A joint moving at up to 2 deg/s with a fast-changing speed, sampled 0-40 ms after each
+    frame's stamp (late answers, retries): positions brought to the stamps by
+    position_at_stamp have finite differences within 2 deg/s; the velocity-only
+    extrapolation it replaces exceeds it on the same samples."""
+    rng = np.random.default_rng(4)
+    limit = math.radians(2.0)
+    fine_t = np.arange(0.0, 20.0, 0.005)
+    speed = limit * (0.6 + 0.4 * np.sin(fine_t * 7.0) * np.sign(np.sin(fine_t * 1.3)))
+    fine_q = np.concatenate([[0.0], np.cumsum(speed[:-1] * 0.005)])
+    stamps = np.arange(0.1, 19.9, 0.05)
+    sample_t = stamps + rng.uniform(0.0, 0.04, stamps.size)
+    sample_q = np.interp(sample_t, fine_t, fine_q)
+    sample_v = np.interp(sample_t, fine_t, speed)
+    ours, extrapolated = [], []
+    for k, stamp in enumerate(stamps):
+        previous = (sample_t[k - 1], sample_q[k - 1]) if k else None
+        ours.append(position_at_stamp(stamp, sample_t[k], sample_q[k], sample_v[k], previous))
+        extrapolated.append(sample_q[k] - sample_v[k] * (sample_t[k] - stamp))
+    fd = np.diff(ours) / np.diff(stamps)
+    assert fd[1:].max() <= limit * (1 + 1e-9)
+    assert (np.diff(extrapolated) / np.diff(stamps)).max() > limit * 1.01
