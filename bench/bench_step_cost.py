@@ -34,6 +34,7 @@ from hrm_planner.runner import choose_reference
 from hrm_planner.scenario import Scenario, load_scenario, parse_scenario
 
 SEED = 11
+ISSUE_PINV_US = 23.0  # numpy.linalg.pinv(3x7) on this machine, as the issue measured it
 # (label, obstacles in the way, clutter obstacles, p50 target [us], p99 target [us])
 SEVEN_DOF_TASKS = (
     ('7-DOF, 1 obstacle', 1, 0, None, None),
@@ -138,6 +139,9 @@ def run(quick: bool = False, repetitions: int = 5) -> str:
     tasks = build_tasks(quick)
     avoid, floor = PlannerConfig(), PlannerConfig(avoid_obstacles=False)
     gc.collect()
+    blocks = building_blocks_s(200 if quick else 5000)
+    pinv_p50 = stats_us(blocks['numpy.linalg.pinv (3x7)'])['p50']
+    speed_scale = pinv_p50 / ISSUE_PINV_US  # > 1: this machine is slower right now
     rows, misses = [], []
     for task in tasks:
         ours: list[float] = []
@@ -149,20 +153,19 @@ def run(quick: bool = False, repetitions: int = 5) -> str:
             plain += replay_s(task, floor)[0]
         s, b = stats_us(ours), stats_us(plain)
         verdicts = []
-        if task.target_p50_us is not None:
-            verdicts.append(f"p50 {'met' if s['p50'] <= task.target_p50_us else 'MISSED'} "
-                            f'(<= {task.target_p50_us:g})')
-        if task.target_p99_us is not None:
-            verdicts.append(f"p99 {'met' if s['p99'] <= task.target_p99_us else 'MISSED'} "
-                            f'(<= {task.target_p99_us:g})')
+        for name, target in (('p50', task.target_p50_us), ('p99', task.target_p99_us)):
+            if target is None:
+                continue
+            met = 'met' if s[name] <= target else 'MISSED'
+            scaled = 'met' if s[name] <= target * speed_scale else 'MISSED'
+            verdicts.append(f'{name} {met} (<= {target:g}; at this speed <= '
+                            f'{target * speed_scale:.0f}: {scaled})')
         if any('MISSED' in v for v in verdicts):
             misses.append(task)
         rows.append((task.label, len(task.scenario.obstacles), s['n'],
                      f'{100.0 * critical / len(task.t_s):.0f}%', s['p50'], s['p99'], s['max'],
                      b['p50'], b['p99'], s['p50'] / b['p50'], '; '.join(verdicts) or '-'))
-    blocks = building_blocks_s(200 if quick else 5000)
     block_rows = [(name, stats_us(v)['p50'], stats_us(v)['p99']) for name, v in blocks.items()]
-    pinv_p50 = stats_us(blocks['numpy.linalg.pinv (3x7)'])['p50']
     parts = [
         '### Planner step cost (one `EscapeVelocityPlanner.step`)',
         '',
@@ -179,7 +182,9 @@ def run(quick: bool = False, repetitions: int = 5) -> str:
         markdown_table(('block', 'p50', 'p99'), block_rows),
         '',
         'Machine-independent view: step p50 in units of one `numpy.linalg.pinv(3x7)`: '
-        + ', '.join(f'{r[0]}: {r[4] / pinv_p50:.1f}x' for r in rows),
+        + ', '.join(f'{r[0]}: {r[4] / pinv_p50:.1f}x' for r in rows) + '. The issue quotes '
+        f'pinv(3x7) at {ISSUE_PINV_US:g} us on this machine; measured now {pinv_p50:.1f} us, so '
+        '"at this speed" scales the targets by their ratio (the shared host\'s speed drifts).',
     ]
     for task in misses:
         parts += ['', f'Profile of one replay of "{task.label}" ({len(task.t_s)} steps, '

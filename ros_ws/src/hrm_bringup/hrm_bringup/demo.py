@@ -83,11 +83,11 @@ class DemoError(Exception):
     """The demo could not run to the end; the message says where it stopped."""
 
 
-# Measured joint states are not ideal samples: each joint's position is brought to the frame's
-# stamp along its reported velocity, over sim clocks that advance in 10 ms steps in every process.
-# Finite differences over one 50 ms frame then scatter by a few percent around the true speed
-# (the paper run: 8 of 1510 intervals above 2 deg/s, at most 2.09, while the joints report at
-# most 2.000). The speed check of measured data allows 5 %; the summary shows both figures.
+# Measured joint states are stamped with the joints' own sample times and each position is
+# interpolated between that joint's last two samples to the frame's stamp, so finite differences
+# stay within the joints' speed limit (the paper run: at most 2.000 deg/s). The speed check of
+# measured data keeps a 5 % allowance for a joint that had no earlier sample to interpolate
+# from; the summary shows the measured and the joint-reported maxima.
 MEASURED_SPEED_TOLERANCE_REL = 0.05
 
 @dataclass(frozen=True)
@@ -168,12 +168,21 @@ def executed_trajectory(bag: BagContents, scenario: Scenario, settle_s: float = 
     return t[unique], q[unique], deviations
 
 
+FRAME_KEYS = ('frames', 'missed_frames', 'frame_overruns', 'no_responses')  # counters
+# the central controller's statuses of the joint bus it controls (names end with these)
+JOINT_BUS_STATUSES = (': rig', ': joint bus A', ': joint bus B')
+
+
 class DiagnosticsCollector:
-    """Keeps the latest bus-utilization values published on /diagnostics during the run."""
+    """Keeps the peak bus-utilization values (per diagnostics period) and the latest frame
+    counters (frames started and missed, overruns, no-responses) published on /diagnostics
+    during the run."""
 
     def __init__(self, graph: RunningGraph) -> None:
         assert graph.watcher is not None
         self.values: dict[str, dict[str, str]] = {}
+        self.frames: dict[str, dict[str, int]] = {}
+        self.first_frames: dict[str, dict[str, int]] = {}  # as first heard: after bring-up
         self._lock = threading.Lock()
         node = graph.watcher.node
         node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
@@ -195,14 +204,38 @@ class DiagnosticsCollector:
         with self._lock:
             for status in msg.status:
                 found = {kv.key: kv.value for kv in status.values if 'utilization' in kv.key}
-                if found:
-                    self.values[status.name] = found
+                if found:  # the peak of each figure over the run's diagnostics windows
+                    kept = self.values.setdefault(status.name, {})
+                    for key, value in found.items():
+                        if key not in kept or float(value) > float(kept[key]):
+                            kept[key] = value
+                if not status.name.endswith(JOINT_BUS_STATUSES):
+                    continue
+                frames = {kv.key: int(kv.value) for kv in status.values
+                          if kv.key in FRAME_KEYS}
+                if frames:
+                    self.first_frames.setdefault(status.name, frames)
+                    self.frames[status.name] = frames
 
-    def stop(self) -> dict[str, dict[str, str]]:
+    def stop(self) -> tuple[dict[str, dict[str, str]], dict[str, int]]:
+        """Stop listening: the utilization values per status, and how much each frame counter
+        grew while the collector listened (the console run), summed over the statuses."""
         self._running = False
         self._thread.join(timeout=2.0)
         with self._lock:
-            return dict(self.values)
+            totals = dict.fromkeys(FRAME_KEYS, 0)
+            for name, counters in self.frames.items():
+                first = self.first_frames[name]
+                for key, count in counters.items():
+                    totals[key] += count - first.get(key, 0)
+            return dict(self.values), totals
+
+
+def _latency_text(latency: dict[str, float] | None) -> str:
+    if not latency:
+        return 'no joint states seen'
+    return (f"p50 {1000 * latency['p50']:.0f} ms, p99 {1000 * latency['p99']:.0f} ms, max "
+            f"{1000 * latency['max']:.0f} ms sim over {latency['count']:.0f} joint states")
 
 
 def _console_command(scenario_path: Path, summary_path: Path, timeout_s: float) -> list[str]:
@@ -249,7 +282,11 @@ def _markdown(summary: dict[str, Any]) -> str:
          f"{math.degrees(summary['check']['max_joint_speed_rad_s']):.3f} / "
          f"{math.degrees(summary['check']['max_reported_velocity_rad_s']):.3f} deg/s"),
         ('command-to-first-motion latency', summary['latency_text']),
-        ('bus utilization', summary['bus_utilization_text']),
+        ('bus utilization (peak diagnostics period)', summary['bus_utilization_text']),
+        ('joint bus frames during the run (started / missed / overruns / no-responses)',
+         ' / '.join(str(summary['joint_bus_frames'][key]) for key in FRAME_KEYS)),
+        ('joint status -> console latency', _latency_text(
+            summary['console'].get('joint_state_latency_sim_s'))),
         ('simulated task duration (speed-limit lower bound)',
          f"{summary['task_duration_sim_s']:.2f} s ({summary['lower_bound_s']:.2f} s)"),
         ('run wall time (START to end)', f"{summary['run_wall_s']:.2f} s"),
@@ -300,7 +337,7 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
         collector = DiagnosticsCollector(graph)
         console_code = run_console(graph, _console_command(
             scenario_path, console_summary_path, timeout_s), timeout_s)
-        utilization = collector.stop()
+        utilization, frame_counts = collector.stop()
         print('demo: stopping the graph', flush=True)
     if not console_summary_path.is_file():
         raise DemoError(f'the console exited with code {console_code} without a summary')
@@ -318,6 +355,7 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
     summary = _summary(scenario, note, console, console_code, bag, bag_dir, t_s, report,
                        deviations, utilization, real_time_factor,
                        time.monotonic() - demo_started)
+    summary['joint_bus_frames'] = frame_counts
     (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     (out_dir / 'summary.md').write_text(_markdown(summary))
     return summary

@@ -190,6 +190,9 @@ class RunSummary:
     latency_wall_s: float | None = None
     run_wall_s: float | None = None
     statuses: int = 0
+    # joint sample -> console receipt of /joint_states during the run [s, simulated]: p50, p99,
+    # max, count (at the /clock step's resolution)
+    joint_state_latency_sim_s: dict[str, float] | None = None
 
     def observe(self, status: Status) -> None:
         """Track the smallest clearance and the latest end error of this task's statuses."""
@@ -200,6 +203,18 @@ class RunSummary:
         if status.min_clearance_m < NO_OBSTACLE_CLEARANCE_M:
             self.min_clearance_m = (status.min_clearance_m if self.min_clearance_m is None
                                     else min(self.min_clearance_m, status.min_clearance_m))
+
+
+def latency_summary(samples_s: Sequence[float]) -> dict[str, float] | None:
+    """p50, p99 (nearest rank), max and count of latency samples [s]; None without samples."""
+    if not samples_s:
+        return None
+    ordered = sorted(samples_s)
+
+    def rank(fraction: float) -> float:
+        return ordered[min(len(ordered) - 1, max(0, math.ceil(fraction * len(ordered)) - 1))]
+
+    return {'p50': rank(0.50), 'p99': rank(0.99), 'max': ordered[-1], 'count': len(ordered)}
 
 
 def motion_started(velocities_rad_s: Sequence[float], threshold_rad_s: float = 1e-5) -> bool:

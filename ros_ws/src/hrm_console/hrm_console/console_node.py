@@ -33,6 +33,7 @@ from hrm_console.console_core import (
     final_exit_code,
     format_status,
     key_path,
+    latency_summary,
     motion_started,
     needs_task_id,
     parse_args,
@@ -71,6 +72,7 @@ class OperatorConsoleNode(Node):
         self.bad_datagrams = 0
         self.motion_after_s: float | None = None  # watch for motion after this wall time
         self.first_motion: tuple[float, float] | None = None  # (wall time, sim stamp [s])
+        self.joint_state_latencies_s: list[float] = []  # receipt - sample stamp, while watching
 
     def link_ready(self) -> bool:
         """Both directions of the UDP link have a peer."""
@@ -101,9 +103,11 @@ class OperatorConsoleNode(Node):
 
     def _on_joint_state(self, msg: JointState) -> None:
         self.q_rad = list(msg.position)
-        if (self.motion_after_s is not None and self.first_motion is None
-                and motion_started(msg.velocity)):
-            stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if self.motion_after_s is None:
+            return
+        stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.joint_state_latencies_s.append(self.now_sim_s() - stamp_s)
+        if self.first_motion is None and motion_started(msg.velocity):
             self.first_motion = (time.monotonic(), stamp_s)
 
     def now_sim_s(self) -> float:
@@ -249,6 +253,7 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
         if tty:
             sys.stderr.write('\n')
     summary.run_wall_s = time.monotonic() - start_wall
+    summary.joint_state_latency_sim_s = latency_summary(node.joint_state_latencies_s)
     if node.first_motion is not None:
         summary.first_motion_sim_s = node.first_motion[1]
         summary.latency_wall_s = node.first_motion[0] - start_wall

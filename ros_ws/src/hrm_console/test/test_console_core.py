@@ -20,6 +20,7 @@ from hrm_console.console_core import (
     final_exit_code,
     format_status,
     key_path,
+    latency_summary,
     motion_started,
     needs_task_id,
     parse_args,
@@ -113,3 +114,13 @@ def test_motion_threshold():
     """Motion is any joint faster than the threshold."""
     assert not motion_started([0.0] * 7) and not motion_started([1e-6] * 7)
     assert motion_started([0, 0, -2e-5, 0, 0, 0, 0])
+
+
+def test_latency_summary_is_nearest_rank():
+    """p50 and p99 are nearest-rank percentiles of the samples; no samples, no summary."""
+    samples = [0.01 * i for i in range(1, 101)]  # 0.01 .. 1.00 s, shuffled below
+    summary = latency_summary(samples[::-1])
+    assert summary == {'p50': pytest.approx(0.50), 'p99': pytest.approx(0.99),
+                       'max': pytest.approx(1.0), 'count': 100}
+    assert latency_summary([0.02]) == {'p50': 0.02, 'p99': 0.02, 'max': 0.02, 'count': 1}
+    assert latency_summary([]) is None

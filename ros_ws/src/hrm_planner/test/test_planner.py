@@ -114,9 +114,8 @@ def test_reference_table_samples_like_its_paths() -> None:
     reference = _planner().reference
     for sigma in [-0.1, 0.0, 1e-9, 0.123456, 0.5, 0.999999, 1.0, 1.3]:
         x, dx, q, dq = reference.at(sigma)
-        for got, want in zip(
-            (x, dx, q, dq), (*reference.tool_path.at(sigma), *reference.joint_path.at(sigma))
-        ):
+        expected = (*reference.tool_path.at(sigma), *reference.joint_path.at(sigma))
+        for got, want in zip((x, dx, q, dq), expected, strict=True):
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
 
 
