@@ -27,8 +27,8 @@ from hrm_console.console_node import OperatorConsoleNode
 from hrm_ground_inspection.ground_inspection_node import GroundInspectionNode
 from hrm_joint_sim.central_controller_node import CentralControllerNode
 from hrm_joint_sim.joint_controller_node import JointControllerNode
-from hrm_joint_sim.node_main import make_executor, spin_until_shutdown
 from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.node_main import make_executor, spin_until_shutdown
 from hrm_msgs_py.rig_protocol import Ack, Start, TaskState
 from hrm_msgs_py.topics import JOINT_STATES_TOPIC
 from hrm_msgs_py.udp_link import split_task_text

@@ -168,6 +168,14 @@ def executed_trajectory(bag: BagContents, scenario: Scenario, settle_s: float = 
     return t[unique], q[unique], deviations
 
 
+def _number(text: str) -> float | None:
+    """A diagnostics value as a number; None for the ones that are not ('n/a')."""
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
 FRAME_KEYS = ('frames', 'missed_frames', 'frame_overruns', 'no_responses')  # counters
 # the central controller's statuses of the joint bus it controls (names end with these)
 JOINT_BUS_STATUSES = (': rig', ': joint bus A', ': joint bus B')
@@ -180,7 +188,7 @@ class DiagnosticsCollector:
 
     def __init__(self, graph: RunningGraph) -> None:
         assert graph.watcher is not None
-        self.values: dict[str, dict[str, str]] = {}
+        self.values: dict[str, dict[str, float]] = {}
         self.frames: dict[str, dict[str, int]] = {}
         self.first_frames: dict[str, dict[str, int]] = {}  # as first heard: after bring-up
         self._lock = threading.Lock()
@@ -203,21 +211,22 @@ class DiagnosticsCollector:
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         with self._lock:
             for status in msg.status:
-                found = {kv.key: kv.value for kv in status.values if 'utilization' in kv.key}
+                found = {kv.key: _number(kv.value) for kv in status.values
+                         if 'utilization' in kv.key}
+                found = {key: value for key, value in found.items() if value is not None}
                 if found:  # the peak of each figure over the run's diagnostics windows
                     kept = self.values.setdefault(status.name, {})
                     for key, value in found.items():
-                        if key not in kept or float(value) > float(kept[key]):
-                            kept[key] = value
+                        kept[key] = max(value, kept.get(key, value))
                 if not status.name.endswith(JOINT_BUS_STATUSES):
                     continue
-                frames = {kv.key: int(kv.value) for kv in status.values
+                frames = {kv.key: int(_number(kv.value) or 0) for kv in status.values
                           if kv.key in FRAME_KEYS}
                 if frames:
                     self.first_frames.setdefault(status.name, frames)
                     self.frames[status.name] = frames
 
-    def stop(self) -> tuple[dict[str, dict[str, str]], dict[str, int]]:
+    def stop(self) -> tuple[dict[str, dict[str, float]], dict[str, int]]:
         """Stop listening: the utilization values per status, and how much each frame counter
         grew while the collector listened (the console run), summed over the statuses."""
         self._running = False
@@ -363,7 +372,7 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
 
 def _summary(scenario: Scenario, note: str, console: dict[str, Any], console_code: int,
              bag: BagContents, bag_dir: Path, t_s: np.ndarray, report: Any,
-             deviations: dict[str, float], utilization: dict[str, dict[str, str]],
+             deviations: dict[str, float], utilization: dict[str, dict[str, float]],
              real_time_factor: float, demo_wall_s: float) -> dict[str, Any]:
     bag_latency_s = None
     if bag.start_s is not None:

@@ -13,24 +13,17 @@ import sys
 import time
 from dataclasses import dataclass
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from hrm_bringup.sim_clock import MAX_REAL_TIME_FACTOR, SimClock, SimClockError
-
-try:
-    from rclpy.experimental import EventsExecutor
-except ImportError:  # an rclpy without the experimental events executor
-    EventsExecutor = None
 from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.node_main import run_node
 from hrm_msgs_py.topics import CLOCK_TOPIC, DIAGNOSTICS_TOPIC
 
 
@@ -158,33 +151,8 @@ class SimClockNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of `ros2 run hrm_bringup sim_clock`.
-
-    On the events executor when rclpy has one (steadier timer), spun with spin_once: its
-    `spin()` was measured to busy-loop and not return on shutdown in rclpy 7.1.6.
-    """
-    rclpy.init(args=args)
-    node = None
-    executor = EventsExecutor() if EventsExecutor is not None else SingleThreadedExecutor()
-    try:
-        node = SimClockNode()
-        executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (SimClockError, InvalidParameterValueException) as error:
-        print(f'sim_clock: bad parameter: {error}', file=sys.stderr)
-        return 2
-    except RuntimeError:  # RCLError: the context was shut down while starting or waiting
-        if rclpy.ok():
-            raise
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Entry point of `ros2 run hrm_bringup sim_clock` (on the events executor: steadier timer)."""
+    return run_node('sim_clock', SimClockNode, args, {SimClockError: ('bad parameter', '')})
 
 
 if __name__ == '__main__':

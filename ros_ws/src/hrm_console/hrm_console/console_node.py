@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
@@ -42,6 +42,7 @@ from hrm_console.console_core import (
 )
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
 from hrm_msgs_py.errors import KeyFileError, LinkError
+from hrm_msgs_py.node_main import make_executor
 from hrm_msgs_py.rig_protocol import Ack, Nak, Payload, Start, Status, Stop, TaskState
 from hrm_msgs_py.topics import (
     JOINT_STATES_TOPIC,
@@ -121,7 +122,7 @@ class ConsoleRunner:
     def __init__(self, node: OperatorConsoleNode, timeout_s: float) -> None:
         self.node = node
         self.timeout_s = timeout_s
-        self.executor = SingleThreadedExecutor()
+        self.executor = make_executor()
         self.executor.add_node(node)
 
     def spin_until(self, done: Callable[[], bool], timeout_s: float,

@@ -22,11 +22,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
@@ -54,6 +51,7 @@ from hrm_msgs_py.conversions import (
 )
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus
+from hrm_msgs_py.node_main import run_node
 from hrm_msgs_py.rig_protocol import RigState
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
@@ -373,24 +371,8 @@ class GroundInspectionNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_ground_inspection ground_inspection`."""
-    rclpy.init(args=args)
-    node = None
-    executor = SingleThreadedExecutor()
-    try:
-        node = GroundInspectionNode()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ConfigError, InvalidParameterValueException) as error:
-        print(f'ground_inspection: bad parameter: {error}', file=sys.stderr)
-        return 2
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('ground_inspection', GroundInspectionNode, args,
+                    {ConfigError: ('bad parameter', '')})
 
 
 if __name__ == '__main__':

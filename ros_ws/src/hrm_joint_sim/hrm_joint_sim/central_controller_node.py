@@ -27,12 +27,12 @@ from hrm_joint_sim.bus_controller import Send
 from hrm_joint_sim.bus_schedule import ScheduleConfig, major_frame_utilization, schedule_load
 from hrm_joint_sim.central_controller import CentralConfig, CentralController
 from hrm_joint_sim.conversions import diagnostic_array, diagnostic_status, joint_state_msg
-from hrm_joint_sim.errors import ConfigError
-from hrm_joint_sim.node_main import run_node
+from hrm_joint_sim.errors import START_ERRORS, ConfigError
 from hrm_joint_sim.parameters import declare_float, declare_int
 from hrm_msgs_py.conversions import segment_from_msg, segment_to_msg, topic_qos
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus
+from hrm_msgs_py.node_main import run_node
 from hrm_msgs_py.rig_protocol import RigState
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
@@ -246,7 +246,7 @@ class CentralControllerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_joint_sim central_controller`."""
-    return run_node('central_controller', CentralControllerNode, args)
+    return run_node('central_controller', CentralControllerNode, args, START_ERRORS)
 
 
 if __name__ == '__main__':

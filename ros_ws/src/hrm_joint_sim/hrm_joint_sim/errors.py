@@ -15,3 +15,7 @@ class ConfigError(JointSimError):
         self.value = value
         self.expected = expected
         super().__init__(f'parameter {parameter}={value!r} is invalid: expected {expected}')
+
+
+# How the package's executables report a bad configuration (hrm_msgs_py.node_main.run_node).
+START_ERRORS: dict[type[Exception], tuple[str, str]] = {ConfigError: ('bad parameter', '')}

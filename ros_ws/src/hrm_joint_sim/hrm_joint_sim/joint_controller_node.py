@@ -25,8 +25,7 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import UInt32MultiArray
 
 from hrm_joint_sim.conversions import diagnostic_array, diagnostic_status
-from hrm_joint_sim.errors import ConfigError
-from hrm_joint_sim.node_main import run_node
+from hrm_joint_sim.errors import START_ERRORS, ConfigError
 from hrm_joint_sim.parameters import declare_bool, declare_float, declare_int, declare_string
 from hrm_joint_sim.remote_terminal import JointRtApplication, LinkFaults, RemoteTerminal
 from hrm_joint_sim.servo import Servo, ServoConfig, ServoFaultInjection
@@ -38,6 +37,7 @@ from hrm_msgs_py.conversions import (
 )
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus
+from hrm_msgs_py.node_main import run_node
 from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC, JOINT_BUS_TOPIC, JOINT_RT_ADDRESS
 
 _FAULT_PARAMETERS = ('fault_no_response', 'fault_stuck', 'fault_drift_rad_s', 'fault_dead_bus')
@@ -247,7 +247,7 @@ def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_joint_sim joint_controller`."""
     argv = sys.argv if args is None else args
     return run_node('joint_controller', lambda: JointControllerNode(joint_index_from_args(argv)),
-                    argv)
+                    argv, START_ERRORS)
 
 
 if __name__ == '__main__':

@@ -19,9 +19,9 @@ from std_msgs.msg import UInt32MultiArray
 from hrm_bringup.sim_clock_node import SimClockNode
 from hrm_joint_sim.central_controller_node import CentralControllerNode
 from hrm_joint_sim.joint_controller_node import JointControllerNode
-from hrm_joint_sim.node_main import make_executor
 from hrm_msgs_py.conversions import segment_to_msg, topic_qos
 from hrm_msgs_py.mil1553 import Bus, bc_segment
+from hrm_msgs_py.node_main import make_executor
 from hrm_msgs_py.rig_protocol import (
     GroundJointCommands,
     encode_ground_joint_commands,

@@ -12,11 +12,8 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import String, UInt32MultiArray
 
@@ -24,6 +21,7 @@ from hrm_msgs_py.bus_monitor import BusMonitor, MonitorEvent
 from hrm_msgs_py.conversions import line_to_msg, segment_from_msg, topic_qos
 from hrm_msgs_py.errors import ConfigError, LinkError
 from hrm_msgs_py.mil1553 import Bus
+from hrm_msgs_py.node_main import run_node
 from hrm_msgs_py.topics import (
     BUS_MONITOR_TOPIC,
     BUS_TOPICS,
@@ -153,21 +151,7 @@ class BusMonitorNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_msgs_py bus_monitor`."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = BusMonitorNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ConfigError, InvalidParameterValueException) as error:
-        print(f'bus_monitor: bad parameter: {error}', file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('bus_monitor', BusMonitorNode, args, {ConfigError: ('bad parameter', '')})
 
 
 if __name__ == '__main__':

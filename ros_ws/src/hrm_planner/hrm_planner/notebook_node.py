@@ -26,13 +26,10 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import Float64, String, UInt8MultiArray
 from trajectory_msgs.msg import JointTrajectory
@@ -40,6 +37,7 @@ from visualization_msgs.msg import MarkerArray
 
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
 from hrm_msgs_py.errors import KeyFileError
+from hrm_msgs_py.node_main import run_node
 from hrm_msgs_py.rig_protocol import TaskState
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
@@ -339,25 +337,10 @@ class NotebookPlannerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_planner notebook_planner`."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = NotebookPlannerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (SessionError, InvalidParameterValueException) as error:
-        print(f'notebook_planner: bad parameter: {error}', file=sys.stderr)
-        return 2
-    except KeyFileError as error:
-        print(f'notebook_planner: operator key: {error} (make setup creates it; '
-              f'or set the key_file parameter / HRM_KEY_FILE)', file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('notebook_planner', NotebookPlannerNode, args, {
+        SessionError: ('bad parameter', ''),
+        KeyFileError: ('operator key',
+                       '(make setup creates it; or set the key_file parameter / HRM_KEY_FILE)')})
 
 
 if __name__ == '__main__':

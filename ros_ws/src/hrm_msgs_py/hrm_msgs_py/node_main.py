@@ -1,4 +1,4 @@
-"""The Jazzy start-up/shutdown idiom shared by the package's executables, on the events executor.
+"""The Jazzy start-up/shutdown idiom shared by every executable of the rig, on the events executor.
 
 rclpy's experimental EventsExecutor (C++ event queue) is used when available: measured here with
 the clock, 7 joint controllers and the central controller on one executor at real-time factor 1,
@@ -10,14 +10,12 @@ shutdown in rclpy 7.1.6, so nodes spin with `spin_once` until the context is shu
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import rclpy
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-
-from hrm_joint_sim.errors import ConfigError
 
 try:
     from rclpy.experimental import EventsExecutor
@@ -42,12 +40,21 @@ def spin_until_shutdown(executor: Executor, context: rclpy.context.Context | Non
         return
 
 
-def run_node(executable: str, factory: Callable[[], Node], args: list[str] | None) -> int:
-    """Init, build the node, spin until Ctrl-C or shutdown, clean up; 2 on a bad parameter.
+def run_node(
+    executable: str,
+    factory: Callable[[], Node],
+    args: list[str] | None,
+    start_errors: Mapping[type[Exception], tuple[str, str]] | None = None,
+) -> int:
+    """Init, build the node, spin until Ctrl-C or shutdown, clean up; 2 on a bad start.
 
-    An RCLError (a RuntimeError) raised because the context was shut down under us (a signal
-    arriving while the node is still starting or between two waits) is a shutdown, not a crash.
+    `start_errors` maps the exceptions a node raises for a bad configuration to (what went
+    wrong, a hint), printed as `executable: what: error hint`; a rejected ROS parameter is
+    always 'bad parameter'. An RCLError (a RuntimeError) raised because the context was shut
+    down under us (a signal arriving while the node is still starting or between two waits) is a
+    shutdown, not a crash.
     """
+    known = {InvalidParameterValueException: ('bad parameter', ''), **(start_errors or {})}
     rclpy.init(args=args)
     node = None
     executor = make_executor()
@@ -57,8 +64,9 @@ def run_node(executable: str, factory: Callable[[], Node], args: list[str] | Non
         spin_until_shutdown(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ConfigError, InvalidParameterValueException) as error:
-        print(f'{executable}: bad parameter: {error}', file=sys.stderr)
+    except tuple(known) as error:
+        what, hint = next(v for k, v in known.items() if isinstance(error, k))
+        print(f'{executable}: {what}: {error}' + (f' {hint}' if hint else ''), file=sys.stderr)
         return 2
     except RuntimeError:
         if rclpy.ok():

@@ -6,8 +6,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
-from hrm_joint_sim.errors import ConfigError
-from hrm_joint_sim.node_main import make_executor, run_node, spin_until_shutdown
+from hrm_msgs_py.node_main import make_executor, run_node, spin_until_shutdown
 
 
 def test_make_executor_gives_the_events_executor_and_spins_until_shutdown():
@@ -26,11 +25,18 @@ def test_make_executor_gives_the_events_executor_and_spins_until_shutdown():
         rclpy.try_shutdown(context=context)
 
 
-def test_bad_parameter_returns_2_and_prints_it(capfd):
-    """A factory raising ConfigError makes run_node return 2 with the message on stderr."""
-    def factory():
-        raise ConfigError('joint_index', 9, 'one of 1..7')
+class _BadIndexError(ValueError):
+    pass
 
-    assert run_node('joint_controller', factory, []) == 2
-    assert 'joint_controller: bad parameter: parameter joint_index=9' in capfd.readouterr().err
+
+def test_bad_parameter_returns_2_and_prints_it(capfd):
+    """A factory raising a declared start error makes run_node return 2 with the message (and
+    the hint) on stderr."""
+    def factory():
+        raise _BadIndexError('joint_index=9: one of 1..7')
+
+    errors = {_BadIndexError: ('bad parameter', '(see --help)')}
+    assert run_node('joint_controller', factory, [], errors) == 2
+    assert ('joint_controller: bad parameter: joint_index=9: one of 1..7 (see --help)'
+            in capfd.readouterr().err)
     assert not rclpy.ok()
