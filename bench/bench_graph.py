@@ -12,7 +12,7 @@ reads its summary.json:
   /joint_states message, every message of the run (p50/p99, simulated time at the /clock step);
 - bus utilization measured by the central controller, with its schedule's busiest minor frame;
 - joint-bus minor frames started, missed (the frame timer ran past a whole frame), overruns
-  (transfers still open at the next frame) and no-responses, over the whole graph lifetime.
+  (transfers still open at the next frame) and no-responses, during the console run.
 A factor is sustained when the run succeeds (console SUCCEEDED and the independent checker ok),
 achieves at least 90% of the factor set and misses no bus frame. The ladder stops at the first
 factor not sustained above a sustained one.
@@ -124,7 +124,8 @@ def run(quick: bool = False, factors: tuple[float, ...] = FACTORS) -> str:
         '### Node graph', '',
         f'One demo run of `{scenario.name}` per real-time factor (11 node processes, DDS on '
         'localhost). Frames: joint-bus minor frames started / missed / overruns / '
-        'no-responses over the graph lifetime. Command -> first motion is one sample per run; '
+        'no-responses during the console run (planning included). Command -> first motion is '
+        'one sample per run; '
         'joint status -> console is every /joint_states message of the run (simulated time, '
         'resolution one /clock step of 10 ms).', '',
         markdown_table(('factor set', 'achieved', 'success',

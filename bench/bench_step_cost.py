@@ -6,10 +6,10 @@ One control step is exactly `EscapeVelocityPlanner.step(t, q)`: FK, the pre-sele
 index, Jacobians and the IK solve. Each task is planned once (runner.choose_reference on the
 scene with only the obstacles in the way); its closed-loop trajectory is then replayed through a
 fresh planner of the full scene (with the clutter obstacles too) `repetitions` times, timing
-every step. The plain pseudo-inverse tracker (no avoidance) and two building blocks (numpy pinv
-of a 3x7 matrix, Pinocchio FK + joint Jacobians) are timed in the same process as baselines, so
-ratios hold when the shared machine's speed drifts. Where a target is missed a cProfile of one
-replay says where the time goes.
+every step. The plain pseudo-inverse tracker (no avoidance) and numpy's pinv of a 3x7 matrix are
+timed between those replays as baselines, so ratios hold when the shared machine's speed drifts;
+Pinocchio FK + joint Jacobians are timed once as a building block. Where a target is missed a
+cProfile of one replay says where the time goes.
 """
 
 from __future__ import annotations
@@ -139,19 +139,20 @@ def run(quick: bool = False, repetitions: int = 5) -> str:
     tasks = build_tasks(quick)
     avoid, floor = PlannerConfig(), PlannerConfig(avoid_obstacles=False)
     gc.collect()
-    blocks = building_blocks_s(200 if quick else 5000)
-    pinv_p50 = stats_us(blocks['numpy.linalg.pinv (3x7)'])['p50']
-    speed_scale = pinv_p50 / ISSUE_PINV_US  # > 1: this machine is slower right now
+    pinv_matrix = np.random.default_rng(0).normal(size=(3, 7))
     rows, misses = [], []
     for task in tasks:
         ours: list[float] = []
         plain: list[float] = []
+        pinv: list[float] = []
         critical = 0
-        for _ in range(repetitions):  # interleaved, so both see the same machine
+        for _ in range(repetitions):  # interleaved, so all three see the same machine
             times, critical = replay_s(task, avoid)
             ours += times
             plain += replay_s(task, floor)[0]
-        s, b = stats_us(ours), stats_us(plain)
+            pinv += time_call_s(lambda: np.linalg.pinv(pinv_matrix), 100 if quick else 1000)
+        s, b, p = stats_us(ours), stats_us(plain), stats_us(pinv)
+        speed_scale = p['p50'] / ISSUE_PINV_US  # > 1: the machine is slower than the issue's
         verdicts = []
         for name, target in (('p50', task.target_p50_us), ('p99', task.target_p99_us)):
             if target is None:
@@ -164,7 +165,9 @@ def run(quick: bool = False, repetitions: int = 5) -> str:
             misses.append(task)
         rows.append((task.label, len(task.scenario.obstacles), s['n'],
                      f'{100.0 * critical / len(task.t_s):.0f}%', s['p50'], s['p99'], s['max'],
-                     b['p50'], b['p99'], s['p50'] / b['p50'], '; '.join(verdicts) or '-'))
+                     b['p50'], b['p99'], p['p50'], s['p50'] / p['p50'],
+                     '; '.join(verdicts) or '-'))
+    blocks = building_blocks_s(200 if quick else 5000)
     block_rows = [(name, stats_us(v)['p50'], stats_us(v)['p99']) for name, v in blocks.items()]
     parts = [
         '### Planner step cost (one `EscapeVelocityPlanner.step`)',
@@ -175,16 +178,16 @@ def run(quick: bool = False, repetitions: int = 5) -> str:
         'timed interleaved in the same process.',
         '',
         markdown_table(('task', 'obstacles', 'steps timed', 'with pairs', 'p50', 'p99', 'max',
-                        'floor p50', 'floor p99', 'p50 / floor p50', 'targets'), rows),
+                        'floor p50', 'floor p99', 'pinv(3x7) p50', 'p50 in pinv units',
+                        'targets'), rows),
         '',
         'Building blocks in the same process (us): ',
         '',
         markdown_table(('block', 'p50', 'p99'), block_rows),
         '',
-        'Machine-independent view: step p50 in units of one `numpy.linalg.pinv(3x7)`: '
-        + ', '.join(f'{r[0]}: {r[4] / pinv_p50:.1f}x' for r in rows) + '. The issue quotes '
-        f'pinv(3x7) at {ISSUE_PINV_US:g} us on this machine; measured now {pinv_p50:.1f} us, so '
-        '"at this speed" scales the targets by their ratio (the shared host\'s speed drifts).',
+        f'pinv(3x7) p50 is timed between the replays of each task (the shared host\'s speed '
+        f'drifts during the run); the issue quotes it at {ISSUE_PINV_US:g} us on this machine, '
+        'so "at this speed" scales each target by the ratio measured with that task.',
     ]
     for task in misses:
         parts += ['', f'Profile of one replay of "{task.label}" ({len(task.t_s)} steps, '
