@@ -27,7 +27,8 @@ command (a repeat of the last sequence is ignored), SA 3 joint state, SA 4 healt
 from __future__ import annotations
 
 import math
-from collections import Counter
+from collections import Counter, deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -107,6 +108,9 @@ class CentralConfig:
                               f'{JOINT_COUNT} finite angles')
 
 
+SAMPLE_HISTORY = 4  # telemetry samples kept per joint: stamps reach back over lagging joints
+
+
 @dataclass
 class JointRecord:
     """What the central controller knows of one joint from its polled telemetry."""
@@ -115,7 +119,9 @@ class JointRecord:
     velocity_rad_s: float = 0.0
     faults: JointFault = JointFault.NONE
     sample_time_s: float | None = None  # when the joint measured its last telemetry (sim)
-    previous_sample: tuple[float, float] | None = None  # (sample time, position) before that
+    # (sample time, position) of the last SAMPLE_HISTORY samples, oldest first
+    samples: deque[tuple[float, float]] = field(
+        default_factory=lambda: deque(maxlen=SAMPLE_HISTORY))
     telemetry_time_s: float | None = None
     silent_frames: int = 0
     bit_word: int = 0
@@ -183,20 +189,24 @@ class GroundRtApplication:
         self.controller.counts['ground_reset'] += 1
 
 
-def position_at_stamp(stamp_s: float, sample_time_s: float, position_rad: float,
-                      velocity_rad_s: float, previous: tuple[float, float] | None) -> float:
-    """A joint's position at `stamp_s` (<= its sample time), from its last two samples.
+def position_at_stamp(stamp_s: float, samples: Sequence[tuple[float, float]],
+                      velocity_rad_s: float) -> float:
+    """A joint's position at `stamp_s` from its last (sample time, position) pairs, oldest first.
 
-    Interpolated between the previous and the last sample when the stamp lies between them:
-    a linear interpolant of samples of a motion never faster than v_max is itself never faster,
-    so finite differences of the stamped positions stay within the joint's speed limit.
-    Otherwise (no earlier sample) brought back along the reported velocity.
+    Interpolated between the two samples around the stamp: a linear interpolant of samples of a
+    motion never faster than v_max is itself never faster, so finite differences of stamped
+    positions stay within the joint's speed limit. Before the oldest sample (a joint that just
+    came online) it is brought back along the reported velocity; after the newest, held.
     """
-    if previous is not None and previous[0] <= stamp_s < sample_time_s:
-        previous_time_s, previous_rad = previous
-        fraction = (stamp_s - previous_time_s) / (sample_time_s - previous_time_s)
-        return previous_rad + fraction * (position_rad - previous_rad)
-    return position_rad - velocity_rad_s * (sample_time_s - stamp_s)
+    history = list(samples)
+    if stamp_s >= history[-1][0]:
+        return history[-1][1]
+    for i in range(len(history) - 2, -1, -1):
+        (t_a, q_a), (t_b, q_b) = history[i], history[i + 1]
+        if t_a <= stamp_s:
+            return q_a + (stamp_s - t_a) / (t_b - t_a) * (q_b - q_a)
+    oldest_s, oldest_rad = history[0]
+    return oldest_rad - velocity_rad_s * (oldest_s - stamp_s)
 
 
 def missed_frames(since_first_start_s: float, frames_started: int, minor_frame_s: float) -> int:
@@ -461,8 +471,7 @@ class CentralController:
                 }
                 stamp_s = min(sampled.values()) if sampled else self._frame_start_s
                 positions = tuple(
-                    position_at_stamp(stamp_s, sampled[j], q, v, self.joints[j].previous_sample)
-                    if j in sampled else q
+                    position_at_stamp(stamp_s, self.joints[j].samples, v) if j in sampled else q
                     for j, (q, v) in enumerate(zip(positions, velocities, strict=True), start=1)
                 )
                 self._sample = JointStateSample(stamp_s, positions, velocities)
@@ -480,8 +489,8 @@ class CentralController:
                     self.counts['bad_telemetry'] += 1
                     return
                 sample_time_s = unwrap_sample_time_s(telemetry.sample_time_ticks, now_s)
-                if record.sample_time_s is not None and sample_time_s > record.sample_time_s:
-                    record.previous_sample = (record.sample_time_s, record.position_rad)
+                if not record.samples or sample_time_s > record.samples[-1][0]:
+                    record.samples.append((sample_time_s, telemetry.position_rad))
                 record.position_rad = telemetry.position_rad
                 record.velocity_rad_s = telemetry.velocity_rad_s
                 record.faults = telemetry.faults

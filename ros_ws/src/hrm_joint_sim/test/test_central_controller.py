@@ -224,9 +224,20 @@ def test_stamped_positions_never_exceed_the_true_speed():
     sample_v = np.interp(sample_t, fine_t, speed)
     ours, extrapolated = [], []
     for k, stamp in enumerate(stamps):
-        previous = (sample_t[k - 1], sample_q[k - 1]) if k else None
-        ours.append(position_at_stamp(stamp, sample_t[k], sample_q[k], sample_v[k], previous))
+        history = list(zip(sample_t[max(0, k - 3):k + 1], sample_q[max(0, k - 3):k + 1],
+                           strict=True))
+        ours.append(position_at_stamp(stamp, history, sample_v[k]))
         extrapolated.append(sample_q[k] - sample_v[k] * (sample_t[k] - stamp))
     fd = np.diff(ours) / np.diff(stamps)
     assert fd[1:].max() <= limit * (1 + 1e-9)
     assert (np.diff(extrapolated) / np.diff(stamps)).max() > limit * 1.01
+
+
+def test_position_at_stamp_reaches_back_over_a_lagging_joint():
+    """A stamp older than the last two samples interpolates between older ones; before the
+    oldest it extrapolates along the velocity; at or after the newest it is the newest."""
+    history = [(0.0, 0.0), (0.05, 0.1), (0.10, 0.3), (0.15, 0.4)]
+    assert position_at_stamp(0.025, history, 9.0) == pytest.approx(0.05)
+    assert position_at_stamp(0.125, history, 9.0) == pytest.approx(0.35)
+    assert position_at_stamp(-0.01, history, 2.0) == pytest.approx(-0.02)
+    assert position_at_stamp(0.15, history, 9.0) == 0.4
