@@ -13,6 +13,7 @@ the true (brute-force) minimum is below the threshold, the largest |H_dmin - tru
 from __future__ import annotations
 
 import argparse
+import gc
 import math
 import sys
 import time
@@ -85,10 +86,13 @@ def run(quick: bool = False, plot_path: Path | None = BENCH_DIR / 'index_scaling
         calls: dict[str, list[int]] = {name: [] for name in INDICES}
         reports: dict[str, list[DistanceReport | None]] = {name: [] for name in INDICES}
         spent = dict.fromkeys(INDICES, 0.0)
-        for q, t in zip(qs, ts, strict=True):
-            kinematics.update(q)
-            p_a, p_b = kinematics.segment_endpoints_m()
-            for name, index in indices.items():
+        # One pass per index, garbage collected first: interleaved with the baselines' thousands
+        # of pair objects, the pre-selected query would be timed with their collections.
+        for name, index in indices.items():
+            gc.collect()
+            for q, t in zip(qs, ts, strict=True):
+                kinematics.update(q)
+                p_a, p_b = kinematics.segment_endpoints_m()
                 if name != 'pre-selected' and spent[name] > budget_s and len(times[name]) >= 3:
                     reports[name].append(None)
                     continue

@@ -152,18 +152,19 @@ class _IndexBase:
 
 
 class PreselectedDistanceIndex(_IndexBase):
-    """H_dmin: inflated segment AABBs cull safe pairs, then (for more than a few survivors) the
-    obstacles' bounding spheres against the segment axes; exact coal distances, in segment
-    frames, only for the pairs left. Witness points and normals only for pairs under the
-    threshold: the others only bound `min_clearance_m`."""
-
-    SPHERE_CULL_FROM = 6  # candidate pairs from which the vectorized sphere test pays off
+    """H_dmin: inflated segment AABBs cull safe pairs, then each survivor's obstacle bounding
+    sphere against the segment capsule (a few float operations, cheaper than a coal call);
+    exact coal distances, in segment frames, only for the pairs left. Witness points and normals
+    only for pairs under the threshold: the others only bound `min_clearance_m`."""
 
     def __init__(self, radii_m: Sequence[float], obstacles: Obstacles, threshold_m: float) -> None:
         super().__init__(radii_m, obstacles, threshold_m)
         moving = self.radii_m[FIRST_MOVING_SEGMENT:]
         self._inflation_m = (moving + self.threshold_m)[:, None]  # (7, 1)
-        self._moving_radii_m = moving
+        # per segment (0..7) and obstacle: pairs whose segment axis is at least this far from the
+        # obstacle's frame origin cannot be under the threshold
+        self._sphere_reach_m = (self.radii_m[:, None] + self.threshold_m
+                                + self.obstacles.bounding_radii_m[None, :]).tolist()
         self._capsules = [coal.Capsule(float(r), 0.0) for r in self.radii_m]
         self._world_T_segment = coal.Transform3s()
         self._geometries = [o.geometry for o in self.obstacles.obstacles]
@@ -188,15 +189,19 @@ class PreselectedDistanceIndex(_IndexBase):
         centers = self.obstacles.centers_at(t_s)  # (n, 3)
         any_moving = self.obstacles.any_moving
         least = math.inf
-        if candidates >= self.SPHERE_CULL_FROM:
-            rows, obstacles = self._sphere_cull(a, b, rows, obstacles, centers)
         world_T_segment = self._world_T_segment
         threshold = self.threshold_m
+        starts, ends = p_a_m.tolist(), p_b_m.tolist()
+        reach_m = self._sphere_reach_m  # bounding radius + segment radius + threshold, (7, n)
         pairs: list[ClosestPair] = []
+        calls = 0
         frame_segment = -1
         half_length = 0.0
         center = rotation = p_a_m[0]
         for s, j in zip((rows + FIRST_MOVING_SEGMENT).tolist(), obstacles.tolist(), strict=True):
+            if _segment_point_distance(starts[s], ends[s], centers[j].tolist()) >= reach_m[s][j]:
+                continue  # the bounding sphere is a threshold away: so is the obstacle
+            calls += 1
             if s != frame_segment:
                 frame_segment = s
                 rotation, center, half_length = segment_frame(p_a_m[s], p_b_m[s])
@@ -226,22 +231,7 @@ class PreselectedDistanceIndex(_IndexBase):
             pairs.append(ClosestPair(
                 s, j, float(clearance), world_T_segment.transform(result.getNearestPoint1()),
                 world_T_segment.transform(p_obstacle), rotation @ normal))
-        return self._report(pairs, rows.size, candidates, least)
-
-    def _sphere_cull(self, a: np.ndarray, b: np.ndarray, rows: np.ndarray,
-                     obstacles: np.ndarray, centers_m: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray]:
-        """Drop the pairs whose obstacle bounding sphere is at least the threshold away from the
-        segment capsule (their clearance can only be larger)."""
-        start = a[rows]
-        axis = b[rows] - start
-        offset = centers_m[obstacles] - start
-        along = (offset * axis).sum(axis=1) / np.maximum((axis * axis).sum(axis=1), 1e-300)
-        offset -= np.minimum(np.maximum(along, 0.0), 1.0)[:, None] * axis
-        bound = (np.sqrt((offset * offset).sum(axis=1))
-                 - self.obstacles.bounding_radii_m[obstacles] - self._moving_radii_m[rows])
-        keep = bound < self.threshold_m
-        return rows[keep], obstacles[keep]
+        return self._report(pairs, calls, candidates, least)
 
 
 class BruteForceDistanceIndex(_IndexBase):
@@ -289,6 +279,18 @@ class BruteForceDistanceIndex(_IndexBase):
         """True minimum clearance over all pairs (inf without obstacles), above threshold too."""
         pairs = self.all_pairs(p_a_m, p_b_m, t_s)
         return pairs[0].clearance_m if pairs else math.inf
+
+
+def _segment_point_distance(start: list[float], end: list[float], point: list[float]) -> float:
+    """Distance [m] from a point to the segment start-end, in plain float arithmetic."""
+    ax, ay, az = start
+    dx, dy, dz = end[0] - ax, end[1] - ay, end[2] - az
+    ox, oy, oz = point[0] - ax, point[1] - ay, point[2] - az
+    length_sq = dx * dx + dy * dy + dz * dz
+    u = (ox * dx + oy * dy + oz * dz) / length_sq if length_sq > 0.0 else 0.0
+    u = min(max(u, 0.0), 1.0)
+    ox, oy, oz = ox - u * dx, oy - u * dy, oz - u * dz
+    return math.sqrt(ox * ox + oy * oy + oz * oz)
 
 
 def _segment_parameter(start: np.ndarray, axis: np.ndarray, point: np.ndarray) -> float:
