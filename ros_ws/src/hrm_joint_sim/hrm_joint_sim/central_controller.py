@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter, deque
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -187,6 +187,17 @@ class GroundRtApplication:
     def reset(self, now_s: float) -> None:
         """Counted only: a terminal reset never clears an e-stop or a fault."""
         self.controller.counts['ground_reset'] += 1
+
+
+def frame_stamp_s(sample_times_s: Collection[float], frame_start_s: float,
+                  max_spread_s: float) -> float | None:
+    """The stamp of a frame's joint state: the earliest sample time of the joints that answered
+    (the frame start when none did); None when their own clocks were more than `max_spread_s`
+    apart (a starved process), since no instant is then bracketed by every joint's samples."""
+    if not sample_times_s:
+        return frame_start_s
+    earliest = min(sample_times_s)
+    return None if max(sample_times_s) - earliest > max_spread_s else earliest
 
 
 def position_at_stamp(stamp_s: float, samples: Sequence[tuple[float, float]],
@@ -458,18 +469,19 @@ class CentralController:
                 if record.telemetry_time_s is None
                 or self._frame_start_s - offline_s <= record.telemetry_time_s < self._frame_start_s
             ]
-            if stale:
+            sampled = {
+                j: r.sample_time_s
+                for j, r in self.joints.items()
+                if r.sample_time_s is not None
+                and r.telemetry_time_s is not None
+                and r.telemetry_time_s >= self._frame_start_s
+            }
+            stamp_s = frame_stamp_s(sampled.values(), self._frame_start_s,
+                                    self.config.schedule.minor_frame_s)
+            if stale or stamp_s is None:
                 self.counts['joint_states_skipped'] += 1
             else:
                 positions, velocities = self._vectors()
-                sampled = {
-                    j: r.sample_time_s
-                    for j, r in self.joints.items()
-                    if r.sample_time_s is not None
-                    and r.telemetry_time_s is not None
-                    and r.telemetry_time_s >= self._frame_start_s
-                }
-                stamp_s = min(sampled.values()) if sampled else self._frame_start_s
                 positions = tuple(
                     position_at_stamp(stamp_s, self.joints[j].samples, v) if j in sampled else q
                     for j, (q, v) in enumerate(zip(positions, velocities, strict=True), start=1)

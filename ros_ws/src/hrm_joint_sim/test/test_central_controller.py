@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from joint_sim_harness import Rig
 
-from hrm_joint_sim.central_controller import CentralConfig, position_at_stamp
+from hrm_joint_sim.central_controller import CentralConfig, frame_stamp_s, position_at_stamp
 from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.remote_terminal import LinkFaults
 from hrm_joint_sim.servo import ServoConfig
@@ -241,3 +241,11 @@ def test_position_at_stamp_reaches_back_over_a_lagging_joint():
     assert position_at_stamp(0.125, history, 9.0) == pytest.approx(0.35)
     assert position_at_stamp(-0.01, history, 2.0) == pytest.approx(-0.02)
     assert position_at_stamp(0.15, history, 9.0) == 0.4
+
+
+def test_frame_stamp_is_the_earliest_sample_unless_clocks_disagree():
+    """The earliest sample time within one frame's spread; none when a joint's clock lags more
+    than a frame (its state would be a guess); the frame start when no joint answered."""
+    assert frame_stamp_s([1.02, 1.0, 1.03], 0.99, 0.05) == 1.0
+    assert frame_stamp_s([1.0, 1.06], 0.99, 0.05) is None
+    assert frame_stamp_s([], 0.99, 0.05) == 0.99
