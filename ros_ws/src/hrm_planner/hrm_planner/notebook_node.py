@@ -104,6 +104,9 @@ def _float(description: str, low: float, high: float, read_only: bool = False
                                    from_value=low, to_value=high, step=0.0)])
 
 
+PLANNER_NICENESS = 10  # added to the planning worker's nice value (lower CPU priority)
+
+
 class NotebookPlannerNode(Node):
     """The simulation notebook: UDP peer of the console and of the ground inspection."""
 
@@ -116,9 +119,11 @@ class NotebookPlannerNode(Node):
             command_speed_fraction=self.config.command_speed_fraction))
         self._plans: queue.SimpleQueue[PlanResult] = queue.SimpleQueue()
         # Planning runs in a worker process: seconds of CPU that would otherwise fight the
-        # executor thread for the GIL (and it can use another core).
+        # executor thread for the GIL (and it can use another core). At a lower CPU priority:
+        # planning has no deadline, the rig's bus frames do.
         self._pool = ProcessPoolExecutor(max_workers=1,
-                                         mp_context=multiprocessing.get_context('spawn'))
+                                         mp_context=multiprocessing.get_context('spawn'),
+                                         initializer=os.nice, initargs=(PLANNER_NICENESS,))
         self._group = MutuallyExclusiveCallbackGroup()
         self._to_inspection = self.create_publisher(
             UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION, topic_qos(UDP_NOTEBOOK_TO_INSPECTION))

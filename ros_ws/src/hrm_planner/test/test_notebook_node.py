@@ -3,6 +3,7 @@ ideal rig on the UDP link (joints integrate the commanded velocity), on one exec
 
 from __future__ import annotations
 
+import os
 import secrets
 import threading
 import time
@@ -43,7 +44,7 @@ from hrm_msgs_py.topics import (
     UDP_NOTEBOOK_TO_INSPECTION,
 )
 from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram, split_task_text
-from hrm_planner.notebook_node import NotebookPlannerNode
+from hrm_planner.notebook_node import PLANNER_NICENESS, NotebookPlannerNode
 
 SCENARIO = {
     'name': 'node_test', 'max_joint_speed_deg_s': 20.0,
@@ -160,3 +161,20 @@ def test_node_runs_a_task_and_publishes_its_views(key_file: Path):
     goal = notebook.session.planner.goal_tool_m
     tool = notebook.session.planner.kinematics.tool_position_at(rig.q_rad)
     assert np.linalg.norm(tool - goal) < 0.01
+
+
+def test_planning_worker_runs_at_lower_cpu_priority(key_file: Path):
+    """The planning worker's nice value is the node's plus PLANNER_NICENESS: planning has no
+    deadline, the rig's bus frames do."""
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        notebook = NotebookPlannerNode(context=context, parameter_overrides=[
+            Parameter('key_file', value=str(key_file))])
+        try:
+            worker_nice = notebook._pool.submit(os.nice, 0).result(timeout=60)
+            assert worker_nice == min(os.nice(0) + PLANNER_NICENESS, 19)
+        finally:
+            notebook.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
