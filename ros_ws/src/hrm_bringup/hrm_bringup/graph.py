@@ -14,7 +14,9 @@ real-time factors above ~5 leave no margin on this 2-core machine. Every node wa
 time: enough for the 12.5 ms deadlines, 5 times fewer wake-ups than the clock's own 2 ms default
 at a real-time factor of 1. With 11 Python processes on 2 cores an answer is sometimes late for
 several frames in a row; the central controller declares a joint offline (rig FAULT, the task
-stops) only after `offline_after_frames` (20, i.e. 1 s) silent frames.
+stops) only after `offline_after_frames` (20, i.e. 1 s) silent frames. A clock message advances
+simulated time by at most `CLOCK_MAX_STEPS` steps: a clock publisher that runs late slows
+simulated time down (the real-time factor achieved drops) rather than jumping over bus frames.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from pathlib import Path
 from hrm_bringup.process_group import BringupError, ChildSpec
 
 JOINT_COUNT = 7
+CLOCK_MAX_STEPS = 2  # largest advance of simulated time per /clock message, in clock steps
 PAPER_INITIAL_DEG: tuple[float, ...] = (0.0, -180.0, -136.93, -74.31, 24.57, 0.0, 90.0)
 """The paper's initial configuration (section 3): where the joints start by default."""
 
@@ -87,7 +90,8 @@ def graph_children(options: GraphOptions, share: ShareLookup) -> list[ChildSpec]
     """Every node of the rig, in start order (node name = ChildSpec.name)."""
     children = [_node(options, share, 'hrm_bringup', 'sim_clock', 'sim_clock', 'sim_clock',
                       [f'real_time_factor:={float(options.real_time_factor)!r}',
-                       f'publish_period_s:={clock_publish_period_s(options)!r}'],
+                       f'publish_period_s:={clock_publish_period_s(options)!r}',
+                       f'max_step_sim_s:={CLOCK_MAX_STEPS * options.clock_step_sim_s!r}'],
                       sim_time=False)]
     for joint in range(1, JOINT_COUNT + 1):
         children.append(_node(

@@ -5,7 +5,9 @@
 
 Every change (pause, resume, a new real-time factor) re-anchors at the current wall time, so
 simulated time is continuous and never goes backwards: a factor change bends the slope, it
-never jumps.
+never jumps. With `max_step_s`, one reading never advances more than that past the previous one:
+when the publisher runs late (a starved host) simulated time slows down instead of jumping, so
+the graph's timers skip no period and the real-time factor achieved shows the overload.
 """
 
 from __future__ import annotations
@@ -38,9 +40,12 @@ class SimClock:
     """Piecewise-linear map from wall seconds to simulated seconds."""
 
     def __init__(self, wall_s: float, real_time_factor: float = 1.0, start_sim_s: float = 0.0,
-                 paused: bool = False) -> None:
+                 paused: bool = False, max_step_s: float = math.inf) -> None:
         if not (math.isfinite(start_sim_s) and start_sim_s >= 0.0):
             raise SimClockError('start_sim_s', start_sim_s, 'a finite time >= 0')
+        if not (max_step_s > 0.0):
+            raise SimClockError('max_step_s', max_step_s, 'a time > 0 (inf: no limit)')
+        self._max_step_s = float(max_step_s)
         self._rtf = check_real_time_factor(real_time_factor)
         self._wall_anchor_s = wall_s
         self._sim_anchor_s = start_sim_s
@@ -62,6 +67,9 @@ class SimClock:
         sim_s = self._sim_anchor_s
         if not self._paused:
             sim_s += max(wall_s - self._wall_anchor_s, 0.0) * self._rtf
+        if sim_s > self._last_sim_s + self._max_step_s:  # late: slow down, drop the lag
+            sim_s = self._last_sim_s + self._max_step_s
+            self._sim_anchor_s, self._wall_anchor_s = sim_s, wall_s
         self._last_sim_s = max(self._last_sim_s, sim_s)
         return self._last_sim_s
 

@@ -9,6 +9,7 @@ The node itself runs on the steady wall clock; it refuses use_sim_time:=true (it
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import dataclass
@@ -35,6 +36,7 @@ class SimClockConfig:
     publish_period_s: float
     start_paused: bool
     diagnostics_period_s: float
+    max_step_sim_s: float = 0.0  # 0: no limit
 
     def __post_init__(self) -> None:
         if not 1e-4 <= self.publish_period_s <= 1.0:
@@ -64,7 +66,8 @@ class SimClockNode(Node):
             raise SimClockError('use_sim_time', True, 'false: the clock node is the time source')
         self.config = self._read_config()
         self.clock_core = SimClock(_wall_s(), self.config.real_time_factor,
-                                   paused=self.config.start_paused)
+                                   paused=self.config.start_paused,
+                                   max_step_s=self.config.max_step_sim_s or math.inf)
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, topic_qos(CLOCK_TOPIC))
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))
@@ -94,7 +97,12 @@ class SimClockNode(Node):
             description='simulated time frozen; settable at run time', read_only=False))
         diagnostics = self.declare_parameter('diagnostics_period_s', 1.0, _float_descriptor(
             '/diagnostics period [s, wall]', 0.05, 60.0, read_only=True)).value
-        return SimClockConfig(float(rtf), float(period), bool(start_paused), float(diagnostics))
+        max_step = self.declare_parameter('max_step_sim_s', 0.0, _float_descriptor(
+            'largest advance of simulated time per /clock message [s] (0: none); when the '
+            'clock runs late it then slows down instead of jumping', 0.0, 1.0,
+            read_only=True)).value
+        return SimClockConfig(float(rtf), float(period), bool(start_paused), float(diagnostics),
+                              float(max_step))
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         wall_s = _wall_s()

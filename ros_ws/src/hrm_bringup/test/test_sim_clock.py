@@ -76,3 +76,15 @@ def test_core_does_not_import_rclpy():
     """hrm_bringup.sim_clock is pure Python."""
     code = 'import hrm_bringup.sim_clock, sys; assert "rclpy" not in sys.modules'
     assert subprocess.run([sys.executable, '-c', code], timeout=60).returncode == 0
+
+
+def test_max_step_slows_down_instead_of_jumping():
+    """Read late, the clock advances one max step and then runs on from there (the lag is
+    dropped); read on time it is the plain wall-clock map."""
+    clock = SimClock(0.0, 1.0, max_step_s=0.02)
+    assert clock.now_sim_s(0.01) == pytest.approx(0.01)
+    assert clock.now_sim_s(0.10) == pytest.approx(0.03)  # 90 ms late: one step of 20 ms
+    assert clock.now_sim_s(0.11) == pytest.approx(0.04)
+    assert SimClock(0.0, 1.0).now_sim_s(0.10) == pytest.approx(0.10)
+    with pytest.raises(SimClockError):
+        SimClock(0.0, 1.0, max_step_s=0.0)
