@@ -84,7 +84,7 @@ class DemoError(Exception):
 
 
 # Measured joint states are stamped with the joints' own sample times and each position is
-# interpolated between that joint's last two samples to the frame's stamp, so finite differences
+# interpolated between that joint's own samples to the frame's stamp, so finite differences
 # stay within the joints' speed limit (the paper run: at most 2.000 deg/s). The speed check of
 # measured data keeps a 5 % allowance for a joint that had no earlier sample to interpolate
 # from; the summary shows the measured and the joint-reported maxima.

@@ -192,7 +192,7 @@ class PreselectedDistanceIndex(_IndexBase):
         world_T_segment = self._world_T_segment
         threshold = self.threshold_m
         starts, ends = p_a_m.tolist(), p_b_m.tolist()
-        reach_m = self._sphere_reach_m  # bounding radius + segment radius + threshold, (7, n)
+        reach_m = self._sphere_reach_m  # bounding radius + segment radius + threshold, (8, n)
         pairs: list[ClosestPair] = []
         calls = 0
         frame_segment = -1
