@@ -1,24 +1,10 @@
 """bench/bench_common.py: percentiles and tables."""
 
-import importlib
-import sys
-from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 
-BENCH_DIR = Path(__file__).resolve().parents[1] / 'bench'
 
-
-def bench_module(name: str) -> ModuleType:
-    """A module of bench/ (the scripts import each other by bare name, so bench/ goes on the
-    path)."""
-    if str(BENCH_DIR) not in sys.path:
-        sys.path.insert(0, str(BENCH_DIR))
-    return importlib.import_module(name)
-
-
-def test_stats_us_matches_numpy():
+def test_stats_us_matches_numpy(bench_module):
     """Percentiles are numpy's, converted from seconds to microseconds."""
     rng = np.random.default_rng(3)
     samples = rng.uniform(1e-6, 1e-3, 501)
@@ -28,7 +14,7 @@ def test_stats_us_matches_numpy():
     assert s['max'] == samples.max() * 1e6 and s['n'] == 501
 
 
-def test_markdown_table_shape():
+def test_markdown_table_shape(bench_module):
     """Header, separator and one line per row, floats at 4 significant digits."""
     text = bench_module('bench_common').markdown_table(('a', 'b'), [(1, 0.123456), ('x', 2.0)])
     assert text.splitlines() == ['| a | b |', '|---|---|', '| 1 | 0.1235 |', '| x | 2 |']

@@ -1,32 +1,20 @@
 """bench/peers.py: the peers reach an obstacle-free target; the packages never import them."""
 
-import importlib
 import os
 import subprocess
 import sys
-from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 
 from hrm_planner.scenario import parse_scenario, resolve_scenario
 from hrm_planner.trajectory_check import check_trajectory
 
-BENCH_DIR = Path(__file__).resolve().parents[1] / 'bench'
 SHORT = {'name': 'short', 'q_initial_deg': [10, -40, 30, 60, -20, 40, 10],
          'q_target_deg': [20, -30, 40, 50, -10, 50, 20], 'max_joint_speed_deg_s': 10.0,
          'time_limit_s': 30.0, 'obstacles': []}
 
 
-def bench_module(name: str) -> ModuleType:
-    """A module of bench/ (the scripts import each other by bare name, so bench/ goes on the
-    path)."""
-    if str(BENCH_DIR) not in sys.path:
-        sys.path.insert(0, str(BENCH_DIR))
-    return importlib.import_module(name)
-
-
-def test_each_peer_reaches_a_free_target():
+def test_each_peer_reaches_a_free_target(bench_module):
     """pink passes the checker on a short free task; NEO (whose manipulability term pulls away
     from the joint goal) brings the tool within tolerance, within the limits and speeds."""
     peers = bench_module('peers')

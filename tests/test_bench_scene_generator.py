@@ -1,27 +1,13 @@
 """bench/scene_generator.py: the clutter extension leaves existing scenes unchanged."""
 
-import importlib
-import sys
-from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 
 from hrm_planner.runner import PlanningChecker
 from hrm_planner.scenario import parse_scenario
 
-BENCH_DIR = Path(__file__).resolve().parents[1] / 'bench'
 
-
-def bench_module(name: str) -> ModuleType:
-    """A module of bench/ (the scripts import each other by bare name, so bench/ goes on the
-    path)."""
-    if str(BENCH_DIR) not in sys.path:
-        sys.path.insert(0, str(BENCH_DIR))
-    return importlib.import_module(name)
-
-
-def test_clutter_keeps_the_scene_and_its_distance():
+def test_clutter_keeps_the_scene_and_its_distance(bench_module):
     """n_clutter appends obstacles only, each clear of the straight motion by the margin."""
     generator = bench_module('scene_generator')
     for seed in (0, 7):
