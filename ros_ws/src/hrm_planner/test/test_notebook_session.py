@@ -113,6 +113,16 @@ def load(session: NotebookSession, console: Console, scenario: dict, task_id: in
     session.plan_ready(plan_task(request, session.planner_config))
 
 
+def start(session: NotebookSession, scenario: dict, task_id: int) -> tuple[Console, Rig]:
+    """Load a task, give the session its first telemetry and START it at t = 0."""
+    console = Console()
+    load(session, console, scenario, task_id)
+    rig = Rig(scenario['q_initial_deg'])
+    session.on_telemetry_datagram(rig.telemetry(0.0), 0.0)
+    session.on_operator_datagram(console.send(Start(task_id)), 0.0)
+    return console, rig
+
+
 def run_loop(session: NotebookSession, rig: Rig, start_s: float, max_ticks: int,
              until: tuple[TaskState, ...] = (TaskState.SUCCEEDED, TaskState.FAILED,
                                                TaskState.STOPPED)) -> tuple[float, list]:
@@ -251,11 +261,7 @@ def test_closed_loop_reaches_target_within_limits(session):
 def test_stale_telemetry_holds_and_recovers(session):
     """No telemetry for 4 periods: the session holds (last measured q, zero velocity) and says
     so; with telemetry back it tracks again without losing the task."""
-    console = Console()
-    load(session, console, SHORT, 12)
-    rig = Rig(SHORT['q_initial_deg'])
-    session.on_telemetry_datagram(rig.telemetry(0.0), 0.0)
-    session.on_operator_datagram(console.send(Start(12)), 0.0)
+    _, rig = start(session, SHORT, 12)
     now_s, _ = run_loop(session, rig, 0.0, 20)
     held = rig.q_rad.copy()
     session.on_telemetry_datagram(rig.telemetry(now_s), now_s)
@@ -275,11 +281,7 @@ def test_stale_telemetry_holds_and_recovers(session):
 def test_failed_joints_lock_then_stop_when_infeasible(session):
     """TRACKING_ERROR on joint 4 locks it (commanded at its failure angle); a second failure
     leaves one joint for a 2-D task: STOPPED with a reason naming the joint."""
-    console = Console()
-    load(session, console, SHORT, 13)
-    rig = Rig(SHORT['q_initial_deg'])
-    session.on_telemetry_datagram(rig.telemetry(0.0), 0.0)
-    session.on_operator_datagram(console.send(Start(13)), 0.0)
+    _, rig = start(session, SHORT, 13)
     now_s, _ = run_loop(session, rig, 0.0, 10)
     rig.faults[3] = JointFault.TRACKING_ERROR
     angle_4 = rig.q_rad[3]
@@ -293,11 +295,7 @@ def test_failed_joints_lock_then_stop_when_infeasible(session):
 
 def test_pause_holds_and_resume_continues(session):
     """PAUSE: hold commands at the paused position, task clock frozen; RESUME tracks again."""
-    console = Console()
-    load(session, console, SHORT, 14)
-    rig = Rig(SHORT['q_initial_deg'])
-    session.on_telemetry_datagram(rig.telemetry(0.0), 0.0)
-    session.on_operator_datagram(console.send(Start(14)), 0.0)
+    console, rig = start(session, SHORT, 14)
     now_s, _ = run_loop(session, rig, 0.0, 10)
     assert isinstance(reply_of(session.on_operator_datagram(console.send(Pause(14)), now_s)),
                       Ack)
@@ -315,11 +313,7 @@ def test_pause_holds_and_resume_continues(session):
 def test_estop_from_running_forwards_to_the_rig(session):
     """E-STOP while running: ESTOPPED, an ESTOP datagram (signed) goes to the inspection,
     no more joint commands."""
-    console = Console()
-    load(session, console, SHORT, 15)
-    rig = Rig(SHORT['q_initial_deg'])
-    session.on_telemetry_datagram(rig.telemetry(0.0), 0.0)
-    session.on_operator_datagram(console.send(Start(15)), 0.0)
+    console, rig = start(session, SHORT, 15)
     now_s, _ = run_loop(session, rig, 0.0, 5)
     outcome = session.on_operator_datagram(console.send(EStop()), now_s)
     assert isinstance(reply_of(outcome), Ack) and session.state is TaskState.ESTOPPED
