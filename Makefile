@@ -17,6 +17,7 @@ IN_ENV := source ./env.sh &&
 help:
 	@echo "make test   set up (venv, workspace, key file) if needed, lint, run every test"
 	@echo "make demo   set up if needed, run the paper's experiment through the node graph"
+	@echo "            (RTF=max: unpaced, as fast as the machine allows; RTF=1 by default)"
 	@echo "make bench  set up if needed, run the benchmarks and write bench/RESULTS.md"
 
 setup: $(STAMPS)/deps $(STAMPS)/ros2cli $(WS)/install/.built $(KEY_FILE)
@@ -53,8 +54,9 @@ lint: $(STAMPS)/deps
 test: setup $(STAMPS)/bench-deps lint
 	$(IN_ENV) python -m pytest -q
 
+RTF ?= 1
 demo: setup
-	$(IN_ENV) python -m hrm_bringup.demo --out outputs
+	$(IN_ENV) python -m hrm_bringup.demo --out outputs --real-time-factor $(RTF)
 
 # Benchmark-only peers (pink, NEO's solver stack): their own requirements file, never imported
 # by the packages.

@@ -114,11 +114,25 @@ def _initial_positions(args: argparse.Namespace) -> tuple[float, ...]:
     return tuple(math.radians(v) for v in args.initial_deg)
 
 
+def real_time_factor(text: str) -> float:
+    """'max' -> 0.0 (unpaced), else the number."""
+    if text.strip().lower() == 'max':
+        return 0.0
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: a number or 'max'") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The bring-up's command line."""
     parser = argparse.ArgumentParser(prog='bringup', description=__doc__.split('\n\n')[0])
-    parser.add_argument('--real-time-factor', type=float, default=1.0,
-                        help='simulated seconds per wall second (1.0)')
+    parser.add_argument('--real-time-factor', type=real_time_factor, default=1.0,
+                        help="simulated seconds per wall second (1.0), or 'max': unpaced, as "
+                             'fast as the machine allows (the results are the same)')
+    parser.add_argument('--expect', action='append', default=[], metavar='NODE',
+                        help='also wait for this node (e.g. operator_console) to join before '
+                             'simulated time starts')
     parser.add_argument('--bag', default='', help='record the links into this bag folder')
     parser.add_argument('--no-monitor', action='store_true', help='without the bus monitor')
     start = parser.add_mutually_exclusive_group()
@@ -140,7 +154,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         options = GraphOptions(real_time_factor=args.real_time_factor, bag_path=args.bag,
                                monitor=not args.no_monitor,
-                               initial_positions_rad=_initial_positions(args))
+                               initial_positions_rad=_initial_positions(args),
+                               extra_participants=tuple(args.expect))
     except (BringupError, OSError, ValueError) as error:
         print(f'bringup: {error}', file=sys.stderr)
         return EXIT_USAGE

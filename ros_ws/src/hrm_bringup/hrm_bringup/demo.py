@@ -1,8 +1,8 @@
 """The main job (`make demo` = `python -m hrm_bringup.demo --out outputs`): the paper's experiment
 through the whole node graph.
 
-Brings the graph up (bring-up core, simulated time at --real-time-factor, the links recorded into
-<out>/bag), has the operator console run the scenario (default scenarios/paper_fig4.yaml) as a
+Brings the graph up (bring-up core, lockstep simulated time paced at --real-time-factor, or
+unpaced with 'max'; the links recorded into <out>/bag), has the operator console run the scenario (default scenarios/paper_fig4.yaml) as a
 user would (`ros2 run hrm_console console run ...`), waits for the end, tears the graph down, then
 writes into <out>/: scenario.yaml (resolve_scenario: every default written out), the bag,
 fig4.png (the EXECUTED joint angles and velocities read back from the bag's /joint_states, the
@@ -43,7 +43,7 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray
 
-from hrm_bringup.bringup import RunningGraph
+from hrm_bringup.bringup import RunningGraph, real_time_factor
 from hrm_bringup.graph import GraphOptions
 from hrm_bringup.process_group import BringupError
 from hrm_msgs_py.conversions import topic_qos
@@ -191,6 +191,7 @@ class DiagnosticsCollector:
         self.values: dict[str, dict[str, float]] = {}
         self.frames: dict[str, dict[str, int]] = {}
         self.first_frames: dict[str, dict[str, int]] = {}  # as first heard: after bring-up
+        self.lockstep: dict[str, str] = {}  # the clock's last lockstep status values
         self._lock = threading.Lock()
         node = graph.watcher.node
         node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
@@ -211,6 +212,8 @@ class DiagnosticsCollector:
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         with self._lock:
             for status in msg.status:
+                if status.name.endswith(': lockstep clock'):
+                    self.lockstep = {kv.key: kv.value for kv in status.values}
                 found = {kv.key: _number(kv.value) for kv in status.values
                          if 'utilization' in kv.key}
                 found = {key: value for key, value in found.items() if value is not None}
@@ -226,7 +229,7 @@ class DiagnosticsCollector:
                     self.first_frames.setdefault(status.name, frames)
                     self.frames[status.name] = frames
 
-    def stop(self) -> tuple[dict[str, dict[str, float]], dict[str, int]]:
+    def stop(self) -> tuple[dict[str, dict[str, float]], dict[str, int], dict[str, str]]:
         """Stop listening: the utilization values per status, and how much each frame counter
         grew while the collector listened (the console run), summed over the statuses."""
         self._running = False
@@ -237,7 +240,7 @@ class DiagnosticsCollector:
                 first = self.first_frames[name]
                 for key, count in counters.items():
                     totals[key] += count - first.get(key, 0)
-            return dict(self.values), totals
+            return dict(self.values), totals, dict(self.lockstep)
 
 
 def _latency_text(latency: dict[str, float] | None) -> str:
@@ -300,7 +303,7 @@ def _markdown(summary: dict[str, Any]) -> str:
          f"{summary['task_duration_sim_s']:.2f} s ({summary['lower_bound_s']:.2f} s)"),
         ('run wall time (START to end)', f"{summary['run_wall_s']:.2f} s"),
         ('real-time factor achieved (set)', f"{summary['real_time_factor_achieved']:.2f} "
-                                            f"({summary['real_time_factor_set']:g})"),
+                                            f"({summary['real_time_factor_set']})"),
         ('demo wall time (bring-up to outputs)', f"{summary['demo_wall_s']:.1f} s"),
         ('bag', f"{summary['bag']['path']} ({summary['bag']['messages']} messages, "
                 f"{len(summary['bag']['topics'])} topics)"),
@@ -309,6 +312,10 @@ def _markdown(summary: dict[str, Any]) -> str:
              '| quantity | value |', '|---|---|']
     lines += [f'| {name} | {value} |' for name, value in rows]
     return '\n'.join(lines) + '\n'
+
+
+def _rtf_text(real_time_factor: float) -> str:
+    return 'max (unpaced)' if real_time_factor == 0.0 else f'{real_time_factor:g}'
 
 
 def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
@@ -335,9 +342,10 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
     console_summary_path.unlink(missing_ok=True)
     options = GraphOptions(real_time_factor=real_time_factor, bag_path=str(bag_dir.resolve()),
                            monitor=monitor,
-                           initial_positions_rad=tuple(float(v) for v in scenario.q_initial_rad))
-    print(f'demo: bringing up the graph (real-time factor {real_time_factor:g}, logs in '
-          f'{out_dir / "logs"})', flush=True)
+                           initial_positions_rad=tuple(float(v) for v in scenario.q_initial_rad),
+                           extra_participants=('operator_console',))
+    print(f'demo: bringing up the graph (real-time factor {_rtf_text(real_time_factor)}, logs '
+          f'in {out_dir / "logs"})', flush=True)
     with RunningGraph(options, out_dir / 'logs') as graph:
         died = graph.start()
         if died is not None:
@@ -346,7 +354,7 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
         collector = DiagnosticsCollector(graph)
         console_code = run_console(graph, _console_command(
             scenario_path, console_summary_path, timeout_s), timeout_s)
-        utilization, frame_counts = collector.stop()
+        utilization, frame_counts, lockstep = collector.stop()
         print('demo: stopping the graph', flush=True)
     if not console_summary_path.is_file():
         raise DemoError(f'the console exited with code {console_code} without a summary')
@@ -365,6 +373,11 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
                        deviations, utilization, real_time_factor,
                        time.monotonic() - demo_started)
     summary['joint_bus_frames'] = frame_counts
+    summary.update({'frames_started': frame_counts['frames'],
+                    'frames_missed': frame_counts['missed_frames'],
+                    'overruns': frame_counts['frame_overruns'],
+                    'no_responses': frame_counts['no_responses'],
+                    'lockstep': lockstep})
     (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     (out_dir / 'summary.md').write_text(_markdown(summary))
     return summary
@@ -420,7 +433,7 @@ def _summary(scenario: Scenario, note: str, console: dict[str, Any], console_cod
         'task_duration_sim_s': duration_sim_s,
         'lower_bound_s': lower_bound_s,
         'run_wall_s': run_wall_s,
-        'real_time_factor_set': real_time_factor,
+        'real_time_factor_set': 'max' if real_time_factor == 0.0 else real_time_factor,
         'real_time_factor_achieved': sim_run_s / run_wall_s if run_wall_s else math.nan,
         'demo_wall_s': demo_wall_s,
         'bag': {'path': str(bag_dir), 'topics': bag.topics,
@@ -436,9 +449,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--out', type=Path, default=Path('outputs'))
     parser.add_argument('--scenario', type=Path, default=None,
                         help='scenario YAML (default scenarios/paper_fig4.yaml)')
-    parser.add_argument('--real-time-factor', type=float, default=1.0,
-                        help='simulated seconds per wall second (1.0: what the rig sustains '
-                             'on 2 cores, see graph.py)')
+    parser.add_argument('--real-time-factor', type=real_time_factor, default=1.0,
+                        help="simulated seconds per wall second (1.0), or 'max': unpaced, as "
+                             'fast as the machine allows; the results are the same')
     parser.add_argument('--monitor', action='store_true', help='also run the bus monitor')
     parser.add_argument('--timeout', type=float, default=300.0,
                         help='wall seconds the console may take (300)')

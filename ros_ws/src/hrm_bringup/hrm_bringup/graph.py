@@ -5,18 +5,11 @@ Pure Python (no rclpy). Every node starts the way a user starts it,
 -p ...`; the simulated clock first (it is the time source), the notebook last. The parameter file
 is passed when the package ships it.
 
-The bus controllers decide a no-response at a deadline in simulated time; at a real-time factor F
-that deadline is 1/F as long in wall time, while an answer through DDS between two Python
-processes takes about a millisecond of wall time. So the bring-up gives both bus controllers the
-longest deadline their frames allow (`bus_response_timeout_s`, a quarter of the 50 ms frame) and
-real-time factors above ~5 leave no margin on this 2-core machine. Every node wakes on every
-/clock message, so the clock publishes one message per `clock_step_sim_s` (10 ms) of simulated
-time: enough for the 12.5 ms deadlines, 5 times fewer wake-ups than the clock's own 2 ms default
-at a real-time factor of 1. With 11 Python processes on 2 cores an answer is sometimes late for
-several frames in a row; the central controller declares a joint offline (rig FAULT, the task
-stops) only after `offline_after_frames` (20, i.e. 1 s) silent frames. A clock message advances
-simulated time by at most `CLOCK_MAX_STEPS` steps: a clock publisher that runs late slows
-simulated time down (the real-time factor achieved drops) rather than jumping over bus frames.
+Time is lockstep (hrm_msgs_py.lockstep): every node but the clock runs with use_sim_time and
+joins the clock, which waits for all of them (`expected_participants`: the graph's nodes and any
+`extra_participants`, such as the demo's console) before simulated time starts, so every run of
+a scenario starts from the same instant. The bus controllers decide a no-response from the
+1553B timing model; DDS latency never decides anything. `real_time_factor` 0 is unpaced.
 """
 
 from __future__ import annotations
@@ -29,7 +22,6 @@ from pathlib import Path
 from hrm_bringup.process_group import BringupError, ChildSpec
 
 JOINT_COUNT = 7
-CLOCK_MAX_STEPS = 2  # largest advance of simulated time per /clock message, in clock steps
 PAPER_INITIAL_DEG: tuple[float, ...] = (0.0, -180.0, -136.93, -74.31, 24.57, 0.0, 90.0)
 """The paper's initial configuration (section 3): where the joints start by default."""
 
@@ -38,30 +30,25 @@ PAPER_INITIAL_DEG: tuple[float, ...] = (0.0, -180.0, -136.93, -74.31, 24.57, 0.0
 class GraphOptions:
     """What varies between bring-ups."""
 
-    real_time_factor: float = 1.0
+    real_time_factor: float = 1.0  # 0: unpaced
     bag_path: str = ''  # '' = no bag
     monitor: bool = True
     initial_positions_rad: tuple[float, ...] = tuple(math.radians(v) for v in PAPER_INITIAL_DEG)
-    bus_response_timeout_s: float = 0.0125
-    clock_step_sim_s: float = 0.01
-    offline_after_frames: int = 20
+    extra_participants: tuple[str, ...] = ()
+    grace_s: float = 2.0
     ros2: str = 'ros2'
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.real_time_factor) and 0.01 <= self.real_time_factor <= 100.0):
-            raise BringupError(f'real-time factor {self.real_time_factor}: expected 0.01..100')
+        if not (math.isfinite(self.real_time_factor) and (
+                self.real_time_factor == 0.0 or 0.01 <= self.real_time_factor <= 100.0)):
+            raise BringupError(f'real-time factor {self.real_time_factor}: expected 0 (max) or '
+                               '0.01..100')
+        if not (math.isfinite(self.grace_s) and 0.05 <= self.grace_s <= 600.0):
+            raise BringupError(f'grace {self.grace_s} s: expected 0.05..600')
         if len(self.initial_positions_rad) != JOINT_COUNT or not all(
                 math.isfinite(q) for q in self.initial_positions_rad):
             raise BringupError(f'initial positions need {JOINT_COUNT} finite angles, got '
                                f'{self.initial_positions_rad}')
-        if not 1 <= self.offline_after_frames <= 1000:
-            raise BringupError(f'offline_after_frames {self.offline_after_frames}: expected '
-                               '1..1000')
-        if not 1e-4 <= self.clock_step_sim_s <= 0.0125:
-            raise BringupError(f'clock step {self.clock_step_sim_s} s: expected 1e-4..0.0125')
-        if not 1e-4 <= self.bus_response_timeout_s <= 0.0125:
-            raise BringupError(f'bus response timeout {self.bus_response_timeout_s} s: expected '
-                               '1e-4..0.0125 (a quarter of the 50 ms minor frame)')
 
 
 ShareLookup = Callable[[str], Path]
@@ -88,11 +75,7 @@ def _float_list(values: Sequence[float]) -> str:
 
 def graph_children(options: GraphOptions, share: ShareLookup) -> list[ChildSpec]:
     """Every node of the rig, in start order (node name = ChildSpec.name)."""
-    children = [_node(options, share, 'hrm_bringup', 'sim_clock', 'sim_clock', 'sim_clock',
-                      [f'real_time_factor:={float(options.real_time_factor)!r}',
-                       f'publish_period_s:={clock_publish_period_s(options)!r}',
-                       f'max_step_sim_s:={CLOCK_MAX_STEPS * options.clock_step_sim_s!r}'],
-                      sim_time=False)]
+    children: list[ChildSpec] = []
     for joint in range(1, JOINT_COUNT + 1):
         children.append(_node(
             options, share, 'hrm_joint_sim', 'joint_controller', 'joint_controller',
@@ -101,25 +84,22 @@ def graph_children(options: GraphOptions, share: ShareLookup) -> list[ChildSpec]
              f'initial_position_rad:={float(options.initial_positions_rad[joint - 1])!r}']))
     children.append(_node(options, share, 'hrm_joint_sim', 'central_controller',
                           'central_controller', 'central_controller',
-                          [f'initial_positions_rad:={_float_list(options.initial_positions_rad)}',
-                           f'response_timeout_s:={options.bus_response_timeout_s!r}',
-                           f'offline_after_frames:={options.offline_after_frames}']))
+                          [f'initial_positions_rad:={_float_list(options.initial_positions_rad)}']))
     children.append(_node(options, share, 'hrm_ground_inspection', 'ground_inspection',
                           'ground_inspection', 'ground_inspection',
                           [f'bag_path:={options.bag_path}' if options.bag_path
-                           else "bag_path:=''",
-                           f'response_timeout_s:={options.bus_response_timeout_s!r}']))
+                           else "bag_path:=''"]))
     if options.monitor:
         children.append(_node(options, share, 'hrm_msgs_py', 'bus_monitor', 'bus_monitor',
                               'bus_monitor', ['print_lines:=false']))
     children.append(_node(options, share, 'hrm_planner', 'notebook_planner', 'notebook_planner',
                           'notebook_planner', []))
-    return children
-
-
-def clock_publish_period_s(options: GraphOptions) -> float:
-    """Wall period of /clock giving `clock_step_sim_s` of simulated time per message."""
-    return min(max(options.clock_step_sim_s / options.real_time_factor, 1e-4), 1.0)
+    expected = [child.name for child in children] + list(options.extra_participants)
+    clock = _node(options, share, 'hrm_bringup', 'sim_clock', 'sim_clock', 'sim_clock',
+                  [f'real_time_factor:={float(options.real_time_factor)!r}',
+                   f'grace_s:={float(options.grace_s)!r}',
+                   f'expected_participants:=[{",".join(expected)}]'], sim_time=False)
+    return [clock, *children]
 
 
 def node_names(children: Sequence[ChildSpec]) -> list[str]:

@@ -1,13 +1,14 @@
-"""Simulated time source core: wall time -> simulated time, pause/resume, real-time factor.
+"""Pacing of the lockstep clock: when a granted instant may be released in wall time.
 
-    sim(wall) = sim_at_anchor + (wall - wall_at_anchor) * real_time_factor    (running)
-    sim(wall) = sim_at_anchor                                                (paused)
+Pacing never changes a result, only when it is seen: the lockstep decides *which* instant comes
+next, the pacer *when* (wall time) it may be granted.
 
-Every change (pause, resume, a new real-time factor) re-anchors at the current wall time, so
-simulated time is continuous and never goes backwards: a factor change bends the slope, it
-never jumps. With `max_step_s`, one reading never advances more than that past the previous one:
-when the publisher runs late (a starved host) simulated time slows down instead of jumping, so
-the graph's timers skip no period and the real-time factor achieved shows the overload.
+    release(instant) = wall_at_anchor + (instant - sim_at_anchor) / real_time_factor
+
+`real_time_factor` 0 means unpaced: every instant is released at once (as fast as the machine
+allows). Every change (pause, resume, a new factor) re-anchors at the current instant, so
+simulated time never jumps; a graph slower than the factor re-anchors when it falls more than
+`max_lag_s` behind (it runs as fast as it can, it does not rush to catch up).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import math
 
 MAX_REAL_TIME_FACTOR = 1000.0
+UNPACED = 0.0
 
 
 class SimClockError(Exception):
@@ -28,67 +30,54 @@ class SimClockError(Exception):
 
 
 def check_real_time_factor(real_time_factor: float) -> float:
-    """The factor as a float when it is in (0, MAX_REAL_TIME_FACTOR]; else SimClockError."""
+    """The factor as a float when it is 0 (unpaced) or in (0, MAX_REAL_TIME_FACTOR]."""
     if isinstance(real_time_factor, bool) or not isinstance(real_time_factor, int | float) or not (
-            math.isfinite(real_time_factor) and 0.0 < real_time_factor <= MAX_REAL_TIME_FACTOR):
+            math.isfinite(real_time_factor) and 0.0 <= real_time_factor <= MAX_REAL_TIME_FACTOR):
         raise SimClockError('real_time_factor', real_time_factor,
-                            f'a number in (0, {MAX_REAL_TIME_FACTOR}]')
+                            f'0 (unpaced) or a number in (0, {MAX_REAL_TIME_FACTOR}]')
     return float(real_time_factor)
 
 
-class SimClock:
-    """Piecewise-linear map from wall seconds to simulated seconds."""
+class Pacer:
+    """Maps granted instants to the wall times at which they may be released."""
 
-    def __init__(self, wall_s: float, real_time_factor: float = 1.0, start_sim_s: float = 0.0,
-                 paused: bool = False, max_step_s: float = math.inf) -> None:
-        if not (math.isfinite(start_sim_s) and start_sim_s >= 0.0):
-            raise SimClockError('start_sim_s', start_sim_s, 'a finite time >= 0')
-        if not (max_step_s > 0.0):
-            raise SimClockError('max_step_s', max_step_s, 'a time > 0 (inf: no limit)')
-        self._max_step_s = float(max_step_s)
+    def __init__(self, real_time_factor: float, paused: bool = False,
+                 max_lag_s: float = 0.2) -> None:
         self._rtf = check_real_time_factor(real_time_factor)
-        self._wall_anchor_s = wall_s
-        self._sim_anchor_s = start_sim_s
-        self._paused = bool(paused)
-        self._last_sim_s = start_sim_s
+        self.paused = bool(paused)
+        self.max_lag_s = max_lag_s
+        self._anchor: tuple[float, float] | None = None  # (sim_s, wall_s)
 
     @property
     def real_time_factor(self) -> float:
-        """Simulated seconds per wall second while running."""
+        """Simulated seconds per wall second (0: unpaced)."""
         return self._rtf
 
-    @property
-    def paused(self) -> bool:
-        """True while simulated time stands still."""
-        return self._paused
+    def release_wall_s(self, instant_s: float, wall_s: float) -> float | None:
+        """Wall time at which `instant_s` may be granted (None while paused)."""
+        if self.paused:
+            return None
+        if self._rtf == UNPACED:
+            return wall_s
+        if self._anchor is None:
+            self._anchor = (instant_s, wall_s)
+        sim_anchor, wall_anchor = self._anchor
+        release = wall_anchor + (instant_s - sim_anchor) / self._rtf
+        if wall_s - release > self.max_lag_s:
+            self._anchor = (instant_s, wall_s)
+            return wall_s
+        return release
 
-    def now_sim_s(self, wall_s: float) -> float:
-        """Simulated time at `wall_s` (monotonic even if the wall clock steps back)."""
-        sim_s = self._sim_anchor_s
-        if not self._paused:
-            sim_s += max(wall_s - self._wall_anchor_s, 0.0) * self._rtf
-        if sim_s > self._last_sim_s + self._max_step_s:  # late: slow down, drop the lag
-            sim_s = self._last_sim_s + self._max_step_s
-            self._sim_anchor_s, self._wall_anchor_s = sim_s, wall_s
-        self._last_sim_s = max(self._last_sim_s, sim_s)
-        return self._last_sim_s
+    def set_real_time_factor(self, real_time_factor: float) -> None:
+        """A new factor from the next instant on (re-anchored there)."""
+        self._rtf = check_real_time_factor(real_time_factor)
+        self._anchor = None
 
-    def _anchor(self, wall_s: float) -> None:
-        self._sim_anchor_s = self.now_sim_s(wall_s)
-        self._wall_anchor_s = wall_s
+    def pause(self) -> None:
+        """No instant is released until resume()."""
+        self.paused = True
 
-    def set_real_time_factor(self, real_time_factor: float, wall_s: float) -> None:
-        """Change the slope from `wall_s` on, without a jump."""
-        rtf = check_real_time_factor(real_time_factor)
-        self._anchor(wall_s)
-        self._rtf = rtf
-
-    def pause(self, wall_s: float) -> None:
-        """Freeze simulated time at its value at `wall_s`."""
-        self._anchor(wall_s)
-        self._paused = True
-
-    def resume(self, wall_s: float) -> None:
-        """Let simulated time run again from where it stood."""
-        self._anchor(wall_s)
-        self._paused = False
+    def resume(self) -> None:
+        """Release instants again, paced from the next one on."""
+        self.paused = False
+        self._anchor = None

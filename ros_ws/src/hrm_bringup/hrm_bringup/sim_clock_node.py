@@ -1,18 +1,25 @@
-"""Simulated clock node (`ros2 run hrm_bringup sim_clock`): publishes /clock for the whole graph.
+"""Lockstep clock node (`ros2 run hrm_bringup sim_clock`): grants simulated time on /clock.
 
-Every `publish_period_s` of wall (steady) time it publishes rosgraph_msgs/Clock with the
-simulated time of the sim_clock core. `real_time_factor` (1.0 = wall clock) and `paused` can be
-changed at run time (`ros2 param set /sim_clock real_time_factor 10.0`) without a time jump.
+The coordinator of hrm_msgs_py.lockstep: every node started with `use_sim_time:=true` joins it
+(reports on /hrm/lockstep/report, admission on the latched /hrm/lockstep/roster), and /clock
+only moves to the next instant once every message published so far has been processed and
+every participant is done with the current instant. Simulated time therefore never outruns the
+graph: a result is the same on any machine at any load.
+
+Parameters: `real_time_factor` (1.0 = wall clock; 0 = unpaced, as fast as the graph goes;
+settable at run time), `paused` (settable), `expected_participants` (node names that must have
+joined before time starts: a deterministic start), `grace_s` (wall seconds a participant may
+keep the graph waiting without a word before it is dropped and reported), `start_settle_s`.
 The node itself runs on the steady wall clock; it refuses use_sim_time:=true (it is the source).
-/diagnostics (1 Hz wall) reports the factor, the simulated time and the publish rate achieved.
+/diagnostics every simulated `diagnostics_period_s` (and every wall second while the graph
+waits): instant, factor set and achieved, grants, participants, who is waited on, who was
+dropped and why.
 """
 
 from __future__ import annotations
 
-import math
 import sys
 import time
-from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
@@ -21,33 +28,23 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import String
 
-from hrm_bringup.sim_clock import MAX_REAL_TIME_FACTOR, SimClock, SimClockError
+from hrm_bringup.sim_clock import MAX_REAL_TIME_FACTOR, Pacer, SimClockError
 from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.lockstep import LockstepCoordinator, LockstepError, Report, roster_to_json
 from hrm_msgs_py.node_main import run_node
-from hrm_msgs_py.topics import CLOCK_TOPIC, DIAGNOSTICS_TOPIC
+from hrm_msgs_py.topics import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    LOCKSTEP_REPORT_TOPIC,
+    LOCKSTEP_ROSTER_TOPIC,
+)
+
+WATCH_PERIOD_S = 0.05  # wall period of pacing releases, grace checks and liveness
 
 
-@dataclass(frozen=True)
-class SimClockConfig:
-    """Validated start-up parameters of the clock node."""
-
-    real_time_factor: float
-    publish_period_s: float
-    start_paused: bool
-    diagnostics_period_s: float
-    max_step_sim_s: float = 0.0  # 0: no limit
-
-    def __post_init__(self) -> None:
-        if not 1e-4 <= self.publish_period_s <= 1.0:
-            raise SimClockError('publish_period_s', self.publish_period_s, 'in [1e-4, 1] s')
-        if not 0.05 <= self.diagnostics_period_s <= 60.0:
-            raise SimClockError('diagnostics_period_s', self.diagnostics_period_s,
-                                'in [0.05, 60] s')
-
-
-def _float_descriptor(description: str, low: float, high: float,
-                      read_only: bool) -> ParameterDescriptor:
+def _float(description: str, low: float, high: float, read_only: bool) -> ParameterDescriptor:
     return ParameterDescriptor(
         description=description, read_only=read_only,
         floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)])
@@ -58,108 +55,184 @@ def _wall_s() -> float:
 
 
 class SimClockNode(Node):
-    """Publisher of simulated time on /clock."""
+    """The lockstep coordinator: /clock grants, the roster, pacing, diagnostics."""
 
     def __init__(self, **node_kwargs: object) -> None:
         super().__init__('sim_clock', **node_kwargs)
         if self.get_parameter('use_sim_time').value:
             raise SimClockError('use_sim_time', True, 'false: the clock node is the time source')
-        self.config = self._read_config()
-        self.clock_core = SimClock(_wall_s(), self.config.real_time_factor,
-                                   paused=self.config.start_paused,
-                                   max_step_s=self.config.max_step_sim_s or math.inf)
+        rtf, paused, grace, expected, settle, diagnostics = self._read_parameters()
+        self.pacer = Pacer(rtf, paused=paused)
+        self.core = LockstepCoordinator(grace, expected)
+        self.start_settle_s = settle
+        self.diagnostics_period_ns = round(diagnostics * 1e9)
+        self._next_diag_ns = 0
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, topic_qos(CLOCK_TOPIC))
+        self._roster_pub = self.create_publisher(String, LOCKSTEP_ROSTER_TOPIC,
+                                                 topic_qos(LOCKSTEP_ROSTER_TOPIC))
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_subscription(String, LOCKSTEP_REPORT_TOPIC, self._on_report,
+                                 topic_qos(LOCKSTEP_REPORT_TOPIC))
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.published = 0
-        self._published_at_diag = 0
-        self._diag_wall_s = _wall_s()
-        self.create_timer(self.config.publish_period_s, self._on_publish, clock=steady)
-        self.create_timer(self.config.diagnostics_period_s, self._on_diagnostics, clock=steady)
-        self._on_publish()
+        self._admitted_wall_s = _wall_s()
+        self._run_started: tuple[float, float] | None = None  # (sim_s, wall_s) at first grant
+        self._waiting_since_wall_s: float | None = None
+        self._last_wait_diag_wall_s = 0.0
+        self._bad_reports = 0
+        self._published_roster = -1
+        self._publish_roster()
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(WATCH_PERIOD_S, self._on_watch, clock=steady)
         self.get_logger().info(
-            f'publishing {CLOCK_TOPIC} every {self.config.publish_period_s * 1e3:.1f} ms wall, '
-            f'real-time factor {self.config.real_time_factor:g}'
-            + (' (paused)' if self.config.start_paused else ''))
+            'lockstep clock: real-time factor '
+            + ('max (unpaced)' if rtf == 0.0 else f'{rtf:g}')
+            + (' (paused)' if paused else '')
+            + (f', waiting for {sorted(expected)}' if expected else ''))
 
-    def _read_config(self) -> SimClockConfig:
-        rtf = self.declare_parameter('real_time_factor', 1.0, _float_descriptor(
-            'simulated seconds per wall second (1.0 = wall clock); settable at run time',
-            1e-3, MAX_REAL_TIME_FACTOR, read_only=False)).value
-        period = self.declare_parameter('publish_period_s', 0.002, _float_descriptor(
-            'wall time [s] between /clock messages', 1e-4, 1.0, read_only=True)).value
+    def _read_parameters(self) -> tuple[float, bool, float, list[str], float, float]:
+        rtf = self.declare_parameter('real_time_factor', 1.0, _float(
+            'simulated seconds per wall second (1.0 = wall clock, 0 = unpaced: as fast as the '
+            'graph goes); settable at run time', 0.0, MAX_REAL_TIME_FACTOR, False)).value
         start_paused = self.declare_parameter('start_paused', False, ParameterDescriptor(
             description='start with simulated time frozen (set paused:=false to run)',
             read_only=True)).value
         self.declare_parameter('paused', bool(start_paused), ParameterDescriptor(
             description='simulated time frozen; settable at run time', read_only=False))
-        diagnostics = self.declare_parameter('diagnostics_period_s', 1.0, _float_descriptor(
-            '/diagnostics period [s, wall]', 0.05, 60.0, read_only=True)).value
-        max_step = self.declare_parameter('max_step_sim_s', 0.0, _float_descriptor(
-            'largest advance of simulated time per /clock message [s] (0: none); when the '
-            'clock runs late it then slows down instead of jumping', 0.0, 1.0,
+        grace = self.declare_parameter('grace_s', 2.0, _float(
+            'wall seconds a participant may hold the graph without a report before it is '
+            'dropped (dead or hung)', 0.05, 600.0, True)).value
+        expected = self.declare_parameter('expected_participants', [''], ParameterDescriptor(
+            description='node names that must join before simulated time starts',
             read_only=True)).value
-        return SimClockConfig(float(rtf), float(period), bool(start_paused), float(diagnostics),
-                              float(max_step))
+        settle = self.declare_parameter('start_settle_s', 0.3, _float(
+            'wall seconds between the last admission before the start and the first instant '
+            '(DDS endpoint matching between the participants)', 0.0, 10.0, True)).value
+        diagnostics = self.declare_parameter('diagnostics_period_s', 1.0, _float(
+            '/diagnostics period [s, simulated]', 0.05, 60.0, True)).value
+        return (float(rtf), bool(start_paused), float(grace), [n for n in expected if n],
+                float(settle), float(diagnostics))
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        wall_s = _wall_s()
         for parameter in parameters:
             try:
                 if parameter.name == 'real_time_factor':
-                    self.clock_core.set_real_time_factor(float(parameter.value), wall_s)
+                    self.pacer.set_real_time_factor(float(parameter.value))
                 elif parameter.name == 'paused':
                     if parameter.value:
-                        self.clock_core.pause(wall_s)
+                        self.pacer.pause()
                     else:
-                        self.clock_core.resume(wall_s)
+                        self.pacer.resume()
                 elif parameter.name == 'use_sim_time' and parameter.value:
                     raise SimClockError('use_sim_time', True, 'false: this node is the source')
             except (SimClockError, TypeError, ValueError) as error:
                 return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
-    def now_sim_s(self) -> float:
-        """Current simulated time [s]."""
-        return self.clock_core.now_sim_s(_wall_s())
+    # ---- lockstep ----------------------------------------------------------------------------
 
-    def _on_publish(self) -> None:
-        sim_ns = round(self.now_sim_s() * 1e9)
-        self._clock_pub.publish(ClockMsg(clock=Time(nanoseconds=sim_ns).to_msg()))
-        self.published += 1
+    def _on_report(self, msg: String) -> None:
+        try:
+            report = Report.from_json(msg.data)
+        except LockstepError as error:
+            self._bad_reports += 1
+            self.get_logger().warning(str(error), throttle_duration_sec=1.0)
+            return
+        self.core.on_report(report, _wall_s())
+        self._advance()
 
-    def _on_diagnostics(self) -> None:
+    def _publish_roster(self) -> None:
+        if self._published_roster != self.core.roster_version:
+            self._published_roster = self.core.roster_version
+            self._roster_pub.publish(String(data=roster_to_json(self.core.roster())))
+
+    def _advance(self) -> None:
+        """Grant every instant that is ready and released."""
+        core = self.core
+        while True:
+            if core.admit_pending():
+                self._admitted_wall_s = _wall_s()
+            self._publish_roster()
+            wall_s = _wall_s()
+            instant_ns = core.next_grant(self._next_diag_ns, wall_s)
+            if instant_ns is None:
+                self._note_waiting(wall_s)
+                return
+            if core.granted_ns is None and wall_s - self._admitted_wall_s < self.start_settle_s:
+                return
+            release = self.pacer.release_wall_s(instant_ns * 1e-9, wall_s)
+            if release is None or release > wall_s:
+                return  # the watch timer releases it
+            self._waiting_since_wall_s = None
+            self._clock_pub.publish(ClockMsg(clock=Time(nanoseconds=instant_ns).to_msg()))
+            core.granted(instant_ns)
+            if self._run_started is None:
+                self._run_started = (instant_ns * 1e-9, wall_s)
+            if instant_ns >= self._next_diag_ns:
+                self._next_diag_ns = instant_ns + self.diagnostics_period_ns
+                self._publish_diagnostics()
+
+    def _note_waiting(self, wall_s: float) -> None:
+        if self._waiting_since_wall_s is None:
+            self._waiting_since_wall_s = wall_s
+
+    def _on_watch(self) -> None:
         wall_s = _wall_s()
-        rate_hz = (self.published - self._published_at_diag) / max(wall_s - self._diag_wall_s,
-                                                                    1e-9)
-        self._published_at_diag, self._diag_wall_s = self.published, wall_s
-        expected_hz = 1.0 / self.config.publish_period_s
-        status = DiagnosticStatus()
-        status.level = DiagnosticStatus.OK if rate_hz >= 0.8 * expected_hz else (
-            DiagnosticStatus.WARN)
-        status.name = f'{self.get_name()}: simulated clock'
-        status.hardware_id = CLOCK_TOPIC
-        status.message = (f'rtf {self.clock_core.real_time_factor:g}'
-                          + (' paused' if self.clock_core.paused else '')
-                          + f', {rate_hz:.0f} Hz')
-        status.values = [
-            KeyValue(key='real_time_factor', value=f'{self.clock_core.real_time_factor:g}'),
-            KeyValue(key='paused', value=str(self.clock_core.paused)),
-            KeyValue(key='sim_time_s', value=f'{self.now_sim_s():.6f}'),
-            KeyValue(key='publish_rate_hz', value=f'{rate_hz:.1f}'),
-            KeyValue(key='expected_rate_hz', value=f'{expected_hz:.1f}'),
-            KeyValue(key='published', value=str(self.published)),
-        ]
+        for dropped in self.core.check_grace(wall_s):
+            self.get_logger().error(f'dropped {dropped.name} from the lockstep: {dropped.reason}')
+        self._advance()
+        waiting = self._waiting_since_wall_s
+        if waiting is not None and wall_s - waiting > 1.0 and (
+                wall_s - self._last_wait_diag_wall_s > 1.0):
+            self._last_wait_diag_wall_s = wall_s
+            self._publish_diagnostics()
+
+    # ---- diagnostics -------------------------------------------------------------------------
+
+    def achieved_real_time_factor(self) -> float:
+        """Simulated seconds granted per wall second since the first instant."""
+        if self._run_started is None or self.core.granted_ns is None:
+            return 0.0
+        sim0, wall0 = self._run_started
+        return (self.core.granted_ns * 1e-9 - sim0) / max(_wall_s() - wall0, 1e-9)
+
+    def _publish_diagnostics(self) -> None:
+        core = self.core
+        missing = sorted(core.expected - set(core.members))
+        blocker = f'start: waiting for {missing}' if missing and core.granted_ns is None else (
+            core.blocker())
+        waiting_s = (_wall_s() - self._waiting_since_wall_s
+                     if self._waiting_since_wall_s is not None else 0.0)
+        level = DiagnosticStatus.ERROR if core.dropped else (
+            DiagnosticStatus.WARN if waiting_s > 1.0 else DiagnosticStatus.OK)
+        rtf = self.pacer.real_time_factor
+        status = DiagnosticStatus(
+            level=level, name=f'{self.get_name()}: lockstep clock', hardware_id=CLOCK_TOPIC,
+            message=('dropped: ' + ', '.join(sorted({d.name for d in core.dropped}))
+                     if core.dropped
+                     else f'waiting {waiting_s:.1f} s on {blocker}' if waiting_s > 1.0
+                     else f'{len(core.members)} participants'))
+        values = {
+            'sim_time_s': f'{(core.granted_ns or 0) * 1e-9:.6f}',
+            'real_time_factor_set': 'max' if rtf == 0.0 else f'{rtf:g}',
+            'real_time_factor_achieved': f'{self.achieved_real_time_factor():.3f}',
+            'paused': str(self.pacer.paused), 'grants': str(core.grants),
+            'participants': ' '.join(sorted(core.members)),
+            'waiting_on': blocker or 'nothing', 'waiting_wall_s': f'{waiting_s:.3f}',
+            'bad_reports': str(self._bad_reports),
+            'dropped_count': str(len(core.dropped)),
+            'dropped': '; '.join(f'{d.name} at {d.instant_ns * 1e-9:.6f} s: {d.reason}'
+                                 for d in core.dropped[-8:]) or 'none',
+        }
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         array = DiagnosticArray()
-        array.header.stamp = Time(nanoseconds=round(self.now_sim_s() * 1e9)).to_msg()
+        array.header.stamp = Time(nanoseconds=max(core.granted_ns or 0, 0)).to_msg()
         array.status = [status]
         self._diagnostics_pub.publish(array)
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of `ros2 run hrm_bringup sim_clock` (on the events executor: steadier timer)."""
+    """Entry point of `ros2 run hrm_bringup sim_clock`."""
     return run_node('sim_clock', SimClockNode, args, {SimClockError: ('bad parameter', '')})
 
 

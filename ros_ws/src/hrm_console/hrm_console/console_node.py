@@ -4,6 +4,10 @@ The node is the console's end of the UDP link to the notebook: it signs every op
 with the HMAC key, collects ACK/NAK/STATUS datagrams and the measured /joint_states. `main` runs
 one command (see console_core) by spinning the node until the answer it waits for arrives; all
 waits are in wall time and bounded (--timeout, --real-time-timeout), callbacks only store.
+
+With use_sim_time the console is a lockstep participant that reports by hand: it tells the clock
+it is done with an instant only when it waits for an answer again, so what it sends in reaction
+to a status (START after READY) goes out in the instant that status came in, in every run.
 """
 
 from __future__ import annotations
@@ -40,9 +44,10 @@ from hrm_console.console_core import (
     progress_bar,
     task_payloads,
 )
-from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
+from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg
 from hrm_msgs_py.errors import KeyFileError, LinkError
-from hrm_msgs_py.node_main import make_executor
+from hrm_msgs_py.node_main import leave_lockstep, make_executor
+from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.rig_protocol import Ack, Nak, Payload, Start, Status, Stop, TaskState
 from hrm_msgs_py.topics import (
     JOINT_STATES_TOPIC,
@@ -58,13 +63,11 @@ class OperatorConsoleNode(Node):
     def __init__(self, key: bytes, node_name: str = 'operator_console',
                  **node_kwargs: object) -> None:
         super().__init__(node_name, **node_kwargs)
+        self.node_time = NodeTime(self, manual_report=True)
         self._writer = DatagramWriter(key=key)
-        self._pub = self.create_publisher(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK,
-                                          topic_qos(UDP_CONSOLE_TO_NOTEBOOK))
-        self.create_subscription(UInt8MultiArray, UDP_NOTEBOOK_TO_CONSOLE, self._on_datagram,
-                                 topic_qos(UDP_NOTEBOOK_TO_CONSOLE))
-        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_state,
-                                 topic_qos(JOINT_STATES_TOPIC))
+        self._pub = self.node_time.publisher(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK)
+        self.node_time.subscription(UInt8MultiArray, UDP_NOTEBOOK_TO_CONSOLE, self._on_datagram)
+        self.node_time.subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_state)
         self.replies: dict[int, Ack | Nak] = {}
         self.status: Status | None = None
         self.status_count = 0
@@ -78,11 +81,12 @@ class OperatorConsoleNode(Node):
     def link_ready(self) -> bool:
         """Both directions of the UDP link have a peer."""
         return (self._pub.get_subscription_count() > 0
-                and self.count_publishers(UDP_NOTEBOOK_TO_CONSOLE) > 0)
+                and self.count_publishers(UDP_NOTEBOOK_TO_CONSOLE) > 0
+                and (self.node_time.admitted or not self.node_time.lockstep))
 
     def send(self, payload: Payload) -> int:
         """Sign and send one operator datagram; returns its sequence number."""
-        stamp_ns = max(0, self.get_clock().now().nanoseconds)
+        stamp_ns = self.node_time.now_ns()
         self._pub.publish(datagram_to_msg(self._writer.encode(payload, stamp_ns)))
         return self._writer.last_sequence
 
@@ -112,8 +116,33 @@ class OperatorConsoleNode(Node):
             self.first_motion = (time.monotonic(), stamp_s)
 
     def now_sim_s(self) -> float:
-        """The node clock (sim time when use_sim_time is set) [s]."""
-        return self.get_clock().now().nanoseconds * 1e-9
+        """The current instant (lockstep) or the node clock [s]."""
+        return self.node_time.now_s()
+
+
+class NotebookWatch:
+    """Has the notebook been silent (no STATUS) for too long?
+
+    Wall time counts only while simulated time moves: in lockstep a notebook that holds the
+    clock (planning) cannot send a STATUS, and is not late either.
+    """
+
+    def __init__(self, node: OperatorConsoleNode, timeout_s: float) -> None:
+        self.node = node
+        self.timeout_s = timeout_s
+        self._count = node.status_count
+        self._instant = node.node_time.now_ns()
+        self.heard_wall_s = time.monotonic()
+
+    def silent(self) -> bool:
+        """True once the notebook has been silent for `timeout_s` of running time."""
+        now = time.monotonic()
+        instant = self.node.node_time.now_ns()
+        if self.node.status_count != self._count or (
+                self.node.node_time.lockstep and instant == self._instant):
+            self.heard_wall_s = now
+        self._count, self._instant = self.node.status_count, instant
+        return now - self.heard_wall_s > self.timeout_s
 
 
 class ConsoleRunner:
@@ -126,33 +155,34 @@ class ConsoleRunner:
         self.executor.add_node(node)
 
     def spin_until(self, done: Callable[[], bool], timeout_s: float,
-                   watch_notebook: bool = False) -> bool:
+                   watch_notebook: bool = False, report: bool = True) -> bool:
         """Spin until done() or the wall timeout; returns done(). With `watch_notebook`, a
-        notebook silent (no STATUS) for the answer timeout ends the wait with NO_ANSWER."""
+        notebook silent (no STATUS) for the answer timeout ends the wait with NO_ANSWER. With
+        `report`, the lockstep clock hears before each wait that this instant's work is done."""
         deadline = time.monotonic() + timeout_s
-        count, heard = self.node.status_count, time.monotonic()
+        watch = NotebookWatch(self.node, self.timeout_s)
         while not done():
-            now = time.monotonic()
-            left = deadline - now
+            left = deadline - time.monotonic()
             if left <= 0.0:
                 return False
-            if watch_notebook:
-                if self.node.status_count != count:
-                    count, heard = self.node.status_count, now
-                elif now - heard > self.timeout_s:
-                    raise ConsoleError(f'the notebook sent no STATUS for {self.timeout_s:g} s '
-                                       f'(is it still running?)', ExitCode.NO_ANSWER)
+            if watch_notebook and watch.silent():
+                raise ConsoleError(f'the notebook sent no STATUS for {self.timeout_s:g} s '
+                                   f'(is it still running?)', ExitCode.NO_ANSWER)
+            if report:
+                self.node.node_time.flush()
             self.executor.spin_once(timeout_sec=min(left, 0.05))
         return True
 
     def connect(self) -> None:
         """Wait until the notebook is on both directions of the link."""
-        if not self.spin_until(self.node.link_ready, self.timeout_s):
+        if not self.spin_until(self.node.link_ready, self.timeout_s, report=False):
             raise ConsoleError(f'no notebook on {UDP_CONSOLE_TO_NOTEBOOK} / '
-                               f'{UDP_NOTEBOOK_TO_CONSOLE} within {self.timeout_s:g} s',
+                               f'{UDP_NOTEBOOK_TO_CONSOLE} within {self.timeout_s:g} s'
+                               + (' (or not admitted by the lockstep clock)'
+                                  if self.node.node_time.lockstep else ''),
                                ExitCode.NO_ANSWER)
         end = time.monotonic() + 0.3  # let the peer's side of the match settle too
-        self.spin_until(lambda: time.monotonic() >= end, 1.0)
+        self.spin_until(lambda: time.monotonic() >= end, 1.0, report=False)
 
     def command(self, payload: Payload) -> Ack:
         """Send a command and wait for its ACK; a NAK raises REFUSED with the rig's reason."""
@@ -220,15 +250,13 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
     runner.command(Start(task_id))
     print(f'task {task_id}: started', flush=True)
     last_line, last_state = 0.0, None
-    heard_count, heard_wall = node.status_count, time.monotonic()
+    watch = NotebookWatch(node, args.timeout)
     try:
         while True:
             runner.spin_until(lambda: False, 0.05)
-            if time.monotonic() - heard_wall > args.timeout:
+            if watch.silent():
                 raise ConsoleError(f'the notebook sent no STATUS for {args.timeout:g} s '
                                    f'(is it still running?)', ExitCode.NO_ANSWER)
-            if node.status_count != heard_count:
-                heard_count, heard_wall = node.status_count, time.monotonic()
             status = ours()
             if status is not None and (status.state is not last_state or
                                        time.monotonic() - last_line >= args.print_period
@@ -325,6 +353,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     finally:
         if node is not None:
+            leave_lockstep(node)
             node.destroy_node()
         rclpy.try_shutdown()
 

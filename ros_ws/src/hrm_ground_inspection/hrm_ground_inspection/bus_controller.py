@@ -17,6 +17,10 @@ when the next one starts is cut: its remaining transfers fail as 'frame overrun'
 flight past its deadline is first counted as a no-response; a first attempt cut unanswered counts
 as a primary-bus failure either way, so a dead bus is left even when the wall guard hides it).
 
+With `response_timeout_s=None` (lockstep simulated time, where an answer sent is always
+delivered before time moves on) the deadline is the 1553B timing model's instead: the command's
+words plus the 14 us no-response timeout after the transfer started.
+
 Pure Python (no rclpy): the node feeds segments and ticks and publishes what this returns.
 """
 
@@ -109,6 +113,7 @@ class _Attempt:
     sent_s: float
     sent_wall_s: float
     retry: bool
+    deadline_s: float
     first_failure: str = ''
 
 
@@ -116,15 +121,16 @@ class _Attempt:
 class BusController:
     """BC of one bus (e.g. the ground bus) talking to RTs over channels A and B."""
 
-    response_timeout_s: float = 0.02
+    response_timeout_s: float | None = 0.02  # None: the 1553B timing model
     switch_after_failures: int = 3
     response_timeout_wall_s: float = 0.0
     primary: Bus = Bus.A
     timing: BusTiming = field(default_factory=BusTiming)
 
     def __post_init__(self) -> None:
-        if not 1e-4 <= self.response_timeout_s <= 1.0:
-            raise ConfigError('response_timeout_s', self.response_timeout_s, '1e-4 .. 1.0 s')
+        if self.response_timeout_s is not None and not 1e-4 <= self.response_timeout_s <= 1.0:
+            raise ConfigError('response_timeout_s', self.response_timeout_s,
+                              '1e-4 .. 1.0 s, or None (the 1553B timing model)')
         if isinstance(self.switch_after_failures, bool) or not (
                 isinstance(self.switch_after_failures, int) and self.switch_after_failures >= 1):
             raise ConfigError('switch_after_failures', self.switch_after_failures, 'int >= 1')
@@ -175,8 +181,18 @@ class BusController:
         return BcStep(step.sends, (*results, *step.results), step.frame_done)
 
     def _expired(self, attempt: _Attempt, now_s: float, wall_s: float) -> bool:
-        return (now_s - attempt.sent_s >= self.response_timeout_s - 1e-12
+        return (now_s >= attempt.deadline_s - 1e-12
                 and wall_s - attempt.sent_wall_s >= self.response_timeout_wall_s)
+
+    def deadline_s(self) -> float | None:
+        """No-response deadline of the transfer in flight (None: nothing in flight)."""
+        return self._attempt.deadline_s if self._attempt is not None else None
+
+    def _deadline(self, transfer: PlannedTransfer, now_s: float) -> float:
+        if self.response_timeout_s is not None:
+            return now_s + self.response_timeout_s
+        return now_s + transfer_time_us(transfer.command, responded=False,
+                                        timing=self.timing) * 1e-6
 
     def on_rt_segment(self, bus: Bus, segment: BusSegment, now_s: float,
                       wall_s: float = 0.0) -> BcStep:
@@ -248,7 +264,8 @@ class BusController:
         if not attempt.retry:
             self._count_primary_failure()
             retry_bus = other_bus(attempt.bus)
-            self._attempt = _Attempt(attempt.index, retry_bus, now_s, wall_s, True, reason)
+            self._attempt = _Attempt(attempt.index, retry_bus, now_s, wall_s, True,
+                                     self._deadline(transfer, now_s), reason)
             self.counters[retry_bus].transfers += 1
             self.counters[retry_bus].retries += 1
             self._last_expected_words[attempt.bus] = transfer.rt_data_words
@@ -266,6 +283,7 @@ class BusController:
         if self._next_index >= len(self._frame):
             return BcStep(frame_done=True)
         transfer = self._frame[self._next_index]
-        self._attempt = _Attempt(self._next_index, self.primary, now_s, wall_s, False)
+        self._attempt = _Attempt(self._next_index, self.primary, now_s, wall_s, False,
+                                 self._deadline(transfer, now_s))
         self.counters[self.primary].transfers += 1
         return BcStep((SendSegment(self.primary, bc_segment(transfer.command, transfer.data)),))

@@ -4,12 +4,17 @@ Bus controller of the ground bus A/B toward the central controller (RT 10), UDP 
 simulation notebook, and recorder of every link transfer into an MCAP rosbag2 bag. The logic is
 in relay.GroundInspectionRelay and recorder.BagRecorder; this node wires topics and timers:
 
-- the frame timer ticks twice per `frame_period_s` of the node clock (simulated time with
-  use_sim_time): frame starts and no-response deadlines (see relay.py);
+- frames start every `frame_period_s` (in lockstep at `frame_phase_s` into each period, so a
+  ground frame never shares an instant with a joint-bus frame) and the BC's no-response
+  deadline is scheduled while a transfer is in flight: the 1553B timing model's in lockstep,
+  `response_timeout_s` on the wall clock (see relay.py);
 - ground bus topics in (RT answers) and out (BC segments), UDP datagrams in and out;
 - topics.GROUND_TELEMETRY_TOPIC (sensor_msgs/JointState) with each frame's decoded telemetry;
-- raw (serialized) subscriptions of `record_topics` into the bag, stamped with the node clock at
-  receipt; the open chunk and metadata.yaml are written out every `bag_flush_period_s`;
+- raw (serialized) subscriptions of `record_topics` into the bag. In lockstep each message is
+  stamped with its own simulated instant and an instant's messages are written once it is over,
+  ordered by (stamp, topic, bytes), so two runs of a scenario give the same bag; on the wall
+  clock, with the receipt time. The telemetry this node publishes goes into the bag directly;
+  the open chunk and metadata.yaml are written out every `bag_flush_period_s`;
 - /diagnostics every `diagnostics_period_s`: ground bus health and utilization, UDP link
   counters, relay state, recorder totals.
 """
@@ -24,7 +29,10 @@ from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.serialization import serialize_message
+from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
@@ -44,14 +52,18 @@ from hrm_ground_inspection.relay import (
 )
 from hrm_msgs_py.conversions import (
     datagram_from_msg,
+    datagram_stamp_of_cdr,
     datagram_to_msg,
-    segment_from_msg,
-    segment_to_msg,
+    header_stamp_of_cdr,
+    segment_stamp_of_cdr,
+    segments_from_msg,
+    segments_to_msg,
     topic_qos,
 )
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.node_main import run_node
+from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.rig_protocol import RigState
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
@@ -69,6 +81,10 @@ DEFAULT_RECORD_TOPICS: tuple[str, ...] = (*LINK_TOPICS, JOINT_STATES_TOPIC,
                                           GROUND_TELEMETRY_TOPIC)
 DEFAULT_KEY_FILE = '~/.config/hrm_ground_test/operator.key'
 _KNOWN_TOPICS = tuple(spec.name for spec in TOPICS)
+_RECORD_STAMPS = {'std_msgs/msg/UInt32MultiArray': segment_stamp_of_cdr,
+                  'std_msgs/msg/UInt8MultiArray': datagram_stamp_of_cdr,
+                  'sensor_msgs/msg/JointState': header_stamp_of_cdr}
+"""Type -> the simulated instant a serialized message of that type carries."""
 
 
 def default_bag_path() -> str:
@@ -87,6 +103,7 @@ class GroundInspectionConfig:
     bag_flush_period_s: float
     record_topics: tuple[str, ...]
     diagnostics_period_s: float
+    frame_phase_s: float = 0.025
 
     def __post_init__(self) -> None:
         if not 1024 <= self.bag_chunk_bytes <= 64 * 1024 * 1024:
@@ -95,6 +112,9 @@ class GroundInspectionConfig:
             raise ConfigError('bag_flush_period_s', self.bag_flush_period_s, '0.05 .. 600 s')
         if not 0.05 <= self.diagnostics_period_s <= 60.0:
             raise ConfigError('diagnostics_period_s', self.diagnostics_period_s, '0.05 .. 60 s')
+        if not 0.0 <= self.frame_phase_s < self.relay.frame_period_s:
+            raise ConfigError('frame_phase_s', self.frame_phase_s,
+                              f'0 .. below frame_period_s ({self.relay.frame_period_s} s)')
         unknown = [t for t in self.record_topics if t not in _KNOWN_TOPICS]
         if unknown or not self.record_topics or len(set(self.record_topics)) != len(
                 self.record_topics):
@@ -121,6 +141,7 @@ class GroundInspectionNode(Node):
 
     def __init__(self, node_name: str = 'ground_inspection', **kwargs: object) -> None:
         super().__init__(node_name, **kwargs)
+        self.node_time = NodeTime(self)
         self.config = self._read_config()
         key = self._load_key(self.config.key_file)
         self.relay = GroundInspectionRelay(self.config.relay, key)
@@ -133,31 +154,34 @@ class GroundInspectionNode(Node):
                                                   'timestamps': 'node clock at receipt'})
             except GroundInspectionError as error:
                 raise ConfigError('bag_path', self.config.bag_path, str(error)) from None
-        self._bus_pubs = {bus: self.create_publisher(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
-                                                     topic_qos(GROUND_BUS_TOPIC[bus]))
+        clock = self.node_time
+        self._bus_pubs = {bus: clock.publisher(UInt32MultiArray, GROUND_BUS_TOPIC[bus])
                           for bus in Bus}
-        self._udp_pub = self.create_publisher(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK,
-                                              topic_qos(UDP_INSPECTION_TO_NOTEBOOK))
+        self._udp_pub = clock.publisher(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK)
         self._telemetry_pub = self.create_publisher(JointState, GROUND_TELEMETRY_TOPIC,
                                                     topic_qos(GROUND_TELEMETRY_TOPIC))
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))
         for bus in Bus:
-            topic = GROUND_BUS_TOPIC[bus]
-            self.create_subscription(UInt32MultiArray, topic,
-                                     lambda msg, bus=bus: self._on_bus(bus, msg),
-                                     topic_qos(topic))
-        self.create_subscription(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION, self._on_datagram,
-                                 topic_qos(UDP_NOTEBOOK_TO_INSPECTION))
+            clock.subscription(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
+                               lambda msg, bus=bus: self._on_bus(bus, msg))
+        clock.subscription(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION, self._on_datagram)
+        self._record_queue: list[tuple[int, str, bytes]] = []
         if self.recorder is not None:
             for topic in self.config.record_topics:
+                if topic == GROUND_TELEMETRY_TOPIC:
+                    continue  # published here: written as it is published
                 spec = recorded_topic(topic)
-                self.create_subscription(message_class(spec.type_name), topic,
-                                         lambda data, topic=topic: self._on_record(topic, data),
-                                         topic_qos(topic), raw=True)
-            self.create_timer(self.config.bag_flush_period_s, self.recorder.flush)
-        self.create_timer(self.config.relay.frame_period_s / 2.0, self._on_tick)
-        self.create_timer(self.config.diagnostics_period_s, self._on_diagnostics)
+                clock.subscription(message_class(spec.type_name), topic,
+                                   lambda data, topic=topic: self._on_record(topic, data),
+                                   raw=True)
+            self.create_timer(self.config.bag_flush_period_s, self.recorder.flush,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            clock.on_instant(self._write_finished_instants)
+        self._cancel_deadline: tuple[float, object] | None = None
+        clock.every(self.config.relay.frame_period_s, self._on_tick,
+                    phase_s=self.config.frame_phase_s)
+        clock.every(self.config.diagnostics_period_s, self._on_diagnostics)
         self._last_counts: dict[str, float] = {}
         self._last_diag_s: float | None = None
         load = worst_case_frame_load(self.config.relay)
@@ -179,10 +203,10 @@ class GroundInspectionNode(Node):
                 'health_every_frames', defaults.health_every_frames,
                 _int('poll GroundHealth (SA 4) every this many frames', 1, 100,
                      read_only=True)).value),
-            response_timeout_s=float(declare(
+            response_timeout_s=None if self.node_time.lockstep else float(declare(
                 'response_timeout_s', defaults.response_timeout_s,
-                _float('no-response deadline of a transfer [s] (simulated time)', 1e-4,
-                       1.0)).value),
+                _float('no-response deadline of a transfer [s] on the wall clock (lockstep: '
+                       'the 1553B timing model)', 1e-4, 1.0)).value),
             command_max_age_s=float(declare(
                 'command_max_age_s', defaults.command_max_age_s,
                 _float('joint commands older than this [s] are not forwarded', 0.005,
@@ -191,11 +215,10 @@ class GroundInspectionNode(Node):
                 'max_commands_per_frame', defaults.max_commands_per_frame,
                 _int('queued joint command sets sent per frame (older ones superseded)', 1,
                      8)).value),
-            response_timeout_wall_s=float(declare(
+            response_timeout_wall_s=0.0 if self.node_time.lockstep else float(declare(
                 'response_timeout_wall_s', 0.01,
-                _float('a no-response also needs this much wall time [s] since the command '
-                       '(DDS latency guard at high real-time factors; 0 = off)', 0.0,
-                       1.0)).value),
+                _float('on the wall clock, a no-response also needs this much wall time [s] '
+                       'since the command (DDS latency guard; 0 = off)', 0.0, 1.0)).value),
             switch_after_failures=int(declare(
                 'switch_after_failures', defaults.switch_after_failures,
                 _int('consecutive primary-bus failures before the other bus becomes primary',
@@ -221,8 +244,13 @@ class GroundInspectionNode(Node):
                                              'hrm_msgs_py.topics)', read_only=True)).value
         diagnostics = declare('diagnostics_period_s', 1.0,
                               _float('period of /diagnostics [s]', 0.05, 60.0)).value
+        phase = declare('frame_phase_s', 0.025,
+                        _float('lockstep: ground frames start this far into each frame period '
+                               '[s] (half the joint-bus frame by default)', 0.0, 1.0,
+                               read_only=True)).value
         return GroundInspectionConfig(relay, str(key_file), str(bag_path), int(chunk),
-                                      float(flush), tuple(topics), float(diagnostics))
+                                      float(flush), tuple(topics), float(diagnostics),
+                                      float(phase))
 
     @staticmethod
     def _load_key(key_file: str) -> bytes | None:
@@ -234,30 +262,50 @@ class GroundInspectionNode(Node):
             raise ConfigError('key_file', key_file, str(error)) from None
 
     def _now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self.node_time.now_s()
 
     def _emit(self, step: RelayStep) -> None:
+        stamp_ns = self.node_time.now_ns()
         for send in step.bus_sends:
-            self._bus_pubs[send.bus].publish(segment_to_msg(send.segment))
+            self._bus_pubs[send.bus].publish(segments_to_msg((send.segment,), stamp_ns))
         for datagram in step.datagrams:
             self._udp_pub.publish(datagram_to_msg(datagram))
         if step.telemetry is not None:
-            self._telemetry_pub.publish(telemetry_to_joint_state(step.telemetry))
+            msg = telemetry_to_joint_state(step.telemetry)
+            self._telemetry_pub.publish(msg)
+            if self.recorder is not None and GROUND_TELEMETRY_TOPIC in self.config.record_topics:
+                self._record(GROUND_TELEMETRY_TOPIC, serialize_message(msg), stamp_ns)
         for warning in step.warnings:
             self.get_logger().warning(warning, throttle_duration_sec=1.0)
+        self._schedule_deadline(self.relay.bc.deadline_s())
+
+    def _schedule_deadline(self, deadline_s: float | None) -> None:
+        """One pending deadline: the BC's transfer in flight (none while nothing is)."""
+        if self._cancel_deadline is not None and self._cancel_deadline[0] == deadline_s:
+            return
+        if self._cancel_deadline is not None:
+            self._cancel_deadline[1]()
+            self._cancel_deadline = None
+        if deadline_s is not None:
+            self._cancel_deadline = (deadline_s, self.node_time.at(deadline_s, self._on_deadline))
+
+    def _on_deadline(self) -> None:
+        self._cancel_deadline = None
+        self._on_tick()
 
     def _on_tick(self) -> None:
         self._emit(self.relay.on_tick(self._now_s(), time.monotonic()))
 
     def _on_bus(self, bus: Bus, msg: UInt32MultiArray) -> None:
         try:
-            segment = segment_from_msg(msg)
+            segments = segments_from_msg(msg)
         except LinkError as error:
             self.relay.counters['bad_carrier'] += 1
             self.get_logger().warning(f'bad carrier message on ground bus {bus.name}: {error}',
                                       throttle_duration_sec=1.0)
             return
-        self._emit(self.relay.on_bus_segment(bus, segment, self._now_s(), time.monotonic()))
+        for segment in segments:
+            self._emit(self.relay.on_bus_segment(bus, segment, self._now_s(), time.monotonic()))
 
     def _on_datagram(self, msg: UInt8MultiArray) -> None:
         outcome = self.relay.on_datagram(datagram_from_msg(msg), self._now_s())
@@ -270,10 +318,31 @@ class GroundInspectionNode(Node):
             self._udp_pub.publish(datagram_to_msg(reply))
 
     def _on_record(self, topic: str, data: bytes) -> None:
-        self.recorder.write(topic, data, self.get_clock().now().nanoseconds)
+        if not self.node_time.lockstep:
+            self.recorder.write(topic, data, self.get_clock().now().nanoseconds)
+            return
+        stamp = _RECORD_STAMPS[recorded_topic(topic).type_name](data)
+        self._record(topic, data, self.node_time.now_ns() if stamp is None else stamp)
+
+    def _record(self, topic: str, data: bytes, stamp_ns: int) -> None:
+        if self.node_time.lockstep:
+            self._record_queue.append((stamp_ns, topic, data))
+        else:
+            self.recorder.write(topic, data, stamp_ns)
+
+    def _write_finished_instants(self, final: bool = False) -> None:
+        """Write the messages of the instants before the current one, in canonical order."""
+        now_ns = self.node_time.now_ns()
+        done = sorted(e for e in self._record_queue if final or e[0] < now_ns)
+        if not done:
+            return
+        self._record_queue = [e for e in self._record_queue if not final and e[0] >= now_ns]
+        for stamp_ns, topic, data in done:
+            self.recorder.write(topic, data, stamp_ns)
 
     def _on_diagnostics(self) -> None:
         now_s = self._now_s()
+        now = Time(nanoseconds=self.node_time.now_ns())
         period_s = (now_s - self._last_diag_s) if self._last_diag_s is not None else (
             self.config.diagnostics_period_s)
         self._last_diag_s = now_s
@@ -332,7 +401,7 @@ class GroundInspectionNode(Node):
                        DiagnosticStatus.WARN if self.relay.estop_latched or rig_state in (
                            RigState.ESTOP, RigState.WATCHDOG_HOLD) else DiagnosticStatus.OK)
         array = DiagnosticArray()
-        array.header.stamp = self.get_clock().now().to_msg()
+        array.header.stamp = now.to_msg()
         array.status = [
             diagnostic_status(f'{name}: ground bus', 'ground_bus', bus_level, bus_message,
                               bus_values),
@@ -365,6 +434,7 @@ class GroundInspectionNode(Node):
     def destroy_node(self) -> None:
         """Close the bag (summary, footer, final metadata.yaml) before the node goes."""
         if self.recorder is not None:
+            self._write_finished_instants(final=True)
             self.recorder.close()
         super().destroy_node()
 

@@ -83,7 +83,7 @@ class RelayConfig:
 
     frame_period_s: float = 0.05
     health_every_frames: int = 4
-    response_timeout_s: float = 0.02
+    response_timeout_s: float | None = 0.02  # None: the 1553B timing model (lockstep)
     command_max_age_s: float = 0.25
     max_commands_per_frame: int = 2
     switch_after_failures: int = 3
@@ -92,7 +92,8 @@ class RelayConfig:
     def __post_init__(self) -> None:
         if not 0.005 <= self.frame_period_s <= 1.0:
             raise ConfigError('frame_period_s', self.frame_period_s, '0.005 .. 1.0 s')
-        if not 0.0001 <= self.response_timeout_s < self.frame_period_s:
+        if self.response_timeout_s is not None and not (
+                0.0001 <= self.response_timeout_s < self.frame_period_s):
             raise ConfigError('response_timeout_s', self.response_timeout_s,
                               f'1e-4 s .. below frame_period_s ({self.frame_period_s} s)')
         if not 0.0 <= self.response_timeout_wall_s <= 1.0:
@@ -295,7 +296,7 @@ class GroundInspectionRelay:
             if self._frame_index is not None and frame_index > self._frame_index + 1:
                 self.counters['frames_skipped'] += frame_index - self._frame_index - 1
             if self._frame_state_fresh:
-                self._finish_frame(out)
+                self._finish_frame(out, now_s)
             self._frame_index = frame_index
             self._absorb(self.bc.start_frame(self._plan_frame(now_s, frame_index), now_s,
                                              wall_s), now_s, out)
@@ -352,7 +353,7 @@ class GroundInspectionRelay:
         for result in step.results:
             self._on_result(result, now_s, out)
         if step.frame_done and self._frame_state_fresh:
-            self._finish_frame(out)
+            self._finish_frame(out, now_s)
 
     def _on_result(self, result: TransferResult, now_s: float, out: _Outputs) -> None:
         name = result.transfer.name
@@ -384,7 +385,9 @@ class GroundInspectionRelay:
             elif command is RigCommand.RUN:
                 self._run_sent_frame = self._frame_index
 
-    def _finish_frame(self, out: _Outputs) -> None:
+    def _finish_frame(self, out: _Outputs, now_s: float) -> None:
+        """Telemetry to the notebook: the payload carries when the state was polled, the header
+        when the datagram is sent (the link's timestamp)."""
         self._frame_state_fresh = False
         if self.state is None or self.health is None:
             return
@@ -392,7 +395,7 @@ class GroundInspectionRelay:
         payload = JointTelemetrySet(self.state_stamp_s, self.state.positions_rad,
                                     self.state.velocities_rad_s, self.health.joint_faults,
                                     self.health.rig_state)
-        out.datagrams.append(self._writer.encode(payload, _stamp_ns(self.state_stamp_s)))
+        out.datagrams.append(self._writer.encode(payload, _stamp_ns(now_s)))
         out.telemetry = telemetry
         self.counters['telemetry_out'] += 1
         self.counters['datagrams_out'] += 1

@@ -15,6 +15,12 @@ costs one deadline once, not every frame. Transfers still open when the next fra
 coarse /clock can put the retry deadline past the frame) are an overrun: counted and reported
 as no-responses without a further retry (the new frame sends fresh commands).
 
+With `response_timeout_s=None` (lockstep simulated time, where every answer sent is delivered
+before time moves on) the deadline comes from the 1553B timing model instead: the wave's
+transfers follow each other on each bus (words, RT response time, inter-message gaps), and a
+transfer is a no-response when its RT has not answered by its start + command words + the
+14 us no-response timeout.
+
 Bus utilization uses the 1553B timing model (transfer_time_us: words, response time, the 14 us
 no-response timeout), not the emulation's DDS timing. Answers matching no open transfer (late
 answers, after their deadline) are counted and ignored.
@@ -81,6 +87,7 @@ class _Open:
     bus: Bus
     attempt: int
     sent_s: float
+    deadline_s: float = 0.0
 
 
 def other_bus(bus: Bus) -> Bus:
@@ -91,10 +98,12 @@ def other_bus(bus: Bus) -> Bus:
 class BusController:
     """Frame-wave BC with per-RT preferred bus and one retry on the other bus."""
 
-    def __init__(self, rt_addresses: tuple[int, ...], response_timeout_s: float = 0.02,
+    def __init__(self, rt_addresses: tuple[int, ...], response_timeout_s: float | None = 0.02,
                  timing: BusTiming | None = None) -> None:
-        if not (math.isfinite(response_timeout_s) and 1e-4 <= response_timeout_s <= 1.0):
-            raise ConfigError('response_timeout_s', response_timeout_s, 'in [1e-4, 1.0] s')
+        if response_timeout_s is not None and not (
+                math.isfinite(response_timeout_s) and 1e-4 <= response_timeout_s <= 1.0):
+            raise ConfigError('response_timeout_s', response_timeout_s,
+                              'in [1e-4, 1.0] s, or None (the 1553B timing model)')
         self.response_timeout_s = response_timeout_s
         self.timing = timing or BusTiming()
         self.preferred: dict[int, Bus] = dict.fromkeys(rt_addresses, Bus.A)
@@ -107,6 +116,8 @@ class BusController:
         self.overruns = 0
         self._open: list[_Open] = []
         self._outcomes: list[Outcome] = []
+        self._bus_free_s: dict[Bus, float] = dict.fromkeys(Bus, 0.0)
+        """Modeled deadlines: when each bus is free for the next transfer [s]."""
 
     # ---- inputs ------------------------------------------------------------------------------
 
@@ -175,8 +186,7 @@ class BusController:
 
     def poll(self, now_s: float) -> list[Send]:
         """Declare every open transfer past its deadline unanswered; returns the retries."""
-        expired = [p for p in self._open
-                   if now_s - p.sent_s >= self.response_timeout_s - 1e-12]
+        expired = [p for p in self._open if now_s >= p.deadline_s - 1e-12]
         sends = []
         for pending in expired:
             self._open.remove(pending)
@@ -200,7 +210,7 @@ class BusController:
         """Simulated time of the earliest open transfer's no-response deadline."""
         if not self._open:
             return None
-        return min(p.sent_s for p in self._open) + self.response_timeout_s
+        return min(p.deadline_s for p in self._open)
 
     def take_outcomes(self) -> list[Outcome]:
         """Outcomes completed since the last call, in completion order."""
@@ -219,6 +229,15 @@ class BusController:
         return bits >> 11 if sync is SyncType.COMMAND_STATUS else None
 
     def _send(self, pending: _Open) -> Send:
+        if self.response_timeout_s is not None:
+            pending.deadline_s = pending.sent_s + self.response_timeout_s
+        else:
+            start_s = max(pending.sent_s, self._bus_free_s[pending.bus])
+            duration_us = transfer_duration_us(pending.transfer, True, self.timing)
+            self._bus_free_s[pending.bus] = start_s + (
+                duration_us + self.timing.intermessage_gap_us) * 1e-6
+            pending.deadline_s = start_s + transfer_duration_us(
+                pending.transfer, False, self.timing) * 1e-6
         self._open.append(pending)
         self.counts[pending.bus]['transfers'] += 1
         return Send(pending.bus, bc_segment(pending.transfer.command, pending.data))

@@ -81,15 +81,16 @@ class CentralConfig:
     """Configuration of the central controller core (times in simulated seconds)."""
 
     schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
-    response_timeout_s: float = 0.02
+    response_timeout_s: float | None = 0.02  # None: the 1553B timing model (lockstep)
     watchdog_s: float = 0.5
     command_extrapolation_s: float = 0.1
-    offline_after_frames: int = 3
+    offline_after_frames: int = 2
     initial_positions_rad: tuple[float, ...] = (0.0,) * JOINT_COUNT
 
     def __post_init__(self) -> None:
         frame = self.schedule.minor_frame_s
-        if not (math.isfinite(self.response_timeout_s)
+        if self.response_timeout_s is not None and not (
+                math.isfinite(self.response_timeout_s)
                 and 1e-4 <= self.response_timeout_s <= 0.45 * frame):
             raise ConfigError('response_timeout_s', self.response_timeout_s,
                               f'in [1e-4, 0.45 * minor_frame_s = {0.45 * frame}] s (a command '
@@ -167,10 +168,11 @@ class GroundRtApplication:
         return True
 
     def transmit(self, subaddress: int, now_s: float) -> list[int]:
-        """Joint state (SA 3) or health (SA 4)."""
+        """Joint state (SA 3) or health (SA 4), from the transmit buffers."""
+        state, health = self.controller.ground_transmit_buffers()
         if subaddress == SA_GROUND_JOINT_STATE:
-            return encode_ground_joint_state(self.controller.ground_joint_state())
-        return encode_ground_health(self.controller.ground_health())
+            return encode_ground_joint_state(state)
+        return encode_ground_health(health)
 
     def subsystem_fault(self) -> bool:
         """The rig is in FAULT."""
@@ -258,6 +260,7 @@ class CentralController:
         self.last_fault_reason = ''
         self.last_bad_ground_message = ''
         self.ground_busy_us: dict[Bus, float] = dict.fromkeys(Bus, 0.0)
+        self._ground_buffers: tuple[GroundJointState, GroundHealth] | None = None
 
     # ---- ground bus --------------------------------------------------------------------------
 
@@ -313,6 +316,22 @@ class CentralController:
         """Count an undecodable ground message (it changes no state)."""
         self.counts['bad_ground_messages'] += 1
         self.last_bad_ground_message = f'SA{subaddress}: {type(error).__name__}: {error}'
+
+    def swap_ground_buffers(self) -> None:
+        """Load the ground transmit buffers (SA 3, SA 4) from the current state.
+
+        A real RT double-buffers its transmit subaddresses so a BC never reads a half-updated
+        message; in lockstep the node swaps at the start of every instant, so what the ground BC
+        reads within an instant does not depend on the order of that instant's joint answers.
+        Without swaps (wall clock) the buffers follow the state live.
+        """
+        self._ground_buffers = (self.ground_joint_state(), self.ground_health())
+
+    def ground_transmit_buffers(self) -> tuple[GroundJointState, GroundHealth]:
+        """What SA 3 and SA 4 answer now."""
+        if self._ground_buffers is not None:
+            return self._ground_buffers
+        return self.ground_joint_state(), self.ground_health()
 
     def ground_joint_state(self) -> GroundJointState:
         """SA 3 payload: frame counter, applied sequence, measured joint state."""

@@ -5,21 +5,23 @@ major frame `major_frame_s`, default 1 s), remote terminal 10 of the ground bus,
 /joint_states (one message per completed minor frame, from the polled telemetry) and of
 /diagnostics (rig state, joint-bus and ground-bus health and utilization, per-joint status).
 
-No-response deadline: a transfer not answered `response_timeout_s` (default 20 ms simulated)
-after its command is a no-response and is retried on the other bus (see bus_controller: the
-frame's commands go out together at the frame start, the retries together at the deadline).
-The deadline runs on a timer that is reset when commands go out and cancelled while nothing is
-open, so the node does no work between frames.
+No-response deadline: in lockstep (use_sim_time) it is the 1553B timing model's (a transfer
+whose RT has not answered by its start + command words + 14 us), since every answer sent is
+delivered before simulated time moves on; on the wall clock a transfer not answered
+`response_timeout_s` (default 20 ms) after its command is a no-response (a late answer is then
+counted as one). Either way it is retried on the other bus (see bus_controller). The deadline is
+scheduled only while a transfer is open, so the node does no work between frames.
 """
 
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt32MultiArray
 
@@ -29,10 +31,11 @@ from hrm_joint_sim.central_controller import CentralConfig, CentralController
 from hrm_joint_sim.conversions import diagnostic_array, diagnostic_status, joint_state_msg
 from hrm_joint_sim.errors import START_ERRORS, ConfigError
 from hrm_joint_sim.parameters import declare_float, declare_int
-from hrm_msgs_py.conversions import segment_from_msg, segment_to_msg, topic_qos
+from hrm_msgs_py.conversions import segments_from_msg, segments_to_msg, topic_qos
 from hrm_msgs_py.errors import LinkError
-from hrm_msgs_py.mil1553 import Bus
+from hrm_msgs_py.mil1553 import Bus, BusSegment
 from hrm_msgs_py.node_main import run_node
+from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.rig_protocol import RigState
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
@@ -61,34 +64,30 @@ class CentralControllerNode(Node):
 
     def __init__(self, **node_kwargs: object) -> None:
         super().__init__('central_controller', **node_kwargs)
+        self.node_time = NodeTime(self)
         self.config = self._read_config()
         self.core = CentralController(self.config.core)
         schedule = self.config.core.schedule
         self.load = schedule_load(schedule)
         self.major_utilization = major_frame_utilization(schedule)
         self.bad_segments = 0
-        self._joint_pubs = {bus: self.create_publisher(UInt32MultiArray, JOINT_BUS_TOPIC[bus],
-                                                       topic_qos(JOINT_BUS_TOPIC[bus]))
+        clock = self.node_time
+        self._joint_pubs = {bus: clock.publisher(UInt32MultiArray, JOINT_BUS_TOPIC[bus])
                             for bus in Bus}
-        self._ground_pubs = {bus: self.create_publisher(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
-                                                        topic_qos(GROUND_BUS_TOPIC[bus]))
+        self._ground_pubs = {bus: clock.publisher(UInt32MultiArray, GROUND_BUS_TOPIC[bus])
                              for bus in Bus}
         for bus in Bus:
-            self.create_subscription(UInt32MultiArray, JOINT_BUS_TOPIC[bus],
-                                     lambda msg, bus=bus: self._on_joint_segment(bus, msg),
-                                     topic_qos(JOINT_BUS_TOPIC[bus]))
-            self.create_subscription(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
-                                     lambda msg, bus=bus: self._on_ground_segment(bus, msg),
-                                     topic_qos(GROUND_BUS_TOPIC[bus]))
-        self._joint_states_pub = self.create_publisher(JointState, JOINT_STATES_TOPIC,
-                                                       topic_qos(JOINT_STATES_TOPIC))
+            clock.subscription(UInt32MultiArray, JOINT_BUS_TOPIC[bus],
+                               lambda msg, bus=bus: self._on_joint_segment(bus, msg))
+            clock.subscription(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
+                               lambda msg, bus=bus: self._on_ground_segment(bus, msg))
+        self._joint_states_pub = clock.publisher(JointState, JOINT_STATES_TOPIC)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))
-        self._deadline_timer = self.create_timer(self.config.core.response_timeout_s,
-                                                 self._on_deadline)
-        self._deadline_timer.cancel()
-        self.create_timer(schedule.minor_frame_s, self._on_frame)
-        self.create_timer(self.config.diagnostics_period_s, self._on_diagnostics)
+        self._deadline: tuple[float, object] | None = None  # (time, cancel)
+        clock.on_instant(self.core.swap_ground_buffers)
+        clock.every(schedule.minor_frame_s, self._on_frame)
+        clock.every(self.config.diagnostics_period_s, self._on_diagnostics)
         self._last_diag: tuple[float, dict[Bus, float], dict[Bus, float]] | None = None
         self._last_rig_state = self.core.rig_state
         self.get_logger().info(
@@ -115,7 +114,7 @@ class CentralControllerNode(Node):
         extrapolation = declare_float(self, 'command_extrapolation_s', 0.1,
                                       'longest extrapolation of a ground set-point [s]',
                                       0.0, 60.0)
-        offline = declare_int(self, 'offline_after_frames', 3,
+        offline = declare_int(self, 'offline_after_frames', 2,
                               'frames silent on both buses before a joint is offline (FAULT)',
                               1, 1000)
         initial = self.declare_parameter(
@@ -124,22 +123,27 @@ class CentralControllerNode(Node):
                                 read_only=True)).value
         diagnostics = declare_float(self, 'diagnostics_period_s', 1.0, '/diagnostics period [s]',
                                     0.05, 60.0)
-        core = CentralConfig(ScheduleConfig(minor, major), timeout, watchdog, extrapolation,
-                             offline, tuple(float(q) for q in initial))
+        core = CentralConfig(ScheduleConfig(minor, major),
+                             None if self.node_time.lockstep else timeout, watchdog,
+                             extrapolation, offline, tuple(float(q) for q in initial))
         return CentralNodeConfig(core, diagnostics)
 
     def _now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self.node_time.now_s()
 
-    def _publish(self, sends: list[Send], frame_start: bool = False) -> None:
-        for send in sends:
-            self._joint_pubs[send.bus].publish(segment_to_msg(send.segment))
-        if not self.core.bc.awaiting_answer:
-            self._deadline_timer.cancel()
-        elif frame_start or self._deadline_timer.is_canceled():
-            self._deadline_timer.reset()
+    def _publish(self, sends: list[Send]) -> None:
+        stamp_ns = self.node_time.now_ns()
+        for bus in Bus:  # one message per bus: the BC's segments in bus order
+            segments = [send.segment for send in sends if send.bus is bus]
+            if segments:
+                self._joint_pubs[bus].publish(segments_to_msg(segments, stamp_ns))
+        self._schedule_deadline(self.core.bc.deadline_s())
         sample = self.core.take_joint_state()
         if sample is not None:
+            if self.node_time.lockstep:
+                # A retried answer completes the frame after its first samples: the message
+                # carries the instant it is published at (lockstep places it by its stamp).
+                sample = replace(sample, time_s=max(sample.time_s, self._now_s()))
             self._joint_states_pub.publish(joint_state_msg(sample))
         if self.core.rig_state is not self._last_rig_state:
             message = f'rig state {self._last_rig_state.name} -> {self.core.rig_state.name}'
@@ -149,38 +153,51 @@ class CentralControllerNode(Node):
                 self.get_logger().info(message)
             self._last_rig_state = self.core.rig_state
 
-    def _segment(self, topic: str, msg: UInt32MultiArray):
+    def _segments(self, topic: str, msg: UInt32MultiArray) -> list[BusSegment]:
         try:
-            return segment_from_msg(msg)
+            return segments_from_msg(msg)
         except LinkError as error:
             self.bad_segments += 1
             self.get_logger().warn(f'bad carrier message on {topic}: {error}')
-            return None
+            return []
+
+    def _schedule_deadline(self, deadline_s: float | None) -> None:
+        """One pending deadline: the open transfers' earliest (none while nothing is open)."""
+        if self._deadline is not None and self._deadline[0] == deadline_s:
+            return
+        if self._deadline is not None:
+            self._deadline[1]()
+            self._deadline = None
+        if deadline_s is not None:
+            self._deadline = (deadline_s, self.node_time.at(deadline_s, self._on_deadline))
 
     def _on_frame(self) -> None:
-        self._publish(self.core.start_frame(self._now_s()), frame_start=True)
+        self._publish(self.core.start_frame(self._now_s()))
 
     def _on_deadline(self) -> None:
+        self._deadline = None
         self._publish(self.core.poll(self._now_s()))
 
     def _on_joint_segment(self, bus: Bus, msg: UInt32MultiArray) -> None:
-        segment = self._segment(JOINT_BUS_TOPIC[bus], msg)
-        if segment is not None and segment.source == 'rt':
-            self._publish(self.core.on_joint_segment(bus, segment, self._now_s()))
+        segments = [s for s in self._segments(JOINT_BUS_TOPIC[bus], msg) if s.source == 'rt']
+        if segments:
+            sends: list[Send] = []
+            for segment in segments:
+                sends += self.core.on_joint_segment(bus, segment, self._now_s())
+            self._publish(sends)
 
     def _on_ground_segment(self, bus: Bus, msg: UInt32MultiArray) -> None:
-        segment = self._segment(GROUND_BUS_TOPIC[bus], msg)
-        if segment is None or segment.source != 'bc':
-            return
+        segments = [s for s in self._segments(GROUND_BUS_TOPIC[bus], msg) if s.source == 'bc']
         bad_before = self.core.counts['bad_ground_messages']
-        answer = self.core.on_ground_segment(bus, segment, self._now_s())
-        if answer is not None:
-            self._ground_pubs[bus].publish(segment_to_msg(answer))
+        answers = [a for a in (self.core.on_ground_segment(bus, s, self._now_s())
+                               for s in segments) if a is not None]
+        if answers:
+            self._ground_pubs[bus].publish(segments_to_msg(answers, self.node_time.now_ns()))
         if self.core.counts['bad_ground_messages'] > bad_before:
             self.get_logger().warn(f'refused ground message: {self.core.last_bad_ground_message}')
 
     def _on_diagnostics(self) -> None:
-        now = self.get_clock().now()
+        now = Time(nanoseconds=self.node_time.now_ns())
         now_s = now.nanoseconds * 1e-9
         core = self.core
         joint_busy = dict(core.bc.busy_us)

@@ -3,8 +3,10 @@
 One process per joint, node name joint_controller_<i>: a 1553B remote terminal (RT address
 `topics.JOINT_RT_ADDRESS[i]`) on joint bus A and B in front of the servo model. Every BC segment
 on either bus is handed to the terminal, which answers on the same bus; the servo is advanced to
-the current (simulated) time on every transfer and by a slow timer (`update_period_s`) so its own
-command watchdog holds the joint when the bus falls silent.
+the current time on every transfer. In lockstep (use_sim_time) that is all: the servo state at
+any instant follows from its model, so the node works only when the bus speaks. On the wall
+clock a slow timer (`update_period_s`) also advances it, so its own command watchdog holds the
+joint when the bus falls silent.
 
 Fault injection parameters, settable at run time with `ros2 param set`: fault_no_response,
 fault_stuck, fault_drift_rad_s, fault_dead_bus ('' | 'a' | 'b').
@@ -22,6 +24,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
+from rclpy.time import Time
 from std_msgs.msg import UInt32MultiArray
 
 from hrm_joint_sim.conversions import diagnostic_array, diagnostic_status
@@ -30,14 +33,15 @@ from hrm_joint_sim.parameters import declare_bool, declare_float, declare_int, d
 from hrm_joint_sim.remote_terminal import JointRtApplication, LinkFaults, RemoteTerminal
 from hrm_joint_sim.servo import Servo, ServoConfig, ServoFaultInjection
 from hrm_msgs_py.conversions import (
-    segment_from_msg,
     segment_source_of_cdr,
-    segment_to_msg,
+    segments_from_msg,
+    segments_to_msg,
     topic_qos,
 )
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.node_main import run_node
+from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC, JOINT_BUS_TOPIC, JOINT_RT_ADDRESS
 
 _FAULT_PARAMETERS = ('fault_no_response', 'fault_stuck', 'fault_drift_rad_s', 'fault_dead_bus')
@@ -89,6 +93,7 @@ class JointControllerNode(Node):
             overrides.append(Parameter('joint_index', value=joint_index))
         super().__init__(f'joint_controller_{joint_index}', parameter_overrides=overrides,
                          **node_kwargs)
+        self.node_time = NodeTime(self)
         self.config = self._read_config()
         if self.config.joint_index != joint_index:
             raise ConfigError('joint_index', self.config.joint_index,
@@ -101,17 +106,17 @@ class JointControllerNode(Node):
         self._apply_faults({name: self.get_parameter(name).value for name in _FAULT_PARAMETERS})
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.bad_segments = 0
-        self._bus_pubs = {bus: self.create_publisher(UInt32MultiArray, JOINT_BUS_TOPIC[bus],
-                                                       topic_qos(JOINT_BUS_TOPIC[bus]))
-                            for bus in Bus}
+        clock = self.node_time
+        self._bus_pubs = {bus: clock.publisher(UInt32MultiArray, JOINT_BUS_TOPIC[bus])
+                          for bus in Bus}
         for bus in Bus:
-            self.create_subscription(UInt32MultiArray, JOINT_BUS_TOPIC[bus],
-                                     lambda raw, bus=bus: self._on_raw_segment(bus, raw),
-                                     topic_qos(JOINT_BUS_TOPIC[bus]), raw=True)
+            clock.subscription(UInt32MultiArray, JOINT_BUS_TOPIC[bus],
+                               lambda raw, bus=bus: self._on_raw_segment(bus, raw), raw=True)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))
-        self.create_timer(self.config.update_period_s, self._on_update)
-        self.create_timer(self.config.diagnostics_period_s, self._on_diagnostics)
+        if not clock.lockstep:
+            clock.every(self.config.update_period_s, self._on_update)
+        clock.every(self.config.diagnostics_period_s, self._on_diagnostics)
         self.get_logger().info(
             f'joint {joint_index} as RT {self.terminal.rt_address} on '
             f'{JOINT_BUS_TOPIC[Bus.A]} and {JOINT_BUS_TOPIC[Bus.B]}, '
@@ -189,7 +194,7 @@ class JointControllerNode(Node):
         return SetParametersResult(successful=True)
 
     def _now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self.node_time.now_s()
 
     def _on_raw_segment(self, bus: Bus, raw: bytes) -> None:
         """The other terminals' answers are skipped undecoded: a remote terminal only acts on
@@ -200,20 +205,22 @@ class JointControllerNode(Node):
 
     def _on_segment(self, bus: Bus, msg: UInt32MultiArray) -> None:
         try:
-            segment = segment_from_msg(msg)
+            segments = segments_from_msg(msg)
         except LinkError as error:
             self.bad_segments += 1
             self.get_logger().warn(f'bad carrier message on bus {bus.name}: {error}')
             return
-        answer = self.terminal.on_bc_segment(bus, segment, self._now_s())
-        if answer is not None:
-            self._bus_pubs[bus].publish(segment_to_msg(answer))
+        now_s = self._now_s()
+        answers = [a for a in (self.terminal.on_bc_segment(bus, s, now_s) for s in segments)
+                   if a is not None]
+        if answers:  # this terminal's answers to the message, in bus order
+            self._bus_pubs[bus].publish(segments_to_msg(answers, self.node_time.now_ns()))
 
     def _on_update(self) -> None:
         self.servo.advance_to(self._now_s())
 
     def _on_diagnostics(self) -> None:
-        now = self.get_clock().now()
+        now = Time(nanoseconds=self.node_time.now_ns())
         self.servo.advance_to(now.nanoseconds * 1e-9)
         state = self.servo.state()
         faults = state.faults

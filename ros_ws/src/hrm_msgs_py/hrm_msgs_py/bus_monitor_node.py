@@ -15,13 +15,15 @@ from dataclasses import dataclass
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
+from rclpy.time import Time
 from std_msgs.msg import String, UInt32MultiArray
 
 from hrm_msgs_py.bus_monitor import BusMonitor, MonitorEvent
-from hrm_msgs_py.conversions import line_to_msg, segment_from_msg, topic_qos
+from hrm_msgs_py.conversions import line_to_msg, segments_from_msg, topic_qos
 from hrm_msgs_py.errors import ConfigError, LinkError
 from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.node_main import run_node
+from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.topics import (
     BUS_MONITOR_TOPIC,
     BUS_TOPICS,
@@ -68,22 +70,22 @@ class BusMonitorNode(Node):
 
     def __init__(self, node_name: str = 'bus_monitor') -> None:
         super().__init__(node_name)
+        self.node_time = NodeTime(self)
         self.config = self._read_config()
         self._monitors: dict[str, BusMonitor] = {}
         for channel in self.config.channels:
             topic = _CHANNEL_TOPICS[channel]
             kind, bus = BUS_TOPICS[topic]
             self._monitors[topic] = BusMonitor(kind, bus, self.config.response_timeout_s)
-            self.create_subscription(UInt32MultiArray, topic,
-                                     lambda msg, topic=topic: self._on_segment(topic, msg),
-                                     topic_qos(topic))
+            self.node_time.subscription(UInt32MultiArray, topic,
+                                        lambda msg, topic=topic: self._on_segment(topic, msg))
         self._summary_pub = self.create_publisher(String, BUS_MONITOR_TOPIC,
                                                   topic_qos(BUS_MONITOR_TOPIC))
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))
         self._last_counts = {topic: {} for topic in self._monitors}
-        self.create_timer(self.config.response_timeout_s / 2.0, self._on_poll)
-        self.create_timer(self.config.diagnostics_period_s, self._on_diagnostics)
+        self.node_time.every(self.config.response_timeout_s / 2.0, self._on_poll)
+        self.node_time.every(self.config.diagnostics_period_s, self._on_diagnostics)
         self.get_logger().info(
             f'monitoring {", ".join(_CHANNEL_TOPICS[c] for c in self.config.channels)}')
 
@@ -105,17 +107,17 @@ class BusMonitorNode(Node):
         return BusMonitorConfig(tuple(channels), float(timeout), float(period), bool(print_lines))
 
     def _now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self.node_time.now_s()
 
     def _on_segment(self, topic: str, msg: UInt32MultiArray) -> None:
         monitor = self._monitors[topic]
         try:
-            segment = segment_from_msg(msg)
+            segments = segments_from_msg(msg)
         except LinkError as error:
-            events = [monitor.report_error(error, self._now_s(), 'carrier message')]
-        else:
-            events = monitor.on_segment(segment, self._now_s())
-        self._emit(events)
+            self._emit([monitor.report_error(error, self._now_s(), 'carrier message')])
+            return
+        for segment in segments:
+            self._emit(monitor.on_segment(segment, self._now_s()))
 
     def _on_poll(self) -> None:
         now_s = self._now_s()
@@ -130,7 +132,7 @@ class BusMonitorNode(Node):
 
     def _on_diagnostics(self) -> None:
         array = DiagnosticArray()
-        array.header.stamp = self.get_clock().now().to_msg()
+        array.header.stamp = Time(nanoseconds=self.node_time.now_ns()).to_msg()
         for topic, monitor in self._monitors.items():
             counts = dict(monitor.counts)
             previous = self._last_counts[topic]

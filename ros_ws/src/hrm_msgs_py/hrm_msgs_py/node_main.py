@@ -9,6 +9,7 @@ shutdown in rclpy 7.1.6, so nodes spin with `spin_once` until the context is shu
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from collections.abc import Callable, Mapping
 
@@ -38,6 +39,15 @@ def spin_until_shutdown(executor: Executor, context: rclpy.context.Context | Non
             executor.spin_once(timeout_sec=0.1)
     except ExternalShutdownException:
         return
+
+
+def leave_lockstep(node: Node) -> None:
+    """Tell the lockstep clock this node is gone (when it has a NodeTime and can still talk)."""
+    node_time = getattr(node, 'node_time', None)
+    if node_time is not None:
+        # The context may already be shut down (Ctrl-C): the clock's grace period then tells.
+        with contextlib.suppress(Exception):
+            node_time.close()
 
 
 def run_node(
@@ -72,6 +82,8 @@ def run_node(
         if rclpy.ok():
             raise
     finally:
+        if node is not None:
+            leave_lockstep(node)
         executor.shutdown()
         if node is not None:
             node.destroy_node()

@@ -33,8 +33,9 @@ BUS_QOS = QosSpec(depth=200, reliable=True)
 UDP_QOS = QosSpec(depth=200, reliable=True)
 STATE_QOS = QosSpec(depth=10, reliable=True)
 LATCHED_QOS = QosSpec(depth=1, reliable=True, transient_local=True)
-CLOCK_QOS = QosSpec(depth=1, reliable=False)
-"""rclpy's time source subscribes /clock best effort, depth 1; a publisher matching it."""
+CLOCK_QOS = QosSpec(depth=10, reliable=True)
+"""/clock carries the lockstep grants: reliable (rclpy's own best-effort time source matches)."""
+LOCKSTEP_QOS = QosSpec(depth=100, reliable=True)
 
 JOINT_BUS_TOPIC: dict[Bus, str] = {Bus.A: '/hrm/joint_bus/a', Bus.B: '/hrm/joint_bus/b'}
 GROUND_BUS_TOPIC: dict[Bus, str] = {Bus.A: '/hrm/ground_bus/a', Bus.B: '/hrm/ground_bus/b'}
@@ -52,6 +53,8 @@ PLANNER_TOOL_PATH_TOPIC = '/hrm/planner/tool_path'
 PLANNER_TRAJECTORY_TOPIC = '/hrm/planner/trajectory'
 PLANNER_MARKERS_TOPIC = '/hrm/planner/markers'
 CLOCK_TOPIC = '/clock'
+LOCKSTEP_REPORT_TOPIC = '/hrm/lockstep/report'
+LOCKSTEP_ROSTER_TOPIC = '/hrm/lockstep/roster'
 
 
 @dataclass(frozen=True)
@@ -103,7 +106,11 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec(PLANNER_MARKERS_TOPIC, 'visualization_msgs/msg/MarkerArray', STATE_QOS,
               'simulation notebook: arm capsules, obstacles, closest points'),
     TopicSpec(CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock', CLOCK_QOS,
-              'simulated time source (real-time factor parameter)'),
+              'simulated time: the lockstep grants of the sim clock'),
+    TopicSpec(LOCKSTEP_REPORT_TOPIC, 'std_msgs/msg/String', LOCKSTEP_QOS,
+              'lockstep: each participant\'s instant, wake-up and message counts (JSON)'),
+    TopicSpec(LOCKSTEP_ROSTER_TOPIC, 'std_msgs/msg/String', LATCHED_QOS,
+              'lockstep: the admitted participants (JSON)'),
 )
 
 _BY_NAME: dict[str, TopicSpec] = {spec.name: spec for spec in TOPICS}
@@ -117,6 +124,8 @@ UDP_TOPICS: tuple[str, ...] = (UDP_INSPECTION_TO_NOTEBOOK, UDP_NOTEBOOK_TO_INSPE
                                UDP_CONSOLE_TO_NOTEBOOK, UDP_NOTEBOOK_TO_CONSOLE)
 LINK_TOPICS: tuple[str, ...] = (*BUS_TOPICS, *UDP_TOPICS)
 """Every topic that mirrors a physical link (what the recorder must store)."""
+LOCKSTEP_TRACKED_TOPICS: tuple[str, ...] = (*LINK_TOPICS, JOINT_STATES_TOPIC)
+"""Topics whose messages the lockstep counts (each carries its simulated instant)."""
 
 
 def topic_spec(name: str) -> TopicSpec:

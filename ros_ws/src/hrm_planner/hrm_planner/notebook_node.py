@@ -5,7 +5,8 @@ measured joint states over the UDP link from the ground inspection; the task ses
 (`notebook_session`) runs the planner core online in closed loop and the node sends its joint
 commands back over UDP. A thin adapter: parameters -> SessionConfig -> NotebookSession; the
 reference is chosen in a worker process (seconds of CPU, kept off the executor's GIL) while the
-session reports LOADING.
+session reports LOADING. In lockstep (use_sim_time) the notebook is busy while the worker runs:
+simulated time waits for the plan, so the plan is ready at the same instant in every run.
 
 Publishes /robot_description (latched; the default arm at start-up, the task's arm on load), the
 planned tool path and joint trajectory (latched), /min_distance (the TRUE minimum clearance over
@@ -19,7 +20,6 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
-import queue
 import sys
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -29,8 +29,8 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
+from rclpy.time import Time
 from std_msgs.msg import Float64, String, UInt8MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
@@ -38,6 +38,7 @@ from visualization_msgs.msg import MarkerArray
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
 from hrm_msgs_py.errors import KeyFileError
 from hrm_msgs_py.node_main import run_node
+from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.rig_protocol import TaskState
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
@@ -112,23 +113,21 @@ class NotebookPlannerNode(Node):
 
     def __init__(self, node_name: str = 'notebook_planner', **node_kwargs: object) -> None:
         super().__init__(node_name, **node_kwargs)
+        self.node_time = NodeTime(self, thread_calls=True)
         self.config = self._read_config()
         key = load_key(self.config.key_file)
         self.session = NotebookSession(key, self.config.session, PlannerConfig(
             control_period_s=self.config.session.control_period_s,
             command_speed_fraction=self.config.command_speed_fraction))
-        self._plans: queue.SimpleQueue[PlanResult] = queue.SimpleQueue()
         # Planning runs in a worker process: seconds of CPU that would otherwise fight the
         # executor thread for the GIL (and it can use another core). At a lower CPU priority:
         # planning has no deadline, the rig's bus frames do.
         self._pool = ProcessPoolExecutor(max_workers=1,
                                          mp_context=multiprocessing.get_context('spawn'),
                                          initializer=os.nice, initargs=(PLANNER_NICENESS,))
-        self._group = MutuallyExclusiveCallbackGroup()
-        self._to_inspection = self.create_publisher(
-            UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION, topic_qos(UDP_NOTEBOOK_TO_INSPECTION))
-        self._to_console = self.create_publisher(
-            UInt8MultiArray, UDP_NOTEBOOK_TO_CONSOLE, topic_qos(UDP_NOTEBOOK_TO_CONSOLE))
+        clock = self.node_time
+        self._to_inspection = clock.publisher(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION)
+        self._to_console = clock.publisher(UInt8MultiArray, UDP_NOTEBOOK_TO_CONSOLE)
         self._description_pub = self.create_publisher(
             String, ROBOT_DESCRIPTION_TOPIC, topic_qos(ROBOT_DESCRIPTION_TOPIC))
         self._path_pub = self.create_publisher(PathMsg, PLANNER_TOOL_PATH_TOPIC,
@@ -141,17 +140,11 @@ class NotebookPlannerNode(Node):
                                                  topic_qos(PLANNER_MARKERS_TOPIC))
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))
-        self.create_subscription(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK, self._on_operator,
-                                 topic_qos(UDP_CONSOLE_TO_NOTEBOOK), callback_group=self._group)
-        self.create_subscription(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK, self._on_telemetry,
-                                 topic_qos(UDP_INSPECTION_TO_NOTEBOOK),
-                                 callback_group=self._group)
-        self.create_timer(self.config.session.control_period_s, self._on_control,
-                          callback_group=self._group)
-        self.create_timer(self.config.marker_period_s, self._on_markers,
-                          callback_group=self._group)
-        self.create_timer(self.config.diagnostics_period_s, self._on_diagnostics,
-                          callback_group=self._group)
+        clock.subscription(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK, self._on_operator)
+        clock.subscription(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK, self._on_telemetry)
+        clock.every(self.config.session.control_period_s, self._on_control)
+        clock.every(self.config.marker_period_s, self._on_markers)
+        clock.every(self.config.diagnostics_period_s, self._on_diagnostics)
         self._robot = default_robot_spec()
         self._kinematics = ArmKinematics(self._robot)
         self._publish_description(self._robot, np.radians([DEFAULT_JOINT_LIMIT_DEG] * 7),
@@ -211,7 +204,10 @@ class NotebookPlannerNode(Node):
                               float(speed_fraction))
 
     def _now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self.node_time.now_s()
+
+    def _stamp(self) -> object:
+        return Time(nanoseconds=self.node_time.now_ns()).to_msg()
 
     def _log(self, lines: tuple[str, ...], warn: bool = False) -> None:
         logger = self.get_logger()
@@ -244,8 +240,20 @@ class NotebookPlannerNode(Node):
         self._publish_description(scenario.robot, scenario.joint_limits_rad,
                                   scenario.max_joint_speed_rad_s)
         self.get_logger().info(f'task {request.task_id} ({scenario.name!r}) loaded: planning')
+        self.node_time.set_busy(True)
         future = self._pool.submit(plan_task, request, self.session.planner_config)
-        future.add_done_callback(lambda done: self._plans.put(self._plan_result(request, done)))
+        future.add_done_callback(lambda done: self.node_time.call_soon_threadsafe(
+            lambda: self._take_plan(self._plan_result(request, done))))
+
+    def _take_plan(self, result: PlanResult) -> None:
+        """The worker's plan, on the executor thread: READY (or FAILED), then time goes on."""
+        self._log(self.session.plan_ready(result))
+        if self.session.plan is result and result.reference is not None:
+            stamp = self._stamp()
+            self._path_pub.publish(tool_path_msg(result.reference.tool_path.points_m, stamp))
+            self._trajectory_pub.publish(trajectory_msg(result.reference, stamp,
+                                                        self.config.trajectory_samples))
+        self.node_time.set_busy(False)
 
     @staticmethod
     def _plan_result(request: LoadRequest, done: Future) -> PlanResult:
@@ -272,14 +280,6 @@ class NotebookPlannerNode(Node):
 
     def _on_control(self) -> None:
         now_s = self._now_s()
-        while not self._plans.empty():
-            result = self._plans.get()
-            self._log(self.session.plan_ready(result))
-            if self.session.plan is result and result.reference is not None:
-                stamp = self.get_clock().now().to_msg()
-                self._path_pub.publish(tool_path_msg(result.reference.tool_path.points_m, stamp))
-                self._trajectory_pub.publish(trajectory_msg(result.reference, stamp,
-                                                            self.config.trajectory_samples))
         started = time.perf_counter()
         output = self.session.tick(now_s)
         self._ticks += 1
@@ -295,7 +295,7 @@ class NotebookPlannerNode(Node):
         telemetry = self.session.telemetry
         if telemetry is None:
             return
-        stamp = self.get_clock().now().to_msg()
+        stamp = self._stamp()
         planner = self.session.planner
         if planner is not None:
             kinematics, obstacles = planner.kinematics, planner.obstacles
@@ -336,7 +336,7 @@ class NotebookPlannerNode(Node):
         }
         message = session.fault or session.state.name.lower()
         self._diagnostics_pub.publish(diagnostics_msg(
-            self.get_clock().now().to_msg(), f'{self.get_name()}: task session', 'notebook',
+            self._stamp(), f'{self.get_name()}: task session', 'notebook',
             level, message, values))
 
 
