@@ -24,6 +24,7 @@ setup(
     entry_points={
         'console_scripts': [
             'ground_inspection = hrm_ground_inspection.ground_inspection_node:main',
+            'compare_bags = hrm_ground_inspection.bag_compare:main',
         ],
     },
 )

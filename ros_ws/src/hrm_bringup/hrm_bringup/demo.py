@@ -2,9 +2,11 @@
 through the whole node graph.
 
 Brings the graph up (bring-up core, lockstep simulated time paced at --real-time-factor, or
-unpaced with 'max'; the links recorded into <out>/bag), has the operator console run the scenario (default scenarios/paper_fig4.yaml) as a
-user would (`ros2 run hrm_console console run ...`), waits for the end, tears the graph down, then
-writes into <out>/: scenario.yaml (resolve_scenario: every default written out), the bag,
+unpaced with 'max'; the links recorded into <out>/bag), has the operator console run the
+scenario (default scenarios/paper_fig4.yaml) as a user would (`ros2 run hrm_console console run
+...`), waits for the end (the console pauses the lockstep clock at the instant the task ends, so
+the bag ends there in every run), tears the graph down, then writes into <out>/: scenario.yaml
+(resolve_scenario: every default written out), the bag,
 fig4.png (the EXECUTED joint angles and velocities read back from the bag's /joint_states, the
 minimum distance recomputed with runner.PlanningChecker), summary.json and summary.md.
 
@@ -253,7 +255,8 @@ def _latency_text(latency: dict[str, float] | None) -> str:
 def _console_command(scenario_path: Path, summary_path: Path, timeout_s: float) -> list[str]:
     return ['ros2', 'run', 'hrm_console', 'console', 'run', str(scenario_path),
             '--summary-json', str(summary_path), '--real-time-timeout', f'{timeout_s:g}',
-            '--print-period', '5', '--ros-args', '-p', 'use_sim_time:=true']
+            '--print-period', '5', '--pause-clock-at-end',
+            '--ros-args', '-p', 'use_sim_time:=true']
 
 
 def run_console(graph: RunningGraph, command: list[str], timeout_s: float) -> int:

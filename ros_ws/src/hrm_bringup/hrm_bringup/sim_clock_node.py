@@ -80,6 +80,7 @@ class SimClockNode(Node):
         self._waiting_since_wall_s: float | None = None
         self._last_wait_diag_wall_s = 0.0
         self._bad_reports = 0
+        self.reports = 0
         self._published_roster = -1
         self._publish_roster()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -138,6 +139,7 @@ class SimClockNode(Node):
             self._bad_reports += 1
             self.get_logger().warning(str(error), throttle_duration_sec=1.0)
             return
+        self.reports += 1
         self.core.on_report(report, _wall_s())
         self._advance()
 
@@ -217,6 +219,7 @@ class SimClockNode(Node):
             'real_time_factor_set': 'max' if rtf == 0.0 else f'{rtf:g}',
             'real_time_factor_achieved': f'{self.achieved_real_time_factor():.3f}',
             'paused': str(self.pacer.paused), 'grants': str(core.grants),
+            'reports': str(self.reports),
             'participants': ' '.join(sorted(core.members)),
             'waiting_on': blocker or 'nothing', 'waiting_wall_s': f'{waiting_s:.3f}',
             'bad_reports': str(self._bad_reports),

@@ -70,7 +70,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument('scenario', type=Path, help='scenario YAML file')
     run.add_argument('--real-time-timeout', type=float, default=600.0, metavar='S',
                      help='give up (and stop the task) after this many wall seconds (600)')
-    run.add_argument('--task-id', type=int, default=None, help='task id (default: random)')
+    run.add_argument('--task-id', type=int, default=None,
+                     help='task id (default: random; in lockstep, derived from the scenario and '
+                          'the instant the console joined)')
+    run.add_argument('--pause-clock-at-end', action='store_true',
+                     help='in lockstep, pause the sim clock at the instant the task ends (what '
+                          'the graph records then ends there in every run)')
     run.add_argument('--summary-json', type=Path, default=None, metavar='PATH',
                      help='write the run summary (final state, latency) as JSON')
     run.add_argument('--print-period', type=float, default=1.0, metavar='S',

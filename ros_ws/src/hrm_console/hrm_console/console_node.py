@@ -18,12 +18,15 @@ import os
 import secrets
 import sys
 import time
+import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray
@@ -54,7 +57,7 @@ from hrm_msgs_py.topics import (
     UDP_CONSOLE_TO_NOTEBOOK,
     UDP_NOTEBOOK_TO_CONSOLE,
 )
-from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram, load_key
+from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram, load_key, session_sender_id
 
 
 class OperatorConsoleNode(Node):
@@ -65,6 +68,8 @@ class OperatorConsoleNode(Node):
         super().__init__(node_name, **node_kwargs)
         self.node_time = NodeTime(self, manual_report=True)
         self._writer = DatagramWriter(key=key)
+        self.node_time.on_admitted(self._on_admitted)
+        self.admitted_after_ns: int | None = None
         self._pub = self.node_time.publisher(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK)
         self.node_time.subscription(UInt8MultiArray, UDP_NOTEBOOK_TO_CONSOLE, self._on_datagram)
         self.node_time.subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_state)
@@ -83,6 +88,10 @@ class OperatorConsoleNode(Node):
         return (self._pub.get_subscription_count() > 0
                 and self.count_publishers(UDP_NOTEBOOK_TO_CONSOLE) > 0
                 and (self.node_time.admitted or not self.node_time.lockstep))
+
+    def _on_admitted(self, after_ns: int) -> None:
+        self.admitted_after_ns = after_ns
+        self._writer.sender_id = session_sender_id(self.get_name(), after_ns)
 
     def send(self, payload: Payload) -> int:
         """Sign and send one operator datagram; returns its sequence number."""
@@ -118,6 +127,9 @@ class OperatorConsoleNode(Node):
     def now_sim_s(self) -> float:
         """The current instant (lockstep) or the node clock [s]."""
         return self.node_time.now_s()
+
+
+CLOCK_NODE = 'sim_clock'
 
 
 class NotebookWatch:
@@ -184,6 +196,16 @@ class ConsoleRunner:
         end = time.monotonic() + 0.3  # let the peer's side of the match settle too
         self.spin_until(lambda: time.monotonic() >= end, 1.0, report=False)
 
+    def pause_clock(self) -> None:
+        """Pause the lockstep clock (parameter `paused` of /sim_clock) before this instant's
+        work is reported: simulated time then stops at the current instant."""
+        client = AsyncParameterClient(self.node, CLOCK_NODE)
+        if not client.wait_for_services(timeout_sec=self.timeout_s):
+            raise ConsoleError(f'no parameter service of /{CLOCK_NODE}', ExitCode.NO_ANSWER)
+        future = client.set_parameters([Parameter('paused', value=True)])
+        if not self.spin_until(future.done, self.timeout_s, report=False):
+            raise ConsoleError(f'/{CLOCK_NODE} did not pause', ExitCode.NO_ANSWER)
+
     def command(self, payload: Payload) -> Ack:
         """Send a command and wait for its ACK; a NAK raises REFUSED with the rig's reason."""
         sequence = self.node.send(payload)
@@ -211,11 +233,19 @@ def _print_err(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
+def task_id_for(scenario_text: str, admitted_after_ns: int | None) -> int:
+    """A new task id: random on the wall clock; in lockstep the same in every run of the
+    scenario from the same instant (odd, 31 bits)."""
+    if admitted_after_ns is None:
+        return secrets.randbits(31) | 1
+    return (zlib.crc32(f'{admitted_after_ns}:{scenario_text}'.encode()) & 0x7FFFFFFF) | 1
+
+
 def run_task(runner: ConsoleRunner, args: argparse.Namespace,
              scenario_text: str) -> tuple[ExitCode, RunSummary]:
     """`console run`: load, wait for READY, START, follow the status to a final state."""
     node = runner.node
-    task_id = args.task_id or (secrets.randbits(31) | 1)
+    task_id = args.task_id or task_id_for(scenario_text, node.admitted_after_ns)
     summary = RunSummary(task_id)
     node.status_listeners.append(summary.observe)
     started_wall = time.monotonic()
@@ -251,9 +281,16 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
     print(f'task {task_id}: started', flush=True)
     last_line, last_state = 0.0, None
     watch = NotebookWatch(node, args.timeout)
+
+    def finished() -> bool:
+        status = ours()
+        return status is not None and status.state in FINAL_STATES
+
     try:
         while True:
-            runner.spin_until(lambda: False, 0.05)
+            # Ends without reporting the final STATUS to the clock: the clock cannot move on
+            # before pause_clock() below.
+            runner.spin_until(finished, 0.05)
             if watch.silent():
                 raise ConsoleError(f'the notebook sent no STATUS for {args.timeout:g} s '
                                    f'(is it still running?)', ExitCode.NO_ANSWER)
@@ -282,6 +319,8 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
         if tty:
             sys.stderr.write('\n')
     summary.run_wall_s = time.monotonic() - start_wall
+    if args.pause_clock_at_end and node.node_time.lockstep:
+        runner.pause_clock()
     summary.joint_state_latency_sim_s = latency_summary(node.joint_state_latencies_s)
     if node.first_motion is not None:
         summary.first_motion_sim_s = node.first_motion[1]

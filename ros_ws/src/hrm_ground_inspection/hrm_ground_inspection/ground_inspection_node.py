@@ -13,7 +13,8 @@ in relay.GroundInspectionRelay and recorder.BagRecorder; this node wires topics 
 - raw (serialized) subscriptions of `record_topics` into the bag. In lockstep each message is
   stamped with its own simulated instant and an instant's messages are written once it is over,
   ordered by (stamp, topic, bytes), so two runs of a scenario give the same bag; on the wall
-  clock, with the receipt time. The telemetry this node publishes goes into the bag directly;
+  clock, with the receipt time. Every message is stored with its CDR padding zeroed
+  (cdr_canonical). The telemetry this node publishes goes into the bag directly;
   the open chunk and metadata.yaml are written out every `bag_flush_period_s`;
 - /diagnostics every `diagnostics_period_s`: ground bus health and utilization, UDP link
   counters, relay state, recorder totals.
@@ -36,6 +37,7 @@ from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
+from hrm_ground_inspection.cdr_canonical import canonical_cdr
 from hrm_ground_inspection.conversions import (
     diagnostic_status,
     message_class,
@@ -75,7 +77,7 @@ from hrm_msgs_py.topics import (
     UDP_INSPECTION_TO_NOTEBOOK,
     UDP_NOTEBOOK_TO_INSPECTION,
 )
-from hrm_msgs_py.udp_link import load_key
+from hrm_msgs_py.udp_link import load_key, session_sender_id
 
 DEFAULT_RECORD_TOPICS: tuple[str, ...] = (*LINK_TOPICS, JOINT_STATES_TOPIC,
                                           GROUND_TELEMETRY_TOPIC)
@@ -155,6 +157,8 @@ class GroundInspectionNode(Node):
             except GroundInspectionError as error:
                 raise ConfigError('bag_path', self.config.bag_path, str(error)) from None
         clock = self.node_time
+        clock.on_admitted(lambda after_ns: self.relay.set_sender_id(
+            session_sender_id(self.get_name(), after_ns)))
         self._bus_pubs = {bus: clock.publisher(UInt32MultiArray, GROUND_BUS_TOPIC[bus])
                           for bus in Bus}
         self._udp_pub = clock.publisher(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK)
@@ -164,7 +168,7 @@ class GroundInspectionNode(Node):
                                                       topic_qos(DIAGNOSTICS_TOPIC))
         for bus in Bus:
             clock.subscription(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
-                               lambda msg, bus=bus: self._on_bus(bus, msg))
+                               lambda msg, bus=bus: self._on_bus(bus, msg), sources=('rt',))
         clock.subscription(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION, self._on_datagram)
         self._record_queue: list[tuple[int, str, bytes]] = []
         if self.recorder is not None:
@@ -274,7 +278,8 @@ class GroundInspectionNode(Node):
             msg = telemetry_to_joint_state(step.telemetry)
             self._telemetry_pub.publish(msg)
             if self.recorder is not None and GROUND_TELEMETRY_TOPIC in self.config.record_topics:
-                self._record(GROUND_TELEMETRY_TOPIC, serialize_message(msg), stamp_ns)
+                self._record(GROUND_TELEMETRY_TOPIC, canonical_cdr(
+                    'sensor_msgs/msg/JointState', serialize_message(msg)), stamp_ns)
         for warning in step.warnings:
             self.get_logger().warning(warning, throttle_duration_sec=1.0)
         self._schedule_deadline(self.relay.bc.deadline_s())
@@ -318,6 +323,7 @@ class GroundInspectionNode(Node):
             self._udp_pub.publish(datagram_to_msg(reply))
 
     def _on_record(self, topic: str, data: bytes) -> None:
+        data = canonical_cdr(recorded_topic(topic).type_name, data)
         if not self.node_time.lockstep:
             self.recorder.write(topic, data, self.get_clock().now().nanoseconds)
             return

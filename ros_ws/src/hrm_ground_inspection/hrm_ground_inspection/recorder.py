@@ -268,6 +268,32 @@ def _complete_records(data: bytes, start: int) -> Iterator[tuple[int, bytes, int
         offset = end
 
 
+def bag_messages(bag_dir: str | os.PathLike[str]) -> Iterator[tuple[str, int, bytes]]:
+    """(topic, log_time_ns, serialized bytes) of every message in the bag's complete chunks, in
+    the order they were written (also for a bag whose writer died)."""
+    bag_dir = Path(bag_dir)
+    path = bag_dir / mcap_file_name(bag_dir)
+    if not path.is_file():
+        raise RecorderError(str(bag_dir), f'no storage file {path.name}')
+    data = path.read_bytes()
+    if not data.startswith(_MCAP_MAGIC):
+        raise RecorderError(str(bag_dir), 'storage file does not start with the MCAP magic')
+    topics: dict[int, str] = {}
+    for opcode, body, _ in _complete_records(data, len(_MCAP_MAGIC)):
+        if opcode != Opcode.CHUNK:
+            continue
+        try:
+            inner = breakup_chunk(Chunk.read(ReadDataStream(io.BytesIO(body))),
+                                  validate_crc=True)
+        except (McapError, ValueError, struct.error):
+            return
+        for record in inner:
+            if isinstance(record, Channel):
+                topics[record.id] = record.topic
+            elif isinstance(record, Message):
+                yield topics.get(record.channel_id, ''), record.log_time, bytes(record.data)
+
+
 def mcap_is_complete(path: str | os.PathLike[str]) -> bool:
     """True when the file ends with the MCAP footer magic (its writer closed it)."""
     with open(path, 'rb') as handle:

@@ -208,6 +208,10 @@ class GroundInspectionRelay:
 
     # ---- UDP side ---------------------------------------------------------------------------
 
+    def set_sender_id(self, sender_id: int) -> None:
+        """The sender id of the relay's datagrams (see udp_link.session_sender_id)."""
+        self._writer.sender_id = sender_id
+
     def on_datagram(self, data: bytes, now_s: float) -> DatagramOutcome:
         """Check and act on one datagram from the notebook (bad ones change no state)."""
         self.counters['datagrams_in'] += 1

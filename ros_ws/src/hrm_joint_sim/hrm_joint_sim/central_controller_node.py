@@ -78,9 +78,11 @@ class CentralControllerNode(Node):
                              for bus in Bus}
         for bus in Bus:
             clock.subscription(UInt32MultiArray, JOINT_BUS_TOPIC[bus],
-                               lambda msg, bus=bus: self._on_joint_segment(bus, msg))
+                               lambda msg, bus=bus: self._on_joint_segment(bus, msg),
+                               sources=('rt',))
             clock.subscription(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
-                               lambda msg, bus=bus: self._on_ground_segment(bus, msg))
+                               lambda msg, bus=bus: self._on_ground_segment(bus, msg),
+                               sources=('bc',))
         self._joint_states_pub = clock.publisher(JointState, JOINT_STATES_TOPIC)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))

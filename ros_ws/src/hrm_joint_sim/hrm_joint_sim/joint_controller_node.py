@@ -111,7 +111,8 @@ class JointControllerNode(Node):
                           for bus in Bus}
         for bus in Bus:
             clock.subscription(UInt32MultiArray, JOINT_BUS_TOPIC[bus],
-                               lambda raw, bus=bus: self._on_raw_segment(bus, raw), raw=True)
+                               lambda raw, bus=bus: self._on_raw_segment(bus, raw), raw=True,
+                               sources=('bc',))
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))
         if not clock.lockstep:

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 
 NO_WAKE = -1
@@ -138,7 +138,7 @@ class LockstepCoordinator:
         self.grants = 0
         self.roster_version = 0
         self._pending: dict[str, tuple[Report, float]] = {}  # joiners waiting for admission
-        self._retired_published: dict[str, int] = {}  # counts of members that left or died
+        self._totals: dict[str, int] = {}  # published per topic, every member ever admitted
         self._tainted: set[str] = set()  # topics a dropped member published
         self._surplus_since_wall_s: float | None = None
         self._blocked_since_wall_s: float | None = None
@@ -164,6 +164,12 @@ class LockstepCoordinator:
         member.heard_wall_s = wall_s
         if report.phase == 'join' or report.seq < member.report.seq:
             return  # a heartbeat of a member that has not reported yet, or an old report
+        old = member.report.published
+        if old != report.published:
+            for topic in old.keys() | report.published.keys():
+                delta = report.published.get(topic, 0) - old.get(topic, 0)
+                if delta:
+                    self._totals[topic] = self._totals.get(topic, 0) + delta
         member.report = report
         if report.phase == 'run' and report.instant_ns >= member.after_ns:
             member.synced = True
@@ -175,10 +181,12 @@ class LockstepCoordinator:
         if not self._pending or (self.granted_ns is not None and self.blocker() is not None):
             return False
         after = -1 if self.granted_ns is None else self.granted_ns
-        totals = self.published_totals()
+        for report, _ in self._pending.values():
+            for topic, count in report.published.items():
+                self._totals[topic] = self._totals.get(topic, 0) + count
         for name, (report, heard) in sorted(self._pending.items()):
-            self.members[name] = _Member(report, after, dict(totals), dict(report.processed),
-                                         heard)
+            self.members[name] = _Member(report, after, dict(self._totals),
+                                         dict(report.processed), heard)
         self._pending.clear()
         self.roster_version += 1
         return True
@@ -189,11 +197,7 @@ class LockstepCoordinator:
 
     def published_totals(self) -> dict[str, int]:
         """Messages published so far per tracked topic, by every participant ever admitted."""
-        totals = dict(self._retired_published)
-        for member in self.members.values():
-            for topic, count in member.report.published.items():
-                totals[topic] = totals.get(topic, 0) + count
-        return totals
+        return dict(self._totals)
 
     def blocker(self) -> str | None:
         """Why the current instant is not finished (None: quiescent)."""
@@ -209,23 +213,20 @@ class LockstepCoordinator:
                 return f'{name}: has not processed {now} ns'
         if now is None:
             return None  # what was sent before the start is processed at the first instant
-        missing = self._unbalanced()
-        return missing[0][1] if missing else None
+        return next((reason for _, reason, _ in self._unbalanced()), None)
 
-    def _unbalanced(self) -> list[tuple[str, str, int]]:
+    def _unbalanced(self) -> Iterator[tuple[str, str, int]]:
         """(member, reason, processed - expected) for each subscription not yet balanced."""
-        totals = self.published_totals()
-        out = []
-        for name, member in sorted(self.members.items()):
+        totals = self._totals
+        for name, member in self.members.items():
             report = member.report
             for topic, multiplicity in report.subscribed.items():
                 expected = member.base_processed.get(topic, 0) + multiplicity * (
                     totals.get(topic, 0) - member.base_published.get(topic, 0))
                 processed = report.processed.get(topic, 0)
                 if processed != expected:
-                    out.append((name, f'{name}: processed {processed} of {expected} on {topic}',
-                                processed - expected))
-        return out
+                    yield (name, f'{name}: processed {processed} of {expected} on {topic}',
+                           processed - expected)
 
     def next_grant(self, own_wake_ns: int | None, wall_s: float) -> int | None:
         """The instant to grant now, or None while the graph is not quiescent / not started."""
@@ -268,7 +269,7 @@ class LockstepCoordinator:
                 dropped.append(self._retire(
                     name, wall_s, f'silent for {wall_s - member.heard_wall_s:.1f} s of wall time '
                     f'while the graph waited at {self.granted_ns} ns'))
-        unbalanced = self._unbalanced()
+        unbalanced = list(self._unbalanced())
         surplus = [(n, r, d) for n, r, d in unbalanced if d > 0 and r.rsplit(' on ', 1)[-1]
                    in self._tainted]
         if surplus and len(surplus) == len(unbalanced):
@@ -286,8 +287,6 @@ class LockstepCoordinator:
 
     def _retire(self, name: str, wall_s: float, reason: str) -> Dropped | None:
         member = self.members.pop(name)
-        for topic, count in member.report.published.items():
-            self._retired_published[topic] = self._retired_published.get(topic, 0) + count
         self.roster_version += 1
         if not reason:
             return None

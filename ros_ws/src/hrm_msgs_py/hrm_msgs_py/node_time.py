@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import queue
 import secrets
+import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import replace
@@ -36,6 +37,7 @@ from hrm_msgs_py.conversions import (
     datagram_stamp_of_cdr,
     header_stamp_ns,
     header_stamp_of_cdr,
+    segment_source_of_cdr,
     segment_stamp_ns,
     segment_stamp_of_cdr,
     topic_qos,
@@ -50,6 +52,8 @@ from hrm_msgs_py.topics import (
 
 HEARTBEAT_S = 0.25
 """Wall period of join requests and heartbeats (the clock's grace period is far longer)."""
+JOIN_SETTLE_S = 0.5
+"""Wall seconds between making the endpoints and asking to join."""
 CALL_POLL_S = 0.005
 """Wall period at which work handed over by other threads is picked up."""
 
@@ -60,15 +64,31 @@ _STAMPS: dict[type, tuple[Callable[[Any], int | None], Callable[[bytes], int | N
 }
 
 
+BUS_SOURCES = ('bc', 'rt')
+
+
+def _bus_source(msg: UInt32MultiArray) -> str | None:
+    dims = msg.layout.dim
+    return dims[0].label if dims else None
+
+
+def channel_key(topic: str, source: str | None) -> str:
+    """What the lockstep counts a message under: the topic, and on a bus topic the source
+    terminal kind too ('/hrm/joint_bus/a#rt'), so a terminal that ignores the other terminals'
+    answers is not waited for on them."""
+    return topic if source is None else f'{topic}#{source}'
+
+
 class _TrackedPublisher:
     """A publisher whose messages the lockstep counts."""
 
-    def __init__(self, owner: NodeTime, publisher: Any, topic: str) -> None:
-        self._owner, self._publisher, self.topic = owner, publisher, topic
+    def __init__(self, owner: NodeTime, publisher: Any, topic: str, bus: bool) -> None:
+        self._owner, self._publisher, self.topic, self._bus = owner, publisher, topic, bus
 
     def publish(self, msg: Any) -> None:
         self._publisher.publish(msg)
-        self._owner._published[self.topic] += 1
+        self._owner._published[channel_key(self.topic, _bus_source(msg) if self._bus
+                                            else None)] += 1
         self._owner._changed()
 
     def get_subscription_count(self) -> int:
@@ -97,12 +117,12 @@ class NodeTime:
         self._early: list[tuple[int, str, int, Callable[[Any], None], Any]] = []
         self._arrivals = 0
         self._instant_hooks: list[Callable[[], None]] = []
+        self._admission_hooks: list[Callable[[int], None]] = []
         self._dirty = False
         self._reported_wake = NO_WAKE
         self._seq = 0
         self._last_report: Report | None = None
-        self._tracked_subs: list[tuple[str, Any]] = []
-        self._tracked_pubs: list[tuple[str, Any]] = []
+        self._created_wall_s = time.monotonic()
         self._calls: queue.SimpleQueue[Callable[[], None]] = queue.SimpleQueue()
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         if thread_calls:
@@ -113,6 +133,12 @@ class NodeTime:
         self._report_pub = node.create_publisher(String, LOCKSTEP_REPORT_TOPIC,
                                                  topic_qos(LOCKSTEP_REPORT_TOPIC))
         node.create_subscription(ClockMsg, CLOCK_TOPIC, self._on_clock, topic_qos(CLOCK_TOPIC))
+        # One /clock subscription per node, not two: the grants also set the node's ROS clock
+        # (rclpy's time source would otherwise take every /clock message once more).
+        self._time_source = node._time_source
+        if self._time_source._clock_sub is not None:
+            node.destroy_subscription(self._time_source._clock_sub)
+            self._time_source._clock_sub = None
         node.create_subscription(String, LOCKSTEP_ROSTER_TOPIC, self._on_roster,
                                  topic_qos(LOCKSTEP_ROSTER_TOPIC))
         self._report_timer = node.create_timer(0.0, self._on_report_timer, clock=self._steady)
@@ -164,6 +190,11 @@ class NodeTime:
         """Call `hook` at every granted instant, before that instant's tasks (lockstep only)."""
         self._instant_hooks.append(hook)
 
+    def on_admitted(self, hook: Callable[[int], None]) -> None:
+        """Call `hook(after_ns)` when the clock admits this node (lockstep only): it acts from
+        the first instant after `after_ns`."""
+        self._admission_hooks.append(hook)
+
     def call_soon_threadsafe(self, callback: Callable[[], None]) -> None:
         """Run `callback` on the executor thread within CALL_POLL_S (from any thread; needs
         thread_calls=True)."""
@@ -182,29 +213,37 @@ class NodeTime:
         publisher = self.node.create_publisher(msg_type, topic, topic_qos(topic))
         if not (self.lockstep and topic in LOCKSTEP_TRACKED_TOPICS):
             return publisher
-        self._tracked_pubs.append((topic, publisher))
-        self._published[topic] += 0
-        return _TrackedPublisher(self, publisher, topic)
+        return _TrackedPublisher(self, publisher, topic, msg_type is UInt32MultiArray)
 
     def subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
-                     raw: bool = False, **kwargs: Any) -> Any:
+                     raw: bool = False, sources: tuple[str, ...] = BUS_SOURCES,
+                     **kwargs: Any) -> Any:
         """A subscription to `topic`; in lockstep a tracked topic's messages are placed in
-        simulated time by their stamps and counted when processed."""
+        simulated time by their stamps and counted when processed. On a bus topic only the
+        segments from `sources` ('bc', 'rt') reach the callback (in lockstep; on the wall clock
+        the callback sees everything)."""
         if not (self.lockstep and topic in LOCKSTEP_TRACKED_TOPICS):
             return self.node.create_subscription(msg_type, topic, callback, topic_qos(topic),
                                                  raw=raw, **kwargs)
         stamp_of = _STAMPS[msg_type][1 if raw else 0]
-        self._subscribed[topic] += 1
+        bus = msg_type is UInt32MultiArray
+        source_of = (segment_source_of_cdr if raw else _bus_source) if bus else None
+        for source in sources if bus else (None,):
+            self._subscribed[channel_key(topic, source)] += 1
 
         def on_message(msg: Any) -> None:
-            self._on_tracked(topic, stamp_of(msg), callback, msg)
+            source = None
+            if source_of is not None:
+                source = source_of(msg)
+                if source is not None and source not in sources:
+                    return
+            self._on_tracked(channel_key(topic, source), stamp_of(msg), callback, msg)
 
         subscription = self.node.create_subscription(msg_type, topic, on_message,
                                                      topic_qos(topic), raw=raw, **kwargs)
-        self._tracked_subs.append((topic, subscription))
         return subscription
 
-    def _on_tracked(self, topic: str, stamp_ns: int | None, callback: Callable[[Any], None],
+    def _on_tracked(self, key: str, stamp_ns: int | None, callback: Callable[[Any], None],
                     msg: Any) -> None:
         if not self.admitted:
             return
@@ -215,15 +254,16 @@ class NodeTime:
             return
         if stamp_ns > self._now_ns:
             self._arrivals += 1
-            self._early.append((stamp_ns, topic, self._arrivals, callback, msg))
+            self._early.append((stamp_ns, key, self._arrivals, callback, msg))
             return
         callback(msg)
-        self._processed[topic] += 1
+        self._processed[key] += 1
         self._changed()
 
     # ---- lockstep protocol -------------------------------------------------------------------
 
     def _on_clock(self, msg: ClockMsg) -> None:
+        self._time_source.clock_callback(msg)
         grant_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
         self._latest_grant_ns = max(self._latest_grant_ns, grant_ns)
         if self.admitted and grant_ns > self._now_ns:
@@ -238,9 +278,9 @@ class NodeTime:
         due = sorted((e for e in self._early if e[0] <= grant_ns), key=lambda e: e[:3])
         if due:
             self._early = [e for e in self._early if e[0] > grant_ns]
-            for _, topic, _, callback, msg in due:
+            for _, key, _, callback, msg in due:
                 callback(msg)
-                self._processed[topic] += 1
+                self._processed[key] += 1
         if ran or due or (self._reported_wake != NO_WAKE and self._reported_wake <= grant_ns):
             self._changed(force=True)
 
@@ -256,6 +296,8 @@ class NodeTime:
             self.admitted = True
             self._after_ns = self._now_ns = entry[1]
             self._agenda.start(entry[1])
+            for hook in self._admission_hooks:
+                hook(entry[1])
             self.node.get_logger().info(
                 f'joined the lockstep after {entry[1] * 1e-9:.6f} s simulated')
             self._changed(force=True)
@@ -267,14 +309,12 @@ class NodeTime:
             self._early.clear()
             self.node.get_logger().error('dropped from the lockstep by the clock: rejoining')
 
-    def _endpoints_matched(self) -> bool:
-        """Every tracked endpoint is matched with every peer the graph shows (a join before that
-        could lose the first messages between them)."""
-        node = self.node
-        return all(sub.get_publisher_count() >= node.count_publishers(topic)
-                   for topic, sub in self._tracked_subs) and all(
-            pub.get_subscription_count() >= node.count_subscribers(topic)
-            for topic, pub in self._tracked_pubs)
+    def _settled(self) -> bool:
+        """Long enough since the endpoints were made for DDS to have matched them with the
+        running graph's (a join before that could lose the first messages between them).
+        Graph counts cannot tell: endpoints of a process killed a moment ago stay in the graph
+        for the DDS lease time, and never match."""
+        return time.monotonic() - self._created_wall_s >= JOIN_SETTLE_S
 
     def _on_heartbeat(self) -> None:
         """Liveness for the clock's grace period: the last report again (a join request while
@@ -283,7 +323,7 @@ class NodeTime:
             self._seq += 1
             report = replace(self._last_report, seq=self._seq)
             self._report_pub.publish(String(data=report.to_json()))
-        elif self.admitted or self._endpoints_matched():
+        elif self.admitted or self._settled():
             self._send_report(phase='join')
 
     def _changed(self, force: bool = False) -> None:

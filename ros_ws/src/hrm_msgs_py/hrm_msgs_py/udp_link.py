@@ -178,6 +178,13 @@ class DatagramWriter:
         return self.next_sequence - 1
 
 
+def session_sender_id(name: str, start_ns: int) -> int:
+    """A sender id that is the same in every run of a scenario and new for every session: the
+    sender's name and the simulated instant it joined (lockstep; a restarted sender joins
+    later, so its sequence restarting at 1 is no replay)."""
+    return zlib.crc32(f'{name}@{start_ns}'.encode())
+
+
 class ReplayGuard:
     """Refuses replayed datagrams: a sliding window of accepted sequences per sender id.
 

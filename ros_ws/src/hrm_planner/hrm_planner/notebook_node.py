@@ -52,7 +52,7 @@ from hrm_msgs_py.topics import (
     UDP_NOTEBOOK_TO_CONSOLE,
     UDP_NOTEBOOK_TO_INSPECTION,
 )
-from hrm_msgs_py.udp_link import load_key
+from hrm_msgs_py.udp_link import load_key, session_sender_id
 from hrm_planner.conversions import (
     arm_markers,
     closest_point_markers,
@@ -126,6 +126,8 @@ class NotebookPlannerNode(Node):
                                          mp_context=multiprocessing.get_context('spawn'),
                                          initializer=os.nice, initargs=(PLANNER_NICENESS,))
         clock = self.node_time
+        clock.on_admitted(lambda after_ns: self.session.set_sender_id(
+            session_sender_id(self.get_name(), after_ns)))
         self._to_inspection = clock.publisher(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION)
         self._to_console = clock.publisher(UInt8MultiArray, UDP_NOTEBOOK_TO_CONSOLE)
         self._description_pub = self.create_publisher(

@@ -253,6 +253,11 @@ class NotebookSession:
 
     # ---- operator datagrams ------------------------------------------------------------------
 
+    def set_sender_id(self, sender_id: int) -> None:
+        """The sender id of this session's datagrams (both links; lockstep makes it the same in
+        every run, see udp_link.session_sender_id)."""
+        self._to_console.sender_id = self._to_inspection.sender_id = sender_id
+
     def on_operator_datagram(self, data: bytes, now_s: float) -> CommandOutcome:
         """Check, apply and answer one datagram from the console."""
         self.counters.operator_datagrams += 1
