@@ -39,9 +39,8 @@ from hrm_planner.trajectory_check import check_trajectory
 
 REPO = Path(__file__).resolve().parents[1]
 SPEED_DEG_S = 8.0
-REAL_TIME_FACTOR = 0.4  # one Python process serves the whole rig: give it wall time
-CLOCK_PERIOD_S = 0.01  # every node handles every /clock message: fewer in one process
-RESPONSE_TIMEOUT_S = 0.0125  # one executor serves every terminal: slower answers than processes
+PARTICIPANTS = [*(f'joint_controller_{j}' for j in range(1, 8)), 'central_controller',
+                'ground_inspection', 'notebook_planner', 'operator_console']
 
 
 def _scenario_text() -> str:
@@ -68,8 +67,9 @@ def key_file(tmp_path: Path) -> Path:
 
 
 def test_paper_task_through_the_links(key_file: Path):
-    """paper_fig4 (8 deg/s) through every node: SUCCEEDED; the /joint_states trajectory keeps
-    the limits and speeds, clears the obstacle (independent checker) and ends within 10 mm."""
+    """paper_fig4 (8 deg/s) through every node, composed on one executor under the same
+    lockstep as the process graph (unpaced): SUCCEEDED; the /joint_states trajectory keeps the
+    limits and speeds, clears the obstacle (independent checker) and ends within 10 mm."""
     text = _scenario_text()
     scenario = parse_scenario(yaml.safe_load(text))
     q0 = [float(v) for v in scenario.q_initial_rad]
@@ -81,26 +81,26 @@ def test_paper_task_through_the_links(key_file: Path):
     executor = make_executor(context)  # the events executor, as the nodes' own main() uses
     spinner = threading.Thread(target=spin_until_shutdown, args=(executor, context), daemon=True)
     try:
-        nodes.append(SimClockNode(context=context, parameter_overrides=[
-            Parameter('real_time_factor', value=REAL_TIME_FACTOR),
-            Parameter('publish_period_s', value=CLOCK_PERIOD_S)]))
+        clock = SimClockNode(context=context, parameter_overrides=[
+            Parameter('real_time_factor', value=0.0),
+            Parameter('expected_participants', value=PARTICIPANTS)])
+        nodes.append(clock)
         for joint in range(1, 8):
             nodes.append(JointControllerNode(joint, context=context, parameter_overrides=[
                 *sim, Parameter('initial_position_rad', value=q0[joint - 1]),
                 Parameter('speed_limit_rad_s', value=speed)]))
         nodes.append(CentralControllerNode(context=context, parameter_overrides=[
-            *sim, Parameter('initial_positions_rad', value=q0),
-            Parameter('response_timeout_s', value=RESPONSE_TIMEOUT_S),
-            Parameter('offline_after_frames', value=20)]))
+            *sim, Parameter('initial_positions_rad', value=q0)]))
         nodes.append(GroundInspectionNode(context=context, parameter_overrides=[
-            *sim, Parameter('bag_path', value=''), Parameter('key_file', value=str(key_file)),
-            Parameter('response_timeout_s', value=RESPONSE_TIMEOUT_S)]))
+            *sim, Parameter('bag_path', value=''), Parameter('key_file', value=str(key_file))]))
         notebook = NotebookPlannerNode(context=context, parameter_overrides=[
             *sim, Parameter('key_file', value=str(key_file)),
             Parameter('telemetry_timeout_s', value=0.5)])
         nodes.append(notebook)
+        # Driven from this thread, not by its own command loop: it reports to the clock after
+        # its callbacks, like every other node.
         console = OperatorConsoleNode(bytes.fromhex(key_file.read_text()), context=context,
-                                      parameter_overrides=sim)
+                                      parameter_overrides=sim, manual_report=False)
         nodes.append(console)
         recorder = Node('joint_state_recorder', context=context, parameter_overrides=sim)
         nodes.append(recorder)
@@ -131,6 +131,10 @@ def test_paper_task_through_the_links(key_file: Path):
         end_s = console.now_sim_s()
         time.sleep(0.5)
         assert notebook.session.state is TaskState.SUCCEEDED, notebook.session.fault
+        assert clock.core.dropped == []
+        central = next(n for n in nodes if isinstance(n, CentralControllerNode))
+        assert sum(c['no_responses'] for c in central.core.bc.counts.values()) == 0
+        assert central.core.counts['missed_frames'] == central.core.counts['overruns'] == 0
     finally:
         executor.shutdown(timeout_sec=5.0)
         for node in nodes:

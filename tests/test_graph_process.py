@@ -1,6 +1,7 @@
 """Process-level tests of the node graph: the bring-up starts every node as its own process the
 way `ros2 run` does; users' tools see them; killing any node stops the whole graph and names it;
-the demo's bag holds every link, and the notebook's commands reach the ground and joint buses."""
+the demo's bag holds every link, the notebook's commands reach the ground and joint buses, and
+two runs of the demo record the same bag (lockstep)."""
 
 from __future__ import annotations
 
@@ -21,7 +22,8 @@ from rosbags.highlevel import AnyReader
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
 from hrm_bringup.graph import GraphOptions, graph_children, node_names
-from hrm_msgs_py.conversions import segment_from_msg
+from hrm_ground_inspection.bag_compare import compare_streams, topic_streams
+from hrm_msgs_py.conversions import segments_from_msg
 from hrm_msgs_py.mil1553 import decode_bc_segment
 from hrm_msgs_py.rig_protocol import (
     SA_GROUND_JOINT_COMMANDS,
@@ -113,8 +115,6 @@ def bringup(tmp_path: Path) -> Iterator[BringUp]:
         graph.stop()
 
 
-# DDS discovery and wall-clock deadlines between 11 processes on 2 cores: a run can miss once.
-@pytest.mark.flaky(reruns=2)
 def test_nodes_listed_and_joint_states_echoed(bringup: BringUp):
     """Every node is its own process and `ros2 node list` names it; `ros2 topic echo
     /joint_states --once` prints a JointState; Ctrl-C stops everything with exit code 0."""
@@ -173,20 +173,52 @@ def _short_scenario(tmp_path: Path) -> Path:
     return path
 
 
-# DDS discovery and wall-clock deadlines between 11 processes on 2 cores: a run can miss once.
-@pytest.mark.flaky(reruns=2)
-def test_demo_bag_holds_every_link_and_the_commands(tmp_path: Path):
+@pytest.fixture(scope='module')
+def two_demos(tmp_path_factory) -> list[Path]:
+    """The demo of the short task run twice, unpaced: the two output folders."""
+    outs = []
+    for run in (1, 2):
+        tmp = tmp_path_factory.mktemp(f'demo_{run}')
+        out = tmp / 'out'
+        result = subprocess.run([sys.executable, '-m', 'hrm_bringup.demo', '--out', str(out),
+                                 '--scenario', str(_short_scenario(tmp)),
+                                 '--real-time-factor', 'max', '--timeout', '120'],
+                                env=os.environ.copy(), capture_output=True, text=True,
+                                timeout=280)
+        assert result.returncode == 0, result.stdout + result.stderr
+        outs.append(out)
+    return outs
+
+
+def test_two_demo_runs_record_the_same_bag_and_summary(two_demos: list[Path]):
+    """Lockstep: every link topic and /joint_states identical message by message (payloads and
+    simulated stamps); the summaries differ only in wall-time fields; no no-response, missed
+    frame or overrun without an injected fault."""
+    first, second = (topic_streams(out / 'bag') for out in two_demos)
+    assert set(LINK_TOPICS) | {JOINT_STATES_TOPIC} <= set(first)
+    assert compare_streams(first, second) == []
+    summaries = [json.loads((out / 'summary.json').read_text()) for out in two_demos]
+    for summary in summaries:
+        assert summary['success'] and summary['real_time_factor_set'] == 'max'
+        assert (summary['no_responses'], summary['frames_missed'], summary['overruns']) == (
+            0, 0, 0)
+        assert summary['frames_started'] > 0
+    wall_keys = {'demo_wall_s', 'run_wall_s', 'real_time_factor_achieved', 'latency_wall_s',
+                 'console', 'bag', 'cpu_s_per_sim_s', 'lockstep', 'check'}
+    same = [{k: v for k, v in s.items() if k not in wall_keys} for s in summaries]
+    assert same[0] == same[1]
+    console = [{k: v for k, v in s['console'].items()
+                if not k.endswith(('wall_s', 'exit_code'))} for s in summaries]
+    assert console[0] == console[1]
+
+
+def test_demo_bag_holds_every_link_and_the_commands(two_demos: list[Path]):
     """The demo (short task) succeeds; its bag holds every link topic and /joint_states, at least
     95 % of the notebook's commands are on the ground bus with their sequence and exact values
     (the relay forwards the newest two per frame), and the joint bus carries
     at least 90 % of the moving set-points (extrapolated by their velocity for at most 0.1 s) to
     every joint (one frame forwards only the newest command)."""
-    out = tmp_path / 'out'
-    result = subprocess.run([sys.executable, '-m', 'hrm_bringup.demo', '--out', str(out),
-                             '--scenario', str(_short_scenario(tmp_path)),
-                             '--real-time-factor', '1', '--timeout', '120'],
-                            env=os.environ.copy(), capture_output=True, text=True, timeout=280)
-    assert result.returncode == 0, result.stdout + result.stderr
+    out = two_demos[0]
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['success'] and summary['final_position_error_m'] < 0.01
     assert (out / 'fig4.png').stat().st_size > 10_000 and (out / 'scenario.yaml').is_file()
@@ -207,21 +239,21 @@ def test_demo_bag_holds_every_link_and_the_commands(tmp_path: Path):
                 continue
             if connection.topic not in (*GROUND_BUS_TOPIC.values(), *JOINT_BUS_TOPIC.values()):
                 continue
-            segment = segment_from_msg(deserialize_message(raw, UInt32MultiArray))
-            if segment.source != 'bc':
-                continue
-            content = decode_bc_segment(segment)
-            command = content.command
-            if command.transmit or not content.data:
-                continue
-            if connection.topic in GROUND_BUS_TOPIC.values():
-                if command.subaddress == SA_GROUND_JOINT_COMMANDS:
-                    message = decode_ground_joint_commands(content.data)
-                    ground[message.sequence] = message.positions_rad
-            elif command.subaddress == SA_JOINT_COMMAND:
-                joint = decode_joint_command(content.data)
-                if joint.mode is JointMode.TRACK:
-                    joint_bus.append((command.rt_address, joint.position_rad))
+            for segment in segments_from_msg(deserialize_message(raw, UInt32MultiArray)):
+                if segment.source != 'bc':
+                    continue
+                content = decode_bc_segment(segment)
+                command = content.command
+                if command.transmit or not content.data:
+                    continue
+                if connection.topic in GROUND_BUS_TOPIC.values():
+                    if command.subaddress == SA_GROUND_JOINT_COMMANDS:
+                        message = decode_ground_joint_commands(content.data)
+                        ground[message.sequence] = message.positions_rad
+                elif command.subaddress == SA_JOINT_COMMAND:
+                    joint = decode_joint_command(content.data)
+                    if joint.mode is JointMode.TRACK:
+                        joint_bus.append((command.rt_address, joint.position_rad))
     # The relay forwards at most two commands a frame, newest first, so a burst can drop one.
     forwarded = set(notebook) & set(ground)
     assert notebook and len(forwarded) >= 0.95 * len(notebook), (len(forwarded), len(notebook))

@@ -355,8 +355,10 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
             raise DemoError(f'{died.describe()} during start-up')
         print(f'demo: all {len(graph.names)} nodes up; running {scenario_path}', flush=True)
         collector = DiagnosticsCollector(graph)
+        cpu_before = graph.group.cpu_seconds()
         console_code = run_console(graph, _console_command(
             scenario_path, console_summary_path, timeout_s), timeout_s)
+        cpu_after = graph.group.cpu_seconds()
         utilization, frame_counts, lockstep = collector.stop()
         print('demo: stopping the graph', flush=True)
     if not console_summary_path.is_file():
@@ -381,6 +383,9 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
                     'overruns': frame_counts['frame_overruns'],
                     'no_responses': frame_counts['no_responses'],
                     'lockstep': lockstep})
+    sim_s = summary['task_duration_sim_s']
+    summary['cpu_s_per_sim_s'] = {name: (cpu_after[name] - cpu_before.get(name, 0.0)) / sim_s
+                                  for name in sorted(cpu_after)} if sim_s > 0 else {}
     (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     (out_dir / 'summary.md').write_text(_markdown(summary))
     return summary

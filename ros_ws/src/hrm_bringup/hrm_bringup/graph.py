@@ -36,6 +36,7 @@ class GraphOptions:
     initial_positions_rad: tuple[float, ...] = tuple(math.radians(v) for v in PAPER_INITIAL_DEG)
     extra_participants: tuple[str, ...] = ()
     grace_s: float = 2.0
+    start_paused: bool = False  # the clock waits for paused:=false (or pause_at_s and resume)
     ros2: str = 'ros2'
 
     def __post_init__(self) -> None:
@@ -98,6 +99,7 @@ def graph_children(options: GraphOptions, share: ShareLookup) -> list[ChildSpec]
     clock = _node(options, share, 'hrm_bringup', 'sim_clock', 'sim_clock', 'sim_clock',
                   [f'real_time_factor:={float(options.real_time_factor)!r}',
                    f'grace_s:={float(options.grace_s)!r}',
+                   f'start_paused:={str(options.start_paused).lower()}',
                    f'expected_participants:=[{",".join(expected)}]'], sim_time=False)
     return [clock, *children]
 

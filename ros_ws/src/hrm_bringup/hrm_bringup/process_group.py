@@ -115,6 +115,20 @@ class ProcessGroup:
                 return self._exits[name]
         return None
 
+    def cpu_seconds(self) -> dict[str, float]:
+        """Child name -> CPU seconds (user + system) used so far by the processes of its process
+        group (the `ros2 run` launcher, the node and any worker it started), from /proc."""
+        ticks = os.sysconf('SC_CLK_TCK')
+        by_group: dict[int, float] = {}
+        for stat in Path('/proc').glob('[0-9]*/stat'):
+            try:
+                fields = stat.read_text().rsplit(')', 1)[1].split()
+            except OSError:
+                continue
+            group, cpu_ticks = int(fields[2]), int(fields[11]) + int(fields[12])
+            by_group[group] = by_group.get(group, 0.0) + cpu_ticks / ticks
+        return {name: by_group.get(process.pid, 0.0) for name, process in self._children.items()}
+
     def alive(self) -> list[str]:
         """Names of the children still running."""
         return [name for name, process in self._children.items() if process.poll() is None]

@@ -7,9 +7,11 @@ every participant is done with the current instant. Simulated time therefore nev
 graph: a result is the same on any machine at any load.
 
 Parameters: `real_time_factor` (1.0 = wall clock; 0 = unpaced, as fast as the graph goes;
-settable at run time), `paused` (settable), `expected_participants` (node names that must have
-joined before time starts: a deterministic start), `grace_s` (wall seconds a participant may
-keep the graph waiting without a word before it is dropped and reported), `start_settle_s`.
+settable at run time), `paused` (settable), `pause_at_s` (pause before the first instant at or
+after it: a fault injected then lands at a known instant), `expected_participants` (node names
+that must have joined before time starts: a deterministic start), `grace_s` (wall seconds a
+participant may keep the graph waiting without a word before it is dropped and reported),
+`start_settle_s`.
 The node itself runs on the steady wall clock; it refuses use_sim_time:=true (it is the source).
 /diagnostics every simulated `diagnostics_period_s` (and every wall second while the graph
 waits): instant, factor set and achieved, grants, participants, who is waited on, who was
@@ -65,6 +67,7 @@ class SimClockNode(Node):
         self.pacer = Pacer(rtf, paused=paused)
         self.core = LockstepCoordinator(grace, expected)
         self.start_settle_s = settle
+        self.pause_at_ns = -1
         self.diagnostics_period_ns = round(diagnostics * 1e9)
         self._next_diag_ns = 0
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, topic_qos(CLOCK_TOPIC))
@@ -100,6 +103,10 @@ class SimClockNode(Node):
             read_only=True)).value
         self.declare_parameter('paused', bool(start_paused), ParameterDescriptor(
             description='simulated time frozen; settable at run time', read_only=False))
+        self.declare_parameter('pause_at_s', -1.0, _float(
+            'pause before the first instant at or after this simulated time [s] (-1: never); '
+            'settable: inject a fault or kill a node at a known instant, then resume', -1.0,
+            1e9, False))
         grace = self.declare_parameter('grace_s', 2.0, _float(
             'wall seconds a participant may hold the graph without a report before it is '
             'dropped (dead or hung)', 0.05, 600.0, True)).value
@@ -117,7 +124,10 @@ class SimClockNode(Node):
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         for parameter in parameters:
             try:
-                if parameter.name == 'real_time_factor':
+                if parameter.name == 'pause_at_s':
+                    self.pause_at_ns = (-1 if parameter.value < 0
+                                        else round(float(parameter.value) * 1e9))
+                elif parameter.name == 'real_time_factor':
                     self.pacer.set_real_time_factor(float(parameter.value))
                 elif parameter.name == 'paused':
                     if parameter.value:
@@ -161,6 +171,12 @@ class SimClockNode(Node):
                 self._note_waiting(wall_s)
                 return
             if core.granted_ns is None and wall_s - self._admitted_wall_s < self.start_settle_s:
+                return
+            if 0 <= self.pause_at_ns <= instant_ns:
+                self.set_parameters([Parameter('paused', value=True),
+                                     Parameter('pause_at_s', value=-1.0)])
+                self.get_logger().info(f'paused before {instant_ns * 1e-9:.6f} s (pause_at_s)')
+                self._publish_diagnostics()
                 return
             release = self.pacer.release_wall_s(instant_ns * 1e-9, wall_s)
             if release is None or release > wall_s:

@@ -50,3 +50,7 @@ def test_parser_defaults_and_ros_args():
     assert args.initial_deg[3] == -74.31 and args.scenario is None
     args = build_parser().parse_args(['--real-time-factor', '4', '--no-monitor'])
     assert args.real_time_factor == 4.0 and args.no_monitor
+    args = build_parser().parse_args(['--real-time-factor', 'max', '--expect', 'operator_console'])
+    assert args.real_time_factor == 0.0 and args.expect == ['operator_console']
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(['--real-time-factor', 'fast'])

@@ -44,7 +44,11 @@ def test_command_lines(tmp_path):
     clock = children['sim_clock']
     assert clock[:5] == ('ros2', 'run', 'hrm_bringup', 'sim_clock', '--ros-args')
     assert 'use_sim_time:=true' not in clock and 'real_time_factor:=4.0' in clock
-    assert 'publish_period_s:=0.0025' in clock  # 10 ms of sim time at 4x
+    expected = [name for name in children if name != 'sim_clock']
+    assert f'expected_participants:=[{",".join(expected)}]' in clock
+    with_console = {c.name: c.argv for c in graph_children(
+        GraphOptions(extra_participants=('operator_console',)), _share(tmp_path))}
+    assert ',operator_console]' in ' '.join(with_console['sim_clock'])
     joint3 = children['joint_controller_3']
     assert joint3[:4] == ('ros2', 'run', 'hrm_joint_sim', 'joint_controller')
     assert 'use_sim_time:=true' in joint3 and 'joint_index:=3' in joint3
@@ -54,13 +58,15 @@ def test_command_lines(tmp_path):
     assert '--params-file' not in children['notebook_planner']
     assert 'bag_path:=/tmp/b' in children['ground_inspection']
     assert "bag_path:=''" in graph_children(GraphOptions(), _share(tmp_path))[9].argv
+    assert 'real_time_factor:=0.0' in graph_children(GraphOptions(real_time_factor=0.0),
+                                                     _share(tmp_path))[0].argv  # max
 
 
-@pytest.mark.parametrize('kwargs', [{'real_time_factor': 0.0}, {'real_time_factor': math.inf},
+@pytest.mark.parametrize('kwargs', [{'real_time_factor': -1.0}, {'real_time_factor': math.inf},
+                                    {'real_time_factor': 0.001},
                                     {'initial_positions_rad': (0.0,) * 6},
                                     {'initial_positions_rad': (math.nan,) * 7},
-                                    {'bus_response_timeout_s': 0.02},
-                                    {'clock_step_sim_s': 0.0}])
+                                    {'grace_s': 0.0}])
 def test_bad_options(kwargs):
     """Out-of-range options raise BringupError."""
     with pytest.raises(BringupError):

@@ -1,23 +1,21 @@
-"""Tests of sim_clock_node: /clock follows the factor, run-time changes, use_sim_time refused."""
+"""Tests of sim_clock_node: lockstep grants to real participant nodes, pacing, pause, refusals."""
 
 import os
 import shutil
 import subprocess
 import sys
 import time
-from itertools import pairwise
 
 import pytest
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
 
 from hrm_bringup.sim_clock import SimClockError
 from hrm_bringup.sim_clock_node import SimClockNode
+from hrm_msgs_py.node_main import make_executor
+from hrm_msgs_py.node_time import NodeTime
 
 
 @pytest.fixture
@@ -29,61 +27,93 @@ def context():
     rclpy.shutdown(context=ctx)
 
 
-def _collect(context, overrides, wall_s, change=None):
-    """Run a clock node and a listener for wall_s; returns (node, [(wall, sim)])."""
-    node = SimClockNode(context=context, parameter_overrides=overrides)
-    listener = Node('clock_listener', context=context)
-    samples = []
-    listener.create_subscription(
-        Clock, '/clock', lambda m: samples.append(
-            (time.monotonic(), m.clock.sec + m.clock.nanosec * 1e-9)),
-        QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    executor.add_node(listener)
+class Ticker(Node):
+    """A participant with one periodic task that records the instants it ran at."""
+
+    def __init__(self, name: str, period_s: float, phase_s: float = 0.0, **kwargs) -> None:
+        super().__init__(name, parameter_overrides=[Parameter('use_sim_time', value=True)],
+                         **kwargs)
+        self.node_time = NodeTime(self)
+        self.instants_ns: list[int] = []
+        self.node_time.every(period_s, lambda: self.instants_ns.append(
+            self.node_time.now_ns()), phase_s)
+
+
+def _spin(context, nodes, until, timeout_s: float) -> float:
+    """Spin the nodes until until() or the timeout; returns the wall time it took."""
+    executor = make_executor(context)
+    for node in nodes:
+        executor.add_node(node)
     start = time.monotonic()
-    changed = False
     try:
-        while time.monotonic() - start < wall_s:
+        while not until() and time.monotonic() - start < timeout_s:
             executor.spin_once(timeout_sec=0.01)
-            if change is not None and not changed and time.monotonic() - start > wall_s / 2:
-                change(node)
-                changed = True
     finally:
         executor.shutdown()
-        listener.destroy_node()
-        node.destroy_node()
-    return node, samples
+    return time.monotonic() - start
 
 
-def test_clock_runs_at_the_real_time_factor(context):
-    """Over ~1.5 s wall at factor 10, /clock advances 10 s per wall second."""
-    _node, samples = _collect(context, [Parameter('real_time_factor', value=10.0),
-                                        Parameter('publish_period_s', value=0.01)], 1.5)
-    assert len(samples) > 20
-    (w0, s0), (w1, s1) = samples[len(samples) // 4], samples[-1]
-    assert (s1 - s0) / (w1 - w0) == pytest.approx(10.0, rel=0.15)
-    assert all(b[1] >= a[1] for a, b in pairwise(samples))
+def _clock(context, **parameters) -> SimClockNode:
+    overrides = [Parameter('start_settle_s', value=0.0)]
+    overrides += [Parameter(k, value=v) for k, v in parameters.items()]
+    return SimClockNode(context=context, parameter_overrides=overrides)
 
 
-def test_factor_change_at_run_time_bends_without_a_jump(context):
-    """Setting real_time_factor mid-run changes the slope; no step in the published time."""
-    _node, samples = _collect(
-        context, [Parameter('real_time_factor', value=2.0),
-                  Parameter('publish_period_s', value=0.01)], 2.0,
-        change=lambda n: n.set_parameters([Parameter('real_time_factor', value=8.0)]))
-    steps = [b[1] - a[1] for a, b in pairwise(samples)]
-    walls = [b[0] - a[0] for a, b in pairwise(samples)]
-    assert max(s - 8.0 * w for s, w in zip(steps, walls, strict=True)) < 0.1
-    (w0, s0), (w1, s1) = samples[-20], samples[-1]
-    assert (s1 - s0) / (w1 - w0) == pytest.approx(8.0, rel=0.2)
+def test_unpaced_lockstep_grants_every_due_instant_exactly(context):
+    """Two participants with 50 ms and 30 ms (+10 ms phase) tasks each run at exactly their
+    instants, in order, and time jumps straight from one due instant to the next."""
+    clock = _clock(context, real_time_factor=0.0,
+                   expected_participants=['ticker_a', 'ticker_b'])
+    a = Ticker('ticker_a', 0.05, context=context)
+    b = Ticker('ticker_b', 0.03, 0.01, context=context)
+    try:
+        _spin(context, [clock, a, b], lambda: len(a.instants_ns) >= 21, 30.0)
+        assert a.instants_ns[:21] == [k * 50_000_000 for k in range(21)]
+        assert b.instants_ns[:30] == [10_000_000 + k * 30_000_000 for k in range(30)]
+        granted = sorted(set(a.instants_ns[:21]) | {t for t in b.instants_ns if t <= 1e9})
+        assert clock.core.grants >= len(granted)
+        assert clock.core.dropped == []
+    finally:
+        for node in (a, b, clock):
+            node.destroy_node()
 
 
-def test_paused_parameter_freezes_time(context):
-    """start_paused: /clock stays at 0."""
-    _node, samples = _collect(context, [Parameter('start_paused', value=True),
-                                        Parameter('publish_period_s', value=0.01)], 0.5)
-    assert samples and {s for _w, s in samples} == {0.0}
+def test_paced_lockstep_follows_the_factor(context):
+    """Factor 5: 1 s of simulated time takes about 0.2 s of wall time."""
+    clock = _clock(context, real_time_factor=5.0, expected_participants=['ticker_p'])
+    ticker = Ticker('ticker_p', 0.05, context=context)
+    try:
+        _spin(context, [clock, ticker], lambda: len(ticker.instants_ns) >= 2, 30.0)
+        wall_s = _spin(context, [clock, ticker], lambda: len(ticker.instants_ns) >= 22, 30.0)
+        assert ticker.instants_ns[21] - ticker.instants_ns[1] == 1_000_000_000
+        assert wall_s == pytest.approx(0.2, abs=0.1)
+    finally:
+        ticker.destroy_node()
+        clock.destroy_node()
+
+
+def test_paused_parameter_freezes_time_and_expected_participants_hold_the_start(context):
+    clock = _clock(context, real_time_factor=0.0, expected_participants=['ticker_q', 'absent'])
+    ticker = Ticker('ticker_q', 0.05, context=context)
+    try:
+        _spin(context, [clock, ticker], lambda: False, 1.0)
+        assert ticker.instants_ns == []  # 'absent' never joined: time has not started
+        assert 'absent' in clock.core.expected
+    finally:
+        ticker.destroy_node()
+        clock.destroy_node()
+    clock = _clock(context, real_time_factor=0.0, start_paused=True,
+                   expected_participants=['ticker_r'])
+    ticker = Ticker('ticker_r', 0.05, context=context)
+    try:
+        _spin(context, [clock, ticker], lambda: False, 1.0)
+        assert ticker.instants_ns == []
+        clock.set_parameters([Parameter('paused', value=False)])
+        _spin(context, [clock, ticker], lambda: len(ticker.instants_ns) >= 3, 10.0)
+        assert ticker.instants_ns[:3] == [0, 50_000_000, 100_000_000]
+    finally:
+        ticker.destroy_node()
+        clock.destroy_node()
 
 
 def test_use_sim_time_is_refused(context):
@@ -93,39 +123,30 @@ def test_use_sim_time_is_refused(context):
 
 
 def test_bad_factor_is_refused_at_run_time(context):
-    """A run-time factor of 0 is rejected by the parameter callback (out of range)."""
+    """A negative run-time factor is rejected by the parameter callback; nothing changes."""
     node = SimClockNode(context=context)
     try:
-        result = node.set_parameters([Parameter('real_time_factor', value=0.0)])[0]
+        result = node.set_parameters([Parameter('real_time_factor', value=-2.0)])[0]
         assert not result.successful
-        assert node.clock_core.real_time_factor == 1.0
+        assert node.pacer.real_time_factor == 1.0
     finally:
         node.destroy_node()
 
 
-def test_process_publishes_clock_and_stops_on_sigint():
-    """`ros2 run hrm_bringup sim_clock` publishes /clock and exits 0 on Ctrl-C."""
+def test_process_grants_a_participant_and_stops_on_sigint(context):
+    """`ros2 run hrm_bringup sim_clock` grants instants to a participant and exits 0 on
+    Ctrl-C."""
     command = (['ros2', 'run', 'hrm_bringup', 'sim_clock'] if shutil.which('ros2')
                else [sys.executable, '-m', 'hrm_bringup.sim_clock_node'])
-    process = subprocess.Popen([*command, '--ros-args', '-p', 'real_time_factor:=5.0'],
+    process = subprocess.Popen([*command, '--ros-args', '-p', 'real_time_factor:=0.0'],
                                env=os.environ.copy(), stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)
-    ctx = Context()
-    rclpy.init(context=ctx)
-    listener = Node('clock_process_listener', context=ctx)
-    got = []
+    ticker = Ticker('ticker_process', 0.05, context=context)
     try:
-        listener.create_subscription(Clock, '/clock', got.append, QoSProfile(
-            depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-        executor = SingleThreadedExecutor(context=ctx)
-        executor.add_node(listener)
-        deadline = time.monotonic() + 30.0
-        while len(got) < 5 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.1)
-        assert len(got) >= 5
+        _spin(context, [ticker], lambda: len(ticker.instants_ns) >= 5, 30.0)
+        assert ticker.instants_ns[:5] == [k * 50_000_000 for k in range(5)]
     finally:
-        listener.destroy_node()
-        rclpy.shutdown(context=ctx)
+        ticker.destroy_node()
         process.send_signal(2)
         try:
             assert process.wait(timeout=15) == 0

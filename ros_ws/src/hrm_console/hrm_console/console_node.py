@@ -64,9 +64,9 @@ class OperatorConsoleNode(Node):
     """The console's link endpoint: signed commands out, answers and joint states in."""
 
     def __init__(self, key: bytes, node_name: str = 'operator_console',
-                 **node_kwargs: object) -> None:
+                 manual_report: bool = True, **node_kwargs: object) -> None:
         super().__init__(node_name, **node_kwargs)
-        self.node_time = NodeTime(self, manual_report=True)
+        self.node_time = NodeTime(self, manual_report=manual_report)
         self._writer = DatagramWriter(key=key)
         self.node_time.on_admitted(self._on_admitted)
         self.admitted_after_ns: int | None = None

@@ -17,7 +17,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
@@ -33,7 +32,6 @@ from hrm_msgs_py.conversions import (
 from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.rig_protocol import JointCommandSet, JointTelemetrySet, RigCommand
 from hrm_msgs_py.topics import (
-    CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
     GROUND_BUS_TOPIC,
     GROUND_TELEMETRY_TOPIC,
@@ -42,7 +40,7 @@ from hrm_msgs_py.topics import (
 )
 from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram
 
-RTF = 2.0
+COMMAND_PERIOD_S = 0.05
 
 
 class FakeCentralControllerRt(Node):
@@ -68,7 +66,7 @@ class FakeCentralControllerRt(Node):
 
 
 class FakeNotebook(Node):
-    """Publishes /clock at RTF 5 and a JointCommandSet per 50 ms sim; keeps what comes back."""
+    """Sends a JointCommandSet every 50 ms of wall time; keeps what comes back."""
 
     def __init__(self, context: object) -> None:
         super().__init__('fake_notebook', context=context)
@@ -78,7 +76,6 @@ class FakeNotebook(Node):
         self.joint_states: list[JointState] = []
         self.diagnostics: list[DiagnosticArray] = []
         self.start_wall = time.monotonic()
-        self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, topic_qos(CLOCK_TOPIC))
         self.udp_pub = self.create_publisher(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION,
                                              topic_qos(UDP_NOTEBOOK_TO_INSPECTION))
         self.create_subscription(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK, self.on_udp,
@@ -88,20 +85,12 @@ class FakeNotebook(Node):
         self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.diagnostics.append,
                                  topic_qos(DIAGNOSTICS_TOPIC))
         wall = rclpy.clock.Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.002, self.on_clock, clock=wall)
-        self.create_timer(0.05 / RTF, self.on_command, clock=wall)
+        self.create_timer(COMMAND_PERIOD_S, self.on_command, clock=wall)
         self.sending = False
 
     def sim_s(self) -> float:
-        """Simulated time: RTF times the wall time since start, from 1 s."""
-        return 1.0 + RTF * (time.monotonic() - self.start_wall)
-
-    def on_clock(self) -> None:
-        """Publish /clock."""
-        ns = round(self.sim_s() * 1e9)
-        msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = ns // 10**9, ns % 10**9
-        self.clock_pub.publish(msg)
+        """The node clock (wall time) [s]."""
+        return self.get_clock().now().nanoseconds * 1e-9
 
     def on_command(self) -> None:
         """Send the next JointCommandSet while `sending`."""
@@ -122,7 +111,8 @@ class FakeNotebook(Node):
 
 
 def test_node_relays_both_ways_and_records_every_link(tmp_path):
-    """Commands reach RT 10 via bus B (A dead), telemetry reaches the notebook, bag has all."""
+    """On the wall clock (no use_sim_time: the free-running mode): commands reach RT 10 via bus
+    B (A dead), telemetry reaches the notebook, the bag has every link."""
     bag = tmp_path / 'bag'
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -130,7 +120,7 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
     node = None
     try:
         node = GroundInspectionNode(context=context, parameter_overrides=[
-            Parameter('use_sim_time', value=True), Parameter('key_file', value=''),
+            Parameter('key_file', value=''),
             Parameter('bag_path', value=str(bag)), Parameter('bag_flush_period_s', value=0.5)])
         rt, notebook = FakeCentralControllerRt(context), FakeNotebook(context)
         for n in (node, rt, notebook):

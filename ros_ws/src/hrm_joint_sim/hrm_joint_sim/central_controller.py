@@ -125,6 +125,7 @@ class JointRecord:
         default_factory=lambda: deque(maxlen=SAMPLE_HISTORY))
     telemetry_time_s: float | None = None
     silent_frames: int = 0
+    offline_since_s: float | None = None  # when it was last declared offline (sim)
     bit_word: int = 0
     last_silent_frame: int = -1
 
@@ -258,6 +259,7 @@ class CentralController:
         self._sample: JointStateSample | None = None
         self._frame_publish_pending = False
         self.last_fault_reason = ''
+        self.fault_latched_s: float | None = None  # when FAULT was last latched (sim)
         self.last_bad_ground_message = ''
         self.ground_busy_us: dict[Bus, float] = dict.fromkeys(Bus, 0.0)
         self._ground_buffers: tuple[GroundJointState, GroundHealth] | None = None
@@ -455,6 +457,7 @@ class CentralController:
         if faulty and self._latched is not RigState.ESTOP:
             if self._latched is not RigState.FAULT:
                 self.counts['faults'] += 1
+                self.fault_latched_s = now_s
             self._latched = RigState.FAULT
             self.last_fault_reason = '; '.join(faulty)
         previous = self.rig_state
@@ -528,6 +531,7 @@ class CentralController:
                 record.sample_time_s = sample_time_s
                 record.telemetry_time_s = now_s
                 record.silent_frames = 0
+                record.offline_since_s = None
             elif transfer.kind is TransferKind.HEALTH_BIT and outcome.data:
                 record.bit_word = outcome.data[0]
         elif outcome.result in (TransferResult.NO_RESPONSE, TransferResult.BAD_RESPONSE) and (
@@ -535,3 +539,5 @@ class CentralController:
                 record.last_silent_frame != self._frame_index):
             record.last_silent_frame = self._frame_index
             record.silent_frames += 1
+            if record.silent_frames == self.config.offline_after_frames:
+                record.offline_since_s = now_s

@@ -216,6 +216,8 @@ class CentralControllerNode(Node):
         rig_values.update({'rig_state': state.name, 'joints_online_mask':
                            f'0x{core.joints_online_mask():02X}',
                            'frame_overruns': core.bc.overruns,
+                           'fault_latched_s': ('never' if core.fault_latched_s is None
+                                               else f'{core.fault_latched_s:.6f}'),
                            'bad_carrier_messages': self.bad_segments,
                            'last_bad_ground_message': core.last_bad_ground_message})
         statuses.append(diagnostic_status(f'{self.get_name()}: rig', 'central_controller',
@@ -258,6 +260,8 @@ class CentralControllerNode(Node):
                 {'position_rad': record.position_rad, 'velocity_rad_s': record.velocity_rad_s,
                  'faults': repr(record.faults), 'bit_word': f'0x{record.bit_word:04X}',
                  'silent_frames': record.silent_frames,
+                 'offline_since_s': ('online' if record.offline_since_s is None
+                                     else f'{record.offline_since_s:.6f}'),
                  'telemetry_sample_time_s': record.sample_time_s,
                  'preferred_bus': core.bc.preferred[JOINT_RT_ADDRESS[joint]].name}))
         self._diagnostics_pub.publish(diagnostic_array(now.to_msg(), statuses))

@@ -15,8 +15,9 @@ The next instant is the earliest wake-up any participant asked for (HLA's time-a
 and grant; PX4 SITL and Gazebo lockstep), so simulated time jumps over idle stretches and the
 run's result never depends on how fast the host is. A participant that reports nothing for
 `grace_s` of wall time while the graph waits on it (dead or hung) is dropped, reported, and the
-graph goes on without it; the topics it published may then carry a few of its messages that its
-last report did not count, so a surplus on those topics that lasts `grace_s` is absorbed.
+graph goes on without it; it may have sent a few messages its last report did not count, so
+once a participant was dropped, a surplus (more processed than published) that lasts `grace_s`
+is absorbed.
 
 Participants join at a quiescent point: they are *admitted* after the instant the coordinator
 last granted (`after_ns`), count only messages stamped later, and are waited for only once they
@@ -139,7 +140,6 @@ class LockstepCoordinator:
         self.roster_version = 0
         self._pending: dict[str, tuple[Report, float]] = {}  # joiners waiting for admission
         self._totals: dict[str, int] = {}  # published per topic, every member ever admitted
-        self._tainted: set[str] = set()  # topics a dropped member published
         self._surplus_since_wall_s: float | None = None
         self._blocked_since_wall_s: float | None = None
 
@@ -259,8 +259,8 @@ class LockstepCoordinator:
             self._blocked_since_wall_s = wall_s
 
     def check_grace(self, wall_s: float) -> list[Dropped]:
-        """Drop members the graph waits on that were silent for grace_s; absorb a lasting
-        surplus on topics a dropped member published. Returns who was dropped now."""
+        """Drop members silent for grace_s while the graph waits; once one was dropped, absorb
+        a surplus that lasts grace_s. Returns who was dropped now."""
         if self._blocked_since_wall_s is None:
             return []
         dropped = []
@@ -270,9 +270,8 @@ class LockstepCoordinator:
                     name, wall_s, f'silent for {wall_s - member.heard_wall_s:.1f} s of wall time '
                     f'while the graph waited at {self.granted_ns} ns'))
         unbalanced = list(self._unbalanced())
-        surplus = [(n, r, d) for n, r, d in unbalanced if d > 0 and r.rsplit(' on ', 1)[-1]
-                   in self._tainted]
-        if surplus and len(surplus) == len(unbalanced):
+        surplus = [(n, r, d) for n, r, d in unbalanced if d > 0]
+        if self.dropped and surplus and len(surplus) == len(unbalanced):
             if self._surplus_since_wall_s is None:
                 self._surplus_since_wall_s = wall_s
             elif wall_s - self._surplus_since_wall_s >= self.grace_s:
@@ -286,11 +285,10 @@ class LockstepCoordinator:
         return [d for d in dropped if d is not None]
 
     def _retire(self, name: str, wall_s: float, reason: str) -> Dropped | None:
-        member = self.members.pop(name)
+        del self.members[name]
         self.roster_version += 1
         if not reason:
             return None
-        self._tainted.update(member.report.published)
         record = Dropped(name, -1 if self.granted_ns is None else self.granted_ns, reason)
         self.dropped.append(record)
         return record

@@ -1,0 +1,168 @@
+"""Deterministic faults through the real multi-process graph under lockstep simulated time.
+
+Each run brings the rig up unpaced, stops the clock at known instants (the clock's pause_at_s),
+injects faults there with `ros2 param set`-style parameter calls and kills a joint process, then
+resumes. Two runs must record the same links message by message and report the same sequence of
+central-controller diagnostics; each silent joint is declared offline within 2 minor frames of
+the instant it fell silent, and no no-response is counted where no fault was injected.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+
+from hrm_bringup.bringup import RunningGraph
+from hrm_bringup.graph import GraphOptions
+from hrm_ground_inspection.bag_compare import compare_streams, topic_streams
+from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC
+
+MINOR_FRAME_S = 0.05
+SILENT_AT_S = 1.0  # joint 3 stops answering, joint 4 loses bus A, joint 5 loses bus B
+KILLED_AT_S = 2.0  # joint 6's process is killed
+END_S = 3.0
+
+
+class Operator:
+    """The test's hands: parameter calls to the graph's nodes, /diagnostics of the central
+    controller collected by stamp."""
+
+    def __init__(self) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = Node('fault_operator', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._clients: dict[str, AsyncParameterClient] = {}
+        self.central: dict[int, dict[str, dict[str, str]]] = {}
+        self.clock: dict[str, str] = {}
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
+                                      100)
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name.startswith('central_controller: '):
+                self.central.setdefault(stamp, {})[status.name] = values
+            elif status.name.endswith(': lockstep clock'):
+                self.clock = values
+
+    def spin_until(self, done, timeout_s: float, what: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not done():
+            if time.monotonic() > deadline:
+                raise AssertionError(f'timed out after {timeout_s:g} s waiting for {what}; '
+                                     f'the clock said {self.clock}')
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def _client(self, node_name: str) -> AsyncParameterClient:
+        if node_name not in self._clients:
+            client = AsyncParameterClient(self.node, node_name)
+            assert client.wait_for_services(timeout_sec=30.0), f'no parameters of {node_name}'
+            self._clients[node_name] = client
+        return self._clients[node_name]
+
+    def set(self, node_name: str, **values: object) -> None:
+        client = self._client(node_name)
+        future = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        self.spin_until(future.done, 30.0, f'{node_name} parameters')
+        results = future.result().results
+        assert all(r.successful for r in results), [r.reason for r in results]
+
+    def get(self, node_name: str, name: str) -> object:
+        future = self._client(node_name).get_parameters([name])
+        self.spin_until(future.done, 30.0, f'{node_name} {name}')
+        return parameter_value_to_python(future.result().values[0])
+
+    def run_until_paused(self, pause_at_s: float, timeout_s: float = 60.0) -> None:
+        """Resume the clock and wait until it has paused again before `pause_at_s`."""
+        self.set('sim_clock', pause_at_s=pause_at_s)
+        self.set('sim_clock', paused=False)
+        self.spin_until(lambda: self.get('sim_clock', 'paused') is True, timeout_s,
+                        f'the clock to pause before {pause_at_s} s')
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def run_with_faults(out: Path) -> tuple[dict, dict, dict]:
+    """One run: (link streams of the bag, central diagnostics by stamp, clock values)."""
+    options = GraphOptions(real_time_factor=0.0, bag_path=str(out / 'bag'), monitor=False,
+                           grace_s=1.0, start_paused=True)
+    operator = Operator()
+    try:
+        with RunningGraph(options, out / 'logs', startup_timeout_s=60.0) as graph:
+            assert graph.start() is None
+            operator.run_until_paused(SILENT_AT_S)
+            operator.set('joint_controller_3', fault_no_response=True)
+            operator.set('joint_controller_4', fault_dead_bus='a')
+            operator.set('joint_controller_5', fault_dead_bus='b')
+            operator.run_until_paused(KILLED_AT_S)
+            os.killpg(graph.group.pids['joint_controller_6'], signal.SIGKILL)
+            operator.spin_until(lambda: 'joint_controller_6' not in graph.group.alive(), 10.0,
+                                'joint 6 to die')
+            operator.run_until_paused(END_S + 0.01)
+            operator.spin_until(lambda: round(END_S * 1e9) in operator.central, 30.0,
+                                'the central controller diagnostics at the end')
+        return topic_streams(out / 'bag'), operator.central, operator.clock
+    finally:
+        operator.close()
+
+
+@pytest.fixture(scope='module')
+def two_runs(tmp_path_factory):
+    return [run_with_faults(tmp_path_factory.mktemp(f'faults_{i}')) for i in (1, 2)]
+
+
+def test_faults_repeat_exactly_in_two_runs(two_runs):
+    (bag_a, central_a, _), (bag_b, central_b, _) = two_runs
+    assert compare_streams(bag_a, bag_b) == []
+    common = sorted(central_a.keys() & central_b.keys())
+    assert common and round(END_S * 1e9) in common
+    assert [central_a[s] for s in common] == [central_b[s] for s in common]
+
+
+def test_silent_joints_are_offline_within_two_frames_and_the_rig_holds(two_runs):
+    _, central, clock = two_runs[0]
+    end = central[round(END_S * 1e9)]
+    rig = end['central_controller: rig']
+    assert rig['rig_state'] == 'FAULT'
+    latched = float(rig['fault_latched_s'])
+    assert SILENT_AT_S < latched <= SILENT_AT_S + 2 * MINOR_FRAME_S + 1e-9
+    joint3 = end['central_controller: joint3']
+    joint6 = end['central_controller: joint6']
+    assert float(joint3['offline_since_s']) - SILENT_AT_S <= 2 * MINOR_FRAME_S + 1e-3
+    assert float(joint6['offline_since_s']) - KILLED_AT_S <= 2 * MINOR_FRAME_S + 1e-3
+    assert 'joint_controller_6' in clock['dropped']
+    # bus A dead on joint 4: every transfer retried on B, which it now prefers; joint 5 (bus B
+    # dead) keeps answering on A: both stay online.
+    assert end['central_controller: joint4']['preferred_bus'] == 'B'
+    assert end['central_controller: joint5']['preferred_bus'] == 'A'
+    for joint in (1, 2, 4, 5, 7):
+        assert end[f'central_controller: joint{joint}']['offline_since_s'] == 'online'
+
+
+def test_no_response_is_counted_before_any_fault(two_runs):
+    """Up to the injection every transfer was answered: no DDS delay becomes a no-response."""
+    _, central, _ = two_runs[0]
+    before = central[round(SILENT_AT_S * 1e9)]
+    for bus in ('A', 'B'):
+        assert int(before[f'central_controller: joint bus {bus}'].get('no_responses', 0)) == 0
+    assert int(before['central_controller: rig'].get('missed_frames', 0)) == 0
+    assert math.isclose(float(before['central_controller: rig']['frames']),
+                        SILENT_AT_S / MINOR_FRAME_S + 1)
