@@ -24,7 +24,7 @@ from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 from hrm_bringup.graph import GraphOptions, graph_children, node_names
 from hrm_ground_inspection.bag_compare import compare_streams, topic_streams
 from hrm_msgs_py.conversions import segments_from_msg
-from hrm_msgs_py.mil1553 import decode_bc_segment
+from hrm_msgs_py.mil1553 import Bus, decode_bc_segment
 from hrm_msgs_py.rig_protocol import (
     SA_GROUND_JOINT_COMMANDS,
     SA_JOINT_COMMAND,
@@ -44,6 +44,7 @@ from hrm_msgs_py.udp_link import decode_datagram
 
 REPO = Path(__file__).resolve().parents[1]
 EXPECTED_NODES = node_names(graph_children(GraphOptions(monitor=False), lambda p: Path('/')))
+STANDBY_BUS_TOPICS = {JOINT_BUS_TOPIC[Bus.B], GROUND_BUS_TOPIC[Bus.B]}
 EXTRAPOLATION_S = 0.1  # central controller: longest extrapolation of a ground set-point
 
 
@@ -195,7 +196,7 @@ def test_two_demo_runs_record_the_same_bag_and_summary(two_demos: list[Path]):
     simulated stamps); the summaries differ only in wall-time fields; no no-response, missed
     frame or overrun without an injected fault."""
     first, second = (topic_streams(out / 'bag') for out in two_demos)
-    assert set(LINK_TOPICS) | {JOINT_STATES_TOPIC} <= set(first)
+    assert set(LINK_TOPICS) - STANDBY_BUS_TOPICS | {JOINT_STATES_TOPIC} <= set(first)
     assert compare_streams(first, second) == []
     summaries = [json.loads((out / 'summary.json').read_text()) for out in two_demos]
     for summary in summaries:
@@ -204,6 +205,7 @@ def test_two_demo_runs_record_the_same_bag_and_summary(two_demos: list[Path]):
             0, 0, 0)
         assert summary['frames_started'] > 0
     wall_keys = {'demo_wall_s', 'run_wall_s', 'real_time_factor_achieved', 'latency_wall_s',
+                 'latency_text',
                  'console', 'bag', 'cpu_s_per_sim_s', 'lockstep', 'check'}
     same = [{k: v for k, v in s.items() if k not in wall_keys} for s in summaries]
     assert same[0] == same[1]
@@ -228,8 +230,12 @@ def test_demo_bag_holds_every_link_and_the_commands(two_demos: list[Path]):
     ground: dict[int, tuple[float, ...]] = {}
     joint_bus: list[tuple[int, float]] = []  # (rt, commanded position) of TRACK commands
     with AnyReader([out / 'bag']) as reader:
+        recorded = {c.topic for c in reader.connections}
         topics = {c.topic for c in reader.connections if c.msgcount > 0}
-        assert set(LINK_TOPICS) | {JOINT_STATES_TOPIC} <= topics
+        assert set(LINK_TOPICS) | {JOINT_STATES_TOPIC} <= recorded
+        # Bus B is the standby of each bus: with no fault nothing is ever retried on it.
+        assert set(LINK_TOPICS) - STANDBY_BUS_TOPICS | {JOINT_STATES_TOPIC} <= topics
+        assert not topics & STANDBY_BUS_TOPICS
         for connection, _, raw in reader.messages():
             if connection.topic == UDP_NOTEBOOK_TO_INSPECTION:
                 datagram = decode_datagram(bytes(deserialize_message(raw, UInt8MultiArray).data),

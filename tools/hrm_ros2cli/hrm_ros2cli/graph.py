@@ -4,7 +4,8 @@ Like ros2cli without a daemon, each command starts a hidden node `_ros2cli_<pid>
 it until discovery has settled (at least --spin-time, then until the graph has been unchanged
 for a moment, at most a few seconds), so a node started just before is seen. Discovery between
 processes started in quick succession can take a few seconds here (Fast DDS re-announcement),
-so verbs that name a node or topic also wait for that target (`wait_until`, up to 3 s).
+so verbs that name a node or topic also wait for that target (`wait_until`, up to 6 s), and a
+listing spins 2 s by default (measured: 1 s showed 2 of the rig's 12 nodes, 2 s all of them).
 """
 
 import argparse
@@ -26,7 +27,7 @@ from hrm_ros2cli.errors import Ros2CliError
 
 NODE_NAME_PREFIX = '_ros2cli'
 HIDDEN_NODE_PREFIX = '_'
-DEFAULT_SPIN_TIME_S = 0.5
+DEFAULT_SPIN_TIME_S = 2.0  # a new participant meets a dozen running ones in ~1.5 s here
 GRAPH_STABLE_S = 0.3
 MAX_DISCOVERY_S = 3.0
 TARGET_TIMEOUT_S = 6.0  # a named node or topic: Fast DDS on a busy host has taken 2.4 s

@@ -204,6 +204,11 @@ class SimClockNode(Node):
                 wall_s - self._last_wait_diag_wall_s > 1.0):
             self._last_wait_diag_wall_s = wall_s
             self._publish_diagnostics()
+            missing = sorted(self.core.expected - set(self.core.members))
+            self.get_logger().warning(
+                f'waiting {wall_s - waiting:.0f} s at {(self.core.granted_ns or 0) * 1e-9:.6f} s '
+                'on ' + (f'{missing} to join' if missing and self.core.granted_ns is None
+                         else str(self.core.blocker())), throttle_duration_sec=5.0)
 
     # ---- diagnostics -------------------------------------------------------------------------
 

@@ -132,29 +132,42 @@ class OperatorConsoleNode(Node):
 CLOCK_NODE = 'sim_clock'
 
 
-class NotebookWatch:
-    """Has the notebook been silent (no STATUS) for too long?
+class RunningTime:
+    """Wall time that passed while simulated time moved (all of it on the wall clock).
 
-    Wall time counts only while simulated time moves: in lockstep a notebook that holds the
-    clock (planning) cannot send a STATUS, and is not late either.
+    In lockstep an answer cannot come while the clock holds an instant (the notebook planning
+    in it): that wait is not the peer's lateness, so a timeout counts only running time.
     """
+
+    def __init__(self, node: OperatorConsoleNode) -> None:
+        self.node = node
+        self._wall_s = time.monotonic()
+        self._instant = node.node_time.now_ns()
+        self.running_s = 0.0
+
+    def update(self) -> float:
+        """Running seconds since this was made."""
+        now, instant = time.monotonic(), self.node.node_time.now_ns()
+        if not self.node.node_time.lockstep or instant != self._instant:
+            self.running_s += now - self._wall_s
+        self._wall_s, self._instant = now, instant
+        return self.running_s
+
+
+class NotebookWatch:
+    """Has the notebook been silent (no STATUS) for `timeout_s` of running time?"""
 
     def __init__(self, node: OperatorConsoleNode, timeout_s: float) -> None:
         self.node = node
         self.timeout_s = timeout_s
         self._count = node.status_count
-        self._instant = node.node_time.now_ns()
-        self.heard_wall_s = time.monotonic()
+        self._since = RunningTime(node)
 
     def silent(self) -> bool:
-        """True once the notebook has been silent for `timeout_s` of running time."""
-        now = time.monotonic()
-        instant = self.node.node_time.now_ns()
-        if self.node.status_count != self._count or (
-                self.node.node_time.lockstep and instant == self._instant):
-            self.heard_wall_s = now
-        self._count, self._instant = self.node.status_count, instant
-        return now - self.heard_wall_s > self.timeout_s
+        """True once no STATUS came for `timeout_s` of RunningTime."""
+        if self.node.status_count != self._count:
+            self._count, self._since = self.node.status_count, RunningTime(self.node)
+        return self._since.update() > self.timeout_s
 
 
 class ConsoleRunner:
@@ -167,14 +180,19 @@ class ConsoleRunner:
         self.executor.add_node(node)
 
     def spin_until(self, done: Callable[[], bool], timeout_s: float,
-                   watch_notebook: bool = False, report: bool = True) -> bool:
-        """Spin until done() or the wall timeout; returns done(). With `watch_notebook`, a
+                   watch_notebook: bool = False, report: bool = True,
+                   running: bool = False) -> bool:
+        """Spin until done() or the timeout; returns done(). The timeout is wall time, or with
+        `running` the RunningTime of an answer from the graph. With `watch_notebook`, a
         notebook silent (no STATUS) for the answer timeout ends the wait with NO_ANSWER. With
         `report`, the lockstep clock hears before each wait that this instant's work is done."""
         deadline = time.monotonic() + timeout_s
         watch = NotebookWatch(self.node, self.timeout_s)
+        waited = RunningTime(self.node)
         while not done():
             left = deadline - time.monotonic()
+            if running:
+                left = timeout_s - waited.update()
             if left <= 0.0:
                 return False
             if watch_notebook and watch.silent():
@@ -182,7 +200,7 @@ class ConsoleRunner:
                                    f'(is it still running?)', ExitCode.NO_ANSWER)
             if report:
                 self.node.node_time.flush()
-            self.executor.spin_once(timeout_sec=min(left, 0.05))
+            self.executor.spin_once(timeout_sec=max(min(left, 0.05), 0.0))
         return True
 
     def connect(self) -> None:
@@ -209,7 +227,8 @@ class ConsoleRunner:
     def command(self, payload: Payload) -> Ack:
         """Send a command and wait for its ACK; a NAK raises REFUSED with the rig's reason."""
         sequence = self.node.send(payload)
-        if not self.spin_until(lambda: sequence in self.node.replies, self.timeout_s):
+        if not self.spin_until(lambda: sequence in self.node.replies, self.timeout_s,
+                               running=True):
             raise ConsoleError(f'no answer to {type(payload).TYPE.name} (sequence {sequence}) '
                                f'within {self.timeout_s:g} s', ExitCode.NO_ANSWER)
         reply = self.node.replies.pop(sequence)
@@ -222,7 +241,8 @@ class ConsoleRunner:
     def current_status(self) -> Status:
         """Wait for the next STATUS from the notebook."""
         count = self.node.status_count
-        if not self.spin_until(lambda: self.node.status_count > count, self.timeout_s):
+        if not self.spin_until(lambda: self.node.status_count > count, self.timeout_s,
+                               running=True):
             raise ConsoleError(f'no STATUS from the notebook within {self.timeout_s:g} s',
                                ExitCode.NO_ANSWER)
         assert self.node.status is not None

@@ -28,6 +28,7 @@ from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt8MultiArray, UInt32MultiArray
@@ -77,6 +78,15 @@ def channel_key(topic: str, source: str | None) -> str:
     terminal kind too ('/hrm/joint_bus/a#rt'), so a terminal that ignores the other terminals'
     answers is not waited for on them."""
     return topic if source is None else f'{topic}#{source}'
+
+
+def tracked_qos(topic: str) -> QoSProfile:
+    """The topic's QoS, transient local: every message the lockstep counts must arrive, also
+    one published before the endpoints matched (a node joining, a slow discovery); what was
+    stamped before a node joined it ignores. A volatile `ros2 topic echo` still matches."""
+    qos = topic_qos(topic)
+    qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+    return qos
 
 
 class _TrackedPublisher:
@@ -210,9 +220,9 @@ class NodeTime:
 
     def publisher(self, msg_type: type, topic: str) -> Any:
         """A publisher on `topic` (counted when the topic is tracked and the node in lockstep)."""
-        publisher = self.node.create_publisher(msg_type, topic, topic_qos(topic))
         if not (self.lockstep and topic in LOCKSTEP_TRACKED_TOPICS):
-            return publisher
+            return self.node.create_publisher(msg_type, topic, topic_qos(topic))
+        publisher = self.node.create_publisher(msg_type, topic, tracked_qos(topic))
         return _TrackedPublisher(self, publisher, topic, msg_type is UInt32MultiArray)
 
     def subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
@@ -240,7 +250,7 @@ class NodeTime:
             self._on_tracked(channel_key(topic, source), stamp_of(msg), callback, msg)
 
         subscription = self.node.create_subscription(msg_type, topic, on_message,
-                                                     topic_qos(topic), raw=raw, **kwargs)
+                                                     tracked_qos(topic), raw=raw, **kwargs)
         return subscription
 
     def _on_tracked(self, key: str, stamp_ns: int | None, callback: Callable[[Any], None],

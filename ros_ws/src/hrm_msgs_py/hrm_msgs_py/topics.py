@@ -29,13 +29,9 @@ class QosSpec:
     transient_local: bool = False
 
 
-BUS_QOS = QosSpec(depth=200, reliable=True, transient_local=True)
-UDP_QOS = QosSpec(depth=200, reliable=True, transient_local=True)
+BUS_QOS = QosSpec(depth=200, reliable=True)
+UDP_QOS = QosSpec(depth=200, reliable=True)
 STATE_QOS = QosSpec(depth=10, reliable=True)
-JOINT_STATES_QOS = QosSpec(depth=50, reliable=True, transient_local=True)
-"""The lockstep counts every message of these topics: transient local, so a message published
-before a subscriber's endpoint matched (a node joining, a slow discovery) still reaches it (a
-participant ignores what was stamped before it joined); a volatile `ros2 topic echo` matches."""
 LATCHED_QOS = QosSpec(depth=1, reliable=True, transient_local=True)
 CLOCK_QOS = QosSpec(depth=10, reliable=True)
 """/clock carries the lockstep grants: reliable (rclpy's own best-effort time source matches)."""
@@ -95,7 +91,7 @@ TOPICS: tuple[TopicSpec, ...] = (
               '1553B bus monitor: one decoded line per transfer on every bus'),
     TopicSpec(GROUND_TELEMETRY_TOPIC, 'sensor_msgs/msg/JointState', STATE_QOS,
               'ground inspection: decoded joint telemetry from the ground bus'),
-    TopicSpec(JOINT_STATES_TOPIC, 'sensor_msgs/msg/JointState', JOINT_STATES_QOS,
+    TopicSpec(JOINT_STATES_TOPIC, 'sensor_msgs/msg/JointState', STATE_QOS,
               'central controller: measured joint states from polled joint telemetry'),
     TopicSpec(DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray', STATE_QOS,
               'every node: link health, retries, faults, rates'),
