@@ -1,21 +1,21 @@
-"""Latency, bus utilization, missed bus frames and the highest sustainable real-time factor of
-the node graph (issue 5, item 4).
+"""Paced and unpaced lockstep runs of the node graph: real-time factor achieved, frames, latency,
+bus utilization and the CPU each node spends per simulated second (issue 5 item 4, issue 9).
 
-Run: `source env.sh && python bench/bench_graph.py [--quick] [--factors F ...]`
+Run: `source env.sh && python bench/bench_graph.py [--quick] [--factors 1 max ...]`
 
 Runs the main job (`python -m hrm_bringup.demo`: bring-up of every node as its own process, the
-console running paper_fig4 through the links) once per real-time factor, lowest first, and
-reads its summary.json:
-- command -> first motion: START sent by the console to the first moving joint state it sees
-  (one sample per run, simulated and wall time);
-- joint status -> console: the joint's own sample stamp to the console's receipt of the
-  /joint_states message, every message of the run (p50/p99, simulated time at the /clock step);
+console running paper_fig4 through the links) once per real-time factor ('max' = unpaced, as
+fast as the machine allows) and reads its summary.json:
+- the factor achieved over the console's run (START to the end of the task, simulated seconds
+  per wall second), the run's and the whole demo's wall time (bring-up, planning, run, outputs);
+- joint-bus minor frames started, missed, overruns and no-responses during the console run
+  (under lockstep all must be 0 without an injected fault);
+- command -> first motion (one sample per run) in simulated and wall time;
 - bus utilization measured by the central controller, with its schedule's busiest minor frame;
-- joint-bus minor frames started, missed (the frame timer ran past a whole frame), overruns
-  (transfers still open at the next frame) and no-responses, during the console run.
+- CPU seconds (user + system, every process of the node's process group: the planning worker is
+  the notebook's) per simulated second of the task, per node, over the console run.
 A factor is sustained when the run succeeds (console SUCCEEDED and the independent checker ok),
-achieves at least 90% of the factor set and misses no bus frame. The ladder stops at the first
-factor not sustained above a sustained one.
+achieves at least 90% of the factor set (unpaced: any) and no frame is missed.
 """
 
 from __future__ import annotations
@@ -33,17 +33,17 @@ from typing import Any
 from bench_common import SCENARIO_DIR, markdown_table
 
 SUSTAINED_FRACTION = 0.9
-FACTORS = (1.0, 2.0, 3.0, 4.0)
+FACTORS = ('1', 'max')
 
 
-def demo_run(factor: float, scenario: Path, timeout_s: float) -> dict[str, Any]:
+def demo_run(factor: str, scenario: Path, timeout_s: float) -> dict[str, Any]:
     """One demo run at a real-time factor: its summary.json (or the failure)."""
     with tempfile.TemporaryDirectory(prefix='hrm_bench_graph_') as out:
         started = time.perf_counter()
         try:
             done = subprocess.run(
                 [sys.executable, '-m', 'hrm_bringup.demo', '--out', out, '--scenario',
-                 str(scenario), '--real-time-factor', f'{factor:g}', '--timeout',
+                 str(scenario), '--real-time-factor', factor, '--timeout',
                  f'{timeout_s:g}'], env=os.environ, capture_output=True, text=True,
                 timeout=timeout_s + 120.0)
         except subprocess.TimeoutExpired:
@@ -77,8 +77,8 @@ def _utilization(summary: dict[str, Any]) -> str:
             f"{pick('ground bus A (RT 10)', 'utilization')}")
 
 
-def verdict(summary: dict[str, Any], factor: float) -> tuple[bool, str]:
-    """Whether the run sustained the factor, and why not."""
+def verdict(summary: dict[str, Any], factor: float | None) -> tuple[bool, str]:
+    """Whether the run sustained the factor (None: unpaced), and why not."""
     achieved = float(summary.get('real_time_factor_achieved') or 0.0)
     missed = (summary.get('joint_bus_frames') or {}).get('missed_frames')
     reasons = []
@@ -86,62 +86,68 @@ def verdict(summary: dict[str, Any], factor: float) -> tuple[bool, str]:
         violations = '; '.join(summary.get('check', {}).get('violations', []))[:80]
         reasons.append(f"run failed (console {summary.get('console', {}).get('final_state')}"
                        + (f', checker: {violations}' if violations else '') + ')')
-    if achieved < SUSTAINED_FRACTION * factor:
+    if factor is not None and achieved < SUSTAINED_FRACTION * factor:
         reasons.append(f'achieved {achieved:.2f}')
     if missed is None or missed > 0:
         reasons.append(f'{missed} missed frames')
     return not reasons, 'sustained' if not reasons else 'not sustained: ' + ', '.join(reasons)
 
 
-def run(quick: bool = False, factors: tuple[float, ...] = FACTORS) -> str:
-    """The graph table as markdown."""
+def _factor(text: str) -> float | None:
+    return None if text == 'max' else float(text)
+
+
+def run(quick: bool = False, factors: tuple[str, ...] = FACTORS) -> str:
+    """The graph tables as markdown."""
     scenario = SCENARIO_DIR / ('moving_obstacle.yaml' if quick else 'paper_fig4.yaml')
-    factors = (20.0,) if quick else tuple(sorted(factors))
-    rows, sustained = [], []
+    factors = ('max',) if quick else factors
+    rows, cpu_columns, cpu = [], [], {}
     for factor in factors:
         s = demo_run(factor, scenario, 120.0 if quick else 300.0)
         if 'error' in s:
-            rows.append((f'{factor:g}', *['-'] * 9, s['error'][:120]))
-            ok = False
-        else:
-            ok, text = verdict(s, factor)
-            frames = s.get('joint_bus_frames') or {}
-            status = s.get('console', {}).get('joint_state_latency_sim_s') or {}
-            rows.append((
-                f'{factor:g}', f"{float(s.get('real_time_factor_achieved') or 0):.2f}",
-                s.get('success'),
-                ' / '.join(str(frames.get(k, '-')) for k in ('frames', 'missed_frames',
-                                                            'frame_overruns', 'no_responses')),
-                _ms(s.get('latency_sim_s')), _ms(s.get('latency_wall_s')),
-                f"{_ms(status.get('p50'))} / {_ms(status.get('p99'))}",
-                status.get('count', '-'), _utilization(s), f"{s.get('run_wall_s', 0):.1f}", text))
-        if ok:
-            sustained.append(factor)
-        elif sustained:
-            break  # higher factors load the host more: not sustained either
-    best = f'{max(sustained):g}' if sustained else 'none of those tried'
+            rows.append((factor, *['-'] * 9, s['error'][:120]))
+            continue
+        _, text = verdict(s, _factor(factor))
+        frames = s.get('joint_bus_frames') or {}
+        rows.append((
+            factor, f"{float(s.get('real_time_factor_achieved') or 0):.2f}", s.get('success'),
+            ' / '.join(str(frames.get(k, '-')) for k in ('frames', 'missed_frames',
+                                                        'frame_overruns', 'no_responses')),
+            _ms(s.get('latency_sim_s')), _ms(s.get('latency_wall_s')),
+            f"{float(s.get('task_duration_sim_s') or 0):.1f}",
+            f"{float(s.get('run_wall_s') or 0):.1f}", f"{float(s.get('demo_wall_s') or 0):.1f}",
+            _utilization(s), text))
+        cpu_columns.append(factor)
+        for node, value in (s.get('cpu_s_per_sim_s') or {}).items():
+            cpu.setdefault(node, {})[factor] = value
+    cpu_rows = [(node, *(f"{values[f]:.3f}" if f in values else '-' for f in cpu_columns))
+                for node, values in sorted(cpu.items())]
+    cpu_rows.append(('all nodes', *(f"{sum(v.get(f, 0.0) for v in cpu.values()):.3f}"
+                                    for f in cpu_columns)))
     return '\n'.join([
         '### Node graph', '',
-        f'One demo run of `{scenario.name}` per real-time factor (11 node processes, DDS on '
-        'localhost). Frames: joint-bus minor frames started / missed / overruns / '
-        'no-responses during the console run (planning included). Command -> first motion is '
-        'one sample per run; '
-        'joint status -> console is every /joint_states message of the run (simulated time, '
-        'resolution one /clock step of 10 ms).', '',
+        f'One demo run of `{scenario.name}` per real-time factor under lockstep simulated time '
+        "('max' = unpaced; 11 node processes, DDS on localhost). Frames: joint-bus minor "
+        'frames started / missed / overruns / no-responses during the console run. Achieved = '
+        'simulated seconds of the task per wall second of the run (START to end); the demo '
+        'wall time is the whole job: bring-up, planning (the notebook holds the clock while it '
+        'plans), run, teardown and outputs.', '',
         markdown_table(('factor set', 'achieved', 'success',
                         'frames started / missed / overruns / no-responses',
-                        'command -> first motion [ms sim]', '[ms wall]',
-                        'joint status -> console p50 / p99 [ms sim]', 'joint states',
-                        'bus utilization (measured)', 'run wall [s]', 'verdict'), rows),
-        '', f'Highest sustained real-time factor: {best} (criteria in bench_graph.py: run ok, '
-        f'>= {100 * SUSTAINED_FRACTION:.0f}% of the factor achieved, no missed frame).'])
+                        'command -> first motion [ms sim]', '[ms wall]', 'task [s sim]',
+                        'run wall [s]', 'demo wall [s]', 'bus utilization (measured)',
+                        'verdict'), rows),
+        '', 'CPU seconds per simulated second of the task, per node (process group, over the '
+        'console run: planning included, in the notebook):', '',
+        markdown_table(('node', *(f'factor {f}' for f in cpu_columns)), cpu_rows)])
 
 
 def main(argv: list[str]) -> None:
     """Command line entry: print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='tiny input (tests)')
-    parser.add_argument('--factors', type=float, nargs='+', default=list(FACTORS))
+    parser.add_argument('--factors', nargs='+', default=list(FACTORS),
+                        help="real-time factors, 'max' = unpaced (default: 1 max)")
     args = parser.parse_args(argv)
     print(run(args.quick, tuple(args.factors)))
 

@@ -2,11 +2,13 @@
 decides "sustained" from a run's summary as documented."""
 
 
-def test_quick_run_reports_one_factor(run_bench):
-    """One row for the single factor of the quick run, and the sustained-factor line."""
+def test_quick_run_reports_the_unpaced_run_and_cpu_per_node(run_bench):
+    """One row for the unpaced quick run (sustained, nothing missed), and a CPU table naming
+    every node."""
     out = run_bench('bench_graph.py', '--quick', timeout_s=400.0)
-    assert '| 20 |' in out
-    assert 'Highest sustained real-time factor:' in out
+    assert '| max |' in out and '/ 0 / 0 / 0 |' in out and 'sustained' in out
+    for node in ('central_controller', 'joint_controller_7', 'notebook_planner', 'all nodes'):
+        assert f'| {node} |' in out
 
 
 def _summary(success=True, achieved=1.95, missed=0):
@@ -20,6 +22,7 @@ def test_verdict_needs_success_speed_and_every_frame(bench_module):
     """Sustained only with a good run, >= 90% of the factor and no missed frame."""
     verdict = bench_module('bench_graph').verdict
     assert verdict(_summary(), 2.0) == (True, 'sustained')
+    assert verdict(_summary(achieved=0.5), None) == (True, 'sustained')  # unpaced
     ok, text = verdict(_summary(achieved=1.7), 2.0)
     assert not ok and 'achieved 1.70' in text
     ok, text = verdict(_summary(missed=3), 2.0)

@@ -29,7 +29,7 @@ NODE_NAME_PREFIX = '_ros2cli'
 HIDDEN_NODE_PREFIX = '_'
 DEFAULT_SPIN_TIME_S = 2.0  # a new participant meets a dozen running ones in ~1.5 s here
 GRAPH_STABLE_S = 0.3
-MAX_DISCOVERY_S = 3.0
+MAX_DISCOVERY_S = 6.0  # an empty graph is waited for this long: discovery may not have begun
 TARGET_TIMEOUT_S = 6.0  # a named node or topic: Fast DDS on a busy host has taken 2.4 s
 _POLL_S = 0.05
 
@@ -111,7 +111,9 @@ class CliNode:
 
 
 def _spin_until_settled(node: Node, min_s: float, max_s: float) -> None:
-    """Spin at least `min_s`, then until the graph has not changed for GRAPH_STABLE_S."""
+    """Spin at least `min_s`, then until the graph has not changed for GRAPH_STABLE_S; a graph
+    that shows no node but this one is not settled (discovery has not reached it yet) until
+    `max_s`."""
     start = time.monotonic()
     last_change = start
     snapshot = _graph_snapshot(node)
@@ -121,7 +123,9 @@ def _spin_until_settled(node: Node, min_s: float, max_s: float) -> None:
         current = _graph_snapshot(node)
         if current != snapshot:
             snapshot, last_change = current, now
-        if (now - start >= min_s and now - last_change >= GRAPH_STABLE_S) or now - start >= max_s:
+        alone = len(current[0]) <= 1
+        if (now - start >= min_s and now - last_change >= GRAPH_STABLE_S and not alone) or (
+                now - start >= max_s):
             return
 
 

@@ -80,6 +80,7 @@ class OperatorConsoleNode(Node):
         self.q_rad: list[float] | None = None
         self.bad_datagrams = 0
         self.motion_after_s: float | None = None  # watch for motion after this wall time
+        self.motion_after_stamp_s = 0.0  # ... and in joint states stamped after this
         self.first_motion: tuple[float, float] | None = None  # (wall time, sim stamp [s])
         self.joint_state_latencies_s: list[float] = []  # receipt - sample stamp, while watching
 
@@ -120,6 +121,8 @@ class OperatorConsoleNode(Node):
         if self.motion_after_s is None:
             return
         stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if stamp_s <= self.motion_after_stamp_s:
+            return
         self.joint_state_latencies_s.append(self.now_sim_s() - stamp_s)
         if self.first_motion is None and motion_started(msg.velocity):
             self.first_motion = (time.monotonic(), stamp_s)
@@ -294,6 +297,7 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
         _print_err(f'task {task_id} {status.state.name}: {status.fault}')
         return code, summary
     node.motion_after_s = time.monotonic()
+    node.motion_after_stamp_s = node.now_sim_s()
     summary.start_sent_sim_s = node.now_sim_s()
     summary.start_sent_wall_s = time.time()
     start_wall = time.monotonic()

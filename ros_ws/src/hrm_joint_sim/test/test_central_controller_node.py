@@ -1,7 +1,9 @@
-"""In-process test: clock, 7 joint controllers and the central controller on one executor.
+"""In-process test: lockstep clock, 7 joint controllers and the central controller on one
+executor.
 
-A test node plays the ground inspection BC (ground joint commands on ground bus A at 20 Hz
-simulated) and checks /joint_states and /diagnostics, then injects faults at run time.
+A test node, itself a lockstep participant, plays the ground inspection BC (ground joint
+commands on ground bus A at 20 Hz simulated) and checks /joint_states and /diagnostics, then
+injects faults at run time.
 """
 
 import math
@@ -22,6 +24,7 @@ from hrm_joint_sim.joint_controller_node import JointControllerNode
 from hrm_msgs_py.conversions import segment_to_msg, topic_qos
 from hrm_msgs_py.mil1553 import Bus, bc_segment
 from hrm_msgs_py.node_main import make_executor
+from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.rig_protocol import (
     GroundJointCommands,
     encode_ground_joint_commands,
@@ -39,22 +42,21 @@ class GroundFeeder(Node):
 
     def __init__(self, context: Context) -> None:
         super().__init__('ground_feeder_test', context=context, parameter_overrides=SIM)
-        topic = GROUND_BUS_TOPIC[Bus.A]
-        self.pub = self.create_publisher(UInt32MultiArray, topic, topic_qos(topic))
+        self.node_time = NodeTime(self)
+        self.pub = self.node_time.publisher(UInt32MultiArray, GROUND_BUS_TOPIC[Bus.A])
         self.states: list[tuple[float, JointState]] = []
         self.diagnostics: list[DiagnosticArray] = []
-        self.create_subscription(JointState, JOINT_STATES_TOPIC,
-                                 lambda m: self.states.append((self.now_s(), m)),
-                                 topic_qos(JOINT_STATES_TOPIC))
+        self.node_time.subscription(JointState, JOINT_STATES_TOPIC,
+                                    lambda m: self.states.append((self.now_s(), m)))
         self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.diagnostics.append,
                                  topic_qos(DIAGNOSTICS_TOPIC))
         self.sequence = 0
         self.enabled = False
         self.start_s: float | None = None
-        self.create_timer(0.05, self._send)
+        self.node_time.every(0.05, self._send, phase_s=0.025)
 
     def now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self.node_time.now_s()
 
     def target(self, t: float) -> float:
         """Commanded angle of every joint at simulated time t."""
@@ -69,7 +71,8 @@ class GroundFeeder(Node):
         self.sequence = (self.sequence + 1) & 0xFFFF
         message = GroundJointCommands(self.sequence, [self.target(now)] * 7, [RATE_RAD_S] * 7)
         self.pub.publish(segment_to_msg(bc_segment(ground_command_word(False, 1),
-                                                   encode_ground_joint_commands(message))))
+                                                   encode_ground_joint_commands(message)),
+                                        self.node_time.now_ns()))
 
     def status(self, name_part: str):
         """Latest diagnostic status whose name contains name_part."""
@@ -87,7 +90,9 @@ def graph():
     rclpy.init(context=context)
     executor = make_executor(context)
     clock = SimClockNode(context=context, parameter_overrides=[
-        Parameter('real_time_factor', value=2.0), Parameter('publish_period_s', value=0.004)])
+        Parameter('real_time_factor', value=5.0), Parameter('expected_participants', value=[
+            *(f'joint_controller_{i}' for i in range(1, 8)), 'central_controller',
+            'ground_feeder_test'])])
     joints = [JointControllerNode(i, context=context, parameter_overrides=SIM)
               for i in range(1, 8)]
     central = CentralControllerNode(context=context, parameter_overrides=SIM)
