@@ -51,8 +51,10 @@ $(KEY_FILE):
 lint: $(STAMPS)/deps
 	$(VENV)/bin/ruff check .
 
+# Two workers (each its own ROS_DOMAIN_ID, conftest.py), whole files per worker: lockstep makes
+# the graph tests independent of the load the other worker puts on the machine.
 test: setup $(STAMPS)/bench-deps lint
-	$(IN_ENV) python -m pytest -q
+	$(IN_ENV) python -m pytest -q -n 2 --dist loadfile
 
 RTF ?= 1
 demo: setup

@@ -1,7 +1,8 @@
 """Test-run isolation shared by every test directory.
 
 Each pytest run takes its own ROS_DOMAIN_ID (1..101, held by a lock file so two runs on one machine
-never share one), keeps discovery on localhost and logs under a temporary directory. At the end it
+never share one; with pytest-xdist each worker takes its own, so two workers' graphs never meet),
+keeps discovery on localhost and logs under a temporary directory. At the end it
 removes the Fast DDS shared-memory segments that this run created and that no live process holds
 (what `fastdds shm clean` does), so a killed node leaves nothing in /dev/shm.
 """
@@ -38,12 +39,17 @@ def _claim_domain_id() -> int:
 
 def pytest_configure(config: pytest.Config) -> None:
     """Set the isolation environment before any test imports rclpy or starts a process."""
-    if 'HRM_TEST_DOMAIN_SET' in os.environ:  # a nested pytest (e.g. xdist worker) inherits it
+    worker = os.environ.get('PYTEST_XDIST_WORKER')
+    if 'HRM_TEST_DOMAIN_SET' in os.environ and worker is None:
+        return  # a nested pytest inherits the run's domain
+    if worker is not None and os.environ.get('HRM_TEST_DOMAIN_WORKER') == worker:
         return
     os.environ['ROS_DOMAIN_ID'] = str(_claim_domain_id())
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ['ROS_LOG_DIR'] = tempfile.mkdtemp(prefix='hrm_test_roslog_')
     os.environ['HRM_TEST_DOMAIN_SET'] = '1'
+    if worker is not None:
+        os.environ['HRM_TEST_DOMAIN_WORKER'] = worker
     _SHM_AT_START.update(_fastdds_segments())
     os.environ.setdefault('HRM_ROOT', str(_REPO_ROOT))
 
