@@ -65,7 +65,7 @@ from hrm_msgs_py.conversions import (
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.node_main import run_node
-from hrm_msgs_py.node_time import NodeTime
+from hrm_msgs_py.node_time import NodeTime, SingleDeadline
 from hrm_msgs_py.rig_protocol import RigState
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
@@ -182,7 +182,7 @@ class GroundInspectionNode(Node):
             self.create_timer(self.config.bag_flush_period_s, self.recorder.flush,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
             clock.on_instant(self._write_finished_instants)
-        self._cancel_deadline: tuple[float, object] | None = None
+        self._deadline = SingleDeadline(clock, self._on_tick)
         clock.every(self.config.relay.frame_period_s, self._on_tick,
                     phase_s=self.config.frame_phase_s)
         clock.every(self.config.diagnostics_period_s, self._on_diagnostics)
@@ -282,21 +282,7 @@ class GroundInspectionNode(Node):
                     'sensor_msgs/msg/JointState', serialize_message(msg)), stamp_ns)
         for warning in step.warnings:
             self.get_logger().warning(warning, throttle_duration_sec=1.0)
-        self._schedule_deadline(self.relay.bc.deadline_s())
-
-    def _schedule_deadline(self, deadline_s: float | None) -> None:
-        """One pending deadline: the BC's transfer in flight (none while nothing is)."""
-        if self._cancel_deadline is not None and self._cancel_deadline[0] == deadline_s:
-            return
-        if self._cancel_deadline is not None:
-            self._cancel_deadline[1]()
-            self._cancel_deadline = None
-        if deadline_s is not None:
-            self._cancel_deadline = (deadline_s, self.node_time.at(deadline_s, self._on_deadline))
-
-    def _on_deadline(self) -> None:
-        self._cancel_deadline = None
-        self._on_tick()
+        self._deadline.follow(self.relay.bc.deadline_s())
 
     def _on_tick(self) -> None:
         self._emit(self.relay.on_tick(self._now_s(), time.monotonic()))

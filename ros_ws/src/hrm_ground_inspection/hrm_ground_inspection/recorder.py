@@ -268,6 +268,21 @@ def _complete_records(data: bytes, start: int) -> Iterator[tuple[int, bytes, int
         offset = end
 
 
+def _complete_chunks(data: bytes) -> Iterator[tuple[list | None, int]]:
+    """(records of a complete, CRC-valid chunk or None for another record, end offset) of an
+    MCAP file's bytes; stops at the first truncated or corrupt chunk."""
+    for opcode, body, end in _complete_records(data, len(_MCAP_MAGIC)):
+        if opcode != Opcode.CHUNK:
+            yield None, end
+            continue
+        try:
+            inner = breakup_chunk(Chunk.read(ReadDataStream(io.BytesIO(body))),
+                                  validate_crc=True)
+        except (McapError, ValueError, struct.error):
+            return
+        yield inner, end
+
+
 def bag_messages(bag_dir: str | os.PathLike[str]) -> Iterator[tuple[str, int, bytes]]:
     """(topic, log_time_ns, serialized bytes) of every message in the bag's complete chunks, in
     the order they were written (also for a bag whose writer died)."""
@@ -279,15 +294,8 @@ def bag_messages(bag_dir: str | os.PathLike[str]) -> Iterator[tuple[str, int, by
     if not data.startswith(_MCAP_MAGIC):
         raise RecorderError(str(bag_dir), 'storage file does not start with the MCAP magic')
     topics: dict[int, str] = {}
-    for opcode, body, _ in _complete_records(data, len(_MCAP_MAGIC)):
-        if opcode != Opcode.CHUNK:
-            continue
-        try:
-            inner = breakup_chunk(Chunk.read(ReadDataStream(io.BytesIO(body))),
-                                  validate_crc=True)
-        except (McapError, ValueError, struct.error):
-            return
-        for record in inner:
+    for inner, _ in _complete_chunks(data):
+        for record in inner or ():
             if isinstance(record, Channel):
                 topics[record.id] = record.topic
             elif isinstance(record, Message):
@@ -325,15 +333,10 @@ def recover_bag(bag_dir: str | os.PathLike[str]) -> RecoveryReport:
     messages: list[Message] = []
     chunks = 0
     kept_end = len(_MCAP_MAGIC)
-    for opcode, body, end in _complete_records(data, len(_MCAP_MAGIC)):
-        if opcode != Opcode.CHUNK:
+    for inner, end in _complete_chunks(data):
+        if inner is None:
             kept_end = end
             continue
-        try:
-            inner = breakup_chunk(Chunk.read(ReadDataStream(io.BytesIO(body))),
-                                  validate_crc=True)
-        except (McapError, ValueError, struct.error):
-            break
         for record in inner:
             if isinstance(record, Schema):
                 schemas[record.id] = record

@@ -35,7 +35,7 @@ from hrm_msgs_py.conversions import segments_from_msg, segments_to_msg, topic_qo
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus, BusSegment
 from hrm_msgs_py.node_main import run_node
-from hrm_msgs_py.node_time import NodeTime
+from hrm_msgs_py.node_time import NodeTime, SingleDeadline
 from hrm_msgs_py.rig_protocol import RigState
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
@@ -86,7 +86,7 @@ class CentralControllerNode(Node):
         self._joint_states_pub = clock.publisher(JointState, JOINT_STATES_TOPIC)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))
-        self._deadline: tuple[float, object] | None = None  # (time, cancel)
+        self._deadline = SingleDeadline(clock, self._on_deadline)
         clock.on_instant(self.core.swap_ground_buffers)
         clock.every(schedule.minor_frame_s, self._on_frame)
         clock.every(self.config.diagnostics_period_s, self._on_diagnostics)
@@ -139,7 +139,7 @@ class CentralControllerNode(Node):
             segments = [send.segment for send in sends if send.bus is bus]
             if segments:
                 self._joint_pubs[bus].publish(segments_to_msg(segments, stamp_ns))
-        self._schedule_deadline(self.core.bc.deadline_s())
+        self._deadline.follow(self.core.bc.deadline_s())
         sample = self.core.take_joint_state()
         if sample is not None:
             if self.node_time.lockstep:
@@ -163,21 +163,10 @@ class CentralControllerNode(Node):
             self.get_logger().warn(f'bad carrier message on {topic}: {error}')
             return []
 
-    def _schedule_deadline(self, deadline_s: float | None) -> None:
-        """One pending deadline: the open transfers' earliest (none while nothing is open)."""
-        if self._deadline is not None and self._deadline[0] == deadline_s:
-            return
-        if self._deadline is not None:
-            self._deadline[1]()
-            self._deadline = None
-        if deadline_s is not None:
-            self._deadline = (deadline_s, self.node_time.at(deadline_s, self._on_deadline))
-
     def _on_frame(self) -> None:
         self._publish(self.core.start_frame(self._now_s()))
 
     def _on_deadline(self) -> None:
-        self._deadline = None
         self._publish(self.core.poll(self._now_s()))
 
     def _on_joint_segment(self, bus: Bus, msg: UInt32MultiArray) -> None:

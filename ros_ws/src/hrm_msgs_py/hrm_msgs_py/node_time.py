@@ -105,6 +105,28 @@ class _TrackedPublisher:
         return self._publisher.get_subscription_count()
 
 
+class SingleDeadline:
+    """One pending deadline that follows a moving target (a bus controller's earliest open
+    transfer): `follow(t)` reschedules it, `follow(None)` cancels it."""
+
+    def __init__(self, node_time: NodeTime, callback: Callable[[], None]) -> None:
+        self._node_time, self._callback = node_time, callback
+        self._pending: tuple[float, Callable[[], None]] | None = None
+
+    def follow(self, time_s: float | None) -> None:
+        if self._pending is not None and self._pending[0] == time_s:
+            return
+        if self._pending is not None:
+            self._pending[1]()
+            self._pending = None
+        if time_s is not None:
+            self._pending = (time_s, self._node_time.at(time_s, self._fire))
+
+    def _fire(self) -> None:
+        self._pending = None
+        self._callback()
+
+
 class NodeTime:
     """Scheduling, 'now' and tracked link endpoints of one node (see the module docstring)."""
 
@@ -357,7 +379,8 @@ class NodeTime:
             self._send_report()
 
     def _send_report(self, phase: str = 'run') -> None:
-        self._dirty = False
+        if phase == 'run':
+            self._dirty = False  # a join request or a leave reports no work done
         self._seq += 1
         wake = self._agenda.next_wake_ns()
         early = min((e[0] for e in self._early), default=NO_WAKE)
