@@ -1,4 +1,5 @@
-"""The core modules (bus controller, relay, recorder, definitions, errors) never import rclpy."""
+"""The core modules (bus controller, relay, recorder, canonical CDR, bag comparison, definitions,
+errors) never import rclpy."""
 
 import os
 import subprocess
@@ -6,7 +7,8 @@ import sys
 
 import pytest
 
-CORE = ['errors', 'bus_controller', 'relay', 'msg_definitions', 'recorder']
+CORE = ['errors', 'bus_controller', 'relay', 'msg_definitions', 'recorder', 'cdr_canonical',
+        'bag_compare']
 
 
 @pytest.mark.parametrize('module', CORE)

@@ -159,7 +159,6 @@ class NodeTime:
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         if thread_calls:
             node.create_timer(CALL_POLL_S, self._run_calls, clock=self._steady)
-        self.grants_processed = 0
         if not self.lockstep:
             return
         self._report_pub = node.create_publisher(String, LOCKSTEP_REPORT_TOPIC,
@@ -303,7 +302,6 @@ class NodeTime:
 
     def _process_grant(self, grant_ns: int) -> None:
         self._now_ns = grant_ns
-        self.grants_processed += 1
         for hook in self._instant_hooks:
             hook()
         ran = self._agenda.run_due(grant_ns)
