@@ -208,7 +208,8 @@ def _bad_datagrams() -> list[tuple[str, bytes]]:
             ('unexpected', untagged_status), ('LengthError', b'')]
 
 
-@pytest.mark.parametrize('expected, data', _bad_datagrams())
+@pytest.mark.parametrize('expected, data', _bad_datagrams(),
+                         ids=lambda value: value if isinstance(value, str) else '')
 def test_bad_datagrams_are_dropped_and_change_no_state(expected, data):
     """Malformed, CRC-bad, NaN, wrong-tag or unexpected datagrams are counted, state unchanged."""
     relay, rt = GroundInspectionRelay(RelayConfig(), KEY), GroundRtDouble()

@@ -393,7 +393,7 @@ class NodeTime:
         self._report_pub.publish(String(data=report.to_json()))
 
     def _run_calls(self) -> None:
-        while not self._calls.empty():
+        while not self._calls.empty() and self.node.context.ok():  # none after shutdown
             self._calls.get()()
 
     def close(self) -> None:
