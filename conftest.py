@@ -39,7 +39,7 @@ def _claim_domain_id() -> int:
 
 def pytest_configure(config: pytest.Config) -> None:
     """Set the isolation environment before any test imports rclpy or starts a process."""
-    worker = os.environ.get('PYTEST_XDIST_WORKER')
+    worker = getattr(config, 'workerinput', {}).get('workerid')
     if 'HRM_TEST_DOMAIN_SET' in os.environ and worker is None:
         return  # a nested pytest inherits the run's domain
     if worker is not None and os.environ.get('HRM_TEST_DOMAIN_WORKER') == worker:

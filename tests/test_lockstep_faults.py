@@ -117,8 +117,10 @@ def run_with_faults(out: Path) -> tuple[dict, dict, dict]:
             operator.spin_until(lambda: 'joint_controller_6' not in graph.group.alive(), 10.0,
                                 'joint 6 to die')
             operator.run_until_paused(END_S + 0.01)
-            operator.spin_until(lambda: round(END_S * 1e9) in operator.central, 30.0,
-                                'the central controller diagnostics at the end')
+            operator.spin_until(
+                lambda: round(END_S * 1e9) in operator.central
+                and float(operator.clock.get('sim_time_s', 0.0)) >= END_S, 30.0,
+                'the central controller and clock diagnostics at the end')
         return topic_streams(out / 'bag'), operator.central, operator.clock
     finally:
         operator.close()

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import secrets
 import sys
@@ -81,8 +82,9 @@ class OperatorConsoleNode(Node):
         self.bad_datagrams = 0
         self.motion_after_s: float | None = None  # watch for motion after this wall time
         self.motion_after_stamp_s = 0.0  # ... and in joint states stamped after this
+        self.final_status_stamp_s = math.inf  # stamp of the first final STATUS
         self.first_motion: tuple[float, float] | None = None  # (wall time, sim stamp [s])
-        self.joint_state_latencies_s: list[float] = []  # receipt - sample stamp, while watching
+        self.joint_state_latencies_s: list[tuple[float, float]] = []  # (stamp, receipt - stamp)
 
     def link_ready(self) -> bool:
         """Both directions of the UDP link have a peer."""
@@ -108,6 +110,9 @@ class OperatorConsoleNode(Node):
             self.get_logger().warning(f'dropped a bad datagram from the notebook: {error}')
             return
         payload = datagram.payload
+        if isinstance(payload, Status) and payload.state in FINAL_STATES and (
+                self.final_status_stamp_s == math.inf):
+            self.final_status_stamp_s = datagram.stamp_ns * 1e-9
         if isinstance(payload, Ack | Nak):
             self.replies[payload.sequence] = payload
         elif isinstance(payload, Status):
@@ -123,7 +128,7 @@ class OperatorConsoleNode(Node):
         stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         if stamp_s <= self.motion_after_stamp_s:
             return
-        self.joint_state_latencies_s.append(self.now_sim_s() - stamp_s)
+        self.joint_state_latencies_s.append((stamp_s, self.now_sim_s() - stamp_s))
         if self.first_motion is None and motion_started(msg.velocity):
             self.first_motion = (time.monotonic(), stamp_s)
 
@@ -345,7 +350,11 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
     summary.run_wall_s = time.monotonic() - start_wall
     if args.pause_clock_at_end and node.node_time.lockstep:
         runner.pause_clock()
-    summary.joint_state_latency_sim_s = latency_summary(node.joint_state_latencies_s)
+    # Joint states stamped before the instant the task ended: those of that instant may come in
+    # after its final STATUS (then the loop above has ended).
+    end_s = node.final_status_stamp_s
+    summary.joint_state_latency_sim_s = latency_summary(
+        [latency for stamp_s, latency in node.joint_state_latencies_s if stamp_s < end_s])
     if node.first_motion is not None:
         summary.first_motion_sim_s = node.first_motion[1]
         summary.latency_wall_s = node.first_motion[0] - start_wall

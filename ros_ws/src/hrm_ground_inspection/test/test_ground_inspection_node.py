@@ -117,7 +117,7 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
     context = rclpy.Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
-    node = None
+    node = rt = notebook = None
     try:
         node = GroundInspectionNode(context=context, parameter_overrides=[
             Parameter('key_file', value=''),
@@ -134,16 +134,21 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
         while time.monotonic() < deadline + 10.0 and len(notebook.sent) < 40:
             executor.spin_once(timeout_sec=0.01)
         notebook.sending = False
-        settle = time.monotonic() + 0.5
-        while time.monotonic() < settle:
+        settle = time.monotonic() + 10.0  # wall clock: a loaded host answers later
+        while time.monotonic() < settle and not (
+                rt.rt.commands and rt.rt.commands[-1].sequence == len(notebook.sent)):
+            executor.spin_once(timeout_sec=0.01)
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.01)
         relay = node.relay
         counters = dict(relay.counters)
         bc_counts = {bus: vars(c).copy() for bus, c in relay.bc.counters.items()}
     finally:
         executor.shutdown()
-        if node is not None:
-            node.destroy_node()
+        for made in (node, rt, notebook):  # none may outlive the test in this process
+            if made is not None:
+                made.destroy_node()
         rclpy.try_shutdown(context=context)
     sent_sequences = list(range(1, len(notebook.sent) + 1))
     forwarded = [c.sequence for c in rt.rt.commands]
