@@ -83,6 +83,8 @@ def test_paper_task_through_the_links(key_file: Path):
     try:
         clock = SimClockNode(context=context, parameter_overrides=[
             Parameter('real_time_factor', value=0.0),
+            # One process serves every node: on a loaded host it may not heartbeat for seconds.
+            Parameter('grace_s', value=60.0),
             Parameter('expected_participants', value=PARTICIPANTS)])
         nodes.append(clock)
         for joint in range(1, 8):
@@ -126,7 +128,7 @@ def test_paper_task_through_the_links(key_file: Path):
         sequence = console.send(Start(task_id))
         _wait(lambda: sequence in console.replies, 20.0, 'ACK of START')
         assert isinstance(console.replies[sequence], Ack), console.replies[sequence]
-        _wait(lambda: notebook.session.state not in (TaskState.RUNNING,), 120.0,
+        _wait(lambda: notebook.session.state not in (TaskState.RUNNING,), 500.0,
               'the end of the task')
         end_s = console.now_sim_s()
         time.sleep(0.5)

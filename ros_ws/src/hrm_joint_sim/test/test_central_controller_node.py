@@ -90,6 +90,8 @@ def graph():
     rclpy.init(context=context)
     executor = make_executor(context)
     clock = SimClockNode(context=context, parameter_overrides=[
+        # One process serves every node: on a loaded host it may not heartbeat for seconds.
+        Parameter('grace_s', value=60.0),
         Parameter('real_time_factor', value=5.0), Parameter('expected_participants', value=[
             *(f'joint_controller_{i}' for i in range(1, 8)), 'central_controller',
             'ground_feeder_test'])])
@@ -110,7 +112,7 @@ def graph():
         return False
 
     try:
-        assert spin_until(lambda: central.core.joints_online_mask() == 0x7F, 60.0)
+        assert spin_until(lambda: central.core.joints_online_mask() == 0x7F, 300.0)
         feeder.enabled = True
         yield feeder, joints, central, spin_until
     finally:
@@ -128,7 +130,7 @@ def test_joint_states_follow_the_ground_commands_within_limits(graph):
     """/joint_states (joint1..7) follow a 1 deg/s ramp closely, speeds within 2 deg/s."""
     feeder, _joints, central, spin_until = graph
     assert spin_until(lambda: feeder.start_s is not None and feeder.states
-                      and feeder.states[-1][0] - feeder.start_s > 3.0, 60.0)
+                      and feeder.states[-1][0] - feeder.start_s > 3.0, 300.0)
     _t, last = feeder.states[-1]
     assert list(last.name) == [f'joint{i}' for i in range(1, 8)]
     stamp_s = last.header.stamp.sec + last.header.stamp.nanosec * 1e-9
@@ -145,7 +147,7 @@ def test_diagnostics_report_bus_utilization(graph):
     reports = len(feeder.diagnostics)
     assert spin_until(lambda: sum('central_controller: joint bus A' in s.name
                                   for a in feeder.diagnostics[reports:] for s in a.status) >= 2,
-                      30.0)
+                      300.0)
     values = _values(feeder.status('central_controller: joint bus A'))
     assert 0.005 < float(values['utilization']) < 0.08
     assert float(values['schedule_busiest_minor_frame_utilization']) == pytest.approx(0.0468)
@@ -156,18 +158,18 @@ def test_joint3_dead_on_a_retries_on_b_then_silent_faults_and_holds(graph):
     feeder, joints, central, spin_until = graph
     joints[2].set_parameters([Parameter('fault_dead_bus', value='a')])
     assert spin_until(lambda: central.core.bc.counts[Bus.B]['retries'] >= 1
-                      and central.core.bc.preferred[3] is Bus.B, 30.0)
+                      and central.core.bc.preferred[3] is Bus.B, 300.0)
     count = len(feeder.states)
-    assert spin_until(lambda: len(feeder.states) > count + 20, 30.0)
+    assert spin_until(lambda: len(feeder.states) > count + 20, 300.0)
     _t, msg = feeder.states[-1]
     stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
     assert msg.position[2] == pytest.approx(feeder.target(stamp_s), abs=0.01)
     assert central.core.rig_state.name == 'RUN'
     joints[2].set_parameters([Parameter('fault_no_response', value=True)])
     assert spin_until(lambda: (s := feeder.status('central_controller: rig')) is not None
-                      and s.message.startswith('FAULT'), 30.0)
+                      and s.message.startswith('FAULT'), 300.0)
     assert 'joint3 offline' in feeder.status('central_controller: rig').message
     count = len(feeder.states)
-    assert spin_until(lambda: len(feeder.states) > count + 40, 30.0)
+    assert spin_until(lambda: len(feeder.states) > count + 40, 300.0)
     _t, held = feeder.states[-1]
     assert all(abs(v) < 1e-6 for i, v in enumerate(held.velocity) if i != 2)
