@@ -176,7 +176,9 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
                  if c.topic == GROUND_BUS_TOPIC[Bus.B]]
         stamps = [t for _c, t, _raw in reader.messages()]
     assert counts[UDP_NOTEBOOK_TO_INSPECTION] == 40
-    assert counts[UDP_INSPECTION_TO_NOTEBOOK] >= len(notebook.telemetry)
+    # On the wall clock the node is stopped while telemetry flows: the datagram then in flight may
+    # have reached the notebook and not yet the recorder.
+    assert counts[UDP_INSPECTION_TO_NOTEBOOK] >= len(notebook.telemetry) - 1
     assert counts[GROUND_TELEMETRY_TOPIC] >= len(notebook.joint_states)
     assert counts[GROUND_BUS_TOPIC[Bus.A]] >= 3 and len(bus_b) > 100
     assert sum(1 for m in bus_b if m.layout.dim[0].label == 'bc' and m.data.size == 30) == len(
