@@ -1,5 +1,6 @@
 """Bring-up of the whole rig (`ros2 run hrm_bringup bringup [--real-time-factor F|max]
-[--bag PATH] [--no-monitor] [--expect NODE] [--scenario S | --initial-deg Q1..Q7] [--log-dir DIR]`).
+[--bag PATH] [--no-monitor] [--expect NODE] [--scenario S | --initial-deg Q1..Q7]
+[--log-dir DIR]`).
 
 Starts every node as its own process the way `ros2 run` starts it (graph.graph_children), waits
 until every node name is visible in the ROS graph (an rclpy node in this process watches it) and
