@@ -33,7 +33,6 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
-from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
@@ -334,7 +333,7 @@ class GroundInspectionNode(Node):
 
     def _on_diagnostics(self) -> None:
         now_s = self._now_s()
-        now = Time(nanoseconds=self.node_time.now_ns())
+        now = self.node_time.now()
         period_s = (now_s - self._last_diag_s) if self._last_diag_s is not None else (
             self.config.diagnostics_period_s)
         self._last_diag_s = now_s

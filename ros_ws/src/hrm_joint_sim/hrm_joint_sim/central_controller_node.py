@@ -21,7 +21,6 @@ from dataclasses import dataclass, replace
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt32MultiArray
 
@@ -188,7 +187,7 @@ class CentralControllerNode(Node):
             self.get_logger().warn(f'refused ground message: {self.core.last_bad_ground_message}')
 
     def _on_diagnostics(self) -> None:
-        now = Time(nanoseconds=self.node_time.now_ns())
+        now = self.node_time.now()
         now_s = now.nanoseconds * 1e-9
         core = self.core
         joint_busy = dict(core.bc.busy_us)

@@ -24,7 +24,6 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
-from rclpy.time import Time
 from std_msgs.msg import UInt32MultiArray
 
 from hrm_joint_sim.conversions import diagnostic_array, diagnostic_status
@@ -221,7 +220,7 @@ class JointControllerNode(Node):
         self.servo.advance_to(self._now_s())
 
     def _on_diagnostics(self) -> None:
-        now = Time(nanoseconds=self.node_time.now_ns())
+        now = self.node_time.now()
         self.servo.advance_to(now.nanoseconds * 1e-9)
         state = self.servo.state()
         faults = state.faults

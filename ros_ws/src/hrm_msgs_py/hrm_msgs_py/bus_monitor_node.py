@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
-from rclpy.time import Time
 from std_msgs.msg import String, UInt32MultiArray
 
 from hrm_msgs_py.bus_monitor import BusMonitor, MonitorEvent
@@ -132,7 +131,7 @@ class BusMonitorNode(Node):
 
     def _on_diagnostics(self) -> None:
         array = DiagnosticArray()
-        array.header.stamp = Time(nanoseconds=self.node_time.now_ns()).to_msg()
+        array.header.stamp = self.node_time.now().to_msg()
         for topic, monitor in self._monitors.items():
             counts = dict(monitor.counts)
             previous = self._last_counts[topic]

@@ -29,6 +29,7 @@ from typing import Any
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt8MultiArray, UInt32MultiArray
@@ -187,6 +188,10 @@ class NodeTime:
     def now_s(self) -> float:
         """The current instant [s]."""
         return self.now_ns() * 1e-9
+
+    def now(self) -> Time:
+        """The current instant as an rclpy Time (`.to_msg()` for a header stamp)."""
+        return Time(nanoseconds=self.now_ns())
 
     def every(self, period_s: float, callback: Callable[[], None], phase_s: float = 0.0) -> None:
         """Run `callback` every `period_s` (lockstep: on k * period + phase of simulated time)."""
@@ -377,14 +382,14 @@ class NodeTime:
             self._send_report()
 
     def _send_report(self, phase: str = 'run') -> None:
-        if phase == 'run':
-            self._dirty = False  # a join request or a leave reports no work done
         self._seq += 1
         wake = self._agenda.next_wake_ns()
         early = min((e[0] for e in self._early), default=NO_WAKE)
         if early != NO_WAKE and (wake == NO_WAKE or early < wake):
             wake = early
-        self._reported_wake = wake
+        if phase == 'run':  # a join request or a leave reports no work done
+            self._dirty = False
+            self._reported_wake = wake
         report = Report(self.name, self.incarnation, self._seq, phase, self._now_ns, wake,
                         self.busy, dict(self._published), dict(self._processed),
                         dict(self._subscribed))

@@ -30,7 +30,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
-from rclpy.time import Time
 from std_msgs.msg import Float64, String, UInt8MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
@@ -126,6 +125,7 @@ class NotebookPlannerNode(Node):
                                          mp_context=multiprocessing.get_context('spawn'),
                                          initializer=os.nice, initargs=(PLANNER_NICENESS,))
         clock = self.node_time
+        self._plans_in_flight = 0
         clock.on_admitted(lambda after_ns: self.session.set_sender_id(
             session_sender_id(self.get_name(), after_ns)))
         self._to_inspection = clock.publisher(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION)
@@ -209,7 +209,7 @@ class NotebookPlannerNode(Node):
         return self.node_time.now_s()
 
     def _stamp(self) -> object:
-        return Time(nanoseconds=self.node_time.now_ns()).to_msg()
+        return self.node_time.now().to_msg()
 
     def _log(self, lines: tuple[str, ...], warn: bool = False) -> None:
         logger = self.get_logger()
@@ -242,6 +242,7 @@ class NotebookPlannerNode(Node):
         self._publish_description(scenario.robot, scenario.joint_limits_rad,
                                   scenario.max_joint_speed_rad_s)
         self.get_logger().info(f'task {request.task_id} ({scenario.name!r}) loaded: planning')
+        self._plans_in_flight += 1
         self.node_time.set_busy(True)
         future = self._pool.submit(plan_task, request, self.session.planner_config)
         future.add_done_callback(lambda done: self.node_time.call_soon_threadsafe(
@@ -255,7 +256,8 @@ class NotebookPlannerNode(Node):
             self._path_pub.publish(tool_path_msg(result.reference.tool_path.points_m, stamp))
             self._trajectory_pub.publish(trajectory_msg(result.reference, stamp,
                                                         self.config.trajectory_samples))
-        self.node_time.set_busy(False)
+        self._plans_in_flight -= 1
+        self.node_time.set_busy(self._plans_in_flight > 0)  # a task loaded again meanwhile
 
     @staticmethod
     def _plan_result(request: LoadRequest, done: Future) -> PlanResult:
