@@ -60,7 +60,9 @@ def _bag(path, messages):
     spec = topic_spec(JOINT_STATES_TOPIC)
     recorder = BagRecorder(path, [RecordedTopic(spec.name, spec.type_name, spec.qos)], 1024, {})
     for stamp_ns, msg in messages:
-        recorder.write(JOINT_STATES_TOPIC, serialize_message(msg), stamp_ns)
+        # as the recorder node stores them: canonical (padding zeroed, else it is garbage)
+        recorder.write(JOINT_STATES_TOPIC, canonical_cdr(JOINT_STATE, serialize_message(msg)),
+                       stamp_ns)
     recorder.close()
     return path
 
