@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 import secrets
-import threading
 import time
 from pathlib import Path
 
@@ -28,7 +27,7 @@ from hrm_ground_inspection.ground_inspection_node import GroundInspectionNode
 from hrm_joint_sim.central_controller_node import CentralControllerNode
 from hrm_joint_sim.joint_controller_node import JointControllerNode
 from hrm_msgs_py.conversions import topic_qos
-from hrm_msgs_py.node_main import make_executor, spin_until_shutdown
+from hrm_msgs_py.node_main import make_executor
 from hrm_msgs_py.rig_protocol import Ack, Start, TaskState
 from hrm_msgs_py.topics import JOINT_STATES_TOPIC
 from hrm_msgs_py.udp_link import split_task_text
@@ -50,12 +49,13 @@ def _scenario_text() -> str:
     return yaml.safe_dump(data, sort_keys=False)
 
 
-def _wait(predicate, timeout_s: float, what: str) -> None:
+def _spin_until(executor, predicate, timeout_s: float, what: str) -> None:
+    """Spin every node on this thread (as a node's own main() does) until predicate()."""
     deadline = time.monotonic() + timeout_s
     while not predicate():
         if time.monotonic() > deadline:
             raise AssertionError(f'timed out after {timeout_s:g} s waiting for {what}')
-        time.sleep(0.02)
+        executor.spin_once(timeout_sec=0.02)
 
 
 @pytest.fixture
@@ -79,7 +79,10 @@ def test_paper_task_through_the_links(key_file: Path):
     rclpy.init(context=context)
     nodes: list[Node] = []
     executor = make_executor(context)  # the events executor, as the nodes' own main() uses
-    spinner = threading.Thread(target=spin_until_shutdown, args=(executor, context), daemon=True)
+
+    def wait(predicate, timeout_s: float, what: str) -> None:
+        _spin_until(executor, predicate, timeout_s, what)
+
     try:
         clock = SimClockNode(context=context, parameter_overrides=[
             Parameter('real_time_factor', value=0.0),
@@ -99,8 +102,8 @@ def test_paper_task_through_the_links(key_file: Path):
             *sim, Parameter('key_file', value=str(key_file)),
             Parameter('telemetry_timeout_s', value=0.5)])
         nodes.append(notebook)
-        # Driven from this thread, not by its own command loop: it reports to the clock after
-        # its callbacks, like every other node.
+        # Driven by this test between spins, not by its own command loop: it reports to the
+        # clock after its callbacks, like every other node.
         console = OperatorConsoleNode(bytes.fromhex(key_file.read_text()), context=context,
                                       parameter_overrides=sim, manual_report=False)
         nodes.append(console)
@@ -114,24 +117,23 @@ def test_paper_task_through_the_links(key_file: Path):
             topic_qos(JOINT_STATES_TOPIC))
         for node in nodes:
             executor.add_node(node)
-        spinner.start()
 
-        _wait(console.link_ready, 30.0, 'the console <-> notebook link')
-        _wait(lambda: notebook.session.telemetry is not None, 30.0, 'joint telemetry')
+        wait(console.link_ready, 30.0, 'the console <-> notebook link')
+        wait(lambda: notebook.session.telemetry is not None, 30.0, 'joint telemetry')
         task_id = 77
         for chunk in split_task_text(task_id, text):
             sequence = console.send(chunk)
-            _wait(lambda s=sequence: s in console.replies, 20.0, 'ACK of a TASK_CHUNK')
+            wait(lambda s=sequence: s in console.replies, 20.0, 'ACK of a TASK_CHUNK')
             assert isinstance(console.replies[sequence], Ack), console.replies[sequence]
-        _wait(lambda: notebook.session.state is TaskState.READY, 60.0, 'READY')
+        wait(lambda: notebook.session.state is TaskState.READY, 60.0, 'READY')
         start_s = console.now_sim_s()
         sequence = console.send(Start(task_id))
-        _wait(lambda: sequence in console.replies, 20.0, 'ACK of START')
+        wait(lambda: sequence in console.replies, 20.0, 'ACK of START')
         assert isinstance(console.replies[sequence], Ack), console.replies[sequence]
-        _wait(lambda: notebook.session.state not in (TaskState.RUNNING,), 500.0,
+        wait(lambda: notebook.session.state not in (TaskState.RUNNING,), 240.0,
               'the end of the task')
         end_s = console.now_sim_s()
-        time.sleep(0.5)
+        wait(lambda: console.now_sim_s() > end_s + 0.5, 60.0, '0.5 s simulated after the end')
         assert notebook.session.state is TaskState.SUCCEEDED, notebook.session.fault
         assert clock.core.dropped == []
         central = next(n for n in nodes if isinstance(n, CentralControllerNode))
@@ -142,8 +144,6 @@ def test_paper_task_through_the_links(key_file: Path):
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
-        if spinner.is_alive():
-            spinner.join(timeout=5.0)
 
     t = np.array([s[0] for s in samples])
     order = np.argsort(t, kind='stable')

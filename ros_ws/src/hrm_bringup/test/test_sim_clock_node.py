@@ -11,11 +11,14 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.time import Time
+from sensor_msgs.msg import JointState
 
 from hrm_bringup.sim_clock import SimClockError
 from hrm_bringup.sim_clock_node import SimClockNode
 from hrm_msgs_py.node_main import make_executor
 from hrm_msgs_py.node_time import NodeTime
+from hrm_msgs_py.topics import JOINT_STATES_TOPIC
 
 
 @pytest.fixture
@@ -115,6 +118,31 @@ def test_paused_parameter_freezes_time_and_expected_participants_hold_the_start(
     finally:
         ticker.destroy_node()
         clock.destroy_node()
+
+
+def test_message_stamped_before_the_receivers_instant_is_counted_not_waited_for(context):
+    """A participant that publishes outside an instant (a command from another thread while the
+    clock ran on) stamps an instant its receiver has passed: the receiver handles and counts it
+    at its own instant, so the clock goes on instead of waiting for it forever."""
+    clock = _clock(context, real_time_factor=0.0, expected_participants=['sender', 'receiver'])
+    sender = Ticker('sender', 0.05, context=context)
+    receiver = Ticker('receiver', 0.05, context=context)
+    publisher = sender.node_time.publisher(JointState, JOINT_STATES_TOPIC)
+    received: list[JointState] = []
+    receiver.node_time.subscription(JointState, JOINT_STATES_TOPIC, received.append)
+    nodes = [clock, sender, receiver]
+    try:
+        _spin(context, nodes, lambda: len(receiver.instants_ns) >= 10, 30.0)
+        stale = JointState()
+        stale.header.stamp = Time(nanoseconds=100_000_000).to_msg()
+        publisher.publish(stale)  # between spins: outside any instant
+        _spin(context, nodes, lambda: len(receiver.instants_ns) >= 30, 30.0)
+        assert len(received) == 1 and receiver.node_time.late_messages == 1
+        assert receiver.instants_ns[:30] == [k * 50_000_000 for k in range(30)]
+        assert clock.core.dropped == []
+    finally:
+        for node in (sender, receiver, clock):
+            node.destroy_node()
 
 
 def test_use_sim_time_is_refused(context):

@@ -149,6 +149,7 @@ class NodeTime:
         self._subscribed: Counter[str] = Counter()
         self._early: list[tuple[int, str, int, Callable[[Any], None], Any]] = []
         self._arrivals = 0
+        self.late_messages = 0  # tracked messages stamped before the instant they arrived at
         self._instant_hooks: list[Callable[[], None]] = []
         self._admission_hooks: list[Callable[[int], None]] = []
         self._dirty = False
@@ -285,9 +286,18 @@ class NodeTime:
             return
         if stamp_ns is not None and stamp_ns <= self._after_ns:
             return  # sent before this node joined: not counted for it
-        if stamp_ns is None or stamp_ns < self._now_ns:
+        if stamp_ns is None:
             callback(msg)  # no participant sends that (foreign or malformed): handled, uncounted
             return
+        if stamp_ns < self._now_ns:
+            # Sent from outside an instant (a command typed while the clock ran on): the
+            # sender counted it, so it is counted here too, at this node's instant, or the
+            # clock would wait for it forever.
+            self.late_messages += 1
+            self.node.get_logger().warning(
+                f'{key}: a message stamped {stamp_ns} ns arrived at instant {self._now_ns} ns '
+                f'(its sender published it outside an instant): handled now',
+                throttle_duration_sec=5.0)
         if stamp_ns > self._now_ns:
             self._arrivals += 1
             self._early.append((stamp_ns, key, self._arrivals, callback, msg))
