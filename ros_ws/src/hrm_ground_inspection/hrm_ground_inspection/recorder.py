@@ -125,11 +125,20 @@ def _metadata_document(file_name: str, topics: Sequence[tuple[RecordedTopic, str
     }}
 
 
+_YAML_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
+"""libyaml's emitter when PyYAML has it: the metadata is rewritten on every flush (~5x faster,
+the same text)."""
+
+
+def _dump_yaml(document: object) -> str:
+    return yaml.dump(document, Dumper=_YAML_DUMPER, sort_keys=False)
+
+
 def _write_yaml_atomic(path: Path, document: dict) -> None:
     """Write YAML through a temporary file and rename, so a reader never sees half a file."""
     fd, tmp = tempfile.mkstemp(prefix='.metadata.', suffix='.yaml', dir=path.parent)
     with os.fdopen(fd, 'w', encoding='utf-8') as handle:
-        yaml.safe_dump(document, handle, sort_keys=False)
+        handle.write(_dump_yaml(document))
     os.chmod(tmp, 0o644)
     os.replace(tmp, path)
 
@@ -172,7 +181,7 @@ class BagRecorder:
                     topic.type_name, 'ros2msg',
                     message_definition(topic.type_name).encode('utf-8'))
             digest = type_hash(topic.type_name)
-            qos_yaml = yaml.safe_dump(qos_profiles(topic.qos), sort_keys=False)
+            qos_yaml = _dump_yaml(qos_profiles(topic.qos))
             channel_id = self._writer.register_channel(
                 topic.name, 'cdr', schema_ids[topic.type_name],
                 {'offered_qos_profiles': qos_yaml, 'topic_type_hash': digest})
@@ -230,8 +239,7 @@ class BagRecorder:
         if self._closed:
             return
         self._close_chunk()
-        self._writer.add_metadata('rosbag2', {'serialized_metadata': yaml.safe_dump(
-            self._metadata(), sort_keys=False)})
+        self._writer.add_metadata('rosbag2', {'serialized_metadata': _dump_yaml(self._metadata())})
         self._writer.finish()
         self._stream.close()
         self._closed = True
