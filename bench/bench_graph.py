@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import yaml
 from bench_common import SCENARIO_DIR, markdown_table
 
 SUSTAINED_FRACTION = 0.9
@@ -97,13 +98,28 @@ def _factor(text: str) -> float | None:
     return None if text == 'max' else float(text)
 
 
+def short_task(folder: Path) -> Path:
+    """The quick input: the paper task's start, a target 6 deg away on joints 3-5 and no
+    obstacle (a few seconds of motion through the whole graph)."""
+    data = yaml.safe_load((SCENARIO_DIR / 'paper_fig4.yaml').read_text())
+    data.update(name='paper_fig4_short', obstacles=[],
+                q_target_deg=[0, -180, -134.93, -68.31, 27.57, 0, 90])
+    path = folder / 'paper_fig4_short.yaml'
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
 def run(quick: bool = False, factors: tuple[str, ...] = FACTORS) -> str:
     """The graph tables as markdown."""
-    scenario = SCENARIO_DIR / ('moving_obstacle.yaml' if quick else 'paper_fig4.yaml')
-    factors = ('max',) if quick else factors
+    with tempfile.TemporaryDirectory(prefix='hrm_bench_graph_') as folder:
+        scenario = short_task(Path(folder)) if quick else SCENARIO_DIR / 'paper_fig4.yaml'
+        return _tables(scenario, ('max',) if quick else factors, 120.0 if quick else 300.0)
+
+
+def _tables(scenario: Path, factors: tuple[str, ...], timeout_s: float) -> str:
     rows, cpu_columns, cpu = [], [], {}
     for factor in factors:
-        s = demo_run(factor, scenario, 120.0 if quick else 300.0)
+        s = demo_run(factor, scenario, timeout_s)
         if 'error' in s:
             rows.append((factor, *['-'] * 9, s['error'][:120]))
             continue

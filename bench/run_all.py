@@ -2,9 +2,9 @@
 
 Run: `source env.sh && python bench/run_all.py [--quick] [--out PATH] [--scenes N] [--only S..]`
 
-Runs the step-cost, distance-index, peers, memory and graph benchmarks in this order (each in
-this process, except what they start themselves), prints every table and writes them with the
-machine, versions, date and repetitions to bench/RESULTS.md (or --out).
+Runs the step-cost, distance-index, peers, memory, graph and DDS-delivery benchmarks in this
+order (each in this process, except what they start themselves), prints every table and writes
+them with the machine, versions, date and repetitions to bench/RESULTS.md (or --out).
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import time
 import warnings
 from pathlib import Path
 
+import bench_delivery
 import bench_distance_index
 import bench_graph
 import bench_memory
@@ -23,7 +24,7 @@ import bench_peers
 import bench_step_cost
 from bench_common import BENCH_DIR, machine_lines
 
-SECTIONS = ('step', 'index', 'peers', 'memory', 'graph')
+SECTIONS = ('step', 'index', 'peers', 'memory', 'graph', 'delivery')
 
 
 def run(quick: bool, out: Path, scenes: int, only: tuple[str, ...] = SECTIONS) -> str:
@@ -41,7 +42,8 @@ def run(quick: bool, out: Path, scenes: int, only: tuple[str, ...] = SECTIONS) -
             ('index', lambda: bench_distance_index.run(quick, plot)),
             ('peers', lambda: bench_peers.run(quick, scenes)),
             ('memory', lambda: bench_memory.run(quick)),
-            ('graph', lambda: bench_graph.run(quick))):
+            ('graph', lambda: bench_graph.run(quick)),
+            ('delivery', lambda: bench_delivery.run(quick))):
         if name not in only:
             continue
         t0 = time.perf_counter()
