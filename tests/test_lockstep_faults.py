@@ -3,8 +3,10 @@
 Each run brings the rig up unpaced, stops the clock at known instants (the clock's pause_at_s),
 injects faults there with `ros2 param set`-style parameter calls and kills a joint process, then
 resumes. Two runs must record the same links message by message and report the same sequence of
-central-controller diagnostics; each silent joint is declared offline within 2 minor frames of
-the instant it fell silent, and no no-response is counted where no fault was injected.
+central-controller diagnostics; each silent joint is declared offline, and the drifting encoder
+reported, within 2 minor frames of the injection; no no-response is counted where no fault was
+injected. (A jam is seen only in motion, and this graph holds still: the stall is tested on the
+same central controller, terminal and servo code frame by frame in test_central_controller.)
 """
 
 from __future__ import annotations
@@ -30,7 +32,9 @@ from hrm_ground_inspection.bag_compare import compare_streams, topic_streams
 from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC
 
 MINOR_FRAME_S = 0.05
-SILENT_AT_S = 1.0  # joint 3 stops answering, joint 4 loses bus A, joint 5 loses bus B
+SILENT_AT_S = 1.0  # joint 3 stops answering, joint 4 loses bus A, joint 5 loses bus B,
+# joint 7's encoder drifts
+DRIFT_RAD_S = 0.05  # seen when it is 1 mrad off its motor-side encoder: after 20 ms
 KILLED_AT_S = 2.0  # joint 6's process is killed
 END_S = 3.0
 
@@ -112,6 +116,7 @@ def run_with_faults(out: Path) -> tuple[dict, dict, dict]:
             operator.set('joint_controller_3', fault_no_response=True)
             operator.set('joint_controller_4', fault_dead_bus='a')
             operator.set('joint_controller_5', fault_dead_bus='b')
+            operator.set('joint_controller_7', fault_drift_rad_s=DRIFT_RAD_S)
             operator.run_until_paused(KILLED_AT_S)
             os.killpg(graph.group.pids['joint_controller_6'], signal.SIGKILL)
             operator.spin_until(lambda: 'joint_controller_6' not in graph.group.alive(), 10.0,
@@ -151,6 +156,9 @@ def test_silent_joints_are_offline_within_two_frames_and_the_rig_holds(two_runs)
     assert float(joint3['offline_since_s']) - SILENT_AT_S <= 2 * MINOR_FRAME_S + 1e-3
     assert float(joint6['offline_since_s']) - KILLED_AT_S <= 2 * MINOR_FRAME_S + 1e-3
     assert 'joint_controller_6' in clock['dropped']
+    joint7 = end['central_controller: joint7']
+    assert 'ENCODER' in joint7['faults']
+    assert float(joint7['servo_fault_since_s']) - SILENT_AT_S <= 2 * MINOR_FRAME_S + 1e-3
     # bus A dead on joint 4: every transfer retried on B, which it now prefers; joint 5 (bus B
     # dead) keeps answering on A: both stay online.
     assert end['central_controller: joint4']['preferred_bus'] == 'B'

@@ -12,6 +12,8 @@
     servo_step_s: 0.005
     watchdog_s: 0.25
     tracking_error_limit_rad: 0.05
+    stall_time_s: 0.02                  # demand without motion this long: a stall
+    encoder_mismatch_limit_rad: 0.001   # link- vs motor-side encoder: ENCODER fault
     update_period_s: 0.05
     diagnostics_period_s: 1.0
     fault_no_response: false

@@ -126,6 +126,7 @@ class JointRecord:
     telemetry_time_s: float | None = None
     silent_frames: int = 0
     offline_since_s: float | None = None  # when it was last declared offline (sim)
+    servo_fault_since_s: float | None = None  # first telemetry of its current servo fault (sim)
     bit_word: int = 0
     last_silent_frame: int = -1
 
@@ -527,6 +528,10 @@ class CentralController:
                     record.samples.append((sample_time_s, telemetry.position_rad))
                 record.position_rad = telemetry.position_rad
                 record.velocity_rad_s = telemetry.velocity_rad_s
+                if not telemetry.faults & SERVO_FAULTS:
+                    record.servo_fault_since_s = None
+                elif record.servo_fault_since_s is None:
+                    record.servo_fault_since_s = now_s
                 record.faults = telemetry.faults
                 record.sample_time_s = sample_time_s
                 record.telemetry_time_s = now_s

@@ -250,6 +250,8 @@ class CentralControllerNode(Node):
                  'silent_frames': record.silent_frames,
                  'offline_since_s': ('online' if record.offline_since_s is None
                                      else f'{record.offline_since_s:.6f}'),
+                 'servo_fault_since_s': ('none' if record.servo_fault_since_s is None
+                                         else f'{record.servo_fault_since_s:.6f}'),
                  'telemetry_sample_time_s': record.sample_time_s,
                  'preferred_bus': core.bc.preferred[JOINT_RT_ADDRESS[joint]].name}))
         self._diagnostics_pub.publish(diagnostic_array(now.to_msg(), statuses))

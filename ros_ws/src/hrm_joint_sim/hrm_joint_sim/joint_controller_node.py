@@ -153,6 +153,13 @@ class JointControllerNode(Node):
             tracking_error_limit_rad=declare_float(
                 self, 'tracking_error_limit_rad', defaults.tracking_error_limit_rad,
                 'set-point error [rad] reported as TRACKING_ERROR', 1e-6, 1.0),
+            stall_time_s=declare_float(
+                self, 'stall_time_s', defaults.stall_time_s,
+                'demand without motor motion for this long [s] is a stall (TRACKING_ERROR)',
+                1e-4, 10.0),
+            encoder_mismatch_limit_rad=declare_float(
+                self, 'encoder_mismatch_limit_rad', defaults.encoder_mismatch_limit_rad,
+                'link- vs motor-side encoder disagreement [rad] reported as ENCODER', 1e-9, 1.0),
         )
         update = declare_float(self, 'update_period_s', 0.05,
                                'servo advance period [s] between bus transfers', 0.001, 1.0)

@@ -18,10 +18,22 @@ Invariants (tested): the true position never leaves [position_min_rad, position_
 the `stuck` fault, a jam). The controller closes its loop on the encoder, so an encoder drift
 moves the true joint away from what it reports, as a real drifting encoder does.
 
-TRACKING_ERROR: in TRACK, the set-point is more than `tracking_error_limit_rad` from the encoder
-while the joint is not closing the gap at half its speed limit or more, for longer than twice
-the time it needs to reach full speed (a stuck joint; a large set-point step that the joint is
-accelerating toward or catching up on at full speed is not a fault).
+TRACKING_ERROR, either of:
+- a stall (a jam): the drive demands at least STALL_SPEED_FRACTION of the speed limit (after the
+  braking caps: pushing at a hard limit is no stall) while the motor-side encoder has not moved
+  for `stall_time_s`. A free joint moves an encoder step within a few ms of any demand, so a
+  jam in motion is seen within one poll; a jammed joint that is asked to stand still cannot
+  be told from a free one;
+- in TRACK, the set-point is more than `tracking_error_limit_rad` from the encoder while the
+  joint is not closing the gap at half its speed limit or more, for longer than twice the time
+  it needs to reach full speed (a large set-point step that the joint is accelerating toward or
+  catching up on at full speed is not a fault).
+
+ENCODER: the reading is out of range, or the link-side encoder (the one the loop closes on) and
+the motor-side encoder (through the gearbox) disagree by more than `encoder_mismatch_limit_rad`:
+a drifting encoder is seen after limit / drift rate (0.05 s at 0.02 rad/s with the default).
+From then until a reset the loop closes on the motor-side encoder, so a joint told to hold
+does hold instead of following its drifting reading.
 """
 
 from __future__ import annotations
@@ -37,6 +49,8 @@ ENCODER_RANGE_RAD = 7.9
 MAX_STEPS_PER_ADVANCE = 4000
 """A longer time jump (a paused clock resumed, say) skips ahead instead of integrating."""
 _SERVO_FAULTS = JointFault.TRACKING_ERROR | JointFault.ENCODER
+STALL_SPEED_FRACTION = 0.25
+"""Demand (of the speed limit) from which a motor that does not move is a stall."""
 
 
 @dataclass(frozen=True)
@@ -52,6 +66,8 @@ class ServoConfig:
     step_s: float = 0.005
     watchdog_s: float = 0.25
     tracking_error_limit_rad: float = 0.05
+    stall_time_s: float = 0.02
+    encoder_mismatch_limit_rad: float = 1e-3
 
     def __post_init__(self) -> None:
         checks = (
@@ -64,6 +80,8 @@ class ServoConfig:
             ('position_gain_1_s', self.position_gain_1_s, 0.0, 0.5 / self.step_s),
             ('watchdog_s', self.watchdog_s, 0.01, 60.0),
             ('tracking_error_limit_rad', self.tracking_error_limit_rad, 1e-6, 1.0),
+            ('stall_time_s', self.stall_time_s, self.step_s, 10.0),
+            ('encoder_mismatch_limit_rad', self.encoder_mismatch_limit_rad, 1e-9, 1.0),
         )
         for name, value, low, high in checks:
             if isinstance(value, bool) or not isinstance(value, int | float) or not (
@@ -125,6 +143,8 @@ class Servo:
         self._limit_active = False
         self._tracking_error = False
         self._off_track_since_s: float | None = None
+        self._stalled_s = 0.0
+        self._encoder_fallback = False
         self._tracking_grace_s = 2.0 * config.speed_limit_rad_s / config.accel_limit_rad_s2
         self.commands_accepted = 0
         self.commands_rejected = 0
@@ -165,12 +185,13 @@ class Servo:
         self._command_rejected = False
         self._watchdog_hold = False
         self._speed_clipped = False
+        self._encoder_fallback = False
 
     # ---- outputs -----------------------------------------------------------------------------
 
     def state(self) -> ServoState:
         """Current snapshot (call advance_to first for the latest time)."""
-        return ServoState(self._time_s, self._position_rad, self._measured_rad(),
+        return ServoState(self._time_s, self._position_rad, self._control_rad(),
                           self._velocity_rad_s, self._mode, self.faults())
 
     def faults(self) -> JointFault:
@@ -180,9 +201,10 @@ class Servo:
             faults |= JointFault.POSITION_LIMIT
         if self._speed_clipped and self._mode is JointMode.TRACK:
             faults |= JointFault.SPEED_LIMIT
-        if self._tracking_error:
+        if self._tracking_error or self._stalled_s >= self.config.stall_time_s:
             faults |= JointFault.TRACKING_ERROR
-        if abs(self._position_rad + self._drift_offset_rad) > ENCODER_RANGE_RAD:
+        if (abs(self._position_rad + self._drift_offset_rad) > ENCODER_RANGE_RAD
+                or self._encoder_fallback or self._encoders_disagree()):
             faults |= JointFault.ENCODER
         if self._watchdog_hold:
             faults |= JointFault.WATCHDOG_HOLD
@@ -215,11 +237,26 @@ class Servo:
         lsb = self.config.encoder_lsb_rad
         return round(raw / lsb) * lsb
 
+    def _encoders_disagree(self) -> bool:
+        limit_rad = self.config.encoder_mismatch_limit_rad
+        return abs(self._measured_rad() - self._motor_rad()) > limit_rad
+
+    def _control_rad(self) -> float:
+        """The reading the loop closes on and the joint reports: the link-side encoder, the
+        motor side after a mismatch."""
+        return self._motor_rad() if self._encoder_fallback else self._measured_rad()
+
+    def _motor_rad(self) -> float:
+        """Motor-side encoder: the true angle through the gearbox (the drift fault is the
+        link-side encoder's)."""
+        lsb = self.config.encoder_lsb_rad
+        return round(self._position_rad / lsb) * lsb
+
     def _enter_hold(self) -> None:
         """Hold at the point where braking at the acceleration limit brings the joint to rest."""
         a = self.config.accel_limit_rad_s2
         v = self._velocity_rad_s
-        stop = self._measured_rad() + v * abs(v) / (2.0 * a)
+        stop = self._control_rad() + v * abs(v) / (2.0 * a)
         self._mode = JointMode.HOLD
         self._hold_rad = min(max(stop, self.config.position_min_rad),
                              self.config.position_max_rad)
@@ -240,12 +277,14 @@ class Servo:
         dt = cfg.step_s
         self._time_s += dt
         self._drift_offset_rad += self.injection.drift_rad_s * dt
+        if not self._encoder_fallback and self._encoders_disagree():
+            self._encoder_fallback = True
         if (self._mode is JointMode.TRACK
                 and self._time_s - self._command_time_s > cfg.watchdog_s):
             self.watchdog_expiries += 1
             self._watchdog_hold = True
             self._enter_hold()
-        measured = self._measured_rad()
+        measured = self._control_rad()
         if self._mode is JointMode.TRACK and self._command is not None:
             elapsed_s = min(self._time_s - self._command_time_s, cfg.watchdog_s)
             target = self._command.position_rad + self._command.velocity_rad_s * elapsed_s
@@ -266,18 +305,34 @@ class Servo:
             self._off_track_since_s = None
         self._tracking_error = self._off_track_since_s is not None and (
             self._time_s - self._off_track_since_s >= self._tracking_grace_s)
-        if self.injection.stuck:
-            self._velocity_rad_s = 0.0
-            self._limit_active = clipped_target != target
-            return
         v_limit = cfg.speed_limit_rad_s
         correction = 0.0 if abs(error) <= cfg.encoder_lsb_rad else cfg.position_gain_1_s * error
         v_des = min(max(feed_forward + correction, -v_limit), v_limit)
+        up_cap = self._brake_cap_rad_s(cfg.position_max_rad - self._position_rad)
+        down_cap = self._brake_cap_rad_s(self._position_rad - cfg.position_min_rad)
+        demand = min(max(v_des, -down_cap), up_cap)
+        motor_before = self._motor_rad()
+        self._move(v_des, up_cap, down_cap, clipped_target != target)
+        if (abs(demand) >= STALL_SPEED_FRACTION * v_limit
+                and self._motor_rad() == motor_before):
+            self._stalled_s += dt
+        else:
+            self._stalled_s = 0.0
+
+    def _move(self, v_des: float, up_cap: float, down_cap: float, target_clipped: bool) -> None:
+        """One step of motion toward `v_des` within the acceleration limit and braking caps
+        (none while jammed)."""
+        cfg = self.config
+        if self.injection.stuck:
+            self._velocity_rad_s = 0.0
+            self._limit_active = target_clipped
+            return
+        dt = cfg.step_s
         a_dt = cfg.accel_limit_rad_s2 * dt
         v_prev = self._velocity_rad_s
         v = min(max(v_des, v_prev - a_dt), v_prev + a_dt)
-        v = min(v, self._brake_cap_rad_s(cfg.position_max_rad - self._position_rad))
-        v = max(v, -self._brake_cap_rad_s(self._position_rad - cfg.position_min_rad))
+        v = min(v, up_cap)
+        v = max(v, -down_cap)
         v = min(max(v, v_prev - a_dt), v_prev + a_dt)
         position = self._position_rad + v * dt
         if position > cfg.position_max_rad or position < cfg.position_min_rad:
@@ -287,4 +342,4 @@ class Servo:
         self._velocity_rad_s = v
         at_limit = (cfg.position_max_rad - position < cfg.encoder_lsb_rad
                     or position - cfg.position_min_rad < cfg.encoder_lsb_rad)
-        self._limit_active = at_limit or clipped_target != target
+        self._limit_active = at_limit or target_clipped

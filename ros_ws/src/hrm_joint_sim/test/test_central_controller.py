@@ -9,10 +9,11 @@ from joint_sim_harness import Rig
 from hrm_joint_sim.central_controller import CentralConfig, frame_stamp_s, position_at_stamp
 from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.remote_terminal import LinkFaults
-from hrm_joint_sim.servo import ServoConfig
+from hrm_joint_sim.servo import ServoConfig, ServoFaultInjection
 from hrm_msgs_py.mil1553 import Bus, StatusWord, bc_segment, decode_rt_segment
 from hrm_msgs_py.rig_protocol import (
     GroundJointCommands,
+    JointFault,
     RigCommand,
     RigCommandMessage,
     RigState,
@@ -24,6 +25,7 @@ from hrm_msgs_py.rig_protocol import (
 )
 
 SPEED = math.radians(2.0)
+FRAME_S = 0.05
 SERVO = ServoConfig()
 RAMP_START_S = 0.1
 """The first frame polls the joints (HOLD until all answered); the ramp starts after it."""
@@ -147,6 +149,35 @@ def test_joint3_dead_on_both_buses_faults_the_rig_and_holds_the_others():
     _rig_command(rig, RigCommand.RUN, 2)
     _ramp(rig, 1)
     assert rig.cc.rig_state is RigState.RUN
+
+
+@pytest.mark.parametrize('injection, bit', [
+    (ServoFaultInjection(stuck=True), JointFault.TRACKING_ERROR),
+    (ServoFaultInjection(drift_rad_s=0.02), JointFault.ENCODER)])
+def test_servo_fault_in_motion_faults_the_rig_within_two_frames(injection, bit):
+    """Joint 3 jammed (a stall) or its encoder drifting mid-ramp: the fault bit reaches the
+    central controller within 2 minor frames, FAULT is latched naming joint 3, every joint is
+    commanded to hold and holds (the drifting one on its motor-side encoder); the same run
+    twice gives the same bus traffic."""
+    logs = []
+    for _ in range(2):
+        rig = Rig()
+        _ramp(rig, 20)
+        injected_s = rig.time_s
+        servo = rig.rts[2].application.servo
+        servo.advance_to(injected_s)  # as the node does: the fault starts now
+        servo.set_injection(injection)
+        seen_s = None
+        for _ in range(10):
+            _ramp(rig, 1)
+            if seen_s is None and rig.cc.joints[3].faults & bit:
+                seen_s = rig.cc.joints[3].servo_fault_since_s
+        assert seen_s is not None and seen_s - injected_s <= 2 * FRAME_S + 1e-9
+        assert rig.cc.rig_state is RigState.FAULT and 'joint3 fault' in rig.cc.last_fault_reason
+        assert rig.cc.fault_latched_s - injected_s <= 2 * FRAME_S + 1e-9
+        assert all(abs(v) < 1e-3 for v in rig.samples[-1].velocities_rad_s)  # holding
+        logs.append([(send.bus, send.segment.words) for send in rig.bus_log])
+    assert logs[0] == logs[1]
 
 
 def test_rig_holds_until_every_joint_has_answered():

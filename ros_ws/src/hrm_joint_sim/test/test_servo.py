@@ -1,5 +1,6 @@
 """Tests of servo: limits never exceeded, bounded speed/acceleration, quantization, watchdog."""
 
+import dataclasses
 import math
 
 import pytest
@@ -111,6 +112,51 @@ def test_stuck_joint_does_not_move_and_reports_tracking_error():
     assert servo.subsystem_fault()
 
 
+def test_jam_in_motion_is_a_stall_within_the_stall_time():
+    """A joint jammed while it moves at full speed reports TRACKING_ERROR once the drive has
+    demanded motion without an encoder step for stall_time_s, not before."""
+    servo = Servo(CONFIG, 0.0)
+    servo.command(JointCommand(JointMode.TRACK, 0.0, 0.2), 0.0)
+    servo.advance_to(1.0)
+    assert not servo.faults() & JointFault.TRACKING_ERROR
+    servo.set_injection(ServoFaultInjection(stuck=True))
+    servo.command(JointCommand(JointMode.TRACK, servo.state().measured_rad, 0.2), 1.0)
+    servo.advance_to(1.0 + CONFIG.stall_time_s - CONFIG.step_s / 2)
+    assert not servo.faults() & JointFault.TRACKING_ERROR
+    servo.advance_to(1.0 + CONFIG.stall_time_s + CONFIG.step_s / 2)
+    assert servo.faults() & JointFault.TRACKING_ERROR and servo.subsystem_fault()
+
+
+@pytest.mark.parametrize('start_rad, velocity_rad_s', [(0.0, 0.2), (0.0, -0.2), (0.39, 0.2)])
+def test_free_joint_starting_or_pushing_at_a_limit_is_no_stall(start_rad, velocity_rad_s):
+    """From rest at full demand (the acceleration ramp moves an encoder step at once), and
+    held against the hard limit (the braking cap takes the demand away): never a stall."""
+    servo = Servo(CONFIG, start_rad)
+    for k in range(100):
+        t = 0.01 * k
+        servo.command(JointCommand(JointMode.TRACK, start_rad + velocity_rad_s * t,
+                                   velocity_rad_s), t)
+        assert not servo.faults() & JointFault.TRACKING_ERROR, t
+
+
+def test_drifting_encoder_disagrees_with_the_motor_side_after_limit_over_rate():
+    """Drift 0.02 rad/s, mismatch limit 1 mrad: ENCODER after ~0.05 s of drift, not before."""
+    servo = Servo(CONFIG, 0.0)
+    servo.command(JointCommand(JointMode.HOLD, 0.0, 0.0), 0.0)
+    servo.advance_to(0.5)
+    assert not servo.faults() & JointFault.ENCODER
+    servo.set_injection(ServoFaultInjection(drift_rad_s=0.02))
+    servo.advance_to(0.5 + 0.04)
+    assert not servo.faults() & JointFault.ENCODER
+    servo.advance_to(0.5 + 0.06)
+    assert servo.faults() & JointFault.ENCODER and servo.subsystem_fault()
+    held_rad = servo.state().position_rad  # the loop now closes on the motor-side encoder
+    servo.advance_to(3.0)
+    assert servo.state().position_rad == pytest.approx(held_rad, abs=1e-4)
+    assert servo.state().measured_rad == pytest.approx(servo.state().position_rad, abs=1e-5)
+    assert servo.faults() & JointFault.ENCODER
+
+
 def test_large_step_caught_up_at_full_speed_is_not_a_tracking_error():
     """A far set-point approached at the speed limit is not a tracking fault."""
     servo = Servo(CONFIG, -0.4)
@@ -119,9 +165,10 @@ def test_large_step_caught_up_at_full_speed_is_not_a_tracking_error():
         assert not servo.faults() & JointFault.TRACKING_ERROR, k
 
 
-def test_drift_moves_the_true_joint_while_the_reading_tracks():
-    """Encoder drift: the reading stays on the set-point, the true angle walks away."""
-    servo = Servo(CONFIG, 0.0)
+def test_undetected_drift_moves_the_true_joint_while_the_reading_tracks():
+    """Encoder drift below the cross-check's limit: the reading stays on the set-point, the
+    true angle walks away (what a drifting encoder does to a loop closed on it)."""
+    servo = Servo(dataclasses.replace(CONFIG, encoder_mismatch_limit_rad=1.0), 0.0)
     servo.set_injection(ServoFaultInjection(drift_rad_s=0.01))
     for k in range(100):
         servo.command(JointCommand(JointMode.TRACK, 0.0, 0.0), k * 0.05)
