@@ -15,8 +15,9 @@ Per step, with the encoder reading `measured` (true position + drift offset, qua
 
 Invariants (tested): the true position never leaves [position_min_rad, position_max_rad],
 |v| <= speed_limit_rad_s and |v_k+1 - v_k| <= accel_limit_rad_s2 * step_s (except at the onset of
-the `stuck` fault, a jam). The controller closes its loop on the encoder, so an encoder drift
-moves the true joint away from what it reports, as a real drifting encoder does.
+the `stuck` fault, a jam). The controller closes its loop on the link-side encoder, so an
+encoder drift moves the true joint away from what it reports, as a real drifting encoder does,
+until the cross-check below catches it.
 
 TRACKING_ERROR, either of:
 - a stall (a jam): the drive demands at least STALL_SPEED_FRACTION of the speed limit (after the
