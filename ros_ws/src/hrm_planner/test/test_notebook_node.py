@@ -112,7 +112,13 @@ def test_node_runs_a_task_and_publishes_its_views(key_file: Path):
     nodes: list[Node] = []
     got: dict[str, list] = {name: [] for name in ('description', 'path', 'trajectory', 'distance',
                                                   'markers', 'diagnostics')}
-    spinner = threading.Thread(target=executor.spin, daemon=True)
+    stop = threading.Event()
+
+    def spin() -> None:  # stops between waits, so shutdown never pulls a wait set away
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.05)
+
+    spinner = threading.Thread(target=spin, daemon=True)
     try:
         notebook = NotebookPlannerNode(context=context, parameter_overrides=[
             Parameter('key_file', value=str(key_file))])
@@ -151,6 +157,9 @@ def test_node_runs_a_task_and_publishes_its_views(key_file: Path):
                                            for kv in s.values)
                           for d in got['diagnostics'] for s in d.status), 5.0, 'diagnostics')
     finally:
+        stop.set()
+        if spinner.is_alive():
+            spinner.join(timeout=30.0)
         executor.shutdown(timeout_sec=5.0)
         for node in nodes:
             node.destroy_node()
