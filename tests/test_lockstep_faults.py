@@ -3,8 +3,9 @@
 Each run brings the rig up unpaced, stops the clock at known instants (the clock's pause_at_s),
 injects faults there with `ros2 param set`-style parameter calls and kills a joint process, then
 resumes. Two runs must record the same links message by message and report the same sequence of
-central-controller diagnostics; each silent joint is declared offline, and the drifting encoder
-reported, within 2 minor frames of the injection; no no-response is counted where no fault was
+central-controller diagnostics; each silent joint is declared offline, each dead transceiver
+(bus A or the standby bus B) and the drifting encoder reported, within 2 minor frames of the
+injection; no no-response is counted where no fault was
 injected. (A jam is seen only in motion, and this graph holds still: the stall is tested on the
 same central controller, terminal and servo code frame by frame in test_central_controller.)
 """
@@ -159,8 +160,13 @@ def test_silent_joints_are_offline_within_two_frames_and_the_rig_holds(two_runs)
     joint7 = end['central_controller: joint7']
     assert 'ENCODER' in joint7['faults']
     assert float(joint7['servo_fault_since_s']) - SILENT_AT_S <= 2 * MINOR_FRAME_S + 1e-3
-    # bus A dead on joint 4: every transfer retried on B, which it now prefers; joint 5 (bus B
-    # dead) keeps answering on A: both stay online.
+    # A dead transceiver (bus A on joint 4, the standby bus B on joint 5) raises the terminal
+    # flag in the joint's answers on its other bus: seen within 2 frames, B's death too although
+    # B carries no traffic. Joint 4's transfers are retried on B, which it now prefers; joint 5
+    # keeps answering on A: both stay online.
+    for joint in (4, 5):
+        flagged = end[f'central_controller: joint{joint}']['terminal_flag_since_s']
+        assert float(flagged) - SILENT_AT_S <= 2 * MINOR_FRAME_S + 1e-3, (joint, flagged)
     assert end['central_controller: joint4']['preferred_bus'] == 'B'
     assert end['central_controller: joint5']['preferred_bus'] == 'A'
     for joint in (1, 2, 4, 5, 7):

@@ -127,6 +127,7 @@ class JointRecord:
     silent_frames: int = 0
     offline_since_s: float | None = None  # when it was last declared offline (sim)
     servo_fault_since_s: float | None = None  # first telemetry of its current servo fault (sim)
+    terminal_flag_since_s: float | None = None  # first answer with the terminal flag set (sim)
     bit_word: int = 0
     last_silent_frame: int = -1
 
@@ -516,6 +517,11 @@ class CentralController:
         if transfer.joint is None:
             return
         record = self.joints[transfer.joint]
+        if outcome.status is not None:  # the terminal's own health, on every answer
+            if not outcome.status.terminal_flag:
+                record.terminal_flag_since_s = None
+            elif record.terminal_flag_since_s is None:
+                record.terminal_flag_since_s = now_s
         if outcome.result is TransferResult.OK:
             if transfer.kind is TransferKind.TELEMETRY_POLL:
                 try:

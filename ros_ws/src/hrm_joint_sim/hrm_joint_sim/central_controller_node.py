@@ -241,10 +241,13 @@ class CentralControllerNode(Node):
         mask = core.joints_online_mask()
         for joint, record in sorted(core.joints.items()):
             online = bool(mask & (1 << (joint - 1)))
+            flagged = record.terminal_flag_since_s is not None
             statuses.append(diagnostic_status(
                 f'{self.get_name()}: joint{joint}', f'joint{joint}',
-                'ok' if online and not record.faults else ('warn' if online else 'error'),
-                ('online' if online else 'offline') + f' {record.faults!r}',
+                'ok' if online and not record.faults and not flagged
+                else ('warn' if online else 'error'),
+                ('online' if online else 'offline') + f' {record.faults!r}'
+                + (' terminal flag (a transceiver failed its built-in test)' if flagged else ''),
                 {'position_rad': record.position_rad, 'velocity_rad_s': record.velocity_rad_s,
                  'faults': repr(record.faults), 'bit_word': f'0x{record.bit_word:04X}',
                  'silent_frames': record.silent_frames,
@@ -252,6 +255,8 @@ class CentralControllerNode(Node):
                                      else f'{record.offline_since_s:.6f}'),
                  'servo_fault_since_s': ('none' if record.servo_fault_since_s is None
                                          else f'{record.servo_fault_since_s:.6f}'),
+                 'terminal_flag_since_s': ('none' if record.terminal_flag_since_s is None
+                                           else f'{record.terminal_flag_since_s:.6f}'),
                  'telemetry_sample_time_s': record.sample_time_s,
                  'preferred_bus': core.bc.preferred[JOINT_RT_ADDRESS[joint]].name}))
         self._diagnostics_pub.publish(diagnostic_array(now.to_msg(), statuses))

@@ -13,7 +13,9 @@ answer (on the same bus) or None. What it does, per the standard:
 - Data command while busy (for RESET_BUSY_S after RESET REMOTE TERMINAL): status with busy, data
   suppressed, a received message not applied.
 - Broadcast (RT 31) mode codes it supports: executed, broadcast received bit set, no response.
-- Status flags: subsystem flag while the application reports a fault of its own; broadcast
+- Status flags: subsystem flag while the application reports a fault of its own; terminal
+  flag while one of its two transceivers is dead (the terminal's continuous built-in test wraps
+  each transmitter back to its receiver, so it knows, and says so on the bus that works); broadcast
   received until the next valid non-broadcast command other than TRANSMIT STATUS WORD / TRANSMIT
   LAST COMMAND (which report the previous status and change nothing); message error likewise.
 - Supported mode codes: SYNCHRONIZE (1, also broadcast), TRANSMIT STATUS WORD (2), TRANSMITTER
@@ -21,7 +23,8 @@ answer (on the same bus) or None. What it does, per the standard:
   WORD (17), TRANSMIT LAST COMMAND (18), TRANSMIT BIT WORD (19; the application's fault word).
 
 Injected link faults (`LinkFaults`): a silent terminal (no response on either bus) and one dead
-bus (the terminal neither hears nor answers on it).
+bus (the terminal's transceiver on it: it neither hears nor answers there, and raises the terminal
+flag on the other).
 """
 
 from __future__ import annotations
@@ -182,7 +185,8 @@ class RemoteTerminal:
     def _status(self, message_error: bool = False, busy: bool = False) -> StatusWord:
         return StatusWord(self.rt_address, message_error=message_error,
                           broadcast_received=self._broadcast_received, busy=busy,
-                          subsystem_flag=self.application.subsystem_fault())
+                          subsystem_flag=self.application.subsystem_fault(),
+                          terminal_flag=self.faults.dead_bus != '')
 
     def _transmit(self, bus: Bus, answer: BusSegment | None) -> BusSegment | None:
         if answer is None:

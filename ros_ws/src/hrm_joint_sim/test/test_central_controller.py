@@ -132,6 +132,27 @@ def test_joint3_dead_on_bus_a_is_retried_on_b_and_keeps_tracking():
     assert health.joints_online_mask == 0x7F
 
 
+def test_standby_bus_dead_is_seen_by_the_terminal_flag_within_two_frames():
+    """Joint 3's transceiver B dies while B is only the standby (no traffic on it): the
+    terminal flag in its answers on A tells the central controller within 2 frames; it keeps
+    tracking on A (the rig stays in RUN), and the flag clears once the transceiver is back."""
+    rig = Rig()
+    _ramp(rig, 20)
+    assert rig.cc.joints[3].terminal_flag_since_s is None
+    injected_s = rig.time_s
+    rig.rts[2].set_faults(LinkFaults(dead_bus='b'))
+    _ramp(rig, 2)
+    flagged_s = rig.cc.joints[3].terminal_flag_since_s
+    assert flagged_s is not None and flagged_s - injected_s <= 2 * FRAME_S + 1e-9
+    _ramp(rig, 20)
+    assert rig.cc.rig_state is RigState.RUN and rig.cc.bc.counts[Bus.B]['transfers'] == 0
+    assert rig.samples[-1].positions_rad[2] == pytest.approx(_target(rig.samples[-1].time_s),
+                                                             abs=0.005)
+    rig.rts[2].set_faults(LinkFaults())
+    _ramp(rig, 1)
+    assert rig.cc.joints[3].terminal_flag_since_s is None
+
+
 def test_joint3_dead_on_both_buses_faults_the_rig_and_holds_the_others():
     """Joint 3 silent: offline after 3 frames, FAULT latched, every joint commanded HOLD."""
     rig = Rig()

@@ -194,12 +194,17 @@ def test_transmitter_shutdown_silences_the_other_bus_until_override():
 
 
 def test_injected_link_faults_silence_the_terminal():
-    """no_response silences both buses; dead_bus 'a' only bus A."""
+    """no_response silences both buses; dead_bus 'a' only bus A, and the answers on B carry
+    the terminal flag (its built-in test knows its transceiver A is dead); healthy: no flag."""
     terminal = _terminal()
     poll = bc_segment(joint_telemetry_word(RT))
+    assert not decode_rt_segment(terminal.on_bc_segment(Bus.A, poll, 0.0),
+                                 6, RT).status.terminal_flag
     terminal.set_faults(LinkFaults(dead_bus='a'))
     assert terminal.on_bc_segment(Bus.A, poll, 0.0) is None
-    assert terminal.on_bc_segment(Bus.B, poll, 0.0) is not None
+    answer = terminal.on_bc_segment(Bus.B, poll, 0.0)
+    assert answer is not None
+    assert decode_rt_segment(answer, 6, RT).status.terminal_flag
     terminal.set_faults(LinkFaults(no_response=True))
     assert terminal.on_bc_segment(Bus.B, poll, 0.0) is None
 
