@@ -24,6 +24,7 @@ import time
 
 import rclpy
 from bench_common import markdown_table
+from rclpy.experimental import EventsExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String, UInt32MultiArray
 
@@ -45,11 +46,6 @@ def _qos() -> QoSProfile:
                       history=HistoryPolicy.KEEP_LAST)
 
 
-def _executor():
-    from rclpy.experimental import EventsExecutor
-    return EventsExecutor()
-
-
 def reader_main(messages: int) -> None:
     """A reader: answers the probe, then counts `messages` and prints its CPU per message."""
     rclpy.init()
@@ -68,7 +64,7 @@ def reader_main(messages: int) -> None:
         state['count'] += 1
 
     node.create_subscription(UInt32MultiArray, TOPIC, on_message, _qos(), raw=True)
-    executor = _executor()
+    executor = EventsExecutor()
     executor.add_node(node)
     idle_since = time.monotonic()
     while state['count'] < messages and time.monotonic() - idle_since < 10.0:
@@ -89,7 +85,7 @@ def measure(readers: int, messages: int) -> dict[str, float]:
     publisher = node.create_publisher(UInt32MultiArray, TOPIC, _qos())
     ready: set[str] = set()
     node.create_subscription(String, READY_TOPIC, lambda m: ready.add(m.data), _qos())
-    executor = _executor()
+    executor = EventsExecutor()
     executor.add_node(node)
     children = [subprocess.Popen([sys.executable, __file__, '--reader', str(messages)],
                                  stdout=subprocess.PIPE, text=True) for _ in range(readers)]

@@ -35,7 +35,7 @@ def run_bench() -> Callable[..., str]:
     return _run_bench
 
 
-@pytest.fixture
+@pytest.fixture(scope='session')
 def bench_module() -> Callable[[str], ModuleType]:
     """`bench_module(name)`: a module of bench/, imported with bench/ on the path."""
     return _bench_module

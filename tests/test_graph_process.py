@@ -16,7 +16,6 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-import yaml
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
@@ -164,25 +163,17 @@ def test_killing_a_node_stops_the_graph(bringup: BringUp, victim: str, executabl
     assert not [pid for pid in processes if _alive(pid)]
 
 
-def _short_scenario(tmp_path: Path) -> Path:
-    """The paper task's start, a target 6 deg away on joints 3-5: a few seconds of motion."""
-    data = yaml.safe_load((REPO / 'scenarios' / 'paper_fig4.yaml').read_text())
-    data.update(name='paper_fig4_short', obstacles=[],
-                q_target_deg=[0, -180, -134.93, -68.31, 27.57, 0, 90])
-    path = tmp_path / 'short.yaml'
-    path.write_text(yaml.safe_dump(data))
-    return path
-
-
 @pytest.fixture(scope='module')
-def two_demos(tmp_path_factory) -> list[Path]:
-    """The demo of the short task run twice, unpaced: the two output folders."""
+def two_demos(tmp_path_factory, bench_module) -> list[Path]:
+    """The demo of the graph bench's quick input (the paper task's start, a target 6 deg away)
+    run twice, unpaced: the two output folders."""
+    short_task = bench_module('bench_graph').short_task
     outs = []
     for run in (1, 2):
         tmp = tmp_path_factory.mktemp(f'demo_{run}')
         out = tmp / 'out'
         result = subprocess.run([sys.executable, '-m', 'hrm_bringup.demo', '--out', str(out),
-                                 '--scenario', str(_short_scenario(tmp)),
+                                 '--scenario', str(short_task(tmp)),
                                  '--real-time-factor', 'max', '--timeout', '120'],
                                 env=os.environ.copy(), capture_output=True, text=True,
                                 timeout=280)

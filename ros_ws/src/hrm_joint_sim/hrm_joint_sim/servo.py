@@ -205,7 +205,7 @@ class Servo:
         if self._tracking_error or self._stalled_s >= self.config.stall_time_s:
             faults |= JointFault.TRACKING_ERROR
         if (abs(self._position_rad + self._drift_offset_rad) > ENCODER_RANGE_RAD
-                or self._encoder_fallback or self._encoders_disagree()):
+                or self._encoder_fallback):  # latched by the step that saw the encoders disagree
             faults |= JointFault.ENCODER
         if self._watchdog_hold:
             faults |= JointFault.WATCHDOG_HOLD
@@ -237,10 +237,6 @@ class Servo:
         raw = max(-ENCODER_RANGE_RAD, min(ENCODER_RANGE_RAD, raw))
         lsb = self.config.encoder_lsb_rad
         return round(raw / lsb) * lsb
-
-    def _encoders_disagree(self) -> bool:
-        limit_rad = self.config.encoder_mismatch_limit_rad
-        return abs(self._measured_rad() - self._motor_rad()) > limit_rad
 
     def _control_rad(self) -> float:
         """The reading the loop closes on and the joint reports: the link-side encoder, the
@@ -278,7 +274,8 @@ class Servo:
         dt = cfg.step_s
         self._time_s += dt
         self._drift_offset_rad += self.injection.drift_rad_s * dt
-        if not self._encoder_fallback and self._encoders_disagree():
+        if not self._encoder_fallback and (abs(self._measured_rad() - self._motor_rad())
+                                           > cfg.encoder_mismatch_limit_rad):
             self._encoder_fallback = True
         if (self._mode is JointMode.TRACK
                 and self._time_s - self._command_time_s > cfg.watchdog_s):
