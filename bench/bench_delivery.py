@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import selectors
 import subprocess
 import sys
 import time
@@ -76,7 +77,34 @@ def reader_main(messages: int) -> None:
     print(f'{state["count"]} {cpu_s:.6f}', flush=True)
     executor.shutdown()
     node.destroy_node()
-    rclpy.shutdown()
+    rclpy.try_shutdown()  # a SIGTERM from the writer may have shut it down already
+
+
+def _result_line(child: subprocess.Popen, deadline: float) -> str:
+    """The reader's one result line, read as soon as it is printed (the process may take its
+    time to shut rclpy down after it)."""
+    with selectors.DefaultSelector() as selector:
+        selector.register(child.stdout, selectors.EVENT_READ)
+        while time.monotonic() < deadline:
+            if selector.select(timeout=max(deadline - time.monotonic(), 0.0)):
+                line = child.stdout.readline()
+                if not line:
+                    raise RuntimeError(f'reader {child.pid} exited without a result')
+                if line.strip():
+                    return line
+        raise RuntimeError(f'reader {child.pid} printed no result within 120 s')
+
+
+def _stop(child: subprocess.Popen) -> None:
+    """Let a reader exit on its own for 5 s, then SIGTERM, then SIGKILL."""
+    for signal_child in (None, child.terminate, child.kill):
+        if signal_child is not None:
+            signal_child()
+        try:
+            child.wait(timeout=5.0)
+            return
+        except subprocess.TimeoutExpired:
+            continue
 
 
 def measure(readers: int, messages: int) -> dict[str, float]:
@@ -106,12 +134,11 @@ def measure(readers: int, messages: int) -> dict[str, float]:
             if i % BURST == BURST - 1:
                 time.sleep(0.002)
         publish_us = 1e6 * (time.process_time() - cpu0) / messages
-        outputs = [child.communicate(timeout=120.0)[0].split() for child in children]
+        deadline = time.monotonic() + 120.0
+        outputs = [_result_line(child, deadline).split() for child in children]
     finally:
-        for child in children:
-            if child.poll() is None:
-                child.kill()
-                child.wait()
+        for child in children:  # reported: its teardown is not measured, nor waited for long
+            _stop(child)
         executor.shutdown()
         node.destroy_node()
     taken = [int(out[0]) for out in outputs]
