@@ -18,6 +18,7 @@ help:
 	@echo "make test   set up (venv, workspace, key file) if needed, lint, run every test"
 	@echo "make demo   set up if needed, run the paper's experiment through the node graph"
 	@echo "            (RTF=max: unpaced, as fast as the machine allows; RTF=1 by default)"
+	@echo "            (HOSTS=split: on three hosts in network namespaces, root; LOSS=5: 5 % packet loss on each link)"
 	@echo "make bench  set up if needed, run the benchmarks and write bench/RESULTS.md"
 
 setup: $(STAMPS)/deps $(STAMPS)/ros2cli $(WS)/install/.built $(KEY_FILE)
@@ -57,8 +58,10 @@ test: setup $(STAMPS)/bench-deps lint
 	$(IN_ENV) python -m pytest -q -n 2 --dist loadfile
 
 RTF ?= 1
+HOSTS ?= one
+LOSS ?= 0
 demo: setup
-	$(IN_ENV) python -m hrm_bringup.demo --out outputs --real-time-factor $(RTF)
+	$(IN_ENV) python -m hrm_bringup.demo --out outputs --real-time-factor $(RTF) --hosts $(HOSTS) --link-loss $(LOSS)
 
 # Benchmark-only peers (pink, NEO's solver stack): their own requirements file, never imported
 # by the packages.

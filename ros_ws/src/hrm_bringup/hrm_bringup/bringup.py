@@ -1,6 +1,9 @@
 """Bring-up of the whole rig (`ros2 run hrm_bringup bringup [--real-time-factor F|max]
 [--bag PATH] [--no-monitor] [--expect NODE] [--scenario S | --initial-deg Q1..Q7]
-[--log-dir DIR]`).
+[--log-dir DIR] [--hosts one|split [--link-loss PCT]] [--clean-up]`).
+
+`--hosts split` runs the graph on three hosts built as network namespaces (hrm_bringup.hosts):
+this process and what it starts itself (the demo's console) on the desk host.
 
 Starts every node as its own process the way `ros2 run` starts it (graph.graph_children), waits
 until every node name is visible in the ROS graph (an rclpy node in this process watches it) and
@@ -14,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import signal
 import sys
 import tempfile
@@ -29,6 +33,13 @@ from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from hrm_bringup.graph import PAPER_INITIAL_DEG, GraphOptions, graph_children, node_names
+from hrm_bringup.hosts import (
+    HEARTBEAT_PROFILE,
+    HOST_MODES,
+    SplitNetwork,
+    dds_environment,
+    remove_stale,
+)
 from hrm_bringup.process_group import BringupError, ChildExit, ChildSpec, ProcessGroup
 
 EXIT_NODE_DIED = 1
@@ -77,15 +88,17 @@ def wait_until_up(group: ProcessGroup, watcher: GraphWatcher, names: Sequence[st
 
 
 class RunningGraph:
-    """The graph's processes plus the watcher: start, wait until up, watch, stop."""
+    """The graph's processes plus the watcher: start, wait until up, watch, stop. With a
+    network, every node runs on its host and this process moves to the desk host on start."""
 
     def __init__(self, options: GraphOptions, log_dir: Path | None,
-                 startup_timeout_s: float = 60.0) -> None:
+                 startup_timeout_s: float = 60.0, network: SplitNetwork | None = None) -> None:
         self.children: list[ChildSpec] = graph_children(options, share_directory)
         self.names = node_names(self.children)
         self.group = ProcessGroup(log_dir=log_dir)
         self.startup_timeout_s = startup_timeout_s
         self.watcher: GraphWatcher | None = None
+        self.network = network
 
     def __enter__(self) -> RunningGraph:
         return self
@@ -95,16 +108,27 @@ class RunningGraph:
 
     def start(self) -> ChildExit | None:
         """Start every node and wait until all are visible (a node that died is returned)."""
+        children = self.children
+        if self.network is not None:
+            self.network.create()
+            environment = dds_environment(share_directory('hrm_bringup') / 'config'
+                                          / HEARTBEAT_PROFILE)
+            os.environ.update(environment)  # the watcher and what this process starts later
+            self.group.env.update(environment)
+            self.network.enter('desk')
+            children = [ChildSpec(c.name, self.network.wrap(c.name, c.argv)) for c in children]
         self.watcher = GraphWatcher()
-        self.group.start_all(self.children)
+        self.group.start_all(children)
         return wait_until_up(self.group, self.watcher, self.names, self.startup_timeout_s)
 
     def stop(self) -> dict[str, int]:
-        """Tear every process down; returns name -> exit code."""
+        """Tear every process down (and the hosts); returns name -> exit code."""
         codes = self.group.stop()
         if self.watcher is not None:
             self.watcher.close()
             self.watcher = None
+        if self.network is not None:
+            self.network.destroy()
         return codes
 
 
@@ -145,14 +169,39 @@ def build_parser() -> argparse.ArgumentParser:
                         help='one log file per node here (default: a new temporary folder)')
     parser.add_argument('--startup-timeout', type=float, default=60.0,
                         help='wall seconds for every node to appear (60)')
+    parser.add_argument('--hosts', choices=HOST_MODES, default='one',
+                        help="'split': three hosts in network namespaces (desk, inspection, "
+                             "rig; needs root); 'one' (default): this machine's network")
+    parser.add_argument('--link-loss', type=float, default=0.0, metavar='PCT',
+                        help='with --hosts split: drop this share of the packets each host '
+                             'sends (0)')
+    parser.add_argument('--clean-up', action='store_true',
+                        help='only delete the namespaces left by a split bring-up that was '
+                             'killed, and exit')
     return parser
+
+
+def network_for(hosts: str, link_loss_percent: float) -> SplitNetwork | None:
+    """The split network for --hosts/--link-loss (None on one host); BringupError when the
+    combination makes no sense."""
+    if hosts == 'one':
+        if link_loss_percent:
+            raise BringupError('--link-loss needs --hosts split (links between hosts)')
+        return None
+    return SplitNetwork(link_loss_percent)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_bringup bringup`."""
     argv = list(sys.argv if argv is None else argv)
     args = build_parser().parse_args(remove_ros_args(argv)[1:])
+    if args.clean_up:
+        removed = remove_stale()
+        print(f'removed {len(removed)} namespaces of killed split bring-ups'
+              + (f': {", ".join(removed)}' if removed else ''), flush=True)
+        return 0
     try:
+        network = network_for(args.hosts, args.link_loss)
         options = GraphOptions(real_time_factor=args.real_time_factor, bag_path=args.bag,
                                monitor=not args.no_monitor,
                                initial_positions_rad=_initial_positions(args),
@@ -168,11 +217,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    graph = RunningGraph(options, log_dir, args.startup_timeout)
+    graph = RunningGraph(options, log_dir, args.startup_timeout, network)
     code = 0
     try:
         print(f'starting {len(graph.children)} nodes (logs in {log_dir})', flush=True)
         died = graph.start()
+        if network is not None:
+            print(f'hosts (run a command on one: ip netns exec NETNS ...):\n'
+                  f'{network.describe()}', flush=True)
         if died is None and not stopping:
             print(f'all {len(graph.names)} nodes up', flush=True)
         while died is None and not stopping:

@@ -5,7 +5,9 @@ Brings the graph up (bring-up core, lockstep simulated time paced at --real-time
 unpaced with 'max'; the links recorded into <out>/bag), has the operator console run the
 scenario (default scenarios/paper_fig4.yaml) as a user would (`ros2 run hrm_console console run
 ...`), waits for the end (the console pauses the lockstep clock at the instant the task ends, so
-the bag ends there in every run), tears the graph down, then writes into <out>/: scenario.yaml
+the bag ends there in every run), tears the graph down (`--hosts split`: the graph on three
+hosts in network namespaces, this process and the console on the desk host; `--link-loss PCT`
+drops that share of the packets on every link), then writes into <out>/: scenario.yaml
 (resolve_scenario: every default written out), the bag,
 fig4.png (the EXECUTED joint angles and velocities read back from the bag's /joint_states, the
 minimum distance recomputed with runner.PlanningChecker), summary.json and summary.md.
@@ -45,8 +47,9 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray
 
-from hrm_bringup.bringup import RunningGraph, real_time_factor
+from hrm_bringup.bringup import RunningGraph, network_for, real_time_factor
 from hrm_bringup.graph import GraphOptions
+from hrm_bringup.hosts import HOST_MODES
 from hrm_bringup.process_group import BringupError
 from hrm_msgs_py.conversions import topic_qos
 from hrm_msgs_py.errors import LinkError
@@ -310,6 +313,7 @@ def _markdown(summary: dict[str, Any]) -> str:
         ('demo wall time (bring-up to outputs)', f"{summary['demo_wall_s']:.1f} s"),
         ('bag', f"{summary['bag']['path']} ({summary['bag']['messages']} messages, "
                 f"{len(summary['bag']['topics'])} topics)"),
+        ('hosts', _network_text(summary['network'])),
     ]
     lines = ['# Demo: the paper experiment through the node graph', '',
              '| quantity | value |', '|---|---|']
@@ -317,14 +321,26 @@ def _markdown(summary: dict[str, Any]) -> str:
     return '\n'.join(lines) + '\n'
 
 
+def _network_text(network: dict[str, Any]) -> str:
+    if network['hosts'] != 'split':
+        return "one (this machine's network)"
+    links = network['links'].values()
+    offered = sum(link['packets_offered'] for link in links)
+    dropped = sum(link['packets_dropped'] for link in links)
+    return (f"split: desk, inspection, rig (network namespaces); link loss "
+            f"{network['link_loss_percent']:g} %: {dropped} of {offered} packets dropped")
+
+
 def _rtf_text(real_time_factor: float) -> str:
     return 'max (unpaced)' if real_time_factor == 0.0 else f'{real_time_factor:g}'
 
 
 def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
-             monitor: bool, timeout_s: float) -> dict[str, Any]:
+             monitor: bool, timeout_s: float, hosts: str = 'one',
+             link_loss_percent: float = 0.0) -> dict[str, Any]:
     """Run the whole demo; returns the summary written to <out>/summary.json."""
     demo_started = time.monotonic()
+    network = network_for(hosts, link_loss_percent)
     out_dir.mkdir(parents=True, exist_ok=True)
     note = ''
     if scenario_path is None:
@@ -349,7 +365,7 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
                            extra_participants=('operator_console',))
     print(f'demo: bringing up the graph (real-time factor {_rtf_text(real_time_factor)}, logs '
           f'in {out_dir / "logs"})', flush=True)
-    with RunningGraph(options, out_dir / 'logs') as graph:
+    with RunningGraph(options, out_dir / 'logs', network=network) as graph:
         died = graph.start()
         if died is not None:
             raise DemoError(f'{died.describe()} during start-up')
@@ -360,6 +376,7 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
             scenario_path, console_summary_path, timeout_s), timeout_s)
         cpu_after = graph.group.cpu_seconds()
         utilization, frame_counts, lockstep = collector.stop()
+        links = network.link_counters() if network is not None else {}
         print('demo: stopping the graph', flush=True)
     if not console_summary_path.is_file():
         raise DemoError(f'the console exited with code {console_code} without a summary')
@@ -378,6 +395,8 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
                        deviations, utilization, real_time_factor,
                        time.monotonic() - demo_started)
     summary['joint_bus_frames'] = frame_counts
+    summary['network'] = {'hosts': hosts, 'link_loss_percent': link_loss_percent,
+                          'links': links}
     summary.update({'frames_started': frame_counts['frames'],
                     'frames_missed': frame_counts['missed_frames'],
                     'overruns': frame_counts['frame_overruns'],
@@ -463,10 +482,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--monitor', action='store_true', help='also run the bus monitor')
     parser.add_argument('--timeout', type=float, default=300.0,
                         help='wall seconds the console may take (300)')
+    parser.add_argument('--hosts', choices=HOST_MODES, default='one',
+                        help="'split': the graph on three hosts in network namespaces (root)")
+    parser.add_argument('--link-loss', type=float, default=0.0, metavar='PCT',
+                        help='with --hosts split: drop this share of the packets on each link')
     args = parser.parse_args(argv)
     try:
         summary = run_demo(args.out, args.scenario, args.real_time_factor, args.monitor,
-                           args.timeout)
+                           args.timeout, args.hosts, args.link_loss)
     except (DemoError, BringupError, PlannerError, OSError) as error:
         print(f'demo: FAILED: {error}', file=sys.stderr)
         return 1
