@@ -21,7 +21,7 @@ help:
 	@echo "            (HOSTS=split: on three hosts in network namespaces, root; LOSS=5: 5 % packet loss on each link)"
 	@echo "make bench  set up if needed, run the benchmarks and write bench/RESULTS.md"
 
-setup: $(STAMPS)/deps $(STAMPS)/ros2cli $(WS)/install/.built $(KEY_FILE)
+setup: $(STAMPS)/deps $(STAMPS)/ros2cli $(WS)/install/.built $(KEY_FILE) $(STAMPS)/net-tools
 
 $(STAMPS)/deps: requirements.txt constraints.txt
 	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
@@ -43,6 +43,17 @@ $(WS)/install/.built: $(STAMPS)/deps $(PKG_SOURCES)
 	  colcon --log-base log build --symlink-install --base-paths src --event-handlers console_cohesion- summary- \
 	  > /dev/null
 	@touch $@
+
+# The split rig (--hosts split) builds network namespaces with iproute2 and nftables: installed
+# from Debian when missing and we are root; without them the split tests say why they skip.
+$(STAMPS)/net-tools:
+	@if command -v ip >/dev/null && command -v nft >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  apt-get install -y -q iproute2 nftables >/dev/null 2>&1 || \
+	  { apt-get update -q >/dev/null && apt-get install -y -q iproute2 nftables >/dev/null; } || \
+	  echo "could not install iproute2/nftables: the split-host tests will be skipped"; \
+	else echo "iproute2/nftables missing and not root: the split-host tests will be skipped"; fi
+	@mkdir -p $(STAMPS) && touch $@
 
 $(KEY_FILE):
 	@mkdir -p "$(dir $(KEY_FILE))" && chmod 700 "$(dir $(KEY_FILE))"

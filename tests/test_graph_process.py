@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -21,6 +22,7 @@ from rosbags.highlevel import AnyReader
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
 from hrm_bringup.graph import GraphOptions, graph_children, node_names
+from hrm_bringup.hosts import stale_namespaces
 from hrm_ground_inspection.bag_compare import compare_streams, topic_streams
 from hrm_msgs_py.conversions import segments_from_msg
 from hrm_msgs_py.mil1553 import Bus, decode_bc_segment
@@ -163,23 +165,44 @@ def test_killing_a_node_stops_the_graph(bringup: BringUp, victim: str, executabl
     assert not [pid for pid in processes if _alive(pid)]
 
 
+def _short_demo(tmp: Path, short_task, *options: str) -> Path:
+    """The demo of the graph bench's quick input, unpaced: its output folder."""
+    out = tmp / 'out'
+    result = subprocess.run([sys.executable, '-m', 'hrm_bringup.demo', '--out', str(out),
+                             '--scenario', str(short_task(tmp)), '--real-time-factor', 'max',
+                             '--timeout', '120', *options], env=os.environ.copy(),
+                            capture_output=True, text=True, timeout=280)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return out
+
+
 @pytest.fixture(scope='module')
 def two_demos(tmp_path_factory, bench_module) -> list[Path]:
     """The demo of the graph bench's quick input (the paper task's start, a target 6 deg away)
     run twice, unpaced: the two output folders."""
     short_task = bench_module('bench_graph').short_task
-    outs = []
-    for run in (1, 2):
-        tmp = tmp_path_factory.mktemp(f'demo_{run}')
-        out = tmp / 'out'
-        result = subprocess.run([sys.executable, '-m', 'hrm_bringup.demo', '--out', str(out),
-                                 '--scenario', str(short_task(tmp)),
-                                 '--real-time-factor', 'max', '--timeout', '120'],
-                                env=os.environ.copy(), capture_output=True, text=True,
-                                timeout=280)
-        assert result.returncode == 0, result.stdout + result.stderr
-        outs.append(out)
-    return outs
+    return [_short_demo(tmp_path_factory.mktemp(f'demo_{run}'), short_task) for run in (1, 2)]
+
+
+@pytest.mark.skipif(os.geteuid() != 0 or shutil.which('nft') is None,
+                    reason='the split rig needs root and nftables (make installs nftables)')
+def test_split_over_three_hosts_with_lossy_links_records_the_same_bag(
+        two_demos: list[Path], tmp_path: Path, bench_module):
+    """The same task on three hosts (network namespaces, DDS over UDP between them) with 5 %
+    of the packets lost on every link: lockstep makes the bag identical, message for message,
+    to the one-host run's; the loss happened (counted per link) and nothing is left behind."""
+    out = _short_demo(tmp_path, bench_module('bench_graph').short_task, '--hosts', 'split',
+                      '--link-loss', '5')
+    assert compare_streams(topic_streams(two_demos[0] / 'bag'), topic_streams(out / 'bag')) == []
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['success']
+    assert (summary['no_responses'], summary['frames_missed'], summary['overruns']) == (0, 0, 0)
+    links = summary['network']['links']
+    assert set(links) == {'desk', 'inspection', 'rig'}
+    for host, link in links.items():
+        assert link['packets_in'] > 1000, (host, link)
+        assert 0.02 < link['packets_dropped'] / link['packets_in'] < 0.08, (host, link)
+    assert stale_namespaces() == []
 
 
 def test_two_demo_runs_record_the_same_bag_and_summary(two_demos: list[Path]):

@@ -1,6 +1,6 @@
 """Bring-up of the whole rig (`ros2 run hrm_bringup bringup [--real-time-factor F|max]
 [--bag PATH] [--no-monitor] [--expect NODE] [--scenario S | --initial-deg Q1..Q7]
-[--log-dir DIR] [--hosts one|split [--link-loss PCT]] [--clean-up]`).
+[--log-dir DIR] [--free-running] [--hosts one|split [--link-loss PCT]] [--clean-up]`).
 
 `--hosts split` runs the graph on three hosts built as network namespaces (hrm_bringup.hosts):
 this process and what it starts itself (the demo's console) on the desk host.
@@ -169,6 +169,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help='one log file per node here (default: a new temporary folder)')
     parser.add_argument('--startup-timeout', type=float, default=60.0,
                         help='wall seconds for every node to appear (60)')
+    parser.add_argument('--free-running', action='store_true',
+                        help='no lockstep: every node on the wall clock, no sim clock (late '
+                             'answers count as late answers, as on real hardware)')
     parser.add_argument('--hosts', choices=HOST_MODES, default='one',
                         help="'split': three hosts in network namespaces (desk, inspection, "
                              "rig; needs root); 'one' (default): this machine's network")
@@ -205,7 +208,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         options = GraphOptions(real_time_factor=args.real_time_factor, bag_path=args.bag,
                                monitor=not args.no_monitor,
                                initial_positions_rad=_initial_positions(args),
-                               extra_participants=tuple(args.expect))
+                               extra_participants=tuple(args.expect),
+                               lockstep=not args.free_running)
     except (BringupError, OSError, ValueError) as error:
         print(f'bringup: {error}', file=sys.stderr)
         return EXIT_USAGE
@@ -224,7 +228,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         died = graph.start()
         if network is not None:
             print(f'hosts (run a command on one: ip netns exec NETNS ...):\n'
-                  f'{network.describe()}', flush=True)
+                  f'{network.describe([c.name for c in graph.children])}', flush=True)
         if died is None and not stopping:
             print(f'all {len(graph.names)} nodes up', flush=True)
         while died is None and not stopping:

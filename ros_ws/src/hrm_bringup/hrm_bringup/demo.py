@@ -325,10 +325,10 @@ def _network_text(network: dict[str, Any]) -> str:
     if network['hosts'] != 'split':
         return "one (this machine's network)"
     links = network['links'].values()
-    offered = sum(link['packets_offered'] for link in links)
+    arrived = sum(link['packets_in'] for link in links)
     dropped = sum(link['packets_dropped'] for link in links)
     return (f"split: desk, inspection, rig (network namespaces); link loss "
-            f"{network['link_loss_percent']:g} %: {dropped} of {offered} packets dropped")
+            f"{network['link_loss_percent']:g} %: {dropped} of {arrived} packets dropped")
 
 
 def _rtf_text(real_time_factor: float) -> str:

@@ -38,6 +38,7 @@ class GraphOptions:
     grace_s: float = 2.0
     start_paused: bool = False  # the clock waits for paused:=false (or pause_at_s and resume)
     ros2: str = 'ros2'
+    lockstep: bool = True  # False: free-running, every node on the wall clock, no sim clock
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.real_time_factor) and (
@@ -60,7 +61,7 @@ def _node(options: GraphOptions, share: ShareLookup, package: str, executable: s
           config_name: str, name: str, parameters: Sequence[str], sim_time: bool = True
           ) -> ChildSpec:
     argv = [options.ros2, 'run', package, executable, '--ros-args']
-    if sim_time:
+    if sim_time and options.lockstep:
         argv += ['-p', 'use_sim_time:=true']
     config = share(package) / 'config' / f'{config_name}.yaml'
     if config.is_file():
@@ -75,7 +76,8 @@ def _float_list(values: Sequence[float]) -> str:
 
 
 def graph_children(options: GraphOptions, share: ShareLookup) -> list[ChildSpec]:
-    """Every node of the rig, in start order (node name = ChildSpec.name)."""
+    """Every node of the rig, in start order (node name = ChildSpec.name); free-running
+    (`lockstep` False) without the sim clock."""
     children: list[ChildSpec] = []
     for joint in range(1, JOINT_COUNT + 1):
         children.append(_node(
@@ -95,6 +97,8 @@ def graph_children(options: GraphOptions, share: ShareLookup) -> list[ChildSpec]
                               'bus_monitor', ['print_lines:=false']))
     children.append(_node(options, share, 'hrm_planner', 'notebook_planner', 'notebook_planner',
                           'notebook_planner', []))
+    if not options.lockstep:
+        return children
     expected = [child.name for child in children] + list(options.extra_participants)
     clock = _node(options, share, 'hrm_bringup', 'sim_clock', 'sim_clock', 'sim_clock',
                   [f'real_time_factor:={float(options.real_time_factor)!r}',

@@ -16,10 +16,12 @@ only (`FASTDDS_BUILTIN_TRANSPORTS`): separate hosts share no memory, and shared 
 carry the data past the links. Its reliable writers repeat their heartbeat every 20 ms instead
 of 3 s (`config/fastdds_split.xml`), so a lost sample is repaired in milliseconds.
 
-Link faults: `loss_percent` drops that share of the packets each host sends on its link, at
-random in the kernel (an nftables `numgen random` rule with counters). Namespaces are named
-`hrm<pid>-<host>` after the bring-up's process id, so a bring-up that was killed is cleaned up
-by the next one (`remove_stale`) or by `bringup --clean-up`.
+Link faults: `loss_percent` drops that share of the packets each host receives on its link, at
+random in the kernel (an nftables `numgen random` rule with counters), silently as a wire does.
+This kernel has no `tc netem` (CONFIG_NET_SCH_NETEM is not set), so delay, jitter and
+reordering are not emulated. Namespaces are named `hrm<pid>-<host>` after the bring-up's
+process id, so a bring-up that was killed is cleaned up by the next one (`remove_stale`) or by
+`bringup --clean-up`.
 """
 
 from __future__ import annotations
@@ -95,22 +97,23 @@ def check_loss_percent(loss_percent: float) -> float:
 
 
 def _nft_rules(loss_percent: float) -> str:
-    """An nftables table for a host: count what leaves on the link, drop loss_percent of it."""
+    """An nftables table for a host: count what arrives on the link, drop loss_percent of it
+    (silently, as a wire loses it: the sender is not told)."""
     threshold = round(loss_percent * 100)  # of 10000
-    drop = (f'    oifname "{LINK_DEVICE}" numgen random mod 10000 < {threshold} counter drop\n'
+    drop = (f'    iifname "{LINK_DEVICE}" numgen random mod 10000 < {threshold} counter drop\n'
             if threshold else '')
-    return (f'table inet {_NFT_TABLE} {{\n'
-            '  chain egress {\n'
-            '    type filter hook output priority 0; policy accept;\n'
-            f'    oifname "{LINK_DEVICE}" counter\n'
+    return (f'table ip {_NFT_TABLE} {{\n'
+            '  chain ingress {\n'
+            '    type filter hook input priority 0; policy accept;\n'
+            f'    iifname "{LINK_DEVICE}" counter\n'
             f'{drop}'
             '  }\n'
             '}\n')
 
 
 def parse_counters(ruleset: str) -> tuple[int, int]:
-    """(packets offered to the link, packets dropped of them) from `nft list table` output."""
-    offered = dropped = 0
+    """(packets that arrived on the link, packets dropped of them) from `nft list table`."""
+    arrived = dropped = 0
     for line in ruleset.splitlines():
         found = re.search(r'counter packets (\d+)', line)
         if found is None:
@@ -118,8 +121,8 @@ def parse_counters(ruleset: str) -> tuple[int, int]:
         if line.rstrip().endswith('drop'):
             dropped = int(found.group(1))
         else:
-            offered = int(found.group(1))
-    return offered, dropped
+            arrived = int(found.group(1))
+    return arrived, dropped
 
 
 Runner = Callable[[Sequence[str]], str]
@@ -138,13 +141,12 @@ def run_command(argv: Sequence[str], stdin: str | None = None) -> str:
 
 
 def _pid_alive(pid: int) -> bool:
+    """Whether a process runs (a zombie, killed and not yet reaped, does not)."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
+        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except (OSError, IndexError):
         return False
-    except PermissionError:
-        return True
-    return True
+    return state != 'Z'
 
 
 def _namespaces() -> list[str]:
@@ -168,11 +170,16 @@ def _kill_namespace(name: str) -> None:
         run_command(['ip', 'netns', 'del', name])
 
 
+def stale_namespaces() -> list[str]:
+    """The namespaces of split rigs whose bring-up process is gone."""
+    return [name for name in _namespaces()
+            if (found := _NAME.match(name)) and not _pid_alive(int(found.group(1)))]
+
+
 def remove_stale() -> list[str]:
     """Delete the namespaces (and kill their processes) of split rigs whose bring-up is gone;
     returns their names."""
-    stale = [name for name in _namespaces()
-             if (found := _NAME.match(name)) and not _pid_alive(int(found.group(1)))]
+    stale = stale_namespaces()
     for name in stale:
         _kill_namespace(name)
     return stale
@@ -248,13 +255,13 @@ class SplitNetwork:
         enter_namespace(self.namespace(host))
 
     def link_counters(self) -> dict[str, dict[str, int]]:
-        """Per host: packets offered to its link and packets the loss rule dropped."""
+        """Per host: packets that arrived on its link and those the loss rule dropped."""
         counters = {}
         for host in HOSTS:
             text = run_command(['ip', 'netns', 'exec', self.namespace(host.name), 'nft', 'list',
-                                'table', 'inet', _NFT_TABLE])
-            offered, dropped = parse_counters(text)
-            counters[host.name] = {'packets_offered': offered, 'packets_dropped': dropped}
+                                'table', 'ip', _NFT_TABLE])
+            arrived, dropped = parse_counters(text)
+            counters[host.name] = {'packets_in': arrived, 'packets_dropped': dropped}
         return counters
 
     def destroy(self) -> None:
@@ -263,8 +270,10 @@ class SplitNetwork:
             _kill_namespace(name)
         self.created.clear()
 
-    def describe(self) -> str:
-        """One line per host: its namespace, address and nodes."""
+    def describe(self, nodes: Sequence[str]) -> str:
+        """One line per host (its address, namespace and which of these nodes it runs), and
+        the switch."""
         lines = [f'  {host.name:<10} {host.address:<12} netns {self.namespace(host.name)}: '
-                 f'{", ".join(host.nodes)}' for host in HOSTS]
+                 f'{", ".join(n for n in nodes if host.runs(n)) or "-"}' for host in HOSTS]
+        lines.append(f'  {"switch":<10} {"":<12} netns {self.namespace("switch")}: bridge br0')
         return '\n'.join(lines)

@@ -1,0 +1,146 @@
+"""The bring-up on three hosts (network namespaces): a free-running graph reports what lossy
+links do to it on /diagnostics; Ctrl-C leaves nothing behind; after the bring-up is killed,
+`bringup --clean-up` removes its hosts and the nodes on them."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hrm_bringup.hosts import dds_environment, stale_namespaces
+
+pytestmark = pytest.mark.skipif(
+    os.geteuid() != 0 or shutil.which('nft') is None,
+    reason='the split rig needs root and nftables (make installs nftables)')
+
+_PROBE = """
+import json, sys, time
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+rclpy.init()
+node = rclpy.create_node('split_probe')
+found = {}
+def on_diagnostics(msg):
+    for status in msg.status:
+        if status.name.startswith('central_controller: joint bus'):
+            found[status.name] = {kv.key: kv.value for kv in status.values}
+node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 50)
+deadline = time.monotonic() + float(sys.argv[1])
+while time.monotonic() < deadline and len(found) < 2:
+    rclpy.spin_once(node, timeout_sec=0.1)
+print(json.dumps(found))
+"""
+
+
+class SplitBringUp:
+    """`ros2 run hrm_bringup bringup --hosts split ...` as a process."""
+
+    def __init__(self, tmp_path: Path, *options: str) -> None:
+        self.out_path = tmp_path / 'bringup.out'
+        self._out = open(self.out_path, 'w')  # noqa: SIM115 (closed in close)
+        self.process = subprocess.Popen(
+            ['ros2', 'run', 'hrm_bringup', 'bringup', '--hosts', 'split', '--no-monitor',
+             '--log-dir', str(tmp_path / 'logs'), *options], env=os.environ.copy(),
+            stdout=self._out, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def output(self) -> str:
+        return self.out_path.read_text()
+
+    def wait_for(self, text: str, timeout_s: float) -> None:
+        deadline = time.monotonic() + timeout_s
+        while text not in self.output():
+            assert time.monotonic() < deadline and self.process.poll() is None, self.output()
+            time.sleep(0.1)
+
+    def namespace(self, host: str) -> str:
+        found = re.search(rf'netns (hrm\d+-{host}):', self.output())
+        assert found, self.output()
+        return found.group(1)
+
+    def close(self) -> None:
+        if self.process.poll() is None:
+            os.killpg(self.process.pid, signal.SIGINT)
+            try:
+                self.process.wait(timeout=40)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.process.pid, signal.SIGKILL)
+                self.process.wait()
+        self._out.close()
+        subprocess.run(['ros2', 'run', 'hrm_bringup', 'bringup', '--clean-up'],
+                       env=os.environ.copy(), capture_output=True, timeout=60)
+
+
+def _namespaces() -> set[str]:
+    listed = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True, check=True)
+    return {line.split()[0] for line in listed.stdout.splitlines() if line.strip()}
+
+
+def _pids_in(namespaces: set[str]) -> list[int]:
+    pids = []
+    for name in namespaces:
+        listed = subprocess.run(['ip', 'netns', 'pids', name], capture_output=True, text=True)
+        pids += [int(p) for p in listed.stdout.split()]
+    return pids
+
+
+def test_free_running_graph_reports_lossy_links_and_clean_up_after_a_kill(tmp_path: Path):
+    """Free-running (wall clock, no lockstep) with 10 % loss on every link: answers that a
+    lost packet delays past the 20 ms response timeout are counted on /diagnostics as
+    no-responses or late answers, the central controller does not hide them. Then the
+    bring-up is killed (SIGKILL: no teardown) and `bringup --clean-up` kills the nodes left on
+    the hosts and deletes the hosts."""
+    graph = SplitBringUp(tmp_path, '--free-running', '--link-loss', '10')
+    try:
+        graph.wait_for('all 10 nodes up', 90.0)
+        hosts = {graph.namespace(h) for h in ('desk', 'inspection', 'rig')}
+        environment = {**os.environ, **dds_environment(Path('/nonexistent.xml'))}
+        environment.pop('FASTRTPS_DEFAULT_PROFILES_FILE')
+        time.sleep(5.0)  # a hundred frames over the lossy links
+        probe = subprocess.run(['ip', 'netns', 'exec', graph.namespace('desk'), sys.executable,
+                                '-c', _PROBE, '30'], env=environment, capture_output=True,
+                               text=True, timeout=60)
+        statuses = json.loads(probe.stdout or '{}')
+        assert 'central_controller: joint bus A' in statuses, probe.stderr
+        bus_a = statuses['central_controller: joint bus A']
+        assert int(bus_a['no_responses']) + int(bus_a['late_answers']) > 0, bus_a
+
+        os.killpg(graph.process.pid, signal.SIGKILL)  # the bring-up and its ros2 run: no teardown
+        graph.process.wait()
+        left = hosts & _namespaces()
+        assert left and _pids_in(left), 'a killed bring-up leaves its hosts and nodes'
+        assert hosts <= set(stale_namespaces())
+        cleaned = subprocess.run(['ros2', 'run', 'hrm_bringup', 'bringup', '--clean-up'],
+                                 env=os.environ.copy(), capture_output=True, text=True,
+                                 timeout=60)
+        assert cleaned.returncode == 0 and 'removed 4 namespaces' in cleaned.stdout, cleaned
+        assert not hosts & _namespaces()
+    finally:
+        graph.close()
+
+
+def test_ctrl_c_stops_every_node_and_deletes_every_host(tmp_path: Path):
+    """Lockstep graph on three hosts: Ctrl-C (SIGINT to the foreground process group, as a
+    terminal sends it) stops it with exit code 0 and leaves no namespace and no process."""
+    graph = SplitBringUp(tmp_path)
+    try:
+        graph.wait_for('all 11 nodes up', 90.0)
+        hosts = {graph.namespace(h) for h in ('switch', 'desk', 'inspection', 'rig')}
+        assert hosts <= _namespaces()
+        pids = _pids_in(hosts)
+        assert len(pids) >= 11
+        os.killpg(graph.process.pid, signal.SIGINT)
+        assert graph.process.wait(timeout=40) == 0
+        assert 'graph stopped' in graph.output()
+        assert not hosts & _namespaces()
+        assert not [pid for pid in pids if Path(f'/proc/{pid}').exists()]
+    finally:
+        graph.close()
