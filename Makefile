@@ -12,7 +12,7 @@ CLI_SOURCES := $(shell find tools/hrm_ros2cli -type f -not -path '*/__pycache__/
 KEY_FILE ?= $(HOME)/.config/hrm_ground_test/operator.key
 IN_ENV := source ./env.sh &&
 
-.PHONY: help setup test lint demo bench clean
+.PHONY: help setup test lint demo bench batch clean
 
 help:
 	@echo "make test   set up (venv, workspace, key file) if needed, lint, run every test"
@@ -20,6 +20,8 @@ help:
 	@echo "            (RTF=max: unpaced, as fast as the machine allows; RTF=1 by default)"
 	@echo "            (HOSTS=split: on three hosts in network namespaces, root; LOSS=5: 5 % packet loss on each link)"
 	@echo "make bench  set up if needed, run the benchmarks and write bench/RESULTS.md"
+	@echo "make batch  set up if needed, run scenarios through N graphs at once (N=2, TASKS=6,"
+	@echo "            SCENARIOS='scenarios/*.yaml'); records in outputs/batch/"
 
 setup: $(STAMPS)/deps $(STAMPS)/ros2cli $(WS)/install/.built $(KEY_FILE) $(STAMPS)/net-tools
 
@@ -71,8 +73,9 @@ test: setup $(STAMPS)/bench-deps lint
 RTF ?= 1
 HOSTS ?= one
 LOSS ?= 0
+NETEM ?=
 demo: setup
-	$(IN_ENV) python -m hrm_bringup.demo --out outputs --real-time-factor $(RTF) --hosts $(HOSTS) --link-loss $(LOSS)
+	$(IN_ENV) python -m hrm_bringup.demo --out outputs --real-time-factor $(RTF) --hosts $(HOSTS) --link-loss $(LOSS) --netem "$(NETEM)"
 
 # Benchmark-only peers (pink, NEO's solver stack): their own requirements file, never imported
 # by the packages.
@@ -82,6 +85,12 @@ $(STAMPS)/bench-deps: $(STAMPS)/deps requirements-bench.txt constraints.txt
 
 bench: setup $(STAMPS)/bench-deps
 	$(IN_ENV) python bench/run_all.py
+
+N ?= 2
+SCENARIOS ?= $(wildcard scenarios/*.yaml)
+TASKS ?= $(words $(SCENARIOS))
+batch: setup
+	$(IN_ENV) python -m hrm_bringup.batch --jobs $(N) --tasks $(TASKS) --out outputs/batch $(SCENARIOS)
 
 clean:
 	rm -rf $(WS)/build $(WS)/install $(WS)/log outputs

@@ -9,32 +9,17 @@ removes the Fast DDS shared-memory segments that this run created and that no li
 
 import fcntl
 import os
-import random
 import tempfile
 from pathlib import Path
 
 import pytest
 
+from hrm_bringup.domains import claim_domain_id
+
 _REPO_ROOT = Path(__file__).resolve().parent
 _DOMAIN_LOCKS: list = []
 _SHM_DIR = Path('/dev/shm')
 _SHM_AT_START: set[str] = set()
-
-
-def _claim_domain_id() -> int:
-    """Return a domain id no other live test run holds, keeping its lock for this process."""
-    ids = list(range(1, 102))
-    random.shuffle(ids)
-    for domain_id in ids:
-        lock = open(f'/tmp/hrm_ros_domain_{domain_id}.lock', 'w')  # noqa: SIM115
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            lock.close()
-            continue
-        _DOMAIN_LOCKS.append(lock)
-        return domain_id
-    raise RuntimeError('every ROS_DOMAIN_ID in 1..101 is held by another test run')
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -44,7 +29,9 @@ def pytest_configure(config: pytest.Config) -> None:
         return  # a nested pytest inherits the run's domain
     if worker is not None and os.environ.get('HRM_TEST_DOMAIN_WORKER') == worker:
         return
-    os.environ['ROS_DOMAIN_ID'] = str(_claim_domain_id())
+    domain_id, lock = claim_domain_id()
+    _DOMAIN_LOCKS.append(lock)
+    os.environ['ROS_DOMAIN_ID'] = str(domain_id)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ['ROS_LOG_DIR'] = tempfile.mkdtemp(prefix='hrm_test_roslog_')
     os.environ['HRM_TEST_DOMAIN_SET'] = '1'

@@ -179,9 +179,29 @@ def _short_demo(tmp: Path, short_task, *options: str) -> Path:
 @pytest.fixture(scope='module')
 def two_demos(tmp_path_factory, bench_module) -> list[Path]:
     """The demo of the graph bench's quick input (the paper task's start, a target 6 deg away)
-    run twice, unpaced: the two output folders."""
-    short_task = bench_module('bench_graph').short_task
-    return [_short_demo(tmp_path_factory.mktemp(f'demo_{run}'), short_task) for run in (1, 2)]
+    run twice, unpaced, at the same time by the batch runner (two graphs in two domains): the
+    two output folders."""
+    tmp = tmp_path_factory.mktemp('batch')
+    scenario = bench_module('bench_graph').short_task(tmp)
+    result = subprocess.run([sys.executable, '-m', 'hrm_bringup.batch', '--jobs', '2',
+                             '--tasks', '2', '--out', str(tmp / 'out'), str(scenario)],
+                            env=os.environ.copy(), capture_output=True, text=True, timeout=400)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return [tmp / 'out' / 'task_000', tmp / 'out' / 'task_001']
+
+
+def test_batch_runs_two_graphs_at_once_in_their_own_domains(two_demos: list[Path]):
+    """The batch record: both tasks ran and succeeded, each in its own ROS_DOMAIN_ID (not this
+    run's), with its whole cost measured; the throughput follows from the batch's wall time."""
+    report = json.loads((two_demos[0].parent / 'batch.json').read_text())
+    tasks, totals = report['tasks'], report['totals']
+    assert [t['index'] for t in tasks] == [0, 1] and report['jobs'] == 2
+    assert all(t['ran'] and t['success'] and t['outcome'] == 'SUCCEEDED' for t in tasks)
+    domains = {t['domain_id'] for t in tasks}
+    assert len(domains) == 2 and os.environ['ROS_DOMAIN_ID'] not in {str(d) for d in domains}
+    assert all(t['cpu_s'] > 5.0 and t['wall_s'] > t['cpu_s'] / 2.0 for t in tasks)
+    assert totals['tasks_per_hour'] == pytest.approx(3600.0 * 2 / totals['wall_s'])
+    assert totals['wall_s'] >= max(t['wall_s'] for t in tasks)
 
 
 @pytest.mark.skipif(os.geteuid() != 0 or shutil.which('nft') is None,

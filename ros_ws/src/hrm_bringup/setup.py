@@ -25,6 +25,7 @@ setup(
         'console_scripts': [
             'sim_clock = hrm_bringup.sim_clock_node:main',
             'bringup = hrm_bringup.bringup:main',
+            'batch = hrm_bringup.batch:main',
         ],
     },
 )

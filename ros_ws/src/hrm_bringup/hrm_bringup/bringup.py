@@ -1,6 +1,7 @@
 """Bring-up of the whole rig (`ros2 run hrm_bringup bringup [--real-time-factor F|max]
 [--bag PATH] [--no-monitor] [--expect NODE] [--scenario S | --initial-deg Q1..Q7]
-[--log-dir DIR] [--free-running] [--hosts one|split [--link-loss PCT]] [--clean-up]`).
+[--log-dir DIR] [--free-running] [--hosts one|split [--link-loss PCT] [--netem ARGS]]
+[--clean-up]`).
 
 `--hosts split` runs the graph on three hosts built as network namespaces (hrm_bringup.hosts):
 this process and what it starts itself (the demo's console) on the desk host.
@@ -178,20 +179,24 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--link-loss', type=float, default=0.0, metavar='PCT',
                         help='with --hosts split: drop this share of the packets each host '
                              'sends (0)')
+    parser.add_argument('--netem', default='', metavar='ARGS',
+                        help="with --hosts split: tc netem arguments for every link, e.g. "
+                             "'delay 5ms 1ms reorder 25%%' (needs the kernel's netem)")
     parser.add_argument('--clean-up', action='store_true',
                         help='only delete the namespaces left by a split bring-up that was '
                              'killed, and exit')
     return parser
 
 
-def network_for(hosts: str, link_loss_percent: float) -> SplitNetwork | None:
-    """The split network for --hosts/--link-loss (None on one host); BringupError when the
-    combination makes no sense."""
+def network_for(hosts: str, link_loss_percent: float, netem: str = '') -> SplitNetwork | None:
+    """The split network for --hosts/--link-loss/--netem (None on one host); BringupError when
+    the combination makes no sense."""
     if hosts == 'one':
-        if link_loss_percent:
-            raise BringupError('--link-loss needs --hosts split (links between hosts)')
+        if link_loss_percent or netem:
+            raise BringupError('--link-loss and --netem need --hosts split (links between '
+                               'hosts)')
         return None
-    return SplitNetwork(link_loss_percent)
+    return SplitNetwork(link_loss_percent, netem=netem)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -204,7 +209,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               + (f': {", ".join(removed)}' if removed else ''), flush=True)
         return 0
     try:
-        network = network_for(args.hosts, args.link_loss)
+        network = network_for(args.hosts, args.link_loss, args.netem)
         options = GraphOptions(real_time_factor=args.real_time_factor, bag_path=args.bag,
                                monitor=not args.no_monitor,
                                initial_positions_rad=_initial_positions(args),

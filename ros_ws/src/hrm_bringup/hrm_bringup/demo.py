@@ -327,7 +327,8 @@ def _network_text(network: dict[str, Any]) -> str:
     links = network['links'].values()
     arrived = sum(link['packets_in'] for link in links)
     dropped = sum(link['packets_dropped'] for link in links)
-    return (f"split: desk, inspection, rig (network namespaces); link loss "
+    netem = f", netem {network['netem']}" if network['netem'] else ''
+    return (f"split: desk, inspection, rig (network namespaces){netem}; link loss "
             f"{network['link_loss_percent']:g} %: {dropped} of {arrived} packets dropped")
 
 
@@ -337,10 +338,10 @@ def _rtf_text(real_time_factor: float) -> str:
 
 def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
              monitor: bool, timeout_s: float, hosts: str = 'one',
-             link_loss_percent: float = 0.0) -> dict[str, Any]:
+             link_loss_percent: float = 0.0, netem: str = '') -> dict[str, Any]:
     """Run the whole demo; returns the summary written to <out>/summary.json."""
     demo_started = time.monotonic()
-    network = network_for(hosts, link_loss_percent)
+    network = network_for(hosts, link_loss_percent, netem)
     out_dir.mkdir(parents=True, exist_ok=True)
     note = ''
     if scenario_path is None:
@@ -396,7 +397,7 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
                        time.monotonic() - demo_started)
     summary['joint_bus_frames'] = frame_counts
     summary['network'] = {'hosts': hosts, 'link_loss_percent': link_loss_percent,
-                          'links': links}
+                          'netem': netem, 'links': links}
     summary.update({'frames_started': frame_counts['frames'],
                     'frames_missed': frame_counts['missed_frames'],
                     'overruns': frame_counts['frame_overruns'],
@@ -486,10 +487,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="'split': the graph on three hosts in network namespaces (root)")
     parser.add_argument('--link-loss', type=float, default=0.0, metavar='PCT',
                         help='with --hosts split: drop this share of the packets on each link')
+    parser.add_argument('--netem', default='', metavar='ARGS',
+                        help='with --hosts split: tc netem arguments for every link')
     args = parser.parse_args(argv)
     try:
         summary = run_demo(args.out, args.scenario, args.real_time_factor, args.monitor,
-                           args.timeout, args.hosts, args.link_loss)
+                           args.timeout, args.hosts, args.link_loss, args.netem)
     except (DemoError, BringupError, PlannerError, OSError) as error:
         print(f'demo: FAILED: {error}', file=sys.stderr)
         return 1

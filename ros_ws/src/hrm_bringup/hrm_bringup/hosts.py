@@ -18,10 +18,12 @@ of 3 s (`config/fastdds_split.xml`), so a lost sample is repaired in millisecond
 
 Link faults: `loss_percent` drops that share of the packets each host receives on its link, at
 random in the kernel (an nftables `numgen random` rule with counters), silently as a wire does.
-This kernel has no `tc netem` (CONFIG_NET_SCH_NETEM is not set), so delay, jitter and
-reordering are not emulated. Namespaces are named `hrm<pid>-<host>` after the bring-up's
-process id, so a bring-up that was killed is cleaned up by the next one (`remove_stale`) or by
-`bringup --clean-up`.
+`netem` (e.g. 'delay 5ms 1ms reorder 25%') is given to `tc qdisc ... netem` on each host's
+link, where the kernel has netem; this machine's kernel does not (CONFIG_NET_SCH_NETEM is not
+set), and the bring-up then refuses with that reason instead of running without the fault.
+
+Namespaces are named `hrm<pid>-<host>` after the bring-up's process id, so a bring-up that was
+killed is cleaned up by the next one (`remove_stale`) or by `bringup --clean-up`.
 """
 
 from __future__ import annotations
@@ -94,6 +96,18 @@ def check_loss_percent(loss_percent: float) -> float:
             isinstance(loss_percent, int | float) and 0.0 <= loss_percent < 50.0):
         raise BringupError(f'link loss {loss_percent!r} %: expected 0 <= loss < 50')
     return float(loss_percent)
+
+
+_NETEM_TOKEN = re.compile(r'^[a-z]+$|^\d+(\.\d+)?(us|ms|s|%)?$')
+
+
+def check_netem(netem: str) -> tuple[str, ...]:
+    """netem's arguments as tokens (words and numbers with a unit), checked."""
+    tokens = tuple(netem.split())
+    bad = [t for t in tokens if not _NETEM_TOKEN.match(t)]
+    if bad:
+        raise BringupError(f'netem {netem!r}: not netem arguments: {" ".join(bad)}')
+    return tokens
 
 
 def _nft_rules(loss_percent: float) -> str:
@@ -200,8 +214,10 @@ def enter_namespace(name: str) -> None:
 class SplitNetwork:
     """The three hosts and their switch, for one bring-up: create, run in, count, destroy."""
 
-    def __init__(self, loss_percent: float = 0.0, owner_pid: int | None = None) -> None:
+    def __init__(self, loss_percent: float = 0.0, owner_pid: int | None = None,
+                 netem: str = '') -> None:
         self.loss_percent = check_loss_percent(loss_percent)
+        self.netem = check_netem(netem)
         self.owner_pid = os.getpid() if owner_pid is None else owner_pid
         self.created: list[str] = []
 
@@ -241,6 +257,19 @@ class SplitNetwork:
             run_command(['ip', '-n', name, 'route', 'add', '224.0.0.0/4', 'dev', LINK_DEVICE])
             run_command(['ip', 'netns', 'exec', name, 'nft', '-f', '-'],
                         stdin=_nft_rules(self.loss_percent))
+            if self.netem:
+                self._add_netem(name)
+
+    def _add_netem(self, name: str) -> None:
+        try:
+            run_command(['ip', 'netns', 'exec', name, 'tc', 'qdisc', 'add', 'dev', LINK_DEVICE,
+                         'root', 'netem', *self.netem])
+        except BringupError as error:
+            if 'qdisc kind is unknown' in str(error):
+                raise BringupError('--netem needs the kernel\'s netem qdisc, which this kernel '
+                                   'lacks (CONFIG_NET_SCH_NETEM); --link-loss works without it'
+                                   ) from None
+            raise
 
     def _add_namespace(self, name: str) -> None:
         run_command(['ip', 'netns', 'add', name])

@@ -19,6 +19,7 @@ from hrm_bringup.hosts import (
     SplitNetwork,
     _nft_rules,
     check_loss_percent,
+    check_netem,
     dds_environment,
     host_of,
     parse_counters,
@@ -78,7 +79,7 @@ def test_link_loss_out_of_range_is_refused(bad):
 
 def test_link_loss_needs_the_split_hosts():
     assert network_for('one', 0.0) is None
-    with pytest.raises(BringupError, match='--link-loss needs --hosts split'):
+    with pytest.raises(BringupError, match='--link-loss and --netem need --hosts split'):
         network_for('one', 5.0)
     assert network_for('split', 5.0).loss_percent == 5.0
 
@@ -142,3 +143,49 @@ def test_network_is_built_counts_and_loses_packets_and_leaves_nothing(tmp_path: 
                             check=True).stdout
     assert not any(name in listed for name in names)
     assert not [n for n in stale_namespaces() if n.startswith(f'hrm{os.getpid()}-')]
+
+
+def test_netem_arguments_are_words_and_numbers_with_units():
+    assert check_netem('delay 5ms 1ms loss 5% reorder 25%') == (
+        'delay', '5ms', '1ms', 'loss', '5%', 'reorder', '25%')
+    assert check_netem('') == ()
+    with pytest.raises(BringupError, match=r'not netem arguments: \$\(reboot\) ;'):
+        check_netem('delay $(reboot) ;')
+    with pytest.raises(BringupError, match='need --hosts split'):
+        network_for('one', 0.0, 'delay 5ms')
+
+
+def _kernel_has_netem() -> bool:
+    config = Path('/proc/config.gz')
+    if not config.is_file():
+        return True  # unknown: the test then expects netem to work
+    import gzip
+    return 'CONFIG_NET_SCH_NETEM=' in gzip.decompress(config.read_bytes()).decode()
+
+
+@needs_root
+def test_netem_is_applied_to_every_link_or_refused_with_the_reason():
+    """With the kernel's netem every host's link gets the qdisc; without it (this machine's
+    kernel) the bring-up refuses with the reason and leaves no namespace behind."""
+    network = SplitNetwork(netem='delay 5ms 1ms')
+    if not _kernel_has_netem():
+        with pytest.raises(BringupError, match=r'lacks \(CONFIG_NET_SCH_NETEM\)'):
+            network.create()
+        assert network.created == []
+        assert not [n for n in stale_namespaces() + _listed() if n.startswith(
+            f'hrm{os.getpid()}-')]
+        return
+    network.create()
+    try:
+        for host in HOSTS:
+            shown = subprocess.run(['ip', 'netns', 'exec', network.namespace(host.name), 'tc',
+                                    'qdisc', 'show', 'dev', 'eth0'], capture_output=True,
+                                   text=True, check=True).stdout
+            assert 'netem' in shown and 'delay 5ms' in shown, shown
+    finally:
+        network.destroy()
+
+
+def _listed() -> list[str]:
+    listed = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True, check=True)
+    return [line.split()[0] for line in listed.stdout.splitlines() if line.strip()]
