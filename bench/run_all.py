@@ -2,9 +2,10 @@
 
 Run: `source env.sh && python bench/run_all.py [--quick] [--out PATH] [--scenes N] [--only S..]`
 
-Runs the step-cost, distance-index, peers, memory, graph and DDS-delivery benchmarks in this
-order (each in this process, except what they start themselves), prints every table and writes
-them with the machine, versions, date and repetitions to bench/RESULTS.md (or --out).
+Runs the step-cost, distance-index, peers, memory, graph, DDS-delivery and network (split
+hosts, batch) benchmarks in this order (each in this process, except what they start
+themselves), prints every table and writes them with the machine, versions, date and
+repetitions to bench/RESULTS.md (or --out).
 """
 
 from __future__ import annotations
@@ -20,11 +21,12 @@ import bench_delivery
 import bench_distance_index
 import bench_graph
 import bench_memory
+import bench_network
 import bench_peers
 import bench_step_cost
 from bench_common import BENCH_DIR, machine_lines
 
-SECTIONS = ('step', 'index', 'peers', 'memory', 'graph', 'delivery')
+SECTIONS = ('step', 'index', 'peers', 'memory', 'graph', 'delivery', 'network')
 
 
 def run(quick: bool, out: Path, scenes: int, only: tuple[str, ...] = SECTIONS) -> str:
@@ -43,7 +45,8 @@ def run(quick: bool, out: Path, scenes: int, only: tuple[str, ...] = SECTIONS) -
             ('peers', lambda: bench_peers.run(quick, scenes)),
             ('memory', lambda: bench_memory.run(quick)),
             ('graph', lambda: bench_graph.run(quick)),
-            ('delivery', lambda: bench_delivery.run(quick))):
+            ('delivery', lambda: bench_delivery.run(quick)),
+            ('network', lambda: bench_network.run(quick))):
         if name not in only:
             continue
         t0 = time.perf_counter()
