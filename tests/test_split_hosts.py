@@ -17,6 +17,9 @@ from pathlib import Path
 import pytest
 
 from hrm_bringup.hosts import dds_environment, stale_namespaces
+from hrm_bringup.on_host import main as on_host
+
+REPO = Path(__file__).resolve().parents[1]
 
 pytestmark = pytest.mark.skipif(
     os.geteuid() != 0 or shutil.which('nft') is None,
@@ -79,6 +82,13 @@ class SplitBringUp:
                        env=os.environ.copy(), capture_output=True, timeout=60)
 
 
+def _running(pid: int) -> bool:
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0] != 'Z'
+    except OSError:
+        return False
+
+
 def _namespaces() -> set[str]:
     listed = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True, check=True)
     return {line.split()[0] for line in listed.stdout.splitlines() if line.strip()}
@@ -115,20 +125,27 @@ def test_free_running_graph_reports_lossy_links_and_clean_up_after_a_kill(tmp_pa
 
         os.killpg(graph.process.pid, signal.SIGKILL)  # the bring-up and its ros2 run: no teardown
         graph.process.wait()
+        owner = int(graph.namespace('desk')[len('hrm'):].split('-')[0])  # the bring-up's pid
+        deadline = time.monotonic() + 10.0
+        while _running(owner):  # SIGKILL takes effect asynchronously
+            assert time.monotonic() < deadline, 'the killed bring-up did not die'
+            time.sleep(0.05)
         left = hosts & _namespaces()
         assert left and _pids_in(left), 'a killed bring-up leaves its hosts and nodes'
         assert hosts <= set(stale_namespaces())
         cleaned = subprocess.run(['ros2', 'run', 'hrm_bringup', 'bringup', '--clean-up'],
                                  env=os.environ.copy(), capture_output=True, text=True,
                                  timeout=60)
-        assert cleaned.returncode == 0 and 'removed 4 namespaces' in cleaned.stdout, cleaned
+        assert cleaned.returncode == 0, cleaned
+        assert all(name in cleaned.stdout for name in hosts), cleaned.stdout
         assert not hosts & _namespaces()
     finally:
         graph.close()
 
 
 def test_ctrl_c_stops_every_node_and_deletes_every_host(tmp_path: Path):
-    """Lockstep graph on three hosts: Ctrl-C (SIGINT to the foreground process group, as a
+    """Lockstep graph on three hosts: a user's `tools/on_host desk ros2 topic echo` sees the
+    rig's joint states from the desk; Ctrl-C (SIGINT to the foreground process group, as a
     terminal sends it) stops it with exit code 0 and leaves no namespace and no process."""
     graph = SplitBringUp(tmp_path)
     try:
@@ -137,6 +154,10 @@ def test_ctrl_c_stops_every_node_and_deletes_every_host(tmp_path: Path):
         assert hosts <= _namespaces()
         pids = _pids_in(hosts)
         assert len(pids) >= 11
+        echo = subprocess.run([str(REPO / 'tools' / 'on_host'), 'desk', 'ros2', 'topic', 'echo',
+                               '/joint_states', '--once'], capture_output=True, text=True,
+                              timeout=60)
+        assert echo.returncode == 0 and '- joint1\n' in echo.stdout, echo.stdout + echo.stderr
         os.killpg(graph.process.pid, signal.SIGINT)
         assert graph.process.wait(timeout=40) == 0
         assert 'graph stopped' in graph.output()
@@ -144,3 +165,8 @@ def test_ctrl_c_stops_every_node_and_deletes_every_host(tmp_path: Path):
         assert not [pid for pid in pids if Path(f'/proc/{pid}').exists()]
     finally:
         graph.close()
+
+
+def test_on_host_needs_a_host_and_a_command(capsys):
+    assert on_host(['desk']) == 2 and on_host(['moon', 'ls']) == 2
+    assert 'usage: on_host desk|inspection|rig COMMAND' in capsys.readouterr().err

@@ -26,6 +26,7 @@ setup(
             'sim_clock = hrm_bringup.sim_clock_node:main',
             'bringup = hrm_bringup.bringup:main',
             'batch = hrm_bringup.batch:main',
+            'on_host = hrm_bringup.on_host:main',
         ],
     },
 )

@@ -190,6 +190,14 @@ def stale_namespaces() -> list[str]:
             if (found := _NAME.match(name)) and not _pid_alive(int(found.group(1)))]
 
 
+def running_namespace(host: str) -> str | None:
+    """The namespace of a host of a split rig whose bring-up runs (the newest), or None."""
+    running = [(int(found.group(1)), name) for name in _namespaces()
+               if (found := _NAME.match(name)) and found.group(2) == host
+               and _pid_alive(int(found.group(1)))]
+    return max(running)[1] if running else None
+
+
 def remove_stale() -> list[str]:
     """Delete the namespaces (and kill their processes) of split rigs whose bring-up is gone;
     returns their names."""
