@@ -1,6 +1,6 @@
 """The bring-up on three hosts (network namespaces): a free-running graph reports what lossy
-links do to it on /diagnostics; Ctrl-C leaves nothing behind; after the bring-up is killed,
-`bringup --clean-up` removes its hosts and the nodes on them."""
+links do to it on /diagnostics; Ctrl-C leaves nothing behind; after a bring-up is killed,
+`bringup --clean-up` removes its hosts and the processes on them."""
 
 from __future__ import annotations
 
@@ -102,19 +102,28 @@ def _pids_in(namespaces: set[str]) -> list[int]:
     return pids
 
 
-def test_free_running_graph_reports_lossy_links_and_clean_up_after_a_kill(tmp_path: Path):
-    """Free-running (wall clock, no lockstep) with 10 % loss on every link: answers that a
-    lost packet delays past the 20 ms response timeout are counted on /diagnostics as
-    no-responses or late answers, the central controller does not hide them. Then the
-    bring-up is killed (SIGKILL: no teardown) and `bringup --clean-up` kills the nodes left on
-    the hosts and deletes the hosts."""
+def test_free_running_graph_on_lossy_links_reports_it_and_ctrl_c_leaves_nothing(
+        tmp_path: Path):
+    """Free-running (wall clock, no lockstep) on three hosts with 10 % loss on every link:
+    answers that a lost packet delays past the 20 ms response timeout are counted on
+    /diagnostics as no-responses or late answers, the central controller does not hide them;
+    a user's `tools/on_host desk ros2 topic echo` sees the rig's joint states from the desk;
+    Ctrl-C (SIGINT to the foreground process group, as a terminal sends it) stops everything
+    with exit code 0 and leaves no namespace and no process."""
     graph = SplitBringUp(tmp_path, '--free-running', '--link-loss', '10')
     try:
         graph.wait_for('all 10 nodes up', 90.0)
-        hosts = {graph.namespace(h) for h in ('desk', 'inspection', 'rig')}
+        hosts = {graph.namespace(h) for h in ('switch', 'desk', 'inspection', 'rig')}
+        assert hosts <= _namespaces()
+        pids = _pids_in(hosts)
+        assert len(pids) >= 10
+        echo = subprocess.run([str(REPO / 'tools' / 'on_host'), 'desk', 'ros2', 'topic', 'echo',
+                               '/joint_states', '--once'], capture_output=True, text=True,
+                              timeout=60)
+        assert echo.returncode == 0 and '- joint1\n' in echo.stdout, echo.stdout + echo.stderr
         environment = {**os.environ, **dds_environment(Path('/nonexistent.xml'))}
         environment.pop('FASTRTPS_DEFAULT_PROFILES_FILE')
-        time.sleep(5.0)  # a hundred frames over the lossy links
+        time.sleep(2.0)  # more frames over the lossy links
         probe = subprocess.run(['ip', 'netns', 'exec', graph.namespace('desk'), sys.executable,
                                 '-c', _PROBE, '30'], env=environment, capture_output=True,
                                text=True, timeout=60)
@@ -123,48 +132,53 @@ def test_free_running_graph_reports_lossy_links_and_clean_up_after_a_kill(tmp_pa
         bus_a = statuses['central_controller: joint bus A']
         assert int(bus_a['no_responses']) + int(bus_a['late_answers']) > 0, bus_a
 
-        os.killpg(graph.process.pid, signal.SIGKILL)  # the bring-up and its ros2 run: no teardown
-        graph.process.wait()
-        owner = int(graph.namespace('desk')[len('hrm'):].split('-')[0])  # the bring-up's pid
-        deadline = time.monotonic() + 10.0
-        while _running(owner):  # SIGKILL takes effect asynchronously
-            assert time.monotonic() < deadline, 'the killed bring-up did not die'
-            time.sleep(0.05)
-        left = hosts & _namespaces()
-        assert left and _pids_in(left), 'a killed bring-up leaves its hosts and nodes'
-        assert hosts <= set(stale_namespaces())
-        cleaned = subprocess.run(['ros2', 'run', 'hrm_bringup', 'bringup', '--clean-up'],
-                                 env=os.environ.copy(), capture_output=True, text=True,
-                                 timeout=60)
-        assert cleaned.returncode == 0, cleaned
-        assert all(name in cleaned.stdout for name in hosts), cleaned.stdout
-        assert not hosts & _namespaces()
-    finally:
-        graph.close()
-
-
-def test_ctrl_c_stops_every_node_and_deletes_every_host(tmp_path: Path):
-    """Lockstep graph on three hosts: a user's `tools/on_host desk ros2 topic echo` sees the
-    rig's joint states from the desk; Ctrl-C (SIGINT to the foreground process group, as a
-    terminal sends it) stops it with exit code 0 and leaves no namespace and no process."""
-    graph = SplitBringUp(tmp_path)
-    try:
-        graph.wait_for('all 11 nodes up', 90.0)
-        hosts = {graph.namespace(h) for h in ('switch', 'desk', 'inspection', 'rig')}
-        assert hosts <= _namespaces()
-        pids = _pids_in(hosts)
-        assert len(pids) >= 11
-        echo = subprocess.run([str(REPO / 'tools' / 'on_host'), 'desk', 'ros2', 'topic', 'echo',
-                               '/joint_states', '--once'], capture_output=True, text=True,
-                              timeout=60)
-        assert echo.returncode == 0 and '- joint1\n' in echo.stdout, echo.stdout + echo.stderr
         os.killpg(graph.process.pid, signal.SIGINT)
         assert graph.process.wait(timeout=40) == 0
         assert 'graph stopped' in graph.output()
         assert not hosts & _namespaces()
-        assert not [pid for pid in pids if Path(f'/proc/{pid}').exists()]
+        assert not [pid for pid in pids if _running(pid)]
     finally:
         graph.close()
+
+
+_OWNER = """
+import subprocess, sys, time
+from hrm_bringup.hosts import SplitNetwork
+network = SplitNetwork()
+network.create()
+subprocess.Popen(['ip', 'netns', 'exec', network.namespace('rig'), 'sleep', '300'],
+                 start_new_session=True)
+print(network.namespace('rig'), flush=True)
+time.sleep(300)
+"""
+
+
+def test_hosts_of_a_killed_bring_up_are_removed_by_clean_up():
+    """A bring-up killed with SIGKILL cannot tear down: its hosts and what runs on them stay,
+    are seen as stale once it is dead, and `bringup --clean-up` kills the processes left on
+    them and deletes every namespace."""
+    owner = subprocess.Popen([sys.executable, '-c', _OWNER], stdout=subprocess.PIPE, text=True,
+                             env=os.environ.copy())
+    try:
+        rig = owner.stdout.readline().strip()
+        prefix = rig[:-len('rig')]
+        hosts = {prefix + h for h in ('switch', 'desk', 'inspection', 'rig')}
+        deadline = time.monotonic() + 20.0
+        while not _pids_in({rig}):
+            assert time.monotonic() < deadline, 'the process on the rig host did not start'
+            time.sleep(0.05)
+        left_behind = _pids_in({rig})
+        assert hosts <= _namespaces() and not hosts & set(stale_namespaces())
+    finally:
+        owner.kill()
+        owner.wait()
+    assert hosts <= set(stale_namespaces())
+    cleaned = subprocess.run(['ros2', 'run', 'hrm_bringup', 'bringup', '--clean-up'],
+                             env=os.environ.copy(), capture_output=True, text=True, timeout=60)
+    assert cleaned.returncode == 0, cleaned
+    assert all(name in cleaned.stdout for name in hosts), cleaned.stdout
+    assert not hosts & _namespaces()
+    assert not [pid for pid in left_behind if _running(pid)]
 
 
 def test_on_host_needs_a_host_and_a_command(capsys):

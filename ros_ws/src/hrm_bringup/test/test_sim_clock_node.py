@@ -82,15 +82,18 @@ def test_unpaced_lockstep_grants_every_due_instant_exactly(context):
 
 
 def test_paced_lockstep_follows_the_factor(context):
-    """Factor 5: 1 s of simulated time takes at least 0.2 s of wall time (a loaded host may
-    make it take longer, never shorter)."""
+    """Factor 5: from the first grant on, simulated time never runs ahead of 5 x the wall time
+    (1.05 s simulated takes at least 0.21 s; a loaded host may make it take longer, never
+    shorter). Measured from the clock's own first grant: a pause of this test's thread between
+    two spins lets the pacer catch up (within its max_lag_s), which a window measured from the
+    second spin would wrongly call too fast."""
     clock = _clock(context, real_time_factor=5.0, expected_participants=['ticker_p'])
     ticker = Ticker('ticker_p', 0.05, context=context)
     try:
-        _spin(context, [clock, ticker], lambda: len(ticker.instants_ns) >= 2, 30.0)
-        wall_s = _spin(context, [clock, ticker], lambda: len(ticker.instants_ns) >= 22, 30.0)
+        _spin(context, [clock, ticker], lambda: len(ticker.instants_ns) >= 22, 30.0)
         assert ticker.instants_ns[21] - ticker.instants_ns[1] == 1_000_000_000
-        assert wall_s >= 0.19
+        assert clock.core.granted_ns >= 1_050_000_000
+        assert 0.0 < clock.achieved_real_time_factor() <= 5.0 + 1e-9
     finally:
         ticker.destroy_node()
         clock.destroy_node()
