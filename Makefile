@@ -12,7 +12,7 @@ CLI_SOURCES := $(shell find tools/hrm_ros2cli -type f -not -path '*/__pycache__/
 KEY_FILE ?= $(HOME)/.config/hrm_ground_test/operator.key
 IN_ENV := source ./env.sh &&
 
-.PHONY: help setup test lint demo bench batch clean
+.PHONY: help setup test lint demo bench bench-network batch clean
 
 help:
 	@echo "make test   set up (venv, workspace, key file) if needed, lint, run every test"
@@ -20,8 +20,9 @@ help:
 	@echo "            (RTF=max: unpaced, as fast as the machine allows; RTF=1 by default)"
 	@echo "            (HOSTS=split: on three hosts in network namespaces, root; LOSS=5: 5 % packet loss on each link)"
 	@echo "make bench  set up if needed, run the benchmarks and write bench/RESULTS.md"
-	@echo "make batch  set up if needed, run scenarios through N graphs at once (N=2, TASKS=6,"
-	@echo "            SCENARIOS='scenarios/*.yaml'); records in outputs/batch/"
+	@echo "            (all but the network section; make bench-network runs that one, ~27 min)"
+	@echo "make batch  set up if needed, run scenarios through N graphs at once (N=2; SCENARIOS="
+	@echo "            'scenarios/*.yaml' by default, TASKS= one per scenario); records in outputs/batch/"
 
 setup: $(STAMPS)/deps $(STAMPS)/ros2cli $(WS)/install/.built $(KEY_FILE) $(STAMPS)/net-tools
 
@@ -85,6 +86,10 @@ $(STAMPS)/bench-deps: $(STAMPS)/deps requirements-bench.txt constraints.txt
 
 bench: setup $(STAMPS)/bench-deps
 	$(IN_ENV) python bench/run_all.py
+
+# The rig over a network and the batch throughput (~27 min here): its section of RESULTS.md.
+bench-network: setup $(STAMPS)/bench-deps
+	$(IN_ENV) python bench/run_all.py --only network
 
 N ?= 2
 SCENARIOS ?= $(wildcard scenarios/*.yaml)

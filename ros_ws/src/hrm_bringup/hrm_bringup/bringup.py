@@ -178,7 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "rig; needs root); 'one' (default): this machine's network")
     parser.add_argument('--link-loss', type=float, default=0.0, metavar='PCT',
                         help='with --hosts split: drop this share of the packets each host '
-                             'sends (0)')
+                             'receives on its link (0)')
     parser.add_argument('--netem', default='', metavar='ARGS',
                         help="with --hosts split: tc netem arguments for every link, e.g. "
                              "'delay 5ms 1ms reorder 25%%' (needs the kernel's netem)")
@@ -232,7 +232,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'starting {len(graph.children)} nodes (logs in {log_dir})', flush=True)
         died = graph.start()
         if network is not None:
-            print(f'hosts (run a command on one: ip netns exec NETNS ...):\n'
+            print(f'hosts (run a command on one: tools/on_host HOST COMMAND ...):\n'
                   f'{network.describe([c.name for c in graph.children])}', flush=True)
         if died is None and not stopping:
             print(f'all {len(graph.names)} nodes up', flush=True)

@@ -35,7 +35,7 @@ import re
 import signal
 import subprocess
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -139,9 +139,6 @@ def parse_counters(ruleset: str) -> tuple[int, int]:
     return arrived, dropped
 
 
-Runner = Callable[[Sequence[str]], str]
-
-
 def run_command(argv: Sequence[str], stdin: str | None = None) -> str:
     """Run a network command; BringupError with its message when it fails."""
     try:
@@ -191,7 +188,8 @@ def stale_namespaces() -> list[str]:
 
 
 def running_namespace(host: str) -> str | None:
-    """The namespace of a host of a split rig whose bring-up runs (the newest), or None."""
+    """The namespace of a host of a split rig whose bring-up runs (the one of the highest
+    process id when several do), or None."""
     running = [(int(found.group(1)), name) for name in _namespaces()
                if (found := _NAME.match(name)) and found.group(2) == host
                and _pid_alive(int(found.group(1)))]

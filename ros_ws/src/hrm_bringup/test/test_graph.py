@@ -71,3 +71,10 @@ def test_bad_options(kwargs):
     """Out-of-range options raise BringupError."""
     with pytest.raises(BringupError):
         GraphOptions(**kwargs)
+
+
+def test_free_running_graph_has_no_clock_and_no_sim_time(tmp_path: Path):
+    """Without lockstep every node runs on the wall clock and nothing waits for a sim clock."""
+    children = graph_children(GraphOptions(lockstep=False), _share(tmp_path))
+    assert node_names(children) == [name for name in EXPECTED if name != '/sim_clock']
+    assert not any('use_sim_time:=true' in child.argv for child in children)
