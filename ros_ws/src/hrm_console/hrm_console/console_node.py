@@ -138,6 +138,7 @@ class OperatorConsoleNode(Node):
 
 
 CLOCK_NODE = 'sim_clock'
+PAUSE_RETRY_S = 1.0  # wall seconds between two requests to pause the clock (idempotent)
 
 
 class RunningTime:
@@ -186,6 +187,7 @@ class ConsoleRunner:
         self.timeout_s = timeout_s
         self.executor = make_executor()
         self.executor.add_node(node)
+        self._clock_client: AsyncParameterClient | None = None
 
     def spin_until(self, done: Callable[[], bool], timeout_s: float,
                    watch_notebook: bool = False, report: bool = True,
@@ -222,15 +224,28 @@ class ConsoleRunner:
         end = time.monotonic() + 0.3  # let the peer's side of the match settle too
         self.spin_until(lambda: time.monotonic() >= end, 1.0, report=False)
 
+    def prepare_clock_pause(self) -> None:
+        """Create the clock's parameter client now, long before the pause: its reply reader
+        must be discovered by the clock's service first, or the reply is dropped (rmw: "failed
+        to send response"); over a lossy link between hosts that takes a while."""
+        self._clock_client = AsyncParameterClient(self.node, CLOCK_NODE)
+
     def pause_clock(self) -> None:
         """Pause the lockstep clock (parameter `paused` of /sim_clock) before this instant's
-        work is reported: simulated time then stops at the current instant."""
-        client = AsyncParameterClient(self.node, CLOCK_NODE)
+        work is reported: simulated time then stops at the current instant. The request is
+        idempotent and sent again every PAUSE_RETRY_S until answered (a reply can still be
+        lost while its path is being matched)."""
+        client = self._clock_client or AsyncParameterClient(self.node, CLOCK_NODE)
         if not client.wait_for_services(timeout_sec=self.timeout_s):
             raise ConsoleError(f'no parameter service of /{CLOCK_NODE}', ExitCode.NO_ANSWER)
-        future = client.set_parameters([Parameter('paused', value=True)])
-        if not self.spin_until(future.done, self.timeout_s, report=False):
-            raise ConsoleError(f'/{CLOCK_NODE} did not pause', ExitCode.NO_ANSWER)
+        deadline = time.monotonic() + self.timeout_s
+        while True:
+            future = client.set_parameters([Parameter('paused', value=True)])
+            left = deadline - time.monotonic()
+            if self.spin_until(future.done, max(min(PAUSE_RETRY_S, left), 0.0), report=False):
+                return
+            if left <= PAUSE_RETRY_S:
+                raise ConsoleError(f'/{CLOCK_NODE} did not pause', ExitCode.NO_ANSWER)
 
     def command(self, payload: Payload) -> Ack:
         """Send a command and wait for its ACK; a NAK raises REFUSED with the rig's reason."""
@@ -377,6 +392,8 @@ def execute(args: argparse.Namespace, node: OperatorConsoleNode) -> ExitCode:
             raise ConsoleError(f'cannot read scenario {args.scenario}: {error}',
                                ExitCode.USAGE) from None
         runner.connect()
+        if args.pause_clock_at_end and node.node_time.lockstep:
+            runner.prepare_clock_pause()
         code, summary = ExitCode.NO_ANSWER, None
         try:
             code, summary = run_task(runner, args, text)
