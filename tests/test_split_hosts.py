@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from hrm_bringup.hosts import dds_environment, stale_namespaces
+from hrm_bringup.hosts import dds_environment, parse_counters, stale_namespaces
 from hrm_bringup.on_host import main as on_host
 
 REPO = Path(__file__).resolve().parents[1]
@@ -32,13 +32,15 @@ from diagnostic_msgs.msg import DiagnosticArray
 rclpy.init()
 node = rclpy.create_node('split_probe')
 found = {}
+def failures():
+    return sum(int(v) for k, v in found.items() if k.endswith(('no_responses', 'late_responses')))
 def on_diagnostics(msg):
     for status in msg.status:
-        if status.name.startswith('central_controller: joint bus'):
-            found[status.name] = {kv.key: kv.value for kv in status.values}
+        if status.name == 'ground_inspection: ground bus':
+            found.update({kv.key: kv.value for kv in status.values})
 node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 50)
 deadline = time.monotonic() + float(sys.argv[1])
-while time.monotonic() < deadline and len(found) < 2:
+while time.monotonic() < deadline and not (found and failures() > 0):
     rclpy.spin_once(node, timeout_sec=0.1)
 print(json.dumps(found))
 """
@@ -105,8 +107,9 @@ def _pids_in(namespaces: set[str]) -> list[int]:
 def test_free_running_graph_on_lossy_links_reports_it_and_ctrl_c_leaves_nothing(
         tmp_path: Path):
     """Free-running (wall clock, no lockstep) on three hosts with 10 % loss on every link:
-    answers that a lost packet delays past the 20 ms response timeout are counted on
-    /diagnostics as no-responses or late answers, the central controller does not hide them;
+    on the ground bus, whose controller (inspection host) and terminal (rig host) talk over
+    a link, answers that a lost packet delays past the response timeout are counted on
+    /diagnostics as no-responses or late responses and retried, not hidden;
     a user's `tools/on_host desk ros2 topic echo` sees the rig's joint states from the desk;
     Ctrl-C (SIGINT to the foreground process group, as a terminal sends it) stops everything
     with exit code 0 and leaves no namespace and no process."""
@@ -127,10 +130,14 @@ def test_free_running_graph_on_lossy_links_reports_it_and_ctrl_c_leaves_nothing(
         probe = subprocess.run(['ip', 'netns', 'exec', graph.namespace('desk'), sys.executable,
                                 '-c', _PROBE, '30'], env=environment, capture_output=True,
                                text=True, timeout=60)
-        statuses = json.loads(probe.stdout or '{}')
-        assert 'central_controller: joint bus A' in statuses, probe.stderr
-        bus_a = statuses['central_controller: joint bus A']
-        assert int(bus_a['no_responses']) + int(bus_a['late_answers']) > 0, bus_a
+        ground_bus = json.loads(probe.stdout or '{}')
+        assert 'bus_a_no_responses' in ground_bus, probe.stderr
+        failed = sum(int(ground_bus[f'bus_{b}_{kind}']) for b in 'ab'
+                     for kind in ('no_responses', 'late_responses'))
+        assert failed > 0 and int(ground_bus['bus_a_retries']) > 0, ground_bus
+        dropped = subprocess.run(['ip', 'netns', 'exec', graph.namespace('rig'), 'nft', 'list',
+                                  'table', 'ip', 'hrm_link'], capture_output=True, text=True)
+        assert parse_counters(dropped.stdout)[1] > 0, dropped.stdout
 
         os.killpg(graph.process.pid, signal.SIGINT)
         assert graph.process.wait(timeout=40) == 0
