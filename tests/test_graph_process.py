@@ -314,3 +314,18 @@ def test_demo_bag_holds_every_link_and_the_commands(two_demos: list[Path]):
                 sorted((p, p + v * EXTRAPOLATION_S))
                 for p, v in zip(sent.positions_rad, sent.velocities_rad_s, strict=True)))
     assert moving and seen >= 0.9 * len(moving), (seen, len(moving))
+
+
+def test_batch_reports_a_refused_scenario_as_a_task_that_ran(tmp_path: Path):
+    """An infeasible target: the notebook refuses it before any motion; the demo writes a
+    summary saying so (success false, the rig's reason) and the batch counts a task that ran,
+    with that reason as its outcome."""
+    result = subprocess.run([sys.executable, '-m', 'hrm_bringup.batch', '--jobs', '1', '--out',
+                             str(tmp_path), str(REPO / 'scenarios' / 'infeasible_target.yaml')],
+                            env=os.environ.copy(), capture_output=True, text=True, timeout=200)
+    assert result.returncode == 0, result.stdout + result.stderr
+    task = json.loads((tmp_path / 'batch.json').read_text())['tasks'][0]
+    assert task['ran'] and not task['success']
+    assert task['outcome'].startswith('refused: target configuration in collision'), task
+    summary = json.loads((tmp_path / 'task_000' / 'summary.json').read_text())
+    assert summary['refused'] == task['outcome'] and summary['task_duration_sim_s'] == 0.0

@@ -97,8 +97,9 @@ def run_task(index: int, scenario: Path, out_dir: Path, real_time_factor: str) -
         return TaskResult(index, scenario.stem, domain_id, False, False,
                           f'no summary (see {task_dir.with_suffix(".log")})', 0.0, wall_s, cpu_s)
     summary = json.loads(summary_path.read_text())
-    return TaskResult(index, scenario.stem, domain_id, True, bool(summary['success']),
-                      str(summary['console'].get('final_state')),
+    outcome = (str(summary['refused']) if summary.get('refused')
+               else str(summary['console'].get('final_state')))
+    return TaskResult(index, scenario.stem, domain_id, True, bool(summary['success']), outcome,
                       float(summary.get('task_duration_sim_s') or 0.0), wall_s, cpu_s)
 
 

@@ -382,6 +382,23 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
     if not console_summary_path.is_file():
         raise DemoError(f'the console exited with code {console_code} without a summary')
     console = json.loads(console_summary_path.read_text())
+    if console.get('start_sent_sim_s') is None:  # refused before any motion: nothing to check
+        summary = {'scenario': scenario.name, 'note': note, 'success': False,
+                   'refused': console.get('fault') or console.get('final_state'),
+                   'console': {**console, 'process_exit_code': console_code},
+                   'real_time_factor_set': 'max' if real_time_factor == 0.0 else real_time_factor,
+                   'demo_wall_s': time.monotonic() - demo_started, 'task_duration_sim_s': 0.0,
+                   'frames_started': frame_counts['frames'],
+                   'frames_missed': frame_counts['missed_frames'],
+                   'overruns': frame_counts['frame_overruns'],
+                   'no_responses': frame_counts['no_responses'],
+                   'network': {'hosts': hosts, 'link_loss_percent': link_loss_percent,
+                               'netem': netem, 'links': links}}
+        (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+        (out_dir / 'summary.md').write_text(
+            f"# Demo: {scenario.name}\n\nThe rig refused the task before any motion: "
+            f"{summary['refused']}\n")
+        return summary
     bag = read_bag(bag_dir)
     t_s, q_rad, deviations = executed_trajectory(bag, scenario)
     resolved = resolve_scenario(scenario)
