@@ -22,7 +22,7 @@ from rosbags.highlevel import AnyReader
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
 from hrm_bringup.graph import GraphOptions, graph_children, node_names
-from hrm_bringup.hosts import stale_namespaces
+from hrm_bringup.hosts import pid_running, stale_namespaces
 from hrm_ground_inspection.bag_compare import compare_streams, topic_streams
 from hrm_msgs_py.conversions import segments_from_msg
 from hrm_msgs_py.mil1553 import Bus, decode_bc_segment
@@ -64,14 +64,6 @@ def _descendants(pid: int) -> list[int]:
             found.append(child)
             todo.append(child)
     return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f'/proc/{pid}/stat') as stat:
-            return stat.read().rsplit(')', 1)[1].split()[0] != 'Z'
-    except OSError:
-        return False
 
 
 class BringUp:
@@ -134,7 +126,7 @@ def test_nodes_listed_and_joint_states_echoed(bringup: BringUp):
     bringup.process.send_signal(signal.SIGINT)
     assert bringup.process.wait(timeout=40) == 0
     assert 'graph stopped' in bringup.output()
-    assert not [pid for pid in processes if _alive(pid)]
+    assert not [pid for pid in processes if pid_running(pid)]
 
 
 def _cmdline(pid: int) -> str:
@@ -162,7 +154,7 @@ def test_killing_a_node_stops_the_graph(bringup: BringUp, victim: str, executabl
     output = bringup.output()
     assert re.search(rf'node {victim} \(pid \d+\) exited with code 247 \(killed by SIGKILL\): '
                      'stopping the graph', output), output
-    assert not [pid for pid in processes if _alive(pid)]
+    assert not [pid for pid in processes if pid_running(pid)]
 
 
 def _short_demo(tmp: Path, short_task, *options: str) -> Path:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from hrm_bringup.hosts import dds_environment, parse_counters, stale_namespaces
+from hrm_bringup.hosts import parse_counters, pid_running, stale_namespaces
 from hrm_bringup.on_host import main as on_host
 
 REPO = Path(__file__).resolve().parents[1]
@@ -84,13 +84,6 @@ class SplitBringUp:
                        env=os.environ.copy(), capture_output=True, timeout=60)
 
 
-def _running(pid: int) -> bool:
-    try:
-        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0] != 'Z'
-    except OSError:
-        return False
-
-
 def _namespaces() -> set[str]:
     listed = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True, check=True)
     return {line.split()[0] for line in listed.stdout.splitlines() if line.strip()}
@@ -124,12 +117,9 @@ def test_free_running_graph_on_lossy_links_reports_it_and_ctrl_c_leaves_nothing(
                                '/joint_states', '--once'], capture_output=True, text=True,
                               timeout=60)
         assert echo.returncode == 0 and '- joint1\n' in echo.stdout, echo.stdout + echo.stderr
-        environment = {**os.environ, **dds_environment(Path('/nonexistent.xml'))}
-        environment.pop('FASTRTPS_DEFAULT_PROFILES_FILE')
         time.sleep(2.0)  # more frames over the lossy links
-        probe = subprocess.run(['ip', 'netns', 'exec', graph.namespace('desk'), sys.executable,
-                                '-c', _PROBE, '30'], env=environment, capture_output=True,
-                               text=True, timeout=60)
+        probe = subprocess.run([str(REPO / 'tools' / 'on_host'), 'desk', sys.executable, '-c',
+                                _PROBE, '30'], capture_output=True, text=True, timeout=60)
         ground_bus = json.loads(probe.stdout or '{}')
         assert 'bus_a_no_responses' in ground_bus, probe.stderr
         failed = sum(int(ground_bus[f'bus_{b}_{kind}']) for b in 'ab'
@@ -143,7 +133,7 @@ def test_free_running_graph_on_lossy_links_reports_it_and_ctrl_c_leaves_nothing(
         assert graph.process.wait(timeout=40) == 0
         assert 'graph stopped' in graph.output()
         assert not hosts & _namespaces()
-        assert not [pid for pid in pids if _running(pid)]
+        assert not [pid for pid in pids if pid_running(pid)]
     finally:
         graph.close()
 
@@ -185,7 +175,7 @@ def test_hosts_of_a_killed_bring_up_are_removed_by_clean_up():
     assert cleaned.returncode == 0, cleaned
     assert all(name in cleaned.stdout for name in hosts), cleaned.stdout
     assert not hosts & _namespaces()
-    assert not [pid for pid in left_behind if _running(pid)]
+    assert not [pid for pid in left_behind if pid_running(pid)]
 
 
 def test_on_host_needs_a_host_and_a_command(capsys):

@@ -151,7 +151,7 @@ def run_command(argv: Sequence[str], stdin: str | None = None) -> str:
     return done.stdout
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_running(pid: int) -> bool:
     """Whether a process runs (a zombie, killed and not yet reaped, does not)."""
     try:
         state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
@@ -184,7 +184,7 @@ def _kill_namespace(name: str) -> None:
 def stale_namespaces() -> list[str]:
     """The namespaces of split rigs whose bring-up process is gone."""
     return [name for name in _namespaces()
-            if (found := _NAME.match(name)) and not _pid_alive(int(found.group(1)))]
+            if (found := _NAME.match(name)) and not pid_running(int(found.group(1)))]
 
 
 def running_namespace(host: str) -> str | None:
@@ -192,7 +192,7 @@ def running_namespace(host: str) -> str | None:
     process id when several do), or None."""
     running = [(int(found.group(1)), name) for name in _namespaces()
                if (found := _NAME.match(name)) and found.group(2) == host
-               and _pid_alive(int(found.group(1)))]
+               and pid_running(int(found.group(1)))]
     return max(running)[1] if running else None
 
 
