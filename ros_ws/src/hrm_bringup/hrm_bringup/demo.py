@@ -382,18 +382,19 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
     if not console_summary_path.is_file():
         raise DemoError(f'the console exited with code {console_code} without a summary')
     console = json.loads(console_summary_path.read_text())
+    run_record = {'joint_bus_frames': frame_counts, 'frames_started': frame_counts['frames'],
+                  'frames_missed': frame_counts['missed_frames'],
+                  'overruns': frame_counts['frame_overruns'],
+                  'no_responses': frame_counts['no_responses'], 'lockstep': lockstep,
+                  'network': {'hosts': hosts, 'link_loss_percent': link_loss_percent,
+                              'netem': netem, 'links': links}}
     if console.get('start_sent_sim_s') is None:  # refused before any motion: nothing to check
         summary = {'scenario': scenario.name, 'note': note, 'success': False,
                    'refused': console.get('fault') or console.get('final_state'),
                    'console': {**console, 'process_exit_code': console_code},
                    'real_time_factor_set': 'max' if real_time_factor == 0.0 else real_time_factor,
                    'demo_wall_s': time.monotonic() - demo_started, 'task_duration_sim_s': 0.0,
-                   'frames_started': frame_counts['frames'],
-                   'frames_missed': frame_counts['missed_frames'],
-                   'overruns': frame_counts['frame_overruns'],
-                   'no_responses': frame_counts['no_responses'],
-                   'network': {'hosts': hosts, 'link_loss_percent': link_loss_percent,
-                               'netem': netem, 'links': links}}
+                   **run_record}
         (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
         (out_dir / 'summary.md').write_text(
             f"# Demo: {scenario.name}\n\nThe rig refused the task before any motion: "
@@ -412,14 +413,7 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
     summary = _summary(scenario, note, console, console_code, bag, bag_dir, t_s, report,
                        deviations, utilization, real_time_factor,
                        time.monotonic() - demo_started)
-    summary['joint_bus_frames'] = frame_counts
-    summary['network'] = {'hosts': hosts, 'link_loss_percent': link_loss_percent,
-                          'netem': netem, 'links': links}
-    summary.update({'frames_started': frame_counts['frames'],
-                    'frames_missed': frame_counts['missed_frames'],
-                    'overruns': frame_counts['frame_overruns'],
-                    'no_responses': frame_counts['no_responses'],
-                    'lockstep': lockstep})
+    summary.update(run_record)
     sim_s = summary['task_duration_sim_s']
     summary['cpu_s_per_sim_s'] = {name: (cpu_after[name] - cpu_before.get(name, 0.0)) / sim_s
                                   for name in sorted(cpu_after)} if sim_s > 0 else {}
