@@ -168,7 +168,11 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
         assert max(abs(a - b) for a, b in zip(command.positions_rad, expected,
                                               strict=True)) < 1e-8
     assert rt.rt.rig_commands[0].command is RigCommand.RUN
-    assert relay.bc.primary is Bus.B and bc_counts[Bus.A]['no_responses'] >= 1
+    # Bus A is dead: it failed and never answered; bus B carried every forwarded command. Which
+    # bus the controller ends on is load-dependent on the wall clock (late answers on B under
+    # a loaded host count as failures there and can send it back to A).
+    assert bc_counts[Bus.A]['no_responses'] >= 1 and bc_counts[Bus.A]['late_responses'] == 0
+    assert bc_counts[Bus.B]['transfers'] >= len(forwarded)
     # Free-running: each ground frame of the >= 2 s run (40 commands, 50 ms apart) delivers
     # telemetry, or its transfer is counted as failed, or the frame as skipped (a loaded host
     # may fail many: "frame overrun"); what was sent reached the notebook.
