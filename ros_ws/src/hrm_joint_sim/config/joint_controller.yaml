@@ -19,4 +19,7 @@
     fault_no_response: false
     fault_stuck: false
     fault_drift_rad_s: 0.0
-    fault_dead_bus: ''
+    fault_dead_bus: ''                  # dead transceivers: 'a', 'b' or 'ab'
+    fault_word_error_bus: ''            # word errors in the answers on bus 'a' or 'b'
+    fault_word_error_kind: parity       # parity (last word) or sync (status word as data sync)
+    fault_word_error_every: 1           # every n-th answer on that bus

@@ -9,11 +9,14 @@ transfer of that RT on that bus (an RT answers in order), and decides "no respon
 deadline in simulated time: `response_timeout_s` after the command (default 20 ms, so the first
 wave and one retry wave fit in the 50 ms frame). Every transfer still open at the deadline, and
 every one answered with the message error bit or an undecodable answer, is retried once on the
-other bus; a retry that fails too is reported with its result. Each RT has a preferred bus (A at
-start); a retry that succeeds on the other bus makes that bus its preferred one, so a dead bus
-costs one deadline once, not every frame. Transfers still open when the next frame starts (a
-coarse /clock can put the retry deadline past the frame) are an overrun: counted and reported
-as no-responses without a further retry (the new frame sends fresh commands).
+other bus; a retry that fails too is reported with its result. An answer whose status word is
+unreadable (parity, sync) cannot name its RT: it is matched, at the deadline, to a transfer of
+its bus still without an answer (on a real bus it answers the one transfer in progress). Each
+RT has a preferred bus (A at start); a retry that succeeds on the other bus makes that bus its
+preferred one, so a dead bus costs one deadline once, not every frame. Transfers still open when
+the next frame starts (a coarse /clock can put the retry deadline past the frame) are an
+overrun: counted and reported as no-responses without a further retry (the new frame sends
+fresh commands).
 
 With `response_timeout_s=None` (lockstep simulated time, where every answer sent is delivered
 before time moves on) the deadline comes from the 1553B timing model instead: the wave's
@@ -35,7 +38,7 @@ from enum import Enum
 
 from hrm_joint_sim.bus_schedule import ScheduledTransfer, transfer_duration_us
 from hrm_joint_sim.errors import ConfigError
-from hrm_msgs_py.errors import LinkError
+from hrm_msgs_py.errors import LinkError, ParityError, SyncError
 from hrm_msgs_py.mil1553 import (
     Bus,
     BusSegment,
@@ -108,14 +111,17 @@ class BusController:
         self.timing = timing or BusTiming()
         self.preferred: dict[int, Bus] = dict.fromkeys(rt_addresses, Bus.A)
         self.counts: dict[Bus, Counter[str]] = {bus: Counter() for bus in Bus}
-        """Per bus: transfers, no_responses, message_errors, bad_responses, busy, retries
-        (transfers retried on this bus after failing on the other), late_answers."""
+        """Per bus: transfers, no_responses, message_errors, bad_responses (of which
+        parity_errors and sync_errors: invalid words in the answer), busy, retries (transfers
+        retried on this bus after failing on the other), late_answers."""
         self.busy_us: dict[Bus, float] = dict.fromkeys(Bus, 0.0)
         """Bus time used so far per the timing model (transfers plus inter-message gaps)."""
         self.frames_started = 0
         self.overruns = 0
         self._open: list[_Open] = []
         self._outcomes: list[Outcome] = []
+        self._unreadable: dict[Bus, list[BusSegment]] = {bus: [] for bus in Bus}
+        """Answers whose status word names no RT, waiting for a deadline to claim them."""
         self._bus_free_s: dict[Bus, float] = dict.fromkeys(Bus, 0.0)
         """Modeled deadlines: when each bus is free for the next transfer [s]."""
 
@@ -141,6 +147,10 @@ class BusController:
 
     def end_frame(self) -> None:
         """Close the frame: transfers still open are an overrun, reported as no-responses."""
+        for bus in Bus:
+            if self._unreadable[bus]:
+                self.counts[bus]['unmatched_unreadable_answers'] += len(self._unreadable[bus])
+                self._unreadable[bus].clear()
         if not self._open:
             return
         self.overruns += 1
@@ -157,18 +167,32 @@ class BusController:
         if segment.source != 'rt':
             return []
         address = self._answer_address(segment)
-        pending = next((p for p in self._open if p.bus is bus and (
-            address is None or p.transfer.rt_address == address)), None)
+        if address is None:
+            # A status word too damaged to name its RT: on a real bus it answers the one
+            # transfer in progress; here a whole wave is in flight, so it is kept and matched
+            # at the deadline to a transfer of this bus left without a readable answer.
+            self._unreadable[bus].append(segment)
+            return []
+        pending = next((p for p in self._open if p.bus is bus
+                        and p.transfer.rt_address == address), None)
         if pending is None:
             self.counts[bus]['late_answers'] += 1
             return []
         self._open.remove(pending)
+        return self._answered(pending, segment, now_s)
+
+    def _answered(self, pending: _Open, segment: BusSegment, now_s: float) -> list[Send]:
+        bus = pending.bus
         command = pending.transfer.command
         wanted = command.data_word_count if command.transmit else 0
         try:
             content = decode_rt_segment(segment, wanted, pending.transfer.rt_address)
         except LinkError as error:
             self.counts[bus]['bad_responses'] += 1
+            if isinstance(error, ParityError):
+                self.counts[bus]['parity_errors'] += 1
+            elif isinstance(error, SyncError):
+                self.counts[bus]['sync_errors'] += 1
             return self._failed(pending, TransferResult.BAD_RESPONSE, now_s, str(error))
         if content.status.message_error:
             self.counts[bus]['message_errors'] += 1
@@ -190,6 +214,9 @@ class BusController:
         sends = []
         for pending in expired:
             self._open.remove(pending)
+            if self._unreadable[pending.bus]:
+                sends += self._answered(pending, self._unreadable[pending.bus].pop(0), now_s)
+                continue
             self.counts[pending.bus]['no_responses'] += 1
             sends += self._failed(pending, TransferResult.NO_RESPONSE, now_s, 'no response')
         return sends

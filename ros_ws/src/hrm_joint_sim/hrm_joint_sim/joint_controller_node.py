@@ -9,7 +9,9 @@ clock a slow timer (`update_period_s`) also advances it, so its own command watc
 joint when the bus falls silent.
 
 Fault injection parameters, settable at run time with `ros2 param set`: fault_no_response,
-fault_stuck, fault_drift_rad_s, fault_dead_bus ('' | 'a' | 'b').
+fault_stuck, fault_drift_rad_s, fault_dead_bus ('' | 'a' | 'b' | 'ab'), and word errors in the
+answers on one bus: fault_word_error_bus ('' | 'a' | 'b'), fault_word_error_kind ('parity' |
+'sync'), fault_word_error_every (every n-th answer there).
 """
 
 from __future__ import annotations
@@ -43,7 +45,8 @@ from hrm_msgs_py.node_main import run_node
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC, JOINT_BUS_TOPIC, JOINT_RT_ADDRESS
 
-_FAULT_PARAMETERS = ('fault_no_response', 'fault_stuck', 'fault_drift_rad_s', 'fault_dead_bus')
+_FAULT_PARAMETERS = ('fault_no_response', 'fault_stuck', 'fault_drift_rad_s', 'fault_dead_bus',
+                     'fault_word_error_bus', 'fault_word_error_kind', 'fault_word_error_every')
 
 
 @dataclass(frozen=True)
@@ -172,12 +175,25 @@ class JointControllerNode(Node):
         declare_float(self, 'fault_drift_rad_s', 0.0,
                       'fault injection: encoder drift rate [rad/s]', -1.0, 1.0, read_only=False)
         declare_string(self, 'fault_dead_bus', '',
-                       "fault injection: dead bus, '' (none), 'a' or 'b'", read_only=False)
+                       "fault injection: dead bus, '' (none), 'a', 'b' or 'ab' (both)",
+                       read_only=False)
+        declare_string(self, 'fault_word_error_bus', '',
+                       "fault injection: word errors in the answers on bus '' (none), 'a' or 'b'",
+                       read_only=False)
+        declare_string(self, 'fault_word_error_kind', 'parity',
+                       "fault injection: 'parity' (last word's parity bit) or 'sync' (status "
+                       'word sent with a data sync)', read_only=False)
+        declare_int(self, 'fault_word_error_every', 1,
+                    'fault injection: every n-th answer on that bus has the word error', 1, 1000,
+                    read_only=False)
         return JointControllerConfig(joint_index, initial, servo, update, diagnostics)
 
     def _apply_faults(self, values: dict[str, object]) -> None:
         """Validate then apply the fault parameters (ConfigError names a bad one)."""
-        link = LinkFaults(bool(values['fault_no_response']), str(values['fault_dead_bus']))
+        link = LinkFaults(bool(values['fault_no_response']), str(values['fault_dead_bus']),
+                          str(values['fault_word_error_bus']),
+                          str(values['fault_word_error_kind']),
+                          values['fault_word_error_every'])
         servo = ServoFaultInjection(bool(values['fault_stuck']),
                                     float(values['fault_drift_rad_s']))
         self.servo.advance_to(self._now_s())
@@ -232,7 +248,7 @@ class JointControllerNode(Node):
         state = self.servo.state()
         faults = state.faults
         link = self.terminal.faults
-        injected = link.no_response or link.dead_bus or self.servo.injection.stuck or (
+        injected = link.injected or self.servo.injection.stuck or (
             self.servo.injection.drift_rad_s != 0.0)
         level = 'error' if self.servo.subsystem_fault() else ('warn' if faults or injected
                                                               else 'ok')
@@ -246,6 +262,9 @@ class JointControllerNode(Node):
             'telemetry_frame_counter': self.application.frame_counter,
             'bad_carrier_messages': self.bad_segments,
             'fault_no_response': link.no_response, 'fault_dead_bus': link.dead_bus,
+            'fault_word_error_bus': link.word_error_bus,
+            'fault_word_error_kind': link.word_error_kind,
+            'fault_word_error_every': link.word_error_every,
             'fault_stuck': self.servo.injection.stuck,
             'fault_drift_rad_s': self.servo.injection.drift_rad_s,
         }

@@ -22,9 +22,13 @@ answer (on the same bus) or None. What it does, per the standard:
   SHUTDOWN (4) / OVERRIDE (5) of the other bus, RESET REMOTE TERMINAL (8), SYNCHRONIZE WITH DATA
   WORD (17), TRANSMIT LAST COMMAND (18), TRANSMIT BIT WORD (19; the application's fault word).
 
-Injected link faults (`LinkFaults`): a silent terminal (no response on either bus) and one dead
+Injected link faults (`LinkFaults`): a silent terminal (no response on either bus), one dead
 bus (the terminal's transceiver on it: it neither hears nor answers there, and raises the terminal
-flag on the other).
+flag on the other) or both ('ab': silent as a dead terminal, seen by the BC only as silence), and
+word errors on one bus (every `word_error_every`-th answer there goes out
+with a parity error in its last word, or with the status word's sync inverted into a data sync:
+what a noisy stub or a failing encoder puts on the wire; the bus controller must see it as an
+invalid answer and retry on the other bus).
 """
 
 from __future__ import annotations
@@ -38,6 +42,8 @@ from hrm_joint_sim.servo import Servo
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import (
     BROADCAST_ADDRESS,
+    PARITY_BIT,
+    SYNC_BITS,
     Bus,
     BusSegment,
     CommandWord,
@@ -100,16 +106,48 @@ class RtApplication(Protocol):
 
 @dataclass(frozen=True)
 class LinkFaults:
-    """Injected link faults: silent terminal, and '' / 'a' / 'b' for one dead bus."""
+    """Injected link faults: silent terminal, '' / 'a' / 'b' / 'ab' dead buses (transceivers),
+    word errors in the answers on one bus."""
 
     no_response: bool = False
     dead_bus: str = ''
+    word_error_bus: str = ''  # '' (none), 'a' or 'b'
+    word_error_kind: str = 'parity'  # 'parity' or 'sync'
+    word_error_every: int = 1  # every n-th answer on that bus is corrupted (1: all)
 
     def __post_init__(self) -> None:
         if not isinstance(self.no_response, bool):
             raise ConfigError('fault_no_response', self.no_response, 'a bool')
-        if self.dead_bus not in ('', 'a', 'b'):
-            raise ConfigError('fault_dead_bus', self.dead_bus, "'' (none), 'a' or 'b'")
+        if self.dead_bus not in ('', 'a', 'b', 'ab'):
+            raise ConfigError('fault_dead_bus', self.dead_bus, "'' (none), 'a', 'b' or 'ab'")
+        if self.word_error_bus not in ('', 'a', 'b'):
+            raise ConfigError('fault_word_error_bus', self.word_error_bus,
+                              "'' (none), 'a' or 'b'")
+        if self.word_error_kind not in WORD_ERROR_KINDS:
+            raise ConfigError('fault_word_error_kind', self.word_error_kind,
+                              ' or '.join(repr(k) for k in WORD_ERROR_KINDS))
+        if (isinstance(self.word_error_every, bool) or not isinstance(self.word_error_every, int)
+                or not 1 <= self.word_error_every <= 1000):
+            raise ConfigError('fault_word_error_every', self.word_error_every, '1..1000')
+
+    @property
+    def injected(self) -> bool:
+        """Any link fault is on."""
+        return self.no_response or self.dead_bus != '' or self.word_error_bus != ''
+
+
+WORD_ERROR_KINDS = ('parity', 'sync')
+
+
+def corrupt_answer(segment: BusSegment, kind: str) -> BusSegment:
+    """`segment` with one word error: the last word's parity bit flipped ('parity'), or the
+    status word's sync turned into a data sync ('sync'); every other bit unchanged."""
+    words = list(segment.words)
+    if kind == 'parity':
+        words[-1] ^= PARITY_BIT
+    else:
+        words[0] ^= SYNC_BITS
+    return BusSegment(segment.source, tuple(words))
 
 
 class RemoteTerminal:
@@ -123,23 +161,26 @@ class RemoteTerminal:
         self.faults = LinkFaults()
         self.counts: Counter[str] = Counter()
         """Per bus: '<bus>:commands', ':responses', ':message_errors', ':illegal', ':broadcasts',
-        ':busy', ':silenced' (not answered because of an injected fault or shut-down transmitter).
+        ':busy', ':silenced' (not answered because of an injected fault or shut-down transmitter),
+        ':parity_errors_sent' / ':sync_errors_sent' (answers corrupted by an injected word error).
         """
         self._message_error = False
         self._broadcast_received = False
         self._busy_until_s = float('-inf')
         self._last_status = StatusWord(rt_address)
         self._last_command_bits = 0
+        self._answers_on_noisy_bus = 0
         self._shut_down: set[Bus] = set()
 
     def set_faults(self, faults: LinkFaults) -> None:
         """Change the injected link faults."""
         self.faults = faults
+        self._answers_on_noisy_bus = 0
 
     def on_bc_segment(self, bus: Bus, segment: BusSegment, now_s: float) -> BusSegment | None:
         """Handle what the BC put on `bus`; returns this terminal's answer on that bus or None."""
         bus = Bus(bus)
-        if segment.source != 'bc' or self.faults.no_response or self.faults.dead_bus == bus:
+        if segment.source != 'bc' or self.faults.no_response or bus.value in self.faults.dead_bus:
             return None
         try:
             sync, bits = decode_wire_word(segment.words[0])
@@ -195,6 +236,11 @@ class RemoteTerminal:
             self.counts[f'{bus.value}:silenced'] += 1
             return None
         self.counts[f'{bus.value}:responses'] += 1
+        if self.faults.word_error_bus == bus.value:
+            self._answers_on_noisy_bus += 1
+            if self._answers_on_noisy_bus % self.faults.word_error_every == 0:
+                self.counts[f'{bus.value}:{self.faults.word_error_kind}_errors_sent'] += 1
+                return corrupt_answer(answer, self.faults.word_error_kind)
         return answer
 
     def _message_error_received(self, bus: Bus, address: int) -> None:

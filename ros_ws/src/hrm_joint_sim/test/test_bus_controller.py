@@ -81,6 +81,47 @@ def test_silent_on_both_buses_reports_no_response_after_the_retry():
     assert set(others) == {TransferResult.OK}
 
 
+@pytest.mark.parametrize('kind', ['parity', 'sync'])
+def test_word_errors_on_a_are_counted_by_kind_and_retried_on_b(kind):
+    """RT 4 answers on bus A with a parity (sync) error: each is counted as a bad response and
+    a parity (sync) error, retried on B, and B becomes its preferred bus."""
+    rts = _rts()
+    rts[3].set_faults(LinkFaults(word_error_bus='a', word_error_kind=kind))
+    bc = BusController(tuple(range(1, 8)))
+    outcomes, _log = _run(bc, rts, _items())
+    rt4 = [(o.result, o.bus, o.attempts) for o in outcomes if o.transfer.rt_address == 4]
+    assert rt4 == [(TransferResult.OK, Bus.B, 2)] * 2
+    assert bc.counts[Bus.A]['bad_responses'] == 2 and bc.counts[Bus.A][f'{kind}_errors'] == 2
+    other = 'sync' if kind == 'parity' else 'parity'
+    assert bc.counts[Bus.A][f'{other}_errors'] == 0 and bc.counts[Bus.B]['retries'] == 2
+    # The damaged answers name no RT: matched to RT 4's own transfers at their deadline, so
+    # no other RT's transfer is blamed and nothing counts as a late answer or a no-response.
+    assert all(o.attempts == 1 for o in outcomes if o.transfer.rt_address != 4)
+    assert bc.counts[Bus.A]['late_answers'] == 0 and bc.counts[Bus.A]['no_responses'] == 0
+    assert bc.preferred[4] is Bus.B and rts[3].counts[f'a:{kind}_errors_sent'] == 2
+
+
+def test_an_unreadable_answer_is_matched_to_the_transfer_left_unanswered():
+    """With RT 1 and RT 4 both in flight, RT 4's damaged answer arriving first is not blamed on
+    RT 1: RT 1's own answer completes it, and at the deadline the damaged answer (its status
+    word sent with a data sync) fails RT 4's transfer, which is retried on bus B."""
+    polls = [(t, d) for t, d in _items() if t.rt_address in (1, 4) and t.command.transmit]
+    items = [next(i for i in polls if i[0].rt_address == j) for j in (1, 4)]
+    rts = {j: RemoteTerminal(j, JointRtApplication(Servo(ServoConfig(), 0.0))) for j in (1, 4)}
+    rts[4].set_faults(LinkFaults(word_error_bus='a', word_error_kind='sync'))
+    bc = BusController((1, 4), response_timeout_s=None)
+    sends = bc.start_frame(items, 0.0)
+    answers = {j: rts[j].on_bc_segment(send.bus, send.segment, 0.0)
+               for j, send in zip((1, 4), sends, strict=True)}
+    assert bc.on_rt_segment(Bus.A, answers[4], 0.0) == []
+    assert bc.on_rt_segment(Bus.A, answers[1], 0.0) == []
+    retry = bc.poll(bc.deadline_s())
+    assert [(r.bus, r.segment.words[0] >> 11 & 0x1F) for r in retry] == [(Bus.B, 4)]
+    assert bc.counts[Bus.A]['sync_errors'] == 1 and bc.counts[Bus.A]['late_answers'] == 0
+    assert [(o.transfer.rt_address, o.result) for o in bc.take_outcomes()] == [
+        (1, TransferResult.OK)]
+
+
 def test_message_error_status_is_retried_on_the_other_bus():
     """An answer with ME set counts as a message error and the transfer is retried."""
     bc = BusController((1,))

@@ -10,8 +10,10 @@ from hrm_joint_sim.remote_terminal import (
     JointRtApplication,
     LinkFaults,
     RemoteTerminal,
+    corrupt_answer,
 )
 from hrm_joint_sim.servo import Servo, ServoConfig, ServoFaultInjection
+from hrm_msgs_py.errors import ParityError, SyncError
 from hrm_msgs_py.mil1553 import (
     Bus,
     BusSegment,
@@ -209,7 +211,42 @@ def test_injected_link_faults_silence_the_terminal():
     assert terminal.on_bc_segment(Bus.B, poll, 0.0) is None
 
 
-def test_bad_fault_values_are_refused():
-    """A dead bus other than '', 'a', 'b' is a ConfigError naming fault_dead_bus."""
-    with pytest.raises(ConfigError, match='fault_dead_bus'):
-        LinkFaults(dead_bus='c')
+def test_word_errors_corrupt_every_nth_answer_on_their_bus_only():
+    """word_error_every=3 on bus B: answers 3 and 6 on B fail to decode with the injected
+    error (ParityError / SyncError), the others and every answer on A decode."""
+    for kind, error in (('parity', ParityError), ('sync', SyncError)):
+        terminal = _terminal()
+        terminal.set_faults(LinkFaults(word_error_bus='b', word_error_kind=kind,
+                                       word_error_every=3))
+        poll = bc_segment(joint_telemetry_word(RT))
+        failed = []
+        for index in range(1, 7):
+            decode_rt_segment(terminal.on_bc_segment(Bus.A, poll, 0.0), 6, RT)
+            try:
+                decode_rt_segment(terminal.on_bc_segment(Bus.B, poll, 0.0), 6, RT)
+            except error:
+                failed.append(index)
+        assert failed == [3, 6] and terminal.counts[f'b:{kind}_errors_sent'] == 2
+
+
+def test_corrupt_answer_changes_only_the_parity_or_the_sync_bits():
+    """A parity error flips bit 16 of the last word; a sync error flips both sync halves of
+    the status word; nothing else changes."""
+    answer = _terminal().on_bc_segment(Bus.A, bc_segment(joint_telemetry_word(RT)), 0.0)
+    parity = corrupt_answer(answer, 'parity')
+    assert [a ^ b for a, b in zip(answer.words, parity.words, strict=True)] == [0] * 6 + [1 << 16]
+    sync = corrupt_answer(answer, 'sync')
+    assert [a ^ b for a, b in zip(answer.words, sync.words, strict=True)] == [0b11 << 17] + [0] * 6
+
+
+@pytest.mark.parametrize('faults, name', [
+    ({'dead_bus': 'c'}, 'fault_dead_bus'),
+    ({'word_error_bus': 'A'}, 'fault_word_error_bus'),
+    ({'word_error_kind': 'crc'}, 'fault_word_error_kind'),
+    ({'word_error_every': 0}, 'fault_word_error_every'),
+    ({'word_error_every': True}, 'fault_word_error_every'),
+])
+def test_bad_fault_values_are_refused(faults, name):
+    """A bad injected link fault is a ConfigError naming its parameter."""
+    with pytest.raises(ConfigError, match=name):
+        LinkFaults(**faults)

@@ -45,6 +45,10 @@ _WORD_MASK = 0xFFFF
 _PARITY_BIT = 1 << 16
 _SYNC_FIRST_HALF = 1 << 17
 _SYNC_SECOND_HALF = 1 << 18
+PARITY_BIT = _PARITY_BIT
+"""The parity bit of a wire word (flipping it makes a parity error)."""
+SYNC_BITS = _SYNC_FIRST_HALF | _SYNC_SECOND_HALF
+"""Both sync halves (flipping them turns a command/status sync into a data sync and back)."""
 _VALID_BITS = (1 << 19) - 1
 
 SegmentSource = Literal['bc', 'rt']
