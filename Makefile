@@ -12,7 +12,7 @@ CLI_SOURCES := $(shell find tools/hrm_ros2cli -type f -not -path '*/__pycache__/
 KEY_FILE ?= $(HOME)/.config/hrm_ground_test/operator.key
 IN_ENV := source ./env.sh &&
 
-.PHONY: help setup test lint demo bench bench-network batch clean
+.PHONY: help setup test lint demo bench bench-network batch faults clean
 
 help:
 	@echo "make test   set up (venv, workspace, key file) if needed, lint, run every test"
@@ -21,6 +21,8 @@ help:
 	@echo "            (HOSTS=split: on three hosts in network namespaces, root; LOSS=5: 5 % packet loss on each link)"
 	@echo "make bench  set up if needed, run the benchmarks and write bench/RESULTS.md"
 	@echo "            (all but the network section; make bench-network runs that one, ~27 min)"
+	@echo "make faults set up if needed, run the fault, bad-input and security campaign through the"
+	@echo "            graph and write bench/FAULTS.md (~15 min; FAULT_JOBS=2 graphs at once)"
 	@echo "make batch  set up if needed, run scenarios through N graphs at once (N=2; SCENARIOS="
 	@echo "            'scenarios/*.yaml' by default, TASKS= one per scenario); records in outputs/batch/"
 
@@ -90,6 +92,12 @@ bench: setup $(STAMPS)/bench-deps
 # The rig over a network and the batch throughput (~27 min here): its section of RESULTS.md.
 bench-network: setup $(STAMPS)/bench-deps
 	$(IN_ENV) python bench/run_all.py --only network
+
+# The fault campaign: every row through the real graph (two trials at once), 1e5 fuzz inputs
+# per decoder; exits non-zero when a row does not hold.
+FAULT_JOBS ?= 2
+faults: setup
+	$(IN_ENV) python bench/faults.py --jobs $(FAULT_JOBS)
 
 N ?= 2
 SCENARIOS ?= $(wildcard scenarios/*.yaml)

@@ -15,22 +15,14 @@ from __future__ import annotations
 import math
 import os
 import signal
-import time
 from pathlib import Path
 
 import pytest
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.parameter import Parameter, parameter_value_to_python
-from rclpy.parameter_client import AsyncParameterClient
 
 from hrm_bringup.bringup import RunningGraph
 from hrm_bringup.graph import GraphOptions
+from hrm_bringup.rig_operator import RigOperator
 from hrm_ground_inspection.bag_compare import compare_streams, topic_streams
-from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC
 
 MINOR_FRAME_S = 0.05
 SILENT_AT_S = 1.0  # joint 3 stops answering, joint 4 loses bus A, joint 5 loses bus B,
@@ -40,76 +32,27 @@ KILLED_AT_S = 2.0  # joint 6's process is killed
 END_S = 3.0
 
 
-class Operator:
-    """The test's hands: parameter calls to the graph's nodes, /diagnostics of the central
-    controller collected by stamp."""
+def clock_values(operator: RigOperator) -> dict[str, str]:
+    clock = operator.latest_clock()
+    return clock.values if clock else {}
 
-    def __init__(self) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = Node('fault_operator', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._clients: dict[str, AsyncParameterClient] = {}
-        self.central: dict[int, dict[str, dict[str, str]]] = {}
-        self.clock: dict[str, str] = {}
-        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
-                                      100)
 
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        for status in msg.status:
-            values = {kv.key: kv.value for kv in status.values}
-            if status.name.startswith('central_controller: '):
-                self.central.setdefault(stamp, {})[status.name] = values
-            elif status.name.endswith(': lockstep clock'):
-                self.clock = values
-
-    def spin_until(self, done, timeout_s: float, what: str) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not done():
-            if time.monotonic() > deadline:
-                raise AssertionError(f'timed out after {timeout_s:g} s waiting for {what}; '
-                                     f'the clock said {self.clock}')
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def _client(self, node_name: str) -> AsyncParameterClient:
-        if node_name not in self._clients:
-            client = AsyncParameterClient(self.node, node_name)
-            assert client.wait_for_services(timeout_sec=30.0), f'no parameters of {node_name}'
-            self._clients[node_name] = client
-        return self._clients[node_name]
-
-    def set(self, node_name: str, **values: object) -> None:
-        client = self._client(node_name)
-        future = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
-        self.spin_until(future.done, 30.0, f'{node_name} parameters')
-        results = future.result().results
-        assert all(r.successful for r in results), [r.reason for r in results]
-
-    def get(self, node_name: str, name: str) -> object:
-        future = self._client(node_name).get_parameters([name])
-        self.spin_until(future.done, 30.0, f'{node_name} {name}')
-        return parameter_value_to_python(future.result().values[0])
-
-    def run_until_paused(self, pause_at_s: float, timeout_s: float = 60.0) -> None:
-        """Resume the clock and wait until it has paused again before `pause_at_s`."""
-        self.set('sim_clock', pause_at_s=pause_at_s)
-        self.set('sim_clock', paused=False)
-        self.spin_until(lambda: self.get('sim_clock', 'paused') is True, timeout_s,
-                        f'the clock to pause before {pause_at_s} s')
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
+def central_reports(operator: RigOperator) -> dict[int, dict[str, dict[str, str]]]:
+    """stamp -> central-controller status name -> its values."""
+    central: dict[int, dict[str, dict[str, str]]] = {}
+    for stamp, reports in operator.reports.items():
+        mine = {name: r.values for name, r in reports.items()
+                if name.startswith('central_controller: ')}
+        if mine:
+            central[stamp] = mine
+    return central
 
 
 def run_with_faults(out: Path) -> tuple[dict, dict, dict]:
     """One run: (link streams of the bag, central diagnostics by stamp, clock values)."""
     options = GraphOptions(real_time_factor=0.0, bag_path=str(out / 'bag'), monitor=False,
                            grace_s=1.0, start_paused=True)
-    operator = Operator()
+    operator = RigOperator('fault_operator')
     try:
         with RunningGraph(options, out / 'logs', startup_timeout_s=60.0) as graph:
             assert graph.start() is None
@@ -124,10 +67,10 @@ def run_with_faults(out: Path) -> tuple[dict, dict, dict]:
                                 'joint 6 to die')
             operator.run_until_paused(END_S + 0.01)
             operator.spin_until(
-                lambda: round(END_S * 1e9) in operator.central
-                and float(operator.clock.get('sim_time_s', 0.0)) >= END_S, 30.0,
+                lambda: round(END_S * 1e9) in central_reports(operator)
+                and float(clock_values(operator).get('sim_time_s', 0.0)) >= END_S, 30.0,
                 'the central controller and clock diagnostics at the end')
-        return topic_streams(out / 'bag'), operator.central, operator.clock
+        return topic_streams(out / 'bag'), central_reports(operator), clock_values(operator)
     finally:
         operator.close()
 

@@ -1,0 +1,141 @@
+"""The hands of a scripted experiment on a running graph: parameter calls, the clock, /diagnostics.
+
+A fault campaign or a test stops the lockstep clock at a known instant (`run_until_paused`),
+injects a fault there with the same parameter calls a user makes with `ros2 param set`, resumes,
+and reads what the rig reported on /diagnostics, kept by stamp so a report is matched to the
+simulated instant it describes. The node lives in its own rclpy context, so it can sit beside
+other nodes of the same process.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+
+from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC
+
+_LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
+
+
+@dataclass(frozen=True)
+class Report:
+    """One DiagnosticStatus as received."""
+
+    level: str  # OK, WARN, ERROR, STALE
+    message: str
+    values: dict[str, str]
+
+
+class RigOperator:
+    """Parameter clients of the graph's nodes and every /diagnostics status by stamp."""
+
+    def __init__(self, name: str = 'rig_operator') -> None:
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = Node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._clients: dict[str, AsyncParameterClient] = {}
+        self.reports: dict[int, dict[str, Report]] = {}
+        """stamp [ns, sim] -> status name -> report."""
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
+                                      1000)
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        at = self.reports.setdefault(stamp, {})
+        for status in msg.status:
+            level = status.level if isinstance(status.level, int) else int.from_bytes(
+                status.level, 'little')
+            at[status.name] = Report(_LEVELS.get(level, str(level)), status.message,
+                                     {kv.key: kv.value for kv in status.values})
+
+    def latest(self, name: str) -> Report | None:
+        """The newest report of the status `name`."""
+        for stamp in sorted(self.reports, reverse=True):
+            if name in self.reports[stamp]:
+                return self.reports[stamp][name]
+        return None
+
+    def history(self, name: str) -> list[tuple[int, Report]]:
+        """Every report of the status `name`, oldest first, with its stamp [ns]."""
+        return [(stamp, self.reports[stamp][name]) for stamp in sorted(self.reports)
+                if name in self.reports[stamp]]
+
+    def spin_until(self, done: Callable[[], bool], timeout_s: float, what: str) -> None:
+        """Spin until `done()` (AssertionError naming `what` after `timeout_s` wall seconds)."""
+        deadline = time.monotonic() + timeout_s
+        while not done():
+            if time.monotonic() > deadline:
+                clock = self.latest_clock()
+                raise AssertionError(f'timed out after {timeout_s:g} s waiting for {what}; '
+                                     f'the clock said {clock.values if clock else "nothing"}')
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def latest_clock(self) -> Report | None:
+        """The newest report of the lockstep clock."""
+        for stamp in sorted(self.reports, reverse=True):
+            for name, report in self.reports[stamp].items():
+                if name.endswith(': lockstep clock'):
+                    return report
+        return None
+
+    def _client(self, node_name: str) -> AsyncParameterClient:
+        if node_name not in self._clients:
+            client = AsyncParameterClient(self.node, node_name)
+            if not client.wait_for_services(timeout_sec=30.0):
+                raise AssertionError(f'no parameter services of {node_name}')
+            self._clients[node_name] = client
+        return self._clients[node_name]
+
+    def set(self, node_name: str, **values: object) -> None:
+        """Set parameters of a node (AssertionError with the node's reasons when refused)."""
+        future = self._client(node_name).set_parameters(
+            [Parameter(k, value=v) for k, v in values.items()])
+        self.spin_until(future.done, 30.0, f'{node_name} parameters')
+        results = future.result().results
+        if not all(r.successful for r in results):
+            raise AssertionError(f'{node_name} refused {values}: {[r.reason for r in results]}')
+
+    def get(self, node_name: str, name: str) -> object:
+        """A parameter's value."""
+        future = self._client(node_name).get_parameters([name])
+        self.spin_until(future.done, 30.0, f'{node_name} {name}')
+        return parameter_value_to_python(future.result().values[0])
+
+    def run_until_paused(self, pause_at_s: float, timeout_s: float = 120.0,
+                         done: Callable[[], bool] | None = None) -> None:
+        """Resume the clock and wait until it has paused again before `pause_at_s` (or until
+        `done()` says waiting is pointless, e.g. the task ended and something else paused it)."""
+        self.set('sim_clock', pause_at_s=pause_at_s)
+        self.set('sim_clock', paused=False)
+        self.wait_paused(timeout_s, f'the clock to pause before {pause_at_s} s', done)
+
+    def wait_paused(self, timeout_s: float, what: str,
+                    done: Callable[[], bool] | None = None) -> None:
+        """Wait until the clock reports itself paused."""
+        last_poll = [0.0]
+
+        def paused() -> bool:
+            if done is not None and done():
+                return True
+            if time.monotonic() - last_poll[0] < 0.2:
+                return False
+            last_poll[0] = time.monotonic()
+            return self.get('sim_clock', 'paused') is True
+
+        self.spin_until(paused, timeout_s, what)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
