@@ -8,6 +8,12 @@ waits are in wall time and bounded (--timeout, --real-time-timeout), callbacks o
 With use_sim_time the console is a lockstep participant that reports by hand: it tells the clock
 it is done with an instant only when it waits for an answer again, so what it sends in reaction
 to a status (START after READY) goes out in the instant that status came in, in every run.
+
+The first answer (ACK/NAK) to a sequence is the answer: a second one comes from a duplicate on
+the link (the notebook NAKs a command it received twice as a replay). A STATUS is kept only when
+newer than the latest kept. Faults can be injected on the incoming link (`link_fault_*`
+parameters, hrm_msgs_py.link_faults_node); /diagnostics every DIAGNOSTICS_PERIOD_S of wall time
+counts what came in and what the checks refused.
 """
 
 from __future__ import annotations
@@ -20,10 +26,14 @@ import secrets
 import sys
 import time
 import zlib
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -48,17 +58,22 @@ from hrm_console.console_core import (
     progress_bar,
     task_payloads,
 )
-from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg
-from hrm_msgs_py.errors import KeyFileError, LinkError
-from hrm_msgs_py.node_main import leave_lockstep, make_executor
+from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
+from hrm_msgs_py.errors import ConfigError, KeyFileError, LinkError
+from hrm_msgs_py.link_faults_node import LinkFaultParameters
+from hrm_msgs_py.node_main import leave_lockstep, make_executor, reject_unknown_parameters
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.rig_protocol import Ack, Nak, Payload, Start, Status, Stop, TaskState
 from hrm_msgs_py.topics import (
+    DIAGNOSTICS_TOPIC,
     JOINT_STATES_TOPIC,
     UDP_CONSOLE_TO_NOTEBOOK,
     UDP_NOTEBOOK_TO_CONSOLE,
 )
 from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram, load_key, session_sender_id
+
+DIAGNOSTICS_PERIOD_S = 1.0
+"""Wall period of the console's /diagnostics (a command-line client: not part of the run)."""
 
 
 class OperatorConsoleNode(Node):
@@ -68,18 +83,30 @@ class OperatorConsoleNode(Node):
                  manual_report: bool = True, **node_kwargs: object) -> None:
         super().__init__(node_name, **node_kwargs)
         self.node_time = NodeTime(self, manual_report=manual_report)
+        self.link_faults = LinkFaultParameters(self, (UDP_NOTEBOOK_TO_CONSOLE,))
         self._writer = DatagramWriter(key=key)
         self.node_time.on_admitted(self._on_admitted)
         self.admitted_after_ns: int | None = None
         self._pub = self.node_time.publisher(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK)
-        self.node_time.subscription(UInt8MultiArray, UDP_NOTEBOOK_TO_CONSOLE, self._on_datagram)
+        self.node_time.subscription(
+            UInt8MultiArray, UDP_NOTEBOOK_TO_CONSOLE,
+            self.link_faults.wrap(UDP_NOTEBOOK_TO_CONSOLE, self._on_datagram))
         self.node_time.subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_state)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                                      topic_qos(DIAGNOSTICS_TOPIC))
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.replies: dict[int, Ack | Nak] = {}
         self.status: Status | None = None
         self.status_count = 0
         self.status_listeners: list[Callable[[Status], None]] = []
         self.q_rad: list[float] | None = None
         self.bad_datagrams = 0
+        self.link_errors: Counter[str] = Counter()  # error class -> datagrams refused
+        self.duplicate_replies = 0  # a second answer to one sequence
+        self.duplicate_statuses = 0  # a STATUS with the sequence of the latest kept one
+        self.out_of_order_statuses = 0  # ... with an older sequence (overtaken on the link)
+        self._status_sequence: tuple[int, int] | None = None  # (sender id, sequence) kept
         self.motion_after_s: float | None = None  # watch for motion after this wall time
         self.motion_after_stamp_s = 0.0  # ... and in joint states stamped after this
         self.final_status_stamp_s = math.inf  # stamp of the first final STATUS
@@ -107,14 +134,28 @@ class OperatorConsoleNode(Node):
             datagram = decode_datagram(datagram_from_msg(msg), verify_tag=False)
         except LinkError as error:
             self.bad_datagrams += 1
+            self.link_errors[type(error).__name__] += 1
             self.get_logger().warning(f'dropped a bad datagram from the notebook: {error}')
             return
         payload = datagram.payload
+        if isinstance(payload, Status):
+            kept = self._status_sequence
+            if kept is not None and kept[0] == datagram.sender_id and (
+                    datagram.sequence <= kept[1]):
+                if datagram.sequence == kept[1]:
+                    self.duplicate_statuses += 1
+                else:
+                    self.out_of_order_statuses += 1
+                return
+            self._status_sequence = (datagram.sender_id, datagram.sequence)
         if isinstance(payload, Status) and payload.state in FINAL_STATES and (
                 self.final_status_stamp_s == math.inf):
             self.final_status_stamp_s = datagram.stamp_ns * 1e-9
         if isinstance(payload, Ack | Nak):
-            self.replies[payload.sequence] = payload
+            if payload.sequence in self.replies:
+                self.duplicate_replies += 1
+            else:
+                self.replies[payload.sequence] = payload
         elif isinstance(payload, Status):
             self.status = payload
             self.status_count += 1
@@ -135,6 +176,29 @@ class OperatorConsoleNode(Node):
     def now_sim_s(self) -> float:
         """The current instant (lockstep) or the node clock [s]."""
         return self.node_time.now_s()
+
+    def _on_diagnostics(self) -> None:
+        """The incoming link: what came, what the checks refused, the injected faults."""
+        injected = self.link_faults.active
+        refused = (self.bad_datagrams + self.duplicate_replies + self.duplicate_statuses
+                   + self.out_of_order_statuses)
+        values: dict[str, object] = {
+            'statuses': self.status_count, 'replies': len(self.replies),
+            'bad_datagrams': self.bad_datagrams, 'duplicate_replies': self.duplicate_replies,
+            'duplicate_statuses': self.duplicate_statuses,
+            'out_of_order_statuses': self.out_of_order_statuses,
+            **{f'bad:{name}': count for name, count in sorted(self.link_errors.items())},
+            **self.link_faults.diagnostics(),
+        }
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if injected else DiagnosticStatus.OK,
+            name=f'{self.get_name()}: UDP link from notebook', hardware_id='console',
+            message=f'{refused} datagrams refused' + (' (link faults injected)' if injected
+                                                       else ''),
+            values=[KeyValue(key=key, value=str(value)) for key, value in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.node_time.now().to_msg()
+        self._diagnostics_pub.publish(array)
 
 
 CLOCK_NODE = 'sim_clock'
@@ -254,7 +318,7 @@ class ConsoleRunner:
                                running=True):
             raise ConsoleError(f'no answer to {type(payload).TYPE.name} (sequence {sequence}) '
                                f'within {self.timeout_s:g} s', ExitCode.NO_ANSWER)
-        reply = self.node.replies.pop(sequence)
+        reply = self.node.replies[sequence]  # kept: a late second answer is a duplicate
         if isinstance(reply, Nak):
             reason = reply.reason.removeprefix('refused: ')
             raise ConsoleError(f'the rig refused {type(payload).TYPE.name}: {reason}',
@@ -434,10 +498,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     node = None
     try:
         node = OperatorConsoleNode(key)
+        reject_unknown_parameters(node)
         return int(execute(args, node))
     except ConsoleError as error:
         _print_err(f'console: {error}')
         return int(error.exit_code)
+    except (ConfigError, InvalidParameterValueException) as error:
+        _print_err(f'console: bad parameter: {error}')
+        return int(ExitCode.USAGE)
     except (KeyboardInterrupt, ExternalShutdownException):
         return 130
     finally:

@@ -16,8 +16,10 @@ in relay.GroundInspectionRelay and recorder.BagRecorder; this node wires topics 
   clock, with the receipt time. Every message is stored with its CDR padding zeroed
   (cdr_canonical). The telemetry this node publishes goes into the bag directly;
   the open chunk and metadata.yaml are written out every `bag_flush_period_s`;
+- link fault injection on the incoming UDP link (hrm_msgs_py.link_faults_node: the
+  `link_fault_*` parameters, settable at run time); the recorder stores the link as it was sent;
 - /diagnostics every `diagnostics_period_s`: ground bus health and utilization, UDP link
-  counters, relay state, recorder totals.
+  counters (with the injected faults), relay state, recorder totals.
 """
 
 from __future__ import annotations
@@ -61,7 +63,9 @@ from hrm_msgs_py.conversions import (
     segments_to_msg,
     topic_qos,
 )
+from hrm_msgs_py.errors import ConfigError as LinkConfigError
 from hrm_msgs_py.errors import LinkError
+from hrm_msgs_py.link_faults_node import LinkFaultParameters
 from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.node_main import run_node
 from hrm_msgs_py.node_time import NodeTime, SingleDeadline
@@ -144,6 +148,7 @@ class GroundInspectionNode(Node):
         super().__init__(node_name, **kwargs)
         self.node_time = NodeTime(self)
         self.config = self._read_config()
+        self.link_faults = LinkFaultParameters(self, (UDP_NOTEBOOK_TO_INSPECTION,))
         key = self._load_key(self.config.key_file)
         self.relay = GroundInspectionRelay(self.config.relay, key)
         self.recorder: BagRecorder | None = None
@@ -168,7 +173,8 @@ class GroundInspectionNode(Node):
         for bus in Bus:
             clock.subscription(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
                                lambda msg, bus=bus: self._on_bus(bus, msg), sources=('rt',))
-        clock.subscription(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION, self._on_datagram)
+        clock.subscription(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION,
+                           self.link_faults.wrap(UDP_NOTEBOOK_TO_INSPECTION, self._on_datagram))
         self._record_queue: list[tuple[int, str, bytes]] = []
         if self.recorder is not None:
             for topic in self.config.record_topics:
@@ -197,6 +203,16 @@ class GroundInspectionNode(Node):
     def _read_config(self) -> GroundInspectionConfig:
         declare = self.declare_parameter
         defaults = RelayConfig()
+        # Declared in lockstep too (which uses the 1553B timing model instead), so the shipped
+        # params file, which sets them, is a file of known parameters in either mode.
+        timeout_s = float(declare(
+            'response_timeout_s', defaults.response_timeout_s,
+            _float('no-response deadline of a transfer [s] on the wall clock (lockstep: '
+                   'the 1553B timing model)', 1e-4, 1.0)).value)
+        timeout_wall_s = float(declare(
+            'response_timeout_wall_s', 0.01,
+            _float('on the wall clock, a no-response also needs this much wall time [s] '
+                   'since the command (DDS latency guard; 0 = off)', 0.0, 1.0)).value)
         relay = RelayConfig(
             frame_period_s=float(declare(
                 'frame_period_s', defaults.frame_period_s,
@@ -206,10 +222,7 @@ class GroundInspectionNode(Node):
                 'health_every_frames', defaults.health_every_frames,
                 _int('poll GroundHealth (SA 4) every this many frames', 1, 100,
                      read_only=True)).value),
-            response_timeout_s=None if self.node_time.lockstep else float(declare(
-                'response_timeout_s', defaults.response_timeout_s,
-                _float('no-response deadline of a transfer [s] on the wall clock (lockstep: '
-                       'the 1553B timing model)', 1e-4, 1.0)).value),
+            response_timeout_s=None if self.node_time.lockstep else timeout_s,
             command_max_age_s=float(declare(
                 'command_max_age_s', defaults.command_max_age_s,
                 _float('joint commands older than this [s] are not forwarded', 0.005,
@@ -218,10 +231,7 @@ class GroundInspectionNode(Node):
                 'max_commands_per_frame', defaults.max_commands_per_frame,
                 _int('queued joint command sets sent per frame (older ones superseded)', 1,
                      8)).value),
-            response_timeout_wall_s=0.0 if self.node_time.lockstep else float(declare(
-                'response_timeout_wall_s', 0.01,
-                _float('on the wall clock, a no-response also needs this much wall time [s] '
-                       'since the command (DDS latency guard; 0 = off)', 0.0, 1.0)).value),
+            response_timeout_wall_s=0.0 if self.node_time.lockstep else timeout_wall_s,
             switch_after_failures=int(declare(
                 'switch_after_failures', defaults.switch_after_failures,
                 _int('consecutive primary-bus failures before the other bus becomes primary',
@@ -371,7 +381,9 @@ class GroundInspectionNode(Node):
                       if key.startswith(('datagrams_', 'bad:'))}
         udp_values['telemetry_rate_hz'] = (f'{delta.get("telemetry_out", 0) / period_s:.2f}'
                                            if period_s > 0 else 'n/a')
+        udp_values.update(self.link_faults.diagnostics())
         bad = delta.get('datagrams_bad', 0)
+        injected = self.link_faults.active
         health = self.relay.health
         relay_values: dict[str, object] = {
             key: value for key, value in counters.items()
@@ -397,8 +409,9 @@ class GroundInspectionNode(Node):
             diagnostic_status(f'{name}: ground bus', 'ground_bus', bus_level, bus_message,
                               bus_values),
             diagnostic_status(f'{name}: UDP link to notebook', 'udp_notebook',
-                              DiagnosticStatus.WARN if bad else DiagnosticStatus.OK,
-                              f'{bad} bad datagrams in the last period' if bad else 'ok',
+                              DiagnosticStatus.WARN if bad or injected else DiagnosticStatus.OK,
+                              (f'{bad} bad datagrams in the last period' if bad else 'ok')
+                              + (' (link faults injected)' if injected else ''),
                               udp_values),
             diagnostic_status(f'{name}: relay', 'ground_inspection', relay_level,
                               f'rig {relay_values["rig_state"]}'
@@ -433,7 +446,7 @@ class GroundInspectionNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_ground_inspection ground_inspection`."""
     return run_node('ground_inspection', GroundInspectionNode, args,
-                    {ConfigError: ('bad parameter', '')})
+                    {ConfigError: ('bad parameter', ''), LinkConfigError: ('bad parameter', '')})
 
 
 if __name__ == '__main__':

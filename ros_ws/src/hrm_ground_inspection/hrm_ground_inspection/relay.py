@@ -8,9 +8,14 @@ Notebook -> rig (datagrams on topics.UDP_NOTEBOOK_TO_INSPECTION):
   once: up to `max_commands_per_frame` queued commands go out in one frame (older ones are
   superseded and counted), commands older than `command_max_age_s` are dropped as stale (a dead
   notebook must not keep the rig moving: the central controller's watchdog then holds the arm).
+  A command whose sequence is not newer than the last one accepted from its sender is dropped
+  and counted (`commands_duplicate` for the same sequence, `commands_out_of_order` for an older
+  one): an older command set never reaches the joints after a newer one.
   A command stream implies RUN: RigCommand RUN (SA 2) is sent before the first command, and again
   when the polled health still reports HOLD or WATCHDOG_HOLD while commands flow.
-- ESTOP (operator type, HMAC tag checked with the operator key, replay-guarded): RigCommand ESTOP
+- ESTOP (operator type, HMAC tag checked with the operator key, replay-guarded: each tagged
+  datagram must be newer than the last one accepted from its sender, so an older START or RESUME
+  delivered late never clears a newer e-stop): RigCommand ESTOP
   in the next frame (repeated each frame until the central controller has answered it) and the
   relay latches the e-stop: joint commands are refused until a tagged START or RESUME from the
   notebook clears the latch (RUN is then sent again with the next command). Answered with ACK.
@@ -190,7 +195,7 @@ class GroundInspectionRelay:
         """datagrams_in/out, bad:<error class>, commands_*, estops, rig_command:<name>, ..."""
         self._key = key
         self._writer = writer or DatagramWriter()
-        self._guard = ReplayGuard()
+        self._guard = ReplayGuard(window=1)  # strictly increasing: no older command applies
         self._last_command_sequence: dict[int, int] = {}
         self._pending: deque[_PendingCommand] = deque()
         self._frame_index: int | None = None
@@ -259,7 +264,8 @@ class GroundInspectionRelay:
                           now_s: float) -> DatagramOutcome:
         last = self._last_command_sequence.get(sender_id)
         if last is not None and sequence <= last:
-            self.counters['commands_out_of_order'] += 1
+            self.counters['commands_duplicate' if sequence == last
+                          else 'commands_out_of_order'] += 1
             return DatagramOutcome(False, 'JOINT_COMMAND',
                                    f'sequence {sequence} not after {last} (replay or reordered)')
         try:

@@ -9,12 +9,13 @@ import time
 from pathlib import Path
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from ground_rt_double import GroundRtDouble
 from rclpy.clock import ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
@@ -202,6 +203,84 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
     assert sum(1 for m in bus_b if m.layout.dim[0].label == 'bc' and m.data.size == 30) == len(
         forwarded)
     assert min(stamps) >= 1_000_000_000
+
+
+def _udp_status(notebook: FakeNotebook) -> dict[str, str] | None:
+    """The values of the latest 'UDP link to notebook' status (with level and message)."""
+    for array in reversed(notebook.diagnostics):
+        for status in array.status:
+            if status.name == 'ground_inspection: UDP link to notebook':
+                return {**{kv.key: kv.value for kv in status.values},
+                        'level': status.level, 'message': status.message}
+    return None
+
+
+def test_link_faults_set_at_run_time_are_counted_on_diagnostics():
+    """Link faults set at run time through the parameter service (as `ros2 param set` does):
+    on the link from the notebook, every duplicate is refused by the relay as a duplicate and
+    every corrupted datagram as a CRC error, and /diagnostics shows both counts beside the
+    injected ones (WARN while injecting); an unknown link is refused with the reason."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    node = notebook = None
+    key = f'link_faults {UDP_NOTEBOOK_TO_INSPECTION}'
+
+    def spin_until(done, timeout_s: float, what: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not done():
+            assert time.monotonic() < deadline, f'timed out waiting for {what}'
+            executor.spin_once(timeout_sec=0.01)
+
+    def set_parameters(**values: object) -> list:
+        future = client.set_parameters([Parameter(n, value=v) for n, v in values.items()])
+        spin_until(future.done, 20.0, f'setting {values}')
+        return future.result().results
+
+    def counted(name: str, at_least: int) -> bool:
+        values = _udp_status(notebook) or {}
+        return int(values.get(name, 0)) >= at_least
+
+    try:
+        node = GroundInspectionNode(context=context, parameter_overrides=[
+            Parameter('key_file', value=''), Parameter('bag_path', value=''),
+            Parameter('diagnostics_period_s', value=0.1)])
+        notebook = FakeNotebook(context)
+        client = AsyncParameterClient(notebook, 'ground_inspection')
+        executor.add_node(node)
+        executor.add_node(notebook)
+        spin_until(lambda: notebook.count_subscribers(UDP_NOTEBOOK_TO_INSPECTION) >= 1
+                   and client.services_are_ready(), 20.0, 'the node')
+        notebook.sending = True
+        assert all(r.successful for r in set_parameters(link_fault_duplicate=1.0))
+        relay, injector = node.relay, node.link_faults.injectors[UDP_NOTEBOOK_TO_INSPECTION]
+        spin_until(lambda: relay.counters['commands_duplicate'] >= 5, 20.0, 'duplicates')
+        assert all(r.successful for r in set_parameters(link_fault_duplicate=0.0,
+                                                        link_fault_corrupt=1.0))
+        spin_until(lambda: counted('bad:CrcError', 5), 20.0, 'CRC errors on /diagnostics')
+        notebook.sending = False
+        settle = time.monotonic() + 0.5  # the datagram in flight arrives
+        spin_until(lambda: time.monotonic() > settle, 5.0, 'the last datagram')
+        spin_until(lambda: counted('bad:CrcError', relay.counters['bad:CrcError']), 5.0,
+                   'the last count on /diagnostics')
+        [refused] = set_parameters(link_fault_links=['/hrm/udp/notebook_to_console'])
+        counts = injector.counts
+        counters = dict(relay.counters)
+        values = _udp_status(notebook)
+    finally:
+        executor.shutdown()
+        for made in (node, notebook):
+            if made is not None:
+                made.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert counters['commands_duplicate'] == counts.duplicated >= 5
+    assert counters['bad:CrcError'] == counts.corrupted >= 5
+    assert values['bad:CrcError'] == str(counts.corrupted)
+    assert values[key].startswith('loss 0 duplicate 0 reorder 0 corrupt 1: dropped 0 '
+                                  f'duplicated {counts.duplicated} reordered 0 corrupted '
+                                  f'{counts.corrupted} held 0 of ')
+    assert values['level'] == DiagnosticStatus.WARN and 'link faults injected' in values['message']
+    assert not refused.successful and UDP_NOTEBOOK_TO_INSPECTION in refused.reason
 
 
 def _command(*overrides: str) -> list[str]:

@@ -19,6 +19,7 @@ from hrm_ground_inspection.relay import (
     worst_case_frame_load,
 )
 from hrm_msgs_py.joint_codec import ANGLE_LSB_RAD, VELOCITY_LSB_RAD_S
+from hrm_msgs_py.link_faults import LinkFaultConfig, LinkFaultInjector
 from hrm_msgs_py.mil1553 import Bus, decode_bc_segment
 from hrm_msgs_py.rig_protocol import (
     Ack,
@@ -35,6 +36,7 @@ from hrm_msgs_py.rig_protocol import (
     Status,
     TaskState,
 )
+from hrm_msgs_py.topics import UDP_NOTEBOOK_TO_INSPECTION
 from hrm_msgs_py.udp_link import (
     HEADER,
     MAGIC,
@@ -242,6 +244,50 @@ def test_replayed_estop_and_reordered_commands_are_refused():
     assert relay2.on_datagram(writer.encode(command(1), 0), 0.0).accepted
     assert not relay2.on_datagram(late, 0.0).accepted
     assert relay2.counters['commands_out_of_order'] == 1
+
+
+def test_an_older_start_delivered_after_a_newer_estop_does_not_clear_the_latch():
+    """Tagged datagrams must be newer than the last accepted one: a START overtaken by the
+    ESTOP sent after it is refused with a NAK and the e-stop stays latched."""
+    relay, notebook = GroundInspectionRelay(RelayConfig(), KEY), DatagramWriter(key=KEY)
+    start, estop = notebook.encode(Start(7), 0), notebook.encode(EStop(), 0)
+    assert relay.on_datagram(estop, 0.0).accepted
+    outcome = relay.on_datagram(start, 0.01)
+    assert not outcome.accepted and relay.estop_latched
+    assert isinstance(decode_datagram(outcome.replies[0]).payload, Nak)
+    assert relay.counters['bad:ReplayError'] == 1 and relay.counters['estop_clears'] == 0
+
+
+@pytest.mark.parametrize('faults', [LinkFaultConfig(duplicate_fraction=0.2, seed=1),
+                                    LinkFaultConfig(reorder_fraction=0.2, seed=2),
+                                    LinkFaultConfig(corrupt_fraction=0.2, seed=3),
+                                    LinkFaultConfig(loss_fraction=0.2, seed=4)],
+                         ids=['duplicate', 'reorder', 'corrupt', 'loss'])
+def test_link_faults_never_put_an_older_or_wrong_command_on_the_bus(faults):
+    """With 20 % duplication, reordering, corruption or loss on the link from the notebook the
+    relay forwards each intact command once, exactly as sent, in increasing sequence; what it
+    refuses is counted as the fault injected (duplicate, out of order, CRC error)."""
+    relay, rt, notebook = GroundInspectionRelay(RelayConfig()), GroundRtDouble(), \
+        DatagramWriter()
+    injector = LinkFaultInjector(UDP_NOTEBOOK_TO_INSPECTION, faults)
+    sent: dict[int, JointCommandSet] = {}
+    for i in range(200):
+        now_s = i * PERIOD
+        sent[notebook.next_sequence] = command(i)
+        for data in injector.apply(notebook.encode(command(i), round(now_s * 1e9))):
+            relay.on_datagram(data, now_s + 0.01)
+        run_frame(relay, rt, now_s + PERIOD / 2)
+    sequences = [c.sequence for c in rt.commands]
+    assert sequences == sorted(set(sequences))
+    for forwarded in rt.commands:
+        assert forwarded.positions_rad == pytest.approx(sent[forwarded.sequence].positions_rad,
+                                                        abs=ANGLE_LSB_RAD)
+    counts, counters = injector.counts, relay.counters
+    assert counts.dropped + counts.duplicated + counts.reordered + counts.corrupted > 20
+    assert counters['commands_duplicate'] == counts.duplicated
+    assert counters['commands_out_of_order'] == counts.reordered - counts.held
+    assert counters['bad:CrcError'] == counters['datagrams_bad'] == counts.corrupted
+    assert len(sequences) == 200 - counts.dropped - counts.reordered - counts.corrupted
 
 
 def test_operator_commands_without_a_key_or_not_for_the_relay_are_refused():

@@ -5,7 +5,7 @@ import subprocess
 import sys
 
 PURE_MODULES = ('errors', 'mil1553', 'carrier', 'joint_codec', 'rig_protocol', 'udp_link',
-                'topics', 'bus_monitor', 'lockstep')
+                'topics', 'bus_monitor', 'lockstep', 'link_faults')
 
 
 def test_pure_modules_do_not_import_rclpy():

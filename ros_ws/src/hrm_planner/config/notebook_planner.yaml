@@ -14,3 +14,13 @@
     marker_period_s: 0.2
     diagnostics_period_s: 1.0
     trajectory_samples: 200
+    # UDP link fault injection on the incoming links (hrm_msgs_py.link_faults_node), each
+    # settable at run time: ros2 param set /notebook_planner link_fault_loss 0.2
+    link_fault_loss: 0.0          # fraction of incoming datagrams lost
+    link_fault_duplicate: 0.0     # ... delivered twice
+    link_fault_reorder: 0.0       # ... overtaken by the next one (at most 0.5)
+    link_fault_corrupt: 0.0       # ... with 1-3 bits flipped (the CRC check must refuse them)
+    link_fault_seed: 0            # seed of the draws (the same run, the same faults)
+    link_fault_links: ['']        # incoming UDP topics they apply to; [''] = all:
+    #   /hrm/udp/console_to_notebook
+    #   /hrm/udp/inspection_to_notebook

@@ -12,7 +12,9 @@ Publishes /robot_description (latched; the default arm at start-up, the task's a
 planned tool path and joint trajectory (latched), /min_distance (the TRUE minimum clearance over
 all segment-obstacle pairs, from runner.PlanningChecker: a few exact distances per step for the
 shipped scenarios; inf without obstacles; the pre-selected index H_dmin the controller used is on
-/diagnostics), markers of the arm capsules, obstacles and closest points, and /diagnostics.
+/diagnostics), markers of the arm capsules, obstacles and closest points, and /diagnostics
+(with the faults injected on the two incoming UDP links by the `link_fault_*` parameters,
+hrm_msgs_py.link_faults_node).
 """
 
 from __future__ import annotations
@@ -35,7 +37,8 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
-from hrm_msgs_py.errors import KeyFileError
+from hrm_msgs_py.errors import ConfigError, KeyFileError
+from hrm_msgs_py.link_faults_node import LinkFaultParameters
 from hrm_msgs_py.node_main import run_node
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.rig_protocol import TaskState
@@ -114,6 +117,8 @@ class NotebookPlannerNode(Node):
         super().__init__(node_name, **node_kwargs)
         self.node_time = NodeTime(self, thread_calls=True)
         self.config = self._read_config()
+        self.link_faults = LinkFaultParameters(self, (UDP_CONSOLE_TO_NOTEBOOK,
+                                                      UDP_INSPECTION_TO_NOTEBOOK))
         key = load_key(self.config.key_file)
         self.session = NotebookSession(key, self.config.session, PlannerConfig(
             control_period_s=self.config.session.control_period_s,
@@ -142,8 +147,10 @@ class NotebookPlannerNode(Node):
                                                  topic_qos(PLANNER_MARKERS_TOPIC))
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))
-        clock.subscription(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK, self._on_operator)
-        clock.subscription(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK, self._on_telemetry)
+        clock.subscription(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK,
+                           self.link_faults.wrap(UDP_CONSOLE_TO_NOTEBOOK, self._on_operator))
+        clock.subscription(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK,
+                           self.link_faults.wrap(UDP_INSPECTION_TO_NOTEBOOK, self._on_telemetry))
         clock.every(self.config.session.control_period_s, self._on_control)
         clock.every(self.config.marker_period_s, self._on_markers)
         clock.every(self.config.diagnostics_period_s, self._on_diagnostics)
@@ -317,8 +324,9 @@ class NotebookPlannerNode(Node):
         session, now_s = self.session, self._now_s()
         counters = session.counters
         age = session.telemetry_age_s(now_s)
-        trouble = session.fault or (age > session.config.telemetry_timeout_s
-                                    and session.state is TaskState.RUNNING)
+        injected = self.link_faults.active
+        trouble = session.fault or injected or (age > session.config.telemetry_timeout_s
+                                                and session.state is TaskState.RUNNING)
         level = DiagnosticStatus.WARN if trouble else DiagnosticStatus.OK
         steps = sorted(self._step_wall_s)
         self._step_wall_s.clear()
@@ -334,11 +342,15 @@ class NotebookPlannerNode(Node):
             'step_wall_max_s': f'{steps[-1]:.6f}' if steps else 'n/a',
             **{name: getattr(counters, name) for name in (
                 'operator_datagrams', 'acks', 'naks', 'bad_datagrams', 'tag_failures', 'replays',
-                'telemetry_datagrams', 'bad_telemetry', 'out_of_order_telemetry', 'stale_ticks',
-                'steps', 'commands_sent', 'status_sent')},
+                'telemetry_datagrams', 'bad_telemetry', 'duplicate_telemetry',
+                'out_of_order_telemetry', 'stale_ticks', 'steps', 'commands_sent',
+                'status_sent')},
+            **{f'bad:{key}': count for key, count in sorted(counters.link_errors.items())},
             'failed_joints': counters.failed_joints,
+            **self.link_faults.diagnostics(),
         }
-        message = session.fault or session.state.name.lower()
+        message = (session.fault or session.state.name.lower()) + (
+            ' (link faults injected)' if injected else '')
         self._diagnostics_pub.publish(diagnostics_msg(
             self._stamp(), f'{self.get_name()}: task session', 'notebook',
             level, message, values))
@@ -347,7 +359,7 @@ class NotebookPlannerNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_planner notebook_planner`."""
     return run_node('notebook_planner', NotebookPlannerNode, args, {
-        SessionError: ('bad parameter', ''),
+        SessionError: ('bad parameter', ''), ConfigError: ('bad parameter', ''),
         KeyFileError: ('operator key',
                        '(make setup creates it; or set the key_file parameter / HRM_KEY_FILE)')})
 

@@ -12,7 +12,10 @@ the rig's e-stop there, START and RESUME clear the latch).
 Operator datagrams (console -> notebook) must carry a valid HMAC tag and a fresh sequence number;
 a wrong tag, a replay, an unknown task id or a command not valid in the current state is answered
 with a NAK naming the reason and changes nothing; an accepted command is answered with an ACK.
-Datagrams too damaged to name their sender (CRC, length, header) are counted and dropped.
+Datagrams too damaged to name their sender (CRC, length, header) are counted (by error class
+in `link_errors`) and dropped. Joint telemetry is kept only when newer than the latest kept: a
+datagram whose sequence is not after the latest one's from the same relay (a duplicate, or one
+overtaken on the link) is counted and ignored, so the loop never steps on an older measurement.
 
 Closed loop: on each control tick (PlannerConfig.control_period_s of simulated time) the session
 takes the latest JointTelemetrySet measured by the rig, calls `EscapeVelocityPlanner.step` on it
@@ -33,10 +36,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
-import yaml
 
 from hrm_msgs_py.errors import LinkError, ReplayError, TagError
 from hrm_msgs_py.rig_protocol import (
@@ -70,7 +73,7 @@ from hrm_planner.planner import (
 )
 from hrm_planner.robot import N_JOINTS
 from hrm_planner.runner import CandidateOutcome, PlanningChecker, choose_reference
-from hrm_planner.scenario import Scenario, parse_scenario
+from hrm_planner.scenario import Scenario, scenario_from_yaml
 
 FAIL_JOINT_FAULTS = JointFault.TRACKING_ERROR | JointFault.ENCODER
 """Joint faults after which the joint cannot be moved as commanded: the planner locks it.
@@ -194,18 +197,23 @@ class SessionCounters:
     replays: int = 0
     telemetry_datagrams: int = 0
     bad_telemetry: int = 0
+    duplicate_telemetry: int = 0
     out_of_order_telemetry: int = 0
     stale_ticks: int = 0
     steps: int = 0
     commands_sent: int = 0
     status_sent: int = 0
     failed_joints: list[int] = field(default_factory=list)
+    link_errors: Counter[str] = field(default_factory=Counter)
+    """'operator:CrcError', 'telemetry:LengthError', ...: datagrams refused by the checks."""
 
 
 @dataclass(frozen=True)
 class _Telemetry:
     payload: JointTelemetrySet
     received_s: float
+    sender_id: int
+    sequence: int
 
 
 class CommandRefused(PlannerError):  # noqa: N818 (a refusal, answered with a NAK)
@@ -270,6 +278,7 @@ class NotebookSession:
             return self._nak(error.sequence, int(type_code), f'refused: {error.reason}', now_s)
         except LinkError as error:
             self.counters.bad_datagrams += 1
+            self.counters.link_errors[f'operator:{type(error).__name__}'] += 1
             return CommandOutcome(log=(f'dropped a bad operator datagram: {error}',))
         if datagram.message_type not in OPERATOR_COMMAND_TYPES:
             self.counters.bad_datagrams += 1
@@ -365,8 +374,8 @@ class NotebookSession:
         if text is None:
             return None
         try:
-            scenario = parse_scenario(yaml.safe_load(text))
-        except (ScenarioError, yaml.YAMLError) as error:
+            scenario = scenario_from_yaml(text)
+        except ScenarioError as error:
             reason = f'refused: malformed scenario: {error}'
             self._enter(TaskState.FAILED, reason)
             raise CommandRefused(reason) from None
@@ -444,15 +453,25 @@ class NotebookSession:
             datagram = decode_datagram(data, verify_tag=False)
         except LinkError as error:
             self.counters.bad_telemetry += 1
+            self.counters.link_errors[f'telemetry:{type(error).__name__}'] += 1
             return (f'dropped a bad telemetry datagram: {error}',)
         if not isinstance(datagram.payload, JointTelemetrySet):
             return ()  # ACK/NAK of the relay: counted by the node, no state
         self.counters.telemetry_datagrams += 1
         latest = self._telemetry
-        if latest is not None and datagram.payload.sim_time_s < latest.payload.sim_time_s:
+        if (latest is not None and latest.sender_id == datagram.sender_id
+                and datagram.sequence == latest.sequence):
+            self.counters.duplicate_telemetry += 1
+            return (f'dropped duplicate telemetry (sequence {datagram.sequence})',)
+        if latest is not None and (
+                datagram.payload.sim_time_s < latest.payload.sim_time_s
+                or (latest.sender_id == datagram.sender_id
+                    and datagram.sequence < latest.sequence)):
             self.counters.out_of_order_telemetry += 1
-            return (f'dropped out-of-order telemetry stamped {datagram.payload.sim_time_s:.3f} s',)
-        self._telemetry = _Telemetry(datagram.payload, now_s)
+            return (f'dropped out-of-order telemetry stamped {datagram.payload.sim_time_s:.3f} s '
+                    f'(sequence {datagram.sequence})',)
+        self._telemetry = _Telemetry(datagram.payload, now_s, datagram.sender_id,
+                                     datagram.sequence)
         return ()
 
     @property

@@ -40,7 +40,9 @@ from hrm_msgs_py.topics import (
     PLANNER_TOOL_PATH_TOPIC,
     PLANNER_TRAJECTORY_TOPIC,
     ROBOT_DESCRIPTION_TOPIC,
+    UDP_CONSOLE_TO_NOTEBOOK,
     UDP_INSPECTION_TO_NOTEBOOK,
+    UDP_NOTEBOOK_TO_CONSOLE,
     UDP_NOTEBOOK_TO_INSPECTION,
 )
 from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram, split_task_text
@@ -105,7 +107,7 @@ def key_file(tmp_path: Path) -> Path:
 def test_node_runs_a_task_and_publishes_its_views(key_file: Path):
     """Through the UDP topics the task loads, runs closed loop to SUCCEEDED; /robot_description
     is latched, the tool path and trajectory are published on load, /min_distance, markers and
-    /diagnostics while running."""
+    /diagnostics while running (the notebook's and the console's with their link counts)."""
     context = Context()
     rclpy.init(context=context)
     executor = MultiThreadedExecutor(num_threads=3, context=context)
@@ -165,6 +167,11 @@ def test_node_runs_a_task_and_publishes_its_views(key_file: Path):
             node.destroy_node()
         rclpy.try_shutdown(context=context)
     assert rig.commands > 10 and len(got['trajectory'][0].points) == 200
+    link_keys = {s.name: {kv.key for kv in s.values} for d in got['diagnostics'] for s in d.status}
+    assert {f'link_faults {UDP_CONSOLE_TO_NOTEBOOK}', f'link_faults {UDP_INSPECTION_TO_NOTEBOOK}',
+            'duplicate_telemetry'} <= link_keys['notebook_planner: task session']
+    assert {f'link_faults {UDP_NOTEBOOK_TO_CONSOLE}', 'duplicate_replies'} <= link_keys[
+        'operator_console: UDP link from notebook']
     assert got['distance'] and all(2.0 < d.data < 10.0 for d in got['distance'])
     assert got['markers'] and any(m.ns == 'obstacles' for m in got['markers'][-1].markers)
     goal = notebook.session.planner.goal_tool_m

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
+from hrm_msgs_py.link_faults import LinkFaultConfig, LinkFaultInjector
 from hrm_msgs_py.rig_protocol import (
     Ack,
     EStop,
@@ -29,6 +30,7 @@ from hrm_msgs_py.rig_protocol import (
     Stop,
     TaskState,
 )
+from hrm_msgs_py.topics import UDP_INSPECTION_TO_NOTEBOOK
 from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram, split_task_text
 from hrm_planner.notebook_session import (
     CLEARANCE_CAP_M,
@@ -213,6 +215,15 @@ def test_malformed_scenario_is_refused_naming_the_field(session):
     assert session.state is TaskState.FAILED and session.fault.startswith('refused:')
 
 
+def test_scenario_text_the_yaml_loader_fails_on_is_refused(session):
+    """YAML on which PyYAML raises ValueError ('!!int 9.5'): NAKed as a malformed scenario, the
+    task FAILED (found by fuzzing: the ValueError escaped the session)."""
+    chunk = split_task_text(3, 'name: x\nq_initial_deg: !!int 9.5\n')[0]
+    nak = reply_of(session.on_operator_datagram(Console().send(chunk), 0.0))
+    assert isinstance(nak, Nak) and 'malformed scenario' in nak.reason
+    assert 'not valid YAML' in nak.reason and session.state is TaskState.FAILED
+
+
 def test_unsafe_task_is_refused_before_motion(session):
     """A target outside the limits: planning refuses, the session is FAILED with 'refused:'."""
     load(session, Console(), {**SHORT, 'q_target_deg': [0, -180, -80, -40, 30, 0, 90]}, 6)
@@ -365,6 +376,46 @@ def test_out_of_order_telemetry_is_dropped(session):
     assert session.counters.out_of_order_telemetry == 1
     np.testing.assert_allclose(session.telemetry.positions_rad,
                                np.radians(SHORT['q_initial_deg']))
+
+
+def test_duplicate_telemetry_does_not_make_the_measurement_look_fresh(session):
+    """The same telemetry datagram again later is counted and ignored: its age keeps growing."""
+    rig = Rig(SHORT['q_initial_deg'])
+    data = rig.telemetry(1.0)
+    session.on_telemetry_datagram(data, 1.0)
+    session.on_telemetry_datagram(data, 1.2)
+    assert session.counters.duplicate_telemetry == 1
+    assert session.telemetry_age_s(1.2) == pytest.approx(0.2)
+
+
+@pytest.mark.parametrize('faults', [LinkFaultConfig(duplicate_fraction=0.2, seed=1),
+                                    LinkFaultConfig(reorder_fraction=0.2, seed=2),
+                                    LinkFaultConfig(corrupt_fraction=0.2, seed=3),
+                                    LinkFaultConfig(loss_fraction=0.2, seed=4)],
+                         ids=['duplicate', 'reorder', 'corrupt', 'loss'])
+def test_link_faults_on_telemetry_never_step_on_an_older_measurement(session, faults):
+    """With 20 % duplication, reordering, corruption or loss on the telemetry link the loop
+    only ever takes newer measurements, counts what it refused as the fault injected, and the
+    task still SUCCEEDS."""
+    _, rig = start(session, SHORT, 15)
+    injector = LinkFaultInjector(UDP_INSPECTION_TO_NOTEBOOK, faults)
+    now_s, newest_s = PERIOD_S, 0.0
+    for _ in range(2000):
+        for data in injector.apply(rig.telemetry(now_s)):
+            session.on_telemetry_datagram(data, now_s)
+            assert session.telemetry.sim_time_s >= newest_s
+            newest_s = session.telemetry.sim_time_s
+        rig.apply(session.tick(now_s).to_inspection)
+        now_s += PERIOD_S
+        if session.state is not TaskState.RUNNING:
+            break
+    assert session.state is TaskState.SUCCEEDED and session.end_error_m < 0.01
+    counts, counters = injector.counts, session.counters
+    assert counts.dropped + counts.duplicated + counts.reordered + counts.corrupted >= 5
+    assert counters.duplicate_telemetry == counts.duplicated
+    assert counters.out_of_order_telemetry == counts.reordered - counts.held
+    assert counters.link_errors['telemetry:CrcError'] == counters.bad_telemetry == (
+        counts.corrupted)
 
 
 def test_scenario_fixture_parses():
