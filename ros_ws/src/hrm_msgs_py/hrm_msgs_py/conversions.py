@@ -80,7 +80,7 @@ def segment_stamp_ns(msg: UInt32MultiArray) -> int | None:
     if not dims or not dims[-1].label.startswith(STAMP_LABEL_PREFIX):
         return None
     text = dims[-1].label[len(STAMP_LABEL_PREFIX):]
-    return int(text) if text.isdigit() else None
+    return int(text) if text.isascii() and text.isdigit() else None  # not '\u00b2'
 
 
 _CDR_LE_HEADER = b'\x00\x01'

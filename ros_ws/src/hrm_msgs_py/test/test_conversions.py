@@ -10,6 +10,7 @@ from hrm_msgs_py.conversions import (
     line_to_msg,
     qos_profile,
     segment_from_msg,
+    segment_stamp_ns,
     segment_to_msg,
     topic_qos,
 )
@@ -25,6 +26,16 @@ def test_segment_message_round_trip():
     assert isinstance(msg, UInt32MultiArray)
     assert msg.layout.dim[0].label == 'rt' and list(msg.data) == list(segment.words)
     assert segment_from_msg(msg) == segment
+
+
+def test_stamp_label_of_non_ascii_digits_is_no_stamp():
+    """A 'sim_ns=' label of digits that are not ASCII ('²' passes str.isdigit() and int() refuses
+    it) reads as no stamp (found by fuzzing: ValueError in every lockstep subscription)."""
+    msg = segment_to_msg(rt_segment(StatusWord(3)), 5)
+    assert segment_stamp_ns(msg) == 5
+    for label in ('sim_ns=\u00b2', 'sim_ns=\u0663'):
+        msg.layout.dim[-1].label = label
+        assert segment_stamp_ns(msg) is None
 
 
 def test_datagram_message_round_trip():

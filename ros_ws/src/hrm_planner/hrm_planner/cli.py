@@ -19,7 +19,7 @@ import yaml
 
 from hrm_planner.errors import ScenarioError
 from hrm_planner.runner import ProgressCallback, refusal_result, run_scenario
-from hrm_planner.scenario import load_scenario
+from hrm_planner.scenario import YAML_LOADER_ERRORS, load_scenario
 
 EXIT_FAILED = 1
 EXIT_REFUSED = 2
@@ -56,7 +56,7 @@ def _raw_fields(path: Path) -> tuple[str, list[list[float]]]:
     """Best-effort name and [q_initial] of a scenario that did not parse, for its refusal."""
     try:
         data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError):
+    except (OSError, *YAML_LOADER_ERRORS):
         return path.stem, []
     if not isinstance(data, dict):
         return path.stem, []
@@ -66,7 +66,8 @@ def _raw_fields(path: Path) -> tuple[str, list[list[float]]]:
         isinstance(q_deg, list)
         and len(q_deg) == 7
         and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            isinstance(v, (int, float)) and not isinstance(v, bool)
+            and -sys.float_info.max <= v <= sys.float_info.max  # finite, no int overflow
             for v in q_deg
         )
     ):

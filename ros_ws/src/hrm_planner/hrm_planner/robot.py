@@ -8,6 +8,7 @@ T_{i-1,i} = RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(q_i + theta_offset_i) TransZ(
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from importlib import resources
 from typing import Any
@@ -49,8 +50,10 @@ class RobotSpec:
                 'robot.segment_radius_m',
                 f'needs {N_SEGMENTS} values, got {len(self.segment_radius_m)}',
             )
-        if any(not math.isfinite(r) or r < 0.0 for r in self.segment_radius_m):
-            raise ScenarioError('robot.segment_radius_m', 'radii must be finite and >= 0')
+        for k, radius in enumerate(self.segment_radius_m):
+            if not (math.isfinite(radius) and radius >= 0.0):
+                raise ScenarioError(f'robot.segment_radius_m[{k}]',
+                                    f'must be finite and >= 0, got {radius}')
         for i, row in enumerate(self.dh_rows):
             values = (row.alpha_rad, row.a_m, row.theta_offset_rad, row.d_m)
             if not all(math.isfinite(v) for v in values):
@@ -88,24 +91,31 @@ def robot_from_dict(block: Any, where: str = 'robot') -> RobotSpec:
     """Parse a scenario `robot` block; raise ScenarioError naming the bad field."""
     if not isinstance(block, dict):
         raise ScenarioError(where, 'must be a mapping')
-    unknown = sorted(set(block) - set(_ROBOT_KEYS))
+    unknown = sorted(set(block) - set(_ROBOT_KEYS), key=str)  # keys of any type
     if unknown:
         raise ScenarioError(
             f'{where}.{unknown[0]}', f'unknown key; valid keys: {list(_ROBOT_KEYS)}'
         )
     missing = [k for k in _ROBOT_KEYS if k not in block]
     if missing:
-        raise ScenarioError(f'{where}.{missing[0]}', 'missing')
+        raise ScenarioError(f'{where}.{missing[0]}', 'missing (required)')
     rows_in = block['dh_modified']
     if not isinstance(rows_in, list):
         raise ScenarioError(f'{where}.dh_modified', 'must be a list of rows')
     rows = []
     for i, row in enumerate(rows_in):
         field = f'{where}.dh_modified[{i}]'
-        if not isinstance(row, dict) or set(row) != set(_ROW_KEYS):
+        if not isinstance(row, dict):
             raise ScenarioError(
                 field, f'must be a mapping with exactly the keys {list(_ROW_KEYS)}'
             )
+        for key in row:
+            if key not in _ROW_KEYS:
+                raise ScenarioError(f'{field}.{key}',
+                                    f'unknown key; valid keys: {list(_ROW_KEYS)}')
+        for key in _ROW_KEYS:
+            if key not in row:
+                raise ScenarioError(f'{field}.{key}', 'missing (required)')
         rows.append(
             DHRow(
                 alpha_rad=math.radians(_number(row['alpha_deg'], f'{field}.alpha_deg')),
@@ -132,6 +142,8 @@ def default_robot_spec() -> RobotSpec:
 def _number(value: Any, field: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(field, f'must be a number, got {value!r}')
+    if isinstance(value, int) and not -sys.float_info.max <= value <= sys.float_info.max:
+        raise ScenarioError(field, 'must be finite, got an integer beyond +-1.8e308')
     number = float(value)
     if not math.isfinite(number):
         raise ScenarioError(field, f'must be finite, got {value!r}')

@@ -20,6 +20,7 @@ value that converts back to the stored radians bit for bit, so parse(resolve(s))
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -147,11 +148,21 @@ class Scenario:
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and parse a scenario YAML file."""
-    text = Path(path).read_text()
+    return scenario_from_yaml(Path(path).read_text(), str(path))
+
+
+YAML_LOADER_ERRORS = (yaml.YAMLError, ValueError, LookupError, AttributeError, RecursionError)
+"""What yaml.safe_load raises on bad text: besides YAMLError, ValueError ('2001-02-30',
+'!!int 9.5'), IndexError/KeyError ('!!float' with no value, '!!bool x'), AttributeError
+('!!timestamp 93') and RecursionError (a few thousand nested brackets)."""
+
+
+def scenario_from_yaml(text: str, source: str = '<text>') -> Scenario:
+    """Parse scenario YAML text; ScenarioError (field `source`) when it is not valid YAML."""
     try:
         data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(str(path), f'not valid YAML: {exc}') from exc
+    except YAML_LOADER_ERRORS as exc:
+        raise ScenarioError(source, f'not valid YAML: {exc}') from exc
     return parse_scenario(data)
 
 
@@ -278,8 +289,8 @@ def _joint_map(value: Any, field: str) -> list[tuple[int, Any]]:
 
 
 def _joint_index(value: Any, field: str) -> int:
-    if isinstance(value, str) and value.strip().isdigit():
-        value = int(value)
+    if isinstance(value, str) and value.strip().isascii() and value.strip().isdigit():
+        value = int(value)  # str.isdigit() alone also passes '\u00b2', which int() refuses
     if isinstance(value, bool) or not isinstance(value, int):
         raise ScenarioError(field, f'joint index must be an integer, got {value!r}')
     if not 1 <= value <= N_JOINTS:
@@ -293,6 +304,8 @@ def _number(value: Any, field: str) -> float:
         if isinstance(value, str):
             hint = ' (YAML 1.1 reads 1e-3 as a string: write 1.0e-3)'
         raise ScenarioError(field, f'must be a number, got {value!r}{hint}')
+    if isinstance(value, int) and not -sys.float_info.max <= value <= sys.float_info.max:
+        raise ScenarioError(field, 'must be finite, got an integer beyond +-1.8e308')
     number = float(value)
     if not math.isfinite(number):
         raise ScenarioError(field, f'must be finite, got {value!r}')

@@ -58,10 +58,15 @@ def test_refusal_exit_code_and_result(tmp_path: Path) -> None:
          'q_target_deg'),
         ('name: x\nq_initial_deg: [0, 0, 0, 0, 0, 0, 0]\nq_target_deg: [0, 0, 0, 0, 0, 0, 0]\n'
          'speed: 3\n', 'speed'),
+        ('name: x\nq_initial_deg: [0, 0, 0, 0, 0, 0, 1' + '0' * 400 + ']\n'
+         'q_target_deg: [0, 0, 0, 0, 0, 0, 0]\n', 'q_initial_deg[6]'),
+        ('name: x\ndescription: 2001-02-30\nq_initial_deg: [0, 0, 0, 0, 0, 0, 0]\n'
+         'q_target_deg: [0, 0, 0, 0, 0, 0, 0]\n', 's.yaml: not valid YAML'),  # PyYAML ValueError
     ],
 )
 def test_malformed_scenario_names_the_field(tmp_path: Path, text: str, field: str) -> None:
-    """NaN, wrong length, unknown key: exit 2 and the reason names the bad field."""
+    """NaN, wrong length, unknown key, an integer no float holds: exit 2 and the reason names
+    the bad field."""
     path = tmp_path / 's.yaml'
     path.write_text(text)
     out = tmp_path / 'r.json'

@@ -29,6 +29,7 @@ from hrm_planner.scenario import (
     locked_joint_mismatches,
     parse_scenario,
     resolve_scenario,
+    scenario_from_yaml,
 )
 
 PAPER: dict[str, Any] = {
@@ -126,6 +127,8 @@ BAD_CASES = [
     (('q_target_deg', 6), float('inf'), False, 'q_target_deg[6]'),
     (('q_target_deg', 0), '1e-3', False, 'q_target_deg[0]'),
     (('q_target_deg', 0), True, False, 'q_target_deg[0]'),
+    (('q_initial_deg', 2), 10**400, False, 'q_initial_deg[2]'),
+    (('time_limit_s',), -10**400, False, 'time_limit_s'),
     (('q_target_deg',), 'abc', False, 'q_target_deg'),
     (('locked_joints_deg', 8), 0.0, False, 'locked_joints_deg.8'),
     (('locked_joints_deg', 0), 0.0, False, 'locked_joints_deg.0'),
@@ -177,6 +180,64 @@ def test_malformed_input_names_the_field(path: tuple[Any, ...], value: Any, dele
     assert caught.value.field == field
     assert isinstance(caught.value, PlannerError)
     assert str(caught.value).startswith(field + ':')
+
+
+ROBOT_CASES = [
+    (lambda robot: robot['dh_modified'][2].pop('d_m'), 'robot.dh_modified[2].d_m', 'required'),
+    (lambda robot: robot['dh_modified'][0].update(mass_kg=1.0), 'robot.dh_modified[0].mass_kg',
+     "valid keys: ['theta_offset_deg'"),
+    (lambda robot: robot['dh_modified'][5].update(a_m=10**400), 'robot.dh_modified[5].a_m',
+     'must be finite'),
+    (lambda robot: robot['segment_radius_m'].__setitem__(3, -0.01), 'robot.segment_radius_m[3]',
+     '>= 0'),
+    (lambda robot: robot.pop('tool_offset_m'), 'robot.tool_offset_m', 'required'),
+]
+
+
+@pytest.mark.parametrize(('change', 'field', 'rule'), ROBOT_CASES)
+def test_malformed_robot_block_names_the_field_and_the_rule(change, field: str, rule: str) -> None:
+    """A bad robot block raises ScenarioError naming the exact key (row key, radius index) and
+    the rule it breaks."""
+    data = paper()
+    data['robot'] = default_robot_spec().to_dict()
+    change(data['robot'])
+    with pytest.raises(ScenarioError) as caught:
+        parse_scenario(data)
+    assert caught.value.field == field
+    assert rule in caught.value.problem
+
+
+@pytest.mark.parametrize('text', ['description: 2001-02-30\n', 'name: !!int 9.5\n',
+                                  'name: !!float\n', 'name: !!bool x\n', 'name: !!timestamp 93\n',
+                                  '[' * 5000])
+def test_text_the_yaml_loader_fails_on_is_a_scenario_error(text: str) -> None:
+    """YAML text on which PyYAML's safe loader raises ValueError, IndexError, KeyError,
+    AttributeError or RecursionError instead of a YAMLError is a ScenarioError naming the
+    source (found by fuzzing: the notebook session let these escape)."""
+    with pytest.raises(ScenarioError) as caught:
+        scenario_from_yaml(text, 'task.yaml')
+    assert caught.value.field == 'task.yaml' and 'not valid YAML' in caught.value.problem
+
+
+@pytest.mark.parametrize('key', ['\u00b2', '\u0663'])
+def test_joint_key_of_non_ascii_digits_rejected(key: str) -> None:
+    """A joint key of digits that are not ASCII ('²' passes str.isdigit() and int() refuses it,
+    '٣' int() reads as 3) raises ScenarioError naming it (found by fuzzing: ValueError)."""
+    data = paper()
+    data['locked_joints_deg'] = {key: 0.0}
+    with pytest.raises(ScenarioError) as caught:
+        parse_scenario(data)
+    assert caught.value.field == f'locked_joints_deg.{key}'
+
+
+def test_robot_block_with_keys_of_mixed_types_rejected() -> None:
+    """An unknown int key beside the str keys of a robot block raises ScenarioError naming it
+    (found by fuzzing: sorting the unknown keys raised TypeError)."""
+    data = paper()
+    data['robot'] = {**default_robot_spec().to_dict(), 3: 'x', 'mass': 1.0}
+    with pytest.raises(ScenarioError) as caught:
+        parse_scenario(data)
+    assert caught.value.field == 'robot.3'
 
 
 def test_joint_failing_twice_rejected() -> None:
