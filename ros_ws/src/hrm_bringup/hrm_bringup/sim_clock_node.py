@@ -26,7 +26,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -35,7 +34,7 @@ from std_msgs.msg import String
 from hrm_bringup.sim_clock import MAX_REAL_TIME_FACTOR, Pacer, SimClockError
 from hrm_msgs_py.conversions import topic_qos
 from hrm_msgs_py.lockstep import LockstepCoordinator, LockstepError, Report, roster_to_json
-from hrm_msgs_py.node_main import run_node
+from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.topics import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
@@ -56,7 +55,7 @@ def _wall_s() -> float:
     return time.monotonic()
 
 
-class SimClockNode(Node):
+class SimClockNode(RigNode):
     """The lockstep coordinator: /clock grants, the roster, pacing, diagnostics."""
 
     def __init__(self, **node_kwargs: object) -> None:

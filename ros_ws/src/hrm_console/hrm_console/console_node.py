@@ -35,7 +35,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.utilities import remove_ros_args
@@ -61,7 +60,12 @@ from hrm_console.console_core import (
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
 from hrm_msgs_py.errors import ConfigError, KeyFileError, LinkError
 from hrm_msgs_py.link_faults_node import LinkFaultParameters
-from hrm_msgs_py.node_main import leave_lockstep, make_executor, reject_unknown_parameters
+from hrm_msgs_py.node_main import (
+    RigNode,
+    leave_lockstep,
+    make_executor,
+    reject_unknown_parameters,
+)
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.rig_protocol import Ack, Nak, Payload, Start, Status, Stop, TaskState
 from hrm_msgs_py.topics import (
@@ -76,7 +80,7 @@ DIAGNOSTICS_PERIOD_S = 1.0
 """Wall period of the console's /diagnostics (a command-line client: not part of the run)."""
 
 
-class OperatorConsoleNode(Node):
+class OperatorConsoleNode(RigNode):
     """The console's link endpoint: signed commands out, answers and joint states in."""
 
     def __init__(self, key: bytes, node_name: str = 'operator_console',

@@ -33,7 +33,6 @@ from pathlib import Path
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
@@ -67,7 +66,7 @@ from hrm_msgs_py.errors import ConfigError as LinkConfigError
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.link_faults_node import LinkFaultParameters
 from hrm_msgs_py.mil1553 import Bus
-from hrm_msgs_py.node_main import run_node
+from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_time import NodeTime, SingleDeadline
 from hrm_msgs_py.rig_protocol import RigState
 from hrm_msgs_py.topics import (
@@ -141,7 +140,7 @@ def _int(description: str, low: int, high: int, read_only: bool = False) -> Para
                                                            step=1)])
 
 
-class GroundInspectionNode(Node):
+class GroundInspectionNode(RigNode):
     """The ground inspection equipment: ground-bus BC, notebook UDP peer, link recorder."""
 
     def __init__(self, node_name: str = 'ground_inspection', **kwargs: object) -> None:

@@ -20,7 +20,6 @@ from dataclasses import dataclass, replace
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt32MultiArray
 
@@ -33,7 +32,7 @@ from hrm_joint_sim.parameters import declare_float, declare_int
 from hrm_msgs_py.conversions import segments_from_msg, segments_to_msg, topic_qos
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus, BusSegment
-from hrm_msgs_py.node_main import run_node
+from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_time import NodeTime, SingleDeadline
 from hrm_msgs_py.rig_protocol import RigState
 from hrm_msgs_py.topics import (
@@ -58,7 +57,7 @@ class CentralNodeConfig:
             raise ConfigError('diagnostics_period_s', self.diagnostics_period_s, 'in [0.05, 60] s')
 
 
-class CentralControllerNode(Node):
+class CentralControllerNode(RigNode):
     """BC of the joint bus, RT 10 of the ground bus, /joint_states publisher."""
 
     def __init__(self, **node_kwargs: object) -> None:

@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import UInt32MultiArray
@@ -41,7 +40,7 @@ from hrm_msgs_py.conversions import (
 )
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus
-from hrm_msgs_py.node_main import run_node
+from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC, JOINT_BUS_TOPIC, JOINT_RT_ADDRESS
 
@@ -86,7 +85,7 @@ def joint_index_from_args(args: Sequence[str]) -> int:
     return index
 
 
-class JointControllerNode(Node):
+class JointControllerNode(RigNode):
     """Remote terminal + servo of one joint."""
 
     def __init__(self, joint_index: int = 1, **node_kwargs: object) -> None:

@@ -14,14 +14,13 @@ from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.node import Node
 from std_msgs.msg import String, UInt32MultiArray
 
 from hrm_msgs_py.bus_monitor import BusMonitor, MonitorEvent
 from hrm_msgs_py.conversions import line_to_msg, segments_from_msg, topic_qos
 from hrm_msgs_py.errors import ConfigError, LinkError
 from hrm_msgs_py.mil1553 import Bus
-from hrm_msgs_py.node_main import run_node
+from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.topics import (
     BUS_MONITOR_TOPIC,
@@ -64,11 +63,11 @@ def _float_descriptor(description: str, low: float, high: float) -> ParameterDes
     )
 
 
-class BusMonitorNode(Node):
+class BusMonitorNode(RigNode):
     """Monitor terminal on every configured bus channel."""
 
-    def __init__(self, node_name: str = 'bus_monitor') -> None:
-        super().__init__(node_name)
+    def __init__(self, node_name: str = 'bus_monitor', **node_kwargs: object) -> None:
+        super().__init__(node_name, **node_kwargs)
         self.node_time = NodeTime(self)
         self.config = self._read_config()
         self._monitors: dict[str, BusMonitor] = {}

@@ -5,6 +5,10 @@ the clock, 7 joint controllers and the central controller on one executor at rea
 it keeps every 50 ms frame clean where the SingleThreadedExecutor (which rebuilds its wait set
 for every callback) misses most answers. Its `spin()` was measured to busy-loop and not return on
 shutdown in rclpy 7.1.6, so nodes spin with `spin_once` until the context is shut down.
+
+A node refuses to start with a parameter it does not declare (`-p`, a params file): rclpy keeps
+such an override without a word and never applies it, so a misspelt `-p speed_limt_rad_s:=0.1`
+would otherwise run with the default.
 """
 
 from __future__ import annotations
@@ -14,9 +18,13 @@ import sys
 from collections.abc import Callable, Mapping
 
 import rclpy
-from rclpy.exceptions import InvalidParameterValueException
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.exceptions import InvalidParameterValueException, ParameterNotDeclaredException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from hrm_msgs_py.errors import ConfigError
 
 try:
     from rclpy.experimental import EventsExecutor
@@ -41,6 +49,47 @@ def spin_until_shutdown(executor: Executor, context: rclpy.context.Context | Non
         return
 
 
+class RigNode(Node):
+    """The base of every node of the rig: a refused parameter change names the parameter.
+
+    rclpy 7.1.6 refuses a wrong type with "Wrong parameter type, expected 'Type.DOUBLE' got
+    'Type.STRING'" and an undeclared name with "Invalid access to undeclared parameter(s): []"
+    (its list emptied by `any()` on a generator) before any node callback runs; `ros2 param set`
+    shows that reason, so the operator would not learn which parameter was meant. Both
+    parameter services go through `set_parameters_atomically`, which this fixes.
+    """
+
+    def set_parameters_atomically(self, parameter_list: list[Parameter]
+                                  ) -> SetParametersResult:
+        undeclared = [p.name for p in parameter_list if not self.has_parameter(p.name)]
+        if undeclared:
+            raise ParameterNotDeclaredException(undeclared)
+        result = super().set_parameters_atomically(parameter_list)
+        names = [p.name for p in parameter_list]
+        if not result.successful and not any(name in result.reason for name in names):
+            result.reason = f'{", ".join(names)}: {result.reason}'
+        return result
+
+
+class UnknownParameterError(ConfigError):
+    """A start-up parameter (`-p`, params file) that the node does not declare."""
+
+
+def reject_unknown_parameters(node: Node) -> None:
+    """Raise UnknownParameterError naming the start-up parameters `node` does not declare.
+
+    Call it once the node has declared its parameters (at the end of its construction).
+    """
+    overrides = node._parameter_overrides  # rclpy's only record of the start-up parameters
+    unknown = sorted(name for name in overrides if not node.has_parameter(name))
+    if unknown:
+        declared = ', '.join(sorted(node.get_parameters_by_prefix('')))
+        also = f' (also unknown: {", ".join(unknown[1:])})' if unknown[1:] else ''
+        raise UnknownParameterError(
+            unknown[0], overrides[unknown[0]].value,
+            f'a parameter {node.get_fully_qualified_name()} declares{also}: {declared}')
+
+
 def leave_lockstep(node: Node) -> None:
     """Tell the lockstep clock this node is gone (when it has a NodeTime and can still talk)."""
     node_time = getattr(node, 'node_time', None)
@@ -60,16 +109,19 @@ def run_node(
 
     `start_errors` maps the exceptions a node raises for a bad configuration to (what went
     wrong, a hint), printed as `executable: what: error hint`; a rejected ROS parameter is
-    always 'bad parameter'. An RCLError (a RuntimeError) raised because the context was shut
+    always 'bad parameter', a start-up parameter the node does not declare 'unknown
+    parameter'. An RCLError (a RuntimeError) raised because the context was shut
     down under us (a signal arriving while the node is still starting or between two waits) is a
     shutdown, not a crash.
     """
-    known = {InvalidParameterValueException: ('bad parameter', ''), **(start_errors or {})}
+    known = {InvalidParameterValueException: ('bad parameter', ''),
+             UnknownParameterError: ('unknown parameter', ''), **(start_errors or {})}
     rclpy.init(args=args)
     node = None
     executor = make_executor()
     try:
         node = factory()
+        reject_unknown_parameters(node)
         executor.add_node(node)
         spin_until_shutdown(executor)
     except (KeyboardInterrupt, ExternalShutdownException):

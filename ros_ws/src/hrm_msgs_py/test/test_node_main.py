@@ -1,12 +1,26 @@
-"""Tests of node_main: executor choice, spin until shutdown, bad parameters exit 2."""
+"""Tests of node_main: executor choice, spin until shutdown, bad or unknown parameters exit 2,
+refusals that name the parameter."""
 
 import threading
 
+import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 
-from hrm_msgs_py.node_main import make_executor, run_node, spin_until_shutdown
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.exceptions import ParameterNotDeclaredException
+from rclpy.parameter import Parameter
+
+from hrm_msgs_py.node_main import (
+    RigNode,
+    UnknownParameterError,
+    make_executor,
+    reject_unknown_parameters,
+    run_node,
+    spin_until_shutdown,
+)
 
 
 def test_make_executor_gives_the_events_executor_and_spins_until_shutdown():
@@ -40,3 +54,57 @@ def test_bad_parameter_returns_2_and_prints_it(capfd):
     assert ('joint_controller: bad parameter: joint_index=9: one of 1..7 (see --help)'
             in capfd.readouterr().err)
     assert not rclpy.ok()
+
+
+def test_unknown_start_up_parameter_returns_2_naming_it_and_the_declared_ones(capfd):
+    """A `-p` parameter the node does not declare stops run_node with 2, the message naming it
+    and listing the parameters the node has."""
+    args = ['probe', '--ros-args', '-p', 'speed_limt_rad_s:=0.1']
+    assert run_node('probe', lambda: Node('probe'), args) == 2
+    err = capfd.readouterr().err
+    assert 'probe: unknown parameter: parameter speed_limt_rad_s=0.1 is invalid' in err
+    assert 'a parameter /probe declares' in err and 'use_sim_time' in err
+    assert not rclpy.ok()
+
+
+def test_declared_start_up_parameters_pass_the_check(tmp_path):
+    """Parameters the node declares, from `-p` and from a wildcard params file, are accepted;
+    an undeclared one in the file is named."""
+    params = tmp_path / 'p.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    gain: 2.0\n    gian: 3.0\n')
+    context = Context()
+    rclpy.init(context=context, args=['--ros-args', '-p', 'use_sim_time:=false',
+                                      '--params-file', str(params)])
+    try:
+        node = Node('probe', context=context)
+        node.declare_parameter('gain', 1.0)
+        with pytest.raises(UnknownParameterError, match=r'parameter gian=3\.0'):
+            reject_unknown_parameters(node)
+        node.declare_parameter('gian', 1.0)
+        reject_unknown_parameters(node)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_rig_node_refusals_name_the_parameter():
+    """A wrong type and an undeclared name are refused naming the parameter (rclpy alone says
+    "Wrong parameter type ..." and "undeclared parameter(s): []"); a range refusal keeps its
+    own reason; an accepted value is set."""
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = RigNode('probe', context=context)
+        node.declare_parameter('gain', 1.0, ParameterDescriptor(floating_point_range=[
+            FloatingPointRange(from_value=0.0, to_value=2.0, step=0.0)]))
+        wrong = node.set_parameters_atomically([Parameter('gain', value='fast')])
+        assert not wrong.successful and wrong.reason.startswith('gain: Wrong parameter type')
+        out_of_range = node.set_parameters_atomically([Parameter('gain', value=3.0)])
+        assert not out_of_range.successful and 'gain' in out_of_range.reason
+        with pytest.raises(ParameterNotDeclaredException, match=r"\['gian'\]"):
+            node.set_parameters_atomically([Parameter('gian', value=1.0)])
+        assert node.set_parameters_atomically([Parameter('gain', value=1.5)]).successful
+        assert node.get_parameter('gain').value == 1.5
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)

@@ -31,7 +31,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.node import Node
 from std_msgs.msg import Float64, String, UInt8MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
@@ -39,7 +38,7 @@ from visualization_msgs.msg import MarkerArray
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
 from hrm_msgs_py.errors import ConfigError, KeyFileError
 from hrm_msgs_py.link_faults_node import LinkFaultParameters
-from hrm_msgs_py.node_main import run_node
+from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.rig_protocol import TaskState
 from hrm_msgs_py.topics import (
@@ -110,7 +109,7 @@ def _float(description: str, low: float, high: float, read_only: bool = False
 PLANNER_NICENESS = 10  # added to the planning worker's nice value (lower CPU priority)
 
 
-class NotebookPlannerNode(Node):
+class NotebookPlannerNode(RigNode):
     """The simulation notebook: UDP peer of the console and of the ground inspection."""
 
     def __init__(self, node_name: str = 'notebook_planner', **node_kwargs: object) -> None:
