@@ -15,6 +15,7 @@ from types import ModuleType
 
 import pytest
 
+
 @pytest.fixture(scope='module')
 def bad_input(bench_module: Callable[[str], ModuleType]) -> ModuleType:
     """The campaign module."""

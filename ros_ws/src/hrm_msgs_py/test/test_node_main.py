@@ -5,12 +5,11 @@ import threading
 
 import pytest
 import rclpy
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.context import Context
+from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.parameter import Parameter
 
 from hrm_msgs_py.node_main import (
