@@ -130,11 +130,16 @@ def test_paper_task_through_the_links(key_file: Path):
         sequence = console.send(Start(task_id))
         wait(lambda: sequence in console.replies, 20.0, 'ACK of START')
         assert isinstance(console.replies[sequence], Ack), console.replies[sequence]
+        console.start_heartbeat(task_id)  # as `console run` does: the deadman is armed
         wait(lambda: notebook.session.state not in (TaskState.RUNNING,), 240.0,
               'the end of the task')
+        console.stop_heartbeat()
         end_s = console.now_sim_s()
         wait(lambda: console.now_sim_s() > end_s + 0.5, 60.0, '0.5 s simulated after the end')
         assert notebook.session.state is TaskState.SUCCEEDED, notebook.session.fault
+        counters = notebook.session.counters
+        assert counters.heartbeats == console.heartbeats_sent > 40  # 4 per s of ~16 s
+        assert counters.deadman_pauses == counters.naks == console.heartbeat_naks == 0
         assert clock.core.dropped == []
         central = next(n for n in nodes if isinstance(n, CentralControllerNode))
         assert sum(c['no_responses'] for c in central.core.bc.counts.values()) == 0

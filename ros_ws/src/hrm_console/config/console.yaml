@@ -5,6 +5,7 @@
 /**:
   ros__parameters:
     use_sim_time: true
+    heartbeat_period_s: 0.25      # `console run`: HEARTBEAT to the notebook's deadman (0: none)
     # UDP link fault injection on the incoming link (hrm_msgs_py.link_faults_node), each
     # settable at run time: ros2 param set /operator_console link_fault_loss 0.2
     link_fault_loss: 0.0          # fraction of incoming datagrams lost

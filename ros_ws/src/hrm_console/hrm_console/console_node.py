@@ -14,6 +14,14 @@ the link (the notebook NAKs a command it received twice as a replay). A STATUS i
 newer than the latest kept. Faults can be injected on the incoming link (`link_fault_*`
 parameters, hrm_msgs_py.link_faults_node); /diagnostics every DIAGNOSTICS_PERIOD_S of wall time
 counts what came in and what the checks refused.
+
+Operator deadman: `console run` sends a HEARTBEAT for its task every `heartbeat_period_s`
+(parameter, default 0.25 s; simulated time with use_sim_time, on the instants START + k * period,
+so a lockstep run stays the same run; 0 sends none) from the START until the task ends. The
+notebook pauses the task (the arm holds) when they stop for its `operator_timeout_s`: a console
+killed mid-task leaves the arm holding, and `console resume --task ID` from another console goes
+on. Heartbeats are not ACKed; a NAK of one (a duplicate on the link, a refused tag) is counted
+(`heartbeat_naks`) and otherwise ignored.
 """
 
 from __future__ import annotations
@@ -32,6 +40,7 @@ from dataclasses import asdict
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
@@ -67,7 +76,17 @@ from hrm_msgs_py.node_main import (
     reject_unknown_parameters,
 )
 from hrm_msgs_py.node_time import NodeTime
-from hrm_msgs_py.rig_protocol import Ack, Nak, Payload, Start, Status, Stop, TaskState
+from hrm_msgs_py.rig_protocol import (
+    Ack,
+    Heartbeat,
+    MessageType,
+    Nak,
+    Payload,
+    Start,
+    Status,
+    Stop,
+    TaskState,
+)
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     JOINT_STATES_TOPIC,
@@ -88,6 +107,12 @@ class OperatorConsoleNode(RigNode):
         super().__init__(node_name, **node_kwargs)
         self.node_time = NodeTime(self, manual_report=manual_report)
         self.link_faults = LinkFaultParameters(self, (UDP_NOTEBOOK_TO_CONSOLE,))
+        self.heartbeat_period_s = float(self.declare_parameter(
+            'heartbeat_period_s', 0.25, ParameterDescriptor(
+                description='period of HEARTBEAT to the notebook while `console run` follows '
+                            'its task [s, sim time with use_sim_time]; 0: none (no deadman)',
+                read_only=True, floating_point_range=[FloatingPointRange(
+                    from_value=0.0, to_value=10.0, step=0.0)])).value)
         self._writer = DatagramWriter(key=key)
         self.node_time.on_admitted(self._on_admitted)
         self.admitted_after_ns: int | None = None
@@ -116,6 +141,9 @@ class OperatorConsoleNode(RigNode):
         self.final_status_stamp_s = math.inf  # stamp of the first final STATUS
         self.first_motion: tuple[float, float] | None = None  # (wall time, sim stamp [s])
         self.joint_state_latencies_s: list[tuple[float, float]] = []  # (stamp, receipt - stamp)
+        self.heartbeats_sent = 0
+        self.heartbeat_naks = 0  # NAKs of heartbeats: counted, not kept as answers
+        self._cancel_heartbeat: Callable[[], None] | None = None
 
     def link_ready(self) -> bool:
         """Both directions of the UDP link have a peer."""
@@ -132,6 +160,32 @@ class OperatorConsoleNode(RigNode):
         stamp_ns = self.node_time.now_ns()
         self._pub.publish(datagram_to_msg(self._writer.encode(payload, stamp_ns)))
         return self._writer.last_sequence
+
+    def start_heartbeat(self, task_id: int) -> None:
+        """Send HEARTBEAT(task_id) at now + k * heartbeat_period_s (k = 1, 2, ...) until
+        stop_heartbeat(); NodeTime deadlines, so in lockstep on simulated instants."""
+        self.stop_heartbeat()
+        period_ns = round(self.heartbeat_period_s * 1e9)
+        if period_ns <= 0:
+            return
+        start_ns = self.node_time.now_ns()
+
+        def schedule(k: int) -> None:
+            self._cancel_heartbeat = self.node_time.at((start_ns + k * period_ns) * 1e-9,
+                                                       lambda: beat(k))
+
+        def beat(k: int) -> None:
+            self.send(Heartbeat(task_id))
+            self.heartbeats_sent += 1
+            schedule(k + 1)
+
+        schedule(1)
+
+    def stop_heartbeat(self) -> None:
+        """Send no more heartbeats."""
+        if self._cancel_heartbeat is not None:
+            self._cancel_heartbeat()
+            self._cancel_heartbeat = None
 
     def _on_datagram(self, msg: UInt8MultiArray) -> None:
         try:
@@ -155,7 +209,9 @@ class OperatorConsoleNode(RigNode):
         if isinstance(payload, Status) and payload.state in FINAL_STATES and (
                 self.final_status_stamp_s == math.inf):
             self.final_status_stamp_s = datagram.stamp_ns * 1e-9
-        if isinstance(payload, Ack | Nak):
+        if isinstance(payload, Nak) and payload.refused_type == MessageType.HEARTBEAT:
+            self.heartbeat_naks += 1
+        elif isinstance(payload, Ack | Nak):
             if payload.sequence in self.replies:
                 self.duplicate_replies += 1
             else:
@@ -191,6 +247,7 @@ class OperatorConsoleNode(RigNode):
             'bad_datagrams': self.bad_datagrams, 'duplicate_replies': self.duplicate_replies,
             'duplicate_statuses': self.duplicate_statuses,
             'out_of_order_statuses': self.out_of_order_statuses,
+            'heartbeats_sent': self.heartbeats_sent, 'heartbeat_naks': self.heartbeat_naks,
             **{f'bad:{name}': count for name, count in sorted(self.link_errors.items())},
             **self.link_faults.diagnostics(),
         }
@@ -390,6 +447,7 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
     summary.start_sent_wall_s = time.time()
     start_wall = time.monotonic()
     runner.command(Start(task_id))
+    node.start_heartbeat(task_id)
     print(f'task {task_id}: started', flush=True)
     last_line, last_state = 0.0, None
     watch = NotebookWatch(node, args.timeout)
@@ -428,6 +486,7 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
         runner.spin_until(lambda: False, 0.2)
         raise
     finally:
+        node.stop_heartbeat()
         if tty:
             sys.stderr.write('\n')
     summary.run_wall_s = time.monotonic() - start_wall

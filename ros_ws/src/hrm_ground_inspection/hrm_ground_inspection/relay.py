@@ -4,7 +4,8 @@ Notebook -> rig (datagrams on topics.UDP_NOTEBOOK_TO_INSPECTION):
 
 - JOINT_COMMAND (JointCommandSet, untagged): queued and forwarded in the next ground-bus frame as
   GroundJointCommands (SA 1) with sequence = datagram sequence mod 2**16, so the central
-  controller's applied_sequence names the notebook datagram it applied. Every command is sent
+  controller's applied_sequence names the notebook datagram it applied, and the notebook's
+  isolated mask (the joints it gave up after a failure) copied. Every command is sent
   once: up to `max_commands_per_frame` queued commands go out in one frame (older ones are
   superseded and counted), commands older than `command_max_age_s` are dropped as stale (a dead
   notebook must not keep the rig moving: the central controller's watchdog then holds the arm).
@@ -12,7 +13,10 @@ Notebook -> rig (datagrams on topics.UDP_NOTEBOOK_TO_INSPECTION):
   and counted (`commands_duplicate` for the same sequence, `commands_out_of_order` for an older
   one): an older command set never reaches the joints after a newer one.
   A command stream implies RUN: RigCommand RUN (SA 2) is sent before the first command, and again
-  when the polled health still reports HOLD or WATCHDOG_HOLD while commands flow.
+  when the polled health still reports HOLD or WATCHDOG_HOLD while commands flow, or FAULT while
+  the last command forwarded isolates joints (the notebook has dealt with a failed joint: the
+  central controller clears the fault if the isolated joints are the ones that caused it); at
+  most once per health report.
 - ESTOP (operator type, HMAC tag checked with the operator key, replay-guarded: each tagged
   datagram must be newer than the last one accepted from its sender, so an older START or RESUME
   delivered late never clears a newer e-stop): RigCommand ESTOP
@@ -210,6 +214,7 @@ class GroundInspectionRelay:
         self.health: GroundHealth | None = None
         self._health_frame = -1
         self.last_forwarded_sequence: int | None = None
+        self.last_forwarded_isolated_mask = 0
 
     # ---- UDP side ---------------------------------------------------------------------------
 
@@ -270,7 +275,7 @@ class GroundInspectionRelay:
                                    f'sequence {sequence} not after {last} (replay or reordered)')
         try:
             message = GroundJointCommands(sequence & 0xFFFF, payload.positions_rad,
-                                          payload.velocities_rad_s)
+                                          payload.velocities_rad_s, payload.isolated_mask)
         except LinkError as error:
             return self._bad(error)
         self._last_command_sequence[sender_id] = sequence
@@ -354,9 +359,14 @@ class GroundInspectionRelay:
             return None
         if self._rig_sent is not RigCommand.RUN:
             return RigCommand.RUN
-        held = self.health is not None and self.health.rig_state in (RigState.HOLD,
-                                                                     RigState.WATCHDOG_HOLD)
-        return RigCommand.RUN if held and self._health_frame > self._run_sent_frame else None
+        if self.health is None or self._health_frame <= self._run_sent_frame:
+            return None
+        held = self.health.rig_state in (RigState.HOLD, RigState.WATCHDOG_HOLD)
+        isolated = (self.health.rig_state is RigState.FAULT
+                    and self.last_forwarded_isolated_mask != 0)
+        if isolated:
+            self.counters['run_for_isolated_fault'] += 1
+        return RigCommand.RUN if held or isolated else None
 
     def _absorb(self, step: BcStep, now_s: float, out: _Outputs) -> None:
         out.sends.extend(step.sends)
@@ -386,6 +396,7 @@ class GroundInspectionRelay:
         if name == JOINT_COMMANDS:
             self.counters['commands_forwarded'] += 1
             self.last_forwarded_sequence = result.transfer.data[0]
+            self.last_forwarded_isolated_mask = result.transfer.data[-1]
         elif name == RIG_COMMAND:
             command = RigCommand(result.transfer.data[0])
             self.counters[f'rig_command:{command.name}'] += 1

@@ -32,7 +32,12 @@ from hrm_msgs_py.conversions import (
     topic_qos,
 )
 from hrm_msgs_py.mil1553 import Bus
-from hrm_msgs_py.rig_protocol import JointCommandSet, JointTelemetrySet, RigCommand
+from hrm_msgs_py.rig_protocol import (
+    GROUND_JOINT_COMMANDS_WORDS,
+    JointCommandSet,
+    JointTelemetrySet,
+    RigCommand,
+)
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     GROUND_BUS_TOPIC,
@@ -200,8 +205,9 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
     assert counts[UDP_INSPECTION_TO_NOTEBOOK] >= len(notebook.telemetry) - 1
     assert counts[GROUND_TELEMETRY_TOPIC] >= len(notebook.joint_states)
     assert counts[GROUND_BUS_TOPIC[Bus.A]] >= 3 and len(bus_b) > 100
-    assert sum(1 for m in bus_b if m.layout.dim[0].label == 'bc' and m.data.size == 30) == len(
-        forwarded)
+    commands_size = 1 + GROUND_JOINT_COMMANDS_WORDS  # command word + data
+    assert sum(1 for m in bus_b if m.layout.dim[0].label == 'bc'
+               and m.data.size == commands_size) == len(forwarded)
     assert min(stamps) >= 1_000_000_000
 
 

@@ -194,6 +194,37 @@ def test_run_is_repeated_when_health_still_reports_hold():
     assert len(rt.rig_commands) == 2
 
 
+def test_run_is_sent_for_a_fault_once_the_forwarded_commands_isolate_joints():
+    """Health FAULT while commands flow: no RUN while the commands isolate no joint; the mask of
+    a notebook command is copied into its SA 1 words, and once one that isolates a joint was
+    forwarded, RUN goes out for the fault, at most once per health report."""
+    relay, rt, notebook = GroundInspectionRelay(RelayConfig(health_every_frames=1)), \
+        GroundRtDouble(), DatagramWriter()
+
+    def send(i: int, mask: int) -> None:
+        payload = JointCommandSet(i * PERIOD, (0.1,) * 7, (0.0,) * 7, mask)
+        assert relay.on_datagram(notebook.encode(payload, 0), i * PERIOD).accepted
+
+    send(0, 0)
+    run_frame(relay, rt, 0.05)  # the first RUN
+    rt.rig_state = RigState.FAULT
+    for i, now_s in ((1, 0.1), (2, 0.15)):
+        send(i, 0 if i == 1 else 0b1000)
+        run_frame(relay, rt, now_s)
+        assert len(rt.rig_commands) == 1
+    assert [c.isolated_mask for c in rt.commands] == [0, 0, 0b1000]
+    send(3, 0b1000)
+    run_frame(relay, rt, 0.2)
+    assert [r.command for r in rt.rig_commands] == [RigCommand.RUN, RigCommand.RUN]
+    rt.rig_state = RigState.FAULT  # the controller did not clear it (another joint, say)
+    send(4, 0b1000)
+    run_frame(relay, rt, 0.25)  # the only health report since is the one the RUN frame polled
+    assert len(rt.rig_commands) == 2
+    send(5, 0b1000)
+    run_frame(relay, rt, 0.3)
+    assert len(rt.rig_commands) == 3 and relay.counters['run_for_isolated_fault'] == 2
+
+
 def _bad_datagrams() -> list[tuple[str, bytes]]:
     """One datagram per class of bad input, with the error class expected."""
     good = DatagramWriter(sender_id=5, next_sequence=50).encode(command(1), 0)
@@ -330,5 +361,5 @@ def test_config_validation_and_schedule_fit():
     with pytest.raises(ConfigError, match='health_every_frames'):
         RelayConfig(health_every_frames=0)
     load = worst_case_frame_load(RelayConfig())
-    assert load.busy_us == 88 + 2 * 628 + 648 + 388 + 5 * 4
+    assert load.busy_us == 88 + 2 * 648 + 648 + 388 + 5 * 4  # SA1: 30 words since the mask
     assert load.fits and worst_case_frame_load(RelayConfig(), all_retried=True).fits

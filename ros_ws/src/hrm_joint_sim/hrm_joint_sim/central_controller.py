@@ -8,15 +8,21 @@ Rig state, evaluated at the start of each minor frame (highest priority first):
                    error, encoder); RigCommand RUN clears it once no joint is faulty. A joint
                    that has never answered (still starting) is not online (see the mask in
                    GroundHealth) but does not fault the rig: it stays in HOLD.
+                   Joints in the isolated mask of the current ground command (given up by
+                   the notebook after a failure) neither latch nor keep FAULT: with a non-zero
+                   mask RUN clears it once no other joint is faulty and every joint that
+                   faulted the rig since it was latched is isolated.
     HOLD           latched by RigCommand HOLD until RigCommand RUN; also the start-up state
-                   until every joint has answered and the first ground joint command arrived
+                   until every joint that is not isolated has answered and the first ground
+                   joint command arrived
     WATCHDOG_HOLD  no new ground joint command (a new sequence number) within `watchdog_s`
     RUN            tracking the latest ground joint commands
 
 In every state but RUN each joint gets a HOLD command (it stops within its acceleration limit and
-holds). In RUN each joint gets TRACK with the set-point extrapolated from the ground command by
-its velocity, for at most `command_extrapolation_s` after the command arrived, so the joints
-follow a smooth path between 20 Hz ground commands.
+holds), and so does an isolated joint in RUN. In RUN each other joint gets TRACK with the
+set-point extrapolated from the ground command by its velocity, for at most
+`command_extrapolation_s` after the command arrived, so the joints follow a smooth path between
+20 Hz ground commands.
 
 Ground bus (this controller is RT `CENTRAL_CONTROLLER_GROUND_RT_ADDRESS`): SA 1 ground joint
 commands (a repeated sequence number is accepted but does not feed the watchdog; an older one,
@@ -251,6 +257,7 @@ class CentralController:
         self.rig_state = RigState.HOLD
         self._all_joints_mask = sum(1 << (j - 1) for j in joints)
         self._latched: RigState | None = None
+        self._fault_joints: set[int] = set()  # joints that faulted the rig since the latch
         self._ground_command: GroundJointCommands | None = None
         self._ground_command_time_s: float | None = None
         self._applied_sequence = 0
@@ -311,8 +318,9 @@ class CentralController:
         elif command is RigCommand.HOLD:
             if self._latched is None:
                 self._latched = RigState.HOLD
-        elif self._latched is not RigState.FAULT or not self._faulty_joints():
+        elif self._latched is not RigState.FAULT or self._fault_clearable():
             self._latched = None
+            self._fault_joints.clear()
             self.last_fault_reason = ''
         self._update_state(now_s)
 
@@ -344,8 +352,11 @@ class CentralController:
                                 positions, velocities)
 
     def ground_health(self) -> GroundHealth:
-        """SA 4 payload: rig state, joint faults, online mask, joint-bus counters."""
-        faults = tuple(self.joints[j].faults if j in self.joints else JointFault.NONE
+        """SA 4 payload: rig state, joint faults (OFFLINE added for a joint declared offline),
+        online mask, joint-bus counters."""
+        faults = tuple((self.joints[j].faults | (JointFault.OFFLINE if self._offline(j)
+                                                 else JointFault.NONE))
+                       if j in self.joints else JointFault.NONE
                        for j in range(1, JOINT_COUNT + 1))
         return GroundHealth(self.rig_state, faults, self.joints_online_mask(),
                             self.bus_health(Bus.A), self.bus_health(Bus.B))
@@ -365,6 +376,15 @@ class CentralController:
                     record.silent_frames < self.config.offline_after_frames):
                 mask |= 1 << (joint - 1)
         return mask
+
+    def isolated_mask(self) -> int:
+        """Bit j-1 set when the current ground command isolates joint j (the notebook gave it
+        up): it is held, and its faults no longer fault the rig."""
+        return 0 if self._ground_command is None else self._ground_command.isolated_mask
+
+    def is_isolated(self, joint: int) -> bool:
+        """Joint `joint` (1-based) is in the current isolated mask."""
+        return bool(self.isolated_mask() & (1 << (joint - 1)))
 
     # ---- joint bus ---------------------------------------------------------------------------
 
@@ -425,7 +445,7 @@ class CentralController:
         """The command for `joint` in the current rig state."""
         record = self.joints[joint]
         command = self._ground_command
-        if self.rig_state is not RigState.RUN or command is None:
+        if self.rig_state is not RigState.RUN or command is None or self.is_isolated(joint):
             return JointCommand(JointMode.HOLD, record.position_rad, 0.0)
         elapsed_s = min(max(now_s - self._ground_command_time_s, 0.0),
                         self.config.command_extrapolation_s)
@@ -443,16 +463,32 @@ class CentralController:
                            for j in range(1, JOINT_COUNT + 1))
         return positions, velocities
 
-    def _faulty_joints(self) -> list[str]:
-        reasons = []
+    def _offline(self, joint: int) -> bool:
+        record = self.joints[joint]
+        return record.telemetry_time_s is not None and (
+            record.silent_frames >= self.config.offline_after_frames)
+
+    def _faulty_joints(self) -> dict[int, str]:
+        """Joint -> why it faults the rig, for every faulty joint that is not isolated."""
+        reasons = {}
         for joint, record in self.joints.items():
-            if record.telemetry_time_s is not None and (
-                    record.silent_frames >= self.config.offline_after_frames):
-                reasons.append(f'joint{joint} offline (silent on both buses for '
-                               f'{record.silent_frames} frames)')
+            if self.is_isolated(joint):
+                continue
+            if self._offline(joint):
+                reasons[joint] = (f'joint{joint} offline (silent on both buses for '
+                                  f'{record.silent_frames} frames)')
             elif record.faults & SERVO_FAULTS:
-                reasons.append(f'joint{joint} fault {record.faults!r}')
+                reasons[joint] = f'joint{joint} fault {record.faults!r}'
         return reasons
+
+    def _fault_clearable(self) -> bool:
+        """RUN may clear the latched FAULT: no joint that is not isolated is faulty and, when the
+        notebook isolates joints, every joint that faulted the rig since the latch is one of
+        them (an isolation is no licence to clear another joint's fault)."""
+        if self._faulty_joints():
+            return False
+        isolated = self.isolated_mask()
+        return not isolated or all(isolated & (1 << (j - 1)) for j in self._fault_joints)
 
     def _update_state(self, now_s: float) -> None:
         faulty = self._faulty_joints()
@@ -460,12 +496,16 @@ class CentralController:
             if self._latched is not RigState.FAULT:
                 self.counts['faults'] += 1
                 self.fault_latched_s = now_s
+                self._fault_joints.clear()
             self._latched = RigState.FAULT
-            self.last_fault_reason = '; '.join(faulty)
+            self._fault_joints.update(faulty)
+            self.last_fault_reason = '; '.join(faulty.values())
         previous = self.rig_state
+        online = self.joints_online_mask() | self.isolated_mask()
         if self._latched is not None:
             self.rig_state = self._latched
-        elif self._ground_command is None or self.joints_online_mask() != self._all_joints_mask:
+        elif self._ground_command is None or online & self._all_joints_mask != (
+                self._all_joints_mask):
             self.rig_state = RigState.HOLD
         elif now_s - self._ground_command_time_s > self.config.watchdog_s:
             self.rig_state = RigState.WATCHDOG_HOLD

@@ -199,9 +199,14 @@ class CentralControllerNode(RigNode):
         level = {RigState.RUN: 'ok', RigState.HOLD: 'ok', RigState.WATCHDOG_HOLD: 'warn',
                  RigState.ESTOP: 'error', RigState.FAULT: 'error'}[state]
         message = state.name + (f': {core.last_fault_reason}' if core.last_fault_reason else '')
+        isolated = [j for j in sorted(core.joints) if core.is_isolated(j)]
+        if isolated:
+            message += (' (isolated by the notebook, held: '
+                        + ', '.join(f'joint{j}' for j in isolated) + ')')
         rig_values: dict[str, object] = dict(core.counts)
         rig_values.update({'rig_state': state.name, 'joints_online_mask':
                            f'0x{core.joints_online_mask():02X}',
+                           'isolated_mask': f'0x{core.isolated_mask():02X}',
                            'frame_overruns': core.bc.overruns,
                            'fault_latched_s': ('never' if core.fault_latched_s is None
                                                else f'{core.fault_latched_s:.6f}'),
@@ -241,13 +246,17 @@ class CentralControllerNode(RigNode):
         for joint, record in sorted(core.joints.items()):
             online = bool(mask & (1 << (joint - 1)))
             flagged = record.terminal_flag_since_s is not None
+            isolated = core.is_isolated(joint)
             statuses.append(diagnostic_status(
                 f'{self.get_name()}: joint{joint}', f'joint{joint}',
-                'ok' if online and not record.faults and not flagged
-                else ('warn' if online else 'error'),
+                'ok' if online and not record.faults and not flagged and not isolated
+                else ('warn' if online or isolated else 'error'),
                 ('online' if online else 'offline') + f' {record.faults!r}'
+                + (' isolated (given up by the notebook: held, faults ignored)' if isolated
+                   else '')
                 + (' terminal flag (a transceiver failed its built-in test)' if flagged else ''),
                 {'position_rad': record.position_rad, 'velocity_rad_s': record.velocity_rad_s,
+                 'isolated': str(isolated).lower(),
                  'faults': repr(record.faults), 'bit_word': f'0x{record.bit_word:04X}',
                  'silent_frames': record.silent_frames,
                  'offline_since_s': ('online' if record.offline_since_s is None

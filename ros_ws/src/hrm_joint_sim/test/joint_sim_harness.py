@@ -32,10 +32,11 @@ class Rig:
         self.samples = []
         self.bus_log: list[Send] = []
 
-    def ground_command(self, positions_rad, velocities_rad_s) -> None:
+    def ground_command(self, positions_rad, velocities_rad_s, isolated_mask: int = 0) -> None:
         """Deliver one ground joint command set on ground bus A, as ground inspection would."""
         self.sequence = (self.sequence + 1) & 0xFFFF
-        message = GroundJointCommands(self.sequence, positions_rad, velocities_rad_s)
+        message = GroundJointCommands(self.sequence, positions_rad, velocities_rad_s,
+                                      isolated_mask)
         segment = bc_segment(ground_command_word(False, 1), encode_ground_joint_commands(message))
         assert self.cc.on_ground_segment(Bus.A, segment, self.time_s) is not None
 

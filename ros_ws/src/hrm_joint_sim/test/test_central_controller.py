@@ -14,6 +14,7 @@ from hrm_msgs_py.mil1553 import Bus, StatusWord, bc_segment, decode_rt_segment
 from hrm_msgs_py.rig_protocol import (
     GroundJointCommands,
     JointFault,
+    JointMode,
     RigCommand,
     RigCommandMessage,
     RigState,
@@ -31,12 +32,12 @@ RAMP_START_S = 0.1
 """The first frame polls the joints (HOLD until all answered); the ramp starts after it."""
 
 
-def _ramp(rig: Rig, frames: int) -> None:
+def _ramp(rig: Rig, frames: int, isolated_mask: int = 0) -> None:
     """Command every joint on a 2 deg/s ramp starting at 0.1 s, one ground command per frame."""
     for _ in range(frames):
         t = rig.time_s
         rig.ground_command([SPEED * max(t - RAMP_START_S, 0.0)] * 7,
-                           [SPEED if t >= RAMP_START_S else 0.0] * 7)
+                           [SPEED if t >= RAMP_START_S else 0.0] * 7, isolated_mask)
         rig.run_frame()
 
 
@@ -225,6 +226,82 @@ def test_ground_state_and_health_answers_decode():
     health = decode_ground_health(decode_rt_segment(health_answer, 17, 10).data)
     assert health.rig_state is RigState.HOLD and health.joints_online_mask == 0x7F
     assert rig.cc.ground_busy_us[Bus.A] == pytest.approx((1 + 1 + 30) * 20 + 8 + 4)
+
+
+def _tracks_the_ramp_but(rig: Rig, joint: int) -> None:
+    """Every joint but `joint` moves with the ramp again (at its speed: the ramp runs at the
+    speed limit, so the time held is not made up); `joint` is at rest."""
+    last = rig.samples[-1]
+    for index, v in enumerate(last.velocities_rad_s):
+        if index != joint - 1:
+            assert v == pytest.approx(SPEED, rel=0.01), index + 1
+    assert abs(last.velocities_rad_s[joint - 1]) < 1e-9
+
+
+def test_isolated_stuck_joint_is_held_and_the_others_track_after_run():
+    """Joint 3 jams mid-ramp: FAULT. Once the ground commands isolate joint 3, RUN clears the
+    FAULT: joint 3 gets HOLD, so it never stalls (and faults the rig) again, while the others
+    TRACK the ramp again."""
+    rig = Rig()
+    _ramp(rig, 20)
+    servo = rig.rts[2].application.servo
+    servo.advance_to(rig.time_s)
+    servo.set_injection(ServoFaultInjection(stuck=True))
+    _ramp(rig, 5)
+    assert rig.cc.rig_state is RigState.FAULT and 'joint3 fault' in rig.cc.last_fault_reason
+    _ramp(rig, 1, isolated_mask=0b100)
+    assert rig.cc.rig_state is RigState.FAULT and rig.cc.is_isolated(3)
+    _rig_command(rig, RigCommand.RUN, 2)
+    assert rig.cc.rig_state is RigState.RUN and rig.cc.last_fault_reason == ''
+    _ramp(rig, 40, isolated_mask=0b100)
+    assert rig.cc.rig_state is RigState.RUN and rig.cc.counts['faults'] == 1
+    assert rig.cc.joint_command(3, rig.time_s).mode is JointMode.HOLD
+    assert rig.cc.joint_command(1, rig.time_s).mode is JointMode.TRACK
+    _tracks_the_ramp_but(rig, 3)
+
+
+def test_isolated_offline_joint_no_longer_keeps_the_rig_from_running():
+    """Joint 3 silent: FAULT, and its health word carries OFFLINE (no other joint's does). RUN
+    before the ground commands isolate joint 3 changes nothing; after, RUN clears the FAULT
+    although joint 3 stays offline, and the others track."""
+    rig = Rig()
+    _ramp(rig, 20)
+    rig.rts[2].set_faults(LinkFaults(no_response=True))
+    _ramp(rig, 5)
+    assert rig.cc.rig_state is RigState.FAULT
+    faults = rig.cc.ground_health().joint_faults
+    assert [bool(f & JointFault.OFFLINE) for f in faults] == [j == 2 for j in range(7)]
+    _rig_command(rig, RigCommand.RUN, 1)
+    assert rig.cc.rig_state is RigState.FAULT
+    _ramp(rig, 1, isolated_mask=0b100)
+    _rig_command(rig, RigCommand.RUN, 2)
+    _ramp(rig, 40, isolated_mask=0b100)
+    assert rig.cc.rig_state is RigState.RUN and rig.cc.joints_online_mask() == 0x7F & ~0x04
+    assert rig.cc.ground_health().joint_faults[2] & JointFault.OFFLINE
+    last = rig.samples[-1]
+    assert all(v == pytest.approx(SPEED, rel=0.01)
+               for index, v in enumerate(last.velocities_rad_s) if index != 2)
+
+
+def test_isolating_one_joint_does_not_clear_the_fault_of_another():
+    """Joint 3 isolated, then joint 5 goes silent: FAULT. Joint 5 answering again and RUN do not
+    clear it (joint 5 faulted the rig and is not isolated); commands of a new task (no joint
+    isolated) and RUN do, as before isolation existed."""
+    rig = Rig()
+    _ramp(rig, 20, isolated_mask=0b100)
+    assert rig.cc.rig_state is RigState.RUN
+    rig.rts[4].set_faults(LinkFaults(no_response=True))
+    _ramp(rig, 5, isolated_mask=0b100)
+    assert rig.cc.rig_state is RigState.FAULT and 'joint5 offline' in rig.cc.last_fault_reason
+    rig.rts[4].set_faults(LinkFaults())
+    _ramp(rig, 2, isolated_mask=0b100)
+    _rig_command(rig, RigCommand.RUN, 1)
+    _ramp(rig, 1, isolated_mask=0b100)
+    assert rig.cc.rig_state is RigState.FAULT
+    _ramp(rig, 1)
+    _rig_command(rig, RigCommand.RUN, 2)
+    _ramp(rig, 1)
+    assert rig.cc.rig_state is RigState.RUN
 
 
 @pytest.mark.parametrize('kwargs,name', [({'watchdog_s': 0.05}, 'watchdog_s'),

@@ -9,12 +9,18 @@ Joint bus (central controller = BC, joint controller of joint i = RT `topics.JOI
 Ground bus (ground inspection = BC, central controller = RT
 `topics.CENTRAL_CONTROLLER_GROUND_RT_ADDRESS`):
 
-    SA 1 receive  GROUND_JOINT_COMMANDS  29 words: sequence, 7 positions (14), 7 velocities (14)
+    SA 1 receive  GROUND_JOINT_COMMANDS  30 words: sequence, 7 positions (14), 7 velocities (14),
+                                                   isolated-joints bit mask
     SA 2 receive  RIG_COMMAND             2 words: command (hold/run/e-stop), sequence
     SA 3 transmit GROUND_JOINT_STATE     30 words: frame counter, applied command sequence,
                                                    7 positions (14), 7 velocities (14)
-    SA 4 transmit GROUND_HEALTH          17 words: rig state, 7 joint fault words, joints-online
-                                                   bit mask, 4 counters for each of bus A and B
+    SA 4 transmit GROUND_HEALTH          17 words: rig state, 7 joint fault words (OFFLINE set by
+                                                   the central controller), joints-online bit
+                                                   mask, 4 counters for each of bus A and B
+
+Bit masks of joints: bit j-1 = joint j (0..127). The isolated mask names the joints the notebook
+has given up (locked after a failure): the central controller holds them and no longer faults
+the rig for them.
 
 Angles and velocities use joint_codec (two words each); counters and sequences are u16 (senders
 saturate counters with `saturate_u16`; sequences wrap). The telemetry of all joints does not fit
@@ -22,7 +28,9 @@ in one 32-word message with its health data, hence the split over SA 3 and SA 4.
 
 UDP payloads (little-endian `struct` formats, one dataclass per type, `to_bytes`/`from_bytes`);
 the datagram framing is in udp_link. Operator commands (`OPERATOR_COMMAND_TYPES`) must carry the
-HMAC tag.
+HMAC tag. HEARTBEAT is one of them (signed and replay-guarded like the others): `console run` sends
+it for its task every `heartbeat_period_s` from START to the end, and the notebook's deadman
+pauses the task when they stop (notebook_session); it is not ACKed, a refused one is NAKed.
 """
 
 from __future__ import annotations
@@ -60,7 +68,7 @@ SA_GROUND_HEALTH = 4
 
 JOINT_COMMAND_WORDS = 5
 JOINT_TELEMETRY_WORDS = 6
-GROUND_JOINT_COMMANDS_WORDS = 1 + 4 * JOINT_COUNT
+GROUND_JOINT_COMMANDS_WORDS = 1 + 4 * JOINT_COUNT + 1
 RIG_COMMAND_WORDS = 2
 GROUND_JOINT_STATE_WORDS = 2 + 4 * JOINT_COUNT
 GROUND_HEALTH_WORDS = 1 + JOINT_COUNT + 1 + 2 * 4
@@ -74,7 +82,8 @@ class JointMode(IntEnum):
 
 
 class JointFault(IntFlag):
-    """Fault bits a joint controller reports in its telemetry (0 = healthy)."""
+    """Fault bits a joint controller reports in its telemetry (0 = healthy); OFFLINE is added by
+    the central controller."""
 
     NONE = 0
     POSITION_LIMIT = 0x0001
@@ -89,6 +98,9 @@ class JointFault(IntFlag):
     """No valid command within the watchdog period: holding position."""
     COMMAND_REJECTED = 0x0020
     """The last command was refused (out of range)."""
+    OFFLINE = 0x0040
+    """Set by the central controller in GroundHealth (never by a joint): the joint was declared
+    offline (silent on both buses for `offline_after_frames` frames)."""
 
 
 class RigCommand(IntEnum):
@@ -131,6 +143,14 @@ def saturate_u16(count: int) -> int:
 def _u16(name: str, value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 0xFFFF:
         raise EncodeRangeError(name, value, 0, 0xFFFF)
+    return value
+
+
+def _joint_mask(name: str, value: object) -> int:
+    """A bit mask of joints (bit j-1 = joint j)."""
+    if isinstance(value, bool) or not isinstance(value, int) or not (
+            0 <= value < 2**JOINT_COUNT):
+        raise EncodeRangeError(name, value, 0, 2**JOINT_COUNT - 1)
     return value
 
 
@@ -263,14 +283,17 @@ def joint_telemetry_word(rt_address: int) -> CommandWord:
 
 @dataclass(frozen=True)
 class GroundJointCommands:
-    """BC->RT set-points of all 7 joints from the notebook, with the notebook's sequence (u16)."""
+    """BC->RT set-points of all 7 joints from the notebook, with the notebook's sequence (u16)
+    and the joints it has given up (`isolated_mask`, bit j-1 = joint j)."""
 
     sequence: int
     positions_rad: tuple[float, ...]
     velocities_rad_s: tuple[float, ...]
+    isolated_mask: int = 0
 
     def __post_init__(self) -> None:
         _u16('sequence', self.sequence)
+        _joint_mask('isolated_mask', self.isolated_mask)
         object.__setattr__(self, 'positions_rad', _floats('positions_rad', self.positions_rad))
         object.__setattr__(self, 'velocities_rad_s',
                            _floats('velocities_rad_s', self.velocities_rad_s))
@@ -372,16 +395,19 @@ def _decode_joint_vectors(words: Sequence[int]) -> tuple[tuple[float, ...], tupl
 
 
 def encode_ground_joint_commands(message: GroundJointCommands) -> list[int]:
-    """The 29 data words of the ground joint command set (SA 1, receive)."""
+    """The 30 data words of the ground joint command set (SA 1, receive)."""
     return [message.sequence, *_encode_joint_vectors(message.positions_rad,
-                                                     message.velocities_rad_s)]
+                                                     message.velocities_rad_s),
+            message.isolated_mask]
 
 
 def decode_ground_joint_commands(words: Sequence[int]) -> GroundJointCommands:
-    """Ground joint command set from its 29 data words."""
+    """Ground joint command set from its 30 data words."""
     words = _check_words(words, GROUND_JOINT_COMMANDS_WORDS, 'ground joint commands')
-    positions, velocities = _decode_joint_vectors(words[1:])
-    return GroundJointCommands(words[0], positions, velocities)
+    positions, velocities = _decode_joint_vectors(words[1:-1])
+    if words[-1] >= 2**JOINT_COUNT:
+        raise WordFormatError(words[-1], 'ground joint commands: isolated mask beyond joint 7')
+    return GroundJointCommands(words[0], positions, velocities, words[-1])
 
 
 def encode_rig_command(message: RigCommandMessage) -> list[int]:
@@ -485,11 +511,12 @@ class MessageType(IntEnum):
     JOINT_COMMAND = 10
     JOINT_TELEMETRY = 11
     STATUS = 12
+    HEARTBEAT = 13
 
 
 OPERATOR_COMMAND_TYPES: frozenset[MessageType] = frozenset({
     MessageType.TASK_CHUNK, MessageType.START, MessageType.PAUSE, MessageType.RESUME,
-    MessageType.STOP, MessageType.ESTOP, MessageType.OBSTACLE_UPDATE,
+    MessageType.STOP, MessageType.ESTOP, MessageType.OBSTACLE_UPDATE, MessageType.HEARTBEAT,
 })
 """Types that must carry the HMAC-SHA256 tag (the operator's commands)."""
 
@@ -572,7 +599,7 @@ class TaskChunk:
 
 @dataclass(frozen=True)
 class _TaskControl:
-    """Common layout of START/PAUSE/RESUME/STOP: '<I' task id."""
+    """Common layout of START/PAUSE/RESUME/STOP/HEARTBEAT: '<I' task id."""
 
     _FMT: ClassVar[struct.Struct] = struct.Struct('<I')
     task_id: int
@@ -617,6 +644,13 @@ class Stop(_TaskControl):
     """Stop the task (controlled stop, the arm holds)."""
 
     TYPE: ClassVar[MessageType] = MessageType.STOP
+
+
+@dataclass(frozen=True)
+class Heartbeat(_TaskControl):
+    """The operator console is there, following the task (the notebook's deadman; no ACK)."""
+
+    TYPE: ClassVar[MessageType] = MessageType.HEARTBEAT
 
 
 @dataclass(frozen=True)
@@ -723,13 +757,15 @@ class Nak:
 
 @dataclass(frozen=True)
 class JointCommandSet:
-    """Notebook -> ground inspection: 7 position [rad] and 7 velocity [rad/s] commands."""
+    """Notebook -> ground inspection: 7 position [rad] and 7 velocity [rad/s] commands, and the
+    joints the notebook has given up after a failure (`isolated_mask`, bit j-1 = joint j)."""
 
     TYPE: ClassVar[MessageType] = MessageType.JOINT_COMMAND
-    _FMT: ClassVar[struct.Struct] = struct.Struct(f'<d{JOINT_COUNT}d{JOINT_COUNT}d')
+    _FMT: ClassVar[struct.Struct] = struct.Struct(f'<d{JOINT_COUNT}d{JOINT_COUNT}dB')
     sim_time_s: float
     positions_rad: tuple[float, ...]
     velocities_rad_s: tuple[float, ...]
+    isolated_mask: int = 0
 
     def __post_init__(self) -> None:
         (sim_time,) = _floats('sim_time_s', (self.sim_time_s,), 1)
@@ -737,16 +773,20 @@ class JointCommandSet:
         object.__setattr__(self, 'positions_rad', _floats('positions_rad', self.positions_rad))
         object.__setattr__(self, 'velocities_rad_s',
                            _floats('velocities_rad_s', self.velocities_rad_s))
+        _joint_mask('isolated_mask', self.isolated_mask)
 
     def to_bytes(self) -> bytes:
-        """Payload bytes: '<d7d7d' sim time [s], positions, velocities."""
-        return self._FMT.pack(self.sim_time_s, *self.positions_rad, *self.velocities_rad_s)
+        """Payload bytes: '<d7d7dB' sim time [s], positions, velocities, isolated mask."""
+        return self._FMT.pack(self.sim_time_s, *self.positions_rad, *self.velocities_rad_s,
+                              self.isolated_mask)
 
     @classmethod
     def from_bytes(cls, data: bytes) -> JointCommandSet:
-        """Decode; LengthError unless 120 bytes, PayloadError for non-finite values."""
+        """Decode; LengthError unless 121 bytes, PayloadError for non-finite values or a mask
+        beyond joint 7."""
         f = _unpack(cls._FMT, data, 'JOINT_COMMAND')
-        return _build(cls, 'JOINT_COMMAND', f[0], f[1:1 + JOINT_COUNT], f[1 + JOINT_COUNT:])
+        n = JOINT_COUNT
+        return _build(cls, 'JOINT_COMMAND', f[0], f[1:1 + n], f[1 + n:1 + 2 * n], f[1 + 2 * n])
 
 
 @dataclass(frozen=True)
@@ -834,13 +874,13 @@ class Status:
         return _build(cls, 'STATUS', *head, fault)
 
 
-Payload = (TaskChunk | Start | Pause | Resume | Stop | EStop | ObstacleUpdate | Ack | Nak
-           | JointCommandSet | JointTelemetrySet | Status)
+Payload = (TaskChunk | Start | Pause | Resume | Stop | Heartbeat | EStop | ObstacleUpdate | Ack
+           | Nak | JointCommandSet | JointTelemetrySet | Status)
 """Any UDP payload dataclass."""
 
 PAYLOAD_CLASSES: dict[MessageType, type] = {
-    cls.TYPE: cls for cls in (TaskChunk, Start, Pause, Resume, Stop, EStop, ObstacleUpdate, Ack,
-                              Nak, JointCommandSet, JointTelemetrySet, Status)
+    cls.TYPE: cls for cls in (TaskChunk, Start, Pause, Resume, Stop, Heartbeat, EStop,
+                              ObstacleUpdate, Ack, Nak, JointCommandSet, JointTelemetrySet, Status)
 }
 
 

@@ -4,7 +4,7 @@ import math
 import struct
 
 import pytest
-from hrm_msgs_py_strategies import faults, health, payloads, seven_faults, u16
+from hrm_msgs_py_strategies import faults, health, joint_mask, payloads, seven_faults, u16
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -28,7 +28,7 @@ joint_commands = st.builds(rp.JointCommand, st.sampled_from(list(rp.JointMode)),
                            velocities)
 joint_telemetry = st.builds(rp.JointTelemetry, angles, velocities, faults, u16)
 ground_commands = st.builds(rp.GroundJointCommands, u16, st.tuples(*[angles] * 7),
-                            st.tuples(*[velocities] * 7))
+                            st.tuples(*[velocities] * 7), joint_mask)
 rig_commands = st.builds(rp.RigCommandMessage, st.sampled_from(list(rp.RigCommand)), u16)
 ground_states = st.builds(rp.GroundJointState, u16, u16, st.tuples(*[angles] * 7),
                           st.tuples(*[velocities] * 7))
@@ -102,6 +102,8 @@ def test_bad_enum_words_refused():
         rp.decode_ground_health([9] + [0] * 16)
     with pytest.raises(WordFormatError):
         rp.decode_ground_health([0] * 8 + [128] + [0] * 8)
+    with pytest.raises(WordFormatError):
+        rp.decode_ground_joint_commands([0] * 29 + [128])
 
 
 def test_command_words_of_the_rig():
@@ -132,10 +134,22 @@ def test_payload_round_trips(payload):
 
 
 def test_every_type_has_a_class_and_operator_set():
-    """Each MessageType has a payload class; the 7 operator commands are the tagged ones."""
+    """Each MessageType has a payload class; the 8 operator commands are the tagged ones."""
     assert set(rp.PAYLOAD_CLASSES) == set(rp.MessageType)
     assert {t.name for t in rp.OPERATOR_COMMAND_TYPES} == {
-        'TASK_CHUNK', 'START', 'PAUSE', 'RESUME', 'STOP', 'ESTOP', 'OBSTACLE_UPDATE'}
+        'TASK_CHUNK', 'START', 'PAUSE', 'RESUME', 'STOP', 'ESTOP', 'OBSTACLE_UPDATE', 'HEARTBEAT'}
+
+
+def test_heartbeat_round_trip_and_layout():
+    """HEARTBEAT of task 0x01020304 is type 13 with the '<I' task id, and decodes back."""
+    heartbeat = rp.Heartbeat(0x01020304)
+    assert heartbeat.TYPE == rp.MessageType.HEARTBEAT == 13
+    assert heartbeat.to_bytes() == b'\x04\x03\x02\x01'
+    assert rp.decode_payload(13, heartbeat.to_bytes()) == heartbeat
+    with pytest.raises(LengthError):
+        rp.decode_payload(rp.MessageType.HEARTBEAT, b'\x00' * 5)
+    with pytest.raises(EncodeRangeError):
+        rp.Heartbeat(-1)
 
 
 def test_payload_formats_known_bytes():
@@ -143,7 +157,7 @@ def test_payload_formats_known_bytes():
     assert rp.Start(0x01020304).to_bytes() == b'\x04\x03\x02\x01'
     assert rp.Ack(5, 2).to_bytes() == b'\x05\x00\x00\x00\x02'
     assert rp.Nak(1, 2, 'no').to_bytes() == b'\x01\x00\x00\x00\x02\x02\x00no'
-    assert len(rp.JointCommandSet(0.0, (0.0,) * 7, (0.0,) * 7).to_bytes()) == 120
+    assert len(rp.JointCommandSet(0.0, (0.0,) * 7, (0.0,) * 7).to_bytes()) == 121
 
 
 def test_bad_payloads_refused():
@@ -161,7 +175,9 @@ def test_bad_payloads_refused():
         rp.decode_payload(rp.MessageType.STATUS, status[:4] + b'\x63' + status[5:])
     bad_float = struct.pack('<d', math.nan)
     with pytest.raises(PayloadError):
-        rp.decode_payload(rp.MessageType.JOINT_COMMAND, bad_float + b'\x00' * 112)
+        rp.decode_payload(rp.MessageType.JOINT_COMMAND, bad_float + b'\x00' * 113)
+    with pytest.raises(PayloadError):
+        rp.decode_payload(rp.MessageType.JOINT_COMMAND, b'\x00' * 120 + b'\x80')
     with pytest.raises(PayloadError):
         rp.decode_payload(rp.MessageType.TASK_CHUNK, struct.pack('<IHH', 1, 3, 3))
     with pytest.raises(UnknownTypeError):
@@ -174,6 +190,11 @@ def test_payload_construction_checks():
         rp.Status(1, rp.TaskState.RUNNING, 1.5, 0.1, 0.0)
     with pytest.raises(EncodeRangeError):
         rp.JointCommandSet(0.0, (0.0,) * 6, (0.0,) * 7)
+    for mask in (-1, 128, True):
+        with pytest.raises(EncodeRangeError):
+            rp.JointCommandSet(0.0, (0.0,) * 7, (0.0,) * 7, mask)
+        with pytest.raises(EncodeRangeError):
+            rp.GroundJointCommands(0, (0.0,) * 7, (0.0,) * 7, mask)
     with pytest.raises(EncodeRangeError):
         rp.ObstacleUpdate(1, 0, (math.inf, 0.0, 0.0), (0.0, 0.0, 0.0))
     with pytest.raises(EncodeRangeError):
@@ -193,3 +214,25 @@ def test_sample_time_unwraps_to_the_nearest_time():
         word = rp.sample_time_word(sample_s)
         assert 0 <= word <= 0xFFFF
         assert rp.unwrap_sample_time_s(word, reader_s) == pytest.approx(sample_s, abs=1e-9)
+
+
+def test_isolated_mask_is_the_last_word_and_fits_the_1553b_message():
+    """The isolated mask travels as the last of 30 data words (within the 32-word limit), the
+    other words unchanged, and the ground command word asks for all 30."""
+    message = rp.GroundJointCommands(7, (0.1,) * 7, (0.0,) * 7, 0b0001010)
+    words = rp.encode_ground_joint_commands(message)
+    assert len(words) == rp.GROUND_JOINT_COMMANDS_WORDS == 30 <= MAX_DATA_WORDS
+    assert words[-1] == 0b0001010
+    assert words[:-1] == rp.encode_ground_joint_commands(
+        rp.GroundJointCommands(7, (0.1,) * 7, (0.0,) * 7))[:-1]
+    assert rp.ground_command_word(False, rp.SA_GROUND_JOINT_COMMANDS).word_count == 30
+
+
+def test_offline_is_a_joint_fault_bit_of_its_own():
+    """OFFLINE (set by the central controller) is a bit no joint-controller fault uses."""
+    assert rp.JointFault.OFFLINE == 0x0040
+    others = rp.JointFault.NONE
+    for bit in rp.JointFault:
+        if bit is not rp.JointFault.OFFLINE:
+            others |= bit
+    assert not rp.JointFault.OFFLINE & others

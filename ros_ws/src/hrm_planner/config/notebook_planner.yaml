@@ -11,6 +11,7 @@
     start_tolerance_deg: 1.0     # START refused when the arm is further from q_initial
     command_lead_s: 0.05         # position command = measured + velocity * lead
     rig_run_timeout_s: 2.0       # after START the rig must report RUN within this
+    operator_timeout_s: 1.0      # deadman: no heartbeat (once armed) this long -> PAUSED; 0 off
     marker_period_s: 0.2
     diagnostics_period_s: 1.0
     trajectory_samples: 200

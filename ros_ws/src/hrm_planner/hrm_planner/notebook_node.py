@@ -14,7 +14,10 @@ all segment-obstacle pairs, from runner.PlanningChecker: a few exact distances p
 shipped scenarios; inf without obstacles; the pre-selected index H_dmin the controller used is on
 /diagnostics), markers of the arm capsules, obstacles and closest points, and /diagnostics
 (with the faults injected on the two incoming UDP links by the `link_fault_*` parameters,
-hrm_msgs_py.link_faults_node).
+hrm_msgs_py.link_faults_node). The operator deadman (notebook_session): `operator_timeout_s`
+[s, sim time; 0 disables] after the last accepted operator datagram, a task whose console sent
+heartbeats is paused and held; /diagnostics counts `heartbeats` and `deadman_pauses` and shows
+`deadman_armed`.
 """
 
 from __future__ import annotations
@@ -189,6 +192,11 @@ class NotebookPlannerNode(RigNode):
             'rig_run_timeout_s', 2.0, _float(
                 'after START, the rig must report RUN within this [s] or the task fails', 0.001,
                 60.0)).value
+        operator_timeout = self.declare_parameter(
+            'operator_timeout_s', 1.0, _float(
+                'operator deadman: a running task whose console sends heartbeats pauses (the arm '
+                'holds) after this long without an operator datagram [s, sim time]; 0 disables',
+                0.0, 60.0, read_only=True)).value
         marker_period = self.declare_parameter(
             'marker_period_s', 0.2, _float('period of the marker array [s]', 0.01, 60.0)).value
         diagnostics_period = self.declare_parameter(
@@ -206,7 +214,8 @@ class NotebookPlannerNode(RigNode):
             control_period_s=float(period), telemetry_timeout_s=float(timeout),
             status_period_s=float(status_period),
             start_tolerance_rad=math.radians(float(tolerance_deg)),
-            command_lead_s=float(lead), rig_run_timeout_s=float(rig_run_timeout))
+            command_lead_s=float(lead), rig_run_timeout_s=float(rig_run_timeout),
+            operator_timeout_s=float(operator_timeout))
         return NotebookConfig(str(key_file) or default_key_file(), session,
                               float(marker_period), float(diagnostics_period), int(samples),
                               float(speed_fraction))
@@ -343,7 +352,8 @@ class NotebookPlannerNode(RigNode):
                 'operator_datagrams', 'acks', 'naks', 'bad_datagrams', 'tag_failures', 'replays',
                 'telemetry_datagrams', 'bad_telemetry', 'duplicate_telemetry',
                 'out_of_order_telemetry', 'stale_ticks', 'steps', 'commands_sent',
-                'status_sent')},
+                'status_sent', 'heartbeats', 'deadman_pauses')},
+            'deadman_armed': session.deadman_armed,
             **{f'bad:{key}': count for key, count in sorted(counters.link_errors.items())},
             'failed_joints': counters.failed_joints,
             **self.link_faults.diagnostics(),

@@ -17,6 +17,17 @@ in `link_errors`) and dropped. Joint telemetry is kept only when newer than the 
 datagram whose sequence is not after the latest one's from the same relay (a duplicate, or one
 overtaken on the link) is counted and ignored, so the loop never steps on an older measurement.
 
+Operator deadman: `console run` sends a HEARTBEAT for its task every `heartbeat_period_s` while
+it follows the task. Heartbeats are not ACKed (they would double the link's traffic) but counted
+(`heartbeats`); a refused one (tag, replay, unknown task) is NAKed and counted like any command
+and feeds nothing. The first accepted heartbeat of a RUNNING or PAUSED task arms the deadman;
+while the task is RUNNING and armed, no accepted operator datagram for longer than
+`operator_timeout_s` (simulated time; 0 disables) pauses it: PAUSED with the fault 'operator link
+lost: no heartbeat for X s: holding' (in STATUS; counted in `deadman_pauses`), the arm held as
+on a PAUSE. A pause (the deadman's or the operator's) disarms it, START too; a RESUME (from any
+console) resumes the task as after a PAUSE, and the next heartbeat arms the deadman again. A
+console that sends no heartbeat never arms it: the task then runs on as before.
+
 Closed loop: on each control tick (PlannerConfig.control_period_s of simulated time) the session
 takes the latest JointTelemetrySet measured by the rig, calls `EscapeVelocityPlanner.step` on it
 and returns a JointCommandSet: position q_measured + qdot * lead, velocity qdot. Locked joints are
@@ -24,11 +35,23 @@ commanded at their locked angle and failed joints at the angle where they failed
 advances one control period per step actually taken (as in `runner.simulate`), so paused and
 telemetry-stale ticks do not count against the planner's stall detection; obstacles move on the
 same task clock. After START the session holds (zero velocity) until the rig reports RUN (the
-relay sends RUN with the first commands; `rig_run_timeout_s` bounds the wait); an ESTOP or FAULT
-reported after that ends the task. Telemetry older than `telemetry_timeout_s` makes the session
-hold (the last measured position, zero velocity) and report a fault. Joint faults TRACKING_ERROR
-and ENCODER mean the joint cannot be moved as commanded: the planner locks it (`fail_joint`) and
-the task stops when the remaining joints lose task dimensions.
+relay sends RUN with the first commands; `rig_run_timeout_s` bounds the wait); an ESTOP reported
+after that ends the task. Telemetry older than `telemetry_timeout_s` makes the session hold (the
+last measured position, zero velocity) and report a fault.
+
+Joint failures (the paper's backup: the remaining joints finish the task). Joint faults
+TRACKING_ERROR, ENCODER and OFFLINE (the central controller declared the joint silent) mean the
+joint cannot be moved as commanded. The session locks it where it is (`fail_joint`, commanded at
+that angle) and decides whether the rest can still do the task: the remaining joints must span
+the task's dimensions and the target tool point must be within their reach with the failed
+joints locked (`EscapeVelocityPlanner.target_reachability`). If so, the joint's bit goes into the
+isolated mask of every command from then on (the central controller holds it and stops faulting
+the rig for it; the relay sends RUN for the FAULT once such a command is through), the session
+holds (zero velocity) while the rig reports FAULT, bounded by `rig_run_timeout_s`, and tracks
+with the remaining joints once it runs again. If not, the task is STOPPED with the reason
+(joint, angle, working joints, closest reachable error) and the joint is not isolated, so the
+rig stays in FAULT and holds every joint. A FAULT that follows no isolation ends the task
+FAILED ('the rig reports a fault').
 """
 
 from __future__ import annotations
@@ -46,6 +69,7 @@ from hrm_msgs_py.rig_protocol import (
     OPERATOR_COMMAND_TYPES,
     Ack,
     EStop,
+    Heartbeat,
     JointCommandSet,
     JointFault,
     JointTelemetrySet,
@@ -75,7 +99,7 @@ from hrm_planner.robot import N_JOINTS
 from hrm_planner.runner import CandidateOutcome, PlanningChecker, choose_reference
 from hrm_planner.scenario import Scenario, scenario_from_yaml
 
-FAIL_JOINT_FAULTS = JointFault.TRACKING_ERROR | JointFault.ENCODER
+FAIL_JOINT_FAULTS = JointFault.TRACKING_ERROR | JointFault.ENCODER | JointFault.OFFLINE
 """Joint faults after which the joint cannot be moved as commanded: the planner locks it.
 
 POSITION_LIMIT, SPEED_LIMIT and COMMAND_REJECTED say a command was clipped or refused (the joint
@@ -111,6 +135,7 @@ class SessionConfig:
     start_tolerance_rad: float = math.radians(1.0)
     command_lead_s: float = 0.05
     rig_run_timeout_s: float = 2.0
+    operator_timeout_s: float = 1.0
 
     def __post_init__(self) -> None:
         checks = (
@@ -120,6 +145,7 @@ class SessionConfig:
             ('start_tolerance_rad', 0.0, math.pi),
             ('command_lead_s', 0.0, 1.0),
             ('rig_run_timeout_s', self.control_period_s, 60.0),
+            ('operator_timeout_s', 0.0, 60.0),
         )
         for name, low, high in checks:
             value = getattr(self, name)
@@ -203,6 +229,8 @@ class SessionCounters:
     steps: int = 0
     commands_sent: int = 0
     status_sent: int = 0
+    heartbeats: int = 0
+    deadman_pauses: int = 0
     failed_joints: list[int] = field(default_factory=list)
     link_errors: Counter[str] = field(default_factory=Counter)
     """'operator:CrcError', 'telemetry:LengthError', ...: datagrams refused by the checks."""
@@ -253,11 +281,16 @@ class NotebookSession:
         self._telemetry: _Telemetry | None = None
         self._hold_q_rad: np.ndarray | None = None
         self._fixed_q_rad: dict[int, float] = {}  # 1-based joint -> commanded angle
+        self._isolated_mask = 0  # joints given up after a failure (bit j-1 = joint j)
+        self._isolated_since_s: float | None = None  # the last isolation, until the rig runs
+        self._isolation_fault_seen = False  # the rig reported FAULT since that isolation
         self._task_dimension = 0
         self._rig_running = False
         self._started_s = 0.0
         self._status_due = True
         self._last_status_s = -math.inf
+        self.deadman_armed = False
+        self._operator_seen_s = -math.inf  # the last accepted operator datagram
 
     # ---- operator datagrams ------------------------------------------------------------------
 
@@ -295,6 +328,9 @@ class NotebookSession:
             load, to_inspection, log = self._apply(datagram.payload, now_s)
         except CommandRefused as refusal:
             return self._nak(datagram.sequence, int(datagram.message_type), str(refusal), now_s)
+        self._operator_seen_s = now_s
+        if isinstance(datagram.payload, Heartbeat):
+            return CommandOutcome(log=log, accepted=True)  # not ACKed
         self.counters.acks += 1
         reply = self._to_console.encode(Ack(datagram.sequence, int(datagram.message_type)),
                                         _stamp_ns(now_s))
@@ -317,8 +353,11 @@ class NotebookSession:
             self._check_task(payload.task_id, 'START', (TaskState.READY,))
             self._start(now_s)
             return None, (self._forward(payload, now_s),), (f'task {self.task_id} started',)
+        if isinstance(payload, Heartbeat):
+            return None, (), self._heartbeat(payload)
         if isinstance(payload, Pause):
             self._check_task(payload.task_id, 'PAUSE', (TaskState.RUNNING,))
+            self.deadman_armed = False
             self._hold_here()
             self._enter(TaskState.PAUSED, '')
             return None, (), (f'task {self.task_id} paused',)
@@ -340,6 +379,33 @@ class NotebookSession:
             return None, (), (f'obstacle {payload.index} moved to {payload.position_m} '
                               f'at {payload.velocity_m_s} m/s',)
         raise CommandRefused(f'refused: {type(payload).__name__} not handled')
+
+    def _heartbeat(self, heartbeat: Heartbeat) -> tuple[str, ...]:
+        """Count a heartbeat of the loaded task (valid in any state); arm the deadman of a
+        RUNNING or PAUSED task."""
+        self._check_task(heartbeat.task_id, 'HEARTBEAT', tuple(TaskState))
+        self.counters.heartbeats += 1
+        arm = (self.state in (TaskState.RUNNING, TaskState.PAUSED)
+               and self.config.operator_timeout_s > 0.0)
+        if not arm or self.deadman_armed:
+            return ()
+        self.deadman_armed = True
+        return (f'task {self.task_id}: operator heartbeat: deadman armed (the task pauses after '
+                f'{self.config.operator_timeout_s:g} s without operator datagrams)',)
+
+    def _check_operator_link(self, now_s: float, log: list[str]) -> None:
+        """The deadman of a RUNNING task: pause it when armed and no operator datagram was
+        accepted for longer than operator_timeout_s."""
+        silent_s = now_s - self._operator_seen_s
+        if (not self.deadman_armed
+                or silent_s <= self.config.operator_timeout_s + _TIME_EPSILON_S):
+            return
+        self.deadman_armed = False
+        self.counters.deadman_pauses += 1
+        self._hold_here()
+        self._enter(TaskState.PAUSED,
+                    f'operator link lost: no heartbeat for {silent_s:.2f} s: holding')
+        log.append(f'task {self.task_id} paused: {self.fault}')
 
     def _forward(self, payload: EStop | Start | Resume, now_s: float) -> bytes:
         """The command for the ground inspection relay, signed: ESTOP latches its e-stop,
@@ -424,10 +490,12 @@ class NotebookSession:
         self._checker = PlanningChecker(scenario) if scenario.obstacles else None
         self._task_dimension = self.planner.task_dimension
         self._fixed_q_rad = dict(scenario.locked_joints_rad)
+        self._isolated_mask, self._isolated_since_s = 0, None
         self.task_time_s = 0.0
         self._hold_q_rad = q
         self._rig_running = False
         self._started_s = now_s
+        self.deadman_armed = False
         self._enter(TaskState.RUNNING, '')
 
     def _hold_here(self) -> None:
@@ -491,6 +559,8 @@ class NotebookSession:
         q_measured = (np.array(self._telemetry.payload.positions_rad) if self._telemetry
                       else None)
         if self.state is TaskState.RUNNING:
+            self._check_operator_link(now_s, log)
+        if self.state is TaskState.RUNNING:
             step = self._running_tick(now_s, commands, log)
         elif self.state in HOLDING_STATES and self._hold_q_rad is not None:
             commands.append(self._command(self._hold_q_rad, np.zeros(N_JOINTS), now_s))
@@ -536,18 +606,19 @@ class NotebookSession:
                 log.append(self.fault)
             commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
             return None
-        elif telemetry.rig_state in (RigState.ESTOP, RigState.FAULT):
-            if telemetry.rig_state is RigState.ESTOP:
-                self._enter(TaskState.ESTOPPED, 'the rig reports an e-stop')
-            else:
-                self._enter(TaskState.FAILED, 'the rig reports a fault')
+        elif telemetry.rig_state is RigState.ESTOP:
+            self._enter(TaskState.ESTOPPED, 'the rig reports an e-stop')
             log.append(self.fault)
             commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
             return None
-        stop_reason = self._apply_joint_faults(telemetry, q, log)
+        stop_reason = self._apply_joint_faults(telemetry, q, now_s, log)
         if stop_reason:
             self._hold_q_rad = q
             self._enter(TaskState.STOPPED, stop_reason)
+            log.append(stop_reason)
+            commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+            return None
+        if self._held_for_fault(telemetry, now_s, log):
             commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
             return None
         step = self.planner.step(self.task_time_s, q)
@@ -564,42 +635,93 @@ class NotebookSession:
         else:
             self._hold_q_rad = q
             commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
-            if step.status is PlanStatus.REACHED:
-                self._enter(TaskState.SUCCEEDED, '')
+            if step.status is PlanStatus.REACHED:  # with failed joints, the reason says so
+                self._enter(TaskState.SUCCEEDED,
+                            step.reason if self.planner.failed_joints else '')
             else:
                 self._enter(TaskState.FAILED, step.reason)
             log.append(f'task {self.task_id} {self.state.name}: {step.reason} (end error '
                        f'{step.goal_error_m * 1000:.2f} mm at t = {self.task_time_s:.2f} s)')
         return step
 
-    def _apply_joint_faults(self, telemetry: JointTelemetrySet, q: np.ndarray,
+    def _apply_joint_faults(self, telemetry: JointTelemetrySet, q: np.ndarray, now_s: float,
                             log: list[str]) -> str:
-        """Lock joints whose faults mean they cannot move; a reason when the task is lost."""
+        """Lock the joints whose faults mean they cannot move and, when the rest can still do
+        the task, isolate them; the reason when it cannot (see the module docstring)."""
         assert self.planner is not None
+        new: list[int] = []
+        failed: list[str] = []  # 'joint 4 failed (TRACKING_ERROR) at -54.3 deg'
         for index, faults in enumerate(telemetry.joint_faults):
             joint = index + 1
             if not faults & FAIL_JOINT_FAULTS or joint in self.counters.failed_joints:
                 continue
             self.counters.failed_joints.append(joint)
+            new.append(joint)
             if joint in self._fixed_q_rad:
-                log.append(f'locked joint {joint} reports {faults!r}')
+                log.append(f'locked joint {joint} reports {faults!r}: isolated')
                 continue
             self.planner.fail_joint(joint)
             self._fixed_q_rad[joint] = float(q[index])
-            log.append(f'joint {joint} failed ({faults!r}): locked at '
-                       f'{math.degrees(q[index]):.2f} deg, the other joints carry on')
-            moving = int(np.count_nonzero(self.planner.active))
-            if moving == 0 or self.planner.task_dimension < self._task_dimension:
-                return (f'joint {joint} failed ({faults!r}): the remaining {moving} joints span '
-                        f'{self.planner.task_dimension} task dimensions of '
-                        f'{self._task_dimension}: task infeasible, holding')
+            failed.append(f'joint {joint} failed ({(faults & FAIL_JOINT_FAULTS).name}) at '
+                          f'{math.degrees(q[index]):.1f} deg')
+        if not new:
+            return ''
+        what = ', '.join(failed)
+        moving = [int(j) + 1 for j in np.flatnonzero(self.planner.active)]
+        if failed and (not moving or self.planner.task_dimension < self._task_dimension):
+            return (f'{what}: the remaining {len(moving)} joints span '
+                    f'{self.planner.task_dimension} task dimensions of '
+                    f'{self._task_dimension}: task infeasible, holding')
+        if failed:
+            q_locked = q.copy()
+            for joint, angle in self._fixed_q_rad.items():
+                q_locked[joint - 1] = angle
+            reach = self.planner.target_reachability(q_locked)
+            working = ', '.join(str(j) for j in moving)
+            closest = f'closest {reach.closest_error_m * 1000:.1f} mm'
+            if not reach.reachable:
+                return (f'{what}: the target is out of reach of joints {working} ({closest}): '
+                        'task infeasible, holding')
+            log.append(f'{what}: locked and isolated; the target is within reach of joints '
+                       f'{working} ({closest}): they carry on once the rig runs without it')
+        for joint in new:
+            self._isolated_mask |= 1 << (joint - 1)
+        self._isolated_since_s, self._isolation_fault_seen = now_s, False
         return ''
+
+    def _held_for_fault(self, telemetry: JointTelemetrySet, now_s: float,
+                        log: list[str]) -> bool:
+        """Whether this tick holds for a rig FAULT: after an isolation, until the rig runs
+        again (at most rig_run_timeout_s); any other FAULT ends the task (FAILED)."""
+        timeout_s = self.config.rig_run_timeout_s + _TIME_EPSILON_S
+        since = self._isolated_since_s
+        if telemetry.rig_state is RigState.FAULT:
+            if since is None:
+                self._enter(TaskState.FAILED, 'the rig reports a fault')
+                log.append(self.fault)
+            elif now_s - since > timeout_s:
+                isolated = [j for j in range(1, N_JOINTS + 1)
+                            if self._isolated_mask >> (j - 1) & 1]
+                self._enter(TaskState.FAILED, f'the rig did not clear its fault within '
+                            f'{self.config.rig_run_timeout_s:g} s of isolating joints {isolated} '
+                            '(it reports FAULT)')
+                log.append(self.fault)
+            self._isolation_fault_seen = True
+            return True
+        if since is not None and (self._isolation_fault_seen or now_s - since > timeout_s):
+            if self._isolation_fault_seen:
+                log.append(f'the rig runs again ({telemetry.rig_state.name}) with the failed '
+                           f'joints isolated (mask 0x{self._isolated_mask:02X}): tracking with '
+                           'the rest')
+            self._isolated_since_s = None
+        return False
 
     def _command(self, q_rad: np.ndarray, qdot_rad_s: np.ndarray, now_s: float) -> bytes:
         position = q_rad + qdot_rad_s * self.config.command_lead_s
         for joint, angle in self._fixed_q_rad.items():
             position[joint - 1] = angle
-        payload = JointCommandSet(now_s, tuple(position.tolist()), tuple(qdot_rad_s.tolist()))
+        payload = JointCommandSet(now_s, tuple(position.tolist()), tuple(qdot_rad_s.tolist()),
+                                  self._isolated_mask)
         return self._to_inspection.encode(payload, _stamp_ns(now_s))
 
     def _enter(self, state: TaskState, fault: str) -> None:

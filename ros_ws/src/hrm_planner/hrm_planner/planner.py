@@ -144,6 +144,70 @@ def generic_rank(
 
 
 @dataclass(frozen=True)
+class Reachability:
+    """Whether a tool point is within reach of the working joints: data, not an exception."""
+
+    reachable: bool
+    closest_error_m: float  # smallest tool-to-target distance found
+    q_closest_rad: np.ndarray  # (7,) the configuration that came closest
+
+
+def tool_reachability(
+    kinematics: ArmKinematics,
+    active: np.ndarray,
+    q_rad: np.ndarray,
+    limits_rad: np.ndarray,
+    target_m: np.ndarray,
+    tolerance_m: float,
+    seeds_rad: tuple[np.ndarray, ...] = (),
+    random_starts: int = 8,
+    iterations: int = 150,
+    seed: int = 11,
+) -> Reachability:
+    """Damped least-squares IK of the tool position on the working joints, within their limits.
+
+    Started from `q_rad`, from each of `seeds_rad` and from `random_starts` seeded uniform
+    configurations of the working joints; the other joints keep their angles in `q_rad`
+    (locked or failed). Reachable when the tool comes within `tolerance_m` of `target_m`;
+    otherwise `closest_error_m` says how near it got. Obstacles are not considered (a
+    necessary condition only). The model's cached state is restored afterwards.
+    """
+    rng = np.random.default_rng(seed)
+    q_base = np.asarray(q_rad, dtype=float)
+    lo, hi = limits_rad[active, 0], limits_rad[active, 1]
+    starts = [q_base[active], *(np.asarray(q, dtype=float)[active] for q in seeds_rad)]
+    starts += [rng.uniform(lo, hi) for _ in range(random_starts)]
+    q_saved = kinematics.q_rad.copy()
+    best_error, best_q = math.inf, q_base.copy()
+    damping_sq = 1e-4  # [m^2]: a few cm of damping near singular configurations
+    q = q_base.copy()
+    for start in starts:
+        q[active] = np.clip(start, lo, hi)
+        last_gain_at = 0
+        start_best = math.inf
+        for iteration in range(iterations):
+            kinematics.update(q)
+            error_m = target_m - kinematics.tool_position_m  # (3,)
+            distance = _norm(error_m)
+            if distance < best_error:
+                best_error, best_q = distance, q.copy()
+            if distance < start_best - 1e-7:
+                start_best, last_gain_at = distance, iteration
+            if best_error <= 0.1 * tolerance_m or iteration - last_gain_at > 20:
+                break
+            J = kinematics.tool_jacobian()[:, active]  # (3, n)
+            dq = J.T @ np.linalg.solve(J @ J.T + damping_sq * _IDENTITY_3, error_m)
+            largest = float(np.abs(dq).max())
+            if largest > 0.2:  # [rad] per iteration: stay where the linearization holds
+                dq *= 0.2 / largest
+            q[active] = np.clip(q[active] + dq, lo, hi)
+        if best_error <= 0.1 * tolerance_m:
+            break
+    kinematics.update(q_saved)
+    return Reachability(best_error <= tolerance_m, best_error, best_q)
+
+
+@dataclass(frozen=True)
 class Reference:
     """What the controller tracks: tool path, consistent joint path and their timing."""
 
@@ -422,6 +486,22 @@ class EscapeVelocityPlanner:
             self.kinematics, self.active, self.kinematics.q_rad, self.scenario.joint_limits_rad
         )
         self._update_active_limits()
+
+    def target_reachability(self, q_rad: np.ndarray) -> Reachability:
+        """Whether the target tool point is within `goal_tolerance_m` of the working joints'
+        reach, the other joints where `q_rad` has them (a failed joint where it failed). Seeded
+        with the target configuration of the working joints (`tool_reachability`)."""
+        q = np.asarray(q_rad, dtype=float)
+        target_q = np.where(self.active, self.q_goal_rad, q)
+        return tool_reachability(
+            self.kinematics,
+            self.active,
+            q,
+            self.scenario.joint_limits_rad,
+            self.goal_tool_m,
+            self.scenario.goal_tolerance_m,
+            (target_q,),
+        )
 
     def _update_active_limits(self) -> None:
         """Per-step constants of the working joints: their limits, and whether all 7 work."""

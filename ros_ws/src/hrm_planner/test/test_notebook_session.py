@@ -4,6 +4,7 @@ closed loop on an ideal rig (joints integrate the commanded velocity, measured e
 from __future__ import annotations
 
 import math
+import re
 import secrets
 import subprocess
 import sys
@@ -16,6 +17,7 @@ from hrm_msgs_py.link_faults import LinkFaultConfig, LinkFaultInjector
 from hrm_msgs_py.rig_protocol import (
     Ack,
     EStop,
+    Heartbeat,
     JointCommandSet,
     JointFault,
     JointTelemetrySet,
@@ -56,6 +58,9 @@ SHORT = {**PAPER_FREE, 'name': 'short', 'max_joint_speed_deg_s': 20.0,
 WITH_OBSTACLE = {**SHORT, 'name': 'short_obstacle',
                  'obstacles': [{'shape': 'sphere', 'radius_m': 0.1,
                                 'position_m': [3.0, 3.0, 3.0]}]}
+FREE_7DOF = {'name': 'free_7dof', 'max_joint_speed_deg_s': 20.0,
+             'q_initial_deg': [3.546, 135.139, -106.752, 134.595, -56.451, -23.002, 98.311],
+             'q_target_deg': [-12.798, 144.066, -191.791, 180.227, -49.585, -53.65, 150.228]}
 
 
 class Rig:
@@ -67,6 +72,14 @@ class Rig:
         self.rig_state = RigState.RUN
         self.writer = DatagramWriter()
         self.last_command: JointCommandSet | None = None
+        self.failed: set[int] = set()  # joints that no longer move (1-based)
+        self.clears_isolated_fault = True
+
+    def fail(self, joint: int, fault: JointFault) -> None:
+        """Joint `joint` fails as the central controller reports it: its fault bit, FAULT."""
+        self.faults[joint - 1] = fault
+        self.failed.add(joint)
+        self.rig_state = RigState.FAULT
 
     def telemetry(self, now_s: float) -> bytes:
         payload = JointTelemetrySet(now_s, tuple(self.q_rad), (0.0,) * 7, tuple(self.faults),
@@ -78,7 +91,15 @@ class Rig:
             payload = decode_datagram(data, key=KEY).payload
             if isinstance(payload, JointCommandSet):
                 self.last_command = payload
-                self.q_rad = self.q_rad + np.array(payload.velocities_rad_s) * PERIOD_S
+                isolated = all(payload.isolated_mask >> (j - 1) & 1 for j in self.failed)
+                if self.rig_state is RigState.FAULT and self.failed and isolated and (
+                        self.clears_isolated_fault):
+                    self.rig_state = RigState.RUN  # the relay's RUN, cleared by the controller
+                if self.rig_state is RigState.FAULT:
+                    continue  # every joint held
+                velocity = np.array(payload.velocities_rad_s)
+                velocity[[j - 1 for j in self.failed]] = 0.0
+                self.q_rad = self.q_rad + velocity * PERIOD_S
 
 
 class Console:
@@ -156,7 +177,8 @@ def test_module_does_not_import_rclpy():
 @pytest.mark.parametrize('field, value', [('control_period_s', 0.0),
                                           ('telemetry_timeout_s', 0.01),
                                           ('status_period_s', math.nan),
-                                          ('command_lead_s', 2.0)])
+                                          ('command_lead_s', 2.0),
+                                          ('operator_timeout_s', -1.0)])
 def test_config_rejects_bad_values(field, value):
     """A bad setting raises SessionError naming the field."""
     with pytest.raises(SessionError) as caught:
@@ -289,19 +311,77 @@ def test_stale_telemetry_holds_and_recovers(session):
     assert session.state is TaskState.RUNNING and session.fault == ''
 
 
-def test_failed_joints_lock_then_stop_when_infeasible(session):
-    """TRACKING_ERROR on joint 4 locks it (commanded at its failure angle); a second failure
-    leaves one joint for a 2-D task: STOPPED with a reason naming the joint."""
+@pytest.mark.parametrize('fault', [JointFault.TRACKING_ERROR, JointFault.OFFLINE])
+def test_failed_joint_on_a_7dof_task_is_isolated_and_the_rest_finish(session, fault):
+    """Joint 2 fails mid-motion of a free 7-DOF task (stuck, or declared offline) and the rig
+    faults: the session locks it where it failed, isolates it in every command from then on,
+    holds while the rig reports FAULT, and once the rig runs again (the isolation clears the
+    fault) the six other joints reach the target: SUCCEEDED, saying so."""
+    _, rig = start(session, FREE_7DOF, 21)
+    now_s, _ = run_loop(session, rig, 0.0, 10)
+    angle_2 = rig.q_rad[1]
+    rig.fail(2, fault)
+    now_s, commands = run_loop(session, rig, now_s, 2000)
+    assert session.state is TaskState.SUCCEEDED, session.fault
+    assert session.fault == 'reached the target tool position with failed joints [2]'
+    assert session.counters.failed_joints == [2] and rig.q_rad[1] == angle_2
+    assert all(c.isolated_mask == 0b10 and c.positions_rad[1] == angle_2
+               and c.velocities_rad_s[1] == 0.0 for c in commands)
+    assert commands[0].velocities_rad_s == (0.0,) * 7  # held while the rig reported FAULT
+    tool = session.planner.kinematics.tool_position_at(rig.q_rad)
+    assert np.linalg.norm(tool - session.planner.goal_tool_m) < 0.01
+
+
+def test_rig_that_keeps_its_fault_after_the_isolation_fails_the_task(session):
+    """The isolated joint's FAULT never clears: FAILED after rig_run_timeout_s, saying so."""
+    _, rig = start(session, FREE_7DOF, 22)
+    now_s, _ = run_loop(session, rig, 0.0, 10)
+    rig.clears_isolated_fault = False
+    rig.fail(2, JointFault.TRACKING_ERROR)
+    fault_s = now_s
+    now_s, commands = run_loop(session, rig, now_s, 100)
+    assert session.state is TaskState.FAILED
+    assert session.fault == ('the rig did not clear its fault within 2 s of isolating joints [2] '
+                             '(it reports FAULT)')
+    assert now_s - fault_s == pytest.approx(2.1, abs=0.06)
+    assert all(c.velocities_rad_s == (0.0,) * 7 for c in commands)
+
+
+def test_paper_task_with_joint_4_failed_mid_motion_is_refused_with_the_reason(session):
+    """Joint 4 stuck 10 s into the paper task (air-bearing table): joints 3 and 5 alone cannot
+    bring the tool to the target with joint 4 locked there, so the task is STOPPED with a
+    reason naming the joint, its angle, the working joints and the closest reachable error;
+    joint 4 is not isolated (the rig keeps its fault and holds every joint)."""
+    _, rig = start(session, PAPER_FREE, 23)
+    now_s, _ = run_loop(session, rig, 0.0, 200)
+    angle_4 = math.degrees(rig.q_rad[3])
+    rig.fail(4, JointFault.TRACKING_ERROR)
+    now_s, commands = run_loop(session, rig, now_s, 3)
+    assert session.state is TaskState.STOPPED
+    match = re.fullmatch(r'joint 4 failed \(TRACKING_ERROR\) at (-?\d+\.\d) deg: the target is '
+                         r'out of reach of joints 3, 5 \(closest (\d+\.\d) mm\): task '
+                         r'infeasible, holding', session.fault)
+    assert match, session.fault
+    assert float(match[1]) == pytest.approx(angle_4, abs=0.05)
+    assert float(match[2]) > 1000 * session.scenario.goal_tolerance_m
+    assert all(c.isolated_mask == 0 and c.velocities_rad_s == (0.0,) * 7 for c in commands)
+    run_loop(session, rig, now_s, 3, until=())
+    assert rig.rig_state is RigState.FAULT and session.state is TaskState.STOPPED
+
+
+def test_two_joints_failing_at_once_lose_a_task_dimension(session):
+    """Joints 4 and 5 fail together on the table: joint 3 alone spans 1 of the 2 task
+    dimensions: STOPPED naming both joints."""
     _, rig = start(session, SHORT, 13)
     now_s, _ = run_loop(session, rig, 0.0, 10)
-    rig.faults[3] = JointFault.TRACKING_ERROR
-    angle_4 = rig.q_rad[3]
-    now_s, commands = run_loop(session, rig, now_s, 3)
-    assert session.counters.failed_joints == [4] and 4 in session.planner.failed_joints
-    assert commands[-1].positions_rad[3] == angle_4 and commands[-1].velocities_rad_s[3] == 0
-    rig.faults[4] = JointFault.ENCODER
+    rig.fail(4, JointFault.TRACKING_ERROR)
+    rig.fail(5, JointFault.ENCODER)
     run_loop(session, rig, now_s, 3)
-    assert session.state is TaskState.STOPPED and 'joint 5 failed' in session.fault
+    assert session.state is TaskState.STOPPED
+    assert re.fullmatch(r'joint 4 failed \(TRACKING_ERROR\) at -?\d+\.\d deg, joint 5 failed '
+                        r'\(ENCODER\) at -?\d+\.\d deg: the remaining 1 joints span 1 task '
+                        r'dimensions of 2: task infeasible, holding', session.fault), session.fault
+    assert session.counters.failed_joints == [4, 5]
 
 
 def test_pause_holds_and_resume_continues(session):
@@ -455,3 +535,141 @@ def test_rig_that_never_runs_fails_the_task(session):
     run_loop(session, rig, 0.0, 100)
     assert session.state is TaskState.FAILED and 'WATCHDOG_HOLD' in session.fault
     assert session.counters.steps == 0
+
+
+# ---- operator deadman (HEARTBEAT) -----------------------------------------------------------
+
+SLOW = {**SHORT, 'name': 'slow', 'max_joint_speed_deg_s': 5.0}  # ~7 s of motion
+"""Long enough to stay RUNNING through the deadman's timeouts."""
+
+
+def tick_range(session: NotebookSession, rig: Rig, ticks: range,
+               operator=lambda k: None) -> list:
+    """Tick at k * PERIOD_S for each k with the rig in the loop; after each tick (the lockstep
+    order: an instant's timers first, then its messages) the datagram operator(k) returns, if
+    any, goes to the session. Returns the tick outputs."""
+    outputs = []
+    for k in ticks:
+        now_s = k * PERIOD_S
+        session.on_telemetry_datagram(rig.telemetry(now_s), now_s)
+        out = session.tick(now_s)
+        rig.apply(out.to_inspection)
+        outputs.append(out)
+        datagram = operator(k)
+        if datagram is not None:
+            outcome = session.on_operator_datagram(datagram, now_s)
+            assert outcome.accepted and outcome.replies == (), outcome.log
+    return outputs
+
+
+def heartbeats(console: Console, task_id: int, last_k: int, every: int = 5):
+    """operator(k) of tick_range: a HEARTBEAT every `every` ticks (0.25 s) up to tick last_k."""
+    return lambda k: (console.send(Heartbeat(task_id), k * PERIOD_S)
+                      if k % every == 0 and k <= last_k else None)
+
+
+def test_deadman_armed_by_the_first_heartbeat_pauses_exactly_after_the_timeout(session):
+    """Heartbeats (not ACKed, counted) up to t = 1.0 s: RUNNING through t = 2.0 s, PAUSED at
+    the first tick more than operator_timeout_s (1 s) after the last one, holding, with the
+    fault in STATUS; the arm does not move after the pause."""
+    console, rig = start(session, SLOW, 21)
+    assert not session.deadman_armed
+    tick_range(session, rig, range(1, 41), heartbeats(console, 21, last_k=20))
+    assert session.state is TaskState.RUNNING and session.deadman_armed
+    counters = session.counters
+    assert counters.heartbeats == 4 and counters.acks == counters.operator_datagrams - 4
+    [out] = tick_range(session, rig, range(41, 42))
+    assert session.state is TaskState.PAUSED and not session.deadman_armed
+    assert session.fault == 'operator link lost: no heartbeat for 1.05 s: holding'
+    assert session.counters.deadman_pauses == 1
+    [status] = statuses(out.to_console)
+    assert status.state is TaskState.PAUSED and status.fault == session.fault
+    held = rig.q_rad.copy()
+    outputs = tick_range(session, rig, range(42, 60))
+    commands = [decode_datagram(d, key=KEY).payload for o in outputs for d in o.to_inspection]
+    assert len(commands) == 18 and all(c.velocities_rad_s == (0.0,) * 7 for c in commands)
+    np.testing.assert_allclose(rig.q_rad, held)
+
+
+@pytest.mark.parametrize('operator_timeout_s', [1.0, 0.0])
+def test_no_deadman_without_heartbeats_or_when_disabled(operator_timeout_s):
+    """No heartbeat at all (a console that sends none), or operator_timeout_s = 0 with
+    heartbeats: 3 s without operator datagrams and the task RUNNING on to SUCCEEDED."""
+    session = NotebookSession(KEY, SessionConfig(operator_timeout_s=operator_timeout_s))
+    console, rig = start(session, SLOW, 22)
+    operator = heartbeats(console, 22, last_k=5) if operator_timeout_s == 0.0 else (
+        lambda k: None)
+    tick_range(session, rig, range(1, 61), operator)
+    assert session.state is TaskState.RUNNING and not session.deadman_armed
+    run_loop(session, rig, 61 * PERIOD_S, 2000)
+    assert session.state is TaskState.SUCCEEDED and session.counters.deadman_pauses == 0
+
+
+def test_heartbeats_keep_the_task_running_to_the_end(session):
+    """A heartbeat every 0.25 s: the task never pauses and SUCCEEDS."""
+    console, rig = start(session, SLOW, 23)
+    tick_range(session, rig, range(1, 400), heartbeats(console, 23, last_k=10**6))
+    assert session.state is TaskState.SUCCEEDED and session.counters.deadman_pauses == 0
+    assert session.counters.heartbeats >= 20
+
+
+def test_a_refused_heartbeat_does_not_feed_the_deadman(session):
+    """After the first heartbeat (t = 0.25 s), heartbeats with a wrong tag, replayed and for
+    another task are NAKed naming HEARTBEAT and counted: the task pauses 1 s after the first."""
+    console, rig = start(session, SLOW, 24)
+    first = console.send(Heartbeat(24), 0.25)
+    refused = {10: Console(secrets.token_bytes(32)).send(Heartbeat(24), 0.5), 15: first,
+               20: console.send(Heartbeat(25), 1.0)}
+    naks = []
+
+    def operator(k: int) -> bytes | None:
+        if k == 5:
+            return first
+        if k in refused:
+            naks.append(reply_of(session.on_operator_datagram(refused[k], k * PERIOD_S)))
+        return None
+
+    tick_range(session, rig, range(1, 26), operator)
+    assert session.state is TaskState.RUNNING
+    assert [type(n) for n in naks] == [Nak] * 3
+    assert all(n.refused_type == MessageType.HEARTBEAT for n in naks)
+    assert 'HMAC tag' in naks[0].reason and 'replayed' in naks[1].reason
+    assert 'unknown task id 25' in naks[2].reason
+    counters = session.counters
+    assert (counters.heartbeats, counters.tag_failures, counters.replays) == (1, 1, 1)
+    tick_range(session, rig, range(26, 27))
+    assert session.state is TaskState.PAUSED and 'no heartbeat for 1.05 s' in session.fault
+
+
+def test_resume_after_a_deadman_pause_continues_and_the_next_heartbeat_rearms(session):
+    """A RESUME from another console (no heartbeats) resumes the paused task with the deadman
+    disarmed: it runs on; a heartbeat arms it again and its silence pauses the task again."""
+    console, rig = start(session, SLOW, 26)
+    tick_range(session, rig, range(1, 27), heartbeats(console, 26, last_k=5))
+    assert session.state is TaskState.PAUSED and session.counters.deadman_pauses == 1
+    paused_task_time = session.task_time_s
+    other = Console()
+    ack = reply_of(session.on_operator_datagram(other.send(Resume(26), 1.3), 1.3))
+    assert isinstance(ack, Ack) and ack.acked_type == MessageType.RESUME
+    assert session.state is TaskState.RUNNING and session.fault == ''
+    tick_range(session, rig, range(27, 67))  # 2 s without operator datagrams
+    assert session.state is TaskState.RUNNING and not session.deadman_armed
+    assert session.task_time_s > paused_task_time
+    tick_range(session, rig, range(67, 68), lambda k: other.send(Heartbeat(26), k * PERIOD_S))
+    assert session.deadman_armed
+    tick_range(session, rig, range(68, 88))
+    assert session.state is TaskState.RUNNING
+    tick_range(session, rig, range(88, 89))
+    assert session.state is TaskState.PAUSED and session.counters.deadman_pauses == 2
+
+
+def test_an_operator_pause_disarms_the_deadman(session):
+    """PAUSE by the operator disarms the deadman; a RESUME without heartbeats runs on."""
+    console, rig = start(session, SLOW, 27)
+    tick_range(session, rig, range(1, 6), heartbeats(console, 27, last_k=5))
+    assert session.deadman_armed
+    assert isinstance(reply_of(session.on_operator_datagram(console.send(Pause(27)), 0.3)), Ack)
+    assert not session.deadman_armed
+    assert isinstance(reply_of(session.on_operator_datagram(console.send(Resume(27)), 0.3)), Ack)
+    tick_range(session, rig, range(6, 60))
+    assert session.state is TaskState.RUNNING and session.counters.deadman_pauses == 0

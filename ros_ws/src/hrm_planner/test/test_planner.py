@@ -127,3 +127,50 @@ def test_timing_at_interpolates_the_grid() -> None:
         assert sigma == pytest.approx(timing.sigma[i], abs=1e-9)
         assert rate == pytest.approx(timing.sigma_dot[i], abs=1e-9)
     assert timing.at(timing.duration_s + 1.0) == (1.0, 0.0)
+
+
+def test_target_reachability_agrees_with_a_grid_search() -> None:
+    """Paper task, joint 4 failed at -54.3 deg: the target is out of reach of joints 3 and 5; the
+    closest error is the minimum of a 0.5 deg grid over their limits (to 0.5 mm), the closest
+    configuration is within the limits with joint 4 where it failed and has that error, and
+    the model's cached configuration is left as it was."""
+    planner = _planner()
+    s = planner.scenario
+    q = s.q_initial_rad.copy()
+    q[3] = math.radians(-54.3)
+    planner.fail_joint(4)
+    planner.kinematics.update(s.q_initial_rad)
+    result = planner.target_reachability(q)
+    np.testing.assert_array_equal(planner.kinematics.q_rad, s.q_initial_rad)
+    grid = math.inf
+    trial = q.copy()
+    for q3 in np.radians(np.arange(-165.0, -90.0 + 1e-9, 0.5)):
+        for q5 in np.radians(np.arange(20.0, 165.0 + 1e-9, 0.5)):
+            trial[2], trial[4] = q3, q5
+            grid = min(grid, float(np.linalg.norm(
+                planner.kinematics.tool_position_at(trial) - planner.goal_tool_m)))
+    assert not result.reachable and result.closest_error_m > s.goal_tolerance_m
+    assert result.closest_error_m == pytest.approx(grid, abs=5e-4)
+    closest = result.q_closest_rad
+    assert closest[3] == q[3] and np.all(closest >= s.joint_limits_rad[:, 0])
+    assert np.all(closest <= s.joint_limits_rad[:, 1])
+    assert np.linalg.norm(planner.kinematics.tool_position_at(closest)
+                          - planner.goal_tool_m) == pytest.approx(result.closest_error_m)
+
+
+@pytest.mark.parametrize(('joint', 'reachable'), [(2, True), (1, False)])
+def test_target_reachability_of_the_free_arm_with_one_joint_failed(joint: int,
+                                                                   reachable: bool) -> None:
+    """Free 7-DOF task, one joint failed at its start angle: with joint 2 locked the six others
+    still reach the target (the configuration found puts the tool within the tolerance, by
+    forward kinematics); with joint 1 locked they cannot (the base rotation is missing)."""
+    planner = EscapeVelocityPlanner(parse_scenario(shipped('free_7dof_three_obstacles')))
+    planner.fail_joint(joint)
+    q = planner.q_start_rad
+    result = planner.target_reachability(q)
+    error = np.linalg.norm(planner.kinematics.tool_position_at(result.q_closest_rad)
+                           - planner.goal_tool_m)
+    assert result.reachable is reachable
+    assert error == pytest.approx(result.closest_error_m)
+    assert bool(error <= planner.scenario.goal_tolerance_m) is reachable
+    assert result.q_closest_rad[joint - 1] == q[joint - 1]
