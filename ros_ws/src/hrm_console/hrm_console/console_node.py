@@ -146,10 +146,22 @@ class OperatorConsoleNode(RigNode):
         self._cancel_heartbeat: Callable[[], None] | None = None
 
     def link_ready(self) -> bool:
-        """Both directions of the UDP link have a peer."""
-        return (self._pub.get_subscription_count() > 0
-                and self.count_publishers(UDP_NOTEBOOK_TO_CONSOLE) > 0
-                and (self.node_time.admitted or not self.node_time.lockstep))
+        """Both directions of the UDP link have a peer and, in lockstep, the console may send:
+        admitted, and past its joining instant when it joined a running graph (what the others
+        send at that instant counts as sent before the console joined, so an answer to a
+        command sent then would never be counted for it and the clock would wait forever)."""
+        if not (self._pub.get_subscription_count() > 0
+                and self.count_publishers(UDP_NOTEBOOK_TO_CONSOLE) > 0):
+            return False
+        if not self.node_time.lockstep:
+            return True
+        after_ns = self.admitted_after_ns
+        if not self.node_time.admitted or after_ns is None:
+            return False
+        if after_ns < 0 or self.node_time.now_ns() > after_ns:
+            return True
+        self.node_time.flush()  # done with the joining instant: the clock may go on
+        return False
 
     def _on_admitted(self, after_ns: int) -> None:
         self.admitted_after_ns = after_ns
