@@ -261,7 +261,9 @@ class NotebookSession:
                                self.planner_config.control_period_s,
                                f'the session period {self.config.control_period_s:g} s')
         self._key = key
-        self._replay_guard = ReplayGuard()
+        # Strictly increasing per sender: an operator command overtaken on the link (a PAUSE
+        # that arrives after the RESUME sent after it) is refused, never applied out of order.
+        self._replay_guard = ReplayGuard(window=1)
         self._assembler = TaskAssembler()
         self._to_console = DatagramWriter()
         self._to_inspection = DatagramWriter(key=key)

@@ -401,6 +401,18 @@ def test_pause_holds_and_resume_continues(session):
     assert session.state is TaskState.SUCCEEDED
 
 
+def test_an_overtaken_operator_command_is_refused_not_applied_late(session):
+    """A PAUSE delivered after the RESUME the console sent after it (reordered on the link) is
+    refused as a replay: the task keeps running, as the operator's last command says."""
+    console, rig = start(session, SHORT, 15)
+    now_s, _ = run_loop(session, rig, 0.0, 10)
+    pause, resume = console.send(Pause(15)), console.send(Resume(15))
+    assert isinstance(reply_of(session.on_operator_datagram(resume, now_s)), Nak)  # not paused
+    late = reply_of(session.on_operator_datagram(pause, now_s))
+    assert isinstance(late, Nak) and 'replayed' in late.reason
+    assert session.state is TaskState.RUNNING and session.counters.replays == 1
+
+
 def test_estop_from_running_forwards_to_the_rig(session):
     """E-STOP while running: ESTOPPED, an ESTOP datagram (signed) goes to the inspection,
     no more joint commands."""
