@@ -18,6 +18,7 @@ import argparse
 import datetime
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -28,6 +29,7 @@ from bench_common import BENCH_DIR, REPO_DIR, machine_lines
 from fault_rows import FaultRow, fault_table
 
 SECTIONS = ('rig', 'security', 'bad_input')
+TRIAL_TIMEOUT_S = 600.0  # one graph trial (the longest takes ~2 min here)
 FUZZ_EXAMPLES = 100_000
 
 
@@ -60,14 +62,25 @@ def rig_rows(names: list[str], out_dir: Path, jobs: int) -> list[FaultRow]:
     def run(name: str) -> list[FaultRow]:
         trial_dir = out_dir / name
         started = time.perf_counter()
-        done = subprocess.run([sys.executable, str(BENCH_DIR / 'faults.py'), '--run-trial', name,
-                               '--trial-out', str(trial_dir)], env=os.environ.copy(),
-                              capture_output=True, text=True, timeout=1800)
+        child = subprocess.Popen([sys.executable, str(BENCH_DIR / 'faults.py'), '--run-trial',
+                                  name, '--trial-out', str(trial_dir)], env=os.environ.copy(),
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                 start_new_session=True)
+        try:
+            _, stderr = child.communicate(timeout=TRIAL_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            os.killpg(child.pid, signal.SIGINT)  # the child's bring-up tears its graph down
+            try:
+                _, stderr = child.communicate(timeout=30.0)
+            except subprocess.TimeoutExpired:
+                os.killpg(child.pid, signal.SIGKILL)
+                _, stderr = child.communicate()
+            stderr += f'\ntimed out after {TRIAL_TIMEOUT_S:g} s of wall time'
         wall_s = time.perf_counter() - started
-        if done.returncode != 0:
-            print(f'  {name}: FAILED to run ({wall_s:.0f} s): {done.stderr[-2000:]}', flush=True)
+        if child.returncode != 0 or not (trial_dir / 'run.json').is_file():
+            print(f'  {name}: FAILED to run ({wall_s:.0f} s): {stderr[-2000:]}', flush=True)
             return [FaultRow(name, '-', '-', '-', '-', 'the trial did not run', '-', False,
-                             done.stderr.strip().splitlines()[-1] if done.stderr else '')]
+                             stderr.strip().splitlines()[-1] if stderr.strip() else '')]
         data = json.loads((trial_dir / 'run.json').read_text())
         rows = cases[name].rows(TrialRun.from_json(data, cases[name].trial))
         verdicts = ', '.join('holds' if r.holds else 'DOES NOT HOLD' for r in rows)

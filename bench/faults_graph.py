@@ -57,15 +57,20 @@ EXTRAPOLATION_S = 0.1  # central_controller.yaml command_extrapolation_s
 REST_SPEED_RAD_S = math.radians(0.01)
 SPEED_TOLERANCE_REL = 0.05  # measured (encoder-quantized, resampled) speeds, as in the demo
 CC = 'central_controller'
+NOTEBOOK_SESSION = 'notebook_planner: task session'
+FINAL_STATES = ('SUCCEEDED', 'FAILED', 'STOPPED', 'ESTOPPED')
 
 
 @dataclass(frozen=True)
 class Step:
-    """What is done to the rig at one instant: parameter sets and/or a process killed."""
+    """What is done to the rig at one instant: parameter sets, a process killed, a console
+    command started (it runs on while simulated time goes on)."""
 
     at_s: float  # simulated instant (the clock pauses before it; the step acts from it)
     parameters: tuple[tuple[str, tuple[tuple[str, object], ...]], ...] = ()
-    kill: str = ''  # node whose process gets SIGKILL
+    kill: str = ''  # node whose process gets SIGKILL ('operator_console': the console's)
+    console: tuple[str, ...] = ()  # e.g. ('resume',): `console resume --task <the task>`
+    restart: str = ''  # node started again by hand, at the angle the controller last saw
 
     @classmethod
     def set(cls, at_s: float, node: str, **values: object) -> Step:
@@ -124,6 +129,12 @@ class TrialRun:
                           SetPoint(**first) if first else None)),
                       'motion': MotionSummary(**data['motion'])})
 
+    def history(self, name: str, from_s: float = -math.inf, to_s: float = math.inf
+                ) -> list[tuple[float, Report]]:
+        """(stamp [s], report) of status `name` stamped within [from_s, to_s], oldest first."""
+        return [(stamp * 1e-9, at[name]) for stamp, at in sorted(self.reports.items())
+                if name in at and from_s <= stamp * 1e-9 <= to_s]
+
     def status(self, name: str, at_or_after_s: float = -1.0) -> Report | None:
         """The first report of status `name` stamped at or after the instant (-1: the newest)."""
         stamps = sorted(s for s, r in self.reports.items() if name in r)
@@ -139,7 +150,12 @@ class TrialRun:
         """The task's end as the console saw it."""
         state = self.console.get('final_state')
         if not state:
-            return 'not ended when the observation ended (the console was stopped then)'
+            session = self.status(NOTEBOOK_SESSION)
+            if session is None:
+                return 'no report of the task'
+            fault = session.values.get('fault', '')
+            return (f'notebook: {session.values.get("state")}' + (f': {fault}' if fault else '')
+                    + ' (no console summary: its console was stopped or killed)')
         fault = self.console.get('fault') or ''
         return f'{state}' + (f': {fault}' if fault else '')
 
@@ -148,6 +164,33 @@ def _console_command(scenario: Path, summary: Path) -> list[str]:
     return ['ros2', 'run', 'hrm_console', 'console', 'run', str(scenario),
             '--summary-json', str(summary), '--real-time-timeout', '600', '--print-period', '30',
             '--pause-clock-at-end', '--ros-args', '-p', 'use_sim_time:=true']
+
+
+def _start_console_command(command: tuple[str, ...], operator: RigOperator, out_dir: Path
+                           ) -> subprocess.Popen:
+    """`console COMMAND --task <the notebook's task>` as a lockstep participant of its own (a
+    console restarted by hand)."""
+    session = operator.latest(NOTEBOOK_SESSION)
+    task = session.values.get('task_id', '0') if session else '0'
+    log = open(out_dir / f'console_{"_".join(command)}.log', 'w')  # noqa: SIM115
+    return subprocess.Popen(
+        ['ros2', 'run', 'hrm_console', 'console', *command, '--task', task,
+         '--ros-args', '-p', 'use_sim_time:=true'],
+        env=os.environ.copy(), start_new_session=True, stdout=log, stderr=log)
+
+
+def _restart_joint(graph: RunningGraph, name: str, operator: RigOperator, out_dir: Path
+                   ) -> subprocess.Popen:
+    """Start joint controller `name` again with its graph command line, at the angle the
+    central controller last measured (a restarted controller reads its absolute encoder)."""
+    spec = next(child for child in graph.children if child.name == name)
+    joint = name.rsplit('_', 1)[-1]
+    report = operator.latest(f'{CC}: joint{joint}')
+    angle = float(report.values['position_rad']) if report else 0.0
+    log = open(out_dir / f'{name}_restarted.log', 'w')  # noqa: SIM115
+    return subprocess.Popen([*spec.argv, '-p', f'initial_position_rad:={angle!r}'],
+                            env=os.environ.copy(), start_new_session=True, stdout=log,
+                            stderr=log)
 
 
 def _stop(process: subprocess.Popen) -> None:
@@ -180,6 +223,7 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
     operator.node.create_subscription(JointState, JOINT_STATES_TOPIC, on_joint_state,
                                       topic_qos(JOINT_STATES_TOPIC))
     killed: set[str] = set()
+    later: dict[str, subprocess.Popen] = {}  # what steps started: 'console resume', ...
     try:
         with RunningGraph(options, out_dir / 'logs', startup_timeout_s=120.0) as graph:
             died = graph.start()
@@ -191,18 +235,35 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
                                        stdout=subprocess.DEVNULL,
                                        stderr=open(out_dir / 'console.log', 'w'))  # noqa: SIM115
             try:
-                ended = lambda: console.poll() is not None  # noqa: E731
+                def ended() -> bool:
+                    """The task is over: the console that ran it exited, or (that console
+                    killed) the notebook reports a final state."""
+                    if 'operator_console' not in killed:
+                        return console.poll() is not None
+                    session = operator.latest(NOTEBOOK_SESSION)
+                    return session is not None and session.values.get('state') in FINAL_STATES
+
                 operator.wait_paused(300.0, f'{trial.name}: the first step', ended)
                 for index, step in enumerate(trial.steps):
                     if ended():
                         break
                     for node, values in step.parameters:
                         operator.set(node, **dict(values))
-                    if step.kill:
+                    if step.kill == 'operator_console':
+                        os.killpg(console.pid, signal.SIGKILL)
+                        killed.add(step.kill)
+                        console.wait()
+                    elif step.kill:
                         os.killpg(graph.group.pids[step.kill], signal.SIGKILL)
                         killed.add(step.kill)
                         operator.spin_until(lambda s=step: s.kill not in graph.group.alive(),
                                             10.0, f'{step.kill} to die')
+                    if step.console:
+                        later['console ' + ' '.join(step.console)] = _start_console_command(
+                            step.console, operator, out_dir)
+                    if step.restart:
+                        later[f'{step.restart} restarted'] = _restart_joint(
+                            graph, step.restart, operator, out_dir)
                     log(f'  {trial.name}: step at {step.at_s:g} s done')
                     last = index == len(trial.steps) - 1
                     if not last:
@@ -211,16 +272,19 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
                          if trial.observe_s is not None else 1e6)
                 if not ended():
                     operator.run_until_paused(end_s, 900.0, ended)
-                if live_t and live_t[-1] < end_s - 0.02:
+                if live_t and live_t[-1] < end_s - 0.02 and 'operator_console' not in killed:
                     # Paused before the end of the observation: the task ended and the console
                     # paused the clock there; it exits once it has written its summary.
                     operator.spin_until(ended, 60.0, f'{trial.name}: the console to exit')
-                if ended() and 'ground_inspection' not in killed:
+                if ended() and not killed & {'ground_inspection', 'operator_console'}:
                     # One more second for the diagnostics that report the end.
                     operator.run_until_paused(math.floor(live_t[-1]) + 1.01, 120.0)
             finally:
                 _stop(console)
+                for process in later.values():
+                    _stop(process)
             exit_codes = graph.stop()
+            exit_codes.update({name: process.returncode for name, process in later.items()})
     finally:
         operator.close()
     console_summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}

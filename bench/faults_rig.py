@@ -14,11 +14,15 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from fault_audit import joint_motion
 from fault_rows import FaultRow
 from faults_graph import (
     CC,
     MINOR_FRAME_S,
+    NOTEBOOK_SESSION,
     PAPER_TASK,
+    REST_SPEED_RAD_S,
+    SEVEN_DOF_TASK,
     WATCHDOG_S,
     Step,
     Trial,
@@ -26,6 +30,13 @@ from faults_graph import (
     frames_after,
     safety_text,
     since,
+)
+
+from hrm_msgs_py.topics import (
+    UDP_CONSOLE_TO_NOTEBOOK,
+    UDP_INSPECTION_TO_NOTEBOOK,
+    UDP_NOTEBOOK_TO_CONSOLE,
+    UDP_NOTEBOOK_TO_INSPECTION,
 )
 
 JOINT = 4  # moves throughout the paper task (-74 -> +41 deg at 2 deg/s)
@@ -169,6 +180,209 @@ def _crash_rows(node: str, what: str) -> Callable[[TrialRun], list[FaultRow]]:
     return rows
 
 
+@dataclass(frozen=True)
+class Link:
+    """A UDP link, the node that receives it, the status that reports it, and the counters
+    with which the receiver reports what each fault did (None: not detectable there)."""
+
+    label: str
+    topic: str
+    node: str
+    status: str
+    detected: dict[str, tuple[str, str] | None]  # fault -> (status, counter)
+
+
+LINK_FAULTS = ('loss', 'duplicate', 'reorder', 'corrupt')
+LINK_FAULT_FRACTION = 0.2
+LINK_STEP_S = 3.0
+LINK_FIRST_S = 2.0  # the 7-DOF task runs from 0.35 s to about 18.5 s
+_INJECTED_KEY = {'loss': 'dropped', 'duplicate': 'duplicated', 'reorder': 'reordered',
+                 'corrupt': 'corrupted'}
+NOTEBOOK_STATUS = 'notebook_planner: task session'
+RELAY_STATUS = 'ground_inspection: relay'
+INSPECTION_UDP_STATUS = 'ground_inspection: UDP link to notebook'
+CONSOLE_STATUS = 'operator_console: UDP link from notebook'
+LINKS = (
+    Link('notebook -> inspection (joint commands)', UDP_NOTEBOOK_TO_INSPECTION,
+         'ground_inspection', INSPECTION_UDP_STATUS,
+         {'loss': None, 'duplicate': (RELAY_STATUS, 'commands_duplicate'),
+          'reorder': (RELAY_STATUS, 'commands_out_of_order'),
+          'corrupt': (INSPECTION_UDP_STATUS, 'bad:CrcError')}),
+    Link('inspection -> notebook (telemetry)', UDP_INSPECTION_TO_NOTEBOOK, 'notebook_planner',
+         NOTEBOOK_STATUS,
+         {'loss': None, 'duplicate': (NOTEBOOK_STATUS, 'duplicate_telemetry'),
+          'reorder': (NOTEBOOK_STATUS, 'out_of_order_telemetry'),
+          'corrupt': (NOTEBOOK_STATUS, 'bad:telemetry:CrcError')}),
+    Link('notebook -> console (status)', UDP_NOTEBOOK_TO_CONSOLE, 'operator_console',
+         CONSOLE_STATUS,
+         {'loss': None, 'duplicate': (CONSOLE_STATUS, 'duplicate_statuses'),
+          'reorder': (CONSOLE_STATUS, 'out_of_order_statuses'),
+          'corrupt': (CONSOLE_STATUS, 'bad:CrcError')}),
+    Link('console -> notebook (operator commands)', UDP_CONSOLE_TO_NOTEBOOK,
+         'notebook_planner', NOTEBOOK_STATUS,
+         {'loss': None, 'duplicate': (NOTEBOOK_STATUS, 'replays'),
+          'reorder': (NOTEBOOK_STATUS, 'replays'),
+          'corrupt': (NOTEBOOK_STATUS, 'bad:operator:CrcError')}),
+)
+
+
+def _link_counts(run: TrialRun, link: Link, at_s: float) -> dict[str, int]:
+    """The injector's counters of `link` in the first report at or after `at_s`."""
+    report = run.status(link.status, at_s)
+    text = report.values.get(f'link_faults {link.topic}', '') if report else ''
+    words = text.split(':', 1)[-1].split()
+    return {words[i]: int(words[i + 1]) for i in range(0, len(words) - 1, 2)
+            if words[i + 1].isdigit()}
+
+
+def _counter(run: TrialRun, where: tuple[str, str], at_s: float) -> int:
+    report = run.status(where[0], at_s)
+    return int(float(report.values.get(where[1], 0))) if report else 0
+
+
+def _link_rows(link: Link) -> Callable[[TrialRun], list[FaultRow]]:
+    """Rows of the four faults in turn on `link`, LINK_STEP_S each from LINK_FIRST_S."""
+
+    def rows(run: TrialRun) -> list[FaultRow]:
+        safe, safety = safety_text(run)
+        ended = run.console.get('final_state') in ('SUCCEEDED', 'FAILED', 'STOPPED')
+        out = []
+        for index, fault in enumerate(LINK_FAULTS):
+            start_s = LINK_FIRST_S + index * LINK_STEP_S
+            end_s = start_s + LINK_STEP_S
+            before, after = _link_counts(run, link, start_s), _link_counts(run, link, end_s)
+            seen = after.get('of', 0) - before.get('of', 0)
+            key = _INJECTED_KEY[fault]
+            injected = after.get(key, 0) - before.get(key, 0)
+            where = link.detected[fault]
+            if where is None:
+                detected_text = f'link_faults: {key} {injected} of {seen}'
+                caught = True
+            else:
+                found = _counter(run, where, end_s) - _counter(run, where, start_s)
+                detected_text = (f'link_faults: {key} {injected} of {seen}; {where[0]}: '
+                                 f'{where[1]} +{found}')
+                caught = abs(found - injected) <= 1
+            holds = seen > 0 and injected > 0 and caught and safe and ended
+            note = ('no datagrams on the link while the fault was on' if seen == 0 else
+                    'the receiver did not count every injected fault' if not caught else
+                    'unsafe, or the task did not end with a state' if not holds else '')
+            out.append(FaultRow(
+                f'UDP {link.label}: {LINK_FAULT_FRACTION:.0%} {fault}',
+                f't = {start_s:g}-{end_s:g} s sim (7-DOF task)', '0 (each datagram)',
+                detected_text, safety, run.outcome, f'{injected} datagrams' if fault == 'loss'
+                else '0 (refused, never applied)', holds, note))
+        return out
+
+    return rows
+
+
+def _link_trial(link: Link) -> Trial:
+    steps = []
+    for index, fault in enumerate((*LINK_FAULTS, None)):
+        values: dict[str, object] = {f'link_fault_{f}': (LINK_FAULT_FRACTION if f == fault
+                                                          else 0.0) for f in LINK_FAULTS}
+        values['link_fault_links'] = [link.topic]
+        steps.append(Step.set(LINK_FIRST_S + index * LINK_STEP_S, link.node, **values))
+    return Trial(f'link_{link.topic.rsplit("/", 1)[-1]}', SEVEN_DOF_TASK, tuple(steps), None)
+
+
+FAILED_JOINT = 2  # of the 7-DOF task: the others span the task without it
+FAILED_AT_S = 3.0
+
+
+def _finish_rows(run: TrialRun) -> list[FaultRow]:
+    """A joint jammed on the 7-DOF task: detected, locked and isolated; the rest finish."""
+    rig = run.status(f'{CC}: rig')
+    latched = frames_after(since(rig, 'fault_latched_s'), FAILED_AT_S)
+    safe, safety = safety_text(run)
+    joint = run.status(f'{CC}: joint{FAILED_JOINT}')
+    finished = run.console.get('final_state') == 'SUCCEEDED'
+    in_time = latched is not None and 0 <= latched <= DETECT_FRAMES
+    holds = finished and in_time and safe
+    return [FaultRow(
+        f'joint {FAILED_JOINT} stuck on the 7-DOF task (the others can finish)',
+        f't = {FAILED_AT_S:g} s sim, mid-motion', _frames_text(latched),
+        f'{CC}: joint{FAILED_JOINT}: {joint.level} "{joint.message}"' if joint else '-',
+        f'FAULT latched after {_frames_text(latched)} frames; the notebook locked joint '
+        f'{FAILED_JOINT}, the controller isolated it and ran on; {safety}', run.outcome,
+        _lost_text(run), holds, '' if holds else 'not detected in time, unsafe, or unfinished')]
+
+
+RESTART_AFTER_S = 3.0
+
+
+def _restart_rows(run: TrialRun) -> list[FaultRow]:
+    """A joint process killed on the 7-DOF task, then started again by hand: offline within
+    2 frames, the task goes on without it, the restarted process rejoins the bus."""
+    name = f'{CC}: joint{FAILED_JOINT}'
+    restart_s = FAILED_AT_S + RESTART_AFTER_S
+    down = next((r for _, r in run.history(name, FAILED_AT_S, restart_s)
+                 if since(r, 'offline_since_s') is not None), None)
+    detected = frames_after(since(down, 'offline_since_s'), FAILED_AT_S)
+    back_s = next((t for t, r in run.history(name, restart_s)
+                   if r.values.get('offline_since_s') == 'online'), None)
+    safe, safety = safety_text(run)
+    finished = run.console.get('final_state') == 'SUCCEEDED'
+    in_time = detected is not None and 0 <= detected <= DETECT_FRAMES
+    holds = in_time and back_s is not None and finished and safe
+    back = 'never' if back_s is None else f'{back_s:g} s'
+    return [FaultRow(
+        f'joint {FAILED_JOINT} process killed on the 7-DOF task, restarted by hand '
+        f'{RESTART_AFTER_S:g} s later', f't = {FAILED_AT_S:g} s sim (restart at {restart_s:g} s)',
+        _frames_text(detected), f'{name}: {down.level} "{down.message}"' if down else '-',
+        f'the notebook locked joint {FAILED_JOINT} and ran on; the restarted process rejoined '
+        f'the lockstep and answers on the bus again (online in the report of {back}), held '
+        f'isolated to the end; {safety}', run.outcome, _lost_text(run), holds,
+        '' if holds else 'not detected in time, not back online, unsafe or unfinished')]
+
+
+OPERATOR_TIMEOUT_S = 1.0  # notebook_planner.yaml operator_timeout_s (the deadman)
+POSITION_GAIN_1_S = 5.0  # joint_controller.yaml position_gain_1_s
+SETTLE_S = math.log(100.0) / POSITION_GAIN_1_S
+"""The notebook's pause is a position hold at the measured angles: the joints overshoot them by
+their latency and settle back with the servo's position loop (to 1 % in ln(100) / gain)."""
+DEADMAN_BOUND_S = OPERATOR_TIMEOUT_S + STOP_TIME_S + SETTLE_S + 2 * MINOR_FRAME_S
+RESUME_S = INJECT_S + 3.0
+
+
+def _console_rows(run: TrialRun) -> list[FaultRow]:
+    """The console killed at INJECT_S (the deadman must hold the arm), a new console's
+    `console resume` at RESUME_S (the task must go on to its end)."""
+    window = [(t, q) for t, q in zip(run.live_t_s, run.live_q_rad, strict=True)
+              if INJECT_S <= t <= RESUME_S]
+    motion = joint_motion([t for t, _ in window], [q for _, q in window], REST_SPEED_RAD_S,
+                          INJECT_S)
+    rest = motion.rest_from_s
+    held = rest is not None and rest - INJECT_S <= DEADMAN_BOUND_S
+    paused = next((r for _, r in run.history(NOTEBOOK_SESSION, INJECT_S, RESUME_S)
+                   if r.values.get('state') == 'PAUSED'), None)
+    safe, safety = safety_text(run)
+    held_text = ('still moving before the resume' if rest is None else
+                 f'the task paused, all joints at rest {rest - INJECT_S:.2f} s after the kill '
+                 f'(a position hold: they settle back onto the measured angles)')
+    kill_holds = held and paused is not None and safe
+    resumed_code = run.exit_codes.get('console resume')
+    final = run.status(NOTEBOOK_SESSION)
+    final_state = final.values.get('state') if final else None
+    resume_holds = resumed_code == 0 and final_state == 'SUCCEEDED' and safe
+    return [
+        FaultRow('operator console killed (SIGKILL)', f't = {INJECT_S:g} s sim, mid-task',
+                 f'{OPERATOR_TIMEOUT_S / MINOR_FRAME_S:.0f} (the deadman: no heartbeat for '
+                 f'{OPERATOR_TIMEOUT_S:g} s)',
+                 f'{NOTEBOOK_SESSION}: {paused.level} "{paused.message}"' if paused else
+                 f'{NOTEBOOK_SESSION}: never PAUSED', f'{held_text}; {safety}',
+                 'PAUSED until an operator resumes', _lost_text(run), kill_holds,
+                 '' if kill_holds else f'not held within {DEADMAN_BOUND_S:.2f} s, or unsafe'),
+        FaultRow('console restarted: a new `console resume --task ID`',
+                 f't = {RESUME_S:g} s sim, the task PAUSED', '-',
+                 f'{NOTEBOOK_SESSION}: {final.level} "{final.message}"' if final else '-',
+                 f'resume exit code {resumed_code}; the task tracked on; {safety}',
+                 run.outcome, _lost_text(run), resume_holds,
+                 '' if resume_holds else 'the resume was refused or the task did not finish'),
+    ]
+
+
 def _joint_trial(name: str, **values: object) -> Trial:
     return Trial(name, PAPER_TASK, (Step.set(INJECT_S, f'joint_controller_{JOINT}', **values),))
 
@@ -180,7 +394,15 @@ def rig_cases() -> list[RigCase]:
         RigCase(_joint_trial('joint_no_response', fault_no_response=True),
                 _joint_row(f'{j}: no response', 'offline_since_s', True)),
         RigCase(_joint_trial('joint_stuck', fault_stuck=True),
-                _joint_row(f'{j}: stuck', 'servo_fault_since_s', True)),
+                _joint_row(f'{j}: stuck (the task needs it: refused)', 'servo_fault_since_s',
+                           True)),
+        RigCase(Trial('joint_stuck_7dof_finishes', SEVEN_DOF_TASK, (Step.set(
+            FAILED_AT_S, f'joint_controller_{FAILED_JOINT}', fault_stuck=True),), None),
+            _finish_rows),
+        RigCase(Trial('joint_killed_restarted_7dof', SEVEN_DOF_TASK, (
+            Step(FAILED_AT_S, kill=f'joint_controller_{FAILED_JOINT}'),
+            Step(FAILED_AT_S + RESTART_AFTER_S, restart=f'joint_controller_{FAILED_JOINT}')),
+            None), _restart_rows),
         RigCase(_joint_trial('joint_encoder_drift', fault_drift_rad_s=0.05),
                 _joint_row(f'{j}: encoder drift 0.05 rad/s', 'servo_fault_since_s', True)),
         RigCase(Trial('joint_bus_a_dead', PAPER_TASK,
@@ -211,4 +433,8 @@ def rig_cases() -> list[RigCase]:
         RigCase(Trial('notebook_killed', PAPER_TASK,
                       (Step(INJECT_S, kill='notebook_planner'),)),
                 _crash_rows('notebook_planner', 'notebook')),
+        RigCase(Trial('console_killed_and_resumed', PAPER_TASK, (
+            Step(INJECT_S, kill='operator_console'), Step(RESUME_S, console=('resume',))),
+            None), _console_rows),
+        *(RigCase(_link_trial(link), _link_rows(link)) for link in LINKS),
     ]

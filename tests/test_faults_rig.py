@@ -26,11 +26,15 @@ def _rows(cases, graph, name, tmp_path):
 
 def test_silent_joint_is_offline_within_two_frames_and_the_arm_is_held(cases, graph, tmp_path):
     """Joint 4 stops answering mid-motion: offline within 2 frames, FAULT, every joint at rest
-    within the hold bound, no foreign set-point, no speed over the limit."""
+    within the hold bound, no foreign set-point, no speed over the limit; the notebook finds
+    the paper target out of reach of joints 3 and 5 with joint 4 locked and stops the task
+    (the rig keeps its FAULT)."""
     run, (row,) = _rows(cases, graph, 'joint_no_response', tmp_path)
     assert row.holds, row
     assert 0 <= float(row.detection_frames) <= 2
-    assert run.console['final_state'] == 'FAILED' and run.setpoints.foreign == 0
+    assert run.console['final_state'] == 'STOPPED' and run.setpoints.foreign == 0
+    assert run.console['fault'].startswith('joint 4 failed (OFFLINE) at ')
+    assert 'out of reach of joints 3, 5' in run.console['fault']
     assert run.setpoints.checked > 1000 and run.bag_complete
     rig = run.status('central_controller: rig')
     assert rig.values['rig_state'] == 'FAULT' and 'joint4 offline' in rig.message
