@@ -55,6 +55,10 @@ WATCHDOG_S = 0.5  # central_controller.yaml watchdog_s
 COMMAND_MAX_AGE_S = 0.25  # ground_inspection.yaml command_max_age_s
 EXTRAPOLATION_S = 0.1  # central_controller.yaml command_extrapolation_s
 REST_SPEED_RAD_S = math.radians(0.01)
+TRIAL_GRACE_S = 5.0
+"""Wall seconds the clock waits on a silent participant before it drops it: each killed process
+costs this once; shorter, a live node starved of CPU (two trials and a test run on 2 cores) was
+dropped as dead (seen: the ground inspection after 1 s)."""
 SPEED_TOLERANCE_REL = 0.05  # measured (encoder-quantized, resampled) speeds, as in the demo
 CC = 'central_controller'
 NOTEBOOK_SESSION = 'notebook_planner: task session'
@@ -210,7 +214,7 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
     out_dir.mkdir(parents=True, exist_ok=True)
     bag_dir, summary_path = out_dir / 'bag', out_dir / 'console_summary.json'
     options = GraphOptions(real_time_factor=0.0, bag_path=str(bag_dir), monitor=False,
-                           grace_s=1.0, extra_participants=('operator_console',),
+                           grace_s=TRIAL_GRACE_S, extra_participants=('operator_console',),
                            initial_positions_rad=tuple(float(q) for q in scenario.q_initial_rad))
     operator = RigOperator('fault_campaign')
     live_t: list[float] = []

@@ -51,7 +51,7 @@ def central_reports(operator: RigOperator) -> dict[int, dict[str, dict[str, str]
 def run_with_faults(out: Path) -> tuple[dict, dict, dict]:
     """One run: (link streams of the bag, central diagnostics by stamp, clock values)."""
     options = GraphOptions(real_time_factor=0.0, bag_path=str(out / 'bag'), monitor=False,
-                           grace_s=1.0, start_paused=True)
+                           grace_s=3.0, start_paused=True)
     operator = RigOperator('fault_operator')
     try:
         with RunningGraph(options, out / 'logs', startup_timeout_s=60.0) as graph:
