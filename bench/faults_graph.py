@@ -216,7 +216,6 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
     options = GraphOptions(real_time_factor=0.0, bag_path=str(bag_dir), monitor=False,
                            grace_s=TRIAL_GRACE_S, extra_participants=('operator_console',),
                            initial_positions_rad=tuple(float(q) for q in scenario.q_initial_rad))
-    operator = RigOperator('fault_campaign')
     live_t: list[float] = []
     live_q: list[list[float]] = []
 
@@ -224,15 +223,17 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
         live_t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         live_q.append(list(msg.position))
 
-    operator.node.create_subscription(JointState, JOINT_STATES_TOPIC, on_joint_state,
-                                      topic_qos(JOINT_STATES_TOPIC))
     killed: set[str] = set()
     later: dict[str, subprocess.Popen] = {}  # what steps started: 'console resume', ...
-    try:
-        with RunningGraph(options, out_dir / 'logs', startup_timeout_s=120.0) as graph:
-            died = graph.start()
-            if died is not None:
-                raise RuntimeError(f'{trial.name}: {died.describe()} at start-up')
+    with RunningGraph(options, out_dir / 'logs', startup_timeout_s=120.0) as graph:
+        died = graph.start()
+        if died is not None:
+            raise RuntimeError(f'{trial.name}: {died.describe()} at start-up')
+        assert graph.watcher is not None
+        operator = RigOperator('fault_campaign', graph.watcher.context)
+        try:
+            operator.node.create_subscription(JointState, JOINT_STATES_TOPIC, on_joint_state,
+                                              topic_qos(JOINT_STATES_TOPIC))
             operator.set('sim_clock', pause_at_s=trial.steps[0].at_s)
             console = subprocess.Popen(_console_command(trial.scenario, summary_path),
                                        env=os.environ.copy(), start_new_session=True,
@@ -287,10 +288,10 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
                 _stop(console)
                 for process in later.values():
                     _stop(process)
-            exit_codes = graph.stop()
-            exit_codes.update({name: process.returncode for name, process in later.items()})
-    finally:
-        operator.close()
+        finally:
+            operator.close()
+        exit_codes = graph.stop()
+        exit_codes.update({name: process.returncode for name, process in later.items()})
     console_summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
     return _measure(trial, scenario, bag_dir, console_summary, operator.reports, live_t, live_q,
                     time.perf_counter() - started, exit_codes)

@@ -52,10 +52,10 @@ def run_with_faults(out: Path) -> tuple[dict, dict, dict]:
     """One run: (link streams of the bag, central diagnostics by stamp, clock values)."""
     options = GraphOptions(real_time_factor=0.0, bag_path=str(out / 'bag'), monitor=False,
                            grace_s=3.0, start_paused=True)
-    operator = RigOperator('fault_operator')
-    try:
-        with RunningGraph(options, out / 'logs', startup_timeout_s=60.0) as graph:
-            assert graph.start() is None
+    with RunningGraph(options, out / 'logs', startup_timeout_s=60.0) as graph:
+        assert graph.start() is None
+        operator = RigOperator('fault_operator', graph.watcher.context)
+        try:
             operator.run_until_paused(SILENT_AT_S)
             operator.set('joint_controller_3', fault_no_response=True)
             operator.set('joint_controller_4', fault_dead_bus='a')
@@ -70,9 +70,9 @@ def run_with_faults(out: Path) -> tuple[dict, dict, dict]:
                 lambda: round(END_S * 1e9) in central_reports(operator)
                 and float(clock_values(operator).get('sim_time_s', 0.0)) >= END_S, 30.0,
                 'the central controller and clock diagnostics at the end')
-        return topic_streams(out / 'bag'), central_reports(operator), clock_values(operator)
-    finally:
-        operator.close()
+        finally:
+            operator.close()
+    return topic_streams(out / 'bag'), central_reports(operator), clock_values(operator)
 
 
 @pytest.fixture(scope='module')

@@ -3,8 +3,10 @@
 A fault campaign or a test stops the lockstep clock at a known instant (`run_until_paused`),
 injects a fault there with the same parameter calls a user makes with `ros2 param set`, resumes,
 and reads what the rig reported on /diagnostics, kept by stamp so a report is matched to the
-simulated instant it describes. The node lives in its own rclpy context, so it can sit beside
-other nodes of the same process.
+simulated instant it describes. Give it the bring-up watcher's context (`graph.watcher.context`)
+so the process keeps one DDS participant: with two, Fast DDS 2.14 was seen to deadlock in
+intraprocess delivery while the second one's endpoints were destroyed (a participant of the
+bring-up closing after a node of the graph had been SIGKILLed).
 """
 
 from __future__ import annotations
@@ -38,9 +40,11 @@ class Report:
 class RigOperator:
     """Parameter clients of the graph's nodes and every /diagnostics status by stamp."""
 
-    def __init__(self, name: str = 'rig_operator') -> None:
-        self.context = Context()
-        rclpy.init(context=self.context)
+    def __init__(self, name: str = 'rig_operator', context: Context | None = None) -> None:
+        self._owns_context = context is None
+        self.context = context or Context()
+        if self._owns_context:
+            rclpy.init(context=self.context)
         self.node = Node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -136,6 +140,8 @@ class RigOperator:
         self.spin_until(paused, timeout_s, what)
 
     def close(self) -> None:
+        """Destroy the node (and the context when it is this operator's own)."""
         self.executor.shutdown()
         self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
+        if self._owns_context:
+            rclpy.shutdown(context=self.context)
