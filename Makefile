@@ -22,7 +22,7 @@ help:
 	@echo "make bench  set up if needed, run the benchmarks and write bench/RESULTS.md"
 	@echo "            (all but the network section; make bench-network runs that one, ~27 min)"
 	@echo "make faults set up if needed, run the fault, bad-input and security campaign through the"
-	@echo "            graph and write bench/FAULTS.md (~15 min; FAULT_JOBS=2 graphs at once)"
+	@echo "            graph and write bench/FAULTS.md (~12 min here; FAULT_JOBS=2 graphs at once)"
 	@echo "make batch  set up if needed, run scenarios through N graphs at once (N=2; SCENARIOS="
 	@echo "            'scenarios/*.yaml' by default, TASKS= one per scenario); records in outputs/batch/"
 
