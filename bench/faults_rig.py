@@ -158,8 +158,9 @@ def _word_error_rows(first: tuple[str, str], second: tuple[str, str]
     return rows
 
 
-def _crash_rows(node: str, what: str) -> Callable[[TrialRun], list[FaultRow]]:
-    """Rows of SIGKILL of `node` at INJECT_S: the arm must be held within HOLD_BOUND_S."""
+def _crash_rows(what: str) -> Callable[[TrialRun], list[FaultRow]]:
+    """Rows of SIGKILL of a node's process at INJECT_S: the arm must be held within
+    HOLD_BOUND_S."""
 
     def rows(run: TrialRun) -> list[FaultRow]:
         held, held_text = _held_text(run, INJECT_S)
@@ -383,6 +384,15 @@ def _console_rows(run: TrialRun) -> list[FaultRow]:
     ]
 
 
+def _word_error_case(first: tuple[str, str], second: tuple[str, str]) -> RigCase:
+    """Word errors (bus, kind) in joint 4's answers from INJECT_S, then (bus, kind) from +1 s."""
+    steps = tuple(Step.set(INJECT_S + index, f'joint_controller_{JOINT}',
+                           fault_word_error_bus=bus, fault_word_error_kind=kind)
+                  for index, (bus, kind) in enumerate((first, second)))
+    name = f'word_errors_{first[1]}_{first[0]}_{second[1]}_{second[0]}'
+    return RigCase(Trial(name, PAPER_TASK, steps, 1.0), _word_error_rows(first, second))
+
+
 def _joint_trial(name: str, **values: object) -> Trial:
     return Trial(name, PAPER_TASK, (Step.set(INJECT_S, f'joint_controller_{JOINT}', **values),))
 
@@ -416,23 +426,13 @@ def rig_cases() -> list[RigCase]:
         RigCase(Trial('joint_killed', PAPER_TASK,
                       (Step(INJECT_S, kill=f'joint_controller_{JOINT}'),)),
                 _joint_row(f'{j}: process killed', 'offline_since_s', True)),
-        RigCase(Trial('word_errors_parity_a_sync_b', PAPER_TASK, (
-            Step.set(INJECT_S, f'joint_controller_{JOINT}', fault_word_error_bus='a',
-                     fault_word_error_kind='parity'),
-            Step.set(INJECT_S + 1, f'joint_controller_{JOINT}', fault_word_error_bus='b',
-                     fault_word_error_kind='sync')), 1.0),
-            _word_error_rows(('a', 'parity'), ('b', 'sync'))),
-        RigCase(Trial('word_errors_sync_a_parity_b', PAPER_TASK, (
-            Step.set(INJECT_S, f'joint_controller_{JOINT}', fault_word_error_bus='a',
-                     fault_word_error_kind='sync'),
-            Step.set(INJECT_S + 1, f'joint_controller_{JOINT}', fault_word_error_bus='b',
-                     fault_word_error_kind='parity')), 1.0),
-            _word_error_rows(('a', 'sync'), ('b', 'parity'))),
+        _word_error_case(('a', 'parity'), ('b', 'sync')),
+        _word_error_case(('a', 'sync'), ('b', 'parity')),
         RigCase(Trial('relay_killed', PAPER_TASK, (Step(INJECT_S, kill='ground_inspection'),)),
-                _crash_rows('ground_inspection', 'ground inspection (relay + recorder)')),
+                _crash_rows('ground inspection (relay + recorder)')),
         RigCase(Trial('notebook_killed', PAPER_TASK,
                       (Step(INJECT_S, kill='notebook_planner'),)),
-                _crash_rows('notebook_planner', 'notebook')),
+                _crash_rows('notebook')),
         RigCase(Trial('console_killed_and_resumed', PAPER_TASK, (
             Step(INJECT_S, kill='operator_console'), Step(RESUME_S, console=('resume',))),
             None), _console_rows),

@@ -70,11 +70,6 @@ class RigOperator:
                 return self.reports[stamp][name]
         return None
 
-    def history(self, name: str) -> list[tuple[int, Report]]:
-        """Every report of the status `name`, oldest first, with its stamp [ns]."""
-        return [(stamp, self.reports[stamp][name]) for stamp in sorted(self.reports)
-                if name in self.reports[stamp]]
-
     def spin_until(self, done: Callable[[], bool], timeout_s: float, what: str) -> None:
         """Spin until `done()` (AssertionError naming `what` after `timeout_s` wall seconds)."""
         deadline = time.monotonic() + timeout_s
