@@ -284,6 +284,7 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
                 if ended() and not killed & {'ground_inspection', 'operator_console'}:
                     # One more second for the diagnostics that report the end.
                     operator.run_until_paused(math.floor(live_t[-1]) + 1.01, 120.0)
+                operator.settle((f'{CC}: rig',))
             finally:
                 _stop(console)
                 for process in later.values():

@@ -152,7 +152,10 @@ def _word_error_rows(first: tuple[str, str], second: tuple[str, str]
                 f'bad_responses +{after.get("bad_responses", 0) - before.get("bad_responses", 0)}',
                 f'{retried} retries on bus {other}, joint {JOINT} moved to bus {preferred}; '
                 f'{safety}', run.outcome, _lost_text(run), holds,
-                '' if holds else 'errors not counted, not retried, or the rig faulted'))
+                '' if holds else ('errors not counted, not retried, or the rig faulted'
+                                  if before and after else
+                                  f'no report of bus {bus.upper()} at {start_s:g} s and '
+                                  f'{start_s + 1.0:g} s')))
         return out
 
     return rows

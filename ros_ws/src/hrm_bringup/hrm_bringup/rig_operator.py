@@ -80,6 +80,24 @@ class RigOperator:
                                      f'the clock said {clock.values if clock else "nothing"}')
             self.executor.spin_once(timeout_sec=0.05)
 
+    def report_at(self, name: str, at_or_after_s: float) -> Report | None:
+        """The first report of status `name` stamped at or after the instant (None: none yet)."""
+        floor_ns = round(at_or_after_s * 1e9)
+        for stamp in sorted(s for s in self.reports if s >= floor_ns):
+            if name in self.reports[stamp]:
+                return self.reports[stamp][name]
+        return None
+
+    def settle(self, names: tuple[str, ...], timeout_s: float = 30.0) -> None:
+        """With the clock paused, wait until each status in `names` stamped at the last whole
+        second the clock granted has arrived. Under load DDS delivers a report well after the
+        clock paused; a judge reading the reports before then misses the last one."""
+        clock = self.latest_clock()
+        granted_s = float(clock.values.get('sim_time_s', 0.0)) if clock else 0.0
+        last_whole_s = float(int(granted_s))
+        self.spin_until(lambda: all(self.report_at(n, last_whole_s) for n in names), timeout_s,
+                        f'the reports {list(names)} of {last_whole_s:g} s')
+
     def latest_clock(self) -> Report | None:
         """The newest report of the lockstep clock."""
         for stamp in sorted(self.reports, reverse=True):
