@@ -38,17 +38,26 @@ PLANNERS = ('ours (escape velocity)', PinkPeer.name, NeoPeer.name, 'floor (plain
 SEED_BASE = 1000
 
 
-def _ours(config: PlannerConfig) -> Callable[[Scenario], tuple[list, list, list, str]]:
-    def run(scenario: Scenario) -> tuple[list, list, list, str]:
+Outcome = tuple[list, list, list, str, float, float]
+"""t_s, q_rad, step wall times, reason, planning CPU [s], execution CPU [s]."""
+
+
+def _ours(config: PlannerConfig) -> Callable[[Scenario], Outcome]:
+    def run(scenario: Scenario) -> Outcome:
         record = run_scenario(scenario, config)
-        return record.t_s, record.q_rad, record.step_time_s, record.reason
+        planning = record.planning_cpu_s if math.isfinite(record.planning_cpu_s) else 0.0
+        # The executed steps are the winner's simulation, inside the selection's CPU: on the
+        # rig they run again while moving, so the total counts them twice (runner docstring).
+        return (record.t_s, record.q_rad, record.step_time_s, record.reason, planning,
+                float(sum(record.step_cpu_s)))
     return run
 
 
-def _peer(make: Callable[[Scenario], Any]) -> Callable[[Scenario], tuple[list, list, list, str]]:
-    def run(scenario: Scenario) -> tuple[list, list, list, str]:
+def _peer(make: Callable[[Scenario], Any]) -> Callable[[Scenario], Outcome]:
+    def run(scenario: Scenario) -> Outcome:
         result = run_peer(make, scenario)
-        return result.t_s, result.q_rad, result.step_time_s, result.reason
+        return (result.t_s, result.q_rad, result.step_time_s, result.reason,
+                result.setup_cpu_s, float(sum(result.step_cpu_s)))
     return run
 
 
@@ -64,16 +73,18 @@ def scene_job(job: tuple[str, dict[str, Any]]) -> list[dict[str, Any]]:
     for name, runner in runners.items():
         started = time.perf_counter()
         try:
-            t_s, q_rad, steps, reason = runner(scenario)
+            t_s, q_rad, steps, reason, planning_s, execution_s = runner(scenario)
         except PeerError as error:
             q0 = list(scenario.q_initial_rad)
             t_s, q_rad, steps, reason = [0.0], [q0], [], f'peer error: {error}'
+            planning_s = execution_s = 0.0
         wall = time.perf_counter() - started
         check = check_trajectory(resolved, t_s, q_rad)
         rows.append({'scene': label, 'planner': name, 'ok': check.ok, 'reason': reason,
                      'collision': check.collision, 'min_clearance_m': check.min_clearance_m,
                      'tool_path_m': check.tool_path_length_m, 'duration_s': check.duration_s,
-                     'steps_s': steps, 'wall_s': wall, 'moved': len(t_s) > 1})
+                     'steps_s': steps, 'wall_s': wall, 'moved': len(t_s) > 1,
+                     'planning_s': planning_s, 'execution_s': execution_s})
     return rows
 
 
@@ -110,8 +121,11 @@ def aggregate(rows: list[dict[str, Any]], planners: tuple[str, ...]) -> tuple[li
         steps = [s for r in mine for s in r['steps_s']]
         st = stats_us(steps)
         clearances = [r['min_clearance_m'] for r in mine if math.isfinite(r['min_clearance_m'])]
+        totals = [r['planning_s'] + r['execution_s'] for r in mine]
         numbers[name] = {'success': len(ok) / len(mine),
-                         'collisions': sum(r['collision'] for r in mine), 'p50_us': st['p50']}
+                         'collisions': sum(r['collision'] for r in mine), 'p50_us': st['p50'],
+                         'total_p50_s': float(np.median(totals)),
+                         'total_p90_s': float(np.percentile(totals, 90))}
         table.append((
             name, len(mine), f'{len(ok)} ({100 * len(ok) / len(mine):.0f}%)',
             numbers[name]['collisions'],
@@ -122,6 +136,25 @@ def aggregate(rows: list[dict[str, Any]], planners: tuple[str, ...]) -> tuple[li
             st['p50'], st['p99'], float(np.median([r['wall_s'] for r in mine]))))
     return table, numbers
 
+
+def compute_table(rows: list[dict[str, Any]], planners: tuple[str, ...]) -> list[tuple]:
+    """Process CPU per scene, planning beside execution and their total, median and p90."""
+    table = []
+    for name in planners:
+        mine = [r for r in rows if r['planner'] == name]
+        if not mine:
+            continue
+        planning = [r['planning_s'] for r in mine]
+        execution = [r['execution_s'] for r in mine]
+        totals = [p + e for p, e in zip(planning, execution, strict=True)]
+        table.append((name, f'{np.median(planning):.3f}', f'{np.percentile(planning, 90):.3f}',
+                      f'{np.median(execution):.3f}', f'{np.percentile(execution, 90):.3f}',
+                      f'{np.median(totals):.3f}', f'{np.percentile(totals, 90):.3f}'))
+    return table
+
+
+COMPUTE_HEADERS = ('planner', 'planning CPU [s] p50', 'p90', 'execution CPU [s] p50', 'p90',
+                   '**total CPU [s] p50**', 'p90')
 
 HEADERS = ('planner', 'scenes', 'success (checker ok)', 'scenes with collision',
            'min clearance (worst scene)', 'min clearance (median scene)',
@@ -164,6 +197,16 @@ def run(quick: bool = False, scenes: int = 100, workers: int | None = None) -> s
         f'#### {scenes} random scenes',
         '',
         markdown_table(HEADERS, random_table),
+        '',
+        f'#### Whole compute per scene ({scenes} random scenes, process CPU seconds)',
+        '',
+        'Planning: ours = the reference selection (closed-loop simulation of the candidates '
+        'and the joint-space search, the winner included); a peer = building its model and '
+        'solver from the scenario. Execution: the control steps of the executed motion. Ours '
+        'reuses the winner\'s simulation as its execution, so on the rig its total is what '
+        'the table says; offline the process spent the planning column only.',
+        '',
+        markdown_table(COMPUTE_HEADERS, compute_table(random_rows, PLANNERS)),
     ]
     ours = numbers.get(PLANNERS[0])
     peer_numbers = [numbers[p] for p in PLANNERS[1:3] if p in numbers]
@@ -184,6 +227,14 @@ def run(quick: bool = False, scenes: int = 100, workers: int | None = None) -> s
                      if ours['collisions'] == best_collisions == 0 else ' (target: fewer)'),
                   f"- step p50 {ours['p50_us']:.0f} us vs fastest peer {fastest:.0f} us: "
                   f"{ratio:.1f}x lower, {'met' if ratio >= 5.0 else 'MISSED'} (target >= 5x)"]
+        pink = numbers.get(PinkPeer.name)
+        if pink:
+            for key, label in (('total_p50_s', 'median'), ('total_p90_s', 'p90')):
+                share = ours[key] / pink[key] if pink[key] > 0 else math.inf
+                parts.append(
+                    f"- whole compute ({label}) {ours[key]:.3f} s vs pink {pink[key]:.3f} s: "
+                    f"{share:.2f}x pink's, {'met' if share <= 1 / 3 else 'MISSED'} "
+                    '(target <= 1/3)')
     return '\n'.join(parts)
 
 

@@ -53,13 +53,16 @@ class PeerError(Exception):
 
 @dataclass
 class PeerRun:
-    """A peer's trajectory and the wall time of each of its control steps."""
+    """A peer's trajectory, the wall time and process CPU of each of its control steps, and the
+    CPU of its set-up (model and solver built from the scenario: its 'planning')."""
 
     name: str
     reason: str
     t_s: list[float] = field(default_factory=list)
     q_rad: list[list[float]] = field(default_factory=list)
     step_time_s: list[float] = field(default_factory=list)
+    step_cpu_s: list[float] = field(default_factory=list)
+    setup_cpu_s: float = 0.0
 
 
 def _active_mask(scenario: Scenario) -> np.ndarray:
@@ -231,6 +234,7 @@ class NeoPeer:
 
 def run_peer(make: Callable[[Scenario], PinkPeer | NeoPeer], scenario: Scenario) -> PeerRun:
     """Closed loop at the control period until reached, stalled or the time limit."""
+    started_cpu = time.process_time()
     try:
         peer = make(scenario)
     except Exception as error:  # a peer that cannot model the scenario is a failed run
@@ -240,13 +244,15 @@ def run_peer(make: Callable[[Scenario], PinkPeer | NeoPeer], scenario: Scenario)
     active = _active_mask(scenario)
     q = np.array(scenario.q_initial_rad, dtype=float)
     q_goal = np.array(scenario.q_target_rad, dtype=float)
-    run = PeerRun(peer.name, f'time limit {scenario.time_limit_s:g} s reached')
+    run = PeerRun(peer.name, f'time limit {scenario.time_limit_s:g} s reached',
+                  setup_cpu_s=time.process_time() - started_cpu)
     best, best_t = math.inf, 0.0
     steps = math.floor(scenario.time_limit_s / CONTROL_PERIOD_S + 1e-9)
     for k in range(steps + 1):
         t = k * CONTROL_PERIOD_S
-        started = time.perf_counter()
+        started, started_cpu = time.perf_counter(), time.process_time()
         qdot = peer.step(t, q)
+        run.step_cpu_s.append(time.process_time() - started_cpu)
         run.step_time_s.append(time.perf_counter() - started)
         run.t_s.append(round(t, 9))
         run.q_rad.append(q.tolist())

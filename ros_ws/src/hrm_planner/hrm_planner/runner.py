@@ -34,7 +34,9 @@ class RunRecord:
     q_rad: list[list[float]] = field(default_factory=list)
     qdot_rad_s: list[list[float]] = field(default_factory=list)
     min_clearance_m: list[float] = field(default_factory=list)  # true minimum, every sample
-    step_time_s: list[float] = field(default_factory=list)
+    step_time_s: list[float] = field(default_factory=list)  # wall time of each control step
+    step_cpu_s: list[float] = field(default_factory=list)  # process CPU of each control step
+    planning_cpu_s: float = math.nan  # process CPU of the reference selection (see run_scenario)
     final_position_error_m: float = math.nan
     lower_bound_s: float = math.nan
     tool_path_m: list[list[float]] = field(default_factory=list)
@@ -58,6 +60,8 @@ class RunRecord:
                 'p99': float(np.percentile(steps, 99)),
                 'max': float(steps.max()),
             },
+            'planning_s': _finite_or_none(self.planning_cpu_s),
+            'execution_s': float(sum(self.step_cpu_s)),
             'duration_s': self.t_s[-1] if self.t_s else 0.0,
             'lower_bound_s': _finite_or_none(self.lower_bound_s),
             'tool_path_m': self.tool_path_m,
@@ -84,6 +88,8 @@ def refusal_result(
         'min_clearance_m': None,
         'final_position_error_m': None,
         'step_time_s': {'mean': 0.0, 'p50': 0.0, 'p99': 0.0, 'max': 0.0},
+        'planning_s': None,
+        'execution_s': 0.0,
         'scenario_resolved': scenario_resolved,
     }
 
@@ -131,8 +137,9 @@ def simulate(
         t = k * dt
         while failures and failures[0].t_s <= t:
             planner.fail_joint(failures.pop(0).joint)
-        started = time.perf_counter()
+        started, started_cpu = time.perf_counter(), time.process_time()
         out = planner.step(t, q)
+        record.step_cpu_s.append(time.process_time() - started_cpu)
         record.step_time_s.append(time.perf_counter() - started)
         record.t_s.append(round(t, 9))
         record.q_rad.append(q.tolist())
@@ -207,9 +214,18 @@ def run_scenario(
 
     The returned record carries the true minimum clearance of every sample (brute force, all
     pairs), not only the pre-selected index the controller used.
+
+    Compute is reported as process CPU seconds: `planning_cpu_s` is the whole reference
+    selection (every candidate's closed-loop simulation and search, the winner's included: what
+    the notebook spends before motion); `step_cpu_s` are the control steps of the executed
+    motion (what it spends while moving). Offline the executed motion is the winner's
+    simulation, reused rather than run twice, so this process spent less than the sum: the
+    sum is what a run on the rig costs.
     """
     config = config or PlannerConfig()
+    started_cpu = time.process_time()
     _, refusal, outcomes, record = choose_reference(scenario, config, progress)
+    planning_cpu_s = time.process_time() - started_cpu
     if refusal is not None or record is None:
         q = np.array(scenario.q_initial_rad, dtype=float)
         return RunRecord(
@@ -218,8 +234,10 @@ def run_scenario(
             refusal or 'refused: no candidate reference',
             t_s=[0.0],
             q_rad=[q.tolist()],
+            planning_cpu_s=planning_cpu_s,
         )
     record.candidates = outcomes
+    record.planning_cpu_s = planning_cpu_s
     checker = PlanningChecker(scenario)
     record.min_clearance_m = [
         checker.min_clearance_m(np.array(q), t)

@@ -97,3 +97,12 @@ def test_infeasible_target_is_refused_without_motion() -> None:
     assert not result['success'] and result['reason'].startswith('refused: target')
     assert result['t_s'] == [0.0]
     assert result['q_rad'] == [list(scenario.q_initial_rad)]
+
+
+def test_result_reports_planning_and_execution_cpu(paper_run) -> None:
+    """planning_s is the whole selection, which simulated the executed motion too, so it is at
+    least the executed steps' CPU (execution_s); both are process CPU, one value per step."""
+    result = paper_run.to_result()
+    assert len(paper_run.step_cpu_s) == len(paper_run.t_s)
+    assert result['execution_s'] == pytest.approx(sum(paper_run.step_cpu_s))
+    assert 0.0 < result['execution_s'] <= result['planning_s']
