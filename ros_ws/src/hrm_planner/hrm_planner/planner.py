@@ -79,6 +79,9 @@ class PlannerConfig:
     moving_time_window_fraction: float = 0.15  # planned passing time (+ this fraction of it)
     corner_fraction: float = 0.04  # corners of joint polylines are rounded over this much of sigma
     max_time_ratio: float = 1.10
+    # Staged start (runner.plan_prefix): the joint line runs this long, proven collision-free in
+    # closed loop for twice as long, while the full selection plans the rest; 0: select first.
+    commit_s: float = 1.0
     # False: the plain pseudo-inverse tracker, blind to obstacles (no escape term, no damper, no
     # via candidates, no collision stop): the floor the escape-velocity planner is compared with.
     avoid_obstacles: bool = True
@@ -239,6 +242,30 @@ class Reference:
         return row[:3], row[10:13], row[3:10], row[13:]
 
 
+def joint_polyline_reference(
+    kinematics: ArmKinematics,
+    scenario: Scenario,
+    config: PlannerConfig,
+    vertices_rad: np.ndarray,
+    label: str,
+) -> Reference:
+    """A joint-space polyline, its tool curve and its time-optimal timing (no IK: a few ms)."""
+    pieces = np.linalg.norm(np.diff(vertices_rad, axis=0), axis=1)
+    cumulative = np.concatenate([[0.0], np.cumsum(pieces)])
+    sigma = np.linspace(0.0, 1.0, config.path_intervals + 1)
+    at = sigma * cumulative[-1]
+    q_path = np.column_stack(
+        [np.interp(at, cumulative, vertices_rad[:, j]) for j in range(N_JOINTS)]
+    )
+    if len(vertices_rad) > 2:
+        q_path = smooth_corners(q_path, round(config.corner_fraction * config.path_intervals))
+    joint_path = JointPath(sigma, q_path)
+    tool = ToolPath(np.array([kinematics.tool_position_at(q) for q in q_path]))
+    speed_rad_s = config.speed_fraction * scenario.max_joint_speed_rad_s
+    timing = time_optimal_timing(joint_path, speed_rad_s, speed_rad_s / config.ramp_s)
+    return Reference(label, tool, joint_path, timing)
+
+
 class EscapeVelocityPlanner:
     """Tracks a reference with Eq. 8, escaping obstacles in the null space.
 
@@ -354,22 +381,8 @@ class EscapeVelocityPlanner:
         yield from self._searched_candidate()
 
     def _joint_polyline(self, vertices_rad: np.ndarray, label: str) -> Reference:
-        """A joint-space polyline, its tool curve and its time-optimal timing."""
-        cfg, s = self.config, self.scenario
-        pieces = np.linalg.norm(np.diff(vertices_rad, axis=0), axis=1)
-        cumulative = np.concatenate([[0.0], np.cumsum(pieces)])
-        sigma = np.linspace(0.0, 1.0, cfg.path_intervals + 1)
-        at = sigma * cumulative[-1]
-        q_path = np.column_stack(
-            [np.interp(at, cumulative, vertices_rad[:, j]) for j in range(N_JOINTS)]
-        )
-        if len(vertices_rad) > 2:
-            q_path = smooth_corners(q_path, round(cfg.corner_fraction * cfg.path_intervals))
-        joint_path = JointPath(sigma, q_path)
-        tool = ToolPath(np.array([self.kinematics.tool_position_at(q) for q in q_path]))
-        speed_rad_s = cfg.speed_fraction * s.max_joint_speed_rad_s
-        timing = time_optimal_timing(joint_path, speed_rad_s, speed_rad_s / cfg.ramp_s)
-        return Reference(label, tool, joint_path, timing)
+        return joint_polyline_reference(self.kinematics, self.scenario, self.config,
+                                        vertices_rad, label)
 
     def _searched_candidate(self) -> Iterator[Reference]:
         """A reference around the obstacles from the joint-space search (none without any)."""

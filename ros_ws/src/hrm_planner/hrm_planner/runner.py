@@ -6,6 +6,7 @@ planner is the same object the notebook node runs online.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -17,8 +18,14 @@ import numpy as np
 from hrm_planner.distance_index import BruteForceDistanceIndex
 from hrm_planner.kinematics import ArmKinematics
 from hrm_planner.obstacles import Obstacle
-from hrm_planner.planner import EscapeVelocityPlanner, PlannerConfig, PlanStatus, Reference
-from hrm_planner.scenario import Scenario, resolve_scenario
+from hrm_planner.planner import (
+    EscapeVelocityPlanner,
+    PlannerConfig,
+    PlanStatus,
+    Reference,
+    joint_polyline_reference,
+)
+from hrm_planner.scenario import JointFailure, Scenario, resolve_scenario
 
 ProgressCallback = Callable[[float, float], None]  # (simulated time [s], progress 0..1)
 
@@ -37,6 +44,7 @@ class RunRecord:
     step_time_s: list[float] = field(default_factory=list)  # wall time of each control step
     step_cpu_s: list[float] = field(default_factory=list)  # process CPU of each control step
     planning_cpu_s: float = math.nan  # process CPU of the reference selection (see run_scenario)
+    response_cpu_s: float = math.nan  # process CPU from the task to its first command
     final_position_error_m: float = math.nan
     lower_bound_s: float = math.nan
     tool_path_m: list[list[float]] = field(default_factory=list)
@@ -61,6 +69,7 @@ class RunRecord:
                 'max': float(steps.max()),
             },
             'planning_s': _finite_or_none(self.planning_cpu_s),
+            'response_s': _finite_or_none(self.response_cpu_s),
             'execution_s': float(sum(self.step_cpu_s)),
             'duration_s': self.t_s[-1] if self.t_s else 0.0,
             'lower_bound_s': _finite_or_none(self.lower_bound_s),
@@ -205,27 +214,160 @@ def choose_reference(
     return best[0], None, [r[1] for r in runs], best[2]
 
 
+@dataclass(frozen=True)
+class Prefix:
+    """The committed start of a task (plan_prefix): the joint line's closed-loop run from the
+    initial configuration; its first `steps` control steps are executed before the plan."""
+
+    reference: Reference
+    record: RunRecord  # simulated for 2 x steps (or until it reached the target)
+    steps: int
+
+    @property
+    def reached(self) -> bool:
+        """The prefix's run reached the target: there is nothing left to plan."""
+        return self.record.success
+
+    @property
+    def commit_s(self) -> float:
+        """When the plan of the rest takes over (the prefix runs on [0, commit_s))."""
+        return self.record.t_s[self.steps]
+
+    @property
+    def q_commit_rad(self) -> np.ndarray:
+        """The configuration the prefix reaches at commit_s (the rest is planned from it)."""
+        return np.array(self.record.q_rad[self.steps])
+
+
+def plan_prefix(scenario: Scenario, config: PlannerConfig) -> Prefix | str | None:
+    """A task's prefix, its refusal ('refused: ...'), or None when none is taken.
+
+    Choosing a reference simulates every candidate in closed loop: about a second of CPU. The
+    arm need not wait for it: the joint-space line towards the target (a few ms to build) is
+    run by the same controller for `config.commit_s`, taken when its simulation stays clear
+    (every clearance above the stop distance, the controller still running) for twice that
+    long, while the selection plans the rest from where the prefix ends. During the ramp of
+    its time law the prefix moves each joint by at most half the speed limit x commit_s.
+    None (select first, as without staging) when commit_s is 0, for the obstacle-blind
+    tracker, when the prefix comes near a collision or stops, or when a joint fails during it.
+    """
+    steps = round(config.commit_s / config.control_period_s)
+    if steps <= 0 or not config.avoid_obstacles:
+        return None
+    line_vertices = np.array([scenario.q_initial_rad, scenario.q_target_rad], dtype=float)
+    line = joint_polyline_reference(ArmKinematics(scenario.robot), scenario, config,
+                                    line_vertices, 'joint line (prefix)')
+    refusal = EscapeVelocityPlanner(scenario, config, line).refusal()
+    if refusal is not None:
+        return refusal
+    horizon_s = 2 * steps * config.control_period_s
+    if any(f.t_s <= horizon_s for f in scenario.joint_failures):
+        return None
+    record = simulate(scenario, config, line, deadline_s=horizon_s)
+    ran_through = len(record.t_s) == 2 * steps + 1
+    clear = min(record.min_clearance_m) > config.stop_distance_m
+    if not clear or not (record.success or ran_through):
+        return None
+    if record.success and len(record.t_s) <= steps:
+        return Prefix(line, record, len(record.t_s) - 1)
+    travel_rad = np.abs(scenario.q_target_rad - np.array(record.q_rad[steps])).max()
+    if travel_rad / scenario.max_joint_speed_rad_s > scenario.time_limit_s - record.t_s[steps]:
+        return None  # the rest would not fit the time limit: the whole selection decides
+    return Prefix(line, record, steps)
+
+
+def continuation(scenario: Scenario, prefix: Prefix) -> Scenario:
+    """The task left after the prefix, on a clock restarted at commit_s: from the prefix's end
+    configuration, moving obstacles where they are then, failures and time limit shifted."""
+    shift_s = prefix.commit_s
+    obstacles = tuple(
+        dataclasses.replace(o, position_m=tuple(
+            float(p + v * shift_s) for p, v in zip(o.position_m, o.velocity_m_s, strict=True)))
+        for o in scenario.obstacles)
+    failures = tuple(JointFailure(f.joint, f.t_s - shift_s) for f in scenario.joint_failures)
+    return dataclasses.replace(
+        scenario, q_initial_rad=prefix.q_commit_rad, obstacles=obstacles,
+        joint_failures=failures, time_limit_s=scenario.time_limit_s - shift_s)
+
+
+def _joined(scenario: Scenario, prefix: Prefix, rest: RunRecord) -> RunRecord:
+    """The prefix's executed steps followed by the rest's run, on the task's clock."""
+    head, k = prefix.record, prefix.steps
+    shift_s = prefix.commit_s
+    return RunRecord(
+        scenario,
+        rest.success,
+        rest.reason,
+        t_s=head.t_s[:k] + [round(shift_s + t, 9) for t in rest.t_s],
+        q_rad=head.q_rad[:k] + rest.q_rad,
+        qdot_rad_s=head.qdot_rad_s[:k] + rest.qdot_rad_s,
+        min_clearance_m=head.min_clearance_m[:k] + rest.min_clearance_m,
+        step_time_s=head.step_time_s[:k] + rest.step_time_s,
+        step_cpu_s=head.step_cpu_s[:k] + rest.step_cpu_s,
+        final_position_error_m=rest.final_position_error_m,
+        lower_bound_s=head.lower_bound_s,
+        tool_path_m=head.tool_path_m[:1] + rest.tool_path_m,
+    )
+
+
+def _outcome(label: str, record: RunRecord, reference: Reference) -> CandidateOutcome:
+    return CandidateOutcome(label, record.success, record.reason, record.t_s[-1],
+                            reference.tool_path.length_m, min(record.min_clearance_m))
+
+
 def run_scenario(
     scenario: Scenario,
     config: PlannerConfig | None = None,
     progress: ProgressCallback | None = None,
 ) -> RunRecord:
-    """Plan (choose a reference by simulation) and execute a scenario in simulated time.
+    """Plan and execute a scenario in simulated time: the prefix (plan_prefix), then the
+    reference chosen by simulation (choose_reference) from where the prefix ends.
 
     The returned record carries the true minimum clearance of every sample (brute force, all
     pairs), not only the pre-selected index the controller used.
 
-    Compute is reported as process CPU seconds: `planning_cpu_s` is the whole reference
-    selection (every candidate's closed-loop simulation and search, the winner's included: what
-    the notebook spends before motion); `step_cpu_s` are the control steps of the executed
-    motion (what it spends while moving). Offline the executed motion is the winner's
-    simulation, reused rather than run twice, so this process spent less than the sum: the
+    Compute is reported as process CPU seconds: `response_cpu_s` from the call to the first
+    command (the prefix; without one, the whole selection); `planning_cpu_s` the prefix and
+    the whole selection (every candidate's closed-loop simulation and search, the winner's
+    included: what the notebook spends planning); `step_cpu_s` the control steps of the
+    executed motion (what it spends while moving). Offline the executed motion is the
+    simulations', reused rather than run twice, so this process spent less than the sum: the
     sum is what a run on the rig costs.
     """
     config = config or PlannerConfig()
     started_cpu = time.process_time()
-    _, refusal, outcomes, record = choose_reference(scenario, config, progress)
+    prefix = plan_prefix(scenario, config)
+    response_cpu_s = time.process_time() - started_cpu
+    if isinstance(prefix, str):
+        refusal, outcomes, record = prefix, [], None
+    elif prefix is not None and prefix.reached:
+        refusal, record = None, prefix.record
+        outcomes = [_outcome(prefix.reference.label, record, prefix.reference)]
+    elif prefix is not None:
+        shift = prefix.commit_s
+
+        def shifted(t_s: float, progress_01: float) -> None:
+            progress(shift + t_s, progress_01)
+
+        _, refusal, outcomes, rest = choose_reference(
+            continuation(scenario, prefix), config, shifted if progress else None)
+        if rest is None:  # cannot happen after the checks of plan_prefix; never silent
+            k = prefix.steps
+            rest = RunRecord(scenario, False, f'stopped after the prefix: {refusal}',
+                             t_s=[0.0], q_rad=[prefix.record.q_rad[k]],
+                             qdot_rad_s=[[0.0] * len(prefix.record.q_rad[k])],
+                             min_clearance_m=[prefix.record.min_clearance_m[k]],
+                             step_time_s=[0.0], step_cpu_s=[0.0])
+            refusal = None
+        record = _joined(scenario, prefix, rest)
+        outcomes = [_outcome(prefix.reference.label, prefix.record, prefix.reference),
+                    *outcomes]
+    else:
+        _, refusal, outcomes, record = choose_reference(scenario, config, progress)
+        response_cpu_s = math.nan
     planning_cpu_s = time.process_time() - started_cpu
+    if math.isnan(response_cpu_s):
+        response_cpu_s = planning_cpu_s
     if refusal is not None or record is None:
         q = np.array(scenario.q_initial_rad, dtype=float)
         return RunRecord(
@@ -235,9 +377,11 @@ def run_scenario(
             t_s=[0.0],
             q_rad=[q.tolist()],
             planning_cpu_s=planning_cpu_s,
+            response_cpu_s=response_cpu_s,
         )
     record.candidates = outcomes
     record.planning_cpu_s = planning_cpu_s
+    record.response_cpu_s = response_cpu_s
     checker = PlanningChecker(scenario)
     record.min_clearance_m = [
         checker.min_clearance_m(np.array(q), t)
