@@ -7,8 +7,9 @@ Every planner runs every scene (the shipped scenarios and N seeded random 7-DOF 
 same worker process, one after the other, and every trajectory is scored by the one independent
 checker (`trajectory_check.check_trajectory`: FK from the D-H table, coal clearance at and between
 samples, limits, speeds, final errors). Success = the checker's `ok`. Ours and the floor run the
-full `runner.run_scenario` (the reference is chosen by closed-loop simulation first: that planning
-time is the "wall per scene" column, not a control step). Scenes are spread over W worker
+full `runner.run_scenario` (a prefix committed in milliseconds, then the reference chosen by
+closed-loop simulation: that planning is in the "wall per scene" and whole-compute columns, not
+in a control step). Scenes are spread over W worker
 processes (each scene whole in one), so step times of all planners are measured side by side.
 """
 
@@ -38,8 +39,9 @@ PLANNERS = ('ours (escape velocity)', PinkPeer.name, NeoPeer.name, 'floor (plain
 SEED_BASE = 1000
 
 
-Outcome = tuple[list, list, list, str, float, float]
-"""t_s, q_rad, step wall times, reason, planning CPU [s], execution CPU [s]."""
+Outcome = tuple[list, list, list, str, float, float, float]
+"""t_s, q_rad, step wall times, reason, planning CPU [s], execution CPU [s], response CPU [s]
+(to the first command)."""
 
 
 def _ours(config: PlannerConfig) -> Callable[[Scenario], Outcome]:
@@ -49,15 +51,17 @@ def _ours(config: PlannerConfig) -> Callable[[Scenario], Outcome]:
         # The executed steps are the winner's simulation, inside the selection's CPU: on the
         # rig they run again while moving, so the total counts them twice (runner docstring).
         return (record.t_s, record.q_rad, record.step_time_s, record.reason, planning,
-                float(sum(record.step_cpu_s)))
+                float(sum(record.step_cpu_s)), record.response_cpu_s)
     return run
 
 
 def _peer(make: Callable[[Scenario], Any]) -> Callable[[Scenario], Outcome]:
     def run(scenario: Scenario) -> Outcome:
         result = run_peer(make, scenario)
+        first_step_s = result.step_cpu_s[0] if result.step_cpu_s else 0.0
         return (result.t_s, result.q_rad, result.step_time_s, result.reason,
-                result.setup_cpu_s, float(sum(result.step_cpu_s)))
+                result.setup_cpu_s, float(sum(result.step_cpu_s)),
+                result.setup_cpu_s + first_step_s)
     return run
 
 
@@ -73,18 +77,19 @@ def scene_job(job: tuple[str, dict[str, Any]]) -> list[dict[str, Any]]:
     for name, runner in runners.items():
         started = time.perf_counter()
         try:
-            t_s, q_rad, steps, reason, planning_s, execution_s = runner(scenario)
+            t_s, q_rad, steps, reason, planning_s, execution_s, response_s = runner(scenario)
         except PeerError as error:
             q0 = list(scenario.q_initial_rad)
             t_s, q_rad, steps, reason = [0.0], [q0], [], f'peer error: {error}'
-            planning_s = execution_s = 0.0
+            planning_s = execution_s = response_s = 0.0
         wall = time.perf_counter() - started
         check = check_trajectory(resolved, t_s, q_rad)
         rows.append({'scene': label, 'planner': name, 'ok': check.ok, 'reason': reason,
                      'collision': check.collision, 'min_clearance_m': check.min_clearance_m,
                      'tool_path_m': check.tool_path_length_m, 'duration_s': check.duration_s,
                      'steps_s': steps, 'wall_s': wall, 'moved': len(t_s) > 1,
-                     'planning_s': planning_s, 'execution_s': execution_s})
+                     'planning_s': planning_s, 'execution_s': execution_s,
+                     'response_s': response_s})
     return rows
 
 
@@ -125,7 +130,10 @@ def aggregate(rows: list[dict[str, Any]], planners: tuple[str, ...]) -> tuple[li
         numbers[name] = {'success': len(ok) / len(mine),
                          'collisions': sum(r['collision'] for r in mine), 'p50_us': st['p50'],
                          'total_p50_s': float(np.median(totals)),
-                         'total_p90_s': float(np.percentile(totals, 90))}
+                         'total_p90_s': float(np.percentile(totals, 90)),
+                         'response_p50_s': float(np.median([r['response_s'] for r in mine])),
+                         'response_p99_s': float(np.percentile([r['response_s'] for r in mine],
+                                                               99))}
         table.append((
             name, len(mine), f'{len(ok)} ({100 * len(ok) / len(mine):.0f}%)',
             numbers[name]['collisions'],
@@ -147,13 +155,16 @@ def compute_table(rows: list[dict[str, Any]], planners: tuple[str, ...]) -> list
         planning = [r['planning_s'] for r in mine]
         execution = [r['execution_s'] for r in mine]
         totals = [p + e for p, e in zip(planning, execution, strict=True)]
-        table.append((name, f'{np.median(planning):.3f}', f'{np.percentile(planning, 90):.3f}',
+        response = [1e3 * r['response_s'] for r in mine]
+        table.append((name, f'{np.median(response):.1f}', f'{np.percentile(response, 99):.1f}',
+                      f'{np.median(planning):.3f}', f'{np.percentile(planning, 90):.3f}',
                       f'{np.median(execution):.3f}', f'{np.percentile(execution, 90):.3f}',
                       f'{np.median(totals):.3f}', f'{np.percentile(totals, 90):.3f}'))
     return table
 
 
-COMPUTE_HEADERS = ('planner', 'planning CPU [s] p50', 'p90', 'execution CPU [s] p50', 'p90',
+COMPUTE_HEADERS = ('planner', 'response: CPU to the first command [ms] p50', 'p99',
+                   'planning CPU [s] p50', 'p90', 'execution CPU [s] p50', 'p90',
                    '**total CPU [s] p50**', 'p90')
 
 HEADERS = ('planner', 'scenes', 'success (checker ok)', 'scenes with collision',
@@ -200,8 +211,11 @@ def run(quick: bool = False, scenes: int = 100, workers: int | None = None) -> s
         '',
         f'#### Whole compute per scene ({scenes} random scenes, process CPU seconds)',
         '',
-        'Planning: ours = the reference selection (closed-loop simulation of the candidates '
-        'and the joint-space search, the winner included); a peer = building its model and '
+        'Response: from the call to the first joint command (ours: the committed prefix, '
+        'or the whole selection when no prefix is taken; a peer: its set-up and first step). '
+        'Planning: ours = the prefix and the reference selection (closed-loop simulation of '
+        'the candidates and the joint-space search, the winner included); a peer = building '
+        'its model and '
         'solver from the scenario. Execution: the control steps of the executed motion. Ours '
         'reuses the winner\'s simulation as its execution, so on the rig its total is what '
         'the table says; offline the process spent the planning column only.',
@@ -227,6 +241,11 @@ def run(quick: bool = False, scenes: int = 100, workers: int | None = None) -> s
                      if ours['collisions'] == best_collisions == 0 else ' (target: fewer)'),
                   f"- step p50 {ours['p50_us']:.0f} us vs fastest peer {fastest:.0f} us: "
                   f"{ratio:.1f}x lower, {'met' if ratio >= 5.0 else 'MISSED'} (target >= 5x)"]
+        parts += [f"- response p50 {1e3 * ours['response_p50_s']:.1f} ms, p99 "
+                  f"{1e3 * ours['response_p99_s']:.1f} ms: "
+                  f"{'met' if ours['response_p50_s'] <= 0.030 else 'MISSED'} / "
+                  f"{'met' if ours['response_p99_s'] <= 0.150 else 'MISSED'} "
+                  '(targets: p50 <= 30 ms, p99 <= 150 ms)']
         pink = numbers.get(PinkPeer.name)
         if pink:
             for key, label in (('total_p50_s', 'median'), ('total_p90_s', 'p90')):
