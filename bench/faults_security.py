@@ -84,6 +84,7 @@ from hrm_planner.notebook_session import (
     PlanResult,
     SessionConfig,
     TickOutput,
+    plan_rest,
     plan_task,
 )
 from hrm_planner.scenario import (
@@ -379,8 +380,12 @@ class _AttackBench:
             request = self._send(chunk).load or request
         assert request is not None
         plan: PlanResult = plan_task(request, self.twin.session.planner_config)
+        rest = (plan_rest(plan, self.twin.session.planner_config) if plan.prefix is not None
+                else None)
         for notebook in (self.attacked, self.twin):
             notebook.session.plan_ready(plan)
+            if rest is not None:
+                notebook.session.rest_ready(rest)
             notebook.session.on_telemetry_datagram(self.rig.telemetry(self.now_s), self.now_s)
         self._send(rp.Start(TASK_ID), capture=True)
         for _ in range(WARMUP_TICKS):

@@ -73,8 +73,10 @@ from hrm_planner.notebook_session import (
     LoadRequest,
     NotebookSession,
     PlanResult,
+    RestPlan,
     SessionConfig,
     SessionError,
+    plan_rest,
     plan_task,
 )
 from hrm_planner.planner import PlannerConfig
@@ -133,6 +135,7 @@ class NotebookPlannerNode(RigNode):
                                          initializer=os.nice, initargs=(PLANNER_NICENESS,))
         clock = self.node_time
         self._plans_in_flight = 0
+        self._tick_waits_for_rest = False  # lockstep: a tick deferred until the rest is planned
         clock.on_admitted(lambda after_ns: self.session.set_sender_id(
             session_sender_id(self.get_name(), after_ns)))
         self._to_inspection = clock.publisher(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION)
@@ -271,8 +274,38 @@ class NotebookPlannerNode(RigNode):
             self._path_pub.publish(tool_path_msg(result.reference.tool_path.points_m, stamp))
             self._trajectory_pub.publish(trajectory_msg(result.reference, stamp,
                                                         self.config.trajectory_samples))
+        if self.session.plan is result and result.prefix is not None:
+            # The rest is planned while the arm runs the prefix; the session needs it at
+            # commit_s (_on_control holds simulated time there until it has come).
+            future = self._pool.submit(plan_rest, result, self.session.planner_config)
+            future.add_done_callback(lambda done: self.node_time.call_soon_threadsafe(
+                lambda: self._take_rest(self._rest_result(result, done))))
         self._plans_in_flight -= 1
         self.node_time.set_busy(self._plans_in_flight > 0)  # a task loaded again meanwhile
+
+    def _take_rest(self, rest: RestPlan) -> None:
+        """The worker's plan of the rest, on the executor thread; a tick deferred for it runs
+        now, at the instant it was due, then time goes on."""
+        self._log(self.session.rest_ready(rest))
+        if self.session.rest is rest and rest.reference is not None:
+            stamp = self._stamp()  # the latched views show the rest (its clock from commit_s)
+            self._path_pub.publish(tool_path_msg(rest.reference.tool_path.points_m, stamp))
+            self._trajectory_pub.publish(trajectory_msg(rest.reference, stamp,
+                                                        self.config.trajectory_samples))
+        if self._tick_waits_for_rest:
+            self._tick_waits_for_rest = False
+            self._on_control()
+            self.node_time.set_busy(self._plans_in_flight > 0)
+
+    @staticmethod
+    def _rest_result(plan: PlanResult, done: Future) -> RestPlan:
+        """The worker's plan of the rest, or a refusal naming why the worker failed."""
+        try:
+            return done.result()
+        except Exception as error:  # a crashed or broken worker: the task cannot go on
+            assert plan.prefix is not None
+            return RestPlan(plan.task_id, plan.scenario, plan.prefix.commit_s, None,
+                            f'refused: the planning worker failed: {error!r}', (), 0.0)
 
     @staticmethod
     def _plan_result(request: LoadRequest, done: Future) -> PlanResult:
@@ -298,6 +331,12 @@ class NotebookPlannerNode(RigNode):
                   warn=True)
 
     def _on_control(self) -> None:
+        if self.node_time.lockstep and self.session.rest_due():
+            # Deterministic: the step at commit_s always tracks the rest, however long the
+            # worker takes; simulated time waits (the notebook is busy) until it is planned.
+            self._tick_waits_for_rest = True
+            self.node_time.set_busy(True)
+            return
         now_s = self._now_s()
         started = time.perf_counter()
         output = self.session.tick(now_s)
@@ -318,7 +357,7 @@ class NotebookPlannerNode(RigNode):
         planner = self.session.planner
         if planner is not None:
             kinematics, obstacles = planner.kinematics, planner.obstacles
-            t_s = self.session.task_time_s
+            t_s = self.session.planner_time_s
         else:
             kinematics, obstacles, t_s = self._kinematics, [], 0.0
             kinematics.update(np.array(telemetry.positions_rad))

@@ -96,7 +96,14 @@ from hrm_planner.planner import (
     StepOutput,
 )
 from hrm_planner.robot import N_JOINTS
-from hrm_planner.runner import CandidateOutcome, PlanningChecker, choose_reference
+from hrm_planner.runner import (
+    CandidateOutcome,
+    PlanningChecker,
+    Prefix,
+    choose_reference,
+    continuation,
+    plan_prefix,
+)
 from hrm_planner.scenario import Scenario, scenario_from_yaml
 
 FAIL_JOINT_FAULTS = JointFault.TRACKING_ERROR | JointFault.ENCODER | JointFault.OFFLINE
@@ -164,7 +171,8 @@ class LoadRequest:
 
 @dataclass(frozen=True)
 class PlanResult:
-    """What planning a task gave: a reference, or a refusal 'refused: ...'."""
+    """What planning a task gave: a reference, or a refusal 'refused: ...'. With a `prefix`
+    the reference is the prefix's, run until prefix.commit_s; the rest comes as a RestPlan."""
 
     task_id: int
     scenario: Scenario
@@ -172,20 +180,60 @@ class PlanResult:
     refusal: str | None
     outcomes: tuple[CandidateOutcome, ...]
     planning_wall_s: float
+    prefix: Prefix | None = None
+
+
+@dataclass(frozen=True)
+class RestPlan:
+    """The plan of the rest of a task after its prefix: a reference on the continuation's clock
+    (which starts at the prefix's commit_s), or a refusal."""
+
+    task_id: int
+    scenario: Scenario  # runner.continuation of the task
+    commit_s: float
+    reference: Reference | None
+    refusal: str | None
+    outcomes: tuple[CandidateOutcome, ...]
+    planning_wall_s: float
 
 
 def plan_task(request: LoadRequest, config: PlannerConfig) -> PlanResult:
-    """Choose the reference of a task by closed-loop simulation (seconds of CPU: not in a
-    callback). The same `runner.choose_reference` that `hrm-plan` runs."""
+    """The first plan of a task, as `hrm-plan` makes it (runner.run_scenario): the prefix
+    (milliseconds), or without one the reference chosen by closed-loop simulation (seconds of
+    CPU: not in a callback)."""
     started = time.perf_counter()
     try:
-        reference, refusal, outcomes, _ = choose_reference(request.scenario, config)
+        prefix = plan_prefix(request.scenario, config)
+        if isinstance(prefix, Prefix):
+            return PlanResult(request.task_id, request.scenario, prefix.reference, None, (),
+                              time.perf_counter() - started,
+                              None if prefix.reached else prefix)
+        if isinstance(prefix, str):
+            reference, refusal, outcomes = None, prefix, []
+        else:
+            reference, refusal, outcomes, _ = choose_reference(request.scenario, config)
     except PlannerError as error:
         reference, refusal, outcomes = None, f'refused: planning failed: {error}', []
     if reference is None and refusal is None:
         refusal = 'refused: no candidate reference'
     return PlanResult(request.task_id, request.scenario, reference, refusal, tuple(outcomes),
                       time.perf_counter() - started)
+
+
+def plan_rest(plan: PlanResult, config: PlannerConfig) -> RestPlan:
+    """The rest of a task after its prefix, chosen by closed-loop simulation from where the
+    prefix ends (while the arm runs the prefix)."""
+    assert plan.prefix is not None
+    started = time.perf_counter()
+    rest = continuation(plan.scenario, plan.prefix)
+    try:
+        reference, refusal, outcomes, _ = choose_reference(rest, config)
+    except PlannerError as error:
+        reference, refusal, outcomes = None, f'refused: planning failed: {error}', []
+    if reference is None and refusal is None:
+        refusal = 'refused: no candidate reference'
+    return RestPlan(plan.task_id, rest, plan.prefix.commit_s, reference, refusal,
+                    tuple(outcomes), time.perf_counter() - started)
 
 
 @dataclass(frozen=True)
@@ -244,6 +292,9 @@ class _Telemetry:
     sequence: int
 
 
+_WAITING_FOR_REST = 'waiting for the plan of the rest: holding'
+
+
 class CommandRefused(PlannerError):  # noqa: N818 (a refusal, answered with a NAK)
     """An operator command that is not valid now; the reason goes into the NAK."""
 
@@ -273,8 +324,10 @@ class NotebookSession:
         self.fault = ''
         self.scenario: Scenario | None = None
         self.plan: PlanResult | None = None
+        self.rest: RestPlan | None = None  # the plan after the prefix, once the worker has it
         self.planner: EscapeVelocityPlanner | None = None
         self.task_time_s = 0.0
+        self._time_offset_s = 0.0  # task time at which the planner's reference starts
         self.progress = 0.0
         self.end_error_m = 0.0
         self.min_clearance_m = math.inf
@@ -436,7 +489,7 @@ class NotebookSession:
         except LinkError as error:
             raise CommandRefused(f'refused: TASK_CHUNK: {error}') from None
         self.task_id = chunk.task_id
-        self.scenario, self.plan, self.planner = None, None, None
+        self.scenario, self.plan, self.planner, self.rest = None, None, None, None
         self.progress, self.end_error_m, self.min_clearance_m = 0.0, 0.0, math.inf
         self._enter(TaskState.LOADING, '')
         if text is None:
@@ -456,14 +509,72 @@ class NotebookSession:
                 or self.scenario is None):
             return (f'ignored the plan of task {result.task_id} (state {self.state.name}, '
                     f'task {self.task_id})',)
-        self.plan = result
+        self.plan, self.rest = result, None
         if result.reference is None:
             self._enter(TaskState.FAILED, result.refusal or 'refused')
             return (f'task {result.task_id} refused: {result.refusal}',)
         self._enter(TaskState.READY, '')
+        if result.prefix is not None:
+            return (f'task {result.task_id} ready: prefix {result.reference.label!r} until '
+                    f'{result.prefix.commit_s:g} s, proven clear in {result.planning_wall_s:.3f} '
+                    's; planning the rest from where it ends',)
         return (f'task {result.task_id} ready: reference {result.reference.label!r}, '
                 f'{result.reference.timing.duration_s:.1f} s planned, chosen in '
                 f'{result.planning_wall_s:.2f} s',)
+
+    def rest_ready(self, rest: RestPlan) -> tuple[str, ...]:
+        """Take the worker's plan of the rest (used at commit_s). A stale one is ignored."""
+        plan = self.plan
+        if (plan is None or plan.prefix is None or rest.task_id != self.task_id
+                or plan.task_id != rest.task_id or self.rest is not None
+                or self.state not in (TaskState.READY, TaskState.RUNNING, TaskState.PAUSED)):
+            return (f'ignored the plan of the rest of task {rest.task_id} (state '
+                    f'{self.state.name}, task {self.task_id})',)
+        self.rest = rest
+        if rest.reference is None:
+            return (f'task {rest.task_id}: no plan of the rest: {rest.refusal}',)
+        return (f'task {rest.task_id}: the rest planned from {rest.commit_s:g} s: reference '
+                f'{rest.reference.label!r}, {rest.reference.timing.duration_s:.1f} s planned, '
+                f'chosen in {rest.planning_wall_s:.2f} s',)
+
+    @property
+    def planner_time_s(self) -> float:
+        """The task clock as the current planner's reference counts it (the rest's clock
+        starts at the prefix's commit_s)."""
+        return self.task_time_s - self._time_offset_s
+
+    def rest_due(self) -> bool:
+        """The next step needs the plan of the rest and the worker has not delivered it yet
+        (in lockstep the node holds simulated time until it has)."""
+        return self._commit_due() and self.rest is None
+
+    def _commit_due(self) -> bool:
+        plan = self.plan
+        return (self.state is TaskState.RUNNING and plan is not None
+                and plan.prefix is not None and self._time_offset_s == 0.0
+                and self.task_time_s >= plan.prefix.commit_s - _TIME_EPSILON_S)
+
+    def _switch_to_rest(self, log: list[str]) -> None:
+        """Track the rest's reference from now on: operator obstacle updates and failed joints
+        carry over, on the rest's clock; FAILED when there is no plan of the rest."""
+        rest, old = self.rest, self.planner
+        assert rest is not None and old is not None
+        if rest.reference is None:
+            self._enter(TaskState.FAILED, f'no plan after the prefix: {rest.refusal}')
+            log.append(self.fault)
+            return
+        new = EscapeVelocityPlanner(rest.scenario, self.planner_config, rest.reference)
+        for index, obstacle in enumerate(old.obstacles):
+            new.update_obstacle(index, obstacle.position_m + obstacle.velocity_m_s * rest.commit_s,
+                                obstacle.velocity_m_s, 0.0)
+        for joint in old.failed_joints:
+            new.fail_joint(joint)
+        self.planner, self._time_offset_s = new, rest.commit_s
+        specs = tuple(o.spec for o in new.obstacles)
+        self._checker = (PlanningChecker(dataclasses.replace(rest.scenario, obstacles=specs))
+                         if specs else None)
+        log.append(f'task {self.task_id}: tracking the rest from {rest.commit_s:g} s '
+                   f'({rest.reference.label!r})')
 
     def _require_fresh_telemetry(self, now_s: float, command: str) -> _Telemetry:
         """The latest telemetry, refusing a command when it is older than rig_run_timeout_s
@@ -489,6 +600,7 @@ class NotebookSession:
                 f'{far} off by {[round(math.degrees(off[j - 1]), 3) for j in far]} deg, '
                 f'tolerance {math.degrees(self.config.start_tolerance_rad):g} deg)')
         self.planner = EscapeVelocityPlanner(scenario, self.planner_config, self.plan.reference)
+        self._time_offset_s = 0.0
         self._checker = PlanningChecker(scenario) if scenario.obstacles else None
         self._task_dimension = self.planner.task_dimension
         self._fixed_q_rad = dict(scenario.locked_joints_rad)
@@ -508,7 +620,7 @@ class NotebookSession:
         assert self.planner is not None
         try:
             self.planner.update_obstacle(update.index, np.array(update.position_m),
-                                         np.array(update.velocity_m_s), self.task_time_s)
+                                         np.array(update.velocity_m_s), self.planner_time_s)
         except PlannerError as error:
             raise CommandRefused(f'refused: OBSTACLE_UPDATE: {error}') from None
         scenario = self.planner.scenario
@@ -623,14 +735,27 @@ class NotebookSession:
         if self._held_for_fault(telemetry, now_s, log):
             commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
             return None
-        step = self.planner.step(self.task_time_s, q)
+        if self._commit_due():
+            if self.rest is None:  # free-running: the worker is late; lockstep never gets here
+                if self.fault != _WAITING_FOR_REST:
+                    self.fault = _WAITING_FOR_REST
+                    log.append(f'{_WAITING_FOR_REST} at {self.task_time_s:.2f} s')
+                commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+                return None
+            if self.fault == _WAITING_FOR_REST:
+                self.fault = ''
+            self._switch_to_rest(log)
+            if self.state is not TaskState.RUNNING:
+                commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+                return None
+        step_time_s = self.planner_time_s
+        step = self.planner.step(step_time_s, q)
         self.counters.steps += 1
         self.task_time_s += self.config.control_period_s
         self.last_step = step
         self.progress = min(max(step.progress, 0.0), 1.0)
         self.end_error_m = step.goal_error_m
-        self.min_clearance_m = (self._checker.min_clearance_m(q, self.task_time_s -
-                                                              self.config.control_period_s)
+        self.min_clearance_m = (self._checker.min_clearance_m(q, step_time_s)
                                 if self._checker else math.inf)
         if step.status is PlanStatus.RUNNING:
             commands.append(self._command(q, step.qdot_rad_s, now_s))

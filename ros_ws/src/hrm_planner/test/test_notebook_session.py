@@ -3,6 +3,7 @@ closed loop on an ideal rig (joints integrate the commanded velocity, measured e
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import secrets
@@ -39,6 +40,7 @@ from hrm_planner.notebook_session import (
     NotebookSession,
     SessionConfig,
     SessionError,
+    plan_rest,
     plan_task,
 )
 from hrm_planner.scenario import parse_scenario
@@ -123,8 +125,9 @@ def statuses(datagrams: tuple[bytes, ...]) -> list[Status]:
 
 
 def load(session: NotebookSession, console: Console, scenario: dict, task_id: int,
-         now_s: float = 0.0, chunk_bytes: int = 200) -> None:
-    """Upload a scenario in small chunks and plan it in this thread (the node uses a worker)."""
+         now_s: float = 0.0, chunk_bytes: int = 200, rest_now: bool = True) -> None:
+    """Upload a scenario in small chunks and plan it in this thread (the node uses a worker);
+    the plan of the rest after the prefix arrives at once unless `rest_now` is False."""
     text = yaml.safe_dump(scenario)
     request = None
     for chunk in split_task_text(task_id, text, chunk_bytes):
@@ -133,7 +136,10 @@ def load(session: NotebookSession, console: Console, scenario: dict, task_id: in
         assert session.state is TaskState.LOADING
         request = outcome.load or request
     assert request is not None and request.task_id == task_id
-    session.plan_ready(plan_task(request, session.planner_config))
+    plan = plan_task(request, session.planner_config)
+    session.plan_ready(plan)
+    if plan.prefix is not None and rest_now:  # the node's worker plans it after the prefix
+        session.rest_ready(plan_rest(plan, session.planner_config))
 
 
 def start(session: NotebookSession, scenario: dict, task_id: int) -> tuple[Console, Rig]:
@@ -685,3 +691,30 @@ def test_an_operator_pause_disarms_the_deadman(session):
     assert isinstance(reply_of(session.on_operator_datagram(console.send(Resume(27)), 0.3)), Ack)
     tick_range(session, rig, range(6, 60))
     assert session.state is TaskState.RUNNING and session.counters.deadman_pauses == 0
+
+
+def test_a_late_plan_of_the_rest_holds_at_commit_then_tracks_it(session):
+    """READY comes with the prefix alone; when the rest is not planned by commit_s the session
+    holds there (zero velocity, task clock stopped, the fault says why), then switches to it
+    and finishes; a plan of the rest of another task is ignored."""
+    console = Console()
+    load(session, console, SHORT, 31, rest_now=False)
+    assert session.state is TaskState.READY and session.plan.prefix is not None
+    commit_s = session.plan.prefix.commit_s
+    rig = Rig(SHORT['q_initial_deg'])
+    session.on_telemetry_datagram(rig.telemetry(0.0), 0.0)
+    session.on_operator_datagram(console.send(Start(31)), 0.0)
+    now_s, _ = run_loop(session, rig, 0.0, round(commit_s / PERIOD_S) + 5)
+    assert session.rest_due() and session.task_time_s == pytest.approx(commit_s)
+    assert session.fault == 'waiting for the plan of the rest: holding'
+    held = rig.q_rad.copy()
+    now_s, commands = run_loop(session, rig, now_s, 3)
+    assert all(c.velocities_rad_s == (0.0,) * 7 for c in commands)
+    np.testing.assert_array_equal(rig.q_rad, held)
+    rest = plan_rest(session.plan, session.planner_config)
+    assert 'ignored' in session.rest_ready(dataclasses.replace(rest, task_id=99))[0]
+    session.rest_ready(rest)
+    assert not session.rest_due()
+    run_loop(session, rig, now_s, 2000)
+    assert session.state is TaskState.SUCCEEDED and session.fault == ''
+    assert session.planner_time_s == pytest.approx(session.task_time_s - commit_s)
