@@ -18,17 +18,12 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from hrm_msgs_py.errors import LinkError
-from hrm_msgs_py.mil1553 import BusSegment, decode_bc_segment
-from hrm_msgs_py.rig_protocol import (
-    SA_JOINT_COMMAND,
-    JointCommandSet,
-    JointMode,
-    decode_joint_command,
-)
-from hrm_msgs_py.topics import JOINT_COUNT, JOINT_RT_ADDRESS
+from hrm_msgs_py.joint_bus_watch import track_commands
+from hrm_msgs_py.mil1553 import BusSegment
+from hrm_msgs_py.rig_protocol import JointCommandSet
+from hrm_msgs_py.topics import JOINT_COUNT
 from hrm_msgs_py.udp_link import decode_datagram
 
-_JOINT_OF_RT = {rt: joint for joint, rt in JOINT_RT_ADDRESS.items()}
 SETPOINT_TOLERANCE_RAD = 2e-6
 """Two quantizations (ground bus, joint bus) of 2**-28 rad and the float sums: far below one
 encoder step (2**-20 rad), far above rounding."""
@@ -78,25 +73,9 @@ def sent_commands(datagrams: Iterable[tuple[int, bytes]]) -> list[SentCommand]:
 
 def track_setpoints(frames: Iterable[tuple[int, Sequence[BusSegment]]]) -> list[SetPoint]:
     """The TRACK joint commands among (stamp_ns, segments) of the BC on the joint buses."""
-    out = []
-    for stamp_ns, segments in frames:
-        for segment in segments:
-            if segment.source != 'bc':
-                continue
-            try:
-                content = decode_bc_segment(segment)
-            except LinkError:
-                continue
-            command = content.command
-            if (command.transmit or command.is_mode_command
-                    or command.subaddress != SA_JOINT_COMMAND
-                    or command.rt_address not in _JOINT_OF_RT):
-                continue
-            joint_command = decode_joint_command(content.data)
-            if joint_command.mode is JointMode.TRACK:
-                out.append(SetPoint(stamp_ns * 1e-9, _JOINT_OF_RT[command.rt_address],
-                                    joint_command.position_rad))
-    return out
+    return [SetPoint(stamp_ns * 1e-9, joint, position_rad)
+            for stamp_ns, segments in frames
+            for joint, position_rad in track_commands(segments)]
 
 
 def audit_setpoints(setpoints: Sequence[SetPoint], sent: Sequence[SentCommand],

@@ -231,7 +231,7 @@ def test_two_demo_runs_record_the_same_bag_and_summary(two_demos: list[Path]):
             0, 0, 0)
         assert summary['frames_started'] > 0
     wall_keys = {'demo_wall_s', 'run_wall_s', 'real_time_factor_achieved', 'latency_wall_s',
-                 'latency_text',
+                 'latency_text', 'response_text',
                  'console', 'bag', 'cpu_s_per_sim_s', 'lockstep', 'check'}
     same = [{k: v for k, v in s.items() if k not in wall_keys} for s in summaries]
     assert same[0] == same[1]
@@ -251,6 +251,11 @@ def test_demo_bag_holds_every_link_and_the_commands(two_demos: list[Path]):
     assert summary['success'] and summary['final_position_error_m'] < 0.01
     assert (out / 'fig4.png').stat().st_size > 10_000 and (out / 'scenario.yaml').is_file()
     assert summary['latency_sim_s'] is not None and summary['latency_sim_s'] > 0.0
+    # The console's passive probe on the joint buses saw the first TRACK command after START
+    # where the bag has it; it comes before the first motion.
+    response_s = summary['console']['response_sim_s']
+    assert response_s == pytest.approx(summary['response_sim_from_bag_s'], abs=1e-9)
+    assert 0.0 < response_s <= summary['latency_sim_s']
 
     notebook: dict[int, JointCommandSet] = {}
     ground: dict[int, tuple[float, ...]] = {}

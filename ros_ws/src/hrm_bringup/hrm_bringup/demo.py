@@ -45,14 +45,15 @@ from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
-from std_msgs.msg import UInt8MultiArray
+from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
 from hrm_bringup.bringup import RunningGraph, network_for, real_time_factor
 from hrm_bringup.graph import GraphOptions
 from hrm_bringup.hosts import HOST_MODES
 from hrm_bringup.process_group import BringupError
-from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.conversions import segments_from_msg, topic_qos
 from hrm_msgs_py.errors import LinkError
+from hrm_msgs_py.joint_bus_watch import track_commands
 from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.rig_protocol import JointCommandSet, MessageType, Status, TaskState
 from hrm_msgs_py.topics import (
@@ -71,6 +72,7 @@ from hrm_planner.scenario import Scenario, load_scenario, resolve_scenario
 from hrm_planner.trajectory_check import check_trajectory
 
 JOINT_BUS_TOPIC_A = JOINT_BUS_TOPIC[Bus.A]
+JOINT_BUS_TOPICS = frozenset(JOINT_BUS_TOPIC.values())
 FINAL_STATES = {TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED, TaskState.ESTOPPED}
 STAND_IN = {
     'name': 'paper_fig4_stand_in',
@@ -104,6 +106,7 @@ class BagContents:
     joint_q_rad: np.ndarray  # (n, 7)
     joint_v_rad_s: np.ndarray  # (n, 7)
     start_s: float | None  # receipt of the console's START
+    first_track_s: float | None  # the first TRACK joint command on the joint bus after it
     end_s: float | None  # first final STATUS of the task
     notebook_commands: int  # JointCommandSet datagrams the notebook sent
     joint_bus_a_segments: int
@@ -120,7 +123,7 @@ def read_bag(bag_dir: Path) -> BagContents:
     trailing alignment padding fails its size check), e.g. a JointState without efforts."""
     typestore = get_typestore(Stores.ROS2_JAZZY)
     t, q, v = [], [], []
-    start_s = end_s = None
+    start_s = end_s = first_track_s = None
     commands = segments = 0
     with AnyReader([bag_dir], default_typestore=typestore) as reader:
         topics = {c.topic: c.msgcount for c in reader.connections}
@@ -131,8 +134,11 @@ def read_bag(bag_dir: Path) -> BagContents:
                 t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
                 q.append(list(msg.position))
                 v.append(list(msg.velocity))
-            elif topic == JOINT_BUS_TOPIC_A:
-                segments += 1
+            elif topic in JOINT_BUS_TOPICS:
+                segments += topic == JOINT_BUS_TOPIC_A
+                if start_s is not None and first_track_s is None and track_commands(
+                        segments_from_msg(deserialize_message(raw, UInt32MultiArray))):
+                    first_track_s = stamp_ns * 1e-9
             elif topic in (UDP_CONSOLE_TO_NOTEBOOK, UDP_NOTEBOOK_TO_CONSOLE,
                            UDP_NOTEBOOK_TO_INSPECTION):
                 data = bytes(deserialize_message(raw, UInt8MultiArray).data)
@@ -149,7 +155,8 @@ def read_bag(bag_dir: Path) -> BagContents:
                     end_s = stamp_ns * 1e-9
     order = np.argsort(t, kind='stable')
     return BagContents(topics, np.array(t)[order], np.array(q).reshape(-1, 7)[order],
-                       np.array(v).reshape(-1, 7)[order], start_s, end_s, commands, segments)
+                       np.array(v).reshape(-1, 7)[order], start_s, first_track_s, end_s,
+                       commands, segments)
 
 
 def executed_trajectory(bag: BagContents, scenario: Scenario, settle_s: float = 1.0
@@ -299,6 +306,7 @@ def _markdown(summary: dict[str, Any]) -> str:
         ('largest joint speed: finite differences / reported by the joints',
          f"{math.degrees(summary['check']['max_joint_speed_rad_s']):.3f} / "
          f"{math.degrees(summary['check']['max_reported_velocity_rad_s']):.3f} deg/s"),
+        ('response time (the paper\'s Fig. 5)', summary['response_text']),
         ('command-to-first-motion latency', summary['latency_text']),
         ('bus utilization (peak diagnostics period)', summary['bus_utilization_text']),
         ('joint bus frames during the run (started / missed / overruns / no-responses)',
@@ -463,6 +471,15 @@ def _summary(scenario: Scenario, note: str, console: dict[str, Any], console_cod
         'latency_sim_s': latency_sim,
         'latency_wall_s': latency_wall,
         'latency_sim_from_bag_s': bag_latency_s,
+        'response_sim_from_bag_s': (bag.first_track_s - bag.start_s
+                                    if bag.first_track_s is not None and bag.start_s is not None
+                                    else None),
+        'response_text': (
+            f"START -> first joint command {console['response_sim_s'] * 1000:.0f} ms sim, "
+            f"{console['response_wall_s'] * 1000:.0f} ms wall; task upload -> first joint "
+            f"command {console['task_response_sim_s'] * 1000:.0f} ms sim, "
+            f"{console['task_response_wall_s'] * 1000:.0f} ms wall (planning included)"
+            if console.get('response_sim_s') is not None else 'no joint command seen'),
         'latency_text': (f'{latency_sim * 1000:.0f} ms sim, {latency_wall * 1000:.0f} ms wall '
                          f'(bag: {bag_latency_s * 1000:.0f} ms sim)'
                          if latency_sim is not None and latency_wall is not None

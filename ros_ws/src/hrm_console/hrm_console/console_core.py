@@ -193,6 +193,12 @@ class RunSummary:
     first_motion_sim_s: float | None = None
     latency_sim_s: float | None = None
     latency_wall_s: float | None = None
+    # The response time (the paper's Fig. 5): to the first TRACK joint command on the joint bus,
+    # from START and from the task's upload (a new target: planning included) [s]
+    response_sim_s: float | None = None
+    response_wall_s: float | None = None
+    task_response_sim_s: float | None = None
+    task_response_wall_s: float | None = None
     run_wall_s: float | None = None
     statuses: int = 0
     # joint sample -> console receipt of /joint_states during the run [s, simulated]: p50, p99,

@@ -48,7 +48,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
-from std_msgs.msg import UInt8MultiArray
+from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
 from hrm_console.console_core import (
     FINAL_STATES,
@@ -66,9 +66,17 @@ from hrm_console.console_core import (
     progress_bar,
     task_payloads,
 )
-from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
+from hrm_msgs_py.conversions import (
+    datagram_from_msg,
+    datagram_to_msg,
+    segment_stamp_ns,
+    segments_from_msg,
+    topic_qos,
+)
 from hrm_msgs_py.errors import ConfigError, KeyFileError, LinkError
+from hrm_msgs_py.joint_bus_watch import track_commands
 from hrm_msgs_py.link_faults_node import LinkFaultParameters
+from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.node_main import (
     RigNode,
     leave_lockstep,
@@ -89,6 +97,7 @@ from hrm_msgs_py.rig_protocol import (
 )
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
+    JOINT_BUS_TOPIC,
     JOINT_STATES_TOPIC,
     UDP_CONSOLE_TO_NOTEBOOK,
     UDP_NOTEBOOK_TO_CONSOLE,
@@ -121,6 +130,11 @@ class OperatorConsoleNode(RigNode):
             UInt8MultiArray, UDP_NOTEBOOK_TO_CONSOLE,
             self.link_faults.wrap(UDP_NOTEBOOK_TO_CONSOLE, self._on_datagram))
         self.node_time.subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_state)
+        # The response probe: a passive listener on the joint buses (not a lockstep subscription:
+        # it changes nothing in the run) for the first joint command after an instruction.
+        for bus in Bus:
+            self.create_subscription(UInt32MultiArray, JOINT_BUS_TOPIC[bus], self._on_joint_bus,
+                                     topic_qos(JOINT_BUS_TOPIC[bus]))
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics,
@@ -140,6 +154,7 @@ class OperatorConsoleNode(RigNode):
         self.motion_after_stamp_s = 0.0  # ... and in joint states stamped after this
         self.final_status_stamp_s = math.inf  # stamp of the first final STATUS
         self.first_motion: tuple[float, float] | None = None  # (wall time, sim stamp [s])
+        self.first_command: tuple[float, float] | None = None  # TRACK on the joint bus: same
         self.joint_state_latencies_s: list[tuple[float, float]] = []  # (stamp, receipt - stamp)
         self.heartbeats_sent = 0
         self.heartbeat_naks = 0  # NAKs of heartbeats: counted, not kept as answers
@@ -244,6 +259,18 @@ class OperatorConsoleNode(RigNode):
         self.joint_state_latencies_s.append((stamp_s, self.now_sim_s() - stamp_s))
         if self.first_motion is None and motion_started(msg.velocity):
             self.first_motion = (time.monotonic(), stamp_s)
+
+    def _on_joint_bus(self, msg: UInt32MultiArray) -> None:
+        if self.motion_after_s is None or self.first_command is not None:
+            return
+        try:
+            stamp_ns = segment_stamp_ns(msg)
+            commands = track_commands(segments_from_msg(msg))
+        except LinkError:
+            return
+        stamp_s = self.now_sim_s() if stamp_ns is None else stamp_ns * 1e-9
+        if commands and stamp_s >= self.motion_after_stamp_s:
+            self.first_command = (time.monotonic(), stamp_s)
 
     def now_sim_s(self) -> float:
         """The current instant (lockstep) or the node clock [s]."""
@@ -429,6 +456,7 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
     summary = RunSummary(task_id)
     node.status_listeners.append(summary.observe)
     started_wall = time.monotonic()
+    upload_sim_s = node.now_sim_s()
     deadline = started_wall + args.real_time_timeout
     tty = sys.stderr.isatty()
     for chunk in task_payloads(task_id, scenario_text):
@@ -513,6 +541,12 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
         summary.first_motion_sim_s = node.first_motion[1]
         summary.latency_wall_s = node.first_motion[0] - start_wall
         summary.latency_sim_s = node.first_motion[1] - summary.start_sent_sim_s
+    if node.first_command is not None:
+        command_wall, command_sim_s = node.first_command
+        summary.response_sim_s = command_sim_s - summary.start_sent_sim_s
+        summary.response_wall_s = command_wall - start_wall
+        summary.task_response_sim_s = command_sim_s - upload_sim_s
+        summary.task_response_wall_s = command_wall - started_wall
     summary.final_state, summary.fault = status.state.name, status.fault
     code = final_exit_code(status)
     print(f'task {task_id} {status.state.name}'
