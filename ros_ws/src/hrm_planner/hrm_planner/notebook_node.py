@@ -78,6 +78,7 @@ from hrm_planner.notebook_session import (
     SessionError,
     plan_rest,
     plan_task,
+    worker_ready,
 )
 from hrm_planner.planner import PlannerConfig
 from hrm_planner.robot import RobotSpec, default_robot_spec
@@ -133,6 +134,9 @@ class NotebookPlannerNode(RigNode):
         self._pool = ProcessPoolExecutor(max_workers=1,
                                          mp_context=multiprocessing.get_context('spawn'),
                                          initializer=os.nice, initargs=(PLANNER_NICENESS,))
+        # Start the worker now: a spawned interpreter takes most of a second to import the
+        # planner, which would otherwise delay the first task's answer.
+        self._pool.submit(worker_ready)
         clock = self.node_time
         self._plans_in_flight = 0
         self._tick_waits_for_rest = False  # lockstep: a tick deferred until the rest is planned
@@ -269,6 +273,8 @@ class NotebookPlannerNode(RigNode):
     def _take_plan(self, result: PlanResult) -> None:
         """The worker's plan, on the executor thread: READY (or FAILED), then time goes on."""
         self._log(self.session.plan_ready(result))
+        if self.session.telemetry is not None:  # else START would be refused: the next tick
+            self._send_console(self.session.due_status(self._now_s()))
         if self.session.plan is result and result.reference is not None:
             stamp = self._stamp()
             self._path_pub.publish(tool_path_msg(result.reference.tool_path.points_m, stamp))

@@ -197,6 +197,12 @@ class RestPlan:
     planning_wall_s: float
 
 
+def worker_ready() -> bool:
+    """Nothing: submitted at start-up so that the planning worker has imported this module
+    (and the planner with it) before the first task comes."""
+    return True
+
+
 def plan_task(request: LoadRequest, config: PlannerConfig) -> PlanResult:
     """The first plan of a task, as `hrm-plan` makes it (runner.run_scenario): the prefix
     (milliseconds), or without one the reference chosen by closed-loop simulation (seconds of
@@ -407,7 +413,12 @@ class NotebookSession:
         if isinstance(payload, Start):
             self._check_task(payload.task_id, 'START', (TaskState.READY,))
             self._start(now_s)
-            return None, (self._forward(payload, now_s),), (f'task {self.task_id} started',)
+            # The first command goes out with the START, not at the next control tick: it
+            # holds the measured position and brings the rig to RUN (the response time).
+            assert self._hold_q_rad is not None
+            first = self._command(self._hold_q_rad, np.zeros(N_JOINTS), now_s)
+            self.counters.commands_sent += 1
+            return None, (self._forward(payload, now_s), first), (f'task {self.task_id} started',)
         if isinstance(payload, Heartbeat):
             return None, (), self._heartbeat(payload)
         if isinstance(payload, Pause):
@@ -862,6 +873,11 @@ class NotebookSession:
         clearance = min(self.min_clearance_m, CLEARANCE_CAP_M)
         return Status(self.task_id, self.state, self.progress, clearance, self.end_error_m,
                       self.fault)
+
+    def due_status(self, now_s: float) -> tuple[bytes, ...]:
+        """The STATUS of a state change now rather than at the next tick (READY: the console
+        starts the task at once), or nothing when there is none."""
+        return (self._status_datagram(now_s),) if self._status_due else ()
 
     def _status_datagram(self, now_s: float) -> bytes:
         self._status_due = False

@@ -718,3 +718,19 @@ def test_a_late_plan_of_the_rest_holds_at_commit_then_tracks_it(session):
     run_loop(session, rig, now_s, 2000)
     assert session.state is TaskState.SUCCEEDED and session.fault == ''
     assert session.planner_time_s == pytest.approx(session.task_time_s - commit_s)
+
+
+def test_start_sends_the_first_command_at_once(session):
+    """The START's answer carries, after the START for the relay, a hold command at the
+    measured position: the rig gets its first command in the instant of the instruction, not
+    a control period later; READY's STATUS is due at once for the node to send."""
+    console = Console()
+    load(session, console, SHORT, 41)
+    assert session.due_status(0.0) and not session.due_status(0.0)  # READY, then nothing due
+    rig = Rig(SHORT['q_initial_deg'])
+    session.on_telemetry_datagram(rig.telemetry(0.0), 0.0)
+    outcome = session.on_operator_datagram(console.send(Start(41)), 0.0)
+    start, first = (decode_datagram(d, key=KEY).payload for d in outcome.to_inspection)
+    assert start == Start(41)
+    assert isinstance(first, JointCommandSet) and first.velocities_rad_s == (0.0,) * 7
+    np.testing.assert_allclose(first.positions_rad, rig.q_rad, atol=1e-12)
