@@ -2,7 +2,8 @@
 
 Run: `source env.sh && python bench/run_all.py [--quick] [--out PATH] [--scenes N] [--only S..]`
 
-Runs the step-cost, distance-index, peers, memory, graph, DDS-delivery and network (split
+Runs the step-cost, distance-index, peers, memory, graph, response-time, DDS-delivery and
+network (split
 hosts, batch) benchmarks in this order (each in this process, except what they start
 themselves), prints every table and writes them with the machine, versions, date and
 repetitions to bench/RESULTS.md (or --out). Sections not run (`--only`; the network section
@@ -25,10 +26,11 @@ import bench_graph
 import bench_memory
 import bench_network
 import bench_peers
+import bench_response
 import bench_step_cost
 from bench_common import BENCH_DIR, machine_lines
 
-SECTIONS = ('step', 'index', 'peers', 'memory', 'graph', 'delivery', 'network')
+SECTIONS = ('step', 'index', 'peers', 'memory', 'graph', 'response', 'delivery', 'network')
 DEFAULT_SECTIONS = SECTIONS[:-1]
 """`make bench`: every section but the network one (~27 min here: `make bench-network`)."""
 _BLOCK = re.compile(r'<!-- section: (\w+) -->\n(.*?)\n<!-- /section -->', re.S)
@@ -63,6 +65,7 @@ def run(quick: bool, out: Path, scenes: int, only: tuple[str, ...] = DEFAULT_SEC
             ('peers', lambda: bench_peers.run(quick, scenes)),
             ('memory', lambda: bench_memory.run(quick)),
             ('graph', lambda: bench_graph.run(quick)),
+            ('response', lambda: bench_response.run(quick)),
             ('delivery', lambda: bench_delivery.run(quick)),
             ('network', lambda: bench_network.run(quick))):
         if name not in only:
