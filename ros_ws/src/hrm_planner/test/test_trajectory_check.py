@@ -1,24 +1,40 @@
-"""Tests of hrm_planner.trajectory_check: its own FK, collisions at and between samples, limits,
-speeds, held joints, goal errors and malformed input."""
+"""Tests of hrm_planner.trajectory_check: its own FK, collisions at and between samples (the
+bound between check points against a dense brute force), limits, speeds, held joints, goal
+errors, malformed input, the check against the original scenario and its independence."""
 
 from __future__ import annotations
 
+import ast
+import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scenarios_dir import SCENARIOS_DIR, shipped
 
+from hrm_planner import checker_scenario, trajectory_check
+from hrm_planner.checker_scenario import DHRow, read_scenario
 from hrm_planner.distance_index import BruteForceDistanceIndex
-from hrm_planner.robot import DHRow, default_robot_spec
 from hrm_planner.scenario import parse_scenario, resolve_scenario
-from hrm_planner.trajectory_check import check_trajectory, fk_points, fk_points_batch
+from hrm_planner.trajectory_check import (
+    BISECTION_FLOOR_M,
+    MAX_CHECK_STEP_RAD,
+    check_result,
+    check_trajectory,
+    fk_points,
+    fk_points_batch,
+    lever_arms_m,
+    motion_bounds_m,
+)
 
-ROBOT = default_robot_spec()
+ROBOT = read_scenario({'name': 'default', 'q_initial_deg': [0] * 7, 'q_target_deg': [0] * 7}).robot
 Q0_DEG = [10.0, -30.0, -120.0, -60.0, 40.0, 20.0, 90.0]
 Q1_DEG = [40.0, -20.0, -110.0, -30.0, 30.0, 10.0, 80.0]
 SPEED_RAD_S = math.radians(2.0)
@@ -141,7 +157,8 @@ def test_moving_obstacle_is_placed_at_the_interpolated_time() -> None:
                                     q_target_deg=q_still), t, q)
     assert clear.ok and clear.checks == 2
     assert hit.collision and 5.0 < hit.first_collision_t_s < 10.0
-    assert hit.checks == 1 + math.ceil(0.1 * 20.0 / 0.002)
+    fixed = 1 + math.ceil(0.1 * 20.0 / 0.002)  # plus a few bisections just before the hit
+    assert fixed <= hit.checks <= fixed + 10
 
 
 def test_min_clearance_agrees_with_brute_force() -> None:
@@ -249,9 +266,203 @@ def test_malformed_trajectory_is_reported_not_raised() -> None:
     assert not report.ok and 'samples [2]' in report.violations[0]
 
 
-def test_checker_is_independent_of_the_planner_code() -> None:
-    """Importing the checker loads neither Pinocchio, the kinematics, the index nor rclpy."""
+BOOM_M = 4.0
+
+
+def thin_arm(obstacles: list[dict[str, Any]], q0_deg: list[float],
+             q1_deg: list[float]) -> dict[str, Any]:
+    """A scenario whose arm is one 4 m boom of radius 1 mm that joint 1 turns in the xy plane
+    (frames 2..7 and the tool sit at its tip)."""
+    rows = [{'theta_offset_deg': 0.0, 'd_m': 0.0, 'a_m': BOOM_M if i == 1 else 0.0,
+             'alpha_deg': 0.0} for i in range(7)]
+    return {'name': 'thin_arm', 'q_initial_deg': q0_deg, 'q_target_deg': q1_deg,
+            'robot': {'dh_modified': rows, 'segment_radius_m': [0.001] * 8,
+                      'tool_offset_m': [0.0, 0.0, 0.0]},
+            'max_joint_speed_deg_s': 100.0, 'obstacles': obstacles}
+
+
+def test_thin_plate_between_fixed_check_points_is_caught() -> None:
+    """A fast 2 deg jump of the 4 m boom passes through a 1 mm plate standing between two of
+    the fixed 0.1 deg check points: every fixed point is clear (the fixed subdivision alone
+    passed it); the bound between check points bisects and finds the hit."""
+    jump_deg = 2.0
+    steps = math.ceil(math.radians(jump_deg) / MAX_CHECK_STEP_RAD)  # the fixed subdivision
+    plate_rad = math.radians((steps // 2 + 0.5) / steps * jump_deg)
+    plate = {'shape': 'box', 'size_m': [0.2, 0.001, 0.2],
+             'position_m': [3.9 * math.cos(plate_rad), 3.9 * math.sin(plate_rad), 0.0],
+             'rpy_deg': [0.0, 0.0, math.degrees(plate_rad)]}
+    q0, q1 = [0.0] * 7, [jump_deg] + [0.0] * 6
+    data = thin_arm([plate], q0, q1)
+    for k in range(steps + 1):
+        fixed_point = np.radians([jump_deg * k / steps] + [0.0] * 6).tolist()
+        assert check_trajectory(data, [0.0], [fixed_point]).min_clearance_m > 0.0015
+    report = check_trajectory(data, [0.0, 0.05], np.radians([q0, q1]).tolist())
+    assert report.collision and not report.ok
+    assert report.min_clearance_m == pytest.approx(-0.0015, abs=1e-9)  # half plate + radius
+    assert report.first_collision_t_s == pytest.approx(
+        0.05 * plate_rad / math.radians(jump_deg), abs=0.05 / steps)
+    assert report.checks > steps + 1  # bisection points beyond the fixed ones
+
+
+@pytest.mark.parametrize(('gap_m', 'shown_clear'), [(1e-3, True), (1e-6, False)])
+def test_grazing_pass_is_bisected_down_to_the_floor(gap_m: float, shown_clear: bool) -> None:
+    """A sphere just above the boom's swept plane: 1 mm above, bisection shows the pass clear;
+    1 um above, below what the 10 um floor can resolve, it is reported as a possible collision
+    although every checked clearance is positive."""
+    sphere = {'shape': 'sphere', 'radius_m': 0.05, 'position_m': [3.0, 0.0, 0.051 + gap_m]}
+    q0, q1 = [-5.0] + [0.0] * 6, [5.0] + [0.0] * 6
+    report = check_trajectory(thin_arm([sphere], q0, q1), [0.0, 1.0],
+                              np.radians([q0, q1]).tolist())
+    assert report.min_clearance_m == pytest.approx(gap_m, rel=1e-3)
+    assert report.checks > 101  # the fixed 0.1 deg points did not suffice
+    assert report.collision is not shown_clear and report.ok is shown_clear
+    if not shown_clear:
+        assert 0.45 < report.first_collision_t_s < 0.55
+        assert any('not shown clear' in v and f'{BISECTION_FLOOR_M:g} m' in v
+                   for v in report.violations)
+
+
+def test_lever_arms_by_hand() -> None:
+    """Default arm: R[i, k] sums the segment lengths i..k (0.2, 0.2, sqrt(1.01) twice, 0.2,
+    0.2 and the 0.15 m tool), zero below the diagonal."""
+    lengths = [0.2, 0.2, math.sqrt(1.01), math.sqrt(1.01), 0.2, 0.2, 0.15]
+    expected = np.array([[sum(lengths[i:k + 1]) if i <= k else 0.0 for k in range(7)]
+                         for i in range(7)])
+    np.testing.assert_allclose(lever_arms_m(ROBOT), expected, atol=1e-12)
+
+
+def test_motion_bound_is_sound_against_dense_sampling() -> None:
+    """On random linear intervals (joints up to 20 deg, obstacles up to 0.3 m/s) the brute-force
+    clearance of every pair at 201 points stays in the cone max(d0 - L s, d1 - L (1 - s)) of
+    its bound L, so above (d0 + d1 - L) / 2; and the bound is not vacuous."""
+    rng = np.random.default_rng(11)
+    shapes = [{'shape': 'sphere', 'radius_m': 0.08},
+              {'shape': 'box', 'size_m': [0.3, 0.05, 0.2]},
+              {'shape': 'capsule', 'radius_m': 0.04, 'length_m': 0.5}]
+    s_grid = np.linspace(0.0, 1.0, 201)
+    tightest = 0.0
+    for _ in range(8):
+        q_mid = rng.uniform(-math.pi, math.pi, 7)
+        dq = np.radians(rng.uniform(-20.0, 20.0, 7))
+        dt_s = float(rng.uniform(0.5, 2.0))
+        mid_points = fk_points(ROBOT.dh_rows, ROBOT.tool_offset_m, q_mid)
+        obstacles = []
+        for shape in shapes:
+            k = int(rng.integers(2, 9))
+            near = mid_points[k - 1] + rng.uniform(0.0, 1.0) * (mid_points[k] - mid_points[k - 1])
+            obstacles.append({**shape, 'position_m': (near + rng.normal(0.0, 0.15, 3)).tolist(),
+                              'rpy_deg': rng.uniform(-180.0, 180.0, 3).tolist(),
+                              'velocity_m_s': rng.uniform(-0.17, 0.17, 3).tolist()})
+        s = parse_scenario({'name': 'dense', 'q_initial_deg': [0] * 7, 'q_target_deg': [0] * 7,
+                            'obstacles': obstacles})
+        brute = BruteForceDistanceIndex(ROBOT.segment_radius_m, s.obstacles, 0.05)
+        speeds = np.linalg.norm([o['velocity_m_s'] for o in obstacles], axis=1)
+        bound = motion_bounds_m(lever_arms_m(ROBOT), dq[None], np.array([dt_s]), speeds)[0]
+        q_a = q_mid - 0.5 * dq
+        points = fk_points_batch(ROBOT.dh_rows, ROBOT.tool_offset_m, q_a + s_grid[:, None] * dq)
+        d = np.zeros((s_grid.size, 7, len(obstacles)))  # (201, segment, obstacle)
+        for i, (frames, fraction) in enumerate(zip(points, s_grid, strict=True)):
+            for pair in brute.all_pairs(frames[:8], frames[1:], fraction * dt_s):
+                d[i, pair.segment_index - 1, pair.obstacle_index] = pair.clearance_m
+        cone = np.maximum(d[0] - bound * s_grid[:, None, None],
+                          d[-1] - bound * (1.0 - s_grid[:, None, None]))
+        assert np.all(d >= cone - 1e-7)
+        assert np.all(d.min(axis=0) >= 0.5 * (d[0] + d[-1] - bound) - 1e-7)
+        slopes = np.abs(np.diff(d, axis=0)) / (bound * (s_grid[1] - s_grid[0]))
+        assert np.all(slopes <= 1.0 + 1e-5)
+        tightest = max(tightest, float(slopes.max()))
+    assert tightest > 0.2
+
+
+def _resolved_result(original: dict[str, Any]) -> dict[str, Any]:
+    """A result that stayed at q_initial, with the planner's resolve of `original`."""
+    resolved = json.loads(json.dumps(resolve_scenario(parse_scenario(original))))
+    return {'scenario': original['name'], 'scenario_resolved': resolved, 't_s': [0.0],
+            'q_rad': [np.radians(original['q_initial_deg']).tolist()]}
+
+
+def _rpy_in_radians(r: dict[str, Any]) -> None:
+    r['obstacles'][4]['rpy_deg'] = [math.radians(v) for v in r['obstacles'][4]['rpy_deg']]
+
+
+def _rpy_reversed(r: dict[str, Any]) -> None:
+    r['obstacles'][4]['rpy_deg'] = r['obstacles'][4]['rpy_deg'][::-1]
+
+
+def _position_in_mm(r: dict[str, Any]) -> None:
+    r['obstacles'][0]['position_m'] = [1000.0 * v for v in r['obstacles'][0]['position_m']]
+
+
+def _limit_widened(r: dict[str, Any]) -> None:
+    r['joint_limits_deg']['3'] = [-180.0, 180.0]
+
+
+def _tolerance_loosened(r: dict[str, Any]) -> None:
+    r['goal_tolerance_m'] = 100.0
+
+
+def _boom_lengthened(r: dict[str, Any]) -> None:
+    r['robot']['dh_modified'][3]['a_m'] = 1.1
+
+
+@pytest.mark.parametrize(('mutate', 'key'), [
+    (_rpy_in_radians, 'obstacles[4].rpy_deg'), (_rpy_reversed, 'obstacles[4].rpy_deg'),
+    (_position_in_mm, 'obstacles[0].position_m'), (_limit_widened, 'joint_limits_deg.3'),
+    (_tolerance_loosened, 'goal_tolerance_m'), (_boom_lengthened, 'robot.dh_modified[3]'),
+])
+def test_check_result_reports_a_mis_resolved_scenario(mutate: Any, key: str) -> None:
+    """A scenario_resolved with a units, rpy-order, limit, tolerance or robot slip is a
+    `resolved:` violation against the original; the trajectory is judged by the original."""
+    original = shipped('free_7dof_six_obstacles')
+    result = _resolved_result(original)
+    mutate(result['scenario_resolved'])
+    report = check_result(result, original)
+    assert not report.ok
+    assert [v for v in report.violations if v.startswith('resolved:')] == [
+        v for v in report.violations if v.startswith(f'resolved: {key}')] != []
+    if mutate is _tolerance_loosened:  # the original's 10 mm still applies
+        assert any(v.startswith('goal: final tool') for v in report.violations)
+        assert not any(v.startswith('goal: final tool') for v in check_trajectory(
+            result['scenario_resolved'], result['t_s'], result['q_rad']).violations)
+
+
+def test_check_result_of_a_true_resolve_adds_nothing(tmp_path: Path) -> None:
+    """The planner's own resolve of each shipped scenario (through JSON) has no `resolved:`
+    violation, from the mapping or from the YAML file; a wrong name or a missing or malformed
+    scenario_resolved is one."""
+    for path in sorted(SCENARIOS_DIR.glob('*.yaml')):
+        original = yaml.safe_load(path.read_text())
+        result = _resolved_result(original)
+        report = check_result(result, path)
+        assert report.violations == check_trajectory(
+            result['scenario_resolved'], result['t_s'], result['q_rad']).violations
+        assert check_result(result, original) == report
+    bad = {**result, 'scenario': 'other', 'scenario_resolved': None}
+    assert [v for v in check_result(bad, original).violations if v.startswith('resolved:')] == [
+        "resolved: result names scenario 'other', the original is 'paper_fig4'",
+        'resolved: the result has no scenario_resolved']
+    unreadable = {**result, 'scenario_resolved': {**result['scenario_resolved'], 'units': 'mm'}}
+    assert any('unreadable' in v and 'units' in v
+               for v in check_result(unreadable, original).violations)
+    (tmp_path / 'broken.yaml').write_text('name: [')
+    with pytest.raises(ValueError, match='not valid YAML'):
+        check_result(result, tmp_path / 'broken.yaml')
+
+
+def test_checker_imports_nothing_of_the_planner() -> None:
+    """Of hrm_planner, importing the checker loads only itself and checker_scenario (no
+    scenario, robot, kinematics or distance_index; no Pinocchio or rclpy), and its source and
+    the reader's import no other hrm_planner module."""
     code = ('import sys, hrm_planner.trajectory_check; '
-            'bad = {"pinocchio", "hrm_planner.kinematics", "hrm_planner.distance_index", '
-            '"hrm_planner.obstacles", "rclpy"} & set(sys.modules); assert not bad, bad')
+            'own = {m for m in sys.modules if m.startswith("hrm_planner.")}; '
+            'assert own == {"hrm_planner.trajectory_check", "hrm_planner.checker_scenario"}, own; '
+            'bad = {"pinocchio", "rclpy"} & set(sys.modules); assert not bad, bad')
     subprocess.run([sys.executable, '-c', code], check=True)
+    for module, allowed in ((trajectory_check, {'hrm_planner.checker_scenario'}),
+                            (checker_scenario, set())):
+        tree = ast.parse(Path(module.__file__).read_text())
+        imported = {node.module for node in ast.walk(tree)
+                    if isinstance(node, ast.ImportFrom) and node.module}
+        imported |= {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import)
+                     for alias in node.names}
+        assert {m for m in imported if m.startswith('hrm_planner')} == allowed
