@@ -25,6 +25,7 @@ setup(
     entry_points={
         'console_scripts': [
             'hrm-plan = hrm_planner.cli:main',
+            'hrm-check = hrm_planner.check_cli:main',
             'notebook_planner = hrm_planner.notebook_node:main',
         ],
     },

@@ -74,3 +74,30 @@ def test_malformed_scenario_names_the_field(tmp_path: Path, text: str, field: st
     assert run.returncode == 2
     reason = json.loads(out.read_text())['reason']
     assert reason.startswith('refused: malformed scenario:') and field in reason
+
+
+def _hrm_check(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, '-m', 'hrm_planner.check_cli', *args],
+                          capture_output=True, text=True, timeout=120, env=os.environ.copy(),
+                          check=False)
+
+
+def test_hrm_check_passes_a_result_and_catches_a_doctored_one(tmp_path: Path) -> None:
+    """`hrm-check` on an `hrm-plan` result: exit 0 against the original scenario; the same
+    trajectory with a sample moved into a speed violation, or a scenario_resolved with a
+    tolerance loosened, exits 1 naming the violation; an unreadable file exits 2."""
+    scenario = SCENARIOS_DIR / 'free_7dof_three_obstacles.yaml'
+    out = tmp_path / 'r.json'
+    assert _hrm_plan(str(scenario), '--out', str(out), '--quiet').returncode == 0
+    good = _hrm_check(str(out), '--scenario', str(scenario))
+    assert good.returncode == 0 and 'ok=True' in good.stdout, good.stdout + good.stderr
+    result = json.loads(out.read_text())
+    result['q_rad'][5][3] += 0.01  # 0.2 rad/s over one 0.05 s interval
+    result['scenario_resolved']['goal_tolerance_m'] = 0.5
+    doctored = tmp_path / 'doctored.json'
+    doctored.write_text(json.dumps(result))
+    bad = _hrm_check(str(doctored), '--scenario', str(scenario))
+    assert bad.returncode == 1
+    assert 'violation: speed' in bad.stdout and 'violation: resolved' in bad.stdout, bad.stdout
+    (tmp_path / 'broken.json').write_text('{')
+    assert _hrm_check(str(tmp_path / 'broken.json')).returncode == 2
