@@ -54,7 +54,7 @@ def task_chain(tasks: int, seed: int = SEED) -> list[dict[str, Any]]:
             step = rng.uniform(*MOVE_DEG) * rng.choice((-1.0, 1.0))
             if not low + 1.0 <= q[joint - 1] + step <= high - 1.0:
                 step = -step  # the limits are far wider than a move: the other way fits
-            target[joint - 1] = q[joint - 1] + step
+            target[joint - 1] = float(q[joint - 1] + step)
         data = {**base, 'name': f'response_{len(chain) + 1}',
                 'q_initial_deg': [round(v, 4) for v in q],
                 'q_target_deg': [round(v, 4) for v in target], 'time_limit_s': 120}
