@@ -86,8 +86,11 @@ def run_chain(chain: list[dict[str, Any]], factor: float, folder: Path) -> list[
                      '--summary-json', str(summary_path), '--real-time-timeout', '300',
                      '--print-period', '60', '--ros-args', '-p', 'use_sim_time:=true'],
                     env=os.environ, stdout=log, stderr=log, timeout=400)
-            summaries.append(json.loads(summary_path.read_text()) if summary_path.is_file()
-                             else {'final_state': 'no summary'})
+            if summary_path.is_file():
+                summaries.append(json.loads(summary_path.read_text()))
+            else:  # refused or failed before a summary: the console's last line says why
+                lines = (folder / f'console_{index + 1}.log').read_text().strip().splitlines()
+                summaries.append({'final_state': 'no summary: ' + (lines[-1] if lines else '')})
     return summaries
 
 
@@ -122,12 +125,15 @@ def report(summaries: list[dict[str, Any]], factor: float, wall_s: float) -> str
     return '\n'.join(lines)
 
 
-def run(quick: bool = False, tasks: int = 10, factor: float = 1.0) -> str:
-    """Bring up, run the chain, report."""
+def run(quick: bool = False, tasks: int = 10, factor: float = 1.0, keep: Path | None = None
+        ) -> str:
+    """Bring up, run the chain, report (logs kept in `keep` when given)."""
     chain = task_chain(2 if quick else tasks)
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix='hrm_bench_response_') as folder:
-        summaries = run_chain(chain, 0.0 if quick else factor, Path(folder))
+        work = keep or Path(folder)
+        work.mkdir(parents=True, exist_ok=True)
+        summaries = run_chain(chain, 0.0 if quick else factor, work)
     return report(summaries, 0.0 if quick else factor, time.perf_counter() - started)
 
 
@@ -138,8 +144,10 @@ def main(argv: list[str]) -> None:
     parser.add_argument('--tasks', type=int, default=10)
     parser.add_argument('--factor', type=float, default=1.0,
                         help='real-time factor of the clock (0: unpaced)')
+    parser.add_argument('--keep', type=Path, default=None,
+                        help='keep the tasks, console logs and node logs in this folder')
     args = parser.parse_args(argv)
-    print(run(args.quick, args.tasks, args.factor))
+    print(run(args.quick, args.tasks, args.factor, args.keep))
 
 
 if __name__ == '__main__':
