@@ -11,11 +11,13 @@ full `runner.run_scenario` (a prefix committed in milliseconds, then the referen
 closed-loop simulation: that planning is in the "wall per scene" and whole-compute columns, not
 in a control step). Scenes are spread over W worker
 processes (each scene whole in one), so step times of all planners are measured side by side.
+The peers run with `peers.PINK_TUNED` / `peers.NEO_TUNED`, chosen by tune_peers.py on other seeds.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 import sys
@@ -27,12 +29,12 @@ from typing import Any
 
 import numpy as np
 from bench_common import SCENARIO_DIR, markdown_table, stats_us
-from peers import NeoPeer, PeerError, PinkPeer, run_peer
+from peers import NEO_TUNED, PINK_TUNED, NeoPeer, PeerError, PinkPeer, run_peer
 from scene_generator import random_scene
 
 from hrm_planner.planner import PlannerConfig
 from hrm_planner.runner import run_scenario
-from hrm_planner.scenario import Scenario, parse_scenario, resolve_scenario
+from hrm_planner.scenario import Scenario, parse_scenario
 from hrm_planner.trajectory_check import check_trajectory
 
 PLANNERS = ('ours (escape velocity)', PinkPeer.name, NeoPeer.name, 'floor (plain pseudo-inverse)')
@@ -70,9 +72,10 @@ def scene_job(job: tuple[str, dict[str, Any]]) -> list[dict[str, Any]]:
     warnings.simplefilter('ignore')
     label, data = job
     scenario = parse_scenario(data)
-    resolved = resolve_scenario(scenario)
-    runners = dict(zip(PLANNERS, (_ours(PlannerConfig()), _peer(PinkPeer), _peer(NeoPeer),
-                                  _ours(PlannerConfig(avoid_obstacles=False))), strict=True))
+    runners = dict(zip(PLANNERS, (  # the peers with their settings tuned by tune_peers.py
+        _ours(PlannerConfig()), _peer(functools.partial(PinkPeer, **PINK_TUNED)),
+        _peer(functools.partial(NeoPeer, **NEO_TUNED)),
+        _ours(PlannerConfig(avoid_obstacles=False))), strict=True))
     rows = []
     for name, runner in runners.items():
         started = time.perf_counter()
@@ -83,7 +86,7 @@ def scene_job(job: tuple[str, dict[str, Any]]) -> list[dict[str, Any]]:
             t_s, q_rad, steps, reason = [0.0], [q0], [], f'peer error: {error}'
             planning_s = execution_s = response_s = 0.0
         wall = time.perf_counter() - started
-        check = check_trajectory(resolved, t_s, q_rad)
+        check = check_trajectory(data, t_s, q_rad)  # the checker reads the scene itself
         rows.append({'scene': label, 'planner': name, 'ok': check.ok, 'reason': reason,
                      'collision': check.collision, 'min_clearance_m': check.min_clearance_m,
                      'tool_path_m': check.tool_path_length_m, 'duration_s': check.duration_s,

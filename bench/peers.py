@@ -16,7 +16,18 @@ at the same control period, joints integrating the commanded velocity.
   (fkine_all, jacob0, jacobm) from roboticstoolbox-python on a DHRobot of RevoluteMDH links; the
   closest points come from coal directly (rtb's `link_collision_damper` needs spatialgeometry
   shapes attached to rtb links; the damper rows are the same formula). A posture term
-  -k (q_target - q) in the linear cost lets it meet the joint goal tolerance.
+  w/2 |qdot - k (q_target - q)|^2 lets it meet the joint goal tolerance: a rate k below
+  2 / CONTROL_PERIOD_S (as a bare linear cost -(q_target - q) its rate was 1/Y = 100 1/s, and
+  the speed box turned it into a limit cycle of +-speed x period about the goal: 0.3-0.4 deg
+  at 10 deg/s), a weight w of its own against the slack (a weak posture let the tool servo take
+  paper_fig4's planar arm to the other elbow branch), the manipulability term fading out within
+  `manipulability_fade_m` of the tool goal (so q_target is the fixed point for any gain: its
+  gradient would hold the joints manipulability_gain |J_m| / (w k) rad off), and rtb's joint
+  damper stop shrunk below the start's and target's margins to their limits (at 0.05 rad it held
+  paper_fig4's q5, whose target is 0.57 deg from its limit, 2.3 deg short).
+
+`PINK_TUNED` and `NEO_TUNED` are the settings bench_peers runs them with, chosen by
+bench/tune_peers.py on seeds apart from the evaluation's.
 """
 
 from __future__ import annotations
@@ -33,6 +44,7 @@ import pinocchio as pin
 import qpsolvers
 import roboticstoolbox as rtb
 from pink.barriers import SelfCollisionBarrier
+from pink.exceptions import NoSolutionFound
 from pink.tasks import FrameTask, PostureTask
 from spatialmath import SE3
 
@@ -45,6 +57,12 @@ from hrm_planner.scenario import Scenario
 CONTROL_PERIOD_S = 0.05  # the planner's default control period
 REACH_FRACTION = 0.5  # reached below this fraction of the tolerances (as our planner)
 STALL_S = 20.0  # no improvement for this long: stop
+# The settings bench_peers runs the peers with: the best of `python bench/tune_peers.py`
+# (--seeds 20: seeds 5000..5019, apart from the evaluation's; its GRIDS, 12 settings per peer)
+# on 2026-12-20: pink 95% success, 0 collisions, 17.3 s median duration (the defaults 85%);
+# NEO 100%, 0, 18.5 s (the defaults, stop_m=0.05, with the joint-goal fix: 90%).
+PINK_TUNED: dict[str, float] = dict(barrier_gain=1.0, stop_m=0.005, posture_cost=3.0)
+NEO_TUNED: dict[str, float] = dict(stop_m=0.005, influence_m=0.15, damper_gain=0.5)
 
 
 class PeerError(Exception):
@@ -83,7 +101,8 @@ class PinkPeer:
     name = 'pink (CBF, DAQP)'
 
     def __init__(self, scenario: Scenario, barrier_pairs: int = 8,
-                 posture_cost: float = 1.0, barrier_gain: float = 1.0) -> None:
+                 posture_cost: float = 1.0, barrier_gain: float = 1.0,
+                 stop_m: float = 0.005) -> None:
         self.scenario = scenario
         robot = scenario.robot
         model = build_model(robot)
@@ -126,7 +145,7 @@ class PinkPeer:
         self.tasks = [tool_task, posture]
         pairs = len(segment_ids) * len(obstacle_ids)
         self.barriers = ([SelfCollisionBarrier(min(barrier_pairs, pairs), gain=barrier_gain,
-                                               d_min=0.005)] if pairs else [])
+                                               d_min=stop_m)] if pairs else [])
         self.moving = [o.is_moving for o in self.obstacles]
 
     def step(self, t_s: float, q_rad: np.ndarray) -> np.ndarray:
@@ -137,8 +156,11 @@ class PinkPeer:
                 self.geometry.geometryObjects[self.obstacle_ids[j]].placement = pin.SE3(
                     o.rotation, o.position_at(t_s))
         self.configuration.update(np.asarray(q_rad, dtype=float))
-        v = pink.solve_ik(self.configuration, self.tasks, CONTROL_PERIOD_S, solver='daqp',
-                          barriers=self.barriers, safety_break=False)
+        try:
+            v = pink.solve_ik(self.configuration, self.tasks, CONTROL_PERIOD_S, solver='daqp',
+                              barriers=self.barriers, safety_break=False)
+        except NoSolutionFound:  # barriers and limits infeasible together: hold, as NEO does
+            return np.zeros(N_JOINTS)
         return np.where(self.active, v, 0.0)
 
 
@@ -149,8 +171,10 @@ class NeoPeer:
 
     def __init__(self, scenario: Scenario, influence_m: float = 0.3, stop_m: float = 0.05,
                  damper_gain: float = 1.0, servo_gain_1_s: float = 1.0,
-                 posture_gain: float = 1.0, joint_weight: float = 0.01,
-                 manipulability_gain: float = 0.01) -> None:
+                 posture_gain_1_s: float = 10.0, posture_weight: float = 1.0,
+                 joint_weight: float = 0.01, manipulability_gain: float = 0.01,
+                 manipulability_fade_m: float = 0.1, limit_influence_rad: float = 0.9,
+                 limit_stop_rad: float = 0.05) -> None:
         self.scenario = scenario
         robot = scenario.robot
         limits = scenario.joint_limits_rad
@@ -167,9 +191,19 @@ class NeoPeer:
         self.q_target = np.array(scenario.q_target_rad, dtype=float)
         self.speed = scenario.max_joint_speed_rad_s
         self.influence_m, self.stop_m, self.damper_gain = influence_m, stop_m, damper_gain
-        self.servo_gain, self.posture_gain, self.joint_weight = (servo_gain_1_s, posture_gain,
+        self.servo_gain, self.posture_gain, self.joint_weight = (servo_gain_1_s, posture_gain_1_s,
                                                                  joint_weight)
+        self.posture_weight = posture_weight
         self.manipulability_gain = manipulability_gain
+        self.manipulability_fade_m = manipulability_fade_m
+        self.limit_influence_rad = limit_influence_rad
+        # rtb's joint damper holds every joint limit_stop_rad off its limits: a start or target
+        # nearer a limit than that is unreachable (paper_fig4's q5 target is 0.57 deg off its
+        # limit), so the stop shrinks to half the smallest such margin
+        ends = np.array([scenario.q_initial_rad, scenario.q_target_rad])[:, self.active]
+        margin_rad = float(np.min(np.minimum(ends - limits[self.active, 0],
+                                             limits[self.active, 1] - ends), initial=math.inf))
+        self.limit_stop_rad = min(limit_stop_rad, max(0.5 * margin_rad, 0.0))
         self._request = coal.DistanceRequest()
         self._request.enable_signed_distance = True
         self._result = coal.DistanceResult()
@@ -209,13 +243,18 @@ class NeoPeer:
         error_m = self.goal_m - self.robot.fkine(q).t
         e = max(float(np.linalg.norm(error_m)), 1e-3)
         Q = np.eye(n + 3)
-        Q[:n, :n] *= self.joint_weight
+        Q[:n, :n] *= self.joint_weight + self.posture_weight
         Q[n:, n:] *= 1.0 / e
-        posture = self.posture_gain * (self.q_target - q)[active]
-        c = np.concatenate([-self.manipulability_gain * Jm - posture, np.zeros(3)])
+        # Posture: w/2 |qdot - k (q_target - q)|^2, a joint servo of rate k (stable below
+        # 2 / CONTROL_PERIOD_S) whose weight w against the slack is set apart; manipulability
+        # fades out at the goal, where it would hold the joints off q_target
+        posture = self.posture_weight * self.posture_gain * (self.q_target - q)[active]
+        fade = min(1.0, e / self.manipulability_fade_m)
+        c = np.concatenate([-self.manipulability_gain * fade * Jm - posture, np.zeros(3)])
         A = np.hstack([J, np.eye(3)])
         b = self.servo_gain * error_m
-        Ain_full, bin_full = self.robot.joint_velocity_damper(q, 0.05, 0.9, N_JOINTS)
+        Ain_full, bin_full = self.robot.joint_velocity_damper(
+            q, self.limit_stop_rad, self.limit_influence_rad, N_JOINTS)
         G_rows = [np.concatenate([Ain_full[i][active], np.zeros(3)])
                   for i in range(N_JOINTS) if active[i] and Ain_full[i].any()]
         h_rows = [float(bin_full[i]) for i in range(N_JOINTS) if active[i] and Ain_full[i].any()]

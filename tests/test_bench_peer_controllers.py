@@ -15,8 +15,8 @@ SHORT = {'name': 'short', 'q_initial_deg': [10, -40, 30, 60, -20, 40, 10],
 
 
 def test_each_peer_reaches_a_free_target(bench_module):
-    """pink passes the checker on a short free task; NEO (whose manipulability term pulls away
-    from the joint goal) brings the tool within tolerance, within the limits and speeds."""
+    """Both peers, default settings, pass the checker on a short free task: reached, within
+    the limits and speeds (NEO's joint-goal stall is fixed, see peers.NeoPeer)."""
     peers = bench_module('peers')
     scenario = parse_scenario(SHORT)
     for make in (peers.PinkPeer, peers.NeoPeer):
@@ -26,8 +26,7 @@ def test_each_peer_reaches_a_free_target(bench_module):
         assert np.all(np.diff(run.t_s) > 0)
         assert report.speed_violations == 0 and report.joint_limit_violations == 0
         assert report.final_position_error_m <= scenario.goal_tolerance_m, make.name
-        if make is peers.PinkPeer:
-            assert run.reason == 'reached' and report.ok, report.violations
+        assert run.reason == 'reached' and report.ok, (make.name, report.violations)
 
 
 def test_packages_never_import_the_peers():
