@@ -5,7 +5,9 @@ Input per query: the 8 segment capsules in world coordinates, `p_a_m (8, 3)` and
 (segment k joins frame k to frame k+1, radius radii_m[k]; a zero-length segment is a sphere),
 and the time t_s for the obstacle poses. Segment 0 (the base column) never moves and is excluded.
 Clearance is coal's signed surface distance (negative = penetration). A pair is reported when its
-clearance is below the threshold; with none, the arm is "safe" (h_dmin_m = inf).
+clearance is below the threshold; with none, the arm is "safe" (h_dmin_m = inf). A sphere
+obstacle's clearance and witness points follow in closed form from the distance of its center to
+the segment axis, which the pre-selected index computes for its cull anyway: it skips coal there.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from operator import itemgetter
 from typing import NamedTuple
 
 import coal
@@ -46,7 +49,7 @@ class DistanceReport:
     pairs: tuple[ClosestPair, ...]
     h_dmin_m: float  # smallest clearance among `pairs`, math.inf when none
     safe: bool  # no pair under the threshold: the controller uses the plain pseudo-inverse
-    narrowphase_calls: int  # exact coal distance queries made
+    narrowphase_calls: int  # exact distances computed (coal, or closed form for spheres)
     candidates: int  # (segment, obstacle) pairs the broadphase kept (>= narrowphase_calls)
     # smallest clearance among the pairs computed exactly, above the threshold too: the true
     # minimum for BruteForce (and its logging use), an upper bound on it for the others
@@ -56,6 +59,10 @@ class DistanceReport:
     def closest(self) -> ClosestPair | None:
         """The pair achieving h_dmin_m, None when safe."""
         return self.pairs[0] if self.pairs else None
+
+
+# Reports list pairs closest first, ties by (segment, obstacle): (clearance_m, segment, obstacle).
+_PAIR_ORDER = itemgetter(2, 0, 1)
 
 
 def _obstacle_set(obstacles: Obstacles) -> ObstacleSet:
@@ -143,8 +150,7 @@ class _IndexBase:
         """Report the pairs under the threshold; `least` bounds the clearance of pairs left out."""
         if not pairs:
             return DistanceReport((), math.inf, True, calls, candidates, least)
-        below = sorted((p for p in pairs if p.clearance_m < self.threshold_m),
-                       key=lambda p: (p.clearance_m, p.segment_index, p.obstacle_index))
+        below = sorted((p for p in pairs if p.clearance_m < self.threshold_m), key=_PAIR_ORDER)
         least = min(least, min((p.clearance_m for p in pairs), default=math.inf))
         if not below:
             return DistanceReport((), math.inf, True, calls, candidates, least)
@@ -154,8 +160,9 @@ class _IndexBase:
 class PreselectedDistanceIndex(_IndexBase):
     """H_dmin: inflated segment AABBs cull safe pairs, then each survivor's obstacle bounding
     sphere against the segment capsule (a few float operations, cheaper than a coal call);
-    exact coal distances, in segment frames, only for the pairs left. Witness points and normals
-    only for pairs under the threshold: the others only bound `min_clearance_m`."""
+    exact distances only for the pairs left: closed form for spheres (their bounding sphere is
+    the shape), coal in segment frames for the others. Witness points and normals only for
+    pairs under the threshold: the others only bound `min_clearance_m`."""
 
     def __init__(self, radii_m: Sequence[float], obstacles: Obstacles, threshold_m: float) -> None:
         super().__init__(radii_m, obstacles, threshold_m)
@@ -168,6 +175,10 @@ class PreselectedDistanceIndex(_IndexBase):
         self._capsules = [coal.Capsule(float(r), 0.0) for r in self.radii_m]
         self._world_T_segment = coal.Transform3s()
         self._geometries = [o.geometry for o in self.obstacles.obstacles]
+        # sphere radius [m] per obstacle, None for the shapes coal measures
+        self._sphere_radii_m = [o.spec.radius_m if o.spec.shape == 'sphere' else None
+                                for o in self.obstacles.obstacles]
+        self._segment_radii_m = self.radii_m.tolist()
         self._world_T_obstacle = [o.transform_at(0.0) for o in self.obstacles.obstacles]
         self._moving = [o.is_moving for o in self.obstacles.obstacles]
 
@@ -187,34 +198,41 @@ class PreselectedDistanceIndex(_IndexBase):
         if candidates == 0:
             return self._safe
         centers = self.obstacles.centers_at(t_s)  # (n, 3)
-        any_moving = self.obstacles.any_moving
-        least = math.inf
-        world_T_segment = self._world_T_segment
-        threshold = self.threshold_m
         starts, ends = p_a_m.tolist(), p_b_m.tolist()
         reach_m = self._sphere_reach_m  # bounding radius + segment radius + threshold, (8, n)
+        threshold = self.threshold_m
+        world_T_segment, result = self._world_T_segment, self._result
+        least = math.inf
         pairs: list[ClosestPair] = []
         calls = 0
         frame_segment = -1
-        half_length = 0.0
-        center = rotation = p_a_m[0]
-        for s, j in zip((rows + FIRST_MOVING_SEGMENT).tolist(), obstacles.tolist(), strict=True):
-            if _segment_point_distance(starts[s], ends[s], centers[j].tolist()) >= reach_m[s][j]:
+        for s, j, center in zip((rows + FIRST_MOVING_SEGMENT).tolist(), obstacles.tolist(),
+                                centers[obstacles].tolist(), strict=True):
+            offset = _axis_offset(starts[s], ends[s], center)
+            if offset[4] >= reach_m[s][j]:
                 continue  # the bounding sphere is a threshold away: so is the obstacle
             calls += 1
+            sphere_radius_m = self._sphere_radii_m[j]
+            if sphere_radius_m is not None:
+                clearance = offset[4] - self._segment_radii_m[s] - sphere_radius_m
+                if clearance >= threshold:
+                    least = min(least, clearance)
+                else:
+                    pairs.append(self._sphere_pair(s, j, clearance, offset, starts[s], ends[s],
+                                                   center, sphere_radius_m))
+                continue
             if s != frame_segment:
                 frame_segment = s
-                rotation, center, half_length = segment_frame(p_a_m[s], p_b_m[s])
+                rotation, segment_center, half_length = segment_frame(p_a_m[s], p_b_m[s])
                 world_T_segment.setRotation(rotation)
-                world_T_segment.setTranslation(center)
+                world_T_segment.setTranslation(segment_center)
                 capsule = self._capsules[s]
                 if capsule.halfLength != half_length:
                     capsule.halfLength = half_length
             world_T_obstacle = self._world_T_obstacle[j]
-            if any_moving and self._moving[j]:
+            if self._moving[j]:
                 world_T_obstacle.setTranslation(centers[j])
             segment_T_obstacle = world_T_segment.inverseTimes(world_T_obstacle)
-            result = self._result
             result.clear()
             clearance = coal.distance(capsule, self._identity, self._geometries[j],
                                       segment_T_obstacle, self._request, result)
@@ -231,7 +249,33 @@ class PreselectedDistanceIndex(_IndexBase):
             pairs.append(ClosestPair(
                 s, j, float(clearance), world_T_segment.transform(result.getNearestPoint1()),
                 world_T_segment.transform(p_obstacle), rotation @ normal))
-        return self._report(pairs, calls, candidates, least)
+        if not pairs:
+            return DistanceReport((), math.inf, True, calls, candidates, least)
+        pairs.sort(key=_PAIR_ORDER)
+        closest_m = pairs[0].clearance_m
+        return DistanceReport(tuple(pairs), closest_m, False, calls, candidates,
+                              min(least, closest_m))
+
+    def _sphere_pair(self, s: int, j: int, clearance_m: float,
+                     offset: tuple[float, float, float, float, float], start: list[float],
+                     end: list[float], center: list[float], sphere_radius_m: float) -> ClosestPair:
+        """Segment s and sphere j in closed form: the normal runs from the sphere center to the
+        closest axis point (coal's choice: the segment frame's x axis when they coincide), the
+        witness points are a radius from each along it."""
+        u, ex, ey, ez, distance = offset
+        if distance > 0.0:
+            nx, ny, nz = -ex / distance, -ey / distance, -ez / distance
+        else:
+            rotation = segment_frame(np.array(start), np.array(end))[0]
+            nx, ny, nz = rotation[:, 0].tolist()
+        ax, ay, az = start
+        px, py, pz = ax + u * (end[0] - ax), ay + u * (end[1] - ay), az + u * (end[2] - az)
+        r = self._segment_radii_m[s]
+        cx, cy, cz = center
+        return ClosestPair(
+            s, j, clearance_m, np.array([px - r * nx, py - r * ny, pz - r * nz]),
+            np.array([cx + sphere_radius_m * nx, cy + sphere_radius_m * ny,
+                      cz + sphere_radius_m * nz]), np.array([nx, ny, nz]))
 
 
 class BruteForceDistanceIndex(_IndexBase):
@@ -267,7 +311,7 @@ class BruteForceDistanceIndex(_IndexBase):
                                               center - pose.getTranslation())
                 pairs.append(ClosestPair(s, j, float(clearance), result.getNearestPoint1(),
                                          p_obstacle, normal))
-        pairs.sort(key=lambda p: (p.clearance_m, p.segment_index, p.obstacle_index))
+        pairs.sort(key=_PAIR_ORDER)
         return pairs
 
     def query(self, p_a_m: np.ndarray, p_b_m: np.ndarray, t_s: float) -> DistanceReport:
@@ -281,8 +325,10 @@ class BruteForceDistanceIndex(_IndexBase):
         return pairs[0].clearance_m if pairs else math.inf
 
 
-def _segment_point_distance(start: list[float], end: list[float], point: list[float]) -> float:
-    """Distance [m] from a point to the segment start-end, in plain float arithmetic."""
+def _axis_offset(start: list[float], end: list[float],
+                 point: list[float]) -> tuple[float, float, float, float, float]:
+    """(u, ex, ey, ez, |e|): the point start + u (end - start), u in [0, 1], of the segment
+    closest to `point`, and the offset e [m] from it to the point; plain float arithmetic."""
     ax, ay, az = start
     dx, dy, dz = end[0] - ax, end[1] - ay, end[2] - az
     ox, oy, oz = point[0] - ax, point[1] - ay, point[2] - az
@@ -290,7 +336,7 @@ def _segment_point_distance(start: list[float], end: list[float], point: list[fl
     u = (ox * dx + oy * dy + oz * dz) / length_sq if length_sq > 0.0 else 0.0
     u = min(max(u, 0.0), 1.0)
     ox, oy, oz = ox - u * dx, oy - u * dy, oz - u * dz
-    return math.sqrt(ox * ox + oy * oy + oz * oz)
+    return u, ox, oy, oz, math.sqrt(ox * ox + oy * oy + oz * oz)
 
 
 def _segment_parameter(start: np.ndarray, axis: np.ndarray, point: np.ndarray) -> float:

@@ -19,7 +19,7 @@ What this module adds to the literal equation, each for a known failure of it:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -37,22 +37,27 @@ class EscapeGains:
 
 
 @dataclass(frozen=True)
-class CriticalPoint:
-    """One (segment, obstacle) pair below the threshold, as the IK needs it."""
+class CriticalPoints:
+    """The (segment, obstacle) pairs below the threshold, one row each, as the IK needs them.
 
-    jacobian: np.ndarray  # (3, n) linear Jacobian of the closest point on the link
-    normal: np.ndarray  # (3,) unit, from the obstacle towards the link
-    clearance_m: float
-    obstacle_velocity_m_s: np.ndarray  # (3,)
-    # d(clearance)/dt per joint velocity, normal^T J (n,); the escape row and the damper use it
-    normal_row: np.ndarray = field(init=False, repr=False)
-    obstacle_normal_speed_m_s: float = field(init=False, repr=False)
+    Eq. 8 and the damper use a pair's point Jacobian J only through n^T J (the escape row along
+    the distance normal), so that row is all that is kept, stacked for every pair.
+    """
+
+    # d(clearance)/dt per joint velocity, n^T J of each pair's link point (c, n)
+    normal_rows: np.ndarray
+    clearances_m: tuple[float, ...]  # (c,)
+    obstacle_normal_speeds_m_s: np.ndarray  # (c,) obstacle velocity along each normal
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, 'normal_row', self.normal @ self.jacobian)
-        object.__setattr__(
-            self, 'obstacle_normal_speed_m_s', float(self.normal @ self.obstacle_velocity_m_s)
-        )
+        count = len(self.clearances_m)
+        if self.normal_rows.shape[0] != count or self.obstacle_normal_speeds_m_s.shape != (count,):
+            raise ValueError(
+                f'CriticalPoints needs one row and one speed per clearance ({count}), got rows '
+                f'{self.normal_rows.shape} and speeds {self.obstacle_normal_speeds_m_s.shape}')
+
+    def __len__(self) -> int:
+        return len(self.clearances_m)
 
 
 def damped_pinv(A: np.ndarray, singular_floor: float, damping_max: float) -> np.ndarray:
@@ -136,44 +141,43 @@ def escape_velocity_ik(
     J: np.ndarray,
     x_dot: np.ndarray,
     qdot_posture: np.ndarray,
-    critical: list[CriticalPoint],
+    critical: CriticalPoints | None,
     gains: EscapeGains,
 ) -> np.ndarray:
     """Joint velocity (n,) for task Jacobian J (m, n), task velocity x_dot (m,).
 
     `qdot_posture` (n,) is projected into the null space of J (a secondary task); the escape
-    rows act in the remaining null space, weighted per critical point.
+    rows act in the remaining null space, weighted per critical point (None: there are none).
     """
     J_pinv = damped_pinv(J, gains.singular_floor, gains.damping_max)  # (n, m)
     # The null-space projector N = I - J+ J is applied as v - J+ (J v): no (n, n) matrix.
     qdot = J_pinv @ (x_dot - J @ qdot_posture) + qdot_posture
-    if not critical:
+    if critical is None:
         return qdot
-    weights = np.array([activation(p.clearance_m, gains.threshold_m) for p in critical])
-    rows = np.array([p.normal_row for p in critical])  # (c, n) normal speed per joint
-    escape_speed = gains.escape_speed_m_s * weights + np.array(
-        [p.obstacle_normal_speed_m_s for p in critical]
-    )
+    weights = np.array([activation(d, gains.threshold_m) for d in critical.clearances_m])
+    rows = critical.normal_rows  # (c, n) normal speed per joint
+    escape_speed = gains.escape_speed_m_s * weights + critical.obstacle_normal_speeds_m_s
     rows_null = (rows - (rows @ J_pinv) @ J) * weights[:, None]  # weighted rows of J_o N
     wanted = weights * (escape_speed - rows @ qdot)
     return qdot + damped_pinv(rows_null, gains.singular_floor, gains.damping_max) @ wanted
 
 
-def clearance_rate_floor(point: CriticalPoint, gains: EscapeGains) -> float:
-    """Lowest allowed d_dot of the link point along n (velocity damper, NEO style) [m/s].
+def clearance_rate_floors(critical: CriticalPoints, gains: EscapeGains) -> np.ndarray:
+    """Lowest allowed d_dot of each link point along its n (velocity damper, NEO style) [m/s].
 
     The bound is divided by the activation a_n(d), so it comes in from minus infinity at the
     threshold (no jump in theta_dot when a distance crosses it) and is the plain damper
     -k (d - d_stop) at contact.
     """
-    margin_m = point.clearance_m - gains.stop_distance_m
-    weight = max(activation(point.clearance_m, gains.threshold_m), 1e-12)
-    return -gains.damper_gain_1_s * margin_m / weight + point.obstacle_normal_speed_m_s
+    margins_m = np.array(critical.clearances_m) - gains.stop_distance_m
+    weights = np.array([max(activation(d, gains.threshold_m), 1e-12)
+                        for d in critical.clearances_m])
+    return -gains.damper_gain_1_s * margins_m / weights + critical.obstacle_normal_speeds_m_s
 
 
 def project_safe(
     qdot: np.ndarray,
-    critical: list[CriticalPoint],
+    critical: CriticalPoints | None,
     gains: EscapeGains,
     qdot_lower: np.ndarray,
     qdot_upper: np.ndarray,
@@ -185,10 +189,10 @@ def project_safe(
     from the joint position limits. A few rounds suffice for the handful of active constraints.
     """
     out = np.minimum(np.maximum(qdot, qdot_lower), qdot_upper)
-    if not critical:
+    if critical is None:
         return out
-    rows = np.array([point.normal_row for point in critical])  # (c, n)
-    floors = np.array([clearance_rate_floor(point, gains) for point in critical])
+    rows = critical.normal_rows  # (c, n)
+    floors = clearance_rate_floors(critical, gains)
     for _ in range(iterations):
         deficit = floors - rows @ out
         violated = deficit > 1e-12

@@ -8,12 +8,17 @@ bracket is the joint placement and q_i drives a revolute-Z joint whose origin is
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import pinocchio as pin
 
 from hrm_planner.robot import N_JOINTS, N_SEGMENTS, DHRow, RobotSpec
 
 TOOL_FRAME = 'tool'
+# Row k: 1 for the joints that move segment k (joints 1..k), 0 for the others, shape (8, 7).
+_MOVED_BY_JOINT = np.tri(N_SEGMENTS, N_JOINTS, -1)
+_MOVED_BY_JOINT.setflags(write=False)
 
 
 def dh_placement(row: DHRow) -> pin.SE3:
@@ -62,8 +67,14 @@ class ArmKinematics:
         self.tool_frame_id = self.model.getFrameId(TOOL_FRAME)
         self._q_rad = np.zeros(N_JOINTS)
         self._origins_m = np.zeros((N_SEGMENTS + 1, 3))  # frames 0..7 and the tool point
-        self._world_J = np.zeros((6, N_JOINTS))
-        self._placements = self.data.oMi  # a view of data's joint placements, read every step
+        # Views of data's translations of frames 1..7 and of the tool point, and of its world
+        # Jacobian (Pinocchio writes them in place): update copies them with one call.
+        self._translations_m = [self.data.oMi[joint_id].translation
+                                for joint_id in range(1, N_JOINTS + 1)]
+        self._translations_m.append(self.data.oMf[self.tool_frame_id].translation)
+        self._origins_out = self._origins_m[1:].reshape(-1)  # (24,) view of frames 1..8
+        # Column i: joint i's twist in the world frame at the world origin, [v; w] (6, 7).
+        self._world_J = self.data.J
         self.update(self._q_rad)
 
     def update(self, q_rad: np.ndarray) -> None:
@@ -72,13 +83,7 @@ class ArmKinematics:
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, self._q_rad)
         pin.updateFramePlacement(model, data, self.tool_frame_id)
-        placements = self._placements
-        origins = self._origins_m
-        for joint_id in range(1, N_JOINTS + 1):
-            origins[joint_id] = placements[joint_id].translation
-        origins[N_SEGMENTS] = data.oMf[self.tool_frame_id].translation
-        # Column i: joint i's twist in the world frame at the world origin, [v; w] (6, 7).
-        self._world_J = data.J
+        np.concatenate(self._translations_m, out=self._origins_out)
 
     @property
     def q_rad(self) -> np.ndarray:
@@ -115,6 +120,23 @@ class ArmKinematics:
         out = np.zeros((3, N_JOINTS))
         out[:, :segment_index] = linear
         return out
+
+    def normal_rows(self, segment_indices: Sequence[int], points_world_m: Sequence[np.ndarray],
+                    normals_world: Sequence[np.ndarray]) -> np.ndarray:
+        """n^T J (c, 7) of c points, each attached to its segment (as `point_jacobian`), with a
+        direction n each: the point's speed along n per joint velocity.
+
+        Straight from the world Jacobian, n^T (J_v - [p]x J_w) = [n; p x n]^T J, with no (3, 7)
+        point Jacobian per point: what the escape rows and the dampers need.
+        """
+        weights = []  # (c, 6) rows [n; p x n]
+        for point, normal in zip(points_world_m, normals_world, strict=True):
+            px, py, pz = point.tolist()
+            nx, ny, nz = normal.tolist()
+            weights.append((nx, ny, nz, py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx))
+        rows = np.array(weights) @ self._world_J  # (c, 7)
+        rows *= _MOVED_BY_JOINT[segment_indices]  # joints after a segment do not move it
+        return rows
 
     def tool_jacobian(self) -> np.ndarray:
         """Linear Jacobian (3, 7) of the tool point."""

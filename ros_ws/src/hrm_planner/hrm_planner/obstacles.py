@@ -61,11 +61,8 @@ class Obstacle:
         self.aabb_half_extent_m = half  # world-aligned, (3,)
         self.aabb_half_extent_m.setflags(write=False)
         self.bounding_radius_m = bounding_radius  # sphere about the frame origin holding the shape
-
-    @property
-    def is_moving(self) -> bool:
-        """Whether the obstacle has a non-zero velocity."""
-        return bool(np.any(self.velocity_m_s != 0.0))
+        # whether the velocity is non-zero: read per control step, so not recomputed
+        self.is_moving = bool(np.any(self.velocity_m_s != 0.0))
 
     def position_at(self, t_s: float) -> np.ndarray:
         """Center of the obstacle frame at time t [m], shape (3,)."""

@@ -18,7 +18,7 @@ import numpy as np
 from hrm_planner.distance_index import DistanceReport, PreselectedDistanceIndex
 from hrm_planner.errors import PlannerError
 from hrm_planner.escape_ik import (
-    CriticalPoint,
+    CriticalPoints,
     EscapeGains,
     escape_velocity_ik,
     project_safe,
@@ -581,7 +581,7 @@ class EscapeVelocityPlanner:
             basis = self._task_basis(J_tool)  # (3, r)
             J_task, x_dot = basis.T @ J_tool, basis.T @ x_dot  # (r, n), (r,)
         qdot_posture = dq_dsigma * (dsigma * self._rate) + cfg.posture_gain_1_s * posture_error
-        critical = self._critical_points(report) if report.pairs and cfg.avoid_obstacles else []
+        critical = self._critical_points(report) if report.pairs and cfg.avoid_obstacles else None
         qdot = escape_velocity_ik(J_task, x_dot, qdot_posture, critical, self.gains)
         room = cfg.limit_step_fraction / dt
         qdot = project_safe(
@@ -615,21 +615,24 @@ class EscapeVelocityPlanner:
             report,
         )
 
-    def _critical_points(self, report: DistanceReport) -> list[CriticalPoint]:
-        """The closest pairs under the threshold, with their point Jacobians, for Eq. 8."""
-        k = self.kinematics
-        points = []
-        for pair in report.pairs[: self.config.max_critical_points]:
-            jacobian = k.point_jacobian(pair.segment_index, pair.point_on_segment_m)
-            points.append(
-                CriticalPoint(
-                    jacobian=jacobian if self._all_active else jacobian[:, self.active],
-                    normal=pair.normal,
-                    clearance_m=pair.clearance_m,
-                    obstacle_velocity_m_s=self.obstacles[pair.obstacle_index].velocity_m_s,
-                )
-            )
-        return points
+    def _critical_points(self, report: DistanceReport) -> CriticalPoints:
+        """The closest pairs under the threshold, as escape rows n^T J, for Eq. 8."""
+        pairs = report.pairs[: self.config.max_critical_points]
+        rows = self.kinematics.normal_rows(
+            [pair.segment_index for pair in pairs],
+            [pair.point_on_segment_m for pair in pairs],
+            [pair.normal for pair in pairs],
+        )
+        speeds = [0.0] * len(pairs)
+        for i, pair in enumerate(pairs):
+            obstacle = self.obstacles[pair.obstacle_index]
+            if obstacle.is_moving:
+                speeds[i] = float(pair.normal @ obstacle.velocity_m_s)
+        return CriticalPoints(
+            rows if self._all_active else rows[:, self.active],
+            tuple(pair.clearance_m for pair in pairs),
+            np.array(speeds),
+        )
 
     def _end_of_path(
         self,

@@ -289,3 +289,73 @@ def test_bad_arguments_raise_with_the_data() -> None:
         PreselectedDistanceIndex([0.1] * 8, [], 0.05).query(np.zeros((7, 3)), np.zeros((8, 3)),
                                                              0.0)
     assert isinstance(caught.value, PlannerError)
+
+
+def _sphere_scene(rng: np.random.Generator, p_a: np.ndarray, p_b: np.ndarray,
+                  n: int) -> list[ObstacleSpec]:
+    """Spheres near the arm, some sunk into a segment, some moving."""
+    specs = []
+    for _ in range(n):
+        s = int(rng.integers(1, 8))
+        on_axis = p_a[s] + rng.uniform() * (p_b[s] - p_a[s])
+        position = on_axis + rng.normal(0.0, rng.choice([0.03, 0.2]), 3)
+        velocity = (0.0, 0.0, 0.0) if rng.random() < 0.6 else tuple(rng.normal(0.0, 0.05, 3))
+        specs.append(ObstacleSpec('sphere', tuple(position), velocity,
+                                  radius_m=rng.uniform(0.0, 0.2)))
+    return specs
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(seeds, st.integers(1, 6), st.floats(0.0, 2.0))
+def test_sphere_closed_form_equals_coal(seed: int, n: int, t_s: float) -> None:
+    """Spheres skip coal: the same pairs, clearances, witness points and normals as coal gives
+    them (the brute-force index's coal calls) to 1e-12, penetration and zero-length segments
+    included."""
+    rng = np.random.default_rng(seed)
+    p_a, p_b, radii = random_arm(rng)
+    specs = _sphere_scene(rng, p_a, p_b, n)
+    report = PreselectedDistanceIndex(radii, specs, 10.0).query(p_a, p_b, t_s)
+    reference = BruteForceDistanceIndex(radii, specs, 10.0).query(p_a, p_b, t_s)
+    assert [_key(p) for p in report.pairs] == [_key(p) for p in reference.pairs]
+    assert report.narrowphase_calls == len(report.pairs)
+    for pair, expected in zip(report.pairs, reference.pairs, strict=True):
+        assert abs(pair.clearance_m - expected.clearance_m) <= 1e-12
+        for got, want in ((pair.point_on_segment_m, expected.point_on_segment_m),
+                          (pair.point_on_obstacle_m, expected.point_on_obstacle_m),
+                          (pair.normal, expected.normal)):
+            np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize('fraction', [0.0, 0.3, 1.0])
+@pytest.mark.parametrize('axis', [(1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.3, 0.4, 0.5),
+                                  (0.0, 0.0, 0.0)])
+def test_sphere_centred_on_the_axis_gets_the_segment_frame_normal(
+        fraction: float, axis: tuple[float, float, float]) -> None:
+    """A sphere centre exactly on a segment axis (any normal would do): the closed form takes
+    the segment frame's x axis, as coal does there; clearance -(r + R), witness points a radius
+    from the centre along it."""
+    p_a = np.array([[0.0, 0.0, -1.0]] + [[0.0, 0.0, 0.0]] * 7)
+    p_b = np.array([[0.0, 0.0, 0.0]] + [list(axis)] * 7)
+    center = fraction * p_b[1]
+    sphere = [ObstacleSpec('sphere', tuple(center), radius_m=0.1)]
+    for pair in PreselectedDistanceIndex([0.05] * 8, sphere, 0.0).query(p_a, p_b, 0.0).pairs:
+        normal = segment_frame(p_a[pair.segment_index], p_b[pair.segment_index])[0][:, 0]
+        assert pair.clearance_m == pytest.approx(-0.15, abs=1e-12)
+        np.testing.assert_allclose(pair.normal, normal, atol=1e-15)
+        np.testing.assert_allclose(pair.point_on_segment_m, center - 0.05 * normal, atol=1e-15)
+        np.testing.assert_allclose(pair.point_on_obstacle_m, center + 0.1 * normal, atol=1e-15)
+@settings(max_examples=100, deadline=None, derandomize=True)
+@given(seeds, st.floats(0.0, 0.3))
+def test_mixed_shapes_keep_the_pairs_and_bounds(seed: int, threshold_m: float) -> None:
+    """With spheres among boxes and capsules the pre-selected index still reports the brute
+    force's pairs and clearances, and its min_clearance_m bounds the true minimum from above."""
+    rng = np.random.default_rng(seed)
+    p_a, p_b, radii = random_arm(rng)
+    specs = random_obstacles(rng, p_a, 4) + _sphere_scene(rng, p_a, p_b, 3)
+    report = PreselectedDistanceIndex(radii, specs, threshold_m).query(p_a, p_b, 0.5)
+    brute = BruteForceDistanceIndex(radii, specs, threshold_m)
+    reference = brute.query(p_a, p_b, 0.5)
+    assert [_key(p) for p in report.pairs] == [_key(p) for p in reference.pairs]
+    for pair, expected in zip(report.pairs, reference.pairs, strict=True):
+        assert abs(pair.clearance_m - expected.clearance_m) <= 1e-9
+    assert report.min_clearance_m >= brute.min_clearance_m(p_a, p_b, 0.5) - 1e-9

@@ -8,9 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hrm_planner.escape_ik import (
-    CriticalPoint,
+    CriticalPoints,
     EscapeGains,
     activation,
+    clearance_rate_floors,
     damped_pinv,
     escape_velocity_ik,
     project_safe,
@@ -20,11 +21,11 @@ from hrm_planner.escape_ik import (
 GAINS = EscapeGains(threshold_m=0.05)
 
 
-def _point(rng: np.random.Generator, clearance_m: float, n: int = 7) -> CriticalPoint:
+def _point(rng: np.random.Generator, clearance_m: float, n: int = 7) -> CriticalPoints:
+    """One critical point: n^T J of a random point Jacobian J (3, n) and unit normal n."""
     normal = rng.normal(size=3)
-    return CriticalPoint(
-        rng.normal(size=(3, n)), normal / np.linalg.norm(normal), clearance_m, np.zeros(3)
-    )
+    row = normal / np.linalg.norm(normal) @ rng.normal(size=(3, n))
+    return CriticalPoints(row[None, :], (clearance_m,), np.zeros(1))
 
 
 def test_damped_pinv_is_exact_away_from_singularity() -> None:
@@ -85,7 +86,7 @@ def test_no_critical_point_is_plain_pseudo_inverse(seed: int) -> None:
     """Safe arm: theta_dot = J+ X_dot + N posture, and the task is met exactly."""
     rng = np.random.default_rng(seed)
     J, x_dot = rng.normal(size=(3, 7)), rng.normal(size=3)
-    qdot = escape_velocity_ik(J, x_dot, np.zeros(7), [], GAINS)
+    qdot = escape_velocity_ik(J, x_dot, np.zeros(7), None, GAINS)
     np.testing.assert_allclose(qdot, np.linalg.pinv(J) @ x_dot, atol=1e-9)
 
 
@@ -95,7 +96,7 @@ def test_escape_term_stays_in_null_space(seed: int, clearance: float) -> None:
     """The escape term never changes the tool velocity (J qdot = X_dot) for a redundant arm."""
     rng = np.random.default_rng(seed)
     J, x_dot = rng.normal(size=(3, 7)), rng.normal(size=3)
-    qdot = escape_velocity_ik(J, x_dot, rng.normal(size=7), [_point(rng, clearance)], GAINS)
+    qdot = escape_velocity_ik(J, x_dot, rng.normal(size=7), _point(rng, clearance), GAINS)
     np.testing.assert_allclose(J @ qdot, x_dot, atol=1e-8)
 
 
@@ -104,8 +105,8 @@ def test_escape_moves_link_away_at_contact() -> None:
     rng = np.random.default_rng(4)
     J, x_dot = rng.normal(size=(2, 7)), rng.normal(size=2) * 0.01
     point = _point(rng, 0.0)
-    qdot = escape_velocity_ik(J, x_dot, np.zeros(7), [point], GAINS)
-    assert point.normal @ point.jacobian @ qdot == pytest.approx(GAINS.escape_speed_m_s, abs=1e-6)
+    qdot = escape_velocity_ik(J, x_dot, np.zeros(7), point, GAINS)
+    assert point.normal_rows[0] @ qdot == pytest.approx(GAINS.escape_speed_m_s, abs=1e-6)
 
 
 def test_moving_obstacle_velocity_enters_escape() -> None:
@@ -113,11 +114,9 @@ def test_moving_obstacle_velocity_enters_escape() -> None:
     rng = np.random.default_rng(5)
     J = rng.normal(size=(2, 7))
     base = _point(rng, 0.0)
-    moving = CriticalPoint(base.jacobian, base.normal, 0.0, 0.03 * base.normal)
-    qdot = escape_velocity_ik(J, np.zeros(2), np.zeros(7), [moving], GAINS)
-    assert moving.normal @ moving.jacobian @ qdot == pytest.approx(
-        GAINS.escape_speed_m_s + 0.03, abs=1e-6
-    )
+    moving = CriticalPoints(base.normal_rows, (0.0,), np.array([0.03]))
+    qdot = escape_velocity_ik(J, np.zeros(2), np.zeros(7), moving, GAINS)
+    assert moving.normal_rows[0] @ qdot == pytest.approx(GAINS.escape_speed_m_s + 0.03, abs=1e-6)
 
 
 def test_joint_velocity_continuous_across_threshold() -> None:
@@ -127,8 +126,8 @@ def test_joint_velocity_continuous_across_threshold() -> None:
     base = _point(rng, 0.0)
     outputs = []
     for d in np.linspace(0.0505, 0.0495, 21):
-        point = CriticalPoint(base.jacobian, base.normal, float(d), np.zeros(3))
-        outputs.append(escape_velocity_ik(J, x_dot, np.zeros(7), [point], GAINS))
+        point = CriticalPoints(base.normal_rows, (float(d),), np.zeros(1))
+        outputs.append(escape_velocity_ik(J, x_dot, np.zeros(7), point, GAINS))
     jumps = np.linalg.norm(np.diff(outputs, axis=0), axis=1)
     assert jumps.max() < 1e-4
 
@@ -136,14 +135,38 @@ def test_joint_velocity_continuous_across_threshold() -> None:
 def test_project_safe_meets_damper_and_box() -> None:
     """The projection makes every damper and the joint box hold."""
     rng = np.random.default_rng(7)
-    points = [_point(rng, 0.01), _point(rng, 0.02)]
+    first, second = _point(rng, 0.01), _point(rng, 0.02)
+    points = CriticalPoints(np.vstack((first.normal_rows, second.normal_rows)), (0.01, 0.02),
+                            np.zeros(2))
     qdot = rng.normal(size=7)
     lower, upper = -np.full(7, 0.5), np.full(7, 0.5)
     out = project_safe(qdot, points, GAINS, lower, upper, iterations=50)
     assert np.all(out >= lower - 1e-12) and np.all(out <= upper + 1e-12)
-    for p in points:
-        floor = -GAINS.damper_gain_1_s * (p.clearance_m - GAINS.stop_distance_m)
-        assert p.normal @ p.jacobian @ out >= floor - 1e-3
+    for row, clearance_m in zip(points.normal_rows, points.clearances_m, strict=True):
+        floor = -GAINS.damper_gain_1_s * (clearance_m - GAINS.stop_distance_m)
+        assert row @ out >= floor - 1e-3
+
+
+def test_clearance_rate_floors_are_the_per_point_damper() -> None:
+    """The stacked floors equal the scalar damper bound -k (d - d_stop) / a_n(d) + v_o of each
+    point, bit for bit, and come in from minus infinity at the threshold."""
+    clearances = (0.0, 0.004, 0.02, 0.0499999)
+    speeds = np.array([0.0, 0.01, -0.02, 0.0])
+    points = CriticalPoints(np.zeros((4, 7)), clearances, speeds)
+    floors = clearance_rate_floors(points, GAINS)
+    for floor, d, v in zip(floors.tolist(), clearances, speeds.tolist(), strict=True):
+        weight = max(activation(d, GAINS.threshold_m), 1e-12)
+        assert floor == -GAINS.damper_gain_1_s * (d - GAINS.stop_distance_m) / weight + v
+    assert floors[-1] < -1e3
+
+
+def test_critical_points_check_their_shapes() -> None:
+    """One row and one obstacle speed per clearance, else a ValueError naming the shapes."""
+    assert len(CriticalPoints(np.zeros((2, 7)), (0.01, 0.02), np.zeros(2))) == 2
+    with pytest.raises(ValueError, match='one row and one speed per clearance'):
+        CriticalPoints(np.zeros((2, 7)), (0.01,), np.zeros(1))
+    with pytest.raises(ValueError, match='speeds'):
+        CriticalPoints(np.zeros((1, 7)), (0.01,), np.zeros(2))
 
 
 def test_speed_scaling_preserves_direction() -> None:

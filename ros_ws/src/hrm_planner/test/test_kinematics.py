@@ -109,3 +109,35 @@ def test_tool_frame_survives_model_reduction() -> None:
     np.testing.assert_allclose(
         data.oMf[reduced.getFrameId('tool')].translation, k.tool_position_at(q), atol=1e-12
     )
+
+
+@pytest.mark.parametrize('seed', range(5))
+def test_normal_rows_equal_normal_times_point_jacobian(seed: int) -> None:
+    """normal_rows gives n^T point_jacobian(k, p) of each (segment, point, normal), base segment
+    and tool segment included, to 1e-12."""
+    robot = random_robot(seed)
+    rng = np.random.default_rng(seed)
+    k = ArmKinematics(robot)
+    k.update(rng.uniform(-3, 3, 7))
+    segments = [0, *rng.integers(1, 8, 12).tolist(), 7]
+    points = [rng.normal(0.0, 0.5, 3) for _ in segments]
+    normals = [n / np.linalg.norm(n) for n in rng.normal(size=(len(segments), 3))]
+    rows = k.normal_rows(segments, points, normals)
+    expected = np.array([n @ k.point_jacobian(s, p)
+                         for s, p, n in zip(segments, points, normals, strict=True)])
+    assert rows.shape == (len(segments), 7)
+    np.testing.assert_allclose(rows, expected, rtol=0.0, atol=1e-12)
+    assert not rows[0].any()  # the base column never moves
+
+
+def test_update_reads_the_current_placements() -> None:
+    """After each of several updates the origins are the placements Pinocchio just computed."""
+    k = ArmKinematics(random_robot(7))
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        k.update(rng.uniform(-3, 3, 7))
+        data = k.model.createData()
+        pin.framesForwardKinematics(k.model, data, k.q_rad)
+        expected = [data.oMi[j].translation for j in range(8)]
+        expected.append(data.oMf[k.tool_frame_id].translation)
+        np.testing.assert_array_equal(k.origins_m, np.array(expected))

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from scenarios_dir import shipped
 
+from hrm_planner.distance_index import PreselectedDistanceIndex
 from hrm_planner.errors import PlannerError
 from hrm_planner.planner import EscapeVelocityPlanner, PlannerConfig, PlanStatus
 from hrm_planner.scenario import parse_scenario
@@ -174,3 +175,25 @@ def test_target_reachability_of_the_free_arm_with_one_joint_failed(joint: int,
     assert error == pytest.approx(result.closest_error_m)
     assert bool(error <= planner.scenario.goal_tolerance_m) is reachable
     assert result.q_closest_rad[joint - 1] == q[joint - 1]
+
+
+@pytest.mark.parametrize('name', ['paper_fig4', 'moving_obstacle', 'free_7dof_six_obstacles'])
+def test_escape_rows_equal_the_point_jacobian_construction(name: str) -> None:
+    """The critical points' rows are n^T J of the point Jacobian over the working joints, and
+    their obstacle speeds n^T v, as a (3, 7) point Jacobian per pair would give them (1e-12)."""
+    planner = EscapeVelocityPlanner(parse_scenario(shipped(name)))
+    s, k = planner.scenario, planner.kinematics
+    index = PreselectedDistanceIndex(s.robot.segment_radius_m, planner.obstacles, 10.0)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q = s.q_initial_rad + rng.uniform(-0.3, 0.3, 7) * planner.active
+        k.update(q)
+        report = index.query(*k.segment_endpoints_m(), 3.0)
+        pairs = report.pairs[: planner.config.max_critical_points]
+        critical = planner._critical_points(report)
+        expected = np.array([p.normal @ k.point_jacobian(p.segment_index, p.point_on_segment_m)
+                             for p in pairs])[:, planner.active]
+        np.testing.assert_allclose(critical.normal_rows, expected, rtol=0.0, atol=1e-12)
+        assert critical.clearances_m == tuple(p.clearance_m for p in pairs)
+        speeds = [p.normal @ planner.obstacles[p.obstacle_index].velocity_m_s for p in pairs]
+        np.testing.assert_allclose(critical.obstacle_normal_speeds_m_s, speeds, atol=1e-15)
