@@ -153,7 +153,8 @@ def test_paper_task_through_the_links(key_file: Path):
     t = np.array([s[0] for s in samples])
     order = np.argsort(t, kind='stable')
     contents = BagContents({}, t[order], np.array([s[1] for s in samples])[order],
-                           np.array([s[2] for s in samples])[order], start_s, end_s, 0, 0)
+                           np.array([s[2] for s in samples])[order], start_s, None, end_s,
+                           0, 0)
     t_s, q_rad, deviations = executed_trajectory(contents, scenario)
     report = check_trajectory(resolve_scenario(scenario), t_s.tolist(), q_rad.tolist())
     assert not report.collision and report.joint_limit_violations == 0

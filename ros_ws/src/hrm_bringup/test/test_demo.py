@@ -100,6 +100,7 @@ def test_executed_trajectory_for_the_checker(tmp_path: Path):
 
 def test_no_start_is_an_error():
     """A bag without the console's START cannot give an executed trajectory."""
-    empty = BagContents({}, np.zeros(1), np.zeros((1, 7)), np.zeros((1, 7)), None, None, 0, 0)
+    empty = BagContents({}, np.zeros(1), np.zeros((1, 7)), np.zeros((1, 7)), None, None, None,
+                         0, 0)
     with pytest.raises(DemoError, match='no START'):
         executed_trajectory(empty, SCENARIO)
