@@ -322,12 +322,7 @@ def _as_tuple(value: float | Vec3 | None) -> tuple[float, ...]:
 
 
 def _read_robot(block: Any, where: str) -> RobotReading:
-    if not isinstance(block, Mapping):
-        raise ScenarioReadError(where, f'must be a mapping with keys {list(_ROBOT_KEYS)}')
-    _only_keys(block, _ROBOT_KEYS, f'{where}.')
-    for key in _ROBOT_KEYS:
-        if key not in block:
-            raise ScenarioReadError(f'{where}.{key}', 'missing (required)')
+    _exact_mapping(block, _ROBOT_KEYS, where)
     rows_in = _list(block['dh_modified'], f'{where}.dh_modified')
     if len(rows_in) != N_JOINTS:
         raise ScenarioReadError(f'{where}.dh_modified',
@@ -391,18 +386,23 @@ def _read_failures(value: Any) -> tuple[JointFailureReading, ...]:
     failures: list[JointFailureReading] = []
     for i, block in enumerate(_list(value, 'joint_failures')):
         where = f'joint_failures[{i}]'
-        if not isinstance(block, Mapping):
-            raise ScenarioReadError(where, f'must be a mapping with keys {list(_FAILURE_KEYS)}')
-        _only_keys(block, _FAILURE_KEYS, f'{where}.')
-        for key in _FAILURE_KEYS:
-            if key not in block:
-                raise ScenarioReadError(f'{where}.{key}', 'missing (required)')
+        _exact_mapping(block, _FAILURE_KEYS, where)
         joint = _joint_index(block['joint'], f'{where}.joint')
         if any(f.joint == joint for f in failures):
             raise ScenarioReadError(f'{where}.joint', f'joint {joint} fails twice')
         t_s = _non_negative(_number(block['t_s'], f'{where}.t_s'), f'{where}.t_s')
         failures.append(JointFailureReading(joint, t_s))
     return tuple(failures)
+
+
+def _exact_mapping(block: Any, keys: tuple[str, ...], where: str) -> None:
+    """`block` must be a mapping with exactly these keys (each named in the error)."""
+    if not isinstance(block, Mapping):
+        raise ScenarioReadError(where, f'must be a mapping with keys {list(keys)}')
+    _only_keys(block, keys, f'{where}.')
+    for key in keys:
+        if key not in block:
+            raise ScenarioReadError(f'{where}.{key}', 'missing (required)')
 
 
 def _only_keys(block: Mapping[Any, Any], valid: tuple[str, ...], where: str) -> None:
