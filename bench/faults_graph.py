@@ -277,9 +277,12 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
                          if trial.observe_s is not None else 1e6)
                 if not ended():
                     operator.run_until_paused(end_s, 900.0, ended)
-                if live_t and live_t[-1] < end_s - 0.02 and 'operator_console' not in killed:
-                    # Paused before the end of the observation: the task ended and the console
-                    # paused the clock there; it exits once it has written its summary.
+                # The clock clears pause_at_s when it pauses there; still set, the clock was
+                # paused before the end of the observation: the task ended and the console
+                # paused it, and exits once it has written its summary. (Not judged from the
+                # live joint states: under load they arrive well after the clock paused.)
+                paused_early = float(operator.get('sim_clock', 'pause_at_s')) >= 0.0
+                if paused_early and 'operator_console' not in killed:
                     operator.spin_until(ended, 60.0, f'{trial.name}: the console to exit')
                 if ended() and not killed & {'ground_inspection', 'operator_console'}:
                     # One more second for the diagnostics that report the end.
