@@ -330,12 +330,7 @@ def _read_robot(block: Any, where: str) -> RobotReading:
     rows = []
     for i, row in enumerate(rows_in):
         key = f'{where}.dh_modified[{i}]'
-        if not isinstance(row, Mapping):
-            raise ScenarioReadError(key, f'must be a mapping with the keys {list(_DH_KEYS)}')
-        _only_keys(row, _DH_KEYS, f'{key}.')
-        for name in _DH_KEYS:
-            if name not in row:
-                raise ScenarioReadError(f'{key}.{name}', 'missing (required)')
+        _exact_mapping(row, _DH_KEYS, key)
         rows.append(DHRow(
             alpha_rad=math.radians(_number(row['alpha_deg'], f'{key}.alpha_deg')),
             a_m=_number(row['a_m'], f'{key}.a_m'),
