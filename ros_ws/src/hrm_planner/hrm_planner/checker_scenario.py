@@ -61,6 +61,7 @@ _TOP_KEYS = (
     'name', 'description', 'robot', 'locked_joints_deg', 'q_initial_deg', 'q_target_deg',
     'joint_limits_deg', 'max_joint_speed_deg_s', 'goal_tolerance_m', 'goal_joint_tolerance_deg',
     'safety_threshold_m', 'time_limit_s', 'obstacles', 'joint_failures',
+    'target_object',  # extension, visual only (the end camera's module): nothing to check
 )
 _REQUIRED_KEYS = ('name', 'q_initial_deg', 'q_target_deg')
 _ROBOT_KEYS = ('dh_modified', 'segment_radius_m', 'tool_offset_m')

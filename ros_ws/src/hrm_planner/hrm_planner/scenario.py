@@ -10,6 +10,7 @@ Defaults for optional keys (written out by `resolve_scenario`):
   max_joint_speed_deg_s 2.0      goal_tolerance_m 0.01 goal_joint_tolerance_deg 0.5
   safety_threshold_m 0.05        time_limit_s 300      obstacles []
   joint_failures [] (extension)  obstacle velocity_m_s [0, 0, 0], rpy_deg [0, 0, 0]
+  target_object (extension)      TargetObjectSpec(): the module the end camera looks at
 
 Joint-indexed mappings accept integer keys and their decimal strings ("3"), because a scenario
 embedded in a JSON result (`scenario_resolved`) has its integer keys turned into strings.
@@ -42,7 +43,7 @@ DEFAULT_TIME_LIMIT_S = 300.0
 _TOP_KEYS = (
     'name', 'description', 'robot', 'locked_joints_deg', 'q_initial_deg', 'q_target_deg',
     'joint_limits_deg', 'max_joint_speed_deg_s', 'goal_tolerance_m', 'goal_joint_tolerance_deg',
-    'safety_threshold_m', 'time_limit_s', 'obstacles', 'joint_failures',
+    'safety_threshold_m', 'time_limit_s', 'obstacles', 'joint_failures', 'target_object',
 )
 _REQUIRED_KEYS = ('name', 'q_initial_deg', 'q_target_deg')
 _OBSTACLE_COMMON_KEYS = ('shape', 'position_m', 'velocity_m_s', 'rpy_deg')
@@ -52,6 +53,7 @@ _OBSTACLE_SHAPE_KEYS = {
     'capsule': ('radius_m', 'length_m'),
 }
 _FAILURE_KEYS = ('joint', 't_s')
+_TARGET_OBJECT_KEYS = ('standoff_m', 'size_m', 'mark_points_m', 'mark_radius_m')
 
 Vec3 = tuple[float, float, float]
 
@@ -90,6 +92,42 @@ class JointFailure:
     t_s: float
 
 
+@dataclass(frozen=True)
+class TargetObjectSpec:
+    """Extension: the replaceable module to grab, with its mark points (the VR's target).
+
+    It is placed by the target state: its face is centred on the tool's z axis at q_target,
+    `standoff_m` ahead of the tool point, facing the tool. `size_m` is (width along the tool's x,
+    height along its y, depth along its z). Each mark point is a disc of `mark_radius_m` on the
+    face, at (x, y) from the face centre. The planner does not avoid it (it is what the arm goes
+    to grab); only the end camera and the viewer draw it.
+    """
+
+    standoff_m: float = 0.25
+    size_m: Vec3 = (0.12, 0.12, 0.05)
+    mark_points_m: tuple[tuple[float, float], ...] = (
+        (-0.035, -0.035), (0.035, -0.035), (0.035, 0.035), (-0.035, 0.035))
+    mark_radius_m: float = 0.008
+
+    def __post_init__(self) -> None:
+        if not self.standoff_m > 0.0:
+            raise ScenarioError('target_object.standoff_m', f'must be > 0, got {self.standoff_m}')
+        if not all(edge > 0.0 for edge in self.size_m):
+            raise ScenarioError('target_object.size_m', f'edges must be > 0, got {self.size_m}')
+        if not self.mark_radius_m > 0.0:
+            raise ScenarioError('target_object.mark_radius_m',
+                                f'must be > 0, got {self.mark_radius_m}')
+        if len(self.mark_points_m) < 4:
+            raise ScenarioError('target_object.mark_points_m',
+                                f'needs at least 4 points (PnP), got {len(self.mark_points_m)}')
+        half_w, half_h = self.size_m[0] / 2, self.size_m[1] / 2
+        for i, (x, y) in enumerate(self.mark_points_m):
+            if abs(x) + self.mark_radius_m > half_w or abs(y) + self.mark_radius_m > half_h:
+                raise ScenarioError(f'target_object.mark_points_m[{i}]',
+                                    f'disc at ({x}, {y}) is not on the {2 * half_w} x '
+                                    f'{2 * half_h} m face')
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     """A parsed scenario with every default applied; angles in radians, arrays read-only.
@@ -112,6 +150,7 @@ class Scenario:
     time_limit_s: float
     obstacles: tuple[ObstacleSpec, ...] = ()
     joint_failures: tuple[JointFailure, ...] = ()
+    target_object: TargetObjectSpec = TargetObjectSpec()
 
     def __post_init__(self) -> None:
         shapes = {'q_initial_rad': (N_JOINTS,), 'q_target_rad': (N_JOINTS,),
@@ -226,6 +265,7 @@ def parse_scenario(data: Any) -> Scenario:
         time_limit_s=_optional_number(data, 'time_limit_s', DEFAULT_TIME_LIMIT_S, positive=True),
         obstacles=tuple(_parse_obstacle(o, f'obstacles[{i}]') for i, o in enumerate(obstacles_in)),
         joint_failures=failures,
+        target_object=_parse_target_object(data.get('target_object', {})),
     )
 
 
@@ -251,6 +291,7 @@ def resolve_scenario(s: Scenario) -> dict[str, Any]:
         'time_limit_s': float(s.time_limit_s),
         'obstacles': [_resolve_obstacle(o) for o in s.obstacles],
         'joint_failures': [{'joint': f.joint, 't_s': float(f.t_s)} for f in s.joint_failures],
+        'target_object': _resolve_target_object(s.target_object),
     }
 
 
@@ -386,6 +427,41 @@ def _parse_failure(block: Any, where: str) -> JointFailure:
             raise ScenarioError(f'{where}.{key}', 'missing (required)')
     t_s = _non_negative(_number(block['t_s'], f'{where}.t_s'), f'{where}.t_s')
     return JointFailure(joint=_joint_index(block['joint'], f'{where}.joint'), t_s=t_s)
+
+
+def _parse_target_object(block: Any) -> TargetObjectSpec:
+    where = 'target_object'
+    if not isinstance(block, dict):
+        raise ScenarioError(where, f'must be a mapping with keys {list(_TARGET_OBJECT_KEYS)}')
+    _check_keys(block, _TARGET_OBJECT_KEYS, f'{where}.')
+    default = TargetObjectSpec()
+    marks = default.mark_points_m
+    if 'mark_points_m' in block:
+        value = block['mark_points_m']
+        if not isinstance(value, list):
+            raise ScenarioError(f'{where}.mark_points_m',
+                                f'must be a list of [x, y] points, got {value!r}')
+        marks = tuple(tuple(_numbers(p, f'{where}.mark_points_m[{i}]', 2))
+                      for i, p in enumerate(value))
+    def number(key: str) -> float:
+        return _number(block[key], f'{where}.{key}') if key in block else getattr(default, key)
+
+    return TargetObjectSpec(  # the ranges are checked by TargetObjectSpec itself
+        standoff_m=number('standoff_m'),
+        size_m=_vec3(block['size_m'], f'{where}.size_m') if 'size_m' in block
+        else default.size_m,
+        mark_points_m=marks,  # type: ignore[arg-type]
+        mark_radius_m=number('mark_radius_m'),
+    )
+
+
+def _resolve_target_object(o: TargetObjectSpec) -> dict[str, Any]:
+    return {
+        'standoff_m': float(o.standoff_m),
+        'size_m': [float(v) for v in o.size_m],
+        'mark_points_m': [[float(x), float(y)] for x, y in o.mark_points_m],
+        'mark_radius_m': float(o.mark_radius_m),
+    }
 
 
 def _resolve_obstacle(o: ObstacleSpec) -> dict[str, Any]:

@@ -307,7 +307,7 @@ def test_resolved_has_every_key_and_all_limits() -> None:
         'name', 'description', 'robot', 'locked_joints_deg', 'q_initial_deg', 'q_target_deg',
         'joint_limits_deg', 'max_joint_speed_deg_s', 'goal_tolerance_m',
         'goal_joint_tolerance_deg', 'safety_threshold_m', 'time_limit_s', 'obstacles',
-        'joint_failures']
+        'joint_failures', 'target_object']
     assert resolved['robot'] == default_robot_spec().to_dict()
     assert resolved['joint_limits_deg'] == {j: [-270.0, 270.0] for j in range(1, 8)}
     assert resolved['max_joint_speed_deg_s'] == 2.0
@@ -422,3 +422,27 @@ def test_core_modules_do_not_import_rclpy() -> None:
             'hrm_planner.trajectory_csv, hrm_planner.plotting, hrm_planner.geometry_errors; '
             'assert "rclpy" not in sys.modules')
     subprocess.run([sys.executable, '-c', code], check=True)
+
+
+def test_target_object_defaults_round_trip_and_bad_values_name_their_field() -> None:
+    s = parse_scenario(PAPER)
+    assert s.target_object.standoff_m == 0.25
+    assert len(s.target_object.mark_points_m) == 4
+    custom = {**PAPER, 'target_object': {'standoff_m': 0.3, 'size_m': [0.2, 0.1, 0.04],
+                                        'mark_points_m': [[-0.05, -0.03], [0.05, -0.03],
+                                                          [0.05, 0.03], [-0.05, 0.03],
+                                                          [0.0, 0.0]],
+                                        'mark_radius_m': 0.01}}
+    parsed = parse_scenario(custom)
+    assert parse_scenario(resolve_scenario(parsed)) == parsed
+    assert parsed.target_object.mark_points_m[4] == (0.0, 0.0)
+    bad = [({'standoff_m': 0.0}, 'target_object.standoff_m'),
+           ({'size_m': [0.1, -0.1, 0.1]}, 'target_object.size_m'),
+           ({'mark_points_m': [[0, 0]] * 3}, 'target_object.mark_points_m'),
+           ({'mark_points_m': [[0.06, 0]] * 4}, 'target_object.mark_points_m[0]'),
+           ({'mark_radius_m': float('nan')}, 'target_object.mark_radius_m'),
+           ({'colour': 'red'}, 'target_object.colour')]
+    for block, field in bad:
+        with pytest.raises(ScenarioError) as caught:
+            parse_scenario({**PAPER, 'target_object': block})
+        assert caught.value.field == field, (block, str(caught.value))
