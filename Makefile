@@ -60,6 +60,17 @@ $(STAMPS)/net-tools:
 	else echo "iproute2/nftables missing and not root: the split-host tests will be skipped"; fi
 	@mkdir -p $(STAMPS) && touch $@
 
+# The viewer's test loads its page in a real headless browser: Debian's chromium and its driver,
+# installed when missing and we are root; without them that test says why it skips.
+$(STAMPS)/browser:
+	@if command -v chromium >/dev/null && command -v chromedriver >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  apt-get install -y -q chromium chromium-driver >/dev/null 2>&1 || \
+	  { apt-get update -q >/dev/null && apt-get install -y -q chromium chromium-driver >/dev/null; } || \
+	  echo "could not install chromium/chromium-driver: the viewer's browser test will be skipped"; \
+	else echo "chromium/chromium-driver missing and not root: the viewer's browser test will be skipped"; fi
+	@mkdir -p $(STAMPS) && touch $@
+
 $(KEY_FILE):
 	@mkdir -p "$(dir $(KEY_FILE))" && chmod 700 "$(dir $(KEY_FILE))"
 	@( umask 077 && $(VENV)/bin/python -c "import secrets; print(secrets.token_hex(32))" > "$@" )
@@ -70,7 +81,7 @@ lint: $(STAMPS)/deps
 
 # Two workers (each its own ROS_DOMAIN_ID, conftest.py), whole files per worker: lockstep makes
 # the graph tests independent of the load the other worker puts on the machine.
-test: setup $(STAMPS)/bench-deps lint
+test: setup $(STAMPS)/bench-deps $(STAMPS)/browser lint
 	$(IN_ENV) python -m pytest -q -n 2 --dist loadfile
 
 RTF ?= 1

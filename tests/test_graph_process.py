@@ -44,7 +44,8 @@ from hrm_msgs_py.topics import (
 from hrm_msgs_py.udp_link import decode_datagram
 
 REPO = Path(__file__).resolve().parents[1]
-EXPECTED_NODES = node_names(graph_children(GraphOptions(monitor=False), lambda p: Path('/')))
+EXPECTED_NODES = node_names(graph_children(GraphOptions(monitor=False, vr=True),
+                                          lambda p: Path('/')))
 STANDBY_BUS_TOPICS = {JOINT_BUS_TOPIC[Bus.B], GROUND_BUS_TOPIC[Bus.B]}
 EXTRAPOLATION_S = 0.1  # central controller: longest extrapolation of a ground set-point
 

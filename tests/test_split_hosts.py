@@ -54,7 +54,7 @@ class SplitBringUp:
         self._out = open(self.out_path, 'w')  # noqa: SIM115 (closed in close)
         self.process = subprocess.Popen(
             ['ros2', 'run', 'hrm_bringup', 'bringup', '--hosts', 'split', '--no-monitor',
-             '--log-dir', str(tmp_path / 'logs'), *options], env=os.environ.copy(),
+             '--no-vr', '--log-dir', str(tmp_path / 'logs'), *options], env=os.environ.copy(),
             stdout=self._out, stderr=subprocess.STDOUT, start_new_session=True)
 
     def output(self) -> str:

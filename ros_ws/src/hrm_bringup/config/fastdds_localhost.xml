@@ -14,6 +14,7 @@
       <transport_descriptor>
         <transport_id>hrm_shm</transport_id>
         <type>SHM</type>
+        <segment_size>8388608</segment_size>
       </transport_descriptor>
       <transport_descriptor>
         <transport_id>hrm_udpv4_loopback</transport_id>

@@ -1,7 +1,10 @@
 """Bring-up of the whole rig (`ros2 run hrm_bringup bringup [--real-time-factor F|max]
 [--bag PATH] [--no-monitor] [--expect NODE] [--scenario S | --initial-deg Q1..Q7]
 [--log-dir DIR] [--free-running] [--hosts one|split [--link-loss PCT] [--netem ARGS]]
-[--clean-up]`).
+[--no-vr] [--viewer] [--clean-up]`).
+
+With the VR (the default; `--no-vr` without it) the end camera and the VR overlay run too;
+`--viewer` adds the live 3-D viewer and prints its URL (a page on 127.0.0.1 only).
 
 `--hosts split` runs the graph on three hosts built as network namespaces (hrm_bringup.hosts):
 this process and what it starts itself (the demo's console) on the desk host.
@@ -182,6 +185,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--netem', default='', metavar='ARGS',
                         help="with --hosts split: tc netem arguments for every link, e.g. "
                              "'delay 5ms 1ms reorder 25%%' (needs the kernel's netem)")
+    parser.add_argument('--no-vr', action='store_true',
+                        help='without the end camera and the VR overlay')
+    parser.add_argument('--viewer', action='store_true',
+                        help='with the live 3-D viewer (a web page on 127.0.0.1; URL printed)')
     parser.add_argument('--clean-up', action='store_true',
                         help='only delete the namespaces left by a split bring-up that was '
                              'killed, and exit')
@@ -214,7 +221,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                monitor=not args.no_monitor,
                                initial_positions_rad=_initial_positions(args),
                                extra_participants=tuple(args.expect),
-                               lockstep=not args.free_running)
+                               lockstep=not args.free_running, vr=not args.no_vr,
+                               viewer=args.viewer)
     except (BringupError, OSError, ValueError) as error:
         print(f'bringup: {error}', file=sys.stderr)
         return EXIT_USAGE

@@ -51,6 +51,7 @@ from hrm_bringup.bringup import RunningGraph, network_for, real_time_factor
 from hrm_bringup.graph import GraphOptions
 from hrm_bringup.hosts import HOST_MODES
 from hrm_bringup.process_group import BringupError
+from hrm_bringup.vr_capture import VrCapture, VrRecord
 from hrm_msgs_py.conversions import segments_from_msg, topic_qos
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.joint_bus_watch import track_commands
@@ -255,6 +256,30 @@ class DiagnosticsCollector:
             return dict(self.values), totals, dict(self.lockstep)
 
 
+def _pixel_error_text(summary: dict[str, Any]) -> str:
+    error = summary['overlay_pixel_error_final_px']
+    pngs = ', '.join(summary['overlay_pngs'].values()) or 'no overlay frames'
+    if error is None:
+        return f'the marks were never all seen ({pngs})'
+    return f'{error:.3f} px ({pngs})'
+
+
+def _start_sent_s(console_summary_path: Path) -> float:
+    """The console's START instant (0 when it never sent one or left no summary)."""
+    if not console_summary_path.is_file():
+        return 0.0
+    return float(json.loads(console_summary_path.read_text()).get('start_sent_sim_s') or 0.0)
+
+
+def _vr_fields(vr: VrRecord) -> dict[str, Any]:
+    """The VR figures of the summary, measured from the camera and overlay topics."""
+    return {'camera_image_rate_hz': vr.camera_image_rate_hz,
+            'camera_image_rate_wall_hz': vr.camera_image_rate_wall_hz,
+            'camera_frames': vr.camera_frames, 'overlay_frames': vr.overlay_frames,
+            'overlay_pixel_error_final_px': vr.overlay_pixel_error_final_px,
+            'overlay_pixel_errors': vr.overlay_pixel_errors, 'overlay_pngs': vr.pngs}
+
+
 def _latency_text(latency: dict[str, float] | None) -> str:
     if not latency:
         return 'no joint states seen'
@@ -307,6 +332,9 @@ def _markdown(summary: dict[str, Any]) -> str:
          f"{math.degrees(summary['check']['max_joint_speed_rad_s']):.3f} / "
          f"{math.degrees(summary['check']['max_reported_velocity_rad_s']):.3f} deg/s"),
         ('response time (the paper\'s Fig. 5)', summary['response_text']),
+        ('VR: end camera rate (sim / wall)', f"{summary['camera_image_rate_hz']:.2f} / "
+                                             f"{summary['camera_image_rate_wall_hz']:.2f} Hz"),
+        ('VR: final mark pixel error', _pixel_error_text(summary)),
         ('command-to-first-motion latency', summary['latency_text']),
         ('bus utilization (peak diagnostics period)', summary['bus_utilization_text']),
         ('joint bus frames during the run (started / missed / overruns / no-responses)',
@@ -371,7 +399,7 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
     options = GraphOptions(real_time_factor=real_time_factor, bag_path=str(bag_dir.resolve()),
                            monitor=monitor,
                            initial_positions_rad=tuple(float(v) for v in scenario.q_initial_rad),
-                           extra_participants=('operator_console',))
+                           extra_participants=('operator_console',), vr=True)
     print(f'demo: bringing up the graph (real-time factor {_rtf_text(real_time_factor)}, logs '
           f'in {out_dir / "logs"})', flush=True)
     with RunningGraph(options, out_dir / 'logs', network=network) as graph:
@@ -380,17 +408,20 @@ def run_demo(out_dir: Path, scenario_path: Path | None, real_time_factor: float,
             raise DemoError(f'{died.describe()} during start-up')
         print(f'demo: all {len(graph.names)} nodes up; running {scenario_path}', flush=True)
         collector = DiagnosticsCollector(graph)
+        vr_capture = VrCapture(graph.watcher.node)  # spun by the collector's thread
         cpu_before = graph.group.cpu_seconds()
         console_code = run_console(graph, _console_command(
             scenario_path, console_summary_path, timeout_s), timeout_s)
         cpu_after = graph.group.cpu_seconds()
+        vr = vr_capture.finish(_start_sent_s(console_summary_path), out_dir)
         utilization, frame_counts, lockstep = collector.stop()
         links = network.link_counters() if network is not None else {}
         print('demo: stopping the graph', flush=True)
     if not console_summary_path.is_file():
         raise DemoError(f'the console exited with code {console_code} without a summary')
     console = json.loads(console_summary_path.read_text())
-    run_record = {'joint_bus_frames': frame_counts, 'frames_started': frame_counts['frames'],
+    run_record = {**_vr_fields(vr), 'joint_bus_frames': frame_counts,
+                  'frames_started': frame_counts['frames'],
                   'frames_missed': frame_counts['missed_frames'],
                   'overruns': frame_counts['frame_overruns'],
                   'no_responses': frame_counts['no_responses'], 'lockstep': lockstep,

@@ -22,6 +22,7 @@ from pathlib import Path
 from hrm_bringup.process_group import BringupError, ChildSpec
 
 JOINT_COUNT = 7
+TARGET_SOURCES = ('scenario', 'vision')
 PAPER_INITIAL_DEG: tuple[float, ...] = (0.0, -180.0, -136.93, -74.31, 24.57, 0.0, 90.0)
 """The paper's initial configuration (section 3): where the joints start by default."""
 
@@ -39,6 +40,9 @@ class GraphOptions:
     start_paused: bool = False  # the clock waits for paused:=false (or pause_at_s and resume)
     ros2: str = 'ros2'
     lockstep: bool = True  # False: free-running, every node on the wall clock, no sim clock
+    vr: bool = False  # the end camera and the VR overlay (they listen: never lockstep members)
+    viewer: bool = False  # the live 3-D viewer's web page on 127.0.0.1 (vr_viewer)
+    target_source: str = 'scenario'  # 'vision': the notebook plans from the vision baseline
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.real_time_factor) and (
@@ -47,6 +51,11 @@ class GraphOptions:
                                '0.01..100')
         if not (math.isfinite(self.grace_s) and 0.05 <= self.grace_s <= 600.0):
             raise BringupError(f'grace {self.grace_s} s: expected 0.05..600')
+        if self.target_source not in TARGET_SOURCES:
+            raise BringupError(f'target source {self.target_source!r}: expected one of '
+                               f'{TARGET_SOURCES}')
+        if self.target_source == 'vision' and not self.vr:
+            raise BringupError("target source 'vision' needs the VR (the end camera)")
         if len(self.initial_positions_rad) != JOINT_COUNT or not all(
                 math.isfinite(q) for q in self.initial_positions_rad):
             raise BringupError(f'initial positions need {JOINT_COUNT} finite angles, got '
@@ -96,10 +105,22 @@ def graph_children(options: GraphOptions, share: ShareLookup) -> list[ChildSpec]
         children.append(_node(options, share, 'hrm_msgs_py', 'bus_monitor', 'bus_monitor',
                               'bus_monitor', ['print_lines:=false']))
     children.append(_node(options, share, 'hrm_planner', 'notebook_planner', 'notebook_planner',
-                          'notebook_planner', []))
+                          'notebook_planner',
+                          ['target_source:=vision'] if options.target_source == 'vision' else []))
+    expected = [child.name for child in children] + list(options.extra_participants)
+    if options.vr:
+        children.append(_node(options, share, 'hrm_vr', 'end_camera', 'end_camera',
+                              'end_camera', []))
+        children.append(_node(options, share, 'hrm_vr', 'vr_overlay', 'vr_overlay',
+                              'vr_overlay', []))
+    if options.target_source == 'vision':
+        children.append(_node(options, share, 'hrm_vr', 'vision_target', 'vision_target',
+                              'vision_target', []))
+    if options.viewer:
+        children.append(_node(options, share, 'hrm_vr', 'vr_viewer', 'vr_viewer',
+                              'vr_viewer', []))
     if not options.lockstep:
         return children
-    expected = [child.name for child in children] + list(options.extra_participants)
     clock = _node(options, share, 'hrm_bringup', 'sim_clock', 'sim_clock', 'sim_clock',
                   [f'real_time_factor:={float(options.real_time_factor)!r}',
                    f'grace_s:={float(options.grace_s)!r}',

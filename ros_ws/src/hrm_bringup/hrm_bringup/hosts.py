@@ -64,7 +64,10 @@ class Host:
 
 
 HOSTS: tuple[Host, ...] = (
-    Host('desk', '198.18.0.1', ('operator_console', 'notebook_planner', 'hrm_bringup_watcher')),
+    # The end camera's video reaches the notebook on its own link, which is not emulated: the
+    # camera runs beside the VR nodes that read it.
+    Host('desk', '198.18.0.1', ('operator_console', 'notebook_planner', 'hrm_bringup_watcher',
+                                'end_camera', 'vr_overlay', 'vr_viewer', 'vision_target')),
     Host('inspection', '198.18.0.2', ('ground_inspection',)),
     Host('rig', '198.18.0.3', ('sim_clock', 'central_controller', 'joint_controller_*',
                                'bus_monitor')),

@@ -36,6 +36,9 @@ LATCHED_QOS = QosSpec(depth=1, reliable=True, transient_local=True)
 CLOCK_QOS = QosSpec(depth=10, reliable=True)
 """/clock carries the lockstep grants: reliable (rclpy's own best-effort time source matches)."""
 LOCKSTEP_QOS = QosSpec(depth=100, reliable=True)
+IMAGE_QOS = QosSpec(depth=30, reliable=True)
+"""Camera and VR topics: reliable, so a slow reader (unpaced runs) gets every frame in order
+up to 3 s of backlog at 10 Hz; the frames carry their simulated stamp."""
 
 JOINT_BUS_TOPIC: dict[Bus, str] = {Bus.A: '/hrm/joint_bus/a', Bus.B: '/hrm/joint_bus/b'}
 GROUND_BUS_TOPIC: dict[Bus, str] = {Bus.A: '/hrm/ground_bus/a', Bus.B: '/hrm/ground_bus/b'}
@@ -52,6 +55,12 @@ MIN_DISTANCE_TOPIC = '/min_distance'
 PLANNER_TOOL_PATH_TOPIC = '/hrm/planner/tool_path'
 PLANNER_TRAJECTORY_TOPIC = '/hrm/planner/trajectory'
 PLANNER_MARKERS_TOPIC = '/hrm/planner/markers'
+PLANNER_TASK_TOPIC = '/hrm/planner/task'
+CAMERA_IMAGE_TOPIC = '/hrm/camera/image_raw'
+CAMERA_INFO_TOPIC = '/hrm/camera/camera_info'
+VR_OVERLAY_TOPIC = '/hrm/vr/overlay'
+VR_MARK_ERROR_TOPIC = '/hrm/vr/mark_pixel_error'
+VISION_TARGET_TOPIC = '/hrm/vision/target'
 CLOCK_TOPIC = '/clock'
 LOCKSTEP_REPORT_TOPIC = '/hrm/lockstep/report'
 LOCKSTEP_ROSTER_TOPIC = '/hrm/lockstep/roster'
@@ -105,6 +114,19 @@ TOPICS: tuple[TopicSpec, ...] = (
               'simulation notebook: planned joint trajectory'),
     TopicSpec(PLANNER_MARKERS_TOPIC, 'visualization_msgs/msg/MarkerArray', STATE_QOS,
               'simulation notebook: arm capsules, obstacles, closest points'),
+    TopicSpec(PLANNER_TASK_TOPIC, 'std_msgs/msg/String', LATCHED_QOS,
+              'simulation notebook: the loaded task (resolved scenario) and its start (JSON)'),
+    TopicSpec(CAMERA_IMAGE_TOPIC, 'sensor_msgs/msg/Image', IMAGE_QOS,
+              'end camera: 640 x 480 rgb8 rendered from the measured joint states, 10 Hz sim'),
+    TopicSpec(CAMERA_INFO_TOPIC, 'sensor_msgs/msg/CameraInfo', IMAGE_QOS,
+              'end camera: intrinsics (32 deg horizontal field of view), one per image'),
+    TopicSpec(VR_OVERLAY_TOPIC, 'sensor_msgs/msg/Image', IMAGE_QOS,
+              'VR: the camera image with the virtual model at the target state in wireframe'),
+    TopicSpec(VR_MARK_ERROR_TOPIC, 'std_msgs/msg/Float64', IMAGE_QOS,
+              'VR: largest pixel distance between seen and virtual mark points (px)'),
+    TopicSpec(VISION_TARGET_TOPIC, 'std_msgs/msg/String', STATE_QOS,
+              'vision baseline: the target state estimated from the camera (mark points, PnP, '
+              'IK) for a loaded task (JSON)'),
     TopicSpec(CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock', CLOCK_QOS,
               'simulated time: the lockstep grants of the sim clock'),
     TopicSpec(LOCKSTEP_REPORT_TOPIC, 'std_msgs/msg/String', LOCKSTEP_QOS,

@@ -48,6 +48,7 @@ from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     MIN_DISTANCE_TOPIC,
     PLANNER_MARKERS_TOPIC,
+    PLANNER_TASK_TOPIC,
     PLANNER_TOOL_PATH_TOPIC,
     PLANNER_TRAJECTORY_TOPIC,
     ROBOT_DESCRIPTION_TOPIC,
@@ -55,6 +56,7 @@ from hrm_msgs_py.topics import (
     UDP_INSPECTION_TO_NOTEBOOK,
     UDP_NOTEBOOK_TO_CONSOLE,
     UDP_NOTEBOOK_TO_INSPECTION,
+    VISION_TARGET_TOPIC,
 )
 from hrm_msgs_py.udp_link import load_key, session_sender_id
 from hrm_planner.conversions import (
@@ -68,6 +70,7 @@ from hrm_planner.conversions import (
     tool_path_msg,
     trajectory_msg,
 )
+from hrm_planner.errors import ScenarioError
 from hrm_planner.kinematics import ArmKinematics
 from hrm_planner.notebook_session import (
     LoadRequest,
@@ -82,7 +85,12 @@ from hrm_planner.notebook_session import (
 )
 from hrm_planner.planner import PlannerConfig
 from hrm_planner.robot import RobotSpec, default_robot_spec
-from hrm_planner.scenario import DEFAULT_JOINT_LIMIT_DEG, DEFAULT_MAX_JOINT_SPEED_DEG_S
+from hrm_planner.scenario import (
+    DEFAULT_JOINT_LIMIT_DEG,
+    DEFAULT_MAX_JOINT_SPEED_DEG_S,
+    Scenario,
+)
+from hrm_planner.task_view import TaskView, target_estimate_from_json
 from hrm_planner.urdf import robot_to_urdf
 
 DEFAULT_KEY_FILE = '~/.config/hrm_ground_test/operator.key'
@@ -103,6 +111,9 @@ class NotebookConfig:
     diagnostics_period_s: float
     trajectory_samples: int
     command_speed_fraction: float
+    target_source: str
+    camera_frame_period_s: float
+    vision_timeout_s: float
 
 
 def _float(description: str, low: float, high: float, read_only: bool = False
@@ -112,6 +123,7 @@ def _float(description: str, low: float, high: float, read_only: bool = False
                                    from_value=low, to_value=high, step=0.0)])
 
 
+TARGET_SOURCES = ('scenario', 'vision')
 PLANNER_NICENESS = 10  # added to the planning worker's nice value (lower CPU priority)
 
 
@@ -156,6 +168,18 @@ class NotebookPlannerNode(RigNode):
                                                  topic_qos(PLANNER_MARKERS_TOPIC))
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       topic_qos(DIAGNOSTICS_TOPIC))
+        self._task_pub = self.create_publisher(String, PLANNER_TASK_TOPIC,
+                                               topic_qos(PLANNER_TASK_TOPIC))
+        self._task_shown: tuple[int, int, float | None] | None = None
+        self._loaded_s = 0.0
+        self._loaded_scenario: Scenario | None = None  # as uploaded: the world the VR shows
+        # target_source 'vision': the task waiting for its estimate, from which frame on, and
+        # the wall deadline of that wait
+        self._vision_wait: tuple[LoadRequest, float, float] | None = None
+        if self.config.target_source == 'vision':
+            self.create_subscription(String, VISION_TARGET_TOPIC, self._on_estimate,
+                                     topic_qos(VISION_TARGET_TOPIC))
+            self.create_timer(0.2, self._check_vision_timeout)
         clock.subscription(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK,
                            self.link_faults.wrap(UDP_CONSOLE_TO_NOTEBOOK, self._on_operator))
         clock.subscription(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK,
@@ -217,6 +241,24 @@ class NotebookPlannerNode(RigNode):
             'trajectory_samples', 200, ParameterDescriptor(
                 description='points of the published JointTrajectory', integer_range=[
                     IntegerRange(from_value=2, to_value=10000, step=1)])).value
+        target_source = self.declare_parameter(
+            'target_source', 'scenario', ParameterDescriptor(
+                description="where a task's target state comes from: 'scenario' (the VR "
+                            "method: the virtual model's target state, as uploaded) or "
+                            "'vision' (the machine-vision baseline: the vision node's estimate "
+                            'from the end camera, mark points + PnP + IK)',
+                read_only=True)).value
+        if target_source not in TARGET_SOURCES:
+            raise ConfigError('target_source', target_source, f'one of {TARGET_SOURCES}')
+        frame_period = self.declare_parameter(
+            'camera_frame_period_s', 0.1, _float(
+                "the end camera's frame_period_s [s, sim time]: with target_source 'vision' "
+                'the notebook waits for the frame after the upload', 0.01, 1.0,
+                read_only=True)).value
+        vision_timeout = self.declare_parameter(
+            'vision_timeout_s', 10.0, _float(
+                "with target_source 'vision': a task whose target estimate has not come within "
+                'this [s, wall time] is refused', 0.1, 600.0, read_only=True)).value
         session = SessionConfig(
             control_period_s=float(period), telemetry_timeout_s=float(timeout),
             status_period_s=float(status_period),
@@ -225,7 +267,9 @@ class NotebookPlannerNode(RigNode):
             operator_timeout_s=float(operator_timeout))
         return NotebookConfig(str(key_file) or default_key_file(), session,
                               float(marker_period), float(diagnostics_period), int(samples),
-                              float(speed_fraction))
+                              float(speed_fraction), target_source=str(target_source),
+                              camera_frame_period_s=float(frame_period),
+                              vision_timeout_s=float(vision_timeout))
 
     def _now_s(self) -> float:
         return self.node_time.now_s()
@@ -255,7 +299,84 @@ class NotebookPlannerNode(RigNode):
         self._send_inspection(outcome.to_inspection)
         self._send_console(outcome.replies)
         if outcome.load is not None:
-            self._start_planning(outcome.load)
+            self._loaded_s = self._now_s()
+            self._loaded_scenario = outcome.load.scenario
+            if self.config.target_source == 'vision':
+                self._wait_for_vision(outcome.load)
+            else:
+                self._start_planning(outcome.load)
+        self._show_task()
+
+    def _wait_for_vision(self, request: LoadRequest) -> None:
+        """The machine-vision baseline: plan once the vision node has estimated the target
+        from the first camera frame after the upload. Simulated time runs on to that frame's
+        instant (the camera films it from the arm's state then), then waits for the estimate,
+        so the answer comes at the same instant in every run."""
+        period = self.config.camera_frame_period_s
+        frame_s = (math.floor(self._loaded_s / period + 1e-9) + 1) * period
+        deadline = time.monotonic() + self.config.vision_timeout_s
+        self._vision_wait = (request, frame_s, deadline)
+        self.get_logger().info(f'task {request.task_id}: waiting for the vision estimate from '
+                               f'the camera frame at {frame_s:.3f} s')
+        self.node_time.at(frame_s, lambda: self._hold_for_estimate(request.task_id))
+
+    def _hold_for_estimate(self, task_id: int) -> None:
+        if self._vision_wait is not None and self._vision_wait[0].task_id == task_id:
+            self.node_time.set_busy(True)
+
+    def _on_estimate(self, msg: String) -> None:
+        try:
+            estimate = target_estimate_from_json(msg.data)
+        except ScenarioError as error:
+            self.get_logger().warning(f'bad target estimate: {error}')
+            return
+        wait = self._vision_wait
+        if wait is None or estimate.task_id != wait[0].task_id or (
+                estimate.frame_stamp_s < wait[1] - 1e-9):
+            return  # another task's, or from a frame before the one awaited
+        self._vision_wait = None
+        request = wait[0]
+        if estimate.q_target_rad is None:
+            self._log(self.session.refuse_load(
+                request.task_id, f'refused: vision: {estimate.reason}'), warn=True)
+            self.node_time.set_busy(self._plans_in_flight > 0)
+            return
+        retargeted = self.session.retarget(request.task_id, np.array(estimate.q_target_rad))
+        self.get_logger().info(
+            f'task {request.task_id}: vision estimate from the frame at '
+            f'{estimate.frame_stamp_s:.3f} s ({estimate.compute_wall_s * 1e3:.1f} ms): target '
+            f'{np.round(np.degrees(estimate.q_target_rad), 3).tolist()} deg')
+        if retargeted is None:
+            self.node_time.set_busy(self._plans_in_flight > 0)
+            return
+        self._start_planning(retargeted)
+
+    def _check_vision_timeout(self) -> None:
+        wait = self._vision_wait
+        if wait is not None and time.monotonic() > wait[2]:
+            self._vision_wait = None
+            self._log(self.session.refuse_load(
+                wait[0].task_id, f'refused: vision: no target estimate within '
+                f'{self.config.vision_timeout_s:g} s (is the vision node running?)'), warn=True)
+            self.node_time.set_busy(self._plans_in_flight > 0)
+
+    def _show_task(self) -> None:
+        """Publish the loaded task when it, or its START, is new (latched, for the VR). It is
+        the scenario as uploaded, whose target state places the module in the world, even when
+        the vision baseline plans to its own estimate of that state."""
+        session = self.session
+        scenario = self._loaded_scenario
+        if session.scenario is None or scenario is None:
+            return
+        start_s = session.scenario_zero_s(self._now_s())
+        if start_s is not None:
+            start_s = round(start_s, 9)  # changes only while the task clock stands (pauses)
+        shown = (session.task_id, id(scenario), start_s)
+        if shown == self._task_shown:
+            return
+        self._task_shown = shown
+        self._task_pub.publish(String(data=TaskView(session.task_id, scenario, self._loaded_s,
+                                                    start_s).to_json()))
 
     def _start_planning(self, request: LoadRequest) -> None:
         scenario = request.scenario
@@ -350,6 +471,7 @@ class NotebookPlannerNode(RigNode):
         self._send_inspection(output.to_inspection)
         self._send_console(output.to_console)
         self._log(output.log, warn=self.session.state in (TaskState.FAILED, TaskState.STOPPED))
+        self._show_task()
         if output.step is not None:
             self._last_h_dmin_m = output.step.h_dmin_m
             self._distance_pub.publish(min_distance_msg(output.min_clearance_m))

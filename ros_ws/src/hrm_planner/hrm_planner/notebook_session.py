@@ -514,6 +514,24 @@ class NotebookSession:
         self.scenario = scenario
         return LoadRequest(chunk.task_id, scenario)
 
+    def retarget(self, task_id: int, q_target_rad: np.ndarray) -> LoadRequest | None:
+        """The vision baseline's target state (mark points, PnP, IK) replaces the uploaded one
+        of the task being loaded: what is planned, run and judged. None when that task is no
+        longer loading (replaced, refused)."""
+        if self.state is not TaskState.LOADING or task_id != self.task_id or (
+                self.scenario is None or self.plan is not None):
+            return None
+        self.scenario = dataclasses.replace(self.scenario,
+                                            q_target_rad=np.array(q_target_rad, dtype=float))
+        return LoadRequest(task_id, self.scenario)
+
+    def refuse_load(self, task_id: int, reason: str) -> tuple[str, ...]:
+        """The task being loaded cannot be planned (no target estimate): FAILED with `reason`."""
+        if self.state is not TaskState.LOADING or task_id != self.task_id:
+            return ()
+        self._enter(TaskState.FAILED, reason)
+        return (f'task {task_id} refused: {reason}',)
+
     def plan_ready(self, result: PlanResult) -> tuple[str, ...]:
         """Take the worker's plan: READY, or FAILED with the refusal. A stale plan is ignored."""
         if (self.state is not TaskState.LOADING or result.task_id != self.task_id
@@ -547,6 +565,11 @@ class NotebookSession:
         return (f'task {rest.task_id}: the rest planned from {rest.commit_s:g} s: reference '
                 f'{rest.reference.label!r}, {rest.reference.timing.duration_s:.1f} s planned, '
                 f'chosen in {rest.planning_wall_s:.2f} s',)
+
+    def scenario_zero_s(self, now_s: float) -> float | None:
+        """The simulated instant the task clock would read 0 at, if it had never paused (what
+        places moving obstacles at now_s); None before START."""
+        return now_s - self.task_time_s if self.planner is not None else None
 
     @property
     def planner_time_s(self) -> float:

@@ -103,11 +103,11 @@ class TargetObjectSpec:
     to grab); only the end camera and the viewer draw it.
     """
 
-    standoff_m: float = 0.25
-    size_m: Vec3 = (0.12, 0.12, 0.05)
+    standoff_m: float = 0.4
+    size_m: Vec3 = (0.16, 0.16, 0.06)
     mark_points_m: tuple[tuple[float, float], ...] = (
-        (-0.035, -0.035), (0.035, -0.035), (0.035, 0.035), (-0.035, 0.035))
-    mark_radius_m: float = 0.008
+        (-0.05, -0.05), (0.05, -0.05), (0.05, 0.05), (-0.05, 0.05))
+    mark_radius_m: float = 0.01
 
     def __post_init__(self) -> None:
         if not self.standoff_m > 0.0:

@@ -734,3 +734,44 @@ def test_start_sends_the_first_command_at_once(session):
     assert start == Start(41)
     assert isinstance(first, JointCommandSet) and first.velocities_rad_s == (0.0,) * 7
     np.testing.assert_allclose(first.positions_rad, rig.q_rad, atol=1e-12)
+
+
+def _upload(session: NotebookSession, scenario: dict, task_id: int):
+    """Upload a task without planning it: the request the node would plan (or retarget)."""
+    console, request = Console(), None
+    for chunk in split_task_text(task_id, yaml.safe_dump(scenario), 200):
+        request = session.on_operator_datagram(console.send(chunk), 0.0).load or request
+    assert request is not None
+    return console, request
+
+
+def test_vision_retarget_replaces_the_target_that_is_planned_run_and_judged(session):
+    """The vision baseline's estimate becomes the task's target before planning; the arm then
+    ends at the estimate, and the session judges against it."""
+    console, request = _upload(session, SHORT, 31)
+    estimate = np.array(request.scenario.q_target_rad) + np.radians([0, 0, 0.2, -0.1, 0.1, 0, 0])
+    retargeted = session.retarget(31, estimate)
+    assert retargeted is not None and np.array_equal(retargeted.scenario.q_target_rad, estimate)
+    assert session.scenario is retargeted.scenario
+    assert session.retarget(30, estimate) is None  # another task's estimate: nothing changes
+    plan = plan_task(retargeted, session.planner_config)
+    session.plan_ready(plan)
+    if plan.prefix is not None:
+        session.rest_ready(plan_rest(plan, session.planner_config))
+    assert session.retarget(31, estimate) is None  # planned already: too late to retarget
+    rig = Rig(SHORT['q_initial_deg'])
+    session.on_telemetry_datagram(rig.telemetry(0.0), 0.0)
+    session.on_operator_datagram(console.send(Start(31)), 0.0)
+    run_loop(session, rig, 0.0, 4000)
+    assert session.state is TaskState.SUCCEEDED
+    moving = [j - 1 for j in request.scenario.moving_joints]
+    assert np.max(np.abs(rig.q_rad[moving] - estimate[moving])) < math.radians(0.5)
+
+
+def test_a_task_without_a_target_estimate_is_refused_with_the_reason(session):
+    _console, _request = _upload(session, SHORT, 32)
+    assert session.refuse_load(31, 'refused: vision: no marks') == ()  # not the loading task
+    assert session.state is TaskState.LOADING
+    log = session.refuse_load(32, 'refused: vision: the mark points are not all seen')
+    assert session.state is TaskState.FAILED and 'not all seen' in session.fault and log
+    assert session.retarget(32, np.zeros(7)) is None

@@ -426,7 +426,7 @@ def test_core_modules_do_not_import_rclpy() -> None:
 
 def test_target_object_defaults_round_trip_and_bad_values_name_their_field() -> None:
     s = parse_scenario(PAPER)
-    assert s.target_object.standoff_m == 0.25
+    assert s.target_object.standoff_m == 0.4
     assert len(s.target_object.mark_points_m) == 4
     custom = {**PAPER, 'target_object': {'standoff_m': 0.3, 'size_m': [0.2, 0.1, 0.04],
                                         'mark_points_m': [[-0.05, -0.03], [0.05, -0.03],
@@ -439,7 +439,7 @@ def test_target_object_defaults_round_trip_and_bad_values_name_their_field() -> 
     bad = [({'standoff_m': 0.0}, 'target_object.standoff_m'),
            ({'size_m': [0.1, -0.1, 0.1]}, 'target_object.size_m'),
            ({'mark_points_m': [[0, 0]] * 3}, 'target_object.mark_points_m'),
-           ({'mark_points_m': [[0.06, 0]] * 4}, 'target_object.mark_points_m[0]'),
+           ({'mark_points_m': [[0.08, 0]] * 4}, 'target_object.mark_points_m[0]'),
            ({'mark_radius_m': float('nan')}, 'target_object.mark_radius_m'),
            ({'colour': 'red'}, 'target_object.colour')]
     for block, field in bad:

@@ -1,0 +1,92 @@
+"""Vision baseline node (`ros2 run hrm_vr vision_target`, node /vision_target): the traditional
+machine-vision station of the paper's Fig. 5 comparison.
+
+For each task the notebook loads (/hrm/planner/task) it takes the first end-camera frame after
+the load (/hrm/camera/image_raw), detects the mark points, solves PnP for the module's pose,
+places it through the camera's pose at the measured state of that frame (/joint_states) and
+solves the target state by IK; the answer (or why there is none) goes to /hrm/vision/target.
+The notebook plans from it when started with `target_source:=vision`.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Image, JointState
+from std_msgs.msg import String
+
+from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.node_main import RigNode, run_node
+from hrm_msgs_py.topics import (
+    CAMERA_IMAGE_TOPIC,
+    JOINT_STATES_TOPIC,
+    PLANNER_TASK_TOPIC,
+    VISION_TARGET_TOPIC,
+)
+from hrm_planner.errors import ScenarioError
+from hrm_planner.task_view import TargetEstimate, task_view_from_json
+from hrm_vr.conversions import rgb_from_msg
+from hrm_vr.vision_baseline import VisionBaseline
+
+
+def _stamp_s(msg: Image | JointState) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+class VisionTargetNode(RigNode):
+    """Answers each loaded task with a target estimate from the camera."""
+
+    def __init__(self, node_name: str = 'vision_target', **node_kwargs: object) -> None:
+        super().__init__(node_name, **node_kwargs)
+        self.baseline = VisionBaseline()
+        self._pub = self.create_publisher(String, VISION_TARGET_TOPIC,
+                                          topic_qos(VISION_TARGET_TOPIC))
+        # The task first: a task and a frame both waiting are taken in that order.
+        self.create_subscription(String, PLANNER_TASK_TOPIC, self._on_task,
+                                 topic_qos(PLANNER_TASK_TOPIC))
+        self.create_subscription(Image, CAMERA_IMAGE_TOPIC, self._on_image,
+                                 topic_qos(CAMERA_IMAGE_TOPIC))
+        self.create_subscription(
+            JointState, JOINT_STATES_TOPIC, self._on_joint_state,
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+
+    def _on_task(self, msg: String) -> None:
+        try:
+            self.baseline.set_task(task_view_from_json(msg.data))
+        except ScenarioError as error:
+            self.get_logger().warning(f'bad task message: {error}')
+
+    def _on_image(self, msg: Image) -> None:
+        try:
+            rgb = rgb_from_msg(msg)
+        except ValueError as error:
+            self.get_logger().warning(f'bad camera image: {error}')
+            return
+        self._answer(self.baseline.on_frame(rgb, _stamp_s(msg)))
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        q_rad = np.array(msg.position, dtype=float)
+        if q_rad.shape == (7,) and np.all(np.isfinite(q_rad)):
+            self._answer(self.baseline.on_joint_state(_stamp_s(msg), q_rad))
+
+    def _answer(self, estimate: TargetEstimate | None) -> None:
+        if estimate is None:
+            return
+        self._pub.publish(String(data=estimate.to_json()))
+        if estimate.q_target_rad is None:
+            self.get_logger().warning(f'task {estimate.task_id}: no estimate: {estimate.reason}')
+        else:
+            self.get_logger().info(
+                f'task {estimate.task_id}: target estimated from the frame at '
+                f'{estimate.frame_stamp_s:.3f} s in {estimate.compute_wall_s * 1e3:.1f} ms')
+
+
+def main(args: list[str] | None = None) -> int:
+    """`ros2 run hrm_vr vision_target [--ros-args ...]`."""
+    return run_node('vision_target', VisionTargetNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
