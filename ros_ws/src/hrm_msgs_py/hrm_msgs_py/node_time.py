@@ -27,6 +27,7 @@ from dataclasses import replace
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.time import Time
@@ -58,6 +59,9 @@ JOIN_SETTLE_S = 0.5
 """Wall seconds between making the endpoints and asking to join."""
 CALL_POLL_S = 0.005
 """Wall period at which work handed over by other threads is picked up."""
+LEAVE_ACK_TIMEOUT_S = 2.0
+"""How long a leaving node waits, in all, for its readers to acknowledge its last messages
+[s, wall]."""
 
 _STAMPS: dict[type, tuple[Callable[[Any], int | None], Callable[[bytes], int | None]]] = {
     UInt32MultiArray: (segment_stamp_ns, segment_stamp_of_cdr),
@@ -88,6 +92,10 @@ def tracked_qos(topic: str) -> QoSProfile:
     qos = topic_qos(topic)
     qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
     return qos
+
+
+def _remaining(deadline_s: float) -> Duration:
+    return Duration(nanoseconds=max(0, round((deadline_s - time.monotonic()) * 1e9)))
 
 
 class _TrackedPublisher:
@@ -145,6 +153,7 @@ class NodeTime:
         self._after_ns = -1
         self._latest_grant_ns = -1
         self._published: Counter[str] = Counter()
+        self._tracked_publishers: list[Any] = []
         self._processed: Counter[str] = Counter()
         self._subscribed: Counter[str] = Counter()
         self._early: list[tuple[int, str, int, Callable[[Any], None], Any]] = []
@@ -250,6 +259,7 @@ class NodeTime:
         if not (self.lockstep and topic in LOCKSTEP_TRACKED_TOPICS):
             return self.node.create_publisher(msg_type, topic, topic_qos(topic))
         publisher = self.node.create_publisher(msg_type, topic, tracked_qos(topic))
+        self._tracked_publishers.append(publisher)
         return _TrackedPublisher(self, publisher, topic, msg_type is UInt32MultiArray)
 
     def subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
@@ -412,7 +422,13 @@ class NodeTime:
             self._calls.get()()
 
     def close(self) -> None:
-        """Leave the lockstep (the clock stops waiting for this node at once)."""
+        """Leave the lockstep (the clock stops waiting for this node at once), once the readers
+        have every counted message: the last ones of a process that exits right after sending
+        would otherwise be lost with it, and the clock would wait for them for ever."""
         if self.lockstep and self.admitted:
+            deadline_s = time.monotonic() + LEAVE_ACK_TIMEOUT_S  # in all: teardowns are quick
+            for publisher in self._tracked_publishers:
+                publisher.wait_for_all_acked(_remaining(deadline_s))
             self._send_report(phase='leave')
+            self._report_pub.wait_for_all_acked(_remaining(deadline_s))
             self.admitted = False

@@ -144,16 +144,35 @@ def solve_module_pose(camera: CameraModel, centroids_px: np.ndarray,
     if np.count_nonzero(usable) < 4:
         raise MarkPoseError(f'only {np.count_nonzero(usable)} of {len(pixels)} marks found: '
                             'PnP needs at least 4')
-    ok, rvec, tvec = cv2.solvePnP(object_points[usable], pixels[usable], camera.intrinsics,
-                                  np.zeros(5), flags=cv2.SOLVEPNP_IPPE)
-    if not ok or not (np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec))):
-        raise MarkPoseError('solvePnP (IPPE) found no pose for these marks')
-    T = np.eye(4)
-    T[:3, :3] = cv2.Rodrigues(rvec)[0]
-    T[:3, 3] = tvec.ravel()
-    if T[2, 3] <= 0.0:
-        raise MarkPoseError(f'solvePnP put the module behind the camera (z = {T[2, 3]:.3g} m)')
-    return T
+    objects, image, K = object_points[usable], pixels[usable], camera.intrinsics
+    # Candidates: IPPE's two planar solutions (it can fail on an exactly face-on square) and
+    # SQPnP's global optimum; each refined by Levenberg-Marquardt, the best reprojection wins.
+    candidates = []
+    for flags in (cv2.SOLVEPNP_IPPE, cv2.SOLVEPNP_SQPNP):
+        try:
+            count, rvecs, tvecs, _errors = cv2.solvePnPGeneric(objects, image, K, np.zeros(5),
+                                                                flags=flags)
+        except cv2.error:
+            continue
+        candidates += list(zip(rvecs[:count], tvecs[:count], strict=True))
+    best, best_error = None, math.inf
+    for rvec, tvec in candidates:
+        if not (np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec))):
+            continue
+        rvec, tvec = cv2.solvePnPRefineLM(objects, image, K, np.zeros(5), rvec.copy(),
+                                          tvec.copy())
+        T = np.eye(4)
+        T[:3, :3] = cv2.Rodrigues(rvec)[0]
+        T[:3, 3] = tvec.ravel()
+        if T[2, 3] <= 0.0:
+            continue  # behind the camera
+        error = reprojection_error_px(camera, T, centroids_px, target_object)
+        if error < best_error:
+            best, best_error = T, error
+    if best is None:
+        raise MarkPoseError('PnP (IPPE, SQPnP) found no pose in front of the camera for these '
+                            'marks')
+    return best
 
 
 def reprojection_error_px(camera: CameraModel, T_cam_module: np.ndarray,

@@ -102,14 +102,14 @@ def test_vision_estimates_the_target_from_the_first_frame_after_the_load() -> No
     estimate = vision.on_joint_state(1.1, start)
     assert estimate is not None and estimate.task_id == 5 and estimate.frame_stamp_s == 1.1
     assert estimate.reason == '' and estimate.q_target_rad is not None
-    # Single-frame PnP of four coplanar marks seen almost face on: the module's position is
-    # good to 0.1 mm, its tilt (the arm's in-plane angle among it) to ~1 deg, which the 0.4 m
-    # standoff turns into millimetres at the grasp point: within the 10 mm accuracy.
+    # Single-frame PnP of four coplanar marks seen almost face on: the module's tilt (the arm's
+    # in-plane angle among it) is the weak part; the 0.4 m standoff turns it into a fraction of
+    # a millimetre at the grasp point.
     rig = CameraRig(PAPER.robot)
     grasp_error_m = np.linalg.norm(rig.tool_pose(np.array(estimate.q_target_rad))[:3, 3]
                                    - rig.tool_pose(PAPER.q_target_rad)[:3, 3])
-    assert grasp_error_m < PAPER.goal_tolerance_m
-    np.testing.assert_allclose(estimate.q_target_rad, PAPER.q_target_rad, atol=np.radians(2.0))
+    assert grasp_error_m < 0.002
+    np.testing.assert_allclose(estimate.q_target_rad, PAPER.q_target_rad, atol=np.radians(0.2))
     assert vision.on_frame(frame.rgb, 1.2) is None  # one answer per task
     vision.set_task(TASK)
     assert vision.pending is None
