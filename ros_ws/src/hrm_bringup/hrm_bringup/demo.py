@@ -276,6 +276,7 @@ def _vr_fields(vr: VrRecord) -> dict[str, Any]:
     return {'camera_image_rate_hz': vr.camera_image_rate_hz,
             'camera_image_rate_wall_hz': vr.camera_image_rate_wall_hz,
             'camera_frames': vr.camera_frames, 'overlay_frames': vr.overlay_frames,
+            'overlay_pixel_error_first_px': vr.overlay_pixel_error_first_px,
             'overlay_pixel_error_final_px': vr.overlay_pixel_error_final_px,
             'overlay_pixel_errors': vr.overlay_pixel_errors, 'overlay_pngs': vr.pngs}
 

@@ -34,8 +34,10 @@ class VrRecord:
     camera_image_rate_hz: float  # simulated time, between the first and the last frame
     camera_image_rate_wall_hz: float
     overlay_frames: int
+    overlay_pixel_error_first_px: float | None  # when the marks were first all seen
     overlay_pixel_error_final_px: float | None  # None: the marks were never all seen
     overlay_pixel_errors: int
+    last_frame_stamp_s: float | None  # the camera's last frame (the final error's)
     pngs: dict[str, str]
 
 
@@ -114,8 +116,10 @@ class VrCapture:
             camera_frames=len(stamps),
             camera_image_rate_hz=_rate(stamps), camera_image_rate_wall_hz=_rate(walls),
             overlay_frames=count,
+            overlay_pixel_error_first_px=errors[0] if errors else None,
             overlay_pixel_error_final_px=errors[-1] if errors else None,
-            overlay_pixel_errors=len(errors), pngs=pngs)
+            overlay_pixel_errors=len(errors),
+            last_frame_stamp_s=stamps[-1] if stamps else None, pngs=pngs)
 
 
 def _rate(times_s: list[float]) -> float:

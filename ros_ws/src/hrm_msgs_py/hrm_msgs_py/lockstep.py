@@ -155,6 +155,8 @@ class LockstepCoordinator:
         if report.phase == 'leave':
             self._pending.pop(report.name, None)
             if member is not None:
+                if report.seq > member.report.seq:  # what it sent since its last report counts
+                    self._count_published(member.report, report)
                 self._retire(report.name, wall_s, '')
             return
         if member is None:
@@ -164,15 +166,19 @@ class LockstepCoordinator:
         member.heard_wall_s = wall_s
         if report.phase == 'join' or report.seq < member.report.seq:
             return  # a heartbeat of a member that has not reported yet, or an old report
-        old = member.report.published
-        if old != report.published:
-            for topic in old.keys() | report.published.keys():
-                delta = report.published.get(topic, 0) - old.get(topic, 0)
-                if delta:
-                    self._totals[topic] = self._totals.get(topic, 0) + delta
+        self._count_published(member.report, report)
         member.report = report
         if report.phase == 'run' and report.instant_ns >= member.after_ns:
             member.synced = True
+
+    def _count_published(self, old: Report, new: Report) -> None:
+        """Add what a member published between two of its reports to the totals."""
+        if old.published == new.published:
+            return
+        for topic in old.published.keys() | new.published.keys():
+            delta = new.published.get(topic, 0) - old.published.get(topic, 0)
+            if delta:
+                self._totals[topic] = self._totals.get(topic, 0) + delta
 
     # ---- the decision ------------------------------------------------------------------------
 

@@ -191,6 +191,28 @@ def test_leave_stops_the_waiting_at_once():
     assert core.next_grant(None, 0.1) == 10 and core.dropped == []
 
 
+def test_what_a_leaving_node_sent_after_its_last_report_is_counted():
+    """A console that sends one more datagram and leaves before its next run report: the
+    leave report's count is taken, so the reader's processing it balances (no surplus that
+    would hold the clock for ever)."""
+    console, notebook = Participant('console'), Participant('notebook', {'/udp': 1})
+    core = started(console, notebook, wakes={'console': 0, 'notebook': 0})
+    core.granted(0)
+    console.publish('/udp', 2)
+    core.on_report(console.report(instant=0, wake=10), 0.1)
+    notebook.process('/udp', 2)
+    core.on_report(notebook.report(instant=0, wake=10), 0.1)
+    assert core.next_grant(None, 0.1) == 10
+    core.granted(10)
+    core.on_report(notebook.report(instant=10, wake=20), 0.15)
+    console.publish('/udp')  # its last datagram, then it leaves
+    core.on_report(console.report('leave'), 0.2)
+    assert core.blocker() == 'notebook: processed 2 of 3 on /udp'  # it is still on its way
+    notebook.process('/udp')
+    core.on_report(notebook.report(instant=10, wake=20), 0.3)
+    assert core.next_grant(None, 0.3) == 20 and core.published_totals() == {'/udp': 3}
+
+
 def test_agenda_runs_periodic_tasks_on_whole_periods_and_deadlines_once_in_order():
     agenda, ran = Agenda(), []
     agenda.every(50, lambda: ran.append('frame'))

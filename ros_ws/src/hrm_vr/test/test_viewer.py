@@ -121,6 +121,8 @@ def no_leftovers() -> Iterator[None]:
 def browser(no_leftovers: None) -> Iterator[object]:
     """Headless Chromium driven by chromedriver; quit (browser and driver gone) at the end."""
     if NO_BROWSER:
+        if os.environ.get('CI'):  # `make test` installs them: in CI a skip would hide a fail
+            pytest.fail(NO_BROWSER)
         pytest.skip(NO_BROWSER)
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
