@@ -266,11 +266,13 @@ def main(argv: list[str]) -> None:
     parser.add_argument('--verifications', type=int, default=20)
     parser.add_argument('--factor', type=float, default=1.0,
                         help='real-time factor of the clock (0: unpaced)')
-    parser.add_argument('--plot', type=Path, default=DEFAULT_PLOT)
+    parser.add_argument('--plot', default=str(DEFAULT_PLOT),
+                        help='where to write the figure (empty: no figure)')
     parser.add_argument('--keep', type=Path, default=None,
                         help='keep the tasks, console logs and node logs in this folder')
     args = parser.parse_args(argv)
-    print(run(args.quick, args.verifications, args.factor, args.plot, args.keep))
+    print(run(args.quick, args.verifications, args.factor,
+              Path(args.plot) if args.plot else None, args.keep))
 
 
 if __name__ == '__main__':

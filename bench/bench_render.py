@@ -27,12 +27,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from bench_common import REPO_DIR, SCENARIO_DIR, machine_lines, markdown_table, stats_us
-
-try:
-    import hrm_vr  # noqa: F401 (the colcon overlay's, when it is built)
-except ImportError:  # not built yet: the source tree
-    sys.path.insert(0, str(REPO_DIR / 'ros_ws' / 'src' / 'hrm_vr'))
+from bench_common import SCENARIO_DIR, machine_lines, markdown_table, stats_us
 
 from hrm_planner.scenario import Scenario, load_scenario
 from hrm_vr.camera import CameraRig

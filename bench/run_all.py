@@ -2,12 +2,12 @@
 
 Run: `source env.sh && python bench/run_all.py [--quick] [--out PATH] [--scenes N] [--only S..]`
 
-Runs the step-cost, distance-index, peers, memory, graph, response-time, DDS-delivery and
-network (split
-hosts, batch) benchmarks in this order (each in this process, except what they start
-themselves), prints every table and writes them with the machine, versions, date and
-repetitions to bench/RESULTS.md (or --out). Sections not run (`--only`; the network section
-by default, `make bench-network` runs it) are kept from the file it overwrites, with their date.
+Runs the step-cost, distance-index, peers, memory, graph, response-time, VR render, Fig. 5
+(VR against machine vision), DDS-delivery and network (split hosts, batch) benchmarks in this
+order (each in this process, except what they start themselves), prints every table and
+writes them with the machine, versions, date and repetitions to bench/RESULTS.md (or --out).
+Sections not run (`--only`; the network section by default, `make bench-network` runs it) are
+kept from the file it overwrites, with their date.
 """
 
 from __future__ import annotations
@@ -22,15 +22,18 @@ from pathlib import Path
 
 import bench_delivery
 import bench_distance_index
+import bench_fig5
 import bench_graph
 import bench_memory
 import bench_network
 import bench_peers
+import bench_render
 import bench_response
 import bench_step_cost
 from bench_common import BENCH_DIR, machine_lines
 
-SECTIONS = ('step', 'index', 'peers', 'memory', 'graph', 'response', 'delivery', 'network')
+SECTIONS = ('step', 'index', 'peers', 'memory', 'graph', 'response', 'render', 'fig5',
+            'delivery', 'network')
 DEFAULT_SECTIONS = SECTIONS[:-1]
 """`make bench`: every section but the network one (~27 min here: `make bench-network`)."""
 _BLOCK = re.compile(r'<!-- section: (\w+) -->\n(.*?)\n<!-- /section -->', re.S)
@@ -66,6 +69,9 @@ def run(quick: bool, out: Path, scenes: int, only: tuple[str, ...] = DEFAULT_SEC
             ('memory', lambda: bench_memory.run(quick)),
             ('graph', lambda: bench_graph.run(quick)),
             ('response', lambda: bench_response.run(quick)),
+            ('render', lambda: bench_render.run(20 if quick else 200)),
+            ('fig5', lambda: bench_fig5.run(quick, plot_path=None if quick else
+                                            bench_fig5.DEFAULT_PLOT)),
             ('delivery', lambda: bench_delivery.run(quick)),
             ('network', lambda: bench_network.run(quick))):
         if name not in only:

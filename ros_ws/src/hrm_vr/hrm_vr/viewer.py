@@ -34,15 +34,17 @@ import meshcat
 import meshcat.geometry as g
 import meshcat.transformations as tf
 import numpy as np
-import pinocchio as pin
 import umsgpack
 import zmq
 
+from hrm_planner.conversions import z_axis_rotation
 from hrm_planner.kinematics import ArmKinematics
 from hrm_planner.obstacles import rotation_from_rpy
 from hrm_planner.robot import RobotSpec, default_robot_spec
-from hrm_planner.scenario import ObstacleSpec, TargetObjectSpec
+from hrm_planner.scenario import ObstacleSpec
 from hrm_planner.task_view import TaskView
+from hrm_vr.camera import CameraRig
+from hrm_vr.scene import module_pose
 
 HOST = '127.0.0.1'
 """The only address the viewer's sockets are bound to."""
@@ -160,18 +162,6 @@ def pose_matrix(rotation: np.ndarray, translation_m: np.ndarray) -> np.ndarray:
     return pose
 
 
-def z_axis_rotation(direction: np.ndarray) -> np.ndarray:
-    """A rotation (3, 3) whose z axis is `direction` (identity for a zero vector)."""
-    length = float(np.linalg.norm(direction))
-    if length < 1e-12:
-        return np.eye(3)
-    z = np.asarray(direction, dtype=float) / length
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
-
-
 def obstacle_shapes(obstacles: Sequence[ObstacleSpec], t_s: float) -> list[PlacedShape]:
     """The scenario's obstacles at task time t (position + velocity * t, fixed orientation)."""
     shapes = []
@@ -181,22 +171,6 @@ def obstacle_shapes(obstacles: Sequence[ObstacleSpec], t_s: float) -> list[Place
                                                           center),
                                   spec.radius_m, spec.size_m, spec.length_m))
     return shapes
-
-
-def tool_pose_at(kinematics: ArmKinematics, q_rad: np.ndarray) -> np.ndarray:
-    """world_T_tool (4, 4) at a configuration, without disturbing the cached step state."""
-    data = kinematics.model.createData()
-    pin.framesForwardKinematics(kinematics.model, data, np.asarray(q_rad, dtype=float))
-    return np.array(data.oMf[kinematics.tool_frame_id].homogeneous)
-
-
-def target_face_pose(kinematics: ArmKinematics, q_target_rad: np.ndarray,
-                     target: TargetObjectSpec) -> np.ndarray:
-    """world_T_face of the target module: the tool frame at q_target moved `standoff_m` along
-    its z axis (the face centre; the module's depth extends along +z from there)."""
-    pose = tool_pose_at(kinematics, q_target_rad)
-    pose[:3, 3] += target.standoff_m * pose[:3, 2]
-    return pose
 
 
 # Marker types and actions of visualization_msgs/Marker (read duck-typed: no ROS import here).
@@ -655,9 +629,8 @@ class LiveScene:
         if 'task' in dirty and self.task is not None:
             scenario = self.task.scenario
             target = scenario.target_object
-            viewer.set_target_module(
-                target_face_pose(self._kinematics, scenario.q_target_rad, target),
-                target.size_m, target.mark_points_m, target.mark_radius_m)
+            viewer.set_target_module(module_pose(scenario, CameraRig(self._robot)),
+                                     target.size_m, target.mark_points_m, target.mark_radius_m)
         if 'arm' in dirty and self._q_rad is not None:
             self._kinematics.update(self._q_rad)
             viewer.set_arm(self._kinematics.origins_m, self._robot.segment_radius_m)

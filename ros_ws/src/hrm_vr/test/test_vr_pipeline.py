@@ -4,6 +4,8 @@ target state estimated from a frame against the truth."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -123,3 +125,12 @@ def test_vision_says_why_when_the_marks_are_not_seen() -> None:
     estimate = vision.on_frame(camera.film(PAPER.q_initial_rad, 1.5).rgb, 1.5)
     assert estimate is not None and estimate.q_target_rad is None
     assert 'not all seen' in estimate.reason
+
+
+def test_core_modules_do_not_import_rclpy() -> None:
+    """Camera, renderer, overlay, marks, vision and viewer cores are pure: no rclpy loaded."""
+    modules = ('camera', 'scene', 'render', 'overlay', 'marks', 'vision_target',
+               'vision_baseline', 'end_camera', 'vr_overlay', 'viewer', 'stats')
+    code = ('import sys; ' + '; '.join(f'import hrm_vr.{m}' for m in modules)
+            + '; assert "rclpy" not in sys.modules, "rclpy imported"')
+    subprocess.run([sys.executable, '-c', code], check=True)
