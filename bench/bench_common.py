@@ -6,14 +6,18 @@ bench/, both work).
 
 from __future__ import annotations
 
+import json
 import os
 import platform
+import subprocess
 import time
 from collections.abc import Callable, Sequence
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import yaml
 
 BENCH_DIR = Path(__file__).resolve().parent
 REPO_DIR = BENCH_DIR.parent
@@ -80,3 +84,24 @@ def machine_lines() -> list[str]:
         f'- Python {platform.python_version()} on {platform.platform()}',
         f'- Versions: {", ".join(versions)}',
     ]
+
+
+def console_task(folder: Path, number: int, scenario: dict[str, Any], timeout_s: float
+                 ) -> dict[str, Any]:
+    """Run one task with the operator console as a user does (`console run`, joining the
+    lockstep); its summary, or {'final_state': 'no summary: <its last line>'} when it was refused
+    or failed before one. The task, summary and log stay in `folder` as task_N.yaml,
+    summary_N.json and console_N.log."""
+    path = folder / f'task_{number}.yaml'
+    path.write_text(yaml.safe_dump(scenario, sort_keys=False))
+    summary_path, log_path = folder / f'summary_{number}.json', folder / f'console_{number}.log'
+    with open(log_path, 'w') as log:
+        subprocess.run(
+            ['ros2', 'run', 'hrm_console', 'console', 'run', str(path),
+             '--summary-json', str(summary_path), '--real-time-timeout', f'{timeout_s:g}',
+             '--print-period', '60', '--ros-args', '-p', 'use_sim_time:=true'],
+            env=os.environ, stdout=log, stderr=log, timeout=timeout_s + 100.0)
+    if summary_path.is_file():
+        return json.loads(summary_path.read_text())
+    lines = log_path.read_text().strip().splitlines()
+    return {'final_state': 'no summary: ' + (lines[-1] if lines else '')}

@@ -23,10 +23,7 @@ measured state.
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import os
-import subprocess
 import sys
 import tempfile
 import threading
@@ -36,7 +33,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-from bench_common import REPO_DIR, SCENARIO_DIR, markdown_table
+from bench_common import REPO_DIR, SCENARIO_DIR, console_task, markdown_table
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 
@@ -155,17 +152,7 @@ def run_method(chain: list[dict[str, Any]], target_source: str, factor: float,
         q_start_deg = list(first)
         for index, data in enumerate(chain):
             data = {**data, 'q_initial_deg': q_start_deg}  # where the arm really is
-            path = folder / f'task_{index + 1}.yaml'
-            path.write_text(yaml.safe_dump(data, sort_keys=False))
-            summary_path = folder / f'summary_{index + 1}.json'
-            with open(folder / f'console_{index + 1}.log', 'w') as log:
-                subprocess.run(
-                    ['ros2', 'run', 'hrm_console', 'console', 'run', str(path),
-                     '--summary-json', str(summary_path), '--real-time-timeout', '120',
-                     '--print-period', '60', '--ros-args', '-p', 'use_sim_time:=true'],
-                    env=os.environ, stdout=log, stderr=log, timeout=200)
-            result = (json.loads(summary_path.read_text()) if summary_path.is_file()
-                      else {'final_state': 'no summary'})
+            result = console_task(folder, index + 1, data, 120.0)
             q_end = last_state.settled()
             truth = parse_scenario(data).q_target_rad
             result['true_end_error_m'] = float(np.linalg.norm(
@@ -236,12 +223,13 @@ def report(runs: dict[str, list[dict[str, Any]]], factor: float, wall_s: float) 
                         'p99 [ms wall]', 'end error p50 [mm]', 'end error max [mm]'), rows), '',
         'What it shows: with the target state from the virtual model the notebook plans at once; '
         'the vision method first waits for the next camera frame (up to one frame period in '
-        'simulated time), then detects the marks, solves PnP and IK (a few ms of wall time), and '
-        'its target carries the PnP error (millimetres at the grasp point from a face-on view '
-        'of four coplanar marks). What it does not show: a real camera\'s noise, blur, exposure '
-        'and lighting (the emulated image is noise-free, so detection is easy), nor the '
-        'paper\'s own machine-vision pipeline, which the paper does not describe; the planning '
-        'time, the same in both, dominates the wall-time response.'])
+        'simulated time), then detects the marks, solves PnP and IK (a few ms of wall time); its '
+        'target carries the PnP error (a fraction of a millimetre at the grasp point here), '
+        'below the planner\'s own stopping tolerance, so both end about as close. What it does '
+        'not show: a real camera\'s noise, blur, exposure and lighting (the emulated image is '
+        'noise-free, so detection is easy and accurate), nor the paper\'s own machine-vision '
+        'pipeline, which the paper does not describe. Wall-time outliers of a second or more '
+        'occur in both methods (not diagnosed; the simulated times show none).'])
 
 
 def run(quick: bool = False, verifications: int = 20, factor: float = 1.0,

@@ -15,10 +15,7 @@ Targets (issue 10): p50 <= 30 ms and p99 <= 100 ms, simulated and wall.
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -27,7 +24,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-from bench_common import SCENARIO_DIR, markdown_table
+from bench_common import SCENARIO_DIR, console_task, markdown_table
 
 from hrm_bringup.bringup import RunningGraph
 from hrm_bringup.graph import GraphOptions
@@ -77,20 +74,7 @@ def run_chain(chain: list[dict[str, Any]], factor: float, folder: Path) -> list[
         if died is not None:
             raise RuntimeError(f'{died.describe()} at start-up')
         for index, data in enumerate(chain):
-            path = folder / f'task_{index + 1}.yaml'
-            path.write_text(yaml.safe_dump(data, sort_keys=False))
-            summary_path = folder / f'summary_{index + 1}.json'
-            with open(folder / f'console_{index + 1}.log', 'w') as log:
-                subprocess.run(
-                    ['ros2', 'run', 'hrm_console', 'console', 'run', str(path),
-                     '--summary-json', str(summary_path), '--real-time-timeout', '300',
-                     '--print-period', '60', '--ros-args', '-p', 'use_sim_time:=true'],
-                    env=os.environ, stdout=log, stderr=log, timeout=400)
-            if summary_path.is_file():
-                summaries.append(json.loads(summary_path.read_text()))
-            else:  # refused or failed before a summary: the console's last line says why
-                lines = (folder / f'console_{index + 1}.log').read_text().strip().splitlines()
-                summaries.append({'final_state': 'no summary: ' + (lines[-1] if lines else '')})
+            summaries.append(console_task(folder, index + 1, data, 300.0))
     return summaries
 
 

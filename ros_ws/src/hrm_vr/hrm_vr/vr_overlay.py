@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from hrm_planner.task_view import TaskView
@@ -82,5 +83,16 @@ class VirtualModel:
         total = len(found)
         error = (mark_pixel_error_px(detection.centroids_px, self._virtual_marks_px)
                  if found.all() else None)
+        caption = (f'mark error {error:.2f} px' if error is not None
+                   else f'marks seen {int(found.sum())}/{total}')
+        _caption(out, f't = {stamp_s:.2f} s   {caption}   (virtual: +, seen: o)')
         return OverlayFrame(out, error, int(found.sum()), total, detection.reason,
                             time.perf_counter() - started)
+
+
+def _caption(rgb: np.ndarray, text: str) -> None:
+    """A line of white text on a dark band at the image's foot (in place)."""
+    height = rgb.shape[0]
+    rgb[height - 22:, :] //= 3
+    cv2.putText(rgb, text, (8, height - 7), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1,
+                cv2.LINE_AA)
