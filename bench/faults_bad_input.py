@@ -84,14 +84,16 @@ REQUIRED_KEYS: dict[str, frozenset[str]] = {
 docstring). An obstacle's size keys are required for its shape (the only ones it may have)."""
 JOINT_MAPS = ('locked_joints_deg', 'joint_limits_deg')
 """Mappings keyed by 1-based joint index: their extra keys are joint indices."""
-POSITIVE_NUMBERS = frozenset({'max_joint_speed_deg_s', 'time_limit_s'})
+POSITIVE_NUMBERS = frozenset({'max_joint_speed_deg_s', 'time_limit_s', 'standoff_m',
+                              'mark_radius_m'})
 NON_NEGATIVE_NUMBERS = frozenset({
     'goal_tolerance_m', 'goal_joint_tolerance_deg', 'safety_threshold_m', 'radius_m',
     'length_m', 'size_m', 'segment_radius_m', 't_s'})
 FREE_NUMBERS = frozenset({
     'q_initial_deg', 'q_target_deg', 'position_m', 'velocity_m_s', 'rpy_deg', 'tool_offset_m',
-    'theta_offset_deg', 'd_m', 'a_m', 'alpha_deg', *JOINT_MAPS})
-"""Numbers any finite value of which is well-formed (keyed by the nearest mapping key)."""
+    'theta_offset_deg', 'd_m', 'a_m', 'alpha_deg', 'mark_points_m', *JOINT_MAPS})
+"""Numbers any finite value of which is well-formed (keyed by the nearest mapping key; a mark
+point must also lie on its module's face, which the target object's own check says)."""
 JOINT_INDEX_NUMBERS = frozenset({'joint'})
 OUT_OF_RANGE_JOINTS = (0, 8)
 HUGE_INTEGER = 10**400  # a YAML integer literal no float holds

@@ -232,6 +232,7 @@ def test_two_demo_runs_record_the_same_bag_and_summary(two_demos: list[Path]):
             0, 0, 0)
         assert summary['frames_started'] > 0
     wall_keys = {'demo_wall_s', 'run_wall_s', 'real_time_factor_achieved', 'latency_wall_s',
+                 'camera_image_rate_wall_hz',
                  'latency_text', 'response_text',
                  'console', 'bag', 'cpu_s_per_sim_s', 'lockstep', 'check'}
     same = [{k: v for k, v in s.items() if k not in wall_keys} for s in summaries]

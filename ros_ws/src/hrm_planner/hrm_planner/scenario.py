@@ -112,8 +112,9 @@ class TargetObjectSpec:
     def __post_init__(self) -> None:
         if not self.standoff_m > 0.0:
             raise ScenarioError('target_object.standoff_m', f'must be > 0, got {self.standoff_m}')
-        if not all(edge > 0.0 for edge in self.size_m):
-            raise ScenarioError('target_object.size_m', f'edges must be > 0, got {self.size_m}')
+        for i, edge in enumerate(self.size_m):
+            if not edge > 0.0:
+                raise ScenarioError(f'target_object.size_m[{i}]', f'must be > 0, got {edge}')
         if not self.mark_radius_m > 0.0:
             raise ScenarioError('target_object.mark_radius_m',
                                 f'must be > 0, got {self.mark_radius_m}')

@@ -437,7 +437,7 @@ def test_target_object_defaults_round_trip_and_bad_values_name_their_field() -> 
     assert parse_scenario(resolve_scenario(parsed)) == parsed
     assert parsed.target_object.mark_points_m[4] == (0.0, 0.0)
     bad = [({'standoff_m': 0.0}, 'target_object.standoff_m'),
-           ({'size_m': [0.1, -0.1, 0.1]}, 'target_object.size_m'),
+           ({'size_m': [0.1, -0.1, 0.1]}, 'target_object.size_m[1]'),
            ({'mark_points_m': [[0, 0]] * 3}, 'target_object.mark_points_m'),
            ({'mark_points_m': [[0.08, 0]] * 4}, 'target_object.mark_points_m[0]'),
            ({'mark_radius_m': float('nan')}, 'target_object.mark_radius_m'),
