@@ -28,7 +28,7 @@ from hrm_ros2cli.errors import Ros2CliError
 NODE_NAME_PREFIX = '_ros2cli'
 HIDDEN_NODE_PREFIX = '_'
 DEFAULT_SPIN_TIME_S = 2.0  # a new participant meets a dozen running ones in ~1.5 s here
-GRAPH_STABLE_S = 0.3
+GRAPH_STABLE_S = 1.0  # on a loaded host discovery arrives in bursts more than 0.3 s apart
 MAX_DISCOVERY_S = 6.0  # an empty graph is waited for this long: discovery may not have begun
 TARGET_TIMEOUT_S = 6.0  # a named node or topic: Fast DDS on a busy host has taken 2.4 s
 _POLL_S = 0.05
