@@ -25,3 +25,10 @@
     link_fault_links: ['']        # incoming UDP topics they apply to; [''] = all:
     #   /hrm/udp/console_to_notebook
     #   /hrm/udp/inspection_to_notebook
+    # Where a task's target state comes from: 'scenario' (the VR method: the virtual model's
+    # target state, as uploaded) or 'vision' (the machine-vision baseline: /vision_target's
+    # estimate from the end camera). With 'vision' the notebook waits for the camera frame
+    # after the upload (the end camera's frame_period_s) and refuses a task without an estimate.
+    target_source: scenario       # (read-only)
+    camera_frame_period_s: 0.1    # must match /end_camera's frame_period_s (read-only)
+    vision_timeout_s: 10.0        # wall seconds (read-only)
