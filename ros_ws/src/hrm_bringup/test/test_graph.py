@@ -36,6 +36,26 @@ def test_every_node_in_order(tmp_path):
     assert '/bus_monitor' not in node_names(without) and len(without) == 11
 
 
+def test_the_vr_nodes_listen_and_are_never_waited_for(tmp_path):
+    """With the VR the end camera and the overlay start after the notebook, and the clock does
+    not expect them (they are no lockstep participants); the vision baseline needs the camera,
+    adds its node and tells the notebook; the viewer only when asked."""
+    vr = {c.name: c.argv for c in graph_children(GraphOptions(vr=True), _share(tmp_path))}
+    assert list(vr)[-2:] == ['end_camera', 'vr_overlay']
+    assert vr['end_camera'][:4] == ('ros2', 'run', 'hrm_vr', 'end_camera')
+    clock = ' '.join(vr['sim_clock'])
+    assert 'end_camera' not in clock and 'vr_overlay' not in clock
+    vision = {c.name: c.argv for c in graph_children(
+        GraphOptions(vr=True, target_source='vision', viewer=True), _share(tmp_path))}
+    assert list(vision)[-2:] == ['vision_target', 'vr_viewer']
+    assert 'target_source:=vision' in vision['notebook_planner']
+    assert 'target_source:=vision' not in vr['notebook_planner']
+    with pytest.raises(BringupError, match='needs the VR'):
+        GraphOptions(target_source='vision')
+    with pytest.raises(BringupError, match='target source'):
+        GraphOptions(vr=True, target_source='camera')
+
+
 def test_command_lines(tmp_path):
     """`ros2 run pkg exe --ros-args`, sim time except for the clock, the shipped parameter file
     when there is one, the joint index and initial angle per joint, the factor for the clock."""
