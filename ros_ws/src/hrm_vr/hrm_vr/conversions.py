@@ -1,14 +1,21 @@
-"""numpy images <-> sensor_msgs, and the camera model -> CameraInfo (no other logic here)."""
+"""numpy images <-> sensor_msgs, the camera model -> CameraInfo, and the notebook's task topic
+for the VR nodes (no other logic here)."""
 
 from __future__ import annotations
 
 import array
+from collections.abc import Callable
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
-from std_msgs.msg import Header
+from std_msgs.msg import Header, String
 
+from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.topics import PLANNER_TASK_TOPIC
+from hrm_planner.errors import ScenarioError
+from hrm_planner.task_view import TaskView, task_view_from_json
 from hrm_vr.camera import CameraModel
 
 ENCODING = 'rgb8'
@@ -44,3 +51,18 @@ def camera_info_msg(camera: CameraModel, stamp: Time, frame_id: str) -> CameraIn
                       distortion_model=fields['distortion_model'],
                       d=[float(v) for v in fields['d']], k=[float(v) for v in fields['k']],
                       r=[float(v) for v in fields['r']], p=[float(v) for v in fields['p']])
+
+
+def subscribe_task(node: Node, take: Callable[[TaskView], None],
+                   reject: Callable[[str], None]) -> None:
+    """Follow /hrm/planner/task: each parsed task to `take`, a malformed one to `reject` (with
+    why; nothing changes)."""
+    def on_task(msg: String) -> None:
+        try:
+            view = task_view_from_json(msg.data)
+        except ScenarioError as error:
+            reject(f'bad task message: {error}')
+            return
+        take(view)
+
+    node.create_subscription(String, PLANNER_TASK_TOPIC, on_task, topic_qos(PLANNER_TASK_TOPIC))

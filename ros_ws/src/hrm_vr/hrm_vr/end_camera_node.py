@@ -20,7 +20,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
-from std_msgs.msg import String
 
 from hrm_msgs_py.conversions import topic_qos
 from hrm_msgs_py.errors import ConfigError
@@ -30,12 +29,9 @@ from hrm_msgs_py.topics import (
     CAMERA_INFO_TOPIC,
     DIAGNOSTICS_TOPIC,
     JOINT_STATES_TOPIC,
-    PLANNER_TASK_TOPIC,
 )
 from hrm_planner.conversions import diagnostics_msg
-from hrm_planner.errors import ScenarioError
-from hrm_planner.task_view import task_view_from_json
-from hrm_vr.conversions import camera_info_msg, image_msg
+from hrm_vr.conversions import camera_info_msg, image_msg, subscribe_task
 from hrm_vr.end_camera import EndCamera
 from hrm_vr.stats import WallCosts
 
@@ -70,8 +66,7 @@ class EndCameraNode(RigNode):
         self.create_subscription(
             JointState, JOINT_STATES_TOPIC, self._on_joint_state,
             QoSProfile(depth=JOINT_STATE_QUEUE, reliability=ReliabilityPolicy.RELIABLE))
-        self.create_subscription(String, PLANNER_TASK_TOPIC, self._on_task,
-                                 topic_qos(PLANNER_TASK_TOPIC))
+        subscribe_task(self, self.camera.set_task, self._reject)
         self.create_timer(float(diagnostics_period), self._on_diagnostics)
         self.frames = 0
         self.bad_inputs = 0
@@ -81,12 +76,6 @@ class EndCameraNode(RigNode):
             f'end camera: {self.camera.camera.width_px} x {self.camera.camera.height_px}, '
             f'{self.camera.camera.fov_x_deg:g} deg, a frame every {period:g} s of sim time on '
             f'{CAMERA_IMAGE_TOPIC}')
-
-    def _on_task(self, msg: String) -> None:
-        try:
-            self.camera.set_task(task_view_from_json(msg.data))
-        except ScenarioError as error:
-            self._reject(f'bad task message: {error}')
 
     def _on_joint_state(self, msg: JointState) -> None:
         stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9

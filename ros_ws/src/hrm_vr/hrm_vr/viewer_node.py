@@ -21,7 +21,6 @@ from nav_msgs.msg import Path
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from hrm_msgs_py.conversions import topic_qos
@@ -31,12 +30,10 @@ from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     JOINT_STATES_TOPIC,
     PLANNER_MARKERS_TOPIC,
-    PLANNER_TASK_TOPIC,
     PLANNER_TOOL_PATH_TOPIC,
 )
 from hrm_planner.conversions import JOINT_NAMES, diagnostics_msg
-from hrm_planner.errors import ScenarioError
-from hrm_planner.task_view import task_view_from_json
+from hrm_vr.conversions import subscribe_task
 from hrm_vr.viewer import DEFAULT_PORT, LiveScene, LiveViewer, ViewerError
 
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -77,8 +74,7 @@ class VrViewerNode(RigNode):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_state,
                                  topic_qos(JOINT_STATES_TOPIC))
-        self.create_subscription(String, PLANNER_TASK_TOPIC, self._on_task,
-                                 topic_qos(PLANNER_TASK_TOPIC))
+        subscribe_task(self, lambda view: self.scene.set_task(view), self._reject)
         self.create_subscription(MarkerArray, PLANNER_MARKERS_TOPIC,
                                  lambda msg: self.scene.set_markers(msg.markers),
                                  topic_qos(PLANNER_MARKERS_TOPIC))
@@ -110,12 +106,6 @@ class VrViewerNode(RigNode):
             self._reject(f'joint state: {error}')
             return
         self.scene.set_joint_state(q_rad, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-
-    def _on_task(self, msg: String) -> None:
-        try:
-            self.scene.set_task(task_view_from_json(msg.data))
-        except ScenarioError as error:
-            self._reject(f'bad task message: {error}')
 
     def _on_tool_path(self, msg: Path) -> None:
         self.scene.set_tool_path(np.array([(p.pose.position.x, p.pose.position.y,

@@ -22,12 +22,10 @@ from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.topics import (
     CAMERA_IMAGE_TOPIC,
     JOINT_STATES_TOPIC,
-    PLANNER_TASK_TOPIC,
     VISION_TARGET_TOPIC,
 )
-from hrm_planner.errors import ScenarioError
-from hrm_planner.task_view import TargetEstimate, task_view_from_json
-from hrm_vr.conversions import rgb_from_msg
+from hrm_planner.task_view import TargetEstimate
+from hrm_vr.conversions import rgb_from_msg, subscribe_task
 from hrm_vr.vision_baseline import VisionBaseline
 
 
@@ -44,19 +42,12 @@ class VisionTargetNode(RigNode):
         self._pub = self.create_publisher(String, VISION_TARGET_TOPIC,
                                           topic_qos(VISION_TARGET_TOPIC))
         # The task first: a task and a frame both waiting are taken in that order.
-        self.create_subscription(String, PLANNER_TASK_TOPIC, self._on_task,
-                                 topic_qos(PLANNER_TASK_TOPIC))
+        subscribe_task(self, self.baseline.set_task, self.get_logger().warning)
         self.create_subscription(Image, CAMERA_IMAGE_TOPIC, self._on_image,
                                  topic_qos(CAMERA_IMAGE_TOPIC))
         self.create_subscription(
             JointState, JOINT_STATES_TOPIC, self._on_joint_state,
             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-
-    def _on_task(self, msg: String) -> None:
-        try:
-            self.baseline.set_task(task_view_from_json(msg.data))
-        except ScenarioError as error:
-            self.get_logger().warning(f'bad task message: {error}')
 
     def _on_image(self, msg: Image) -> None:
         try:

@@ -15,21 +15,18 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from sensor_msgs.msg import Image
-from std_msgs.msg import Float64, String
+from std_msgs.msg import Float64
 
 from hrm_msgs_py.conversions import topic_qos
 from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.topics import (
     CAMERA_IMAGE_TOPIC,
     DIAGNOSTICS_TOPIC,
-    PLANNER_TASK_TOPIC,
     VR_MARK_ERROR_TOPIC,
     VR_OVERLAY_TOPIC,
 )
 from hrm_planner.conversions import diagnostics_msg
-from hrm_planner.errors import ScenarioError
-from hrm_planner.task_view import task_view_from_json
-from hrm_vr.conversions import image_msg, rgb_from_msg
+from hrm_vr.conversions import image_msg, rgb_from_msg, subscribe_task
 from hrm_vr.stats import WallCosts
 from hrm_vr.vr_overlay import OverlayFrame, VirtualModel
 
@@ -52,20 +49,13 @@ class VrOverlayNode(RigNode):
                                                       topic_qos(DIAGNOSTICS_TOPIC))
         self.create_subscription(Image, CAMERA_IMAGE_TOPIC, self._on_image,
                                  topic_qos(CAMERA_IMAGE_TOPIC))
-        self.create_subscription(String, PLANNER_TASK_TOPIC, self._on_task,
-                                 topic_qos(PLANNER_TASK_TOPIC))
+        subscribe_task(self, self.model.set_task, self._reject)
         self.create_timer(float(diagnostics_period), self._on_diagnostics)
         self.overlays = 0
         self.bad_inputs = 0
         self._problem = ''
         self._last: OverlayFrame | None = None
         self._costs = WallCosts()
-
-    def _on_task(self, msg: String) -> None:
-        try:
-            self.model.set_task(task_view_from_json(msg.data))
-        except ScenarioError as error:
-            self._reject(f'bad task message: {error}')
 
     def _on_image(self, msg: Image) -> None:
         try:
