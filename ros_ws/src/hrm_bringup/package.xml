@@ -11,6 +11,8 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>hrm_msgs_py</exec_depend>
   <exec_depend>hrm_planner</exec_depend>
+  <exec_depend>hrm_vr</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -9,11 +9,12 @@ from collections.abc import Callable
 import numpy as np
 from builtin_interfaces.msg import Time
 from rclpy.node import Node
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Header, String
 
-from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.conversions import header_stamp_ns, topic_qos
 from hrm_msgs_py.topics import PLANNER_TASK_TOPIC
+from hrm_planner.conversions import JOINT_NAMES
 from hrm_planner.errors import ScenarioError
 from hrm_planner.task_view import TaskView, task_view_from_json
 from hrm_vr.camera import CameraModel
@@ -66,3 +67,22 @@ def subscribe_task(node: Node, take: Callable[[TaskView], None],
         take(view)
 
     node.create_subscription(String, PLANNER_TASK_TOPIC, on_task, topic_qos(PLANNER_TASK_TOPIC))
+
+
+def header_stamp_s(msg: object) -> float:
+    """header.stamp of a message in seconds (simulated, in the graph)."""
+    return header_stamp_ns(msg) * 1e-9
+
+def joint_positions(msg: JointState) -> np.ndarray:
+    """joint1..joint7 of a JointState (by name when it names them, else in order); ValueError
+    when that is not 7 finite angles."""
+    names, positions = list(msg.name), list(msg.position)
+    if names:
+        if len(names) != len(positions) or not set(JOINT_NAMES) <= set(names):
+            raise ValueError(f'need positions of {", ".join(JOINT_NAMES)}, got names {names} '
+                             f'with {len(positions)} positions')
+        positions = [positions[names.index(name)] for name in JOINT_NAMES]
+    q_rad = np.array(positions, dtype=float)
+    if q_rad.shape != (len(JOINT_NAMES),) or not np.all(np.isfinite(q_rad)):
+        raise ValueError(f'need {len(JOINT_NAMES)} finite positions, got {list(msg.position)}')
+    return q_rad

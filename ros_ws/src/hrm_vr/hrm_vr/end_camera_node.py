@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -31,12 +30,17 @@ from hrm_msgs_py.topics import (
     JOINT_STATES_TOPIC,
 )
 from hrm_planner.conversions import diagnostics_msg
-from hrm_vr.conversions import camera_info_msg, image_msg, subscribe_task
+from hrm_vr.conversions import (
+    camera_info_msg,
+    header_stamp_s,
+    image_msg,
+    joint_positions,
+    subscribe_task,
+)
 from hrm_vr.end_camera import EndCamera
 from hrm_vr.stats import WallCosts
 
 FRAME_ID = 'end_camera'
-JOINT_COUNT = 7
 JOINT_STATE_QUEUE = 100
 """Joint states kept while a frame renders: 5 s at 20 Hz, so a slow moment drops none."""
 
@@ -78,13 +82,13 @@ class EndCameraNode(RigNode):
             f'{CAMERA_IMAGE_TOPIC}')
 
     def _on_joint_state(self, msg: JointState) -> None:
-        stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp_s = header_stamp_s(msg)
         if not self.camera.due(stamp_s):
             return
-        q_rad = np.array(msg.position, dtype=float)
-        if q_rad.shape != (JOINT_COUNT,) or not np.all(np.isfinite(q_rad)):
-            self._reject(f'joint state at {stamp_s:.3f} s: need {JOINT_COUNT} finite positions, '
-                         f'got {list(msg.position)}')
+        try:
+            q_rad = joint_positions(msg)
+        except ValueError as error:
+            self._reject(f'joint state at {stamp_s:.3f} s: {error}')
             return
         frame = self.camera.film(q_rad, stamp_s)
         self._image_pub.publish(image_msg(frame.rgb, msg.header.stamp, FRAME_ID))

@@ -32,26 +32,12 @@ from hrm_msgs_py.topics import (
     PLANNER_MARKERS_TOPIC,
     PLANNER_TOOL_PATH_TOPIC,
 )
-from hrm_planner.conversions import JOINT_NAMES, diagnostics_msg
-from hrm_vr.conversions import subscribe_task
+from hrm_planner.conversions import diagnostics_msg
+from hrm_vr.conversions import header_stamp_s, joint_positions, subscribe_task
 from hrm_vr.viewer import DEFAULT_PORT, LiveScene, LiveViewer, ViewerError
 
 DIAGNOSTICS_PERIOD_S = 1.0
 
-
-def joint_positions(msg: JointState) -> np.ndarray:
-    """joint1..joint7 of a JointState (by name when it names them, else in order); ValueError
-    when that is not 7 finite angles."""
-    names, positions = list(msg.name), list(msg.position)
-    if names:
-        if len(names) != len(positions) or not set(JOINT_NAMES) <= set(names):
-            raise ValueError(f'need positions of {", ".join(JOINT_NAMES)}, got names {names} '
-                             f'with {len(positions)} positions')
-        positions = [positions[names.index(name)] for name in JOINT_NAMES]
-    q_rad = np.array(positions, dtype=float)
-    if q_rad.shape != (len(JOINT_NAMES),) or not np.all(np.isfinite(q_rad)):
-        raise ValueError(f'need {len(JOINT_NAMES)} finite positions, got {list(msg.position)}')
-    return q_rad
 
 
 class VrViewerNode(RigNode):
@@ -105,7 +91,7 @@ class VrViewerNode(RigNode):
         except ValueError as error:
             self._reject(f'joint state: {error}')
             return
-        self.scene.set_joint_state(q_rad, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        self.scene.set_joint_state(q_rad, header_stamp_s(msg))
 
     def _on_tool_path(self, msg: Path) -> None:
         self.scene.set_tool_path(np.array([(p.pose.position.x, p.pose.position.y,

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import String
@@ -25,12 +24,8 @@ from hrm_msgs_py.topics import (
     VISION_TARGET_TOPIC,
 )
 from hrm_planner.task_view import TargetEstimate
-from hrm_vr.conversions import rgb_from_msg, subscribe_task
+from hrm_vr.conversions import header_stamp_s, joint_positions, rgb_from_msg, subscribe_task
 from hrm_vr.vision_baseline import VisionBaseline
-
-
-def _stamp_s(msg: Image | JointState) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
 class VisionTargetNode(RigNode):
@@ -55,12 +50,15 @@ class VisionTargetNode(RigNode):
         except ValueError as error:
             self.get_logger().warning(f'bad camera image: {error}')
             return
-        self._answer(self.baseline.on_frame(rgb, _stamp_s(msg)))
+        self._answer(self.baseline.on_frame(rgb, header_stamp_s(msg)))
 
     def _on_joint_state(self, msg: JointState) -> None:
-        q_rad = np.array(msg.position, dtype=float)
-        if q_rad.shape == (7,) and np.all(np.isfinite(q_rad)):
-            self._answer(self.baseline.on_joint_state(_stamp_s(msg), q_rad))
+        try:
+            q_rad = joint_positions(msg)
+        except ValueError as error:
+            self.get_logger().warning(f'joint state: {error}')
+            return
+        self._answer(self.baseline.on_joint_state(header_stamp_s(msg), q_rad))
 
     def _answer(self, estimate: TargetEstimate | None) -> None:
         if estimate is None:

@@ -26,7 +26,7 @@ from hrm_msgs_py.topics import (
     VR_OVERLAY_TOPIC,
 )
 from hrm_planner.conversions import diagnostics_msg
-from hrm_vr.conversions import image_msg, rgb_from_msg, subscribe_task
+from hrm_vr.conversions import header_stamp_s, image_msg, rgb_from_msg, subscribe_task
 from hrm_vr.stats import WallCosts
 from hrm_vr.vr_overlay import OverlayFrame, VirtualModel
 
@@ -63,7 +63,7 @@ class VrOverlayNode(RigNode):
         except ValueError as error:
             self._reject(f'bad camera image: {error}')
             return
-        stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp_s = header_stamp_s(msg)
         frame = self.model.compose(rgb, stamp_s)
         self._overlay_pub.publish(image_msg(frame.rgb, msg.header.stamp, msg.header.frame_id))
         if frame.error_px is not None:
