@@ -34,7 +34,6 @@ from typing import Any
 import numpy as np
 import yaml
 from bench_common import REPO_DIR, SCENARIO_DIR, console_task, markdown_table
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 
 from hrm_bringup.bringup import RunningGraph
@@ -92,21 +91,10 @@ class LastJointState:
         assert graph.watcher is not None
         self._lock = threading.Lock()
         self._q_rad: np.ndarray | None = None
-        node = graph.watcher.node
-        node.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_state,
-                                 topic_qos(JOINT_STATES_TOPIC))
-        self._executor = SingleThreadedExecutor(context=graph.watcher.context)
-        self._executor.add_node(node)
-        self._running = True
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while self._running:
-            try:
-                self._executor.spin_once(timeout_sec=0.1)
-            except (ExternalShutdownException, RuntimeError):
-                return
+        self._watcher = graph.watcher
+        graph.watcher.node.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_state,
+                                               topic_qos(JOINT_STATES_TOPIC))
+        graph.watcher.spin_in_background()
 
     def _on_state(self, msg: JointState) -> None:
         with self._lock:
@@ -128,8 +116,7 @@ class LastJointState:
         raise RuntimeError('no settled joint state within 30 s')
 
     def stop(self) -> None:
-        self._running = False
-        self._thread.join(timeout=2.0)
+        self._watcher.stop_spinning()
 
 
 def run_method(chain: list[dict[str, Any]], target_source: str, factor: float,

@@ -6,13 +6,11 @@ from __future__ import annotations
 
 import math
 import sys
-import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 
 from hrm_bringup.bringup import RunningGraph
@@ -23,6 +21,7 @@ from hrm_msgs_py.conversions import topic_qos
 from hrm_msgs_py.topics import JOINT_STATES_TOPIC
 from hrm_planner.scenario import parse_scenario
 from hrm_vr.camera import CameraRig
+from hrm_vr.conversions import header_stamp_s
 from hrm_vr.scene import mark_points_world
 
 BENCH_DIR = Path(__file__).resolve().parents[1] / 'bench'
@@ -63,28 +62,15 @@ def test_camera_rate_overlays_and_the_final_mark_error(tmp_path: Path) -> None:
         assert graph.start() is None
         node = graph.watcher.node
         node.create_subscription(JointState, JOINT_STATES_TOPIC, lambda msg: states.__setitem__(
-            round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) * 1000),
+            round(header_stamp_s(msg) * 1000),
             np.array(msg.position)), topic_qos(JOINT_STATES_TOPIC))
         capture = VrCapture(node)
-        executor = SingleThreadedExecutor(context=graph.watcher.context)
-        executor.add_node(node)
-        running = True
-
-        def spin() -> None:
-            while running:
-                try:
-                    executor.spin_once(timeout_sec=0.1)
-                except (ExternalShutdownException, RuntimeError):
-                    return
-
-        thread = threading.Thread(target=spin, daemon=True)
-        thread.start()
+        graph.watcher.spin_in_background()
         summary_path = tmp_path / 'summary.json'
         code = run_console(graph, _console_command(path, summary_path, 120.0), 120.0)
         assert code == 0, (tmp_path / 'logs').iterdir()
         vr = capture.finish(0.0, tmp_path)
-        running = False
-        thread.join(timeout=2.0)
+        graph.watcher.stop_spinning()
     assert vr.camera_image_rate_hz == pytest.approx(10.0, abs=0.05)
     assert vr.overlay_frames == vr.camera_frames  # one overlay per camera image
     assert set(vr.pngs) == {'start', 'mid', 'end'}

@@ -25,6 +25,7 @@ import os
 import signal
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -32,7 +33,7 @@ from pathlib import Path
 import rclpy
 from ament_index_python.packages import get_package_share_directory
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
@@ -63,13 +64,40 @@ class GraphWatcher:
         self.context = Context()
         rclpy.init(context=self.context)
         self.node = Node(name, context=self.context, start_parameter_services=False)
+        self._spinning = False
+        self._spin_thread: threading.Thread | None = None
 
     def visible(self) -> set[str]:
         """Fully qualified names of the nodes discovered so far."""
         return {f'{ns.rstrip("/")}/{name}' for name, ns in
                 self.node.get_node_names_and_namespaces()}
 
+    def spin_in_background(self) -> None:
+        """Run the watcher node's callbacks (subscriptions added by readers of the run) on a
+        thread of its own until `stop_spinning` or shutdown."""
+        executor = SingleThreadedExecutor(context=self.context)
+        executor.add_node(self.node)
+        self._spinning = True
+
+        def spin() -> None:
+            while self._spinning:
+                try:
+                    executor.spin_once(timeout_sec=0.1)
+                except (ExternalShutdownException, RuntimeError):  # the context shut down
+                    return
+
+        self._spin_thread = threading.Thread(target=spin, daemon=True, name='watcher')
+        self._spin_thread.start()
+
+    def stop_spinning(self) -> None:
+        """Stop the thread of `spin_in_background` (no callback runs after this returns)."""
+        self._spinning = False
+        if self._spin_thread is not None:
+            self._spin_thread.join(timeout=2.0)
+            self._spin_thread = None
+
     def close(self) -> None:
+        self.stop_spinning()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
 

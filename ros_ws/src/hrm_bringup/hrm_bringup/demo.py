@@ -40,7 +40,6 @@ from typing import Any
 import numpy as np
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
@@ -206,21 +205,10 @@ class DiagnosticsCollector:
         self.first_frames: dict[str, dict[str, int]] = {}  # as first heard: after bring-up
         self.lockstep: dict[str, str] = {}  # the clock's last lockstep status values
         self._lock = threading.Lock()
-        node = graph.watcher.node
-        node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
-                                 topic_qos(DIAGNOSTICS_TOPIC))
-        self._executor = SingleThreadedExecutor(context=graph.watcher.context)
-        self._executor.add_node(node)
-        self._thread = threading.Thread(target=self._spin, daemon=True, name='diagnostics')
-        self._running = True
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while self._running:
-            try:
-                self._executor.spin_once(timeout_sec=0.1)
-            except (ExternalShutdownException, RuntimeError):  # the context shut down
-                return
+        self._watcher = graph.watcher
+        graph.watcher.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                               self._on_diagnostics, topic_qos(DIAGNOSTICS_TOPIC))
+        graph.watcher.spin_in_background()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         with self._lock:
@@ -245,8 +233,7 @@ class DiagnosticsCollector:
     def stop(self) -> tuple[dict[str, dict[str, float]], dict[str, int], dict[str, str]]:
         """Stop listening: the utilization values per status, and how much each frame counter
         grew while the collector listened (the console run), summed over the statuses."""
-        self._running = False
-        self._thread.join(timeout=2.0)
+        self._watcher.stop_spinning()
         with self._lock:
             totals = dict.fromkeys(FRAME_KEYS, 0)
             for name, counters in self.frames.items():

@@ -20,7 +20,7 @@ from std_msgs.msg import Float64
 
 from hrm_msgs_py.conversions import topic_qos
 from hrm_msgs_py.topics import CAMERA_IMAGE_TOPIC, VR_MARK_ERROR_TOPIC, VR_OVERLAY_TOPIC
-from hrm_vr.conversions import rgb_from_msg
+from hrm_vr.conversions import header_stamp_s, rgb_from_msg
 
 KEEP_EVERY_S = 1.0
 """Overlay frames kept during the run: the first, one per simulated second, the latest."""
@@ -40,9 +40,6 @@ class VrRecord:
     last_frame_stamp_s: float | None  # the camera's last frame (the final error's)
     pngs: dict[str, str]
 
-
-def _stamp_s(msg: Image) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
 class VrCapture:
@@ -65,11 +62,11 @@ class VrCapture:
 
     def _on_camera(self, msg: Image) -> None:
         with self._lock:
-            self._camera_stamps_s.append(_stamp_s(msg))
+            self._camera_stamps_s.append(header_stamp_s(msg))
             self._camera_wall_s.append(time.monotonic())
 
     def _on_overlay(self, msg: Image) -> None:
-        stamp = _stamp_s(msg)
+        stamp = header_stamp_s(msg)
         with self._lock:
             self._overlay_count += 1
             if not self._overlays or math.floor(stamp / KEEP_EVERY_S) > math.floor(
@@ -91,13 +88,13 @@ class VrCapture:
                 last_camera = self._camera_stamps_s[-1] if self._camera_stamps_s else None
                 latest = self._latest_overlay
             if last_camera is not None and latest is not None and (
-                    _stamp_s(latest) >= last_camera - 1e-9):
+                    header_stamp_s(latest) >= last_camera - 1e-9):
                 break
             time.sleep(0.1)
         time.sleep(0.3)  # the last error value follows its overlay
         with self._lock:
             if self._latest_overlay is not None:
-                self._overlays[_stamp_s(self._latest_overlay)] = self._latest_overlay
+                self._overlays[header_stamp_s(self._latest_overlay)] = self._latest_overlay
             stamps, walls = list(self._camera_stamps_s), list(self._camera_wall_s)
             overlays, errors = dict(self._overlays), list(self._errors_px)
             count = self._overlay_count
