@@ -78,9 +78,10 @@ def test_monitor_decodes_segments_from_another_process():
         printed = _stop(monitor)
     assert monitor.returncode == 0, monitor.stderr.read()
     assert len(lines) == 4, lines
-    assert 'BC->RT RT03 R SA01 WC5 | status RT03 ok | JointCommand(mode=TRACK ' \
-           'position_rad=0.500000 velocity_rad_s=-0.250000)' in lines[0]
-    assert lines[0].startswith('[joint A] t=')
+    # The two buses are two topics: DDS keeps the order within each, not across them.
+    command = [line for line in lines if 'BC->RT RT03 R SA01 WC5 | status RT03 ok | '
+               'JointCommand(mode=TRACK position_rad=0.500000 velocity_rad_s=-0.250000)' in line]
+    assert len(command) == 1 and command[0].startswith('[joint A] t='), lines
     assert sum('RT->BC RT04 T SA02 WC6 | NO RESPONSE' in line for line in lines) == 1
     assert sum('[ground B]' in line and 'ERROR in RT segment: ParityError' in line
                for line in lines) == 1
