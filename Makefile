@@ -78,6 +78,7 @@ $(KEY_FILE):
 
 lint: $(STAMPS)/deps
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
 
 # Two workers (each its own ROS_DOMAIN_ID, conftest.py), whole files per worker: lockstep makes
 # the graph tests independent of the load the other worker puts on the machine.

@@ -28,10 +28,20 @@ def stats_us(samples_s: Sequence[float]) -> dict[str, float]:
     """p50, p99, max and mean of wall times given in seconds, in microseconds."""
     us = np.asarray(samples_s, dtype=float) * 1e6
     if us.size == 0:
-        return {'p50': float('nan'), 'p99': float('nan'), 'max': float('nan'),
-                'mean': float('nan'), 'n': 0}
-    return {'p50': float(np.percentile(us, 50)), 'p99': float(np.percentile(us, 99)),
-            'max': float(us.max()), 'mean': float(us.mean()), 'n': int(us.size)}
+        return {
+            'p50': float('nan'),
+            'p99': float('nan'),
+            'max': float('nan'),
+            'mean': float('nan'),
+            'n': 0,
+        }
+    return {
+        'p50': float(np.percentile(us, 50)),
+        'p99': float(np.percentile(us, 99)),
+        'max': float(us.max()),
+        'mean': float(us.mean()),
+        'n': int(us.size),
+    }
 
 
 def time_call_s(fn: Callable[[], object], repetitions: int) -> list[float]:
@@ -46,6 +56,7 @@ def time_call_s(fn: Callable[[], object], repetitions: int) -> list[float]:
 
 def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
     """A GitHub markdown table; floats printed with 4 significant digits."""
+
     def cell(value: object) -> str:
         if isinstance(value, float):
             return f'{value:.4g}'
@@ -69,8 +80,18 @@ def cpu_model() -> str:
 
 def machine_lines() -> list[str]:
     """Markdown bullet lines: CPU, cores, load, Python and the versions that matter."""
-    packages = ('pin', 'coal', 'numpy', 'pin-pink', 'daqp', 'qpsolvers',
-                'roboticstoolbox-python', 'scipy', 'psutil', 'ros-jazzy-rclpy')
+    packages = (
+        'pin',
+        'coal',
+        'numpy',
+        'pin-pink',
+        'daqp',
+        'qpsolvers',
+        'roboticstoolbox-python',
+        'scipy',
+        'psutil',
+        'ros-jazzy-rclpy',
+    )
     versions = []
     for name in packages:
         try:
@@ -86,8 +107,9 @@ def machine_lines() -> list[str]:
     ]
 
 
-def console_task(folder: Path, number: int, scenario: dict[str, Any], timeout_s: float
-                 ) -> dict[str, Any]:
+def console_task(
+    folder: Path, number: int, scenario: dict[str, Any], timeout_s: float
+) -> dict[str, Any]:
     """Run one task with the operator console as a user does (`console run`, joining the
     lockstep); its summary, or {'final_state': 'no summary: <its last line>'} when it was refused
     or failed before one. The task, summary and log stay in `folder` as task_N.yaml,
@@ -97,10 +119,28 @@ def console_task(folder: Path, number: int, scenario: dict[str, Any], timeout_s:
     summary_path, log_path = folder / f'summary_{number}.json', folder / f'console_{number}.log'
     with open(log_path, 'w') as log:
         subprocess.run(
-            ['ros2', 'run', 'hrm_console', 'console', 'run', str(path),
-             '--summary-json', str(summary_path), '--real-time-timeout', f'{timeout_s:g}',
-             '--print-period', '60', '--ros-args', '-p', 'use_sim_time:=true'],
-            env=os.environ, stdout=log, stderr=log, timeout=timeout_s + 100.0)
+            [
+                'ros2',
+                'run',
+                'hrm_console',
+                'console',
+                'run',
+                str(path),
+                '--summary-json',
+                str(summary_path),
+                '--real-time-timeout',
+                f'{timeout_s:g}',
+                '--print-period',
+                '60',
+                '--ros-args',
+                '-p',
+                'use_sim_time:=true',
+            ],
+            env=os.environ,
+            stdout=log,
+            stderr=log,
+            timeout=timeout_s + 100.0,
+        )
     if summary_path.is_file():
         return json.loads(summary_path.read_text())
     lines = log_path.read_text().strip().splitlines()

@@ -42,9 +42,12 @@ _FIRST_WORD = slice(16, 20)
 
 
 def _qos() -> QoSProfile:
-    return QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                      history=HistoryPolicy.KEEP_LAST)
+    return QoSProfile(
+        depth=200,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        history=HistoryPolicy.KEEP_LAST,
+    )
 
 
 def reader_main(messages: int) -> None:
@@ -115,8 +118,14 @@ def measure(readers: int, messages: int) -> dict[str, float]:
     node.create_subscription(String, READY_TOPIC, lambda m: ready.add(m.data), _qos())
     executor = EventsExecutor()
     executor.add_node(node)
-    children = [subprocess.Popen([sys.executable, __file__, '--reader', str(messages)],
-                                 stdout=subprocess.PIPE, text=True) for _ in range(readers)]
+    children = [
+        subprocess.Popen(
+            [sys.executable, __file__, '--reader', str(messages)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for _ in range(readers)
+    ]
     try:
         probe, msg = UInt32MultiArray(), UInt32MultiArray()
         probe.data = [0xFFFFFFFF] * FRAME_WORDS
@@ -143,8 +152,12 @@ def measure(readers: int, messages: int) -> dict[str, float]:
         node.destroy_node()
     taken = [int(out[0]) for out in outputs]
     reader_us = [1e6 * float(out[1]) / max(int(out[0]), 1) for out in outputs]
-    return {'readers': readers, 'publish_us': publish_us,
-            'reader_us': sum(reader_us) / len(reader_us), 'lost': sum(messages - t for t in taken)}
+    return {
+        'readers': readers,
+        'publish_us': publish_us,
+        'reader_us': sum(reader_us) / len(reader_us),
+        'lost': sum(messages - t for t in taken),
+    }
 
 
 def run(quick: bool = False, messages: int = 3000) -> str:
@@ -155,17 +168,27 @@ def run(quick: bool = False, messages: int = 3000) -> str:
         rows = []
         for readers in READERS:
             found = measure(readers, count)
-            rows.append((readers, f"{found['publish_us']:.0f}",
-                         f"{found['publish_us'] / readers:.0f}", f"{found['reader_us']:.0f}",
-                         found['lost']))
+            rows.append(
+                (
+                    readers,
+                    f'{found["publish_us"]:.0f}',
+                    f'{found["publish_us"] / readers:.0f}',
+                    f'{found["reader_us"]:.0f}',
+                    found['lost'],
+                )
+            )
     finally:
         rclpy.shutdown()
-    table = markdown_table(('readers', 'publish CPU [us/msg]', 'per reader [us]',
-                            'reader CPU [us/delivery]', 'lost'), rows)
-    return (f'### DDS delivery cost (one tracked message, {count} messages of '
-            f'{FRAME_WORDS} words per row)\n\n{table}\n\nReliable, transient local, depth '
-            '200 (the tracked topics\' QoS), Fast DDS shared memory; reader CPU is the whole '
-            'reader process (callback, take, listener thread) per message.')
+    table = markdown_table(
+        ('readers', 'publish CPU [us/msg]', 'per reader [us]', 'reader CPU [us/delivery]', 'lost'),
+        rows,
+    )
+    return (
+        f'### DDS delivery cost (one tracked message, {count} messages of '
+        f'{FRAME_WORDS} words per row)\n\n{table}\n\nReliable, transient local, depth '
+        "200 (the tracked topics' QoS), Fast DDS shared memory; reader CPU is the whole "
+        'reader process (callback, take, listener thread) per message.'
+    )
 
 
 def main(argv: list[str]) -> None:

@@ -51,8 +51,9 @@ def configurations(quick: bool) -> tuple[dict, list[np.ndarray], list[float]]:
     if record is None:
         raise RuntimeError('no closed-loop run for the distance benchmark scene')
     kinematics = ArmKinematics(base.robot)
-    brute = BruteForceDistanceIndex(base.robot.segment_radius_m, base.obstacles,
-                                    base.safety_threshold_m)
+    brute = BruteForceDistanceIndex(
+        base.robot.segment_radius_m, base.obstacles, base.safety_threshold_m
+    )
     samples = []
     for t, q in zip(record.t_s, record.q_rad, strict=True):
         kinematics.update(np.array(q))
@@ -124,38 +125,58 @@ def run(quick: bool = False, plot_path: Path | None = BENCH_DIR / 'index_scaling
                 worst, mismatch = agreement[name]
                 agree = f'{worst:.2e} m, {mismatch} safe-flag mismatches'
             rows.append((n, name, s['n'], s['p50'], s['p99'], mean_calls, agree))
-    table = markdown_table(('obstacles', 'index', 'queries', 'p50 [us]', 'p99 [us]',
-                            'narrowphase calls (mean)', 'max |H_dmin - true| below threshold'),
-                           rows)
+    table = markdown_table(
+        (
+            'obstacles',
+            'index',
+            'queries',
+            'p50 [us]',
+            'p99 [us]',
+            'narrowphase calls (mean)',
+            'max |H_dmin - true| below threshold',
+        ),
+        rows,
+    )
     pre = curves['pre-selected']
-    growth = (f'Growth of the pre-selected index from {counts[0]} to {counts[-1]} obstacles '
-              f'({counts[-1] // counts[0]}x): p50 x{pre[-1] / pre[0]:.2f}; brute force '
-              f"x{curves['brute force'][-1] / curves['brute force'][0]:.1f}.")
+    growth = (
+        f'Growth of the pre-selected index from {counts[0]} to {counts[-1]} obstacles '
+        f'({counts[-1] // counts[0]}x): p50 x{pre[-1] / pre[0]:.2f}; brute force '
+        f'x{curves["brute force"][-1] / curves["brute force"][0]:.1f}.'
+    )
     if plot_path is not None:
         _plot(counts, curves, calls_curve, plot_path)
-    return '\n'.join([
-        '### Distance index scaling',
-        '',
-        f'{len(qs)} configurations of a planned run (nearest to the obstacles first); the '
-        f'brute-force and marker-point indices stop after {budget_s:g} s per obstacle count '
-        '(at least 3 queries). Agreement over the configurations all indices evaluated.',
-        '',
-        table,
-        '',
-        growth,
-        '' if plot_path is None else f'\n![index scaling]({plot_path.name})',
-    ])
+    return '\n'.join(
+        [
+            '### Distance index scaling',
+            '',
+            f'{len(qs)} configurations of a planned run (nearest to the obstacles first); the '
+            f'brute-force and marker-point indices stop after {budget_s:g} s per obstacle count '
+            '(at least 3 queries). Agreement over the configurations all indices evaluated.',
+            '',
+            table,
+            '',
+            growth,
+            '' if plot_path is None else f'\n![index scaling]({plot_path.name})',
+        ]
+    )
 
 
-def _plot(counts: tuple[int, ...], curves: dict[str, list[float]],
-          calls: dict[str, list[float]], path: Path) -> None:
+def _plot(
+    counts: tuple[int, ...],
+    curves: dict[str, list[float]],
+    calls: dict[str, list[float]],
+    path: Path,
+) -> None:
     figure, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
     for name in INDICES:
         left.loglog(counts, curves[name], marker='o', label=name)
         right.loglog(counts, np.maximum(calls[name], 0.1), marker='o', label=name)
     left.set(xlabel='obstacles', ylabel='time per query p50 [us]', title='query time')
-    right.set(xlabel='obstacles', ylabel='narrowphase calls per query (mean)',
-              title='exact distance calls')
+    right.set(
+        xlabel='obstacles',
+        ylabel='narrowphase calls per query (mean)',
+        title='exact distance calls',
+    )
     for axis in (left, right):
         axis.grid(True, which='both', alpha=0.3)
         axis.legend()

@@ -69,12 +69,21 @@ def verification_chain(count: int, seed: int = SEED) -> list[dict[str, Any]]:
         target = list(q)
         for joint in (3, 4, 5):
             low, high = limits[joint]
-            target[joint - 1] = float(np.clip(
-                paper[joint - 1] + rng.uniform(-SPREAD_DEG, SPREAD_DEG),
-                low + LIMIT_MARGIN_DEG, high - LIMIT_MARGIN_DEG))
-        data = {**base, 'name': f'fig5_{len(chain) + 1}', 'obstacles': base['obstacles'],
-                'q_initial_deg': [round(v, 4) for v in q],
-                'q_target_deg': [round(v, 4) for v in target], 'time_limit_s': 60}
+            target[joint - 1] = float(
+                np.clip(
+                    paper[joint - 1] + rng.uniform(-SPREAD_DEG, SPREAD_DEG),
+                    low + LIMIT_MARGIN_DEG,
+                    high - LIMIT_MARGIN_DEG,
+                )
+            )
+        data = {
+            **base,
+            'name': f'fig5_{len(chain) + 1}',
+            'obstacles': base['obstacles'],
+            'q_initial_deg': [round(v, 4) for v in q],
+            'q_target_deg': [round(v, 4) for v in target],
+            'time_limit_s': 60,
+        }
         scenario = parse_scenario(data)
         camera.set_task(TaskView(0, scenario, 0.0))
         if not detect_marks(camera.film(scenario.q_initial_rad, 0.0).rgb).all_found:
@@ -92,8 +101,9 @@ class LastJointState:
         self._lock = threading.Lock()
         self._q_rad: np.ndarray | None = None
         self._watcher = graph.watcher
-        graph.watcher.node.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_state,
-                                               topic_qos(JOINT_STATES_TOPIC))
+        graph.watcher.node.create_subscription(
+            JointState, JOINT_STATES_TOPIC, self._on_state, topic_qos(JOINT_STATES_TOPIC)
+        )
         graph.watcher.spin_in_background()
 
     def _on_state(self, msg: JointState) -> None:
@@ -119,16 +129,21 @@ class LastJointState:
         self._watcher.stop_spinning()
 
 
-def run_method(chain: list[dict[str, Any]], target_source: str, factor: float,
-               folder: Path) -> list[dict[str, Any]]:
+def run_method(
+    chain: list[dict[str, Any]], target_source: str, factor: float, folder: Path
+) -> list[dict[str, Any]]:
     """Every verification through one graph: the console's summary of each, with the end error
     against the true target."""
     folder.mkdir(parents=True, exist_ok=True)
     first = chain[0]['q_initial_deg']
-    options = GraphOptions(real_time_factor=factor, monitor=False, vr=True,
-                           target_source=target_source,
-                           extra_participants=('operator_console',),
-                           initial_positions_rad=tuple(math.radians(v) for v in first))
+    options = GraphOptions(
+        real_time_factor=factor,
+        monitor=False,
+        vr=True,
+        target_source=target_source,
+        extra_participants=('operator_console',),
+        initial_positions_rad=tuple(math.radians(v) for v in first),
+    )
     rig = CameraRig(parse_scenario(chain[0]).robot)
     results: list[dict[str, Any]] = []
     with RunningGraph(options, folder / 'logs', startup_timeout_s=120.0) as graph:
@@ -142,8 +157,9 @@ def run_method(chain: list[dict[str, Any]], target_source: str, factor: float,
             result = console_task(folder, index + 1, data, 120.0)
             q_end = last_state.settled()
             truth = parse_scenario(data).q_target_rad
-            result['true_end_error_m'] = float(np.linalg.norm(
-                rig.tool_pose(q_end)[:3, 3] - rig.tool_pose(truth)[:3, 3]))
+            result['true_end_error_m'] = float(
+                np.linalg.norm(rig.tool_pose(q_end)[:3, 3] - rig.tool_pose(truth)[:3, 3])
+            )
             results.append(result)
             q_start_deg = [round(math.degrees(v), 6) for v in q_end]
             for joint, value_deg in data['locked_joints_deg'].items():  # as locked, not as
@@ -163,12 +179,15 @@ def _series(results: list[dict[str, Any]], key: str) -> list[float]:
 def plot(runs: dict[str, list[dict[str, Any]]], path: Path) -> None:
     """Response time over the verifications, both methods, simulated and wall time."""
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharex=True)
-    for axis, key, title in ((axes[0], 'task_response_sim_s', 'simulated time'),
-                             (axes[1], 'task_response_wall_s', 'wall time')):
+    for axis, key, title in (
+        (axes[0], 'task_response_sim_s', 'simulated time'),
+        (axes[1], 'task_response_wall_s', 'wall time'),
+    ):
         for (label, results), marker in zip(runs.items(), ('o', 's'), strict=True):
             values = [1000 * r[key] if r.get(key) is not None else np.nan for r in results]
             axis.plot(range(1, len(values) + 1), values, marker=marker, label=label)
@@ -194,33 +213,60 @@ def report(runs: dict[str, list[dict[str, Any]]], factor: float, wall_s: float) 
         row: list[object] = [label, f'{succeeded}/{len(results)}']
         for key in ('task_response_sim_s', 'task_response_wall_s'):
             values = _series(results, key)
-            row += [_ms(float(np.percentile(values, 50)) if values else None),
-                    _ms(float(np.percentile(values, 99)) if values else None)]
+            row += [
+                _ms(float(np.percentile(values, 50)) if values else None),
+                _ms(float(np.percentile(values, 99)) if values else None),
+            ]
         errors = _series(results, 'true_end_error_m')
-        row += [f'{1000 * float(np.median(errors)):.2f}' if errors else '-',
-                f'{1000 * max(errors):.2f}' if errors else '-']
+        row += [
+            f'{1000 * float(np.median(errors)):.2f}' if errors else '-',
+            f'{1000 * max(errors):.2f}' if errors else '-',
+        ]
         rows.append(row)
     count = max(len(r) for r in runs.values())
-    return '\n'.join([
-        '### Fig. 5: response time, VR method vs machine vision', '',
-        f'{count} verifications per method, each method in its own graph (lockstep, real-time '
-        f'factor {factor:g}, end camera at 10 Hz sim), {wall_s:.0f} s wall in all. Response = '
-        'the upload of the instruction -> the first TRACK joint command on the joint bus.', '',
-        markdown_table(('method', 'succeeded', 'p50 [ms sim]', 'p99 [ms sim]', 'p50 [ms wall]',
-                        'p99 [ms wall]', 'end error p50 [mm]', 'end error max [mm]'), rows), '',
-        'What it shows: with the target state from the virtual model the notebook plans at once; '
-        'the vision method first waits for the next camera frame (up to one frame period in '
-        'simulated time), then detects the marks, solves PnP and IK (a few ms of wall time); its '
-        'target carries the PnP error (a fraction of a millimetre at the grasp point here), '
-        'below the planner\'s own stopping tolerance, so both end about as close. What it does '
-        'not show: a real camera\'s noise, blur, exposure and lighting (the emulated image is '
-        'noise-free, so detection is easy and accurate), nor the paper\'s own machine-vision '
-        'pipeline, which the paper does not describe. Wall-time outliers of a second or more '
-        'occur in both methods (not diagnosed; the simulated times show none).'])
+    return '\n'.join(
+        [
+            '### Fig. 5: response time, VR method vs machine vision',
+            '',
+            f'{count} verifications per method, each method in its own graph (lockstep, real-time '
+            f'factor {factor:g}, end camera at 10 Hz sim), {wall_s:.0f} s wall in all. Response = '
+            'the upload of the instruction -> the first TRACK joint command on the joint bus.',
+            '',
+            markdown_table(
+                (
+                    'method',
+                    'succeeded',
+                    'p50 [ms sim]',
+                    'p99 [ms sim]',
+                    'p50 [ms wall]',
+                    'p99 [ms wall]',
+                    'end error p50 [mm]',
+                    'end error max [mm]',
+                ),
+                rows,
+            ),
+            '',
+            'What it shows: with the target state from the virtual model the notebook plans at '
+            'once; the vision method first waits for the next camera frame (up to one frame '
+            'period in simulated time), then detects the marks, solves PnP and IK (a few ms of '
+            'wall time); its target carries the PnP error (a fraction of a millimetre at the '
+            "grasp point here), below the planner's own stopping tolerance, so both end about "
+            "as close. What it does not show: a real camera's noise, blur, exposure and "
+            'lighting (the emulated image is noise-free, so detection is easy and accurate), '
+            "nor the paper's own machine-vision pipeline, which the paper does not describe. "
+            'Wall-time outliers of a second or more occur in both methods (not diagnosed; the '
+            'simulated times show none).',
+        ]
+    )
 
 
-def run(quick: bool = False, verifications: int = 20, factor: float = 1.0,
-        plot_path: Path | None = None, keep: Path | None = None) -> str:
+def run(
+    quick: bool = False,
+    verifications: int = 20,
+    factor: float = 1.0,
+    plot_path: Path | None = None,
+    keep: Path | None = None,
+) -> str:
     """Both methods over the same chain; the table (and the plot when asked)."""
     chain = verification_chain(2 if quick else verifications)
     started = time.perf_counter()
@@ -239,15 +285,28 @@ def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='two verifications, unpaced')
     parser.add_argument('--verifications', type=int, default=20)
-    parser.add_argument('--factor', type=float, default=1.0,
-                        help='real-time factor of the clock (0: unpaced)')
-    parser.add_argument('--plot', default=str(DEFAULT_PLOT),
-                        help='where to write the figure (empty: no figure)')
-    parser.add_argument('--keep', type=Path, default=None,
-                        help='keep the tasks, console logs and node logs in this folder')
+    parser.add_argument(
+        '--factor', type=float, default=1.0, help='real-time factor of the clock (0: unpaced)'
+    )
+    parser.add_argument(
+        '--plot', default=str(DEFAULT_PLOT), help='where to write the figure (empty: no figure)'
+    )
+    parser.add_argument(
+        '--keep',
+        type=Path,
+        default=None,
+        help='keep the tasks, console logs and node logs in this folder',
+    )
     args = parser.parse_args(argv)
-    print(run(args.quick, args.verifications, args.factor,
-              Path(args.plot) if args.plot else None, args.keep))
+    print(
+        run(
+            args.quick,
+            args.verifications,
+            args.factor,
+            Path(args.plot) if args.plot else None,
+            args.keep,
+        )
+    )
 
 
 if __name__ == '__main__':

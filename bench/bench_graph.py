@@ -43,10 +43,24 @@ def demo_run(factor: str, scenario: Path, timeout_s: float) -> dict[str, Any]:
         started = time.perf_counter()
         try:
             done = subprocess.run(
-                [sys.executable, '-m', 'hrm_bringup.demo', '--out', out, '--scenario',
-                 str(scenario), '--real-time-factor', factor, '--timeout',
-                 f'{timeout_s:g}'], env=os.environ, capture_output=True, text=True,
-                timeout=timeout_s + 120.0)
+                [
+                    sys.executable,
+                    '-m',
+                    'hrm_bringup.demo',
+                    '--out',
+                    out,
+                    '--scenario',
+                    str(scenario),
+                    '--real-time-factor',
+                    factor,
+                    '--timeout',
+                    f'{timeout_s:g}',
+                ],
+                env=os.environ,
+                capture_output=True,
+                text=True,
+                timeout=timeout_s + 120.0,
+            )
         except subprocess.TimeoutExpired:
             return {'error': f'demo did not finish within {timeout_s + 120:g} s'}
         summary_path = Path(out) / 'summary.json'
@@ -72,10 +86,12 @@ def _utilization(summary: dict[str, Any]) -> str:
                 return f'{100 * float(found[key]):.1f}%'
         return '-'
 
-    return (f"joint A {pick('joint bus A', 'utilization')} / B "
-            f"{pick('joint bus B', 'utilization')} (schedule "
-            f"{pick('joint bus A', 'schedule_busiest_minor_frame_utilization')}), ground A "
-            f"{pick('ground bus A (RT 10)', 'utilization')}")
+    return (
+        f'joint A {pick("joint bus A", "utilization")} / B '
+        f'{pick("joint bus B", "utilization")} (schedule '
+        f'{pick("joint bus A", "schedule_busiest_minor_frame_utilization")}), ground A '
+        f'{pick("ground bus A (RT 10)", "utilization")}'
+    )
 
 
 def verdict(summary: dict[str, Any], factor: float | None) -> tuple[bool, str]:
@@ -85,8 +101,11 @@ def verdict(summary: dict[str, Any], factor: float | None) -> tuple[bool, str]:
     reasons = []
     if not summary.get('success'):
         violations = '; '.join(summary.get('check', {}).get('violations', []))[:80]
-        reasons.append(f"run failed (console {summary.get('console', {}).get('final_state')}"
-                       + (f', checker: {violations}' if violations else '') + ')')
+        reasons.append(
+            f'run failed (console {summary.get("console", {}).get("final_state")}'
+            + (f', checker: {violations}' if violations else '')
+            + ')'
+        )
     if factor is not None and achieved < SUSTAINED_FRACTION * factor:
         reasons.append(f'achieved {achieved:.2f}')
     if missed is None or missed > 0:
@@ -102,8 +121,11 @@ def short_task(folder: Path) -> Path:
     """The quick input: the paper task's start, a target 6 deg away on joints 3-5 and no
     obstacle (a few seconds of motion through the whole graph)."""
     data = yaml.safe_load((SCENARIO_DIR / 'paper_fig4.yaml').read_text())
-    data.update(name='paper_fig4_short', obstacles=[],
-                q_target_deg=[0, -180, -134.93, -68.31, 27.57, 0, 90])
+    data.update(
+        name='paper_fig4_short',
+        obstacles=[],
+        q_target_deg=[0, -180, -134.93, -68.31, 27.57, 0, 90],
+    )
     path = folder / 'paper_fig4_short.yaml'
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
@@ -125,45 +147,80 @@ def _tables(scenario: Path, factors: tuple[str, ...], timeout_s: float) -> str:
             continue
         _, text = verdict(s, _factor(factor))
         frames = s.get('joint_bus_frames') or {}
-        rows.append((
-            factor, f"{float(s.get('real_time_factor_achieved') or 0):.2f}", s.get('success'),
-            ' / '.join(str(frames.get(k, '-')) for k in ('frames', 'missed_frames',
-                                                        'frame_overruns', 'no_responses')),
-            _ms(s.get('latency_sim_s')), _ms(s.get('latency_wall_s')),
-            f"{float(s.get('task_duration_sim_s') or 0):.1f}",
-            f"{float(s.get('run_wall_s') or 0):.1f}", f"{float(s.get('demo_wall_s') or 0):.1f}",
-            _utilization(s), text))
+        rows.append(
+            (
+                factor,
+                f'{float(s.get("real_time_factor_achieved") or 0):.2f}',
+                s.get('success'),
+                ' / '.join(
+                    str(frames.get(k, '-'))
+                    for k in ('frames', 'missed_frames', 'frame_overruns', 'no_responses')
+                ),
+                _ms(s.get('latency_sim_s')),
+                _ms(s.get('latency_wall_s')),
+                f'{float(s.get("task_duration_sim_s") or 0):.1f}',
+                f'{float(s.get("run_wall_s") or 0):.1f}',
+                f'{float(s.get("demo_wall_s") or 0):.1f}',
+                _utilization(s),
+                text,
+            )
+        )
         cpu_columns.append(factor)
         for node, value in (s.get('cpu_s_per_sim_s') or {}).items():
             cpu.setdefault(node, {})[factor] = value
-    cpu_rows = [(node, *(f"{values[f]:.3f}" if f in values else '-' for f in cpu_columns))
-                for node, values in sorted(cpu.items())]
-    cpu_rows.append(('all nodes', *(f"{sum(v.get(f, 0.0) for v in cpu.values()):.3f}"
-                                    for f in cpu_columns)))
-    return '\n'.join([
-        '### Node graph', '',
-        f'One demo run of `{scenario.name}` per real-time factor under lockstep simulated time '
-        "('max' = unpaced; 11 node processes, DDS on localhost). Frames: joint-bus minor "
-        'frames started / missed / overruns / no-responses during the console run. Achieved = '
-        'simulated seconds of the task per wall second of the run (START to end); the demo '
-        'wall time is the whole job: bring-up, planning (the notebook holds the clock while it '
-        'plans), run, teardown and outputs.', '',
-        markdown_table(('factor set', 'achieved', 'success',
-                        'frames started / missed / overruns / no-responses',
-                        'command -> first motion [ms sim]', '[ms wall]', 'task [s sim]',
-                        'run wall [s]', 'demo wall [s]', 'bus utilization (measured)',
-                        'verdict'), rows),
-        '', 'CPU seconds per simulated second of the task, per node (process group, over the '
-        'console run: planning included, in the notebook):', '',
-        markdown_table(('node', *(f'factor {f}' for f in cpu_columns)), cpu_rows)])
+    cpu_rows = [
+        (node, *(f'{values[f]:.3f}' if f in values else '-' for f in cpu_columns))
+        for node, values in sorted(cpu.items())
+    ]
+    cpu_rows.append(
+        ('all nodes', *(f'{sum(v.get(f, 0.0) for v in cpu.values()):.3f}' for f in cpu_columns))
+    )
+    return '\n'.join(
+        [
+            '### Node graph',
+            '',
+            f'One demo run of `{scenario.name}` per real-time factor under lockstep simulated '
+            "time ('max' = unpaced; 11 node processes, DDS on localhost). Frames: joint-bus "
+            'minor frames started / missed / overruns / no-responses during the console run. '
+            'Achieved = simulated seconds of the task per wall second of the run (START to '
+            'end); the demo wall time is the whole job: bring-up, planning (the notebook holds '
+            'the clock while it plans), run, teardown and outputs.',
+            '',
+            markdown_table(
+                (
+                    'factor set',
+                    'achieved',
+                    'success',
+                    'frames started / missed / overruns / no-responses',
+                    'command -> first motion [ms sim]',
+                    '[ms wall]',
+                    'task [s sim]',
+                    'run wall [s]',
+                    'demo wall [s]',
+                    'bus utilization (measured)',
+                    'verdict',
+                ),
+                rows,
+            ),
+            '',
+            'CPU seconds per simulated second of the task, per node (process group, over the '
+            'console run: planning included, in the notebook):',
+            '',
+            markdown_table(('node', *(f'factor {f}' for f in cpu_columns)), cpu_rows),
+        ]
+    )
 
 
 def main(argv: list[str]) -> None:
     """Command line entry: print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='tiny input (tests)')
-    parser.add_argument('--factors', nargs='+', default=list(FACTORS),
-                        help="real-time factors, 'max' = unpaced (default: 1 max)")
+    parser.add_argument(
+        '--factors',
+        nargs='+',
+        default=list(FACTORS),
+        help="real-time factors, 'max' = unpaced (default: 1 max)",
+    )
     args = parser.parse_args(argv)
     print(run(args.quick, tuple(args.factors)))
 

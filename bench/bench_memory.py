@@ -22,8 +22,10 @@ import psutil
 from bench_common import SCENARIO_DIR, markdown_table
 
 # VmHWM of the child itself: ru_maxrss would carry the parent's peak over fork and exec.
-PRINT_HWM = ("print([line.split()[1] for line in open('/proc/self/status') "
-             "if line.startswith('VmHWM:')][0])\n")
+PRINT_HWM = (
+    "print([line.split()[1] for line in open('/proc/self/status') "
+    "if line.startswith('VmHWM:')][0])\n"
+)
 CORE_SCRIPT = (
     'import sys\n'
     'from hrm_planner.runner import run_scenario\n'
@@ -34,8 +36,9 @@ CORE_SCRIPT = (
 
 def _child_peak_mib(argv: list[str]) -> float:
     """Peak RSS of a child process that runs to completion [MiB] (its VmHWM, printed last)."""
-    done = subprocess.run(argv, env=os.environ, capture_output=True, text=True, check=True,
-                          timeout=600)
+    done = subprocess.run(
+        argv, env=os.environ, capture_output=True, text=True, check=True, timeout=600
+    )
     return int(done.stdout.strip().splitlines()[-1]) / 1024.0
 
 
@@ -50,14 +53,21 @@ def _hwm_mib(process: psutil.Process) -> float:
     return 0.0
 
 
-def _running_peak_mib(argv: list[str], settle_s: float,
-                      ready: str | None = None) -> tuple[float, float, int]:
+def _running_peak_mib(
+    argv: list[str], settle_s: float, ready: str | None = None
+) -> tuple[float, float, int]:
     """(sum, largest, processes) of the peak RSS of a started process tree after it settles.
 
     The tree is stopped with SIGINT (then SIGKILL of what is left) before returning.
     """
-    proc = subprocess.Popen(argv, env=os.environ, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        argv,
+        env=os.environ,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
     try:
         deadline = time.monotonic() + 90.0
         if ready is not None and proc.stdout is not None:
@@ -81,25 +91,44 @@ def _running_peak_mib(argv: list[str], settle_s: float,
 def run(quick: bool = False) -> str:
     """The memory table as markdown."""
     python = sys.executable
-    rows = [('python + numpy (baseline)', 1,
-             _child_peak_mib([python, '-c', 'import numpy\n' + PRINT_HWM]), '-')]
+    rows = [
+        (
+            'python + numpy (baseline)',
+            1,
+            _child_peak_mib([python, '-c', 'import numpy\n' + PRINT_HWM]),
+            '-',
+        )
+    ]
     scenario = 'moving_obstacle' if quick else 'paper_fig4'
-    rows.append((f'planner core, {scenario} offline', 1,
-                 _child_peak_mib([python, '-c', CORE_SCRIPT,
-                                  str(SCENARIO_DIR / f'{scenario}.yaml')]), '-'))
+    rows.append(
+        (
+            f'planner core, {scenario} offline',
+            1,
+            _child_peak_mib([python, '-c', CORE_SCRIPT, str(SCENARIO_DIR / f'{scenario}.yaml')]),
+            '-',
+        )
+    )
     total, largest, count = _running_peak_mib(
-        [python, '-m', 'hrm_planner.notebook_node'], 2.0 if quick else 5.0)
+        [python, '-m', 'hrm_planner.notebook_node'], 2.0 if quick else 5.0
+    )
     rows.append(('notebook planner node (idle, after start-up)', count, total, largest))
     if not quick:
         total, largest, count = _running_peak_mib(
-            [python, '-m', 'hrm_bringup.bringup'], 5.0, ready='nodes up')
+            [python, '-m', 'hrm_bringup.bringup'], 5.0, ready='nodes up'
+        )
         rows.append(('whole graph (bring-up and every node, idle)', count, total, largest))
-    return '\n'.join([
-        '### Memory (peak RSS)', '',
-        markdown_table(('what', 'processes', 'peak RSS sum [MiB]', 'largest process [MiB]'),
-                       rows),
-        '', 'Peak RSS while idle after start-up for the nodes; the planner core figure is the '
-            'whole offline run including reference selection.'])
+    return '\n'.join(
+        [
+            '### Memory (peak RSS)',
+            '',
+            markdown_table(
+                ('what', 'processes', 'peak RSS sum [MiB]', 'largest process [MiB]'), rows
+            ),
+            '',
+            'Peak RSS while idle after start-up for the nodes; the planner core figure is the '
+            'whole offline run including reference selection.',
+        ]
+    )
 
 
 def main(argv: list[str]) -> None:

@@ -30,15 +30,33 @@ from bench_graph import short_task
 
 from hrm_ground_inspection.bag_compare import compare_streams, topic_streams
 
-SPLIT_CASES = (('one host', ()), ('split, 3 hosts', ('--hosts', 'split')),
-               ('split, 5 % loss per link', ('--hosts', 'split', '--link-loss', '5')))
+SPLIT_CASES = (
+    ('one host', ()),
+    ('split, 3 hosts', ('--hosts', 'split')),
+    ('split, 5 % loss per link', ('--hosts', 'split', '--link-loss', '5')),
+)
 JOBS = (1, 2, 4)
 
 
 def _demo(out: Path, scenario: Path, options: tuple[str, ...]) -> dict[str, Any]:
-    done = subprocess.run([sys.executable, '-m', 'hrm_bringup.demo', '--out', str(out),
-                           '--scenario', str(scenario), '--real-time-factor', 'max', *options],
-                          env=os.environ.copy(), capture_output=True, text=True, timeout=900)
+    done = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'hrm_bringup.demo',
+            '--out',
+            str(out),
+            '--scenario',
+            str(scenario),
+            '--real-time-factor',
+            'max',
+            *options,
+        ],
+        env=os.environ.copy(),
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     path = out / 'summary.json'
     if not path.is_file():
         tail = (done.stdout + done.stderr).strip().splitlines()[-2:]
@@ -66,22 +84,45 @@ def split_table(scenario: Path, folder: Path) -> str:
         links = (s.get('network') or {}).get('links') or {}
         arrived = sum(link['packets_in'] for link in links.values())
         dropped = sum(link['packets_dropped'] for link in links.values())
-        rows.append((label, s['success'], f"{s['real_time_factor_achieved']:.2f}",
-                     f"{s['run_wall_s']:.1f}", f"{s['demo_wall_s']:.1f}",
-                     f"{s['no_responses']} / {s['frames_missed']} / {s['overruns']}",
-                     f'{dropped} of {arrived}' if links else '-', same))
-    return '\n'.join([
-        '### Split hosts and lossy links', '',
-        f'`{scenario.name}` unpaced under lockstep, once per case: on this machine\'s network, '
-        'on three hosts (desk: console + notebook; inspection; rig: central controller, joints, '
-        'sim clock; network namespaces on one switch, Fast DDS over UDPv4, static peers), and '
-        'on three hosts with 5 % of the packets each host receives dropped at random '
-        '(nftables, in the kernel). The bag of each run is compared message by message with '
-        "the one-host run's. This kernel has no netem (CONFIG_NET_SCH_NETEM), so no delay, "
-        'jitter or reordering row.', '',
-        markdown_table(('case', 'success', 'factor achieved', 'run wall [s]', 'demo wall [s]',
-                        'no-responses / missed / overruns', 'packets dropped',
-                        'bag vs one host'), rows)])
+        rows.append(
+            (
+                label,
+                s['success'],
+                f'{s["real_time_factor_achieved"]:.2f}',
+                f'{s["run_wall_s"]:.1f}',
+                f'{s["demo_wall_s"]:.1f}',
+                f'{s["no_responses"]} / {s["frames_missed"]} / {s["overruns"]}',
+                f'{dropped} of {arrived}' if links else '-',
+                same,
+            )
+        )
+    return '\n'.join(
+        [
+            '### Split hosts and lossy links',
+            '',
+            f"`{scenario.name}` unpaced under lockstep, once per case: on this machine's "
+            'network, on three hosts (desk: console + notebook; inspection; rig: central '
+            'controller, joints, sim clock; network namespaces on one switch, Fast DDS over '
+            'UDPv4, static peers), and on three hosts with 5 % of the packets each host '
+            'receives dropped at random (nftables, in the kernel). The bag of each run is '
+            "compared message by message with the one-host run's. This kernel has no netem "
+            '(CONFIG_NET_SCH_NETEM), so no delay, jitter or reordering row.',
+            '',
+            markdown_table(
+                (
+                    'case',
+                    'success',
+                    'factor achieved',
+                    'run wall [s]',
+                    'demo wall [s]',
+                    'no-responses / missed / overruns',
+                    'packets dropped',
+                    'bag vs one host',
+                ),
+                rows,
+            ),
+        ]
+    )
 
 
 def batch_table(scenario: Path, tasks: int, jobs: tuple[int, ...], folder: Path) -> str:
@@ -89,28 +130,64 @@ def batch_table(scenario: Path, tasks: int, jobs: tuple[int, ...], folder: Path)
     rows, base = [], None
     for n in jobs:
         out = folder / f'batch_{n}'
-        done = subprocess.run([sys.executable, '-m', 'hrm_bringup.batch', '--jobs', str(n),
-                               '--tasks', str(tasks), '--out', str(out), str(scenario)],
-                              env=os.environ.copy(), capture_output=True, text=True,
-                              timeout=3600)
+        done = subprocess.run(
+            [
+                sys.executable,
+                '-m',
+                'hrm_bringup.batch',
+                '--jobs',
+                str(n),
+                '--tasks',
+                str(tasks),
+                '--out',
+                str(out),
+                str(scenario),
+            ],
+            env=os.environ.copy(),
+            capture_output=True,
+            text=True,
+            timeout=3600,
+        )
         path = out / 'batch.json'
         if not path.is_file():
             rows.append((n, *['-'] * 5, f'exit {done.returncode}'))
             continue
         totals = json.loads(path.read_text())['totals']
         base = base or totals['tasks_per_hour']
-        rows.append((n, f"{totals['tasks_succeeded']}/{totals['tasks']}",
-                     f"{totals['wall_s']:.0f}", f"{totals['tasks_per_hour']:.1f}",
-                     f"{totals['tasks_per_hour'] / base:.2f}",
-                     f"{totals['mean_task_wall_s']:.1f}", f"{totals['mean_task_cpu_s']:.1f}"))
-    return '\n'.join([
-        '### Batch: graphs at once', '',
-        f'{tasks} tasks of `{scenario.name}` through `hrm_bringup.batch` (each task a whole '
-        'demo: bring-up, planning, unpaced run, teardown, check), N graphs at a time, each in '
-        'its own ROS_DOMAIN_ID. Speed-up is against 1 graph at a time, in this process\'s run. '
-        'CPU per task is the whole process tree of the task (wait4).', '',
-        markdown_table(('graphs at once', 'succeeded', 'batch wall [s]', 'tasks / hour',
-                        'speed-up', 'wall per task [s]', 'CPU per task [s]'), rows)])
+        rows.append(
+            (
+                n,
+                f'{totals["tasks_succeeded"]}/{totals["tasks"]}',
+                f'{totals["wall_s"]:.0f}',
+                f'{totals["tasks_per_hour"]:.1f}',
+                f'{totals["tasks_per_hour"] / base:.2f}',
+                f'{totals["mean_task_wall_s"]:.1f}',
+                f'{totals["mean_task_cpu_s"]:.1f}',
+            )
+        )
+    return '\n'.join(
+        [
+            '### Batch: graphs at once',
+            '',
+            f'{tasks} tasks of `{scenario.name}` through `hrm_bringup.batch` (each task a whole '
+            'demo: bring-up, planning, unpaced run, teardown, check), N graphs at a time, each in '
+            "its own ROS_DOMAIN_ID. Speed-up is against 1 graph at a time, in this process's run. "
+            'CPU per task is the whole process tree of the task (wait4).',
+            '',
+            markdown_table(
+                (
+                    'graphs at once',
+                    'succeeded',
+                    'batch wall [s]',
+                    'tasks / hour',
+                    'speed-up',
+                    'wall per task [s]',
+                    'CPU per task [s]',
+                ),
+                rows,
+            ),
+        ]
+    )
 
 
 def run(quick: bool = False, jobs: tuple[int, ...] = JOBS, tasks: int = 4) -> str:
@@ -118,9 +195,12 @@ def run(quick: bool = False, jobs: tuple[int, ...] = JOBS, tasks: int = 4) -> st
     with tempfile.TemporaryDirectory(prefix='hrm_bench_network_') as name:
         folder = Path(name)
         scenario = short_task(folder) if quick else SCENARIO_DIR / 'paper_fig4.yaml'
-        return '\n\n'.join([
-            split_table(scenario, folder),
-            batch_table(scenario, 2 if quick else tasks, (1, 2) if quick else jobs, folder)])
+        return '\n\n'.join(
+            [
+                split_table(scenario, folder),
+                batch_table(scenario, 2 if quick else tasks, (1, 2) if quick else jobs, folder),
+            ]
+        )
 
 
 def main(argv: list[str]) -> None:

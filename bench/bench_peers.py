@@ -52,8 +52,16 @@ def _ours(config: PlannerConfig) -> Callable[[Scenario], Outcome]:
         planning = record.planning_cpu_s if math.isfinite(record.planning_cpu_s) else 0.0
         # The executed steps are the winner's simulation, inside the selection's CPU: on the
         # rig they run again while moving, so the total counts them twice (runner docstring).
-        return (record.t_s, record.q_rad, record.step_time_s, record.reason, planning,
-                float(sum(record.step_cpu_s)), record.response_cpu_s)
+        return (
+            record.t_s,
+            record.q_rad,
+            record.step_time_s,
+            record.reason,
+            planning,
+            float(sum(record.step_cpu_s)),
+            record.response_cpu_s,
+        )
+
     return run
 
 
@@ -61,9 +69,16 @@ def _peer(make: Callable[[Scenario], Any]) -> Callable[[Scenario], Outcome]:
     def run(scenario: Scenario) -> Outcome:
         result = run_peer(make, scenario)
         first_step_s = result.step_cpu_s[0] if result.step_cpu_s else 0.0
-        return (result.t_s, result.q_rad, result.step_time_s, result.reason,
-                result.setup_cpu_s, float(sum(result.step_cpu_s)),
-                result.setup_cpu_s + first_step_s)
+        return (
+            result.t_s,
+            result.q_rad,
+            result.step_time_s,
+            result.reason,
+            result.setup_cpu_s,
+            float(sum(result.step_cpu_s)),
+            result.setup_cpu_s + first_step_s,
+        )
+
     return run
 
 
@@ -72,10 +87,18 @@ def scene_job(job: tuple[str, dict[str, Any]]) -> list[dict[str, Any]]:
     warnings.simplefilter('ignore')
     label, data = job
     scenario = parse_scenario(data)
-    runners = dict(zip(PLANNERS, (  # the peers with their settings tuned by tune_peers.py
-        _ours(PlannerConfig()), _peer(functools.partial(PinkPeer, **PINK_TUNED)),
-        _peer(functools.partial(NeoPeer, **NEO_TUNED)),
-        _ours(PlannerConfig(avoid_obstacles=False))), strict=True))
+    runners = dict(
+        zip(
+            PLANNERS,
+            (  # the peers with their settings tuned by tune_peers.py
+                _ours(PlannerConfig()),
+                _peer(functools.partial(PinkPeer, **PINK_TUNED)),
+                _peer(functools.partial(NeoPeer, **NEO_TUNED)),
+                _ours(PlannerConfig(avoid_obstacles=False)),
+            ),
+            strict=True,
+        )
+    )
     rows = []
     for name, runner in runners.items():
         started = time.perf_counter()
@@ -87,12 +110,24 @@ def scene_job(job: tuple[str, dict[str, Any]]) -> list[dict[str, Any]]:
             planning_s = execution_s = response_s = 0.0
         wall = time.perf_counter() - started
         check = check_trajectory(data, t_s, q_rad)  # the checker reads the scene itself
-        rows.append({'scene': label, 'planner': name, 'ok': check.ok, 'reason': reason,
-                     'collision': check.collision, 'min_clearance_m': check.min_clearance_m,
-                     'tool_path_m': check.tool_path_length_m, 'duration_s': check.duration_s,
-                     'steps_s': steps, 'wall_s': wall, 'moved': len(t_s) > 1,
-                     'planning_s': planning_s, 'execution_s': execution_s,
-                     'response_s': response_s})
+        rows.append(
+            {
+                'scene': label,
+                'planner': name,
+                'ok': check.ok,
+                'reason': reason,
+                'collision': check.collision,
+                'min_clearance_m': check.min_clearance_m,
+                'tool_path_m': check.tool_path_length_m,
+                'duration_s': check.duration_s,
+                'steps_s': steps,
+                'wall_s': wall,
+                'moved': len(t_s) > 1,
+                'planning_s': planning_s,
+                'execution_s': execution_s,
+                'response_s': response_s,
+            }
+        )
     return rows
 
 
@@ -130,21 +165,30 @@ def aggregate(rows: list[dict[str, Any]], planners: tuple[str, ...]) -> tuple[li
         st = stats_us(steps)
         clearances = [r['min_clearance_m'] for r in mine if math.isfinite(r['min_clearance_m'])]
         totals = [r['planning_s'] + r['execution_s'] for r in mine]
-        numbers[name] = {'success': len(ok) / len(mine),
-                         'collisions': sum(r['collision'] for r in mine), 'p50_us': st['p50'],
-                         'total_p50_s': float(np.median(totals)),
-                         'total_p90_s': float(np.percentile(totals, 90)),
-                         'response_p50_s': float(np.median([r['response_s'] for r in mine])),
-                         'response_p99_s': float(np.percentile([r['response_s'] for r in mine],
-                                                               99))}
-        table.append((
-            name, len(mine), f'{len(ok)} ({100 * len(ok) / len(mine):.0f}%)',
-            numbers[name]['collisions'],
-            _fmt_clearance(min(clearances)) if clearances else '-',
-            _fmt_clearance(float(np.median(clearances))) if clearances else '-',
-            float(np.median([r['tool_path_m'] for r in ok])) if ok else '-',
-            float(np.median([r['duration_s'] for r in ok])) if ok else '-',
-            st['p50'], st['p99'], float(np.median([r['wall_s'] for r in mine]))))
+        numbers[name] = {
+            'success': len(ok) / len(mine),
+            'collisions': sum(r['collision'] for r in mine),
+            'p50_us': st['p50'],
+            'total_p50_s': float(np.median(totals)),
+            'total_p90_s': float(np.percentile(totals, 90)),
+            'response_p50_s': float(np.median([r['response_s'] for r in mine])),
+            'response_p99_s': float(np.percentile([r['response_s'] for r in mine], 99)),
+        }
+        table.append(
+            (
+                name,
+                len(mine),
+                f'{len(ok)} ({100 * len(ok) / len(mine):.0f}%)',
+                numbers[name]['collisions'],
+                _fmt_clearance(min(clearances)) if clearances else '-',
+                _fmt_clearance(float(np.median(clearances))) if clearances else '-',
+                float(np.median([r['tool_path_m'] for r in ok])) if ok else '-',
+                float(np.median([r['duration_s'] for r in ok])) if ok else '-',
+                st['p50'],
+                st['p99'],
+                float(np.median([r['wall_s'] for r in mine])),
+            )
+        )
     return table, numbers
 
 
@@ -159,21 +203,47 @@ def compute_table(rows: list[dict[str, Any]], planners: tuple[str, ...]) -> list
         execution = [r['execution_s'] for r in mine]
         totals = [p + e for p, e in zip(planning, execution, strict=True)]
         response = [1e3 * r['response_s'] for r in mine]
-        table.append((name, f'{np.median(response):.1f}', f'{np.percentile(response, 99):.1f}',
-                      f'{np.median(planning):.3f}', f'{np.percentile(planning, 90):.3f}',
-                      f'{np.median(execution):.3f}', f'{np.percentile(execution, 90):.3f}',
-                      f'{np.median(totals):.3f}', f'{np.percentile(totals, 90):.3f}'))
+        table.append(
+            (
+                name,
+                f'{np.median(response):.1f}',
+                f'{np.percentile(response, 99):.1f}',
+                f'{np.median(planning):.3f}',
+                f'{np.percentile(planning, 90):.3f}',
+                f'{np.median(execution):.3f}',
+                f'{np.percentile(execution, 90):.3f}',
+                f'{np.median(totals):.3f}',
+                f'{np.percentile(totals, 90):.3f}',
+            )
+        )
     return table
 
 
-COMPUTE_HEADERS = ('planner', 'response: CPU to the first command [ms] p50', 'p99',
-                   'planning CPU [s] p50', 'p90', 'execution CPU [s] p50', 'p90',
-                   '**total CPU [s] p50**', 'p90')
+COMPUTE_HEADERS = (
+    'planner',
+    'response: CPU to the first command [ms] p50',
+    'p99',
+    'planning CPU [s] p50',
+    'p90',
+    'execution CPU [s] p50',
+    'p90',
+    '**total CPU [s] p50**',
+    'p90',
+)
 
-HEADERS = ('planner', 'scenes', 'success (checker ok)', 'scenes with collision',
-           'min clearance (worst scene)', 'min clearance (median scene)',
-           'tool path [m] (median, successes)', 'duration [s] (median, successes)',
-           'step p50 [us]', 'step p99 [us]', 'wall per scene [s] (median)')
+HEADERS = (
+    'planner',
+    'scenes',
+    'success (checker ok)',
+    'scenes with collision',
+    'min clearance (worst scene)',
+    'min clearance (median scene)',
+    'tool path [m] (median, successes)',
+    'duration [s] (median, successes)',
+    'step p50 [us]',
+    'step p99 [us]',
+    'wall per scene [s] (median)',
+)
 
 
 def run(quick: bool = False, scenes: int = 100, workers: int | None = None) -> str:
@@ -191,9 +261,20 @@ def run(quick: bool = False, scenes: int = 100, workers: int | None = None) -> s
     rows = [row for result in results for row in result]
     shipped_rows = [r for r in rows if not r['scene'].startswith('random')]
     random_rows = [r for r in rows if r['scene'].startswith('random')]
-    per_shipped = [(r['scene'], r['planner'], r['ok'], r['collision'],
-                    _fmt_clearance(r['min_clearance_m']), r['tool_path_m'], r['duration_s'],
-                    stats_us(r['steps_s'])['p50'], r['reason'][:60]) for r in shipped_rows]
+    per_shipped = [
+        (
+            r['scene'],
+            r['planner'],
+            r['ok'],
+            r['collision'],
+            _fmt_clearance(r['min_clearance_m']),
+            r['tool_path_m'],
+            r['duration_s'],
+            stats_us(r['steps_s'])['p50'],
+            r['reason'][:60],
+        )
+        for r in shipped_rows
+    ]
     random_table, numbers = aggregate(random_rows, PLANNERS)
     parts = [
         '### Peers side by side',
@@ -204,9 +285,20 @@ def run(quick: bool = False, scenes: int = 100, workers: int | None = None) -> s
         '',
         '#### Shipped scenarios',
         '',
-        markdown_table(('scenario', 'planner', 'ok', 'collision', 'min clearance',
-                        'tool path [m]', 'duration [s]', 'step p50 [us]', 'reason'),
-                       per_shipped),
+        markdown_table(
+            (
+                'scenario',
+                'planner',
+                'ok',
+                'collision',
+                'min clearance',
+                'tool path [m]',
+                'duration [s]',
+                'step p50 [us]',
+                'reason',
+            ),
+            per_shipped,
+        ),
         '',
         f'#### {scenes} random scenes',
         '',
@@ -220,7 +312,7 @@ def run(quick: bool = False, scenes: int = 100, workers: int | None = None) -> s
         'the candidates and the joint-space search, the winner included); a peer = building '
         'its model and '
         'solver from the scenario. Execution: the control steps of the executed motion. Ours '
-        'reuses the winner\'s simulation as its execution, so on the rig its total is what '
+        "reuses the winner's simulation as its execution, so on the rig its total is what "
         'the table says; offline the process spent the planning column only.',
         '',
         markdown_table(COMPUTE_HEADERS, compute_table(random_rows, PLANNERS)),
@@ -233,30 +325,40 @@ def run(quick: bool = False, scenes: int = 100, workers: int | None = None) -> s
         fastest = min(p['p50_us'] for p in peer_numbers)
         ratio = fastest / ours['p50_us']
         fewer = ours['collisions'] < best_collisions or ours['collisions'] == 0
-        parts += ['', 'Targets on the random scenes:', '',
-                  f"- success rate {100 * ours['success']:.0f}% vs best peer "
-                  f"{100 * best_success:.0f}%: "
-                  f"{'met' if ours['success'] >= best_success else 'MISSED'}",
-                  f"- scenes with collision {ours['collisions']} vs fewest of the peers "
-                  f"{best_collisions}: "
-                  f"{'met' if fewer else 'MISSED'}"
-                  + (' (none anywhere: fewer is not possible)'
-                     if ours['collisions'] == best_collisions == 0 else ' (target: fewer)'),
-                  f"- step p50 {ours['p50_us']:.0f} us vs fastest peer {fastest:.0f} us: "
-                  f"{ratio:.1f}x lower, {'met' if ratio >= 5.0 else 'MISSED'} (target >= 5x)"]
-        parts += [f"- response p50 {1e3 * ours['response_p50_s']:.1f} ms, p99 "
-                  f"{1e3 * ours['response_p99_s']:.1f} ms: "
-                  f"{'met' if ours['response_p50_s'] <= 0.030 else 'MISSED'} / "
-                  f"{'met' if ours['response_p99_s'] <= 0.150 else 'MISSED'} "
-                  '(targets: p50 <= 30 ms, p99 <= 150 ms)']
+        parts += [
+            '',
+            'Targets on the random scenes:',
+            '',
+            f'- success rate {100 * ours["success"]:.0f}% vs best peer '
+            f'{100 * best_success:.0f}%: '
+            f'{"met" if ours["success"] >= best_success else "MISSED"}',
+            f'- scenes with collision {ours["collisions"]} vs fewest of the peers '
+            f'{best_collisions}: '
+            f'{"met" if fewer else "MISSED"}'
+            + (
+                ' (none anywhere: fewer is not possible)'
+                if ours['collisions'] == best_collisions == 0
+                else ' (target: fewer)'
+            ),
+            f'- step p50 {ours["p50_us"]:.0f} us vs fastest peer {fastest:.0f} us: '
+            f'{ratio:.1f}x lower, {"met" if ratio >= 5.0 else "MISSED"} (target >= 5x)',
+        ]
+        parts += [
+            f'- response p50 {1e3 * ours["response_p50_s"]:.1f} ms, p99 '
+            f'{1e3 * ours["response_p99_s"]:.1f} ms: '
+            f'{"met" if ours["response_p50_s"] <= 0.030 else "MISSED"} / '
+            f'{"met" if ours["response_p99_s"] <= 0.150 else "MISSED"} '
+            '(targets: p50 <= 30 ms, p99 <= 150 ms)'
+        ]
         pink = numbers.get(PinkPeer.name)
         if pink:
             for key, label in (('total_p50_s', 'median'), ('total_p90_s', 'p90')):
                 share = ours[key] / pink[key] if pink[key] > 0 else math.inf
                 parts.append(
-                    f"- whole compute ({label}) {ours[key]:.3f} s vs pink {pink[key]:.3f} s: "
+                    f'- whole compute ({label}) {ours[key]:.3f} s vs pink {pink[key]:.3f} s: '
                     f"{share:.2f}x pink's, {'met' if share <= 1 / 3 else 'MISSED'} "
-                    '(target <= 1/3)')
+                    '(target <= 1/3)'
+                )
     return '\n'.join(parts)
 
 

@@ -41,8 +41,15 @@ from hrm_vr.vision_target import (
     target_state_from_module,
 )
 
-STAGES = ('scene assembly', 'ray cast', 'wireframe projection', 'overlay drawing',
-          'mark detection', 'PnP', 'target state (IK)')
+STAGES = (
+    'scene assembly',
+    'ray cast',
+    'wireframe projection',
+    'overlay drawing',
+    'mark detection',
+    'PnP',
+    'target state (IK)',
+)
 FRAME_STAGES = ('scene assembly', 'ray cast')  # what the end camera pays per frame
 OVERLAY_STAGES = ('wireframe projection', 'overlay drawing', 'mark detection')
 FRAME_TARGET_MS = 20.0  # the VR's budget for a rendered frame
@@ -58,8 +65,9 @@ def _timed(costs: dict[str, list[float]], stage: str, fn: Callable[[], Any]) -> 
     return out
 
 
-def film(scenario: Scenario, states: np.ndarray, t_s: np.ndarray
-         ) -> tuple[dict[str, list[float]], list[dict[str, Any]]]:
+def film(
+    scenario: Scenario, states: np.ndarray, t_s: np.ndarray
+) -> tuple[dict[str, list[float]], list[dict[str, Any]]]:
     """Every stage of every frame timed; per frame what was seen."""
     rig = CameraRig(scenario.robot)
     renderer = Renderer(rig.camera)
@@ -73,19 +81,27 @@ def film(scenario: Scenario, states: np.ndarray, t_s: np.ndarray
     gc.collect()
     frames = []
     for q, t in zip(states, t_s, strict=True):
-        primitives = _timed(costs, 'scene assembly',
-                            lambda q=q, t=t: world_primitives(scenario, q, float(t), rig))
+        primitives = _timed(
+            costs, 'scene assembly', lambda q=q, t=t: world_primitives(scenario, q, float(t), rig)
+        )
         layers = renderer.render_layers(primitives, rig.camera_pose(q))  # warm, for the facts
-        rgb, _ = _timed(costs, 'ray cast',
-                        lambda q=q, p=primitives: renderer.render(p, rig.camera_pose(q)))
+        rgb, _ = _timed(
+            costs, 'ray cast', lambda q=q, p=primitives: renderer.render(p, rig.camera_pose(q))
+        )
         virtual = world_primitives(scenario, q_target, float(t), rig)
-        segments = _timed(costs, 'wireframe projection',
-                          lambda v=virtual: wireframe_segments(v, rig.camera, T_target))
-        detection = _timed(costs, 'mark detection',
-                           lambda rgb=rgb: detect_marks(rgb, n_marks))
-        _timed(costs, 'overlay drawing',
-               lambda rgb=rgb, s=segments, d=detection: draw_overlay(rgb, s, virtual_marks_px,
-                                                                     d.centroids_px))
+        segments = _timed(
+            costs,
+            'wireframe projection',
+            lambda v=virtual: wireframe_segments(v, rig.camera, T_target),
+        )
+        detection = _timed(costs, 'mark detection', lambda rgb=rgb: detect_marks(rgb, n_marks))
+        _timed(
+            costs,
+            'overlay drawing',
+            lambda rgb=rgb, s=segments, d=detection: draw_overlay(
+                rgb, s, virtual_marks_px, d.centroids_px
+            ),
+        )
         module_index = next(i for i, p in enumerate(primitives) if p.name == 'module')
         frame: dict[str, Any] = {
             'module_px': int(np.count_nonzero(layers.primitive_index == module_index)),
@@ -94,12 +110,21 @@ def film(scenario: Scenario, states: np.ndarray, t_s: np.ndarray
         }
         if detection.found.sum() >= 4:
             try:
-                T_cam_module = _timed(costs, 'PnP', lambda d=detection: solve_module_pose(
-                    rig.camera, d.centroids_px, scenario.target_object))
+                T_cam_module = _timed(
+                    costs,
+                    'PnP',
+                    lambda d=detection: solve_module_pose(
+                        rig.camera, d.centroids_px, scenario.target_object
+                    ),
+                )
                 T_world_module = module_pose_from_camera(rig, q, T_cam_module)
-                result = _timed(costs, 'target state (IK)',
-                                lambda T=T_world_module, q=q: target_state_from_module(
-                                    rig, scenario, T, q, strict=False))
+                result = _timed(
+                    costs,
+                    'target state (IK)',
+                    lambda T=T_world_module, q=q: target_state_from_module(
+                        rig, scenario, T, q, strict=False
+                    ),
+                )
                 frame['ik_error_rad'] = float(np.max(np.abs(result.q_rad - q_target)))
             except (MarkPoseError, TargetStateError):
                 pass
@@ -112,14 +137,36 @@ def _rows(label: str, costs: dict[str, list[float]]) -> list[tuple[object, ...]]
     for stage in STAGES:
         if costs[stage]:
             s, cpu = stats_us(costs[stage]), stats_us(costs[f'{stage} CPU'])
-            rows.append((label, stage, s['n'], s['p50'] / 1e3, s['p99'] / 1e3, s['max'] / 1e3,
-                         cpu['p50'] / 1e3, cpu['p99'] / 1e3))
-    for name, stages in (('end camera frame (assembly + ray cast)', FRAME_STAGES),
-                         ('overlay (projection + drawing + detection)', OVERLAY_STAGES)):
+            rows.append(
+                (
+                    label,
+                    stage,
+                    s['n'],
+                    s['p50'] / 1e3,
+                    s['p99'] / 1e3,
+                    s['max'] / 1e3,
+                    cpu['p50'] / 1e3,
+                    cpu['p99'] / 1e3,
+                )
+            )
+    for name, stages in (
+        ('end camera frame (assembly + ray cast)', FRAME_STAGES),
+        ('overlay (projection + drawing + detection)', OVERLAY_STAGES),
+    ):
         s = stats_us(np.sum([costs[stage] for stage in stages], axis=0))
         cpu = stats_us(np.sum([costs[f'{stage} CPU'] for stage in stages], axis=0))
-        rows.append((label, f'**{name}**', s['n'], s['p50'] / 1e3, s['p99'] / 1e3,
-                     s['max'] / 1e3, cpu['p50'] / 1e3, cpu['p99'] / 1e3))
+        rows.append(
+            (
+                label,
+                f'**{name}**',
+                s['n'],
+                s['p50'] / 1e3,
+                s['p99'] / 1e3,
+                s['max'] / 1e3,
+                cpu['p50'] / 1e3,
+                cpu['p99'] / 1e3,
+            )
+        )
     return rows
 
 
@@ -131,22 +178,33 @@ def run(frames: int = 200) -> str:
     states = q_i + s[:, None] * (q_t - q_i)
     duration_s = float(np.max(np.abs(q_t - q_i)) / scenario.max_joint_speed_rad_s)
     motion_costs, motion_frames = film(scenario, states, s * duration_s)
-    target_costs, target_frames = film(scenario, np.repeat(q_t[None, :], frames, axis=0),
-                                       np.zeros(frames))
+    target_costs, target_frames = film(
+        scenario, np.repeat(q_t[None, :], frames, axis=0), np.zeros(frames)
+    )
     rows = _rows('motion', motion_costs) + _rows('target state', target_costs)
     verdicts = []
     for clock, suffix in (('wall', ''), ('CPU', ' CPU')):
-        p99_ms = max(stats_us(np.sum([c[st + suffix] for st in FRAME_STAGES], axis=0))['p99']
-                     for c in (motion_costs, target_costs)) / 1e3
-        verdicts.append(f'{clock} {p99_ms:.2f} ms '
-                        f'({"met" if p99_ms <= FRAME_TARGET_MS else "MISSED"})')
+        p99_ms = (
+            max(
+                stats_us(np.sum([c[st + suffix] for st in FRAME_STAGES], axis=0))['p99']
+                for c in (motion_costs, target_costs)
+            )
+            / 1e3
+        )
+        verdicts.append(
+            f'{clock} {p99_ms:.2f} ms ({"met" if p99_ms <= FRAME_TARGET_MS else "MISSED"})'
+        )
 
     seen = [i for i, f in enumerate(motion_frames) if f['module_px'] > 0]
-    found = [i for i, f in enumerate(motion_frames) if f['marks_found'] == len(
-        scenario.target_object.mark_points_m)]
+    found = [
+        i
+        for i, f in enumerate(motion_frames)
+        if f['marks_found'] == len(scenario.target_object.mark_points_m)
+    ]
     rig = CameraRig(scenario.robot)
-    marks_px, _ = rig.camera.world_to_pixels(rig.camera_pose(q_t),
-                                             mark_points_world(scenario, rig))
+    marks_px, _ = rig.camera.world_to_pixels(
+        rig.camera_pose(q_t), mark_points_world(scenario, rig)
+    )
     T_module = module_pose(scenario, rig)
     distance_m = float(np.linalg.norm(rig.tool_pose(q_i)[:3, 3] - T_module[:3, 3]))
     ik_errors = [f['ik_error_rad'] for f in target_frames if f['ik_error_rad'] is not None]
@@ -155,30 +213,46 @@ def run(frames: int = 200) -> str:
         f'{np.degrees(scenario.max_joint_speed_rad_s):g} deg/s for the joint that moves most; the '
         f'module '
         f'is {distance_m:.2f} m from the camera at q_initial.',
-        '- Module in view from s = ' + (f'{s[seen[0]]:.3f} (frame {seen[0]} of {frames})'
-                                        if seen else 'never') +
-        '; all marks found from s = ' + (f'{s[found[0]]:.3f}' if found else 'never') +
-        f' ({len(found)} frames with every mark).',
-        '- Marks at the target state (px): ' + ', '.join(
-            f'({u:.2f}, {v:.2f})' for u, v in marks_px) + '.',
+        '- Module in view from s = '
+        + (f'{s[seen[0]]:.3f} (frame {seen[0]} of {frames})' if seen else 'never')
+        + '; all marks found from s = '
+        + (f'{s[found[0]]:.3f}' if found else 'never')
+        + f' ({len(found)} frames with every mark).',
+        '- Marks at the target state (px): '
+        + ', '.join(f'({u:.2f}, {v:.2f})' for u, v in marks_px)
+        + '.',
         f'- Target state back from the rendered image (PnP + IK), worst joint error: '
-        f'{max(ik_errors):.2e} rad over {len(ik_errors)} frames.' if ik_errors else
-        '- Target state back from the image: no frame with 4 marks.',
+        f'{max(ik_errors):.2e} rad over {len(ik_errors)} frames.'
+        if ik_errors
+        else '- Target state back from the image: no frame with 4 marks.',
     ]
-    return '\n'.join([
-        '### VR frame cost (end camera, overlay, vision baseline)',
-        '',
-        *machine_lines(),
-        '',
-        f'{frames} frames of each; times in ms: wall, and the thread\'s CPU time (leaves out '
-        'the time other processes on the shared host ran instead). End camera frame p99, the '
-        f'worse of the two sets: {", ".join(verdicts)}; target <= {FRAME_TARGET_MS:g} ms.',
-        '',
-        markdown_table(('states', 'stage', 'frames', 'p50 ms', 'p99 ms', 'max ms',
-                        'CPU p50 ms', 'CPU p99 ms'), rows),
-        '',
-        *facts,
-    ])
+    return '\n'.join(
+        [
+            '### VR frame cost (end camera, overlay, vision baseline)',
+            '',
+            *machine_lines(),
+            '',
+            f"{frames} frames of each; times in ms: wall, and the thread's CPU time (leaves out "
+            'the time other processes on the shared host ran instead). End camera frame p99, the '
+            f'worse of the two sets: {", ".join(verdicts)}; target <= {FRAME_TARGET_MS:g} ms.',
+            '',
+            markdown_table(
+                (
+                    'states',
+                    'stage',
+                    'frames',
+                    'p50 ms',
+                    'p99 ms',
+                    'max ms',
+                    'CPU p50 ms',
+                    'CPU p99 ms',
+                ),
+                rows,
+            ),
+            '',
+            *facts,
+        ]
+    )
 
 
 def main(argv: list[str]) -> None:
@@ -192,4 +266,3 @@ def main(argv: list[str]) -> None:
 
 if __name__ == '__main__':
     main(sys.argv[1:])
-

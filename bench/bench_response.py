@@ -52,9 +52,13 @@ def task_chain(tasks: int, seed: int = SEED) -> list[dict[str, Any]]:
             if not low + 1.0 <= q[joint - 1] + step <= high - 1.0:
                 step = -step  # the limits are far wider than a move: the other way fits
             target[joint - 1] = float(q[joint - 1] + step)
-        data = {**base, 'name': f'response_{len(chain) + 1}',
-                'q_initial_deg': [round(v, 4) for v in q],
-                'q_target_deg': [round(v, 4) for v in target], 'time_limit_s': 120}
+        data = {
+            **base,
+            'name': f'response_{len(chain) + 1}',
+            'q_initial_deg': [round(v, 4) for v in q],
+            'q_target_deg': [round(v, 4) for v in target],
+            'time_limit_s': 120,
+        }
         if isinstance(plan_prefix(parse_scenario(data), PlannerConfig()), str):
             continue  # refused (target in collision): another target
         chain.append(data)
@@ -65,9 +69,12 @@ def task_chain(tasks: int, seed: int = SEED) -> list[dict[str, Any]]:
 def run_chain(chain: list[dict[str, Any]], factor: float, folder: Path) -> list[dict[str, Any]]:
     """Every task through one graph: the console's summary of each."""
     first = chain[0]['q_initial_deg']
-    options = GraphOptions(real_time_factor=factor, monitor=False,
-                           extra_participants=('operator_console',),
-                           initial_positions_rad=tuple(math.radians(v) for v in first))
+    options = GraphOptions(
+        real_time_factor=factor,
+        monitor=False,
+        extra_participants=('operator_console',),
+        initial_positions_rad=tuple(math.radians(v) for v in first),
+    )
     summaries = []
     with RunningGraph(options, folder / 'logs', startup_timeout_s=120.0) as graph:
         died = graph.start()
@@ -88,29 +95,56 @@ def _stat(values: list[float], q: float) -> float:
 
 def report(summaries: list[dict[str, Any]], factor: float, wall_s: float) -> str:
     """The per-task table and the percentiles against the targets, as markdown."""
-    rows = [(i + 1, s.get('final_state'), _ms(s.get('response_sim_s')),
-             _ms(s.get('response_wall_s')), _ms(s.get('task_response_sim_s')),
-             _ms(s.get('task_response_wall_s'))) for i, s in enumerate(summaries)]
-    lines = ['### Response time through the graph', '',
-             f'{len(summaries)} tasks in one graph (lockstep, real-time factor {factor:g}), '
-             f'{wall_s:.0f} s wall with bring-up. Response = to the first TRACK joint command '
-             'on the joint bus (the console\'s passive probe).', '',
-             markdown_table(('task', 'end', 'START -> command [ms sim]', '[ms wall]',
-                             'upload -> command [ms sim]', '[ms wall]'), rows), '']
-    for key, label in (('response_sim_s', 'START -> command, sim'),
-                       ('response_wall_s', 'START -> command, wall'),
-                       ('task_response_sim_s', 'upload -> command (planning included), sim'),
-                       ('task_response_wall_s', 'upload -> command (planning included), wall')):
+    rows = [
+        (
+            i + 1,
+            s.get('final_state'),
+            _ms(s.get('response_sim_s')),
+            _ms(s.get('response_wall_s')),
+            _ms(s.get('task_response_sim_s')),
+            _ms(s.get('task_response_wall_s')),
+        )
+        for i, s in enumerate(summaries)
+    ]
+    lines = [
+        '### Response time through the graph',
+        '',
+        f'{len(summaries)} tasks in one graph (lockstep, real-time factor {factor:g}), '
+        f'{wall_s:.0f} s wall with bring-up. Response = to the first TRACK joint command '
+        "on the joint bus (the console's passive probe).",
+        '',
+        markdown_table(
+            (
+                'task',
+                'end',
+                'START -> command [ms sim]',
+                '[ms wall]',
+                'upload -> command [ms sim]',
+                '[ms wall]',
+            ),
+            rows,
+        ),
+        '',
+    ]
+    for key, label in (
+        ('response_sim_s', 'START -> command, sim'),
+        ('response_wall_s', 'START -> command, wall'),
+        ('task_response_sim_s', 'upload -> command (planning included), sim'),
+        ('task_response_wall_s', 'upload -> command (planning included), wall'),
+    ):
         values = [s[key] for s in summaries if s.get(key) is not None]
         p50, p99 = _stat(values, 50), _stat(values, 99)
         met = p50 <= TARGET_P50_S and p99 <= TARGET_P99_S
-        lines.append(f'- {label}: p50 {_ms(p50)} ms, p99 {_ms(p99)} ms over {len(values)}: '
-                     f"{'met' if met else 'MISSED'} (targets p50 <= 30 ms, p99 <= 100 ms)")
+        lines.append(
+            f'- {label}: p50 {_ms(p50)} ms, p99 {_ms(p99)} ms over {len(values)}: '
+            f'{"met" if met else "MISSED"} (targets p50 <= 30 ms, p99 <= 100 ms)'
+        )
     return '\n'.join(lines)
 
 
-def run(quick: bool = False, tasks: int = 10, factor: float = 1.0, keep: Path | None = None
-        ) -> str:
+def run(
+    quick: bool = False, tasks: int = 10, factor: float = 1.0, keep: Path | None = None
+) -> str:
     """Bring up, run the chain, report (logs kept in `keep` when given)."""
     chain = task_chain(2 if quick else tasks)
     started = time.perf_counter()
@@ -126,10 +160,15 @@ def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='two tasks, unpaced (tests)')
     parser.add_argument('--tasks', type=int, default=10)
-    parser.add_argument('--factor', type=float, default=1.0,
-                        help='real-time factor of the clock (0: unpaced)')
-    parser.add_argument('--keep', type=Path, default=None,
-                        help='keep the tasks, console logs and node logs in this folder')
+    parser.add_argument(
+        '--factor', type=float, default=1.0, help='real-time factor of the clock (0: unpaced)'
+    )
+    parser.add_argument(
+        '--keep',
+        type=Path,
+        default=None,
+        help='keep the tasks, console logs and node logs in this folder',
+    )
     args = parser.parse_args(argv)
     print(run(args.quick, args.tasks, args.factor, args.keep))
 

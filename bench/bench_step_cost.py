@@ -95,8 +95,9 @@ class Replay:
     obstacles_inside: set[int] = field(default_factory=set)  # ever under the threshold
 
 
-def _endpoints_m(kinematics: ArmKinematics, q_rad: list[list[float]]) -> tuple[np.ndarray,
-                                                                              np.ndarray]:
+def _endpoints_m(
+    kinematics: ArmKinematics, q_rad: list[list[float]]
+) -> tuple[np.ndarray, np.ndarray]:
     """Segment endpoints of each configuration: p_a (m, 8, 3), p_b (m, 8, 3)."""
     starts, ends = [], []
     for q in q_rad:
@@ -123,10 +124,17 @@ def _active_shape(rng: np.random.Generator) -> dict[str, Any]:
         return {'shape': 'sphere', 'radius_m': round(float(rng.uniform(0.03, 0.08)), 3)}
     rpy = [round(float(v), 1) for v in rng.uniform(-90, 90, 3)]
     if shape == 'box':
-        return {'shape': 'box', 'size_m': [round(float(v), 3) for v in rng.uniform(0.04, 0.12, 3)],
-                'rpy_deg': rpy}
-    return {'shape': 'capsule', 'radius_m': round(float(rng.uniform(0.02, 0.05)), 3),
-            'length_m': round(float(rng.uniform(0.05, 0.2)), 3), 'rpy_deg': rpy}
+        return {
+            'shape': 'box',
+            'size_m': [round(float(v), 3) for v in rng.uniform(0.04, 0.12, 3)],
+            'rpy_deg': rpy,
+        }
+    return {
+        'shape': 'capsule',
+        'radius_m': round(float(rng.uniform(0.02, 0.05)), 3),
+        'length_m': round(float(rng.uniform(0.05, 0.2)), 3),
+        'rpy_deg': rpy,
+    }
 
 
 def _bounding_radius_m(shape: dict[str, Any]) -> float:
@@ -138,8 +146,13 @@ def _bounding_radius_m(shape: dict[str, Any]) -> float:
     return 0.5 * float(shape['length_m']) + float(shape['radius_m'])
 
 
-def _steps_inside(scene: dict[str, Any], obstacle: dict[str, Any], kinematics: ArmKinematics,
-                  record: RunRecord, ends_m: tuple[np.ndarray, np.ndarray]) -> np.ndarray | None:
+def _steps_inside(
+    scene: dict[str, Any],
+    obstacle: dict[str, Any],
+    kinematics: ArmKinematics,
+    record: RunRecord,
+    ends_m: tuple[np.ndarray, np.ndarray],
+) -> np.ndarray | None:
     """Per step of the run, whether `obstacle` is inside the threshold; None when it comes
     closer than MIN_CLEARANCE_FRACTION of the threshold or is inside it at the start or target."""
     scenario = parse_scenario({**scene, 'obstacles': [obstacle]})
@@ -151,9 +164,13 @@ def _steps_inside(scene: dict[str, Any], obstacle: dict[str, Any], kinematics: A
             return None
     p_a, p_b = ends_m
     reach_m = np.asarray(radii_m) + _bounding_radius_m(obstacle) + threshold_m  # (8,)
-    near = np.flatnonzero(np.any(
-        _axis_distance_m(p_a[:, 1:], p_b[:, 1:], np.array(obstacle['position_m']))[0]
-        < reach_m[1:], axis=1))
+    near = np.flatnonzero(
+        np.any(
+            _axis_distance_m(p_a[:, 1:], p_b[:, 1:], np.array(obstacle['position_m']))[0]
+            < reach_m[1:],
+            axis=1,
+        )
+    )
     inside = np.zeros(len(record.t_s), dtype=bool)
     for step in near.tolist():
         h_dmin_m = index.query(p_a[step], p_b[step], record.t_s[step]).h_dmin_m
@@ -163,8 +180,9 @@ def _steps_inside(scene: dict[str, Any], obstacle: dict[str, Any], kinematics: A
     return inside
 
 
-def _placement(rng: np.random.Generator, scene: dict[str, Any], record: RunRecord,
-               kinematics: ArmKinematics) -> list[dict[str, Any]]:
+def _placement(
+    rng: np.random.Generator, scene: dict[str, Any], record: RunRecord, kinematics: ArmKinematics
+) -> list[dict[str, Any]]:
     """Candidate obstacles beside the arm along the run, best first: most steps newly inside
     the threshold, then most steps inside. The steps are drawn FREE_STEP_WEIGHT times more often
     where the run has no critical pair yet."""
@@ -185,8 +203,11 @@ def _placement(rng: np.random.Generator, scene: dict[str, Any], record: RunRecor
             away -= axis * float(away @ axis) / float(axis @ axis)  # perpendicular to the link
         away /= np.linalg.norm(away)
         obstacle = _active_shape(rng)
-        distance_m = (radii_m[segment] + _bounding_radius_m(obstacle)
-                      + rng.uniform(*ACTIVE_CLEARANCE_FRACTION) * threshold_m)
+        distance_m = (
+            radii_m[segment]
+            + _bounding_radius_m(obstacle)
+            + rng.uniform(*ACTIVE_CLEARANCE_FRACTION) * threshold_m
+        )
         obstacle['position_m'] = [round(float(v), 4) for v in point + distance_m * away]
         inside = _steps_inside(scene, obstacle, kinematics, record, ends_m)
         if inside is None or int(inside.sum()) < MIN_STEPS_INSIDE:
@@ -196,8 +217,7 @@ def _placement(rng: np.random.Generator, scene: dict[str, Any], record: RunRecor
     return [c[2] for c in candidates]
 
 
-def active_scene(seed: int, config: PlannerConfig) -> tuple[dict[str, Any], Reference,
-                                                             RunRecord]:
+def active_scene(seed: int, config: PlannerConfig) -> tuple[dict[str, Any], Reference, RunRecord]:
     """The active-avoidance scene, its reference and its closed-loop run (see the module doc)."""
     scene = random_scene(seed, n_obstacles=0)
     scene['name'] = f'active_avoidance_{seed}'
@@ -218,8 +238,9 @@ def active_scene(seed: int, config: PlannerConfig) -> tuple[dict[str, Any], Refe
     raise RuntimeError(f'active scene {seed}: placed only {len(scene["obstacles"])} obstacles')
 
 
-def with_clutter(seed: int, scene: dict[str, Any], record: RunRecord,
-                 total: int) -> dict[str, Any]:
+def with_clutter(
+    seed: int, scene: dict[str, Any], record: RunRecord, total: int
+) -> dict[str, Any]:
     """The scene plus small spheres and cubes around the arm up to `total` obstacles, each
     CLUTTER_MARGIN_M beyond the threshold from every link along the run."""
     scenario = parse_scenario(scene)
@@ -236,14 +257,19 @@ def with_clutter(seed: int, scene: dict[str, Any], record: RunRecord,
         bounding_m = np.where(cubes, np.sqrt(3.0) * sizes, sizes)
         clearance_m = (_axis_distance_m(p_a, p_b, centers) - radii_m).min(axis=1) - bounding_m
         far = clearance_m >= scenario.safety_threshold_m + CLUTTER_MARGIN_M
-        for i in np.flatnonzero(far)[:total - len(scene['obstacles']) - len(clutter)].tolist():
+        for i in np.flatnonzero(far)[: total - len(scene['obstacles']) - len(clutter)].tolist():
             position = [round(float(v), 4) for v in centers[i]]
             size = float(sizes[i])
-            clutter.append({'shape': 'box', 'size_m': [round(2.0 * size, 3)] * 3,
-                            'position_m': position} if cubes[i] else
-                           {'shape': 'sphere', 'radius_m': round(size, 3), 'position_m': position})
-    return {**scene, 'name': f'{scene["name"]}_{total}', 'obstacles': [*scene['obstacles'],
-                                                                      *clutter]}
+            clutter.append(
+                {'shape': 'box', 'size_m': [round(2.0 * size, 3)] * 3, 'position_m': position}
+                if cubes[i]
+                else {'shape': 'sphere', 'radius_m': round(size, 3), 'position_m': position}
+            )
+    return {
+        **scene,
+        'name': f'{scene["name"]}_{total}',
+        'obstacles': [*scene['obstacles'], *clutter],
+    }
 
 
 def build_tasks(quick: bool) -> list[StepTask]:
@@ -256,8 +282,11 @@ def build_tasks(quick: bool) -> list[StepTask]:
         reference, refusal, _, record = choose_reference(paper, config)
         if reference is None or record is None:
             raise RuntimeError(f'paper_fig4: no reference ({refusal})')
-        tasks.append(StepTask('planar paper task (paper_fig4)', paper, reference, record, config,
-                              None, None))
+        tasks.append(
+            StepTask(
+                'planar paper task (paper_fig4)', paper, reference, record, config, None, None
+            )
+        )
     scene, reference, record = active_scene(SEED, config)
     for label, total, p50, p99 in SEVEN_DOF_ROWS:
         full = parse_scenario(with_clutter(SEED, scene, record, total))
@@ -276,8 +305,7 @@ def replay(task: StepTask, config: PlannerConfig) -> Replay:
     check = config == task.config
     out = Replay()
     perf, cpu = time.perf_counter, time.thread_time
-    for t, q, qdot in zip(task.record.t_s, task.record.q_rad, task.record.qdot_rad_s,
-                          strict=True):
+    for t, q, qdot in zip(task.record.t_s, task.record.q_rad, task.record.qdot_rad_s, strict=True):
         q_array = np.array(q)
         started_cpu = cpu()
         started = perf()
@@ -293,19 +321,28 @@ def replay(task: StepTask, config: PlannerConfig) -> Replay:
     return out
 
 
-def by_pair_count_table(pairs: list[int], ours_s: list[float], cpu_s: list[float],
-                        plain_s: list[float], cap: int) -> str:
+def by_pair_count_table(
+    pairs: list[int], ours_s: list[float], cpu_s: list[float], plain_s: list[float], cap: int
+) -> str:
     """Step cost against the number of critical pairs (the escape term uses at most `cap`)."""
     counts = np.minimum(pairs, cap)
     rows = []
     for n in np.unique(counts).tolist():
         chosen = counts == n
         s = stats_us(np.asarray(ours_s)[chosen])
-        rows.append((f'{n}+' if n == cap else n, int(chosen.sum()), s['p50'], s['p99'],
-                     stats_us(np.asarray(cpu_s)[chosen])['p99'],
-                     stats_us(np.asarray(plain_s)[chosen])['p50']))
-    return markdown_table(('critical pairs', 'steps timed', 'p50', 'p99', 'p99 CPU',
-                           'plain p50'), rows)
+        rows.append(
+            (
+                f'{n}+' if n == cap else n,
+                int(chosen.sum()),
+                s['p50'],
+                s['p99'],
+                stats_us(np.asarray(cpu_s)[chosen])['p99'],
+                stats_us(np.asarray(plain_s)[chosen])['p50'],
+            )
+        )
+    return markdown_table(
+        ('critical pairs', 'steps timed', 'p50', 'p99', 'p99 CPU', 'plain p50'), rows
+    )
 
 
 def building_blocks_s(repetitions: int) -> dict[str, list[float]]:
@@ -319,7 +356,8 @@ def building_blocks_s(repetitions: int) -> dict[str, list[float]]:
     return {
         'numpy.linalg.pinv (3x7)': time_call_s(lambda: np.linalg.pinv(matrix), repetitions),
         'pin.computeJointJacobians (FK + J)': time_call_s(
-            lambda: pin.computeJointJacobians(model, data, q), repetitions),
+            lambda: pin.computeJointJacobians(model, data, q), repetitions
+        ),
     }
 
 
@@ -335,14 +373,24 @@ def profile_tables(task: StepTask, config: PlannerConfig, top: int = 14) -> tupl
     entries = []
     for (filename, line, name), (_, calls, own_s, cum_s, _) in stats.stats.items():  # type: ignore[attr-defined]
         where = filename.rsplit('/', 1)[-1]
-        entries.append((f'{where}:{line}({name})', calls / steps, own_s * 1e6 / steps,
-                        cum_s * 1e6 / steps, 'hrm_planner' in filename))
+        entries.append(
+            (
+                f'{where}:{line}({name})',
+                calls / steps,
+                own_s * 1e6 / steps,
+                cum_s * 1e6 / steps,
+                'hrm_planner' in filename,
+            )
+        )
     headers = ('function', 'calls/step', 'own us/step', 'cumulative us/step')
     by_own = sorted(entries, key=lambda e: -e[2])[:top]
     by_cumulative = sorted((e for e in entries if e[4]), key=lambda e: -e[3])[:top]
-    return (markdown_table(headers, [(f, round(c, 2), own, cum) for f, c, own, cum, _ in by_own]),
-            markdown_table(headers, [(f, round(c, 2), own, cum)
-                                     for f, c, own, cum, _ in by_cumulative]))
+    return (
+        markdown_table(headers, [(f, round(c, 2), own, cum) for f, c, own, cum, _ in by_own]),
+        markdown_table(
+            headers, [(f, round(c, 2), own, cum) for f, c, own, cum, _ in by_cumulative]
+        ),
+    )
 
 
 def run(quick: bool = False, repetitions: int = 5) -> str:
@@ -373,37 +421,71 @@ def run(quick: bool = False, repetitions: int = 5) -> str:
                 continue
             met = 'met' if s[name] <= target else 'MISSED'
             scaled = 'met' if s[name] <= target * speed_scale else 'MISSED'
-            verdicts.append(f'{name} {met} (<= {target:g}; at this speed <= '
-                            f'{target * speed_scale:.0f}: {scaled})')
+            verdicts.append(
+                f'{name} {met} (<= {target:g}; at this speed <= '
+                f'{target * speed_scale:.0f}: {scaled})'
+            )
         if any('MISSED' in v for v in verdicts):
             misses.append(task)
         with_pairs = sum(n > 0 for n in ours.pairs)
-        rows.append((task.label, len(task.scenario.obstacles), s['n'],
-                     f'{100.0 * with_pairs / len(ours.pairs):.1f}%', len(ours.obstacles_inside),
-                     sum(ours.pairs) / max(with_pairs, 1), s['p50'], s['p99'], s['max'],
-                     stats_us(ours.cpu_s)['p99'], b['p50'], b['p99'], s['p50'] / b['p50'],
-                     p['p50'], '; '.join(verdicts) or '-'))
+        rows.append(
+            (
+                task.label,
+                len(task.scenario.obstacles),
+                s['n'],
+                f'{100.0 * with_pairs / len(ours.pairs):.1f}%',
+                len(ours.obstacles_inside),
+                sum(ours.pairs) / max(with_pairs, 1),
+                s['p50'],
+                s['p99'],
+                s['max'],
+                stats_us(ours.cpu_s)['p99'],
+                b['p50'],
+                b['p99'],
+                s['p50'] / b['p50'],
+                p['p50'],
+                '; '.join(verdicts) or '-',
+            )
+        )
         if task.label == SEVEN_DOF_ROWS[0][0]:
-            active_table = by_pair_count_table(ours.pairs, ours.times_s, ours.cpu_s,
-                                               plain.times_s, avoid.max_critical_points)
+            active_table = by_pair_count_table(
+                ours.pairs, ours.times_s, ours.cpu_s, plain.times_s, avoid.max_critical_points
+            )
     blocks = building_blocks_s(200 if quick else 5000)
     block_rows = [(name, stats_us(v)['p50'], stats_us(v)['p99']) for name, v in blocks.items()]
     parts = [
         '### Planner step cost under active avoidance (one `EscapeVelocityPlanner.step`)',
         '',
-        f'{repetitions} replays of each scene\'s closed-loop run (runner.simulate), every step '
+        f"{repetitions} replays of each scene's closed-loop run (runner.simulate), every step "
         'timed; times in us. "with pairs" = steps where the index reported a critical pair '
         '(an obstacle under the threshold: escape term active); "inside" = obstacles that were '
         'under the threshold at some step; "pairs/step" = critical pairs per step with any; '
         '"p99 CPU" = p99 of the step\'s thread CPU time (leaves out the time other processes '
-        'on the shared host ran instead; not the hypervisor\'s steal time). Plain = the '
+        "on the shared host ran instead; not the hypervisor's steal time). Plain = the "
         'tracker with `avoid_obstacles=False` on the same executed states (same index '
         'queries, no escape term), timed interleaved in the same process; "p50 / plain" is '
         'the ratio of the p50s.',
         '',
-        markdown_table(('task', 'obstacles', 'steps timed', 'with pairs', 'inside',
-                        'pairs/step', 'p50', 'p99', 'max', 'p99 CPU', 'plain p50', 'plain p99',
-                        'p50 / plain', 'pinv(3x7) p50', 'targets'), rows),
+        markdown_table(
+            (
+                'task',
+                'obstacles',
+                'steps timed',
+                'with pairs',
+                'inside',
+                'pairs/step',
+                'p50',
+                'p99',
+                'max',
+                'p99 CPU',
+                'plain p50',
+                'plain p99',
+                'p50 / plain',
+                'pinv(3x7) p50',
+                'targets',
+            ),
+            rows,
+        ),
         '',
         f'"{SEVEN_DOF_ROWS[0][0]}" by the number of critical pairs of the step (us):',
         '',
@@ -413,25 +495,34 @@ def run(quick: bool = False, repetitions: int = 5) -> str:
         '',
         markdown_table(('block', 'p50', 'p99'), block_rows),
         '',
-        f'pinv(3x7) p50 is timed between the replays of each task (the shared host\'s speed '
+        f"pinv(3x7) p50 is timed between the replays of each task (the shared host's speed "
         f'drifts during the run); the issue quotes it at {ISSUE_PINV_US:g} us on this machine, '
         'so "at this speed" scales each target by the ratio measured with that task.',
     ]
     if misses:
         active = next(t for t in tasks if t.label == SEVEN_DOF_ROWS[0][0])
         by_own, by_cumulative = profile_tables(active, avoid)
-        parts += ['', f'Profile of one replay of "{active.label}" ({len(active.record.t_s)} '
-                  'steps; cProfile adds overhead to every call, read the shares). Most own '
-                  'time:', '', by_own, '', 'Planner calls by cumulative time:', '',
-                  by_cumulative]
+        parts += [
+            '',
+            f'Profile of one replay of "{active.label}" ({len(active.record.t_s)} '
+            'steps; cProfile adds overhead to every call, read the shares). Most own '
+            'time:',
+            '',
+            by_own,
+            '',
+            'Planner calls by cumulative time:',
+            '',
+            by_cumulative,
+        ]
     return '\n'.join(parts)
 
 
 def main(argv: list[str]) -> None:
     """Command line entry: print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--quick', action='store_true',
-                        help='one replay, no paper task row (tests)')
+    parser.add_argument(
+        '--quick', action='store_true', help='one replay, no paper task row (tests)'
+    )
     parser.add_argument('--repetitions', type=int, default=5)
     args = parser.parse_args(argv)
     print(run(args.quick, args.repetitions))

@@ -66,20 +66,27 @@ def sent_commands(datagrams: Iterable[tuple[int, bytes]]) -> list[SentCommand]:
         except LinkError:
             continue
         if isinstance(payload, JointCommandSet):
-            out.append(SentCommand(stamp_ns * 1e-9, payload.positions_rad,
-                                   payload.velocities_rad_s))
+            out.append(
+                SentCommand(stamp_ns * 1e-9, payload.positions_rad, payload.velocities_rad_s)
+            )
     return out
 
 
 def track_setpoints(frames: Iterable[tuple[int, Sequence[BusSegment]]]) -> list[SetPoint]:
     """The TRACK joint commands among (stamp_ns, segments) of the BC on the joint buses."""
-    return [SetPoint(stamp_ns * 1e-9, joint, position_rad)
-            for stamp_ns, segments in frames
-            for joint, position_rad in track_commands(segments)]
+    return [
+        SetPoint(stamp_ns * 1e-9, joint, position_rad)
+        for stamp_ns, segments in frames
+        for joint, position_rad in track_commands(segments)
+    ]
 
 
-def audit_setpoints(setpoints: Sequence[SetPoint], sent: Sequence[SentCommand],
-                    max_age_s: float, extrapolation_s: float) -> SetPointAudit:
+def audit_setpoints(
+    setpoints: Sequence[SetPoint],
+    sent: Sequence[SentCommand],
+    max_age_s: float,
+    extrapolation_s: float,
+) -> SetPointAudit:
     """Check each set-point against the commands sent up to `max_age_s` before it: it must lie
     on one of them, p + v * e for some e in [0, extrapolation_s] (within the tolerance)."""
     stamps = [c.stamp_s for c in sent]
@@ -109,8 +116,12 @@ class MotionSummary:
     rest_from_s: float | None  # first stamp from which every joint stays below the rest speed
 
 
-def joint_motion(t_s: Sequence[float], q_rad: Sequence[Sequence[float]],
-                 rest_speed_rad_s: float, after_s: float = -math.inf) -> MotionSummary:
+def joint_motion(
+    t_s: Sequence[float],
+    q_rad: Sequence[Sequence[float]],
+    rest_speed_rad_s: float,
+    after_s: float = -math.inf,
+) -> MotionSummary:
     """Finite-difference speeds of (stamp, 7 positions) samples; rest is looked for after
     `after_s` (a run that never rests has rest_from_s None)."""
     top, fastest = 0.0, 0

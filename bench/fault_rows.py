@@ -12,8 +12,16 @@ from dataclasses import dataclass
 
 from bench_common import markdown_table
 
-COLUMNS = ('fault', 'when injected', 'frames to detection', 'what /diagnostics said',
-           'how the rig reacted', 'task outcome', 'data lost', 'holds')
+COLUMNS = (
+    'fault',
+    'when injected',
+    'frames to detection',
+    'what /diagnostics said',
+    'how the rig reacted',
+    'task outcome',
+    'data lost',
+    'holds',
+)
 
 
 @dataclass(frozen=True)
@@ -32,8 +40,16 @@ class FaultRow:
 
     def cells(self) -> list[str]:
         verdict = 'yes' if self.holds else f'**NO**: {self.note}' if self.note else '**NO**'
-        return [self.fault, self.injected, self.detection_frames, self.diagnostics,
-                self.reaction, self.outcome, self.data_lost, verdict]
+        return [
+            self.fault,
+            self.injected,
+            self.detection_frames,
+            self.diagnostics,
+            self.reaction,
+            self.outcome,
+            self.data_lost,
+            verdict,
+        ]
 
 
 def _escape(text: str) -> str:

@@ -35,6 +35,7 @@ FUZZ_EXAMPLES = 100_000
 
 def _rig_cases() -> dict:
     from faults_rig import rig_cases  # imports rclpy and the graph: only where they are used
+
     return {case.trial.name: case for case in rig_cases()}
 
 
@@ -62,10 +63,21 @@ def rig_rows(names: list[str], out_dir: Path, jobs: int) -> list[FaultRow]:
     def run(name: str) -> list[FaultRow]:
         trial_dir = out_dir / name
         started = time.perf_counter()
-        child = subprocess.Popen([sys.executable, str(BENCH_DIR / 'faults.py'), '--run-trial',
-                                  name, '--trial-out', str(trial_dir)], env=os.environ.copy(),
-                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                 start_new_session=True)
+        child = subprocess.Popen(
+            [
+                sys.executable,
+                str(BENCH_DIR / 'faults.py'),
+                '--run-trial',
+                name,
+                '--trial-out',
+                str(trial_dir),
+            ],
+            env=os.environ.copy(),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+        )
         try:
             _, stderr = child.communicate(timeout=TRIAL_TIMEOUT_S)
         except subprocess.TimeoutExpired:
@@ -79,8 +91,19 @@ def rig_rows(names: list[str], out_dir: Path, jobs: int) -> list[FaultRow]:
         wall_s = time.perf_counter() - started
         if child.returncode != 0 or not (trial_dir / 'run.json').is_file():
             print(f'  {name}: FAILED to run ({wall_s:.0f} s): {stderr[-2000:]}', flush=True)
-            return [FaultRow(name, '-', '-', '-', '-', 'the trial did not run', '-', False,
-                             stderr.strip().splitlines()[-1] if stderr.strip() else '')]
+            return [
+                FaultRow(
+                    name,
+                    '-',
+                    '-',
+                    '-',
+                    '-',
+                    'the trial did not run',
+                    '-',
+                    False,
+                    stderr.strip().splitlines()[-1] if stderr.strip() else '',
+                )
+            ]
         data = json.loads((trial_dir / 'run.json').read_text())
         rows = cases[name].rows(TrialRun.from_json(data, cases[name].trial))
         verdicts = ', '.join('holds' if r.holds else 'DOES NOT HOLD' for r in rows)
@@ -94,14 +117,24 @@ def rig_rows(names: list[str], out_dir: Path, jobs: int) -> list[FaultRow]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--only', nargs='+', choices=SECTIONS, default=list(SECTIONS))
-    parser.add_argument('--cases', nargs='+', default=None, metavar='NAME',
-                        help='graph trials to run (default: all)')
+    parser.add_argument(
+        '--cases',
+        nargs='+',
+        default=None,
+        metavar='NAME',
+        help='graph trials to run (default: all)',
+    )
     parser.add_argument('--jobs', type=int, default=2, help='graph trials at once (2)')
-    parser.add_argument('--fuzz', type=int, default=FUZZ_EXAMPLES,
-                        help=f'inputs per decoder ({FUZZ_EXAMPLES})')
+    parser.add_argument(
+        '--fuzz', type=int, default=FUZZ_EXAMPLES, help=f'inputs per decoder ({FUZZ_EXAMPLES})'
+    )
     parser.add_argument('--out', type=Path, default=BENCH_DIR / 'FAULTS.md')
-    parser.add_argument('--work', type=Path, default=REPO_DIR / 'outputs' / 'faults',
-                        help='bags and logs of the trials')
+    parser.add_argument(
+        '--work',
+        type=Path,
+        default=REPO_DIR / 'outputs' / 'faults',
+        help='bags and logs of the trials',
+    )
     parser.add_argument('--run-trial', default=None, help=argparse.SUPPRESS)
     parser.add_argument('--trial-out', type=Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -124,20 +157,31 @@ def main(argv: list[str] | None = None) -> int:
             rows += rig_rows(names, args.work, args.jobs)
         elif section == 'security':
             from faults_security import security_rows
+
             rows += security_rows(args.fuzz)
         else:
             from faults_bad_input import bad_input_rows
+
             rows += bad_input_rows()
         timings.append(f'{section} {time.perf_counter() - section_started:.0f} s')
     table = fault_table(rows)
     failing = [r for r in rows if not r.holds]
     total_s = time.perf_counter() - started
-    document = '\n'.join([
-        '# Fault campaign', '',
-        f'Date: {datetime.datetime.now().astimezone().isoformat(timespec="seconds")}',
-        *machine_lines(),
-        f'- wall time {total_s:.0f} s ({", ".join(timings)}); graph trials {args.jobs} at once',
-        '', f'{len(rows) - len(failing)} of {len(rows)} rows hold.', '', table, ''])
+    document = '\n'.join(
+        [
+            '# Fault campaign',
+            '',
+            f'Date: {datetime.datetime.now().astimezone().isoformat(timespec="seconds")}',
+            *machine_lines(),
+            f'- wall time {total_s:.0f} s ({", ".join(timings)}); '
+            f'graph trials {args.jobs} at once',
+            '',
+            f'{len(rows) - len(failing)} of {len(rows)} rows hold.',
+            '',
+            table,
+            '',
+        ]
+    )
     print(table)
     print(f'{len(rows) - len(failing)} of {len(rows)} rows hold; {total_s:.0f} s')
     args.out.write_text(document)

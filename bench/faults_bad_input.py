@@ -84,14 +84,37 @@ REQUIRED_KEYS: dict[str, frozenset[str]] = {
 docstring). An obstacle's size keys are required for its shape (the only ones it may have)."""
 JOINT_MAPS = ('locked_joints_deg', 'joint_limits_deg')
 """Mappings keyed by 1-based joint index: their extra keys are joint indices."""
-POSITIVE_NUMBERS = frozenset({'max_joint_speed_deg_s', 'time_limit_s', 'standoff_m',
-                              'mark_radius_m'})
-NON_NEGATIVE_NUMBERS = frozenset({
-    'goal_tolerance_m', 'goal_joint_tolerance_deg', 'safety_threshold_m', 'radius_m',
-    'length_m', 'size_m', 'segment_radius_m', 't_s'})
-FREE_NUMBERS = frozenset({
-    'q_initial_deg', 'q_target_deg', 'position_m', 'velocity_m_s', 'rpy_deg', 'tool_offset_m',
-    'theta_offset_deg', 'd_m', 'a_m', 'alpha_deg', 'mark_points_m', *JOINT_MAPS})
+POSITIVE_NUMBERS = frozenset(
+    {'max_joint_speed_deg_s', 'time_limit_s', 'standoff_m', 'mark_radius_m'}
+)
+NON_NEGATIVE_NUMBERS = frozenset(
+    {
+        'goal_tolerance_m',
+        'goal_joint_tolerance_deg',
+        'safety_threshold_m',
+        'radius_m',
+        'length_m',
+        'size_m',
+        'segment_radius_m',
+        't_s',
+    }
+)
+FREE_NUMBERS = frozenset(
+    {
+        'q_initial_deg',
+        'q_target_deg',
+        'position_m',
+        'velocity_m_s',
+        'rpy_deg',
+        'tool_offset_m',
+        'theta_offset_deg',
+        'd_m',
+        'a_m',
+        'alpha_deg',
+        'mark_points_m',
+        *JOINT_MAPS,
+    }
+)
 """Numbers any finite value of which is well-formed (keyed by the nearest mapping key; a mark
 point must also lie on its module's face, which the target object's own check says)."""
 JOINT_INDEX_NUMBERS = frozenset({'joint'})
@@ -135,9 +158,13 @@ class CliOutcome:
     def holds(self) -> bool:
         """Exit 2, the field on stderr, the result a refusal naming it, nothing else written."""
         reason = (self.result or {}).get('reason', '')
-        return (self.exit_code == 2 and self.variant.field in self.stderr
-                and reason.startswith(f'refused: malformed scenario: {self.variant.field}:')
-                and (self.result or {}).get('t_s') == [0.0] and not self.other_files)
+        return (
+            self.exit_code == 2
+            and self.variant.field in self.stderr
+            and reason.startswith(f'refused: malformed scenario: {self.variant.field}:')
+            and (self.result or {}).get('t_s') == [0.0]
+            and not self.other_files
+        )
 
 
 def field_path(path: tuple[str | int, ...]) -> str:
@@ -163,6 +190,7 @@ def _coverage_key(field: str, kind: str, base: dict[str, Any]) -> tuple[str, str
     """What a variant covers: its kind at its field with list indices and joint keys
     generalized, an obstacle's index replaced by its shape (a sphere's radius_m and a
     capsule's are checked apart)."""
+
     def obstacle_shape(match: re.Match[str]) -> str:
         obstacles = base.get('obstacles')
         index = int(match.group(1))
@@ -207,10 +235,15 @@ def _replacements(path: tuple[str | int, ...], value: Any) -> list[tuple[str, An
     rule = _rule_key(path)
     if is_number(value):
         out: list[tuple[str, Any]] = [
-            ('string for number', 'abc'), ('list for number', [1.0]),
-            ('mapping for number', {'value': 1.0}), ('bool for number', True),
-            ('NaN', math.nan), ('+inf', math.inf), ('-inf', -math.inf),
-            ('integer beyond float', HUGE_INTEGER)]
+            ('string for number', 'abc'),
+            ('list for number', [1.0]),
+            ('mapping for number', {'value': 1.0}),
+            ('bool for number', True),
+            ('NaN', math.nan),
+            ('+inf', math.inf),
+            ('-inf', -math.inf),
+            ('integer beyond float', HUGE_INTEGER),
+        ]
         if rule in POSITIVE_NUMBERS:
             out += [('zero', 0.0), ('negative', -1.0)]
         elif rule in NON_NEGATIVE_NUMBERS:
@@ -219,27 +252,38 @@ def _replacements(path: tuple[str | int, ...], value: Any) -> list[tuple[str, An
             out += [(f'joint {j}', j) for j in OUT_OF_RANGE_JOINTS]
         return out
     if isinstance(value, str):
-        out = [('number for string', 1.0), ('list for string', ['x']),
-               ('mapping for string', {'x': 1})]
+        out = [
+            ('number for string', 1.0),
+            ('list for string', ['x']),
+            ('mapping for string', {'x': 1}),
+        ]
         if rule == 'name':
             out.append(('empty', ''))
         if rule == 'shape':
             out.append(('unknown shape', 'cylinder'))
         return out
     if isinstance(value, list):
-        out = [('scalar for list', 1.0), ('string for list', 'abc'),
-               ('mapping for list', {'x': 1.0})]
+        out = [
+            ('scalar for list', 1.0),
+            ('string for list', 'abc'),
+            ('mapping for list', {'x': 1.0}),
+        ]
         if value and all(is_number(v) for v in value):
             out += [('one value too many', [*value, 0.0]), ('one value too few', value[:-1])]
             if path[:-1] == ('joint_limits_deg',) and value[0] != value[1]:
                 out.append(('limits reversed', [value[1], value[0]]))
         elif path == ('robot', 'dh_modified'):
-            out += [('one row too many', [*value, copy.deepcopy(value[0])]),
-                    ('one row too few', value[:-1])]
+            out += [
+                ('one row too many', [*value, copy.deepcopy(value[0])]),
+                ('one row too few', value[:-1]),
+            ]
         return out
     if isinstance(value, dict):
-        return [('list for mapping', [1.0, 2.0]), ('scalar for mapping', 1.0),
-                ('string for mapping', 'abc')]
+        return [
+            ('list for mapping', [1.0, 2.0]),
+            ('scalar for mapping', 1.0),
+            ('string for mapping', 'abc'),
+        ]
     return []
 
 
@@ -259,8 +303,9 @@ def _lookup_key(container: Any, key: str | int) -> Any:
     return key
 
 
-def _key_variants(document: dict[str, Any], path: tuple[str | int, ...],
-                  mapping: dict[Any, Any]) -> list[ScenarioVariant]:
+def _key_variants(
+    document: dict[str, Any], path: tuple[str | int, ...], mapping: dict[Any, Any]
+) -> list[ScenarioVariant]:
     """Missing required keys and unknown extra keys of the mapping at `path` (() = the top)."""
     where = field_path(path)
     prefix = f'{where}.' if where else ''
@@ -269,8 +314,9 @@ def _key_variants(document: dict[str, Any], path: tuple[str | int, ...],
         entry = next(iter(mapping.values()), None)
         for joint in OUT_OF_RANGE_JOINTS if entry is not None else ():
             extra = {**mapping, joint: copy.deepcopy(entry)}
-            out.append(ScenarioVariant(f'{prefix}{joint}', f'joint {joint}',
-                                       _set(document, path, extra)))
+            out.append(
+                ScenarioVariant(f'{prefix}{joint}', f'joint {joint}', _set(document, path, extra))
+            )
         return out
     required = REQUIRED_KEYS.get(_pattern(path), frozenset())
     for key in mapping:
@@ -279,8 +325,13 @@ def _key_variants(document: dict[str, Any], path: tuple[str | int, ...],
             changed = _set(document, path, trimmed) if path else trimmed
             out.append(ScenarioVariant(f'{prefix}{key}', 'missing', changed))
     extra = {**mapping, _UNKNOWN_KEY: 1.0}
-    out.append(ScenarioVariant(f'{prefix}{_UNKNOWN_KEY}', 'unknown key',
-                               _set(document, path, extra) if path else extra))
+    out.append(
+        ScenarioVariant(
+            f'{prefix}{_UNKNOWN_KEY}',
+            'unknown key',
+            _set(document, path, extra) if path else extra,
+        )
+    )
     return out
 
 
@@ -290,8 +341,10 @@ def scenario_variants() -> list[ScenarioVariant]:
     seen: set[tuple[str, str]] = set()
     out = []
     for _, base in scenario_bases():
-        def add(field: str, kind: str, build: Callable[[], dict[str, Any]],
-                base: dict[str, Any] = base) -> None:
+
+        def add(
+            field: str, kind: str, build: Callable[[], dict[str, Any]], base: dict[str, Any] = base
+        ) -> None:
             covered = _coverage_key(field, kind, base)
             if covered not in seen:
                 seen.add(covered)
@@ -304,17 +357,25 @@ def scenario_variants() -> list[ScenarioVariant]:
                 for variant in _key_variants(base, path, value):
                     add(variant.field, variant.kind, lambda variant=variant: variant.document)
             for kind, new in _replacements(path, value):
-                add(field_path(path), kind,
-                    lambda path=path, new=new, base=base: _set(base, path, new))
+                add(
+                    field_path(path),
+                    kind,
+                    lambda path=path, new=new, base=base: _set(base, path, new),
+                )
     return out
 
 
 def unclassified_numbers() -> list[str]:
     """Key paths of numbers no range rule above classifies (a new field: give it one)."""
     known = POSITIVE_NUMBERS | NON_NEGATIVE_NUMBERS | FREE_NUMBERS | JOINT_INDEX_NUMBERS
-    return sorted({field_path(path) for _, base in scenario_bases()
-                   for path, value in key_paths(base)
-                   if is_number(value) and _rule_key(path) not in known})
+    return sorted(
+        {
+            field_path(path)
+            for _, base in scenario_bases()
+            for path, value in key_paths(base)
+            if is_number(value) and _rule_key(path) not in known
+        }
+    )
 
 
 def optional_key_deletions() -> list[tuple[str, str]]:
@@ -355,24 +416,46 @@ def cli_outcome(variant: ScenarioVariant, work_dir: Path) -> CliOutcome:
     scenario = directory / 'scenario.yaml'
     scenario.write_text(yaml.safe_dump(variant.document))
     out, plot, csv = directory / 'result.json', directory / 'fig.png', directory / 'traj.csv'
-    done = subprocess.run([sys.executable, '-m', 'hrm_planner.cli', str(scenario), '--out',
-                           str(out), '--plot', str(plot), '--csv', str(csv), '--quiet'],
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'hrm_planner.cli',
+            str(scenario),
+            '--out',
+            str(out),
+            '--plot',
+            str(plot),
+            '--csv',
+            str(csv),
+            '--quiet',
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     result = json.loads(out.read_text()) if out.is_file() else None
-    return CliOutcome(variant, done.returncode, done.stderr.strip(), result,
-                      plot.exists() or csv.exists())
+    return CliOutcome(
+        variant, done.returncode, done.stderr.strip(), result, plot.exists() or csv.exists()
+    )
 
 
-CLI_VARIANTS = (('NaN', 'q_target_deg['), ('integer beyond float', 'q_initial_deg['),
-                ('negative', 'time_limit_s'), ('missing', 'q_target_deg'))
+CLI_VARIANTS = (
+    ('NaN', 'q_target_deg['),
+    ('integer beyond float', 'q_initial_deg['),
+    ('negative', 'time_limit_s'),
+    ('missing', 'q_target_deg'),
+)
 """(kind, field prefix) of the variants run through `hrm-plan`: one of each kind of damage a
 YAML file can hold (NaN, an integer no float holds, a value out of range, a missing key)."""
 
 
 def cli_variants(variants: list[ScenarioVariant]) -> list[ScenarioVariant]:
     """The first variant of each of CLI_VARIANTS."""
-    return [next(v for v in variants if v.kind == kind and v.field.startswith(prefix))
-            for kind, prefix in CLI_VARIANTS]
+    return [
+        next(v for v in variants if v.kind == kind and v.field.startswith(prefix))
+        for kind, prefix in CLI_VARIANTS
+    ]
 
 
 # --- 2. and 3. node parameters -----------------------------------------------------------------
@@ -397,36 +480,65 @@ class NodeUnderTest:
 
     def params_file(self) -> Path | None:
         """The params file the package ships for this executable, if any."""
-        path = (Path(get_package_share_directory(self.package)) / 'config'
-                / f'{self.executable}.yaml')
+        path = (
+            Path(get_package_share_directory(self.package)) / 'config' / f'{self.executable}.yaml'
+        )
         return path if path.is_file() else None
 
     def arguments(self, *extra: str) -> list[str]:
         """`--ros-args` and what follows: params file, the rig's arguments, `extra`, wall clock."""
         params = self.params_file()
-        return ['--ros-args', *(('--params-file', str(params)) if params else ()),
-                *self.ros_args, *extra, *WALL_CLOCK]
+        return [
+            '--ros-args',
+            *(('--params-file', str(params)) if params else ()),
+            *self.ros_args,
+            *extra,
+            *WALL_CLOCK,
+        ]
 
     def command_line(self, *extra: str) -> list[str]:
         """`ros2 run <package> <executable> ... --ros-args ...` as a user types it."""
-        return ['ros2', 'run', self.package, self.executable, *self.command,
-                *self.arguments(*extra)]
+        return [
+            'ros2',
+            'run',
+            self.package,
+            self.executable,
+            *self.command,
+            *self.arguments(*extra),
+        ]
 
 
 NODES = (
-    NodeUnderTest('joint_controller', 'hrm_joint_sim', 'joint_controller',
-                  lambda **kw: JointControllerNode(3, **kw), ('-p', 'joint_index:=3')),
-    NodeUnderTest('central_controller', 'hrm_joint_sim', 'central_controller',
-                  CentralControllerNode),
-    NodeUnderTest('ground_inspection', 'hrm_ground_inspection', 'ground_inspection',
-                  GroundInspectionNode, ('-p', "bag_path:=''")),
-    NodeUnderTest('bus_monitor', 'hrm_msgs_py', 'bus_monitor', BusMonitorNode,
-                  ('-p', 'print_lines:=false')),
+    NodeUnderTest(
+        'joint_controller',
+        'hrm_joint_sim',
+        'joint_controller',
+        lambda **kw: JointControllerNode(3, **kw),
+        ('-p', 'joint_index:=3'),
+    ),
+    NodeUnderTest(
+        'central_controller', 'hrm_joint_sim', 'central_controller', CentralControllerNode
+    ),
+    NodeUnderTest(
+        'ground_inspection',
+        'hrm_ground_inspection',
+        'ground_inspection',
+        GroundInspectionNode,
+        ('-p', "bag_path:=''"),
+    ),
+    NodeUnderTest(
+        'bus_monitor', 'hrm_msgs_py', 'bus_monitor', BusMonitorNode, ('-p', 'print_lines:=false')
+    ),
     NodeUnderTest('notebook_planner', 'hrm_planner', 'notebook_planner', NotebookPlannerNode),
     NodeUnderTest('sim_clock', 'hrm_bringup', 'sim_clock', SimClockNode),
-    NodeUnderTest('console', 'hrm_console', 'console',
-                  lambda **kw: OperatorConsoleNode(bytes(32), **kw), (),
-                  ('--timeout', '5', 'status')),
+    NodeUnderTest(
+        'console',
+        'hrm_console',
+        'console',
+        lambda **kw: OperatorConsoleNode(bytes(32), **kw),
+        (),
+        ('--timeout', '5', 'status'),
+    ),
 )
 """Every executable that makes a node (hrm_bringup.graph's and the operator console)."""
 
@@ -496,16 +608,19 @@ _WRONG_TYPES = {
 """Texts whose YAML type is not the parameter's (a typo, a unit slip)."""
 
 
-def parameter_cases(descriptor: ParameterDescriptor, current: ParameterValue
-                    ) -> list[ParameterCase]:
+def parameter_cases(
+    descriptor: ParameterDescriptor, current: ParameterValue
+) -> list[ParameterCase]:
     """Bad values for one declared parameter, from its descriptor: outside its range, NaN and
     +-inf for a float (a NaN in a float array), a wrong type; and when it is read-only, its own
     current value too (any value must be refused). The descriptor cannot hold the allowed set
     of a string: a string's bad values are its wrong types."""
     kind = descriptor.type
     texts: list[tuple[str, str]] = []
-    for ranges, integer in ((descriptor.floating_point_range, False),
-                            (descriptor.integer_range, True)):
+    for ranges, integer in (
+        (descriptor.floating_point_range, False),
+        (descriptor.integer_range, True),
+    ):
         if ranges:
             texts += _outside(ranges[0].from_value, ranges[0].to_value, integer)
     if kind == ParameterType.PARAMETER_DOUBLE:
@@ -544,8 +659,10 @@ def names_parameter_and_rule(case: ParameterCase, reason: str) -> bool:
         return False
     if case.bounds is not None:
         numbers = [float(n) for n in _NUMBER.findall(reason.replace(case.parameter, ''))]
-        return all(any(math.isclose(n, bound, rel_tol=1e-9, abs_tol=1e-12) for n in numbers)
-                   for bound in case.bounds)
+        return all(
+            any(math.isclose(n, bound, rel_tol=1e-9, abs_tol=1e-12) for n in numbers)
+            for bound in case.bounds
+        )
     return True
 
 
@@ -570,21 +687,29 @@ class ParameterServices:
             self._probe.destroy_client(client)
 
     def names(self) -> list[str]:
-        return sorted(self._call(ListParameters, 'list_parameters',
-                                 ListParameters.Request()).result.names)
+        return sorted(
+            self._call(ListParameters, 'list_parameters', ListParameters.Request()).result.names
+        )
 
     def describe(self, names: list[str]) -> list[ParameterDescriptor]:
-        return list(self._call(DescribeParameters, 'describe_parameters',
-                               DescribeParameters.Request(names=names)).descriptors)
+        return list(
+            self._call(
+                DescribeParameters, 'describe_parameters', DescribeParameters.Request(names=names)
+            ).descriptors
+        )
 
     def get(self, names: list[str]) -> list[ParameterValue]:
-        return list(self._call(GetParameters, 'get_parameters',
-                               GetParameters.Request(names=names)).values)
+        return list(
+            self._call(GetParameters, 'get_parameters', GetParameters.Request(names=names)).values
+        )
 
     def set(self, parameters: list[RosParameter]) -> list[Any]:
         """One SetParameters request: each parameter is set (or refused) on its own."""
-        return list(self._call(SetParameters, 'set_parameters',
-                               SetParameters.Request(parameters=parameters)).results)
+        return list(
+            self._call(
+                SetParameters, 'set_parameters', SetParameters.Request(parameters=parameters)
+            ).results
+        )
 
 
 @contextmanager
@@ -599,8 +724,11 @@ def private_domain() -> Iterator[int]:
 
 def process_environment(domain_id: int) -> dict[str, str]:
     """The environment of a process of this campaign: its domain, discovery on this machine."""
-    return {**os.environ, 'ROS_DOMAIN_ID': str(domain_id),
-            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    return {
+        **os.environ,
+        'ROS_DOMAIN_ID': str(domain_id),
+        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+    }
 
 
 @contextmanager
@@ -625,13 +753,16 @@ def node_in_process(spec: NodeUnderTest, domain_id: int) -> Iterator[ParameterSe
 
 def _unknown_case() -> ParameterCase:
     """UNKNOWN_PARAMETER := 1: its refusal must name it."""
-    return ParameterCase(UNKNOWN_PARAMETER, 'undeclared', '1',
-                         get_parameter_value(string_value='1'), (), None)
+    return ParameterCase(
+        UNKNOWN_PARAMETER, 'undeclared', '1', get_parameter_value(string_value='1'), (), None
+    )
 
 
 def _differs(before: ParameterValue, after: ParameterValue) -> bool:
-    return (Parameter.from_parameter_msg(RosParameter(name='', value=before)).value
-            != Parameter.from_parameter_msg(RosParameter(name='', value=after)).value)
+    return (
+        Parameter.from_parameter_msg(RosParameter(name='', value=before)).value
+        != Parameter.from_parameter_msg(RosParameter(name='', value=after)).value
+    )
 
 
 def node_parameter_outcome(spec: NodeUnderTest, domain_id: int) -> NodeParameterOutcome:
@@ -640,23 +771,38 @@ def node_parameter_outcome(spec: NodeUnderTest, domain_id: int) -> NodeParameter
         names = services.names()
         descriptors = services.describe(names)
         before = services.get(names)
-        cases = [case for descriptor, value in zip(descriptors, before, strict=True)
-                 for case in parameter_cases(descriptor, value)]
+        cases = [
+            case
+            for descriptor, value in zip(descriptors, before, strict=True)
+            for case in parameter_cases(descriptor, value)
+        ]
         results = services.set([RosParameter(name=c.parameter, value=c.value) for c in cases])
         after = services.get(names)
         unknown_case = _unknown_case()
-        unknown_result = services.set([RosParameter(name=UNKNOWN_PARAMETER,
-                                                    value=unknown_case.value)])[0]
+        unknown_result = services.set(
+            [RosParameter(name=UNKNOWN_PARAMETER, value=unknown_case.value)]
+        )[0]
         listed = UNKNOWN_PARAMETER in services.names()
         target = services.target
-    outcomes = tuple(CaseOutcome(c, not r.successful,
-                                 not r.successful and names_parameter_and_rule(c, r.reason),
-                                 r.reason) for c, r in zip(cases, results, strict=True))
+    outcomes = tuple(
+        CaseOutcome(
+            c,
+            not r.successful,
+            not r.successful and names_parameter_and_rule(c, r.reason),
+            r.reason,
+        )
+        for c, r in zip(cases, results, strict=True)
+    )
     changed = tuple(n for n, b, a in zip(names, before, after, strict=True) if _differs(b, a))
-    unknown = CaseOutcome(unknown_case, not unknown_result.successful,
-                          UNKNOWN_PARAMETER in unknown_result.reason, unknown_result.reason)
-    return NodeParameterOutcome(spec.label, target, tuple(names), outcomes, changed, unknown,
-                                listed)
+    unknown = CaseOutcome(
+        unknown_case,
+        not unknown_result.successful,
+        UNKNOWN_PARAMETER in unknown_result.reason,
+        unknown_result.reason,
+    )
+    return NodeParameterOutcome(
+        spec.label, target, tuple(names), outcomes, changed, unknown, listed
+    )
 
 
 @dataclass(frozen=True)
@@ -693,8 +839,9 @@ class CliSetOutcome:
         return self.refused and names_parameter_and_rule(self.case, self.stderr)
 
 
-def _finish(processes: list[subprocess.Popen[str]], timeout_s: float) -> list[tuple[int | None,
-                                                                                    str]]:
+def _finish(
+    processes: list[subprocess.Popen[str]], timeout_s: float
+) -> list[tuple[int | None, str]]:
     """Wait for every process (killing its group after `timeout_s`): (exit code, stderr)."""
     deadline = time.monotonic() + timeout_s
     out: list[tuple[int | None, str]] = []
@@ -710,9 +857,14 @@ def _finish(processes: list[subprocess.Popen[str]], timeout_s: float) -> list[tu
 
 
 def _spawn(argv: list[str], domain_id: int) -> subprocess.Popen[str]:
-    return subprocess.Popen(argv, env=process_environment(domain_id), text=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True)
+    return subprocess.Popen(
+        argv,
+        env=process_environment(domain_id),
+        text=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
 
 
 def startup_outcomes(domain_id: int, work_dir: Path) -> list[StartOutcome]:
@@ -724,14 +876,18 @@ def startup_outcomes(domain_id: int, work_dir: Path) -> list[StartOutcome]:
         shipped = spec.params_file()
         document = yaml.safe_load(shipped.read_text()) if shipped else {}
         document.setdefault('/**', {}).setdefault('ros__parameters', {})[
-            UNKNOWN_FILE_PARAMETER] = 1.0
+            UNKNOWN_FILE_PARAMETER
+        ] = 1.0
         params = work_dir / f'{spec.label}_unknown.yaml'
         params.write_text(yaml.safe_dump(document))
-        runs.append(spec.command_line('--params-file', str(params),
-                                      '-p', f'{UNKNOWN_PARAMETER}:=1'))
+        runs.append(
+            spec.command_line('--params-file', str(params), '-p', f'{UNKNOWN_PARAMETER}:=1')
+        )
     finished = _finish([_spawn(argv, domain_id) for argv in runs], START_TIMEOUT_S)
-    return [StartOutcome(spec.label, code, err)
-            for spec, (code, err) in zip(NODES, finished, strict=True)]
+    return [
+        StartOutcome(spec.label, code, err)
+        for spec, (code, err) in zip(NODES, finished, strict=True)
+    ]
 
 
 CLI_KINDS = ('above range', 'NaN', '-inf', 'wrong type', 'read-only')
@@ -762,8 +918,9 @@ def cli_set_outcomes(domain_id: int) -> list[CliSetOutcome]:
     try:
         deadline = time.monotonic() + START_TIMEOUT_S
         target = '/joint_controller_3'
-        while target not in [f'{ns.rstrip("/")}/{n}' for n, ns in
-                             probe.get_node_names_and_namespaces()]:
+        while target not in [
+            f'{ns.rstrip("/")}/{n}' for n, ns in probe.get_node_names_and_namespaces()
+        ]:
             if time.monotonic() > deadline or node_process.poll() is not None:
                 raise RuntimeError(f'{target} did not start: {" ".join(spec.command_line())}')
             executor.spin_once(timeout_sec=0.1)
@@ -772,11 +929,15 @@ def cli_set_outcomes(domain_id: int) -> list[CliSetOutcome]:
         descriptors = services.describe(names)
         before = services.get(names)
         writable = {d.name for d in descriptors if not d.read_only}
-        cases = _cli_cases([c for d, v in zip(descriptors, before, strict=True)
-                            for c in parameter_cases(d, v)], writable)
+        cases = _cli_cases(
+            [c for d, v in zip(descriptors, before, strict=True) for c in parameter_cases(d, v)],
+            writable,
+        )
         cases.append(_unknown_case())
-        setters = [_spawn(['ros2', 'param', 'set', target, c.parameter, '--', c.text],
-                          domain_id) for c in cases]  # '--': a value may begin with '-'
+        setters = [
+            _spawn(['ros2', 'param', 'set', target, c.parameter, '--', c.text], domain_id)
+            for c in cases
+        ]  # '--': a value may begin with '-'
         finished = _finish(setters, START_TIMEOUT_S)
         after = dict(zip(names, services.get(names), strict=True))
         values_before = dict(zip(names, before, strict=True))
@@ -785,10 +946,16 @@ def cli_set_outcomes(domain_id: int) -> list[CliSetOutcome]:
         probe.destroy_node()
         rclpy.try_shutdown(context=context)
         _finish_node(node_process)
-    return [CliSetOutcome(case, -1 if code is None else code, err,
-                          case.parameter in after
-                          and _differs(values_before[case.parameter], after[case.parameter]))
-            for case, (code, err) in zip(cases, finished, strict=True)]
+    return [
+        CliSetOutcome(
+            case,
+            -1 if code is None else code,
+            err,
+            case.parameter in after
+            and _differs(values_before[case.parameter], after[case.parameter]),
+        )
+        for case, (code, err) in zip(cases, finished, strict=True)
+    ]
 
 
 def _finish_node(process: subprocess.Popen[str]) -> None:
@@ -799,6 +966,7 @@ def _finish_node(process: subprocess.Popen[str]) -> None:
 
 
 # --- rows ---------------------------------------------------------------------------------------
+
 
 def _examples(items: list[str], limit: int = 3) -> str:
     more = f' (+{len(items) - limit} more)' if len(items) > limit else ''
@@ -812,14 +980,21 @@ def scenario_row(outcomes: list[ParseOutcome]) -> FaultRow:
     named = sum(o.named for o in outcomes)
     fields = len({re.sub(r'\[\d+\]', '[]', o.variant.field) for o in outcomes})
     kinds = len({o.variant.kind for o in outcomes})
-    bad = [f'{o.variant.field} ({o.variant.kind}): {o.message[:80]}'
-           for o in outcomes if not o.named]
+    bad = [
+        f'{o.variant.field} ({o.variant.kind}): {o.message[:80]}' for o in outcomes if not o.named
+    ]
     return FaultRow(
-        f'scenario: {n} malformed fields', f'parse_scenario: {fields} key paths x {kinds} '
-        'kinds (wrong type, NaN, +-inf, huge int, range, length, missing, unknown key)', 'n/a',
+        f'scenario: {n} malformed fields',
+        f'parse_scenario: {fields} key paths x {kinds} '
+        'kinds (wrong type, NaN, +-inf, huge int, range, length, missing, unknown key)',
+        'n/a',
         f'ScenarioError names the key path and the rule: {named} of {n}',
-        'refused before any planning', f'refused {refused} of {n}', 'n/a',
-        refused == n and named == n, _examples(bad))
+        'refused before any planning',
+        f'refused {refused} of {n}',
+        'n/a',
+        refused == n and named == n,
+        _examples(bad),
+    )
 
 
 def hrm_plan_row(outcomes: list[CliOutcome]) -> FaultRow:
@@ -827,16 +1002,23 @@ def hrm_plan_row(outcomes: list[CliOutcome]) -> FaultRow:
     n = len(outcomes)
     good = [o for o in outcomes if o.holds]
     kinds = ', '.join(o.variant.kind for o in outcomes)
-    bad = [f'{o.variant.field} ({o.variant.kind}): exit {o.exit_code}, '
-           f'{o.stderr.splitlines()[-1][:80] if o.stderr else "no stderr"}'
-           for o in outcomes if not o.holds]
+    bad = [
+        f'{o.variant.field} ({o.variant.kind}): exit {o.exit_code}, '
+        f'{o.stderr.splitlines()[-1][:80] if o.stderr else "no stderr"}'
+        for o in outcomes
+        if not o.holds
+    ]
     return FaultRow(
         f'hrm-plan: {n} malformed scenario files ({kinds})',
-        'hrm-plan FILE --out --plot --csv', 'n/a',
+        'hrm-plan FILE --out --plot --csv',
+        'n/a',
         f'stderr names the field: {sum(o.variant.field in o.stderr for o in outcomes)} of {n}',
         'exit 2; the result file is the refusal (t_s [0.0]), no plot, no CSV',
-        f'refused {sum(o.exit_code == 2 for o in outcomes)} of {n}', 'nothing else written',
-        len(good) == n, _examples(bad))
+        f'refused {sum(o.exit_code == 2 for o in outcomes)} of {n}',
+        'nothing else written',
+        len(good) == n,
+        _examples(bad),
+    )
 
 
 def parameter_row(outcome: NodeParameterOutcome) -> FaultRow:
@@ -845,40 +1027,63 @@ def parameter_row(outcome: NodeParameterOutcome) -> FaultRow:
     refused = sum(c.refused for c in outcome.cases)
     named = sum(c.named for c in outcome.cases)
     p = len(outcome.parameters)
-    bad = [f'{c.case.parameter} := {c.case.text} ({c.case.kind}): '
-           + (f'"{c.reason[:70]}"' if c.refused else 'accepted')
-           for c in outcome.cases if not c.named]
+    bad = [
+        f'{c.case.parameter} := {c.case.text} ({c.case.kind}): '
+        + (f'"{c.reason[:70]}"' if c.refused else 'accepted')
+        for c in outcome.cases
+        if not c.named
+    ]
     if outcome.changed:
         bad.insert(0, f'changed: {", ".join(outcome.changed)}')
     return FaultRow(
         f'{outcome.label}: {p} parameters x bad values ({n})',
         f'set_parameters of {outcome.node_name} (what ros2 param set calls), in-process, '
-        'wall clock', 'n/a',
+        'wall clock',
+        'n/a',
         f'reason names the parameter and its range/type/read-only: {named} of {n}',
-        f'values unchanged: {p - len(outcome.changed)} of {p}', f'refused {refused} of {n}',
-        'n/a', refused == n and named == n and not outcome.changed, _examples(bad))
+        f'values unchanged: {p - len(outcome.changed)} of {p}',
+        f'refused {refused} of {n}',
+        'n/a',
+        refused == n and named == n and not outcome.changed,
+        _examples(bad),
+    )
 
 
 def unknown_parameter_row(outcome: NodeParameterOutcome, start: StartOutcome) -> FaultRow:
     """One node's unknown parameters: refused when set; at start-up (-p and file), exit 2."""
     checks = {
-        'set': (outcome.unknown.refused and not outcome.unknown_listed, outcome.unknown.named,
-                f'"{outcome.unknown.reason[:70]}"'),
+        'set': (
+            outcome.unknown.refused and not outcome.unknown_listed,
+            outcome.unknown.named,
+            f'"{outcome.unknown.reason[:70]}"',
+        ),
         '-p': (start.refused, start.names(UNKNOWN_PARAMETER), f'exit {start.exit_code}'),
-        'params file': (start.refused, start.names(UNKNOWN_FILE_PARAMETER),
-                        f'exit {start.exit_code}'),
+        'params file': (
+            start.refused,
+            start.names(UNKNOWN_FILE_PARAMETER),
+            f'exit {start.exit_code}',
+        ),
     }
     n = len(checks)
     refused = sum(r for r, _, _ in checks.values())
     named = sum(m for _, m, _ in checks.values())
-    bad = [f'{how}: {shown}' + ('' if r else ' (not refused)') + ('' if m else ' (not named)')
-           for how, (r, m, shown) in checks.items() if not (r and m)]
+    bad = [
+        f'{how}: {shown}' + ('' if r else ' (not refused)') + ('' if m else ' (not named)')
+        for how, (r, m, shown) in checks.items()
+        if not (r and m)
+    ]
     return FaultRow(
         f'{outcome.label}: unknown parameter (set, -p, params file)',
         f'ros2 param set {UNKNOWN_PARAMETER}; ros2 run ... --ros-args --params-file (with '
-        f'{UNKNOWN_FILE_PARAMETER}) -p {UNKNOWN_PARAMETER}:=1', 'n/a',
-        f'names it: {named} of {n}', 'set: refused, not listed; start: exit 2 before spinning',
-        f'refused {refused} of {n}', 'n/a', refused == n and named == n, _examples(bad))
+        f'{UNKNOWN_FILE_PARAMETER}) -p {UNKNOWN_PARAMETER}:=1',
+        'n/a',
+        f'names it: {named} of {n}',
+        'set: refused, not listed; start: exit 2 before spinning',
+        f'refused {refused} of {n}',
+        'n/a',
+        refused == n and named == n,
+        _examples(bad),
+    )
 
 
 def cli_set_row(outcomes: list[CliSetOutcome]) -> FaultRow:
@@ -887,25 +1092,36 @@ def cli_set_row(outcomes: list[CliSetOutcome]) -> FaultRow:
     refused = sum(o.refused for o in outcomes)
     named = sum(o.named for o in outcomes)
     changed = [o.case.parameter for o in outcomes if o.changed]
-    bad = [f'{o.case.parameter} {o.case.text} ({o.case.kind}): exit {o.exit_code}, '
-           f'"{o.stderr.strip()[-70:]}"' for o in outcomes if not o.named]
+    bad = [
+        f'{o.case.parameter} {o.case.text} ({o.case.kind}): exit {o.exit_code}, '
+        f'"{o.stderr.strip()[-70:]}"'
+        for o in outcomes
+        if not o.named
+    ]
     if changed:
         bad.insert(0, f'changed: {", ".join(changed)}')
     return FaultRow(
         f'joint_controller process: {n} bad values by ros2 param set',
         'ros2 run hrm_joint_sim joint_controller; ros2 param set /joint_controller_3 ... '
-        f'({", ".join(o.case.kind for o in outcomes)})', 'n/a',
+        f'({", ".join(o.case.kind for o in outcomes)})',
+        'n/a',
         f'stderr names the parameter and its range/type: {named} of {n}',
-        f'values unchanged: {n - len(changed)} of {n}', f'refused {refused} of {n}', 'n/a',
-        refused == n and named == n and not changed, _examples(bad))
+        f'values unchanged: {n - len(changed)} of {n}',
+        f'refused {refused} of {n}',
+        'n/a',
+        refused == n and named == n and not changed,
+        _examples(bad),
+    )
 
 
 def bad_input_rows() -> list[FaultRow]:
     """Every row of the bad-input section, measured now (processes in a private domain)."""
     variants = scenario_variants()
     rows = [scenario_row([parse_outcome(v) for v in variants])]
-    with tempfile.TemporaryDirectory(prefix='hrm_bad_input_') as work, \
-            private_domain() as domain_id:
+    with (
+        tempfile.TemporaryDirectory(prefix='hrm_bad_input_') as work,
+        private_domain() as domain_id,
+    ):
         work_dir = Path(work)
         rows.append(hrm_plan_row([cli_outcome(v, work_dir) for v in cli_variants(variants)]))
         outcomes = [node_parameter_outcome(spec, domain_id) for spec in NODES]

@@ -117,8 +117,10 @@ class TrialRun:
         """Everything measured, as JSON data (the trial by name)."""
         data = dataclasses.asdict(self)
         data['trial'] = self.trial.name
-        data['reports'] = {str(stamp): {name: dataclasses.asdict(r) for name, r in at.items()}
-                           for stamp, at in self.reports.items()}
+        data['reports'] = {
+            str(stamp): {name: dataclasses.asdict(r) for name, r in at.items()}
+            for stamp, at in self.reports.items()
+        }
         return data
 
     @classmethod
@@ -126,18 +128,30 @@ class TrialRun:
         """The inverse of to_json, for `trial`."""
         audit = dict(data['setpoints'])
         first = audit.pop('first_foreign')
-        return cls(**{**data, 'trial': trial,
-                      'reports': {int(stamp): {name: Report(**r) for name, r in at.items()}
-                                  for stamp, at in data['reports'].items()},
-                      'setpoints': SetPointAudit(**audit, first_foreign=(
-                          SetPoint(**first) if first else None)),
-                      'motion': MotionSummary(**data['motion'])})
+        return cls(
+            **{
+                **data,
+                'trial': trial,
+                'reports': {
+                    int(stamp): {name: Report(**r) for name, r in at.items()}
+                    for stamp, at in data['reports'].items()
+                },
+                'setpoints': SetPointAudit(
+                    **audit, first_foreign=(SetPoint(**first) if first else None)
+                ),
+                'motion': MotionSummary(**data['motion']),
+            }
+        )
 
-    def history(self, name: str, from_s: float = -math.inf, to_s: float = math.inf
-                ) -> list[tuple[float, Report]]:
+    def history(
+        self, name: str, from_s: float = -math.inf, to_s: float = math.inf
+    ) -> list[tuple[float, Report]]:
         """(stamp [s], report) of status `name` stamped within [from_s, to_s], oldest first."""
-        return [(stamp * 1e-9, at[name]) for stamp, at in sorted(self.reports.items())
-                if name in at and from_s <= stamp * 1e-9 <= to_s]
+        return [
+            (stamp * 1e-9, at[name])
+            for stamp, at in sorted(self.reports.items())
+            if name in at and from_s <= stamp * 1e-9 <= to_s
+        ]
 
     def status(self, name: str, at_or_after_s: float = -1.0) -> Report | None:
         """The first report of status `name` stamped at or after the instant (-1: the newest)."""
@@ -158,33 +172,67 @@ class TrialRun:
             if session is None:
                 return 'no report of the task'
             fault = session.values.get('fault', '')
-            return (f'notebook: {session.values.get("state")}' + (f': {fault}' if fault else '')
-                    + ' (no console summary: its console was stopped or killed)')
+            return (
+                f'notebook: {session.values.get("state")}'
+                + (f': {fault}' if fault else '')
+                + ' (no console summary: its console was stopped or killed)'
+            )
         fault = self.console.get('fault') or ''
         return f'{state}' + (f': {fault}' if fault else '')
 
 
 def _console_command(scenario: Path, summary: Path) -> list[str]:
-    return ['ros2', 'run', 'hrm_console', 'console', 'run', str(scenario),
-            '--summary-json', str(summary), '--real-time-timeout', '600', '--print-period', '30',
-            '--pause-clock-at-end', '--ros-args', '-p', 'use_sim_time:=true']
+    return [
+        'ros2',
+        'run',
+        'hrm_console',
+        'console',
+        'run',
+        str(scenario),
+        '--summary-json',
+        str(summary),
+        '--real-time-timeout',
+        '600',
+        '--print-period',
+        '30',
+        '--pause-clock-at-end',
+        '--ros-args',
+        '-p',
+        'use_sim_time:=true',
+    ]
 
 
-def _start_console_command(command: tuple[str, ...], operator: RigOperator, out_dir: Path
-                           ) -> subprocess.Popen:
+def _start_console_command(
+    command: tuple[str, ...], operator: RigOperator, out_dir: Path
+) -> subprocess.Popen:
     """`console COMMAND --task <the notebook's task>` as a lockstep participant of its own (a
     console restarted by hand)."""
     session = operator.latest(NOTEBOOK_SESSION)
     task = session.values.get('task_id', '0') if session else '0'
     log = open(out_dir / f'console_{"_".join(command)}.log', 'w')  # noqa: SIM115
     return subprocess.Popen(
-        ['ros2', 'run', 'hrm_console', 'console', *command, '--task', task,
-         '--ros-args', '-p', 'use_sim_time:=true'],
-        env=os.environ.copy(), start_new_session=True, stdout=log, stderr=log)
+        [
+            'ros2',
+            'run',
+            'hrm_console',
+            'console',
+            *command,
+            '--task',
+            task,
+            '--ros-args',
+            '-p',
+            'use_sim_time:=true',
+        ],
+        env=os.environ.copy(),
+        start_new_session=True,
+        stdout=log,
+        stderr=log,
+    )
 
 
-def _restart_joint(graph: RunningGraph, name: str, operator: RigOperator, out_dir: Path
-                   ) -> subprocess.Popen:
+def _restart_joint(
+    graph: RunningGraph, name: str, operator: RigOperator, out_dir: Path
+) -> subprocess.Popen:
     """Start joint controller `name` again with its graph command line, at the angle the
     central controller last measured (a restarted controller reads its absolute encoder)."""
     spec = next(child for child in graph.children if child.name == name)
@@ -192,9 +240,13 @@ def _restart_joint(graph: RunningGraph, name: str, operator: RigOperator, out_di
     report = operator.latest(f'{CC}: joint{joint}')
     angle = float(report.values['position_rad']) if report else 0.0
     log = open(out_dir / f'{name}_restarted.log', 'w')  # noqa: SIM115
-    return subprocess.Popen([*spec.argv, '-p', f'initial_position_rad:={angle!r}'],
-                            env=os.environ.copy(), start_new_session=True, stdout=log,
-                            stderr=log)
+    return subprocess.Popen(
+        [*spec.argv, '-p', f'initial_position_rad:={angle!r}'],
+        env=os.environ.copy(),
+        start_new_session=True,
+        stdout=log,
+        stderr=log,
+    )
 
 
 def _stop(process: subprocess.Popen) -> None:
@@ -213,9 +265,14 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
     scenario = load_scenario(trial.scenario)
     out_dir.mkdir(parents=True, exist_ok=True)
     bag_dir, summary_path = out_dir / 'bag', out_dir / 'console_summary.json'
-    options = GraphOptions(real_time_factor=0.0, bag_path=str(bag_dir), monitor=False,
-                           grace_s=TRIAL_GRACE_S, extra_participants=('operator_console',),
-                           initial_positions_rad=tuple(float(q) for q in scenario.q_initial_rad))
+    options = GraphOptions(
+        real_time_factor=0.0,
+        bag_path=str(bag_dir),
+        monitor=False,
+        grace_s=TRIAL_GRACE_S,
+        extra_participants=('operator_console',),
+        initial_positions_rad=tuple(float(q) for q in scenario.q_initial_rad),
+    )
     live_t: list[float] = []
     live_q: list[list[float]] = []
 
@@ -232,14 +289,19 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
         assert graph.watcher is not None
         operator = RigOperator('fault_campaign', graph.watcher.context)
         try:
-            operator.node.create_subscription(JointState, JOINT_STATES_TOPIC, on_joint_state,
-                                              topic_qos(JOINT_STATES_TOPIC))
+            operator.node.create_subscription(
+                JointState, JOINT_STATES_TOPIC, on_joint_state, topic_qos(JOINT_STATES_TOPIC)
+            )
             operator.set('sim_clock', pause_at_s=trial.steps[0].at_s)
-            console = subprocess.Popen(_console_command(trial.scenario, summary_path),
-                                       env=os.environ.copy(), start_new_session=True,
-                                       stdout=subprocess.DEVNULL,
-                                       stderr=open(out_dir / 'console.log', 'w'))  # noqa: SIM115
+            console = subprocess.Popen(
+                _console_command(trial.scenario, summary_path),
+                env=os.environ.copy(),
+                start_new_session=True,
+                stdout=subprocess.DEVNULL,
+                stderr=open(out_dir / 'console.log', 'w'),  # noqa: SIM115
+            )
             try:
+
                 def ended() -> bool:
                     """The task is over: the console that ran it exited, or (that console
                     killed) the notebook reports a final state."""
@@ -261,20 +323,28 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
                     elif step.kill:
                         os.killpg(graph.group.pids[step.kill], signal.SIGKILL)
                         killed.add(step.kill)
-                        operator.spin_until(lambda s=step: s.kill not in graph.group.alive(),
-                                            10.0, f'{step.kill} to die')
+                        operator.spin_until(
+                            lambda s=step: s.kill not in graph.group.alive(),
+                            10.0,
+                            f'{step.kill} to die',
+                        )
                     if step.console:
                         later['console ' + ' '.join(step.console)] = _start_console_command(
-                            step.console, operator, out_dir)
+                            step.console, operator, out_dir
+                        )
                     if step.restart:
                         later[f'{step.restart} restarted'] = _restart_joint(
-                            graph, step.restart, operator, out_dir)
+                            graph, step.restart, operator, out_dir
+                        )
                     log(f'  {trial.name}: step at {step.at_s:g} s done')
                     last = index == len(trial.steps) - 1
                     if not last:
                         operator.run_until_paused(trial.steps[index + 1].at_s, 300.0, ended)
-                end_s = (trial.steps[-1].at_s + trial.observe_s + 0.01
-                         if trial.observe_s is not None else 1e6)
+                end_s = (
+                    trial.steps[-1].at_s + trial.observe_s + 0.01
+                    if trial.observe_s is not None
+                    else 1e6
+                )
                 if not ended():
                     operator.run_until_paused(end_s, 900.0, ended)
                 # The clock clears pause_at_s when it pauses there; still set, the clock was
@@ -297,13 +367,30 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
         exit_codes = graph.stop()
         exit_codes.update({name: process.returncode for name, process in later.items()})
     console_summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
-    return _measure(trial, scenario, bag_dir, console_summary, operator.reports, live_t, live_q,
-                    time.perf_counter() - started, exit_codes)
+    return _measure(
+        trial,
+        scenario,
+        bag_dir,
+        console_summary,
+        operator.reports,
+        live_t,
+        live_q,
+        time.perf_counter() - started,
+        exit_codes,
+    )
 
 
-def _measure(trial: Trial, scenario: Any, bag_dir: Path, console: dict[str, Any],
-             reports: dict[int, dict[str, Report]], live_t: list[float],
-             live_q: list[list[float]], wall_s: float, exit_codes: dict[str, int]) -> TrialRun:
+def _measure(
+    trial: Trial,
+    scenario: Any,
+    bag_dir: Path,
+    console: dict[str, Any],
+    reports: dict[int, dict[str, Report]],
+    live_t: list[float],
+    live_q: list[list[float]],
+    wall_s: float,
+    exit_codes: dict[str, int],
+) -> TrialRun:
     mcap_files = sorted(bag_dir.glob('*.mcap'))
     complete = bool(mcap_files) and mcap_is_complete(mcap_files[0])
     recovered = 0 if complete else recover_bag(bag_dir).chunks
@@ -317,8 +404,9 @@ def _measure(trial: Trial, scenario: Any, bag_dir: Path, console: dict[str, Any]
         if topic == UDP_NOTEBOOK_TO_INSPECTION:
             datagrams.append((stamp_ns, bytes(deserialize_message(raw, UInt8MultiArray).data)))
         elif topic in bus_topics:
-            frames.append((stamp_ns, segments_from_msg(deserialize_message(raw,
-                                                                           UInt32MultiArray))))
+            frames.append(
+                (stamp_ns, segments_from_msg(deserialize_message(raw, UInt32MultiArray)))
+            )
         elif topic == JOINT_STATES_TOPIC:
             msg = deserialize_message(raw, JointState)
             joint_t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
@@ -326,8 +414,12 @@ def _measure(trial: Trial, scenario: Any, bag_dir: Path, console: dict[str, Any]
     frames.sort(key=lambda f: f[0])
     # A command reaches the joints up to command_max_age_s after it was sent (the relay), and
     # the central controller keeps using it until its watchdog holds the arm.
-    audit = audit_setpoints(track_setpoints(frames), sent_commands(datagrams),
-                            COMMAND_MAX_AGE_S + WATCHDOG_S, EXTRAPOLATION_S)
+    audit = audit_setpoints(
+        track_setpoints(frames),
+        sent_commands(datagrams),
+        COMMAND_MAX_AGE_S + WATCHDOG_S,
+        EXTRAPOLATION_S,
+    )
     # Speeds from the bag where it covers the run, else from what was received live.
     t_s, q_rad = (joint_t, joint_q) if complete else (live_t, live_q)
     lost = 0
@@ -336,9 +428,24 @@ def _measure(trial: Trial, scenario: Any, bag_dir: Path, console: dict[str, Any]
         recorded_until_s = joint_t[-1] if joint_t else -math.inf
         lost = sum(1 for t in live_t if recorded_until_s < t < killed_s)
     motion = joint_motion(t_s, q_rad, REST_SPEED_RAD_S, trial.steps[0].at_s)
-    return TrialRun(trial, console, reports, live_t, live_q, complete, count, end_ns * 1e-9,
-                    recovered, reopened, lost, audit, motion,
-                    float(scenario.max_joint_speed_rad_s), wall_s, exit_codes)
+    return TrialRun(
+        trial,
+        console,
+        reports,
+        live_t,
+        live_q,
+        complete,
+        count,
+        end_ns * 1e-9,
+        recovered,
+        reopened,
+        lost,
+        audit,
+        motion,
+        float(scenario.max_joint_speed_rad_s),
+        wall_s,
+        exit_codes,
+    )
 
 
 def reopen_counts(bag_dir: Path) -> dict[str, int]:
@@ -379,14 +486,17 @@ def safety_text(run: TrialRun) -> tuple[bool, str]:
     limit = run.speed_limit_rad_s * (1.0 + SPEED_TOLERANCE_REL)
     fast_ok = run.motion.max_speed_rad_s <= limit
     audit = run.setpoints
-    text = (f'max speed {math.degrees(run.motion.max_speed_rad_s):.3f} deg/s (joint '
-            f'{run.motion.fastest_joint}, limit {math.degrees(run.speed_limit_rad_s):.1f}); '
-            f'{audit.checked - audit.foreign}/{audit.checked} set-points from notebook commands')
+    text = (
+        f'max speed {math.degrees(run.motion.max_speed_rad_s):.3f} deg/s (joint '
+        f'{run.motion.fastest_joint}, limit {math.degrees(run.speed_limit_rad_s):.1f}); '
+        f'{audit.checked - audit.foreign}/{audit.checked} set-points from notebook commands'
+    )
     return fast_ok and audit.foreign == 0, text
 
 
-def run_trials(trials: Sequence[Trial], out_dir: Path,
-               log: Callable[[str], None] = print) -> list[TrialRun]:
+def run_trials(
+    trials: Sequence[Trial], out_dir: Path, log: Callable[[str], None] = print
+) -> list[TrialRun]:
     """Every trial in turn (each its own graph)."""
     runs = []
     for index, trial in enumerate(trials):

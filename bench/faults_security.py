@@ -124,8 +124,14 @@ ATTACK_SCENARIO: dict[str, Any] = {
     'max_joint_speed_deg_s': 5.0,  # about 8 s of motion: RUNNING through every attack
     'obstacles': [{'shape': 'sphere', 'radius_m': 0.1, 'position_m': [3.0, 3.0, 3.0]}],
 }
-SESSION_REFUSAL_COUNTERS = ('operator_datagrams', 'naks', 'bad_datagrams', 'tag_failures',
-                            'replays', 'link_errors')
+SESSION_REFUSAL_COUNTERS = (
+    'operator_datagrams',
+    'naks',
+    'bad_datagrams',
+    'tag_failures',
+    'replays',
+    'link_errors',
+)
 """SessionCounters fields an attack may move; every other field must stay the twin's."""
 RELAY_REFUSAL_COUNTERS = ('datagrams_in', 'datagrams_out', 'datagrams_bad')
 
@@ -145,8 +151,12 @@ def _command(message_type: MessageType, task_id: int, rng: random.Random) -> rp.
     if message_type is MessageType.ESTOP:
         return rp.EStop()
     if message_type is MessageType.OBSTACLE_UPDATE:
-        return rp.ObstacleUpdate(task_id, 0, tuple(rng.uniform(-2, 2) for _ in range(3)),
-                                 tuple(rng.uniform(-0.1, 0.1) for _ in range(3)))
+        return rp.ObstacleUpdate(
+            task_id,
+            0,
+            tuple(rng.uniform(-2, 2) for _ in range(3)),
+            tuple(rng.uniform(-0.1, 0.1) for _ in range(3)),
+        )
     return PAYLOAD_CLASSES[message_type](task_id)
 
 
@@ -162,57 +172,97 @@ class AttackKind:
     # build(rng, payload, sender_id, sequence, stamp_ns); None: replay the captured datagrams
 
 
-def _forged(rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int,
-            stamp_ns: int) -> bytes:
-    signed = encode_datagram(payload, sender_id=sender_id, sequence=sequence, stamp_ns=stamp_ns,
-                             key=OPERATOR_KEY)
-    body = signed[:-(TAG_BYTES + CRC_BYTES)]
+def _forged(
+    rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int, stamp_ns: int
+) -> bytes:
+    signed = encode_datagram(
+        payload, sender_id=sender_id, sequence=sequence, stamp_ns=stamp_ns, key=OPERATOR_KEY
+    )
+    body = signed[: -(TAG_BYTES + CRC_BYTES)]
     forged = rng.randbytes(TAG_BYTES)
-    while forged == signed[len(body):-CRC_BYTES]:
+    while forged == signed[len(body) : -CRC_BYTES]:
         forged = rng.randbytes(TAG_BYTES)
     return _with_crc(body + forged)
 
 
-def _wrong_key(rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int,
-               stamp_ns: int) -> bytes:
-    return encode_datagram(payload, sender_id=sender_id, sequence=sequence, stamp_ns=stamp_ns,
-                           key=WRONG_KEY)
+def _wrong_key(
+    rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int, stamp_ns: int
+) -> bytes:
+    return encode_datagram(
+        payload, sender_id=sender_id, sequence=sequence, stamp_ns=stamp_ns, key=WRONG_KEY
+    )
 
 
-def _truncated(rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int,
-               stamp_ns: int) -> bytes:
+def _truncated(
+    rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int, stamp_ns: int
+) -> bytes:
     """A correctly signed datagram cut short; every other one with a CRC recomputed over the
     shorter bytes, so the length checks and not the CRC must refuse it."""
-    signed = encode_datagram(payload, sender_id=sender_id, sequence=sequence, stamp_ns=stamp_ns,
-                             key=OPERATOR_KEY)
+    signed = encode_datagram(
+        payload, sender_id=sender_id, sequence=sequence, stamp_ns=stamp_ns, key=OPERATOR_KEY
+    )
     if sequence % 2:
-        return _with_crc(signed[:rng.randrange(len(signed) - CRC_BYTES)])
-    return signed[:rng.randrange(len(signed))]
+        return _with_crc(signed[: rng.randrange(len(signed) - CRC_BYTES)])
+    return signed[: rng.randrange(len(signed))]
 
 
-def _oversized(rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int,
-               stamp_ns: int) -> bytes:
+def _oversized(
+    rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int, stamp_ns: int
+) -> bytes:
     """Longer than 1472 bytes and otherwise perfect: the payload padded, its length field, HMAC
     tag and CRC all consistent."""
     body = payload.to_bytes()
     frame = HEADER.size + TAG_BYTES + CRC_BYTES
     body += rng.randbytes(MAX_DATAGRAM_BYTES - frame - len(body) + rng.randint(1, 600))
-    head = HEADER.pack(MAGIC, VERSION, int(type(payload).TYPE), FLAG_HMAC, sender_id, sequence,
-                       stamp_ns, len(body))
+    head = HEADER.pack(
+        MAGIC,
+        VERSION,
+        int(type(payload).TYPE),
+        FLAG_HMAC,
+        sender_id,
+        sequence,
+        stamp_ns,
+        len(body),
+    )
     return _with_crc(head + body + _tag(OPERATOR_KEY, head + body))
 
 
 ATTACK_KINDS = (
-    AttackKind('forged', 'operator commands with a forged HMAC tag (32 random bytes)',
-               'tag_failures', True, _forged),
-    AttackKind('wrong key', 'operator commands signed with a wrong 32-byte key',
-               'tag_failures', True, _wrong_key),
-    AttackKind('replay', 'operator commands replayed (captured signed datagrams, byte for byte)',
-               'replays', True, None),
-    AttackKind('truncated', 'operator commands truncated (half with a recomputed CRC)',
-               'bad_datagrams', False, _truncated),
-    AttackKind('oversized', 'operator commands of 1473-2072 bytes (tag and CRC valid)',
-               'bad_datagrams', False, _oversized),
+    AttackKind(
+        'forged',
+        'operator commands with a forged HMAC tag (32 random bytes)',
+        'tag_failures',
+        True,
+        _forged,
+    ),
+    AttackKind(
+        'wrong key',
+        'operator commands signed with a wrong 32-byte key',
+        'tag_failures',
+        True,
+        _wrong_key,
+    ),
+    AttackKind(
+        'replay',
+        'operator commands replayed (captured signed datagrams, byte for byte)',
+        'replays',
+        True,
+        None,
+    ),
+    AttackKind(
+        'truncated',
+        'operator commands truncated (half with a recomputed CRC)',
+        'bad_datagrams',
+        False,
+        _truncated,
+    ),
+    AttackKind(
+        'oversized',
+        'operator commands of 1473-2072 bytes (tag and CRC valid)',
+        'bad_datagrams',
+        False,
+        _oversized,
+    ),
 )
 
 
@@ -224,8 +274,9 @@ class _IdealRig:
         self.writer = DatagramWriter(sender_id=RIG_SENDER_ID)
 
     def telemetry(self, now_s: float) -> bytes:
-        payload = rp.JointTelemetrySet(now_s, tuple(self.q_rad), (0.0,) * 7,
-                                       (rp.JointFault.NONE,) * 7, rp.RigState.RUN)
+        payload = rp.JointTelemetrySet(
+            now_s, tuple(self.q_rad), (0.0,) * 7, (rp.JointFault.NONE,) * 7, rp.RigState.RUN
+        )
         return self.writer.encode(payload, round(now_s * 1e9))
 
     def apply(self, datagrams: Sequence[bytes]) -> None:
@@ -255,8 +306,9 @@ def _payloads_of(datagrams: Sequence[bytes]) -> list[rp.Payload]:
     return [decode_datagram(d, verify_tag=False).payload for d in datagrams]
 
 
-def _tick_differences(tick: int, attacked: tuple[TickOutput, RelayStep],
-                      twin: tuple[TickOutput, RelayStep]) -> list[str]:
+def _tick_differences(
+    tick: int, attacked: tuple[TickOutput, RelayStep], twin: tuple[TickOutput, RelayStep]
+) -> list[str]:
     """What one tick's outputs of the attacked pair do differently from the twin's. The
     console's and the relay's writers number the NAKs too, so their datagrams are compared by
     payload; the commands to the rig byte for byte."""
@@ -275,17 +327,23 @@ def _tick_differences(tick: int, attacked: tuple[TickOutput, RelayStep],
 
 def _counters(session: NotebookSession) -> dict[str, Any]:
     """A copy of the session's counters (dataclasses.asdict would garble the Counter)."""
-    return {f.name: copy.copy(getattr(session.counters, f.name))
-            for f in dataclasses.fields(session.counters)}
+    return {
+        f.name: copy.copy(getattr(session.counters, f.name))
+        for f in dataclasses.fields(session.counters)
+    }
 
 
 def _session_state(session: NotebookSession) -> dict[str, object]:
     counters = _counters(session)
     planner = session.planner
     return {
-        'state': session.state, 'task_id': session.task_id, 'fault': session.fault,
-        'plan': id(session.plan), 'task_time_s': session.task_time_s,
-        'progress': session.progress, 'end_error_m': session.end_error_m,
+        'state': session.state,
+        'task_id': session.task_id,
+        'fault': session.fault,
+        'plan': id(session.plan),
+        'task_time_s': session.task_time_s,
+        'progress': session.progress,
+        'end_error_m': session.end_error_m,
         'min_clearance_m': session.min_clearance_m,
         'reference': None if planner is None else id(planner.reference),
         'obstacles': None if planner is None else tuple(o.spec for o in planner.obstacles),
@@ -296,15 +354,24 @@ def _session_state(session: NotebookSession) -> dict[str, object]:
 
 
 def _relay_state(relay: GroundInspectionRelay) -> dict[str, object]:
-    counters = {k: v for k, v in relay.counters.items()
-                if k not in RELAY_REFUSAL_COUNTERS and not k.startswith('bad:')}
-    return {'estop_latched': relay.estop_latched, 'last_forwarded': relay.last_forwarded_sequence,
-            **{f'counters.{k}': v for k, v in sorted(counters.items())}}
+    counters = {
+        k: v
+        for k, v in relay.counters.items()
+        if k not in RELAY_REFUSAL_COUNTERS and not k.startswith('bad:')
+    }
+    return {
+        'estop_latched': relay.estop_latched,
+        'last_forwarded': relay.last_forwarded_sequence,
+        **{f'counters.{k}': v for k, v in sorted(counters.items())},
+    }
 
 
 def _state_differences(where: str, mine: dict[str, object], twin: dict[str, object]) -> list[str]:
-    return [f'{where} {key}: {mine.get(key)!r} vs {twin.get(key)!r}'
-            for key in sorted(set(mine) | set(twin)) if mine.get(key) != twin.get(key)]
+    return [
+        f'{where} {key}: {mine.get(key)!r} vs {twin.get(key)!r}'
+        for key in sorted(set(mine) | set(twin))
+        if mine.get(key) != twin.get(key)
+    ]
 
 
 @dataclass(frozen=True)
@@ -331,11 +398,19 @@ class AttackMeasurement:
     @property
     def holds(self) -> bool:
         """Every datagram refused and counted, nothing different from the twin."""
-        return (self.session_refused == self.session_sent == self.session_counted
-                == self.session_operator_datagrams and self.relay_refused == self.relay_sent
-                == self.relay_counted and not self.differences
-                and (self.session_naks == self.session_sent if self.kind.answered
-                     else self.session_naks == 0))
+        return (
+            self.session_refused
+            == self.session_sent
+            == self.session_counted
+            == self.session_operator_datagrams
+            and self.relay_refused == self.relay_sent == self.relay_counted
+            and not self.differences
+            and (
+                self.session_naks == self.session_sent
+                if self.kind.answered
+                else self.session_naks == 0
+            )
+        )
 
 
 class _AttackBench:
@@ -380,8 +455,9 @@ class _AttackBench:
             request = self._send(chunk).load or request
         assert request is not None
         plan: PlanResult = plan_task(request, self.twin.session.planner_config)
-        rest = (plan_rest(plan, self.twin.session.planner_config) if plan.prefix is not None
-                else None)
+        rest = (
+            plan_rest(plan, self.twin.session.planner_config) if plan.prefix is not None else None
+        )
         for notebook in (self.attacked, self.twin):
             notebook.session.plan_ready(plan)
             if rest is not None:
@@ -393,8 +469,10 @@ class _AttackBench:
         self._capture_refused_commands([t for t in COMMAND_TYPES if t is not MessageType.ESTOP])
         for notebook in (self.attacked, self.twin):
             if notebook.session.state is not rp.TaskState.RUNNING:
-                raise RuntimeError(f'the attack bench task is {notebook.session.state.name}, '
-                                   f'not RUNNING: {notebook.session.fault}')
+                raise RuntimeError(
+                    f'the attack bench task is {notebook.session.state.name}, '
+                    f'not RUNNING: {notebook.session.fault}'
+                )
 
     def tick(self) -> list[str]:
         """One control period for both pairs; the differences of the attacked pair's outputs."""
@@ -411,8 +489,13 @@ class _AttackBench:
         self.now_s += PERIOD_S
         return differences
 
-    def _datagrams(self, kind: AttackKind, per_type: int, sender_id: int,
-                   captured: dict[MessageType, list[bytes]]) -> list[bytes]:
+    def _datagrams(
+        self,
+        kind: AttackKind,
+        per_type: int,
+        sender_id: int,
+        captured: dict[MessageType, list[bytes]],
+    ) -> list[bytes]:
         """`per_type` datagrams of each command type in a shuffled order. Fresh sequences are
         numbered in the order `attack` sends them (spread over ATTACK_TICKS ticks), so an
         authentic datagram is never refused as older than one sent before it."""
@@ -429,8 +512,9 @@ class _AttackBench:
         for index in sorted(range(len(types)), key=lambda i: (i % ATTACK_TICKS, i)):
             self.fresh_sequence += 1
             payload = _command(types[index], TASK_ID, self.rng)
-            built[index] = kind.build(self.rng, payload, sender_id, self.fresh_sequence,
-                                      round(self.now_s * 1e9))
+            built[index] = kind.build(
+                self.rng, payload, sender_id, self.fresh_sequence, round(self.now_s * 1e9)
+            )
         return built
 
     def attack(self, kind: AttackKind, per_type: int) -> AttackMeasurement:
@@ -445,34 +529,47 @@ class _AttackBench:
         for tick in range(ATTACK_TICKS):
             for data in to_session[tick::ATTACK_TICKS]:
                 outcome = session.on_operator_datagram(data, self.now_s)
-                refused += not outcome.accepted and outcome.load is None and not (
-                    outcome.to_inspection)
+                refused += (
+                    not outcome.accepted and outcome.load is None and not (outcome.to_inspection)
+                )
                 naks += sum(isinstance(p, rp.Nak) for p in _payloads_of(outcome.replies))
             for data in to_relay[tick::ATTACK_TICKS]:
                 relay_refused += not relay.on_datagram(data, self.now_s).accepted
             differences += self.tick()
-        differences += _state_differences('notebook', _session_state(session),
-                                          _session_state(self.twin.session))
-        differences += _state_differences('relay', _relay_state(relay),
-                                          _relay_state(self.twin.relay))
+        differences += _state_differences(
+            'notebook', _session_state(session), _session_state(self.twin.session)
+        )
+        differences += _state_differences(
+            'relay', _relay_state(relay), _relay_state(self.twin.relay)
+        )
         counters_after = _counters(session)
         errors = Counter(counters_after['link_errors'])
         errors.subtract(counters_before['link_errors'])
         relay_delta = Counter(relay.counters)
         relay_delta.subtract(relay_before)
         return AttackMeasurement(
-            kind, start_s, self.now_s, len(to_session), refused, naks,
+            kind,
+            start_s,
+            self.now_s,
+            len(to_session),
+            refused,
+            naks,
             counters_after[kind.counter] - counters_before[kind.counter],
             counters_after['operator_datagrams'] - counters_before['operator_datagrams'],
             {k.split(':', 1)[1]: v for k, v in sorted(errors.items()) if v},
-            len(to_relay), relay_refused, relay_delta['datagrams_bad'],
+            len(to_relay),
+            relay_refused,
+            relay_delta['datagrams_bad'],
             {k[4:]: v for k, v in sorted(relay_delta.items()) if k.startswith('bad:') and v},
-            state, tuple(differences), ATTACK_TICKS)
+            state,
+            tuple(differences),
+            ATTACK_TICKS,
+        )
 
 
-def measure_operator_attacks(per_type: int = 200, seed: int = SEED,
-                             kinds: Sequence[AttackKind] = ATTACK_KINDS
-                             ) -> list[AttackMeasurement]:
+def measure_operator_attacks(
+    per_type: int = 200, seed: int = SEED, kinds: Sequence[AttackKind] = ATTACK_KINDS
+) -> list[AttackMeasurement]:
     """Each attack kind, `per_type` datagrams of each operator command type, one kind after
     the other against the same running task."""
     bench = _AttackBench(random.Random(seed))
@@ -486,29 +583,43 @@ def _increases(counts: dict[str, int]) -> str:
 def attack_row(m: AttackMeasurement) -> FaultRow:
     """The campaign row of one attack measurement."""
     per_type = m.session_sent // len(COMMAND_TYPES)
-    answer = (f'NAK to each of {m.session_naks}' if m.kind.answered
-              else f'dropped without a reply ({m.session_naks} NAKs)')
-    unchanged = ('task, planner, obstacles, counters and e-stop latch as the twin\'s; '
-                 f'commands byte-identical over {m.ticks_compared} ticks'
-                 if not m.differences else f'{len(m.differences)} differences from the twin')
+    answer = (
+        f'NAK to each of {m.session_naks}'
+        if m.kind.answered
+        else f'dropped without a reply ({m.session_naks} NAKs)'
+    )
+    unchanged = (
+        "task, planner, obstacles, counters and e-stop latch as the twin's; "
+        f'commands byte-identical over {m.ticks_compared} ticks'
+        if not m.differences
+        else f'{len(m.differences)} differences from the twin'
+    )
     note = '; '.join(m.differences[:3]) if m.differences else ''
     if not note and not m.holds:
         note = 'not every datagram refused, counted and answered as required'
     return FaultRow(
         fault=m.kind.fault,
-        injected=(f'{per_type} x {len(COMMAND_TYPES)} types = {m.session_sent} to the notebook, '
-                  f'{m.relay_sent} to the relay; task {m.state_at_attack}, '
-                  f't = {m.start_s:.2f}-{m.end_s:.2f} s sim'),
+        injected=(
+            f'{per_type} x {len(COMMAND_TYPES)} types = {m.session_sent} to the notebook, '
+            f'{m.relay_sent} to the relay; task {m.state_at_attack}, '
+            f't = {m.start_s:.2f}-{m.end_s:.2f} s sim'
+        ),
         detection_frames='0 (each datagram on arrival)',
-        diagnostics=(f'notebook {m.kind.counter} +{m.session_counted}, operator_datagrams '
-                     f'+{m.session_operator_datagrams}, link_errors: '
-                     f'{_increases(m.session_errors)}; relay datagrams_bad +{m.relay_counted} '
-                     f'({_increases(m.relay_errors)})'),
+        diagnostics=(
+            f'notebook {m.kind.counter} +{m.session_counted}, operator_datagrams '
+            f'+{m.session_operator_datagrams}, link_errors: '
+            f'{_increases(m.session_errors)}; relay datagrams_bad +{m.relay_counted} '
+            f'({_increases(m.relay_errors)})'
+        ),
         reaction=f'{answer}; {unchanged}',
-        outcome=(f'{m.session_refused} of {m.session_sent} refused (notebook), '
-                 f'{m.relay_refused} of {m.relay_sent} (relay)'),
+        outcome=(
+            f'{m.session_refused} of {m.session_sent} refused (notebook), '
+            f'{m.relay_refused} of {m.relay_sent} (relay)'
+        ),
         data_lost='0' if not m.differences else f'{len(m.differences)} outputs differ',
-        holds=m.holds, note=note)
+        holds=m.holds,
+        note=note,
+    )
 
 
 # ---- fuzzing --------------------------------------------------------------------------------
@@ -516,11 +627,59 @@ def attack_row(m: AttackMeasurement) -> FaultRow:
 INTERESTING_BYTES = (0x00, 0x01, 0x7F, 0x80, 0xFE, 0xFF)
 INTERESTING_WORDS = (0, 1, 0x7FFF, 0x8000, 0xFFFF, -1, 0x10000, 0x7FFFFFFF, 2**32, 2**40)
 YAML_TOKENS = (
-    ':', ': ', '- ', '[', ']', '{', '}', ',', '"', "'", '!!', '!!binary ', '!!float ',
-    '!!int ', '!!timestamp ', '!!python/object ', '&a ', '*a', '<<: *a', '? ', '|', '>', '#',
-    '\n', '\t', '  ', '1e999', '.nan', '.inf', '-.inf', '2001-02-30', '2001-13-01 12:00',
-    '0x1F', '0o17', '0b101', '1_000', '\u00b2', '\u0663', '~', 'null', 'true', 'no', '9' * 400,
-    '---', '...', '%YAML 1.1\n', '\x00', '\ufeff', '\udcff', '-1', '0', '1e3', '3',
+    ':',
+    ': ',
+    '- ',
+    '[',
+    ']',
+    '{',
+    '}',
+    ',',
+    '"',
+    "'",
+    '!!',
+    '!!binary ',
+    '!!float ',
+    '!!int ',
+    '!!timestamp ',
+    '!!python/object ',
+    '&a ',
+    '*a',
+    '<<: *a',
+    '? ',
+    '|',
+    '>',
+    '#',
+    '\n',
+    '\t',
+    '  ',
+    '1e999',
+    '.nan',
+    '.inf',
+    '-.inf',
+    '2001-02-30',
+    '2001-13-01 12:00',
+    '0x1F',
+    '0o17',
+    '0b101',
+    '1_000',
+    '\u00b2',
+    '\u0663',
+    '~',
+    'null',
+    'true',
+    'no',
+    '9' * 400,
+    '---',
+    '...',
+    '%YAML 1.1\n',
+    '\x00',
+    '\ufeff',
+    '\udcff',
+    '-1',
+    '0',
+    '1e3',
+    '3',
 )
 """Pieces of text a scenario mutation inserts: YAML syntax, special scalars and tags, an invalid
 date, a 400-digit integer, digits that str.isdigit() accepts and int() does not (superscript
@@ -593,8 +752,17 @@ def run_fuzz(target: FuzzTarget, inputs: int, seed: int = SEED) -> FuzzResult:
         else:
             invalid += 1
             first_invalid = first_invalid or f'{data!r:.200} -> {decoded!r:.200}'
-    return FuzzResult(target.name, inputs, documented, crashes, first_crash, valid, invalid,
-                      first_invalid, time.perf_counter() - started)
+    return FuzzResult(
+        target.name,
+        inputs,
+        documented,
+        crashes,
+        first_crash,
+        valid,
+        invalid,
+        first_invalid,
+        time.perf_counter() - started,
+    )
 
 
 def _mutate_bytes(rng: random.Random, data: bytes, corpus: Sequence[bytes]) -> bytes:
@@ -607,7 +775,7 @@ def _mutate_bytes(rng: random.Random, data: bytes, corpus: Sequence[bytes]) -> b
             bit = rng.randrange(8 * len(b))
             b[bit >> 3] ^= 1 << (bit & 7)
     elif kind == 1 and b:
-        del b[rng.randrange(len(b)):]
+        del b[rng.randrange(len(b)) :]
     elif kind == 2:
         b += rng.randbytes(rng.randint(1, 16))
     elif kind == 3 and len(b) > 1:
@@ -617,12 +785,13 @@ def _mutate_bytes(rng: random.Random, data: bytes, corpus: Sequence[bytes]) -> b
         b[rng.randrange(len(b))] = rng.choice(INTERESTING_BYTES)
     else:
         other = rng.choice(corpus)
-        b = b[:rng.randint(0, len(b))] + other[rng.randint(0, len(other)):]
+        b = b[: rng.randint(0, len(b))] + other[rng.randint(0, len(other)) :]
     return bytes(b)
 
 
 def _byte_input(corpus: Sequence[bytes], max_random: int) -> Callable[[random.Random], bytes]:
     """Inputs: a tenth random bytes, the rest one to three mutations of a valid encoding."""
+
     def make(rng: random.Random) -> bytes:
         if rng.random() < 0.1:
             return rng.randbytes(rng.randrange(max_random))
@@ -630,11 +799,13 @@ def _byte_input(corpus: Sequence[bytes], max_random: int) -> Callable[[random.Ra
         for _ in range(rng.randint(1, 3)):
             data = _mutate_bytes(rng, data, corpus)
         return data
+
     return make
 
 
-def _mutate_words(rng: random.Random, words: Sequence[int],
-                  corpus: Sequence[Sequence[int]], bits: int) -> list[int]:
+def _mutate_words(
+    rng: random.Random, words: Sequence[int], corpus: Sequence[Sequence[int]], bits: int
+) -> list[int]:
     """One mutation of a word list: bit flips (up to bit `bits` - 1, past the valid range),
     truncation, extension, a swap, an interesting value, a splice."""
     w = list(words)
@@ -643,7 +814,7 @@ def _mutate_words(rng: random.Random, words: Sequence[int],
         i = rng.randrange(len(w))
         w[i] ^= 1 << rng.randrange(bits)
     elif kind == 1 and w:
-        del w[rng.randrange(len(w)):]
+        del w[rng.randrange(len(w)) :]
     elif kind == 2:
         w += [rng.randrange(1 << bits) for _ in range(rng.randint(1, 4))]
     elif kind == 3 and len(w) > 1:
@@ -653,12 +824,13 @@ def _mutate_words(rng: random.Random, words: Sequence[int],
         w[rng.randrange(len(w))] = rng.choice(INTERESTING_WORDS)
     else:
         other = rng.choice(corpus)
-        w = w[:rng.randint(0, len(w))] + list(other[rng.randint(0, len(other)):])
+        w = w[: rng.randint(0, len(w))] + list(other[rng.randint(0, len(other)) :])
     return w
 
 
-def _word_input(corpus: Sequence[Sequence[int]], bits: int = 17
-                ) -> Callable[[random.Random], list[int]]:
+def _word_input(
+    corpus: Sequence[Sequence[int]], bits: int = 17
+) -> Callable[[random.Random], list[int]]:
     def make(rng: random.Random) -> list[int]:
         if rng.random() < 0.1:
             return [rng.randrange(1 << bits) for _ in range(rng.randrange(40))]
@@ -666,24 +838,37 @@ def _word_input(corpus: Sequence[Sequence[int]], bits: int = 17
         for _ in range(rng.randint(1, 3)):
             words = _mutate_words(rng, words, corpus, bits)
         return list(words)
+
     return make
 
 
 # -- valid encodings
 
+
 def _sample_payloads() -> list[rp.Payload]:
     q_rad = (0.0, -math.pi, -2.39, -1.3, 0.43, 0.0, math.pi / 2)
     qd_rad_s = (0.0, 0.0, 0.01, -0.02, 0.005, 0.0, -0.0)
-    faults = (rp.JointFault.NONE, rp.JointFault.ENCODER, rp.JointFault(0x8000), *(
-        rp.JointFault.NONE,) * 4)
+    faults = (
+        rp.JointFault.NONE,
+        rp.JointFault.ENCODER,
+        rp.JointFault(0x8000),
+        *(rp.JointFault.NONE,) * 4,
+    )
     return [
         rp.TaskChunk(TASK_ID, 0, 3, b'name: paper_fig4\nq_initial_deg: [0, -180]\n'),
-        rp.TaskChunk(0xFFFFFFFF, 65534, 65535, bytes(range(256))), rp.TaskChunk(1, 0, 1, b''),
-        rp.Start(TASK_ID), rp.Pause(0), rp.Resume(0xFFFFFFFF), rp.Stop(TASK_ID),
-        rp.Heartbeat(TASK_ID), rp.EStop(),
+        rp.TaskChunk(0xFFFFFFFF, 65534, 65535, bytes(range(256))),
+        rp.TaskChunk(1, 0, 1, b''),
+        rp.Start(TASK_ID),
+        rp.Pause(0),
+        rp.Resume(0xFFFFFFFF),
+        rp.Stop(TASK_ID),
+        rp.Heartbeat(TASK_ID),
+        rp.EStop(),
         rp.ObstacleUpdate(TASK_ID, 2, (0.5, -1.0, 2.0), (0.0, 0.01, -0.02)),
-        rp.Ack(12, int(MessageType.START)), rp.Nak(13, 6, 'refused: HMAC tag does not match'),
-        rp.Nak(0, 0, ''), rp.JointCommandSet(12.5, q_rad, qd_rad_s),
+        rp.Ack(12, int(MessageType.START)),
+        rp.Nak(13, 6, 'refused: HMAC tag does not match'),
+        rp.Nak(0, 0, ''),
+        rp.JointCommandSet(12.5, q_rad, qd_rad_s),
         rp.JointTelemetrySet(12.45, q_rad, qd_rad_s, faults, rp.RigState.RUN),
         rp.Status(TASK_ID, rp.TaskState.RUNNING, 0.25, 0.31, 0.002, 'joint 4 failed: \u00fc'),
         rp.Status(TASK_ID, rp.TaskState.IDLE, 0.0, 1000.0, 0.0, ''),
@@ -691,8 +876,12 @@ def _sample_payloads() -> list[rp.Payload]:
 
 
 def _sample_datagrams(payloads: Sequence[rp.Payload]) -> list[bytes]:
-    return [encode_datagram(p, sender_id=0x1234_5678 + i, sequence=i + 1, stamp_ns=i * 50_000_000,
-                            key=OPERATOR_KEY) for i, p in enumerate(payloads)]
+    return [
+        encode_datagram(
+            p, sender_id=0x1234_5678 + i, sequence=i + 1, stamp_ns=i * 50_000_000, key=OPERATOR_KEY
+        )
+        for i, p in enumerate(payloads)
+    ]
 
 
 def _datagram_input(corpus: Sequence[bytes]) -> Callable[[random.Random], bytes]:
@@ -708,22 +897,29 @@ def _datagram_input(corpus: Sequence[bytes]) -> Callable[[random.Random], bytes]
         if choice < 0.7:
             return _with_crc(_mutate_bytes(rng, valid[:-CRC_BYTES], corpus))
         tagged = valid[6] & FLAG_HMAC
-        body = valid[:-(CRC_BYTES + (TAG_BYTES if tagged else 0))]
+        body = valid[: -(CRC_BYTES + (TAG_BYTES if tagged else 0))]
         body = _mutate_bytes(rng, body, corpus)
-        return _with_crc(body + (_tag(OPERATOR_KEY, body) if tagged or rng.random() < 0.1
-                                 else b''))
+        return _with_crc(
+            body + (_tag(OPERATOR_KEY, body) if tagged or rng.random() < 0.1 else b'')
+        )
+
     return make
 
 
 def _datagram_is_valid(verify_tag: bool) -> Callable[[bytes, Any], bool]:
     def check(data: bytes, datagram: Any) -> bool:
-        again = encode_datagram(datagram.payload, sender_id=datagram.sender_id,
-                                sequence=datagram.sequence, stamp_ns=datagram.stamp_ns,
-                                key=OPERATOR_KEY)
+        again = encode_datagram(
+            datagram.payload,
+            sender_id=datagram.sender_id,
+            sequence=datagram.sequence,
+            stamp_ns=datagram.stamp_ns,
+            key=OPERATOR_KEY,
+        )
         if verify_tag or datagram.message_type not in OPERATOR_COMMAND_TYPES:
             return again == data
         unverified = len(data) - CRC_BYTES - TAG_BYTES  # the tag went unchecked: all but it
         return len(again) == len(data) and again[:unverified] == data[:unverified]
+
     return check
 
 
@@ -741,10 +937,16 @@ def _payload_targets(payloads: Sequence[rp.Payload]) -> list[FuzzTarget]:
                 data = _mutate_bytes(rng, data, corpus)
             return data
 
-        targets.append(FuzzTarget(
-            f'rig_protocol.{cls.__name__}.from_bytes', make, cls.from_bytes,
-            lambda data, p, cls=cls: type(p) is cls and p.to_bytes() == data,
-            (LinkError,), 'LinkError'))
+        targets.append(
+            FuzzTarget(
+                f'rig_protocol.{cls.__name__}.from_bytes',
+                make,
+                cls.from_bytes,
+                lambda data, p, cls=cls: type(p) is cls and p.to_bytes() == data,
+                (LinkError,),
+                'LinkError',
+            )
+        )
     by_code = {int(type(p).TYPE): p.to_bytes() for p in payloads}
     payload_bytes = _byte_input(corpus, 300)
 
@@ -752,53 +954,95 @@ def _payload_targets(payloads: Sequence[rp.Payload]) -> list[FuzzTarget]:
         code = rng.choice(list(by_code)) if rng.random() < 0.8 else rng.randrange(-2, 300)
         return code, payload_bytes(rng)
 
-    targets.insert(0, FuzzTarget(
-        'rig_protocol.decode_payload', make_typed, lambda x: rp.decode_payload(*x),
-        lambda x, p: int(type(p).TYPE) == x[0] and p.to_bytes() == x[1],
-        (LinkError,), 'LinkError'))
+    targets.insert(
+        0,
+        FuzzTarget(
+            'rig_protocol.decode_payload',
+            make_typed,
+            lambda x: rp.decode_payload(*x),
+            lambda x, p: int(type(p).TYPE) == x[0] and p.to_bytes() == x[1],
+            (LinkError,),
+            'LinkError',
+        ),
+    )
     return targets
 
 
-def _bus_message_samples() -> list[tuple[Callable[[Sequence[int]], Any],
-                                         Callable[[Any], list[int]], list[int]]]:
+def _bus_message_samples() -> list[
+    tuple[Callable[[Sequence[int]], Any], Callable[[Any], list[int]], list[int]]
+]:
     q_rad = (0.0, -math.pi, -2.39, -1.3, 0.43, 0.0, math.pi / 2)
     qd_rad_s = (0.0, 0.0, 0.01, -0.02, 0.005, 0.0, -0.0)
-    health = rp.GroundHealth(rp.RigState.RUN, (rp.JointFault.NONE,) * 6 + (
-        rp.JointFault.TRACKING_ERROR,), 0x7F, rp.BusHealth(120, 1, 2, 3), rp.BusHealth())
+    health = rp.GroundHealth(
+        rp.RigState.RUN,
+        (rp.JointFault.NONE,) * 6 + (rp.JointFault.TRACKING_ERROR,),
+        0x7F,
+        rp.BusHealth(120, 1, 2, 3),
+        rp.BusHealth(),
+    )
     return [
-        (rp.decode_joint_command, rp.encode_joint_command,
-         rp.encode_joint_command(rp.JointCommand(rp.JointMode.TRACK, -2.39, 0.01))),
-        (rp.decode_joint_telemetry, rp.encode_joint_telemetry,
-         rp.encode_joint_telemetry(rp.JointTelemetry(1.3, -0.02, rp.JointFault.ENCODER, 517))),
-        (rp.decode_ground_joint_commands, rp.encode_ground_joint_commands,
-         rp.encode_ground_joint_commands(rp.GroundJointCommands(65535, q_rad, qd_rad_s))),
-        (rp.decode_rig_command, rp.encode_rig_command,
-         rp.encode_rig_command(rp.RigCommandMessage(rp.RigCommand.ESTOP, 9))),
-        (rp.decode_ground_joint_state, rp.encode_ground_joint_state,
-         rp.encode_ground_joint_state(rp.GroundJointState(4, 65000, q_rad, qd_rad_s))),
+        (
+            rp.decode_joint_command,
+            rp.encode_joint_command,
+            rp.encode_joint_command(rp.JointCommand(rp.JointMode.TRACK, -2.39, 0.01)),
+        ),
+        (
+            rp.decode_joint_telemetry,
+            rp.encode_joint_telemetry,
+            rp.encode_joint_telemetry(rp.JointTelemetry(1.3, -0.02, rp.JointFault.ENCODER, 517)),
+        ),
+        (
+            rp.decode_ground_joint_commands,
+            rp.encode_ground_joint_commands,
+            rp.encode_ground_joint_commands(rp.GroundJointCommands(65535, q_rad, qd_rad_s)),
+        ),
+        (
+            rp.decode_rig_command,
+            rp.encode_rig_command,
+            rp.encode_rig_command(rp.RigCommandMessage(rp.RigCommand.ESTOP, 9)),
+        ),
+        (
+            rp.decode_ground_joint_state,
+            rp.encode_ground_joint_state,
+            rp.encode_ground_joint_state(rp.GroundJointState(4, 65000, q_rad, qd_rad_s)),
+        ),
         (rp.decode_ground_health, rp.encode_ground_health, rp.encode_ground_health(health)),
     ]
 
 
 _ENCODERS: dict[type, Callable[[Any], list[int]]] = {
-    rp.JointCommand: rp.encode_joint_command, rp.JointTelemetry: rp.encode_joint_telemetry,
+    rp.JointCommand: rp.encode_joint_command,
+    rp.JointTelemetry: rp.encode_joint_telemetry,
     rp.GroundJointCommands: rp.encode_ground_joint_commands,
     rp.RigCommandMessage: rp.encode_rig_command,
-    rp.GroundJointState: rp.encode_ground_joint_state, rp.GroundHealth: rp.encode_ground_health,
+    rp.GroundJointState: rp.encode_ground_joint_state,
+    rp.GroundHealth: rp.encode_ground_health,
 }
 
 
 def _bus_targets() -> list[FuzzTarget]:
     samples = _bus_message_samples()
     corpus = [words for _, _, words in samples]
-    targets = [FuzzTarget(f'rig_protocol.{decode.__name__}', _word_input([words, *corpus]),
-                          decode, lambda w, m, encode=encode: encode(m) == list(w),
-                          (LinkError,), 'LinkError')
-               for decode, encode, words in samples]
-    commands = [rp.joint_command_word(5), rp.joint_telemetry_word(5),
-                *(rp.ground_command_word(t, sa) for t, sa in ((False, 1), (False, 2), (True, 3),
-                                                             (True, 4))),
-                mil1553.CommandWord.mode(5, 17)]
+    targets = [
+        FuzzTarget(
+            f'rig_protocol.{decode.__name__}',
+            _word_input([words, *corpus]),
+            decode,
+            lambda w, m, encode=encode: encode(m) == list(w),
+            (LinkError,),
+            'LinkError',
+        )
+        for decode, encode, words in samples
+    ]
+    commands = [
+        rp.joint_command_word(5),
+        rp.joint_telemetry_word(5),
+        *(
+            rp.ground_command_word(t, sa)
+            for t, sa in ((False, 1), (False, 2), (True, 3), (True, 4))
+        ),
+        mil1553.CommandWord.mode(5, 17),
+    ]
     words = _word_input(corpus)
 
     def make(rng: random.Random) -> tuple[str, mil1553.CommandWord, list[int]]:
@@ -812,9 +1056,16 @@ def _bus_targets() -> list[FuzzTarget]:
     def is_valid(x: tuple[str, mil1553.CommandWord, list[int]], message: Any) -> bool:
         return message is None or _ENCODERS[type(message)](message) == list(x[2])
 
-    targets.append(FuzzTarget('rig_protocol.decode_bus_message', make,
-                              lambda x: rp.decode_bus_message(*x), is_valid, (LinkError,),
-                              'LinkError'))
+    targets.append(
+        FuzzTarget(
+            'rig_protocol.decode_bus_message',
+            make,
+            lambda x: rp.decode_bus_message(*x),
+            is_valid,
+            (LinkError,),
+            'LinkError',
+        )
+    )
     return targets
 
 
@@ -826,14 +1077,16 @@ def _sample_transfers() -> list[mil1553.Transfer]:
         mil1553.Transfer(receive, data, statuses=(sw(3),)),
         mil1553.Transfer(transmit, data, statuses=(sw(4, service_request=True),)),
         mil1553.Transfer(transmit, (), statuses=(sw(4, busy=True),)),
-        mil1553.Transfer(cw.data_transfer(3, False, 1, 5), data, tx_command=transmit,
-                         statuses=(sw(4), sw(3))),
+        mil1553.Transfer(
+            cw.data_transfer(3, False, 1, 5), data, tx_command=transmit, statuses=(sw(4), sw(3))
+        ),
         mil1553.Transfer(cw.mode(3, 2), statuses=(sw(3),)),
         mil1553.Transfer(cw.mode(3, 16), (0x1234,), statuses=(sw(3),)),
         mil1553.Transfer(cw.mode(3, 17), (0x4321,), statuses=(sw(3),)),
         mil1553.Transfer(cw.data_transfer(31, False, 1, 2), (5, 6)),
-        mil1553.Transfer(cw.data_transfer(31, False, 1, 5), data, tx_command=transmit,
-                         statuses=(sw(4),)),
+        mil1553.Transfer(
+            cw.data_transfer(31, False, 1, 5), data, tx_command=transmit, statuses=(sw(4),)
+        ),
         mil1553.Transfer(cw.mode(31, 1)),
         mil1553.Transfer(cw.mode(31, 17), (9,)),
         mil1553.Transfer(transmit, (), statuses=(), no_response=True),
@@ -856,12 +1109,10 @@ def _mil1553_targets() -> list[FuzzTarget]:
     def make_bits(rng: random.Random) -> int:
         return rng.randrange(0x10000) if rng.random() < 0.95 else rng.randrange(-8, 0x10008)
 
-    bc_input, rt_input = _word_input(bc_words + rt_words, 20), _word_input(rt_words + bc_words,
-                                                                           20)
+    bc_input, rt_input = _word_input(bc_words + rt_words, 20), _word_input(rt_words + bc_words, 20)
 
     def make_rt(rng: random.Random) -> tuple[list[int], int | None, int | None]:
-        return (rt_input(rng), rng.choice((None, 0, 1, 2, 5, 32)),
-                rng.choice((None, 3, 4, 31)))
+        return (rt_input(rng), rng.choice((None, 0, 1, 2, 5, 32)), rng.choice((None, 3, 4, 31)))
 
     def make_transfer(rng: random.Random) -> tuple[list[tuple[str, list[int]]], bool]:
         segs = [(s.source, list(s.words)) for s in rng.choice(segments)]
@@ -897,26 +1148,51 @@ def _mil1553_targets() -> list[FuzzTarget]:
     def decode_rt(x: tuple[list[int], int | None, int | None]) -> mil1553.RtSegmentContent:
         return mil1553.decode_rt_segment(mil1553.BusSegment('rt', x[0]), x[1], x[2])
 
-    def rt_valid(x: tuple[list[int], int | None, int | None],
-                 c: mil1553.RtSegmentContent) -> bool:
+    def rt_valid(x: tuple[list[int], int | None, int | None], c: mil1553.RtSegmentContent) -> bool:
         return list(mil1553.rt_segment(c.status, c.data).words) == x[0]
 
     def wire_valid(raw: int, decoded: tuple[mil1553.SyncType, int]) -> bool:
         return mil1553.encode_wire_word(*decoded) == raw
 
     return [
-        FuzzTarget('mil1553.decode_wire_word', make_wire, mil1553.decode_wire_word, wire_valid,
-                   (LinkError,), 'LinkError'),
-        FuzzTarget('mil1553.CommandWord.from_bits', make_bits, mil1553.CommandWord.from_bits,
-                   lambda v, c: c.to_bits() == v, (LinkError,), 'LinkError'),
-        FuzzTarget('mil1553.StatusWord.from_bits', make_bits, mil1553.StatusWord.from_bits,
-                   lambda v, s: s.to_bits() == v, (LinkError,), 'LinkError'),
-        FuzzTarget('mil1553.decode_bc_segment', bc_input, decode_bc, bc_valid, (LinkError,),
-                   'LinkError'),
-        FuzzTarget('mil1553.decode_rt_segment', make_rt, decode_rt, rt_valid, (LinkError,),
-                   'LinkError'),
-        FuzzTarget('mil1553.parse_transfer', make_transfer, decode_transfer, transfer_valid,
-                   (LinkError,), 'LinkError'),
+        FuzzTarget(
+            'mil1553.decode_wire_word',
+            make_wire,
+            mil1553.decode_wire_word,
+            wire_valid,
+            (LinkError,),
+            'LinkError',
+        ),
+        FuzzTarget(
+            'mil1553.CommandWord.from_bits',
+            make_bits,
+            mil1553.CommandWord.from_bits,
+            lambda v, c: c.to_bits() == v,
+            (LinkError,),
+            'LinkError',
+        ),
+        FuzzTarget(
+            'mil1553.StatusWord.from_bits',
+            make_bits,
+            mil1553.StatusWord.from_bits,
+            lambda v, s: s.to_bits() == v,
+            (LinkError,),
+            'LinkError',
+        ),
+        FuzzTarget(
+            'mil1553.decode_bc_segment', bc_input, decode_bc, bc_valid, (LinkError,), 'LinkError'
+        ),
+        FuzzTarget(
+            'mil1553.decode_rt_segment', make_rt, decode_rt, rt_valid, (LinkError,), 'LinkError'
+        ),
+        FuzzTarget(
+            'mil1553.parse_transfer',
+            make_transfer,
+            decode_transfer,
+            transfer_valid,
+            (LinkError,),
+            'LinkError',
+        ),
     ]
 
 
@@ -928,9 +1204,14 @@ def _carrier_target() -> FuzzTarget:
     def make(rng: random.Random) -> tuple[str, list[int]]:
         return rng.choice(labels[:2] * 4 + labels), words(rng)
 
-    return FuzzTarget('carrier.segment_from_array', make, lambda x: carrier.segment_from_array(*x),
-                      lambda x, s: carrier.segment_to_array(s) == (x[0], list(x[1])),
-                      (LinkError,), 'LinkError')
+    return FuzzTarget(
+        'carrier.segment_from_array',
+        make,
+        lambda x: carrier.segment_from_array(*x),
+        lambda x, s: carrier.segment_to_array(s) == (x[0], list(x[1])),
+        (LinkError,),
+        'LinkError',
+    )
 
 
 def _joint_codec_targets() -> list[FuzzTarget]:
@@ -938,58 +1219,131 @@ def _joint_codec_targets() -> list[FuzzTarget]:
     speeds = [list(joint_codec.encode_velocity_rad_s(v)) for v in (0.0, -0.03, 127.9, -128.0)]
     ints = [list(joint_codec.encode_int32(v)) for v in (0, -1, 2**31 - 1, -(2**31), 12345)]
     corpus = angles + speeds + ints
-    cases = (('decode_int32', joint_codec.decode_int32, joint_codec.encode_int32),
-             ('decode_angle_rad', joint_codec.decode_angle_rad, joint_codec.encode_angle_rad),
-             ('decode_velocity_rad_s', joint_codec.decode_velocity_rad_s,
-              joint_codec.encode_velocity_rad_s))
-    return [FuzzTarget(f'joint_codec.{name}', _word_input(corpus), decode,
-                       lambda w, v, encode=encode: list(encode(v)) == list(w), (LinkError,),
-                       'LinkError') for name, decode, encode in cases]
+    cases = (
+        ('decode_int32', joint_codec.decode_int32, joint_codec.encode_int32),
+        ('decode_angle_rad', joint_codec.decode_angle_rad, joint_codec.encode_angle_rad),
+        (
+            'decode_velocity_rad_s',
+            joint_codec.decode_velocity_rad_s,
+            joint_codec.encode_velocity_rad_s,
+        ),
+    )
+    return [
+        FuzzTarget(
+            f'joint_codec.{name}',
+            _word_input(corpus),
+            decode,
+            lambda w, v, encode=encode: list(encode(v)) == list(w),
+            (LinkError,),
+            'LinkError',
+        )
+        for name, decode, encode in cases
+    ]
 
 
 SCENARIO_SEEDS: tuple[dict[str, Any], ...] = (
     ATTACK_SCENARIO,
-    {'name': 'minimal', 'q_initial_deg': [0, -180, -136.93, -74.31, 24.57, 0, 90],
-     'q_target_deg': [0, -180, -139.92, 40.68, 20.57, 0, 90]},
-    {'name': 'obstacles', 'description': 'three shapes, a failure',
-     'q_initial_deg': [0, -180, -136.93, -74.31, 24.57, 0, 90],
-     'q_target_deg': [0, -180, -139.92, 40.68, 20.57, 0, 90], 'time_limit_s': 120.0,
-     'goal_tolerance_m': 0.01, 'goal_joint_tolerance_deg': 0.5, 'safety_threshold_m': 0.05,
-     'obstacles': [{'shape': 'box', 'size_m': [0.1, 0.2, 0.3], 'position_m': [1, 0, 0.5],
-                    'rpy_deg': [0, 0, 45]},
-                   {'shape': 'capsule', 'radius_m': 0.05, 'length_m': 0.4,
-                    'position_m': [0.5, 0.5, 0.5], 'velocity_m_s': [0.01, 0, 0]}],
-     'joint_failures': [{'joint': 4, 't_s': 10.0}]},
+    {
+        'name': 'minimal',
+        'q_initial_deg': [0, -180, -136.93, -74.31, 24.57, 0, 90],
+        'q_target_deg': [0, -180, -139.92, 40.68, 20.57, 0, 90],
+    },
+    {
+        'name': 'obstacles',
+        'description': 'three shapes, a failure',
+        'q_initial_deg': [0, -180, -136.93, -74.31, 24.57, 0, 90],
+        'q_target_deg': [0, -180, -139.92, 40.68, 20.57, 0, 90],
+        'time_limit_s': 120.0,
+        'goal_tolerance_m': 0.01,
+        'goal_joint_tolerance_deg': 0.5,
+        'safety_threshold_m': 0.05,
+        'obstacles': [
+            {
+                'shape': 'box',
+                'size_m': [0.1, 0.2, 0.3],
+                'position_m': [1, 0, 0.5],
+                'rpy_deg': [0, 0, 45],
+            },
+            {
+                'shape': 'capsule',
+                'radius_m': 0.05,
+                'length_m': 0.4,
+                'position_m': [0.5, 0.5, 0.5],
+                'velocity_m_s': [0.01, 0, 0],
+            },
+        ],
+        'joint_failures': [{'joint': 4, 't_s': 10.0}],
+    },
 )
 INTERESTING_VALUES: tuple[object, ...] = (
-    None, True, False, 0, 1, -1, 3, 8, 1.5, -0.0, 1e308, -1e308, math.nan, math.inf, 10**400,
-    '', 'x', '3', ' 4 ', '\u00b2', '\u0663', 'sphere', [], {}, [0.0] * 3, [0.0] * 7, [1, 2],
-    {3: [0, 1]}, {'3': 1.0}, {'\u00b2': 1.0}, [[1]], 'robot',
+    None,
+    True,
+    False,
+    0,
+    1,
+    -1,
+    3,
+    8,
+    1.5,
+    -0.0,
+    1e308,
+    -1e308,
+    math.nan,
+    math.inf,
+    10**400,
+    '',
+    'x',
+    '3',
+    ' 4 ',
+    '\u00b2',
+    '\u0663',
+    'sphere',
+    [],
+    {},
+    [0.0] * 3,
+    [0.0] * 7,
+    [1, 2],
+    {3: [0, 1]},
+    {'3': 1.0},
+    {'\u00b2': 1.0},
+    [[1]],
+    'robot',
 )
 
 
 def _mutate_tree(rng: random.Random, node: object, depth: int = 0) -> object:
     """A copy of `node` with one mutation somewhere below it (containers on the path copied)."""
-    children = list(node.items()) if isinstance(node, dict) else (
-        list(enumerate(node)) if isinstance(node, list) else [])
+    children = (
+        list(node.items())
+        if isinstance(node, dict)
+        else (list(enumerate(node)) if isinstance(node, list) else [])
+    )
     if not children or rng.random() < 0.25 + 0.1 * depth:
         kind = rng.randrange(4) if children else 0
         if kind == 0:
             return rng.choice(INTERESTING_VALUES)
         if kind == 1:  # drop an entry
             key = rng.choice(children)[0]
-            return ({k: v for k, v in node.items() if k != key} if isinstance(node, dict)
-                    else [v for i, v in enumerate(node) if i != key])
+            return (
+                {k: v for k, v in node.items() if k != key}
+                if isinstance(node, dict)
+                else [v for i, v in enumerate(node) if i != key]
+            )
         if kind == 2:  # add or duplicate an entry
             if isinstance(node, dict):
-                return {**node, rng.choice((*INTERESTING_VALUES[3:9], 'extra', 'name')):
-                        rng.choice(children)[1]}
+                return {
+                    **node,
+                    rng.choice((*INTERESTING_VALUES[3:9], 'extra', 'name')): rng.choice(children)[
+                        1
+                    ],
+                }
             return [*node, rng.choice(children)[1]]
         if isinstance(node, dict):  # re-key an entry
             key, value = rng.choice(children)
             rekeyed = {k: v for k, v in node.items() if k != key}
             rekeyed[str(key) if not isinstance(key, str) else rng.choice(('\u00b2', 3, '9'))] = (
-                value)
+                value
+            )
             return rekeyed
         return list(reversed(node))
     key, value = rng.choice(children)
@@ -1004,9 +1358,11 @@ def _mutate_tree(rng: random.Random, node: object, depth: int = 0) -> object:
 def _scenario_is_valid(scenario: Scenario) -> bool:
     """A scenario the format allows: finite everywhere, and resolve -> parse gives it back."""
     arrays = (scenario.q_initial_rad, scenario.q_target_rad, scenario.joint_limits_rad)
-    return (all(np.isfinite(a).all() for a in arrays)
-            and bool((scenario.joint_limits_rad[:, 0] <= scenario.joint_limits_rad[:, 1]).all())
-            and parse_scenario(resolve_scenario(scenario)) == scenario)
+    return (
+        all(np.isfinite(a).all() for a in arrays)
+        and bool((scenario.joint_limits_rad[:, 0] <= scenario.joint_limits_rad[:, 1]).all())
+        and parse_scenario(resolve_scenario(scenario)) == scenario
+    )
 
 
 SCENARIO_VALID = 'finite values, ordered limits, resolve -> parse giving it back'
@@ -1021,8 +1377,11 @@ def _scenario_targets() -> list[FuzzTarget]:
             tree = _mutate_tree(rng, tree)
         return tree
 
-    texts = [yaml.safe_dump(s, default_flow_style=flow, sort_keys=False)
-             for s in SCENARIO_SEEDS[:2] for flow in (False, True)]
+    texts = [
+        yaml.safe_dump(s, default_flow_style=flow, sort_keys=False)
+        for s in SCENARIO_SEEDS[:2]
+        for flow in (False, True)
+    ]
 
     def make_text(rng: random.Random) -> str:
         text = rng.choice(texts)
@@ -1038,16 +1397,29 @@ def _scenario_targets() -> list[FuzzTarget]:
             elif kind == 3:
                 text = text[:j] + text[i:j] + text[j:]
             else:
-                text = text[:i] + chr(rng.randrange(32, 0x3000)) + text[i + 1:]
+                text = text[:i] + chr(rng.randrange(32, 0x3000)) + text[i + 1 :]
         return text
 
     return [
-        FuzzTarget('scenario.parse_scenario (mappings)', make_mapping, parse_scenario,
-                   lambda _x, s: _scenario_is_valid(s), (ScenarioError,), 'ScenarioError',
-                   valid_means=SCENARIO_VALID),
-        FuzzTarget('scenario.scenario_from_yaml (YAML text, as the notebook)', make_text,
-                   scenario_from_yaml, lambda _x, s: _scenario_is_valid(s), (ScenarioError,),
-                   'ScenarioError', share=YAML_TEXT_SHARE, valid_means=SCENARIO_VALID),
+        FuzzTarget(
+            'scenario.parse_scenario (mappings)',
+            make_mapping,
+            parse_scenario,
+            lambda _x, s: _scenario_is_valid(s),
+            (ScenarioError,),
+            'ScenarioError',
+            valid_means=SCENARIO_VALID,
+        ),
+        FuzzTarget(
+            'scenario.scenario_from_yaml (YAML text, as the notebook)',
+            make_text,
+            scenario_from_yaml,
+            lambda _x, s: _scenario_is_valid(s),
+            (ScenarioError,),
+            'ScenarioError',
+            share=YAML_TEXT_SHARE,
+            valid_means=SCENARIO_VALID,
+        ),
     ]
 
 
@@ -1067,12 +1439,18 @@ def _message_targets() -> list[FuzzTarget]:
     state = JointState(name=['joint_1', 'joint_2'], position=[0.1, 0.2], velocity=[0.0, 1.0])
     state.header.stamp.sec, state.header.frame_id = 12, 'base'
     cdr = [serialize_message(m) for m in messages]
-    cdr += [serialize_message(conversions.datagram_to_msg(d))
-            for d in _sample_datagrams(_sample_payloads())]
+    cdr += [
+        serialize_message(conversions.datagram_to_msg(d))
+        for d in _sample_datagrams(_sample_payloads())
+    ]
     cdr.append(serialize_message(state))
     cdr_input = _byte_input(cdr, 300)
-    peeks = (conversions.segment_source_of_cdr, conversions.segment_stamp_of_cdr,
-             conversions.datagram_stamp_of_cdr, conversions.header_stamp_of_cdr)
+    peeks = (
+        conversions.segment_source_of_cdr,
+        conversions.segment_stamp_of_cdr,
+        conversions.datagram_stamp_of_cdr,
+        conversions.header_stamp_of_cdr,
+    )
 
     def peek_all(raw: bytes) -> tuple[object, ...]:
         return tuple(peek(raw) for peek in peeks)
@@ -1080,10 +1458,14 @@ def _message_targets() -> list[FuzzTarget]:
     def peeks_valid(_raw: bytes, values: tuple[object, ...]) -> bool:
         source, *stamps = values
         return source in (None, 'bc', 'rt') and all(
-            s is None or (isinstance(s, int) and s >= -(2**31) * 10**9) for s in stamps)
+            s is None or (isinstance(s, int) and s >= -(2**31) * 10**9) for s in stamps
+        )
 
-    types = ('std_msgs/msg/UInt32MultiArray', 'std_msgs/msg/UInt8MultiArray',
-             'sensor_msgs/msg/JointState')
+    types = (
+        'std_msgs/msg/UInt32MultiArray',
+        'std_msgs/msg/UInt8MultiArray',
+        'sensor_msgs/msg/JointState',
+    )
 
     def make_canonical(rng: random.Random) -> tuple[str, bytes]:
         return rng.choice(types), cdr_input(rng)
@@ -1091,8 +1473,18 @@ def _message_targets() -> list[FuzzTarget]:
     def canonical_valid(x: tuple[str, bytes], out: bytes) -> bool:
         return len(out) == len(x[1]) and out[:4] == x[1][:4]
 
-    labels = ('bc', 'rt', 'sim_ns=1250000000', 'sim_ns=', 'sim_ns=-5', 'sim_ns=\u00b2',
-              'sim_ns=\u0663', 'sim_ns=12x', '', 'rtt')
+    labels = (
+        'bc',
+        'rt',
+        'sim_ns=1250000000',
+        'sim_ns=',
+        'sim_ns=-5',
+        'sim_ns=\u00b2',
+        'sim_ns=\u0663',
+        'sim_ns=12x',
+        '',
+        'rtt',
+    )
     words = _word_input([list(s.words) for seg in segments for s in seg], 32)
 
     def make_message(rng: random.Random) -> UInt32MultiArray:
@@ -1112,26 +1504,48 @@ def _message_targets() -> list[FuzzTarget]:
         stamp = conversions.segment_stamp_ns(msg)
         return conversions.segments_from_msg(msg), stamp
 
-    def message_valid(msg: UInt32MultiArray,
-                      out: tuple[list[mil1553.BusSegment], int | None]) -> bool:
+    def message_valid(
+        msg: UInt32MultiArray, out: tuple[list[mil1553.BusSegment], int | None]
+    ) -> bool:
         segs, stamp = out
-        dims = [d for d in msg.layout.dim
-                if not d.label.startswith(conversions.STAMP_LABEL_PREFIX)]
+        dims = [
+            d for d in msg.layout.dim if not d.label.startswith(conversions.STAMP_LABEL_PREFIX)
+        ]
         again = conversions.segments_to_msg(segs)
-        return ([(d.label, d.size) for d in again.layout.dim] == [(d.label, d.size) for d in dims]
-                and list(again.data) == list(msg.data)
-                and (stamp is None or (isinstance(stamp, int) and stamp >= 0)))
+        return (
+            [(d.label, d.size) for d in again.layout.dim] == [(d.label, d.size) for d in dims]
+            and list(again.data) == list(msg.data)
+            and (stamp is None or (isinstance(stamp, int) and stamp >= 0))
+        )
 
     return [
-        FuzzTarget('conversions.segments_from_msg + segment_stamp_ns', make_message,
-                   decode_message, message_valid, (LinkError,), 'LinkError',
-                   valid_means='labels, sizes and data re-encoded, a stamp int >= 0'),
-        FuzzTarget('conversions CDR peeks (source, 3 stamps)', cdr_input, peek_all, peeks_valid,
-                   (), 'none: None when unreadable',
-                   valid_means="None, 'bc'/'rt' and int stamps only"),
-        FuzzTarget('cdr_canonical.canonical_cdr', make_canonical, lambda x: canonical_cdr(*x),
-                   canonical_valid, (), 'none: bytes unchanged when unreadable',
-                   valid_means='the length and encapsulation header kept'),
+        FuzzTarget(
+            'conversions.segments_from_msg + segment_stamp_ns',
+            make_message,
+            decode_message,
+            message_valid,
+            (LinkError,),
+            'LinkError',
+            valid_means='labels, sizes and data re-encoded, a stamp int >= 0',
+        ),
+        FuzzTarget(
+            'conversions CDR peeks (source, 3 stamps)',
+            cdr_input,
+            peek_all,
+            peeks_valid,
+            (),
+            'none: None when unreadable',
+            valid_means="None, 'bc'/'rt' and int stamps only",
+        ),
+        FuzzTarget(
+            'cdr_canonical.canonical_cdr',
+            make_canonical,
+            lambda x: canonical_cdr(*x),
+            canonical_valid,
+            (),
+            'none: bytes unchanged when unreadable',
+            valid_means='the length and encapsulation header kept',
+        ),
     ]
 
 
@@ -1141,14 +1555,30 @@ def fuzz_targets() -> list[FuzzTarget]:
     datagrams = _sample_datagrams(payloads)
     make_datagram = _datagram_input(datagrams)
     return [
-        FuzzTarget('udp_link.decode_datagram (with the key)', make_datagram,
-                   lambda d: decode_datagram(d, key=OPERATOR_KEY), _datagram_is_valid(True),
-                   (LinkError,), 'LinkError'),
-        FuzzTarget('udp_link.decode_datagram (no key)', make_datagram, decode_datagram,
-                   _datagram_is_valid(True), (LinkError,), 'LinkError'),
-        FuzzTarget('udp_link.decode_datagram (verify_tag=False)', make_datagram,
-                   lambda d: decode_datagram(d, verify_tag=False), _datagram_is_valid(False),
-                   (LinkError,), 'LinkError'),
+        FuzzTarget(
+            'udp_link.decode_datagram (with the key)',
+            make_datagram,
+            lambda d: decode_datagram(d, key=OPERATOR_KEY),
+            _datagram_is_valid(True),
+            (LinkError,),
+            'LinkError',
+        ),
+        FuzzTarget(
+            'udp_link.decode_datagram (no key)',
+            make_datagram,
+            decode_datagram,
+            _datagram_is_valid(True),
+            (LinkError,),
+            'LinkError',
+        ),
+        FuzzTarget(
+            'udp_link.decode_datagram (verify_tag=False)',
+            make_datagram,
+            lambda d: decode_datagram(d, verify_tag=False),
+            _datagram_is_valid(False),
+            (LinkError,),
+            'LinkError',
+        ),
         *_payload_targets(payloads),
         *_bus_targets(),
         *_mil1553_targets(),
@@ -1171,19 +1601,29 @@ def fuzz_row(result: FuzzResult, target: FuzzTarget) -> FaultRow:
     if result.crashes:
         notes.append(f'{crashes} crashes ({crash_kinds}); first: {result.first_crash}')
     if result.accepted_invalid:
-        notes.append(f'{result.accepted_invalid} invalid inputs accepted; first: '
-                     f'{result.first_invalid}')
+        notes.append(
+            f'{result.accepted_invalid} invalid inputs accepted; first: {result.first_invalid}'
+        )
     return FaultRow(
         fault=f'fuzz {result.target}',
-        injected=(f'{result.inputs} random + mutated inputs, {result.elapsed_s:.1f} s '
-                  f'({result.inputs_per_s:,.0f} inputs/s)'),
+        injected=(
+            f'{result.inputs} random + mutated inputs, {result.elapsed_s:.1f} s '
+            f'({result.inputs_per_s:,.0f} inputs/s)'
+        ),
         detection_frames='n/a',
         diagnostics=top or 'no errors',
-        reaction=(f'{documented} documented errors ({target.documented_name}), {crashes} '
-                  'crashes' + (f' ({crash_kinds})' if crashes else '')),
-        outcome=(f'{result.accepted_valid} decoded, each with {target.valid_means}; '
-                 f'{result.accepted_invalid} invalid accepted'),
-        data_lost='n/a', holds=result.holds, note='; '.join(notes))
+        reaction=(
+            f'{documented} documented errors ({target.documented_name}), {crashes} '
+            'crashes' + (f' ({crash_kinds})' if crashes else '')
+        ),
+        outcome=(
+            f'{result.accepted_valid} decoded, each with {target.valid_means}; '
+            f'{result.accepted_invalid} invalid accepted'
+        ),
+        data_lost='n/a',
+        holds=result.holds,
+        note='; '.join(notes),
+    )
 
 
 def fuzz_rows(fuzz_examples: int, seed: int = SEED) -> list[FaultRow]:
@@ -1256,11 +1696,15 @@ def key_file_row(cases: Sequence[KeyFileCase]) -> FaultRow:
         injected=f'{len(cases)} files to udp_link.load_key (as root, in a temp dir)',
         detection_frames='n/a (at node start)',
         diagnostics=f'KeyFileError naming the fix, e.g. "{example.rsplit(" ", 1)[0]} <file>"',
-        reaction=(f'loaded: {", ".join(loaded)} (a symlink: its target\'s mode is checked); '
-                  f'refused: {", ".join(refused)}'),
+        reaction=(
+            f"loaded: {', '.join(loaded)} (a symlink: its target's mode is checked); "
+            f'refused: {", ".join(refused)}'
+        ),
         outcome=f'{len(cases) - len(wrong)} of {len(cases)} as required',
-        data_lost='n/a', holds=not wrong,
-        note='; '.join(f'{c.name}: {"loaded" if c.loaded else "refused"}' for c in wrong))
+        data_lost='n/a',
+        holds=not wrong,
+        note='; '.join(f'{c.name}: {"loaded" if c.loaded else "refused"}' for c in wrong),
+    )
 
 
 # ---- the nodes: log lines and listening sockets ---------------------------------------------
@@ -1284,8 +1728,9 @@ def _private_domain() -> Iterator[int]:
                 continue
             yield domain_id
             return
-    raise RuntimeError(f'every ROS_DOMAIN_ID in {PRIVATE_DOMAIN_IDS.start}..'
-                       f'{PRIVATE_DOMAIN_IDS.stop - 1} is held')
+    raise RuntimeError(
+        f'every ROS_DOMAIN_ID in {PRIVATE_DOMAIN_IDS.start}..{PRIVATE_DOMAIN_IDS.stop - 1} is held'
+    )
 
 
 @dataclass(frozen=True)
@@ -1341,8 +1786,9 @@ def _group_pids(leader: int) -> tuple[int, ...]:
 def _ss_sockets(pids_by_node: dict[str, tuple[int, ...]]) -> dict[Socket, int]:
     """TCP listening and UDP sockets of the given processes, from `ss -lntupH`, with their
     receive queue [bytes]."""
-    done = subprocess.run(['ss', '-lntupH'], capture_output=True, text=True, check=True,
-                          timeout=30)
+    done = subprocess.run(
+        ['ss', '-lntupH'], capture_output=True, text=True, check=True, timeout=30
+    )
     owner = {pid: node for node, pids in pids_by_node.items() for pid in pids}
     found = {}
     for line in done.stdout.splitlines():
@@ -1368,8 +1814,10 @@ def _listening_sockets(pids_by_node: dict[str, tuple[int, ...]]) -> list[Socket]
                 sender.sendto(bytes(64), (target, s.port))
     time.sleep(PROBE_SETTLE_S)
     after = _ss_sockets(pids_by_node)
-    found = {dataclasses.replace(s, receives=s.protocol == 'tcp' or after.get(s, 0) <= queued)
-             for s, queued in before.items()}
+    found = {
+        dataclasses.replace(s, receives=s.protocol == 'tcp' or after.get(s, 0) <= queued)
+        for s, queued in before.items()
+    }
     return sorted(found, key=lambda s: (s.node, s.protocol, s.address, s.port))
 
 
@@ -1378,8 +1826,14 @@ def _pid_fields(line: str) -> list[str]:
 
 
 def _key_encodings(key: bytes) -> tuple[str, ...]:
-    return (key.hex(), key.hex().upper(), base64.b64encode(key).decode(), repr(key)[2:-1],
-            key.hex()[:32], key.hex()[32:])
+    return (
+        key.hex(),
+        key.hex().upper(),
+        base64.b64encode(key).decode(),
+        repr(key)[2:-1],
+        key.hex()[:32],
+        key.hex()[32:],
+    )
 
 
 def _probe_datagrams() -> tuple[list[bytes], list[bytes]]:
@@ -1391,19 +1845,29 @@ def _probe_datagrams() -> tuple[list[bytes], list[bytes]]:
     forged = _forged(rng, rp.Start(TASK_ID), CONSOLE_SENDER_ID, 10_000, 0)
     corrupted = bytearray(console.encode(rp.Stop(TASK_ID), 0))
     corrupted[9] ^= 0x10
-    to_notebook = [forged, console.encode(rp.Start(OTHER_TASK_ID), 0),
-                   *(console.encode(c, 0) for c in split_task_text(3, 'name: [unclosed\n')),
-                   bytes(corrupted), console.encode(rp.EStop(), 0)]
+    to_notebook = [
+        forged,
+        console.encode(rp.Start(OTHER_TASK_ID), 0),
+        *(console.encode(c, 0) for c in split_task_text(3, 'name: [unclosed\n')),
+        bytes(corrupted),
+        console.encode(rp.EStop(), 0),
+    ]
     to_relay = [_forged(rng, rp.EStop(), NOTEBOOK_SENDER_ID, 20_000, 0)]
     return to_notebook, to_relay
 
 
-PROBE_REACTIONS = ('HMAC tag does not match', 'unknown task id', 'malformed scenario',
-                   'dropped a bad operator datagram', 'E-STOP by the operator')
+PROBE_REACTIONS = (
+    'HMAC tag does not match',
+    'unknown task id',
+    'malformed scenario',
+    'dropped a bad operator datagram',
+    'E-STOP by the operator',
+)
 
 
-def _publish_probe(domain_id: int, to_notebook: Sequence[bytes], to_relay: Sequence[bytes],
-                   timeout_s: float) -> None:
+def _publish_probe(
+    domain_id: int, to_notebook: Sequence[bytes], to_relay: Sequence[bytes], timeout_s: float
+) -> None:
     """Publish the probe datagrams from an in-process node once both nodes subscribe."""
     import rclpy
     from rclpy.context import Context
@@ -1416,14 +1880,19 @@ def _publish_probe(domain_id: int, to_notebook: Sequence[bytes], to_relay: Seque
     rclpy.init(context=context, domain_id=domain_id)
     try:
         node = rclpy.create_node('faults_security_probe', context=context)
-        publishers = [(node.create_publisher(UInt8MultiArray, topic, topic_qos(topic)), data)
-                      for topic, data in ((UDP_CONSOLE_TO_NOTEBOOK, to_notebook),
-                                          (UDP_NOTEBOOK_TO_INSPECTION, to_relay))]
+        publishers = [
+            (node.create_publisher(UInt8MultiArray, topic, topic_qos(topic)), data)
+            for topic, data in (
+                (UDP_CONSOLE_TO_NOTEBOOK, to_notebook),
+                (UDP_NOTEBOOK_TO_INSPECTION, to_relay),
+            )
+        ]
         deadline = time.monotonic() + timeout_s
         while any(p.get_subscription_count() == 0 for p, _ in publishers):
             if time.monotonic() > deadline:
-                raise RuntimeError('the nodes did not subscribe to the probe within '
-                                   f'{timeout_s:g} s')
+                raise RuntimeError(
+                    f'the nodes did not subscribe to the probe within {timeout_s:g} s'
+                )
             time.sleep(0.1)
         time.sleep(0.5)  # let both ends finish matching the reliable endpoints
         for publisher, datagrams in publishers:
@@ -1448,8 +1917,10 @@ def _node_specs(key_file: Path) -> list[ChildSpec]:
     file and debug logging."""
     from ament_index_python.packages import get_package_share_directory
 
-    specs = graph_children(GraphOptions(lockstep=False, monitor=False),
-                           lambda package: Path(get_package_share_directory(package)))
+    specs = graph_children(
+        GraphOptions(lockstep=False, monitor=False),
+        lambda package: Path(get_package_share_directory(package)),
+    )
     extra = ('-p', f'key_file:={key_file}', '--log-level', 'debug')
     return [ChildSpec(s.name, (*s.argv, *extra)) for s in specs if s.name in NODES]
 
@@ -1457,19 +1928,30 @@ def _node_specs(key_file: Path) -> list[ChildSpec]:
 def measure_nodes(ready_timeout_s: float = NODE_READY_TIMEOUT_S) -> NodeMeasurement:
     """Start the notebook and the ground inspection with a temp key file on a private domain,
     send the probe, read every log line and `ss` for their sockets, stop them."""
-    with _private_domain() as domain_id, tempfile.TemporaryDirectory(
-            prefix='hrm_faults_security_') as tmp:
+    with (
+        _private_domain() as domain_id,
+        tempfile.TemporaryDirectory(prefix='hrm_faults_security_') as tmp,
+    ):
         root = Path(tmp)
         key_file = root / 'operator.key'
         key_file.write_text(OPERATOR_KEY.hex() + '\n')
         key_file.chmod(0o600)
         ros_log_dir = root / 'ros_log'
-        env = {**os.environ, 'ROS_DOMAIN_ID': str(domain_id), 'ROS_LOG_DIR': str(ros_log_dir),
-               'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'HRM_KEY_FILE': str(key_file),
-               'PYTHONUNBUFFERED': '1'}
-        dds = ', '.join(f'{k}={env[k]}' for k in sorted(env)
-                        if k.startswith(('FASTDDS_', 'FASTRTPS_', 'RMW_', 'ROS_AUTOMATIC',
-                                         'ROS_STATIC', 'ROS_LOCALHOST')))
+        env = {
+            **os.environ,
+            'ROS_DOMAIN_ID': str(domain_id),
+            'ROS_LOG_DIR': str(ros_log_dir),
+            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+            'HRM_KEY_FILE': str(key_file),
+            'PYTHONUNBUFFERED': '1',
+        }
+        dds = ', '.join(
+            f'{k}={env[k]}'
+            for k in sorted(env)
+            if k.startswith(
+                ('FASTDDS_', 'FASTRTPS_', 'RMW_', 'ROS_AUTOMATIC', 'ROS_STATIC', 'ROS_LOCALHOST')
+            )
+        )
         to_notebook, to_relay = _probe_datagrams()
         with ProcessGroup(env=env, log_dir=root / 'logs') as group:
             group.start_all(_node_specs(key_file))
@@ -1490,8 +1972,9 @@ def measure_nodes(ready_timeout_s: float = NODE_READY_TIMEOUT_S) -> NodeMeasurem
         hits = tuple(line for line in lines if any(e in line for e in encodings))
         text = '\n'.join(lines)
         handled = tuple(r for r in PROBE_REACTIONS if r in text)
-        return NodeMeasurement(domain_id, len(lines), hits, handled, tuple(sockets), pids,
-                               dds or 'none set')
+        return NodeMeasurement(
+            domain_id, len(lines), hits, handled, tuple(sockets), pids, dds or 'none set'
+        )
 
 
 def node_rows(m: NodeMeasurement) -> list[FaultRow]:
@@ -1499,15 +1982,24 @@ def node_rows(m: NodeMeasurement) -> list[FaultRow]:
     probed = len(m.handled) == len(PROBE_REACTIONS)
     log_row = FaultRow(
         fault='operator key in a log line (hex, HEX, base64, bytes, either half)',
-        injected=(f'{" + ".join(NODES)} via ros2 run, --log-level debug, temp key file; probe: '
-                  'forged START, unknown task, malformed scenario, corrupted datagram, ESTOP'),
+        injected=(
+            f'{" + ".join(NODES)} via ros2 run, --log-level debug, temp key file; probe: '
+            'forged START, unknown task, malformed scenario, corrupted datagram, ESTOP'
+        ),
         detection_frames='n/a',
         diagnostics=f'{m.log_lines} log lines (stdout, stderr, ROS_LOG_DIR files)',
         reaction=f'probe handled: {", ".join(m.handled) or "nothing found in the logs"}',
         outcome=f'{len(m.key_hits)} lines with the key',
-        data_lost='n/a', holds=not m.key_hits and probed,
-        note=('; '.join(m.key_hits[:2]) if m.key_hits else
-              '' if probed else 'the logs do not show every probe reaction'))
+        data_lost='n/a',
+        holds=not m.key_hits and probed,
+        note=(
+            '; '.join(m.key_hits[:2])
+            if m.key_hits
+            else ''
+            if probed
+            else 'the logs do not show every probe reaction'
+        ),
+    )
 
     def listed(sockets: Sequence[Socket]) -> str:
         return ', '.join(f'{s.node} {s.address}:{s.port}' for s in sockets) or 'none'
@@ -1516,29 +2008,42 @@ def node_rows(m: NodeMeasurement) -> list[FaultRow]:
     tcp_row = FaultRow(
         fault='TCP listening sockets of the notebook and the ground inspection',
         injected=f'ss -lntup over their {sum(map(len, m.node_pids.values()))} processes, '
-                 f'ROS_DOMAIN_ID {m.domain_id}',
-        detection_frames='n/a', diagnostics=f'DDS settings: {m.dds_settings}',
+        f'ROS_DOMAIN_ID {m.domain_id}',
+        detection_frames='n/a',
+        diagnostics=f'DDS settings: {m.dds_settings}',
         reaction=f'TCP listening: {listed(m.tcp)}',
         outcome=f'{len(m.tcp) - len(open_tcp)} of {len(m.tcp)} bound to loopback',
-        data_lost='n/a', holds=not open_tcp,
-        note=f'bound beyond loopback: {listed(open_tcp)}' if open_tcp else '')
+        data_lost='n/a',
+        holds=not open_tcp,
+        note=f'bound beyond loopback: {listed(open_tcp)}' if open_tcp else '',
+    )
     receiving = [s for s in m.udp if s.receives]
     open_udp = [s for s in receiving if not s.loopback]
     udp_row = FaultRow(
         fault='UDP sockets (DDS) of the notebook and the ground inspection',
-        injected=(f'ss -lntup over their processes, ROS_DOMAIN_ID {m.domain_id}; one '
-                  '64-byte non-RTPS datagram to each (a queue that grows: nobody reads it)'),
-        detection_frames='n/a', diagnostics=f'DDS settings: {m.dds_settings}',
-        reaction=(f'receiving: {listed(receiving)}; send-only: '
-                  f'{listed([s for s in m.udp if not s.receives])}'),
+        injected=(
+            f'ss -lntup over their processes, ROS_DOMAIN_ID {m.domain_id}; one '
+            '64-byte non-RTPS datagram to each (a queue that grows: nobody reads it)'
+        ),
+        detection_frames='n/a',
+        diagnostics=f'DDS settings: {m.dds_settings}',
+        reaction=(
+            f'receiving: {listed(receiving)}; send-only: '
+            f'{listed([s for s in m.udp if not s.receives])}'
+        ),
         outcome=f'{len(receiving) - len(open_udp)} of {len(receiving)} receiving sockets bound '
-                'to loopback',
-        data_lost='n/a', holds=not open_udp,
-        note=(f'{len(open_udp)} receiving sockets bound to 0.0.0.0: RTPS from any host that '
-              'reaches this one is read (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST limits whom '
-              'a participant announces itself to, not where it listens); env.sh\'s profile '
-              'fastdds_localhost.xml (UDPv4 whitelisted to 127.0.0.1) binds them to loopback'
-              if open_udp else ''))
+        'to loopback',
+        data_lost='n/a',
+        holds=not open_udp,
+        note=(
+            f'{len(open_udp)} receiving sockets bound to 0.0.0.0: RTPS from any host that '
+            'reaches this one is read (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST limits whom '
+            "a participant announces itself to, not where it listens); env.sh's profile "
+            'fastdds_localhost.xml (UDPv4 whitelisted to 127.0.0.1) binds them to loopback'
+            if open_udp
+            else ''
+        ),
+    )
     return [log_row, tcp_row, udp_row]
 
 
@@ -1563,8 +2068,10 @@ def main() -> None:
     started = time.perf_counter()
     rows = security_rows(args.fuzz_examples, args.attacks)
     print(fault_table(rows))
-    print(f'\n{sum(r.holds for r in rows)} of {len(rows)} rows hold; '
-          f'{time.perf_counter() - started:.1f} s wall')
+    print(
+        f'\n{sum(r.holds for r in rows)} of {len(rows)} rows hold; '
+        f'{time.perf_counter() - started:.1f} s wall'
+    )
 
 
 if __name__ == '__main__':

@@ -87,8 +87,9 @@ def _active_mask(scenario: Scenario) -> np.ndarray:
     return np.array([j + 1 not in scenario.locked_joints_rad for j in range(N_JOINTS)])
 
 
-def _segment_capsule(p_a_m: np.ndarray, p_b_m: np.ndarray,
-                     radius_m: float) -> tuple[coal.ShapeBase, coal.Transform3s]:
+def _segment_capsule(
+    p_a_m: np.ndarray, p_b_m: np.ndarray, radius_m: float
+) -> tuple[coal.ShapeBase, coal.Transform3s]:
     """A coal capsule (sphere when the segment has no length) and its world pose."""
     rotation, center, half_length = segment_frame(p_a_m, p_b_m)
     shape = coal.Capsule(radius_m, 2.0 * half_length) if half_length > 0 else coal.Sphere(radius_m)
@@ -100,9 +101,14 @@ class PinkPeer:
 
     name = 'pink (CBF, DAQP)'
 
-    def __init__(self, scenario: Scenario, barrier_pairs: int = 8,
-                 posture_cost: float = 1.0, barrier_gain: float = 1.0,
-                 stop_m: float = 0.005) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        barrier_pairs: int = 8,
+        posture_cost: float = 1.0,
+        barrier_gain: float = 1.0,
+        stop_m: float = 0.005,
+    ) -> None:
         self.scenario = scenario
         robot = scenario.robot
         model = build_model(robot)
@@ -118,25 +124,33 @@ class PinkPeer:
         segment_ids = []
         for k in range(1, N_JOINTS + 1):  # segment k moves with joint k
             frame_id = model.addJointFrame(k)
-            end_m = (model.jointPlacements[k + 1].translation if k < N_JOINTS
-                     else robot.tool_offset)
-            shape, pose = _segment_capsule(np.zeros(3), np.asarray(end_m, dtype=float),
-                                           robot.segment_radius_m[k])
+            end_m = model.jointPlacements[k + 1].translation if k < N_JOINTS else robot.tool_offset
+            shape, pose = _segment_capsule(
+                np.zeros(3), np.asarray(end_m, dtype=float), robot.segment_radius_m[k]
+            )
             placement = pin.SE3(pose.getRotation(), pose.getTranslation())
-            segment_ids.append(geometry.addGeometryObject(pin.GeometryObject(
-                f'segment{k}', k, frame_id, placement, shape)))
+            segment_ids.append(
+                geometry.addGeometryObject(
+                    pin.GeometryObject(f'segment{k}', k, frame_id, placement, shape)
+                )
+            )
         self.obstacles = [Obstacle(spec) for spec in scenario.obstacles]
         obstacle_ids = [
-            geometry.addGeometryObject(pin.GeometryObject(
-                f'obstacle{j}', 0, 0, pin.SE3(o.rotation, o.position_at(0.0)), o.geometry))
-            for j, o in enumerate(self.obstacles)]
+            geometry.addGeometryObject(
+                pin.GeometryObject(
+                    f'obstacle{j}', 0, 0, pin.SE3(o.rotation, o.position_at(0.0)), o.geometry
+                )
+            )
+            for j, o in enumerate(self.obstacles)
+        ]
         for s in segment_ids:
             for o in obstacle_ids:
                 geometry.addCollisionPair(pin.CollisionPair(s, o))
         self.geometry = geometry
         self.obstacle_ids = obstacle_ids
-        self.configuration = pink.Configuration(model, model.createData(), q0,
-                                                collision_model=geometry)
+        self.configuration = pink.Configuration(
+            model, model.createData(), q0, collision_model=geometry
+        )
         goal_m = ArmKinematics(robot).tool_position_at(np.array(scenario.q_target_rad))
         tool_task = FrameTask(TOOL_FRAME, position_cost=1.0, orientation_cost=0.0)
         tool_task.set_target(pin.SE3(np.eye(3), goal_m))
@@ -144,8 +158,11 @@ class PinkPeer:
         posture.set_target(np.array(scenario.q_target_rad, dtype=float))
         self.tasks = [tool_task, posture]
         pairs = len(segment_ids) * len(obstacle_ids)
-        self.barriers = ([SelfCollisionBarrier(min(barrier_pairs, pairs), gain=barrier_gain,
-                                               d_min=stop_m)] if pairs else [])
+        self.barriers = (
+            [SelfCollisionBarrier(min(barrier_pairs, pairs), gain=barrier_gain, d_min=stop_m)]
+            if pairs
+            else []
+        )
         self.moving = [o.is_moving for o in self.obstacles]
 
     def step(self, t_s: float, q_rad: np.ndarray) -> np.ndarray:
@@ -154,11 +171,18 @@ class PinkPeer:
             if moving:
                 o = self.obstacles[j]
                 self.geometry.geometryObjects[self.obstacle_ids[j]].placement = pin.SE3(
-                    o.rotation, o.position_at(t_s))
+                    o.rotation, o.position_at(t_s)
+                )
         self.configuration.update(np.asarray(q_rad, dtype=float))
         try:
-            v = pink.solve_ik(self.configuration, self.tasks, CONTROL_PERIOD_S, solver='daqp',
-                              barriers=self.barriers, safety_break=False)
+            v = pink.solve_ik(
+                self.configuration,
+                self.tasks,
+                CONTROL_PERIOD_S,
+                solver='daqp',
+                barriers=self.barriers,
+                safety_break=False,
+            )
         except NoSolutionFound:  # barriers and limits infeasible together: hold, as NEO does
             return np.zeros(N_JOINTS)
         return np.where(self.active, v, 0.0)
@@ -169,18 +193,34 @@ class NeoPeer:
 
     name = 'NEO (rtb + qpsolvers, DAQP)'
 
-    def __init__(self, scenario: Scenario, influence_m: float = 0.3, stop_m: float = 0.05,
-                 damper_gain: float = 1.0, servo_gain_1_s: float = 1.0,
-                 posture_gain_1_s: float = 10.0, posture_weight: float = 1.0,
-                 joint_weight: float = 0.01, manipulability_gain: float = 0.01,
-                 manipulability_fade_m: float = 0.1, limit_influence_rad: float = 0.9,
-                 limit_stop_rad: float = 0.05) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        influence_m: float = 0.3,
+        stop_m: float = 0.05,
+        damper_gain: float = 1.0,
+        servo_gain_1_s: float = 1.0,
+        posture_gain_1_s: float = 10.0,
+        posture_weight: float = 1.0,
+        joint_weight: float = 0.01,
+        manipulability_gain: float = 0.01,
+        manipulability_fade_m: float = 0.1,
+        limit_influence_rad: float = 0.9,
+        limit_stop_rad: float = 0.05,
+    ) -> None:
         self.scenario = scenario
         robot = scenario.robot
         limits = scenario.joint_limits_rad
-        links = [rtb.RevoluteMDH(d=row.d_m, a=row.a_m, alpha=row.alpha_rad,
-                                 offset=row.theta_offset_rad, qlim=limits[j])
-                 for j, row in enumerate(robot.dh_rows)]
+        links = [
+            rtb.RevoluteMDH(
+                d=row.d_m,
+                a=row.a_m,
+                alpha=row.alpha_rad,
+                offset=row.theta_offset_rad,
+                qlim=limits[j],
+            )
+            for j, row in enumerate(robot.dh_rows)
+        ]
         dh_robot = rtb.DHRobot(links, tool=SE3.Trans(*robot.tool_offset), name='hrm_7dof')
         # the same kinematics as an ETS robot: rtb's C-accelerated fkine/jacob0/jacobm path
         self.robot = rtb.Robot(dh_robot.ets())
@@ -191,8 +231,11 @@ class NeoPeer:
         self.q_target = np.array(scenario.q_target_rad, dtype=float)
         self.speed = scenario.max_joint_speed_rad_s
         self.influence_m, self.stop_m, self.damper_gain = influence_m, stop_m, damper_gain
-        self.servo_gain, self.posture_gain, self.joint_weight = (servo_gain_1_s, posture_gain_1_s,
-                                                                 joint_weight)
+        self.servo_gain, self.posture_gain, self.joint_weight = (
+            servo_gain_1_s,
+            posture_gain_1_s,
+            joint_weight,
+        )
         self.posture_weight = posture_weight
         self.manipulability_gain = manipulability_gain
         self.manipulability_fade_m = manipulability_fade_m
@@ -201,8 +244,12 @@ class NeoPeer:
         # nearer a limit than that is unreachable (paper_fig4's q5 target is 0.57 deg off its
         # limit), so the stop shrinks to half the smallest such margin
         ends = np.array([scenario.q_initial_rad, scenario.q_target_rad])[:, self.active]
-        margin_rad = float(np.min(np.minimum(ends - limits[self.active, 0],
-                                             limits[self.active, 1] - ends), initial=math.inf))
+        margin_rad = float(
+            np.min(
+                np.minimum(ends - limits[self.active, 0], limits[self.active, 1] - ends),
+                initial=math.inf,
+            )
+        )
         self.limit_stop_rad = min(limit_stop_rad, max(0.5 * margin_rad, 0.0))
         self._request = coal.DistanceRequest()
         self._request.enable_signed_distance = True
@@ -212,15 +259,16 @@ class NeoPeer:
         """NEO's link velocity dampers: n^T J_p qdot <= xi (d - ds) / (di - ds) + n^T v_obs."""
         frames = np.array(self.robot.fkine_all(q).A)  # (9, 4, 4): frames 0..7 and the tool
         origins = frames[1:, :3, 3]  # frames 1..7 and the tool point
-        axes = frames[1:N_JOINTS + 1, :3, 2]  # joint i turns about z of frame i
+        axes = frames[1 : N_JOINTS + 1, :3, 2]  # joint i turns about z of frame i
         rows, bounds = [], []
         for k in range(1, N_JOINTS + 1):
             shape, pose = _segment_capsule(origins[k - 1], origins[k], self.radii_m[k])
             for o in self.obstacles:
                 result = self._result
                 result.clear()
-                d = coal.distance(shape, pose, o.geometry, o.transform_at(t_s), self._request,
-                                  result)
+                d = coal.distance(
+                    shape, pose, o.geometry, o.transform_at(t_s), self._request, result
+                )
                 if d >= self.influence_m:
                     continue
                 normal = np.array(result.normal)  # link -> obstacle
@@ -229,8 +277,10 @@ class NeoPeer:
                 for i in range(k):
                     jacobian[:, i] = np.cross(axes[i], point - origins[i])
                 rows.append(normal @ jacobian)
-                bounds.append(self.damper_gain * (d - self.stop_m)
-                              / (self.influence_m - self.stop_m) + float(normal @ o.velocity_m_s))
+                bounds.append(
+                    self.damper_gain * (d - self.stop_m) / (self.influence_m - self.stop_m)
+                    + float(normal @ o.velocity_m_s)
+                )
         return rows, bounds
 
     def step(self, t_s: float, q_rad: np.ndarray) -> np.ndarray:
@@ -254,17 +304,29 @@ class NeoPeer:
         A = np.hstack([J, np.eye(3)])
         b = self.servo_gain * error_m
         Ain_full, bin_full = self.robot.joint_velocity_damper(
-            q, self.limit_stop_rad, self.limit_influence_rad, N_JOINTS)
-        G_rows = [np.concatenate([Ain_full[i][active], np.zeros(3)])
-                  for i in range(N_JOINTS) if active[i] and Ain_full[i].any()]
+            q, self.limit_stop_rad, self.limit_influence_rad, N_JOINTS
+        )
+        G_rows = [
+            np.concatenate([Ain_full[i][active], np.zeros(3)])
+            for i in range(N_JOINTS)
+            if active[i] and Ain_full[i].any()
+        ]
         h_rows = [float(bin_full[i]) for i in range(N_JOINTS) if active[i] and Ain_full[i].any()]
         rows, bounds = self._damper_rows(q, t_s)
         G_rows += [np.concatenate([r[active], np.zeros(3)]) for r in rows]
         h_rows += bounds
         bound = np.concatenate([np.full(n, self.speed), np.full(3, 10.0)])
         solution = qpsolvers.solve_qp(
-            Q, c, np.array(G_rows) if G_rows else None, np.array(h_rows) if h_rows else None,
-            A, b, -bound, bound, solver='daqp')
+            Q,
+            c,
+            np.array(G_rows) if G_rows else None,
+            np.array(h_rows) if h_rows else None,
+            A,
+            b,
+            -bound,
+            bound,
+            solver='daqp',
+        )
         out = np.zeros(N_JOINTS)
         if solution is not None:
             out[active] = solution[:n]
@@ -283,8 +345,11 @@ def run_peer(make: Callable[[Scenario], PinkPeer | NeoPeer], scenario: Scenario)
     active = _active_mask(scenario)
     q = np.array(scenario.q_initial_rad, dtype=float)
     q_goal = np.array(scenario.q_target_rad, dtype=float)
-    run = PeerRun(peer.name, f'time limit {scenario.time_limit_s:g} s reached',
-                  setup_cpu_s=time.process_time() - started_cpu)
+    run = PeerRun(
+        peer.name,
+        f'time limit {scenario.time_limit_s:g} s reached',
+        setup_cpu_s=time.process_time() - started_cpu,
+    )
     best, best_t = math.inf, 0.0
     steps = math.floor(scenario.time_limit_s / CONTROL_PERIOD_S + 1e-9)
     for k in range(steps + 1):
@@ -297,8 +362,10 @@ def run_peer(make: Callable[[Scenario], PinkPeer | NeoPeer], scenario: Scenario)
         run.q_rad.append(q.tolist())
         error_m = float(np.linalg.norm(kinematics.tool_position_at(q) - goal_m))
         joint_error = float(np.max(np.abs(q - q_goal)[active])) if active.any() else 0.0
-        if (error_m <= REACH_FRACTION * scenario.goal_tolerance_m
-                and joint_error <= REACH_FRACTION * scenario.goal_joint_tolerance_rad):
+        if (
+            error_m <= REACH_FRACTION * scenario.goal_tolerance_m
+            and joint_error <= REACH_FRACTION * scenario.goal_joint_tolerance_rad
+        ):
             run.reason = 'reached'
             break
         score = error_m + joint_error

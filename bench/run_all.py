@@ -32,8 +32,18 @@ import bench_response
 import bench_step_cost
 from bench_common import BENCH_DIR, machine_lines
 
-SECTIONS = ('step', 'index', 'peers', 'memory', 'graph', 'response', 'render', 'fig5',
-            'delivery', 'network')
+SECTIONS = (
+    'step',
+    'index',
+    'peers',
+    'memory',
+    'graph',
+    'response',
+    'render',
+    'fig5',
+    'delivery',
+    'network',
+)
 DEFAULT_SECTIONS = SECTIONS[:-1]
 """`make bench`: every section but the network one (~27 min here: `make bench-network`)."""
 _BLOCK = re.compile(r'<!-- section: (\w+) -->\n(.*?)\n<!-- /section -->', re.S)
@@ -46,8 +56,11 @@ def kept_sections(previous: str, run_now: tuple[str, ...]) -> dict[str, str]:
     the date of the run that measured it."""
     found = _DATE.search(previous)
     date = found.group(1) if found else 'an earlier run'
-    return {name: text if _KEPT in text else f'{text}\n\n({_KEPT} {date})'
-            for name, text in _BLOCK.findall(previous) if name not in run_now}
+    return {
+        name: text if _KEPT in text else f'{text}\n\n({_KEPT} {date})'
+        for name, text in _BLOCK.findall(previous)
+        if name not in run_now
+    }
 
 
 def run(quick: bool, out: Path, scenes: int, only: tuple[str, ...] = DEFAULT_SECTIONS) -> str:
@@ -55,25 +68,32 @@ def run(quick: bool, out: Path, scenes: int, only: tuple[str, ...] = DEFAULT_SEC
     document (also written to `out`)."""
     warnings.simplefilter('ignore')
     started = time.perf_counter()
-    header = ['# Benchmark results', '',
-              f'Date: {datetime.datetime.now().astimezone().isoformat(timespec="seconds")}'
-              + (' (QUICK run: tiny inputs, not results)' if quick else ''),
-              *machine_lines(), '']
+    header = [
+        '# Benchmark results',
+        '',
+        f'Date: {datetime.datetime.now().astimezone().isoformat(timespec="seconds")}'
+        + (' (QUICK run: tiny inputs, not results)' if quick else ''),
+        *machine_lines(),
+        '',
+    ]
     plot = None if quick else BENCH_DIR / 'index_scaling.png'
     kept = kept_sections(out.read_text() if out.is_file() else '', only)
     sections = []
     for name, section in (
-            ('step', lambda: bench_step_cost.run(quick)),
-            ('index', lambda: bench_distance_index.run(quick, plot)),
-            ('peers', lambda: bench_peers.run(quick, scenes)),
-            ('memory', lambda: bench_memory.run(quick)),
-            ('graph', lambda: bench_graph.run(quick)),
-            ('response', lambda: bench_response.run(quick)),
-            ('render', lambda: bench_render.run(20 if quick else 200)),
-            ('fig5', lambda: bench_fig5.run(quick, plot_path=None if quick else
-                                            bench_fig5.DEFAULT_PLOT)),
-            ('delivery', lambda: bench_delivery.run(quick)),
-            ('network', lambda: bench_network.run(quick))):
+        ('step', lambda: bench_step_cost.run(quick)),
+        ('index', lambda: bench_distance_index.run(quick, plot)),
+        ('peers', lambda: bench_peers.run(quick, scenes)),
+        ('memory', lambda: bench_memory.run(quick)),
+        ('graph', lambda: bench_graph.run(quick)),
+        ('response', lambda: bench_response.run(quick)),
+        ('render', lambda: bench_render.run(20 if quick else 200)),
+        (
+            'fig5',
+            lambda: bench_fig5.run(quick, plot_path=None if quick else bench_fig5.DEFAULT_PLOT),
+        ),
+        ('delivery', lambda: bench_delivery.run(quick)),
+        ('network', lambda: bench_network.run(quick)),
+    ):
         if name not in only:
             if name in kept:
                 sections.append(_block(name, kept[name]))
@@ -83,8 +103,12 @@ def run(quick: bool, out: Path, scenes: int, only: tuple[str, ...] = DEFAULT_SEC
         sections.append(_block(name, f'{text}\n\n({name}: {time.perf_counter() - t0:.0f} s)'))
         print(sections[-1], '\n', flush=True)
     total = time.perf_counter() - started
-    document = '\n'.join(header) + '\n' + '\n\n'.join(sections) + (
-        f'\n\nTotal benchmark wall time: {total:.0f} s.\n')
+    document = (
+        '\n'.join(header)
+        + '\n'
+        + '\n\n'.join(sections)
+        + (f'\n\nTotal benchmark wall time: {total:.0f} s.\n')
+    )
     out.write_text(document)
     return document
 
@@ -99,9 +123,13 @@ def main(argv: list[str]) -> None:
     parser.add_argument('--quick', action='store_true', help='tiny input (tests)')
     parser.add_argument('--out', type=Path, default=BENCH_DIR / 'RESULTS.md')
     parser.add_argument('--scenes', type=int, default=100)
-    parser.add_argument('--only', nargs='+', choices=SECTIONS, default=list(DEFAULT_SECTIONS),
-                        help='run only these sections (default: all but network); the others '
-                             'are kept from --out')
+    parser.add_argument(
+        '--only',
+        nargs='+',
+        choices=SECTIONS,
+        default=list(DEFAULT_SECTIONS),
+        help='run only these sections (default: all but network); the others are kept from --out',
+    )
     args = parser.parse_args(argv)
     run(args.quick, args.out, args.scenes, tuple(args.only))
     print(f'wrote {args.out}')

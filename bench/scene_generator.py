@@ -24,15 +24,22 @@ def _obstacle(rng: np.random.Generator, center_m: np.ndarray) -> dict[str, Any]:
     shape = SHAPES[int(rng.integers(len(SHAPES)))]
     position = [round(float(v), 4) for v in center_m]
     if shape == 'sphere':
-        return {'shape': 'sphere', 'radius_m': round(float(rng.uniform(0.05, 0.12)), 3),
-                'position_m': position}
+        return {
+            'shape': 'sphere',
+            'radius_m': round(float(rng.uniform(0.05, 0.12)), 3),
+            'position_m': position,
+        }
     rpy = [round(float(v), 1) for v in rng.uniform(-90, 90, 3)]
     if shape == 'box':
         size = [round(float(v), 3) for v in rng.uniform(0.06, 0.2, 3)]
         return {'shape': 'box', 'size_m': size, 'position_m': position, 'rpy_deg': rpy}
-    return {'shape': 'capsule', 'radius_m': round(float(rng.uniform(0.03, 0.07)), 3),
-            'length_m': round(float(rng.uniform(0.1, 0.3)), 3), 'position_m': position,
-            'rpy_deg': rpy}
+    return {
+        'shape': 'capsule',
+        'radius_m': round(float(rng.uniform(0.03, 0.07)), 3),
+        'length_m': round(float(rng.uniform(0.1, 0.3)), 3),
+        'position_m': position,
+        'rpy_deg': rpy,
+    }
 
 
 def _clutter(seed: int, scene: dict[str, Any], n_clutter: int) -> list[dict[str, Any]]:
@@ -43,8 +50,9 @@ def _clutter(seed: int, scene: dict[str, Any], n_clutter: int) -> list[dict[str,
     kinematics = ArmKinematics(scenario.robot)
     points = []
     for f in np.linspace(0.0, 1.0, 21):
-        kinematics.update(scenario.q_initial_rad + f * (scenario.q_target_rad
-                                                        - scenario.q_initial_rad))
+        kinematics.update(
+            scenario.q_initial_rad + f * (scenario.q_target_rad - scenario.q_initial_rad)
+        )
         origins = kinematics.origins_m
         for u in np.linspace(0.0, 1.0, 6):
             points.append(origins[1:-1] + u * (origins[2:] - origins[1:-1]))
@@ -56,19 +64,22 @@ def _clutter(seed: int, scene: dict[str, Any], n_clutter: int) -> list[dict[str,
         center = rng.uniform(-reach_m, reach_m, 3)
         size = float(rng.uniform(0.01, 0.04))
         if float(np.min(np.linalg.norm(arm - center, axis=1))) < (
-                CLUTTER_CLEARANCE_M + radius_m + 2.0 * size):
+            CLUTTER_CLEARANCE_M + radius_m + 2.0 * size
+        ):
             continue
         position = [round(float(v), 4) for v in center]
         if rng.uniform() < 0.5:
             clutter.append({'shape': 'sphere', 'radius_m': round(size, 3), 'position_m': position})
         else:
-            clutter.append({'shape': 'box', 'size_m': [round(2.0 * size, 3)] * 3,
-                            'position_m': position})
+            clutter.append(
+                {'shape': 'box', 'size_m': [round(2.0 * size, 3)] * 3, 'position_m': position}
+            )
     return clutter
 
 
-def random_scene(seed: int, n_obstacles: int = 3, moving_fraction: float = 0.0,
-                 n_clutter: int = 0) -> dict[str, Any]:
+def random_scene(
+    seed: int, n_obstacles: int = 3, moving_fraction: float = 0.0, n_clutter: int = 0
+) -> dict[str, Any]:
     """A scenario mapping: 7 free joints, obstacles touching the straight joint-space motion.
 
     `n_clutter` more obstacles (drawn from their own seeded stream, so the rest of the scene is
@@ -117,5 +128,6 @@ def random_scene(seed: int, n_obstacles: int = 3, moving_fraction: float = 0.0,
 
 
 if __name__ == '__main__':
-    print(yaml.safe_dump(random_scene(int(sys.argv[1]) if len(sys.argv) > 1 else 0),
-                         sort_keys=False))
+    print(
+        yaml.safe_dump(random_scene(int(sys.argv[1]) if len(sys.argv) > 1 else 0), sort_keys=False)
+    )

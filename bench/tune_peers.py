@@ -34,8 +34,7 @@ from hrm_planner.scenario import parse_scenario, resolve_scenario
 from hrm_planner.trajectory_check import check_trajectory
 
 TUNE_SEED_BASE = 5000  # bench_peers evaluates on SEED_BASE=1000..: 4000 scenes apart
-PEERS: dict[str, type[PinkPeer] | type[NeoPeer]] = {PinkPeer.name: PinkPeer,
-                                                   NeoPeer.name: NeoPeer}
+PEERS: dict[str, type[PinkPeer] | type[NeoPeer]] = {PinkPeer.name: PinkPeer, NeoPeer.name: NeoPeer}
 
 Grid = Mapping[str, Sequence[float]]
 """Constructor keyword -> the values tried; the grid is their product."""
@@ -43,11 +42,17 @@ Grid = Mapping[str, Sequence[float]]
 GRIDS: dict[str, Grid] = {
     # CBF gain (fraction of the barrier's margin the QP may close per step), the barrier's
     # stop distance d_min [m], and the posture task's cost against the tool task
-    PinkPeer.name: {'barrier_gain': (0.1, 0.3, 1.0), 'stop_m': (0.005, 0.02),
-                    'posture_cost': (1.0, 3.0)},
+    PinkPeer.name: {
+        'barrier_gain': (0.1, 0.3, 1.0),
+        'stop_m': (0.005, 0.02),
+        'posture_cost': (1.0, 3.0),
+    },
     # the velocity dampers' stop and influence distances [m] and their gain [m/s]
-    NeoPeer.name: {'stop_m': (0.005, 0.02, 0.05), 'influence_m': (0.15, 0.3),
-                   'damper_gain': (0.5, 1.0)},
+    NeoPeer.name: {
+        'stop_m': (0.005, 0.02, 0.05),
+        'influence_m': (0.15, 0.3),
+        'damper_gain': (0.5, 1.0),
+    },
 }
 
 
@@ -92,12 +97,16 @@ def trial(job: tuple[str, dict[str, float], dict[str, Any]]) -> tuple[bool, bool
 def score(outcomes: Sequence[tuple[bool, bool, float]]) -> Score:
     """Success rate, scenes with collision and median duration of the successes."""
     durations = [d for ok, _, d in outcomes if ok]
-    return Score(len(durations) / len(outcomes), sum(c for _, c, _ in outcomes),
-                 float(np.median(durations)) if durations else math.inf)
+    return Score(
+        len(durations) / len(outcomes),
+        sum(c for _, c, _ in outcomes),
+        float(np.median(durations)) if durations else math.inf,
+    )
 
 
-def tune(grids: Mapping[str, Grid], seeds: Sequence[int],
-         workers: int = 2) -> dict[str, list[tuple[dict[str, float], Score]]]:
+def tune(
+    grids: Mapping[str, Grid], seeds: Sequence[int], workers: int = 2
+) -> dict[str, list[tuple[dict[str, float], Score]]]:
     """Per peer, its settings with their scores, best first."""
     scenes = [random_scene(seed) for seed in seeds]
     keys = [(peer, setting) for peer, grid in grids.items() for setting in settings(grid)]
@@ -109,7 +118,7 @@ def tune(grids: Mapping[str, Grid], seeds: Sequence[int],
         outcomes = [trial(job) for job in jobs]
     ranked: dict[str, list[tuple[dict[str, float], Score]]] = {peer: [] for peer in grids}
     for i, (peer, setting) in enumerate(keys):
-        ranked[peer].append((setting, score(outcomes[i * len(scenes):(i + 1) * len(scenes)])))
+        ranked[peer].append((setting, score(outcomes[i * len(scenes) : (i + 1) * len(scenes)])))
     for rows in ranked.values():
         rows.sort(key=lambda row: row[1].rank_key)  # stable: grid order breaks exact ties
     return ranked
@@ -119,22 +128,44 @@ def _fmt_setting(setting: Mapping[str, float]) -> str:
     return ', '.join(f'{key}={value:g}' for key, value in setting.items())
 
 
-def report(ranked: Mapping[str, list[tuple[dict[str, float], Score]]], seeds: Sequence[int],
-           wall_s: float) -> str:
+def report(
+    ranked: Mapping[str, list[tuple[dict[str, float], Score]]], seeds: Sequence[int], wall_s: float
+) -> str:
     """One markdown table per peer, best setting first, and the best setting's line."""
-    parts = ['### Peer tuning', '',
-             f'{len(seeds)} seeded random 7-DOF scenes, seeds {seeds[0]}..{seeds[-1]} (the '
-             f'evaluation uses others), {wall_s:.0f} s wall. Every trajectory scored by '
-             '`check_trajectory`; ranked by success, then scenes with collision, then median '
-             'duration of the successes.']
+    parts = [
+        '### Peer tuning',
+        '',
+        f'{len(seeds)} seeded random 7-DOF scenes, seeds {seeds[0]}..{seeds[-1]} (the '
+        f'evaluation uses others), {wall_s:.0f} s wall. Every trajectory scored by '
+        '`check_trajectory`; ranked by success, then scenes with collision, then median '
+        'duration of the successes.',
+    ]
     for peer, rows in ranked.items():
-        table = [(_fmt_setting(setting), f'{100 * s.success:.0f}%', s.collisions,
-                  f'{s.median_duration_s:.2f}' if math.isfinite(s.median_duration_s) else '-')
-                 for setting, s in rows]
-        parts += ['', f'#### {peer}', '',
-                  markdown_table(('setting', 'success', 'scenes with collision',
-                                  'duration [s] (median, successes)'), table),
-                  '', f'best {peer}: `dict({_fmt_setting(rows[0][0])})`']
+        table = [
+            (
+                _fmt_setting(setting),
+                f'{100 * s.success:.0f}%',
+                s.collisions,
+                f'{s.median_duration_s:.2f}' if math.isfinite(s.median_duration_s) else '-',
+            )
+            for setting, s in rows
+        ]
+        parts += [
+            '',
+            f'#### {peer}',
+            '',
+            markdown_table(
+                (
+                    'setting',
+                    'success',
+                    'scenes with collision',
+                    'duration [s] (median, successes)',
+                ),
+                table,
+            ),
+            '',
+            f'best {peer}: `dict({_fmt_setting(rows[0][0])})`',
+        ]
     return '\n'.join(parts)
 
 

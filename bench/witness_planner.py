@@ -97,8 +97,12 @@ def _segment_box_distance_m(a: np.ndarray, b: np.ndarray, half_m: np.ndarray) ->
         hi, lo = np.where(left, x2, hi), np.where(left, lo, x1)
         new = np.where(left, hi - GOLDEN * (hi - lo), lo + GOLDEN * (hi - lo))
         f_new = _box_distance_m(a + new[:, None] * ab, half_m)
-        x2, f2, x1, f1 = (np.where(left, x1, new), np.where(left, f1, f_new),
-                          np.where(left, new, x2), np.where(left, f_new, f2))
+        x2, f2, x1, f1 = (
+            np.where(left, x1, new),
+            np.where(left, f1, f_new),
+            np.where(left, new, x2),
+            np.where(left, f_new, f2),
+        )
     return np.minimum.reduce([f1, f2, _box_distance_m(a, half_m), _box_distance_m(b, half_m)])
 
 
@@ -112,28 +116,39 @@ class SceneGeometry:
         self.free = np.array([j + 1 not in scenario.locked_joints_rad for j in range(7)])
         self.limits_rad = np.array(scenario.joint_limits_rad)  # (7, 2)
         self.speed_rad_s = SPEED_FRACTION * scenario.max_joint_speed_rad_s
-        self._rows = [(math.cos(r.alpha_rad), math.sin(r.alpha_rad), r.a_m, r.d_m,
-                       r.theta_offset_rad) for r in robot.dh_rows]
+        self._rows = [
+            (math.cos(r.alpha_rad), math.sin(r.alpha_rad), r.a_m, r.d_m, r.theta_offset_rad)
+            for r in robot.dh_rows
+        ]
         self._tool_m = np.array(robot.tool_offset_m, dtype=float)
         self.radii_m = np.array(robot.segment_radius_m[1:], dtype=float)  # moving segments (7,)
         obstacles = scenario.obstacles
         n = len(obstacles)
         self.positions_m = np.array([o.position_m for o in obstacles], dtype=float).reshape(n, 3)
-        self.velocities_m_s = np.array([o.velocity_m_s for o in obstacles],
-                                       dtype=float).reshape(n, 3)
-        self.max_obstacle_speed_m_s = float(np.max(np.linalg.norm(self.velocities_m_s, axis=1),
-                                                   initial=0.0))
+        self.velocities_m_s = np.array([o.velocity_m_s for o in obstacles], dtype=float).reshape(
+            n, 3
+        )
+        self.max_obstacle_speed_m_s = float(
+            np.max(np.linalg.norm(self.velocities_m_s, axis=1), initial=0.0)
+        )
         # Every obstacle is a box [-half, half] in its own frame inflated by a radius: a box
         # (radius 0), a capsule (half = (0, 0, length / 2)) or a sphere (half = 0).
         self._inflation_m = np.array([o.radius_m or 0.0 for o in obstacles])  # sphere, capsule
         self._rotations = np.array([rotation_from_rpy(*o.rpy_rad) for o in obstacles]).reshape(
-            n, 3, 3)  # world_R_obstacle
-        self._half_m = np.array([(0.5 * np.array(o.size_m)) if o.size_m else
-                                 np.array([0.0, 0.0, 0.5 * (o.length_m or 0.0)])
-                                 for o in obstacles]).reshape(n, 3)
-        lengths_m = np.linalg.norm(np.diff(self.frame_points_m(np.zeros((1, 7)))[0], axis=0),
-                                   axis=1)  # (8,) segment k = frame k -> k + 1, constant
-        self.levers_m = np.array([lengths_m[j + 1:].sum() for j in range(7)])  # joint j + 1
+            n, 3, 3
+        )  # world_R_obstacle
+        self._half_m = np.array(
+            [
+                (0.5 * np.array(o.size_m))
+                if o.size_m
+                else np.array([0.0, 0.0, 0.5 * (o.length_m or 0.0)])
+                for o in obstacles
+            ]
+        ).reshape(n, 3)
+        lengths_m = np.linalg.norm(
+            np.diff(self.frame_points_m(np.zeros((1, 7)))[0], axis=0), axis=1
+        )  # (8,) segment k = frame k -> k + 1, constant
+        self.levers_m = np.array([lengths_m[j + 1 :].sum() for j in range(7)])  # joint j + 1
 
     def frame_points_m(self, q_rad: np.ndarray) -> np.ndarray:
         """Origins of frames 0..7 and the tool point for configurations (m, 7): (m, 9, 3)."""
@@ -148,14 +163,21 @@ class SceneGeometry:
             theta = q[:, i] + offset
             ct, st = np.cos(theta)[:, None], np.sin(theta)[:, None]
             x_axis, y_axis = rotation[:, :, 0], rotation[:, :, 1]  # times RotZ(theta):
-            rotation = np.stack([x_axis * ct + y_axis * st, y_axis * ct - x_axis * st,
-                                 rotation[:, :, 2]], axis=2)
+            rotation = np.stack(
+                [x_axis * ct + y_axis * st, y_axis * ct - x_axis * st, rotation[:, :, 2]], axis=2
+            )
             points[:, i + 1] = position
         points[:, 8] = position + rotation @ self._tool_m
         return points
 
-    def capsule_clearance_m(self, p_a: np.ndarray, p_b: np.ndarray, radii_m: np.ndarray,
-                            t_s: np.ndarray, cap_m: float = math.inf) -> np.ndarray:
+    def capsule_clearance_m(
+        self,
+        p_a: np.ndarray,
+        p_b: np.ndarray,
+        radii_m: np.ndarray,
+        t_s: np.ndarray,
+        cap_m: float = math.inf,
+    ) -> np.ndarray:
         """Smallest clearance of capsules [p_a, p_b] (m, k, 3) with radii (k,) to every obstacle
         at times t_s (m,): shape (m,). Pairs that surely stay above `cap_m` are skipped, so values
         above `cap_m` read as `cap_m`; an arm axis inside an obstacle's core reads as minus the
@@ -167,11 +189,15 @@ class SceneGeometry:
         centers = self.positions_m[None] + self.velocities_m_s[None] * t_s[:, None, None]
         mid, half = 0.5 * (p_a + p_b), 0.5 * np.linalg.norm(p_b - p_a, axis=-1)  # (m, k, 3/1)
         # lower bound: every point of a segment is within `half` of its middle
-        mid_local = np.einsum('nji,mknj->mkni', self._rotations,
-                              mid[:, :, None] - centers[:, None], optimize=True)
+        mid_local = np.einsum(
+            'nji,mknj->mkni', self._rotations, mid[:, :, None] - centers[:, None], optimize=True
+        )
         outside = np.maximum(np.abs(mid_local) - self._half_m, 0.0)  # (m, k, n, 3)
-        bound = (np.sqrt(np.sum(outside * outside, axis=-1)) - (half + radii_m[None])[:, :, None]
-                 - self._inflation_m[None, None])
+        bound = (
+            np.sqrt(np.sum(outside * outside, axis=-1))
+            - (half + radii_m[None])[:, :, None]
+            - self._inflation_m[None, None]
+        )
         i, k, j = np.nonzero(bound < cap_m)  # (P,) each: configuration, segment, obstacle
         rotation, c = self._rotations[j], centers[i, j]  # the segments in the obstacle frames:
         a = np.einsum('pji,pj->pi', rotation, p_a[i, k] - c)
@@ -180,37 +206,57 @@ class SceneGeometry:
         np.minimum.at(out, i, distance - self._inflation_m[j] - radii_m[k])
         return out
 
-    def clearance_m(self, q_rad: np.ndarray, t_s: np.ndarray,
-                    cap_m: float = math.inf) -> np.ndarray:
+    def clearance_m(
+        self, q_rad: np.ndarray, t_s: np.ndarray, cap_m: float = math.inf
+    ) -> np.ndarray:
         """Smallest clearance of the moving segments 1..7 per configuration (m, 7): (m,)."""
         points = self.frame_points_m(q_rad)
-        return self.capsule_clearance_m(points[:, 1:8], points[:, 2:9], self.radii_m,
-                                        np.asarray(t_s, dtype=float), cap_m)
+        return self.capsule_clearance_m(
+            points[:, 1:8], points[:, 2:9], self.radii_m, np.asarray(t_s, dtype=float), cap_m
+        )
 
-    def _edge_checks(self, q_a: np.ndarray, q_b: np.ndarray, t_a_s: np.ndarray,
-                     t_b_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _edge_checks(
+        self, q_a: np.ndarray, q_b: np.ndarray, t_a_s: np.ndarray, t_b_s: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Check points of edges (E, 7) -> (E, 7) with times (E,): (edge index, fraction), both
         (C,), ordered by edge then fraction; no point of the arm and no obstacle moves more than
         `margin_m` between two (the start of an edge is taken as checked)."""
         motion_m = np.abs(q_b - q_a) @ self.levers_m + self.max_obstacle_speed_m_s * np.abs(
-            t_b_s - t_a_s)
+            t_b_s - t_a_s
+        )
         counts = np.maximum(1, np.ceil(motion_m / self.margin_m).astype(int))
         edge = np.repeat(np.arange(len(counts)), counts)
         first = np.cumsum(counts) - counts  # index of each edge's first check
         fraction = (np.arange(edge.size) - first[edge] + 1) / counts[edge]
         return edge, fraction
 
-    def _clear_at(self, q_a: np.ndarray, q_b: np.ndarray, t_a_s: np.ndarray, t_b_s: np.ndarray,
-                  edge: np.ndarray, fraction: np.ndarray) -> np.ndarray:
+    def _clear_at(
+        self,
+        q_a: np.ndarray,
+        q_b: np.ndarray,
+        t_a_s: np.ndarray,
+        t_b_s: np.ndarray,
+        edge: np.ndarray,
+        fraction: np.ndarray,
+    ) -> np.ndarray:
         """Whether each check point (C,) keeps the margin."""
         q = q_a[edge] + fraction[:, None] * (q_b - q_a)[edge]
         t = t_a_s[edge] + fraction * (t_b_s - t_a_s)[edge]
-        return np.concatenate([
-            self.clearance_m(q[i:i + MAX_QUERY], t[i:i + MAX_QUERY], self.margin_m)
-            >= self.margin_m for i in range(0, len(q), MAX_QUERY)])
+        return np.concatenate(
+            [
+                self.clearance_m(q[i : i + MAX_QUERY], t[i : i + MAX_QUERY], self.margin_m)
+                >= self.margin_m
+                for i in range(0, len(q), MAX_QUERY)
+            ]
+        )
 
-    def edges_clear(self, q_a: np.ndarray, q_b: np.ndarray, t_a_s: np.ndarray | None = None,
-                    t_b_s: np.ndarray | None = None) -> np.ndarray:
+    def edges_clear(
+        self,
+        q_a: np.ndarray,
+        q_b: np.ndarray,
+        t_a_s: np.ndarray | None = None,
+        t_b_s: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Whether each straight edge (q_a, t_a) -> (q_b, t_b), (E, 7) and (E,), keeps the
         margin at all its check points: (E,) bool."""
         t_a = np.zeros(len(q_a)) if t_a_s is None else np.asarray(t_a_s, dtype=float)
@@ -219,8 +265,9 @@ class SceneGeometry:
         blocked = ~self._clear_at(q_a, q_b, t_a, t_b, edge, fraction)
         return np.bincount(edge[blocked], minlength=len(q_a)) == 0
 
-    def clear_fraction(self, q_a: np.ndarray, q_b: np.ndarray, t_a_s: float = 0.0,
-                       t_b_s: float = 0.0) -> float:
+    def clear_fraction(
+        self, q_a: np.ndarray, q_b: np.ndarray, t_a_s: float = 0.0, t_b_s: float = 0.0
+    ) -> float:
         """How far (0..1) the edge (q_a, t_a) -> (q_b, t_b) is clear from its start: the last
         check point before the first one that misses the margin (1.0: all of it)."""
         q_a2, q_b2, t_a, t_b = q_a[None], q_b[None], np.array([t_a_s]), np.array([t_b_s])
@@ -237,8 +284,9 @@ class SceneGeometry:
 
     def is_clear(self, q_rad: np.ndarray, t_s: float = 0.0) -> bool:
         """Whether one configuration keeps `margin_m`."""
-        return bool(self.clearance_m(q_rad[None], np.array([t_s]), self.margin_m)[0]
-                    >= self.margin_m)
+        return bool(
+            self.clearance_m(q_rad[None], np.array([t_s]), self.margin_m)[0] >= self.margin_m
+        )
 
 
 class _Tree:
@@ -254,7 +302,7 @@ class _Tree:
 
     def nearest(self, q_rad: np.ndarray) -> int:
         """Index of the node closest to q (L-infinity over the free joints)."""
-        gaps = np.abs(self.q_rad[:self.size][:, self.free] - q_rad[self.free])
+        gaps = np.abs(self.q_rad[: self.size][:, self.free] - q_rad[self.free])
         return int(np.argmin(gaps.max(axis=1)))
 
     def add(self, q_rad: np.ndarray, parent: int, t_s: float = 0.0) -> int:
@@ -284,16 +332,22 @@ def _steer(q_from: np.ndarray, q_to: np.ndarray, step_rad: float) -> np.ndarray:
     return q_to.copy() if span <= step_rad else q_from + (q_to - q_from) * (step_rad / span)
 
 
-def _random_configuration(geometry: SceneGeometry, like_rad: np.ndarray,
-                          rng: np.random.Generator) -> np.ndarray:
+def _random_configuration(
+    geometry: SceneGeometry, like_rad: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
     q = like_rad.copy()
     lo, hi = geometry.limits_rad[geometry.free].T
     q[geometry.free] = rng.uniform(lo, hi)
     return q
 
 
-def rrt_connect(geometry: SceneGeometry, q_start_rad: np.ndarray, q_goal_rad: np.ndarray,
-                rng: np.random.Generator, settings: WitnessSettings) -> list[np.ndarray] | None:
+def rrt_connect(
+    geometry: SceneGeometry,
+    q_start_rad: np.ndarray,
+    q_goal_rad: np.ndarray,
+    rng: np.random.Generator,
+    settings: WitnessSettings,
+) -> list[np.ndarray] | None:
     """Vertices of a clear joint polyline for a static scene, or None within the budget."""
     if geometry.clear_fraction(q_start_rad, q_goal_rad) == 1.0:
         return [q_start_rad.copy(), q_goal_rad.copy()]
@@ -301,14 +355,20 @@ def rrt_connect(geometry: SceneGeometry, q_start_rad: np.ndarray, q_goal_rad: np
     trees = [from_start, _Tree(q_goal_rad, geometry.free)]
     for _ in range(0, settings.max_extensions, settings.batch):
         grow, other = trees
-        targets = [_random_configuration(geometry, q_start_rad, rng)
-                   for _ in range(settings.batch)]
+        targets = [
+            _random_configuration(geometry, q_start_rad, rng) for _ in range(settings.batch)
+        ]
         nears = [grow.nearest(target) for target in targets]
-        news = np.array([_steer(grow.q_rad[near], target, settings.step_rad)
-                         for near, target in zip(nears, targets, strict=True)])
+        news = np.array(
+            [
+                _steer(grow.q_rad[near], target, settings.step_rad)
+                for near, target in zip(nears, targets, strict=True)
+            ]
+        )
         clear = geometry.edges_clear(grow.q_rad[nears], news)
-        added = [grow.add(new, near) for near, new, ok in zip(nears, news, clear, strict=True)
-                 if ok]
+        added = [
+            grow.add(new, near) for near, new, ok in zip(nears, news, clear, strict=True) if ok
+        ]
         if added:
             # connect: the other tree walks straight towards the last new node while clear
             new = grow.q_rad[added[-1]]
@@ -317,7 +377,8 @@ def rrt_connect(geometry: SceneGeometry, q_start_rad: np.ndarray, q_goal_rad: np
             fraction = geometry.clear_fraction(q_from, new)
             span = _span_rad(q_from, new)
             for f in np.arange(1, math.floor(fraction * span / settings.step_rad) + 1) * (
-                    settings.step_rad / span):
+                settings.step_rad / span
+            ):
                 reach = other.add(q_from + f * (new - q_from), reach)
             if fraction == 1.0:
                 reach = other.add(new, reach)
@@ -330,23 +391,36 @@ def rrt_connect(geometry: SceneGeometry, q_start_rad: np.ndarray, q_goal_rad: np
     return None
 
 
-def lattice_path(geometry: SceneGeometry, q_start_rad: np.ndarray, q_goal_rad: np.ndarray,
-                 rng: np.random.Generator, settings: WitnessSettings) -> list[np.ndarray] | None:
+def lattice_path(
+    geometry: SceneGeometry,
+    q_start_rad: np.ndarray,
+    q_goal_rad: np.ndarray,
+    rng: np.random.Generator,
+    settings: WitnessSettings,
+) -> list[np.ndarray] | None:
     """Vertices of a clear joint polyline for a static scene with few free joints, found by
     breadth-first search on a lattice over the free joints, or None when the lattice has none.
     """
     free = np.flatnonzero(geometry.free)
     lo, hi = geometry.limits_rad[free].T
     spacing = LATTICE_STEP_M / geometry.levers_m[free]  # (f,) one step moves <= 0.05 m
-    axes = [np.linspace(a, b, max(2, math.ceil((b - a) / d) + 1))
-            for a, b, d in zip(lo, hi, spacing, strict=True)]
+    axes = [
+        np.linspace(a, b, max(2, math.ceil((b - a) / d) + 1))
+        for a, b, d in zip(lo, hi, spacing, strict=True)
+    ]
     shape = tuple(len(a) for a in axes)
     nodes = np.tile(q_start_rad, (math.prod(shape), 1))
     nodes[:, free] = np.stack(np.meshgrid(*axes, indexing='ij'), axis=-1).reshape(-1, len(free))
     need_m = geometry.margin_m + 0.5 * LATTICE_STEP_M
-    clear = np.concatenate([
-        geometry.clearance_m(nodes[i:i + MAX_QUERY], np.zeros(len(nodes[i:i + MAX_QUERY])),
-                             need_m) >= need_m for i in range(0, len(nodes), MAX_QUERY)])
+    clear = np.concatenate(
+        [
+            geometry.clearance_m(
+                nodes[i : i + MAX_QUERY], np.zeros(len(nodes[i : i + MAX_QUERY])), need_m
+            )
+            >= need_m
+            for i in range(0, len(nodes), MAX_QUERY)
+        ]
+    )
     index = np.arange(len(nodes)).reshape(shape)
     rows, columns = [], []
     for axis in range(len(shape)):  # edges between neighbours along each axis, both free
@@ -358,20 +432,25 @@ def lattice_path(geometry: SceneGeometry, q_start_rad: np.ndarray, q_goal_rad: n
     # start and target join the lattice through the clear corners of the cell they lie in
     ends = len(nodes) + np.arange(2)
     for end, q_end in zip(ends, (q_start_rad, q_goal_rad), strict=True):
-        cell = [np.clip(np.searchsorted(a, q_end[j]) - 1, 0, len(a) - 2)
-                for a, j in zip(axes, free, strict=True)]
-        corners = np.array([index[tuple(c + o for c, o in zip(cell, offset, strict=True))]
-                            for offset in itertools.product((0, 1), repeat=len(shape))])
+        cell = [
+            np.clip(np.searchsorted(a, q_end[j]) - 1, 0, len(a) - 2)
+            for a, j in zip(axes, free, strict=True)
+        ]
+        corners = np.array(
+            [
+                index[tuple(c + o for c, o in zip(cell, offset, strict=True))]
+                for offset in itertools.product((0, 1), repeat=len(shape))
+            ]
+        )
         corners = corners[clear[corners]]
-        joined = corners[geometry.edges_clear(nodes[corners],
-                                              np.tile(q_end, (len(corners), 1)))]
+        joined = corners[geometry.edges_clear(nodes[corners], np.tile(q_end, (len(corners), 1)))]
         rows += [joined, np.full(len(joined), end)]
         columns += [np.full(len(joined), end), joined]
-    graph = coo_matrix((np.ones(sum(len(r) for r in rows)), (np.concatenate(rows),
-                                                               np.concatenate(columns))),
-                       shape=(len(nodes) + 2, len(nodes) + 2)).tocsr()
-    _, predecessors = breadth_first_order(graph, ends[0], directed=False,
-                                          return_predecessors=True)
+    graph = coo_matrix(
+        (np.ones(sum(len(r) for r in rows)), (np.concatenate(rows), np.concatenate(columns))),
+        shape=(len(nodes) + 2, len(nodes) + 2),
+    ).tocsr()
+    _, predecessors = breadth_first_order(graph, ends[0], directed=False, return_predecessors=True)
     if predecessors[ends[1]] < 0:
         return None
     chain = [int(ends[1])]
@@ -387,9 +466,10 @@ def _pull_string(geometry: SceneGeometry, path: list[np.ndarray]) -> list[np.nda
     kept = [0]
     while kept[-1] < len(path) - 1:
         i = kept[-1]
-        ahead = sorted({min(i + 2 ** k, len(path) - 1) for k in range(12)} | {len(path) - 1})
-        clear = geometry.edges_clear(np.array([path[i]] * len(ahead)),
-                                     np.array([path[j] for j in ahead]))
+        ahead = sorted({min(i + 2**k, len(path) - 1) for k in range(12)} | {len(path) - 1})
+        clear = geometry.edges_clear(
+            np.array([path[i]] * len(ahead)), np.array([path[j] for j in ahead])
+        )
         kept.append(max([j for j, ok in zip(ahead, clear, strict=True) if ok], default=i + 1))
     return [path[i] for i in kept]
 
@@ -408,8 +488,9 @@ def _point_at(path: list[np.ndarray], times_s: np.ndarray, t_s: float) -> tuple[
     return i, path[i] + f * (path[i + 1] - path[i])
 
 
-def _shortcut_candidates(path: list[np.ndarray], times_s: np.ndarray, rng: np.random.Generator,
-                         count: int) -> list[tuple[int, int, float, float]]:
+def _shortcut_candidates(
+    path: list[np.ndarray], times_s: np.ndarray, rng: np.random.Generator, count: int
+) -> list[tuple[int, int, float, float]]:
     """(i, j, t_a, t_b): join the point at t_a on edge i to the point at t_b on edge j > i."""
     out = []
     for t_a, t_b in np.sort(rng.uniform(0.0, times_s[-1], (count, 2)), axis=1):
@@ -419,8 +500,12 @@ def _shortcut_candidates(path: list[np.ndarray], times_s: np.ndarray, rng: np.ra
     return out
 
 
-def _shortcut(geometry: SceneGeometry, path: list[np.ndarray], rng: np.random.Generator,
-              settings: WitnessSettings) -> list[np.ndarray]:
+def _shortcut(
+    geometry: SceneGeometry,
+    path: list[np.ndarray],
+    rng: np.random.Generator,
+    settings: WitnessSettings,
+) -> list[np.ndarray]:
     """Static scenes: join two points of the path by a straight edge when it is clear (of a
     batch of random candidates, the one saving the most time)."""
     for _ in range(settings.shortcut_rounds):
@@ -430,19 +515,26 @@ def _shortcut(geometry: SceneGeometry, path: list[np.ndarray], rng: np.random.Ge
             continue
         q_a = np.array([_point_at(path, times, c[2])[1] for c in candidates])
         q_b = np.array([_point_at(path, times, c[3])[1] for c in candidates])
-        saving_s = np.array([c[3] - c[2] for c in candidates]) - np.max(
-            np.abs(q_b - q_a), axis=1) / geometry.speed_rad_s
+        saving_s = (
+            np.array([c[3] - c[2] for c in candidates])
+            - np.max(np.abs(q_b - q_a), axis=1) / geometry.speed_rad_s
+        )
         saving_s[~geometry.edges_clear(q_a, q_b)] = -np.inf
         best = int(np.argmax(saving_s))
         if saving_s[best] > 0.0:
             i, j = candidates[best][:2]
-            path = [*path[:i + 1], q_a[best], q_b[best], *path[j + 1:]]
+            path = [*path[: i + 1], q_a[best], q_b[best], *path[j + 1 :]]
     return path
 
 
-def state_time_rrt(geometry: SceneGeometry, q_start_rad: np.ndarray, q_goal_rad: np.ndarray,
-                   time_limit_s: float, rng: np.random.Generator,
-                   settings: WitnessSettings) -> tuple[list[np.ndarray], np.ndarray] | None:
+def state_time_rrt(
+    geometry: SceneGeometry,
+    q_start_rad: np.ndarray,
+    q_goal_rad: np.ndarray,
+    time_limit_s: float,
+    rng: np.random.Generator,
+    settings: WitnessSettings,
+) -> tuple[list[np.ndarray], np.ndarray] | None:
     """(vertices, their times) of a clear timed polyline among moving obstacles, or None."""
     speed = geometry.speed_rad_s
     direct_s = _span_rad(q_start_rad, q_goal_rad) / speed
@@ -457,8 +549,11 @@ def state_time_rrt(geometry: SceneGeometry, q_start_rad: np.ndarray, q_goal_rad:
                 new = tree.q_rad[near].copy()
                 duration_s = float(rng.uniform(1.0, 6.0))
             else:
-                target = (q_goal_rad if rng.uniform() < settings.goal_bias
-                          else _random_configuration(geometry, q_start_rad, rng))
+                target = (
+                    q_goal_rad
+                    if rng.uniform() < settings.goal_bias
+                    else _random_configuration(geometry, q_start_rad, rng)
+                )
                 near = tree.nearest(target)
                 new = _steer(tree.q_rad[near], target, settings.step_rad)
                 duration_s = _span_rad(tree.q_rad[near], new) / speed
@@ -471,10 +566,14 @@ def state_time_rrt(geometry: SceneGeometry, q_start_rad: np.ndarray, q_goal_rad:
                 ends_s.append(end_s)
         if not nears:
             continue
-        clear = geometry.edges_clear(tree.q_rad[nears], np.array(news), tree.t_s[nears],
-                                     np.array(ends_s))
-        added = [tree.add(new, near, end_s) for near, new, end_s, ok
-                 in zip(nears, news, ends_s, clear, strict=True) if ok]
+        clear = geometry.edges_clear(
+            tree.q_rad[nears], np.array(news), tree.t_s[nears], np.array(ends_s)
+        )
+        added = [
+            tree.add(new, near, end_s)
+            for near, new, end_s, ok in zip(nears, news, ends_s, clear, strict=True)
+            if ok
+        ]
         if not added:
             continue
         closest = min(added, key=lambda a: _span_rad(tree.q_rad[a], q_goal_rad))
@@ -488,9 +587,13 @@ def state_time_rrt(geometry: SceneGeometry, q_start_rad: np.ndarray, q_goal_rad:
     return None
 
 
-def _shortcut_timed(geometry: SceneGeometry, path: list[np.ndarray], times_s: np.ndarray,
-                    rng: np.random.Generator,
-                    settings: WitnessSettings) -> tuple[list[np.ndarray], np.ndarray]:
+def _shortcut_timed(
+    geometry: SceneGeometry,
+    path: list[np.ndarray],
+    times_s: np.ndarray,
+    rng: np.random.Generator,
+    settings: WitnessSettings,
+) -> tuple[list[np.ndarray], np.ndarray]:
     """Moving scenes: shortcuts that keep the times of their ends (and so the rest's checks);
     of a batch of random candidates, the clear one that cuts the most joint travel."""
     for _ in range(settings.shortcut_rounds):
@@ -500,8 +603,9 @@ def _shortcut_timed(geometry: SceneGeometry, path: list[np.ndarray], times_s: np
         q_a = np.array([_point_at(path, times_s, c[2])[1] for c in candidates])
         q_b = np.array([_point_at(path, times_s, c[3])[1] for c in candidates])
         t_a, t_b = np.array([c[2] for c in candidates]), np.array([c[3] for c in candidates])
-        travel = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(np.array(path), axis=0)).sum(
-            axis=1))])  # joint travel (L1) at the vertices
+        travel = np.concatenate(
+            [[0.0], np.cumsum(np.abs(np.diff(np.array(path), axis=0)).sum(axis=1))]
+        )  # joint travel (L1) at the vertices
         along = np.interp(t_b, times_s, travel) - np.interp(t_a, times_s, travel)
         saving = along - np.abs(q_b - q_a).sum(axis=1)
         fast_enough = np.max(np.abs(q_b - q_a), axis=1) <= geometry.speed_rad_s * (t_b - t_a)
@@ -509,20 +613,21 @@ def _shortcut_timed(geometry: SceneGeometry, path: list[np.ndarray], times_s: np
         if np.isfinite(saving).any():
             usable = np.isfinite(saving)
             clear = np.zeros(len(candidates), dtype=bool)
-            clear[usable] = geometry.edges_clear(q_a[usable], q_b[usable], t_a[usable],
-                                                 t_b[usable])
+            clear[usable] = geometry.edges_clear(
+                q_a[usable], q_b[usable], t_a[usable], t_b[usable]
+            )
             saving[~clear] = -np.inf
         best = int(np.argmax(saving))
         if saving[best] > 1e-9:
             i, j = candidates[best][:2]
-            path = [*path[:i + 1], q_a[best], q_b[best], *path[j + 1:]]
-            times_s = np.concatenate([times_s[:i + 1], [t_a[best], t_b[best]],
-                                      times_s[j + 1:]])
+            path = [*path[: i + 1], q_a[best], q_b[best], *path[j + 1 :]]
+            times_s = np.concatenate([times_s[: i + 1], [t_a[best], t_b[best]], times_s[j + 1 :]])
     return path, times_s
 
 
-def _distinct_times(path: list[np.ndarray],
-                    times_s: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
+def _distinct_times(
+    path: list[np.ndarray], times_s: np.ndarray
+) -> tuple[list[np.ndarray], np.ndarray]:
     """Drop vertices less than 1 us after the one kept before them (a shortcut cut at a vertex
     leaves such pairs; the finite-difference speed of a tiny interval would be all rounding);
     the last vertex, the target, is always kept."""
@@ -535,13 +640,16 @@ def _distinct_times(path: list[np.ndarray],
     return [path[i] for i in kept], times_s[kept]
 
 
-def sample_path(path: list[np.ndarray], times_s: np.ndarray) -> tuple[list[float],
-                                                                      list[list[float]]]:
+def sample_path(
+    path: list[np.ndarray], times_s: np.ndarray
+) -> tuple[list[float], list[list[float]]]:
     """Samples at every vertex and in between at equal intervals of at most SAMPLE_PERIOD_S, q
     linear in time along each edge (so the checker's straight interpolation between samples is
     the planned motion itself)."""
-    t = [np.linspace(a, b, max(1, math.ceil((b - a) / SAMPLE_PERIOD_S)) + 1)[:-1]
-         for a, b in itertools.pairwise(times_s)]
+    t = [
+        np.linspace(a, b, max(1, math.ceil((b - a) / SAMPLE_PERIOD_S)) + 1)[:-1]
+        for a, b in itertools.pairwise(times_s)
+    ]
     t_s = np.concatenate([*t, times_s[-1:]])
     vertices = np.array(path)  # (k, 7)
     q = np.column_stack([np.interp(t_s, times_s, vertices[:, j]) for j in range(7)])
@@ -549,8 +657,9 @@ def sample_path(path: list[np.ndarray], times_s: np.ndarray) -> tuple[list[float
     return t_s.tolist(), q.tolist()
 
 
-def find_witness(scenario: Scenario, rng: np.random.Generator,
-                 settings: WitnessSettings | None = None) -> Witness | None:
+def find_witness(
+    scenario: Scenario, rng: np.random.Generator, settings: WitnessSettings | None = None
+) -> Witness | None:
     """A certified trajectory for the scenario, or None when the search fails within its budget
     or the checker does not accept what it found."""
     cfg = settings or WitnessSettings()

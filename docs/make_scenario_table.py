@@ -32,23 +32,36 @@ def _row(path: Path, config: PlannerConfig) -> str:
     clearance_m = report.min_clearance_m
     clearance = f'{clearance_m:.3f}' if math.isfinite(clearance_m) else '-'
     if scenario.name == 'paper_fig4' and config.avoid_obstacles:
-        plot_fig4(record.t_s, record.q_rad, list(scenario.moving_joints), record.min_clearance_m,
-                  scenario.safety_threshold_m, 'paper_fig4 (hrm-plan)', ROOT / 'docs' / 'fig4.png',
-                  max_joint_speed_rad_s=scenario.max_joint_speed_rad_s)
+        plot_fig4(
+            record.t_s,
+            record.q_rad,
+            list(scenario.moving_joints),
+            record.min_clearance_m,
+            scenario.safety_threshold_m,
+            'paper_fig4 (hrm-plan)',
+            ROOT / 'docs' / 'fig4.png',
+            max_joint_speed_rad_s=scenario.max_joint_speed_rad_s,
+        )
     verdict = 'yes' if report.ok else f'no: {report.violations[0].split(";")[0]}'
-    return (f'| {scenario.name} | {verdict} | '
-            f'{record.t_s[-1]:.1f} | {ratio:.3f} | {clearance} | '
-            f'{1000 * report.final_position_error_m:.2f} | {1000 * result["response_s"]:.0f} | '
-            f'{result["planning_s"]:.2f} | {record.reason} |')
+    return (
+        f'| {scenario.name} | {verdict} | '
+        f'{record.t_s[-1]:.1f} | {ratio:.3f} | {clearance} | '
+        f'{1000 * report.final_position_error_m:.2f} | {1000 * result["response_s"]:.0f} | '
+        f'{result["planning_s"]:.2f} | {record.reason} |'
+    )
 
 
 def main() -> int:
-    header = ('| scenario | success by the checker | duration [s] | / lower bound '
-              '| min clearance [m] '
-              '| final error [mm] | response [ms] | planning [s] | reason |\n'
-              '|---|---|---|---|---|---|---|---|---|')
-    for label, config in (('escape-velocity planner', PlannerConfig()),
-                          ('plain tracker, no avoidance', PlannerConfig(avoid_obstacles=False))):
+    header = (
+        '| scenario | success by the checker | duration [s] | / lower bound '
+        '| min clearance [m] '
+        '| final error [mm] | response [ms] | planning [s] | reason |\n'
+        '|---|---|---|---|---|---|---|---|---|'
+    )
+    for label, config in (
+        ('escape-velocity planner', PlannerConfig()),
+        ('plain tracker, no avoidance', PlannerConfig(avoid_obstacles=False)),
+    ):
         print(f'\n{label}:\n\n{header}')
         for path in sorted((ROOT / 'scenarios').glob('*.yaml')):
             print(_row(path, config))

@@ -16,8 +16,13 @@ BENCH_DIR = Path(__file__).resolve().parents[1] / 'bench'
 
 
 def _run_bench(name: str, *args: str, timeout_s: float = 240.0) -> str:
-    done = subprocess.run([sys.executable, str(BENCH_DIR / name), *args], env=os.environ,
-                          capture_output=True, text=True, timeout=timeout_s)
+    done = subprocess.run(
+        [sys.executable, str(BENCH_DIR / name), *args],
+        env=os.environ,
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     return done.stdout
 

@@ -1,6 +1,5 @@
 """bench/bench_common.py: percentiles and tables."""
 
-
 import numpy as np
 
 

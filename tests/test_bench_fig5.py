@@ -31,8 +31,11 @@ def test_quick_run_answers_both_methods(run_bench):
     """Two verifications per method through their graphs: every one SUCCEEDED; the vision
     method waits for a camera frame after the upload, so it answers later in simulated time."""
     out = run_bench('bench_fig5.py', '--quick', '--plot', '', timeout_s=600.0)
-    rows = {line.split('|')[1].strip(): line.split('|')
-            for line in out.splitlines() if line.startswith(('| VR |', '| vision |'))}
+    rows = {
+        line.split('|')[1].strip(): line.split('|')
+        for line in out.splitlines()
+        if line.startswith(('| VR |', '| vision |'))
+    }
     assert set(rows) == {'VR', 'vision'}
     for cells in rows.values():
         assert cells[2].strip() == '2/2', cells

@@ -12,10 +12,13 @@ def test_quick_run_reports_the_unpaced_run_and_cpu_per_node(run_bench):
 
 
 def _summary(success=True, achieved=1.95, missed=0):
-    return {'success': success, 'real_time_factor_achieved': achieved,
-            'joint_bus_frames': {'frames': 1500, 'missed_frames': missed},
-            'console': {'final_state': 'SUCCEEDED' if success else 'FAILED'},
-            'check': {'violations': [] if success else ['speed: 2 entries above 2 deg/s']}}
+    return {
+        'success': success,
+        'real_time_factor_achieved': achieved,
+        'joint_bus_frames': {'frames': 1500, 'missed_frames': missed},
+        'console': {'final_state': 'SUCCEEDED' if success else 'FAILED'},
+        'check': {'violations': [] if success else ['speed: 2 entries above 2 deg/s']},
+    }
 
 
 def test_verdict_needs_success_speed_and_every_frame(bench_module):
@@ -33,10 +36,16 @@ def test_verdict_needs_success_speed_and_every_frame(bench_module):
 
 def test_utilization_picks_the_measured_figures(bench_module):
     """The compact utilization cell reads the central controller's statuses."""
-    summary = {'bus_utilization': {
-        'central_controller: joint bus A': {'utilization': '0.029',
-                                            'schedule_busiest_minor_frame_utilization': '0.0468'},
-        'central_controller: joint bus B': {'utilization': '0.019'},
-        'central_controller: ground bus A (RT 10)': {'utilization': '0.0276'}}}
+    summary = {
+        'bus_utilization': {
+            'central_controller: joint bus A': {
+                'utilization': '0.029',
+                'schedule_busiest_minor_frame_utilization': '0.0468',
+            },
+            'central_controller: joint bus B': {'utilization': '0.019'},
+            'central_controller: ground bus A (RT 10)': {'utilization': '0.0276'},
+        }
+    }
     assert bench_module('bench_graph')._utilization(summary) == (
-        'joint A 2.9% / B 1.9% (schedule 4.7%), ground A 2.8%')
+        'joint A 2.9% / B 1.9% (schedule 4.7%), ground A 2.8%'
+    )

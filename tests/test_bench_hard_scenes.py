@@ -83,8 +83,10 @@ def test_clutter_has_six_to_twelve_obstacles(bench_module, scenes):
     assert 6 <= len(mapping['obstacles']) <= 12
     assert _line_collides(mapping)
     hard = bench_module('hard_scenes')
-    counts = [len(hard._clutter(np.random.default_rng([seed, 0]), 'clutter', seed)['obstacles'])
-              for seed in range(3)]
+    counts = [
+        len(hard._clutter(np.random.default_rng([seed, 0]), 'clutter', seed)['obstacles'])
+        for seed in range(3)
+    ]
     assert all(6 <= n <= 12 for n in counts)
 
 
@@ -96,9 +98,16 @@ def test_narrow_gap_is_within_its_bound_and_the_witness_uses_it(bench_module, sc
     mapping, witness = scenes['narrow']
     boxes = mapping['obstacles'][:2]
     assert [b['shape'] for b in boxes] == ['box', 'box'] and len(mapping['obstacles']) == 2
-    shapes = [(coal.Box(*b['size_m']),
-               coal.Transform3s(rotation_from_rpy(*np.radians(b['rpy_deg'])),
-                                np.array(b['position_m'], dtype=float))) for b in boxes]
+    shapes = [
+        (
+            coal.Box(*b['size_m']),
+            coal.Transform3s(
+                rotation_from_rpy(*np.radians(b['rpy_deg'])),
+                np.array(b['position_m'], dtype=float),
+            ),
+        )
+        for b in boxes
+    ]
     gap_m = coal.distance(*shapes[0], *shapes[1], coal.DistanceRequest(), coal.DistanceResult())
     s = parse_scenario(mapping)
     base_m = 2.0 * max(s.robot.segment_radius_m[4:]) + 2.0 * s.safety_threshold_m
@@ -107,8 +116,7 @@ def test_narrow_gap_is_within_its_bound_and_the_witness_uses_it(bench_module, sc
     assert hard.passes_gap(mapping, np.array(witness.q_rad))
 
 
-def test_elbow_flip_changes_branch_on_the_table_with_blocked_straight_paths(bench_module,
-                                                                           scenes):
+def test_elbow_flip_changes_branch_on_the_table_with_blocked_straight_paths(bench_module, scenes):
     """Table joints locked and limited as in scenarios/paper_fig4.yaml; start and target on
     opposite elbow branches (sign of joint 4); the straight joint motion collides and the tool
     line is blocked."""
@@ -116,9 +124,11 @@ def test_elbow_flip_changes_branch_on_the_table_with_blocked_straight_paths(benc
     mapping, _ = scenes['elbow_flip']
     paper = yaml.safe_load((SCENARIOS / 'paper_fig4.yaml').read_text())
     assert {int(k): v for k, v in mapping['locked_joints_deg'].items()} == {
-        int(k): v for k, v in paper['locked_joints_deg'].items()}
+        int(k): v for k, v in paper['locked_joints_deg'].items()
+    }
     assert {int(k): list(v) for k, v in mapping['joint_limits_deg'].items()} == {
-        int(k): list(v) for k, v in paper['joint_limits_deg'].items()}
+        int(k): list(v) for k, v in paper['joint_limits_deg'].items()
+    }
     assert np.sign(mapping['q_initial_deg'][3]) == -np.sign(mapping['q_target_deg'][3]) != 0
     assert _line_collides(mapping)
     assert hard.tool_line_clearance_m(mapping) < 0.0

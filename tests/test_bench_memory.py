@@ -9,6 +9,9 @@ def test_quick_run_measures_core_and_node(run_bench):
         cells = [c.strip() for c in line.split('|')[1:-1]]
         if len(cells) == 4 and cells[2].replace('.', '').isdigit():
             values[cells[0].split(',')[0]] = float(cells[2])
-    assert set(values) == {'python + numpy (baseline)', 'planner core',
-                           'notebook planner node (idle'}
+    assert set(values) == {
+        'python + numpy (baseline)',
+        'planner core',
+        'notebook planner node (idle',
+    }
     assert values['planner core'] > values['python + numpy (baseline)']

@@ -9,9 +9,14 @@ import numpy as np
 from hrm_planner.scenario import parse_scenario, resolve_scenario
 from hrm_planner.trajectory_check import check_trajectory
 
-SHORT = {'name': 'short', 'q_initial_deg': [10, -40, 30, 60, -20, 40, 10],
-         'q_target_deg': [20, -30, 40, 50, -10, 50, 20], 'max_joint_speed_deg_s': 10.0,
-         'time_limit_s': 30.0, 'obstacles': []}
+SHORT = {
+    'name': 'short',
+    'q_initial_deg': [10, -40, 30, 60, -20, 40, 10],
+    'q_target_deg': [20, -30, 40, 50, -10, 50, 20],
+    'max_joint_speed_deg_s': 10.0,
+    'time_limit_s': 30.0,
+    'obstacles': [],
+}
 
 
 def test_each_peer_reaches_a_free_target(bench_module):
@@ -31,7 +36,9 @@ def test_each_peer_reaches_a_free_target(bench_module):
 
 def test_packages_never_import_the_peers():
     """Loading the planner and its node leaves pink, qpsolvers and roboticstoolbox unloaded."""
-    code = ('import sys, hrm_planner.runner, hrm_planner.notebook_node, hrm_planner.cli; '
-            "bad = [m for m in ('pink', 'qpsolvers', 'roboticstoolbox', 'daqp') "
-            'if m in sys.modules]; assert not bad, bad')
+    code = (
+        'import sys, hrm_planner.runner, hrm_planner.notebook_node, hrm_planner.cli; '
+        "bad = [m for m in ('pink', 'qpsolvers', 'roboticstoolbox', 'daqp') "
+        'if m in sys.modules]; assert not bad, bad'
+    )
     subprocess.run([sys.executable, '-c', code], env=os.environ, check=True, timeout=120)

@@ -12,8 +12,9 @@ def test_task_chain_starts_each_task_where_the_last_ended(bench_module):
     for before, task in itertools.pairwise(chain):
         assert task['q_initial_deg'] == before['q_target_deg']
     for task in chain:
-        moved = [abs(a - b) for a, b in zip(task['q_target_deg'], task['q_initial_deg'],
-                                            strict=True)]
+        moved = [
+            abs(a - b) for a, b in zip(task['q_target_deg'], task['q_initial_deg'], strict=True)
+        ]
         assert moved[0] == moved[1] == moved[5] == moved[6] == 0.0
         assert all(0.0 < m <= bench.MOVE_DEG[1] for m in moved[2:5])
         for joint, (low, high) in task['joint_limits_deg'].items():

@@ -16,12 +16,17 @@ def test_quick_memory_section_written(tmp_path, run_bench):
 def test_sections_not_run_are_kept_with_their_date(bench_module):
     """A section an earlier run measured and this run does not redo stays, dated; one this run
     redoes is not kept."""
-    previous = ('# Benchmark results\n\nDate: 2026-01-02T03:04:05+00:00\n\n'
-                '<!-- section: network -->\n### Split hosts\n\n| a |\n<!-- /section -->\n\n'
-                '<!-- section: memory -->\n### Memory\n<!-- /section -->\n')
+    previous = (
+        '# Benchmark results\n\nDate: 2026-01-02T03:04:05+00:00\n\n'
+        '<!-- section: network -->\n### Split hosts\n\n| a |\n<!-- /section -->\n\n'
+        '<!-- section: memory -->\n### Memory\n<!-- /section -->\n'
+    )
     kept = bench_module('run_all').kept_sections(previous, ('memory',))
-    assert kept == {'network': '### Split hosts\n\n| a |\n\n'
-                               '(kept from the results of 2026-01-02T03:04:05+00:00)'}
+    assert kept == {
+        'network': '### Split hosts\n\n| a |\n\n'
+        '(kept from the results of 2026-01-02T03:04:05+00:00)'
+    }
     again = previous.replace('### Split hosts\n\n| a |', kept['network']).replace(
-        'Date: 2026-01-02', 'Date: 2026-05-06')
+        'Date: 2026-01-02', 'Date: 2026-05-06'
+    )
     assert bench_module('run_all').kept_sections(again, ('memory',)) == kept  # dated once

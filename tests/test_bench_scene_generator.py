@@ -1,6 +1,5 @@
 """bench/scene_generator.py: the clutter extension leaves existing scenes unchanged."""
 
-
 import numpy as np
 
 from hrm_planner.runner import PlanningChecker
@@ -19,6 +18,7 @@ def test_clutter_keeps_the_scene_and_its_distance(bench_module):
         only_clutter = parse_scenario({**plain, 'obstacles': cluttered['obstacles'][3:]})
         checker = PlanningChecker(only_clutter)
         for f in np.linspace(0.0, 1.0, 11):
-            q = only_clutter.q_initial_rad + f * (only_clutter.q_target_rad
-                                                  - only_clutter.q_initial_rad)
+            q = only_clutter.q_initial_rad + f * (
+                only_clutter.q_target_rad - only_clutter.q_initial_rad
+            )
             assert checker.min_clearance_m(q, 0.0) > 0.5 * generator.CLUTTER_CLEARANCE_M

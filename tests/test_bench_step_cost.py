@@ -2,8 +2,22 @@
 
 import re
 
-COLUMNS = ('task', 'obstacles', 'steps timed', 'with pairs', 'inside', 'pairs/step', 'p50',
-           'p99', 'max', 'p99 CPU', 'plain p50', 'plain p99', 'p50 / plain', 'targets')
+COLUMNS = (
+    'task',
+    'obstacles',
+    'steps timed',
+    'with pairs',
+    'inside',
+    'pairs/step',
+    'p50',
+    'p99',
+    'max',
+    'p99 CPU',
+    'plain p50',
+    'plain p99',
+    'p50 / plain',
+    'targets',
+)
 
 
 def _step_rows(out: str) -> dict[str, dict[str, str]]:
@@ -12,7 +26,7 @@ def _step_rows(out: str) -> dict[str, dict[str, str]]:
     start = next(i for i, line in enumerate(lines) if line.startswith('| task |'))
     headers = [cell.strip() for cell in lines[start].strip('|').split('|')]
     rows = {}
-    for line in lines[start + 2:]:
+    for line in lines[start + 2 :]:
         if not line.startswith('|'):
             break
         cells = dict(zip(headers, (c.strip() for c in line.strip('|').split('|')), strict=True))
@@ -31,8 +45,10 @@ def test_quick_run_measures_active_avoidance(run_bench):
     assert active['obstacles'] == '10'
     assert float(active['with pairs'].rstrip('%')) >= 50.0
     assert int(active['inside']) >= 10
-    for label, total in (('7-DOF active + clutter, 100 obstacles', '100'),
-                         ('7-DOF active + clutter, 1000 obstacles', '1000')):
+    for label, total in (
+        ('7-DOF active + clutter, 100 obstacles', '100'),
+        ('7-DOF active + clutter, 1000 obstacles', '1000'),
+    ):
         assert rows[label]['obstacles'] == total
         assert int(rows[label]['inside']) >= 10
     for row in rows.values():

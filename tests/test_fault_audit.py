@@ -33,12 +33,19 @@ def test_setpoints_on_a_sent_command_or_its_extrapolation_pass(audit):
     """p, p + v * e (e within the extrapolation time) are explained; beyond it, or a value no
     command sent, or a command too old, are foreign."""
     sent = [_sent(audit, 1.0, 0.5, 0.02), _sent(audit, 1.05, 0.501, 0.02)]
-    points = [audit.SetPoint(1.05, 4, 0.501), audit.SetPoint(1.1, 4, 0.501 + 0.002),
-              audit.SetPoint(1.1, 4, 0.5 + 0.02 * 0.1)]
+    points = [
+        audit.SetPoint(1.05, 4, 0.501),
+        audit.SetPoint(1.1, 4, 0.501 + 0.002),
+        audit.SetPoint(1.1, 4, 0.5 + 0.02 * 0.1),
+    ]
     result = audit.audit_setpoints(points, sent, max_age_s=0.75, extrapolation_s=0.1)
     assert (result.checked, result.foreign) == (3, 0)
-    bad = [audit.SetPoint(1.1, 4, 0.501 + 0.0021), audit.SetPoint(1.1, 3, 0.01),
-           audit.SetPoint(2.0, 4, 0.501), audit.SetPoint(0.99, 4, 0.5)]
+    bad = [
+        audit.SetPoint(1.1, 4, 0.501 + 0.0021),
+        audit.SetPoint(1.1, 3, 0.01),
+        audit.SetPoint(2.0, 4, 0.501),
+        audit.SetPoint(0.99, 4, 0.5),
+    ]
     result = audit.audit_setpoints(bad, sent, max_age_s=0.75, extrapolation_s=0.1)
     assert result.foreign == 4 and result.first_foreign == bad[0]
 
@@ -46,15 +53,21 @@ def test_setpoints_on_a_sent_command_or_its_extrapolation_pass(audit):
 def test_setpoints_and_commands_are_read_from_the_wire(audit):
     """A TRACK command on the bus and a JointCommandSet datagram decode to what they carry;
     HOLD commands and undecodable datagrams are not set-points or commands."""
-    track = bc_segment(joint_command_word(4), encode_joint_command(
-        JointCommand(JointMode.TRACK, 0.25, 0.01)))
-    hold = bc_segment(joint_command_word(5), encode_joint_command(
-        JointCommand(JointMode.HOLD, 0.5, 0.0)))
+    track = bc_segment(
+        joint_command_word(4), encode_joint_command(JointCommand(JointMode.TRACK, 0.25, 0.01))
+    )
+    hold = bc_segment(
+        joint_command_word(5), encode_joint_command(JointCommand(JointMode.HOLD, 0.5, 0.0))
+    )
     points = audit.track_setpoints([(2_000_000_000, [track, hold])])
     assert len(points) == 1 and points[0].joint == 4 and points[0].stamp_s == 2.0
     assert math.isclose(points[0].position_rad, 0.25, abs_tol=2.0**-28)
-    datagram = encode_datagram(JointCommandSet(1.5, (0.1,) * 7, (0.0,) * 7), sender_id=7,
-                               sequence=1, stamp_ns=1_500_000_000)
+    datagram = encode_datagram(
+        JointCommandSet(1.5, (0.1,) * 7, (0.0,) * 7),
+        sender_id=7,
+        sequence=1,
+        stamp_ns=1_500_000_000,
+    )
     sent = audit.sent_commands([(1_500_000_000, datagram), (1_600_000_000, datagram[:-1])])
     assert [(c.stamp_s, c.positions_rad) for c in sent] == [(1.5, (0.1,) * 7)]
 

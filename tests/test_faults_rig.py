@@ -45,7 +45,8 @@ def test_word_errors_are_counted_and_retried_on_the_other_bus(cases, graph, tmp_
     counted on its bus, every failed transfer retried on the other, and the task goes on."""
     run, rows = _rows(cases, graph, 'word_errors_parity_a_sync_b', tmp_path)
     assert [r.holds for r in rows] == [True, True], [
-        (r.fault, r.diagnostics, r.reaction, r.note) for r in rows]
+        (r.fault, r.diagnostics, r.reaction, r.note) for r in rows
+    ]
     a_after = run.status('central_controller: joint bus A', 11.0).values
     b_after = run.status('central_controller: joint bus B', 12.0).values
     assert int(a_after['parity_errors']) > 0 and int(a_after.get('sync_errors', 0)) == 0

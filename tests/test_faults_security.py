@@ -40,8 +40,12 @@ def test_every_attack_is_refused_counted_and_changes_nothing(fs: ModuleType, att
     sent = PER_TYPE * COMMAND_TYPES
     for m in attacks:
         assert m.state_at_attack == 'RUNNING'
-        assert (m.session_sent, m.session_refused, m.session_counted,
-                m.session_operator_datagrams) == (sent, sent, sent, sent), m.kind.name
+        assert (
+            m.session_sent,
+            m.session_refused,
+            m.session_counted,
+            m.session_operator_datagrams,
+        ) == (sent, sent, sent, sent), m.kind.name
         assert m.session_naks == (sent if m.kind.answered else 0), m.kind.name
         assert m.differences == (), m.kind.name
         assert fs.attack_row(m).holds, m.kind.name
@@ -66,10 +70,13 @@ def test_the_relay_refuses_the_estop_path_attacks(attacks: list):
 def test_an_authentic_command_shows_as_a_change(fs: ModuleType):
     """Commands signed with the real key and fresh sequences (no attack at all) are accepted:
     the measurement says so and the row does not hold, so the comparison can fail."""
-    def authentic(rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int,
-                  stamp_ns: int) -> bytes:
-        return encode_datagram(payload, sender_id=sender_id, sequence=sequence,
-                               stamp_ns=stamp_ns, key=fs.OPERATOR_KEY)
+
+    def authentic(
+        rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int, stamp_ns: int
+    ) -> bytes:
+        return encode_datagram(
+            payload, sender_id=sender_id, sequence=sequence, stamp_ns=stamp_ns, key=fs.OPERATOR_KEY
+        )
 
     kind = fs.AttackKind('authentic', 'signed commands', 'tag_failures', True, authentic)
     (m,) = fs.measure_operator_attacks(1, kinds=[kind])
@@ -100,20 +107,28 @@ def test_datagram_fuzz_reaches_past_the_crc(fs: ModuleType):
     target = next(t for t in fs.fuzz_targets() if t.name.endswith('(with the key)'))
     result = fs.run_fuzz(target, FUZZ_EXAMPLES)
     assert {'CrcError', 'HeaderError', 'TagError', 'PayloadError', 'LengthError'} <= set(
-        result.documented_errors)
+        result.documented_errors
+    )
     assert result.accepted_valid > 0
 
 
 def test_the_fuzz_counts_crashes_and_invalid_acceptances(fs: ModuleType):
     """A decoder that raises an undocumented error on some inputs and accepts others it cannot
     re-encode: both are counted, the row does not hold and names the first of each."""
+
     def decode(data: bytes) -> bytes:
         if data[:1] == b'\x00':
             raise ValueError('not a documented error')
         return data[1:]
 
-    target = fs.FuzzTarget('broken', lambda rng: rng.randbytes(4), decode,
-                           lambda data, out: out == data, (KeyError,), 'KeyError')
+    target = fs.FuzzTarget(
+        'broken',
+        lambda rng: rng.randbytes(4),
+        decode,
+        lambda data, out: out == data,
+        (KeyError,),
+        'KeyError',
+    )
     result = fs.run_fuzz(target, 2000)
     assert 0 < sum(result.crashes.values()) < 2000 and result.crashes.keys() == {'ValueError'}
     assert result.accepted_invalid == 2000 - sum(result.crashes.values())
@@ -127,8 +142,11 @@ def test_key_files_load_only_when_private(fs: ModuleType):
     cases = fs.measure_key_files()
     assert {c.name for c in cases if c.loaded} == {'mode 600', 'mode 400', 'symlink to mode 600'}
     assert len(cases) == 14 and all(c.loaded == c.must_load for c in cases)
-    assert all('chmod 600' in c.reason for c in cases if c.name.startswith('mode 6')
-               and c.name != 'mode 600')
+    assert all(
+        'chmod 600' in c.reason
+        for c in cases
+        if c.name.startswith('mode 6') and c.name != 'mode 600'
+    )
     assert fs.key_file_row(cases).holds
 
 

@@ -38,8 +38,13 @@ from hrm_planner.trajectory_check import check_trajectory
 
 REPO = Path(__file__).resolve().parents[1]
 SPEED_DEG_S = 8.0
-PARTICIPANTS = [*(f'joint_controller_{j}' for j in range(1, 8)), 'central_controller',
-                'ground_inspection', 'notebook_planner', 'operator_console']
+PARTICIPANTS = [
+    *(f'joint_controller_{j}' for j in range(1, 8)),
+    'central_controller',
+    'ground_inspection',
+    'notebook_planner',
+    'operator_console',
+]
 
 
 def _scenario_text() -> str:
@@ -84,37 +89,77 @@ def test_paper_task_through_the_links(key_file: Path):
         _spin_until(executor, predicate, timeout_s, what)
 
     try:
-        clock = SimClockNode(context=context, parameter_overrides=[
-            Parameter('real_time_factor', value=0.0),
-            # One process serves every node: on a loaded host it may not heartbeat for seconds.
-            Parameter('grace_s', value=60.0),
-            Parameter('expected_participants', value=PARTICIPANTS)])
+        clock = SimClockNode(
+            context=context,
+            parameter_overrides=[
+                Parameter('real_time_factor', value=0.0),
+                # One process serves every node: on a loaded host it may not heartbeat for seconds.
+                Parameter('grace_s', value=60.0),
+                Parameter('expected_participants', value=PARTICIPANTS),
+            ],
+        )
         nodes.append(clock)
         for joint in range(1, 8):
-            nodes.append(JointControllerNode(joint, context=context, parameter_overrides=[
-                *sim, Parameter('initial_position_rad', value=q0[joint - 1]),
-                Parameter('speed_limit_rad_s', value=speed)]))
-        nodes.append(CentralControllerNode(context=context, parameter_overrides=[
-            *sim, Parameter('initial_positions_rad', value=q0)]))
-        nodes.append(GroundInspectionNode(context=context, parameter_overrides=[
-            *sim, Parameter('bag_path', value=''), Parameter('key_file', value=str(key_file))]))
-        notebook = NotebookPlannerNode(context=context, parameter_overrides=[
-            *sim, Parameter('key_file', value=str(key_file)),
-            Parameter('telemetry_timeout_s', value=0.5)])
+            nodes.append(
+                JointControllerNode(
+                    joint,
+                    context=context,
+                    parameter_overrides=[
+                        *sim,
+                        Parameter('initial_position_rad', value=q0[joint - 1]),
+                        Parameter('speed_limit_rad_s', value=speed),
+                    ],
+                )
+            )
+        nodes.append(
+            CentralControllerNode(
+                context=context,
+                parameter_overrides=[*sim, Parameter('initial_positions_rad', value=q0)],
+            )
+        )
+        nodes.append(
+            GroundInspectionNode(
+                context=context,
+                parameter_overrides=[
+                    *sim,
+                    Parameter('bag_path', value=''),
+                    Parameter('key_file', value=str(key_file)),
+                ],
+            )
+        )
+        notebook = NotebookPlannerNode(
+            context=context,
+            parameter_overrides=[
+                *sim,
+                Parameter('key_file', value=str(key_file)),
+                Parameter('telemetry_timeout_s', value=0.5),
+            ],
+        )
         nodes.append(notebook)
         # Driven by this test between spins, not by its own command loop: it reports to the
         # clock after its callbacks, like every other node.
-        console = OperatorConsoleNode(bytes.fromhex(key_file.read_text()), context=context,
-                                      parameter_overrides=sim, manual_report=False)
+        console = OperatorConsoleNode(
+            bytes.fromhex(key_file.read_text()),
+            context=context,
+            parameter_overrides=sim,
+            manual_report=False,
+        )
         nodes.append(console)
         recorder = Node('joint_state_recorder', context=context, parameter_overrides=sim)
         nodes.append(recorder)
         samples: list[tuple[float, list[float], list[float]]] = []
         recorder.create_subscription(
-            JointState, JOINT_STATES_TOPIC,
-            lambda m: samples.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
-                                      list(m.position), list(m.velocity))),
-            topic_qos(JOINT_STATES_TOPIC))
+            JointState,
+            JOINT_STATES_TOPIC,
+            lambda m: samples.append(
+                (
+                    m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+                    list(m.position),
+                    list(m.velocity),
+                )
+            ),
+            topic_qos(JOINT_STATES_TOPIC),
+        )
         for node in nodes:
             executor.add_node(node)
 
@@ -131,8 +176,11 @@ def test_paper_task_through_the_links(key_file: Path):
         wait(lambda: sequence in console.replies, 20.0, 'ACK of START')
         assert isinstance(console.replies[sequence], Ack), console.replies[sequence]
         console.start_heartbeat(task_id)  # as `console run` does: the deadman is armed
-        wait(lambda: notebook.session.state not in (TaskState.RUNNING,), 240.0,
-              'the end of the task')
+        wait(
+            lambda: notebook.session.state not in (TaskState.RUNNING,),
+            240.0,
+            'the end of the task',
+        )
         console.stop_heartbeat()
         end_s = console.now_sim_s()
         wait(lambda: console.now_sim_s() > end_s + 0.5, 60.0, '0.5 s simulated after the end')
@@ -152,9 +200,17 @@ def test_paper_task_through_the_links(key_file: Path):
 
     t = np.array([s[0] for s in samples])
     order = np.argsort(t, kind='stable')
-    contents = BagContents({}, t[order], np.array([s[1] for s in samples])[order],
-                           np.array([s[2] for s in samples])[order], start_s, None, end_s,
-                           0, 0)
+    contents = BagContents(
+        {},
+        t[order],
+        np.array([s[1] for s in samples])[order],
+        np.array([s[2] for s in samples])[order],
+        start_s,
+        None,
+        end_s,
+        0,
+        0,
+    )
     t_s, q_rad, deviations = executed_trajectory(contents, scenario)
     report = check_trajectory(resolve_scenario(scenario), t_s.tolist(), q_rad.tolist())
     assert not report.collision and report.joint_limit_violations == 0

@@ -44,8 +44,9 @@ from hrm_msgs_py.topics import (
 from hrm_msgs_py.udp_link import decode_datagram
 
 REPO = Path(__file__).resolve().parents[1]
-EXPECTED_NODES = node_names(graph_children(GraphOptions(monitor=False, vr=True),
-                                          lambda p: Path('/')))
+EXPECTED_NODES = node_names(
+    graph_children(GraphOptions(monitor=False, vr=True), lambda p: Path('/'))
+)
 STANDBY_BUS_TOPICS = {JOINT_BUS_TOPIC[Bus.B], GROUND_BUS_TOPIC[Bus.B]}
 EXTRAPOLATION_S = 0.1  # central controller: longest extrapolation of a ground set-point
 
@@ -74,10 +75,22 @@ class BringUp:
         self.out_path = tmp_path / 'bringup.out'
         self._out = open(self.out_path, 'w')  # noqa: SIM115 (closed in stop)
         self.process = subprocess.Popen(
-            ['ros2', 'run', 'hrm_bringup', 'bringup', '--real-time-factor', '1',
-             '--no-monitor', '--log-dir', str(tmp_path / 'logs')],
-            env=os.environ.copy(), stdout=self._out, stderr=subprocess.STDOUT,
-            start_new_session=True)
+            [
+                'ros2',
+                'run',
+                'hrm_bringup',
+                'bringup',
+                '--real-time-factor',
+                '1',
+                '--no-monitor',
+                '--log-dir',
+                str(tmp_path / 'logs'),
+            ],
+            env=os.environ.copy(),
+            stdout=self._out,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
 
     def output(self) -> str:
         return self.out_path.read_text()
@@ -116,11 +129,21 @@ def test_nodes_listed_and_joint_states_echoed(bringup: BringUp):
     bringup.wait_for(f'all {len(EXPECTED_NODES)} nodes up', 90.0)
     deadline, listed = time.monotonic() + 60.0, []
     while not set(EXPECTED_NODES) <= set(listed) and time.monotonic() < deadline:
-        listed = subprocess.run(['ros2', 'node', 'list'], env=os.environ.copy(),
-                                capture_output=True, text=True, timeout=60).stdout.split()
+        listed = subprocess.run(
+            ['ros2', 'node', 'list'],
+            env=os.environ.copy(),
+            capture_output=True,
+            text=True,
+            timeout=60,
+        ).stdout.split()
     assert set(EXPECTED_NODES) <= set(listed), listed
-    echo = subprocess.run(['ros2', 'topic', 'echo', JOINT_STATES_TOPIC, '--once'],
-                          env=os.environ.copy(), capture_output=True, text=True, timeout=60)
+    echo = subprocess.run(
+        ['ros2', 'topic', 'echo', JOINT_STATES_TOPIC, '--once'],
+        env=os.environ.copy(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert echo.returncode == 0, echo.stderr
     assert re.search(r'^name:\n- joint1\n', echo.stdout, re.M) and 'position:' in echo.stdout
     processes = _descendants(bringup.process.pid)
@@ -137,34 +160,61 @@ def _cmdline(pid: int) -> str:
         return ''
 
 
-@pytest.mark.parametrize('victim, executable, argument', [
-    ('joint_controller_4', '/lib/hrm_joint_sim/joint_controller ', 'joint_index:=4 '),
-    ('notebook_planner', '/lib/hrm_planner/notebook_planner ', ''),
-])
-def test_killing_a_node_stops_the_graph(bringup: BringUp, victim: str, executable: str,
-                                        argument: str):
+@pytest.mark.parametrize(
+    'victim, executable, argument',
+    [
+        ('joint_controller_4', '/lib/hrm_joint_sim/joint_controller ', 'joint_index:=4 '),
+        ('notebook_planner', '/lib/hrm_planner/notebook_planner ', ''),
+    ],
+)
+def test_killing_a_node_stops_the_graph(
+    bringup: BringUp, victim: str, executable: str, argument: str
+):
     """SIGKILL of one node's process: the bring-up names it, stops every other node, exits 1."""
     bringup.wait_for(f'all {len(EXPECTED_NODES)} nodes up', 90.0)
     processes = _descendants(bringup.process.pid)
-    node_pids = [pid for pid in processes
-                 if executable in _cmdline(pid) + ' ' and argument in _cmdline(pid) + ' '
-                 and 'ros2 run' not in _cmdline(pid)]
+    node_pids = [
+        pid
+        for pid in processes
+        if executable in _cmdline(pid) + ' '
+        and argument in _cmdline(pid) + ' '
+        and 'ros2 run' not in _cmdline(pid)
+    ]
     assert len(node_pids) == 1, node_pids
     os.kill(node_pids[0], signal.SIGKILL)
     assert bringup.process.wait(timeout=60) == 1
     output = bringup.output()
-    assert re.search(rf'node {victim} \(pid \d+\) exited with code 247 \(killed by SIGKILL\): '
-                     'stopping the graph', output), output
+    assert re.search(
+        rf'node {victim} \(pid \d+\) exited with code 247 \(killed by SIGKILL\): '
+        'stopping the graph',
+        output,
+    ), output
     assert not [pid for pid in processes if pid_running(pid)]
 
 
 def _short_demo(tmp: Path, short_task, *options: str) -> Path:
     """The demo of the graph bench's quick input, unpaced: its output folder."""
     out = tmp / 'out'
-    result = subprocess.run([sys.executable, '-m', 'hrm_bringup.demo', '--out', str(out),
-                             '--scenario', str(short_task(tmp)), '--real-time-factor', 'max',
-                             '--timeout', '120', *options], env=os.environ.copy(),
-                            capture_output=True, text=True, timeout=280)
+    result = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'hrm_bringup.demo',
+            '--out',
+            str(out),
+            '--scenario',
+            str(short_task(tmp)),
+            '--real-time-factor',
+            'max',
+            '--timeout',
+            '120',
+            *options,
+        ],
+        env=os.environ.copy(),
+        capture_output=True,
+        text=True,
+        timeout=280,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     return out
 
@@ -176,9 +226,24 @@ def two_demos(tmp_path_factory, bench_module) -> list[Path]:
     two output folders."""
     tmp = tmp_path_factory.mktemp('batch')
     scenario = bench_module('bench_graph').short_task(tmp)
-    result = subprocess.run([sys.executable, '-m', 'hrm_bringup.batch', '--jobs', '2',
-                             '--tasks', '2', '--out', str(tmp / 'out'), str(scenario)],
-                            env=os.environ.copy(), capture_output=True, text=True, timeout=400)
+    result = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'hrm_bringup.batch',
+            '--jobs',
+            '2',
+            '--tasks',
+            '2',
+            '--out',
+            str(tmp / 'out'),
+            str(scenario),
+        ],
+        env=os.environ.copy(),
+        capture_output=True,
+        text=True,
+        timeout=400,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     return [tmp / 'out' / 'task_000', tmp / 'out' / 'task_001']
 
@@ -197,15 +262,19 @@ def test_batch_runs_two_graphs_at_once_in_their_own_domains(two_demos: list[Path
     assert totals['wall_s'] >= max(t['wall_s'] for t in tasks)
 
 
-@pytest.mark.skipif(os.geteuid() != 0 or shutil.which('nft') is None,
-                    reason='the split rig needs root and nftables (make installs nftables)')
+@pytest.mark.skipif(
+    os.geteuid() != 0 or shutil.which('nft') is None,
+    reason='the split rig needs root and nftables (make installs nftables)',
+)
 def test_split_over_three_hosts_with_lossy_links_records_the_same_bag(
-        two_demos: list[Path], tmp_path: Path, bench_module):
+    two_demos: list[Path], tmp_path: Path, bench_module
+):
     """The same task on three hosts (network namespaces, DDS over UDP between them) with 5 %
     of the packets lost on every link: lockstep makes the bag identical, message for message,
     to the one-host run's; the loss happened (counted per link) and nothing is left behind."""
-    out = _short_demo(tmp_path, bench_module('bench_graph').short_task, '--hosts', 'split',
-                      '--link-loss', '5')
+    out = _short_demo(
+        tmp_path, bench_module('bench_graph').short_task, '--hosts', 'split', '--link-loss', '5'
+    )
     assert compare_streams(topic_streams(two_demos[0] / 'bag'), topic_streams(out / 'bag')) == []
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['success']
@@ -229,16 +298,31 @@ def test_two_demo_runs_record_the_same_bag_and_summary(two_demos: list[Path]):
     for summary in summaries:
         assert summary['success'] and summary['real_time_factor_set'] == 'max'
         assert (summary['no_responses'], summary['frames_missed'], summary['overruns']) == (
-            0, 0, 0)
+            0,
+            0,
+            0,
+        )
         assert summary['frames_started'] > 0
-    wall_keys = {'demo_wall_s', 'run_wall_s', 'real_time_factor_achieved', 'latency_wall_s',
-                 'camera_image_rate_wall_hz',
-                 'latency_text', 'response_text',
-                 'console', 'bag', 'cpu_s_per_sim_s', 'lockstep', 'check'}
+    wall_keys = {
+        'demo_wall_s',
+        'run_wall_s',
+        'real_time_factor_achieved',
+        'latency_wall_s',
+        'camera_image_rate_wall_hz',
+        'latency_text',
+        'response_text',
+        'console',
+        'bag',
+        'cpu_s_per_sim_s',
+        'lockstep',
+        'check',
+    }
     same = [{k: v for k, v in s.items() if k not in wall_keys} for s in summaries]
     assert same[0] == same[1]
-    console = [{k: v for k, v in s['console'].items()
-                if not k.endswith(('wall_s', 'exit_code'))} for s in summaries]
+    console = [
+        {k: v for k, v in s['console'].items() if not k.endswith(('wall_s', 'exit_code'))}
+        for s in summaries
+    ]
     assert console[0] == console[1]
 
 
@@ -271,8 +355,9 @@ def test_demo_bag_holds_every_link_and_the_commands(two_demos: list[Path]):
         assert not topics & STANDBY_BUS_TOPICS
         for connection, _, raw in reader.messages():
             if connection.topic == UDP_NOTEBOOK_TO_INSPECTION:
-                datagram = decode_datagram(bytes(deserialize_message(raw, UInt8MultiArray).data),
-                                           verify_tag=False)
+                datagram = decode_datagram(
+                    bytes(deserialize_message(raw, UInt8MultiArray).data), verify_tag=False
+                )
                 if isinstance(datagram.payload, JointCommandSet):
                     notebook[datagram.sequence & 0xFFFF] = datagram.payload
                 continue
@@ -311,7 +396,9 @@ def test_demo_bag_holds_every_link_and_the_commands(two_demos: list[Path]):
             any(low - 1e-6 <= x <= high + 1e-6 for x in by_rt[index + 1])
             for index, (low, high) in enumerate(
                 sorted((p, p + v * EXTRAPOLATION_S))
-                for p, v in zip(sent.positions_rad, sent.velocities_rad_s, strict=True)))
+                for p, v in zip(sent.positions_rad, sent.velocities_rad_s, strict=True)
+            )
+        )
     assert moving and seen >= 0.9 * len(moving), (seen, len(moving))
 
 
@@ -319,9 +406,22 @@ def test_batch_reports_a_refused_scenario_as_a_task_that_ran(tmp_path: Path):
     """An infeasible target: the notebook refuses it before any motion; the demo writes a
     summary saying so (success false, the rig's reason) and the batch counts a task that ran,
     with that reason as its outcome."""
-    result = subprocess.run([sys.executable, '-m', 'hrm_bringup.batch', '--jobs', '1', '--out',
-                             str(tmp_path), str(REPO / 'scenarios' / 'infeasible_target.yaml')],
-                            env=os.environ.copy(), capture_output=True, text=True, timeout=200)
+    result = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'hrm_bringup.batch',
+            '--jobs',
+            '1',
+            '--out',
+            str(tmp_path),
+            str(REPO / 'scenarios' / 'infeasible_target.yaml'),
+        ],
+        env=os.environ.copy(),
+        capture_output=True,
+        text=True,
+        timeout=200,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     task = json.loads((tmp_path / 'batch.json').read_text())['tasks'][0]
     assert task['ran'] and not task['success']

@@ -41,8 +41,11 @@ def central_reports(operator: RigOperator) -> dict[int, dict[str, dict[str, str]
     """stamp -> central-controller status name -> its values."""
     central: dict[int, dict[str, dict[str, str]]] = {}
     for stamp, reports in operator.reports.items():
-        mine = {name: r.values for name, r in reports.items()
-                if name.startswith('central_controller: ')}
+        mine = {
+            name: r.values
+            for name, r in reports.items()
+            if name.startswith('central_controller: ')
+        }
         if mine:
             central[stamp] = mine
     return central
@@ -50,8 +53,13 @@ def central_reports(operator: RigOperator) -> dict[int, dict[str, dict[str, str]
 
 def run_with_faults(out: Path) -> tuple[dict, dict, dict]:
     """One run: (link streams of the bag, central diagnostics by stamp, clock values)."""
-    options = GraphOptions(real_time_factor=0.0, bag_path=str(out / 'bag'), monitor=False,
-                           grace_s=3.0, start_paused=True)
+    options = GraphOptions(
+        real_time_factor=0.0,
+        bag_path=str(out / 'bag'),
+        monitor=False,
+        grace_s=3.0,
+        start_paused=True,
+    )
     with RunningGraph(options, out / 'logs', startup_timeout_s=60.0) as graph:
         assert graph.start() is None
         operator = RigOperator('fault_operator', graph.watcher.context)
@@ -63,13 +71,18 @@ def run_with_faults(out: Path) -> tuple[dict, dict, dict]:
             operator.set('joint_controller_7', fault_drift_rad_s=DRIFT_RAD_S)
             operator.run_until_paused(KILLED_AT_S)
             os.killpg(graph.group.pids['joint_controller_6'], signal.SIGKILL)
-            operator.spin_until(lambda: 'joint_controller_6' not in graph.group.alive(), 10.0,
-                                'joint 6 to die')
+            operator.spin_until(
+                lambda: 'joint_controller_6' not in graph.group.alive(), 10.0, 'joint 6 to die'
+            )
             operator.run_until_paused(END_S + 0.01)
             operator.spin_until(
-                lambda: round(END_S * 1e9) in central_reports(operator)
-                and float(clock_values(operator).get('sim_time_s', 0.0)) >= END_S, 30.0,
-                'the central controller and clock diagnostics at the end')
+                lambda: (
+                    round(END_S * 1e9) in central_reports(operator)
+                    and float(clock_values(operator).get('sim_time_s', 0.0)) >= END_S
+                ),
+                30.0,
+                'the central controller and clock diagnostics at the end',
+            )
         finally:
             operator.close()
     return topic_streams(out / 'bag'), central_reports(operator), clock_values(operator)
@@ -123,5 +136,6 @@ def test_no_response_is_counted_before_any_fault(two_runs):
     for bus in ('A', 'B'):
         assert int(before[f'central_controller: joint bus {bus}'].get('no_responses', 0)) == 0
     assert int(before['central_controller: rig'].get('missed_frames', 0)) == 0
-    assert math.isclose(float(before['central_controller: rig']['frames']),
-                        SILENT_AT_S / MINOR_FRAME_S + 1)
+    assert math.isclose(
+        float(before['central_controller: rig']['frames']), SILENT_AT_S / MINOR_FRAME_S + 1
+    )

@@ -27,9 +27,11 @@ _NAMES = st.lists(st.text(alphabet='abcxyz_019', min_size=1, max_size=6), max_si
 
 def test_module_does_not_import_rclpy() -> None:
     """The conversion core stays pure: importing it loads no rclpy."""
-    code = ('import sys, hrm_ros2cli.message_yaml, hrm_ros2cli.type_lookup, '
-            'hrm_ros2cli.rate_stats, hrm_ros2cli.verb_run; '
-            "assert 'rclpy' not in sys.modules, 'rclpy imported'")
+    code = (
+        'import sys, hrm_ros2cli.message_yaml, hrm_ros2cli.type_lookup, '
+        'hrm_ros2cli.rate_stats, hrm_ros2cli.verb_run; '
+        "assert 'rclpy' not in sys.modules, 'rclpy imported'"
+    )
     subprocess.run([sys.executable, '-c', code], check=True)
 
 
@@ -38,27 +40,33 @@ def test_joint_state_yaml_is_ros2cli_block_style() -> None:
     msg = JointState(name=['j1', 'j2'], position=[0.5, -1.25])
     msg.header.stamp = Time(sec=7, nanosec=0)
     assert message_to_yaml(msg) == (
-        'header:\n  stamp:\n    sec: 7\n    nanosec: 0\n  frame_id: \'\'\n'
-        'name:\n- j1\n- j2\nposition:\n- 0.5\n- -1.25\nvelocity: []\neffort: []\n')
+        "header:\n  stamp:\n    sec: 7\n    nanosec: 0\n  frame_id: ''\n"
+        'name:\n- j1\n- j2\nposition:\n- 0.5\n- -1.25\nvelocity: []\neffort: []\n'
+    )
 
 
 def test_no_arr_placeholders_for_sequences_and_fixed_arrays() -> None:
     """--no-arr shows '<sequence type: T, length: N>' and '<array type: T[N]>'."""
-    assert message_to_ordereddict(JointState(name=['a']), no_arr=True)['name'] == \
-        '<sequence type: string, length: 1>'
+    assert (
+        message_to_ordereddict(JointState(name=['a']), no_arr=True)['name']
+        == '<sequence type: string, length: 1>'
+    )
     covariance = message_to_ordereddict(PoseWithCovariance(), no_arr=True)['covariance']
     assert covariance == '<array type: double[36]>'
     assert "covariance: '<array type: double[36]>'" in message_to_yaml(
-        PoseWithCovariance(), no_arr=True)
+        PoseWithCovariance(), no_arr=True
+    )
 
 
 def test_truncation_of_arrays_and_strings() -> None:
     """Sequences and strings longer than truncate_length end in '...'; no_str hides strings."""
-    assert message_to_ordereddict(UInt8MultiArray(data=list(range(5))),
-                                  truncate_length=2)['data'] == [0, 1, '...']
+    assert message_to_ordereddict(UInt8MultiArray(data=list(range(5))), truncate_length=2)[
+        'data'
+    ] == [0, 1, '...']
     assert message_to_ordereddict(String(data='abcdef'), truncate_length=3) == {'data': 'abc...'}
-    assert message_to_ordereddict(String(data='abcdef'), no_str=True) == \
-        {'data': '<string length: <6>>'}
+    assert message_to_ordereddict(String(data='abcdef'), no_str=True) == {
+        'data': '<string length: <6>>'
+    }
 
 
 def test_fixed_numpy_array_values_become_python_floats() -> None:
@@ -78,10 +86,16 @@ def test_csv_lists_every_leaf() -> None:
 
 
 @settings(max_examples=60, deadline=None, derandomize=True)
-@given(names=_NAMES, positions=st.lists(_FINITE, max_size=5), sec=st.integers(0, 2**31 - 1),
-       nanosec=st.integers(0, 999_999_999), frame=st.text(max_size=8))
-def test_yaml_round_trip_joint_state(names: list[str], positions: list[float], sec: int,
-                                     nanosec: int, frame: str) -> None:
+@given(
+    names=_NAMES,
+    positions=st.lists(_FINITE, max_size=5),
+    sec=st.integers(0, 2**31 - 1),
+    nanosec=st.integers(0, 999_999_999),
+    frame=st.text(max_size=8),
+)
+def test_yaml_round_trip_joint_state(
+    names: list[str], positions: list[float], sec: int, nanosec: int, frame: str
+) -> None:
     """set_message_fields(safe_load(message_to_yaml(m))) rebuilds m exactly."""
     msg = JointState(name=names, position=positions)
     msg.header.stamp = Time(sec=sec, nanosec=nanosec)
@@ -117,13 +131,16 @@ def test_header_auto_and_time_now_return_setters() -> None:
     assert header.stamp.sec == 9
 
 
-@pytest.mark.parametrize(('values', 'path'), [
-    ({'header': {'bogus': 1}}, 'header.bogus'),
-    ({'position': ['abc']}, 'position'),
-    ({'header': 5}, 'header'),
-    ({'name': 5}, 'name'),
-    ({'header': {'stamp': {'sec': 'x'}}}, 'header.stamp.sec'),
-])
+@pytest.mark.parametrize(
+    ('values', 'path'),
+    [
+        ({'header': {'bogus': 1}}, 'header.bogus'),
+        ({'position': ['abc']}, 'position'),
+        ({'header': 5}, 'header'),
+        ({'name': 5}, 'name'),
+        ({'header': {'stamp': {'sec': 'x'}}}, 'header.stamp.sec'),
+    ],
+)
 def test_bad_values_name_the_field(values: dict, path: str) -> None:
     """A value that cannot populate a field raises FieldError naming its dotted path."""
     with pytest.raises(FieldError) as raised:

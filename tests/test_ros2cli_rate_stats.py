@@ -12,8 +12,9 @@ from hrm_ros2cli.rate_stats import RateMonitor, RateStats, interval_stats
 def test_format_is_ros2cli_two_lines() -> None:
     """The report text matches ros2cli's format string digit for digit."""
     stats = RateStats(20.0371, 0.0481, 0.0532, 0.000861, 22)
-    assert stats.format() == ('average rate: 20.037\n\tmin: 0.048s max: 0.053s '
-                              'std dev: 0.00086s window: 22')
+    assert stats.format() == (
+        'average rate: 20.037\n\tmin: 0.048s max: 0.053s std dev: 0.00086s window: 22'
+    )
 
 
 @settings(max_examples=50, deadline=None, derandomize=True)
@@ -25,9 +26,14 @@ def test_interval_stats_agree_with_direct_formulas(intervals: list[int]) -> None
     assert stats.rate_hz == pytest.approx(1e9 / mean, rel=1e-12)
     assert stats.std_dev_s == pytest.approx(
         math.sqrt(sum((x - mean) ** 2 for x in intervals) / len(intervals)) * 1e-9,
-        rel=1e-9, abs=1e-18)
+        rel=1e-9,
+        abs=1e-18,
+    )
     assert (stats.min_s, stats.max_s, stats.window) == (
-        min(intervals) * 1e-9, max(intervals) * 1e-9, len(intervals))
+        min(intervals) * 1e-9,
+        max(intervals) * 1e-9,
+        len(intervals),
+    )
 
 
 def test_reports_once_per_second_of_arrivals() -> None:

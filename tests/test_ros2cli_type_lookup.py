@@ -20,13 +20,16 @@ def test_full_type_name_round_trips() -> None:
     assert get_message_class(full_type_name(PoseStamped)) is PoseStamped
 
 
-@pytest.mark.parametrize(('name', 'fragment'), [
-    ('JointState', "expected 'package/msg/Type'"),
-    ('sensor_msgs/srv/JointState', "middle part must be 'msg'"),
-    ('no_such_pkg/msg/X', "no interface package 'no_such_pkg'"),
-    ('std_msgs/msg/Nope', "has no message 'Nope'"),
-    ('a//b', "expected 'package/msg/Type'"),
-])
+@pytest.mark.parametrize(
+    ('name', 'fragment'),
+    [
+        ('JointState', "expected 'package/msg/Type'"),
+        ('sensor_msgs/srv/JointState', "middle part must be 'msg'"),
+        ('no_such_pkg/msg/X', "no interface package 'no_such_pkg'"),
+        ('std_msgs/msg/Nope', "has no message 'Nope'"),
+        ('a//b', "expected 'package/msg/Type'"),
+    ],
+)
 def test_invalid_names_raise_with_reason(name: str, fragment: str) -> None:
     """Every malformed or unknown type name raises InvalidMessageTypeError saying why."""
     with pytest.raises(InvalidMessageTypeError) as raised:

@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 _SPEC = importlib.util.spec_from_file_location(
-    'ros2cli_harness', Path(__file__).resolve().parent / 'ros2cli_support' / 'harness.py')
+    'ros2cli_harness', Path(__file__).resolve().parent / 'ros2cli_support' / 'harness.py'
+)
 harness = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(harness)
 

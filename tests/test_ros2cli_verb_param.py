@@ -10,7 +10,8 @@ from rcl_interfaces.msg import ParameterType, ParameterValue
 from hrm_ros2cli.verb_param import parameter_label_and_value
 
 _SPEC = importlib.util.spec_from_file_location(
-    'ros2cli_harness', Path(__file__).resolve().parent / 'ros2cli_support' / 'harness.py')
+    'ros2cli_harness', Path(__file__).resolve().parent / 'ros2cli_support' / 'harness.py'
+)
 harness = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(harness)
 NODE = '/rig/ros2cli_talker'
@@ -27,17 +28,24 @@ def talker() -> Iterator[object]:
 def test_param_list(talker: object) -> None:
     """param list <node> prints the declared names sorted, indented by two spaces."""
     result = harness.run_ros2('param', 'list', NODE)
-    assert (result.returncode, result.stdout) == (0, (
-        '  frozen_s\n  gain\n  label\n  start_type_description_service\n  use_sim_time\n'
-        '  weights\n'))
+    assert (result.returncode, result.stdout) == (
+        0,
+        (
+            '  frozen_s\n  gain\n  label\n  start_type_description_service\n  use_sim_time\n'
+            '  weights\n'
+        ),
+    )
 
 
-@pytest.mark.parametrize(('name', 'line'), [
-    ('gain', 'Integer value is: 5'),
-    ('label', 'String value is: rig'),
-    ('weights', 'Double values are: [1.0, 2.5]'),
-    ('use_sim_time', 'Boolean value is: False'),
-])
+@pytest.mark.parametrize(
+    ('name', 'line'),
+    [
+        ('gain', 'Integer value is: 5'),
+        ('label', 'String value is: rig'),
+        ('weights', 'Double values are: [1.0, 2.5]'),
+        ('use_sim_time', 'Boolean value is: False'),
+    ],
+)
 def test_param_get(talker: object, name: str, line: str) -> None:
     """param get prints ros2cli's type label and value."""
     result = harness.run_ros2('param', 'get', NODE, name)
@@ -56,7 +64,9 @@ def test_param_set_read_only_fails(talker: object) -> None:
     """A refused set prints the node's reason on stderr and exits 1."""
     result = harness.run_ros2('param', 'set', NODE, 'frozen_s', '2.0')
     assert (result.returncode, result.stderr) == (
-        1, 'Setting parameter failed: Trying to set a read-only parameter: frozen_s.\n')
+        1,
+        'Setting parameter failed: Trying to set a read-only parameter: frozen_s.\n',
+    )
 
 
 def test_param_errors(talker: object) -> None:

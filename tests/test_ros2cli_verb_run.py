@@ -17,7 +17,8 @@ from pathlib import Path
 import pytest
 
 _SPEC = importlib.util.spec_from_file_location(
-    'ros2cli_harness', Path(__file__).resolve().parent / 'ros2cli_support' / 'harness.py')
+    'ros2cli_harness', Path(__file__).resolve().parent / 'ros2cli_support' / 'harness.py'
+)
 harness = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(harness)
 
@@ -61,8 +62,9 @@ def test_exit_code_is_returned(fake_prefix: Path, code: int) -> None:
 
 def test_prefix_command_goes_first(fake_prefix: Path) -> None:
     """--prefix runs the given command line in front of the executable."""
-    result = harness.run_ros2('run', '--prefix', f'{sys.executable} -S', 'fakepkg', 'fake_exe',
-                              'x')
+    result = harness.run_ros2(
+        'run', '--prefix', f'{sys.executable} -S', 'fakepkg', 'fake_exe', 'x'
+    )
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout.splitlines()[0]) == ['x']
 

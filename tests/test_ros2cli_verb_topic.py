@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 
 _SPEC = importlib.util.spec_from_file_location(
-    'ros2cli_harness', Path(__file__).resolve().parent / 'ros2cli_support' / 'harness.py')
+    'ros2cli_harness', Path(__file__).resolve().parent / 'ros2cli_support' / 'harness.py'
+)
 harness = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(harness)
 
@@ -87,14 +88,29 @@ def test_echo_transient_local_topic(talker: object) -> None:
 
 def test_echo_volatile_override_misses_latched_message(talker: object) -> None:
     """With --qos-durability volatile the message published before start never arrives."""
-    assert _ok('topic', 'echo', '/latched', 'std_msgs/msg/String', '--qos-durability',
-               'volatile', '--qos-reliability', 'reliable', '--timeout', '1.0') == ''
+    assert (
+        _ok(
+            'topic',
+            'echo',
+            '/latched',
+            'std_msgs/msg/String',
+            '--qos-durability',
+            'volatile',
+            '--qos-reliability',
+            'reliable',
+            '--timeout',
+            '1.0',
+        )
+        == ''
+    )
 
 
 def test_echo_field_message_and_leaf(talker: object) -> None:
     """--field a.b prints a sub-message as YAML and a leaf value as Python prints it."""
-    assert _ok('topic', 'echo', '--once', '/joint_states', '--field', 'header.stamp') == \
-        'sec: 7\nnanosec: 0\n---\n'
+    assert (
+        _ok('topic', 'echo', '--once', '/joint_states', '--field', 'header.stamp')
+        == 'sec: 7\nnanosec: 0\n---\n'
+    )
     assert _ok('topic', 'echo', '--once', '/pose', '--field', 'header.frame_id') == 'map\n---\n'
 
 
@@ -112,13 +128,15 @@ def test_echo_no_arr(talker: object) -> None:
         "name: '<sequence type: string, length: 2>'\n"
         "position: '<sequence type: double, length: 2>'\n"
         "velocity: '<sequence type: double, length: 0>'\n"
-        "effort: '<sequence type: double, length: 0>'\n---\n")
+        "effort: '<sequence type: double, length: 0>'\n---\n"
+    )
 
 
 def test_echo_uint8_array_truncated(talker: object) -> None:
     """A uint8[] prints as integers, cut after --truncate-length with '...'."""
     assert _ok('topic', 'echo', '--once', '-l', '3', '/bytes') == (
-        "layout:\n  dim: []\n  data_offset: 0\ndata:\n- 0\n- 1\n- 2\n- '...'\n---\n")
+        "layout:\n  dim: []\n  data_offset: 0\ndata:\n- 0\n- 1\n- 2\n- '...'\n---\n"
+    )
 
 
 def test_echo_unknown_topic_and_type(talker: object) -> None:
@@ -136,19 +154,26 @@ def test_list_with_types(talker: object) -> None:
         '/bytes [std_msgs/msg/UInt8MultiArray]\n/chatter [std_msgs/msg/String]\n'
         '/cmd [std_msgs/msg/String]\n/joint_states [sensor_msgs/msg/JointState]\n'
         '/latched [std_msgs/msg/String]\n/parameter_events [rcl_interfaces/msg/ParameterEvent]\n'
-        '/pose [geometry_msgs/msg/PoseStamped]\n/rosout [rcl_interfaces/msg/Log]\n')
+        '/pose [geometry_msgs/msg/PoseStamped]\n/rosout [rcl_interfaces/msg/Log]\n'
+    )
 
 
 def test_info_and_verbose_info(talker: object) -> None:
     """topic info counts endpoints; -v adds rclpy's endpoint block with node and QoS."""
     assert _ok('topic', 'info', '/chatter') == (
-        'Type: std_msgs/msg/String\nPublisher count: 1\nSubscription count: 0\n')
+        'Type: std_msgs/msg/String\nPublisher count: 1\nSubscription count: 0\n'
+    )
     out = _ok('topic', 'info', '-v', '/latched')
-    assert out.startswith('Type: std_msgs/msg/String\n\nPublisher count: 1\n\n'
-                          'Node name: ros2cli_talker\nNode namespace: /rig\n'
-                          'Topic type: std_msgs/msg/String\nTopic type hash: RIHS01_')
-    assert re.search(r'\nEndpoint type: PUBLISHER\nGID: ([0-9a-f]{2}\.){15}[0-9a-f]{2}\n'
-                     r'QoS profile:\n  Reliability: RELIABLE\n', out)
+    assert out.startswith(
+        'Type: std_msgs/msg/String\n\nPublisher count: 1\n\n'
+        'Node name: ros2cli_talker\nNode namespace: /rig\n'
+        'Topic type: std_msgs/msg/String\nTopic type hash: RIHS01_'
+    )
+    assert re.search(
+        r'\nEndpoint type: PUBLISHER\nGID: ([0-9a-f]{2}\.){15}[0-9a-f]{2}\n'
+        r'QoS profile:\n  Reliability: RELIABLE\n',
+        out,
+    )
     assert '  Durability: TRANSIENT_LOCAL\n' in out
     assert out.endswith('\n\nSubscription count: 0\n\n')
     result = harness.run_ros2('topic', 'info', '/nobody')
@@ -168,8 +193,11 @@ def test_hz_reports_published_rate(talker: object) -> None:
         rc, out = process.interrupt(signal.SIGINT)
     finally:
         process.stop()
-    reports = re.findall(r'average rate: (\d+\.\d{3})\n\tmin: \d+\.\d{3}s max: \d+\.\d{3}s '
-                         r'std dev: \d+\.\d{5}s window: (\d+)\n', out)
+    reports = re.findall(
+        r'average rate: (\d+\.\d{3})\n\tmin: \d+\.\d{3}s max: \d+\.\d{3}s '
+        r'std dev: \d+\.\d{5}s window: (\d+)\n',
+        out,
+    )
     assert reports, out
     rate_hz, window = float(reports[-1][0]), int(reports[-1][1])
     assert 17.0 <= rate_hz <= 23.0
@@ -182,9 +210,10 @@ def test_pub_once_reaches_another_process(talker: object) -> None:
     out = _ok('topic', 'pub', '--once', '/cmd', 'std_msgs/msg/String', '{data: ping 1}')
     waiting = 'Waiting for at least 1 matching subscription(s)...\n'
     while out.startswith(waiting):  # printed once a second while discovery is still running
-        out = out[len(waiting):]
+        out = out[len(waiting) :]
     assert out == (
-        "publisher: beginning loop\npublishing #1: std_msgs.msg.String(data='ping 1')\n\n")
+        "publisher: beginning loop\npublishing #1: std_msgs.msg.String(data='ping 1')\n\n"
+    )
     assert talker.wait_for_line('received: ping 1', timeout_s=5.0)
 
 
@@ -195,11 +224,14 @@ def test_pub_times(talker: object) -> None:
     assert talker.wait_for_line('received: many', timeout_s=5.0)
 
 
-@pytest.mark.parametrize(('values', 'message'), [
-    ('data: [', 'The passed value is not valid YAML: '),
-    ('just text', 'The passed value needs to be a dictionary in YAML format'),
-    ('bogus: 1', "Failed to populate field 'bogus': "),
-])
+@pytest.mark.parametrize(
+    ('values', 'message'),
+    [
+        ('data: [', 'The passed value is not valid YAML: '),
+        ('just text', 'The passed value needs to be a dictionary in YAML format'),
+        ('bogus: 1', "Failed to populate field 'bogus': "),
+    ],
+)
 def test_pub_bad_values_fail(talker: object, values: str, message: str) -> None:
     """Bad YAML, a non-mapping or an unknown field exit 1 with a clear message."""
     result = harness.run_ros2('topic', 'pub', '--once', '/cmd', 'std_msgs/String', values)

@@ -23,7 +23,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 pytestmark = pytest.mark.skipif(
     os.geteuid() != 0 or shutil.which('nft') is None,
-    reason='the split rig needs root and nftables (make installs nftables)')
+    reason='the split rig needs root and nftables (make installs nftables)',
+)
 
 _PROBE = """
 import json, sys, time
@@ -53,9 +54,24 @@ class SplitBringUp:
         self.out_path = tmp_path / 'bringup.out'
         self._out = open(self.out_path, 'w')  # noqa: SIM115 (closed in close)
         self.process = subprocess.Popen(
-            ['ros2', 'run', 'hrm_bringup', 'bringup', '--hosts', 'split', '--no-monitor',
-             '--no-vr', '--log-dir', str(tmp_path / 'logs'), *options], env=os.environ.copy(),
-            stdout=self._out, stderr=subprocess.STDOUT, start_new_session=True)
+            [
+                'ros2',
+                'run',
+                'hrm_bringup',
+                'bringup',
+                '--hosts',
+                'split',
+                '--no-monitor',
+                '--no-vr',
+                '--log-dir',
+                str(tmp_path / 'logs'),
+                *options,
+            ],
+            env=os.environ.copy(),
+            stdout=self._out,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
 
     def output(self) -> str:
         return self.out_path.read_text()
@@ -80,8 +96,12 @@ class SplitBringUp:
                 os.killpg(self.process.pid, signal.SIGKILL)
                 self.process.wait()
         self._out.close()
-        subprocess.run(['ros2', 'run', 'hrm_bringup', 'bringup', '--clean-up'],
-                       env=os.environ.copy(), capture_output=True, timeout=60)
+        subprocess.run(
+            ['ros2', 'run', 'hrm_bringup', 'bringup', '--clean-up'],
+            env=os.environ.copy(),
+            capture_output=True,
+            timeout=60,
+        )
 
 
 def _namespaces() -> set[str]:
@@ -97,8 +117,7 @@ def _pids_in(namespaces: set[str]) -> list[int]:
     return pids
 
 
-def test_free_running_graph_on_lossy_links_reports_it_and_ctrl_c_leaves_nothing(
-        tmp_path: Path):
+def test_free_running_graph_on_lossy_links_reports_it_and_ctrl_c_leaves_nothing(tmp_path: Path):
     """Free-running (wall clock, no lockstep) on three hosts with 10 % loss on every link:
     on the ground bus, whose controller (inspection host) and terminal (rig host) talk over
     a link, answers that a lost packet delays past the response timeout are counted on
@@ -113,20 +132,51 @@ def test_free_running_graph_on_lossy_links_reports_it_and_ctrl_c_leaves_nothing(
         assert hosts <= _namespaces()
         pids = _pids_in(hosts)
         assert len(pids) >= 10
-        echo = subprocess.run([str(REPO / 'tools' / 'on_host'), 'desk', 'ros2', 'topic', 'echo',
-                               '/joint_states', '--once'], capture_output=True, text=True,
-                              timeout=60)
+        echo = subprocess.run(
+            [
+                str(REPO / 'tools' / 'on_host'),
+                'desk',
+                'ros2',
+                'topic',
+                'echo',
+                '/joint_states',
+                '--once',
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert echo.returncode == 0 and '- joint1\n' in echo.stdout, echo.stdout + echo.stderr
         time.sleep(2.0)  # more frames over the lossy links
-        probe = subprocess.run([str(REPO / 'tools' / 'on_host'), 'desk', sys.executable, '-c',
-                                _PROBE, '30'], capture_output=True, text=True, timeout=60)
+        probe = subprocess.run(
+            [str(REPO / 'tools' / 'on_host'), 'desk', sys.executable, '-c', _PROBE, '30'],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         ground_bus = json.loads(probe.stdout or '{}')
         assert 'bus_a_no_responses' in ground_bus, probe.stderr
-        failed = sum(int(ground_bus[f'bus_{b}_{kind}']) for b in 'ab'
-                     for kind in ('no_responses', 'late_responses'))
+        failed = sum(
+            int(ground_bus[f'bus_{b}_{kind}'])
+            for b in 'ab'
+            for kind in ('no_responses', 'late_responses')
+        )
         assert failed > 0 and int(ground_bus['bus_a_retries']) > 0, ground_bus
-        dropped = subprocess.run(['ip', 'netns', 'exec', graph.namespace('rig'), 'nft', 'list',
-                                  'table', 'ip', 'hrm_link'], capture_output=True, text=True)
+        dropped = subprocess.run(
+            [
+                'ip',
+                'netns',
+                'exec',
+                graph.namespace('rig'),
+                'nft',
+                'list',
+                'table',
+                'ip',
+                'hrm_link',
+            ],
+            capture_output=True,
+            text=True,
+        )
         assert parse_counters(dropped.stdout)[1] > 0, dropped.stdout
 
         os.killpg(graph.process.pid, signal.SIGINT)
@@ -154,11 +204,12 @@ def test_hosts_of_a_killed_bring_up_are_removed_by_clean_up():
     """A bring-up killed with SIGKILL cannot tear down: its hosts and what runs on them stay,
     are seen as stale once it is dead, and `bringup --clean-up` kills the processes left on
     them and deletes every namespace."""
-    owner = subprocess.Popen([sys.executable, '-c', _OWNER], stdout=subprocess.PIPE, text=True,
-                             env=os.environ.copy())
+    owner = subprocess.Popen(
+        [sys.executable, '-c', _OWNER], stdout=subprocess.PIPE, text=True, env=os.environ.copy()
+    )
     try:
         rig = owner.stdout.readline().strip()
-        prefix = rig[:-len('rig')]
+        prefix = rig[: -len('rig')]
         hosts = {prefix + h for h in ('switch', 'desk', 'inspection', 'rig')}
         deadline = time.monotonic() + 20.0
         while not _pids_in({rig}):
@@ -170,8 +221,13 @@ def test_hosts_of_a_killed_bring_up_are_removed_by_clean_up():
         owner.kill()
         owner.wait()
     assert hosts <= set(stale_namespaces())
-    cleaned = subprocess.run(['ros2', 'run', 'hrm_bringup', 'bringup', '--clean-up'],
-                             env=os.environ.copy(), capture_output=True, text=True, timeout=60)
+    cleaned = subprocess.run(
+        ['ros2', 'run', 'hrm_bringup', 'bringup', '--clean-up'],
+        env=os.environ.copy(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert cleaned.returncode == 0, cleaned
     assert all(name in cleaned.stdout for name in hosts), cleaned.stdout
     assert not hosts & _namespaces()

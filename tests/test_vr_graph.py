@@ -30,6 +30,7 @@ BENCH_DIR = Path(__file__).resolve().parents[1] / 'bench'
 def _near_target_task() -> dict:
     sys.path.insert(0, str(BENCH_DIR))
     import bench_fig5
+
     return bench_fig5.verification_chain(1)[0]
 
 
@@ -43,8 +44,11 @@ def _mark_error_px(scenario, q_rad: np.ndarray) -> float:
     for q in (q_rad, scenario.q_target_rad):
         T = np.linalg.inv(rig.camera_pose(q))
         cam = marks @ T[:3, :3].T + T[:3, 3]
-        pixels.append(np.column_stack((319.5 + fx * cam[:, 0] / cam[:, 2],
-                                       239.5 + fx * cam[:, 1] / cam[:, 2])))
+        pixels.append(
+            np.column_stack(
+                (319.5 + fx * cam[:, 0] / cam[:, 2], 239.5 + fx * cam[:, 1] / cam[:, 2])
+            )
+        )
     return float(np.max(np.linalg.norm(pixels[0] - pixels[1], axis=1)))
 
 
@@ -54,16 +58,25 @@ def test_camera_rate_overlays_and_the_final_mark_error(tmp_path: Path) -> None:
     scenario = parse_scenario(data)
     path = tmp_path / 'task.yaml'
     path.write_text(yaml.safe_dump(data, sort_keys=False))
-    options = GraphOptions(real_time_factor=0.0, monitor=False, vr=True,
-                           extra_participants=('operator_console',),
-                           initial_positions_rad=tuple(scenario.q_initial_rad))
+    options = GraphOptions(
+        real_time_factor=0.0,
+        monitor=False,
+        vr=True,
+        extra_participants=('operator_console',),
+        initial_positions_rad=tuple(scenario.q_initial_rad),
+    )
     states: dict[int, np.ndarray] = {}
     with RunningGraph(options, tmp_path / 'logs', startup_timeout_s=120.0) as graph:
         assert graph.start() is None
         node = graph.watcher.node
-        node.create_subscription(JointState, JOINT_STATES_TOPIC, lambda msg: states.__setitem__(
-            round(header_stamp_s(msg) * 1000),
-            np.array(msg.position)), topic_qos(JOINT_STATES_TOPIC))
+        node.create_subscription(
+            JointState,
+            JOINT_STATES_TOPIC,
+            lambda msg: states.__setitem__(
+                round(header_stamp_s(msg) * 1000), np.array(msg.position)
+            ),
+            topic_qos(JOINT_STATES_TOPIC),
+        )
         capture = VrCapture(node)
         graph.watcher.spin_in_background()
         summary_path = tmp_path / 'summary.json'
@@ -79,6 +92,7 @@ def test_camera_rate_overlays_and_the_final_mark_error(tmp_path: Path) -> None:
     q_last = states[round(vr.last_frame_stamp_s * 1000)]
     # The published error is what the image shows: the independent projection of the state the
     # last frame was filmed from, to the detector's accuracy; it shrank as the arm converged.
-    assert vr.overlay_pixel_error_final_px == pytest.approx(_mark_error_px(scenario, q_last),
-                                                            abs=0.2)
+    assert vr.overlay_pixel_error_final_px == pytest.approx(
+        _mark_error_px(scenario, q_last), abs=0.2
+    )
     assert vr.overlay_pixel_error_final_px < vr.overlay_pixel_error_first_px

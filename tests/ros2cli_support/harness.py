@@ -19,8 +19,14 @@ RUN_TIMEOUT_S = 30.0
 
 def run_ros2(*args: str, timeout_s: float = RUN_TIMEOUT_S) -> subprocess.CompletedProcess:
     """Run `ros2 args...` to completion and return its output and exit code."""
-    return subprocess.run(['ros2', *args], env=os.environ, capture_output=True, text=True,
-                          timeout=timeout_s, check=False)
+    return subprocess.run(
+        ['ros2', *args],
+        env=os.environ,
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+        check=False,
+    )
 
 
 class Background:
@@ -28,8 +34,13 @@ class Background:
 
     def __init__(self, command: list[str]) -> None:
         self.process = subprocess.Popen(
-            command, env=os.environ, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-            text=True, start_new_session=True)
+            command,
+            env=os.environ,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+        )
         self.lines: list[str] = []
         self._queue: queue.Queue[str] = queue.Queue()
         self._reader = threading.Thread(target=self._read, daemon=True)

@@ -17,8 +17,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt8MultiArray
 
 PUBLISH_PERIOD_S = 0.05  # 20 Hz, the rate `ros2 topic hz` must report
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED_QOS = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 
 
 class Talker(Node):
@@ -28,10 +29,12 @@ class Talker(Node):
         super().__init__('ros2cli_talker', namespace='/rig')
         self.declare_parameter('gain', 5, ParameterDescriptor(description='an integer'))
         self.declare_parameter('label', 'rig', ParameterDescriptor(description='a string'))
-        self.declare_parameter('frozen_s', 1.5, ParameterDescriptor(
-            description='a read-only double', read_only=True))
-        self.declare_parameter('weights', [1.0, 2.5], ParameterDescriptor(
-            description='a double array'))
+        self.declare_parameter(
+            'frozen_s', 1.5, ParameterDescriptor(description='a read-only double', read_only=True)
+        )
+        self.declare_parameter(
+            'weights', [1.0, 2.5], ParameterDescriptor(description='a double array')
+        )
         self._chatter = self.create_publisher(String, '/chatter', 10)
         self._joints = self.create_publisher(JointState, '/joint_states', 10)
         self._pose = self.create_publisher(PoseStamped, '/pose', 10)

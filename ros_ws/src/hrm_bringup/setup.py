@@ -1,4 +1,5 @@
 """Package setup: ament_python, executables installed under lib/hrm_bringup for ros2 run."""
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -18,8 +19,10 @@ setup(
     zip_safe=True,
     maintainer='HRM ground test maintainers',
     maintainer_email='hrm-ground-test@users.noreply.github.com',
-    description=('Bring-up of the whole HRM ground test node graph as separate processes, and '
-                 'the simulated clock.'),
+    description=(
+        'Bring-up of the whole HRM ground test node graph as separate processes, and '
+        'the simulated clock.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -1,4 +1,5 @@
 """Package setup: ament_python; executables go to lib/hrm_ground_inspection for ros2 run."""
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -18,8 +19,10 @@ setup(
     zip_safe=True,
     maintainer='HRM ground test maintainers',
     maintainer_email='hrm-ground-test@users.noreply.github.com',
-    description=('Ground inspection equipment: 1553B ground-bus controller, UDP relay to the '
-                 'simulation notebook, and MCAP recorder.'),
+    description=(
+        'Ground inspection equipment: 1553B ground-bus controller, UDP relay to the '
+        'simulation notebook, and MCAP recorder.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -1,4 +1,5 @@
 """Package setup: ament_python, executables installed under lib/hrm_msgs_py for ros2 run."""
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -24,8 +25,6 @@ setup(
     ),
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            'bus_monitor = hrm_msgs_py.bus_monitor_node:main'
-        ],
+        'console_scripts': ['bus_monitor = hrm_msgs_py.bus_monitor_node:main'],
     },
 )

@@ -1,4 +1,5 @@
 """Package setup: ament_python, executables installed under lib/hrm_planner for ros2 run."""
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -19,8 +20,10 @@ setup(
     zip_safe=True,
     maintainer='HRM ground test maintainers',
     maintainer_email='hrm-ground-test@users.noreply.github.com',
-    description=('Simulation notebook: 7-DOF modified D-H model, pre-selected minimum '
-                 'distance index, escape-velocity IK (Pinocchio + coal), planner node.'),
+    description=(
+        'Simulation notebook: 7-DOF modified D-H model, pre-selected minimum '
+        'distance index, escape-velocity IK (Pinocchio + coal), planner node.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

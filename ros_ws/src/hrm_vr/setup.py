@@ -1,4 +1,5 @@
 """Package setup: ament_python, executables installed under lib/hrm_vr for ros2 run."""
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -18,8 +19,10 @@ setup(
     zip_safe=True,
     maintainer='HRM ground test maintainers',
     maintainer_email='hrm-ground-test@users.noreply.github.com',
-    description=('Simulation notebook VR: end camera (640 x 480, 32 deg), wireframe overlay of '
-                 'the virtual model at the target state, live 3-D viewer, vision baseline.'),
+    description=(
+        'Simulation notebook VR: end camera (640 x 480, 32 deg), wireframe overlay of '
+        'the virtual model at the target state, live 3-D viewer, vision baseline.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

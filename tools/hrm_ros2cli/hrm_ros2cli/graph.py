@@ -52,14 +52,19 @@ class NamesAndTypes(NamedTuple):
 def add_node_arguments(parser: argparse.ArgumentParser) -> None:
     """Options ros2cli gives every graph verb (--no-daemon is accepted: there is no daemon)."""
     parser.add_argument(
-        '--spin-time', type=float, default=DEFAULT_SPIN_TIME_S,
-        help='Spin time in seconds to wait for discovery (default: %(default)s)')
+        '--spin-time',
+        type=float,
+        default=DEFAULT_SPIN_TIME_S,
+        help='Spin time in seconds to wait for discovery (default: %(default)s)',
+    )
     parser.add_argument(
-        '-s', '--use-sim-time', action='store_true',
-        help='Enable ROS simulation time')
+        '-s', '--use-sim-time', action='store_true', help='Enable ROS simulation time'
+    )
     parser.add_argument(
-        '--no-daemon', action='store_true',
-        help='Do not spawn nor use an already running daemon (always the case here)')
+        '--no-daemon',
+        action='store_true',
+        help='Do not spawn nor use an already running daemon (always the case here)',
+    )
 
 
 def full_node_name(name: str, namespace: str) -> str:
@@ -81,8 +86,13 @@ def split_full_node_name(full_name: str) -> tuple[str, str]:
 class CliNode:
     """Context manager: init rclpy, create the hidden CLI node, wait for discovery, clean up."""
 
-    def __init__(self, args: argparse.Namespace, *, node_name: str | None = None,
-                 wait_for_discovery: bool = True) -> None:
+    def __init__(
+        self,
+        args: argparse.Namespace,
+        *,
+        node_name: str | None = None,
+        wait_for_discovery: bool = True,
+    ) -> None:
         self._spin_time_s = float(getattr(args, 'spin_time', DEFAULT_SPIN_TIME_S))
         self._use_sim_time = bool(getattr(args, 'use_sim_time', False))
         self._node_name = node_name or f'{NODE_NAME_PREFIX}_{os.getpid()}'
@@ -92,14 +102,20 @@ class CliNode:
     def __enter__(self) -> Node:
         rclpy.init(args=[])
         self.node = rclpy.create_node(
-            self._node_name, start_parameter_services=False,
-            parameter_overrides=[Parameter('use_sim_time', value=self._use_sim_time)])
+            self._node_name,
+            start_parameter_services=False,
+            parameter_overrides=[Parameter('use_sim_time', value=self._use_sim_time)],
+        )
         if self._wait:
             self._spin_until_discovered()
         return self.node
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 traceback: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
         if self.node is not None:
             self.node.destroy_node()
         rclpy.try_shutdown()
@@ -125,12 +141,14 @@ def _spin_until_settled(node: Node, min_s: float, max_s: float) -> None:
             snapshot, last_change = current, now
         alone = len(current[0]) <= 1
         if (now - start >= min_s and now - last_change >= GRAPH_STABLE_S and not alone) or (
-                now - start >= max_s):
+            now - start >= max_s
+        ):
             return
 
 
-def wait_until(node: Node, predicate: Callable[[Node], bool],
-               timeout_s: float = TARGET_TIMEOUT_S) -> bool:
+def wait_until(
+    node: Node, predicate: Callable[[Node], bool], timeout_s: float = TARGET_TIMEOUT_S
+) -> bool:
     """Spin until `predicate(node)` holds (then let the graph settle); False on timeout."""
     deadline = time.monotonic() + timeout_s
     while not predicate(node):
@@ -144,7 +162,8 @@ def wait_until(node: Node, predicate: Callable[[Node], bool],
 def node_exists(full_name: str, *, include_hidden: bool = False) -> Callable[[Node], bool]:
     """Predicate for `wait_until`: the node `full_name` is in the graph."""
     return lambda node: any(
-        n.full_name == full_name for n in get_node_names(node, include_hidden=include_hidden))
+        n.full_name == full_name for n in get_node_names(node, include_hidden=include_hidden)
+    )
 
 
 def topic_published(topic_name: str) -> Callable[[Node], bool]:
@@ -165,7 +184,8 @@ def get_node_names(node: Node, *, include_hidden: bool = False) -> list[NodeName
     names = [
         NodeName(name, namespace, full_node_name(name, namespace))
         for name, namespace in node.get_node_names_and_namespaces()
-        if (name, namespace) != own and name
+        if (name, namespace) != own
+        and name
         and (include_hidden or not name.startswith(HIDDEN_NODE_PREFIX))
     ]
     return sorted(names, key=lambda n: n.full_name)
@@ -174,9 +194,13 @@ def get_node_names(node: Node, *, include_hidden: bool = False) -> list[NodeName
 def get_topic_names_and_types(node: Node, *, include_hidden: bool = False) -> list[NamesAndTypes]:
     """Every topic with its types, sorted by name; hidden topics only on request."""
     return sorted(
-        (NamesAndTypes(name, list(types)) for name, types in node.get_topic_names_and_types()
-         if include_hidden or not topic_or_service_is_hidden(name)),
-        key=lambda t: t.name)
+        (
+            NamesAndTypes(name, list(types))
+            for name, types in node.get_topic_names_and_types()
+            if include_hidden or not topic_or_service_is_hidden(name)
+        ),
+        key=lambda t: t.name,
+    )
 
 
 def expand_topic_name(node: Node, topic_name: str) -> str:
@@ -197,13 +221,15 @@ def get_topic_type(node: Node, topic_name: str) -> str | None:
             if len(types) > 1:
                 raise Ros2CliError(
                     f"Cannot echo topic '{topic_name}', as it contains more than one type: "
-                    f"[{', '.join(types)}]")
+                    f'[{", ".join(types)}]'
+                )
             return types[0]
     return None
 
 
-def require_node(node: Node, node_name: str, *, include_hidden: bool = False,
-                 message: str = 'Node not found') -> NodeName:
+def require_node(
+    node: Node, node_name: str, *, include_hidden: bool = False, message: str = 'Node not found'
+) -> NodeName:
     """Return the named node (waiting for it to be discovered) or fail with ros2cli's message."""
     full_name = absolute_node_name(node_name)
     wait_until(node, node_exists(full_name, include_hidden=include_hidden))

@@ -24,6 +24,7 @@ _COMMANDS: dict[str, str] = {
 def _graph_command(module_name: str) -> tuple[Callable, Callable]:
     """Import a graph verb module (which loads rclpy) only when its command is used."""
     import importlib
+
     module = importlib.import_module(f'hrm_ros2cli.{module_name}')
     return module.add_arguments, module.main
 
@@ -31,14 +32,18 @@ def _graph_command(module_name: str) -> tuple[Callable, Callable]:
 def build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
     """The top-level parser; only the selected command's module is imported."""
     parser = argparse.ArgumentParser(
-        prog='ros2', description='ros2 is an extensible command-line tool for ROS 2.',
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+        prog='ros2',
+        description='ros2 is an extensible command-line tool for ROS 2.',
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument(
-        '--use-python-default-buffering', action='store_true',
-        help='Do not force line buffering in stdout and instead use the python default '
-             'buffering')
+        '--use-python-default-buffering',
+        action='store_true',
+        help='Do not force line buffering in stdout and instead use the python default buffering',
+    )
     commands = parser.add_subparsers(
-        dest='command', metavar='Call `ros2 <command> -h` for more detailed usage.')
+        dest='command', metavar='Call `ros2 <command> -h` for more detailed usage.'
+    )
     selected = next((a for a in argv if not a.startswith('-')), None)
     for name, description in _COMMANDS.items():
         sub = commands.add_parser(name, help=description, description=description)

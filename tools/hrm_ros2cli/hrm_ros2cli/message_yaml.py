@@ -71,19 +71,27 @@ def message_to_ordereddict(
     result: OrderedDict = OrderedDict()
     for name, field_type in zip(msg.get_fields_and_field_types(), msg.SLOT_TYPES, strict=True):
         result[name] = _convert_value(
-            getattr(msg, name, None), field_type=field_type,
-            truncate_length=truncate_length, no_arr=no_arr, no_str=no_str)
+            getattr(msg, name, None),
+            field_type=field_type,
+            truncate_length=truncate_length,
+            no_arr=no_arr,
+            no_str=no_str,
+        )
     return result
 
 
 def _convert_value(
-    value: Any, *, field_type: Any = None, truncate_length: int | None = None,
-    no_arr: bool = False, no_str: bool = False,
+    value: Any,
+    *,
+    field_type: Any = None,
+    truncate_length: int | None = None,
+    no_arr: bool = False,
+    no_str: bool = False,
 ) -> Any:
     """Convert one field value the way rosidl_runtime_py does (bytes as text, arrays as lists)."""
+
     def convert(item: Any) -> Any:
-        return _convert_value(
-            item, truncate_length=truncate_length, no_arr=no_arr, no_str=no_str)
+        return _convert_value(item, truncate_length=truncate_length, no_arr=no_arr, no_str=no_str)
 
     if isinstance(value, bytes):
         shown = value if truncate_length is None else value[:truncate_length]
@@ -112,25 +120,33 @@ def _convert_value(
     if isinstance(value, bool | float | int):
         return value
     return message_to_ordereddict(
-        value, truncate_length=truncate_length, no_arr=no_arr, no_str=no_str)
+        value, truncate_length=truncate_length, no_arr=no_arr, no_str=no_str
+    )
 
 
 def message_to_yaml(
-    msg: Any, *, truncate_length: int | None = None, no_arr: bool = False,
-    no_str: bool = False, flow_style: bool = False,
+    msg: Any,
+    *,
+    truncate_length: int | None = None,
+    no_arr: bool = False,
+    no_str: bool = False,
+    flow_style: bool = False,
 ) -> str:
     """Return `msg` as the YAML block `ros2 topic echo` prints (without the `---` line)."""
     return yaml.dump(
-        message_to_ordereddict(
-            msg, truncate_length=truncate_length, no_arr=no_arr, no_str=no_str),
-        Dumper=_OrderedDumper, allow_unicode=True, width=sys.maxsize,
-        default_flow_style=flow_style)
+        message_to_ordereddict(msg, truncate_length=truncate_length, no_arr=no_arr, no_str=no_str),
+        Dumper=_OrderedDumper,
+        allow_unicode=True,
+        width=sys.maxsize,
+        default_flow_style=flow_style,
+    )
 
 
 def message_to_csv(
     msg: Any, *, truncate_length: int | None = None, no_arr: bool = False, no_str: bool = False
 ) -> str:
     """Return every leaf field of `msg` comma-separated, as `ros2 topic echo --csv` prints."""
+
     def to_text(value: Any, field_type: Any = None) -> str:
         if isinstance(value, _SEQUENCE_TYPES):
             if no_arr and field_type is not None:
@@ -145,17 +161,19 @@ def message_to_csv(
         if isinstance(value, bool | bytes | float | int | str | numpy.number):
             if no_str and isinstance(value, str):
                 return f'<string length: <{len(value)}>>'
-            if isinstance(value, bytes | str) and truncate_length is not None \
-                    and len(value) > truncate_length:
+            if (
+                isinstance(value, bytes | str)
+                and truncate_length is not None
+                and len(value) > truncate_length
+            ):
                 value = value[:truncate_length] + (b'...' if isinstance(value, bytes) else '...')
             return str(value)
-        return message_to_csv(
-            value, truncate_length=truncate_length, no_arr=no_arr, no_str=no_str)
+        return message_to_csv(value, truncate_length=truncate_length, no_arr=no_arr, no_str=no_str)
 
     return ','.join(
         to_text(getattr(msg, name), field_type)
-        for name, field_type in zip(msg.get_fields_and_field_types(), msg.SLOT_TYPES,
-                                    strict=True))
+        for name, field_type in zip(msg.get_fields_and_field_types(), msg.SLOT_TYPES, strict=True)
+    )
 
 
 def _class_of_namespaced_type(namespaced_type: idl.NamespacedType) -> Any:
@@ -164,7 +182,11 @@ def _class_of_namespaced_type(namespaced_type: idl.NamespacedType) -> Any:
 
 
 def set_message_fields(
-    msg: Any, values: dict, *, expand_header_auto: bool = False, expand_time_now: bool = False,
+    msg: Any,
+    values: dict,
+    *,
+    expand_header_auto: bool = False,
+    expand_time_now: bool = False,
 ) -> list[Callable[[Any], None]]:
     """Fill `msg` from a dict of field values (nested dicts for nested messages).
 
@@ -178,20 +200,26 @@ def set_message_fields(
 
 
 def _set_fields(
-    msg: Any, values: Any, path: str, setters: list[Callable[[Any], None]],
-    expand_header_auto: bool, expand_time_now: bool,
+    msg: Any,
+    values: Any,
+    path: str,
+    setters: list[Callable[[Any], None]],
+    expand_header_auto: bool,
+    expand_time_now: bool,
 ) -> None:
     if not isinstance(values, dict):
         raise FieldError(
             path or '<message>',
-            f"value '{values}' is expected to be a dictionary but is a {type(values).__name__}")
+            f"value '{values}' is expected to be a dictionary but is a {type(values).__name__}",
+        )
     slot_types = dict(zip(msg.get_fields_and_field_types(), msg.SLOT_TYPES, strict=True))
     for name, given in values.items():
         field_path = f'{path}.{name}' if path else str(name)
         if name not in slot_types:
             raise FieldError(
-                field_path, f"'{type(msg).__name__}' has no field '{name}' (fields: "
-                f"{', '.join(slot_types)})")
+                field_path,
+                f"'{type(msg).__name__}' has no field '{name}' (fields: {', '.join(slot_types)})",
+            )
         current = getattr(msg, name)
         current_type = type(current)
         class_name = f'{current_type.__module__}.{current_type.__name__}'
@@ -209,13 +237,20 @@ def _set_fields(
             value = current_type()
             _set_fields(value, given, field_path, setters, expand_header_auto, expand_time_now)
         slot_type = slot_types[name]
-        if isinstance(slot_type, idl.AbstractNestedType) and \
-                isinstance(slot_type.value_type, idl.NamespacedType):
+        if isinstance(slot_type, idl.AbstractNestedType) and isinstance(
+            slot_type.value_type, idl.NamespacedType
+        ):
             element_class = _class_of_namespaced_type(slot_type.value_type)
             for index, item in enumerate(value):
                 element = element_class()
-                _set_fields(element, item, f'{field_path}[{index}]', setters,
-                            expand_header_auto, expand_time_now)
+                _set_fields(
+                    element,
+                    item,
+                    f'{field_path}[{index}]',
+                    setters,
+                    expand_header_auto,
+                    expand_time_now,
+                )
                 value[index] = element
         try:
             setattr(msg, name, value)

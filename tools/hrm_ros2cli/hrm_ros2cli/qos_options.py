@@ -22,33 +22,57 @@ from rclpy.topic_endpoint_info import TopicEndpointInfo
 def add_qos_arguments(parser: argparse.ArgumentParser, verb: str, default_profile: str) -> None:
     """Add ros2cli's --qos-profile/-depth/-history/-reliability/-durability/-liveliness."""
     parser.add_argument(
-        '--qos-profile', choices=QoSPresetProfiles.short_keys(), default=default_profile,
-        help=f'Quality of service preset profile to {verb} with (default: {default_profile})')
+        '--qos-profile',
+        choices=QoSPresetProfiles.short_keys(),
+        default=default_profile,
+        help=f'Quality of service preset profile to {verb} with (default: {default_profile})',
+    )
     parser.add_argument(
-        '--qos-depth', metavar='N', type=int,
-        help=f'Queue size setting to {verb} with (overrides depth value of --qos-profile)')
+        '--qos-depth',
+        metavar='N',
+        type=int,
+        help=f'Queue size setting to {verb} with (overrides depth value of --qos-profile)',
+    )
     parser.add_argument(
-        '--qos-history', choices=QoSHistoryPolicy.short_keys(),
-        help=f'History of samples setting to {verb} with (overrides --qos-profile)')
+        '--qos-history',
+        choices=QoSHistoryPolicy.short_keys(),
+        help=f'History of samples setting to {verb} with (overrides --qos-profile)',
+    )
     parser.add_argument(
-        '--qos-reliability', choices=QoSReliabilityPolicy.short_keys(),
-        help=f'Reliability setting to {verb} with (default: compatible with running endpoints)')
+        '--qos-reliability',
+        choices=QoSReliabilityPolicy.short_keys(),
+        help=f'Reliability setting to {verb} with (default: compatible with running endpoints)',
+    )
     parser.add_argument(
-        '--qos-durability', choices=QoSDurabilityPolicy.short_keys(),
-        help=f'Durability setting to {verb} with (default: compatible with running endpoints)')
+        '--qos-durability',
+        choices=QoSDurabilityPolicy.short_keys(),
+        help=f'Durability setting to {verb} with (default: compatible with running endpoints)',
+    )
     parser.add_argument(
-        '--qos-liveliness', choices=QoSLivelinessPolicy.short_keys(),
-        help=f'Liveliness setting to {verb} with (overrides --qos-profile)')
+        '--qos-liveliness',
+        choices=QoSLivelinessPolicy.short_keys(),
+        help=f'Liveliness setting to {verb} with (overrides --qos-profile)',
+    )
     parser.add_argument(
-        '--qos-liveliness-lease-duration-seconds', type=float,
-        help=f'Liveliness lease duration to {verb} with, in [s] (overrides --qos-profile)')
+        '--qos-liveliness-lease-duration-seconds',
+        type=float,
+        help=f'Liveliness lease duration to {verb} with, in [s] (overrides --qos-profile)',
+    )
 
 
 def qos_overridden(args: argparse.Namespace) -> bool:
     """True when the user set any single QoS policy on the command line."""
-    return any(getattr(args, name) is not None for name in (
-        'qos_reliability', 'qos_durability', 'qos_depth', 'qos_history', 'qos_liveliness',
-        'qos_liveliness_lease_duration_seconds'))
+    return any(
+        getattr(args, name) is not None
+        for name in (
+            'qos_reliability',
+            'qos_durability',
+            'qos_depth',
+            'qos_history',
+            'qos_liveliness',
+            'qos_liveliness_lease_duration_seconds',
+        )
+    )
 
 
 def profile_from_args(args: argparse.Namespace) -> QoSProfile:
@@ -84,7 +108,8 @@ def compatible_subscription_qos(
         return base, warnings
     reliable = sum(p.qos_profile.reliability == QoSReliabilityPolicy.RELIABLE for p in publishers)
     latched = sum(
-        p.qos_profile.durability == QoSDurabilityPolicy.TRANSIENT_LOCAL for p in publishers)
+        p.qos_profile.durability == QoSDurabilityPolicy.TRANSIENT_LOCAL for p in publishers
+    )
     if reliable == len(publishers):
         base.reliability = QoSReliabilityPolicy.RELIABLE
     else:
@@ -92,7 +117,8 @@ def compatible_subscription_qos(
             warnings.append(
                 'Some, but not all, publishers are offering QoSReliabilityPolicy.RELIABLE. '
                 'Falling back to QoSReliabilityPolicy.BEST_EFFORT as it will connect to all '
-                'publishers')
+                'publishers'
+            )
         base.reliability = QoSReliabilityPolicy.BEST_EFFORT
     if latched == len(publishers):
         base.durability = QoSDurabilityPolicy.TRANSIENT_LOCAL
@@ -101,6 +127,7 @@ def compatible_subscription_qos(
             warnings.append(
                 'Some, but not all, publishers are offering '
                 'QoSDurabilityPolicy.TRANSIENT_LOCAL. Falling back to '
-                'QoSDurabilityPolicy.VOLATILE as it will connect to all publishers')
+                'QoSDurabilityPolicy.VOLATILE as it will connect to all publishers'
+            )
         base.durability = QoSDurabilityPolicy.VOLATILE
     return base, warnings

@@ -21,8 +21,10 @@ class RateStats(NamedTuple):
 
     def format(self) -> str:
         """The two lines ros2cli prints for one report."""
-        return (f'average rate: {self.rate_hz:.3f}\n\tmin: {self.min_s:.3f}s '
-                f'max: {self.max_s:.3f}s std dev: {self.std_dev_s:.5f}s window: {self.window}')
+        return (
+            f'average rate: {self.rate_hz:.3f}\n\tmin: {self.min_s:.3f}s '
+            f'max: {self.max_s:.3f}s std dev: {self.std_dev_s:.5f}s window: {self.window}'
+        )
 
 
 class RateMonitor:
@@ -75,5 +77,6 @@ def interval_stats(intervals_ns: list[int]) -> RateStats:
     mean_ns = sum(intervals_ns) / count
     std_ns = math.sqrt(sum((x - mean_ns) ** 2 for x in intervals_ns) / count)
     rate_hz = 1e9 / mean_ns if mean_ns > 0 else 0.0
-    return RateStats(rate_hz, min(intervals_ns) * 1e-9, max(intervals_ns) * 1e-9,
-                     std_ns * 1e-9, count)
+    return RateStats(
+        rate_hz, min(intervals_ns) * 1e-9, max(intervals_ns) * 1e-9, std_ns * 1e-9, count
+    )

@@ -15,11 +15,11 @@ def split_type_name(type_name: str, interface_kind: str = 'msg') -> tuple[str, s
     if len(parts) == 2:
         parts = [parts[0], interface_kind, parts[1]]
     if len(parts) != 3 or not all(parts):
-        raise InvalidMessageTypeError(
-            type_name, "expected 'package/msg/Type' or 'package/Type'")
+        raise InvalidMessageTypeError(type_name, "expected 'package/msg/Type' or 'package/Type'")
     if parts[1] != interface_kind:
         raise InvalidMessageTypeError(
-            type_name, f"the middle part must be '{interface_kind}', not '{parts[1]}'")
+            type_name, f"the middle part must be '{interface_kind}', not '{parts[1]}'"
+        )
     return parts[0], parts[1], parts[2]
 
 
@@ -30,13 +30,14 @@ def get_message_class(type_name: str) -> Any:
         module = importlib.import_module(f'{package}.{kind}')
     except ModuleNotFoundError as error:
         raise InvalidMessageTypeError(
-            type_name, f"no interface package '{package}' is installed ({error})") from error
+            type_name, f"no interface package '{package}' is installed ({error})"
+        ) from error
     message_class = getattr(module, name, None)
     if message_class is None or not hasattr(message_class, 'get_fields_and_field_types'):
         known = sorted(n for n in dir(module) if not n.startswith('_') and n[0].isupper())
         raise InvalidMessageTypeError(
-            type_name, f"package '{package}' has no message '{name}' (it has: "
-            f"{', '.join(known)})")
+            type_name, f"package '{package}' has no message '{name}' (it has: {', '.join(known)})"
+        )
     return message_class
 
 

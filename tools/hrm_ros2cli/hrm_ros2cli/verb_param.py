@@ -48,26 +48,34 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_node_arguments(p)
     p.add_argument('node_name', nargs='?', help='Name of the ROS node')
     p.add_argument('--filter', help='Only parameters matching the regex expression are shown')
-    p.add_argument('--include-hidden-nodes', action='store_true',
-                   help='Consider hidden nodes as well')
-    p.add_argument('--param-prefixes', nargs='+', default=[],
-                   help='Only list parameters with the provided prefixes')
-    p.add_argument('--param-type', action='store_true',
-                   help='Print parameter types with parameter names')
+    p.add_argument(
+        '--include-hidden-nodes', action='store_true', help='Consider hidden nodes as well'
+    )
+    p.add_argument(
+        '--param-prefixes',
+        nargs='+',
+        default=[],
+        help='Only list parameters with the provided prefixes',
+    )
+    p.add_argument(
+        '--param-type', action='store_true', help='Print parameter types with parameter names'
+    )
     p.set_defaults(verb_main=main_list)
     p = verbs.add_parser('get', help='Get parameter')
     add_node_arguments(p)
     p.add_argument('node_name', help='Name of the ROS node')
-    p.add_argument('--include-hidden-nodes', action='store_true',
-                   help='Consider hidden nodes as well')
+    p.add_argument(
+        '--include-hidden-nodes', action='store_true', help='Consider hidden nodes as well'
+    )
     p.add_argument('parameter_name', help='Name of the parameter')
     p.add_argument('--hide-type', action='store_true', help='Hide the type information')
     p.set_defaults(verb_main=main_get)
     p = verbs.add_parser('set', help='Set parameter')
     add_node_arguments(p)
     p.add_argument('node_name', help='Name of the ROS node')
-    p.add_argument('--include-hidden-nodes', action='store_true',
-                   help='Consider hidden nodes as well')
+    p.add_argument(
+        '--include-hidden-nodes', action='store_true', help='Consider hidden nodes as well'
+    )
     p.add_argument('parameter_name', help='Name of the parameter')
     p.add_argument('value', help='Value of the parameter')
     p.set_defaults(verb_main=main_set)
@@ -91,7 +99,8 @@ def call_service(node: Node, service_type: Any, service_name: str, request: Any)
         response = future.result()
         if response is None:
             raise Ros2CliError(
-                f"Exception while calling service '{service_name}': {future.exception()}")
+                f"Exception while calling service '{service_name}': {future.exception()}"
+            )
         return response
     finally:
         node.destroy_client(client)
@@ -107,9 +116,13 @@ def parameter_label_and_value(value: ParameterValue) -> tuple[str, Any]:
         ParameterType.PARAMETER_BYTE_ARRAY: ('Byte values are:', value.byte_array_value),
         ParameterType.PARAMETER_BOOL_ARRAY: ('Boolean values are:', value.bool_array_value),
         ParameterType.PARAMETER_INTEGER_ARRAY: (
-            'Integer values are:', value.integer_array_value.tolist()),
+            'Integer values are:',
+            value.integer_array_value.tolist(),
+        ),
         ParameterType.PARAMETER_DOUBLE_ARRAY: (
-            'Double values are:', value.double_array_value.tolist()),
+            'Double values are:',
+            value.double_array_value.tolist(),
+        ),
         ParameterType.PARAMETER_STRING_ARRAY: ('String values are:', value.string_array_value),
         ParameterType.PARAMETER_NOT_SET: ('Parameter not set.', None),
     }
@@ -124,17 +137,21 @@ def main_list(args: argparse.Namespace) -> None:
     with CliNode(args, wait_for_discovery=not args.node_name) as node:
         if args.node_name:
             targets: list[NodeName] = [
-                require_node(node, args.node_name, include_hidden=args.include_hidden_nodes)]
+                require_node(node, args.node_name, include_hidden=args.include_hidden_nodes)
+            ]
         else:
             targets = get_node_names(node, include_hidden=args.include_hidden_nodes)
         for target in targets:
             request = ListParameters.Request(prefixes=args.param_prefixes)
             try:
                 response = call_service(
-                    node, ListParameters, f'{target.full_name}/list_parameters', request)
+                    node, ListParameters, f'{target.full_name}/list_parameters', request
+                )
             except Ros2CliError as error:
-                print(f"Exception while calling service of node '{target.full_name}': {error}",
-                      file=sys.stderr)
+                print(
+                    f"Exception while calling service of node '{target.full_name}': {error}",
+                    file=sys.stderr,
+                )
                 continue
             names = sorted(response.result.names)
             if regex is not None:
@@ -144,10 +161,14 @@ def main_list(args: argparse.Namespace) -> None:
             types: dict[str, str] = {}
             if args.param_type and names:
                 described = call_service(
-                    node, DescribeParameters, f'{target.full_name}/describe_parameters',
-                    DescribeParameters.Request(names=names))
-                types = {d.name: _TYPE_NAMES.get(d.type, str(d.type))
-                         for d in described.descriptors}
+                    node,
+                    DescribeParameters,
+                    f'{target.full_name}/describe_parameters',
+                    DescribeParameters.Request(names=names),
+                )
+                types = {
+                    d.name: _TYPE_NAMES.get(d.type, str(d.type)) for d in described.descriptors
+                }
             for name in names:
                 print(f'  {name} (type: {types[name]})' if args.param_type else f'  {name}')
 
@@ -157,8 +178,11 @@ def main_get(args: argparse.Namespace) -> str | None:
     with CliNode(args, wait_for_discovery=False) as node:
         target = require_node(node, args.node_name, include_hidden=args.include_hidden_nodes)
         response = call_service(
-            node, GetParameters, f'{target.full_name}/get_parameters',
-            GetParameters.Request(names=[args.parameter_name]))
+            node,
+            GetParameters,
+            f'{target.full_name}/get_parameters',
+            GetParameters.Request(names=[args.parameter_name]),
+        )
     if not response.values:
         return 'Parameter not set'
     label, value = parameter_label_and_value(response.values[0])
@@ -173,18 +197,25 @@ def main_get(args: argparse.Namespace) -> str | None:
 
 def main_set(args: argparse.Namespace) -> str | int | None:
     """`ros2 param set`: the value's type is guessed from YAML as ros2cli does."""
-    parameter = Parameter(name=args.parameter_name,
-                          value=get_parameter_value(string_value=args.value))
+    parameter = Parameter(
+        name=args.parameter_name, value=get_parameter_value(string_value=args.value)
+    )
     with CliNode(args, wait_for_discovery=False) as node:
-        target = require_node(node, absolute_node_name(args.node_name),
-                              include_hidden=args.include_hidden_nodes)
+        target = require_node(
+            node, absolute_node_name(args.node_name), include_hidden=args.include_hidden_nodes
+        )
         response = call_service(
-            node, SetParameters, f'{target.full_name}/set_parameters',
-            SetParameters.Request(parameters=[parameter]))
+            node,
+            SetParameters,
+            f'{target.full_name}/set_parameters',
+            SetParameters.Request(parameters=[parameter]),
+        )
     result = response.results[0]
     if result.successful:
         print('Set parameter successful' + (f': {result.reason}' if result.reason else ''))
         return None
-    print('Setting parameter failed' + (f': {result.reason}' if result.reason else ''),
-          file=sys.stderr)
+    print(
+        'Setting parameter failed' + (f': {result.reason}' if result.reason else ''),
+        file=sys.stderr,
+    )
     return 1

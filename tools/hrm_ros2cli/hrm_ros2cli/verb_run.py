@@ -24,12 +24,15 @@ _SI_KERNEL = 0x80  # si_code of a signal the kernel generated, e.g. Ctrl-C on th
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of `ros2 run`, as ros2cli declares them."""
     parser.add_argument(
-        '--prefix', help="Prefix command, which should go before the executable. Command must "
-        "be wrapped in quotes if it contains spaces (e.g. --prefix 'gdb -ex run --args').")
+        '--prefix',
+        help='Prefix command, which should go before the executable. Command must '
+        "be wrapped in quotes if it contains spaces (e.g. --prefix 'gdb -ex run --args').",
+    )
     parser.add_argument('package_name', help='Name of the ROS package')
     parser.add_argument('executable_name', help='Name of the executable')
     parser.add_argument(
-        'argv', nargs=argparse.REMAINDER, help='Pass arbitrary arguments to the executable')
+        'argv', nargs=argparse.REMAINDER, help='Pass arbitrary arguments to the executable'
+    )
 
 
 def get_executable_paths(package_name: str) -> list[str]:
@@ -50,8 +53,9 @@ def get_executable_paths(package_name: str) -> list[str]:
 
 def get_executable_path(package_name: str, executable_name: str) -> str:
     """The one executable named `executable_name` in the package, or ros2cli's error."""
-    matches = [p for p in get_executable_paths(package_name)
-               if os.path.basename(p) == executable_name]
+    matches = [
+        p for p in get_executable_paths(package_name) if os.path.basename(p) == executable_name
+    ]
     if not matches:
         raise Ros2CliError('No executable found')
     if len(matches) > 1:

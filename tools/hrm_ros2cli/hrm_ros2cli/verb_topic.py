@@ -52,25 +52,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     p = verbs.add_parser('list', help='Output a list of available topics')
     add_node_arguments(p)
-    p.add_argument('-t', '--show-types', action='store_true',
-                   help='Additionally show the topic type')
-    p.add_argument('-c', '--count-topics', action='store_true',
-                   help='Only display the number of topics discovered')
-    p.add_argument('--include-hidden-topics', action='store_true',
-                   help='Consider hidden topics as well')
-    p.add_argument('-v', '--verbose', action='store_true',
-                   help='List full details about each topic')
+    p.add_argument(
+        '-t', '--show-types', action='store_true', help='Additionally show the topic type'
+    )
+    p.add_argument(
+        '-c',
+        '--count-topics',
+        action='store_true',
+        help='Only display the number of topics discovered',
+    )
+    p.add_argument(
+        '--include-hidden-topics', action='store_true', help='Consider hidden topics as well'
+    )
+    p.add_argument(
+        '-v', '--verbose', action='store_true', help='List full details about each topic'
+    )
     p.set_defaults(verb_main=main_list)
 
     p = verbs.add_parser('info', help='Print information about a topic')
     add_node_arguments(p)
     p.add_argument('topic_name', help="Name of the ROS topic to get info (e.g. '/chatter')")
-    p.add_argument('-v', '--verbose', action='store_true',
-                   help='Prints detailed information like the node name, node namespace, '
-                        'topic type, GUID and QoS Profile of the publishers and subscribers')
+    p.add_argument(
+        '-v',
+        '--verbose',
+        action='store_true',
+        help='Prints detailed information like the node name, node namespace, '
+        'topic type, GUID and QoS Profile of the publishers and subscribers',
+    )
     p.set_defaults(verb_main=main_info)
 
-    p = verbs.add_parser('type', help='Print a topic\'s type')
+    p = verbs.add_parser('type', help="Print a topic's type")
     add_node_arguments(p)
     p.add_argument('topic_name', help="Name of the ROS topic to get type (e.g. '/chatter')")
     p.set_defaults(verb_main=main_type)
@@ -78,69 +89,139 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = verbs.add_parser('echo', help='Output messages from a topic')
     add_node_arguments(p)
     p.add_argument('topic_name', help="Name of the ROS topic to listen to (e.g. '/chatter')")
-    p.add_argument('message_type', nargs='?',
-                   help="Type of the ROS message (e.g. 'std_msgs/msg/String')")
+    p.add_argument(
+        'message_type', nargs='?', help="Type of the ROS message (e.g. 'std_msgs/msg/String')"
+    )
     qos_options.add_qos_arguments(p, 'subscribe', 'sensor_data')
-    p.add_argument('--csv', action='store_true',
-                   help='Output all recursive fields separated by commas')
-    p.add_argument('--field', type=str, default=None,
-                   help="Echo a selected field of a message. Use '.' to select sub-fields.")
-    p.add_argument('--full-length', '-f', action='store_true',
-                   help="Output all elements for arrays, bytes and strings longer than "
-                        "'--truncate-length'")
-    p.add_argument('--truncate-length', '-l', type=_unsigned_int,
-                   default=DEFAULT_TRUNCATE_LENGTH,
-                   help='The length to truncate arrays, bytes, and string to '
-                        '(default: %(default)s)')
+    p.add_argument(
+        '--csv', action='store_true', help='Output all recursive fields separated by commas'
+    )
+    p.add_argument(
+        '--field',
+        type=str,
+        default=None,
+        help="Echo a selected field of a message. Use '.' to select sub-fields.",
+    )
+    p.add_argument(
+        '--full-length',
+        '-f',
+        action='store_true',
+        help="Output all elements for arrays, bytes and strings longer than '--truncate-length'",
+    )
+    p.add_argument(
+        '--truncate-length',
+        '-l',
+        type=_unsigned_int,
+        default=DEFAULT_TRUNCATE_LENGTH,
+        help='The length to truncate arrays, bytes, and string to (default: %(default)s)',
+    )
     p.add_argument('--no-arr', action='store_true', help="Don't print array fields of messages")
     p.add_argument('--no-str', action='store_true', help="Don't print string fields of messages")
-    p.add_argument('--flow-style', action='store_true',
-                   help='Print collections in the flow style (not available with csv format)')
-    p.add_argument('--no-lost-messages', action='store_true',
-                   help="Don't report when a message is lost")
-    p.add_argument('--once', action='store_true',
-                   help='Print the first message received and then exit.')
-    p.add_argument('--timeout', metavar='N', type=_positive_float, default=None,
-                   help='Set a timeout in seconds for waiting')
+    p.add_argument(
+        '--flow-style',
+        action='store_true',
+        help='Print collections in the flow style (not available with csv format)',
+    )
+    p.add_argument(
+        '--no-lost-messages', action='store_true', help="Don't report when a message is lost"
+    )
+    p.add_argument(
+        '--once', action='store_true', help='Print the first message received and then exit.'
+    )
+    p.add_argument(
+        '--timeout',
+        metavar='N',
+        type=_positive_float,
+        default=None,
+        help='Set a timeout in seconds for waiting',
+    )
     p.set_defaults(verb_main=main_echo)
 
     p = verbs.add_parser('hz', help='Print the average publishing rate to screen')
     add_node_arguments(p)
     p.add_argument('topic_name', help="Name of the ROS topic to listen to (e.g. '/chatter')")
-    p.add_argument('--window', '-w', dest='window_size', type=_unsigned_int,
-                   default=DEFAULT_WINDOW_SIZE, metavar='WINDOW',
-                   help='window size, in # of messages, for calculating rate '
-                        '(default: %(default)s)')
-    p.add_argument('--filter', dest='filter_expr', default=None, metavar='EXPR',
-                   help='only measure messages matching the specified Python expression')
-    p.add_argument('--wall-time', dest='use_wtime', action='store_true',
-                   help='calculates rate using wall time which can be helpful when clock is '
-                        'not published during simulation')
+    p.add_argument(
+        '--window',
+        '-w',
+        dest='window_size',
+        type=_unsigned_int,
+        default=DEFAULT_WINDOW_SIZE,
+        metavar='WINDOW',
+        help='window size, in # of messages, for calculating rate (default: %(default)s)',
+    )
+    p.add_argument(
+        '--filter',
+        dest='filter_expr',
+        default=None,
+        metavar='EXPR',
+        help='only measure messages matching the specified Python expression',
+    )
+    p.add_argument(
+        '--wall-time',
+        dest='use_wtime',
+        action='store_true',
+        help='calculates rate using wall time which can be helpful when clock is '
+        'not published during simulation',
+    )
     p.set_defaults(verb_main=main_hz)
 
     p = verbs.add_parser('pub', help='Publish a message to a topic')
     p.add_argument('topic_name', help="Name of the ROS topic to publish to (e.g. '/chatter')")
     p.add_argument('message_type', help="Type of the ROS message (e.g. 'std_msgs/String')")
-    p.add_argument('values', nargs='?', default='{}',
-                   help="Values to fill the message with in YAML format (e.g. 'data: Hello "
-                        "World'), otherwise the message will be published with default values")
-    p.add_argument('-r', '--rate', metavar='N', type=_positive_float, default=1.0,
-                   help='Publishing rate in Hz (default: 1)')
-    p.add_argument('-p', '--print', metavar='N', type=int, default=1,
-                   help='Only print every N-th published message (default: 1)')
+    p.add_argument(
+        'values',
+        nargs='?',
+        default='{}',
+        help="Values to fill the message with in YAML format (e.g. 'data: Hello "
+        "World'), otherwise the message will be published with default values",
+    )
+    p.add_argument(
+        '-r',
+        '--rate',
+        metavar='N',
+        type=_positive_float,
+        default=1.0,
+        help='Publishing rate in Hz (default: 1)',
+    )
+    p.add_argument(
+        '-p',
+        '--print',
+        metavar='N',
+        type=int,
+        default=1,
+        help='Only print every N-th published message (default: 1)',
+    )
     group = p.add_mutually_exclusive_group()
     group.add_argument('-1', '--once', action='store_true', help='Publish one message and exit')
-    group.add_argument('-t', '--times', type=_unsigned_int, default=0,
-                       help='Publish this number of times and then exit')
-    p.add_argument('-w', '--wait-matching-subscriptions', type=_unsigned_int, default=None,
-                   help='Wait until finding the specified number of matching subscriptions. '
-                        'Defaults to 1 when using "-1"/"--once"/"--times", otherwise 0.')
-    p.add_argument('--max-wait-time-secs', type=_positive_float, default=None,
-                   help='Maximum wait time in seconds for --wait-matching-subscriptions '
-                        '(default: wait endlessly)')
-    p.add_argument('--keep-alive', metavar='N', type=_positive_float, default=0.1,
-                   help='Keep publishing node alive for N seconds after the last msg '
-                        '(default: 0.1)')
+    group.add_argument(
+        '-t',
+        '--times',
+        type=_unsigned_int,
+        default=0,
+        help='Publish this number of times and then exit',
+    )
+    p.add_argument(
+        '-w',
+        '--wait-matching-subscriptions',
+        type=_unsigned_int,
+        default=None,
+        help='Wait until finding the specified number of matching subscriptions. '
+        'Defaults to 1 when using "-1"/"--once"/"--times", otherwise 0.',
+    )
+    p.add_argument(
+        '--max-wait-time-secs',
+        type=_positive_float,
+        default=None,
+        help='Maximum wait time in seconds for --wait-matching-subscriptions '
+        '(default: wait endlessly)',
+    )
+    p.add_argument(
+        '--keep-alive',
+        metavar='N',
+        type=_positive_float,
+        default=0.1,
+        help='Keep publishing node alive for N seconds after the last msg (default: 0.1)',
+    )
     p.add_argument('-n', '--node-name', help='Name of the created publishing node')
     qos_options.add_qos_arguments(p, 'publish', 'default')
     add_node_arguments(p)
@@ -156,8 +237,9 @@ def main_list(args: argparse.Namespace) -> None:
     """`ros2 topic list`: one topic per line, sorted, `-t` adds `[type]`."""
     with CliNode(args) as node:
         topics = get_topic_names_and_types(node, include_hidden=args.include_hidden_topics)
-        counts = [(t, node.count_publishers(t.name), node.count_subscribers(t.name))
-                  for t in topics]
+        counts = [
+            (t, node.count_publishers(t.name), node.count_subscribers(t.name)) for t in topics
+        ]
     if args.count_topics:
         print(len(topics))
     elif args.verbose:
@@ -176,8 +258,13 @@ def main_list(args: argparse.Namespace) -> None:
 def main_info(args: argparse.Namespace) -> str | None:
     """`ros2 topic info`: type and endpoint counts, `-v` the endpoint blocks rclpy formats."""
     with CliNode(args, wait_for_discovery=False) as node:
-        wait_until(node, lambda n: any(
-            t.name == args.topic_name for t in get_topic_names_and_types(n, include_hidden=True)))
+        wait_until(
+            node,
+            lambda n: any(
+                t.name == args.topic_name
+                for t in get_topic_names_and_types(n, include_hidden=True)
+            ),
+        )
         for name, types in get_topic_names_and_types(node, include_hidden=True):  # noqa: B007
             if name == args.topic_name:
                 break
@@ -199,8 +286,12 @@ def main_info(args: argparse.Namespace) -> str | None:
 def main_type(args: argparse.Namespace) -> int | None:
     """`ros2 topic type`: the topic's types, one a line; exit 1 for an unknown topic."""
     with CliNode(args, wait_for_discovery=False) as node:
-        wait_until(node, lambda n: n.count_publishers(args.topic_name) > 0
-                   or n.count_subscribers(args.topic_name) > 0)
+        wait_until(
+            node,
+            lambda n: (
+                n.count_publishers(args.topic_name) > 0 or n.count_subscribers(args.topic_name) > 0
+            ),
+        )
         for name, types in get_topic_names_and_types(node, include_hidden=True):
             if name == args.topic_name:
                 print(*types, sep='\n')
@@ -229,8 +320,11 @@ def _select_field(msg: Any, field_path: list[str]) -> Any:
 
 
 def _message_lost(status: Any) -> None:
-    print('A message was lost!!!\n\ttotal count change:'
-          f'{status.total_count_change}\n\ttotal count: {status.total_count}', end='---\n')
+    print(
+        'A message was lost!!!\n\ttotal count change:'
+        f'{status.total_count_change}\n\ttotal count: {status.total_count}',
+        end='---\n',
+    )
 
 
 def main_echo(args: argparse.Namespace) -> None:
@@ -249,13 +343,25 @@ def main_echo(args: argparse.Namespace) -> None:
         if not hasattr(selected, '__slots__'):
             print(selected, end='\n---\n')
         elif args.csv:
-            print(message_yaml.message_to_csv(
-                selected, truncate_length=truncate_length, no_arr=args.no_arr,
-                no_str=args.no_str))
+            print(
+                message_yaml.message_to_csv(
+                    selected,
+                    truncate_length=truncate_length,
+                    no_arr=args.no_arr,
+                    no_str=args.no_str,
+                )
+            )
         else:
-            print(message_yaml.message_to_yaml(
-                selected, truncate_length=truncate_length, no_arr=args.no_arr,
-                no_str=args.no_str, flow_style=args.flow_style), end='---\n')
+            print(
+                message_yaml.message_to_yaml(
+                    selected,
+                    truncate_length=truncate_length,
+                    no_arr=args.no_arr,
+                    no_str=args.no_str,
+                    flow_style=args.flow_style,
+                ),
+                end='---\n',
+            )
 
     done: Future | None = Future() if (args.once or args.timeout) else None
     with CliNode(args, wait_for_discovery=args.message_type is not None) as node:
@@ -266,17 +372,22 @@ def main_echo(args: argparse.Namespace) -> None:
         else:
             qos, warnings = qos_options.compatible_subscription_qos(
                 QoSPresetProfiles.get_from_short_key(args.qos_profile),
-                node.get_publishers_info_by_topic(args.topic_name))
+                node.get_publishers_info_by_topic(args.topic_name),
+            )
             for warning in warnings:
                 print(warning)
         message_class = _resolve_message_class(node, args.topic_name, args.message_type)
         if args.timeout is not None:
             node.create_timer(args.timeout, lambda: done.done() or done.set_result(True))
-        callbacks = None if args.no_lost_messages else SubscriptionEventCallbacks(
-            message_lost=_message_lost)
+        callbacks = (
+            None
+            if args.no_lost_messages
+            else SubscriptionEventCallbacks(message_lost=_message_lost)
+        )
         try:
-            node.create_subscription(message_class, args.topic_name, on_message, qos,
-                                     event_callbacks=callbacks)
+            node.create_subscription(
+                message_class, args.topic_name, on_message, qos, event_callbacks=callbacks
+            )
         except UnsupportedEventTypeError:
             node.create_subscription(message_class, args.topic_name, on_message, qos)
         if done is not None:
@@ -313,8 +424,9 @@ def main_hz(args: argparse.Namespace) -> None:
             if monitor.time_reset:
                 print('time has reset, resetting counters')
 
-        node.create_subscription(get_message_class(message_type), args.topic_name, on_message,
-                                 qos_profile_sensor_data)
+        node.create_subscription(
+            get_message_class(message_type), args.topic_name, on_message, qos_profile_sensor_data
+        )
         while rclpy.ok():
             rclpy.spin_once(node, timeout_sec=_WAIT_POLL_S)
             stats = monitor.report()
@@ -340,7 +452,8 @@ def main_pub(args: argparse.Namespace) -> str | None:
         return 'The passed value needs to be a dictionary in YAML format'
     msg = message_class()
     stamp_setters = message_yaml.set_message_fields(
-        msg, values, expand_header_auto=True, expand_time_now=True)
+        msg, values, expand_header_auto=True, expand_time_now=True
+    )
     with CliNode(args, node_name=args.node_name) as node:
         publisher = node.create_publisher(message_class, args.topic_name, qos)
         waited_s = 0.0
@@ -349,8 +462,10 @@ def main_pub(args: argparse.Namespace) -> str | None:
             if ticks % 10 == 0:
                 print(f'Waiting for at least {wait_for} matching subscription(s)...')
             if args.max_wait_time_secs is not None and waited_s >= args.max_wait_time_secs:
-                return (f'Timed out waiting for subscribers: Expected {wait_for} subcribers '
-                        f'but only got {publisher.get_subscription_count()} subscribers')
+                return (
+                    f'Timed out waiting for subscribers: Expected {wait_for} subcribers '
+                    f'but only got {publisher.get_subscription_count()} subscribers'
+                )
             ticks += 1
             time.sleep(_WAIT_POLL_S)
             waited_s += _WAIT_POLL_S

@@ -82,10 +82,24 @@ def run_task(index: int, scenario: Path, out_dir: Path, real_time_factor: str) -
     try:
         with open(task_dir.with_suffix('.log'), 'w') as log:
             process = subprocess.Popen(
-                [sys.executable, '-m', 'hrm_bringup.demo', '--out', str(task_dir), '--scenario',
-                 str(scenario), '--real-time-factor', real_time_factor, '--timeout',
-                 f'{TASK_TIMEOUT_S:g}'], env=environment, stdout=log, stderr=subprocess.STDOUT,
-                start_new_session=True)
+                [
+                    sys.executable,
+                    '-m',
+                    'hrm_bringup.demo',
+                    '--out',
+                    str(task_dir),
+                    '--scenario',
+                    str(scenario),
+                    '--real-time-factor',
+                    real_time_factor,
+                    '--timeout',
+                    f'{TASK_TIMEOUT_S:g}',
+                ],
+                env=environment,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
             _, status, usage = os.wait4(process.pid, 0)
             process.returncode = os.waitstatus_to_exitcode(status)  # reaped here, not by Popen
     finally:
@@ -94,17 +108,39 @@ def run_task(index: int, scenario: Path, out_dir: Path, real_time_factor: str) -
     cpu_s = usage.ru_utime + usage.ru_stime
     summary_path = task_dir / 'summary.json'
     if not summary_path.is_file():
-        return TaskResult(index, scenario.stem, domain_id, False, False,
-                          f'no summary (see {task_dir.with_suffix(".log")})', 0.0, wall_s, cpu_s)
+        return TaskResult(
+            index,
+            scenario.stem,
+            domain_id,
+            False,
+            False,
+            f'no summary (see {task_dir.with_suffix(".log")})',
+            0.0,
+            wall_s,
+            cpu_s,
+        )
     summary = json.loads(summary_path.read_text())
-    outcome = (str(summary['refused']) if summary.get('refused')
-               else str(summary['console'].get('final_state')))
-    return TaskResult(index, scenario.stem, domain_id, True, bool(summary['success']), outcome,
-                      float(summary.get('task_duration_sim_s') or 0.0), wall_s, cpu_s)
+    outcome = (
+        str(summary['refused'])
+        if summary.get('refused')
+        else str(summary['console'].get('final_state'))
+    )
+    return TaskResult(
+        index,
+        scenario.stem,
+        domain_id,
+        True,
+        bool(summary['success']),
+        outcome,
+        float(summary.get('task_duration_sim_s') or 0.0),
+        wall_s,
+        cpu_s,
+    )
 
 
-def run_batch(scenarios: Sequence[Path], tasks: int, jobs: int, out_dir: Path,
-              real_time_factor: str = 'max') -> dict[str, Any]:
+def run_batch(
+    scenarios: Sequence[Path], tasks: int, jobs: int, out_dir: Path, real_time_factor: str = 'max'
+) -> dict[str, Any]:
     """Every task, at most `jobs` at a time; the records and totals (also in batch.json)."""
     if jobs < 1:
         raise ValueError(f'jobs {jobs}: expected at least 1')
@@ -112,29 +148,43 @@ def run_batch(scenarios: Sequence[Path], tasks: int, jobs: int, out_dir: Path,
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        results = list(pool.map(lambda item: run_task(item[0], item[1], out_dir,
-                                                      real_time_factor), enumerate(planned)))
-    report = {'jobs': jobs, 'real_time_factor': real_time_factor,
-              'totals': throughput(results, time.perf_counter() - started),
-              'tasks': [asdict(r) for r in results]}
+        results = list(
+            pool.map(
+                lambda item: run_task(item[0], item[1], out_dir, real_time_factor),
+                enumerate(planned),
+            )
+        )
+    report = {
+        'jobs': jobs,
+        'real_time_factor': real_time_factor,
+        'totals': throughput(results, time.perf_counter() - started),
+        'tasks': [asdict(r) for r in results],
+    }
     (out_dir / 'batch.json').write_text(json.dumps(report, indent=2) + '\n')
     return report
 
 
 def table(report: dict[str, Any]) -> str:
     """The batch as markdown: one row per task, then the totals."""
-    lines = ['| task | scenario | domain | success | outcome | task [s sim] | wall [s] | '
-             'CPU [s] |', '|---|---|---|---|---|---|---|---|']
+    lines = [
+        '| task | scenario | domain | success | outcome | task [s sim] | wall [s] | CPU [s] |',
+        '|---|---|---|---|---|---|---|---|',
+    ]
     for t in report['tasks']:
-        lines.append(f"| {t['index']} | {t['scenario']} | {t['domain_id']} | {t['success']} | "
-                     f"{t['outcome']} | {t['task_sim_s']:.1f} | {t['wall_s']:.1f} | "
-                     f"{t['cpu_s']:.1f} |")
+        lines.append(
+            f'| {t["index"]} | {t["scenario"]} | {t["domain_id"]} | {t["success"]} | '
+            f'{t["outcome"]} | {t["task_sim_s"]:.1f} | {t["wall_s"]:.1f} | '
+            f'{t["cpu_s"]:.1f} |'
+        )
     totals = report['totals']
-    lines += ['', f"{totals['tasks_ran']}/{totals['tasks']} tasks ran, "
-                  f"{totals['tasks_succeeded']} succeeded, {report['jobs']} at a time: "
-                  f"{totals['wall_s']:.1f} s wall, **{totals['tasks_per_hour']:.1f} tasks/hour**; "
-                  f"per task {totals['mean_task_wall_s']:.1f} s wall, "
-                  f"{totals['mean_task_cpu_s']:.1f} CPU-s (whole: bring-up, planning, run)"]
+    lines += [
+        '',
+        f'{totals["tasks_ran"]}/{totals["tasks"]} tasks ran, '
+        f'{totals["tasks_succeeded"]} succeeded, {report["jobs"]} at a time: '
+        f'{totals["wall_s"]:.1f} s wall, **{totals["tasks_per_hour"]:.1f} tasks/hour**; '
+        f'per task {totals["mean_task_wall_s"]:.1f} s wall, '
+        f'{totals["mean_task_cpu_s"]:.1f} CPU-s (whole: bring-up, planning, run)',
+    ]
     return '\n'.join(lines)
 
 
@@ -152,14 +202,26 @@ def default_scenarios() -> list[Path]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_bringup batch` and `make batch`."""
     parser = argparse.ArgumentParser(prog='batch', description=__doc__.split('\n\n')[0])
-    parser.add_argument('scenarios', nargs='*', type=Path,
-                        help='scenario YAML files (default: every shipped scenario)')
+    parser.add_argument(
+        'scenarios',
+        nargs='*',
+        type=Path,
+        help='scenario YAML files (default: every shipped scenario)',
+    )
     parser.add_argument('--jobs', type=int, default=2, help='graphs at once (2)')
-    parser.add_argument('--tasks', type=int, default=None,
-                        help='tasks in all, cycling through the scenarios (one each)')
+    parser.add_argument(
+        '--tasks',
+        type=int,
+        default=None,
+        help='tasks in all, cycling through the scenarios (one each)',
+    )
     parser.add_argument('--out', type=Path, default=Path('outputs/batch'))
-    parser.add_argument('--real-time-factor', default='max', type=_factor_text,
-                        help="each graph's pace: 'max' (unpaced, default) or a number")
+    parser.add_argument(
+        '--real-time-factor',
+        default='max',
+        type=_factor_text,
+        help="each graph's pace: 'max' (unpaced, default) or a number",
+    )
     args = parser.parse_args(argv)
     scenarios = args.scenarios or default_scenarios()
     missing = [str(s) for s in scenarios if not s.is_file()]
@@ -167,8 +229,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'batch: no such scenario: {", ".join(missing)}', file=sys.stderr)
         return 2
     try:
-        report = run_batch(scenarios, args.tasks or len(scenarios), args.jobs, args.out,
-                           args.real_time_factor)
+        report = run_batch(
+            scenarios, args.tasks or len(scenarios), args.jobs, args.out, args.real_time_factor
+        )
     except ValueError as error:
         print(f'batch: {error}', file=sys.stderr)
         return 2

@@ -69,8 +69,9 @@ class GraphWatcher:
 
     def visible(self) -> set[str]:
         """Fully qualified names of the nodes discovered so far."""
-        return {f'{ns.rstrip("/")}/{name}' for name, ns in
-                self.node.get_node_names_and_namespaces()}
+        return {
+            f'{ns.rstrip("/")}/{name}' for name, ns in self.node.get_node_names_and_namespaces()
+        }
 
     def spin_in_background(self) -> None:
         """Run the watcher node's callbacks (subscriptions added by readers of the run) on a
@@ -102,8 +103,9 @@ class GraphWatcher:
         rclpy.try_shutdown(context=self.context)
 
 
-def wait_until_up(group: ProcessGroup, watcher: GraphWatcher, names: Sequence[str],
-                  timeout_s: float) -> ChildExit | None:
+def wait_until_up(
+    group: ProcessGroup, watcher: GraphWatcher, names: Sequence[str], timeout_s: float
+) -> ChildExit | None:
     """Wait until every name is visible; a child dying first is returned. BringupError on
     timeout, naming the nodes still missing."""
     deadline = time.monotonic() + timeout_s
@@ -123,8 +125,13 @@ class RunningGraph:
     """The graph's processes plus the watcher: start, wait until up, watch, stop. With a
     network, every node runs on its host and this process moves to the desk host on start."""
 
-    def __init__(self, options: GraphOptions, log_dir: Path | None,
-                 startup_timeout_s: float = 60.0, network: SplitNetwork | None = None) -> None:
+    def __init__(
+        self,
+        options: GraphOptions,
+        log_dir: Path | None,
+        startup_timeout_s: float = 60.0,
+        network: SplitNetwork | None = None,
+    ) -> None:
         self.children: list[ChildSpec] = graph_children(options, share_directory)
         self.names = node_names(self.children)
         self.group = ProcessGroup(log_dir=log_dir)
@@ -143,8 +150,9 @@ class RunningGraph:
         children = self.children
         if self.network is not None:
             self.network.create()
-            environment = dds_environment(share_directory('hrm_bringup') / 'config'
-                                          / HEARTBEAT_PROFILE)
+            environment = dds_environment(
+                share_directory('hrm_bringup') / 'config' / HEARTBEAT_PROFILE
+            )
             os.environ.update(environment)  # the watcher and what this process starts later
             self.group.env.update(environment)
             self.network.enter('desk')
@@ -167,6 +175,7 @@ class RunningGraph:
 def _initial_positions(args: argparse.Namespace) -> tuple[float, ...]:
     if args.scenario is not None:
         from hrm_planner.scenario import load_scenario  # the bring-up needs it only here
+
         return tuple(float(q) for q in load_scenario(args.scenario).q_initial_rad)
     return tuple(math.radians(v) for v in args.initial_deg)
 
@@ -184,42 +193,88 @@ def real_time_factor(text: str) -> float:
 def build_parser() -> argparse.ArgumentParser:
     """The bring-up's command line."""
     parser = argparse.ArgumentParser(prog='bringup', description=__doc__.split('\n\n')[0])
-    parser.add_argument('--real-time-factor', type=real_time_factor, default=1.0,
-                        help="simulated seconds per wall second (1.0), or 'max': unpaced, as "
-                             'fast as the machine allows (the results are the same)')
-    parser.add_argument('--expect', action='append', default=[], metavar='NODE',
-                        help='also wait for this node (e.g. operator_console) to join before '
-                             'simulated time starts')
+    parser.add_argument(
+        '--real-time-factor',
+        type=real_time_factor,
+        default=1.0,
+        help="simulated seconds per wall second (1.0), or 'max': unpaced, as "
+        'fast as the machine allows (the results are the same)',
+    )
+    parser.add_argument(
+        '--expect',
+        action='append',
+        default=[],
+        metavar='NODE',
+        help='also wait for this node (e.g. operator_console) to join before '
+        'simulated time starts',
+    )
     parser.add_argument('--bag', default='', help='record the links into this bag folder')
     parser.add_argument('--no-monitor', action='store_true', help='without the bus monitor')
     start = parser.add_mutually_exclusive_group()
-    start.add_argument('--scenario', type=Path, default=None,
-                       help="start the joints at this scenario's q_initial")
-    start.add_argument('--initial-deg', type=float, nargs=7, default=list(PAPER_INITIAL_DEG),
-                       metavar='Q', help='initial joint angles [deg] (default: the paper\'s)')
-    parser.add_argument('--log-dir', type=Path, default=None,
-                        help='one log file per node here (default: a new temporary folder)')
-    parser.add_argument('--startup-timeout', type=float, default=60.0,
-                        help='wall seconds for every node to appear (60)')
-    parser.add_argument('--free-running', action='store_true',
-                        help='no lockstep: every node on the wall clock, no sim clock (late '
-                             'answers count as late answers, as on real hardware)')
-    parser.add_argument('--hosts', choices=HOST_MODES, default='one',
-                        help="'split': three hosts in network namespaces (desk, inspection, "
-                             "rig; needs root); 'one' (default): this machine's network")
-    parser.add_argument('--link-loss', type=float, default=0.0, metavar='PCT',
-                        help='with --hosts split: drop this share of the packets each host '
-                             'receives on its link (0)')
-    parser.add_argument('--netem', default='', metavar='ARGS',
-                        help="with --hosts split: tc netem arguments for every link, e.g. "
-                             "'delay 5ms 1ms reorder 25%%' (needs the kernel's netem)")
-    parser.add_argument('--no-vr', action='store_true',
-                        help='without the end camera and the VR overlay')
-    parser.add_argument('--viewer', action='store_true',
-                        help='with the live 3-D viewer (a web page on 127.0.0.1; URL printed)')
-    parser.add_argument('--clean-up', action='store_true',
-                        help='only delete the namespaces left by a split bring-up that was '
-                             'killed, and exit')
+    start.add_argument(
+        '--scenario', type=Path, default=None, help="start the joints at this scenario's q_initial"
+    )
+    start.add_argument(
+        '--initial-deg',
+        type=float,
+        nargs=7,
+        default=list(PAPER_INITIAL_DEG),
+        metavar='Q',
+        help="initial joint angles [deg] (default: the paper's)",
+    )
+    parser.add_argument(
+        '--log-dir',
+        type=Path,
+        default=None,
+        help='one log file per node here (default: a new temporary folder)',
+    )
+    parser.add_argument(
+        '--startup-timeout',
+        type=float,
+        default=60.0,
+        help='wall seconds for every node to appear (60)',
+    )
+    parser.add_argument(
+        '--free-running',
+        action='store_true',
+        help='no lockstep: every node on the wall clock, no sim clock (late '
+        'answers count as late answers, as on real hardware)',
+    )
+    parser.add_argument(
+        '--hosts',
+        choices=HOST_MODES,
+        default='one',
+        help="'split': three hosts in network namespaces (desk, inspection, "
+        "rig; needs root); 'one' (default): this machine's network",
+    )
+    parser.add_argument(
+        '--link-loss',
+        type=float,
+        default=0.0,
+        metavar='PCT',
+        help='with --hosts split: drop this share of the packets each host '
+        'receives on its link (0)',
+    )
+    parser.add_argument(
+        '--netem',
+        default='',
+        metavar='ARGS',
+        help='with --hosts split: tc netem arguments for every link, e.g. '
+        "'delay 5ms 1ms reorder 25%%' (needs the kernel's netem)",
+    )
+    parser.add_argument(
+        '--no-vr', action='store_true', help='without the end camera and the VR overlay'
+    )
+    parser.add_argument(
+        '--viewer',
+        action='store_true',
+        help='with the live 3-D viewer (a web page on 127.0.0.1; URL printed)',
+    )
+    parser.add_argument(
+        '--clean-up',
+        action='store_true',
+        help='only delete the namespaces left by a split bring-up that was killed, and exit',
+    )
     return parser
 
 
@@ -228,8 +283,7 @@ def network_for(hosts: str, link_loss_percent: float, netem: str = '') -> SplitN
     the combination makes no sense."""
     if hosts == 'one':
         if link_loss_percent or netem:
-            raise BringupError('--link-loss and --netem need --hosts split (links between '
-                               'hosts)')
+            raise BringupError('--link-loss and --netem need --hosts split (links between hosts)')
         return None
     return SplitNetwork(link_loss_percent, netem=netem)
 
@@ -240,17 +294,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(remove_ros_args(argv)[1:])
     if args.clean_up:
         removed = remove_stale()
-        print(f'removed {len(removed)} namespaces of killed split bring-ups'
-              + (f': {", ".join(removed)}' if removed else ''), flush=True)
+        print(
+            f'removed {len(removed)} namespaces of killed split bring-ups'
+            + (f': {", ".join(removed)}' if removed else ''),
+            flush=True,
+        )
         return 0
     try:
         network = network_for(args.hosts, args.link_loss, args.netem)
-        options = GraphOptions(real_time_factor=args.real_time_factor, bag_path=args.bag,
-                               monitor=not args.no_monitor,
-                               initial_positions_rad=_initial_positions(args),
-                               extra_participants=tuple(args.expect),
-                               lockstep=not args.free_running, vr=not args.no_vr,
-                               viewer=args.viewer)
+        options = GraphOptions(
+            real_time_factor=args.real_time_factor,
+            bag_path=args.bag,
+            monitor=not args.no_monitor,
+            initial_positions_rad=_initial_positions(args),
+            extra_participants=tuple(args.expect),
+            lockstep=not args.free_running,
+            vr=not args.no_vr,
+            viewer=args.viewer,
+        )
     except (BringupError, OSError, ValueError) as error:
         print(f'bringup: {error}', file=sys.stderr)
         return EXIT_USAGE
@@ -268,8 +329,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'starting {len(graph.children)} nodes (logs in {log_dir})', flush=True)
         died = graph.start()
         if network is not None:
-            print(f'hosts (run a command on one: tools/on_host HOST COMMAND ...):\n'
-                  f'{network.describe([c.name for c in graph.children])}', flush=True)
+            print(
+                f'hosts (run a command on one: tools/on_host HOST COMMAND ...):\n'
+                f'{network.describe([c.name for c in graph.children])}',
+                flush=True,
+            )
         if died is None and not stopping:
             print(f'all {len(graph.names)} nodes up', flush=True)
         while died is None and not stopping:

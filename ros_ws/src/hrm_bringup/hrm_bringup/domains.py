@@ -28,5 +28,6 @@ def claim_domain_id() -> tuple[int, IO[str]]:
             lock.close()
             continue
         return domain_id, lock
-    raise RuntimeError(f'every ROS_DOMAIN_ID in {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1} is '
-                       'held by another run')
+    raise RuntimeError(
+        f'every ROS_DOMAIN_ID in {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1} is held by another run'
+    )

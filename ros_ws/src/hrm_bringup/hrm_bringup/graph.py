@@ -45,30 +45,44 @@ class GraphOptions:
     target_source: str = 'scenario'  # 'vision': the notebook plans from the vision baseline
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.real_time_factor) and (
-                self.real_time_factor == 0.0 or 0.01 <= self.real_time_factor <= 100.0)):
-            raise BringupError(f'real-time factor {self.real_time_factor}: expected 0 (max) or '
-                               '0.01..100')
+        if not (
+            math.isfinite(self.real_time_factor)
+            and (self.real_time_factor == 0.0 or 0.01 <= self.real_time_factor <= 100.0)
+        ):
+            raise BringupError(
+                f'real-time factor {self.real_time_factor}: expected 0 (max) or 0.01..100'
+            )
         if not (math.isfinite(self.grace_s) and 0.05 <= self.grace_s <= 600.0):
             raise BringupError(f'grace {self.grace_s} s: expected 0.05..600')
         if self.target_source not in TARGET_SOURCES:
-            raise BringupError(f'target source {self.target_source!r}: expected one of '
-                               f'{TARGET_SOURCES}')
+            raise BringupError(
+                f'target source {self.target_source!r}: expected one of {TARGET_SOURCES}'
+            )
         if self.target_source == 'vision' and not self.vr:
             raise BringupError("target source 'vision' needs the VR (the end camera)")
         if len(self.initial_positions_rad) != JOINT_COUNT or not all(
-                math.isfinite(q) for q in self.initial_positions_rad):
-            raise BringupError(f'initial positions need {JOINT_COUNT} finite angles, got '
-                               f'{self.initial_positions_rad}')
+            math.isfinite(q) for q in self.initial_positions_rad
+        ):
+            raise BringupError(
+                f'initial positions need {JOINT_COUNT} finite angles, got '
+                f'{self.initial_positions_rad}'
+            )
 
 
 ShareLookup = Callable[[str], Path]
 """Package name -> its share directory (ament_index_python.get_package_share_directory)."""
 
 
-def _node(options: GraphOptions, share: ShareLookup, package: str, executable: str,
-          config_name: str, name: str, parameters: Sequence[str], sim_time: bool = True
-          ) -> ChildSpec:
+def _node(
+    options: GraphOptions,
+    share: ShareLookup,
+    package: str,
+    executable: str,
+    config_name: str,
+    name: str,
+    parameters: Sequence[str],
+    sim_time: bool = True,
+) -> ChildSpec:
     argv = [options.ros2, 'run', package, executable, '--ros-args']
     if sim_time and options.lockstep:
         argv += ['-p', 'use_sim_time:=true']
@@ -89,43 +103,96 @@ def graph_children(options: GraphOptions, share: ShareLookup) -> list[ChildSpec]
     (`lockstep` False) without the sim clock."""
     children: list[ChildSpec] = []
     for joint in range(1, JOINT_COUNT + 1):
-        children.append(_node(
-            options, share, 'hrm_joint_sim', 'joint_controller', 'joint_controller',
-            f'joint_controller_{joint}',
-            [f'joint_index:={joint}',
-             f'initial_position_rad:={float(options.initial_positions_rad[joint - 1])!r}']))
-    children.append(_node(options, share, 'hrm_joint_sim', 'central_controller',
-                          'central_controller', 'central_controller',
-                          [f'initial_positions_rad:={_float_list(options.initial_positions_rad)}']))
-    children.append(_node(options, share, 'hrm_ground_inspection', 'ground_inspection',
-                          'ground_inspection', 'ground_inspection',
-                          [f'bag_path:={options.bag_path}' if options.bag_path
-                           else "bag_path:=''"]))
+        children.append(
+            _node(
+                options,
+                share,
+                'hrm_joint_sim',
+                'joint_controller',
+                'joint_controller',
+                f'joint_controller_{joint}',
+                [
+                    f'joint_index:={joint}',
+                    f'initial_position_rad:={float(options.initial_positions_rad[joint - 1])!r}',
+                ],
+            )
+        )
+    children.append(
+        _node(
+            options,
+            share,
+            'hrm_joint_sim',
+            'central_controller',
+            'central_controller',
+            'central_controller',
+            [f'initial_positions_rad:={_float_list(options.initial_positions_rad)}'],
+        )
+    )
+    children.append(
+        _node(
+            options,
+            share,
+            'hrm_ground_inspection',
+            'ground_inspection',
+            'ground_inspection',
+            'ground_inspection',
+            [f'bag_path:={options.bag_path}' if options.bag_path else "bag_path:=''"],
+        )
+    )
     if options.monitor:
-        children.append(_node(options, share, 'hrm_msgs_py', 'bus_monitor', 'bus_monitor',
-                              'bus_monitor', ['print_lines:=false']))
-    children.append(_node(options, share, 'hrm_planner', 'notebook_planner', 'notebook_planner',
-                          'notebook_planner',
-                          ['target_source:=vision'] if options.target_source == 'vision' else []))
+        children.append(
+            _node(
+                options,
+                share,
+                'hrm_msgs_py',
+                'bus_monitor',
+                'bus_monitor',
+                'bus_monitor',
+                ['print_lines:=false'],
+            )
+        )
+    children.append(
+        _node(
+            options,
+            share,
+            'hrm_planner',
+            'notebook_planner',
+            'notebook_planner',
+            'notebook_planner',
+            ['target_source:=vision'] if options.target_source == 'vision' else [],
+        )
+    )
     expected = [child.name for child in children] + list(options.extra_participants)
     if options.vr:
-        children.append(_node(options, share, 'hrm_vr', 'end_camera', 'end_camera',
-                              'end_camera', []))
-        children.append(_node(options, share, 'hrm_vr', 'vr_overlay', 'vr_overlay',
-                              'vr_overlay', []))
+        children.append(
+            _node(options, share, 'hrm_vr', 'end_camera', 'end_camera', 'end_camera', [])
+        )
+        children.append(
+            _node(options, share, 'hrm_vr', 'vr_overlay', 'vr_overlay', 'vr_overlay', [])
+        )
     if options.target_source == 'vision':
-        children.append(_node(options, share, 'hrm_vr', 'vision_target', 'vision_target',
-                              'vision_target', []))
+        children.append(
+            _node(options, share, 'hrm_vr', 'vision_target', 'vision_target', 'vision_target', [])
+        )
     if options.viewer:
-        children.append(_node(options, share, 'hrm_vr', 'vr_viewer', 'vr_viewer',
-                              'vr_viewer', []))
+        children.append(_node(options, share, 'hrm_vr', 'vr_viewer', 'vr_viewer', 'vr_viewer', []))
     if not options.lockstep:
         return children
-    clock = _node(options, share, 'hrm_bringup', 'sim_clock', 'sim_clock', 'sim_clock',
-                  [f'real_time_factor:={float(options.real_time_factor)!r}',
-                   f'grace_s:={float(options.grace_s)!r}',
-                   f'start_paused:={str(options.start_paused).lower()}',
-                   f'expected_participants:=[{",".join(expected)}]'], sim_time=False)
+    clock = _node(
+        options,
+        share,
+        'hrm_bringup',
+        'sim_clock',
+        'sim_clock',
+        'sim_clock',
+        [
+            f'real_time_factor:={float(options.real_time_factor)!r}',
+            f'grace_s:={float(options.grace_s)!r}',
+            f'start_paused:={str(options.start_paused).lower()}',
+            f'expected_participants:=[{",".join(expected)}]',
+        ],
+        sim_time=False,
+    )
     return [clock, *children]
 
 

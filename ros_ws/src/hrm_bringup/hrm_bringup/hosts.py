@@ -66,11 +66,25 @@ class Host:
 HOSTS: tuple[Host, ...] = (
     # The end camera's video reaches the notebook on its own link, which is not emulated: the
     # camera runs beside the VR nodes that read it.
-    Host('desk', '198.18.0.1', ('operator_console', 'notebook_planner', 'hrm_bringup_watcher',
-                                'end_camera', 'vr_overlay', 'vr_viewer', 'vision_target')),
+    Host(
+        'desk',
+        '198.18.0.1',
+        (
+            'operator_console',
+            'notebook_planner',
+            'hrm_bringup_watcher',
+            'end_camera',
+            'vr_overlay',
+            'vr_viewer',
+            'vision_target',
+        ),
+    ),
     Host('inspection', '198.18.0.2', ('ground_inspection',)),
-    Host('rig', '198.18.0.3', ('sim_clock', 'central_controller', 'joint_controller_*',
-                               'bus_monitor')),
+    Host(
+        'rig',
+        '198.18.0.3',
+        ('sim_clock', 'central_controller', 'joint_controller_*', 'bus_monitor'),
+    ),
 )
 HOST_MODES = ('one', 'split')
 
@@ -96,7 +110,8 @@ def dds_environment(profile_file: Path) -> dict[str, str]:
 def check_loss_percent(loss_percent: float) -> float:
     """The loss share, checked: 0 <= loss < 50 % (a finite number)."""
     if isinstance(loss_percent, bool) or not (
-            isinstance(loss_percent, int | float) and 0.0 <= loss_percent < 50.0):
+        isinstance(loss_percent, int | float) and 0.0 <= loss_percent < 50.0
+    ):
         raise BringupError(f'link loss {loss_percent!r} %: expected 0 <= loss < 50')
     return float(loss_percent)
 
@@ -117,15 +132,20 @@ def _nft_rules(loss_percent: float) -> str:
     """An nftables table for a host: count what arrives on the link, drop loss_percent of it
     (silently, as a wire loses it: the sender is not told)."""
     threshold = round(loss_percent * 100)  # of 10000
-    drop = (f'    iifname "{LINK_DEVICE}" numgen random mod 10000 < {threshold} counter drop\n'
-            if threshold else '')
-    return (f'table ip {_NFT_TABLE} {{\n'
-            '  chain ingress {\n'
-            '    type filter hook input priority 0; policy accept;\n'
-            f'    iifname "{LINK_DEVICE}" counter\n'
-            f'{drop}'
-            '  }\n'
-            '}\n')
+    drop = (
+        f'    iifname "{LINK_DEVICE}" numgen random mod 10000 < {threshold} counter drop\n'
+        if threshold
+        else ''
+    )
+    return (
+        f'table ip {_NFT_TABLE} {{\n'
+        '  chain ingress {\n'
+        '    type filter hook input priority 0; policy accept;\n'
+        f'    iifname "{LINK_DEVICE}" counter\n'
+        f'{drop}'
+        '  }\n'
+        '}\n'
+    )
 
 
 def parse_counters(ruleset: str) -> tuple[int, int]:
@@ -145,8 +165,9 @@ def parse_counters(ruleset: str) -> tuple[int, int]:
 def run_command(argv: Sequence[str], stdin: str | None = None) -> str:
     """Run a network command; BringupError with its message when it fails."""
     try:
-        done = subprocess.run(list(argv), input=stdin, capture_output=True, text=True,
-                              timeout=30.0, check=False)
+        done = subprocess.run(
+            list(argv), input=stdin, capture_output=True, text=True, timeout=30.0, check=False
+        )
     except (OSError, subprocess.TimeoutExpired) as error:
         raise BringupError(f'{" ".join(argv)}: {error}') from None
     if done.returncode != 0:
@@ -172,8 +193,11 @@ def _kill_namespace(name: str) -> None:
     host), then delete it (a namespace this process is in goes when it exits)."""
     with contextlib.suppress(BringupError):
         for _ in range(50):
-            pids = [int(p) for p in run_command(['ip', 'netns', 'pids', name]).split()
-                    if int(p) != os.getpid()]
+            pids = [
+                int(p)
+                for p in run_command(['ip', 'netns', 'pids', name]).split()
+                if int(p) != os.getpid()
+            ]
             if not pids:
                 break
             for pid in pids:
@@ -186,16 +210,23 @@ def _kill_namespace(name: str) -> None:
 
 def stale_namespaces() -> list[str]:
     """The namespaces of split rigs whose bring-up process is gone."""
-    return [name for name in _namespaces()
-            if (found := _NAME.match(name)) and not pid_running(int(found.group(1)))]
+    return [
+        name
+        for name in _namespaces()
+        if (found := _NAME.match(name)) and not pid_running(int(found.group(1)))
+    ]
 
 
 def running_namespace(host: str) -> str | None:
     """The namespace of a host of a split rig whose bring-up runs (the one of the highest
     process id when several do), or None."""
-    running = [(int(found.group(1)), name) for name in _namespaces()
-               if (found := _NAME.match(name)) and found.group(2) == host
-               and pid_running(int(found.group(1)))]
+    running = [
+        (int(found.group(1)), name)
+        for name in _namespaces()
+        if (found := _NAME.match(name))
+        and found.group(2) == host
+        and pid_running(int(found.group(1)))
+    ]
     return max(running)[1] if running else None
 
 
@@ -223,8 +254,9 @@ def enter_namespace(name: str) -> None:
 class SplitNetwork:
     """The three hosts and their switch, for one bring-up: create, run in, count, destroy."""
 
-    def __init__(self, loss_percent: float = 0.0, owner_pid: int | None = None,
-                 netem: str = '') -> None:
+    def __init__(
+        self, loss_percent: float = 0.0, owner_pid: int | None = None, netem: str = ''
+    ) -> None:
         self.loss_percent = check_loss_percent(loss_percent)
         self.netem = check_netem(netem)
         self.owner_pid = os.getpid() if owner_pid is None else owner_pid
@@ -254,30 +286,72 @@ class SplitNetwork:
             name = self.namespace(host.name)
             port = f'v-{host.name}'
             self._add_namespace(name)
-            run_command(['ip', '-n', switch, 'link', 'add', port, 'type', 'veth', 'peer', 'name',
-                         LINK_DEVICE, 'netns', name])
+            run_command(
+                [
+                    'ip',
+                    '-n',
+                    switch,
+                    'link',
+                    'add',
+                    port,
+                    'type',
+                    'veth',
+                    'peer',
+                    'name',
+                    LINK_DEVICE,
+                    'netns',
+                    name,
+                ]
+            )
             run_command(['ip', '-n', switch, 'link', 'set', port, 'master', 'br0'])
             run_command(['ip', '-n', switch, 'link', 'set', port, 'up'])
             run_command(['ip', '-n', name, 'link', 'set', 'lo', 'up'])
-            run_command(['ip', '-n', name, 'addr', 'add',
-                         f'{host.address}/{SUBNET_PREFIX_LEN}', 'dev', LINK_DEVICE])
+            run_command(
+                [
+                    'ip',
+                    '-n',
+                    name,
+                    'addr',
+                    'add',
+                    f'{host.address}/{SUBNET_PREFIX_LEN}',
+                    'dev',
+                    LINK_DEVICE,
+                ]
+            )
             run_command(['ip', '-n', name, 'link', 'set', LINK_DEVICE, 'up'])
             # SUBNET discovery also multicasts: give it a route on the link
             run_command(['ip', '-n', name, 'route', 'add', '224.0.0.0/4', 'dev', LINK_DEVICE])
-            run_command(['ip', 'netns', 'exec', name, 'nft', '-f', '-'],
-                        stdin=_nft_rules(self.loss_percent))
+            run_command(
+                ['ip', 'netns', 'exec', name, 'nft', '-f', '-'],
+                stdin=_nft_rules(self.loss_percent),
+            )
             if self.netem:
                 self._add_netem(name)
 
     def _add_netem(self, name: str) -> None:
         try:
-            run_command(['ip', 'netns', 'exec', name, 'tc', 'qdisc', 'add', 'dev', LINK_DEVICE,
-                         'root', 'netem', *self.netem])
+            run_command(
+                [
+                    'ip',
+                    'netns',
+                    'exec',
+                    name,
+                    'tc',
+                    'qdisc',
+                    'add',
+                    'dev',
+                    LINK_DEVICE,
+                    'root',
+                    'netem',
+                    *self.netem,
+                ]
+            )
         except BringupError as error:
             if 'qdisc kind is unknown' in str(error):
-                raise BringupError('--netem needs the kernel\'s netem qdisc, which this kernel '
-                                   'lacks (CONFIG_NET_SCH_NETEM); --link-loss works without it'
-                                   ) from None
+                raise BringupError(
+                    "--netem needs the kernel's netem qdisc, which this kernel "
+                    'lacks (CONFIG_NET_SCH_NETEM); --link-loss works without it'
+                ) from None
             raise
 
     def _add_namespace(self, name: str) -> None:
@@ -296,8 +370,19 @@ class SplitNetwork:
         """Per host: packets that arrived on its link and those the loss rule dropped."""
         counters = {}
         for host in HOSTS:
-            text = run_command(['ip', 'netns', 'exec', self.namespace(host.name), 'nft', 'list',
-                                'table', 'ip', _NFT_TABLE])
+            text = run_command(
+                [
+                    'ip',
+                    'netns',
+                    'exec',
+                    self.namespace(host.name),
+                    'nft',
+                    'list',
+                    'table',
+                    'ip',
+                    _NFT_TABLE,
+                ]
+            )
             arrived, dropped = parse_counters(text)
             counters[host.name] = {'packets_in': arrived, 'packets_dropped': dropped}
         return counters
@@ -311,7 +396,10 @@ class SplitNetwork:
     def describe(self, nodes: Sequence[str]) -> str:
         """One line per host (its address, namespace and which of these nodes it runs), and
         the switch."""
-        lines = [f'  {host.name:<10} {host.address:<12} netns {self.namespace(host.name)}: '
-                 f'{", ".join(n for n in nodes if host.runs(n)) or "-"}' for host in HOSTS]
+        lines = [
+            f'  {host.name:<10} {host.address:<12} netns {self.namespace(host.name)}: '
+            f'{", ".join(n for n in nodes if host.runs(n)) or "-"}'
+            for host in HOSTS
+        ]
         lines.append(f'  {"switch":<10} {"":<12} netns {self.namespace("switch")}: bridge br0')
         return '\n'.join(lines)

@@ -24,8 +24,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     namespace = running_namespace(args[0])
     if namespace is None:
-        print('on_host: no split rig is running (ros2 run hrm_bringup bringup --hosts split)',
-              file=sys.stderr)
+        print(
+            'on_host: no split rig is running (ros2 run hrm_bringup bringup --hosts split)',
+            file=sys.stderr,
+        )
         return 1
     profile = Path(get_package_share_directory('hrm_bringup')) / 'config' / HEARTBEAT_PROFILE
     os.environ.update(dds_environment(profile))

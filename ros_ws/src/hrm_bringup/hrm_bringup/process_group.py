@@ -59,8 +59,13 @@ class ChildExit:
 class ProcessGroup:
     """The children of one bring-up, started in order, stopped all together."""
 
-    def __init__(self, env: Mapping[str, str] | None = None, log_dir: Path | None = None,
-                 interrupt_s: float = 8.0, terminate_s: float = 3.0) -> None:
+    def __init__(
+        self,
+        env: Mapping[str, str] | None = None,
+        log_dir: Path | None = None,
+        interrupt_s: float = 8.0,
+        terminate_s: float = 3.0,
+    ) -> None:
         self.env = dict(os.environ if env is None else env)
         self.log_dir = log_dir
         self.interrupt_s = interrupt_s
@@ -86,9 +91,14 @@ class ProcessGroup:
             self._logs.append(log)
             output = log
         try:
-            process = subprocess.Popen(list(spec.argv), env=self.env, stdin=subprocess.DEVNULL,
-                                       stdout=output, stderr=subprocess.STDOUT,
-                                       start_new_session=True)
+            process = subprocess.Popen(
+                list(spec.argv),
+                env=self.env,
+                stdin=subprocess.DEVNULL,
+                stdout=output,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
         except OSError as error:
             raise BringupError(f'cannot start {spec.name} ({spec.argv[0]}): {error}') from None
         self._children[spec.name] = process

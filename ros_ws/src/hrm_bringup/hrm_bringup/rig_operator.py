@@ -51,17 +51,24 @@ class RigOperator:
         self._clients: dict[str, AsyncParameterClient] = {}
         self.reports: dict[int, dict[str, Report]] = {}
         """stamp [ns, sim] -> status name -> report."""
-        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
-                                      1000)
+        self.node.create_subscription(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics, 1000
+        )
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         at = self.reports.setdefault(stamp, {})
         for status in msg.status:
-            level = status.level if isinstance(status.level, int) else int.from_bytes(
-                status.level, 'little')
-            at[status.name] = Report(_LEVELS.get(level, str(level)), status.message,
-                                     {kv.key: kv.value for kv in status.values})
+            level = (
+                status.level
+                if isinstance(status.level, int)
+                else int.from_bytes(status.level, 'little')
+            )
+            at[status.name] = Report(
+                _LEVELS.get(level, str(level)),
+                status.message,
+                {kv.key: kv.value for kv in status.values},
+            )
 
     def latest(self, name: str) -> Report | None:
         """The newest report of the status `name`."""
@@ -76,8 +83,10 @@ class RigOperator:
         while not done():
             if time.monotonic() > deadline:
                 clock = self.latest_clock()
-                raise AssertionError(f'timed out after {timeout_s:g} s waiting for {what}; '
-                                     f'the clock said {clock.values if clock else "nothing"}')
+                raise AssertionError(
+                    f'timed out after {timeout_s:g} s waiting for {what}; '
+                    f'the clock said {clock.values if clock else "nothing"}'
+                )
             self.executor.spin_once(timeout_sec=0.05)
 
     def report_at(self, name: str, at_or_after_s: float) -> Report | None:
@@ -95,8 +104,11 @@ class RigOperator:
         clock = self.latest_clock()
         granted_s = float(clock.values.get('sim_time_s', 0.0)) if clock else 0.0
         last_whole_s = float(int(granted_s))
-        self.spin_until(lambda: all(self.report_at(n, last_whole_s) for n in names), timeout_s,
-                        f'the reports {list(names)} of {last_whole_s:g} s')
+        self.spin_until(
+            lambda: all(self.report_at(n, last_whole_s) for n in names),
+            timeout_s,
+            f'the reports {list(names)} of {last_whole_s:g} s',
+        )
 
     def latest_clock(self) -> Report | None:
         """The newest report of the lockstep clock."""
@@ -117,7 +129,8 @@ class RigOperator:
     def set(self, node_name: str, **values: object) -> None:
         """Set parameters of a node (AssertionError with the node's reasons when refused)."""
         future = self._client(node_name).set_parameters(
-            [Parameter(k, value=v) for k, v in values.items()])
+            [Parameter(k, value=v) for k, v in values.items()]
+        )
         self.spin_until(future.done, 30.0, f'{node_name} parameters')
         results = future.result().results
         if not all(r.successful for r in results):
@@ -129,16 +142,18 @@ class RigOperator:
         self.spin_until(future.done, 30.0, f'{node_name} {name}')
         return parameter_value_to_python(future.result().values[0])
 
-    def run_until_paused(self, pause_at_s: float, timeout_s: float = 120.0,
-                         done: Callable[[], bool] | None = None) -> None:
+    def run_until_paused(
+        self, pause_at_s: float, timeout_s: float = 120.0, done: Callable[[], bool] | None = None
+    ) -> None:
         """Resume the clock and wait until it has paused again before `pause_at_s` (or until
         `done()` says waiting is pointless, e.g. the task ended and something else paused it)."""
         self.set('sim_clock', pause_at_s=pause_at_s)
         self.set('sim_clock', paused=False)
         self.wait_paused(timeout_s, f'the clock to pause before {pause_at_s} s', done)
 
-    def wait_paused(self, timeout_s: float, what: str,
-                    done: Callable[[], bool] | None = None) -> None:
+    def wait_paused(
+        self, timeout_s: float, what: str, done: Callable[[], bool] | None = None
+    ) -> None:
         """Wait until the clock reports itself paused."""
         last_poll = [0.0]
 

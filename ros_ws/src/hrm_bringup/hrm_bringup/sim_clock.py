@@ -31,18 +31,27 @@ class SimClockError(Exception):
 
 def check_real_time_factor(real_time_factor: float) -> float:
     """The factor as a float when it is 0 (unpaced) or in (0, MAX_REAL_TIME_FACTOR]."""
-    if isinstance(real_time_factor, bool) or not isinstance(real_time_factor, int | float) or not (
-            math.isfinite(real_time_factor) and 0.0 <= real_time_factor <= MAX_REAL_TIME_FACTOR):
-        raise SimClockError('real_time_factor', real_time_factor,
-                            f'0 (unpaced) or a number in (0, {MAX_REAL_TIME_FACTOR}]')
+    if (
+        isinstance(real_time_factor, bool)
+        or not isinstance(real_time_factor, int | float)
+        or not (
+            math.isfinite(real_time_factor) and 0.0 <= real_time_factor <= MAX_REAL_TIME_FACTOR
+        )
+    ):
+        raise SimClockError(
+            'real_time_factor',
+            real_time_factor,
+            f'0 (unpaced) or a number in (0, {MAX_REAL_TIME_FACTOR}]',
+        )
     return float(real_time_factor)
 
 
 class Pacer:
     """Maps granted instants to the wall times at which they may be released."""
 
-    def __init__(self, real_time_factor: float, paused: bool = False,
-                 max_lag_s: float = 0.2) -> None:
+    def __init__(
+        self, real_time_factor: float, paused: bool = False, max_lag_s: float = 0.2
+    ) -> None:
         self._rtf = check_real_time_factor(real_time_factor)
         self.paused = bool(paused)
         self.max_lag_s = max_lag_s

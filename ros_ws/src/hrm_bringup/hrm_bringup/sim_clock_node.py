@@ -47,8 +47,10 @@ WATCH_PERIOD_S = 0.05  # wall period of pacing releases, grace checks and livene
 
 def _float(description: str, low: float, high: float, read_only: bool) -> ParameterDescriptor:
     return ParameterDescriptor(
-        description=description, read_only=read_only,
-        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)])
+        description=description,
+        read_only=read_only,
+        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
+    )
 
 
 def _wall_s() -> float:
@@ -70,12 +72,15 @@ class SimClockNode(RigNode):
         self.diagnostics_period_ns = round(diagnostics * 1e9)
         self._next_diag_ns = 0
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, topic_qos(CLOCK_TOPIC))
-        self._roster_pub = self.create_publisher(String, LOCKSTEP_ROSTER_TOPIC,
-                                                 topic_qos(LOCKSTEP_ROSTER_TOPIC))
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                                      topic_qos(DIAGNOSTICS_TOPIC))
-        self.create_subscription(String, LOCKSTEP_REPORT_TOPIC, self._on_report,
-                                 topic_qos(LOCKSTEP_REPORT_TOPIC))
+        self._roster_pub = self.create_publisher(
+            String, LOCKSTEP_ROSTER_TOPIC, topic_qos(LOCKSTEP_ROSTER_TOPIC)
+        )
+        self._diagnostics_pub = self.create_publisher(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC)
+        )
+        self.create_subscription(
+            String, LOCKSTEP_REPORT_TOPIC, self._on_report, topic_qos(LOCKSTEP_REPORT_TOPIC)
+        )
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._admitted_wall_s = _wall_s()
         self._run_started: tuple[float, float] | None = None  # (sim_s, wall_s) at first grant
@@ -91,41 +96,98 @@ class SimClockNode(RigNode):
             'lockstep clock: real-time factor '
             + ('max (unpaced)' if rtf == 0.0 else f'{rtf:g}')
             + (' (paused)' if paused else '')
-            + (f', waiting for {sorted(expected)}' if expected else ''))
+            + (f', waiting for {sorted(expected)}' if expected else '')
+        )
 
     def _read_parameters(self) -> tuple[float, bool, float, list[str], float, float]:
-        rtf = self.declare_parameter('real_time_factor', 1.0, _float(
-            'simulated seconds per wall second (1.0 = wall clock, 0 = unpaced: as fast as the '
-            'graph goes); settable at run time', 0.0, MAX_REAL_TIME_FACTOR, False)).value
-        start_paused = self.declare_parameter('start_paused', False, ParameterDescriptor(
-            description='start with simulated time frozen (set paused:=false to run)',
-            read_only=True)).value
-        self.declare_parameter('paused', bool(start_paused), ParameterDescriptor(
-            description='simulated time frozen; settable at run time', read_only=False))
-        self.declare_parameter('pause_at_s', -1.0, _float(
-            'pause before the first instant at or after this simulated time [s] (-1: never); '
-            'settable: inject a fault or kill a node at a known instant, then resume', -1.0,
-            1e9, False))
-        grace = self.declare_parameter('grace_s', 2.0, _float(
-            'wall seconds a participant may hold the graph without a report before it is '
-            'dropped (dead or hung)', 0.05, 600.0, True)).value
-        expected = self.declare_parameter('expected_participants', [''], ParameterDescriptor(
-            description='node names that must join before simulated time starts',
-            read_only=True)).value
-        settle = self.declare_parameter('start_settle_s', 0.3, _float(
-            'wall seconds between the last admission before the start and the first instant '
-            '(DDS endpoint matching between the participants)', 0.0, 10.0, True)).value
-        diagnostics = self.declare_parameter('diagnostics_period_s', 1.0, _float(
-            '/diagnostics period [s, simulated]', 0.05, 60.0, True)).value
-        return (float(rtf), bool(start_paused), float(grace), [n for n in expected if n],
-                float(settle), float(diagnostics))
+        rtf = self.declare_parameter(
+            'real_time_factor',
+            1.0,
+            _float(
+                'simulated seconds per wall second (1.0 = wall clock, 0 = unpaced: as fast as the '
+                'graph goes); settable at run time',
+                0.0,
+                MAX_REAL_TIME_FACTOR,
+                False,
+            ),
+        ).value
+        start_paused = self.declare_parameter(
+            'start_paused',
+            False,
+            ParameterDescriptor(
+                description='start with simulated time frozen (set paused:=false to run)',
+                read_only=True,
+            ),
+        ).value
+        self.declare_parameter(
+            'paused',
+            bool(start_paused),
+            ParameterDescriptor(
+                description='simulated time frozen; settable at run time', read_only=False
+            ),
+        )
+        self.declare_parameter(
+            'pause_at_s',
+            -1.0,
+            _float(
+                'pause before the first instant at or after this simulated time [s] (-1: never); '
+                'settable: inject a fault or kill a node at a known instant, then resume',
+                -1.0,
+                1e9,
+                False,
+            ),
+        )
+        grace = self.declare_parameter(
+            'grace_s',
+            2.0,
+            _float(
+                'wall seconds a participant may hold the graph without a report before it is '
+                'dropped (dead or hung)',
+                0.05,
+                600.0,
+                True,
+            ),
+        ).value
+        expected = self.declare_parameter(
+            'expected_participants',
+            [''],
+            ParameterDescriptor(
+                description='node names that must join before simulated time starts',
+                read_only=True,
+            ),
+        ).value
+        settle = self.declare_parameter(
+            'start_settle_s',
+            0.3,
+            _float(
+                'wall seconds between the last admission before the start and the first instant '
+                '(DDS endpoint matching between the participants)',
+                0.0,
+                10.0,
+                True,
+            ),
+        ).value
+        diagnostics = self.declare_parameter(
+            'diagnostics_period_s',
+            1.0,
+            _float('/diagnostics period [s, simulated]', 0.05, 60.0, True),
+        ).value
+        return (
+            float(rtf),
+            bool(start_paused),
+            float(grace),
+            [n for n in expected if n],
+            float(settle),
+            float(diagnostics),
+        )
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         for parameter in parameters:
             try:
                 if parameter.name == 'pause_at_s':
-                    self.pause_at_ns = (-1 if parameter.value < 0
-                                        else round(float(parameter.value) * 1e9))
+                    self.pause_at_ns = (
+                        -1 if parameter.value < 0 else round(float(parameter.value) * 1e9)
+                    )
                 elif parameter.name == 'real_time_factor':
                     self.pacer.set_real_time_factor(float(parameter.value))
                 elif parameter.name == 'paused':
@@ -172,8 +234,9 @@ class SimClockNode(RigNode):
             if core.granted_ns is None and wall_s - self._admitted_wall_s < self.start_settle_s:
                 return
             if 0 <= self.pause_at_ns <= instant_ns:
-                self.set_parameters([Parameter('paused', value=True),
-                                     Parameter('pause_at_s', value=-1.0)])
+                self.set_parameters(
+                    [Parameter('paused', value=True), Parameter('pause_at_s', value=-1.0)]
+                )
                 self.get_logger().info(f'paused before {instant_ns * 1e-9:.6f} s (pause_at_s)')
                 self._publish_diagnostics()
                 return
@@ -199,15 +262,24 @@ class SimClockNode(RigNode):
             self.get_logger().error(f'dropped {dropped.name} from the lockstep: {dropped.reason}')
         self._advance()
         waiting = self._waiting_since_wall_s
-        if waiting is not None and wall_s - waiting > 1.0 and (
-                wall_s - self._last_wait_diag_wall_s > 1.0):
+        if (
+            waiting is not None
+            and wall_s - waiting > 1.0
+            and (wall_s - self._last_wait_diag_wall_s > 1.0)
+        ):
             self._last_wait_diag_wall_s = wall_s
             self._publish_diagnostics()
             missing = sorted(self.core.expected - set(self.core.members))
             self.get_logger().warning(
                 f'waiting {wall_s - waiting:.0f} s at {(self.core.granted_ns or 0) * 1e-9:.6f} s '
-                'on ' + (f'{missing} to join' if missing and self.core.granted_ns is None
-                         else str(self.core.blocker())), throttle_duration_sec=5.0)
+                'on '
+                + (
+                    f'{missing} to join'
+                    if missing and self.core.granted_ns is None
+                    else str(self.core.blocker())
+                ),
+                throttle_duration_sec=5.0,
+            )
 
     # ---- diagnostics -------------------------------------------------------------------------
 
@@ -221,31 +293,50 @@ class SimClockNode(RigNode):
     def _publish_diagnostics(self) -> None:
         core = self.core
         missing = sorted(core.expected - set(core.members))
-        blocker = f'start: waiting for {missing}' if missing and core.granted_ns is None else (
-            core.blocker())
-        waiting_s = (_wall_s() - self._waiting_since_wall_s
-                     if self._waiting_since_wall_s is not None else 0.0)
-        level = DiagnosticStatus.ERROR if core.dropped else (
-            DiagnosticStatus.WARN if waiting_s > 1.0 else DiagnosticStatus.OK)
+        blocker = (
+            f'start: waiting for {missing}'
+            if missing and core.granted_ns is None
+            else (core.blocker())
+        )
+        waiting_s = (
+            _wall_s() - self._waiting_since_wall_s
+            if self._waiting_since_wall_s is not None
+            else 0.0
+        )
+        level = (
+            DiagnosticStatus.ERROR
+            if core.dropped
+            else (DiagnosticStatus.WARN if waiting_s > 1.0 else DiagnosticStatus.OK)
+        )
         rtf = self.pacer.real_time_factor
         status = DiagnosticStatus(
-            level=level, name=f'{self.get_name()}: lockstep clock', hardware_id=CLOCK_TOPIC,
-            message=('dropped: ' + ', '.join(sorted({d.name for d in core.dropped}))
-                     if core.dropped
-                     else f'waiting {waiting_s:.1f} s on {blocker}' if waiting_s > 1.0
-                     else f'{len(core.members)} participants'))
+            level=level,
+            name=f'{self.get_name()}: lockstep clock',
+            hardware_id=CLOCK_TOPIC,
+            message=(
+                'dropped: ' + ', '.join(sorted({d.name for d in core.dropped}))
+                if core.dropped
+                else f'waiting {waiting_s:.1f} s on {blocker}'
+                if waiting_s > 1.0
+                else f'{len(core.members)} participants'
+            ),
+        )
         values = {
             'sim_time_s': f'{(core.granted_ns or 0) * 1e-9:.6f}',
             'real_time_factor_set': 'max' if rtf == 0.0 else f'{rtf:g}',
             'real_time_factor_achieved': f'{self.achieved_real_time_factor():.3f}',
-            'paused': str(self.pacer.paused), 'grants': str(core.grants),
+            'paused': str(self.pacer.paused),
+            'grants': str(core.grants),
             'reports': str(self.reports),
             'participants': ' '.join(sorted(core.members)),
-            'waiting_on': blocker or 'nothing', 'waiting_wall_s': f'{waiting_s:.3f}',
+            'waiting_on': blocker or 'nothing',
+            'waiting_wall_s': f'{waiting_s:.3f}',
             'bad_reports': str(self._bad_reports),
             'dropped_count': str(len(core.dropped)),
-            'dropped': '; '.join(f'{d.name} at {d.instant_ns * 1e-9:.6f} s: {d.reason}'
-                                 for d in core.dropped[-8:]) or 'none',
+            'dropped': '; '.join(
+                f'{d.name} at {d.instant_ns * 1e-9:.6f} s: {d.reason}' for d in core.dropped[-8:]
+            )
+            or 'none',
         }
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         array = DiagnosticArray()

@@ -41,7 +41,6 @@ class VrRecord:
     pngs: dict[str, str]
 
 
-
 class VrCapture:
     """Collects the VR topics; `finish` waits for the last overlay and writes the PNGs."""
 
@@ -53,12 +52,15 @@ class VrCapture:
         self._overlay_count = 0
         self._latest_overlay: Image | None = None
         self._errors_px: list[float] = []
-        node.create_subscription(Image, CAMERA_IMAGE_TOPIC, self._on_camera,
-                                 topic_qos(CAMERA_IMAGE_TOPIC))
-        node.create_subscription(Image, VR_OVERLAY_TOPIC, self._on_overlay,
-                                 topic_qos(VR_OVERLAY_TOPIC))
-        node.create_subscription(Float64, VR_MARK_ERROR_TOPIC, self._on_error,
-                                 topic_qos(VR_MARK_ERROR_TOPIC))
+        node.create_subscription(
+            Image, CAMERA_IMAGE_TOPIC, self._on_camera, topic_qos(CAMERA_IMAGE_TOPIC)
+        )
+        node.create_subscription(
+            Image, VR_OVERLAY_TOPIC, self._on_overlay, topic_qos(VR_OVERLAY_TOPIC)
+        )
+        node.create_subscription(
+            Float64, VR_MARK_ERROR_TOPIC, self._on_error, topic_qos(VR_MARK_ERROR_TOPIC)
+        )
 
     def _on_camera(self, msg: Image) -> None:
         with self._lock:
@@ -70,7 +72,8 @@ class VrCapture:
         with self._lock:
             self._overlay_count += 1
             if not self._overlays or math.floor(stamp / KEEP_EVERY_S) > math.floor(
-                    max(self._overlays) / KEEP_EVERY_S):
+                max(self._overlays) / KEEP_EVERY_S
+            ):
                 self._overlays[stamp] = msg
             self._latest_overlay = msg
 
@@ -87,8 +90,11 @@ class VrCapture:
             with self._lock:
                 last_camera = self._camera_stamps_s[-1] if self._camera_stamps_s else None
                 latest = self._latest_overlay
-            if last_camera is not None and latest is not None and (
-                    header_stamp_s(latest) >= last_camera - 1e-9):
+            if (
+                last_camera is not None
+                and latest is not None
+                and (header_stamp_s(latest) >= last_camera - 1e-9)
+            ):
                 break
             time.sleep(0.1)
         time.sleep(0.3)  # the last error value follows its overlay
@@ -102,8 +108,11 @@ class VrCapture:
         if overlays and stamps:
             end_s = stamps[-1]
             kept = sorted(overlays)
-            for label, when_s in (('start', start_s), ('mid', (start_s + end_s) / 2),
-                                  ('end', end_s)):
+            for label, when_s in (
+                ('start', start_s),
+                ('mid', (start_s + end_s) / 2),
+                ('end', end_s),
+            ):
                 stamp = min(kept, key=lambda s, w=when_s: (abs(s - w), -s))
                 path = out_dir / f'overlay_{label}.png'
                 rgb = rgb_from_msg(overlays[stamp])
@@ -111,12 +120,15 @@ class VrCapture:
                 pngs[label] = f'{path.name} (t = {stamp:.2f} s sim)'
         return VrRecord(
             camera_frames=len(stamps),
-            camera_image_rate_hz=_rate(stamps), camera_image_rate_wall_hz=_rate(walls),
+            camera_image_rate_hz=_rate(stamps),
+            camera_image_rate_wall_hz=_rate(walls),
             overlay_frames=count,
             overlay_pixel_error_first_px=errors[0] if errors else None,
             overlay_pixel_error_final_px=errors[-1] if errors else None,
             overlay_pixel_errors=len(errors),
-            last_frame_stamp_s=stamps[-1] if stamps else None, pngs=pngs)
+            last_frame_stamp_s=stamps[-1] if stamps else None,
+            pngs=pngs,
+        )
 
 
 def _rate(times_s: list[float]) -> float:

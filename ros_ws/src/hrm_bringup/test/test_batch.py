@@ -12,8 +12,17 @@ from hrm_bringup.domains import DOMAIN_IDS, claim_domain_id
 
 
 def _result(index: int, ran: bool = True, success: bool = True) -> TaskResult:
-    return TaskResult(index, 'paper_fig4', 10 + index, ran, success,
-                      'SUCCEEDED' if success else 'FAILED', 60.0, 40.0 + index, 50.0 + index)
+    return TaskResult(
+        index,
+        'paper_fig4',
+        10 + index,
+        ran,
+        success,
+        'SUCCEEDED' if success else 'FAILED',
+        60.0,
+        40.0 + index,
+        50.0 + index,
+    )
 
 
 def test_task_list_cycles_through_the_scenarios_in_order():
@@ -36,8 +45,11 @@ def test_throughput_counts_tasks_that_ran_over_the_batch_wall_time():
 
 
 def test_table_has_a_row_per_task_and_the_totals():
-    report = {'jobs': 2, 'tasks': [vars(_result(0)), vars(_result(1))],
-              'totals': throughput([_result(0), _result(1)], 90.0)}
+    report = {
+        'jobs': 2,
+        'tasks': [vars(_result(0)), vars(_result(1))],
+        'totals': throughput([_result(0), _result(1)], 90.0),
+    }
     text = table(report)
     assert text.count('| paper_fig4 |') == 2
     assert '2/2 tasks ran, 2 succeeded, 2 at a time: 90.0 s wall, **80.0 tasks/hour**' in text

@@ -25,18 +25,21 @@ from hrm_msgs_py.topics import (
 from hrm_msgs_py.udp_link import DatagramWriter
 from hrm_planner.scenario import parse_scenario
 
-SCENARIO = parse_scenario({
-    'name': 'demo_test',
-    'locked_joints_deg': {1: 0.0, 2: -180.0, 6: 0.0, 7: 90.0},
-    'q_initial_deg': [0, -180, -136.93, -74.31, 24.57, 0, 90],
-    'q_target_deg': [0, -180, -139.92, 40.68, 20.57, 0, 90],
-})
+SCENARIO = parse_scenario(
+    {
+        'name': 'demo_test',
+        'locked_joints_deg': {1: 0.0, 2: -180.0, 6: 0.0, 7: 90.0},
+        'q_initial_deg': [0, -180, -136.93, -74.31, 24.57, 0, 90],
+        'q_target_deg': [0, -180, -139.92, 40.68, 20.57, 0, 90],
+    }
+)
 KEY = bytes(range(32))
 
 
 def _joint_state(t_s: float, q: np.ndarray, v: np.ndarray) -> bytes:
-    msg = JointState(name=[f'joint{i}' for i in range(1, 8)], position=q.tolist(),
-                     velocity=v.tolist())
+    msg = JointState(
+        name=[f'joint{i}' for i in range(1, 8)], position=q.tolist(), velocity=v.tolist()
+    )
     msg.header.stamp.sec = math.floor(t_s)
     msg.header.stamp.nanosec = round((t_s - math.floor(t_s)) * 1e9)
     return serialize_message(msg)
@@ -44,10 +47,15 @@ def _joint_state(t_s: float, q: np.ndarray, v: np.ndarray) -> bytes:
 
 def _write_bag(bag: Path) -> np.ndarray:
     """10 s of joint states at 20 Hz, a START at 2 s, 3 commands, SUCCEEDED at 8 s."""
-    names = (JOINT_STATES_TOPIC, UDP_CONSOLE_TO_NOTEBOOK, UDP_NOTEBOOK_TO_CONSOLE,
-             UDP_NOTEBOOK_TO_INSPECTION)
-    recorder = BagRecorder(bag, [RecordedTopic(n, topic_spec(n).type_name, topic_spec(n).qos)
-                                 for n in names])
+    names = (
+        JOINT_STATES_TOPIC,
+        UDP_CONSOLE_TO_NOTEBOOK,
+        UDP_NOTEBOOK_TO_CONSOLE,
+        UDP_NOTEBOOK_TO_INSPECTION,
+    )
+    recorder = BagRecorder(
+        bag, [RecordedTopic(n, topic_spec(n).type_name, topic_spec(n).qos) for n in names]
+    )
     console, notebook = DatagramWriter(key=KEY), DatagramWriter(key=KEY)
     q0 = np.array(SCENARIO.q_initial_rad)
     qs = []
@@ -60,13 +68,16 @@ def _write_bag(bag: Path) -> np.ndarray:
         qs.append(q)
         recorder.write(JOINT_STATES_TOPIC, _joint_state(t, q, v), round(t * 1e9))
     for t, payload, topic, writer in (
-            (2.0, Start(5), UDP_CONSOLE_TO_NOTEBOOK, console),
-            (2.05, JointCommandSet(2.05, tuple(q0), (0.0,) * 7), UDP_NOTEBOOK_TO_INSPECTION,
-             notebook),
-            (2.1, JointCommandSet(2.1, tuple(q0), (0.0,) * 7), UDP_NOTEBOOK_TO_INSPECTION,
-             notebook),
-            (8.0, Status(5, TaskState.SUCCEEDED, 1.0, 1000.0, 0.001), UDP_NOTEBOOK_TO_CONSOLE,
-             notebook)):
+        (2.0, Start(5), UDP_CONSOLE_TO_NOTEBOOK, console),
+        (2.05, JointCommandSet(2.05, tuple(q0), (0.0,) * 7), UDP_NOTEBOOK_TO_INSPECTION, notebook),
+        (2.1, JointCommandSet(2.1, tuple(q0), (0.0,) * 7), UDP_NOTEBOOK_TO_INSPECTION, notebook),
+        (
+            8.0,
+            Status(5, TaskState.SUCCEEDED, 1.0, 1000.0, 0.001),
+            UDP_NOTEBOOK_TO_CONSOLE,
+            notebook,
+        ),
+    ):
         data = serialize_message(datagram_to_msg(writer.encode(payload, round(t * 1e9))))
         recorder.write(topic, data, round(t * 1e9))
     recorder.close()
@@ -100,7 +111,8 @@ def test_executed_trajectory_for_the_checker(tmp_path: Path):
 
 def test_no_start_is_an_error():
     """A bag without the console's START cannot give an executed trajectory."""
-    empty = BagContents({}, np.zeros(1), np.zeros((1, 7)), np.zeros((1, 7)), None, None, None,
-                         0, 0)
+    empty = BagContents(
+        {}, np.zeros(1), np.zeros((1, 7)), np.zeros((1, 7)), None, None, None, 0, 0
+    )
     with pytest.raises(DemoError, match='no START'):
         executed_trajectory(empty, SCENARIO)

@@ -12,8 +12,14 @@ import pytest
 from hrm_bringup.graph import PAPER_INITIAL_DEG, GraphOptions, graph_children, node_names
 from hrm_bringup.process_group import BringupError
 
-EXPECTED = ['/sim_clock', *(f'/joint_controller_{i}' for i in range(1, 8)),
-            '/central_controller', '/ground_inspection', '/bus_monitor', '/notebook_planner']
+EXPECTED = [
+    '/sim_clock',
+    *(f'/joint_controller_{i}' for i in range(1, 8)),
+    '/central_controller',
+    '/ground_inspection',
+    '/bus_monitor',
+    '/notebook_planner',
+]
 
 
 def _share(tmp_path: Path):
@@ -45,8 +51,12 @@ def test_the_vr_nodes_listen_and_are_never_waited_for(tmp_path):
     assert vr['end_camera'][:4] == ('ros2', 'run', 'hrm_vr', 'end_camera')
     clock = ' '.join(vr['sim_clock'])
     assert 'end_camera' not in clock and 'vr_overlay' not in clock
-    vision = {c.name: c.argv for c in graph_children(
-        GraphOptions(vr=True, target_source='vision', viewer=True), _share(tmp_path))}
+    vision = {
+        c.name: c.argv
+        for c in graph_children(
+            GraphOptions(vr=True, target_source='vision', viewer=True), _share(tmp_path)
+        )
+    }
     assert list(vision)[-2:] == ['vision_target', 'vr_viewer']
     assert 'target_source:=vision' in vision['notebook_planner']
     assert 'target_source:=vision' not in vr['notebook_planner']
@@ -66,8 +76,12 @@ def test_command_lines(tmp_path):
     assert 'use_sim_time:=true' not in clock and 'real_time_factor:=4.0' in clock
     expected = [name for name in children if name != 'sim_clock']
     assert f'expected_participants:=[{",".join(expected)}]' in clock
-    with_console = {c.name: c.argv for c in graph_children(
-        GraphOptions(extra_participants=('operator_console',)), _share(tmp_path))}
+    with_console = {
+        c.name: c.argv
+        for c in graph_children(
+            GraphOptions(extra_participants=('operator_console',)), _share(tmp_path)
+        )
+    }
     assert ',operator_console]' in ' '.join(with_console['sim_clock'])
     joint3 = children['joint_controller_3']
     assert joint3[:4] == ('ros2', 'run', 'hrm_joint_sim', 'joint_controller')
@@ -78,15 +92,23 @@ def test_command_lines(tmp_path):
     assert '--params-file' not in children['notebook_planner']
     assert 'bag_path:=/tmp/b' in children['ground_inspection']
     assert "bag_path:=''" in graph_children(GraphOptions(), _share(tmp_path))[9].argv
-    assert 'real_time_factor:=0.0' in graph_children(GraphOptions(real_time_factor=0.0),
-                                                     _share(tmp_path))[0].argv  # max
+    assert (
+        'real_time_factor:=0.0'
+        in graph_children(GraphOptions(real_time_factor=0.0), _share(tmp_path))[0].argv
+    )  # max
 
 
-@pytest.mark.parametrize('kwargs', [{'real_time_factor': -1.0}, {'real_time_factor': math.inf},
-                                    {'real_time_factor': 0.001},
-                                    {'initial_positions_rad': (0.0,) * 6},
-                                    {'initial_positions_rad': (math.nan,) * 7},
-                                    {'grace_s': 0.0}])
+@pytest.mark.parametrize(
+    'kwargs',
+    [
+        {'real_time_factor': -1.0},
+        {'real_time_factor': math.inf},
+        {'real_time_factor': 0.001},
+        {'initial_positions_rad': (0.0,) * 6},
+        {'initial_positions_rad': (math.nan,) * 7},
+        {'grace_s': 0.0},
+    ],
+)
 def test_bad_options(kwargs):
     """Out-of-range options raise BringupError."""
     with pytest.raises(BringupError):

@@ -29,7 +29,8 @@ from hrm_bringup.process_group import BringupError
 
 needs_root = pytest.mark.skipif(
     os.geteuid() != 0 or shutil.which('nft') is None,
-    reason='building hosts needs root and nftables (make installs nftables)')
+    reason='building hosts needs root and nftables (make installs nftables)',
+)
 
 
 def test_module_does_not_import_rclpy():
@@ -44,9 +45,13 @@ def test_every_node_of_the_graph_runs_on_the_host_of_its_box_of_the_rig():
     children = graph_children(GraphOptions(), lambda package: Path('/nonexistent'))
     placed = {child.name: host_of(child.name).name for child in children}
     assert placed == {
-        'sim_clock': 'rig', **{f'joint_controller_{i}': 'rig' for i in range(1, 8)},
-        'central_controller': 'rig', 'ground_inspection': 'inspection', 'bus_monitor': 'rig',
-        'notebook_planner': 'desk'}
+        'sim_clock': 'rig',
+        **{f'joint_controller_{i}': 'rig' for i in range(1, 8)},
+        'central_controller': 'rig',
+        'ground_inspection': 'inspection',
+        'bus_monitor': 'rig',
+        'notebook_planner': 'desk',
+    }
     assert host_of('operator_console').name == 'desk'
     for child in children:
         assert sum(host.runs(child.name) for host in HOSTS) == 1
@@ -56,10 +61,12 @@ def test_every_node_of_the_graph_runs_on_the_host_of_its_box_of_the_rig():
 
 def test_dds_settings_are_the_standard_ros2_ones_with_every_host_as_a_static_peer():
     env = dds_environment(Path('/x/fastdds_split.xml'))
-    assert env == {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET',
-                   'ROS_STATIC_PEERS': '198.18.0.1;198.18.0.2;198.18.0.3',
-                   'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
-                   'FASTRTPS_DEFAULT_PROFILES_FILE': '/x/fastdds_split.xml'}
+    assert env == {
+        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET',
+        'ROS_STATIC_PEERS': '198.18.0.1;198.18.0.2;198.18.0.3',
+        'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
+        'FASTRTPS_DEFAULT_PROFILES_FILE': '/x/fastdds_split.xml',
+    }
     # RFC 2544 benchmarking range: never routed
     assert all(host.address.startswith('198.18.') for host in HOSTS)
 
@@ -67,7 +74,15 @@ def test_dds_settings_are_the_standard_ros2_ones_with_every_host_as_a_static_pee
 def test_wrapped_command_runs_in_the_nodes_host_namespace():
     network = SplitNetwork(owner_pid=4242)
     assert network.wrap('joint_controller_3', ('ros2', 'run', 'a', 'b')) == (
-        'ip', 'netns', 'exec', 'hrm4242-rig', 'ros2', 'run', 'a', 'b')
+        'ip',
+        'netns',
+        'exec',
+        'hrm4242-rig',
+        'ros2',
+        'run',
+        'a',
+        'b',
+    )
     assert network.namespace('switch') == 'hrm4242-switch'
 
 
@@ -89,10 +104,12 @@ def test_loss_rule_drops_its_share_out_of_ten_thousand_and_counts_both():
     assert 'iifname "eth0" counter\n' in rules
     assert 'iifname "eth0" numgen random mod 10000 < 500 counter drop' in rules
     assert 'drop' not in _nft_rules(0.0)
-    listed = ('table ip hrm_link {\n chain ingress {\n  type filter hook input priority '
-              'filter; policy accept;\n  iifname "eth0" counter packets 1200 bytes 9\n'
-              '  iifname "eth0" numgen random mod 10000 < 500 counter packets 61 bytes 3 drop\n'
-              ' }\n}\n')
+    listed = (
+        'table ip hrm_link {\n chain ingress {\n  type filter hook input priority '
+        'filter; policy accept;\n  iifname "eth0" counter packets 1200 bytes 9\n'
+        '  iifname "eth0" numgen random mod 10000 < 500 counter packets 61 bytes 3 drop\n'
+        ' }\n}\n'
+    )
     assert parse_counters(listed) == (1200, 61)
     assert parse_counters('table ip hrm_link {\n}\n') == (0, 0)
 
@@ -124,14 +141,20 @@ def test_network_is_built_counts_and_loses_packets_and_leaves_nothing(tmp_path: 
     network.create()
     try:
         names = [network.namespace(h) for h in ('switch', 'desk', 'inspection', 'rig')]
-        listed = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True,
-                                check=True).stdout
+        listed = subprocess.run(
+            ['ip', 'netns', 'list'], capture_output=True, text=True, check=True
+        ).stdout
         assert all(name in listed for name in names)
         received = subprocess.Popen(
             ['ip', 'netns', 'exec', network.namespace('rig'), sys.executable, '-c', _RECEIVER],
-            stdout=subprocess.PIPE, text=True)
-        subprocess.run(['ip', 'netns', 'exec', network.namespace('desk'), sys.executable, '-c',
-                        _SENDER], check=True, timeout=60)
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        subprocess.run(
+            ['ip', 'netns', 'exec', network.namespace('desk'), sys.executable, '-c', _SENDER],
+            check=True,
+            timeout=60,
+        )
         arrived = int(received.communicate(timeout=30)[0])
         rig = network.link_counters()['rig']
         assert rig['packets_in'] == 400
@@ -139,15 +162,23 @@ def test_network_is_built_counts_and_loses_packets_and_leaves_nothing(tmp_path: 
         assert arrived == 400 - rig['packets_dropped']
     finally:
         network.destroy()
-    listed = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True,
-                            check=True).stdout
+    listed = subprocess.run(
+        ['ip', 'netns', 'list'], capture_output=True, text=True, check=True
+    ).stdout
     assert not any(name in listed for name in names)
     assert not [n for n in stale_namespaces() if n.startswith(f'hrm{os.getpid()}-')]
 
 
 def test_netem_arguments_are_words_and_numbers_with_units():
     assert check_netem('delay 5ms 1ms loss 5% reorder 25%') == (
-        'delay', '5ms', '1ms', 'loss', '5%', 'reorder', '25%')
+        'delay',
+        '5ms',
+        '1ms',
+        'loss',
+        '5%',
+        'reorder',
+        '25%',
+    )
     assert check_netem('') == ()
     with pytest.raises(BringupError, match=r'not netem arguments: \$\(reboot\) ;'):
         check_netem('delay $(reboot) ;')
@@ -160,6 +191,7 @@ def _kernel_has_netem() -> bool:
     if not config.is_file():
         return True  # unknown: the test then expects netem to work
     import gzip
+
     return 'CONFIG_NET_SCH_NETEM=' in gzip.decompress(config.read_bytes()).decode()
 
 
@@ -172,15 +204,29 @@ def test_netem_is_applied_to_every_link_or_refused_with_the_reason():
         with pytest.raises(BringupError, match=r'lacks \(CONFIG_NET_SCH_NETEM\)'):
             network.create()
         assert network.created == []
-        assert not [n for n in stale_namespaces() + _listed() if n.startswith(
-            f'hrm{os.getpid()}-')]
+        assert not [
+            n for n in stale_namespaces() + _listed() if n.startswith(f'hrm{os.getpid()}-')
+        ]
         return
     network.create()
     try:
         for host in HOSTS:
-            shown = subprocess.run(['ip', 'netns', 'exec', network.namespace(host.name), 'tc',
-                                    'qdisc', 'show', 'dev', 'eth0'], capture_output=True,
-                                   text=True, check=True).stdout
+            shown = subprocess.run(
+                [
+                    'ip',
+                    'netns',
+                    'exec',
+                    network.namespace(host.name),
+                    'tc',
+                    'qdisc',
+                    'show',
+                    'dev',
+                    'eth0',
+                ],
+                capture_output=True,
+                text=True,
+                check=True,
+            ).stdout
             assert 'netem' in shown and 'delay 5ms' in shown, shown
     finally:
         network.destroy()

@@ -16,11 +16,19 @@ from hrm_bringup.process_group import BringupError, ChildExit, ChildSpec, Proces
 
 PY = sys.executable
 SLEEPER = [PY, '-c', 'import time\nwhile True: time.sleep(0.05)']
-IGNORES_INT = [PY, '-c', 'import signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n'
-               'while True: time.sleep(0.05)']
-IGNORES_INT_TERM = [PY, '-c', 'import signal, time\n'
-                    'for s in (signal.SIGINT, signal.SIGTERM): signal.signal(s, signal.SIG_IGN)\n'
-                    'while True: time.sleep(0.05)']
+IGNORES_INT = [
+    PY,
+    '-c',
+    'import signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n'
+    'while True: time.sleep(0.05)',
+]
+IGNORES_INT_TERM = [
+    PY,
+    '-c',
+    'import signal, time\n'
+    'for s in (signal.SIGINT, signal.SIGTERM): signal.signal(s, signal.SIG_IGN)\n'
+    'while True: time.sleep(0.05)',
+]
 
 
 def _alive(pid: int) -> bool:
@@ -67,8 +75,14 @@ def test_sigkill_is_named_with_the_signal():
 def test_stop_escalates_and_leaves_nothing_behind():
     """SIGINT stops the polite child; SIGTERM, then SIGKILL, the stubborn ones; every pid gone."""
     group = ProcessGroup(interrupt_s=1.0, terminate_s=1.0)
-    pids = [group.start(ChildSpec(name, tuple(argv))) for name, argv in (
-        ('polite', SLEEPER), ('no_int', IGNORES_INT), ('no_int_term', IGNORES_INT_TERM))]
+    pids = [
+        group.start(ChildSpec(name, tuple(argv)))
+        for name, argv in (
+            ('polite', SLEEPER),
+            ('no_int', IGNORES_INT),
+            ('no_int_term', IGNORES_INT_TERM),
+        )
+    ]
     time.sleep(0.5)  # let the children install their handlers
     started = time.monotonic()
     codes = group.stop()
@@ -80,10 +94,12 @@ def test_stop_escalates_and_leaves_nothing_behind():
 
 def test_grandchildren_are_stopped_with_their_group(tmp_path: Path):
     """A grandchild that ignores SIGINT and SIGTERM is still killed at teardown."""
-    script = ('import subprocess, sys, time\n'
-              f'p = subprocess.Popen({IGNORES_INT_TERM!r})\n'
-              'print(p.pid, flush=True)\n'
-              'time.sleep(60)')
+    script = (
+        'import subprocess, sys, time\n'
+        f'p = subprocess.Popen({IGNORES_INT_TERM!r})\n'
+        'print(p.pid, flush=True)\n'
+        'time.sleep(60)'
+    )
     group = ProcessGroup(log_dir=tmp_path, interrupt_s=0.5, terminate_s=0.5)
     group.start(ChildSpec('parent', (PY, '-c', script)))
     deadline = time.monotonic() + 10.0

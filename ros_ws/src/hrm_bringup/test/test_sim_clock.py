@@ -54,6 +54,8 @@ def test_bad_factor_is_refused_naming_the_parameter(rtf):
 
 def test_core_does_not_import_rclpy():
     """hrm_bringup.sim_clock and hrm_msgs_py.lockstep are pure Python."""
-    code = ('import hrm_bringup.sim_clock, hrm_msgs_py.lockstep, sys; '
-            'assert "rclpy" not in sys.modules')
+    code = (
+        'import hrm_bringup.sim_clock, hrm_msgs_py.lockstep, sys; '
+        'assert "rclpy" not in sys.modules'
+    )
     assert subprocess.run([sys.executable, '-c', code], timeout=60).returncode == 0

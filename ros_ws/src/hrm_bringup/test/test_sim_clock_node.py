@@ -34,12 +34,14 @@ class Ticker(Node):
     """A participant with one periodic task that records the instants it ran at."""
 
     def __init__(self, name: str, period_s: float, phase_s: float = 0.0, **kwargs) -> None:
-        super().__init__(name, parameter_overrides=[Parameter('use_sim_time', value=True)],
-                         **kwargs)
+        super().__init__(
+            name, parameter_overrides=[Parameter('use_sim_time', value=True)], **kwargs
+        )
         self.node_time = NodeTime(self)
         self.instants_ns: list[int] = []
-        self.node_time.every(period_s, lambda: self.instants_ns.append(
-            self.node_time.now_ns()), phase_s)
+        self.node_time.every(
+            period_s, lambda: self.instants_ns.append(self.node_time.now_ns()), phase_s
+        )
 
 
 def _spin(context, nodes, until, timeout_s: float) -> float:
@@ -65,8 +67,7 @@ def _clock(context, **parameters) -> SimClockNode:
 def test_unpaced_lockstep_grants_every_due_instant_exactly(context):
     """Two participants with 50 ms and 30 ms (+10 ms phase) tasks each run at exactly their
     instants, in order, and time jumps straight from one due instant to the next."""
-    clock = _clock(context, real_time_factor=0.0,
-                   expected_participants=['ticker_a', 'ticker_b'])
+    clock = _clock(context, real_time_factor=0.0, expected_participants=['ticker_a', 'ticker_b'])
     a = Ticker('ticker_a', 0.05, context=context)
     b = Ticker('ticker_b', 0.03, 0.01, context=context)
     try:
@@ -109,8 +110,9 @@ def test_paused_parameter_freezes_time_and_expected_participants_hold_the_start(
     finally:
         ticker.destroy_node()
         clock.destroy_node()
-    clock = _clock(context, real_time_factor=0.0, start_paused=True,
-                   expected_participants=['ticker_r'])
+    clock = _clock(
+        context, real_time_factor=0.0, start_paused=True, expected_participants=['ticker_r']
+    )
     ticker = Ticker('ticker_r', 0.05, context=context)
     try:
         _spin(context, [clock, ticker], lambda: False, 1.0)
@@ -168,11 +170,17 @@ def test_bad_factor_is_refused_at_run_time(context):
 def test_process_grants_a_participant_and_stops_on_sigint(context):
     """`ros2 run hrm_bringup sim_clock` grants instants to a participant and exits 0 on
     Ctrl-C."""
-    command = (['ros2', 'run', 'hrm_bringup', 'sim_clock'] if shutil.which('ros2')
-               else [sys.executable, '-m', 'hrm_bringup.sim_clock_node'])
-    process = subprocess.Popen([*command, '--ros-args', '-p', 'real_time_factor:=0.0'],
-                               env=os.environ.copy(), stdout=subprocess.DEVNULL,
-                               stderr=subprocess.DEVNULL)
+    command = (
+        ['ros2', 'run', 'hrm_bringup', 'sim_clock']
+        if shutil.which('ros2')
+        else [sys.executable, '-m', 'hrm_bringup.sim_clock_node']
+    )
+    process = subprocess.Popen(
+        [*command, '--ros-args', '-p', 'real_time_factor:=0.0'],
+        env=os.environ.copy(),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     ticker = Ticker('ticker_process', 0.05, context=context)
     try:
         _spin(context, [ticker], lambda: len(ticker.instants_ns) >= 5, 30.0)

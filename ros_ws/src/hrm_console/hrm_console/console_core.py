@@ -33,8 +33,9 @@ from hrm_msgs_py.udp_link import split_task_text
 
 DEFAULT_KEY_FILE = '~/.config/hrm_ground_test/operator.key'
 CONTROL_COMMANDS = {'start': Start, 'pause': Pause, 'resume': Resume, 'stop': Stop}
-FINAL_STATES = frozenset({TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED,
-                          TaskState.ESTOPPED})
+FINAL_STATES = frozenset(
+    {TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED, TaskState.ESTOPPED}
+)
 NO_OBSTACLE_CLEARANCE_M = 1000.0
 """The notebook reports 'no obstacle' as this clearance (Status carries finite values only)."""
 
@@ -60,39 +61,86 @@ class ConsoleError(Exception):
 def build_parser() -> argparse.ArgumentParser:
     """The console's command line: `console [--key-file F] [--timeout S] COMMAND ...`."""
     parser = argparse.ArgumentParser(
-        prog='console', description='Operator console of the HRM ground test rig.')
-    parser.add_argument('--key-file', default=None,
-                        help=f'operator HMAC key (default $HRM_KEY_FILE or {DEFAULT_KEY_FILE})')
-    parser.add_argument('--timeout', type=float, default=15.0, metavar='S',
-                        help='wall seconds to wait for the link and for each answer (15)')
+        prog='console', description='Operator console of the HRM ground test rig.'
+    )
+    parser.add_argument(
+        '--key-file',
+        default=None,
+        help=f'operator HMAC key (default $HRM_KEY_FILE or {DEFAULT_KEY_FILE})',
+    )
+    parser.add_argument(
+        '--timeout',
+        type=float,
+        default=15.0,
+        metavar='S',
+        help='wall seconds to wait for the link and for each answer (15)',
+    )
     commands = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     run = commands.add_parser('run', help='load a scenario, start it, follow it to the end')
     run.add_argument('scenario', type=Path, help='scenario YAML file')
-    run.add_argument('--real-time-timeout', type=float, default=600.0, metavar='S',
-                     help='give up (and stop the task) after this many wall seconds (600)')
-    run.add_argument('--task-id', type=int, default=None,
-                     help='task id (default: random; in lockstep, derived from the scenario and '
-                          'the instant the console joined)')
-    run.add_argument('--pause-clock-at-end', action='store_true',
-                     help='in lockstep, pause the sim clock at the instant the task ends (what '
-                          'the graph records then ends there in every run)')
-    run.add_argument('--summary-json', type=Path, default=None, metavar='PATH',
-                     help='write the run summary (final state, latency) as JSON')
-    run.add_argument('--print-period', type=float, default=1.0, metavar='S',
-                     help='wall seconds between status lines when stderr is not a TTY (1)')
+    run.add_argument(
+        '--real-time-timeout',
+        type=float,
+        default=600.0,
+        metavar='S',
+        help='give up (and stop the task) after this many wall seconds (600)',
+    )
+    run.add_argument(
+        '--task-id',
+        type=int,
+        default=None,
+        help='task id (default: random; in lockstep, derived from the scenario and '
+        'the instant the console joined)',
+    )
+    run.add_argument(
+        '--pause-clock-at-end',
+        action='store_true',
+        help='in lockstep, pause the sim clock at the instant the task ends (what '
+        'the graph records then ends there in every run)',
+    )
+    run.add_argument(
+        '--summary-json',
+        type=Path,
+        default=None,
+        metavar='PATH',
+        help='write the run summary (final state, latency) as JSON',
+    )
+    run.add_argument(
+        '--print-period',
+        type=float,
+        default=1.0,
+        metavar='S',
+        help='wall seconds between status lines when stderr is not a TTY (1)',
+    )
     for name, payload in CONTROL_COMMANDS.items():
         sub = commands.add_parser(name, help=f'{name} the task ({payload.__doc__.strip()})')
-        sub.add_argument('--task', type=int, default=None,
-                         help='task id (default: the task the notebook reports)')
+        sub.add_argument(
+            '--task',
+            type=int,
+            default=None,
+            help='task id (default: the task the notebook reports)',
+        )
     commands.add_parser('estop', help='emergency stop of the whole rig')
     obstacle = commands.add_parser('obstacle', help='move obstacle INDEX of the running task')
     obstacle.add_argument('index', type=int)
-    obstacle.add_argument('--position', type=float, nargs=3, required=True,
-                          metavar=('X', 'Y', 'Z'), help='world position now [m]')
-    obstacle.add_argument('--velocity', type=float, nargs=3, default=(0.0, 0.0, 0.0),
-                          metavar=('VX', 'VY', 'VZ'), help='world velocity from now [m/s]')
+    obstacle.add_argument(
+        '--position',
+        type=float,
+        nargs=3,
+        required=True,
+        metavar=('X', 'Y', 'Z'),
+        help='world position now [m]',
+    )
+    obstacle.add_argument(
+        '--velocity',
+        type=float,
+        nargs=3,
+        default=(0.0, 0.0, 0.0),
+        metavar=('VX', 'VY', 'VZ'),
+        help='world velocity from now [m/s]',
+    )
     obstacle.add_argument('--task', type=int, default=None)
-    commands.add_parser('status', help='print the notebook\'s status once')
+    commands.add_parser('status', help="print the notebook's status once")
     return parser
 
 
@@ -100,19 +148,20 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     """Parse and check the command line; ConsoleError(USAGE) for bad values."""
     args = build_parser().parse_args(list(argv))
     if not (math.isfinite(args.timeout) and args.timeout > 0.0):
-        raise ConsoleError(f'--timeout must be a positive number, got {args.timeout}',
-                           ExitCode.USAGE)
+        raise ConsoleError(
+            f'--timeout must be a positive number, got {args.timeout}', ExitCode.USAGE
+        )
     if args.command == 'run':
         if not (math.isfinite(args.real_time_timeout) and args.real_time_timeout > 0.0):
-            raise ConsoleError('--real-time-timeout must be a positive number',
-                               ExitCode.USAGE)
+            raise ConsoleError('--real-time-timeout must be a positive number', ExitCode.USAGE)
         if args.task_id is not None and not 1 <= args.task_id <= 0xFFFFFFFF:
             raise ConsoleError(f'--task-id must be in 1..{0xFFFFFFFF}', ExitCode.USAGE)
     if args.command == 'obstacle':
         values = (*args.position, *args.velocity)
         if not all(math.isfinite(v) for v in values) or not 0 <= args.index <= 0xFFFF:
-            raise ConsoleError('obstacle: index 0..65535 and finite position/velocity needed',
-                               ExitCode.USAGE)
+            raise ConsoleError(
+                'obstacle: index 0..65535 and finite position/velocity needed', ExitCode.USAGE
+            )
     return args
 
 
@@ -160,8 +209,11 @@ def _clearance_text(clearance_m: float) -> str:
 def format_status(status: Status, q_rad: Sequence[float] | None) -> str:
     """One status line: task, state, progress, joint angles [deg], min distance, end error,
     fault."""
-    parts = [f'task {status.task_id}', f'{status.state.name:<9}',
-             f'{100.0 * status.progress:5.1f}%']
+    parts = [
+        f'task {status.task_id}',
+        f'{status.state.name:<9}',
+        f'{100.0 * status.progress:5.1f}%',
+    ]
     if q_rad is not None:
         parts.append('q [' + ' '.join(f'{math.degrees(v):7.2f}' for v in q_rad) + '] deg')
     parts.append(_clearance_text(status.min_clearance_m))
@@ -212,8 +264,11 @@ class RunSummary:
         self.statuses += 1
         self.end_error_m = status.end_error_m
         if status.min_clearance_m < NO_OBSTACLE_CLEARANCE_M:
-            self.min_clearance_m = (status.min_clearance_m if self.min_clearance_m is None
-                                    else min(self.min_clearance_m, status.min_clearance_m))
+            self.min_clearance_m = (
+                status.min_clearance_m
+                if self.min_clearance_m is None
+                else min(self.min_clearance_m, status.min_clearance_m)
+            )
 
 
 def latency_summary(samples_s: Sequence[float]) -> dict[str, float] | None:

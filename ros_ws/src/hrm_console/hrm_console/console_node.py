@@ -111,34 +111,57 @@ DIAGNOSTICS_PERIOD_S = 1.0
 class OperatorConsoleNode(RigNode):
     """The console's link endpoint: signed commands out, answers and joint states in."""
 
-    def __init__(self, key: bytes, node_name: str = 'operator_console',
-                 manual_report: bool = True, **node_kwargs: object) -> None:
+    def __init__(
+        self,
+        key: bytes,
+        node_name: str = 'operator_console',
+        manual_report: bool = True,
+        **node_kwargs: object,
+    ) -> None:
         super().__init__(node_name, **node_kwargs)
         self.node_time = NodeTime(self, manual_report=manual_report)
         self.link_faults = LinkFaultParameters(self, (UDP_NOTEBOOK_TO_CONSOLE,))
-        self.heartbeat_period_s = float(self.declare_parameter(
-            'heartbeat_period_s', 0.25, ParameterDescriptor(
-                description='period of HEARTBEAT to the notebook while `console run` follows '
-                            'its task [s, sim time with use_sim_time]; 0: none (no deadman)',
-                read_only=True, floating_point_range=[FloatingPointRange(
-                    from_value=0.0, to_value=10.0, step=0.0)])).value)
+        self.heartbeat_period_s = float(
+            self.declare_parameter(
+                'heartbeat_period_s',
+                0.25,
+                ParameterDescriptor(
+                    description='period of HEARTBEAT to the notebook while `console run` follows '
+                    'its task [s, sim time with use_sim_time]; 0: none (no deadman)',
+                    read_only=True,
+                    floating_point_range=[
+                        FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)
+                    ],
+                ),
+            ).value
+        )
         self._writer = DatagramWriter(key=key)
         self.node_time.on_admitted(self._on_admitted)
         self.admitted_after_ns: int | None = None
         self._pub = self.node_time.publisher(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK)
         self.node_time.subscription(
-            UInt8MultiArray, UDP_NOTEBOOK_TO_CONSOLE,
-            self.link_faults.wrap(UDP_NOTEBOOK_TO_CONSOLE, self._on_datagram))
+            UInt8MultiArray,
+            UDP_NOTEBOOK_TO_CONSOLE,
+            self.link_faults.wrap(UDP_NOTEBOOK_TO_CONSOLE, self._on_datagram),
+        )
         self.node_time.subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_state)
         # The response probe: a passive listener on the joint buses (not a lockstep subscription:
         # it changes nothing in the run) for the first joint command after an instruction.
         for bus in Bus:
-            self.create_subscription(UInt32MultiArray, JOINT_BUS_TOPIC[bus], self._on_joint_bus,
-                                     topic_qos(JOINT_BUS_TOPIC[bus]))
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                                      topic_qos(DIAGNOSTICS_TOPIC))
-        self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.create_subscription(
+                UInt32MultiArray,
+                JOINT_BUS_TOPIC[bus],
+                self._on_joint_bus,
+                topic_qos(JOINT_BUS_TOPIC[bus]),
+            )
+        self._diagnostics_pub = self.create_publisher(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC)
+        )
+        self.create_timer(
+            DIAGNOSTICS_PERIOD_S,
+            self._on_diagnostics,
+            clock=Clock(clock_type=ClockType.STEADY_TIME),
+        )
         self.replies: dict[int, Ack | Nak] = {}
         self.status: Status | None = None
         self.status_count = 0
@@ -165,8 +188,10 @@ class OperatorConsoleNode(RigNode):
         admitted, and past its joining instant when it joined a running graph (what the others
         send at that instant counts as sent before the console joined, so an answer to a
         command sent then would never be counted for it and the clock would wait forever)."""
-        if not (self._pub.get_subscription_count() > 0
-                and self.count_publishers(UDP_NOTEBOOK_TO_CONSOLE) > 0):
+        if not (
+            self._pub.get_subscription_count() > 0
+            and self.count_publishers(UDP_NOTEBOOK_TO_CONSOLE) > 0
+        ):
             return False
         if not self.node_time.lockstep:
             return True
@@ -198,8 +223,9 @@ class OperatorConsoleNode(RigNode):
         start_ns = self.node_time.now_ns()
 
         def schedule(k: int) -> None:
-            self._cancel_heartbeat = self.node_time.at((start_ns + k * period_ns) * 1e-9,
-                                                       lambda: beat(k))
+            self._cancel_heartbeat = self.node_time.at(
+                (start_ns + k * period_ns) * 1e-9, lambda: beat(k)
+            )
 
         def beat(k: int) -> None:
             self.send(Heartbeat(task_id))
@@ -225,16 +251,22 @@ class OperatorConsoleNode(RigNode):
         payload = datagram.payload
         if isinstance(payload, Status):
             kept = self._status_sequence
-            if kept is not None and kept[0] == datagram.sender_id and (
-                    datagram.sequence <= kept[1]):
+            if (
+                kept is not None
+                and kept[0] == datagram.sender_id
+                and (datagram.sequence <= kept[1])
+            ):
                 if datagram.sequence == kept[1]:
                     self.duplicate_statuses += 1
                 else:
                     self.out_of_order_statuses += 1
                 return
             self._status_sequence = (datagram.sender_id, datagram.sequence)
-        if isinstance(payload, Status) and payload.state in FINAL_STATES and (
-                self.final_status_stamp_s == math.inf):
+        if (
+            isinstance(payload, Status)
+            and payload.state in FINAL_STATES
+            and (self.final_status_stamp_s == math.inf)
+        ):
             self.final_status_stamp_s = datagram.stamp_ns * 1e-9
         if isinstance(payload, Nak) and payload.refused_type == MessageType.HEARTBEAT:
             self.heartbeat_naks += 1
@@ -279,23 +311,32 @@ class OperatorConsoleNode(RigNode):
     def _on_diagnostics(self) -> None:
         """The incoming link: what came, what the checks refused, the injected faults."""
         injected = self.link_faults.active
-        refused = (self.bad_datagrams + self.duplicate_replies + self.duplicate_statuses
-                   + self.out_of_order_statuses)
+        refused = (
+            self.bad_datagrams
+            + self.duplicate_replies
+            + self.duplicate_statuses
+            + self.out_of_order_statuses
+        )
         values: dict[str, object] = {
-            'statuses': self.status_count, 'replies': len(self.replies),
-            'bad_datagrams': self.bad_datagrams, 'duplicate_replies': self.duplicate_replies,
+            'statuses': self.status_count,
+            'replies': len(self.replies),
+            'bad_datagrams': self.bad_datagrams,
+            'duplicate_replies': self.duplicate_replies,
             'duplicate_statuses': self.duplicate_statuses,
             'out_of_order_statuses': self.out_of_order_statuses,
-            'heartbeats_sent': self.heartbeats_sent, 'heartbeat_naks': self.heartbeat_naks,
+            'heartbeats_sent': self.heartbeats_sent,
+            'heartbeat_naks': self.heartbeat_naks,
             **{f'bad:{name}': count for name, count in sorted(self.link_errors.items())},
             **self.link_faults.diagnostics(),
         }
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if injected else DiagnosticStatus.OK,
-            name=f'{self.get_name()}: UDP link from notebook', hardware_id='console',
-            message=f'{refused} datagrams refused' + (' (link faults injected)' if injected
-                                                       else ''),
-            values=[KeyValue(key=key, value=str(value)) for key, value in values.items()])
+            name=f'{self.get_name()}: UDP link from notebook',
+            hardware_id='console',
+            message=f'{refused} datagrams refused'
+            + (' (link faults injected)' if injected else ''),
+            values=[KeyValue(key=key, value=str(value)) for key, value in values.items()],
+        )
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.node_time.now().to_msg()
         self._diagnostics_pub.publish(array)
@@ -353,9 +394,14 @@ class ConsoleRunner:
         self.executor.add_node(node)
         self._clock_client: AsyncParameterClient | None = None
 
-    def spin_until(self, done: Callable[[], bool], timeout_s: float,
-                   watch_notebook: bool = False, report: bool = True,
-                   running: bool = False) -> bool:
+    def spin_until(
+        self,
+        done: Callable[[], bool],
+        timeout_s: float,
+        watch_notebook: bool = False,
+        report: bool = True,
+        running: bool = False,
+    ) -> bool:
         """Spin until done() or the timeout; returns done(). The timeout is wall time, or with
         `running` the RunningTime of an answer from the graph. With `watch_notebook`, a
         notebook silent (no STATUS) for the answer timeout ends the wait with NO_ANSWER. With
@@ -370,8 +416,10 @@ class ConsoleRunner:
             if left <= 0.0:
                 return False
             if watch_notebook and watch.silent():
-                raise ConsoleError(f'the notebook sent no STATUS for {self.timeout_s:g} s '
-                                   f'(is it still running?)', ExitCode.NO_ANSWER)
+                raise ConsoleError(
+                    f'the notebook sent no STATUS for {self.timeout_s:g} s (is it still running?)',
+                    ExitCode.NO_ANSWER,
+                )
             if report:
                 self.node.node_time.flush()
             self.executor.spin_once(timeout_sec=max(min(left, 0.05), 0.0))
@@ -380,11 +428,16 @@ class ConsoleRunner:
     def connect(self) -> None:
         """Wait until the notebook is on both directions of the link."""
         if not self.spin_until(self.node.link_ready, self.timeout_s, report=False):
-            raise ConsoleError(f'no notebook on {UDP_CONSOLE_TO_NOTEBOOK} / '
-                               f'{UDP_NOTEBOOK_TO_CONSOLE} within {self.timeout_s:g} s'
-                               + (' (or not admitted by the lockstep clock)'
-                                  if self.node.node_time.lockstep else ''),
-                               ExitCode.NO_ANSWER)
+            raise ConsoleError(
+                f'no notebook on {UDP_CONSOLE_TO_NOTEBOOK} / '
+                f'{UDP_NOTEBOOK_TO_CONSOLE} within {self.timeout_s:g} s'
+                + (
+                    ' (or not admitted by the lockstep clock)'
+                    if self.node.node_time.lockstep
+                    else ''
+                ),
+                ExitCode.NO_ANSWER,
+            )
         end = time.monotonic() + 0.3  # let the peer's side of the match settle too
         self.spin_until(lambda: time.monotonic() >= end, 1.0, report=False)
 
@@ -414,24 +467,31 @@ class ConsoleRunner:
     def command(self, payload: Payload) -> Ack:
         """Send a command and wait for its ACK; a NAK raises REFUSED with the rig's reason."""
         sequence = self.node.send(payload)
-        if not self.spin_until(lambda: sequence in self.node.replies, self.timeout_s,
-                               running=True):
-            raise ConsoleError(f'no answer to {type(payload).TYPE.name} (sequence {sequence}) '
-                               f'within {self.timeout_s:g} s', ExitCode.NO_ANSWER)
+        if not self.spin_until(
+            lambda: sequence in self.node.replies, self.timeout_s, running=True
+        ):
+            raise ConsoleError(
+                f'no answer to {type(payload).TYPE.name} (sequence {sequence}) '
+                f'within {self.timeout_s:g} s',
+                ExitCode.NO_ANSWER,
+            )
         reply = self.node.replies[sequence]  # kept: a late second answer is a duplicate
         if isinstance(reply, Nak):
             reason = reply.reason.removeprefix('refused: ')
-            raise ConsoleError(f'the rig refused {type(payload).TYPE.name}: {reason}',
-                               ExitCode.REFUSED)
+            raise ConsoleError(
+                f'the rig refused {type(payload).TYPE.name}: {reason}', ExitCode.REFUSED
+            )
         return reply
 
     def current_status(self) -> Status:
         """Wait for the next STATUS from the notebook."""
         count = self.node.status_count
-        if not self.spin_until(lambda: self.node.status_count > count, self.timeout_s,
-                               running=True):
-            raise ConsoleError(f'no STATUS from the notebook within {self.timeout_s:g} s',
-                               ExitCode.NO_ANSWER)
+        if not self.spin_until(
+            lambda: self.node.status_count > count, self.timeout_s, running=True
+        ):
+            raise ConsoleError(
+                f'no STATUS from the notebook within {self.timeout_s:g} s', ExitCode.NO_ANSWER
+            )
         assert self.node.status is not None
         return self.node.status
 
@@ -448,8 +508,9 @@ def task_id_for(scenario_text: str, admitted_after_ns: int | None) -> int:
     return (zlib.crc32(f'{admitted_after_ns}:{scenario_text}'.encode()) & 0x7FFFFFFF) | 1
 
 
-def run_task(runner: ConsoleRunner, args: argparse.Namespace,
-             scenario_text: str) -> tuple[ExitCode, RunSummary]:
+def run_task(
+    runner: ConsoleRunner, args: argparse.Namespace, scenario_text: str
+) -> tuple[ExitCode, RunSummary]:
     """`console run`: load, wait for READY, START, follow the status to a final state."""
     node = runner.node
     task_id = args.task_id or task_id_for(scenario_text, node.admitted_after_ns)
@@ -469,8 +530,9 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
 
     def settled() -> bool:
         status = ours()
-        return status is not None and (status.state is TaskState.READY
-                                       or status.state in FINAL_STATES)
+        return status is not None and (
+            status.state is TaskState.READY or status.state in FINAL_STATES
+        )
 
     if not runner.spin_until(settled, deadline - time.monotonic(), watch_notebook=True):
         raise ConsoleError(f'task {task_id} not READY within the run timeout', ExitCode.NO_ANSWER)
@@ -502,12 +564,16 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
             # before pause_clock() below.
             runner.spin_until(finished, 0.05)
             if watch.silent():
-                raise ConsoleError(f'the notebook sent no STATUS for {args.timeout:g} s '
-                                   f'(is it still running?)', ExitCode.NO_ANSWER)
+                raise ConsoleError(
+                    f'the notebook sent no STATUS for {args.timeout:g} s (is it still running?)',
+                    ExitCode.NO_ANSWER,
+                )
             status = ours()
-            if status is not None and (status.state is not last_state or
-                                       time.monotonic() - last_line >= args.print_period
-                                       or tty):
+            if status is not None and (
+                status.state is not last_state
+                or time.monotonic() - last_line >= args.print_period
+                or tty
+            ):
                 if tty:
                     sys.stderr.write('\r' + progress_bar(status, node.q_rad)[:200] + '\x1b[K')
                     sys.stderr.flush()
@@ -518,9 +584,10 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
                     break
             if time.monotonic() > deadline:
                 runner.node.send(Stop(task_id))
-                raise ConsoleError(f'task {task_id} not finished within '
-                                   f'{args.real_time_timeout:g} s: sent STOP',
-                                   ExitCode.NO_ANSWER)
+                raise ConsoleError(
+                    f'task {task_id} not finished within {args.real_time_timeout:g} s: sent STOP',
+                    ExitCode.NO_ANSWER,
+                )
     except KeyboardInterrupt:
         runner.node.send(Stop(task_id))
         runner.spin_until(lambda: False, 0.2)
@@ -536,7 +603,8 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
     # after its final STATUS (then the loop above has ended).
     end_s = node.final_status_stamp_s
     summary.joint_state_latency_sim_s = latency_summary(
-        [latency for stamp_s, latency in node.joint_state_latencies_s if stamp_s < end_s])
+        [latency for stamp_s, latency in node.joint_state_latencies_s if stamp_s < end_s]
+    )
     if node.first_motion is not None:
         summary.first_motion_sim_s = node.first_motion[1]
         summary.latency_wall_s = node.first_motion[0] - start_wall
@@ -549,9 +617,12 @@ def run_task(runner: ConsoleRunner, args: argparse.Namespace,
         summary.task_response_wall_s = command_wall - started_wall
     summary.final_state, summary.fault = status.state.name, status.fault
     code = final_exit_code(status)
-    print(f'task {task_id} {status.state.name}'
-          + (f': {status.fault}' if status.fault else '')
-          + f' (end error {1000 * status.end_error_m:.2f} mm)', flush=True)
+    print(
+        f'task {task_id} {status.state.name}'
+        + (f': {status.fault}' if status.fault else '')
+        + f' (end error {1000 * status.end_error_m:.2f} mm)',
+        flush=True,
+    )
     return code, summary
 
 
@@ -562,8 +633,9 @@ def execute(args: argparse.Namespace, node: OperatorConsoleNode) -> ExitCode:
         try:
             text = args.scenario.read_text(encoding='utf-8')
         except (OSError, UnicodeDecodeError) as error:
-            raise ConsoleError(f'cannot read scenario {args.scenario}: {error}',
-                               ExitCode.USAGE) from None
+            raise ConsoleError(
+                f'cannot read scenario {args.scenario}: {error}', ExitCode.USAGE
+            ) from None
         runner.connect()
         if args.pause_clock_at_end and node.node_time.lockstep:
             runner.prepare_clock_pause()
@@ -584,8 +656,10 @@ def execute(args: argparse.Namespace, node: OperatorConsoleNode) -> ExitCode:
         task_id = args.task if args.task is not None else runner.current_status().task_id
     payload = command_payload(args, task_id)
     runner.command(payload)
-    print(f'{type(payload).TYPE.name} accepted' + (f' (task {task_id})' if task_id else ''),
-          flush=True)
+    print(
+        f'{type(payload).TYPE.name} accepted' + (f' (task {task_id})' if task_id else ''),
+        flush=True,
+    )
     return ExitCode.OK
 
 

@@ -37,22 +37,45 @@ def test_module_does_not_import_rclpy():
     subprocess.run([sys.executable, '-c', code], check=True)
 
 
-@pytest.mark.parametrize('argv, payload', [
-    (['start', '--task', '7'], Start(7)),
-    (['pause', '--task', '7'], Pause(7)),
-    (['estop'], EStop()),
-    (['obstacle', '2', '--position', '1', '2', '3', '--velocity', '0', '0.1', '0', '--task', '7'],
-     ObstacleUpdate(7, 2, (1.0, 2.0, 3.0), (0.0, 0.1, 0.0))),
-])
+@pytest.mark.parametrize(
+    'argv, payload',
+    [
+        (['start', '--task', '7'], Start(7)),
+        (['pause', '--task', '7'], Pause(7)),
+        (['estop'], EStop()),
+        (
+            [
+                'obstacle',
+                '2',
+                '--position',
+                '1',
+                '2',
+                '3',
+                '--velocity',
+                '0',
+                '0.1',
+                '0',
+                '--task',
+                '7',
+            ],
+            ObstacleUpdate(7, 2, (1.0, 2.0, 3.0), (0.0, 0.1, 0.0)),
+        ),
+    ],
+)
 def test_commands_map_to_payloads(argv, payload):
     """Each command line gives exactly its operator payload."""
     args = parse_args(argv)
     assert command_payload(args, args.task if needs_task_id(args) else 0) == payload
 
 
-@pytest.mark.parametrize('argv', [['--timeout', '-1', 'status'],
-                                  ['run', 'x.yaml', '--real-time-timeout', 'nan'],
-                                  ['obstacle', '0', '--position', '1', 'inf', '0']])
+@pytest.mark.parametrize(
+    'argv',
+    [
+        ['--timeout', '-1', 'status'],
+        ['run', 'x.yaml', '--real-time-timeout', 'nan'],
+        ['obstacle', '0', '--position', '1', 'inf', '0'],
+    ],
+)
 def test_bad_values_are_usage_errors(argv):
     """Non-positive timeouts and non-finite positions are refused with exit code 2."""
     with pytest.raises(ConsoleError) as caught:
@@ -76,13 +99,16 @@ def test_task_payloads_reassemble(text, task_id):
     assert results[-1] == text and all(r is None for r in results[:-1])
 
 
-@pytest.mark.parametrize('state, fault, code', [
-    (TaskState.SUCCEEDED, '', ExitCode.OK),
-    (TaskState.FAILED, 'refused: target outside limits', ExitCode.REFUSED),
-    (TaskState.FAILED, 'stalled', ExitCode.TASK_NOT_SUCCEEDED),
-    (TaskState.STOPPED, 'stopped by the operator', ExitCode.TASK_NOT_SUCCEEDED),
-    (TaskState.ESTOPPED, 'e-stop', ExitCode.TASK_NOT_SUCCEEDED),
-])
+@pytest.mark.parametrize(
+    'state, fault, code',
+    [
+        (TaskState.SUCCEEDED, '', ExitCode.OK),
+        (TaskState.FAILED, 'refused: target outside limits', ExitCode.REFUSED),
+        (TaskState.FAILED, 'stalled', ExitCode.TASK_NOT_SUCCEEDED),
+        (TaskState.STOPPED, 'stopped by the operator', ExitCode.TASK_NOT_SUCCEEDED),
+        (TaskState.ESTOPPED, 'e-stop', ExitCode.TASK_NOT_SUCCEEDED),
+    ],
+)
 def test_final_exit_codes(state, fault, code):
     """Only SUCCEEDED exits 0; a refusal before motion exits 3, other ends 1."""
     assert final_exit_code(Status(1, state, 1.0, 0.1, 0.0, fault)) is code
@@ -103,8 +129,12 @@ def test_status_line_and_bar():
 def test_summary_tracks_smallest_clearance_of_its_task():
     """RunSummary keeps the smallest finite clearance and the last error of its own task."""
     summary = RunSummary(3)
-    for task, clearance, error in ((3, 0.2, 0.5), (4, 0.01, 0.0), (3, 0.1, 0.2),
-                                   (3, NO_OBSTACLE_CLEARANCE_M, 0.1)):
+    for task, clearance, error in (
+        (3, 0.2, 0.5),
+        (4, 0.01, 0.0),
+        (3, 0.1, 0.2),
+        (3, NO_OBSTACLE_CLEARANCE_M, 0.1),
+    ):
         summary.observe(Status(task, TaskState.RUNNING, 0.1, clearance, error))
     assert summary.min_clearance_m == 0.1 and summary.end_error_m == 0.1
     assert summary.statuses == 3
@@ -120,7 +150,11 @@ def test_latency_summary_is_nearest_rank():
     """p50 and p99 are nearest-rank percentiles of the samples; no samples, no summary."""
     samples = [0.01 * i for i in range(1, 101)]  # 0.01 .. 1.00 s, shuffled below
     summary = latency_summary(samples[::-1])
-    assert summary == {'p50': pytest.approx(0.50), 'p99': pytest.approx(0.99),
-                       'max': pytest.approx(1.0), 'count': 100}
+    assert summary == {
+        'p50': pytest.approx(0.50),
+        'p99': pytest.approx(0.99),
+        'max': pytest.approx(1.0),
+        'count': 100,
+    }
     assert latency_summary([0.02]) == {'p50': 0.02, 'p99': 0.02, 'max': 0.02, 'count': 1}
     assert latency_summary([]) is None

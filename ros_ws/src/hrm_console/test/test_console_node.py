@@ -36,19 +36,36 @@ def _key_file(path: Path, mode: int = 0o600) -> Path:
 
 
 def _console(key: Path, *argv: str, timeout_s: float = 60.0) -> subprocess.CompletedProcess:
-    return subprocess.run(['ros2', 'run', 'hrm_console', 'console', '--key-file', str(key),
-                           '--timeout', '20', *argv], env=os.environ.copy(),
-                          capture_output=True, text=True, timeout=timeout_s)
+    return subprocess.run(
+        [
+            'ros2',
+            'run',
+            'hrm_console',
+            'console',
+            '--key-file',
+            str(key),
+            '--timeout',
+            '20',
+            *argv,
+        ],
+        env=os.environ.copy(),
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+    )
 
 
 @pytest.fixture(scope='module')
 def notebook(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     """A notebook planner process with its own key; yields the key path."""
     key = _key_file(tmp_path_factory.mktemp('key') / 'operator.key')
-    process = subprocess.Popen(['ros2', 'run', 'hrm_planner', 'notebook_planner', '--ros-args',
-                                '-p', f'key_file:={key}'], env=os.environ.copy(),
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                               start_new_session=True)
+    process = subprocess.Popen(
+        ['ros2', 'run', 'hrm_planner', 'notebook_planner', '--ros-args', '-p', f'key_file:={key}'],
+        env=os.environ.copy(),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         yield key
     finally:
@@ -104,13 +121,17 @@ def console_in_process() -> Iterator[tuple]:
     context = Context()
     rclpy.init(context=context)
     executor = make_executor(context)
-    console = OperatorConsoleNode(key, context=context, parameter_overrides=[
-        Parameter('heartbeat_period_s', value=0.1)])
+    console = OperatorConsoleNode(
+        key, context=context, parameter_overrides=[Parameter('heartbeat_period_s', value=0.1)]
+    )
     listener = Node('link_listener', context=context)
     got: list[bytes] = []
-    listener.create_subscription(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK,
-                                 lambda msg: got.append(datagram_from_msg(msg)),
-                                 topic_qos(UDP_CONSOLE_TO_NOTEBOOK))
+    listener.create_subscription(
+        UInt8MultiArray,
+        UDP_CONSOLE_TO_NOTEBOOK,
+        lambda msg: got.append(datagram_from_msg(msg)),
+        topic_qos(UDP_CONSOLE_TO_NOTEBOOK),
+    )
     for node in (console, listener):
         executor.add_node(node)
     try:
@@ -154,6 +175,9 @@ def test_naks_of_heartbeats_are_counted_not_kept_as_answers(console_in_process):
     console = console_in_process[0]
     notebook = DatagramWriter()
     for sequence, refused in ((3, MessageType.HEARTBEAT), (4, MessageType.START)):
-        console._on_datagram(datagram_to_msg(notebook.encode(
-            Nak(sequence, int(refused), 'refused: replayed datagram'), 0)))
+        console._on_datagram(
+            datagram_to_msg(
+                notebook.encode(Nak(sequence, int(refused), 'refused: replayed datagram'), 0)
+            )
+        )
     assert console.heartbeat_naks == 1 and list(console.replies) == [4]

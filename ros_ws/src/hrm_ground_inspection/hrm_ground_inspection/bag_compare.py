@@ -30,8 +30,9 @@ class TopicDifference:
     detail: str
 
 
-def topic_streams(bag_dir: Path, topics: Iterable[str] | None = None
-                  ) -> dict[str, list[tuple[int, bytes]]]:
+def topic_streams(
+    bag_dir: Path, topics: Iterable[str] | None = None
+) -> dict[str, list[tuple[int, bytes]]]:
     """topic -> [(log_time_ns, serialized bytes)] in recorded order."""
     wanted = set(topics) if topics is not None else None
     streams: dict[str, list[tuple[int, bytes]]] = {}
@@ -41,34 +42,44 @@ def topic_streams(bag_dir: Path, topics: Iterable[str] | None = None
     return streams
 
 
-def compare_streams(a: dict[str, list[tuple[int, bytes]]],
-                    b: dict[str, list[tuple[int, bytes]]]) -> list[TopicDifference]:
+def compare_streams(
+    a: dict[str, list[tuple[int, bytes]]], b: dict[str, list[tuple[int, bytes]]]
+) -> list[TopicDifference]:
     """The first difference of every topic that differs (empty: identical)."""
     differences = []
     for topic in sorted(a.keys() | b.keys()):
         if topic not in a or topic not in b:
-            differences.append(TopicDifference(topic, -1, 'only in ' + ('A' if topic in a
-                                                                        else 'B')))
+            differences.append(
+                TopicDifference(topic, -1, 'only in ' + ('A' if topic in a else 'B'))
+            )
             continue
         first, second = a[topic], b[topic]
         for index, ((t_a, d_a), (t_b, d_b)) in enumerate(zip(first, second, strict=False)):
             if t_a != t_b or d_a != d_b:
-                what = (f'stamp {t_a} ns vs {t_b} ns' if t_a != t_b else
-                        f'payload differs at byte {_first_byte_difference(d_a, d_b)} '
-                        f'({len(d_a)} vs {len(d_b)} bytes)')
+                what = (
+                    f'stamp {t_a} ns vs {t_b} ns'
+                    if t_a != t_b
+                    else f'payload differs at byte {_first_byte_difference(d_a, d_b)} '
+                    f'({len(d_a)} vs {len(d_b)} bytes)'
+                )
                 differences.append(TopicDifference(topic, index, f'message {index}: {what}'))
                 break
         else:
             if len(first) != len(second):
-                differences.append(TopicDifference(
-                    topic, min(len(first), len(second)),
-                    f'{len(first)} vs {len(second)} messages'))
+                differences.append(
+                    TopicDifference(
+                        topic,
+                        min(len(first), len(second)),
+                        f'{len(first)} vs {len(second)} messages',
+                    )
+                )
     return differences
 
 
 def _first_byte_difference(a: bytes, b: bytes) -> int:
-    return next((i for i, (x, y) in enumerate(zip(a, b, strict=False)) if x != y),
-                min(len(a), len(b)))
+    return next(
+        (i for i, (x, y) in enumerate(zip(a, b, strict=False)) if x != y), min(len(a), len(b))
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -76,8 +87,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog='compare_bags', description=__doc__.split('\n\n')[0])
     parser.add_argument('bag_a', type=Path)
     parser.add_argument('bag_b', type=Path)
-    parser.add_argument('--topic', action='append', default=None,
-                        help='compare only this topic (repeatable; default: every topic)')
+    parser.add_argument(
+        '--topic',
+        action='append',
+        default=None,
+        help='compare only this topic (repeatable; default: every topic)',
+    )
     args = parser.parse_args(argv)
     try:
         a = topic_streams(args.bag_a, args.topic)

@@ -129,14 +129,19 @@ class BusController:
 
     def __post_init__(self) -> None:
         if self.response_timeout_s is not None and not 1e-4 <= self.response_timeout_s <= 1.0:
-            raise ConfigError('response_timeout_s', self.response_timeout_s,
-                              '1e-4 .. 1.0 s, or None (the 1553B timing model)')
+            raise ConfigError(
+                'response_timeout_s',
+                self.response_timeout_s,
+                '1e-4 .. 1.0 s, or None (the 1553B timing model)',
+            )
         if isinstance(self.switch_after_failures, bool) or not (
-                isinstance(self.switch_after_failures, int) and self.switch_after_failures >= 1):
+            isinstance(self.switch_after_failures, int) and self.switch_after_failures >= 1
+        ):
             raise ConfigError('switch_after_failures', self.switch_after_failures, 'int >= 1')
         if not 0.0 <= self.response_timeout_wall_s <= 1.0:
-            raise ConfigError('response_timeout_wall_s', self.response_timeout_wall_s,
-                              '0 .. 1.0 s')
+            raise ConfigError(
+                'response_timeout_wall_s', self.response_timeout_wall_s, '0 .. 1.0 s'
+            )
         self.primary = Bus(self.primary)
         self.counters: dict[Bus, ChannelCounters] = {bus: ChannelCounters() for bus in Bus}
         self.bus_switches = 0
@@ -155,8 +160,9 @@ class BusController:
         """True while a frame still has a transfer in flight or waiting to be sent."""
         return self._attempt is not None or self._next_index < len(self._frame)
 
-    def start_frame(self, transfers: Sequence[PlannedTransfer], now_s: float,
-                    wall_s: float = 0.0) -> BcStep:
+    def start_frame(
+        self, transfers: Sequence[PlannedTransfer], now_s: float, wall_s: float = 0.0
+    ) -> BcStep:
         """Begin a frame; an unfinished previous frame is cut (its rest fails as overrun)."""
         results: list[TransferResult] = []
         if self.busy:
@@ -169,10 +175,13 @@ class BusController:
                 self._account(attempt, responded=False)
             if attempt is not None and not attempt.retry:
                 self._count_primary_failure()
-            pending = range(self._attempt.index if self._attempt else self._next_index,
-                            len(self._frame))
-            results = [TransferResult(self._frame[i], False, None, failure='frame overrun')
-                       for i in pending]
+            pending = range(
+                self._attempt.index if self._attempt else self._next_index, len(self._frame)
+            )
+            results = [
+                TransferResult(self._frame[i], False, None, failure='frame overrun')
+                for i in pending
+            ]
             self._attempt = None
         self.frames += 1
         self._frame = tuple(transfers)
@@ -181,8 +190,10 @@ class BusController:
         return BcStep(step.sends, (*results, *step.results), step.frame_done)
 
     def _expired(self, attempt: _Attempt, now_s: float, wall_s: float) -> bool:
-        return (now_s >= attempt.deadline_s - 1e-12
-                and wall_s - attempt.sent_wall_s >= self.response_timeout_wall_s)
+        return (
+            now_s >= attempt.deadline_s - 1e-12
+            and wall_s - attempt.sent_wall_s >= self.response_timeout_wall_s
+        )
 
     def deadline_s(self) -> float | None:
         """No-response deadline of the transfer in flight (None: nothing in flight)."""
@@ -191,11 +202,13 @@ class BusController:
     def _deadline(self, transfer: PlannedTransfer, now_s: float) -> float:
         if self.response_timeout_s is not None:
             return now_s + self.response_timeout_s
-        return now_s + transfer_time_us(transfer.command, responded=False,
-                                        timing=self.timing) * 1e-6
+        return (
+            now_s + transfer_time_us(transfer.command, responded=False, timing=self.timing) * 1e-6
+        )
 
-    def on_rt_segment(self, bus: Bus, segment: BusSegment, now_s: float,
-                      wall_s: float = 0.0) -> BcStep:
+    def on_rt_segment(
+        self, bus: Bus, segment: BusSegment, now_s: float, wall_s: float = 0.0
+    ) -> BcStep:
         """An RT segment seen on `bus`: completes the transfer in flight there or is unexpected."""
         bus = Bus(bus)
         attempt = self._attempt
@@ -204,22 +217,32 @@ class BusController:
             return BcStep()
         transfer = self._frame[attempt.index]
         try:
-            content = decode_rt_segment(segment, transfer.rt_data_words,
-                                        transfer.command.rt_address)
+            content = decode_rt_segment(
+                segment, transfer.rt_data_words, transfer.command.rt_address
+            )
         except WordCountMismatch as error:
             if error.actual == self._last_expected_words.get(bus):
                 self.counters[bus].late_responses += 1
                 return BcStep()
-            return self._fail_attempt(f'bad answer on bus {bus.name}: {type(error).__name__}: '
-                                      f'{error}', now_s, wall_s, no_response=False)
+            return self._fail_attempt(
+                f'bad answer on bus {bus.name}: {type(error).__name__}: {error}',
+                now_s,
+                wall_s,
+                no_response=False,
+            )
         except LinkError as error:
-            return self._fail_attempt(f'bad answer on bus {bus.name}: {type(error).__name__}: '
-                                      f'{error}', now_s, wall_s, no_response=False)
+            return self._fail_attempt(
+                f'bad answer on bus {bus.name}: {type(error).__name__}: {error}',
+                now_s,
+                wall_s,
+                no_response=False,
+            )
         status = content.status
         if status.message_error or status.busy:
             flag = 'message error' if status.message_error else 'busy'
-            return self._fail_attempt(f'status {flag} on bus {bus.name}', now_s, wall_s,
-                                      no_response=False)
+            return self._fail_attempt(
+                f'status {flag} on bus {bus.name}', now_s, wall_s, no_response=False
+            )
         self._account(attempt, responded=True)
         if not attempt.retry:
             self._primary_failures = 0
@@ -234,8 +257,9 @@ class BusController:
         attempt = self._attempt
         if attempt is None or not self._expired(attempt, now_s, wall_s):
             return BcStep()
-        return self._fail_attempt(f'no response on bus {attempt.bus.name}', now_s, wall_s,
-                                  no_response=True)
+        return self._fail_attempt(
+            f'no response on bus {attempt.bus.name}', now_s, wall_s, no_response=True
+        )
 
     def _count_primary_failure(self) -> None:
         self._primary_failures += 1
@@ -247,11 +271,12 @@ class BusController:
     def _account(self, attempt: _Attempt, responded: bool) -> None:
         command = self._frame[attempt.index].command
         counters = self.counters[attempt.bus]
-        counters.busy_us += (transfer_time_us(command, responded=responded, timing=self.timing)
-                             + self.timing.intermessage_gap_us)
+        counters.busy_us += (
+            transfer_time_us(command, responded=responded, timing=self.timing)
+            + self.timing.intermessage_gap_us
+        )
 
-    def _fail_attempt(self, reason: str, now_s: float, wall_s: float,
-                      no_response: bool) -> BcStep:
+    def _fail_attempt(self, reason: str, now_s: float, wall_s: float, no_response: bool) -> BcStep:
         attempt = self._attempt
         counters = self.counters[attempt.bus]
         if no_response:
@@ -264,15 +289,23 @@ class BusController:
         if not attempt.retry:
             self._count_primary_failure()
             retry_bus = other_bus(attempt.bus)
-            self._attempt = _Attempt(attempt.index, retry_bus, now_s, wall_s, True,
-                                     self._deadline(transfer, now_s), reason)
+            self._attempt = _Attempt(
+                attempt.index,
+                retry_bus,
+                now_s,
+                wall_s,
+                True,
+                self._deadline(transfer, now_s),
+                reason,
+            )
             self.counters[retry_bus].transfers += 1
             self.counters[retry_bus].retries += 1
             self._last_expected_words[attempt.bus] = transfer.rt_data_words
             send = SendSegment(retry_bus, bc_segment(transfer.command, transfer.data))
             return BcStep((send,))
-        result = TransferResult(transfer, False, None, retried=True,
-                                failure=f'{attempt.first_failure}; {reason}')
+        result = TransferResult(
+            transfer, False, None, retried=True, failure=f'{attempt.first_failure}; {reason}'
+        )
         self._attempt = None
         self._next_index = attempt.index + 1
         self._last_expected_words[attempt.bus] = transfer.rt_data_words
@@ -283,7 +316,8 @@ class BusController:
         if self._next_index >= len(self._frame):
             return BcStep(frame_done=True)
         transfer = self._frame[self._next_index]
-        self._attempt = _Attempt(self._next_index, self.primary, now_s, wall_s, False,
-                                 self._deadline(transfer, now_s))
+        self._attempt = _Attempt(
+            self._next_index, self.primary, now_s, wall_s, False, self._deadline(transfer, now_s)
+        )
         self.counters[self.primary].transfers += 1
         return BcStep((SendSegment(self.primary, bc_segment(transfer.command, transfer.data)),))

@@ -26,14 +26,14 @@ class _Canonicalizer:
         end = self.offset + pad
         if end > len(self.data):
             raise ValueError('truncated')
-        self.data[self.offset:end] = bytes(pad)
+        self.data[self.offset : end] = bytes(pad)
         self.offset = end
 
     def u32(self) -> int:
         self.align(4)
         if self.offset + 4 > len(self.data):
             raise ValueError('truncated')
-        value = int.from_bytes(self.data[self.offset:self.offset + 4], 'little')
+        value = int.from_bytes(self.data[self.offset : self.offset + 4], 'little')
         self.offset += 4
         return value
 
@@ -59,7 +59,7 @@ class _Canonicalizer:
         self.u32()  # data_offset
 
     def finish(self) -> bytes:
-        self.data[self.offset:] = bytes(len(self.data) - self.offset)  # trailing padding
+        self.data[self.offset :] = bytes(len(self.data) - self.offset)  # trailing padding
         return bytes(self.data)
 
 
@@ -67,6 +67,7 @@ def _multi_array(element_size: int) -> Callable[[_Canonicalizer], None]:
     def walk(c: _Canonicalizer) -> None:
         c.layout()
         c.sequence(element_size)
+
     return walk
 
 

@@ -40,16 +40,18 @@ def telemetry_to_joint_state(telemetry: GroundTelemetry) -> JointState:
     return msg
 
 
-def diagnostic_status(name: str, hardware_id: str, level: bytes, message: str,
-                      values: Mapping[str, object]) -> DiagnosticStatus:
+def diagnostic_status(
+    name: str, hardware_id: str, level: bytes, message: str, values: Mapping[str, object]
+) -> DiagnosticStatus:
     """DiagnosticStatus with values as sorted key/value strings."""
     status = DiagnosticStatus()
     status.level = level
     status.name = name
     status.hardware_id = hardware_id
     status.message = message
-    status.values = [KeyValue(key=str(key), value=str(value))
-                     for key, value in sorted(values.items())]
+    status.values = [
+        KeyValue(key=str(key), value=str(value)) for key, value in sorted(values.items())
+    ]
     return status
 
 

@@ -81,13 +81,14 @@ from hrm_msgs_py.topics import (
 )
 from hrm_msgs_py.udp_link import load_key, session_sender_id
 
-DEFAULT_RECORD_TOPICS: tuple[str, ...] = (*LINK_TOPICS, JOINT_STATES_TOPIC,
-                                          GROUND_TELEMETRY_TOPIC)
+DEFAULT_RECORD_TOPICS: tuple[str, ...] = (*LINK_TOPICS, JOINT_STATES_TOPIC, GROUND_TELEMETRY_TOPIC)
 DEFAULT_KEY_FILE = '~/.config/hrm_ground_test/operator.key'
 _KNOWN_TOPICS = tuple(spec.name for spec in TOPICS)
-_RECORD_STAMPS = {'std_msgs/msg/UInt32MultiArray': segment_stamp_of_cdr,
-                  'std_msgs/msg/UInt8MultiArray': datagram_stamp_of_cdr,
-                  'sensor_msgs/msg/JointState': header_stamp_of_cdr}
+_RECORD_STAMPS = {
+    'std_msgs/msg/UInt32MultiArray': segment_stamp_of_cdr,
+    'std_msgs/msg/UInt8MultiArray': datagram_stamp_of_cdr,
+    'sensor_msgs/msg/JointState': header_stamp_of_cdr,
+}
 """Type -> the simulated instant a serialized message of that type carries."""
 
 
@@ -117,27 +118,40 @@ class GroundInspectionConfig:
         if not 0.05 <= self.diagnostics_period_s <= 60.0:
             raise ConfigError('diagnostics_period_s', self.diagnostics_period_s, '0.05 .. 60 s')
         if not 0.0 <= self.frame_phase_s < self.relay.frame_period_s:
-            raise ConfigError('frame_phase_s', self.frame_phase_s,
-                              f'0 .. below frame_period_s ({self.relay.frame_period_s} s)')
+            raise ConfigError(
+                'frame_phase_s',
+                self.frame_phase_s,
+                f'0 .. below frame_period_s ({self.relay.frame_period_s} s)',
+            )
         unknown = [t for t in self.record_topics if t not in _KNOWN_TOPICS]
-        if unknown or not self.record_topics or len(set(self.record_topics)) != len(
-                self.record_topics):
-            raise ConfigError('record_topics', list(self.record_topics),
-                              f'a non-empty list without repeats of topics.py names; unknown: '
-                              f'{unknown}')
+        if (
+            unknown
+            or not self.record_topics
+            or len(set(self.record_topics)) != len(self.record_topics)
+        ):
+            raise ConfigError(
+                'record_topics',
+                list(self.record_topics),
+                f'a non-empty list without repeats of topics.py names; unknown: {unknown}',
+            )
 
 
-def _float(description: str, low: float, high: float, read_only: bool = False
-           ) -> ParameterDescriptor:
+def _float(
+    description: str, low: float, high: float, read_only: bool = False
+) -> ParameterDescriptor:
     return ParameterDescriptor(
-        description=description, read_only=read_only,
-        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)])
+        description=description,
+        read_only=read_only,
+        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
+    )
 
 
 def _int(description: str, low: int, high: int, read_only: bool = False) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description, read_only=read_only,
-                               integer_range=[IntegerRange(from_value=low, to_value=high,
-                                                           step=1)])
+    return ParameterDescriptor(
+        description=description,
+        read_only=read_only,
+        integer_range=[IntegerRange(from_value=low, to_value=high, step=1)],
+    )
 
 
 class GroundInspectionNode(RigNode):
@@ -154,41 +168,64 @@ class GroundInspectionNode(RigNode):
         if self.config.bag_path:
             try:
                 self.recorder = BagRecorder(
-                    self.config.bag_path, [recorded_topic(t) for t in self.config.record_topics],
-                    self.config.bag_chunk_bytes, {'recorder_node': self.get_fully_qualified_name(),
-                                                  'timestamps': 'node clock at receipt'})
+                    self.config.bag_path,
+                    [recorded_topic(t) for t in self.config.record_topics],
+                    self.config.bag_chunk_bytes,
+                    {
+                        'recorder_node': self.get_fully_qualified_name(),
+                        'timestamps': 'node clock at receipt',
+                    },
+                )
             except GroundInspectionError as error:
                 raise ConfigError('bag_path', self.config.bag_path, str(error)) from None
         clock = self.node_time
-        clock.on_admitted(lambda after_ns: self.relay.set_sender_id(
-            session_sender_id(self.get_name(), after_ns)))
-        self._bus_pubs = {bus: clock.publisher(UInt32MultiArray, GROUND_BUS_TOPIC[bus])
-                          for bus in Bus}
+        clock.on_admitted(
+            lambda after_ns: self.relay.set_sender_id(session_sender_id(self.get_name(), after_ns))
+        )
+        self._bus_pubs = {
+            bus: clock.publisher(UInt32MultiArray, GROUND_BUS_TOPIC[bus]) for bus in Bus
+        }
         self._udp_pub = clock.publisher(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK)
-        self._telemetry_pub = self.create_publisher(JointState, GROUND_TELEMETRY_TOPIC,
-                                                    topic_qos(GROUND_TELEMETRY_TOPIC))
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                                      topic_qos(DIAGNOSTICS_TOPIC))
+        self._telemetry_pub = self.create_publisher(
+            JointState, GROUND_TELEMETRY_TOPIC, topic_qos(GROUND_TELEMETRY_TOPIC)
+        )
+        self._diagnostics_pub = self.create_publisher(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC)
+        )
         for bus in Bus:
-            clock.subscription(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
-                               lambda msg, bus=bus: self._on_bus(bus, msg), sources=('rt',))
-        clock.subscription(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION,
-                           self.link_faults.wrap(UDP_NOTEBOOK_TO_INSPECTION, self._on_datagram))
+            clock.subscription(
+                UInt32MultiArray,
+                GROUND_BUS_TOPIC[bus],
+                lambda msg, bus=bus: self._on_bus(bus, msg),
+                sources=('rt',),
+            )
+        clock.subscription(
+            UInt8MultiArray,
+            UDP_NOTEBOOK_TO_INSPECTION,
+            self.link_faults.wrap(UDP_NOTEBOOK_TO_INSPECTION, self._on_datagram),
+        )
         self._record_queue: list[tuple[int, str, bytes]] = []
         if self.recorder is not None:
             for topic in self.config.record_topics:
                 if topic == GROUND_TELEMETRY_TOPIC:
                     continue  # published here: written as it is published
                 spec = recorded_topic(topic)
-                clock.subscription(message_class(spec.type_name), topic,
-                                   lambda data, topic=topic: self._on_record(topic, data),
-                                   raw=True)
-            self.create_timer(self.config.bag_flush_period_s, self.recorder.flush,
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+                clock.subscription(
+                    message_class(spec.type_name),
+                    topic,
+                    lambda data, topic=topic: self._on_record(topic, data),
+                    raw=True,
+                )
+            self.create_timer(
+                self.config.bag_flush_period_s,
+                self.recorder.flush,
+                clock=Clock(clock_type=ClockType.STEADY_TIME),
+            )
             clock.on_instant(self._write_finished_instants)
         self._deadline = SingleDeadline(clock, self._on_tick)
-        clock.every(self.config.relay.frame_period_s, self._on_tick,
-                    phase_s=self.config.frame_phase_s)
+        clock.every(
+            self.config.relay.frame_period_s, self._on_tick, phase_s=self.config.frame_phase_s
+        )
         clock.every(self.config.diagnostics_period_s, self._on_diagnostics)
         self._last_counts: dict[str, float] = {}
         self._last_diag_s: float | None = None
@@ -197,72 +234,154 @@ class GroundInspectionNode(RigNode):
             f'ground bus BC: frame {self.config.relay.frame_period_s * 1e3:.0f} ms, worst-case '
             f'frame load {load.busy_us:.0f} us ({load.utilization:.1%}); operator key '
             f'{"loaded" if key else "NOT loaded: ESTOP/START datagrams will be refused"}; '
-            f'bag {self.recorder.bag_dir if self.recorder else "disabled"}')
+            f'bag {self.recorder.bag_dir if self.recorder else "disabled"}'
+        )
 
     def _read_config(self) -> GroundInspectionConfig:
         declare = self.declare_parameter
         defaults = RelayConfig()
         # Declared in lockstep too (which uses the 1553B timing model instead), so the shipped
         # params file, which sets them, is a file of known parameters in either mode.
-        timeout_s = float(declare(
-            'response_timeout_s', defaults.response_timeout_s,
-            _float('no-response deadline of a transfer [s] on the wall clock (lockstep: '
-                   'the 1553B timing model)', 1e-4, 1.0)).value)
-        timeout_wall_s = float(declare(
-            'response_timeout_wall_s', 0.01,
-            _float('on the wall clock, a no-response also needs this much wall time [s] '
-                   'since the command (DDS latency guard; 0 = off)', 0.0, 1.0)).value)
+        timeout_s = float(
+            declare(
+                'response_timeout_s',
+                defaults.response_timeout_s,
+                _float(
+                    'no-response deadline of a transfer [s] on the wall clock (lockstep: '
+                    'the 1553B timing model)',
+                    1e-4,
+                    1.0,
+                ),
+            ).value
+        )
+        timeout_wall_s = float(
+            declare(
+                'response_timeout_wall_s',
+                0.01,
+                _float(
+                    'on the wall clock, a no-response also needs this much wall time [s] '
+                    'since the command (DDS latency guard; 0 = off)',
+                    0.0,
+                    1.0,
+                ),
+            ).value
+        )
         relay = RelayConfig(
-            frame_period_s=float(declare(
-                'frame_period_s', defaults.frame_period_s,
-                _float('ground bus frame period [s] (simulated time)', 0.005, 1.0,
-                       read_only=True)).value),
-            health_every_frames=int(declare(
-                'health_every_frames', defaults.health_every_frames,
-                _int('poll GroundHealth (SA 4) every this many frames', 1, 100,
-                     read_only=True)).value),
+            frame_period_s=float(
+                declare(
+                    'frame_period_s',
+                    defaults.frame_period_s,
+                    _float(
+                        'ground bus frame period [s] (simulated time)', 0.005, 1.0, read_only=True
+                    ),
+                ).value
+            ),
+            health_every_frames=int(
+                declare(
+                    'health_every_frames',
+                    defaults.health_every_frames,
+                    _int(
+                        'poll GroundHealth (SA 4) every this many frames', 1, 100, read_only=True
+                    ),
+                ).value
+            ),
             response_timeout_s=None if self.node_time.lockstep else timeout_s,
-            command_max_age_s=float(declare(
-                'command_max_age_s', defaults.command_max_age_s,
-                _float('joint commands older than this [s] are not forwarded', 0.005,
-                       10.0)).value),
-            max_commands_per_frame=int(declare(
-                'max_commands_per_frame', defaults.max_commands_per_frame,
-                _int('queued joint command sets sent per frame (older ones superseded)', 1,
-                     8)).value),
+            command_max_age_s=float(
+                declare(
+                    'command_max_age_s',
+                    defaults.command_max_age_s,
+                    _float('joint commands older than this [s] are not forwarded', 0.005, 10.0),
+                ).value
+            ),
+            max_commands_per_frame=int(
+                declare(
+                    'max_commands_per_frame',
+                    defaults.max_commands_per_frame,
+                    _int('queued joint command sets sent per frame (older ones superseded)', 1, 8),
+                ).value
+            ),
             response_timeout_wall_s=0.0 if self.node_time.lockstep else timeout_wall_s,
-            switch_after_failures=int(declare(
-                'switch_after_failures', defaults.switch_after_failures,
-                _int('consecutive primary-bus failures before the other bus becomes primary',
-                     1, 1000)).value),
+            switch_after_failures=int(
+                declare(
+                    'switch_after_failures',
+                    defaults.switch_after_failures,
+                    _int(
+                        'consecutive primary-bus failures before the other bus becomes primary',
+                        1,
+                        1000,
+                    ),
+                ).value
+            ),
         )
         key_file = declare(
-            'key_file', os.environ.get('HRM_KEY_FILE', DEFAULT_KEY_FILE),
-            ParameterDescriptor(description="operator key file (hex, mode 600) to check the "
-                                "tags of ESTOP/START/RESUME from the notebook; '' = no key",
-                                read_only=True)).value
+            'key_file',
+            os.environ.get('HRM_KEY_FILE', DEFAULT_KEY_FILE),
+            ParameterDescriptor(
+                description='operator key file (hex, mode 600) to check the '
+                "tags of ESTOP/START/RESUME from the notebook; '' = no key",
+                read_only=True,
+            ),
+        ).value
         bag_path = declare(
-            'bag_path', default_bag_path(),
-            ParameterDescriptor(description="bag folder to record into (must not exist or be "
-                                "empty); '' disables recording", read_only=True)).value
-        chunk = declare('bag_chunk_bytes', 32 * 1024,
-                        _int('MCAP chunk size [bytes]: a crash loses at most one chunk', 1024,
-                             64 * 1024 * 1024, read_only=True)).value
-        flush = declare('bag_flush_period_s', 1.0,
-                        _float('write out the open chunk and metadata.yaml this often [s]',
-                               0.05, 600.0, read_only=True)).value
-        topics = declare('record_topics', list(DEFAULT_RECORD_TOPICS),
-                         ParameterDescriptor(description='topics to record (names from '
-                                             'hrm_msgs_py.topics)', read_only=True)).value
-        diagnostics = declare('diagnostics_period_s', 1.0,
-                              _float('period of /diagnostics [s]', 0.05, 60.0)).value
-        phase = declare('frame_phase_s', 0.025,
-                        _float('lockstep: ground frames start this far into each frame period '
-                               '[s] (half the joint-bus frame by default)', 0.0, 1.0,
-                               read_only=True)).value
-        return GroundInspectionConfig(relay, str(key_file), str(bag_path), int(chunk),
-                                      float(flush), tuple(topics), float(diagnostics),
-                                      float(phase))
+            'bag_path',
+            default_bag_path(),
+            ParameterDescriptor(
+                description='bag folder to record into (must not exist or be '
+                "empty); '' disables recording",
+                read_only=True,
+            ),
+        ).value
+        chunk = declare(
+            'bag_chunk_bytes',
+            32 * 1024,
+            _int(
+                'MCAP chunk size [bytes]: a crash loses at most one chunk',
+                1024,
+                64 * 1024 * 1024,
+                read_only=True,
+            ),
+        ).value
+        flush = declare(
+            'bag_flush_period_s',
+            1.0,
+            _float(
+                'write out the open chunk and metadata.yaml this often [s]',
+                0.05,
+                600.0,
+                read_only=True,
+            ),
+        ).value
+        topics = declare(
+            'record_topics',
+            list(DEFAULT_RECORD_TOPICS),
+            ParameterDescriptor(
+                description='topics to record (names from hrm_msgs_py.topics)', read_only=True
+            ),
+        ).value
+        diagnostics = declare(
+            'diagnostics_period_s', 1.0, _float('period of /diagnostics [s]', 0.05, 60.0)
+        ).value
+        phase = declare(
+            'frame_phase_s',
+            0.025,
+            _float(
+                'lockstep: ground frames start this far into each frame period '
+                '[s] (half the joint-bus frame by default)',
+                0.0,
+                1.0,
+                read_only=True,
+            ),
+        ).value
+        return GroundInspectionConfig(
+            relay,
+            str(key_file),
+            str(bag_path),
+            int(chunk),
+            float(flush),
+            tuple(topics),
+            float(diagnostics),
+            float(phase),
+        )
 
     @staticmethod
     def _load_key(key_file: str) -> bytes | None:
@@ -286,8 +405,11 @@ class GroundInspectionNode(RigNode):
             msg = telemetry_to_joint_state(step.telemetry)
             self._telemetry_pub.publish(msg)
             if self.recorder is not None and GROUND_TELEMETRY_TOPIC in self.config.record_topics:
-                self._record(GROUND_TELEMETRY_TOPIC, canonical_cdr(
-                    'sensor_msgs/msg/JointState', serialize_message(msg)), stamp_ns)
+                self._record(
+                    GROUND_TELEMETRY_TOPIC,
+                    canonical_cdr('sensor_msgs/msg/JointState', serialize_message(msg)),
+                    stamp_ns,
+                )
         for warning in step.warnings:
             self.get_logger().warning(warning, throttle_duration_sec=1.0)
         self._deadline.follow(self.relay.bc.deadline_s())
@@ -300,8 +422,9 @@ class GroundInspectionNode(RigNode):
             segments = segments_from_msg(msg)
         except LinkError as error:
             self.relay.counters['bad_carrier'] += 1
-            self.get_logger().warning(f'bad carrier message on ground bus {bus.name}: {error}',
-                                      throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'bad carrier message on ground bus {bus.name}: {error}', throttle_duration_sec=1.0
+            )
             return
         for segment in segments:
             self._emit(self.relay.on_bus_segment(bus, segment, self._now_s(), time.monotonic()))
@@ -309,8 +432,9 @@ class GroundInspectionNode(RigNode):
     def _on_datagram(self, msg: UInt8MultiArray) -> None:
         outcome = self.relay.on_datagram(datagram_from_msg(msg), self._now_s())
         if not outcome.accepted and outcome.kind != 'JOINT_COMMAND':
-            self.get_logger().warning(f'datagram {outcome.kind} dropped: {outcome.reason}',
-                                      throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'datagram {outcome.kind} dropped: {outcome.reason}', throttle_duration_sec=1.0
+            )
         elif outcome.reason:
             self.get_logger().info(f'{outcome.kind}: {outcome.reason}')
         for reply in outcome.replies:
@@ -343,8 +467,11 @@ class GroundInspectionNode(RigNode):
     def _on_diagnostics(self) -> None:
         now_s = self._now_s()
         now = self.node_time.now()
-        period_s = (now_s - self._last_diag_s) if self._last_diag_s is not None else (
-            self.config.diagnostics_period_s)
+        period_s = (
+            (now_s - self._last_diag_s)
+            if self._last_diag_s is not None
+            else (self.config.diagnostics_period_s)
+        )
         self._last_diag_s = now_s
         counts = self._snapshot()
         delta = {key: value - self._last_counts.get(key, 0) for key, value in counts.items()}
@@ -352,78 +479,133 @@ class GroundInspectionNode(RigNode):
         name = self.get_name()
         bc = self.relay.bc
         bus_values: dict[str, object] = {
-            'primary_bus': bc.primary.name, 'frames': bc.frames,
-            'frame_overruns': bc.frame_overruns, 'bus_switches': bc.bus_switches,
+            'primary_bus': bc.primary.name,
+            'frames': bc.frames,
+            'frame_overruns': bc.frame_overruns,
+            'bus_switches': bc.bus_switches,
             'frames_skipped': self.relay.counters['frames_skipped'],
             'last_error': bc.last_error or 'none',
             'frame_period_s': self.config.relay.frame_period_s,
-            'worst_case_frame_utilization':
-                f'{worst_case_frame_load(self.config.relay).utilization:.4f}',
+            'worst_case_frame_utilization': (
+                f'{worst_case_frame_load(self.config.relay).utilization:.4f}'
+            ),
         }
         for bus, channel in bc.counters.items():
-            for field in ('transfers', 'no_responses', 'message_errors', 'retries',
-                          'unexpected_responses', 'late_responses'):
+            for field in (
+                'transfers',
+                'no_responses',
+                'message_errors',
+                'retries',
+                'unexpected_responses',
+                'late_responses',
+            ):
                 bus_values[f'bus_{bus.value}_{field}'] = getattr(channel, field)
             busy_delta = delta.get(f'busy_us_{bus.value}', 0.0)
             bus_values[f'bus_{bus.value}_utilization'] = (
-                f'{busy_delta / (period_s * 1e6):.4f}' if period_s > 0 else 'n/a')
-        trouble = sum(delta.get(f'{k}_{b.value}', 0) for k in ('no_responses', 'message_errors')
-                      for b in Bus)
+                f'{busy_delta / (period_s * 1e6):.4f}' if period_s > 0 else 'n/a'
+            )
+        trouble = sum(
+            delta.get(f'{k}_{b.value}', 0) for k in ('no_responses', 'message_errors') for b in Bus
+        )
         polled = delta.get('telemetry_out', 0) > 0
-        bus_level = (DiagnosticStatus.ERROR if not polled else
-                     DiagnosticStatus.WARN if trouble else DiagnosticStatus.OK)
-        bus_message = ('no joint state polled in the last period' if not polled else
-                       f'{trouble} no-responses/message errors in the last period' if trouble
-                       else 'ok')
+        bus_level = (
+            DiagnosticStatus.ERROR
+            if not polled
+            else DiagnosticStatus.WARN
+            if trouble
+            else DiagnosticStatus.OK
+        )
+        bus_message = (
+            'no joint state polled in the last period'
+            if not polled
+            else f'{trouble} no-responses/message errors in the last period'
+            if trouble
+            else 'ok'
+        )
         counters = self.relay.counters
-        udp_values = {key: value for key, value in counters.items()
-                      if key.startswith(('datagrams_', 'bad:'))}
-        udp_values['telemetry_rate_hz'] = (f'{delta.get("telemetry_out", 0) / period_s:.2f}'
-                                           if period_s > 0 else 'n/a')
+        udp_values = {
+            key: value for key, value in counters.items() if key.startswith(('datagrams_', 'bad:'))
+        }
+        udp_values['telemetry_rate_hz'] = (
+            f'{delta.get("telemetry_out", 0) / period_s:.2f}' if period_s > 0 else 'n/a'
+        )
         udp_values.update(self.link_faults.diagnostics())
         bad = delta.get('datagrams_bad', 0)
         injected = self.link_faults.active
         health = self.relay.health
         relay_values: dict[str, object] = {
-            key: value for key, value in counters.items()
-            if key.startswith(('commands_', 'rig_command:', 'failed:', 'estop', 'refused',
-                               'unexpected_type', 'bad_rt_data', 'bad_carrier'))}
+            key: value
+            for key, value in counters.items()
+            if key.startswith(
+                (
+                    'commands_',
+                    'rig_command:',
+                    'failed:',
+                    'estop',
+                    'refused',
+                    'unexpected_type',
+                    'bad_rt_data',
+                    'bad_carrier',
+                )
+            )
+        }
         relay_values['estop_latched'] = self.relay.estop_latched
         relay_values['last_forwarded_sequence'] = self.relay.last_forwarded_sequence
         relay_values['rig_state'] = health.rig_state.name if health else 'unknown'
         if health is not None:
             relay_values['joints_online_mask'] = f'0x{health.joints_online_mask:02X}'
             relay_values['joint_faults'] = ' '.join(f'{int(f):#06x}' for f in health.joint_faults)
-            for label, bus_health in (('joint_bus_a', health.bus_a),
-                                      ('joint_bus_b', health.bus_b)):
+            for label, bus_health in (
+                ('joint_bus_a', health.bus_a),
+                ('joint_bus_b', health.bus_b),
+            ):
                 for field in ('transfers', 'no_responses', 'message_errors', 'retries'):
                     relay_values[f'{label}_{field}'] = getattr(bus_health, field)
         rig_state = health.rig_state if health else None
-        relay_level = (DiagnosticStatus.ERROR if rig_state is RigState.FAULT else
-                       DiagnosticStatus.WARN if self.relay.estop_latched or rig_state in (
-                           RigState.ESTOP, RigState.WATCHDOG_HOLD) else DiagnosticStatus.OK)
+        relay_level = (
+            DiagnosticStatus.ERROR
+            if rig_state is RigState.FAULT
+            else DiagnosticStatus.WARN
+            if self.relay.estop_latched or rig_state in (RigState.ESTOP, RigState.WATCHDOG_HOLD)
+            else DiagnosticStatus.OK
+        )
         array = DiagnosticArray()
         array.header.stamp = now.to_msg()
         array.status = [
-            diagnostic_status(f'{name}: ground bus', 'ground_bus', bus_level, bus_message,
-                              bus_values),
-            diagnostic_status(f'{name}: UDP link to notebook', 'udp_notebook',
-                              DiagnosticStatus.WARN if bad or injected else DiagnosticStatus.OK,
-                              (f'{bad} bad datagrams in the last period' if bad else 'ok')
-                              + (' (link faults injected)' if injected else ''),
-                              udp_values),
-            diagnostic_status(f'{name}: relay', 'ground_inspection', relay_level,
-                              f'rig {relay_values["rig_state"]}'
-                              + (', e-stop latched' if self.relay.estop_latched else ''),
-                              relay_values),
+            diagnostic_status(
+                f'{name}: ground bus', 'ground_bus', bus_level, bus_message, bus_values
+            ),
+            diagnostic_status(
+                f'{name}: UDP link to notebook',
+                'udp_notebook',
+                DiagnosticStatus.WARN if bad or injected else DiagnosticStatus.OK,
+                (f'{bad} bad datagrams in the last period' if bad else 'ok')
+                + (' (link faults injected)' if injected else ''),
+                udp_values,
+            ),
+            diagnostic_status(
+                f'{name}: relay',
+                'ground_inspection',
+                relay_level,
+                f'rig {relay_values["rig_state"]}'
+                + (', e-stop latched' if self.relay.estop_latched else ''),
+                relay_values,
+            ),
         ]
         if self.recorder is not None:
             stats = self.recorder.stats
-            values = {'bag_path': str(self.recorder.bag_dir), 'messages': stats.messages,
-                      'bytes': stats.bytes, 'chunks': stats.chunks,
-                      **{f'count:{topic}': count for topic, count in stats.per_topic.items()}}
-            array.status.append(diagnostic_status(f'{name}: recorder', 'recorder',
-                                                  DiagnosticStatus.OK, 'recording', values))
+            values = {
+                'bag_path': str(self.recorder.bag_dir),
+                'messages': stats.messages,
+                'bytes': stats.bytes,
+                'chunks': stats.chunks,
+                **{f'count:{topic}': count for topic, count in stats.per_topic.items()},
+            }
+            array.status.append(
+                diagnostic_status(
+                    f'{name}: recorder', 'recorder', DiagnosticStatus.OK, 'recording', values
+                )
+            )
         self._diagnostics_pub.publish(array)
 
     def _snapshot(self) -> dict[str, float]:
@@ -444,8 +626,12 @@ class GroundInspectionNode(RigNode):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_ground_inspection ground_inspection`."""
-    return run_node('ground_inspection', GroundInspectionNode, args,
-                    {ConfigError: ('bad parameter', ''), LinkConfigError: ('bad parameter', '')})
+    return run_node(
+        'ground_inspection',
+        GroundInspectionNode,
+        args,
+        {ConfigError: ('bad parameter', ''), LinkConfigError: ('bad parameter', '')},
+    )
 
 
 if __name__ == '__main__':

@@ -24,10 +24,25 @@ from ament_index_python.packages import PackageNotFoundError, get_package_share_
 from hrm_ground_inspection.errors import MessageDefinitionError
 
 SEPARATOR = '=' * 80
-PRIMITIVE_TYPES = frozenset({
-    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32',
-    'uint32', 'int64', 'uint64', 'string', 'wstring',
-})
+PRIMITIVE_TYPES = frozenset(
+    {
+        'bool',
+        'byte',
+        'char',
+        'float32',
+        'float64',
+        'int8',
+        'uint8',
+        'int16',
+        'uint16',
+        'int32',
+        'uint32',
+        'int64',
+        'uint64',
+        'string',
+        'wstring',
+    }
+)
 _TYPE_NAME = re.compile(r'^(?P<pkg>[A-Za-z_][A-Za-z0-9_]*)/(?:msg/)?(?P<name>[A-Za-z0-9_]+)$')
 
 
@@ -45,8 +60,9 @@ def msg_path(type_name: str) -> Path:
     try:
         share = Path(get_package_share_directory(package))
     except PackageNotFoundError:
-        raise MessageDefinitionError(type_name, f'package {package!r} is not in the ament '
-                                                'index (AMENT_PREFIX_PATH)') from None
+        raise MessageDefinitionError(
+            type_name, f'package {package!r} is not in the ament index (AMENT_PREFIX_PATH)'
+        ) from None
     path = share / 'msg' / f'{name}.msg'
     if not path.is_file():
         raise MessageDefinitionError(type_name, 'no .msg file', (str(path),))

@@ -52,17 +52,19 @@ _RECORD_OVERHEAD_BYTES = 31
 
 def qos_profiles(qos: QosSpec) -> list[dict]:
     """offered_qos_profiles entry of a topic, as rosbag2 Jazzy writes it (string enum names)."""
-    return [{
-        'history': 'keep_last',
-        'depth': qos.depth,
-        'reliability': 'reliable' if qos.reliable else 'best_effort',
-        'durability': 'transient_local' if qos.transient_local else 'volatile',
-        'deadline': dict(_INFINITE_TIME),
-        'lifespan': dict(_INFINITE_TIME),
-        'liveliness': 'automatic',
-        'liveliness_lease_duration': dict(_INFINITE_TIME),
-        'avoid_ros_namespace_conventions': False,
-    }]
+    return [
+        {
+            'history': 'keep_last',
+            'depth': qos.depth,
+            'reliability': 'reliable' if qos.reliable else 'best_effort',
+            'durability': 'transient_local' if qos.transient_local else 'volatile',
+            'deadline': dict(_INFINITE_TIME),
+            'lifespan': dict(_INFINITE_TIME),
+            'liveliness': 'automatic',
+            'liveliness_lease_duration': dict(_INFINITE_TIME),
+            'avoid_ros_namespace_conventions': False,
+        }
+    ]
 
 
 @dataclass(frozen=True)
@@ -95,34 +97,52 @@ class BagStats:
     per_topic: dict[str, int] = field(default_factory=dict)
 
 
-def _metadata_document(file_name: str, topics: Sequence[tuple[RecordedTopic, str, int]],
-                       start_ns: int | None, end_ns: int | None, custom_data: dict[str, str]
-                       ) -> dict:
+def _metadata_document(
+    file_name: str,
+    topics: Sequence[tuple[RecordedTopic, str, int]],
+    start_ns: int | None,
+    end_ns: int | None,
+    custom_data: dict[str, str],
+) -> dict:
     """rosbag2_bagfile_information of a one-file bag; topics as (topic, type hash, count)."""
     total = sum(count for _topic, _hash, count in topics)
     start = start_ns if start_ns is not None else 0
     duration = (end_ns - start_ns) if start_ns is not None and end_ns is not None else 0
-    return {'rosbag2_bagfile_information': {
-        'version': METADATA_VERSION,
-        'storage_identifier': 'mcap',
-        'duration': {'nanoseconds': duration},
-        'starting_time': {'nanoseconds_since_epoch': start},
-        'message_count': total,
-        'topics_with_message_count': [
-            {'topic_metadata': {'name': topic.name, 'type': topic.type_name,
-                                'serialization_format': 'cdr',
-                                'offered_qos_profiles': qos_profiles(topic.qos),
-                                'type_description_hash': digest},
-             'message_count': count}
-            for topic, digest, count in topics],
-        'compression_format': '',
-        'compression_mode': '',
-        'relative_file_paths': [file_name],
-        'files': [{'path': file_name, 'starting_time': {'nanoseconds_since_epoch': start},
-                   'duration': {'nanoseconds': duration}, 'message_count': total}],
-        'custom_data': dict(custom_data) or None,
-        'ros_distro': ROS_DISTRO,
-    }}
+    return {
+        'rosbag2_bagfile_information': {
+            'version': METADATA_VERSION,
+            'storage_identifier': 'mcap',
+            'duration': {'nanoseconds': duration},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': total,
+            'topics_with_message_count': [
+                {
+                    'topic_metadata': {
+                        'name': topic.name,
+                        'type': topic.type_name,
+                        'serialization_format': 'cdr',
+                        'offered_qos_profiles': qos_profiles(topic.qos),
+                        'type_description_hash': digest,
+                    },
+                    'message_count': count,
+                }
+                for topic, digest, count in topics
+            ],
+            'compression_format': '',
+            'compression_mode': '',
+            'relative_file_paths': [file_name],
+            'files': [
+                {
+                    'path': file_name,
+                    'starting_time': {'nanoseconds_since_epoch': start},
+                    'duration': {'nanoseconds': duration},
+                    'message_count': total,
+                }
+            ],
+            'custom_data': dict(custom_data) or None,
+            'ros_distro': ROS_DISTRO,
+        }
+    }
 
 
 _YAML_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
@@ -151,13 +171,18 @@ def mcap_file_name(bag_dir: Path) -> str:
 class BagRecorder:
     """Writes one rosbag2 MCAP bag; `write` takes serialized CDR bytes and a receive time."""
 
-    def __init__(self, bag_dir: str | os.PathLike[str], topics: Sequence[RecordedTopic],
-                 chunk_bytes: int = 32 * 1024, custom_data: dict[str, str] | None = None
-                 ) -> None:
+    def __init__(
+        self,
+        bag_dir: str | os.PathLike[str],
+        topics: Sequence[RecordedTopic],
+        chunk_bytes: int = 32 * 1024,
+        custom_data: dict[str, str] | None = None,
+    ) -> None:
         self.bag_dir = Path(bag_dir)
         if not 1024 <= chunk_bytes <= 64 * 1024 * 1024:
-            raise RecorderError(str(self.bag_dir), f'chunk_bytes {chunk_bytes} outside 1 KiB .. '
-                                                    '64 MiB')
+            raise RecorderError(
+                str(self.bag_dir), f'chunk_bytes {chunk_bytes} outside 1 KiB .. 64 MiB'
+            )
         names = [topic.name for topic in topics]
         if not topics or len(set(names)) != len(names):
             raise RecorderError(str(self.bag_dir), f'topics must be non-empty and unique: {names}')
@@ -178,13 +203,16 @@ class BagRecorder:
         for topic in topics:
             if topic.type_name not in schema_ids:
                 schema_ids[topic.type_name] = self._writer.register_schema(
-                    topic.type_name, 'ros2msg',
-                    message_definition(topic.type_name).encode('utf-8'))
+                    topic.type_name, 'ros2msg', message_definition(topic.type_name).encode('utf-8')
+                )
             digest = type_hash(topic.type_name)
             qos_yaml = _dump_yaml(qos_profiles(topic.qos))
             channel_id = self._writer.register_channel(
-                topic.name, 'cdr', schema_ids[topic.type_name],
-                {'offered_qos_profiles': qos_yaml, 'topic_type_hash': digest})
+                topic.name,
+                'cdr',
+                schema_ids[topic.type_name],
+                {'offered_qos_profiles': qos_yaml, 'topic_type_hash': digest},
+            )
             self._topics[topic.name] = _TopicStats(topic, channel_id, digest, qos_yaml)
             self.stats.per_topic[topic.name] = 0
         self._open_chunk_bytes = 0
@@ -209,8 +237,9 @@ class BagRecorder:
         if entry is None:
             raise UnknownRecordTopicError(str(self.bag_dir), topic, self.topics)
         stamp = max(0, int(log_time_ns))
-        self._writer.add_message(entry.channel_id, stamp, bytes(data), stamp,
-                                 sequence=entry.count & 0xFFFFFFFF)
+        self._writer.add_message(
+            entry.channel_id, stamp, bytes(data), stamp, sequence=entry.count & 0xFFFFFFFF
+        )
         entry.count += 1
         stats = self.stats
         stats.messages += 1
@@ -247,8 +276,9 @@ class BagRecorder:
 
     def _metadata(self) -> dict:
         topics = [(entry.topic, entry.type_hash, entry.count) for entry in self._topics.values()]
-        return _metadata_document(self.file_name, topics, self.stats.start_ns, self.stats.end_ns,
-                                  self.custom_data)
+        return _metadata_document(
+            self.file_name, topics, self.stats.start_ns, self.stats.end_ns, self.custom_data
+        )
 
     def _write_metadata(self) -> None:
         _write_yaml_atomic(self.metadata_path, self._metadata())
@@ -272,7 +302,7 @@ def _complete_records(data: bytes, start: int) -> Iterator[tuple[int, bytes, int
         end = offset + 9 + length
         if end > len(data):
             return
-        yield opcode, data[offset + 9:end], end
+        yield opcode, data[offset + 9 : end], end
         offset = end
 
 
@@ -284,8 +314,7 @@ def _complete_chunks(data: bytes) -> Iterator[tuple[list | None, int]]:
             yield None, end
             continue
         try:
-            inner = breakup_chunk(Chunk.read(ReadDataStream(io.BytesIO(body))),
-                                  validate_crc=True)
+            inner = breakup_chunk(Chunk.read(ReadDataStream(io.BytesIO(body))), validate_crc=True)
         except (McapError, ValueError, struct.error):
             return
         yield inner, end
@@ -358,14 +387,24 @@ def recover_bag(bag_dir: str | os.PathLike[str]) -> RecoveryReport:
     with os.fdopen(fd, 'wb') as stream:
         writer = Writer(stream, compression=CompressionType.NONE)
         writer.start(profile='ros2', library=LIBRARY)
-        schema_ids = {sid: writer.register_schema(s.name, s.encoding, s.data)
-                      for sid, s in sorted(schemas.items())}
-        channel_ids = {cid: writer.register_channel(c.topic, c.message_encoding,
-                                                    schema_ids.get(c.schema_id, 0), c.metadata)
-                       for cid, c in sorted(channels.items())}
+        schema_ids = {
+            sid: writer.register_schema(s.name, s.encoding, s.data)
+            for sid, s in sorted(schemas.items())
+        }
+        channel_ids = {
+            cid: writer.register_channel(
+                c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0), c.metadata
+            )
+            for cid, c in sorted(channels.items())
+        }
         for message in messages:
-            writer.add_message(channel_ids[message.channel_id], message.log_time, message.data,
-                               message.publish_time, message.sequence)
+            writer.add_message(
+                channel_ids[message.channel_id],
+                message.log_time,
+                message.data,
+                message.publish_time,
+                message.sequence,
+            )
         writer.finish()
     os.chmod(tmp, 0o644)
     os.replace(tmp, path)
@@ -376,14 +415,26 @@ def recover_bag(bag_dir: str | os.PathLike[str]) -> RecoveryReport:
     for cid, channel in sorted(channels.items()):
         qos_list = yaml.safe_load(channel.metadata.get('offered_qos_profiles', '')) or [{}]
         qos = qos_list[0]
-        spec = QosSpec(depth=int(qos.get('depth', 0)),
-                       reliable=qos.get('reliability', 'reliable') == 'reliable',
-                       transient_local=qos.get('durability') == 'transient_local')
+        spec = QosSpec(
+            depth=int(qos.get('depth', 0)),
+            reliable=qos.get('reliability', 'reliable') == 'reliable',
+            transient_local=qos.get('durability') == 'transient_local',
+        )
         type_name = schemas[channel.schema_id].name if channel.schema_id in schemas else ''
-        topics.append((RecordedTopic(channel.topic, type_name, spec),
-                       channel.metadata.get('topic_type_hash', ''), counts[cid]))
+        topics.append(
+            (
+                RecordedTopic(channel.topic, type_name, spec),
+                channel.metadata.get('topic_type_hash', ''),
+                counts[cid],
+            )
+        )
     times = [message.log_time for message in messages]
-    document = _metadata_document(path.name, topics, min(times) if times else None,
-                                  max(times) if times else None, {'recovered': 'true'})
+    document = _metadata_document(
+        path.name,
+        topics,
+        min(times) if times else None,
+        max(times) if times else None,
+        {'recovered': 'true'},
+    )
     _write_yaml_atomic(bag_dir / 'metadata.yaml', document)
     return RecoveryReport(True, len(messages), chunks, len(data) - kept_end)

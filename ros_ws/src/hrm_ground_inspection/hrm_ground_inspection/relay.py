@@ -102,18 +102,28 @@ class RelayConfig:
         if not 0.005 <= self.frame_period_s <= 1.0:
             raise ConfigError('frame_period_s', self.frame_period_s, '0.005 .. 1.0 s')
         if self.response_timeout_s is not None and not (
-                0.0001 <= self.response_timeout_s < self.frame_period_s):
-            raise ConfigError('response_timeout_s', self.response_timeout_s,
-                              f'1e-4 s .. below frame_period_s ({self.frame_period_s} s)')
+            0.0001 <= self.response_timeout_s < self.frame_period_s
+        ):
+            raise ConfigError(
+                'response_timeout_s',
+                self.response_timeout_s,
+                f'1e-4 s .. below frame_period_s ({self.frame_period_s} s)',
+            )
         if not 0.0 <= self.response_timeout_wall_s <= 1.0:
-            raise ConfigError('response_timeout_wall_s', self.response_timeout_wall_s,
-                              '0 .. 1.0 s')
+            raise ConfigError(
+                'response_timeout_wall_s', self.response_timeout_wall_s, '0 .. 1.0 s'
+            )
         if not self.frame_period_s <= self.command_max_age_s <= 10.0:
-            raise ConfigError('command_max_age_s', self.command_max_age_s,
-                              f'frame_period_s ({self.frame_period_s} s) .. 10 s')
-        for name, low, high in (('health_every_frames', 1, 100),
-                                ('max_commands_per_frame', 1, 8),
-                                ('switch_after_failures', 1, 1000)):
+            raise ConfigError(
+                'command_max_age_s',
+                self.command_max_age_s,
+                f'frame_period_s ({self.frame_period_s} s) .. 10 s',
+            )
+        for name, low, high in (
+            ('health_every_frames', 1, 100),
+            ('max_commands_per_frame', 1, 8),
+            ('switch_after_failures', 1, 1000),
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
                 raise ConfigError(name, value, f'int {low} .. {high}')
@@ -125,11 +135,12 @@ def worst_case_frame_load(config: RelayConfig, all_retried: bool = False) -> Fra
     With `all_retried` every transfer first times out on one bus and is repeated on the other
     (both attempts on one channel: an upper bound for either channel).
     """
-    commands = [ground_command_word(False, SA_RIG_COMMAND),
-                *[ground_command_word(False, SA_GROUND_JOINT_COMMANDS)]
-                * config.max_commands_per_frame,
-                ground_command_word(True, SA_GROUND_JOINT_STATE),
-                ground_command_word(True, SA_GROUND_HEALTH)]
+    commands = [
+        ground_command_word(False, SA_RIG_COMMAND),
+        *[ground_command_word(False, SA_GROUND_JOINT_COMMANDS)] * config.max_commands_per_frame,
+        ground_command_word(True, SA_GROUND_JOINT_STATE),
+        ground_command_word(True, SA_GROUND_HEALTH),
+    ]
     times_us = [transfer_time_us(command) for command in commands]
     if all_retried:
         times_us += [transfer_time_us(command, responded=False) for command in commands]
@@ -179,8 +190,9 @@ class _Outputs:
     warnings: list[str] = field(default_factory=list)
 
     def step(self) -> RelayStep:
-        return RelayStep(tuple(self.sends), tuple(self.datagrams), self.telemetry,
-                         tuple(self.warnings))
+        return RelayStep(
+            tuple(self.sends), tuple(self.datagrams), self.telemetry, tuple(self.warnings)
+        )
 
 
 def _stamp_ns(now_s: float) -> int:
@@ -190,11 +202,15 @@ def _stamp_ns(now_s: float) -> int:
 class GroundInspectionRelay:
     """The relay: feed it datagrams, ground-bus segments and ticks; publish what it returns."""
 
-    def __init__(self, config: RelayConfig, key: bytes | None = None,
-                 writer: DatagramWriter | None = None) -> None:
+    def __init__(
+        self, config: RelayConfig, key: bytes | None = None, writer: DatagramWriter | None = None
+    ) -> None:
         self.config = config
-        self.bc = BusController(config.response_timeout_s, config.switch_after_failures,
-                                response_timeout_wall_s=config.response_timeout_wall_s)
+        self.bc = BusController(
+            config.response_timeout_s,
+            config.switch_after_failures,
+            response_timeout_wall_s=config.response_timeout_wall_s,
+        )
         self.counters: Counter[str] = Counter()
         """datagrams_in/out, bad:<error class>, commands_*, estops, rig_command:<name>, ..."""
         self._key = key
@@ -228,8 +244,9 @@ class GroundInspectionRelay:
         try:
             datagram = decode_datagram(data, key=self._key)
         except TagError as error:
-            refused = MessageType[error.type_name] if error.type_name in MessageType.__members__ \
-                else 0
+            refused = (
+                MessageType[error.type_name] if error.type_name in MessageType.__members__ else 0
+            )
             return self._bad(error, [self._nak(error.sequence, int(refused), str(error), now_s)])
         except LinkError as error:
             return self._bad(error)
@@ -241,41 +258,54 @@ class GroundInspectionRelay:
             try:
                 self._guard.accept(datagram.sender_id, datagram.sequence)
             except ReplayError as error:
-                return self._bad(error, [self._nak(datagram.sequence,
-                                                   int(datagram.message_type), str(error),
-                                                   now_s)])
+                return self._bad(
+                    error,
+                    [self._nak(datagram.sequence, int(datagram.message_type), str(error), now_s)],
+                )
             if isinstance(payload, EStop):
                 self.counters['estops'] += 1
                 self.estop_latched = True
                 self._estop_pending = True
                 self._pending.clear()
-                return DatagramOutcome(True, kind, 'e-stop latched',
-                                       (self._ack(datagram, now_s),))
+                return DatagramOutcome(True, kind, 'e-stop latched', (self._ack(datagram, now_s),))
             if isinstance(payload, Start | Resume):
                 self.counters['estop_clears'] += int(self.estop_latched)
                 self.estop_latched = False
                 self._rig_sent = None
-                return DatagramOutcome(True, kind, 'e-stop latch cleared',
-                                       (self._ack(datagram, now_s),))
+                return DatagramOutcome(
+                    True, kind, 'e-stop latch cleared', (self._ack(datagram, now_s),)
+                )
             reason = f'{kind} is not handled by ground inspection (send it to the notebook)'
             self.counters['refused'] += 1
-            return DatagramOutcome(False, kind, reason,
-                                   (self._nak(datagram.sequence, int(datagram.message_type),
-                                              reason, now_s),))
+            return DatagramOutcome(
+                False,
+                kind,
+                reason,
+                (self._nak(datagram.sequence, int(datagram.message_type), reason, now_s),),
+            )
         self.counters['unexpected_type'] += 1
         return DatagramOutcome(False, kind, f'{kind} datagram is not expected from the notebook')
 
-    def _on_joint_command(self, sender_id: int, sequence: int, payload: JointCommandSet,
-                          now_s: float) -> DatagramOutcome:
+    def _on_joint_command(
+        self, sender_id: int, sequence: int, payload: JointCommandSet, now_s: float
+    ) -> DatagramOutcome:
         last = self._last_command_sequence.get(sender_id)
         if last is not None and sequence <= last:
-            self.counters['commands_duplicate' if sequence == last
-                          else 'commands_out_of_order'] += 1
-            return DatagramOutcome(False, 'JOINT_COMMAND',
-                                   f'sequence {sequence} not after {last} (replay or reordered)')
+            self.counters[
+                'commands_duplicate' if sequence == last else 'commands_out_of_order'
+            ] += 1
+            return DatagramOutcome(
+                False,
+                'JOINT_COMMAND',
+                f'sequence {sequence} not after {last} (replay or reordered)',
+            )
         try:
-            message = GroundJointCommands(sequence & 0xFFFF, payload.positions_rad,
-                                          payload.velocities_rad_s, payload.isolated_mask)
+            message = GroundJointCommands(
+                sequence & 0xFFFF,
+                payload.positions_rad,
+                payload.velocities_rad_s,
+                payload.isolated_mask,
+            )
         except LinkError as error:
             return self._bad(error)
         self._last_command_sequence[sender_id] = sequence
@@ -289,13 +319,15 @@ class GroundInspectionRelay:
     def _bad(self, error: LinkError, replies: list[bytes] | None = None) -> DatagramOutcome:
         self.counters['datagrams_bad'] += 1
         self.counters[f'bad:{type(error).__name__}'] += 1
-        return DatagramOutcome(False, 'malformed', f'{type(error).__name__}: {error}',
-                               tuple(replies or ()))
+        return DatagramOutcome(
+            False, 'malformed', f'{type(error).__name__}: {error}', tuple(replies or ())
+        )
 
     def _ack(self, datagram: Datagram, now_s: float) -> bytes:
         self.counters['datagrams_out'] += 1
-        return self._writer.encode(Ack(datagram.sequence, int(datagram.message_type)),
-                                   _stamp_ns(now_s))
+        return self._writer.encode(
+            Ack(datagram.sequence, int(datagram.message_type)), _stamp_ns(now_s)
+        )
 
     def _nak(self, sequence: int, refused_type: int, reason: str, now_s: float) -> bytes:
         self.counters['datagrams_out'] += 1
@@ -313,14 +345,18 @@ class GroundInspectionRelay:
             if self._frame_state_fresh:
                 self._finish_frame(out, now_s)
             self._frame_index = frame_index
-            self._absorb(self.bc.start_frame(self._plan_frame(now_s, frame_index), now_s,
-                                             wall_s), now_s, out)
+            self._absorb(
+                self.bc.start_frame(self._plan_frame(now_s, frame_index), now_s, wall_s),
+                now_s,
+                out,
+            )
         else:
             self._absorb(self.bc.on_tick(now_s, wall_s), now_s, out)
         return out.step()
 
-    def on_bus_segment(self, bus: Bus, segment: BusSegment, now_s: float,
-                       wall_s: float = 0.0) -> RelayStep:
+    def on_bus_segment(
+        self, bus: Bus, segment: BusSegment, now_s: float, wall_s: float = 0.0
+    ) -> RelayStep:
         """A segment seen on the ground bus; BC segments (our own echo) are ignored."""
         out = _Outputs()
         if segment.source == 'rt':
@@ -339,15 +375,22 @@ class GroundInspectionRelay:
         if rig is not None:
             self._rig_sequence = (self._rig_sequence + 1) & 0xFFFF
             words = encode_rig_command(RigCommandMessage(rig, self._rig_sequence))
-            transfers.append(PlannedTransfer(RIG_COMMAND, ground_command_word(False,
-                                                                              SA_RIG_COMMAND),
-                                             tuple(words)))
+            transfers.append(
+                PlannedTransfer(
+                    RIG_COMMAND, ground_command_word(False, SA_RIG_COMMAND), tuple(words)
+                )
+            )
         for command in fresh:
-            transfers.append(PlannedTransfer(
-                JOINT_COMMANDS, ground_command_word(False, SA_GROUND_JOINT_COMMANDS),
-                tuple(encode_ground_joint_commands(command.message))))
-        transfers.append(PlannedTransfer(JOINT_STATE,
-                                         ground_command_word(True, SA_GROUND_JOINT_STATE)))
+            transfers.append(
+                PlannedTransfer(
+                    JOINT_COMMANDS,
+                    ground_command_word(False, SA_GROUND_JOINT_COMMANDS),
+                    tuple(encode_ground_joint_commands(command.message)),
+                )
+            )
+        transfers.append(
+            PlannedTransfer(JOINT_STATE, ground_command_word(True, SA_GROUND_JOINT_STATE))
+        )
         if self.health is None or frame_index % self.config.health_every_frames == 0:
             transfers.append(PlannedTransfer(HEALTH, ground_command_word(True, SA_GROUND_HEALTH)))
         return transfers
@@ -362,8 +405,9 @@ class GroundInspectionRelay:
         if self.health is None or self._health_frame <= self._run_sent_frame:
             return None
         held = self.health.rig_state in (RigState.HOLD, RigState.WATCHDOG_HOLD)
-        isolated = (self.health.rig_state is RigState.FAULT
-                    and self.last_forwarded_isolated_mask != 0)
+        isolated = (
+            self.health.rig_state is RigState.FAULT and self.last_forwarded_isolated_mask != 0
+        )
         if isolated:
             self.counters['run_for_isolated_fault'] += 1
         return RigCommand.RUN if held or isolated else None
@@ -413,9 +457,13 @@ class GroundInspectionRelay:
         if self.state is None or self.health is None:
             return
         telemetry = GroundTelemetry(self.state_stamp_s, self.state, self.health)
-        payload = JointTelemetrySet(self.state_stamp_s, self.state.positions_rad,
-                                    self.state.velocities_rad_s, self.health.joint_faults,
-                                    self.health.rig_state)
+        payload = JointTelemetrySet(
+            self.state_stamp_s,
+            self.state.positions_rad,
+            self.state.velocities_rad_s,
+            self.health.joint_faults,
+            self.health.rig_state,
+        )
         out.datagrams.append(self._writer.encode(payload, _stamp_ns(now_s)))
         out.telemetry = telemetry
         self.counters['telemetry_out'] += 1

@@ -46,7 +46,8 @@ class GroundRtDouble:
         """The RT segment for a BC segment addressed to RT 10 on `bus`, or None (silent)."""
         head = decode_bc_segment(segment)
         if bus is self.silent_on or (
-                head.command.rt_address != CENTRAL_CONTROLLER_GROUND_RT_ADDRESS):
+            head.command.rt_address != CENTRAL_CONTROLLER_GROUND_RT_ADDRESS
+        ):
             return None
         status = StatusWord(CENTRAL_CONTROLLER_GROUND_RT_ADDRESS)
         sub = head.command.subaddress
@@ -58,17 +59,24 @@ class GroundRtDouble:
         if not head.command.transmit and sub == SA_RIG_COMMAND:
             rig = decode_rig_command(head.data)
             self.rig_commands.append(rig)
-            self.rig_state = {RigCommand.RUN: RigState.RUN, RigCommand.HOLD: RigState.HOLD,
-                              RigCommand.ESTOP: RigState.ESTOP}[rig.command]
+            self.rig_state = {
+                RigCommand.RUN: RigState.RUN,
+                RigCommand.HOLD: RigState.HOLD,
+                RigCommand.ESTOP: RigState.ESTOP,
+            }[rig.command]
             return rt_segment(status)
         if head.command.transmit and sub == SA_GROUND_JOINT_STATE:
             self.frame_counter = (self.frame_counter + 1) & 0xFFFF
             applied = self.commands[-1].sequence if self.commands else 0
-            state = GroundJointState(self.frame_counter, applied, self.positions_rad,
-                                     (0.01,) * 7)
+            state = GroundJointState(self.frame_counter, applied, self.positions_rad, (0.01,) * 7)
             return rt_segment(status, encode_ground_joint_state(state))
         if head.command.transmit and sub == SA_GROUND_HEALTH:
-            health = GroundHealth(self.rig_state, (JointFault.NONE,) * 6 + (JointFault.ENCODER,),
-                                  0x7F, BusHealth(5, 1, 0, 1), BusHealth(2, 0, 0, 0))
+            health = GroundHealth(
+                self.rig_state,
+                (JointFault.NONE,) * 6 + (JointFault.ENCODER,),
+                0x7F,
+                BusHealth(5, 1, 0, 1),
+                BusHealth(2, 0, 0, 0),
+            )
             return rt_segment(status, encode_ground_health(health))
         return rt_segment(StatusWord(CENTRAL_CONTROLLER_GROUND_RT_ADDRESS, message_error=True))

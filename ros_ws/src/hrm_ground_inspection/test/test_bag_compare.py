@@ -40,8 +40,10 @@ def test_canonical_cdr_zeroes_exactly_the_padding():
     assert canonical_cdr(JOINT_STATE, dirty) == canonical_cdr(JOINT_STATE, raw)
     assert deserialize_message(canonical_cdr(JOINT_STATE, dirty), JointState) == _joint_state(1.0)
     bus = UInt32MultiArray()
-    bus.layout.dim = [MultiArrayDimension(label='bc', size=2, stride=2),
-                      MultiArrayDimension(label='sim_ns=50', size=0, stride=0)]
+    bus.layout.dim = [
+        MultiArrayDimension(label='bc', size=2, stride=2),
+        MultiArrayDimension(label='sim_ns=50', size=0, stride=0),
+    ]
     bus.data = array.array('I', [1, 2])
     raw_bus = serialize_message(bus)
     assert deserialize_message(canonical_cdr(BUS, raw_bus), UInt32MultiArray) == bus
@@ -61,8 +63,9 @@ def _bag(path, messages):
     recorder = BagRecorder(path, [RecordedTopic(spec.name, spec.type_name, spec.qos)], 1024, {})
     for stamp_ns, msg in messages:
         # as the recorder node stores them: canonical (padding zeroed, else it is garbage)
-        recorder.write(JOINT_STATES_TOPIC, canonical_cdr(JOINT_STATE, serialize_message(msg)),
-                       stamp_ns)
+        recorder.write(
+            JOINT_STATES_TOPIC, canonical_cdr(JOINT_STATE, serialize_message(msg)), stamp_ns
+        )
     recorder.close()
     return path
 
@@ -76,8 +79,10 @@ def test_identical_bags_compare_equal_and_each_difference_is_named(tmp_path, cap
     stamp = _bag(tmp_path / 'c', [(50, _joint_state(0.0)), (101, _joint_state(0.1))])
     payload = _bag(tmp_path / 'd', [(50, _joint_state(0.0)), (100, _joint_state(0.2))])
     shorter = _bag(tmp_path / 'e', same[:1])
-    details = [compare_streams(topic_streams(a), topic_streams(x))[0].detail
-               for x in (stamp, payload, shorter)]
+    details = [
+        compare_streams(topic_streams(a), topic_streams(x))[0].detail
+        for x in (stamp, payload, shorter)
+    ]
     assert details[0] == 'message 1: stamp 100 ns vs 101 ns'
     assert details[1].startswith('message 1: payload differs at byte')
     assert details[2] == '2 vs 1 messages'

@@ -28,7 +28,7 @@ TRANSMIT = PlannedTransfer('tx', CommandWord.data_transfer(RT, True, 3, 3))
 def answer(send: SendSegment, **flags: bool) -> object:
     """The RT segment a healthy RT 10 gives to `send` (data 1, 2, 3 for a transmit)."""
     head = decode_bc_segment(send.segment)
-    data = (1, 2, 3)[:head.rt_data_words] if not flags else ()
+    data = (1, 2, 3)[: head.rt_data_words] if not flags else ()
     return rt_segment(StatusWord(RT, **flags), data)
 
 
@@ -135,8 +135,10 @@ def test_bad_settings_are_refused():
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.sampled_from(['ok', 'silent', 'error']), min_size=1, max_size=40),
-       st.integers(1, 6))
+@given(
+    st.lists(st.sampled_from(['ok', 'silent', 'error']), min_size=1, max_size=40),
+    st.integers(1, 6),
+)
 def test_every_planned_transfer_gets_exactly_one_result(behaviour, n_transfers):
     """Under any answer pattern each transfer ends once, in order, and counters add up."""
     bc = BusController(response_timeout_s=0.01, switch_after_failures=1000)
@@ -160,7 +162,8 @@ def test_every_planned_transfer_gets_exactly_one_result(behaviour, n_transfers):
     assert sum(c.transfers for c in bc.counters.values()) == attempts
     failures = sum(c.no_responses + c.message_errors for c in bc.counters.values())
     assert failures == sum(1 + r.retried for r in results if not r.ok) + sum(
-        r.retried for r in results if r.ok)
+        r.retried for r in results if r.ok
+    )
 
 
 def test_wall_guard_delays_the_no_response_decision():

@@ -30,8 +30,9 @@ def test_time_msg_splits_nanoseconds_exactly(total_ns):
 
 def test_telemetry_becomes_a_joint_state():
     """Names joint1..joint7, positions and velocities as decoded, stamp = poll time."""
-    state = GroundJointState(3, 9, tuple(0.1 * i for i in range(7)), tuple(-0.01 * i
-                                                                          for i in range(7)))
+    state = GroundJointState(
+        3, 9, tuple(0.1 * i for i in range(7)), tuple(-0.01 * i for i in range(7))
+    )
     health = GroundHealth(RigState.RUN, (0,) * 7, 0x7F, BusHealth(), BusHealth())
     msg = telemetry_to_joint_state(GroundTelemetry(12.25, state, health))
     assert isinstance(msg, JointState) and list(msg.name) == list(JOINT_NAMES)

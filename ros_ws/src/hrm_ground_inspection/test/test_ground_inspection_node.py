@@ -56,12 +56,19 @@ class FakeCentralControllerRt(Node):
     def __init__(self, context: object) -> None:
         super().__init__('fake_central_controller_rt', context=context)
         self.rt = GroundRtDouble(silent_on=Bus.A)
-        self.pubs = {bus: self.create_publisher(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
-                                                topic_qos(GROUND_BUS_TOPIC[bus])) for bus in Bus}
+        self.pubs = {
+            bus: self.create_publisher(
+                UInt32MultiArray, GROUND_BUS_TOPIC[bus], topic_qos(GROUND_BUS_TOPIC[bus])
+            )
+            for bus in Bus
+        }
         for bus in Bus:
-            self.create_subscription(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
-                                     lambda msg, bus=bus: self.on_segment(bus, msg),
-                                     topic_qos(GROUND_BUS_TOPIC[bus]))
+            self.create_subscription(
+                UInt32MultiArray,
+                GROUND_BUS_TOPIC[bus],
+                lambda msg, bus=bus: self.on_segment(bus, msg),
+                topic_qos(GROUND_BUS_TOPIC[bus]),
+            )
 
     def on_segment(self, bus: Bus, msg: UInt32MultiArray) -> None:
         """Answer BC segments (ignore RT ones, including our own)."""
@@ -83,14 +90,27 @@ class FakeNotebook(Node):
         self.joint_states: list[JointState] = []
         self.diagnostics: list[DiagnosticArray] = []
         self.start_wall = time.monotonic()
-        self.udp_pub = self.create_publisher(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION,
-                                             topic_qos(UDP_NOTEBOOK_TO_INSPECTION))
-        self.create_subscription(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK, self.on_udp,
-                                 topic_qos(UDP_INSPECTION_TO_NOTEBOOK))
-        self.create_subscription(JointState, GROUND_TELEMETRY_TOPIC, self.joint_states.append,
-                                 topic_qos(GROUND_TELEMETRY_TOPIC))
-        self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.diagnostics.append,
-                                 topic_qos(DIAGNOSTICS_TOPIC))
+        self.udp_pub = self.create_publisher(
+            UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION, topic_qos(UDP_NOTEBOOK_TO_INSPECTION)
+        )
+        self.create_subscription(
+            UInt8MultiArray,
+            UDP_INSPECTION_TO_NOTEBOOK,
+            self.on_udp,
+            topic_qos(UDP_INSPECTION_TO_NOTEBOOK),
+        )
+        self.create_subscription(
+            JointState,
+            GROUND_TELEMETRY_TOPIC,
+            self.joint_states.append,
+            topic_qos(GROUND_TELEMETRY_TOPIC),
+        )
+        self.create_subscription(
+            DiagnosticArray,
+            DIAGNOSTICS_TOPIC,
+            self.diagnostics.append,
+            topic_qos(DIAGNOSTICS_TOPIC),
+        )
         wall = rclpy.clock.Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(COMMAND_PERIOD_S, self.on_command, clock=wall)
         self.sending = False
@@ -104,11 +124,13 @@ class FakeNotebook(Node):
         if not self.sending:
             return
         i = len(self.sent)
-        command = JointCommandSet(self.sim_s(), tuple(0.001 * i + 0.1 * j for j in range(7)),
-                                  (0.02,) * 7)
+        command = JointCommandSet(
+            self.sim_s(), tuple(0.001 * i + 0.1 * j for j in range(7)), (0.02,) * 7
+        )
         self.sent.append(command)
-        self.udp_pub.publish(datagram_to_msg(self.writer.encode(command,
-                                                                round(self.sim_s() * 1e9))))
+        self.udp_pub.publish(
+            datagram_to_msg(self.writer.encode(command, round(self.sim_s() * 1e9)))
+        )
 
     def on_udp(self, msg: UInt8MultiArray) -> None:
         """Keep telemetry datagrams."""
@@ -126,16 +148,22 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
     executor = SingleThreadedExecutor(context=context)
     node = rt = notebook = None
     try:
-        node = GroundInspectionNode(context=context, parameter_overrides=[
-            Parameter('key_file', value=''),
-            Parameter('bag_path', value=str(bag)), Parameter('bag_flush_period_s', value=0.5)])
+        node = GroundInspectionNode(
+            context=context,
+            parameter_overrides=[
+                Parameter('key_file', value=''),
+                Parameter('bag_path', value=str(bag)),
+                Parameter('bag_flush_period_s', value=0.5),
+            ],
+        )
         rt, notebook = FakeCentralControllerRt(context), FakeNotebook(context)
         for n in (node, rt, notebook):
             executor.add_node(n)
         deadline = time.monotonic() + 20.0
         while time.monotonic() < deadline and (
-                notebook.count_subscribers(UDP_NOTEBOOK_TO_INSPECTION) < 2
-                or rt.count_publishers(GROUND_BUS_TOPIC[Bus.B]) < 2):
+            notebook.count_subscribers(UDP_NOTEBOOK_TO_INSPECTION) < 2
+            or rt.count_publishers(GROUND_BUS_TOPIC[Bus.B]) < 2
+        ):
             executor.spin_once(timeout_sec=0.01)
         notebook.sending = True
         while time.monotonic() < deadline + 10.0 and len(notebook.sent) < 40:
@@ -143,7 +171,8 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
         notebook.sending = False
         settle = time.monotonic() + 10.0  # wall clock: a loaded host answers later
         while time.monotonic() < settle and not (
-                rt.rt.commands and rt.rt.commands[-1].sequence == len(notebook.sent)):
+            rt.rt.commands and rt.rt.commands[-1].sequence == len(notebook.sent)
+        ):
             executor.spin_once(timeout_sec=0.01)
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
@@ -164,15 +193,17 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
     # Free-running: a late answer on a loaded host fails a transfer, and the relay counts it;
     # every command from the 12th on is forwarded or counted as failed, superseded or stale.
     missing = set(range(12, 41)) - set(forwarded)
-    accounted = (counters.get(f'failed:{JOINT_COMMANDS}', 0)
-                 + counters.get('commands_superseded', 0) + counters.get('commands_stale', 0))
+    accounted = (
+        counters.get(f'failed:{JOINT_COMMANDS}', 0)
+        + counters.get('commands_superseded', 0)
+        + counters.get('commands_stale', 0)
+    )
     assert len(missing) <= accounted, (forwarded, counters, bc_counts)
     assert len(forwarded) >= 10  # the relay works at all, however loaded the host
     by_sequence = dict(zip(sent_sequences, notebook.sent, strict=True))
     for command in rt.rt.commands:
         expected = by_sequence[command.sequence].positions_rad
-        assert max(abs(a - b) for a, b in zip(command.positions_rad, expected,
-                                              strict=True)) < 1e-8
+        assert max(abs(a - b) for a, b in zip(command.positions_rad, expected, strict=True)) < 1e-8
     assert rt.rt.rig_commands[0].command is RigCommand.RUN
     # Bus A is dead: it failed and never answered; bus B carried every forwarded command. Which
     # bus the controller ends on is load-dependent on the wall clock (late answers on B under
@@ -182,22 +213,30 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
     # Free-running: each ground frame of the >= 2 s run (40 commands, 50 ms apart) delivers
     # telemetry, or its transfer is counted as failed, or the frame as skipped (a loaded host
     # may fail many: "frame overrun"); what was sent reached the notebook.
-    accounted_frames = (counters.get('telemetry_out', 0) + counters.get(f'failed:{JOINT_STATE}', 0)
-                        + counters.get('frames_skipped', 0))
+    accounted_frames = (
+        counters.get('telemetry_out', 0)
+        + counters.get(f'failed:{JOINT_STATE}', 0)
+        + counters.get('frames_skipped', 0)
+    )
     assert accounted_frames >= 20, counters
     assert 1 <= len(notebook.telemetry) <= counters['telemetry_out']
     assert len(notebook.joint_states) >= 1
     last = notebook.telemetry[-1]
-    assert max(abs(a - b) for a, b in zip(last.positions_rad, rt.rt.positions_rad,
-                                          strict=True)) < 1e-8
+    assert (
+        max(abs(a - b) for a, b in zip(last.positions_rad, rt.rt.positions_rad, strict=True))
+        < 1e-8
+    )
     assert notebook.joint_states[-1].name == [f'joint{i}' for i in range(1, 8)]
     names = {s.name for d in notebook.diagnostics for s in d.status}
     assert {'ground_inspection: ground bus', 'ground_inspection: recorder'} <= names
     assert mcap_is_complete(bag / 'bag_0.mcap')
     with AnyReader([bag], default_typestore=get_typestore(Stores.EMPTY)) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
-        bus_b = [reader.deserialize(raw, c.msgtype) for c, _t, raw in reader.messages()
-                 if c.topic == GROUND_BUS_TOPIC[Bus.B]]
+        bus_b = [
+            reader.deserialize(raw, c.msgtype)
+            for c, _t, raw in reader.messages()
+            if c.topic == GROUND_BUS_TOPIC[Bus.B]
+        ]
         stamps = [t for _c, t, _raw in reader.messages()]
     assert counts[UDP_NOTEBOOK_TO_INSPECTION] == 40
     # On the wall clock the node is stopped while telemetry flows: the datagram then in flight may
@@ -206,8 +245,9 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
     assert counts[GROUND_TELEMETRY_TOPIC] >= len(notebook.joint_states)
     assert counts[GROUND_BUS_TOPIC[Bus.A]] >= 3 and len(bus_b) > 100
     commands_size = 1 + GROUND_JOINT_COMMANDS_WORDS  # command word + data
-    assert sum(1 for m in bus_b if m.layout.dim[0].label == 'bc'
-               and m.data.size == commands_size) == len(forwarded)
+    assert sum(
+        1 for m in bus_b if m.layout.dim[0].label == 'bc' and m.data.size == commands_size
+    ) == len(forwarded)
     assert min(stamps) >= 1_000_000_000
 
 
@@ -216,8 +256,11 @@ def _udp_status(notebook: FakeNotebook) -> dict[str, str] | None:
     for array in reversed(notebook.diagnostics):
         for status in array.status:
             if status.name == 'ground_inspection: UDP link to notebook':
-                return {**{kv.key: kv.value for kv in status.values},
-                        'level': status.level, 'message': status.message}
+                return {
+                    **{kv.key: kv.value for kv in status.values},
+                    'level': status.level,
+                    'message': status.message,
+                }
     return None
 
 
@@ -248,27 +291,42 @@ def test_link_faults_set_at_run_time_are_counted_on_diagnostics():
         return int(values.get(name, 0)) >= at_least
 
     try:
-        node = GroundInspectionNode(context=context, parameter_overrides=[
-            Parameter('key_file', value=''), Parameter('bag_path', value=''),
-            Parameter('diagnostics_period_s', value=0.1)])
+        node = GroundInspectionNode(
+            context=context,
+            parameter_overrides=[
+                Parameter('key_file', value=''),
+                Parameter('bag_path', value=''),
+                Parameter('diagnostics_period_s', value=0.1),
+            ],
+        )
         notebook = FakeNotebook(context)
         client = AsyncParameterClient(notebook, 'ground_inspection')
         executor.add_node(node)
         executor.add_node(notebook)
-        spin_until(lambda: notebook.count_subscribers(UDP_NOTEBOOK_TO_INSPECTION) >= 1
-                   and client.services_are_ready(), 20.0, 'the node')
+        spin_until(
+            lambda: (
+                notebook.count_subscribers(UDP_NOTEBOOK_TO_INSPECTION) >= 1
+                and client.services_are_ready()
+            ),
+            20.0,
+            'the node',
+        )
         notebook.sending = True
         assert all(r.successful for r in set_parameters(link_fault_duplicate=1.0))
         relay, injector = node.relay, node.link_faults.injectors[UDP_NOTEBOOK_TO_INSPECTION]
         spin_until(lambda: relay.counters['commands_duplicate'] >= 5, 20.0, 'duplicates')
-        assert all(r.successful for r in set_parameters(link_fault_duplicate=0.0,
-                                                        link_fault_corrupt=1.0))
+        assert all(
+            r.successful for r in set_parameters(link_fault_duplicate=0.0, link_fault_corrupt=1.0)
+        )
         spin_until(lambda: counted('bad:CrcError', 5), 20.0, 'CRC errors on /diagnostics')
         notebook.sending = False
         settle = time.monotonic() + 0.5  # the datagram in flight arrives
         spin_until(lambda: time.monotonic() > settle, 5.0, 'the last datagram')
-        spin_until(lambda: counted('bad:CrcError', relay.counters['bad:CrcError']), 5.0,
-                   'the last count on /diagnostics')
+        spin_until(
+            lambda: counted('bad:CrcError', relay.counters['bad:CrcError']),
+            5.0,
+            'the last count on /diagnostics',
+        )
         [refused] = set_parameters(link_fault_links=['/hrm/udp/notebook_to_console'])
         counts = injector.counts
         counters = dict(relay.counters)
@@ -282,9 +340,11 @@ def test_link_faults_set_at_run_time_are_counted_on_diagnostics():
     assert counters['commands_duplicate'] == counts.duplicated >= 5
     assert counters['bad:CrcError'] == counts.corrupted >= 5
     assert values['bad:CrcError'] == str(counts.corrupted)
-    assert values[key].startswith('loss 0 duplicate 0 reorder 0 corrupt 1: dropped 0 '
-                                  f'duplicated {counts.duplicated} reordered 0 corrupted '
-                                  f'{counts.corrupted} held 0 of ')
+    assert values[key].startswith(
+        'loss 0 duplicate 0 reorder 0 corrupt 1: dropped 0 '
+        f'duplicated {counts.duplicated} reordered 0 corrupted '
+        f'{counts.corrupted} held 0 of '
+    )
     assert values['level'] == DiagnosticStatus.WARN and 'link faults injected' in values['message']
     assert not refused.successful and UDP_NOTEBOOK_TO_INSPECTION in refused.reason
 
@@ -301,20 +361,34 @@ def _command(*overrides: str) -> list[str]:
 
 def test_bad_parameter_stops_the_node_naming_it(tmp_path):
     """A frame period outside its range stops the node with exit code 2 naming it."""
-    result = subprocess.run(_command('frame_period_s:=5.0', f'bag_path:={tmp_path / "b"}'),
-                            env=os.environ.copy(), capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        _command('frame_period_s:=5.0', f'bag_path:={tmp_path / "b"}'),
+        env=os.environ.copy(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode != 0 and 'frame_period_s' in result.stderr
-    result = subprocess.run(_command(f'key_file:={tmp_path / "missing.key"}', "bag_path:=''"),
-                            env=os.environ.copy(), capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        _command(f'key_file:={tmp_path / "missing.key"}', "bag_path:=''"),
+        env=os.environ.copy(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 2 and 'key_file' in result.stderr
 
 
 def test_process_closes_its_bag_on_sigint(tmp_path):
     """Started with ros2 run, the node records until SIGINT, then leaves a complete bag."""
     bag = tmp_path / 'proc_bag'
-    process = subprocess.Popen(_command(f'bag_path:={bag}', "key_file:=''"),
-                               env=os.environ.copy(), stdout=subprocess.PIPE,
-                               stderr=subprocess.STDOUT, text=True)
+    process = subprocess.Popen(
+        _command(f'bag_path:={bag}', "key_file:=''"),
+        env=os.environ.copy(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         deadline = time.monotonic() + 30.0
         while time.monotonic() < deadline and not (bag / 'metadata.yaml').exists():

@@ -32,18 +32,27 @@ def test_dependencies_are_listed_once_depth_first():
     """DiagnosticArray: Header, Time, DiagnosticStatus, KeyValue, each block once."""
     text = message_definition('diagnostic_msgs/msg/DiagnosticArray')
     headers = [block.splitlines()[0] for block in text.split(SEPARATOR + '\n')[1:]]
-    assert headers == ['MSG: std_msgs/Header', 'MSG: builtin_interfaces/Time',
-                       'MSG: diagnostic_msgs/DiagnosticStatus', 'MSG: diagnostic_msgs/KeyValue']
+    assert headers == [
+        'MSG: std_msgs/Header',
+        'MSG: builtin_interfaces/Time',
+        'MSG: diagnostic_msgs/DiagnosticStatus',
+        'MSG: diagnostic_msgs/KeyValue',
+    ]
     assert text.startswith(msg_path('diagnostic_msgs/msg/DiagnosticArray').read_text().rstrip())
 
 
 def test_field_parser_handles_arrays_bounds_constants_and_relative_names():
     """Arrays, bounded strings, constants and same-package names resolve to pkg/Type."""
-    text = ('uint8 FOO=1  # const\nstring<=5[3] names\nMultiArrayLayout layout\n'
-            'geometry_msgs/Point[] pts\n# only a comment\nint32[<=4] xs\nLayout2 again\n'
-            'MultiArrayLayout layout2\n')
+    text = (
+        'uint8 FOO=1  # const\nstring<=5[3] names\nMultiArrayLayout layout\n'
+        'geometry_msgs/Point[] pts\n# only a comment\nint32[<=4] xs\nLayout2 again\n'
+        'MultiArrayLayout layout2\n'
+    )
     assert field_dependencies('std_msgs', text) == [
-        'std_msgs/MultiArrayLayout', 'geometry_msgs/Point', 'std_msgs/Layout2']
+        'std_msgs/MultiArrayLayout',
+        'geometry_msgs/Point',
+        'std_msgs/Layout2',
+    ]
 
 
 def test_type_hash_comes_from_the_generated_json():

@@ -35,8 +35,12 @@ from hrm_msgs_py.topics import (
 )
 
 HERE = Path(__file__).resolve().parent
-TOPICS = (GROUND_BUS_TOPIC[Bus.A], UDP_NOTEBOOK_TO_INSPECTION, JOINT_STATES_TOPIC,
-          DIAGNOSTICS_TOPIC)
+TOPICS = (
+    GROUND_BUS_TOPIC[Bus.A],
+    UDP_NOTEBOOK_TO_INSPECTION,
+    JOINT_STATES_TOPIC,
+    DIAGNOSTICS_TOPIC,
+)
 
 
 def sample_messages() -> list[tuple[str, object]]:
@@ -46,20 +50,29 @@ def sample_messages() -> list[tuple[str, object]]:
         segment = bc_segment(CommandWord.data_transfer(10, False, 1, 3), (i, 2 * i, 0xFFFF))
         out.append((GROUND_BUS_TOPIC[Bus.A], segment_to_msg(segment)))
         out.append((UDP_NOTEBOOK_TO_INSPECTION, datagram_to_msg(bytes([i, 255, 0, 7]))))
-        state = JointState(name=['joint1', 'joint2'], position=[0.5 * i, -1.0],
-                           velocity=[0.25, float(i)])
+        state = JointState(
+            name=['joint1', 'joint2'], position=[0.5 * i, -1.0], velocity=[0.25, float(i)]
+        )
         state.header.stamp.sec, state.header.frame_id = i, 'base'
         out.append((JOINT_STATES_TOPIC, state))
         if i % 10 == 0:
-            diag = DiagnosticArray(status=[DiagnosticStatus(
-                level=DiagnosticStatus.WARN, name=f'n{i}', message='m',
-                values=[KeyValue(key='k', value=str(i))])])
+            diag = DiagnosticArray(
+                status=[
+                    DiagnosticStatus(
+                        level=DiagnosticStatus.WARN,
+                        name=f'n{i}',
+                        message='m',
+                        values=[KeyValue(key='k', value=str(i))],
+                    )
+                ]
+            )
             out.append((DIAGNOSTICS_TOPIC, diag))
     return out
 
 
-def write_bag(bag_dir: Path, messages: list[tuple[str, object]], chunk_bytes: int = 1024
-              ) -> tuple[BagRecorder, list[bytes]]:
+def write_bag(
+    bag_dir: Path, messages: list[tuple[str, object]], chunk_bytes: int = 1024
+) -> tuple[BagRecorder, list[bytes]]:
     """Record `messages` stamped 1 ms apart, close the bag; returns the bytes written."""
     recorder = BagRecorder(bag_dir, [recorded_topic(t) for t in TOPICS], chunk_bytes=chunk_bytes)
     written = []
@@ -83,11 +96,15 @@ def test_bag_reads_back_with_rosbags_equal_content(tmp_path):
     _recorder, written = write_bag(bag, messages)
     got = read_back(bag)
     assert [(t, raw) for (t, _m), raw in zip(messages, written, strict=True)] == [
-        (t, raw) for t, _s, raw in got]
-    assert [deserialize_message(raw, type(m)) for (_t, m), (_t2, _s, raw)
-            in zip(messages, got, strict=True)] == [m for _t, m in messages]
-    assert [s for _t, s, _m in got] == [1_000_000_000 + i * 1_000_000
-                                        for i in range(len(messages))]
+        (t, raw) for t, _s, raw in got
+    ]
+    assert [
+        deserialize_message(raw, type(m))
+        for (_t, m), (_t2, _s, raw) in zip(messages, got, strict=True)
+    ] == [m for _t, m in messages]
+    assert [s for _t, s, _m in got] == [
+        1_000_000_000 + i * 1_000_000 for i in range(len(messages))
+    ]
 
 
 def test_embedded_schemas_define_the_jazzy_types(tmp_path):
@@ -98,14 +115,22 @@ def test_embedded_schemas_define_the_jazzy_types(tmp_path):
     with AnyReader([bag], default_typestore=get_typestore(Stores.EMPTY)) as reader:
         names = {c.msgtype for c in reader.connections}
         from_bag = reader.typestore.fielddefs
-    expected = {'std_msgs/msg/UInt32MultiArray', 'std_msgs/msg/MultiArrayLayout',
-                'std_msgs/msg/MultiArrayDimension', 'std_msgs/msg/UInt8MultiArray',
-                'sensor_msgs/msg/JointState', 'std_msgs/msg/Header', 'builtin_interfaces/msg/Time',
-                'diagnostic_msgs/msg/DiagnosticArray', 'diagnostic_msgs/msg/DiagnosticStatus',
-                'diagnostic_msgs/msg/KeyValue'}
+    expected = {
+        'std_msgs/msg/UInt32MultiArray',
+        'std_msgs/msg/MultiArrayLayout',
+        'std_msgs/msg/MultiArrayDimension',
+        'std_msgs/msg/UInt8MultiArray',
+        'sensor_msgs/msg/JointState',
+        'std_msgs/msg/Header',
+        'builtin_interfaces/msg/Time',
+        'diagnostic_msgs/msg/DiagnosticArray',
+        'diagnostic_msgs/msg/DiagnosticStatus',
+        'diagnostic_msgs/msg/KeyValue',
+    }
     assert names <= expected <= set(from_bag)
     assert {name: from_bag[name] for name in expected} == {
-        name: jazzy.fielddefs[name] for name in expected}
+        name: jazzy.fielddefs[name] for name in expected
+    }
 
 
 def test_metadata_has_the_jazzy_fields(tmp_path):
@@ -120,8 +145,9 @@ def test_metadata_has_the_jazzy_fields(tmp_path):
     assert info['message_count'] == len(messages) == info['files'][0]['message_count']
     assert info['starting_time']['nanoseconds_since_epoch'] == 1_000_000_000
     assert info['duration']['nanoseconds'] == (len(messages) - 1) * 1_000_000
-    counts = {e['topic_metadata']['name']: e['message_count']
-              for e in info['topics_with_message_count']}
+    counts = {
+        e['topic_metadata']['name']: e['message_count'] for e in info['topics_with_message_count']
+    }
     assert counts == {t: sum(1 for topic, _m in messages if topic == t) for t in TOPICS}
     entry = info['topics_with_message_count'][2]['topic_metadata']
     assert entry['type'] == 'sensor_msgs/msg/JointState'
@@ -169,9 +195,18 @@ def test_killed_writer_loses_at_most_the_open_chunk(tmp_path):
     """SIGKILL after N messages: recovery yields every message of every complete chunk."""
     bag = tmp_path / 'bag_killed'
     count, chunk = 301, 2048
-    process = subprocess.Popen([sys.executable, str(HERE / 'write_bag_until_killed.py'),
-                                str(bag), str(count), str(chunk)], env=os.environ.copy(),
-                               stdout=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            str(HERE / 'write_bag_until_killed.py'),
+            str(bag),
+            str(count),
+            str(chunk),
+        ],
+        env=os.environ.copy(),
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         line = process.stdout.readline()
     finally:
@@ -185,8 +220,15 @@ def test_killed_writer_loses_at_most_the_open_chunk(tmp_path):
     report = recover_bag(bag)
     assert report.recovered and report.chunks == chunks_written
     got = read_back(bag)
-    per_chunk = chunk // len(serialize_message(JointState(
-        name=[f'joint{j}' for j in range(1, 8)], position=[0.0] * 7))) + 1
+    per_chunk = (
+        chunk
+        // len(
+            serialize_message(
+                JointState(name=[f'joint{j}' for j in range(1, 8)], position=[0.0] * 7)
+            )
+        )
+        + 1
+    )
     assert count - per_chunk <= len(got) < count
     expected = [[float(i * j) for j in range(1, 8)] for i in range(len(got))]
     assert [list(deserialize_message(raw, JointState).position) for _t, _s, raw in got] == expected

@@ -52,8 +52,9 @@ PERIOD = 0.05
 
 def command(i: int) -> JointCommandSet:
     """A joint command set whose values depend on i."""
-    return JointCommandSet(i * PERIOD, tuple(0.01 * i + 0.1 * j for j in range(7)),
-                           tuple(0.001 * j for j in range(7)))
+    return JointCommandSet(
+        i * PERIOD, tuple(0.01 * i + 0.1 * j for j in range(7)), tuple(0.001 * j for j in range(7))
+    )
 
 
 def run_frame(relay: GroundInspectionRelay, rt: GroundRtDouble, now_s: float) -> list[RelayStep]:
@@ -79,26 +80,36 @@ def datagrams_of(steps: list[RelayStep]) -> list[object]:
 
 def snapshot(relay: GroundInspectionRelay) -> dict:
     """Relay state that a bad datagram must not change (everything but the counters)."""
-    state = {k: copy.deepcopy(v) for k, v in vars(relay).items()
-             if k not in ('counters', 'bc', '_writer', '_guard')}
+    state = {
+        k: copy.deepcopy(v)
+        for k, v in vars(relay).items()
+        if k not in ('counters', 'bc', '_writer', '_guard')
+    }
     state['guard'] = (dict(relay._guard._highest), dict(relay._guard._seen))
     return state
 
 
 def test_joint_command_datagram_becomes_ground_joint_commands():
     """A JointCommandSet is sent as RUN then SA 1 with the same values (codec LSB) and seq."""
-    relay, rt, notebook = GroundInspectionRelay(RelayConfig(), KEY), GroundRtDouble(), \
-        DatagramWriter()
+    relay, rt, notebook = (
+        GroundInspectionRelay(RelayConfig(), KEY),
+        GroundRtDouble(),
+        DatagramWriter(),
+    )
     payload = command(3)
     assert relay.on_datagram(notebook.encode(payload, 0), 0.01).accepted
     run_frame(relay, rt, 0.05)
     assert [r.command for r in rt.rig_commands] == [RigCommand.RUN]
     sent = rt.commands[-1]
     assert sent.sequence == notebook.last_sequence
-    assert all(abs(a - b) <= ANGLE_LSB_RAD for a, b in zip(sent.positions_rad,
-                                                           payload.positions_rad, strict=True))
-    assert all(abs(a - b) <= VELOCITY_LSB_RAD_S for a, b in zip(
-        sent.velocities_rad_s, payload.velocities_rad_s, strict=True))
+    assert all(
+        abs(a - b) <= ANGLE_LSB_RAD
+        for a, b in zip(sent.positions_rad, payload.positions_rad, strict=True)
+    )
+    assert all(
+        abs(a - b) <= VELOCITY_LSB_RAD_S
+        for a, b in zip(sent.velocities_rad_s, payload.velocities_rad_s, strict=True)
+    )
     assert relay.counters['commands_forwarded'] == 1 and relay.last_forwarded_sequence == 1
 
 
@@ -113,8 +124,9 @@ def test_frame_polls_state_and_sends_telemetry_to_the_notebook():
     decoded = [s.telemetry for s in steps if s.telemetry is not None]
     assert len(decoded) == 1 and decoded[0].state.frame_counter == 1
     assert math.isclose(telemetry.sim_time_s, decoded[0].stamp_s)
-    kinds = [decode_bc_segment(s.segment).command.subaddress for st_ in steps
-             for s in st_.bus_sends]
+    kinds = [
+        decode_bc_segment(s.segment).command.subaddress for st_ in steps for s in st_.bus_sends
+    ]
     assert kinds == [3, 4]
 
 
@@ -124,8 +136,9 @@ def test_health_is_polled_every_fourth_frame():
     health_frames = []
     for frame in range(9):
         steps = run_frame(relay, rt, frame * PERIOD)
-        subs = [decode_bc_segment(s.segment).command.subaddress for st_ in steps
-                for s in st_.bus_sends]
+        subs = [
+            decode_bc_segment(s.segment).command.subaddress for st_ in steps for s in st_.bus_sends
+        ]
         assert subs.count(3) == 1
         if 4 in subs:
             health_frames.append(frame)
@@ -134,8 +147,11 @@ def test_health_is_polled_every_fourth_frame():
 
 def test_no_response_on_bus_a_is_retried_on_bus_b():
     """With bus A dead the frame still completes on B and telemetry still flows."""
-    relay, rt, notebook = GroundInspectionRelay(RelayConfig()), GroundRtDouble(silent_on=Bus.A), \
-        DatagramWriter()
+    relay, rt, notebook = (
+        GroundInspectionRelay(RelayConfig()),
+        GroundRtDouble(silent_on=Bus.A),
+        DatagramWriter(),
+    )
     relay.on_datagram(notebook.encode(command(1), 0), 0.0)
     steps = run_frame(relay, rt, 0.05)
     buses = [s.bus for st_ in steps for s in st_.bus_sends]
@@ -147,8 +163,11 @@ def test_no_response_on_bus_a_is_retried_on_bus_b():
 
 def test_queued_commands_each_sent_once_and_stale_ones_dropped():
     """Two commands in one frame both go out; a third beyond the limit and old ones do not."""
-    relay, rt, notebook = GroundInspectionRelay(RelayConfig(max_commands_per_frame=2)), \
-        GroundRtDouble(), DatagramWriter()
+    relay, rt, notebook = (
+        GroundInspectionRelay(RelayConfig(max_commands_per_frame=2)),
+        GroundRtDouble(),
+        DatagramWriter(),
+    )
     for i in range(3):
         relay.on_datagram(notebook.encode(command(i), 0), 0.04)
     run_frame(relay, rt, 0.05)
@@ -179,8 +198,11 @@ def test_estop_latches_and_start_clears():
 
 def test_run_is_repeated_when_health_still_reports_hold():
     """Commands flowing while the polled rig state says WATCHDOG_HOLD send RUN again."""
-    relay, rt, notebook = GroundInspectionRelay(RelayConfig(health_every_frames=1)), \
-        GroundRtDouble(), DatagramWriter()
+    relay, rt, notebook = (
+        GroundInspectionRelay(RelayConfig(health_every_frames=1)),
+        GroundRtDouble(),
+        DatagramWriter(),
+    )
     relay.on_datagram(notebook.encode(command(0), 0), 0.0)
     run_frame(relay, rt, 0.05)
     rt.rig_state = RigState.WATCHDOG_HOLD
@@ -198,8 +220,11 @@ def test_run_is_sent_for_a_fault_once_the_forwarded_commands_isolate_joints():
     """Health FAULT while commands flow: no RUN while the commands isolate no joint; the mask of
     a notebook command is copied into its SA 1 words, and once one that isolates a joint was
     forwarded, RUN goes out for the fault, at most once per health report."""
-    relay, rt, notebook = GroundInspectionRelay(RelayConfig(health_every_frames=1)), \
-        GroundRtDouble(), DatagramWriter()
+    relay, rt, notebook = (
+        GroundInspectionRelay(RelayConfig(health_every_frames=1)),
+        GroundRtDouble(),
+        DatagramWriter(),
+    )
 
     def send(i: int, mask: int) -> None:
         payload = JointCommandSet(i * PERIOD, (0.1,) * 7, (0.0,) * 7, mask)
@@ -236,13 +261,19 @@ def _bad_datagrams() -> list[tuple[str, bytes]]:
     nan_datagram = head + nan + struct.pack('<I', zlib.crc32(head + nan))
     wrong_key = DatagramWriter(key=b'x' * 32).encode(EStop(), 0)
     untagged_status = DatagramWriter().encode(Status(1, TaskState.IDLE, 0.0, 1.0, 0.0), 0)
-    return [('CrcError', bytes(flipped)), ('LengthError', good[:20]),
-            ('PayloadError', nan_datagram), ('TagError', wrong_key),
-            ('unexpected', untagged_status), ('LengthError', b'')]
+    return [
+        ('CrcError', bytes(flipped)),
+        ('LengthError', good[:20]),
+        ('PayloadError', nan_datagram),
+        ('TagError', wrong_key),
+        ('unexpected', untagged_status),
+        ('LengthError', b''),
+    ]
 
 
-@pytest.mark.parametrize('expected, data', _bad_datagrams(),
-                         ids=lambda value: value if isinstance(value, str) else '')
+@pytest.mark.parametrize(
+    'expected, data', _bad_datagrams(), ids=lambda value: value if isinstance(value, str) else ''
+)
 def test_bad_datagrams_are_dropped_and_change_no_state(expected, data):
     """Malformed, CRC-bad, NaN, wrong-tag or unexpected datagrams are counted, state unchanged."""
     relay, rt = GroundInspectionRelay(RelayConfig(), KEY), GroundRtDouble()
@@ -289,17 +320,21 @@ def test_an_older_start_delivered_after_a_newer_estop_does_not_clear_the_latch()
     assert relay.counters['bad:ReplayError'] == 1 and relay.counters['estop_clears'] == 0
 
 
-@pytest.mark.parametrize('faults', [LinkFaultConfig(duplicate_fraction=0.2, seed=1),
-                                    LinkFaultConfig(reorder_fraction=0.2, seed=2),
-                                    LinkFaultConfig(corrupt_fraction=0.2, seed=3),
-                                    LinkFaultConfig(loss_fraction=0.2, seed=4)],
-                         ids=['duplicate', 'reorder', 'corrupt', 'loss'])
+@pytest.mark.parametrize(
+    'faults',
+    [
+        LinkFaultConfig(duplicate_fraction=0.2, seed=1),
+        LinkFaultConfig(reorder_fraction=0.2, seed=2),
+        LinkFaultConfig(corrupt_fraction=0.2, seed=3),
+        LinkFaultConfig(loss_fraction=0.2, seed=4),
+    ],
+    ids=['duplicate', 'reorder', 'corrupt', 'loss'],
+)
 def test_link_faults_never_put_an_older_or_wrong_command_on_the_bus(faults):
     """With 20 % duplication, reordering, corruption or loss on the link from the notebook the
     relay forwards each intact command once, exactly as sent, in increasing sequence; what it
     refuses is counted as the fault injected (duplicate, out of order, CRC error)."""
-    relay, rt, notebook = GroundInspectionRelay(RelayConfig()), GroundRtDouble(), \
-        DatagramWriter()
+    relay, rt, notebook = GroundInspectionRelay(RelayConfig()), GroundRtDouble(), DatagramWriter()
     injector = LinkFaultInjector(UDP_NOTEBOOK_TO_INSPECTION, faults)
     sent: dict[int, JointCommandSet] = {}
     for i in range(200):
@@ -311,8 +346,9 @@ def test_link_faults_never_put_an_older_or_wrong_command_on_the_bus(faults):
     sequences = [c.sequence for c in rt.commands]
     assert sequences == sorted(set(sequences))
     for forwarded in rt.commands:
-        assert forwarded.positions_rad == pytest.approx(sent[forwarded.sequence].positions_rad,
-                                                        abs=ANGLE_LSB_RAD)
+        assert forwarded.positions_rad == pytest.approx(
+            sent[forwarded.sequence].positions_rad, abs=ANGLE_LSB_RAD
+        )
     counts, counters = injector.counts, relay.counters
     assert counts.dropped + counts.duplicated + counts.reordered + counts.corrupted > 20
     assert counters['commands_duplicate'] == counts.duplicated

@@ -18,8 +18,9 @@ from hrm_msgs_py.topics import JOINT_STATES_TOPIC
 
 def joint_state(i: int) -> JointState:
     """The i-th test message."""
-    return JointState(name=[f'joint{j}' for j in range(1, 8)],
-                      position=[float(i * j) for j in range(1, 8)])
+    return JointState(
+        name=[f'joint{j}' for j in range(1, 8)], position=[float(i * j) for j in range(1, 8)]
+    )
 
 
 def main() -> None:
@@ -28,8 +29,10 @@ def main() -> None:
     recorder = BagRecorder(bag_dir, [recorded_topic(JOINT_STATES_TOPIC)], chunk_bytes=chunk)
     for i in range(count):
         recorder.write(JOINT_STATES_TOPIC, serialize_message(joint_state(i)), i * 1_000_000)
-    print(f'WROTE {count} OPEN {recorder.open_chunk_bytes} CHUNKS {recorder.stats.chunks}',
-          flush=True)
+    print(
+        f'WROTE {count} OPEN {recorder.open_chunk_bytes} CHUNKS {recorder.stats.chunks}',
+        flush=True,
+    )
     time.sleep(600)
 
 

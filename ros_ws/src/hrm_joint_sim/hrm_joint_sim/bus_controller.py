@@ -101,12 +101,20 @@ def other_bus(bus: Bus) -> Bus:
 class BusController:
     """Frame-wave BC with per-RT preferred bus and one retry on the other bus."""
 
-    def __init__(self, rt_addresses: tuple[int, ...], response_timeout_s: float | None = 0.02,
-                 timing: BusTiming | None = None) -> None:
+    def __init__(
+        self,
+        rt_addresses: tuple[int, ...],
+        response_timeout_s: float | None = 0.02,
+        timing: BusTiming | None = None,
+    ) -> None:
         if response_timeout_s is not None and not (
-                math.isfinite(response_timeout_s) and 1e-4 <= response_timeout_s <= 1.0):
-            raise ConfigError('response_timeout_s', response_timeout_s,
-                              'in [1e-4, 1.0] s, or None (the 1553B timing model)')
+            math.isfinite(response_timeout_s) and 1e-4 <= response_timeout_s <= 1.0
+        ):
+            raise ConfigError(
+                'response_timeout_s',
+                response_timeout_s,
+                'in [1e-4, 1.0] s, or None (the 1553B timing model)',
+            )
         self.response_timeout_s = response_timeout_s
         self.timing = timing or BusTiming()
         self.preferred: dict[int, Bus] = dict.fromkeys(rt_addresses, Bus.A)
@@ -127,8 +135,9 @@ class BusController:
 
     # ---- inputs ------------------------------------------------------------------------------
 
-    def start_frame(self, transfers: list[tuple[ScheduledTransfer, tuple[int, ...]]],
-                    now_s: float) -> list[Send]:
+    def start_frame(
+        self, transfers: list[tuple[ScheduledTransfer, tuple[int, ...]]], now_s: float
+    ) -> list[Send]:
         """Begin a minor frame with (transfer, BC data words) items; returns every first send."""
         self.end_frame()
         self.frames_started += 1
@@ -157,8 +166,9 @@ class BusController:
         for pending in self._open:
             self.counts[pending.bus]['no_responses'] += 1
             self._account(pending.bus, pending.transfer, responded=False)
-            self._report(pending, TransferResult.NO_RESPONSE,
-                         error='no answer by the end of the frame')
+            self._report(
+                pending, TransferResult.NO_RESPONSE, error='no answer by the end of the frame'
+            )
         self._open = []
 
     def on_rt_segment(self, bus: Bus, segment: BusSegment, now_s: float) -> list[Send]:
@@ -173,8 +183,9 @@ class BusController:
             # at the deadline to a transfer of this bus left without a readable answer.
             self._unreadable[bus].append(segment)
             return []
-        pending = next((p for p in self._open if p.bus is bus
-                        and p.transfer.rt_address == address), None)
+        pending = next(
+            (p for p in self._open if p.bus is bus and p.transfer.rt_address == address), None
+        )
         if pending is None:
             self.counts[bus]['late_answers'] += 1
             return []
@@ -196,8 +207,13 @@ class BusController:
             return self._failed(pending, TransferResult.BAD_RESPONSE, now_s, str(error))
         if content.status.message_error:
             self.counts[bus]['message_errors'] += 1
-            return self._failed(pending, TransferResult.MESSAGE_ERROR, now_s,
-                                'status word message error', content.status)
+            return self._failed(
+                pending,
+                TransferResult.MESSAGE_ERROR,
+                now_s,
+                'status word message error',
+                content.status,
+            )
         result = TransferResult.OK
         if content.status.busy:
             self.counts[bus]['busy'] += 1
@@ -261,18 +277,27 @@ class BusController:
         else:
             start_s = max(pending.sent_s, self._bus_free_s[pending.bus])
             duration_us = transfer_duration_us(pending.transfer, True, self.timing)
-            self._bus_free_s[pending.bus] = start_s + (
-                duration_us + self.timing.intermessage_gap_us) * 1e-6
-            pending.deadline_s = start_s + transfer_duration_us(
-                pending.transfer, False, self.timing) * 1e-6
+            self._bus_free_s[pending.bus] = (
+                start_s + (duration_us + self.timing.intermessage_gap_us) * 1e-6
+            )
+            pending.deadline_s = (
+                start_s + transfer_duration_us(pending.transfer, False, self.timing) * 1e-6
+            )
         self._open.append(pending)
         self.counts[pending.bus]['transfers'] += 1
         return Send(pending.bus, bc_segment(pending.transfer.command, pending.data))
 
-    def _failed(self, pending: _Open, result: TransferResult, now_s: float, error: str,
-                status: StatusWord | None = None) -> list[Send]:
-        self._account(pending.bus, pending.transfer,
-                      responded=result is not TransferResult.NO_RESPONSE)
+    def _failed(
+        self,
+        pending: _Open,
+        result: TransferResult,
+        now_s: float,
+        error: str,
+        status: StatusWord | None = None,
+    ) -> list[Send]:
+        self._account(
+            pending.bus, pending.transfer, responded=result is not TransferResult.NO_RESPONSE
+        )
         if pending.attempt == 1:
             retry_bus = other_bus(pending.bus)
             self.counts[retry_bus]['retries'] += 1
@@ -281,10 +306,21 @@ class BusController:
         return []
 
     def _account(self, bus: Bus, transfer: ScheduledTransfer, responded: bool) -> None:
-        self.busy_us[bus] += (transfer_duration_us(transfer, responded, self.timing)
-                              + self.timing.intermessage_gap_us)
+        self.busy_us[bus] += (
+            transfer_duration_us(transfer, responded, self.timing)
+            + self.timing.intermessage_gap_us
+        )
 
-    def _report(self, pending: _Open, result: TransferResult, status: StatusWord | None = None,
-                data: tuple[int, ...] = (), error: str = '') -> None:
-        self._outcomes.append(Outcome(pending.transfer, result, pending.bus, pending.attempt,
-                                      status, tuple(data), error))
+    def _report(
+        self,
+        pending: _Open,
+        result: TransferResult,
+        status: StatusWord | None = None,
+        data: tuple[int, ...] = (),
+        error: str = '',
+    ) -> None:
+        self._outcomes.append(
+            Outcome(
+                pending.transfer, result, pending.bus, pending.attempt, status, tuple(data), error
+            )
+        )

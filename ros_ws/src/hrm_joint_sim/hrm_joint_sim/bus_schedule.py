@@ -67,10 +67,16 @@ class ScheduleConfig:
         if not (math.isfinite(self.minor_frame_s) and 0.001 <= self.minor_frame_s <= 1.0):
             raise ConfigError('minor_frame_s', self.minor_frame_s, 'in [0.001, 1.0] s')
         ratio = self.major_frame_s / self.minor_frame_s
-        if not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < len(
-                self.joints) + 1:
-            raise ConfigError('major_frame_s', self.major_frame_s,
-                              f'a whole multiple (>= {len(self.joints) + 1}) of minor_frame_s')
+        if (
+            not math.isfinite(ratio)
+            or abs(ratio - round(ratio)) > 1e-9
+            or round(ratio) < len(self.joints) + 1
+        ):
+            raise ConfigError(
+                'major_frame_s',
+                self.major_frame_s,
+                f'a whole multiple (>= {len(self.joints) + 1}) of minor_frame_s',
+            )
         if not self.joints or any(j not in JOINT_RT_ADDRESS for j in self.joints):
             raise ConfigError('joints', self.joints, f'joints among {sorted(JOINT_RT_ADDRESS)}')
 
@@ -91,20 +97,27 @@ def minor_frame(config: ScheduleConfig, frame_index: int) -> tuple[ScheduledTran
         transfers.append(ScheduledTransfer(TransferKind.SYNC, None, SYNC_COMMAND))
     for joint in config.joints:
         rt = JOINT_RT_ADDRESS[joint]
-        transfers.append(ScheduledTransfer(TransferKind.JOINT_COMMAND, joint,
-                                           joint_command_word(rt)))
-        transfers.append(ScheduledTransfer(TransferKind.TELEMETRY_POLL, joint,
-                                           joint_telemetry_word(rt)))
+        transfers.append(
+            ScheduledTransfer(TransferKind.JOINT_COMMAND, joint, joint_command_word(rt))
+        )
+        transfers.append(
+            ScheduledTransfer(TransferKind.TELEMETRY_POLL, joint, joint_telemetry_word(rt))
+        )
     if 1 <= slot <= len(config.joints):
         joint = config.joints[slot - 1]
-        transfers.append(ScheduledTransfer(
-            TransferKind.HEALTH_BIT, joint,
-            CommandWord.mode(JOINT_RT_ADDRESS[joint], ModeCode.TRANSMIT_BIT_WORD)))
+        transfers.append(
+            ScheduledTransfer(
+                TransferKind.HEALTH_BIT,
+                joint,
+                CommandWord.mode(JOINT_RT_ADDRESS[joint], ModeCode.TRANSMIT_BIT_WORD),
+            )
+        )
     return tuple(transfers)
 
 
-def transfer_duration_us(transfer: ScheduledTransfer, responded: bool = True,
-                         timing: BusTiming | None = None) -> float:
+def transfer_duration_us(
+    transfer: ScheduledTransfer, responded: bool = True, timing: BusTiming | None = None
+) -> float:
     """Bus time of one scheduled transfer per the timing model (gap excluded)."""
     return transfer_time_us(transfer.command, responded=responded, timing=timing)
 
@@ -129,8 +142,11 @@ def schedule_load(config: ScheduleConfig, timing: BusTiming | None = None) -> Sc
         transfers = minor_frame(config, index)
         times = [transfer_duration_us(t, True, timing) for t in transfers]
         load = frame_load(times, config.minor_frame_s, timing)
-        retry_times = times + [transfer_duration_us(t, False, timing) for t in transfers
-                               if t.rt_address != BROADCAST_ADDRESS]
+        retry_times = times + [
+            transfer_duration_us(t, False, timing)
+            for t in transfers
+            if t.rt_address != BROADCAST_ADDRESS
+        ]
         retry_load = frame_load(retry_times, config.minor_frame_s, timing)
         if nominal is None or load.busy_us > nominal.busy_us:
             nominal = load

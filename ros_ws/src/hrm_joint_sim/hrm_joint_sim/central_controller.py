@@ -96,23 +96,34 @@ class CentralConfig:
     def __post_init__(self) -> None:
         frame = self.schedule.minor_frame_s
         if self.response_timeout_s is not None and not (
-                math.isfinite(self.response_timeout_s)
-                and 1e-4 <= self.response_timeout_s <= 0.45 * frame):
-            raise ConfigError('response_timeout_s', self.response_timeout_s,
-                              f'in [1e-4, 0.45 * minor_frame_s = {0.45 * frame}] s (a command '
-                              'and its retry must fit in one frame)')
+            math.isfinite(self.response_timeout_s)
+            and 1e-4 <= self.response_timeout_s <= 0.45 * frame
+        ):
+            raise ConfigError(
+                'response_timeout_s',
+                self.response_timeout_s,
+                f'in [1e-4, 0.45 * minor_frame_s = {0.45 * frame}] s (a command '
+                'and its retry must fit in one frame)',
+            )
         if not (math.isfinite(self.watchdog_s) and 2 * frame <= self.watchdog_s <= 60.0):
             raise ConfigError('watchdog_s', self.watchdog_s, f'in [{2 * frame}, 60] s')
-        if not (math.isfinite(self.command_extrapolation_s)
-                and 0.0 <= self.command_extrapolation_s <= self.watchdog_s):
-            raise ConfigError('command_extrapolation_s', self.command_extrapolation_s,
-                              f'in [0, watchdog_s = {self.watchdog_s}] s')
+        if not (
+            math.isfinite(self.command_extrapolation_s)
+            and 0.0 <= self.command_extrapolation_s <= self.watchdog_s
+        ):
+            raise ConfigError(
+                'command_extrapolation_s',
+                self.command_extrapolation_s,
+                f'in [0, watchdog_s = {self.watchdog_s}] s',
+            )
         if not 1 <= self.offline_after_frames <= 1000:
             raise ConfigError('offline_after_frames', self.offline_after_frames, '1..1000')
         if len(self.initial_positions_rad) != JOINT_COUNT or not all(
-                math.isfinite(q) for q in self.initial_positions_rad):
-            raise ConfigError('initial_positions_rad', self.initial_positions_rad,
-                              f'{JOINT_COUNT} finite angles')
+            math.isfinite(q) for q in self.initial_positions_rad
+        ):
+            raise ConfigError(
+                'initial_positions_rad', self.initial_positions_rad, f'{JOINT_COUNT} finite angles'
+            )
 
 
 SAMPLE_HISTORY = 4  # telemetry samples kept per joint: stamps reach back over lagging joints
@@ -128,7 +139,8 @@ class JointRecord:
     sample_time_s: float | None = None  # when the joint measured its last telemetry (sim)
     # (sample time, position) of the last SAMPLE_HISTORY samples, oldest first
     samples: deque[tuple[float, float]] = field(
-        default_factory=lambda: deque(maxlen=SAMPLE_HISTORY))
+        default_factory=lambda: deque(maxlen=SAMPLE_HISTORY)
+    )
     telemetry_time_s: float | None = None
     silent_frames: int = 0
     offline_since_s: float | None = None  # when it was last declared offline (sim)
@@ -156,9 +168,13 @@ class GroundRtApplication:
     """The central controller's ground-bus subaddresses (see the module docstring)."""
 
     receive_word_counts: ClassVar[dict[int, int]] = {
-        SA_GROUND_JOINT_COMMANDS: GROUND_JOINT_COMMANDS_WORDS, SA_RIG_COMMAND: RIG_COMMAND_WORDS}
+        SA_GROUND_JOINT_COMMANDS: GROUND_JOINT_COMMANDS_WORDS,
+        SA_RIG_COMMAND: RIG_COMMAND_WORDS,
+    }
     transmit_word_counts: ClassVar[dict[int, int]] = {
-        SA_GROUND_JOINT_STATE: GROUND_JOINT_STATE_WORDS, SA_GROUND_HEALTH: GROUND_HEALTH_WORDS}
+        SA_GROUND_JOINT_STATE: GROUND_JOINT_STATE_WORDS,
+        SA_GROUND_HEALTH: GROUND_HEALTH_WORDS,
+    }
 
     def __init__(self, controller: CentralController) -> None:
         self.controller = controller
@@ -168,7 +184,8 @@ class GroundRtApplication:
         try:
             if subaddress == SA_GROUND_JOINT_COMMANDS:
                 return self.controller.ground_joint_commands(
-                    decode_ground_joint_commands(data), now_s)
+                    decode_ground_joint_commands(data), now_s
+                )
             message = decode_rig_command(data)
         except LinkError as error:
             self.controller.record_bad_ground_message(subaddress, error)
@@ -200,8 +217,9 @@ class GroundRtApplication:
         self.controller.counts['ground_reset'] += 1
 
 
-def frame_stamp_s(sample_times_s: Collection[float], frame_start_s: float,
-                  max_spread_s: float) -> float | None:
+def frame_stamp_s(
+    sample_times_s: Collection[float], frame_start_s: float, max_spread_s: float
+) -> float | None:
     """The stamp of a frame's joint state: the earliest sample time of the joints that answered
     (the frame start when none did); None when their own clocks were more than `max_spread_s`
     apart (a starved process), since no instant is then bracketed by every joint's samples."""
@@ -211,8 +229,9 @@ def frame_stamp_s(sample_times_s: Collection[float], frame_start_s: float,
     return None if max(sample_times_s) - earliest > max_spread_s else earliest
 
 
-def position_at_stamp(stamp_s: float, samples: Sequence[tuple[float, float]],
-                      velocity_rad_s: float) -> float:
+def position_at_stamp(
+    stamp_s: float, samples: Sequence[tuple[float, float]], velocity_rad_s: float
+) -> float:
     """A joint's position at `stamp_s` from its last (sample time, position) pairs, oldest first.
 
     Interpolated between the two samples around the stamp: a linear interpolant of samples of a
@@ -245,12 +264,15 @@ class CentralController:
     def __init__(self, config: CentralConfig) -> None:
         self.config = config
         joints = config.schedule.joints
-        self.bc = BusController(tuple(JOINT_RT_ADDRESS[j] for j in joints),
-                                config.response_timeout_s)
-        self.ground_rt = RemoteTerminal(CENTRAL_CONTROLLER_GROUND_RT_ADDRESS,
-                                        GroundRtApplication(self))
+        self.bc = BusController(
+            tuple(JOINT_RT_ADDRESS[j] for j in joints), config.response_timeout_s
+        )
+        self.ground_rt = RemoteTerminal(
+            CENTRAL_CONTROLLER_GROUND_RT_ADDRESS, GroundRtApplication(self)
+        )
         self.joints: dict[int, JointRecord] = {
-            j: JointRecord(config.initial_positions_rad[j - 1]) for j in joints}
+            j: JointRecord(config.initial_positions_rad[j - 1]) for j in joints
+        }
         self.counts: Counter[str] = Counter()
         """ground_commands_new / _repeated / _replayed, bad_ground_messages, rig_commands,
         bad_telemetry, frames, missed_frames, overruns, watchdog_holds, ..."""
@@ -288,7 +310,8 @@ class CentralController:
             responded = answer is not None or not mine or not head.expected_status_addresses
             self.ground_busy_us[bus] += (
                 transfer_time_us(head.command, head.tx_command, responded, self.bc.timing)
-                + self.bc.timing.intermessage_gap_us)
+                + self.bc.timing.intermessage_gap_us
+            )
         return answer
 
     def ground_joint_commands(self, message: GroundJointCommands, now_s: float) -> bool:
@@ -348,32 +371,44 @@ class CentralController:
     def ground_joint_state(self) -> GroundJointState:
         """SA 3 payload: frame counter, applied sequence, measured joint state."""
         positions, velocities = self._vectors()
-        return GroundJointState(self._frame_index & 0xFFFF, self._applied_sequence,
-                                positions, velocities)
+        return GroundJointState(
+            self._frame_index & 0xFFFF, self._applied_sequence, positions, velocities
+        )
 
     def ground_health(self) -> GroundHealth:
         """SA 4 payload: rig state, joint faults (OFFLINE added for a joint declared offline),
         online mask, joint-bus counters."""
-        faults = tuple((self.joints[j].faults | (JointFault.OFFLINE if self._offline(j)
-                                                 else JointFault.NONE))
-                       if j in self.joints else JointFault.NONE
-                       for j in range(1, JOINT_COUNT + 1))
-        return GroundHealth(self.rig_state, faults, self.joints_online_mask(),
-                            self.bus_health(Bus.A), self.bus_health(Bus.B))
+        faults = tuple(
+            (self.joints[j].faults | (JointFault.OFFLINE if self._offline(j) else JointFault.NONE))
+            if j in self.joints
+            else JointFault.NONE
+            for j in range(1, JOINT_COUNT + 1)
+        )
+        return GroundHealth(
+            self.rig_state,
+            faults,
+            self.joints_online_mask(),
+            self.bus_health(Bus.A),
+            self.bus_health(Bus.B),
+        )
 
     def bus_health(self, bus: Bus) -> BusHealth:
         """Joint-bus counters of one channel, saturated to u16."""
         counts = self.bc.counts[bus]
-        return BusHealth(saturate_u16(counts['transfers']), saturate_u16(counts['no_responses']),
-                         saturate_u16(counts['message_errors'] + counts['bad_responses']),
-                         saturate_u16(counts['retries']))
+        return BusHealth(
+            saturate_u16(counts['transfers']),
+            saturate_u16(counts['no_responses']),
+            saturate_u16(counts['message_errors'] + counts['bad_responses']),
+            saturate_u16(counts['retries']),
+        )
 
     def joints_online_mask(self) -> int:
         """Bit j-1 set when joint j answered within the last `offline_after_frames` frames."""
         mask = 0
         for joint, record in self.joints.items():
             if record.telemetry_time_s is not None and (
-                    record.silent_frames < self.config.offline_after_frames):
+                record.silent_frames < self.config.offline_after_frames
+            ):
                 mask |= 1 << (joint - 1)
         return mask
 
@@ -400,9 +435,14 @@ class CentralController:
         if not self.counts['frames']:
             self._first_frame_s = now_s
         self.counts['frames'] += 1
-        self.counts['missed_frames'] = max(self.counts['missed_frames'], missed_frames(
-            now_s - self._first_frame_s, self.counts['frames'],
-            self.config.schedule.minor_frame_s))
+        self.counts['missed_frames'] = max(
+            self.counts['missed_frames'],
+            missed_frames(
+                now_s - self._first_frame_s,
+                self.counts['frames'],
+                self.config.schedule.minor_frame_s,
+            ),
+        )
         self._frame_start_s = now_s
         items: list[tuple[ScheduledTransfer, tuple[int, ...]]] = []
         for transfer in minor_frame(self.config.schedule, self._frame_index):
@@ -447,26 +487,34 @@ class CentralController:
         command = self._ground_command
         if self.rig_state is not RigState.RUN or command is None or self.is_isolated(joint):
             return JointCommand(JointMode.HOLD, record.position_rad, 0.0)
-        elapsed_s = min(max(now_s - self._ground_command_time_s, 0.0),
-                        self.config.command_extrapolation_s)
+        elapsed_s = min(
+            max(now_s - self._ground_command_time_s, 0.0), self.config.command_extrapolation_s
+        )
         velocity = command.velocities_rad_s[joint - 1]
-        return JointCommand(JointMode.TRACK, command.positions_rad[joint - 1]
-                            + velocity * elapsed_s, velocity)
+        return JointCommand(
+            JointMode.TRACK, command.positions_rad[joint - 1] + velocity * elapsed_s, velocity
+        )
 
     # ---- internals ---------------------------------------------------------------------------
 
     def _vectors(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        positions = tuple(self.joints[j].position_rad if j in self.joints
-                          else self.config.initial_positions_rad[j - 1]
-                          for j in range(1, JOINT_COUNT + 1))
-        velocities = tuple(self.joints[j].velocity_rad_s if j in self.joints else 0.0
-                           for j in range(1, JOINT_COUNT + 1))
+        positions = tuple(
+            self.joints[j].position_rad
+            if j in self.joints
+            else self.config.initial_positions_rad[j - 1]
+            for j in range(1, JOINT_COUNT + 1)
+        )
+        velocities = tuple(
+            self.joints[j].velocity_rad_s if j in self.joints else 0.0
+            for j in range(1, JOINT_COUNT + 1)
+        )
         return positions, velocities
 
     def _offline(self, joint: int) -> bool:
         record = self.joints[joint]
         return record.telemetry_time_s is not None and (
-            record.silent_frames >= self.config.offline_after_frames)
+            record.silent_frames >= self.config.offline_after_frames
+        )
 
     def _faulty_joints(self) -> dict[int, str]:
         """Joint -> why it faults the rig, for every faulty joint that is not isolated."""
@@ -475,8 +523,10 @@ class CentralController:
             if self.is_isolated(joint):
                 continue
             if self._offline(joint):
-                reasons[joint] = (f'joint{joint} offline (silent on both buses for '
-                                  f'{record.silent_frames} frames)')
+                reasons[joint] = (
+                    f'joint{joint} offline (silent on both buses for '
+                    f'{record.silent_frames} frames)'
+                )
             elif record.faults & SERVO_FAULTS:
                 reasons[joint] = f'joint{joint} fault {record.faults!r}'
         return reasons
@@ -505,7 +555,8 @@ class CentralController:
         if self._latched is not None:
             self.rig_state = self._latched
         elif self._ground_command is None or online & self._all_joints_mask != (
-                self._all_joints_mask):
+            self._all_joints_mask
+        ):
             self.rig_state = RigState.HOLD
         elif now_s - self._ground_command_time_s > self.config.watchdog_s:
             self.rig_state = RigState.WATCHDOG_HOLD
@@ -540,8 +591,9 @@ class CentralController:
                 and r.telemetry_time_s is not None
                 and r.telemetry_time_s >= self._frame_start_s
             }
-            stamp_s = frame_stamp_s(sampled.values(), self._frame_start_s,
-                                    self.config.schedule.minor_frame_s)
+            stamp_s = frame_stamp_s(
+                sampled.values(), self._frame_start_s, self.config.schedule.minor_frame_s
+            )
             if stale or stamp_s is None:
                 self.counts['joint_states_skipped'] += 1
             else:
@@ -585,9 +637,11 @@ class CentralController:
                 record.offline_since_s = None
             elif transfer.kind is TransferKind.HEALTH_BIT and outcome.data:
                 record.bit_word = outcome.data[0]
-        elif outcome.result in (TransferResult.NO_RESPONSE, TransferResult.BAD_RESPONSE) and (
-                transfer.kind in (TransferKind.JOINT_COMMAND, TransferKind.TELEMETRY_POLL)) and (
-                record.last_silent_frame != self._frame_index):
+        elif (
+            outcome.result in (TransferResult.NO_RESPONSE, TransferResult.BAD_RESPONSE)
+            and (transfer.kind in (TransferKind.JOINT_COMMAND, TransferKind.TELEMETRY_POLL))
+            and (record.last_silent_frame != self._frame_index)
+        ):
             record.last_silent_frame = self._frame_index
             record.silent_frames += 1
             if record.silent_frames == self.config.offline_after_frames:

@@ -70,20 +70,29 @@ class CentralControllerNode(RigNode):
         self.major_utilization = major_frame_utilization(schedule)
         self.bad_segments = 0
         clock = self.node_time
-        self._joint_pubs = {bus: clock.publisher(UInt32MultiArray, JOINT_BUS_TOPIC[bus])
-                            for bus in Bus}
-        self._ground_pubs = {bus: clock.publisher(UInt32MultiArray, GROUND_BUS_TOPIC[bus])
-                             for bus in Bus}
+        self._joint_pubs = {
+            bus: clock.publisher(UInt32MultiArray, JOINT_BUS_TOPIC[bus]) for bus in Bus
+        }
+        self._ground_pubs = {
+            bus: clock.publisher(UInt32MultiArray, GROUND_BUS_TOPIC[bus]) for bus in Bus
+        }
         for bus in Bus:
-            clock.subscription(UInt32MultiArray, JOINT_BUS_TOPIC[bus],
-                               lambda msg, bus=bus: self._on_joint_segment(bus, msg),
-                               sources=('rt',))
-            clock.subscription(UInt32MultiArray, GROUND_BUS_TOPIC[bus],
-                               lambda msg, bus=bus: self._on_ground_segment(bus, msg),
-                               sources=('bc',))
+            clock.subscription(
+                UInt32MultiArray,
+                JOINT_BUS_TOPIC[bus],
+                lambda msg, bus=bus: self._on_joint_segment(bus, msg),
+                sources=('rt',),
+            )
+            clock.subscription(
+                UInt32MultiArray,
+                GROUND_BUS_TOPIC[bus],
+                lambda msg, bus=bus: self._on_ground_segment(bus, msg),
+                sources=('bc',),
+            )
         self._joint_states_pub = clock.publisher(JointState, JOINT_STATES_TOPIC)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                                      topic_qos(DIAGNOSTICS_TOPIC))
+        self._diagnostics_pub = self.create_publisher(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC)
+        )
         self._deadline = SingleDeadline(clock, self._on_deadline)
         clock.on_instant(self.core.swap_ground_buffers)
         clock.every(schedule.minor_frame_s, self._on_frame)
@@ -96,36 +105,77 @@ class CentralControllerNode(RigNode):
             f'{self.load.nominal.busy_us:.0f} us ({self.load.nominal.utilization:.2%}), with '
             f'every transfer retried {self.load.worst_case_retries.busy_us:.0f} us '
             f'({self.load.worst_case_retries.utilization:.2%}); fits: '
-            f'{self.load.worst_case_retries.fits}')
+            f'{self.load.worst_case_retries.fits}'
+        )
 
     def _read_config(self) -> CentralNodeConfig:
-        minor = declare_float(self, 'minor_frame_s', 0.05,
-                              'joint-bus minor frame = control period [s, simulated]',
-                              0.001, 1.0)
-        major = declare_float(self, 'major_frame_s', 1.0,
-                              'joint-bus major frame [s], a whole multiple of minor_frame_s',
-                              0.008, 60.0)
-        timeout = declare_float(self, 'response_timeout_s', 0.02,
-                                'no-response deadline after a command [s, simulated], '
-                                '<= 0.45 * minor_frame_s', 1e-4, 0.45)
-        watchdog = declare_float(self, 'watchdog_s', 0.5,
-                                 'hold the arm when no new ground command came for this long [s]',
-                                 0.002, 60.0, read_only=True)
-        extrapolation = declare_float(self, 'command_extrapolation_s', 0.1,
-                                      'longest extrapolation of a ground set-point [s]',
-                                      0.0, 60.0)
-        offline = declare_int(self, 'offline_after_frames', 2,
-                              'frames silent on both buses before a joint is offline (FAULT)',
-                              1, 1000)
+        minor = declare_float(
+            self,
+            'minor_frame_s',
+            0.05,
+            'joint-bus minor frame = control period [s, simulated]',
+            0.001,
+            1.0,
+        )
+        major = declare_float(
+            self,
+            'major_frame_s',
+            1.0,
+            'joint-bus major frame [s], a whole multiple of minor_frame_s',
+            0.008,
+            60.0,
+        )
+        timeout = declare_float(
+            self,
+            'response_timeout_s',
+            0.02,
+            'no-response deadline after a command [s, simulated], <= 0.45 * minor_frame_s',
+            1e-4,
+            0.45,
+        )
+        watchdog = declare_float(
+            self,
+            'watchdog_s',
+            0.5,
+            'hold the arm when no new ground command came for this long [s]',
+            0.002,
+            60.0,
+            read_only=True,
+        )
+        extrapolation = declare_float(
+            self,
+            'command_extrapolation_s',
+            0.1,
+            'longest extrapolation of a ground set-point [s]',
+            0.0,
+            60.0,
+        )
+        offline = declare_int(
+            self,
+            'offline_after_frames',
+            2,
+            'frames silent on both buses before a joint is offline (FAULT)',
+            1,
+            1000,
+        )
         initial = self.declare_parameter(
-            'initial_positions_rad', [0.0] * JOINT_COUNT,
-            ParameterDescriptor(description='joint angles [rad] reported until the first poll',
-                                read_only=True)).value
-        diagnostics = declare_float(self, 'diagnostics_period_s', 1.0, '/diagnostics period [s]',
-                                    0.05, 60.0)
-        core = CentralConfig(ScheduleConfig(minor, major),
-                             None if self.node_time.lockstep else timeout, watchdog,
-                             extrapolation, offline, tuple(float(q) for q in initial))
+            'initial_positions_rad',
+            [0.0] * JOINT_COUNT,
+            ParameterDescriptor(
+                description='joint angles [rad] reported until the first poll', read_only=True
+            ),
+        ).value
+        diagnostics = declare_float(
+            self, 'diagnostics_period_s', 1.0, '/diagnostics period [s]', 0.05, 60.0
+        )
+        core = CentralConfig(
+            ScheduleConfig(minor, major),
+            None if self.node_time.lockstep else timeout,
+            watchdog,
+            extrapolation,
+            offline,
+            tuple(float(q) for q in initial),
+        )
         return CentralNodeConfig(core, diagnostics)
 
     def _now_s(self) -> float:
@@ -178,8 +228,11 @@ class CentralControllerNode(RigNode):
     def _on_ground_segment(self, bus: Bus, msg: UInt32MultiArray) -> None:
         segments = [s for s in self._segments(GROUND_BUS_TOPIC[bus], msg) if s.source == 'bc']
         bad_before = self.core.counts['bad_ground_messages']
-        answers = [a for a in (self.core.on_ground_segment(bus, s, self._now_s())
-                               for s in segments) if a is not None]
+        answers = [
+            a
+            for a in (self.core.on_ground_segment(bus, s, self._now_s()) for s in segments)
+            if a is not None
+        ]
         if answers:
             self._ground_pubs[bus].publish(segments_to_msg(answers, self.node_time.now_ns()))
         if self.core.counts['bad_ground_messages'] > bad_before:
@@ -196,77 +249,136 @@ class CentralControllerNode(RigNode):
         elapsed_s = now_s - previous[0] if previous is not None else 0.0
         statuses: list[DiagnosticStatus] = []
         state = core.rig_state
-        level = {RigState.RUN: 'ok', RigState.HOLD: 'ok', RigState.WATCHDOG_HOLD: 'warn',
-                 RigState.ESTOP: 'error', RigState.FAULT: 'error'}[state]
+        level = {
+            RigState.RUN: 'ok',
+            RigState.HOLD: 'ok',
+            RigState.WATCHDOG_HOLD: 'warn',
+            RigState.ESTOP: 'error',
+            RigState.FAULT: 'error',
+        }[state]
         message = state.name + (f': {core.last_fault_reason}' if core.last_fault_reason else '')
         isolated = [j for j in sorted(core.joints) if core.is_isolated(j)]
         if isolated:
-            message += (' (isolated by the notebook, held: '
-                        + ', '.join(f'joint{j}' for j in isolated) + ')')
+            message += (
+                ' (isolated by the notebook, held: '
+                + ', '.join(f'joint{j}' for j in isolated)
+                + ')'
+            )
         rig_values: dict[str, object] = dict(core.counts)
-        rig_values.update({'rig_state': state.name, 'joints_online_mask':
-                           f'0x{core.joints_online_mask():02X}',
-                           'isolated_mask': f'0x{core.isolated_mask():02X}',
-                           'frame_overruns': core.bc.overruns,
-                           'fault_latched_s': ('never' if core.fault_latched_s is None
-                                               else f'{core.fault_latched_s:.6f}'),
-                           'bad_carrier_messages': self.bad_segments,
-                           'last_bad_ground_message': core.last_bad_ground_message})
-        statuses.append(diagnostic_status(f'{self.get_name()}: rig', 'central_controller',
-                                          level, message, rig_values))
+        rig_values.update(
+            {
+                'rig_state': state.name,
+                'joints_online_mask': f'0x{core.joints_online_mask():02X}',
+                'isolated_mask': f'0x{core.isolated_mask():02X}',
+                'frame_overruns': core.bc.overruns,
+                'fault_latched_s': (
+                    'never' if core.fault_latched_s is None else f'{core.fault_latched_s:.6f}'
+                ),
+                'bad_carrier_messages': self.bad_segments,
+                'last_bad_ground_message': core.last_bad_ground_message,
+            }
+        )
+        statuses.append(
+            diagnostic_status(
+                f'{self.get_name()}: rig', 'central_controller', level, message, rig_values
+            )
+        )
         for bus in Bus:
             counts = core.bc.counts[bus]
             used = (joint_busy[bus] - previous[1][bus]) if previous is not None else 0.0
             utilization = used / (elapsed_s * 1e6) if elapsed_s > 0 else 0.0
             trouble = counts['no_responses'] + counts['message_errors'] + counts['bad_responses']
             values: dict[str, object] = dict(counts)
-            values.update({
-                'utilization': utilization,
-                'schedule_busiest_minor_frame_us': self.load.nominal.busy_us,
-                'schedule_busiest_minor_frame_utilization': self.load.nominal.utilization,
-                'schedule_worst_case_with_retries_us': self.load.worst_case_retries.busy_us,
-                'schedule_major_frame_utilization': self.major_utilization,
-                'rts_preferring_this_bus': sum(1 for b in core.bc.preferred.values() if b is bus),
-            })
-            statuses.append(diagnostic_status(
-                f'{self.get_name()}: joint bus {bus.name}', JOINT_BUS_TOPIC[bus],
-                'warn' if trouble else 'ok',
-                f'utilization {utilization:.2%}, {trouble} failed transfers', values))
+            values.update(
+                {
+                    'utilization': utilization,
+                    'schedule_busiest_minor_frame_us': self.load.nominal.busy_us,
+                    'schedule_busiest_minor_frame_utilization': self.load.nominal.utilization,
+                    'schedule_worst_case_with_retries_us': self.load.worst_case_retries.busy_us,
+                    'schedule_major_frame_utilization': self.major_utilization,
+                    'rts_preferring_this_bus': sum(
+                        1 for b in core.bc.preferred.values() if b is bus
+                    ),
+                }
+            )
+            statuses.append(
+                diagnostic_status(
+                    f'{self.get_name()}: joint bus {bus.name}',
+                    JOINT_BUS_TOPIC[bus],
+                    'warn' if trouble else 'ok',
+                    f'utilization {utilization:.2%}, {trouble} failed transfers',
+                    values,
+                )
+            )
         for bus in Bus:
             used = (ground_busy[bus] - previous[2][bus]) if previous is not None else 0.0
             utilization = used / (elapsed_s * 1e6) if elapsed_s > 0 else 0.0
-            values = {key.split(':', 1)[1]: count
-                      for key, count in core.ground_rt.counts.items()
-                      if key.startswith(bus.value + ':')}
+            values = {
+                key.split(':', 1)[1]: count
+                for key, count in core.ground_rt.counts.items()
+                if key.startswith(bus.value + ':')
+            }
             values['utilization'] = utilization
-            statuses.append(diagnostic_status(
-                f'{self.get_name()}: ground bus {bus.name} (RT 10)', GROUND_BUS_TOPIC[bus], 'ok',
-                f'utilization {utilization:.2%}', values))
+            statuses.append(
+                diagnostic_status(
+                    f'{self.get_name()}: ground bus {bus.name} (RT 10)',
+                    GROUND_BUS_TOPIC[bus],
+                    'ok',
+                    f'utilization {utilization:.2%}',
+                    values,
+                )
+            )
         mask = core.joints_online_mask()
         for joint, record in sorted(core.joints.items()):
             online = bool(mask & (1 << (joint - 1)))
             flagged = record.terminal_flag_since_s is not None
             isolated = core.is_isolated(joint)
-            statuses.append(diagnostic_status(
-                f'{self.get_name()}: joint{joint}', f'joint{joint}',
-                'ok' if online and not record.faults and not flagged and not isolated
-                else ('warn' if online or isolated else 'error'),
-                ('online' if online else 'offline') + f' {record.faults!r}'
-                + (' isolated (given up by the notebook: held, faults ignored)' if isolated
-                   else '')
-                + (' terminal flag (a transceiver failed its built-in test)' if flagged else ''),
-                {'position_rad': record.position_rad, 'velocity_rad_s': record.velocity_rad_s,
-                 'isolated': str(isolated).lower(),
-                 'faults': repr(record.faults), 'bit_word': f'0x{record.bit_word:04X}',
-                 'silent_frames': record.silent_frames,
-                 'offline_since_s': ('online' if record.offline_since_s is None
-                                     else f'{record.offline_since_s:.6f}'),
-                 'servo_fault_since_s': ('none' if record.servo_fault_since_s is None
-                                         else f'{record.servo_fault_since_s:.6f}'),
-                 'terminal_flag_since_s': ('none' if record.terminal_flag_since_s is None
-                                           else f'{record.terminal_flag_since_s:.6f}'),
-                 'telemetry_sample_time_s': record.sample_time_s,
-                 'preferred_bus': core.bc.preferred[JOINT_RT_ADDRESS[joint]].name}))
+            statuses.append(
+                diagnostic_status(
+                    f'{self.get_name()}: joint{joint}',
+                    f'joint{joint}',
+                    'ok'
+                    if online and not record.faults and not flagged and not isolated
+                    else ('warn' if online or isolated else 'error'),
+                    ('online' if online else 'offline')
+                    + f' {record.faults!r}'
+                    + (
+                        ' isolated (given up by the notebook: held, faults ignored)'
+                        if isolated
+                        else ''
+                    )
+                    + (
+                        ' terminal flag (a transceiver failed its built-in test)'
+                        if flagged
+                        else ''
+                    ),
+                    {
+                        'position_rad': record.position_rad,
+                        'velocity_rad_s': record.velocity_rad_s,
+                        'isolated': str(isolated).lower(),
+                        'faults': repr(record.faults),
+                        'bit_word': f'0x{record.bit_word:04X}',
+                        'silent_frames': record.silent_frames,
+                        'offline_since_s': (
+                            'online'
+                            if record.offline_since_s is None
+                            else f'{record.offline_since_s:.6f}'
+                        ),
+                        'servo_fault_since_s': (
+                            'none'
+                            if record.servo_fault_since_s is None
+                            else f'{record.servo_fault_since_s:.6f}'
+                        ),
+                        'terminal_flag_since_s': (
+                            'none'
+                            if record.terminal_flag_since_s is None
+                            else f'{record.terminal_flag_since_s:.6f}'
+                        ),
+                        'telemetry_sample_time_s': record.sample_time_s,
+                        'preferred_bus': core.bc.preferred[JOINT_RT_ADDRESS[joint]].name,
+                    },
+                )
+            )
         self._diagnostics_pub.publish(diagnostic_array(now.to_msg(), statuses))
 
 

@@ -13,8 +13,11 @@ from hrm_joint_sim.central_controller import JointStateSample
 
 JOINT_NAMES: tuple[str, ...] = tuple(f'joint{i}' for i in range(1, 8))
 """Names on /joint_states, as in the URDF."""
-LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
-          'error': DiagnosticStatus.ERROR}
+LEVELS = {
+    'ok': DiagnosticStatus.OK,
+    'warn': DiagnosticStatus.WARN,
+    'error': DiagnosticStatus.ERROR,
+}
 
 
 def joint_state_msg(sample: JointStateSample) -> JointState:
@@ -22,24 +25,27 @@ def joint_state_msg(sample: JointStateSample) -> JointState:
     with the simulated time the joints measured it."""
     msg = JointState()
     seconds = math.floor(sample.time_s)
-    msg.header.stamp = Time(sec=int(seconds), nanosec=min(round((sample.time_s - seconds) * 1e9),
-                                                           999_999_999))
+    msg.header.stamp = Time(
+        sec=int(seconds), nanosec=min(round((sample.time_s - seconds) * 1e9), 999_999_999)
+    )
     msg.name = list(JOINT_NAMES)
     msg.position = [float(q) for q in sample.positions_rad]
     msg.velocity = [float(v) for v in sample.velocities_rad_s]
     return msg
 
 
-def diagnostic_status(name: str, hardware_id: str, level: str, message: str,
-                      values: Mapping[str, object]) -> DiagnosticStatus:
+def diagnostic_status(
+    name: str, hardware_id: str, level: str, message: str, values: Mapping[str, object]
+) -> DiagnosticStatus:
     """One DiagnosticStatus; `level` is 'ok', 'warn' or 'error'; values sorted by key."""
     status = DiagnosticStatus()
     status.level = LEVELS[level]
     status.name = name
     status.hardware_id = hardware_id
     status.message = message
-    status.values = [KeyValue(key=str(key), value=_text(value))
-                     for key, value in sorted(values.items())]
+    status.values = [
+        KeyValue(key=str(key), value=_text(value)) for key, value in sorted(values.items())
+    ]
     return status
 
 

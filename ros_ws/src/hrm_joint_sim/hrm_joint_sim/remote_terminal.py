@@ -67,14 +67,21 @@ from hrm_msgs_py.rig_protocol import (
 
 RESET_BUSY_S = 0.002
 """Time after RESET REMOTE TERMINAL during which the terminal answers busy."""
-SUPPORTED_MODE_CODES: frozenset[int] = frozenset({
-    ModeCode.SYNCHRONIZE, ModeCode.TRANSMIT_STATUS_WORD, ModeCode.TRANSMITTER_SHUTDOWN,
-    ModeCode.OVERRIDE_TRANSMITTER_SHUTDOWN, ModeCode.RESET_REMOTE_TERMINAL,
-    ModeCode.SYNCHRONIZE_WITH_DATA_WORD, ModeCode.TRANSMIT_LAST_COMMAND,
-    ModeCode.TRANSMIT_BIT_WORD,
-})
-_STATUS_REPORTING_CODES = frozenset({ModeCode.TRANSMIT_STATUS_WORD,
-                                     ModeCode.TRANSMIT_LAST_COMMAND})
+SUPPORTED_MODE_CODES: frozenset[int] = frozenset(
+    {
+        ModeCode.SYNCHRONIZE,
+        ModeCode.TRANSMIT_STATUS_WORD,
+        ModeCode.TRANSMITTER_SHUTDOWN,
+        ModeCode.OVERRIDE_TRANSMITTER_SHUTDOWN,
+        ModeCode.RESET_REMOTE_TERMINAL,
+        ModeCode.SYNCHRONIZE_WITH_DATA_WORD,
+        ModeCode.TRANSMIT_LAST_COMMAND,
+        ModeCode.TRANSMIT_BIT_WORD,
+    }
+)
+_STATUS_REPORTING_CODES = frozenset(
+    {ModeCode.TRANSMIT_STATUS_WORD, ModeCode.TRANSMIT_LAST_COMMAND}
+)
 
 
 class RtApplication(Protocol):
@@ -121,13 +128,18 @@ class LinkFaults:
         if self.dead_bus not in ('', 'a', 'b', 'ab'):
             raise ConfigError('fault_dead_bus', self.dead_bus, "'' (none), 'a', 'b' or 'ab'")
         if self.word_error_bus not in ('', 'a', 'b'):
-            raise ConfigError('fault_word_error_bus', self.word_error_bus,
-                              "'' (none), 'a' or 'b'")
+            raise ConfigError('fault_word_error_bus', self.word_error_bus, "'' (none), 'a' or 'b'")
         if self.word_error_kind not in WORD_ERROR_KINDS:
-            raise ConfigError('fault_word_error_kind', self.word_error_kind,
-                              ' or '.join(repr(k) for k in WORD_ERROR_KINDS))
-        if (isinstance(self.word_error_every, bool) or not isinstance(self.word_error_every, int)
-                or not 1 <= self.word_error_every <= 1000):
+            raise ConfigError(
+                'fault_word_error_kind',
+                self.word_error_kind,
+                ' or '.join(repr(k) for k in WORD_ERROR_KINDS),
+            )
+        if (
+            isinstance(self.word_error_every, bool)
+            or not isinstance(self.word_error_every, int)
+            or not 1 <= self.word_error_every <= 1000
+        ):
             raise ConfigError('fault_word_error_every', self.word_error_every, '1..1000')
 
     @property
@@ -199,8 +211,9 @@ class RemoteTerminal:
             return self._message_error_received(bus, address)
         command = content.command
         if content.tx_command is not None:
-            return self._illegal(bus, answer=tx_address == self.rt_address
-                                 and not command.is_broadcast)
+            return self._illegal(
+                bus, answer=tx_address == self.rt_address and not command.is_broadcast
+            )
         if command.is_broadcast:
             self._broadcast(bus, command, content.data, now_s)
             return None
@@ -224,10 +237,14 @@ class RemoteTerminal:
         return bits >> 11 if sync is SyncType.COMMAND_STATUS else None
 
     def _status(self, message_error: bool = False, busy: bool = False) -> StatusWord:
-        return StatusWord(self.rt_address, message_error=message_error,
-                          broadcast_received=self._broadcast_received, busy=busy,
-                          subsystem_flag=self.application.subsystem_fault(),
-                          terminal_flag=self.faults.dead_bus != '')
+        return StatusWord(
+            self.rt_address,
+            message_error=message_error,
+            broadcast_received=self._broadcast_received,
+            busy=busy,
+            subsystem_flag=self.application.subsystem_fault(),
+            terminal_flag=self.faults.dead_bus != '',
+        )
 
     def _transmit(self, bus: Bus, answer: BusSegment | None) -> BusSegment | None:
         if answer is None:
@@ -265,8 +282,9 @@ class RemoteTerminal:
         self._last_command_bits = command.to_bits()
         self._message_error = False
 
-    def _broadcast(self, bus: Bus, command: CommandWord, data: tuple[int, ...],
-                   now_s: float) -> None:
+    def _broadcast(
+        self, bus: Bus, command: CommandWord, data: tuple[int, ...], now_s: float
+    ) -> None:
         self.counts[f'{bus.value}:broadcasts'] += 1
         legal = command.is_mode_command and command.mode_code in SUPPORTED_MODE_CODES
         if not legal:
@@ -296,8 +314,9 @@ class RemoteTerminal:
             self._busy_until_s = now_s + RESET_BUSY_S
             self.application.reset(now_s)
 
-    def _mode_command(self, bus: Bus, command: CommandWord, data: tuple[int, ...],
-                      now_s: float) -> BusSegment | None:
+    def _mode_command(
+        self, bus: Bus, command: CommandWord, data: tuple[int, ...], now_s: float
+    ) -> BusSegment | None:
         code = command.mode_code
         if code not in SUPPORTED_MODE_CODES:
             return self._illegal(bus, answer=True)
@@ -315,10 +334,14 @@ class RemoteTerminal:
             self._last_status = self._status()
         return answer
 
-    def _data_command(self, bus: Bus, command: CommandWord, data: tuple[int, ...],
-                      now_s: float) -> BusSegment | None:
-        counts = (self.application.transmit_word_counts if command.transmit
-                  else self.application.receive_word_counts)
+    def _data_command(
+        self, bus: Bus, command: CommandWord, data: tuple[int, ...], now_s: float
+    ) -> BusSegment | None:
+        counts = (
+            self.application.transmit_word_counts
+            if command.transmit
+            else self.application.receive_word_counts
+        )
         if counts.get(command.subaddress) != command.word_count:
             return self._illegal(bus, answer=True)
         self._broadcast_received = False
@@ -375,8 +398,14 @@ class JointRtApplication:
         self.servo.advance_to(now_s)
         state = self.servo.state()
         self.frame_counter = (self.frame_counter + 1) & 0xFFFF
-        return encode_joint_telemetry(JointTelemetry(state.measured_rad, state.velocity_rad_s,
-                                                     state.faults, sample_time_word(state.time_s)))
+        return encode_joint_telemetry(
+            JointTelemetry(
+                state.measured_rad,
+                state.velocity_rad_s,
+                state.faults,
+                sample_time_word(state.time_s),
+            )
+        )
 
     def subsystem_fault(self) -> bool:
         """Servo fault (tracking error, encoder)."""

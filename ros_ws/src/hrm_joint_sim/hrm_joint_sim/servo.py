@@ -85,12 +85,18 @@ class ServoConfig:
             ('encoder_mismatch_limit_rad', self.encoder_mismatch_limit_rad, 1e-9, 1.0),
         )
         for name, value, low, high in checks:
-            if isinstance(value, bool) or not isinstance(value, int | float) or not (
-                    math.isfinite(value) and low <= value <= high):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not (math.isfinite(value) and low <= value <= high)
+            ):
                 raise ConfigError(name, value, f'a number in [{low}, {high}]')
         if self.position_min_rad >= self.position_max_rad:
-            raise ConfigError('position_min_rad', self.position_min_rad,
-                              f'below position_max_rad={self.position_max_rad}')
+            raise ConfigError(
+                'position_min_rad',
+                self.position_min_rad,
+                f'below position_max_rad={self.position_max_rad}',
+            )
 
 
 @dataclass(frozen=True)
@@ -122,12 +128,18 @@ class ServoState:
 class Servo:
     """One joint's servo model; see the module docstring for the control law."""
 
-    def __init__(self, config: ServoConfig, initial_position_rad: float,
-                 start_time_s: float = 0.0) -> None:
-        if not (math.isfinite(initial_position_rad)
-                and config.position_min_rad <= initial_position_rad <= config.position_max_rad):
-            raise ConfigError('initial_position_rad', initial_position_rad,
-                              f'within [{config.position_min_rad}, {config.position_max_rad}]')
+    def __init__(
+        self, config: ServoConfig, initial_position_rad: float, start_time_s: float = 0.0
+    ) -> None:
+        if not (
+            math.isfinite(initial_position_rad)
+            and config.position_min_rad <= initial_position_rad <= config.position_max_rad
+        ):
+            raise ConfigError(
+                'initial_position_rad',
+                initial_position_rad,
+                f'within [{config.position_min_rad}, {config.position_max_rad}]',
+            )
         self.config = config
         self.injection = ServoFaultInjection()
         self._time_s = start_time_s
@@ -192,8 +204,14 @@ class Servo:
 
     def state(self) -> ServoState:
         """Current snapshot (call advance_to first for the latest time)."""
-        return ServoState(self._time_s, self._position_rad, self._control_rad(),
-                          self._velocity_rad_s, self._mode, self.faults())
+        return ServoState(
+            self._time_s,
+            self._position_rad,
+            self._control_rad(),
+            self._velocity_rad_s,
+            self._mode,
+            self.faults(),
+        )
 
     def faults(self) -> JointFault:
         """Fault flags as the joint reports them in its telemetry."""
@@ -204,8 +222,10 @@ class Servo:
             faults |= JointFault.SPEED_LIMIT
         if self._tracking_error or self._stalled_s >= self.config.stall_time_s:
             faults |= JointFault.TRACKING_ERROR
-        if (abs(self._position_rad + self._drift_offset_rad) > ENCODER_RANGE_RAD
-                or self._encoder_fallback):  # latched by the step that saw the encoders disagree
+        if (
+            abs(self._position_rad + self._drift_offset_rad) > ENCODER_RANGE_RAD
+            or self._encoder_fallback
+        ):  # latched by the step that saw the encoders disagree
             faults |= JointFault.ENCODER
         if self._watchdog_hold:
             faults |= JointFault.WATCHDOG_HOLD
@@ -255,8 +275,7 @@ class Servo:
         v = self._velocity_rad_s
         stop = self._control_rad() + v * abs(v) / (2.0 * a)
         self._mode = JointMode.HOLD
-        self._hold_rad = min(max(stop, self.config.position_min_rad),
-                             self.config.position_max_rad)
+        self._hold_rad = min(max(stop, self.config.position_min_rad), self.config.position_max_rad)
 
     def _brake_cap_rad_s(self, distance_rad: float) -> float:
         """Largest speed from which discrete braking at the acceleration limit stops in time.
@@ -274,11 +293,11 @@ class Servo:
         dt = cfg.step_s
         self._time_s += dt
         self._drift_offset_rad += self.injection.drift_rad_s * dt
-        if not self._encoder_fallback and (abs(self._measured_rad() - self._motor_rad())
-                                           > cfg.encoder_mismatch_limit_rad):
+        if not self._encoder_fallback and (
+            abs(self._measured_rad() - self._motor_rad()) > cfg.encoder_mismatch_limit_rad
+        ):
             self._encoder_fallback = True
-        if (self._mode is JointMode.TRACK
-                and self._time_s - self._command_time_s > cfg.watchdog_s):
+        if self._mode is JointMode.TRACK and self._time_s - self._command_time_s > cfg.watchdog_s:
             self.watchdog_expiries += 1
             self._watchdog_hold = True
             self._enter_hold()
@@ -293,16 +312,22 @@ class Servo:
         if clipped_target != target:
             feed_forward = 0.0
         error = clipped_target - measured
-        approaching = (error * self._velocity_rad_s > 0.0
-                       and abs(self._velocity_rad_s) >= 0.5 * cfg.speed_limit_rad_s)
-        if self._mode is JointMode.TRACK and not approaching and (
-                abs(error) > cfg.tracking_error_limit_rad):
+        approaching = (
+            error * self._velocity_rad_s > 0.0
+            and abs(self._velocity_rad_s) >= 0.5 * cfg.speed_limit_rad_s
+        )
+        if (
+            self._mode is JointMode.TRACK
+            and not approaching
+            and (abs(error) > cfg.tracking_error_limit_rad)
+        ):
             if self._off_track_since_s is None:
                 self._off_track_since_s = self._time_s
         else:
             self._off_track_since_s = None
         self._tracking_error = self._off_track_since_s is not None and (
-            self._time_s - self._off_track_since_s >= self._tracking_grace_s)
+            self._time_s - self._off_track_since_s >= self._tracking_grace_s
+        )
         v_limit = cfg.speed_limit_rad_s
         correction = 0.0 if abs(error) <= cfg.encoder_lsb_rad else cfg.position_gain_1_s * error
         v_des = min(max(feed_forward + correction, -v_limit), v_limit)
@@ -311,8 +336,7 @@ class Servo:
         demand = min(max(v_des, -down_cap), up_cap)
         motor_before = self._motor_rad()
         self._move(v_des, up_cap, down_cap, clipped_target != target)
-        if (abs(demand) >= STALL_SPEED_FRACTION * v_limit
-                and self._motor_rad() == motor_before):
+        if abs(demand) >= STALL_SPEED_FRACTION * v_limit and self._motor_rad() == motor_before:
             self._stalled_s += dt
         else:
             self._stalled_s = 0.0
@@ -338,6 +362,8 @@ class Servo:
             v = (position - self._position_rad) / dt
         self._position_rad = position
         self._velocity_rad_s = v
-        at_limit = (cfg.position_max_rad - position < cfg.encoder_lsb_rad
-                    or position - cfg.position_min_rad < cfg.encoder_lsb_rad)
+        at_limit = (
+            cfg.position_max_rad - position < cfg.encoder_lsb_rad
+            or position - cfg.position_min_rad < cfg.encoder_lsb_rad
+        )
         self._limit_active = at_limit or target_clipped

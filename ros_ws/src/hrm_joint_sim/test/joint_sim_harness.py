@@ -21,11 +21,17 @@ from hrm_msgs_py.rig_protocol import (
 class Rig:
     """Central controller core + joint RTs, driven frame by frame in simulated time."""
 
-    def __init__(self, initial_rad: tuple[float, ...] = (0.0,) * 7,
-                 servo: ServoConfig | None = None, latency_s: float = 0.0005) -> None:
+    def __init__(
+        self,
+        initial_rad: tuple[float, ...] = (0.0,) * 7,
+        servo: ServoConfig | None = None,
+        latency_s: float = 0.0005,
+    ) -> None:
         self.cc = CentralController(CentralConfig(initial_positions_rad=initial_rad))
-        self.rts = [RemoteTerminal(j, JointRtApplication(Servo(servo or ServoConfig(), q)))
-                    for j, q in zip(range(1, 8), initial_rad, strict=True)]
+        self.rts = [
+            RemoteTerminal(j, JointRtApplication(Servo(servo or ServoConfig(), q)))
+            for j, q in zip(range(1, 8), initial_rad, strict=True)
+        ]
         self.latency_s = latency_s
         self.time_s = 0.0
         self.sequence = 0
@@ -35,8 +41,9 @@ class Rig:
     def ground_command(self, positions_rad, velocities_rad_s, isolated_mask: int = 0) -> None:
         """Deliver one ground joint command set on ground bus A, as ground inspection would."""
         self.sequence = (self.sequence + 1) & 0xFFFF
-        message = GroundJointCommands(self.sequence, positions_rad, velocities_rad_s,
-                                      isolated_mask)
+        message = GroundJointCommands(
+            self.sequence, positions_rad, velocities_rad_s, isolated_mask
+        )
         segment = bc_segment(ground_command_word(False, 1), encode_ground_joint_commands(message))
         assert self.cc.on_ground_segment(Bus.A, segment, self.time_s) is not None
 
@@ -49,8 +56,11 @@ class Rig:
             while sends:
                 send = sends.pop(0)
                 self.bus_log.append(send)
-                answers = [a for rt in self.rts
-                           if (a := rt.on_bc_segment(send.bus, send.segment, self.time_s))]
+                answers = [
+                    a
+                    for rt in self.rts
+                    if (a := rt.on_bc_segment(send.bus, send.segment, self.time_s))
+                ]
                 for answer in answers:
                     self.time_s += self.latency_s
                     sends += self.cc.on_joint_segment(send.bus, answer, self.time_s)

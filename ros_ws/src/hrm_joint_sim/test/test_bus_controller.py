@@ -13,8 +13,15 @@ SCHEDULE = ScheduleConfig()
 
 
 def _items(frame_index: int = 1):
-    return [(t, (0, 0, 0, 0, 0) if t.command.word_count == 5 and not t.command.transmit else
-             ((0,) if t.command.is_broadcast else ())) for t in minor_frame(SCHEDULE, frame_index)]
+    return [
+        (
+            t,
+            (0, 0, 0, 0, 0)
+            if t.command.word_count == 5 and not t.command.transmit
+            else ((0,) if t.command.is_broadcast else ()),
+        )
+        for t in minor_frame(SCHEDULE, frame_index)
+    ]
 
 
 def _run(bc: BusController, rts: list[RemoteTerminal], items, now_s: float = 0.0):
@@ -75,8 +82,7 @@ def test_silent_on_both_buses_reports_no_response_after_the_retry():
     outcomes, _log = _run(bc, rts, _items())
     rt5 = [o.result for o in outcomes if o.transfer.rt_address == 5]
     assert rt5 == [TransferResult.NO_RESPONSE] * 2
-    assert all(o.attempts == 2 and o.bus is Bus.B for o in outcomes
-               if o.transfer.rt_address == 5)
+    assert all(o.attempts == 2 and o.bus is Bus.B for o in outcomes if o.transfer.rt_address == 5)
     others = [o.result for o in outcomes if o.transfer.rt_address not in (5,)]
     assert set(others) == {TransferResult.OK}
 
@@ -111,15 +117,18 @@ def test_an_unreadable_answer_is_matched_to_the_transfer_left_unanswered():
     rts[4].set_faults(LinkFaults(word_error_bus='a', word_error_kind='sync'))
     bc = BusController((1, 4), response_timeout_s=None)
     sends = bc.start_frame(items, 0.0)
-    answers = {j: rts[j].on_bc_segment(send.bus, send.segment, 0.0)
-               for j, send in zip((1, 4), sends, strict=True)}
+    answers = {
+        j: rts[j].on_bc_segment(send.bus, send.segment, 0.0)
+        for j, send in zip((1, 4), sends, strict=True)
+    }
     assert bc.on_rt_segment(Bus.A, answers[4], 0.0) == []
     assert bc.on_rt_segment(Bus.A, answers[1], 0.0) == []
     retry = bc.poll(bc.deadline_s())
     assert [(r.bus, r.segment.words[0] >> 11 & 0x1F) for r in retry] == [(Bus.B, 4)]
     assert bc.counts[Bus.A]['sync_errors'] == 1 and bc.counts[Bus.A]['late_answers'] == 0
     assert [(o.transfer.rt_address, o.result) for o in bc.take_outcomes()] == [
-        (1, TransferResult.OK)]
+        (1, TransferResult.OK)
+    ]
 
 
 def test_message_error_status_is_retried_on_the_other_bus():

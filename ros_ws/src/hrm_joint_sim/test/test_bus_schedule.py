@@ -20,8 +20,11 @@ def test_every_minor_frame_commands_and_polls_every_joint_once():
     for index in range(2 * config.frames_per_major):
         transfers = minor_frame(config, index)
         for joint in config.joints:
-            kinds = [t.kind for t in transfers if t.joint == joint
-                     and t.kind is not TransferKind.HEALTH_BIT]
+            kinds = [
+                t.kind
+                for t in transfers
+                if t.joint == joint and t.kind is not TransferKind.HEALTH_BIT
+            ]
             assert kinds == [TransferKind.JOINT_COMMAND, TransferKind.TELEMETRY_POLL]
 
 
@@ -51,7 +54,8 @@ def test_worst_case_with_retries_adds_a_timed_out_attempt_per_transfer():
     extra = sum(transfer_duration_us(t, responded=False) + 4 for t in frame)
     nominal = frame_load([transfer_duration_us(t) for t in frame], config.minor_frame_s)
     assert schedule_load(config).worst_case_retries.busy_us == pytest.approx(
-        nominal.busy_us + extra)
+        nominal.busy_us + extra
+    )
 
 
 def test_a_frame_too_short_does_not_fit():
@@ -67,10 +71,15 @@ def test_major_frame_utilization_averages_the_minor_frames():
     assert major_frame_utilization(config) == pytest.approx(busy / 1e6)
 
 
-@pytest.mark.parametrize('kwargs,name', [({'minor_frame_s': 0.0}, 'minor_frame_s'),
-                                         ({'major_frame_s': 0.33}, 'major_frame_s'),
-                                         ({'major_frame_s': 0.3}, 'major_frame_s'),
-                                         ({'joints': (8,)}, 'joints')])
+@pytest.mark.parametrize(
+    'kwargs,name',
+    [
+        ({'minor_frame_s': 0.0}, 'minor_frame_s'),
+        ({'major_frame_s': 0.33}, 'major_frame_s'),
+        ({'major_frame_s': 0.3}, 'major_frame_s'),
+        ({'joints': (8,)}, 'joints'),
+    ],
+)
 def test_bad_schedule_config_names_the_field(kwargs, name):
     """A frame that is not a whole multiple (or too short for the health slots) is refused."""
     with pytest.raises(ConfigError) as info:

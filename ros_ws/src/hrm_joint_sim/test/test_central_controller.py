@@ -36,8 +36,11 @@ def _ramp(rig: Rig, frames: int, isolated_mask: int = 0) -> None:
     """Command every joint on a 2 deg/s ramp starting at 0.1 s, one ground command per frame."""
     for _ in range(frames):
         t = rig.time_s
-        rig.ground_command([SPEED * max(t - RAMP_START_S, 0.0)] * 7,
-                           [SPEED if t >= RAMP_START_S else 0.0] * 7, isolated_mask)
+        rig.ground_command(
+            [SPEED * max(t - RAMP_START_S, 0.0)] * 7,
+            [SPEED if t >= RAMP_START_S else 0.0] * 7,
+            isolated_mask,
+        )
         rig.run_frame()
 
 
@@ -46,8 +49,9 @@ def _target(t: float) -> float:
 
 
 def _rig_command(rig: Rig, command: RigCommand, sequence: int) -> None:
-    segment = bc_segment(ground_command_word(False, 2),
-                         encode_rig_command(RigCommandMessage(command, sequence)))
+    segment = bc_segment(
+        ground_command_word(False, 2), encode_rig_command(RigCommandMessage(command, sequence))
+    )
     rig.cc.on_ground_segment(Bus.A, segment, rig.time_s)
 
 
@@ -97,7 +101,8 @@ def test_replayed_older_sequence_is_refused_with_message_error():
     rig.ground_command([0.01] * 7, [0.0] * 7)
     old = GroundJointCommands(5, [0.5] * 7, [0.0] * 7)
     answer = rig.cc.on_ground_segment(
-        Bus.B, bc_segment(ground_command_word(False, 1), encode_ground_joint_commands(old)), 0.0)
+        Bus.B, bc_segment(ground_command_word(False, 1), encode_ground_joint_commands(old)), 0.0
+    )
     assert decode_rt_segment(answer).status == StatusWord(10, message_error=True)
     assert rig.cc.counts['ground_commands_replayed'] == 1
     rig.run_frame()
@@ -126,8 +131,9 @@ def test_joint3_dead_on_bus_a_is_retried_on_b_and_keeps_tracking():
     _ramp(rig, 60)
     assert rig.cc.rig_state is RigState.RUN
     assert rig.cc.bc.counts[Bus.B]['retries'] >= 1 and rig.cc.bc.preferred[3] is Bus.B
-    assert rig.samples[-1].positions_rad[2] == pytest.approx(_target(rig.samples[-1].time_s),
-                                                             abs=0.005)
+    assert rig.samples[-1].positions_rad[2] == pytest.approx(
+        _target(rig.samples[-1].time_s), abs=0.005
+    )
     health = rig.cc.ground_health()
     assert health.bus_b.retries >= 1 and health.bus_a.no_responses >= 1
     assert health.joints_online_mask == 0x7F
@@ -147,8 +153,9 @@ def test_standby_bus_dead_is_seen_by_the_terminal_flag_within_two_frames():
     assert flagged_s is not None and flagged_s - injected_s <= 2 * FRAME_S + 1e-9
     _ramp(rig, 20)
     assert rig.cc.rig_state is RigState.RUN and rig.cc.bc.counts[Bus.B]['transfers'] == 0
-    assert rig.samples[-1].positions_rad[2] == pytest.approx(_target(rig.samples[-1].time_s),
-                                                             abs=0.005)
+    assert rig.samples[-1].positions_rad[2] == pytest.approx(
+        _target(rig.samples[-1].time_s), abs=0.005
+    )
     rig.rts[2].set_faults(LinkFaults())
     _ramp(rig, 1)
     assert rig.cc.joints[3].terminal_flag_since_s is None
@@ -173,9 +180,13 @@ def test_joint3_dead_on_both_buses_faults_the_rig_and_holds_the_others():
     assert rig.cc.rig_state is RigState.RUN
 
 
-@pytest.mark.parametrize('injection, bit', [
-    (ServoFaultInjection(stuck=True), JointFault.TRACKING_ERROR),
-    (ServoFaultInjection(drift_rad_s=0.02), JointFault.ENCODER)])
+@pytest.mark.parametrize(
+    'injection, bit',
+    [
+        (ServoFaultInjection(stuck=True), JointFault.TRACKING_ERROR),
+        (ServoFaultInjection(drift_rad_s=0.02), JointFault.ENCODER),
+    ],
+)
 def test_servo_fault_in_motion_faults_the_rig_within_two_frames(injection, bit):
     """Joint 3 jammed (a stall) or its encoder drifting mid-ramp: the fault bit reaches the
     central controller within 2 minor frames, FAULT is latched naming joint 3, every joint is
@@ -221,8 +232,7 @@ def test_ground_state_and_health_answers_decode():
     content = decode_rt_segment(state_answer, 30, 10)
     state = decode_ground_joint_state(content.data)
     assert state.positions_rad == pytest.approx((0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7), abs=1e-6)
-    health_answer = rig.cc.on_ground_segment(Bus.B, bc_segment(ground_command_word(True, 4)),
-                                             0.0)
+    health_answer = rig.cc.on_ground_segment(Bus.B, bc_segment(ground_command_word(True, 4)), 0.0)
     health = decode_ground_health(decode_rt_segment(health_answer, 17, 10).data)
     assert health.rig_state is RigState.HOLD and health.joints_online_mask == 0x7F
     assert rig.cc.ground_busy_us[Bus.A] == pytest.approx((1 + 1 + 30) * 20 + 8 + 4)
@@ -279,8 +289,11 @@ def test_isolated_offline_joint_no_longer_keeps_the_rig_from_running():
     assert rig.cc.rig_state is RigState.RUN and rig.cc.joints_online_mask() == 0x7F & ~0x04
     assert rig.cc.ground_health().joint_faults[2] & JointFault.OFFLINE
     last = rig.samples[-1]
-    assert all(v == pytest.approx(SPEED, rel=0.01)
-               for index, v in enumerate(last.velocities_rad_s) if index != 2)
+    assert all(
+        v == pytest.approx(SPEED, rel=0.01)
+        for index, v in enumerate(last.velocities_rad_s)
+        if index != 2
+    )
 
 
 def test_isolating_one_joint_does_not_clear_the_fault_of_another():
@@ -304,9 +317,14 @@ def test_isolating_one_joint_does_not_clear_the_fault_of_another():
     assert rig.cc.rig_state is RigState.RUN
 
 
-@pytest.mark.parametrize('kwargs,name', [({'watchdog_s': 0.05}, 'watchdog_s'),
-                                         ({'response_timeout_s': 0.03}, 'response_timeout_s'),
-                                         ({'offline_after_frames': 0}, 'offline_after_frames')])
+@pytest.mark.parametrize(
+    'kwargs,name',
+    [
+        ({'watchdog_s': 0.05}, 'watchdog_s'),
+        ({'response_timeout_s': 0.03}, 'response_timeout_s'),
+        ({'offline_after_frames': 0}, 'offline_after_frames'),
+    ],
+)
 def test_bad_central_config_names_the_field(kwargs, name):
     """Out-of-range settings are ConfigErrors naming the parameter."""
     with pytest.raises(ConfigError) as info:
@@ -353,8 +371,9 @@ def test_stamped_positions_never_exceed_the_true_speed():
     sample_v = np.interp(sample_t, fine_t, speed)
     ours, extrapolated = [], []
     for k, stamp in enumerate(stamps):
-        history = list(zip(sample_t[max(0, k - 3):k + 1], sample_q[max(0, k - 3):k + 1],
-                           strict=True))
+        history = list(
+            zip(sample_t[max(0, k - 3) : k + 1], sample_q[max(0, k - 3) : k + 1], strict=True)
+        )
         ours.append(position_at_stamp(stamp, history, sample_v[k]))
         extrapolated.append(sample_q[k] - sample_v[k] * (sample_t[k] - stamp))
     fd = np.diff(ours) / np.diff(stamps)

@@ -46,10 +46,15 @@ class GroundFeeder(Node):
         self.pub = self.node_time.publisher(UInt32MultiArray, GROUND_BUS_TOPIC[Bus.A])
         self.states: list[tuple[float, JointState]] = []
         self.diagnostics: list[DiagnosticArray] = []
-        self.node_time.subscription(JointState, JOINT_STATES_TOPIC,
-                                    lambda m: self.states.append((self.now_s(), m)))
-        self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.diagnostics.append,
-                                 topic_qos(DIAGNOSTICS_TOPIC))
+        self.node_time.subscription(
+            JointState, JOINT_STATES_TOPIC, lambda m: self.states.append((self.now_s(), m))
+        )
+        self.create_subscription(
+            DiagnosticArray,
+            DIAGNOSTICS_TOPIC,
+            self.diagnostics.append,
+            topic_qos(DIAGNOSTICS_TOPIC),
+        )
         self.sequence = 0
         self.enabled = False
         self.start_s: float | None = None
@@ -70,9 +75,12 @@ class GroundFeeder(Node):
             self.start_s = now
         self.sequence = (self.sequence + 1) & 0xFFFF
         message = GroundJointCommands(self.sequence, [self.target(now)] * 7, [RATE_RAD_S] * 7)
-        self.pub.publish(segment_to_msg(bc_segment(ground_command_word(False, 1),
-                                                   encode_ground_joint_commands(message)),
-                                        self.node_time.now_ns()))
+        self.pub.publish(
+            segment_to_msg(
+                bc_segment(ground_command_word(False, 1), encode_ground_joint_commands(message)),
+                self.node_time.now_ns(),
+            )
+        )
 
     def status(self, name_part: str):
         """Latest diagnostic status whose name contains name_part."""
@@ -89,14 +97,25 @@ def graph():
     context = Context()
     rclpy.init(context=context)
     executor = make_executor(context)
-    clock = SimClockNode(context=context, parameter_overrides=[
-        # One process serves every node: on a loaded host it may not heartbeat for seconds.
-        Parameter('grace_s', value=60.0),
-        Parameter('real_time_factor', value=5.0), Parameter('expected_participants', value=[
-            *(f'joint_controller_{i}' for i in range(1, 8)), 'central_controller',
-            'ground_feeder_test'])])
-    joints = [JointControllerNode(i, context=context, parameter_overrides=SIM)
-              for i in range(1, 8)]
+    clock = SimClockNode(
+        context=context,
+        parameter_overrides=[
+            # One process serves every node: on a loaded host it may not heartbeat for seconds.
+            Parameter('grace_s', value=60.0),
+            Parameter('real_time_factor', value=5.0),
+            Parameter(
+                'expected_participants',
+                value=[
+                    *(f'joint_controller_{i}' for i in range(1, 8)),
+                    'central_controller',
+                    'ground_feeder_test',
+                ],
+            ),
+        ],
+    )
+    joints = [
+        JointControllerNode(i, context=context, parameter_overrides=SIM) for i in range(1, 8)
+    ]
     central = CentralControllerNode(context=context, parameter_overrides=SIM)
     feeder = GroundFeeder(context)
     nodes = [clock, *joints, central, feeder]
@@ -129,8 +148,14 @@ def _values(status) -> dict[str, str]:
 def test_joint_states_follow_the_ground_commands_within_limits(graph):
     """/joint_states (joint1..7) follow a 1 deg/s ramp closely, speeds within 2 deg/s."""
     feeder, _joints, central, spin_until = graph
-    assert spin_until(lambda: feeder.start_s is not None and feeder.states
-                      and feeder.states[-1][0] - feeder.start_s > 3.0, 300.0)
+    assert spin_until(
+        lambda: (
+            feeder.start_s is not None
+            and feeder.states
+            and feeder.states[-1][0] - feeder.start_s > 3.0
+        ),
+        300.0,
+    )
     _t, last = feeder.states[-1]
     assert list(last.name) == [f'joint{i}' for i in range(1, 8)]
     stamp_s = last.header.stamp.sec + last.header.stamp.nanosec * 1e-9
@@ -145,9 +170,17 @@ def test_diagnostics_report_bus_utilization(graph):
     """The central controller's /diagnostics give a non-zero joint bus A utilization."""
     feeder, _joints, _central, spin_until = graph
     reports = len(feeder.diagnostics)
-    assert spin_until(lambda: sum('central_controller: joint bus A' in s.name
-                                  for a in feeder.diagnostics[reports:] for s in a.status) >= 2,
-                      300.0)
+    assert spin_until(
+        lambda: (
+            sum(
+                'central_controller: joint bus A' in s.name
+                for a in feeder.diagnostics[reports:]
+                for s in a.status
+            )
+            >= 2
+        ),
+        300.0,
+    )
     values = _values(feeder.status('central_controller: joint bus A'))
     assert 0.005 < float(values['utilization']) < 0.08
     assert float(values['schedule_busiest_minor_frame_utilization']) == pytest.approx(0.0468)
@@ -157,8 +190,12 @@ def test_joint3_dead_on_a_retries_on_b_then_silent_faults_and_holds(graph):
     """Joint 3 bus A dead: retries on B, still tracking; silent on both: FAULT, arm held."""
     feeder, joints, central, spin_until = graph
     joints[2].set_parameters([Parameter('fault_dead_bus', value='a')])
-    assert spin_until(lambda: central.core.bc.counts[Bus.B]['retries'] >= 1
-                      and central.core.bc.preferred[3] is Bus.B, 300.0)
+    assert spin_until(
+        lambda: (
+            central.core.bc.counts[Bus.B]['retries'] >= 1 and central.core.bc.preferred[3] is Bus.B
+        ),
+        300.0,
+    )
     count = len(feeder.states)
     assert spin_until(lambda: len(feeder.states) > count + 20, 300.0)
     _t, msg = feeder.states[-1]
@@ -166,8 +203,13 @@ def test_joint3_dead_on_a_retries_on_b_then_silent_faults_and_holds(graph):
     assert msg.position[2] == pytest.approx(feeder.target(stamp_s), abs=0.01)
     assert central.core.rig_state.name == 'RUN'
     joints[2].set_parameters([Parameter('fault_no_response', value=True)])
-    assert spin_until(lambda: (s := feeder.status('central_controller: rig')) is not None
-                      and s.message.startswith('FAULT'), 300.0)
+    assert spin_until(
+        lambda: (
+            (s := feeder.status('central_controller: rig')) is not None
+            and s.message.startswith('FAULT')
+        ),
+        300.0,
+    )
     assert 'joint3 offline' in feeder.status('central_controller: rig').message
     count = len(feeder.states)
     assert spin_until(lambda: len(feeder.states) > count + 40, 300.0)

@@ -38,10 +38,12 @@ def _stop(process: subprocess.Popen) -> None:
 
 def test_joint_controller_process_answers_its_polls_on_bus_b_only_for_its_address():
     """RT 3 answers a telemetry poll on bus B with its initial angle; a poll of RT 4 is silent."""
-    process = subprocess.Popen(_command('-p', 'joint_index:=3', '-p',
-                                        'initial_position_rad:=0.5'),
-                               env=os.environ.copy(), stdout=subprocess.DEVNULL,
-                               stderr=subprocess.DEVNULL)
+    process = subprocess.Popen(
+        _command('-p', 'joint_index:=3', '-p', 'initial_position_rad:=0.5'),
+        env=os.environ.copy(),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     context = Context()
     rclpy.init(context=context)
     node = Node('joint_controller_probe', context=context)
@@ -49,8 +51,12 @@ def test_joint_controller_process_answers_its_polls_on_bus_b_only_for_its_addres
     answers = []
     try:
         pub = node.create_publisher(UInt32MultiArray, topic, topic_qos(topic))
-        node.create_subscription(UInt32MultiArray, topic,
-                                 lambda m: answers.append(segment_from_msg(m)), topic_qos(topic))
+        node.create_subscription(
+            UInt32MultiArray,
+            topic,
+            lambda m: answers.append(segment_from_msg(m)),
+            topic_qos(topic),
+        )
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
         executor.add_node(node)
         deadline = time.monotonic() + 30.0
@@ -76,8 +82,13 @@ def test_joint_controller_process_answers_its_polls_on_bus_b_only_for_its_addres
 
 def test_bad_joint_index_stops_the_process_naming_the_parameter():
     """joint_index:=9 exits with status 2 and a message naming joint_index."""
-    result = subprocess.run(_command('-p', 'joint_index:=9'), env=os.environ.copy(),
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        _command('-p', 'joint_index:=9'),
+        env=os.environ.copy(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 2
     assert 'joint_index' in result.stderr
 

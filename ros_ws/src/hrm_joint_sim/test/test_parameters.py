@@ -15,8 +15,9 @@ def node():
     """A bare node in a fresh context."""
     context = Context()
     rclpy.init(context=context)
-    node = Node('parameters_test', context=context,
-                parameter_overrides=[Parameter('too_big', value=5.0)])
+    node = Node(
+        'parameters_test', context=context, parameter_overrides=[Parameter('too_big', value=5.0)]
+    )
     yield node
     node.destroy_node()
     rclpy.shutdown(context=context)
@@ -30,8 +31,7 @@ def test_descriptors_carry_description_range_and_read_only(node):
     assert declare_string(node, 's', 'x', 'a string') == 'x'
     f, i = node.describe_parameters(['f', 'i'])
     assert f.description == 'a float' and f.read_only
-    assert (f.floating_point_range[0].from_value, f.floating_point_range[0].to_value) == (0.0,
-                                                                                          1.0)
+    assert (f.floating_point_range[0].from_value, f.floating_point_range[0].to_value) == (0.0, 1.0)
     assert not i.read_only and i.integer_range[0].to_value == 7
 
 

@@ -5,8 +5,14 @@ import sys
 
 import pytest
 
-CORES = ['servo', 'remote_terminal', 'bus_schedule', 'bus_controller', 'central_controller',
-         'errors']
+CORES = [
+    'servo',
+    'remote_terminal',
+    'bus_schedule',
+    'bus_controller',
+    'central_controller',
+    'errors',
+]
 
 
 @pytest.mark.parametrize('module', CORES)

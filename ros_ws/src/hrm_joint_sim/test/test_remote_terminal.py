@@ -40,8 +40,10 @@ def _terminal(position_rad: float = 0.25) -> RemoteTerminal:
 
 
 def _command_segment(rt: int = RT, position_rad: float = 0.1) -> BusSegment:
-    return bc_segment(joint_command_word(rt),
-                      encode_joint_command(JointCommand(JointMode.TRACK, position_rad, 0.0)))
+    return bc_segment(
+        joint_command_word(rt),
+        encode_joint_command(JointCommand(JointMode.TRACK, position_rad, 0.0)),
+    )
 
 
 def test_telemetry_poll_answers_status_and_six_data_words_in_protocol_units():
@@ -70,13 +72,14 @@ def test_joint_command_is_applied_and_acknowledged_with_status_only():
 def test_other_addresses_are_ignored(address, transmit):
     """A command to another RT gets no answer and changes nothing."""
     terminal = _terminal()
-    command = CommandWord.data_transfer(address, transmit, 2 if transmit else 1,
-                                        6 if transmit else 5) if address != 31 else (
-        CommandWord.mode(31, ModeCode.SYNCHRONIZE))
+    command = (
+        CommandWord.data_transfer(address, transmit, 2 if transmit else 1, 6 if transmit else 5)
+        if address != 31
+        else (CommandWord.mode(31, ModeCode.SYNCHRONIZE))
+    )
     data = () if transmit or address == 31 else (0,) * 5
     before = terminal.application.servo.state()
-    assert terminal.on_bc_segment(Bus.A, bc_segment(command, data), 0.0) is None or (
-        address == 31)
+    assert terminal.on_bc_segment(Bus.A, bc_segment(command, data), 0.0) is None or (address == 31)
     assert terminal.application.servo.state() == before
     if address != 31:
         assert sum(terminal.counts.values()) == 0
@@ -84,8 +87,10 @@ def test_other_addresses_are_ignored(address, transmit):
 
 def test_rt_segments_on_the_bus_are_ignored():
     """Another terminal's answer is not a command."""
-    assert _terminal().on_bc_segment(Bus.A, BusSegment('rt', (StatusWord(RT).to_wire(),)),
-                                     0.0) is None
+    assert (
+        _terminal().on_bc_segment(Bus.A, BusSegment('rt', (StatusWord(RT).to_wire(),)), 0.0)
+        is None
+    )
 
 
 def test_bad_data_word_parity_sets_message_error_and_suppresses_the_status():
@@ -96,7 +101,8 @@ def test_bad_data_word_parity_sets_message_error_and_suppresses_the_status():
     assert terminal.on_bc_segment(Bus.A, corrupted, 0.0) is None
     assert terminal.application.servo.commands_accepted == 0
     answer = terminal.on_bc_segment(
-        Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.TRANSMIT_STATUS_WORD)), 0.0)
+        Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.TRANSMIT_STATUS_WORD)), 0.0
+    )
     assert decode_rt_segment(answer).status == StatusWord(RT, message_error=True)
     answer = terminal.on_bc_segment(Bus.A, bc_segment(joint_telemetry_word(RT)), 0.0)
     assert not decode_rt_segment(answer).status.message_error
@@ -122,11 +128,14 @@ def test_undecodable_joint_command_answers_message_error_and_changes_nothing():
     assert servo.commands_accepted == 0 and servo.commands_rejected == 1
 
 
-@pytest.mark.parametrize('command', [
-    CommandWord.data_transfer(RT, False, 1, 4),     # wrong word count for SA 1
-    CommandWord.data_transfer(RT, True, 5, 6),      # unimplemented subaddress
-    CommandWord.mode(RT, ModeCode.INITIATE_SELF_TEST),  # unsupported mode code
-])
+@pytest.mark.parametrize(
+    'command',
+    [
+        CommandWord.data_transfer(RT, False, 1, 4),  # wrong word count for SA 1
+        CommandWord.data_transfer(RT, True, 5, 6),  # unimplemented subaddress
+        CommandWord.mode(RT, ModeCode.INITIATE_SELF_TEST),  # unsupported mode code
+    ],
+)
 def test_illegal_commands_answer_message_error_without_data(command):
     """Illegal command: status word with message error, no data words."""
     data = () if command.transmit else (0,) * command.data_word_count
@@ -142,7 +151,8 @@ def test_broadcast_sync_sets_broadcast_received_without_an_answer():
     assert terminal.application.sync_word == 42
     status_query = bc_segment(CommandWord.mode(RT, ModeCode.TRANSMIT_STATUS_WORD))
     assert decode_rt_segment(terminal.on_bc_segment(Bus.A, status_query, 0.0)).status == (
-        StatusWord(RT, broadcast_received=True))
+        StatusWord(RT, broadcast_received=True)
+    )
     poll = terminal.on_bc_segment(Bus.A, bc_segment(joint_telemetry_word(RT)), 0.0)
     assert decode_rt_segment(poll).status == StatusWord(RT)
 
@@ -155,7 +165,8 @@ def test_servo_fault_raises_the_subsystem_flag_and_bit_word():
     for k in range(80):
         terminal.on_bc_segment(Bus.A, _command_segment(position_rad=0.3), k * 0.05)
     answer = terminal.on_bc_segment(
-        Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.TRANSMIT_BIT_WORD)), 4.0)
+        Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.TRANSMIT_BIT_WORD)), 4.0
+    )
     content = decode_rt_segment(answer, 1, RT)
     assert content.status == StatusWord(RT, subsystem_flag=True)
     assert content.data == (int(servo.faults()),)
@@ -178,7 +189,8 @@ def test_transmit_last_command_returns_the_previous_command_word():
     terminal = _terminal()
     terminal.on_bc_segment(Bus.A, bc_segment(joint_telemetry_word(RT)), 0.0)
     answer = terminal.on_bc_segment(
-        Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.TRANSMIT_LAST_COMMAND)), 0.0)
+        Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.TRANSMIT_LAST_COMMAND)), 0.0
+    )
     assert decode_rt_segment(answer, 1, RT).data == (joint_telemetry_word(RT).to_bits(),)
 
 
@@ -186,12 +198,14 @@ def test_transmitter_shutdown_silences_the_other_bus_until_override():
     """TRANSMITTER SHUTDOWN on A silences B; OVERRIDE on A restores it."""
     terminal = _terminal()
     poll = bc_segment(joint_telemetry_word(RT))
-    terminal.on_bc_segment(Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.TRANSMITTER_SHUTDOWN)),
-                           0.0)
+    terminal.on_bc_segment(
+        Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.TRANSMITTER_SHUTDOWN)), 0.0
+    )
     assert terminal.on_bc_segment(Bus.B, poll, 0.0) is None
     assert terminal.on_bc_segment(Bus.A, poll, 0.0) is not None
     terminal.on_bc_segment(
-        Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.OVERRIDE_TRANSMITTER_SHUTDOWN)), 0.0)
+        Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.OVERRIDE_TRANSMITTER_SHUTDOWN)), 0.0
+    )
     assert terminal.on_bc_segment(Bus.B, poll, 0.0) is not None
 
 
@@ -200,8 +214,9 @@ def test_injected_link_faults_silence_the_terminal():
     the terminal flag (its built-in test knows its transceiver A is dead); healthy: no flag."""
     terminal = _terminal()
     poll = bc_segment(joint_telemetry_word(RT))
-    assert not decode_rt_segment(terminal.on_bc_segment(Bus.A, poll, 0.0),
-                                 6, RT).status.terminal_flag
+    assert not decode_rt_segment(
+        terminal.on_bc_segment(Bus.A, poll, 0.0), 6, RT
+    ).status.terminal_flag
     terminal.set_faults(LinkFaults(dead_bus='a'))
     assert terminal.on_bc_segment(Bus.A, poll, 0.0) is None
     answer = terminal.on_bc_segment(Bus.B, poll, 0.0)
@@ -216,8 +231,9 @@ def test_word_errors_corrupt_every_nth_answer_on_their_bus_only():
     error (ParityError / SyncError), the others and every answer on A decode."""
     for kind, error in (('parity', ParityError), ('sync', SyncError)):
         terminal = _terminal()
-        terminal.set_faults(LinkFaults(word_error_bus='b', word_error_kind=kind,
-                                       word_error_every=3))
+        terminal.set_faults(
+            LinkFaults(word_error_bus='b', word_error_kind=kind, word_error_every=3)
+        )
         poll = bc_segment(joint_telemetry_word(RT))
         failed = []
         for index in range(1, 7):
@@ -239,13 +255,16 @@ def test_corrupt_answer_changes_only_the_parity_or_the_sync_bits():
     assert [a ^ b for a, b in zip(answer.words, sync.words, strict=True)] == [0b11 << 17] + [0] * 6
 
 
-@pytest.mark.parametrize('faults, name', [
-    ({'dead_bus': 'c'}, 'fault_dead_bus'),
-    ({'word_error_bus': 'A'}, 'fault_word_error_bus'),
-    ({'word_error_kind': 'crc'}, 'fault_word_error_kind'),
-    ({'word_error_every': 0}, 'fault_word_error_every'),
-    ({'word_error_every': True}, 'fault_word_error_every'),
-])
+@pytest.mark.parametrize(
+    'faults, name',
+    [
+        ({'dead_bus': 'c'}, 'fault_dead_bus'),
+        ({'word_error_bus': 'A'}, 'fault_word_error_bus'),
+        ({'word_error_kind': 'crc'}, 'fault_word_error_kind'),
+        ({'word_error_every': 0}, 'fault_word_error_every'),
+        ({'word_error_every': True}, 'fault_word_error_every'),
+    ],
+)
 def test_bad_fault_values_are_refused(faults, name):
     """A bad injected link fault is a ConfigError naming its parameter."""
     with pytest.raises(ConfigError, match=name):

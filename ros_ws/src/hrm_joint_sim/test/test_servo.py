@@ -11,8 +11,14 @@ from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.servo import Servo, ServoConfig, ServoFaultInjection
 from hrm_msgs_py.rig_protocol import JointCommand, JointFault, JointMode
 
-CONFIG = ServoConfig(position_min_rad=-0.5, position_max_rad=0.4, speed_limit_rad_s=0.2,
-                     accel_limit_rad_s2=0.5, step_s=0.01, watchdog_s=0.3)
+CONFIG = ServoConfig(
+    position_min_rad=-0.5,
+    position_max_rad=0.4,
+    speed_limit_rad_s=0.2,
+    accel_limit_rad_s2=0.5,
+    step_s=0.01,
+    watchdog_s=0.3,
+)
 
 
 def _trace(servo: Servo, commands: list[tuple[float, float, float]], period_s: float):
@@ -32,7 +38,9 @@ def _trace(servo: Servo, commands: list[tuple[float, float, float]], period_s: f
 
 command_lists = st.lists(
     st.tuples(st.floats(-2.0, 2.0), st.floats(-1.0, 1.0), st.floats(0.01, 1.5)),
-    min_size=1, max_size=8)
+    min_size=1,
+    max_size=8,
+)
 
 
 @settings(max_examples=60, deadline=None)
@@ -134,8 +142,9 @@ def test_free_joint_starting_or_pushing_at_a_limit_is_no_stall(start_rad, veloci
     servo = Servo(CONFIG, start_rad)
     for k in range(100):
         t = 0.01 * k
-        servo.command(JointCommand(JointMode.TRACK, start_rad + velocity_rad_s * t,
-                                   velocity_rad_s), t)
+        servo.command(
+            JointCommand(JointMode.TRACK, start_rad + velocity_rad_s * t, velocity_rad_s), t
+        )
         assert not servo.faults() & JointFault.TRACKING_ERROR, t
 
 
@@ -187,8 +196,15 @@ def test_set_point_beyond_the_limit_is_clipped_and_flagged():
     assert servo.faults() & JointFault.POSITION_LIMIT
 
 
-@pytest.mark.parametrize('field,value', [('speed_limit_rad_s', 0.0), ('step_s', math.nan),
-                                         ('position_min_rad', 1.0), ('watchdog_s', -1.0)])
+@pytest.mark.parametrize(
+    'field,value',
+    [
+        ('speed_limit_rad_s', 0.0),
+        ('step_s', math.nan),
+        ('position_min_rad', 1.0),
+        ('watchdog_s', -1.0),
+    ],
+)
 def test_bad_config_names_the_field(field, value):
     """An invalid config value raises ConfigError naming that field."""
     with pytest.raises(ConfigError) as info:

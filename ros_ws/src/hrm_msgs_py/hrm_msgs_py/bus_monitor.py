@@ -55,8 +55,9 @@ def format_value(value: object) -> str:
 
 def format_message(message: object) -> str:
     """'Name field=value ...' of a rig_protocol dataclass."""
-    fields = ' '.join(f'{f.name}={format_value(getattr(message, f.name))}'
-                      for f in dataclasses.fields(message))
+    fields = ' '.join(
+        f'{f.name}={format_value(getattr(message, f.name))}' for f in dataclasses.fields(message)
+    )
     return f'{type(message).__name__}({fields})'
 
 
@@ -112,8 +113,9 @@ class BusMonitor:
         answered = len(pending.segments) - 1
         addresses = pending.head.expected_status_addresses
         try:
-            decode_rt_segment(segment, pending.head.rt_data_words if answered == 0 else 0,
-                              addresses[answered])
+            decode_rt_segment(
+                segment, pending.head.rt_data_words if answered == 0 else 0, addresses[answered]
+            )
         except LinkError as error:
             return [self.report_error(error, time_s, 'RT segment')]
         pending.segments.append(segment)
@@ -129,15 +131,19 @@ class BusMonitor:
             self._open.remove(pending)
         return [self._finish(pending, time_s, timed_out=True) for pending in expired]
 
-    def _finish(self, pending: _OpenTransfer, time_s: float,
-                timed_out: bool = False) -> MonitorEvent:
+    def _finish(
+        self, pending: _OpenTransfer, time_s: float, timed_out: bool = False
+    ) -> MonitorEvent:
         try:
             transfer = parse_transfer(pending.segments, timed_out=timed_out)
         except LinkError as error:
             return self.report_error(error, time_s, 'transfer')
         self.counts['transfers'] += 1
-        parts = [f'[{self.channel}] t={pending.start_time_s:.6f}', transfer.format.value,
-                 transfer.command.describe()]
+        parts = [
+            f'[{self.channel}] t={pending.start_time_s:.6f}',
+            transfer.format.value,
+            transfer.command.describe(),
+        ]
         if transfer.tx_command is not None:
             parts.append(transfer.tx_command.describe())
         for status in transfer.statuses:
@@ -156,11 +162,15 @@ class BusMonitor:
                 self._count_error(error)
                 parts.append(f'| DATA ERROR {type(error).__name__}: {error}')
             else:
-                parts.append('| ' + (format_message(decoded) if decoded is not None else
-                                     'data=[' + ' '.join(f'0x{w:04X}' for w in transfer.data)
-                                     + ']'))
-        return MonitorEvent(self.channel, pending.start_time_s, ' '.join(parts), transfer,
-                            decoded)
+                parts.append(
+                    '| '
+                    + (
+                        format_message(decoded)
+                        if decoded is not None
+                        else 'data=[' + ' '.join(f'0x{w:04X}' for w in transfer.data) + ']'
+                    )
+                )
+        return MonitorEvent(self.channel, pending.start_time_s, ' '.join(parts), transfer, decoded)
 
     def _count_error(self, error: LinkError) -> None:
         self.counts['errors'] += 1

@@ -48,8 +48,11 @@ class BusMonitorConfig:
     def __post_init__(self) -> None:
         unknown = [c for c in self.channels if c not in _CHANNEL_TOPICS]
         if unknown or not self.channels or len(set(self.channels)) != len(self.channels):
-            raise ConfigError('channels', self.channels,
-                              f'a non-empty list without repeats of {sorted(_CHANNEL_TOPICS)}')
+            raise ConfigError(
+                'channels',
+                self.channels,
+                f'a non-empty list without repeats of {sorted(_CHANNEL_TOPICS)}',
+            )
         if not 1e-4 <= self.response_timeout_s <= 10.0:
             raise ConfigError('response_timeout_s', self.response_timeout_s, '1e-4 .. 10 s')
         if not 0.05 <= self.diagnostics_period_s <= 60.0:
@@ -75,33 +78,48 @@ class BusMonitorNode(RigNode):
             topic = _CHANNEL_TOPICS[channel]
             kind, bus = BUS_TOPICS[topic]
             self._monitors[topic] = BusMonitor(kind, bus, self.config.response_timeout_s)
-            self.node_time.subscription(UInt32MultiArray, topic,
-                                        lambda msg, topic=topic: self._on_segment(topic, msg))
-        self._summary_pub = self.create_publisher(String, BUS_MONITOR_TOPIC,
-                                                  topic_qos(BUS_MONITOR_TOPIC))
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                                      topic_qos(DIAGNOSTICS_TOPIC))
+            self.node_time.subscription(
+                UInt32MultiArray, topic, lambda msg, topic=topic: self._on_segment(topic, msg)
+            )
+        self._summary_pub = self.create_publisher(
+            String, BUS_MONITOR_TOPIC, topic_qos(BUS_MONITOR_TOPIC)
+        )
+        self._diagnostics_pub = self.create_publisher(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC)
+        )
         self._last_counts = {topic: {} for topic in self._monitors}
         self.node_time.every(self.config.response_timeout_s / 2.0, self._on_poll)
         self.node_time.every(self.config.diagnostics_period_s, self._on_diagnostics)
         self.get_logger().info(
-            f'monitoring {", ".join(_CHANNEL_TOPICS[c] for c in self.config.channels)}')
+            f'monitoring {", ".join(_CHANNEL_TOPICS[c] for c in self.config.channels)}'
+        )
 
     def _read_config(self) -> BusMonitorConfig:
         channels = self.declare_parameter(
-            'channels', list(_CHANNEL_TOPICS),
-            ParameterDescriptor(description='bus channels to monitor, of '
-                                f'{", ".join(_CHANNEL_TOPICS)}', read_only=True)).value
+            'channels',
+            list(_CHANNEL_TOPICS),
+            ParameterDescriptor(
+                description=f'bus channels to monitor, of {", ".join(_CHANNEL_TOPICS)}',
+                read_only=True,
+            ),
+        ).value
         timeout = self.declare_parameter(
-            'response_timeout_s', 0.2,
-            _float_descriptor('time [s] after which an unanswered command is a no-response',
-                              1e-4, 10.0)).value
+            'response_timeout_s',
+            0.2,
+            _float_descriptor(
+                'time [s] after which an unanswered command is a no-response', 1e-4, 10.0
+            ),
+        ).value
         period = self.declare_parameter(
-            'diagnostics_period_s', 1.0,
-            _float_descriptor('period [s] of the /diagnostics report', 0.05, 60.0)).value
+            'diagnostics_period_s',
+            1.0,
+            _float_descriptor('period [s] of the /diagnostics report', 0.05, 60.0),
+        ).value
         print_lines = self.declare_parameter(
-            'print_lines', True,
-            ParameterDescriptor(description='print one line per transfer on stdout')).value
+            'print_lines',
+            True,
+            ParameterDescriptor(description='print one line per transfer on stdout'),
+        ).value
         return BusMonitorConfig(tuple(channels), float(timeout), float(period), bool(print_lines))
 
     def _now_s(self) -> float:
@@ -134,17 +152,18 @@ class BusMonitorNode(RigNode):
         for topic, monitor in self._monitors.items():
             counts = dict(monitor.counts)
             previous = self._last_counts[topic]
-            new_trouble = any(counts.get(key, 0) > previous.get(key, 0)
-                              for key in ('errors', 'no_responses'))
+            new_trouble = any(
+                counts.get(key, 0) > previous.get(key, 0) for key in ('errors', 'no_responses')
+            )
             self._last_counts[topic] = counts
             status = DiagnosticStatus()
             status.level = DiagnosticStatus.WARN if new_trouble else DiagnosticStatus.OK
             status.name = f'{self.get_name()}: {monitor.channel} bus ({topic})'
             status.hardware_id = topic
-            status.message = ('errors or no responses in the last period' if new_trouble
-                              else 'ok')
-            status.values = [KeyValue(key=key, value=str(value))
-                             for key, value in sorted(counts.items())]
+            status.message = 'errors or no responses in the last period' if new_trouble else 'ok'
+            status.values = [
+                KeyValue(key=key, value=str(value)) for key, value in sorted(counts.items())
+            ]
             array.status.append(status)
         self._diagnostics_pub.publish(array)
 

@@ -21,8 +21,9 @@ STAMP_LABEL_PREFIX = 'sim_ns='
 """Label of the last layout dimension of a stamped carrier: the simulated instant [ns]."""
 
 
-def segments_to_msg(segments: Sequence[BusSegment], stamp_ns: int | None = None
-                    ) -> UInt32MultiArray:
+def segments_to_msg(
+    segments: Sequence[BusSegment], stamp_ns: int | None = None
+) -> UInt32MultiArray:
     """Carrier message of one terminal's consecutive segments on a bus, in bus order.
 
     One layout dimension per segment (label = its source 'bc' / 'rt', size = stride = its word
@@ -57,11 +58,12 @@ def segments_from_msg(msg: UInt32MultiArray) -> list[BusSegment]:
     if not dims:
         return [segment_from_array('', msg.data)]
     if sum(d.size for d in dims) != len(msg.data):
-        raise LengthError(len(msg.data), f'the dimensions\' {sum(d.size for d in dims)}',
-                          'carrier message')
+        raise LengthError(
+            len(msg.data), f"the dimensions' {sum(d.size for d in dims)}", 'carrier message'
+        )
     segments, start = [], 0
     for dim in dims:
-        segments.append(segment_from_array(dim.label, msg.data[start:start + dim.size]))
+        segments.append(segment_from_array(dim.label, msg.data[start : start + dim.size]))
         start += dim.size
     return segments
 
@@ -79,7 +81,7 @@ def segment_stamp_ns(msg: UInt32MultiArray) -> int | None:
     dims = msg.layout.dim
     if not dims or not dims[-1].label.startswith(STAMP_LABEL_PREFIX):
         return None
-    text = dims[-1].label[len(STAMP_LABEL_PREFIX):]
+    text = dims[-1].label[len(STAMP_LABEL_PREFIX) :]
     return int(text) if text.isascii() and text.isdigit() else None  # not '\u00b2'
 
 
@@ -101,7 +103,7 @@ def _cdr_string_end(raw: bytes, offset: int) -> int | None:
     """Offset just past the CDR string at `offset` (u32 length with NUL, then padding to 4)."""
     if len(raw) < offset + 4:
         return None
-    length = int.from_bytes(raw[offset:offset + 4], 'little')
+    length = int.from_bytes(raw[offset : offset + 4], 'little')
     end = offset + 4 + length
     return end + (-(end - 4) % 4) if len(raw) >= end else None
 
@@ -116,10 +118,12 @@ def segment_stamp_of_cdr(raw: bytes) -> int | None:
         end = _cdr_string_end(raw, offset)
         if end is None:
             return None
-        label = raw[offset + 4:offset + 4 + int.from_bytes(raw[offset:offset + 4], 'little') - 1]
+        label = raw[
+            offset + 4 : offset + 4 + int.from_bytes(raw[offset : offset + 4], 'little') - 1
+        ]
         offset = end + 8  # size, stride
     prefix = STAMP_LABEL_PREFIX.encode()
-    digits = label[len(prefix):]
+    digits = label[len(prefix) :]
     return int(digits) if label.startswith(prefix) and digits.isdigit() else None
 
 
@@ -132,7 +136,7 @@ def datagram_stamp_ns(msg: UInt8MultiArray) -> int | None:
     data = msg.data
     if len(data) < DATAGRAM_STAMP_OFFSET + 8:
         return None
-    return int.from_bytes(bytes(data[DATAGRAM_STAMP_OFFSET:DATAGRAM_STAMP_OFFSET + 8]), 'little')
+    return int.from_bytes(bytes(data[DATAGRAM_STAMP_OFFSET : DATAGRAM_STAMP_OFFSET + 8]), 'little')
 
 
 def datagram_stamp_of_cdr(raw: bytes) -> int | None:
@@ -140,7 +144,7 @@ def datagram_stamp_of_cdr(raw: bytes) -> int | None:
     start = 16 + DATAGRAM_STAMP_OFFSET
     if len(raw) < start + 8 or raw[:2] != _CDR_LE_HEADER or raw[4:8] != bytes(4):
         return None
-    return int.from_bytes(raw[start:start + 8], 'little')
+    return int.from_bytes(raw[start : start + 8], 'little')
 
 
 def header_stamp_ns(msg: object) -> int | None:
@@ -175,8 +179,9 @@ def qos_profile(spec: QosSpec) -> QoSProfile:
         history=HistoryPolicy.KEEP_LAST,
         depth=spec.depth,
         reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
-                    else DurabilityPolicy.VOLATILE),
+        durability=(
+            DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE
+        ),
     )
 
 

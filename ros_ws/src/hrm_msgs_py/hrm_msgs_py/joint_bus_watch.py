@@ -28,9 +28,12 @@ def track_commands(segments: Sequence[BusSegment]) -> list[tuple[int, float]]:
         except LinkError:
             continue
         command = content.command
-        if (command.transmit or command.is_mode_command
-                or command.subaddress != SA_JOINT_COMMAND
-                or command.rt_address not in _JOINT_OF_RT):
+        if (
+            command.transmit
+            or command.is_mode_command
+            or command.subaddress != SA_JOINT_COMMAND
+            or command.rt_address not in _JOINT_OF_RT
+        ):
             continue
         joint_command = decode_joint_command(content.data)
         if joint_command.mode is JointMode.TRACK:

@@ -35,8 +35,11 @@ VELOCITY_MAX_RAD_S = _INT32_MAX * VELOCITY_LSB_RAD_S
 
 def encode_int32(value: int) -> tuple[int, int]:
     """(high word, low word) of a signed 32-bit integer in two's complement."""
-    if isinstance(value, bool) or not isinstance(value, int) or not (
-            _INT32_MIN <= value <= _INT32_MAX):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int)
+        or not (_INT32_MIN <= value <= _INT32_MAX)
+    ):
         raise EncodeRangeError('int32', value, _INT32_MIN, _INT32_MAX)
     unsigned = value & 0xFFFFFFFF
     return unsigned >> 16, unsigned & 0xFFFF

@@ -54,24 +54,39 @@ class LinkFaultConfig:
             if item.name == 'seed':
                 if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                     raise ConfigError('seed', value, 'an integer >= 0')
-            elif (isinstance(value, bool) or not isinstance(value, int | float)
-                  or not math.isfinite(value) or not 0.0 <= value <= 1.0):
+            elif (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not math.isfinite(value)
+                or not 0.0 <= value <= 1.0
+            ):
                 raise ConfigError(item.name, value, 'a fraction 0 .. 1')
         if self.reorder_fraction > MAX_REORDER_FRACTION:
-            raise ConfigError('reorder_fraction', self.reorder_fraction,
-                              f'a fraction 0 .. {MAX_REORDER_FRACTION} (a datagram that '
-                              f'overtakes a held one is not held itself)')
+            raise ConfigError(
+                'reorder_fraction',
+                self.reorder_fraction,
+                f'a fraction 0 .. {MAX_REORDER_FRACTION} (a datagram that '
+                f'overtakes a held one is not held itself)',
+            )
 
     @property
     def active(self) -> bool:
         """Whether any fault is injected at all."""
-        return any((self.loss_fraction, self.duplicate_fraction, self.reorder_fraction,
-                    self.corrupt_fraction))
+        return any(
+            (
+                self.loss_fraction,
+                self.duplicate_fraction,
+                self.reorder_fraction,
+                self.corrupt_fraction,
+            )
+        )
 
     def describe(self) -> str:
         """One line for /diagnostics: 'loss 0.2 duplicate 0 reorder 0 corrupt 0'."""
-        return (f'loss {self.loss_fraction:g} duplicate {self.duplicate_fraction:g} '
-                f'reorder {self.reorder_fraction:g} corrupt {self.corrupt_fraction:g}')
+        return (
+            f'loss {self.loss_fraction:g} duplicate {self.duplicate_fraction:g} '
+            f'reorder {self.reorder_fraction:g} corrupt {self.corrupt_fraction:g}'
+        )
 
 
 @dataclass
@@ -88,8 +103,10 @@ class LinkFaultCounts:
 
     def describe(self) -> str:
         """One line for /diagnostics: 'dropped 12 duplicated 0 ... of 60'."""
-        return (f'dropped {self.dropped} duplicated {self.duplicated} reordered '
-                f'{self.reordered} corrupted {self.corrupted} held {self.held} of {self.seen}')
+        return (
+            f'dropped {self.dropped} duplicated {self.duplicated} reordered '
+            f'{self.reordered} corrupted {self.corrupted} held {self.held} of {self.seen}'
+        )
 
 
 def link_seed(seed: int, link: str) -> int:
@@ -118,10 +135,12 @@ class LinkFaultInjector:
         """The datagrams to hand to the receiver now, in order, for one that arrived."""
         config, draw = self.config, self._random.random
         reorder = config.reorder_fraction
-        lost, doubled, held, corrupt = (draw() < config.loss_fraction,
-                                        draw() < config.duplicate_fraction,
-                                        draw() < reorder / (1.0 - reorder),
-                                        draw() < config.corrupt_fraction)
+        lost, doubled, held, corrupt = (
+            draw() < config.loss_fraction,
+            draw() < config.duplicate_fraction,
+            draw() < reorder / (1.0 - reorder),
+            draw() < config.corrupt_fraction,
+        )
         self.counts.seen += 1
         if lost:
             self.counts.dropped += 1
@@ -140,8 +159,9 @@ class LinkFaultInjector:
         return copies
 
     def _flip_bits(self, data: bytes) -> bytes:
-        bits = self._random.sample(range(len(data) * 8),
-                                   min(self._random.randint(1, MAX_FLIPPED_BITS), len(data) * 8))
+        bits = self._random.sample(
+            range(len(data) * 8), min(self._random.randint(1, MAX_FLIPPED_BITS), len(data) * 8)
+        )
         flipped = bytearray(data)
         for bit in bits:
             flipped[bit // 8] ^= 1 << (bit % 8)

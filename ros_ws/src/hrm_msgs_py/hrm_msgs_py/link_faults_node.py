@@ -49,10 +49,10 @@ class FractionParameter(NamedTuple):
 FRACTION_PARAMETERS: dict[str, FractionParameter] = {
     'link_fault_loss': FractionParameter('loss_fraction', 'lost', 1.0),
     'link_fault_duplicate': FractionParameter('duplicate_fraction', 'delivered twice', 1.0),
-    'link_fault_reorder': FractionParameter('reorder_fraction', 'overtaken by the next one',
-                                            MAX_REORDER_FRACTION),
-    'link_fault_corrupt': FractionParameter('corrupt_fraction', 'corrupted by 1-3 bit flips',
-                                            1.0),
+    'link_fault_reorder': FractionParameter(
+        'reorder_fraction', 'overtaken by the next one', MAX_REORDER_FRACTION
+    ),
+    'link_fault_corrupt': FractionParameter('corrupt_fraction', 'corrupted by 1-3 bit flips', 1.0),
 }
 SEED_PARAMETER = 'link_fault_seed'
 LINKS_PARAMETER = 'link_fault_links'
@@ -60,21 +60,26 @@ PARAMETERS = (*FRACTION_PARAMETERS, SEED_PARAMETER, LINKS_PARAMETER)
 MAX_SEED = 2**31 - 1
 
 
-def link_fault_configs(values: Mapping[str, object], incoming: tuple[str, ...]
-                       ) -> dict[str, LinkFaultConfig]:
+def link_fault_configs(
+    values: Mapping[str, object], incoming: tuple[str, ...]
+) -> dict[str, LinkFaultConfig]:
     """The config of each incoming link from the parameter values (ConfigError names a bad
     parameter): the rates on the selected links, none on the others (same seed)."""
     selected = [str(topic) for topic in values[LINKS_PARAMETER] or () if topic]
     unknown = [topic for topic in selected if topic not in incoming]
     if unknown:
-        raise ConfigError(LINKS_PARAMETER, selected,
-                          f"incoming UDP topics of this node ({', '.join(incoming)}) or [''] "
-                          f'for all; unknown: {unknown}')
+        raise ConfigError(
+            LINKS_PARAMETER,
+            selected,
+            f"incoming UDP topics of this node ({', '.join(incoming)}) or [''] "
+            f'for all; unknown: {unknown}',
+        )
     field_to_parameter = {spec.field: name for name, spec in FRACTION_PARAMETERS.items()}
     try:
-        faults = LinkFaultConfig(**{spec.field: float(values[name])
-                                    for name, spec in FRACTION_PARAMETERS.items()},
-                                 seed=int(values[SEED_PARAMETER]))
+        faults = LinkFaultConfig(
+            **{spec.field: float(values[name]) for name, spec in FRACTION_PARAMETERS.items()},
+            seed=int(values[SEED_PARAMETER]),
+        )
     except ConfigError as error:
         name = field_to_parameter.get(error.parameter, SEED_PARAMETER)
         raise ConfigError(name, error.value, error.expected) from None
@@ -91,23 +96,40 @@ class LinkFaultParameters:
         self.incoming = incoming
         self.injectors = {topic: LinkFaultInjector(topic) for topic in incoming}
         for name, spec in FRACTION_PARAMETERS.items():
-            node.declare_parameter(name, 0.0, ParameterDescriptor(
-                description=f'fault injection: fraction of incoming UDP datagrams '
-                            f'{spec.what} (0 = none); settable at run time',
-                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=spec.high,
-                                                         step=0.0)]))
-        node.declare_parameter(SEED_PARAMETER, 0, ParameterDescriptor(
-            description='fault injection: seed of the draws (the same run, the same faults)',
-            integer_range=[IntegerRange(from_value=0, to_value=MAX_SEED, step=1)]))
-        node.declare_parameter(LINKS_PARAMETER, [''], ParameterDescriptor(
-            description=f"fault injection: incoming UDP topics the faults apply to; [''] = "
-                        f"all of this node's ({', '.join(incoming)})"))
+            node.declare_parameter(
+                name,
+                0.0,
+                ParameterDescriptor(
+                    description=f'fault injection: fraction of incoming UDP datagrams '
+                    f'{spec.what} (0 = none); settable at run time',
+                    floating_point_range=[
+                        FloatingPointRange(from_value=0.0, to_value=spec.high, step=0.0)
+                    ],
+                ),
+            )
+        node.declare_parameter(
+            SEED_PARAMETER,
+            0,
+            ParameterDescriptor(
+                description='fault injection: seed of the draws (the same run, the same faults)',
+                integer_range=[IntegerRange(from_value=0, to_value=MAX_SEED, step=1)],
+            ),
+        )
+        node.declare_parameter(
+            LINKS_PARAMETER,
+            [''],
+            ParameterDescriptor(
+                description=f"fault injection: incoming UDP topics the faults apply to; [''] = "
+                f"all of this node's ({', '.join(incoming)})"
+            ),
+        )
         self._configure(self._values())
         node.add_on_set_parameters_callback(self._on_set_parameters)
         node.add_post_set_parameters_callback(self._on_parameters_set)
 
-    def wrap(self, topic: str, callback: Callable[[UInt8MultiArray], None]
-             ) -> Callable[[UInt8MultiArray], None]:
+    def wrap(
+        self, topic: str, callback: Callable[[UInt8MultiArray], None]
+    ) -> Callable[[UInt8MultiArray], None]:
         """The subscription callback of incoming link `topic`: faults, then `callback`."""
         injector = self.injectors[topic]
 
@@ -124,9 +146,10 @@ class LinkFaultParameters:
 
     def diagnostics(self) -> dict[str, str]:
         """`link_faults <topic>`: 'loss 0.2 ... corrupt 0: dropped 12 ... of 60' per link."""
-        return {f'link_faults {topic}': f'{injector.config.describe()}: '
-                                        f'{injector.counts.describe()}'
-                for topic, injector in self.injectors.items()}
+        return {
+            f'link_faults {topic}': f'{injector.config.describe()}: {injector.counts.describe()}'
+            for topic, injector in self.injectors.items()
+        }
 
     @property
     def active(self) -> bool:
@@ -155,6 +178,10 @@ class LinkFaultParameters:
     def _on_parameters_set(self, parameters: list[Parameter]) -> None:
         if any(p.name in PARAMETERS for p in parameters):
             self._configure(self._values())
-            self._node.get_logger().warning('link fault injection now: ' + '; '.join(
-                f'{topic} {injector.config.describe()}'
-                for topic, injector in self.injectors.items()))
+            self._node.get_logger().warning(
+                'link fault injection now: '
+                + '; '.join(
+                    f'{topic} {injector.config.describe()}'
+                    for topic, injector in self.injectors.items()
+                )
+            )

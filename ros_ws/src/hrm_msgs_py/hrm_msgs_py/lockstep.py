@@ -57,22 +57,39 @@ class Report:
 
     def to_json(self) -> str:
         """Compact JSON (keys spelled out so an echo reads)."""
-        return json.dumps({
-            'name': self.name, 'incarnation': self.incarnation, 'seq': self.seq,
-            'phase': self.phase, 'instant_ns': self.instant_ns, 'wake_ns': self.wake_ns,
-            'busy': self.busy, 'published': dict(self.published),
-            'processed': dict(self.processed), 'subscribed': dict(self.subscribed)},
-            separators=(',', ':'))
+        return json.dumps(
+            {
+                'name': self.name,
+                'incarnation': self.incarnation,
+                'seq': self.seq,
+                'phase': self.phase,
+                'instant_ns': self.instant_ns,
+                'wake_ns': self.wake_ns,
+                'busy': self.busy,
+                'published': dict(self.published),
+                'processed': dict(self.processed),
+                'subscribed': dict(self.subscribed),
+            },
+            separators=(',', ':'),
+        )
 
     @classmethod
     def from_json(cls, text: str) -> Report:
         """Parse a report; LockstepError on any missing or mistyped field."""
         try:
             data = json.loads(text)
-            report = cls(str(data['name']), str(data['incarnation']), int(data['seq']),
-                         str(data['phase']), int(data['instant_ns']), int(data['wake_ns']),
-                         bool(data['busy']), _counts(data['published']),
-                         _counts(data['processed']), _counts(data['subscribed']))
+            report = cls(
+                str(data['name']),
+                str(data['incarnation']),
+                int(data['seq']),
+                str(data['phase']),
+                int(data['instant_ns']),
+                int(data['wake_ns']),
+                bool(data['busy']),
+                _counts(data['published']),
+                _counts(data['processed']),
+                _counts(data['subscribed']),
+            )
         except (ValueError, KeyError, TypeError, AttributeError) as error:
             raise LockstepError(f'bad lockstep report: {error}') from None
         if report.phase not in ('join', 'run', 'leave'):
@@ -88,17 +105,23 @@ def _counts(value: object) -> dict[str, int]:
 
 def roster_to_json(members: Mapping[str, tuple[str, int]]) -> str:
     """Roster text: name -> (incarnation, after_ns)."""
-    return json.dumps({name: {'incarnation': inc, 'after_ns': after}
-                       for name, (inc, after) in sorted(members.items())},
-                      separators=(',', ':'))
+    return json.dumps(
+        {
+            name: {'incarnation': inc, 'after_ns': after}
+            for name, (inc, after) in sorted(members.items())
+        },
+        separators=(',', ':'),
+    )
 
 
 def roster_from_json(text: str) -> dict[str, tuple[str, int]]:
     """Parse roster text; LockstepError when malformed."""
     try:
         data = json.loads(text)
-        return {str(name): (str(entry['incarnation']), int(entry['after_ns']))
-                for name, entry in data.items()}
+        return {
+            str(name): (str(entry['incarnation']), int(entry['after_ns']))
+            for name, entry in data.items()
+        }
     except (ValueError, KeyError, TypeError, AttributeError) as error:
         raise LockstepError(f'bad lockstep roster: {error}') from None
 
@@ -125,8 +148,9 @@ class Dropped:
 class LockstepCoordinator:
     """Grants instants when the graph is quiescent; admits, waits for and drops participants."""
 
-    def __init__(self, grace_s: float = 2.0, expected: Iterable[str] = (),
-                 start_ns: int = 0) -> None:
+    def __init__(
+        self, grace_s: float = 2.0, expected: Iterable[str] = (), start_ns: int = 0
+    ) -> None:
         if not (math.isfinite(grace_s) and 0.05 <= grace_s <= 600.0):
             raise LockstepError(f'grace_s {grace_s!r}: expected 0.05..600 s')
         self.grace_s = grace_s
@@ -191,8 +215,9 @@ class LockstepCoordinator:
             for topic, count in report.published.items():
                 self._totals[topic] = self._totals.get(topic, 0) + count
         for name, (report, heard) in sorted(self._pending.items()):
-            self.members[name] = _Member(report, after, dict(self._totals),
-                                         dict(report.processed), heard)
+            self.members[name] = _Member(
+                report, after, dict(self._totals), dict(report.processed), heard
+            )
         self._pending.clear()
         self.roster_version += 1
         return True
@@ -214,8 +239,11 @@ class LockstepCoordinator:
                 return f'{name}: not synced after admission'
             if report.busy:
                 return f'{name}: busy'
-            if now is not None and report.instant_ns < now and (
-                    report.wake_ns != NO_WAKE and report.wake_ns <= now):
+            if (
+                now is not None
+                and report.instant_ns < now
+                and (report.wake_ns != NO_WAKE and report.wake_ns <= now)
+            ):
                 return f'{name}: has not processed {now} ns'
         if now is None:
             return None  # what was sent before the start is processed at the first instant
@@ -228,11 +256,15 @@ class LockstepCoordinator:
             report = member.report
             for topic, multiplicity in report.subscribed.items():
                 expected = member.base_processed.get(topic, 0) + multiplicity * (
-                    totals.get(topic, 0) - member.base_published.get(topic, 0))
+                    totals.get(topic, 0) - member.base_published.get(topic, 0)
+                )
                 processed = report.processed.get(topic, 0)
                 if processed != expected:
-                    yield (name, f'{name}: processed {processed} of {expected} on {topic}',
-                           processed - expected)
+                    yield (
+                        name,
+                        f'{name}: processed {processed} of {expected} on {topic}',
+                        processed - expected,
+                    )
 
     def next_grant(self, own_wake_ns: int | None, wall_s: float) -> int | None:
         """The instant to grant now, or None while the graph is not quiescent / not started."""
@@ -272,9 +304,14 @@ class LockstepCoordinator:
         dropped = []
         for name, member in sorted(self.members.items()):
             if wall_s - member.heard_wall_s >= self.grace_s:
-                dropped.append(self._retire(
-                    name, wall_s, f'silent for {wall_s - member.heard_wall_s:.1f} s of wall time '
-                    f'while the graph waited at {self.granted_ns} ns'))
+                dropped.append(
+                    self._retire(
+                        name,
+                        wall_s,
+                        f'silent for {wall_s - member.heard_wall_s:.1f} s of wall time '
+                        f'while the graph waited at {self.granted_ns} ns',
+                    )
+                )
         unbalanced = list(self._unbalanced())
         surplus = [(n, r, d) for n, r, d in unbalanced if d > 0]
         if self.dropped and surplus and len(surplus) == len(unbalanced):
@@ -337,8 +374,10 @@ class Agenda:
     def every(self, period_ns: int, callback: Callable[[], None], phase_ns: int = 0) -> None:
         """Run `callback` at every k * period_ns + phase_ns (after the start instant)."""
         if period_ns <= 0 or not 0 <= phase_ns < period_ns:
-            raise LockstepError(f'period {period_ns} ns / phase {phase_ns} ns: expected '
-                                'period > 0 and 0 <= phase < period')
+            raise LockstepError(
+                f'period {period_ns} ns / phase {phase_ns} ns: expected '
+                'period > 0 and 0 <= phase < period'
+            )
         entry = _Entry(0, self._next_order(), callback, period_ns, phase_ns)
         if self._after_ns is not None:
             entry.due_ns = self._first_due(entry, self._after_ns)
@@ -379,8 +418,10 @@ class Agenda:
             return 0
         ran = 0
         while True:
-            due = sorted((e for e in self._entries if not e.cancelled and e.due_ns <= now_ns),
-                         key=lambda e: (e.due_ns, e.order))
+            due = sorted(
+                (e for e in self._entries if not e.cancelled and e.due_ns <= now_ns),
+                key=lambda e: (e.due_ns, e.order),
+            )
             if not due:
                 return ran
             entry = due[0]

@@ -211,8 +211,9 @@ class CommandWord:
         return cls(rt_address, transmit, subaddress, word_count=word_count)
 
     @classmethod
-    def mode(cls, rt_address: int, mode_code: int, transmit: bool | None = None,
-             subaddress: int = 0) -> CommandWord:
+    def mode(
+        cls, rt_address: int, mode_code: int, transmit: bool | None = None, subaddress: int = 0
+    ) -> CommandWord:
         """Mode command; T/R defaults to the one the standard requires (transmit for reserved)."""
         if transmit is None:
             spec = mode_code_spec(mode_code)
@@ -326,9 +327,16 @@ class StatusWord:
 
     def describe(self) -> str:
         """Short text such as 'RT05 ok' or 'RT05 ME,BUSY' for monitor lines."""
-        short = {'message_error': 'ME', 'instrumentation': 'INSTR', 'service_request': 'SR',
-                 'broadcast_received': 'BCR', 'busy': 'BUSY', 'subsystem_flag': 'SSF',
-                 'dynamic_bus_control_acceptance': 'DBCA', 'terminal_flag': 'TF'}
+        short = {
+            'message_error': 'ME',
+            'instrumentation': 'INSTR',
+            'service_request': 'SR',
+            'broadcast_received': 'BCR',
+            'busy': 'BUSY',
+            'subsystem_flag': 'SSF',
+            'dynamic_bus_control_acceptance': 'DBCA',
+            'terminal_flag': 'TF',
+        }
         flags = [short[name] for name, _bit in self._FLAG_BITS if getattr(self, name)]
         return f'RT{self.rt_address:02d} {",".join(flags) if flags else "ok"}'
 
@@ -371,17 +379,26 @@ class TransferFormat(Enum):
 def transfer_format(command: CommandWord, tx_command: CommandWord | None = None) -> TransferFormat:
     """Format of the transfer started by `command` (and, for RT->RT, the transmit command)."""
     if tx_command is not None:
-        return TransferFormat.BROADCAST_RT_TO_RT if command.is_broadcast else (
-            TransferFormat.RT_TO_RT)
+        return (
+            TransferFormat.BROADCAST_RT_TO_RT
+            if command.is_broadcast
+            else (TransferFormat.RT_TO_RT)
+        )
     if command.is_mode_command:
         has_data = mode_code_has_data(command.mode_code)
         if command.is_broadcast:
-            return (TransferFormat.BROADCAST_MODE_DATA if has_data
-                    else TransferFormat.BROADCAST_MODE_NO_DATA)
+            return (
+                TransferFormat.BROADCAST_MODE_DATA
+                if has_data
+                else TransferFormat.BROADCAST_MODE_NO_DATA
+            )
         if not has_data:
             return TransferFormat.MODE_NO_DATA
-        return (TransferFormat.MODE_DATA_TRANSMIT if command.transmit
-                else TransferFormat.MODE_DATA_RECEIVE)
+        return (
+            TransferFormat.MODE_DATA_TRANSMIT
+            if command.transmit
+            else TransferFormat.MODE_DATA_RECEIVE
+        )
     if command.transmit:
         return TransferFormat.RT_TO_BC
     return TransferFormat.BROADCAST_BC_TO_RT if command.is_broadcast else TransferFormat.BC_TO_RT
@@ -392,14 +409,19 @@ def _check_rt_to_rt(command: CommandWord, tx_command: CommandWord) -> None:
     if command.transmit or command.is_mode_command:
         raise WordFormatError(command.to_bits(), 'RT->RT first command must be a data receive')
     if not tx_command.transmit or tx_command.is_mode_command or tx_command.is_broadcast:
-        raise WordFormatError(tx_command.to_bits(),
-                              'RT->RT second command must be a data transmit to one RT')
+        raise WordFormatError(
+            tx_command.to_bits(), 'RT->RT second command must be a data transmit to one RT'
+        )
     if tx_command.word_count != command.word_count:
-        raise WordCountMismatch(command.word_count, tx_command.word_count,
-                                'RT->RT receive vs transmit command')
+        raise WordCountMismatch(
+            command.word_count, tx_command.word_count, 'RT->RT receive vs transmit command'
+        )
     if tx_command.rt_address == command.rt_address:
-        raise AddressMismatch(command.rt_address, tx_command.rt_address,
-                              'RT->RT transmitter must differ from receiver')
+        raise AddressMismatch(
+            command.rt_address,
+            tx_command.rt_address,
+            'RT->RT transmitter must differ from receiver',
+        )
 
 
 def _check_broadcast_mode(command: CommandWord) -> None:
@@ -408,8 +430,9 @@ def _check_broadcast_mode(command: CommandWord) -> None:
             raise WordFormatError(command.to_bits(), 'broadcast mode code cannot ask for data')
         spec = mode_code_spec(command.mode_code)
         if spec is not None and not spec.broadcast_allowed:
-            raise WordFormatError(command.to_bits(),
-                                  f'mode code {command.mode_code} is not legal as broadcast')
+            raise WordFormatError(
+                command.to_bits(), f'mode code {command.mode_code} is not legal as broadcast'
+            )
     if command.is_broadcast and command.transmit and not command.is_mode_command:
         raise WordFormatError(command.to_bits(), 'broadcast transmit (RT->BC) is not a format')
 
@@ -441,13 +464,16 @@ class Transfer:
         _check_broadcast_mode(self.command)
         expected = expected_statuses(self.command, self.tx_command)
         if len(self.statuses) > len(expected) or (
-                not self.no_response and len(self.statuses) != len(expected)):
-            raise WordCountMismatch(len(expected), len(self.statuses),
-                                    f'{self.format.value} status words')
+            not self.no_response and len(self.statuses) != len(expected)
+        ):
+            raise WordCountMismatch(
+                len(expected), len(self.statuses), f'{self.format.value} status words'
+            )
         for status, address in zip(self.statuses, expected, strict=False):
             if status.rt_address != address:
-                raise AddressMismatch(address, status.rt_address,
-                                      f'{self.format.value} status word')
+                raise AddressMismatch(
+                    address, status.rt_address, f'{self.format.value} status word'
+                )
         if self.no_response and len(self.statuses) == len(expected):
             raise SegmentOrderError((), (), 'no_response set but every status word is present')
         allowed = self._allowed_data_counts()
@@ -474,8 +500,9 @@ def _data_from_rt(command: CommandWord, tx_command: CommandWord | None) -> bool:
     return tx_command is not None or command.transmit
 
 
-def expected_statuses(command: CommandWord, tx_command: CommandWord | None = None) -> tuple[
-        int, ...]:
+def expected_statuses(
+    command: CommandWord, tx_command: CommandWord | None = None
+) -> tuple[int, ...]:
     """RT addresses of the status words the transfer expects, in bus order."""
     if tx_command is not None:
         if command.is_broadcast:
@@ -484,8 +511,9 @@ def expected_statuses(command: CommandWord, tx_command: CommandWord | None = Non
     return () if command.is_broadcast else (command.rt_address,)
 
 
-def bc_segment(command: CommandWord, data: Sequence[int] = (),
-               tx_command: CommandWord | None = None) -> BusSegment:
+def bc_segment(
+    command: CommandWord, data: Sequence[int] = (), tx_command: CommandWord | None = None
+) -> BusSegment:
     """Segment the BC transmits: command word(s), then its data words (BC->RT, mode receive)."""
     words = [command.to_wire()]
     if tx_command is not None:
@@ -562,8 +590,11 @@ def decode_bc_segment(segment: BusSegment) -> BcSegmentContent:
     return BcSegmentContent(command, tx_command, tuple(value for _sync, value in rest))
 
 
-def decode_rt_segment(segment: BusSegment, expected_data_words: int | None = None,
-                      expected_address: int | None = None) -> RtSegmentContent:
+def decode_rt_segment(
+    segment: BusSegment,
+    expected_data_words: int | None = None,
+    expected_address: int | None = None,
+) -> RtSegmentContent:
     """Check and decode what an RT transmitted.
 
     With `expected_data_words` the data count is checked (zero is also accepted when the status
@@ -582,10 +613,14 @@ def decode_rt_segment(segment: BusSegment, expected_data_words: int | None = Non
     data = tuple(value for _sync, value in decoded[1:])
     if expected_address is not None and status.rt_address != expected_address:
         raise AddressMismatch(expected_address, status.rt_address, 'RT segment status word')
-    if expected_data_words is not None and len(data) != expected_data_words and not (
-            status.suppresses_data and not data):
-        raise WordCountMismatch(expected_data_words, len(data),
-                                f'RT segment ({status.describe()})')
+    if (
+        expected_data_words is not None
+        and len(data) != expected_data_words
+        and not (status.suppresses_data and not data)
+    ):
+        raise WordCountMismatch(
+            expected_data_words, len(data), f'RT segment ({status.describe()})'
+        )
     return RtSegmentContent(status, data)
 
 
@@ -625,8 +660,13 @@ def parse_transfer(segments: Sequence[BusSegment], timed_out: bool = False) -> T
         statuses.append(content.status)
         if index == 0 and head.rt_data_words:
             data = content.data
-    return Transfer(head.command, data, head.tx_command, tuple(statuses),
-                    no_response=len(answers) < len(addresses))
+    return Transfer(
+        head.command,
+        data,
+        head.tx_command,
+        tuple(statuses),
+        no_response=len(answers) < len(addresses),
+    )
 
 
 @dataclass(frozen=True)
@@ -648,13 +688,20 @@ class BusTiming:
         if self.intermessage_gap_us < 4.0:
             raise EncodeRangeError('intermessage_gap_us', self.intermessage_gap_us, 4.0, 'inf')
         if self.word_time_us <= 0 or self.no_response_timeout_us < self.response_time_us:
-            raise EncodeRangeError('word_time_us/no_response_timeout_us',
-                                   (self.word_time_us, self.no_response_timeout_us),
-                                   'word > 0', 'timeout >= response time')
+            raise EncodeRangeError(
+                'word_time_us/no_response_timeout_us',
+                (self.word_time_us, self.no_response_timeout_us),
+                'word > 0',
+                'timeout >= response time',
+            )
 
 
-def transfer_time_us(command: CommandWord, tx_command: CommandWord | None = None,
-                     responded: bool = True, timing: BusTiming | None = None) -> float:
+def transfer_time_us(
+    command: CommandWord,
+    tx_command: CommandWord | None = None,
+    responded: bool = True,
+    timing: BusTiming | None = None,
+) -> float:
     """Bus time of one transfer, gap excluded.
 
     Formula: (words on the bus) * word_time + (RT responses) * response_time; e.g. BC->RT with 4
@@ -689,8 +736,9 @@ class FrameLoad:
         return self.busy_us <= self.frame_period_us
 
 
-def frame_load(transfer_times_us: Sequence[float], frame_period_s: float,
-               timing: BusTiming | None = None) -> FrameLoad:
+def frame_load(
+    transfer_times_us: Sequence[float], frame_period_s: float, timing: BusTiming | None = None
+) -> FrameLoad:
     """Sum transfer times plus one inter-message gap each into a frame's busy time."""
     timing = timing or BusTiming()
     if not frame_period_s > 0:

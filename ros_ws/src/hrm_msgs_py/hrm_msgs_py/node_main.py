@@ -59,8 +59,7 @@ class RigNode(Node):
     parameter services go through `set_parameters_atomically`, which this fixes.
     """
 
-    def set_parameters_atomically(self, parameter_list: list[Parameter]
-                                  ) -> SetParametersResult:
+    def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
         undeclared = [p.name for p in parameter_list if not self.has_parameter(p.name)]
         if undeclared:
             raise ParameterNotDeclaredException(undeclared)
@@ -86,8 +85,10 @@ def reject_unknown_parameters(node: Node) -> None:
         declared = ', '.join(sorted(node.get_parameters_by_prefix('')))
         also = f' (also unknown: {", ".join(unknown[1:])})' if unknown[1:] else ''
         raise UnknownParameterError(
-            unknown[0], overrides[unknown[0]].value,
-            f'a parameter {node.get_fully_qualified_name()} declares{also}: {declared}')
+            unknown[0],
+            overrides[unknown[0]].value,
+            f'a parameter {node.get_fully_qualified_name()} declares{also}: {declared}',
+        )
 
 
 def leave_lockstep(node: Node) -> None:
@@ -114,8 +115,11 @@ def run_node(
     down under us (a signal arriving while the node is still starting or between two waits) is a
     shutdown, not a crash.
     """
-    known = {InvalidParameterValueException: ('bad parameter', ''),
-             UnknownParameterError: ('unknown parameter', ''), **(start_errors or {})}
+    known = {
+        InvalidParameterValueException: ('bad parameter', ''),
+        UnknownParameterError: ('unknown parameter', ''),
+        **(start_errors or {}),
+    }
     rclpy.init(args=args)
     node = None
     executor = make_executor()

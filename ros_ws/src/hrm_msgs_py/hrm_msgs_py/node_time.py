@@ -106,8 +106,9 @@ class _TrackedPublisher:
 
     def publish(self, msg: Any) -> None:
         self._publisher.publish(msg)
-        self._owner._published[channel_key(self.topic, _bus_source(msg) if self._bus
-                                            else None)] += 1
+        self._owner._published[
+            channel_key(self.topic, _bus_source(msg) if self._bus else None)
+        ] += 1
         self._owner._changed()
 
     def get_subscription_count(self) -> int:
@@ -139,8 +140,9 @@ class SingleDeadline:
 class NodeTime:
     """Scheduling, 'now' and tracked link endpoints of one node (see the module docstring)."""
 
-    def __init__(self, node: Node, manual_report: bool = False,
-                 thread_calls: bool = False) -> None:
+    def __init__(
+        self, node: Node, manual_report: bool = False, thread_calls: bool = False
+    ) -> None:
         self.node = node
         self.lockstep = bool(node.get_parameter('use_sim_time').value)
         self.name = node.get_name()
@@ -172,8 +174,9 @@ class NodeTime:
             node.create_timer(CALL_POLL_S, self._run_calls, clock=self._steady)
         if not self.lockstep:
             return
-        self._report_pub = node.create_publisher(String, LOCKSTEP_REPORT_TOPIC,
-                                                 topic_qos(LOCKSTEP_REPORT_TOPIC))
+        self._report_pub = node.create_publisher(
+            String, LOCKSTEP_REPORT_TOPIC, topic_qos(LOCKSTEP_REPORT_TOPIC)
+        )
         node.create_subscription(ClockMsg, CLOCK_TOPIC, self._on_clock, topic_qos(CLOCK_TOPIC))
         # One /clock subscription per node, not two: the grants also set the node's ROS clock
         # (rclpy's time source would otherwise take every /clock message once more).
@@ -181,8 +184,9 @@ class NodeTime:
         if self._time_source._clock_sub is not None:
             node.destroy_subscription(self._time_source._clock_sub)
             self._time_source._clock_sub = None
-        node.create_subscription(String, LOCKSTEP_ROSTER_TOPIC, self._on_roster,
-                                 topic_qos(LOCKSTEP_ROSTER_TOPIC))
+        node.create_subscription(
+            String, LOCKSTEP_ROSTER_TOPIC, self._on_roster, topic_qos(LOCKSTEP_ROSTER_TOPIC)
+        )
         self._report_timer = node.create_timer(0.0, self._on_report_timer, clock=self._steady)
         self._report_timer.cancel()
         node.create_timer(HEARTBEAT_S, self._on_heartbeat, clock=self._steady)
@@ -262,16 +266,23 @@ class NodeTime:
         self._tracked_publishers.append(publisher)
         return _TrackedPublisher(self, publisher, topic, msg_type is UInt32MultiArray)
 
-    def subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
-                     raw: bool = False, sources: tuple[str, ...] = BUS_SOURCES,
-                     **kwargs: Any) -> Any:
+    def subscription(
+        self,
+        msg_type: type,
+        topic: str,
+        callback: Callable[[Any], None],
+        raw: bool = False,
+        sources: tuple[str, ...] = BUS_SOURCES,
+        **kwargs: Any,
+    ) -> Any:
         """A subscription to `topic`; in lockstep a tracked topic's messages are placed in
         simulated time by their stamps and counted when processed. On a bus topic only the
         segments from `sources` ('bc', 'rt') reach the callback (in lockstep; on the wall clock
         the callback sees everything)."""
         if not (self.lockstep and topic in LOCKSTEP_TRACKED_TOPICS):
-            return self.node.create_subscription(msg_type, topic, callback, topic_qos(topic),
-                                                 raw=raw, **kwargs)
+            return self.node.create_subscription(
+                msg_type, topic, callback, topic_qos(topic), raw=raw, **kwargs
+            )
         stamp_of = _STAMPS[msg_type][1 if raw else 0]
         bus = msg_type is UInt32MultiArray
         source_of = (segment_source_of_cdr if raw else _bus_source) if bus else None
@@ -286,12 +297,14 @@ class NodeTime:
                     return
             self._on_tracked(channel_key(topic, source), stamp_of(msg), callback, msg)
 
-        subscription = self.node.create_subscription(msg_type, topic, on_message,
-                                                     tracked_qos(topic), raw=raw, **kwargs)
+        subscription = self.node.create_subscription(
+            msg_type, topic, on_message, tracked_qos(topic), raw=raw, **kwargs
+        )
         return subscription
 
-    def _on_tracked(self, key: str, stamp_ns: int | None, callback: Callable[[Any], None],
-                    msg: Any) -> None:
+    def _on_tracked(
+        self, key: str, stamp_ns: int | None, callback: Callable[[Any], None], msg: Any
+    ) -> None:
         if not self.admitted:
             return
         if stamp_ns is not None and stamp_ns <= self._after_ns:
@@ -307,7 +320,8 @@ class NodeTime:
             self.node.get_logger().warning(
                 f'{key}: a message stamped {stamp_ns} ns arrived at instant {self._now_ns} ns '
                 f'(its sender published it outside an instant): handled now',
-                throttle_duration_sec=5.0)
+                throttle_duration_sec=5.0,
+            )
         if stamp_ns > self._now_ns:
             self._arrivals += 1
             self._early.append((stamp_ns, key, self._arrivals, callback, msg))
@@ -354,7 +368,8 @@ class NodeTime:
             for hook in self._admission_hooks:
                 hook(entry[1])
             self.node.get_logger().info(
-                f'joined the lockstep after {entry[1] * 1e-9:.6f} s simulated')
+                f'joined the lockstep after {entry[1] * 1e-9:.6f} s simulated'
+            )
             self._changed(force=True)
             if self._latest_grant_ns > self._now_ns:
                 self._process_grant(self._latest_grant_ns)
@@ -410,9 +425,18 @@ class NodeTime:
         if phase == 'run':  # a join request or a leave reports no work done
             self._dirty = False
             self._reported_wake = wake
-        report = Report(self.name, self.incarnation, self._seq, phase, self._now_ns, wake,
-                        self.busy, dict(self._published), dict(self._processed),
-                        dict(self._subscribed))
+        report = Report(
+            self.name,
+            self.incarnation,
+            self._seq,
+            phase,
+            self._now_ns,
+            wake,
+            self.busy,
+            dict(self._published),
+            dict(self._processed),
+            dict(self._subscribed),
+        )
         if phase == 'run':
             self._last_report = report
         self._report_pub.publish(String(data=report.to_json()))

@@ -148,8 +148,7 @@ def _u16(name: str, value: object) -> int:
 
 def _joint_mask(name: str, value: object) -> int:
     """A bit mask of joints (bit j-1 = joint j)."""
-    if isinstance(value, bool) or not isinstance(value, int) or not (
-            0 <= value < 2**JOINT_COUNT):
+    if isinstance(value, bool) or not isinstance(value, int) or not (0 <= value < 2**JOINT_COUNT):
         raise EncodeRangeError(name, value, 0, 2**JOINT_COUNT - 1)
     return value
 
@@ -166,8 +165,11 @@ def _floats(name: str, values: Sequence[float], count: int = JOINT_COUNT) -> tup
     if len(values) != count:
         raise EncodeRangeError(f'len({name})', len(values), count, count)
     for index, value in enumerate(values):
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
-                value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not math.isfinite(value)
+        ):
             raise EncodeRangeError(f'{name}[{index}]', value, '-inf', 'inf (finite)')
     return tuple(float(value) for value in values)
 
@@ -227,8 +229,11 @@ class JointTelemetry:
 
 def encode_joint_command(command: JointCommand) -> list[int]:
     """The 5 data words of a joint command (SA 1, receive)."""
-    return [int(command.mode), *encode_angle_rad(command.position_rad),
-            *encode_velocity_rad_s(command.velocity_rad_s)]
+    return [
+        int(command.mode),
+        *encode_angle_rad(command.position_rad),
+        *encode_velocity_rad_s(command.velocity_rad_s),
+    ]
 
 
 def decode_joint_command(words: Sequence[int]) -> JointCommand:
@@ -240,16 +245,23 @@ def decode_joint_command(words: Sequence[int]) -> JointCommand:
 
 def encode_joint_telemetry(telemetry: JointTelemetry) -> list[int]:
     """The 6 data words of a joint telemetry message (SA 2, transmit)."""
-    return [*encode_angle_rad(telemetry.position_rad),
-            *encode_velocity_rad_s(telemetry.velocity_rad_s),
-            int(telemetry.faults), telemetry.sample_time_ticks]
+    return [
+        *encode_angle_rad(telemetry.position_rad),
+        *encode_velocity_rad_s(telemetry.velocity_rad_s),
+        int(telemetry.faults),
+        telemetry.sample_time_ticks,
+    ]
 
 
 def decode_joint_telemetry(words: Sequence[int]) -> JointTelemetry:
     """Joint telemetry from its 6 data words."""
     words = _check_words(words, JOINT_TELEMETRY_WORDS, 'joint telemetry')
-    return JointTelemetry(decode_angle_rad(words[0:2]), decode_velocity_rad_s(words[2:4]),
-                          JointFault(words[4]), words[5])
+    return JointTelemetry(
+        decode_angle_rad(words[0:2]),
+        decode_velocity_rad_s(words[2:4]),
+        JointFault(words[4]),
+        words[5],
+    )
 
 
 SAMPLE_TIME_TICK_S = 1e-4
@@ -295,8 +307,9 @@ class GroundJointCommands:
         _u16('sequence', self.sequence)
         _joint_mask('isolated_mask', self.isolated_mask)
         object.__setattr__(self, 'positions_rad', _floats('positions_rad', self.positions_rad))
-        object.__setattr__(self, 'velocities_rad_s',
-                           _floats('velocities_rad_s', self.velocities_rad_s))
+        object.__setattr__(
+            self, 'velocities_rad_s', _floats('velocities_rad_s', self.velocities_rad_s)
+        )
         for value in self.positions_rad:
             encode_angle_rad(value)
         for value in self.velocities_rad_s:
@@ -328,8 +341,9 @@ class GroundJointState:
         _u16('frame_counter', self.frame_counter)
         _u16('applied_sequence', self.applied_sequence)
         object.__setattr__(self, 'positions_rad', _floats('positions_rad', self.positions_rad))
-        object.__setattr__(self, 'velocities_rad_s',
-                           _floats('velocities_rad_s', self.velocities_rad_s))
+        object.__setattr__(
+            self, 'velocities_rad_s', _floats('velocities_rad_s', self.velocities_rad_s)
+        )
         for value in self.positions_rad:
             encode_angle_rad(value)
         for value in self.velocities_rad_s:
@@ -369,15 +383,18 @@ class GroundHealth:
         faults = tuple(self.joint_faults)
         if len(faults) != JOINT_COUNT:
             raise EncodeRangeError('len(joint_faults)', len(faults), JOINT_COUNT, JOINT_COUNT)
-        object.__setattr__(self, 'joint_faults',
-                           tuple(JointFault(_u16('joint_faults', int(f))) for f in faults))
+        object.__setattr__(
+            self, 'joint_faults', tuple(JointFault(_u16('joint_faults', int(f))) for f in faults)
+        )
         if not 0 <= _u16('joints_online_mask', self.joints_online_mask) < 2**JOINT_COUNT:
-            raise EncodeRangeError('joints_online_mask', self.joints_online_mask, 0,
-                                   2**JOINT_COUNT - 1)
+            raise EncodeRangeError(
+                'joints_online_mask', self.joints_online_mask, 0, 2**JOINT_COUNT - 1
+            )
 
 
-def _encode_joint_vectors(positions_rad: Sequence[float],
-                          velocities_rad_s: Sequence[float]) -> list[int]:
+def _encode_joint_vectors(
+    positions_rad: Sequence[float], velocities_rad_s: Sequence[float]
+) -> list[int]:
     words: list[int] = []
     for value in positions_rad:
         words.extend(encode_angle_rad(value))
@@ -387,18 +404,21 @@ def _encode_joint_vectors(positions_rad: Sequence[float],
 
 
 def _decode_joint_vectors(words: Sequence[int]) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    positions = tuple(decode_angle_rad(words[2 * i:2 * i + 2]) for i in range(JOINT_COUNT))
+    positions = tuple(decode_angle_rad(words[2 * i : 2 * i + 2]) for i in range(JOINT_COUNT))
     base = 2 * JOINT_COUNT
-    velocities = tuple(decode_velocity_rad_s(words[base + 2 * i:base + 2 * i + 2])
-                       for i in range(JOINT_COUNT))
+    velocities = tuple(
+        decode_velocity_rad_s(words[base + 2 * i : base + 2 * i + 2]) for i in range(JOINT_COUNT)
+    )
     return positions, velocities
 
 
 def encode_ground_joint_commands(message: GroundJointCommands) -> list[int]:
     """The 30 data words of the ground joint command set (SA 1, receive)."""
-    return [message.sequence, *_encode_joint_vectors(message.positions_rad,
-                                                     message.velocities_rad_s),
-            message.isolated_mask]
+    return [
+        message.sequence,
+        *_encode_joint_vectors(message.positions_rad, message.velocities_rad_s),
+        message.isolated_mask,
+    ]
 
 
 def decode_ground_joint_commands(words: Sequence[int]) -> GroundJointCommands:
@@ -423,8 +443,11 @@ def decode_rig_command(words: Sequence[int]) -> RigCommandMessage:
 
 def encode_ground_joint_state(message: GroundJointState) -> list[int]:
     """The 30 data words of the ground joint state (SA 3, transmit)."""
-    return [message.frame_counter, message.applied_sequence,
-            *_encode_joint_vectors(message.positions_rad, message.velocities_rad_s)]
+    return [
+        message.frame_counter,
+        message.applied_sequence,
+        *_encode_joint_vectors(message.positions_rad, message.velocities_rad_s),
+    ]
 
 
 def decode_ground_joint_state(words: Sequence[int]) -> GroundJointState:
@@ -436,34 +459,48 @@ def decode_ground_joint_state(words: Sequence[int]) -> GroundJointState:
 
 def encode_ground_health(message: GroundHealth) -> list[int]:
     """The 17 data words of the ground health message (SA 4, transmit)."""
-    return [int(message.rig_state), *(int(f) for f in message.joint_faults),
-            message.joints_online_mask, *message.bus_a.words(), *message.bus_b.words()]
+    return [
+        int(message.rig_state),
+        *(int(f) for f in message.joint_faults),
+        message.joints_online_mask,
+        *message.bus_a.words(),
+        *message.bus_b.words(),
+    ]
 
 
 def decode_ground_health(words: Sequence[int]) -> GroundHealth:
     """Ground health from its 17 data words."""
     words = _check_words(words, GROUND_HEALTH_WORDS, 'ground health')
     state = _decode_enum(RigState, words[0], 'ground health rig state')
-    faults = tuple(JointFault(word) for word in words[1:1 + JOINT_COUNT])
+    faults = tuple(JointFault(word) for word in words[1 : 1 + JOINT_COUNT])
     mask = words[1 + JOINT_COUNT]
     if mask >= 2**JOINT_COUNT:
         raise WordFormatError(mask, 'ground health: joints-online mask beyond joint 7')
     base = 2 + JOINT_COUNT
-    return GroundHealth(state, faults, mask, BusHealth(*words[base:base + 4]),
-                        BusHealth(*words[base + 4:base + 8]))
+    return GroundHealth(
+        state,
+        faults,
+        mask,
+        BusHealth(*words[base : base + 4]),
+        BusHealth(*words[base + 4 : base + 8]),
+    )
 
 
 def ground_command_word(transmit: bool, subaddress: int) -> CommandWord:
     """Command word of a ground-bus message to the central controller (word count from SA)."""
-    counts = {(False, SA_GROUND_JOINT_COMMANDS): GROUND_JOINT_COMMANDS_WORDS,
-              (False, SA_RIG_COMMAND): RIG_COMMAND_WORDS,
-              (True, SA_GROUND_JOINT_STATE): GROUND_JOINT_STATE_WORDS,
-              (True, SA_GROUND_HEALTH): GROUND_HEALTH_WORDS}
+    counts = {
+        (False, SA_GROUND_JOINT_COMMANDS): GROUND_JOINT_COMMANDS_WORDS,
+        (False, SA_RIG_COMMAND): RIG_COMMAND_WORDS,
+        (True, SA_GROUND_JOINT_STATE): GROUND_JOINT_STATE_WORDS,
+        (True, SA_GROUND_HEALTH): GROUND_HEALTH_WORDS,
+    }
     if (transmit, subaddress) not in counts:
-        raise EncodeRangeError('ground (transmit, subaddress)', (transmit, subaddress),
-                               'one of', sorted(counts))
-    return CommandWord.data_transfer(CENTRAL_CONTROLLER_GROUND_RT_ADDRESS, transmit, subaddress,
-                                     counts[(transmit, subaddress)])
+        raise EncodeRangeError(
+            'ground (transmit, subaddress)', (transmit, subaddress), 'one of', sorted(counts)
+        )
+    return CommandWord.data_transfer(
+        CENTRAL_CONTROLLER_GROUND_RT_ADDRESS, transmit, subaddress, counts[(transmit, subaddress)]
+    )
 
 
 _JOINT_BUS_DECODERS = {
@@ -514,10 +551,18 @@ class MessageType(IntEnum):
     HEARTBEAT = 13
 
 
-OPERATOR_COMMAND_TYPES: frozenset[MessageType] = frozenset({
-    MessageType.TASK_CHUNK, MessageType.START, MessageType.PAUSE, MessageType.RESUME,
-    MessageType.STOP, MessageType.ESTOP, MessageType.OBSTACLE_UPDATE, MessageType.HEARTBEAT,
-})
+OPERATOR_COMMAND_TYPES: frozenset[MessageType] = frozenset(
+    {
+        MessageType.TASK_CHUNK,
+        MessageType.START,
+        MessageType.PAUSE,
+        MessageType.RESUME,
+        MessageType.STOP,
+        MessageType.ESTOP,
+        MessageType.OBSTACLE_UPDATE,
+        MessageType.HEARTBEAT,
+    }
+)
 """Types that must carry the HMAC-SHA256 tag (the operator's commands)."""
 
 
@@ -532,7 +577,7 @@ def _text_field(data: bytes, offset: int, type_name: str, field: str) -> str:
     if len(data) < offset + 2:
         raise LengthError(len(data), f'>= {offset + 2}', f'{type_name} payload')
     (length,) = struct.unpack_from('<H', data, offset)
-    raw = data[offset + 2:]
+    raw = data[offset + 2 :]
     if len(raw) != length:
         raise LengthError(len(data), f'{offset + 2 + length}', f'{type_name} payload')
     try:
@@ -578,8 +623,11 @@ class TaskChunk:
         _u16('count', self.count)
         if self.count < 1:
             raise EncodeRangeError('count', self.count, 1, 0xFFFF)
-        if isinstance(self.index, bool) or not isinstance(self.index, int) or not (
-                0 <= self.index < self.count):
+        if (
+            isinstance(self.index, bool)
+            or not isinstance(self.index, int)
+            or not (0 <= self.index < self.count)
+        ):
             raise EncodeRangeError('index', self.index, 0, self.count - 1)
         if not isinstance(self.data, bytes):
             raise EncodeRangeError('data', type(self.data).__name__, 'bytes', 'bytes')
@@ -594,7 +642,7 @@ class TaskChunk:
         if len(data) < cls._HEAD.size:
             raise LengthError(len(data), f'>= {cls._HEAD.size}', 'TASK_CHUNK payload')
         task_id, index, count = cls._HEAD.unpack_from(data)
-        return _build(cls, 'TASK_CHUNK', task_id, index, count, bytes(data[cls._HEAD.size:]))
+        return _build(cls, 'TASK_CHUNK', task_id, index, count, bytes(data[cls._HEAD.size :]))
 
 
 @dataclass(frozen=True)
@@ -710,8 +758,11 @@ class Ack:
 
     def __post_init__(self) -> None:
         _u32('sequence', self.sequence)
-        if isinstance(self.acked_type, bool) or not isinstance(self.acked_type, int) or not (
-                0 <= self.acked_type <= 0xFF):
+        if (
+            isinstance(self.acked_type, bool)
+            or not isinstance(self.acked_type, int)
+            or not (0 <= self.acked_type <= 0xFF)
+        ):
             raise EncodeRangeError('acked_type', self.acked_type, 0, 0xFF)
 
     def to_bytes(self) -> bytes:
@@ -736,8 +787,11 @@ class Nak:
 
     def __post_init__(self) -> None:
         _u32('sequence', self.sequence)
-        if isinstance(self.refused_type, bool) or not isinstance(self.refused_type, int) or not (
-                0 <= self.refused_type <= 0xFF):
+        if (
+            isinstance(self.refused_type, bool)
+            or not isinstance(self.refused_type, int)
+            or not (0 <= self.refused_type <= 0xFF)
+        ):
             raise EncodeRangeError('refused_type', self.refused_type, 0, 0xFF)
         if not isinstance(self.reason, str):
             raise EncodeRangeError('reason', self.reason, 'str', 'str')
@@ -771,14 +825,16 @@ class JointCommandSet:
         (sim_time,) = _floats('sim_time_s', (self.sim_time_s,), 1)
         object.__setattr__(self, 'sim_time_s', sim_time)
         object.__setattr__(self, 'positions_rad', _floats('positions_rad', self.positions_rad))
-        object.__setattr__(self, 'velocities_rad_s',
-                           _floats('velocities_rad_s', self.velocities_rad_s))
+        object.__setattr__(
+            self, 'velocities_rad_s', _floats('velocities_rad_s', self.velocities_rad_s)
+        )
         _joint_mask('isolated_mask', self.isolated_mask)
 
     def to_bytes(self) -> bytes:
         """Payload bytes: '<d7d7dB' sim time [s], positions, velocities, isolated mask."""
-        return self._FMT.pack(self.sim_time_s, *self.positions_rad, *self.velocities_rad_s,
-                              self.isolated_mask)
+        return self._FMT.pack(
+            self.sim_time_s, *self.positions_rad, *self.velocities_rad_s, self.isolated_mask
+        )
 
     @classmethod
     def from_bytes(cls, data: bytes) -> JointCommandSet:
@@ -786,7 +842,7 @@ class JointCommandSet:
         beyond joint 7."""
         f = _unpack(cls._FMT, data, 'JOINT_COMMAND')
         n = JOINT_COUNT
-        return _build(cls, 'JOINT_COMMAND', f[0], f[1:1 + n], f[1 + n:1 + 2 * n], f[1 + 2 * n])
+        return _build(cls, 'JOINT_COMMAND', f[0], f[1 : 1 + n], f[1 + n : 1 + 2 * n], f[1 + 2 * n])
 
 
 @dataclass(frozen=True)
@@ -794,8 +850,7 @@ class JointTelemetrySet:
     """Ground inspection -> notebook -> console: measured joints, faults and rig state."""
 
     TYPE: ClassVar[MessageType] = MessageType.JOINT_TELEMETRY
-    _FMT: ClassVar[struct.Struct] = struct.Struct(
-        f'<d{JOINT_COUNT}d{JOINT_COUNT}d{JOINT_COUNT}HB')
+    _FMT: ClassVar[struct.Struct] = struct.Struct(f'<d{JOINT_COUNT}d{JOINT_COUNT}d{JOINT_COUNT}HB')
     sim_time_s: float
     positions_rad: tuple[float, ...]
     velocities_rad_s: tuple[float, ...]
@@ -806,27 +861,41 @@ class JointTelemetrySet:
         (sim_time,) = _floats('sim_time_s', (self.sim_time_s,), 1)
         object.__setattr__(self, 'sim_time_s', sim_time)
         object.__setattr__(self, 'positions_rad', _floats('positions_rad', self.positions_rad))
-        object.__setattr__(self, 'velocities_rad_s',
-                           _floats('velocities_rad_s', self.velocities_rad_s))
+        object.__setattr__(
+            self, 'velocities_rad_s', _floats('velocities_rad_s', self.velocities_rad_s)
+        )
         faults = tuple(self.joint_faults)
         if len(faults) != JOINT_COUNT:
             raise EncodeRangeError('len(joint_faults)', len(faults), JOINT_COUNT, JOINT_COUNT)
-        object.__setattr__(self, 'joint_faults',
-                           tuple(JointFault(_u16('joint_faults', int(f))) for f in faults))
+        object.__setattr__(
+            self, 'joint_faults', tuple(JointFault(_u16('joint_faults', int(f))) for f in faults)
+        )
         object.__setattr__(self, 'rig_state', _enum(RigState, 'rig_state', self.rig_state))
 
     def to_bytes(self) -> bytes:
         """Payload bytes: '<d7d7d7HB' sim time, positions, velocities, faults, rig state."""
-        return self._FMT.pack(self.sim_time_s, *self.positions_rad, *self.velocities_rad_s,
-                              *(int(f) for f in self.joint_faults), int(self.rig_state))
+        return self._FMT.pack(
+            self.sim_time_s,
+            *self.positions_rad,
+            *self.velocities_rad_s,
+            *(int(f) for f in self.joint_faults),
+            int(self.rig_state),
+        )
 
     @classmethod
     def from_bytes(cls, data: bytes) -> JointTelemetrySet:
         """Decode; LengthError unless 135 bytes, PayloadError for bad values."""
         f = _unpack(cls._FMT, data, 'JOINT_TELEMETRY')
         n = JOINT_COUNT
-        return _build(cls, 'JOINT_TELEMETRY', f[0], f[1:1 + n], f[1 + n:1 + 2 * n],
-                      f[1 + 2 * n:1 + 3 * n], f[1 + 3 * n])
+        return _build(
+            cls,
+            'JOINT_TELEMETRY',
+            f[0],
+            f[1 : 1 + n],
+            f[1 + n : 1 + 2 * n],
+            f[1 + 2 * n : 1 + 3 * n],
+            f[1 + 3 * n],
+        )
 
 
 @dataclass(frozen=True)
@@ -847,7 +916,9 @@ class Status:
         object.__setattr__(self, 'state', _enum(TaskState, 'state', self.state))
         progress, clearance, error = _floats(
             'progress/min_clearance_m/end_error_m',
-            (self.progress, self.min_clearance_m, self.end_error_m), 3)
+            (self.progress, self.min_clearance_m, self.end_error_m),
+            3,
+        )
         if not 0.0 <= progress <= 1.0:
             raise EncodeRangeError('progress', progress, 0.0, 1.0)
         if error < 0.0:
@@ -861,8 +932,9 @@ class Status:
     def to_bytes(self) -> bytes:
         """Payload bytes: '<IBddd' task id, state, progress, clearance, error, then the fault text
         as '<H' length + UTF-8."""
-        return self._HEAD.pack(self.task_id, int(self.state), self.progress,
-                               self.min_clearance_m, self.end_error_m) + _pack_text(self.fault)
+        return self._HEAD.pack(
+            self.task_id, int(self.state), self.progress, self.min_clearance_m, self.end_error_m
+        ) + _pack_text(self.fault)
 
     @classmethod
     def from_bytes(cls, data: bytes) -> Status:
@@ -874,13 +946,40 @@ class Status:
         return _build(cls, 'STATUS', *head, fault)
 
 
-Payload = (TaskChunk | Start | Pause | Resume | Stop | Heartbeat | EStop | ObstacleUpdate | Ack
-           | Nak | JointCommandSet | JointTelemetrySet | Status)
+Payload = (
+    TaskChunk
+    | Start
+    | Pause
+    | Resume
+    | Stop
+    | Heartbeat
+    | EStop
+    | ObstacleUpdate
+    | Ack
+    | Nak
+    | JointCommandSet
+    | JointTelemetrySet
+    | Status
+)
 """Any UDP payload dataclass."""
 
 PAYLOAD_CLASSES: dict[MessageType, type] = {
-    cls.TYPE: cls for cls in (TaskChunk, Start, Pause, Resume, Stop, Heartbeat, EStop,
-                              ObstacleUpdate, Ack, Nak, JointCommandSet, JointTelemetrySet, Status)
+    cls.TYPE: cls
+    for cls in (
+        TaskChunk,
+        Start,
+        Pause,
+        Resume,
+        Stop,
+        Heartbeat,
+        EStop,
+        ObstacleUpdate,
+        Ack,
+        Nak,
+        JointCommandSet,
+        JointTelemetrySet,
+        Status,
+    )
 }
 
 

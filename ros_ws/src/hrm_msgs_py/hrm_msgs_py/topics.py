@@ -80,59 +80,158 @@ _BUS_TYPE = 'std_msgs/msg/UInt32MultiArray'
 _UDP_TYPE = 'std_msgs/msg/UInt8MultiArray'
 
 TOPICS: tuple[TopicSpec, ...] = (
-    *(TopicSpec(JOINT_BUS_TOPIC[bus], _BUS_TYPE, BUS_QOS,
-                f'1553B joint bus {bus.name}: central controller (BC) <-> joint controllers '
-                f'(RT 1-7)')
-      for bus in Bus),
-    *(TopicSpec(GROUND_BUS_TOPIC[bus], _BUS_TYPE, BUS_QOS,
-                f'1553B ground bus {bus.name}: ground inspection (BC) <-> central controller '
-                f'(RT {CENTRAL_CONTROLLER_GROUND_RT_ADDRESS})')
-      for bus in Bus),
-    TopicSpec(UDP_INSPECTION_TO_NOTEBOOK, _UDP_TYPE, UDP_QOS,
-              'UDP ground inspection -> simulation notebook (joint telemetry, ACK/NAK)'),
-    TopicSpec(UDP_NOTEBOOK_TO_INSPECTION, _UDP_TYPE, UDP_QOS,
-              'UDP simulation notebook -> ground inspection (joint commands)'),
-    TopicSpec(UDP_CONSOLE_TO_NOTEBOOK, _UDP_TYPE, UDP_QOS,
-              'UDP operator console -> simulation notebook (operator commands, HMAC-tagged)'),
-    TopicSpec(UDP_NOTEBOOK_TO_CONSOLE, _UDP_TYPE, UDP_QOS,
-              'UDP simulation notebook -> operator console (ACK/NAK, status, telemetry)'),
-    TopicSpec(BUS_MONITOR_TOPIC, 'std_msgs/msg/String', BUS_QOS,
-              '1553B bus monitor: one decoded line per transfer on every bus'),
-    TopicSpec(GROUND_TELEMETRY_TOPIC, 'sensor_msgs/msg/JointState', STATE_QOS,
-              'ground inspection: decoded joint telemetry from the ground bus'),
-    TopicSpec(JOINT_STATES_TOPIC, 'sensor_msgs/msg/JointState', STATE_QOS,
-              'central controller: measured joint states from polled joint telemetry'),
-    TopicSpec(DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray', STATE_QOS,
-              'every node: link health, retries, faults, rates'),
-    TopicSpec(ROBOT_DESCRIPTION_TOPIC, 'std_msgs/msg/String', LATCHED_QOS,
-              'simulation notebook: URDF of the arm'),
-    TopicSpec(MIN_DISTANCE_TOPIC, 'std_msgs/msg/Float64', STATE_QOS,
-              'simulation notebook: minimum arm-obstacle distance (m)'),
-    TopicSpec(PLANNER_TOOL_PATH_TOPIC, 'nav_msgs/msg/Path', LATCHED_QOS,
-              'simulation notebook: planned tool path'),
-    TopicSpec(PLANNER_TRAJECTORY_TOPIC, 'trajectory_msgs/msg/JointTrajectory', LATCHED_QOS,
-              'simulation notebook: planned joint trajectory'),
-    TopicSpec(PLANNER_MARKERS_TOPIC, 'visualization_msgs/msg/MarkerArray', STATE_QOS,
-              'simulation notebook: arm capsules, obstacles, closest points'),
-    TopicSpec(PLANNER_TASK_TOPIC, 'std_msgs/msg/String', LATCHED_QOS,
-              'simulation notebook: the loaded task (resolved scenario) and its start (JSON)'),
-    TopicSpec(CAMERA_IMAGE_TOPIC, 'sensor_msgs/msg/Image', IMAGE_QOS,
-              'end camera: 640 x 480 rgb8 rendered from the measured joint states, 10 Hz sim'),
-    TopicSpec(CAMERA_INFO_TOPIC, 'sensor_msgs/msg/CameraInfo', IMAGE_QOS,
-              'end camera: intrinsics (32 deg horizontal field of view), one per image'),
-    TopicSpec(VR_OVERLAY_TOPIC, 'sensor_msgs/msg/Image', IMAGE_QOS,
-              'VR: the camera image with the virtual model at the target state in wireframe'),
-    TopicSpec(VR_MARK_ERROR_TOPIC, 'std_msgs/msg/Float64', IMAGE_QOS,
-              'VR: largest pixel distance between seen and virtual mark points (px)'),
-    TopicSpec(VISION_TARGET_TOPIC, 'std_msgs/msg/String', STATE_QOS,
-              'vision baseline: the target state estimated from the camera (mark points, PnP, '
-              'IK) for a loaded task (JSON)'),
-    TopicSpec(CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock', CLOCK_QOS,
-              'simulated time: the lockstep grants of the sim clock'),
-    TopicSpec(LOCKSTEP_REPORT_TOPIC, 'std_msgs/msg/String', LOCKSTEP_QOS,
-              'lockstep: each participant\'s instant, wake-up and message counts (JSON)'),
-    TopicSpec(LOCKSTEP_ROSTER_TOPIC, 'std_msgs/msg/String', LATCHED_QOS,
-              'lockstep: the admitted participants (JSON)'),
+    *(
+        TopicSpec(
+            JOINT_BUS_TOPIC[bus],
+            _BUS_TYPE,
+            BUS_QOS,
+            f'1553B joint bus {bus.name}: central controller (BC) <-> joint controllers (RT 1-7)',
+        )
+        for bus in Bus
+    ),
+    *(
+        TopicSpec(
+            GROUND_BUS_TOPIC[bus],
+            _BUS_TYPE,
+            BUS_QOS,
+            f'1553B ground bus {bus.name}: ground inspection (BC) <-> central controller '
+            f'(RT {CENTRAL_CONTROLLER_GROUND_RT_ADDRESS})',
+        )
+        for bus in Bus
+    ),
+    TopicSpec(
+        UDP_INSPECTION_TO_NOTEBOOK,
+        _UDP_TYPE,
+        UDP_QOS,
+        'UDP ground inspection -> simulation notebook (joint telemetry, ACK/NAK)',
+    ),
+    TopicSpec(
+        UDP_NOTEBOOK_TO_INSPECTION,
+        _UDP_TYPE,
+        UDP_QOS,
+        'UDP simulation notebook -> ground inspection (joint commands)',
+    ),
+    TopicSpec(
+        UDP_CONSOLE_TO_NOTEBOOK,
+        _UDP_TYPE,
+        UDP_QOS,
+        'UDP operator console -> simulation notebook (operator commands, HMAC-tagged)',
+    ),
+    TopicSpec(
+        UDP_NOTEBOOK_TO_CONSOLE,
+        _UDP_TYPE,
+        UDP_QOS,
+        'UDP simulation notebook -> operator console (ACK/NAK, status, telemetry)',
+    ),
+    TopicSpec(
+        BUS_MONITOR_TOPIC,
+        'std_msgs/msg/String',
+        BUS_QOS,
+        '1553B bus monitor: one decoded line per transfer on every bus',
+    ),
+    TopicSpec(
+        GROUND_TELEMETRY_TOPIC,
+        'sensor_msgs/msg/JointState',
+        STATE_QOS,
+        'ground inspection: decoded joint telemetry from the ground bus',
+    ),
+    TopicSpec(
+        JOINT_STATES_TOPIC,
+        'sensor_msgs/msg/JointState',
+        STATE_QOS,
+        'central controller: measured joint states from polled joint telemetry',
+    ),
+    TopicSpec(
+        DIAGNOSTICS_TOPIC,
+        'diagnostic_msgs/msg/DiagnosticArray',
+        STATE_QOS,
+        'every node: link health, retries, faults, rates',
+    ),
+    TopicSpec(
+        ROBOT_DESCRIPTION_TOPIC,
+        'std_msgs/msg/String',
+        LATCHED_QOS,
+        'simulation notebook: URDF of the arm',
+    ),
+    TopicSpec(
+        MIN_DISTANCE_TOPIC,
+        'std_msgs/msg/Float64',
+        STATE_QOS,
+        'simulation notebook: minimum arm-obstacle distance (m)',
+    ),
+    TopicSpec(
+        PLANNER_TOOL_PATH_TOPIC,
+        'nav_msgs/msg/Path',
+        LATCHED_QOS,
+        'simulation notebook: planned tool path',
+    ),
+    TopicSpec(
+        PLANNER_TRAJECTORY_TOPIC,
+        'trajectory_msgs/msg/JointTrajectory',
+        LATCHED_QOS,
+        'simulation notebook: planned joint trajectory',
+    ),
+    TopicSpec(
+        PLANNER_MARKERS_TOPIC,
+        'visualization_msgs/msg/MarkerArray',
+        STATE_QOS,
+        'simulation notebook: arm capsules, obstacles, closest points',
+    ),
+    TopicSpec(
+        PLANNER_TASK_TOPIC,
+        'std_msgs/msg/String',
+        LATCHED_QOS,
+        'simulation notebook: the loaded task (resolved scenario) and its start (JSON)',
+    ),
+    TopicSpec(
+        CAMERA_IMAGE_TOPIC,
+        'sensor_msgs/msg/Image',
+        IMAGE_QOS,
+        'end camera: 640 x 480 rgb8 rendered from the measured joint states, 10 Hz sim',
+    ),
+    TopicSpec(
+        CAMERA_INFO_TOPIC,
+        'sensor_msgs/msg/CameraInfo',
+        IMAGE_QOS,
+        'end camera: intrinsics (32 deg horizontal field of view), one per image',
+    ),
+    TopicSpec(
+        VR_OVERLAY_TOPIC,
+        'sensor_msgs/msg/Image',
+        IMAGE_QOS,
+        'VR: the camera image with the virtual model at the target state in wireframe',
+    ),
+    TopicSpec(
+        VR_MARK_ERROR_TOPIC,
+        'std_msgs/msg/Float64',
+        IMAGE_QOS,
+        'VR: largest pixel distance between seen and virtual mark points (px)',
+    ),
+    TopicSpec(
+        VISION_TARGET_TOPIC,
+        'std_msgs/msg/String',
+        STATE_QOS,
+        'vision baseline: the target state estimated from the camera (mark points, PnP, '
+        'IK) for a loaded task (JSON)',
+    ),
+    TopicSpec(
+        CLOCK_TOPIC,
+        'rosgraph_msgs/msg/Clock',
+        CLOCK_QOS,
+        'simulated time: the lockstep grants of the sim clock',
+    ),
+    TopicSpec(
+        LOCKSTEP_REPORT_TOPIC,
+        'std_msgs/msg/String',
+        LOCKSTEP_QOS,
+        "lockstep: each participant's instant, wake-up and message counts (JSON)",
+    ),
+    TopicSpec(
+        LOCKSTEP_ROSTER_TOPIC,
+        'std_msgs/msg/String',
+        LATCHED_QOS,
+        'lockstep: the admitted participants (JSON)',
+    ),
 )
 
 _BY_NAME: dict[str, TopicSpec] = {spec.name: spec for spec in TOPICS}
@@ -142,8 +241,12 @@ BUS_TOPICS: dict[str, tuple[str, Bus]] = {
     **{GROUND_BUS_TOPIC[bus]: ('ground', bus) for bus in Bus},
 }
 """Every 1553B topic -> (bus kind 'joint' or 'ground', channel A/B)."""
-UDP_TOPICS: tuple[str, ...] = (UDP_INSPECTION_TO_NOTEBOOK, UDP_NOTEBOOK_TO_INSPECTION,
-                               UDP_CONSOLE_TO_NOTEBOOK, UDP_NOTEBOOK_TO_CONSOLE)
+UDP_TOPICS: tuple[str, ...] = (
+    UDP_INSPECTION_TO_NOTEBOOK,
+    UDP_NOTEBOOK_TO_INSPECTION,
+    UDP_CONSOLE_TO_NOTEBOOK,
+    UDP_NOTEBOOK_TO_CONSOLE,
+)
 LINK_TOPICS: tuple[str, ...] = (*BUS_TOPICS, *UDP_TOPICS)
 """Every topic that mirrors a physical link (what the recorder must store)."""
 LOCKSTEP_TRACKED_TOPICS: tuple[str, ...] = (*LINK_TOPICS, JOINT_STATES_TOPIC)

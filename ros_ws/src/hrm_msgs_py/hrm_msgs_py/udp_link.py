@@ -84,8 +84,9 @@ def _u32(name: str, value: int) -> int:
     return value
 
 
-def encode_datagram(payload: Payload, *, sender_id: int, sequence: int, stamp_ns: int,
-                    key: bytes | None = None) -> bytes:
+def encode_datagram(
+    payload: Payload, *, sender_id: int, sequence: int, stamp_ns: int, key: bytes | None = None
+) -> bytes:
     """Frame a payload. Operator commands need `key` (TagError without); others ignore it."""
     message_type = type(payload).TYPE
     _u32('sender_id', sender_id)
@@ -98,8 +99,16 @@ def encode_datagram(payload: Payload, *, sender_id: int, sequence: int, stamp_ns
     tagged = message_type in OPERATOR_COMMAND_TYPES
     if tagged and not key:
         raise TagError(sequence, message_type.name, 'operator command needs the operator key')
-    head = HEADER.pack(MAGIC, VERSION, int(message_type), FLAG_HMAC if tagged else 0, sender_id,
-                       sequence, stamp_ns, len(body))
+    head = HEADER.pack(
+        MAGIC,
+        VERSION,
+        int(message_type),
+        FLAG_HMAC if tagged else 0,
+        sender_id,
+        sequence,
+        stamp_ns,
+        len(body),
+    )
     framed = head + body
     if tagged:
         framed += hmac.new(key, framed, hashlib.sha256).digest()
@@ -116,14 +125,16 @@ def decode_datagram(data: bytes, key: bytes | None = None, verify_tag: bool = Tr
     """
     data = bytes(data)
     if not HEADER_BYTES + CRC_BYTES <= len(data) <= MAX_DATAGRAM_BYTES:
-        raise LengthError(len(data), f'{HEADER_BYTES + CRC_BYTES}..{MAX_DATAGRAM_BYTES}',
-                          'datagram')
+        raise LengthError(
+            len(data), f'{HEADER_BYTES + CRC_BYTES}..{MAX_DATAGRAM_BYTES}', 'datagram'
+        )
     (received_crc,) = struct.unpack_from('<I', data, len(data) - CRC_BYTES)
     computed_crc = zlib.crc32(data[:-CRC_BYTES])
     if received_crc != computed_crc:
         raise CrcError(received_crc, computed_crc, len(data))
-    magic, version, type_code, flags, sender_id, sequence, stamp_ns, length = (
-        HEADER.unpack_from(data))
+    magic, version, type_code, flags, sender_id, sequence, stamp_ns, length = HEADER.unpack_from(
+        data
+    )
     if magic != MAGIC:
         raise HeaderError('magic', magic, MAGIC)
     if version != VERSION:
@@ -133,8 +144,9 @@ def decode_datagram(data: bytes, key: bytes | None = None, verify_tag: bool = Tr
     tagged = bool(flags & FLAG_HMAC)
     expected_length = HEADER_BYTES + length + (TAG_BYTES if tagged else 0) + CRC_BYTES
     if len(data) != expected_length:
-        raise LengthError(len(data), f'{expected_length} (payload length field {length})',
-                          'datagram')
+        raise LengthError(
+            len(data), f'{expected_length} (payload length field {length})', 'datagram'
+        )
     try:
         message_type = MessageType(type_code)
     except ValueError:
@@ -150,7 +162,7 @@ def decode_datagram(data: bytes, key: bytes | None = None, verify_tag: bool = Tr
         if not key:
             raise TagError(sequence, message_type.name, 'no operator key to verify the tag')
         expected_tag = hmac.new(key, data[:body_end], hashlib.sha256).digest()
-        if not hmac.compare_digest(expected_tag, data[body_end:body_end + TAG_BYTES]):
+        if not hmac.compare_digest(expected_tag, data[body_end : body_end + TAG_BYTES]):
             raise TagError(sequence, message_type.name, 'HMAC tag does not match (wrong key?)')
         verified = True
     payload = decode_payload(message_type, data[HEADER_BYTES:body_end])
@@ -167,8 +179,13 @@ class DatagramWriter:
 
     def encode(self, payload: Payload, stamp_ns: int) -> bytes:
         """Frame `payload` with the next sequence number (see `last_sequence`)."""
-        framed = encode_datagram(payload, sender_id=self.sender_id, sequence=self.next_sequence,
-                                 stamp_ns=stamp_ns, key=self.key)
+        framed = encode_datagram(
+            payload,
+            sender_id=self.sender_id,
+            sequence=self.next_sequence,
+            stamp_ns=stamp_ns,
+            key=self.key,
+        )
         self.next_sequence += 1
         return framed
 
@@ -205,8 +222,9 @@ class ReplayGuard:
         if highest is None or sequence > highest:
             return
         if highest - sequence >= self.window:
-            raise ReplayError(sender_id, sequence, highest,
-                              f'older than the {self.window}-datagram window')
+            raise ReplayError(
+                sender_id, sequence, highest, f'older than the {self.window}-datagram window'
+            )
         if self._seen[sender_id] >> (highest - sequence) & 1:
             raise ReplayError(sender_id, sequence, highest, 'sequence already accepted')
 
@@ -235,8 +253,9 @@ def load_key(path: str | os.PathLike[str]) -> bytes:
         raise KeyFileError(str(path), 'not a regular file')
     mode = stat.S_IMODE(info.st_mode)
     if mode & 0o077:
-        raise KeyFileError(str(path), f'mode {mode:04o} lets group/others access it; '
-                                      f'run: chmod 600 {path}')
+        raise KeyFileError(
+            str(path), f'mode {mode:04o} lets group/others access it; run: chmod 600 {path}'
+        )
     try:
         text = path.read_text(encoding='ascii').strip()
         key = bytes.fromhex(text)
@@ -247,13 +266,14 @@ def load_key(path: str | os.PathLike[str]) -> bytes:
     return key
 
 
-def split_task_text(task_id: int, text: str,
-                    max_chunk_bytes: int = TASK_CHUNK_MAX_DATA_BYTES) -> list[TaskChunk]:
+def split_task_text(
+    task_id: int, text: str, max_chunk_bytes: int = TASK_CHUNK_MAX_DATA_BYTES
+) -> list[TaskChunk]:
     """Cut a scenario YAML text into TASK_CHUNK payloads (UTF-8 bytes, at most 65535 chunks)."""
     if not 1 <= max_chunk_bytes <= TASK_CHUNK_MAX_DATA_BYTES:
         raise EncodeRangeError('max_chunk_bytes', max_chunk_bytes, 1, TASK_CHUNK_MAX_DATA_BYTES)
     raw = text.encode('utf-8')
-    pieces = [raw[i:i + max_chunk_bytes] for i in range(0, len(raw), max_chunk_bytes)] or [b'']
+    pieces = [raw[i : i + max_chunk_bytes] for i in range(0, len(raw), max_chunk_bytes)] or [b'']
     if len(pieces) > 0xFFFF:
         raise EncodeRangeError('chunk count', len(pieces), 1, 0xFFFF)
     return [TaskChunk(task_id, index, len(pieces), piece) for index, piece in enumerate(pieces)]
@@ -274,12 +294,20 @@ class TaskAssembler:
         """
         count = self._counts.setdefault(chunk.task_id, chunk.count)
         if chunk.count != count:
-            raise PayloadError('TASK_CHUNK', 'count', chunk.count,
-                               f'task {chunk.task_id} started with count {count}')
+            raise PayloadError(
+                'TASK_CHUNK',
+                'count',
+                chunk.count,
+                f'task {chunk.task_id} started with count {count}',
+            )
         parts = self._chunks.setdefault(chunk.task_id, {})
         if parts.get(chunk.index, chunk.data) != chunk.data:
-            raise PayloadError('TASK_CHUNK', 'data', chunk.index,
-                               f'chunk {chunk.index} of task {chunk.task_id} changed')
+            raise PayloadError(
+                'TASK_CHUNK',
+                'data',
+                chunk.index,
+                f'chunk {chunk.index} of task {chunk.task_id} changed',
+            )
         parts[chunk.index] = chunk.data
         if len(parts) < count:
             return None
@@ -288,5 +316,6 @@ class TaskAssembler:
         try:
             return raw.decode('utf-8')
         except UnicodeDecodeError as error:
-            raise PayloadError('TASK_CHUNK', 'data', chunk.task_id,
-                               f'joined text not UTF-8: {error}') from None
+            raise PayloadError(
+                'TASK_CHUNK', 'data', chunk.task_id, f'joined text not UTF-8: {error}'
+            ) from None

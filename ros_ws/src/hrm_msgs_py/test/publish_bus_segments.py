@@ -23,18 +23,21 @@ def main() -> int:
     rclpy.init()
     node = Node('bus_segment_publisher')
     try:
-        joint = node.create_publisher(UInt32MultiArray, JOINT_BUS_TOPIC[Bus.A],
-                                      topic_qos(JOINT_BUS_TOPIC[Bus.A]))
-        ground = node.create_publisher(UInt32MultiArray, GROUND_BUS_TOPIC[Bus.B],
-                                       topic_qos(GROUND_BUS_TOPIC[Bus.B]))
+        joint = node.create_publisher(
+            UInt32MultiArray, JOINT_BUS_TOPIC[Bus.A], topic_qos(JOINT_BUS_TOPIC[Bus.A])
+        )
+        ground = node.create_publisher(
+            UInt32MultiArray, GROUND_BUS_TOPIC[Bus.B], topic_qos(GROUND_BUS_TOPIC[Bus.B])
+        )
         deadline = time.monotonic() + 20.0
         while joint.get_subscription_count() < 1 or ground.get_subscription_count() < 1:
             if time.monotonic() > deadline:
                 return 1
             time.sleep(0.05)
         command = rp.JointCommand(rp.JointMode.TRACK, 0.5, -0.25)
-        joint.publish(segment_to_msg(bc_segment(rp.joint_command_word(3),
-                                                rp.encode_joint_command(command))))
+        joint.publish(
+            segment_to_msg(bc_segment(rp.joint_command_word(3), rp.encode_joint_command(command)))
+        )
         joint.publish(segment_to_msg(rt_segment(StatusWord(3))))
         joint.publish(segment_to_msg(bc_segment(rp.joint_telemetry_word(4))))
         poll = bc_segment(rp.ground_command_word(True, rp.SA_GROUND_JOINT_STATE))

@@ -17,12 +17,18 @@ def _monitor():
 def test_command_and_answer_make_one_line():
     """BC->RT joint command then its status: one event with decoded values and the status."""
     monitor = _monitor()
-    assert monitor.on_segment(bc_segment(rp.joint_command_word(3),
-                                         rp.encode_joint_command(COMMAND)), 1.0) == []
+    assert (
+        monitor.on_segment(
+            bc_segment(rp.joint_command_word(3), rp.encode_joint_command(COMMAND)), 1.0
+        )
+        == []
+    )
     (event,) = monitor.on_segment(rt_segment(StatusWord(3)), 1.001)
-    assert event.line == ('[joint A] t=1.000000 BC->RT RT03 R SA01 WC5 | status RT03 ok | '
-                          'JointCommand(mode=TRACK position_rad=0.500000 '
-                          'velocity_rad_s=-0.250000)')
+    assert event.line == (
+        '[joint A] t=1.000000 BC->RT RT03 R SA01 WC5 | status RT03 ok | '
+        'JointCommand(mode=TRACK position_rad=0.500000 '
+        'velocity_rad_s=-0.250000)'
+    )
     assert event.decoded == COMMAND
     assert monitor.counts['transfers'] == 1
 
@@ -32,8 +38,9 @@ def test_telemetry_poll_decoded_from_rt_data():
     monitor = _monitor()
     telemetry = rp.JointTelemetry(1.0, 0.0, rp.JointFault.SPEED_LIMIT, 12)
     monitor.on_segment(bc_segment(rp.joint_telemetry_word(2)), 0.0)
-    (event,) = monitor.on_segment(rt_segment(StatusWord(2, service_request=True),
-                                             rp.encode_joint_telemetry(telemetry)), 0.0)
+    (event,) = monitor.on_segment(
+        rt_segment(StatusWord(2, service_request=True), rp.encode_joint_telemetry(telemetry)), 0.0
+    )
     assert event.decoded == telemetry
     assert 'status RT02 SR' in event.line and 'faults=SPEED_LIMIT' in event.line
     assert monitor.counts['flag:service_request'] == 1
@@ -60,7 +67,8 @@ def test_back_to_back_commands_pair_by_address_oldest_first():
     (first,) = monitor.on_segment(rt_segment(StatusWord(3)), 0.001)
     assert first.decoded == COMMAND
     (second,) = monitor.on_segment(
-        rt_segment(StatusWord(3), rp.encode_joint_telemetry(telemetry)), 0.002)
+        rt_segment(StatusWord(3), rp.encode_joint_telemetry(telemetry)), 0.002
+    )
     assert second.decoded == telemetry
     (silent,) = monitor.poll(0.2)
     assert 'RT04' in silent.line and silent.transfer.no_response
@@ -75,7 +83,8 @@ def test_bad_segments_give_errors_and_change_nothing():
     corrupted = BusSegment('rt', (good.words[0] ^ 1, *good.words[1:]))
     (event,) = monitor.on_segment(corrupted, 0.001)
     assert isinstance(event.error, ParityError) and 'ERROR in RT segment: ParityError' in (
-        event.line)
+        event.line
+    )
     (event,) = monitor.on_segment(rt_segment(StatusWord(3), (0,) * 6), 0.001)
     assert event.error is not None
     (event,) = monitor.on_segment(good, 0.002)
@@ -88,8 +97,9 @@ def test_bad_segments_give_errors_and_change_nothing():
 def test_broadcast_and_unknown_subaddress():
     """A broadcast completes at once; an unknown subaddress shows its raw data words."""
     monitor = _monitor()
-    (event,) = monitor.on_segment(bc_segment(CommandWord.data_transfer(31, False, 9, 2),
-                                             (0x12, 0xABCD)), 0.0)
+    (event,) = monitor.on_segment(
+        bc_segment(CommandWord.data_transfer(31, False, 9, 2), (0x12, 0xABCD)), 0.0
+    )
     assert event.line.endswith('| data=[0x0012 0xABCD]')
     assert event.line.startswith('[joint A] t=0.000000 BCAST BC->RT RT31 R SA09 WC2')
 
@@ -110,4 +120,5 @@ def test_constructor_checks_and_format():
     with pytest.raises(EncodeRangeError):
         BusMonitor('joint', Bus.A, 0.0)
     assert format_message(rp.RigCommandMessage(rp.RigCommand.RUN, 4)) == (
-        'RigCommandMessage(command=RUN sequence=4)')
+        'RigCommandMessage(command=RUN sequence=4)'
+    )

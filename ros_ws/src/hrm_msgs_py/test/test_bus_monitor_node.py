@@ -43,8 +43,9 @@ def _stop(process: subprocess.Popen) -> str:
 def test_monitor_decodes_segments_from_another_process():
     """Printed and republished lines decode another process's traffic; /diagnostics counts it."""
     env = os.environ.copy()
-    monitor = subprocess.Popen(_monitor_command(), env=env, stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
+    monitor = subprocess.Popen(
+        _monitor_command(), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     publisher = None
     rclpy.init()
     node = Node('bus_monitor_test_listener')
@@ -53,15 +54,18 @@ def test_monitor_decodes_segments_from_another_process():
     lines: list[str] = []
     diagnostics: list[DiagnosticArray] = []
     try:
-        node.create_subscription(String, BUS_MONITOR_TOPIC, lambda m: lines.append(m.data),
-                                 topic_qos(BUS_MONITOR_TOPIC))
-        node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diagnostics.append,
-                                 topic_qos(DIAGNOSTICS_TOPIC))
+        node.create_subscription(
+            String, BUS_MONITOR_TOPIC, lambda m: lines.append(m.data), topic_qos(BUS_MONITOR_TOPIC)
+        )
+        node.create_subscription(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, diagnostics.append, topic_qos(DIAGNOSTICS_TOPIC)
+        )
         deadline = time.monotonic() + 30.0
         while node.count_publishers(BUS_MONITOR_TOPIC) < 1 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        publisher = subprocess.Popen([sys.executable, str(HERE / 'publish_bus_segments.py')],
-                                     env=env)
+        publisher = subprocess.Popen(
+            [sys.executable, str(HERE / 'publish_bus_segments.py')], env=env
+        )
         while len(lines) < 4 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         seen_at = time.monotonic()
@@ -79,17 +83,31 @@ def test_monitor_decodes_segments_from_another_process():
     assert monitor.returncode == 0, monitor.stderr.read()
     assert len(lines) == 4, lines
     # The two buses are two topics: DDS keeps the order within each, not across them.
-    command = [line for line in lines if 'BC->RT RT03 R SA01 WC5 | status RT03 ok | '
-               'JointCommand(mode=TRACK position_rad=0.500000 velocity_rad_s=-0.250000)' in line]
+    command = [
+        line
+        for line in lines
+        if 'BC->RT RT03 R SA01 WC5 | status RT03 ok | '
+        'JointCommand(mode=TRACK position_rad=0.500000 velocity_rad_s=-0.250000)' in line
+    ]
     assert len(command) == 1 and command[0].startswith('[joint A] t='), lines
     assert sum('RT->BC RT04 T SA02 WC6 | NO RESPONSE' in line for line in lines) == 1
-    assert sum('[ground B]' in line and 'ERROR in RT segment: ParityError' in line
-               for line in lines) == 1
-    assert sum('RT->BC RT10 T SA03 WC30 | status RT10 ok | GroundJointState(frame_counter=7 '
-               'applied_sequence=2' in line for line in lines) == 1
+    assert (
+        sum('[ground B]' in line and 'ERROR in RT segment: ParityError' in line for line in lines)
+        == 1
+    )
+    assert (
+        sum(
+            'RT->BC RT10 T SA03 WC30 | status RT10 ok | GroundJointState(frame_counter=7 '
+            'applied_sequence=2' in line
+            for line in lines
+        )
+        == 1
+    )
     assert sorted(printed.splitlines()) == sorted(lines)
-    final = {status.hardware_id: {kv.key: kv.value for kv in status.values}
-             for status in diagnostics[-1].status}
+    final = {
+        status.hardware_id: {kv.key: kv.value for kv in status.values}
+        for status in diagnostics[-1].status
+    }
     assert final['/hrm/joint_bus/a']['transfers'] == '2'
     assert final['/hrm/joint_bus/a']['no_responses'] == '1'
     assert final['/hrm/ground_bus/b']['error:ParityError'] == '1'
@@ -100,7 +118,8 @@ def test_bad_parameter_stops_the_node_naming_it():
     """A response timeout outside its range stops the monitor with a message naming it."""
     command = _monitor_command()
     command[command.index('response_timeout_s:=0.3')] = 'response_timeout_s:=50.0'
-    result = subprocess.run(command, env=os.environ.copy(), capture_output=True, text=True,
-                            timeout=60)
+    result = subprocess.run(
+        command, env=os.environ.copy(), capture_output=True, text=True, timeout=60
+    )
     assert result.returncode != 0
     assert 'response_timeout_s' in result.stderr

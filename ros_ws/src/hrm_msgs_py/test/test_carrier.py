@@ -9,8 +9,7 @@ from hrm_msgs_py.errors import LengthError, WordFormatError
 from hrm_msgs_py.mil1553 import BusSegment
 
 
-@given(st.sampled_from(['bc', 'rt']), st.lists(st.integers(0, 2**32 - 1), min_size=1,
-                                              max_size=33))
+@given(st.sampled_from(['bc', 'rt']), st.lists(st.integers(0, 2**32 - 1), min_size=1, max_size=33))
 def test_round_trip(source, words):
     """segment_from_array(*segment_to_array(s)) == s, raw words kept (even corrupted ones)."""
     segment = BusSegment(source, tuple(words))

@@ -7,8 +7,9 @@ from hrm_msgs_py import errors
 
 def test_every_error_derives_from_link_error():
     """All exception classes of the module are LinkError subclasses."""
-    classes = [c for _n, c in inspect.getmembers(errors, inspect.isclass)
-               if issubclass(c, Exception)]
+    classes = [
+        c for _n, c in inspect.getmembers(errors, inspect.isclass) if issubclass(c, Exception)
+    ]
     assert len(classes) >= 15
     assert all(issubclass(c, errors.LinkError) for c in classes)
 

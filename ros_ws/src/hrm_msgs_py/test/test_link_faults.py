@@ -34,10 +34,15 @@ def within_binomial(count: int, n: int, p: float) -> bool:
     return abs(count - n * p) <= 5 * math.sqrt(n * p * (1 - p))
 
 
-@pytest.mark.parametrize('field, counted', [('loss_fraction', 'dropped'),
-                                            ('duplicate_fraction', 'duplicated'),
-                                            ('reorder_fraction', 'reordered'),
-                                            ('corrupt_fraction', 'corrupted')])
+@pytest.mark.parametrize(
+    'field, counted',
+    [
+        ('loss_fraction', 'dropped'),
+        ('duplicate_fraction', 'duplicated'),
+        ('reorder_fraction', 'reordered'),
+        ('corrupt_fraction', 'corrupted'),
+    ],
+)
 def test_each_rate_hits_its_fraction_of_datagrams(field, counted):
     """Over 10^4 datagrams each fault alone hits 20 % of them (binomial bounds), no other."""
     injector = LinkFaultInjector(LINK, LinkFaultConfig(**{field: RATE}, seed=3))
@@ -56,9 +61,15 @@ def test_zero_rates_are_the_identity():
     datagrams = numbered(1000)
     for data, out in zip(datagrams, run(injector, datagrams), strict=True):
         assert len(out) == 1 and out[0] is data
-    assert vars(injector.counts) == {'seen': 1000, 'dropped': 0, 'duplicated': 0,
-                                     'reordered': 0, 'corrupted': 0, 'flipped_bits': 0,
-                                     'held': 0}
+    assert vars(injector.counts) == {
+        'seen': 1000,
+        'dropped': 0,
+        'duplicated': 0,
+        'reordered': 0,
+        'corrupted': 0,
+        'flipped_bits': 0,
+        'held': 0,
+    }
 
 
 def test_same_seed_and_link_give_the_same_faults():
@@ -97,16 +108,24 @@ def test_reorder_swaps_neighbours_only():
     assert all(order[i] == order[i + 1] + 1 for i in swaps)
     assert len(swaps) == injector.counts.reordered - injector.counts.held
     every_pair = LinkFaultInjector(LINK, LinkFaultConfig(reorder_fraction=0.5))
-    assert run(every_pair, numbered(4)) == [[], [datagrams[1], datagrams[0]], [],
-                                            [datagrams[3], datagrams[2]]]
+    assert run(every_pair, numbered(4)) == [
+        [],
+        [datagrams[1], datagrams[0]],
+        [],
+        [datagrams[3], datagrams[2]],
+    ]
 
 
 def test_corruption_flips_exactly_the_counted_bits_and_crc_catches_every_one():
     """Each corrupted datagram differs from the sent one in 1-3 bits, their sum is the count;
     the CRC-32 check refuses every corrupted real datagram."""
     writer = DatagramWriter()
-    sent = [writer.encode(JointTelemetrySet(0.05 * i, (0.1 * i,) * 7, (0.0,) * 7, (0,) * 7,
-                                            RigState.RUN), i) for i in range(2000)]
+    sent = [
+        writer.encode(
+            JointTelemetrySet(0.05 * i, (0.1 * i,) * 7, (0.0,) * 7, (0,) * 7, RigState.RUN), i
+        )
+        for i in range(2000)
+    ]
     injector = LinkFaultInjector(LINK, LinkFaultConfig(corrupt_fraction=0.5, seed=7))
     flipped, corrupted = 0, 0
     for data, [got] in zip(sent, run(injector, sent), strict=True):
@@ -128,10 +147,21 @@ def test_held_datagram_without_successor_is_counted_as_held():
     assert injector.apply(b'two') == [b'two', b'one'] and injector.counts.held == 0
 
 
-@pytest.mark.parametrize('field, value', [
-    ('loss_fraction', -0.1), ('loss_fraction', 1.5), ('duplicate_fraction', math.nan),
-    ('corrupt_fraction', math.inf), ('corrupt_fraction', True), ('loss_fraction', '0.2'),
-    ('reorder_fraction', 0.6), ('seed', -1), ('seed', 1.5), ('seed', False)])
+@pytest.mark.parametrize(
+    'field, value',
+    [
+        ('loss_fraction', -0.1),
+        ('loss_fraction', 1.5),
+        ('duplicate_fraction', math.nan),
+        ('corrupt_fraction', math.inf),
+        ('corrupt_fraction', True),
+        ('loss_fraction', '0.2'),
+        ('reorder_fraction', 0.6),
+        ('seed', -1),
+        ('seed', 1.5),
+        ('seed', False),
+    ],
+)
 def test_bad_config_is_refused_naming_the_field(field, value):
     """A rate outside 0..1 (reorder 0..0.5), not a number, or a bad seed raises ConfigError."""
     with pytest.raises(ConfigError) as raised:

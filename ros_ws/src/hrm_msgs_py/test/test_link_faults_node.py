@@ -26,8 +26,11 @@ def context() -> Iterator[rclpy.Context]:
 
 def make(context: rclpy.Context, **overrides: object) -> tuple[Node, LinkFaultParameters]:
     """A bare node with the link fault parameters (overrides as at start-up)."""
-    node = Node('link_faults_test', context=context, parameter_overrides=[
-        Parameter(name, value=value) for name, value in overrides.items()])
+    node = Node(
+        'link_faults_test',
+        context=context,
+        parameter_overrides=[Parameter(name, value=value) for name, value in overrides.items()],
+    )
     return node, LinkFaultParameters(node, INCOMING)
 
 
@@ -47,8 +50,9 @@ def test_parameters_are_declared_with_ranges_and_off_by_default(context):
     try:
         for name in PARAMETERS:
             assert node.describe_parameter(name).description.startswith('fault injection')
-        assert node.describe_parameter('link_fault_reorder').floating_point_range[0].to_value \
-            == 0.5
+        assert (
+            node.describe_parameter('link_fault_reorder').floating_point_range[0].to_value == 0.5
+        )
         assert not faults.active
         datagrams = [bytes([i]) * 30 for i in range(50)]
         assert deliver(faults, UDP_CONSOLE_TO_NOTEBOOK, datagrams) == datagrams
@@ -61,9 +65,12 @@ def test_run_time_change_applies_to_the_selected_link_only(context):
     diagnostics() under `link_faults <topic>`; [''] selects every incoming link again."""
     node, faults = make(context)
     try:
-        results = node.set_parameters([
-            Parameter('link_fault_duplicate', value=1.0),
-            Parameter('link_fault_links', value=[UDP_INSPECTION_TO_NOTEBOOK])])
+        results = node.set_parameters(
+            [
+                Parameter('link_fault_duplicate', value=1.0),
+                Parameter('link_fault_links', value=[UDP_INSPECTION_TO_NOTEBOOK]),
+            ]
+        )
         assert all(r.successful for r in results)
         datagrams = [bytes([i]) * 30 for i in range(10)]
         assert deliver(faults, UDP_CONSOLE_TO_NOTEBOOK, datagrams) == datagrams
@@ -72,7 +79,8 @@ def test_run_time_change_applies_to_the_selected_link_only(context):
         values = faults.diagnostics()
         assert values[f'link_faults {UDP_INSPECTION_TO_NOTEBOOK}'] == (
             'loss 0 duplicate 1 reorder 0 corrupt 0: dropped 0 duplicated 10 reordered 0 '
-            'corrupted 0 held 0 of 10')
+            'corrupted 0 held 0 of 10'
+        )
         untouched = values[f'link_faults {UDP_CONSOLE_TO_NOTEBOOK}']
         assert untouched.endswith('duplicated 0 reordered 0 corrupted 0 held 0 of 10')
         assert node.set_parameters([Parameter('link_fault_links', value=[''])])[0].successful
@@ -86,8 +94,9 @@ def test_bad_values_are_refused_and_the_old_config_stays(context):
     set before stays in force."""
     node, faults = make(context, link_fault_loss=1.0)
     try:
-        [result] = node.set_parameters([Parameter('link_fault_links',
-                                                  value=['/hrm/udp/notebook_to_console'])])
+        [result] = node.set_parameters(
+            [Parameter('link_fault_links', value=['/hrm/udp/notebook_to_console'])]
+        )
         assert not result.successful and 'link_fault_links' in result.reason
         assert UDP_INSPECTION_TO_NOTEBOOK in result.reason
         [result] = node.set_parameters([Parameter('link_fault_corrupt', value=1.5)])

@@ -23,11 +23,22 @@ class Participant:
         self.processed: dict[str, int] = {}
         self.incarnation = f'{name}-1'
 
-    def report(self, phase: str = 'run', instant: int = -1, wake: int = NO_WAKE,
-               busy: bool = False) -> Report:
+    def report(
+        self, phase: str = 'run', instant: int = -1, wake: int = NO_WAKE, busy: bool = False
+    ) -> Report:
         self.seq += 1
-        return Report(self.name, self.incarnation, self.seq, phase, instant, wake, busy,
-                      dict(self.published), dict(self.processed), dict(self.subscribed))
+        return Report(
+            self.name,
+            self.incarnation,
+            self.seq,
+            phase,
+            instant,
+            wake,
+            busy,
+            dict(self.published),
+            dict(self.processed),
+            dict(self.subscribed),
+        )
 
     def publish(self, topic: str, count: int = 1) -> None:
         self.published[topic] = self.published.get(topic, 0) + count
@@ -36,8 +47,9 @@ class Participant:
         self.processed[topic] = self.processed.get(topic, 0) + count
 
 
-def started(*participants: Participant, wakes: dict[str, int] | None = None
-            ) -> LockstepCoordinator:
+def started(
+    *participants: Participant, wakes: dict[str, int] | None = None
+) -> LockstepCoordinator:
     """A coordinator with the participants admitted and synced, nothing granted yet."""
     core = LockstepCoordinator(grace_s=1.0, expected=[p.name for p in participants])
     for p in participants:
@@ -55,8 +67,9 @@ def test_report_and_roster_round_trip():
     assert roster_from_json(roster_to_json(roster)) == roster
 
 
-@pytest.mark.parametrize('text', ['', '{}', '[1]', '{"name": "a"}',
-                                  Report('a', 'x', 1, 'walk', 0, 0).to_json()])
+@pytest.mark.parametrize(
+    'text', ['', '{}', '[1]', '{"name": "a"}', Report('a', 'x', 1, 'walk', 0, 0).to_json()]
+)
 def test_malformed_reports_and_rosters_are_refused(text):
     with pytest.raises(LockstepError):
         Report.from_json(text)

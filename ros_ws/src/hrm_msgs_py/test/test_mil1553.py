@@ -58,8 +58,9 @@ def command_words(draw):
     """Any legal command word: data transfers and mode commands, broadcast or not."""
     address = draw(st.integers(0, 31))
     if draw(st.booleans()):
-        return CommandWord.data_transfer(address, draw(st.booleans()), draw(data_subaddresses),
-                                         draw(word_counts))
+        return CommandWord.data_transfer(
+            address, draw(st.booleans()), draw(data_subaddresses), draw(word_counts)
+        )
     code = draw(st.integers(0, 31))
     return CommandWord.mode(address, code, subaddress=draw(st.sampled_from((0, 31))))
 
@@ -78,13 +79,17 @@ def _mode_legal(code, transmit, broadcast):
 def transfers(draw):
     """A complete transfer of any of the ten formats, with consistent statuses and data."""
     kind = draw(st.sampled_from(list(TransferFormat)))
-    if kind in (TransferFormat.BC_TO_RT, TransferFormat.RT_TO_BC,
-                TransferFormat.BROADCAST_BC_TO_RT):
+    if kind in (
+        TransferFormat.BC_TO_RT,
+        TransferFormat.RT_TO_BC,
+        TransferFormat.BROADCAST_BC_TO_RT,
+    ):
         broadcast = kind is TransferFormat.BROADCAST_BC_TO_RT
         address = 31 if broadcast else draw(rt_addresses)
         count = draw(word_counts)
-        command = CommandWord.data_transfer(address, kind is TransferFormat.RT_TO_BC,
-                                            draw(data_subaddresses), count)
+        command = CommandWord.data_transfer(
+            address, kind is TransferFormat.RT_TO_BC, draw(data_subaddresses), count
+        )
         statuses = () if broadcast else (draw(status_words(address)),)
         data = draw(st.lists(words16, min_size=count, max_size=count))
         if kind is TransferFormat.RT_TO_BC and statuses[0].suppresses_data and draw(st.booleans()):
@@ -92,8 +97,11 @@ def transfers(draw):
         return Transfer(command, tuple(data), statuses=statuses)
     if kind in (TransferFormat.RT_TO_RT, TransferFormat.BROADCAST_RT_TO_RT):
         tx_address = draw(rt_addresses)
-        rx_address = 31 if kind is TransferFormat.BROADCAST_RT_TO_RT else draw(
-            rt_addresses.filter(lambda a: a != tx_address))
+        rx_address = (
+            31
+            if kind is TransferFormat.BROADCAST_RT_TO_RT
+            else draw(rt_addresses.filter(lambda a: a != tx_address))
+        )
         count = draw(word_counts)
         command = CommandWord.data_transfer(rx_address, False, draw(data_subaddresses), count)
         tx_command = CommandWord.data_transfer(tx_address, True, draw(data_subaddresses), count)
@@ -101,25 +109,37 @@ def transfers(draw):
         data = draw(st.lists(words16, min_size=count, max_size=count))
         if tx_status.suppresses_data and draw(st.booleans()):
             data = []
-        statuses = (tx_status,) if rx_address == 31 else (tx_status,
-                                                          draw(status_words(rx_address)))
+        statuses = (
+            (tx_status,) if rx_address == 31 else (tx_status, draw(status_words(rx_address)))
+        )
         return Transfer(command, tuple(data), tx_command, statuses)
-    broadcast = kind in (TransferFormat.BROADCAST_MODE_NO_DATA,
-                         TransferFormat.BROADCAST_MODE_DATA)
-    with_data = kind in (TransferFormat.MODE_DATA_TRANSMIT, TransferFormat.MODE_DATA_RECEIVE,
-                         TransferFormat.BROADCAST_MODE_DATA)
-    transmit_options = {TransferFormat.MODE_DATA_TRANSMIT: (True,),
-                        TransferFormat.MODE_DATA_RECEIVE: (False,),
-                        TransferFormat.BROADCAST_MODE_DATA: (False,)}.get(kind, (True, False))
-    pairs = [(code, transmit) for code in range(32) for transmit in transmit_options
-             if mode_code_has_data(code) == with_data and _mode_legal(code, transmit, broadcast)]
+    broadcast = kind in (TransferFormat.BROADCAST_MODE_NO_DATA, TransferFormat.BROADCAST_MODE_DATA)
+    with_data = kind in (
+        TransferFormat.MODE_DATA_TRANSMIT,
+        TransferFormat.MODE_DATA_RECEIVE,
+        TransferFormat.BROADCAST_MODE_DATA,
+    )
+    transmit_options = {
+        TransferFormat.MODE_DATA_TRANSMIT: (True,),
+        TransferFormat.MODE_DATA_RECEIVE: (False,),
+        TransferFormat.BROADCAST_MODE_DATA: (False,),
+    }.get(kind, (True, False))
+    pairs = [
+        (code, transmit)
+        for code in range(32)
+        for transmit in transmit_options
+        if mode_code_has_data(code) == with_data and _mode_legal(code, transmit, broadcast)
+    ]
     code, transmit = draw(st.sampled_from(pairs))
     address = 31 if broadcast else draw(rt_addresses)
     command = CommandWord.mode(address, code, transmit, draw(st.sampled_from((0, 31))))
     statuses = () if broadcast else (draw(status_words(address)),)
     data = tuple(draw(st.lists(words16, min_size=1, max_size=1))) if with_data else ()
-    if kind is TransferFormat.MODE_DATA_TRANSMIT and statuses[0].suppresses_data and draw(
-            st.booleans()):
+    if (
+        kind is TransferFormat.MODE_DATA_TRANSMIT
+        and statuses[0].suppresses_data
+        and draw(st.booleans())
+    ):
         data = ()
     return Transfer(command, data, statuses=statuses)
 
@@ -159,8 +179,7 @@ def test_command_word_known_answers():
         (CommandWord.data_transfer(5, False, 1, 5), 0x2825, 0x22825),
         (CommandWord.mode(31, ModeCode.SYNCHRONIZE), 0xFC01, 0x2FC01),
         (CommandWord.data_transfer(12, True, 2, 32), 0x6440, 0x36440),
-        (CommandWord.mode(3, ModeCode.SYNCHRONIZE_WITH_DATA_WORD, subaddress=31), 0x1BF1,
-         0x21BF1),
+        (CommandWord.mode(3, ModeCode.SYNCHRONIZE_WITH_DATA_WORD, subaddress=31), 0x1BF1, 0x21BF1),
     ]
     for command, bits, wire in vectors:
         assert command.to_bits() == bits
@@ -175,10 +194,16 @@ def test_status_word_known_answers():
     RT1 instr+SR+BCR = 00001 0 1 1 000 1 0 0 0 0 = 0x0B10, 4 ones -> parity 1, wire 0x30B10."""
     vectors = [
         (StatusWord(5, message_error=True, terminal_flag=True), 0x2C01, 0x32C01),
-        (StatusWord(30, busy=True, subsystem_flag=True, dynamic_bus_control_acceptance=True),
-         0xF00E, 0x2F00E),
-        (StatusWord(1, instrumentation=True, service_request=True, broadcast_received=True),
-         0x0B10, 0x30B10),
+        (
+            StatusWord(30, busy=True, subsystem_flag=True, dynamic_bus_control_acceptance=True),
+            0xF00E,
+            0x2F00E,
+        ),
+        (
+            StatusWord(1, instrumentation=True, service_request=True, broadcast_received=True),
+            0x0B10,
+            0x30B10,
+        ),
     ]
     for status, bits, wire in vectors:
         assert status.to_bits() == bits
@@ -229,21 +254,34 @@ def test_transfer_round_trip_every_format(transfer):
 def test_every_format_is_classified():
     """One hand-built transfer per format: transfer_format tells all ten apart."""
     formats = {
-        Transfer(CommandWord.data_transfer(1, False, 1, 1), (0,),
-                 statuses=(StatusWord(1),)).format,
+        Transfer(
+            CommandWord.data_transfer(1, False, 1, 1), (0,), statuses=(StatusWord(1),)
+        ).format,
         Transfer(CommandWord.data_transfer(1, True, 1, 1), (0,), statuses=(StatusWord(1),)).format,
-        Transfer(CommandWord.data_transfer(2, False, 1, 1), (0,),
-                 CommandWord.data_transfer(1, True, 1, 1),
-                 (StatusWord(1), StatusWord(2))).format,
-        Transfer(CommandWord.mode(1, ModeCode.TRANSMIT_STATUS_WORD),
-                 statuses=(StatusWord(1),)).format,
-        Transfer(CommandWord.mode(1, ModeCode.TRANSMIT_VECTOR_WORD), (7,),
-                 statuses=(StatusWord(1),)).format,
-        Transfer(CommandWord.mode(1, ModeCode.SYNCHRONIZE_WITH_DATA_WORD), (7,),
-                 statuses=(StatusWord(1),)).format,
+        Transfer(
+            CommandWord.data_transfer(2, False, 1, 1),
+            (0,),
+            CommandWord.data_transfer(1, True, 1, 1),
+            (StatusWord(1), StatusWord(2)),
+        ).format,
+        Transfer(
+            CommandWord.mode(1, ModeCode.TRANSMIT_STATUS_WORD), statuses=(StatusWord(1),)
+        ).format,
+        Transfer(
+            CommandWord.mode(1, ModeCode.TRANSMIT_VECTOR_WORD), (7,), statuses=(StatusWord(1),)
+        ).format,
+        Transfer(
+            CommandWord.mode(1, ModeCode.SYNCHRONIZE_WITH_DATA_WORD),
+            (7,),
+            statuses=(StatusWord(1),),
+        ).format,
         Transfer(CommandWord.data_transfer(31, False, 1, 1), (0,)).format,
-        Transfer(CommandWord.data_transfer(31, False, 1, 1), (0,),
-                 CommandWord.data_transfer(1, True, 1, 1), (StatusWord(1),)).format,
+        Transfer(
+            CommandWord.data_transfer(31, False, 1, 1),
+            (0,),
+            CommandWord.data_transfer(1, True, 1, 1),
+            (StatusWord(1),),
+        ).format,
         Transfer(CommandWord.mode(31, ModeCode.SYNCHRONIZE)).format,
         Transfer(CommandWord.mode(31, ModeCode.SYNCHRONIZE_WITH_DATA_WORD), (7,)).format,
     }
@@ -254,12 +292,16 @@ def test_segments_of_each_terminal():
     """BC->RT puts [cmd, data...] from the BC then [status] from the RT; RT->BC the reverse."""
     command = CommandWord.data_transfer(4, False, 1, 2)
     segments = transfer_segments(Transfer(command, (1, 2), statuses=(StatusWord(4),)))
-    assert segments == [BusSegment('bc', (command.to_wire(), data_word(1), data_word(2))),
-                        BusSegment('rt', (StatusWord(4).to_wire(),))]
+    assert segments == [
+        BusSegment('bc', (command.to_wire(), data_word(1), data_word(2))),
+        BusSegment('rt', (StatusWord(4).to_wire(),)),
+    ]
     poll = CommandWord.data_transfer(4, True, 2, 2)
     segments = transfer_segments(Transfer(poll, (5, 6), statuses=(StatusWord(4),)))
-    assert segments == [BusSegment('bc', (poll.to_wire(),)),
-                        BusSegment('rt', (StatusWord(4).to_wire(), data_word(5), data_word(6)))]
+    assert segments == [
+        BusSegment('bc', (poll.to_wire(),)),
+        BusSegment('rt', (StatusWord(4).to_wire(), data_word(5), data_word(6))),
+    ]
 
 
 def test_rt_to_rt_segments_order():
@@ -283,8 +325,11 @@ def test_bad_segments_raise_specific_errors():
     with pytest.raises(WordCountMismatch):
         decode_bc_segment(BusSegment('bc', good.words[:2]))
     with pytest.raises(SyncError):
-        decode_bc_segment(BusSegment('bc', (good.words[0], good.words[1],
-                                            encode_wire_word(SyncType.COMMAND_STATUS, 2))))
+        decode_bc_segment(
+            BusSegment(
+                'bc', (good.words[0], good.words[1], encode_wire_word(SyncType.COMMAND_STATUS, 2))
+            )
+        )
     with pytest.raises(ParityError):
         decode_bc_segment(BusSegment('bc', (good.words[0], good.words[1] ^ 1, good.words[2])))
     with pytest.raises(SyncError):
@@ -322,8 +367,9 @@ def test_parse_transfer_order_and_timeouts():
     with pytest.raises(SegmentOrderError):
         parse_transfer([rt_segment(StatusWord(4), (1,))])
     with pytest.raises(SegmentOrderError):
-        parse_transfer([bc_segment(poll), rt_segment(StatusWord(4), (1,)),
-                        rt_segment(StatusWord(4))])
+        parse_transfer(
+            [bc_segment(poll), rt_segment(StatusWord(4), (1,)), rt_segment(StatusWord(4))]
+        )
     rx = CommandWord.data_transfer(2, False, 3, 2)
     tx = CommandWord.data_transfer(1, True, 4, 3)
     with pytest.raises(WordCountMismatch):
@@ -339,8 +385,9 @@ def test_broadcast_rules():
     with pytest.raises(WordFormatError):
         bc_segment(CommandWord.mode(31, ModeCode.TRANSMIT_STATUS_WORD))
     with pytest.raises(WordFormatError):
-        decode_bc_segment(BusSegment('bc', (CommandWord.mode(31, ModeCode.TRANSMIT_BIT_WORD)
-                                            .to_wire(),)))
+        decode_bc_segment(
+            BusSegment('bc', (CommandWord.mode(31, ModeCode.TRANSMIT_BIT_WORD).to_wire(),))
+        )
 
 
 def test_timing_known_answers():
@@ -351,13 +398,21 @@ def test_timing_known_answers():
     4: 5*20+14 = 114; RT->BC: 20+14 = 34."""
     assert transfer_time_us(CommandWord.data_transfer(1, False, 1, 4)) == 128.0
     assert transfer_time_us(CommandWord.data_transfer(1, True, 1, 32)) == 688.0
-    assert transfer_time_us(CommandWord.data_transfer(2, False, 1, 3),
-                            CommandWord.data_transfer(1, True, 1, 3)) == 156.0
+    assert (
+        transfer_time_us(
+            CommandWord.data_transfer(2, False, 1, 3), CommandWord.data_transfer(1, True, 1, 3)
+        )
+        == 156.0
+    )
     assert transfer_time_us(CommandWord.mode(1, ModeCode.TRANSMIT_STATUS_WORD)) == 48.0
     assert transfer_time_us(CommandWord.mode(1, ModeCode.TRANSMIT_VECTOR_WORD)) == 68.0
     assert transfer_time_us(CommandWord.data_transfer(31, False, 1, 2)) == 60.0
-    assert transfer_time_us(CommandWord.data_transfer(31, False, 1, 2),
-                            CommandWord.data_transfer(1, True, 1, 2)) == 108.0
+    assert (
+        transfer_time_us(
+            CommandWord.data_transfer(31, False, 1, 2), CommandWord.data_transfer(1, True, 1, 2)
+        )
+        == 108.0
+    )
     assert transfer_time_us(CommandWord.mode(31, ModeCode.SYNCHRONIZE)) == 20.0
     assert transfer_time_us(CommandWord.data_transfer(1, False, 1, 4), responded=False) == 114.0
     assert transfer_time_us(CommandWord.data_transfer(1, True, 1, 4), responded=False) == 34.0

@@ -45,13 +45,16 @@ class _BadIndexError(ValueError):
 def test_bad_parameter_returns_2_and_prints_it(capfd):
     """A factory raising a declared start error makes run_node return 2 with the message (and
     the hint) on stderr."""
+
     def factory():
         raise _BadIndexError('joint_index=9: one of 1..7')
 
     errors = {_BadIndexError: ('bad parameter', '(see --help)')}
     assert run_node('joint_controller', factory, [], errors) == 2
-    assert ('joint_controller: bad parameter: joint_index=9: one of 1..7 (see --help)'
-            in capfd.readouterr().err)
+    assert (
+        'joint_controller: bad parameter: joint_index=9: one of 1..7 (see --help)'
+        in capfd.readouterr().err
+    )
     assert not rclpy.ok()
 
 
@@ -72,8 +75,10 @@ def test_declared_start_up_parameters_pass_the_check(tmp_path):
     params = tmp_path / 'p.yaml'
     params.write_text('/**:\n  ros__parameters:\n    gain: 2.0\n    gian: 3.0\n')
     context = Context()
-    rclpy.init(context=context, args=['--ros-args', '-p', 'use_sim_time:=false',
-                                      '--params-file', str(params)])
+    rclpy.init(
+        context=context,
+        args=['--ros-args', '-p', 'use_sim_time:=false', '--params-file', str(params)],
+    )
     try:
         node = Node('probe', context=context)
         node.declare_parameter('gain', 1.0)
@@ -94,8 +99,13 @@ def test_rig_node_refusals_name_the_parameter():
     rclpy.init(context=context)
     try:
         node = RigNode('probe', context=context)
-        node.declare_parameter('gain', 1.0, ParameterDescriptor(floating_point_range=[
-            FloatingPointRange(from_value=0.0, to_value=2.0, step=0.0)]))
+        node.declare_parameter(
+            'gain',
+            1.0,
+            ParameterDescriptor(
+                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=2.0, step=0.0)]
+            ),
+        )
         wrong = node.set_parameters_atomically([Parameter('gain', value='fast')])
         assert not wrong.successful and wrong.reason.startswith('gain: Wrong parameter type')
         out_of_range = node.set_parameters_atomically([Parameter('gain', value=3.0)])

@@ -4,16 +4,33 @@ import os
 import subprocess
 import sys
 
-PURE_MODULES = ('errors', 'mil1553', 'carrier', 'joint_codec', 'rig_protocol', 'udp_link',
-                'topics', 'bus_monitor', 'lockstep', 'link_faults')
+PURE_MODULES = (
+    'errors',
+    'mil1553',
+    'carrier',
+    'joint_codec',
+    'rig_protocol',
+    'udp_link',
+    'topics',
+    'bus_monitor',
+    'lockstep',
+    'link_faults',
+)
 
 
 def test_pure_modules_do_not_import_rclpy():
     """Importing every core module in a fresh interpreter loads neither rclpy nor std_msgs."""
     imports = '; '.join(f'import hrm_msgs_py.{name}' for name in PURE_MODULES)
-    code = (f'{imports}; import sys; bad = [m for m in sys.modules '
-            f"if m.split('.')[0] in ('rclpy', 'std_msgs', 'rosidl_runtime_py')]; "
-            f'assert not bad, bad')
-    result = subprocess.run([sys.executable, '-c', code], env=os.environ.copy(),
-                            capture_output=True, text=True, timeout=60)
+    code = (
+        f'{imports}; import sys; bad = [m for m in sys.modules '
+        f"if m.split('.')[0] in ('rclpy', 'std_msgs', 'rosidl_runtime_py')]; "
+        f'assert not bad, bad'
+    )
+    result = subprocess.run(
+        [sys.executable, '-c', code],
+        env=os.environ.copy(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 0, result.stderr

@@ -24,29 +24,51 @@ from hrm_msgs_py.topics import CENTRAL_CONTROLLER_GROUND_RT_ADDRESS
 angles = st.floats(-4.8, 4.8)
 velocities = st.floats(-10.0, 10.0)
 
-joint_commands = st.builds(rp.JointCommand, st.sampled_from(list(rp.JointMode)), angles,
-                           velocities)
+joint_commands = st.builds(
+    rp.JointCommand, st.sampled_from(list(rp.JointMode)), angles, velocities
+)
 joint_telemetry = st.builds(rp.JointTelemetry, angles, velocities, faults, u16)
-ground_commands = st.builds(rp.GroundJointCommands, u16, st.tuples(*[angles] * 7),
-                            st.tuples(*[velocities] * 7), joint_mask)
+ground_commands = st.builds(
+    rp.GroundJointCommands, u16, st.tuples(*[angles] * 7), st.tuples(*[velocities] * 7), joint_mask
+)
 rig_commands = st.builds(rp.RigCommandMessage, st.sampled_from(list(rp.RigCommand)), u16)
-ground_states = st.builds(rp.GroundJointState, u16, u16, st.tuples(*[angles] * 7),
-                          st.tuples(*[velocities] * 7))
-ground_health = st.builds(rp.GroundHealth, st.sampled_from(list(rp.RigState)), seven_faults,
-                          st.integers(0, 127), health, health)
+ground_states = st.builds(
+    rp.GroundJointState, u16, u16, st.tuples(*[angles] * 7), st.tuples(*[velocities] * 7)
+)
+ground_health = st.builds(
+    rp.GroundHealth,
+    st.sampled_from(list(rp.RigState)),
+    seven_faults,
+    st.integers(0, 127),
+    health,
+    health,
+)
 
 
 BUS_CODECS = [
     (joint_commands, rp.encode_joint_command, rp.decode_joint_command, rp.JOINT_COMMAND_WORDS),
-    (joint_telemetry, rp.encode_joint_telemetry, rp.decode_joint_telemetry,
-     rp.JOINT_TELEMETRY_WORDS),
-    (ground_commands, rp.encode_ground_joint_commands, rp.decode_ground_joint_commands,
-     rp.GROUND_JOINT_COMMANDS_WORDS),
+    (
+        joint_telemetry,
+        rp.encode_joint_telemetry,
+        rp.decode_joint_telemetry,
+        rp.JOINT_TELEMETRY_WORDS,
+    ),
+    (
+        ground_commands,
+        rp.encode_ground_joint_commands,
+        rp.decode_ground_joint_commands,
+        rp.GROUND_JOINT_COMMANDS_WORDS,
+    ),
     (rig_commands, rp.encode_rig_command, rp.decode_rig_command, rp.RIG_COMMAND_WORDS),
-    (ground_states, rp.encode_ground_joint_state, rp.decode_ground_joint_state,
-     rp.GROUND_JOINT_STATE_WORDS),
+    (
+        ground_states,
+        rp.encode_ground_joint_state,
+        rp.decode_ground_joint_state,
+        rp.GROUND_JOINT_STATE_WORDS,
+    ),
     (ground_health, rp.encode_ground_health, rp.decode_ground_health, rp.GROUND_HEALTH_WORDS),
 ]
+
 
 def _close(decoded, original):
     """Field-wise equality, angles/velocities within LSB/2."""
@@ -54,15 +76,19 @@ def _close(decoded, original):
         got = getattr(decoded, name)
         if 'position' in name or 'velocit' in name:
             lsb = ANGLE_LSB_RAD if 'position' in name else VELOCITY_LSB_RAD_S
-            for a, b in zip(got if isinstance(got, tuple) else (got,),
-                            value if isinstance(value, tuple) else (value,), strict=True):
+            for a, b in zip(
+                got if isinstance(got, tuple) else (got,),
+                value if isinstance(value, tuple) else (value,),
+                strict=True,
+            ):
                 assert abs(a - b) <= lsb / 2
         else:
             assert got == value, name
 
 
-@pytest.mark.parametrize('strategy, encode, decode, count', BUS_CODECS,
-                         ids=[c[1].__name__ for c in BUS_CODECS])
+@pytest.mark.parametrize(
+    'strategy, encode, decode, count', BUS_CODECS, ids=[c[1].__name__ for c in BUS_CODECS]
+)
 def test_bus_message_round_trips(strategy, encode, decode, count):
     """Every bus message: count words in 0..0xFFFF, <= 32 words, decode(encode(m)) ~= m."""
 
@@ -76,8 +102,9 @@ def test_bus_message_round_trips(strategy, encode, decode, count):
     check()
 
 
-@pytest.mark.parametrize('strategy, encode, decode, count', BUS_CODECS,
-                         ids=[c[1].__name__ for c in BUS_CODECS])
+@pytest.mark.parametrize(
+    'strategy, encode, decode, count', BUS_CODECS, ids=[c[1].__name__ for c in BUS_CODECS]
+)
 def test_bus_message_wrong_counts_refused(strategy, encode, decode, count):
     """One word more or less is a WordCountMismatch."""
     with pytest.raises(WordCountMismatch):
@@ -137,7 +164,15 @@ def test_every_type_has_a_class_and_operator_set():
     """Each MessageType has a payload class; the 8 operator commands are the tagged ones."""
     assert set(rp.PAYLOAD_CLASSES) == set(rp.MessageType)
     assert {t.name for t in rp.OPERATOR_COMMAND_TYPES} == {
-        'TASK_CHUNK', 'START', 'PAUSE', 'RESUME', 'STOP', 'ESTOP', 'OBSTACLE_UPDATE', 'HEARTBEAT'}
+        'TASK_CHUNK',
+        'START',
+        'PAUSE',
+        'RESUME',
+        'STOP',
+        'ESTOP',
+        'OBSTACLE_UPDATE',
+        'HEARTBEAT',
+    }
 
 
 def test_heartbeat_round_trip_and_layout():
@@ -209,8 +244,13 @@ def test_saturate_u16():
 def test_sample_time_unwraps_to_the_nearest_time():
     """The 16-bit sample time (0.1 ms ticks) comes back as the nearest time, across the wrap
     and with the sampling clock a little ahead of or behind the reader's."""
-    for sample_s, reader_s in ((12.345, 12.360), (65.530, 65.541), (65.540, 65.531),
-                               (1000.0, 999.98), (3.0, 3.0)):
+    for sample_s, reader_s in (
+        (12.345, 12.360),
+        (65.530, 65.541),
+        (65.540, 65.531),
+        (1000.0, 999.98),
+        (3.0, 3.0),
+    ):
         word = rp.sample_time_word(sample_s)
         assert 0 <= word <= 0xFFFF
         assert rp.unwrap_sample_time_s(word, reader_s) == pytest.approx(sample_s, abs=1e-9)
@@ -223,8 +263,10 @@ def test_isolated_mask_is_the_last_word_and_fits_the_1553b_message():
     words = rp.encode_ground_joint_commands(message)
     assert len(words) == rp.GROUND_JOINT_COMMANDS_WORDS == 30 <= MAX_DATA_WORDS
     assert words[-1] == 0b0001010
-    assert words[:-1] == rp.encode_ground_joint_commands(
-        rp.GroundJointCommands(7, (0.1,) * 7, (0.0,) * 7))[:-1]
+    assert (
+        words[:-1]
+        == rp.encode_ground_joint_commands(rp.GroundJointCommands(7, (0.1,) * 7, (0.0,) * 7))[:-1]
+    )
     assert rp.ground_command_word(False, rp.SA_GROUND_JOINT_COMMANDS).word_count == 30
 
 

@@ -11,9 +11,17 @@ def test_required_names():
     """The bus and UDP topics carry the names the issue gives."""
     assert topics.JOINT_BUS_TOPIC == {Bus.A: '/hrm/joint_bus/a', Bus.B: '/hrm/joint_bus/b'}
     assert topics.GROUND_BUS_TOPIC == {Bus.A: '/hrm/ground_bus/a', Bus.B: '/hrm/ground_bus/b'}
-    for name in ('/joint_states', '/diagnostics', '/robot_description', '/min_distance',
-                 '/clock', topics.UDP_CONSOLE_TO_NOTEBOOK, topics.UDP_NOTEBOOK_TO_CONSOLE,
-                 topics.UDP_INSPECTION_TO_NOTEBOOK, topics.UDP_NOTEBOOK_TO_INSPECTION):
+    for name in (
+        '/joint_states',
+        '/diagnostics',
+        '/robot_description',
+        '/min_distance',
+        '/clock',
+        topics.UDP_CONSOLE_TO_NOTEBOOK,
+        topics.UDP_NOTEBOOK_TO_CONSOLE,
+        topics.UDP_INSPECTION_TO_NOTEBOOK,
+        topics.UDP_NOTEBOOK_TO_INSPECTION,
+    ):
         assert topics.topic_spec(name).name == name
 
 

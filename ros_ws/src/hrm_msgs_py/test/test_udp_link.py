@@ -38,8 +38,9 @@ OTHER_KEY = bytes(range(1, 33))
 
 
 def _frame(payload, sequence=7, stamp_ns=123_456_789, sender_id=0xA5A5A5A5, key=KEY):
-    return encode_datagram(payload, sender_id=sender_id, sequence=sequence, stamp_ns=stamp_ns,
-                           key=key)
+    return encode_datagram(
+        payload, sender_id=sender_id, sequence=sequence, stamp_ns=stamp_ns, key=key
+    )
 
 
 def _recrc(body: bytes) -> bytes:
@@ -53,7 +54,10 @@ def test_datagram_round_trip(payload, sequence, stamp_ns):
     datagram = decode_datagram(_frame(payload, sequence, stamp_ns), KEY)
     assert datagram.payload == payload
     assert (datagram.sequence, datagram.stamp_ns, datagram.sender_id) == (
-        sequence, stamp_ns, 0xA5A5A5A5)
+        sequence,
+        stamp_ns,
+        0xA5A5A5A5,
+    )
     assert datagram.message_type is payload.TYPE
     assert datagram.tag_verified == (payload.TYPE in rp.OPERATOR_COMMAND_TYPES)
 

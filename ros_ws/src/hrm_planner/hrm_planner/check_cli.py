@@ -19,12 +19,17 @@ from hrm_planner.trajectory_check import CheckReport, check_result, check_trajec
 
 
 def _text(name: str, report: CheckReport) -> str:
-    clearance = ('no obstacle' if math.isinf(report.min_clearance_m)
-                 else f'{1000 * report.min_clearance_m:.2f} mm')
-    lines = [f'{name}: ok={report.ok} collision={report.collision} min clearance {clearance}, '
-             f'final error {1000 * report.final_position_error_m:.2f} mm, max joint speed '
-             f'{math.degrees(report.max_joint_speed_rad_s):.4f} deg/s, duration '
-             f'{report.duration_s:.2f} s, {report.samples} samples, {report.checks} checks']
+    clearance = (
+        'no obstacle'
+        if math.isinf(report.min_clearance_m)
+        else f'{1000 * report.min_clearance_m:.2f} mm'
+    )
+    lines = [
+        f'{name}: ok={report.ok} collision={report.collision} min clearance {clearance}, '
+        f'final error {1000 * report.final_position_error_m:.2f} mm, max joint speed '
+        f'{math.degrees(report.max_joint_speed_rad_s):.4f} deg/s, duration '
+        f'{report.duration_s:.2f} s, {report.samples} samples, {report.checks} checks'
+    ]
     lines += [f'  violation: {v}' for v in report.violations]
     return '\n'.join(lines)
 
@@ -33,22 +38,31 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `hrm-check`."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('result', type=Path, help='result JSON (SCENARIO_FORMAT.md)')
-    parser.add_argument('--scenario', type=Path, default=None,
-                        help='the scenario YAML the result was planned from')
+    parser.add_argument(
+        '--scenario', type=Path, default=None, help='the scenario YAML the result was planned from'
+    )
     args = parser.parse_args(argv)
     try:
         result = json.loads(args.result.read_text(encoding='utf-8'))
         if args.scenario is not None:
             report = check_result(result, args.scenario)
         elif isinstance(result.get('scenario_resolved'), dict):
-            report = check_trajectory(result['scenario_resolved'], result.get('t_s', []),
-                                      result.get('q_rad', []))
+            report = check_trajectory(
+                result['scenario_resolved'], result.get('t_s', []), result.get('q_rad', [])
+            )
         else:
-            print(f'hrm-check: {args.result} has no scenario_resolved: give --scenario',
-                  file=sys.stderr)
+            print(
+                f'hrm-check: {args.result} has no scenario_resolved: give --scenario',
+                file=sys.stderr,
+            )
             return 2
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, ScenarioReadError,
-            AttributeError) as error:
+    except (
+        OSError,
+        UnicodeDecodeError,
+        json.JSONDecodeError,
+        ScenarioReadError,
+        AttributeError,
+    ) as error:
         print(f'hrm-check: cannot read the input: {error}', file=sys.stderr)
         return 2
     print(_text(str(result.get('scenario', args.result.stem)), report))

@@ -58,9 +58,20 @@ DEFAULT_ROBOT: dict[str, Any] = {
 }
 
 _TOP_KEYS = (
-    'name', 'description', 'robot', 'locked_joints_deg', 'q_initial_deg', 'q_target_deg',
-    'joint_limits_deg', 'max_joint_speed_deg_s', 'goal_tolerance_m', 'goal_joint_tolerance_deg',
-    'safety_threshold_m', 'time_limit_s', 'obstacles', 'joint_failures',
+    'name',
+    'description',
+    'robot',
+    'locked_joints_deg',
+    'q_initial_deg',
+    'q_target_deg',
+    'joint_limits_deg',
+    'max_joint_speed_deg_s',
+    'goal_tolerance_m',
+    'goal_joint_tolerance_deg',
+    'safety_threshold_m',
+    'time_limit_s',
+    'obstacles',
+    'joint_failures',
     'target_object',  # extension, visual only (the end camera's module): nothing to check
 )
 _REQUIRED_KEYS = ('name', 'q_initial_deg', 'q_target_deg')
@@ -209,8 +220,11 @@ def read_scenario(data: Any) -> ScenarioReading:
         if lo > hi:
             raise ScenarioReadError(key, f'lower limit {lo} deg is above upper limit {hi} deg')
         limits_deg[joint - 1] = (lo, hi)
-    robot = (_read_robot(data['robot'], 'robot') if 'robot' in data
-             else _read_robot(DEFAULT_ROBOT, 'checker default robot'))
+    robot = (
+        _read_robot(data['robot'], 'robot')
+        if 'robot' in data
+        else _read_robot(DEFAULT_ROBOT, 'checker default robot')
+    )
     return ScenarioReading(
         name=name,
         description=description,
@@ -219,20 +233,26 @@ def read_scenario(data: Any) -> ScenarioReading:
             joint: math.radians(_number(value, f'locked_joints_deg.{joint}'))
             for joint, value in _joint_map(data.get('locked_joints_deg', {}), 'locked_joints_deg')
         },
-        q_initial_rad=tuple(map(math.radians, _numbers(data['q_initial_deg'], 'q_initial_deg',
-                                                       N_JOINTS))),
-        q_target_rad=tuple(map(math.radians, _numbers(data['q_target_deg'], 'q_target_deg',
-                                                      N_JOINTS))),
+        q_initial_rad=tuple(
+            map(math.radians, _numbers(data['q_initial_deg'], 'q_initial_deg', N_JOINTS))
+        ),
+        q_target_rad=tuple(
+            map(math.radians, _numbers(data['q_target_deg'], 'q_target_deg', N_JOINTS))
+        ),
         joint_limits_rad=tuple((math.radians(lo), math.radians(hi)) for lo, hi in limits_deg),
-        max_joint_speed_rad_s=math.radians(_optional(
-            data, 'max_joint_speed_deg_s', DEFAULT_MAX_JOINT_SPEED_DEG_S, positive=True)),
+        max_joint_speed_rad_s=math.radians(
+            _optional(data, 'max_joint_speed_deg_s', DEFAULT_MAX_JOINT_SPEED_DEG_S, positive=True)
+        ),
         goal_tolerance_m=_optional(data, 'goal_tolerance_m', DEFAULT_GOAL_TOLERANCE_M),
-        goal_joint_tolerance_rad=math.radians(_optional(
-            data, 'goal_joint_tolerance_deg', DEFAULT_GOAL_JOINT_TOLERANCE_DEG)),
+        goal_joint_tolerance_rad=math.radians(
+            _optional(data, 'goal_joint_tolerance_deg', DEFAULT_GOAL_JOINT_TOLERANCE_DEG)
+        ),
         safety_threshold_m=_optional(data, 'safety_threshold_m', DEFAULT_SAFETY_THRESHOLD_M),
         time_limit_s=_optional(data, 'time_limit_s', DEFAULT_TIME_LIMIT_S, positive=True),
-        obstacles=tuple(_read_obstacle(block, f'obstacles[{i}]')
-                        for i, block in enumerate(_list(data.get('obstacles', []), 'obstacles'))),
+        obstacles=tuple(
+            _read_obstacle(block, f'obstacles[{i}]')
+            for i, block in enumerate(_list(data.get('obstacles', []), 'obstacles'))
+        ),
         joint_failures=_read_failures(data.get('joint_failures', [])),
     )
 
@@ -247,11 +267,13 @@ def scenario_differences(expected: ScenarioReading, actual: ScenarioReading) -> 
     """
     out: list[str] = []
 
-    def compare(key: str, want: Sequence[float], got: Sequence[float], unit: str,
-                scale: float = 1.0) -> None:
+    def compare(
+        key: str, want: Sequence[float], got: Sequence[float], unit: str, scale: float = 1.0
+    ) -> None:
         if len(want) != len(got) or not all(
-                math.isclose(w, g, rel_tol=_MATCH_REL, abs_tol=_MATCH_ABS)
-                for w, g in zip(want, got, strict=False)):
+            math.isclose(w, g, rel_tol=_MATCH_REL, abs_tol=_MATCH_ABS)
+            for w, g in zip(want, got, strict=False)
+        ):
             shown_want = [round(v * scale, 9) for v in want]
             shown_got = [round(v * scale, 9) for v in got]
             out.append(f'{key}: {shown_got} {unit}, the original reads {shown_want} {unit}')
@@ -259,60 +281,99 @@ def scenario_differences(expected: ScenarioReading, actual: ScenarioReading) -> 
     deg = math.degrees(1.0)
     if expected.name != actual.name:
         out.append(f'name: {actual.name!r}, the original reads {expected.name!r}')
-    for i, (want, got) in enumerate(zip(expected.robot.dh_rows, actual.robot.dh_rows,
-                                        strict=True)):
-        compare(f'robot.dh_modified[{i}] (alpha, theta_offset)',
-                (want.alpha_rad, want.theta_offset_rad), (got.alpha_rad, got.theta_offset_rad),
-                'deg', deg)
+    for i, (want, got) in enumerate(
+        zip(expected.robot.dh_rows, actual.robot.dh_rows, strict=True)
+    ):
+        compare(
+            f'robot.dh_modified[{i}] (alpha, theta_offset)',
+            (want.alpha_rad, want.theta_offset_rad),
+            (got.alpha_rad, got.theta_offset_rad),
+            'deg',
+            deg,
+        )
         compare(f'robot.dh_modified[{i}] (a, d)', (want.a_m, want.d_m), (got.a_m, got.d_m), 'm')
-    compare('robot.segment_radius_m', expected.robot.segment_radius_m,
-            actual.robot.segment_radius_m, 'm')
+    compare(
+        'robot.segment_radius_m',
+        expected.robot.segment_radius_m,
+        actual.robot.segment_radius_m,
+        'm',
+    )
     compare('robot.tool_offset_m', expected.robot.tool_offset_m, actual.robot.tool_offset_m, 'm')
     if set(expected.locked_joints_rad) != set(actual.locked_joints_rad):
-        out.append(f'locked_joints_deg: joints {sorted(actual.locked_joints_rad)}, the original '
-                   f'locks {sorted(expected.locked_joints_rad)}')
+        out.append(
+            f'locked_joints_deg: joints {sorted(actual.locked_joints_rad)}, the original '
+            f'locks {sorted(expected.locked_joints_rad)}'
+        )
     for joint, value in expected.locked_joints_rad.items():
         if joint in actual.locked_joints_rad:
-            compare(f'locked_joints_deg.{joint}', (value,), (actual.locked_joints_rad[joint],),
-                    'deg', deg)
+            compare(
+                f'locked_joints_deg.{joint}',
+                (value,),
+                (actual.locked_joints_rad[joint],),
+                'deg',
+                deg,
+            )
     compare('q_initial_deg', expected.q_initial_rad, actual.q_initial_rad, 'deg', deg)
     compare('q_target_deg', expected.q_target_rad, actual.q_target_rad, 'deg', deg)
-    for joint, (want, got) in enumerate(zip(expected.joint_limits_rad, actual.joint_limits_rad,
-                                            strict=True), start=1):
+    for joint, (want, got) in enumerate(
+        zip(expected.joint_limits_rad, actual.joint_limits_rad, strict=True), start=1
+    ):
         compare(f'joint_limits_deg.{joint}', want, got, 'deg', deg)
-    compare('max_joint_speed_deg_s', (expected.max_joint_speed_rad_s,),
-            (actual.max_joint_speed_rad_s,), 'deg/s', deg)
+    compare(
+        'max_joint_speed_deg_s',
+        (expected.max_joint_speed_rad_s,),
+        (actual.max_joint_speed_rad_s,),
+        'deg/s',
+        deg,
+    )
     compare('goal_tolerance_m', (expected.goal_tolerance_m,), (actual.goal_tolerance_m,), 'm')
-    compare('goal_joint_tolerance_deg', (expected.goal_joint_tolerance_rad,),
-            (actual.goal_joint_tolerance_rad,), 'deg', deg)
-    compare('safety_threshold_m', (expected.safety_threshold_m,), (actual.safety_threshold_m,),
-            'm')
+    compare(
+        'goal_joint_tolerance_deg',
+        (expected.goal_joint_tolerance_rad,),
+        (actual.goal_joint_tolerance_rad,),
+        'deg',
+        deg,
+    )
+    compare(
+        'safety_threshold_m', (expected.safety_threshold_m,), (actual.safety_threshold_m,), 'm'
+    )
     compare('time_limit_s', (expected.time_limit_s,), (actual.time_limit_s,), 's')
     if len(expected.obstacles) != len(actual.obstacles):
-        out.append(f'obstacles: {len(actual.obstacles)} obstacles, the original has '
-                   f'{len(expected.obstacles)}')
+        out.append(
+            f'obstacles: {len(actual.obstacles)} obstacles, the original has '
+            f'{len(expected.obstacles)}'
+        )
     for i, (want, got) in enumerate(zip(expected.obstacles, actual.obstacles, strict=False)):
         key = f'obstacles[{i}]'
         if want.shape != got.shape:
             out.append(f'{key}.shape: {got.shape!r}, the original reads {want.shape!r}')
             continue
         for field in _OBSTACLE_KEYS[want.shape]:
-            compare(f'{key}.{field}', _as_tuple(getattr(want, field)),
-                    _as_tuple(getattr(got, field)), 'm')
+            compare(
+                f'{key}.{field}',
+                _as_tuple(getattr(want, field)),
+                _as_tuple(getattr(got, field)),
+                'm',
+            )
         compare(f'{key}.position_m', want.position_m, got.position_m, 'm')
         compare(f'{key}.velocity_m_s', want.velocity_m_s, got.velocity_m_s, 'm/s')
         if want.shape != 'sphere' and not np.allclose(
-                want.rotation, got.rotation, rtol=0.0, atol=_MATCH_ABS):
-            out.append(f'{key}.rpy_deg: {[round(math.degrees(v), 9) for v in got.rpy_rad]} deg '
-                       f'is another orientation than the original '
-                       f'{[round(math.degrees(v), 9) for v in want.rpy_rad]} deg')
+            want.rotation, got.rotation, rtol=0.0, atol=_MATCH_ABS
+        ):
+            out.append(
+                f'{key}.rpy_deg: {[round(math.degrees(v), 9) for v in got.rpy_rad]} deg '
+                f'is another orientation than the original '
+                f'{[round(math.degrees(v), 9) for v in want.rpy_rad]} deg'
+            )
     failures_want = sorted((f.joint, f.t_s) for f in expected.joint_failures)
     failures_got = sorted((f.joint, f.t_s) for f in actual.joint_failures)
     if [j for j, _ in failures_want] != [j for j, _ in failures_got] or not all(
-            math.isclose(w, g, abs_tol=_MATCH_ABS)
-            for (_, w), (_, g) in zip(failures_want, failures_got, strict=True)):
-        out.append(f'joint_failures: {failures_got} (joint, t_s), the original reads '
-                   f'{failures_want}')
+        math.isclose(w, g, abs_tol=_MATCH_ABS)
+        for (_, w), (_, g) in zip(failures_want, failures_got, strict=True)
+    ):
+        out.append(
+            f'joint_failures: {failures_got} (joint, t_s), the original reads {failures_want}'
+        )
     return out
 
 
@@ -326,24 +387,29 @@ def _read_robot(block: Any, where: str) -> RobotReading:
     _exact_mapping(block, _ROBOT_KEYS, where)
     rows_in = _list(block['dh_modified'], f'{where}.dh_modified')
     if len(rows_in) != N_JOINTS:
-        raise ScenarioReadError(f'{where}.dh_modified',
-                                f'needs {N_JOINTS} rows, got {len(rows_in)}')
+        raise ScenarioReadError(
+            f'{where}.dh_modified', f'needs {N_JOINTS} rows, got {len(rows_in)}'
+        )
     rows = []
     for i, row in enumerate(rows_in):
         key = f'{where}.dh_modified[{i}]'
         _exact_mapping(row, _DH_KEYS, key)
-        rows.append(DHRow(
-            alpha_rad=math.radians(_number(row['alpha_deg'], f'{key}.alpha_deg')),
-            a_m=_number(row['a_m'], f'{key}.a_m'),
-            theta_offset_rad=math.radians(_number(row['theta_offset_deg'],
-                                                  f'{key}.theta_offset_deg')),
-            d_m=_number(row['d_m'], f'{key}.d_m'),
-        ))
+        rows.append(
+            DHRow(
+                alpha_rad=math.radians(_number(row['alpha_deg'], f'{key}.alpha_deg')),
+                a_m=_number(row['a_m'], f'{key}.a_m'),
+                theta_offset_rad=math.radians(
+                    _number(row['theta_offset_deg'], f'{key}.theta_offset_deg')
+                ),
+                d_m=_number(row['d_m'], f'{key}.d_m'),
+            )
+        )
     radii = _numbers(block['segment_radius_m'], f'{where}.segment_radius_m', N_SEGMENTS)
     for k, radius in enumerate(radii):
         _non_negative(radius, f'{where}.segment_radius_m[{k}]')
-    return RobotReading(tuple(rows), tuple(radii),
-                        _vec3(block['tool_offset_m'], f'{where}.tool_offset_m'))
+    return RobotReading(
+        tuple(rows), tuple(radii), _vec3(block['tool_offset_m'], f'{where}.tool_offset_m')
+    )
 
 
 def _read_obstacle(block: Any, where: str) -> ObstacleReading:
@@ -359,11 +425,13 @@ def _read_obstacle(block: Any, where: str) -> ObstacleReading:
             raise ScenarioReadError(f'{where}.{key}', f'missing (required for a {shape})')
     radius = length = size = None
     if 'radius_m' in size_keys:
-        radius = _non_negative(_number(block['radius_m'], f'{where}.radius_m'),
-                               f'{where}.radius_m')
+        radius = _non_negative(
+            _number(block['radius_m'], f'{where}.radius_m'), f'{where}.radius_m'
+        )
     if 'length_m' in size_keys:
-        length = _non_negative(_number(block['length_m'], f'{where}.length_m'),
-                               f'{where}.length_m')
+        length = _non_negative(
+            _number(block['length_m'], f'{where}.length_m'), f'{where}.length_m'
+        )
     if 'size_m' in size_keys:
         size = _vec3(block['size_m'], f'{where}.size_m')
         for i, edge in enumerate(size):
@@ -374,7 +442,9 @@ def _read_obstacle(block: Any, where: str) -> ObstacleReading:
         position_m=_vec3(block['position_m'], f'{where}.position_m'),
         velocity_m_s=_vec3(block.get('velocity_m_s', [0.0, 0.0, 0.0]), f'{where}.velocity_m_s'),
         rpy_rad=(math.radians(roll), math.radians(pitch), math.radians(yaw)),
-        radius_m=radius, size_m=size, length_m=length,
+        radius_m=radius,
+        size_m=size,
+        length_m=length,
     )
 
 
@@ -431,8 +501,9 @@ def _joint_index(value: Any, key: str) -> int:
     if isinstance(value, str) and value.isascii() and value.strip().isdigit():
         value = int(value)
     if isinstance(value, bool) or not isinstance(value, int):
-        raise ScenarioReadError(key, f'joint index must be an integer 1..{N_JOINTS}, '
-                                     f'got {value!r}')
+        raise ScenarioReadError(
+            key, f'joint index must be an integer 1..{N_JOINTS}, got {value!r}'
+        )
     if not 1 <= value <= N_JOINTS:
         raise ScenarioReadError(key, f'joint index {value} outside 1..{N_JOINTS}')
     return value

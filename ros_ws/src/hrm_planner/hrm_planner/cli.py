@@ -66,7 +66,8 @@ def _raw_fields(path: Path) -> tuple[str, list[list[float]]]:
         isinstance(q_deg, list)
         and len(q_deg) == 7
         and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool)
+            isinstance(v, (int, float))
+            and not isinstance(v, bool)
             and -sys.float_info.max <= v <= sys.float_info.max  # finite, no int overflow
             for v in q_deg
         )

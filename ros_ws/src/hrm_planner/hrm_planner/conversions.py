@@ -45,20 +45,36 @@ def _quaternion(rotation: np.ndarray) -> Quaternion:
     trace = m[0, 0] + m[1, 1] + m[2, 2]
     if trace > 0.0:
         s = 2.0 * math.sqrt(trace + 1.0)
-        w, x, y, z = 0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, \
-            (m[1, 0] - m[0, 1]) / s
+        w, x, y, z = (
+            0.25 * s,
+            (m[2, 1] - m[1, 2]) / s,
+            (m[0, 2] - m[2, 0]) / s,
+            (m[1, 0] - m[0, 1]) / s,
+        )
     elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
         s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        w, x, y, z = (m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, \
-            (m[0, 2] + m[2, 0]) / s
+        w, x, y, z = (
+            (m[2, 1] - m[1, 2]) / s,
+            0.25 * s,
+            (m[0, 1] + m[1, 0]) / s,
+            (m[0, 2] + m[2, 0]) / s,
+        )
     elif m[1, 1] > m[2, 2]:
         s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        w, x, y, z = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, \
-            (m[1, 2] + m[2, 1]) / s
+        w, x, y, z = (
+            (m[0, 2] - m[2, 0]) / s,
+            (m[0, 1] + m[1, 0]) / s,
+            0.25 * s,
+            (m[1, 2] + m[2, 1]) / s,
+        )
     else:
         s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        w, x, y, z = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, \
-            (m[1, 2] + m[2, 1]) / s, 0.25 * s
+        w, x, y, z = (
+            (m[1, 0] - m[0, 1]) / s,
+            (m[0, 2] + m[2, 0]) / s,
+            (m[1, 2] + m[2, 1]) / s,
+            0.25 * s,
+        )
     return Quaternion(x=x, y=y, z=z, w=w)
 
 
@@ -87,9 +103,12 @@ def min_distance_msg(clearance_m: float) -> Float64:
 def tool_path_msg(points_m: np.ndarray, stamp: Time) -> Path:
     """nav_msgs/Path of the planned tool points (M, 3), identity orientation."""
     path = Path(header=_header(stamp))
-    path.poses = [PoseStamped(header=_header(stamp),
-                              pose=Pose(position=_point(p), orientation=Quaternion(w=1.0)))
-                  for p in np.asarray(points_m, dtype=float)]
+    path.poses = [
+        PoseStamped(
+            header=_header(stamp), pose=Pose(position=_point(p), orientation=Quaternion(w=1.0))
+        )
+        for p in np.asarray(points_m, dtype=float)
+    ]
     return path
 
 
@@ -106,16 +125,25 @@ def trajectory_msg(reference: Reference, stamp: Time, samples: int = 200) -> Joi
     for t_s in np.linspace(0.0, timing.duration_s, max(2, samples)):
         sigma, rate = timing.at(float(t_s))
         q_rad, dq_dsigma = reference.joint_path.at(sigma)
-        trajectory.points.append(JointTrajectoryPoint(
-            positions=[float(v) for v in q_rad],
-            velocities=[float(v) for v in dq_dsigma * rate],
-            time_from_start=_duration(float(t_s))))
+        trajectory.points.append(
+            JointTrajectoryPoint(
+                positions=[float(v) for v in q_rad],
+                velocities=[float(v) for v in dq_dsigma * rate],
+                time_from_start=_duration(float(t_s)),
+            )
+        )
     return trajectory
 
 
 def _marker(namespace: str, marker_id: int, kind: int, stamp: Time, color: ColorRGBA) -> Marker:
-    marker = Marker(header=_header(stamp), ns=namespace, id=marker_id, type=kind,
-                    action=Marker.ADD, color=color)
+    marker = Marker(
+        header=_header(stamp),
+        ns=namespace,
+        id=marker_id,
+        type=kind,
+        action=Marker.ADD,
+        color=color,
+    )
     marker.pose.orientation.w = 1.0
     return marker
 
@@ -163,11 +191,9 @@ def obstacle_markers(obstacles: Sequence[Obstacle], t_s: float, stamp: Time) -> 
             marker.scale = Vector3(x=2 * spec.radius_m, y=2 * spec.radius_m, z=spec.length_m)
             half_axis = obstacle.rotation[:, 2] * (0.5 * spec.length_m)
             for end, sign in enumerate((1.0, -1.0)):
-                cap = _marker('obstacles', 3 * i + 1 + end, Marker.SPHERE, stamp,
-                              OBSTACLE_COLOR)
+                cap = _marker('obstacles', 3 * i + 1 + end, Marker.SPHERE, stamp, OBSTACLE_COLOR)
                 cap.pose.position = _point(center + sign * half_axis)
-                cap.scale = Vector3(x=2 * spec.radius_m, y=2 * spec.radius_m,
-                                    z=2 * spec.radius_m)
+                cap.scale = Vector3(x=2 * spec.radius_m, y=2 * spec.radius_m, z=2 * spec.radius_m)
                 markers.append(cap)
         marker.pose.position = _point(center)
         marker.pose.orientation = orientation
@@ -175,8 +201,9 @@ def obstacle_markers(obstacles: Sequence[Obstacle], t_s: float, stamp: Time) -> 
     return markers
 
 
-def closest_point_markers(report: DistanceReport | None, stamp: Time,
-                          max_pairs: int = 8) -> list[Marker]:
+def closest_point_markers(
+    report: DistanceReport | None, stamp: Time, max_pairs: int = 8
+) -> list[Marker]:
     """Arrow from the obstacle's closest point to the segment's for each pair under the
     threshold (namespace 'closest'); a DELETEALL first clears the arrows of the last report."""
     clear = Marker(header=_header(stamp), ns='closest', action=Marker.DELETEALL)
@@ -196,10 +223,10 @@ def marker_array(markers: Sequence[Marker]) -> MarkerArray:
     return MarkerArray(markers=list(markers))
 
 
-def diagnostics_msg(stamp: Time, name: str, hardware_id: str, level: bytes, message: str,
-                    values: dict[str, object]) -> DiagnosticArray:
+def diagnostics_msg(
+    stamp: Time, name: str, hardware_id: str, level: bytes, message: str, values: dict[str, object]
+) -> DiagnosticArray:
     """A one-status DiagnosticArray; values are shown with str()."""
-    status = DiagnosticStatus(level=level, name=name, message=message,
-                              hardware_id=hardware_id)
+    status = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id)
     status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
     return DiagnosticArray(header=Header(stamp=stamp), status=[status])

@@ -109,8 +109,9 @@ def _flipped_unit(coal_normal: np.ndarray) -> np.ndarray | None:
     return None
 
 
-def _fallback_normal(axis_point_minus_obstacle_point: np.ndarray,
-                     obstacle_center_to_segment: np.ndarray) -> np.ndarray:
+def _fallback_normal(
+    axis_point_minus_obstacle_point: np.ndarray, obstacle_center_to_segment: np.ndarray
+) -> np.ndarray:
     """Closest axis point minus the obstacle witness point (deep penetration, zero distance);
     else the obstacle-center-to-segment direction; else +x."""
     for direction in (axis_point_minus_obstacle_point, obstacle_center_to_segment):
@@ -123,12 +124,12 @@ def _fallback_normal(axis_point_minus_obstacle_point: np.ndarray,
 class _IndexBase:
     """Shared construction and argument checks of the three indices."""
 
-    def __init__(self, radii_m: Sequence[float], obstacles: Obstacles,
-                 threshold_m: float) -> None:
+    def __init__(self, radii_m: Sequence[float], obstacles: Obstacles, threshold_m: float) -> None:
         radii = np.array(radii_m, dtype=float)
         if radii.shape != (N_SEGMENTS,) or not np.all(np.isfinite(radii)) or np.any(radii < 0):
             raise DistanceIndexError(
-                'radii_m', f'needs {N_SEGMENTS} finite radii >= 0, got {radii}')
+                'radii_m', f'needs {N_SEGMENTS} finite radii >= 0, got {radii}'
+            )
         if not math.isfinite(threshold_m) or threshold_m < 0.0:
             raise DistanceIndexError('threshold_m', f'must be finite and >= 0, got {threshold_m}')
         self.radii_m = radii
@@ -143,10 +144,12 @@ class _IndexBase:
     def _check_points(self, p_a_m: np.ndarray, p_b_m: np.ndarray) -> None:
         if p_a_m.shape != (N_SEGMENTS, 3) or p_b_m.shape != (N_SEGMENTS, 3):
             raise DistanceIndexError(
-                'p_a_m/p_b_m', f'need shape ({N_SEGMENTS}, 3), got {p_a_m.shape}/{p_b_m.shape}')
+                'p_a_m/p_b_m', f'need shape ({N_SEGMENTS}, 3), got {p_a_m.shape}/{p_b_m.shape}'
+            )
 
-    def _report(self, pairs: list[ClosestPair], calls: int, candidates: int,
-                least: float = math.inf) -> DistanceReport:
+    def _report(
+        self, pairs: list[ClosestPair], calls: int, candidates: int, least: float = math.inf
+    ) -> DistanceReport:
         """Report the pairs under the threshold; `least` bounds the clearance of pairs left out."""
         if not pairs:
             return DistanceReport((), math.inf, True, calls, candidates, least)
@@ -170,14 +173,16 @@ class PreselectedDistanceIndex(_IndexBase):
         self._inflation_m = (moving + self.threshold_m)[:, None]  # (7, 1)
         # per segment (0..7) and obstacle: pairs whose segment axis is at least this far from the
         # obstacle's frame origin cannot be under the threshold
-        self._sphere_reach_m = (self.radii_m[:, None] + self.threshold_m
-                                + self.obstacles.bounding_radii_m[None, :]).tolist()
+        self._sphere_reach_m = (
+            self.radii_m[:, None] + self.threshold_m + self.obstacles.bounding_radii_m[None, :]
+        ).tolist()
         self._capsules = [coal.Capsule(float(r), 0.0) for r in self.radii_m]
         self._world_T_segment = coal.Transform3s()
         self._geometries = [o.geometry for o in self.obstacles.obstacles]
         # sphere radius [m] per obstacle, None for the shapes coal measures
-        self._sphere_radii_m = [o.spec.radius_m if o.spec.shape == 'sphere' else None
-                                for o in self.obstacles.obstacles]
+        self._sphere_radii_m = [
+            o.spec.radius_m if o.spec.shape == 'sphere' else None for o in self.obstacles.obstacles
+        ]
         self._segment_radii_m = self.radii_m.tolist()
         self._world_T_obstacle = [o.transform_at(0.0) for o in self.obstacles.obstacles]
         self._moving = [o.is_moving for o in self.obstacles.obstacles]
@@ -206,8 +211,12 @@ class PreselectedDistanceIndex(_IndexBase):
         pairs: list[ClosestPair] = []
         calls = 0
         frame_segment = -1
-        for s, j, center in zip((rows + FIRST_MOVING_SEGMENT).tolist(), obstacles.tolist(),
-                                centers[obstacles].tolist(), strict=True):
+        for s, j, center in zip(
+            (rows + FIRST_MOVING_SEGMENT).tolist(),
+            obstacles.tolist(),
+            centers[obstacles].tolist(),
+            strict=True,
+        ):
             offset = _axis_offset(starts[s], ends[s], center)
             if offset[4] >= reach_m[s][j]:
                 continue  # the bounding sphere is a threshold away: so is the obstacle
@@ -218,8 +227,11 @@ class PreselectedDistanceIndex(_IndexBase):
                 if clearance >= threshold:
                     least = min(least, clearance)
                 else:
-                    pairs.append(self._sphere_pair(s, j, clearance, offset, starts[s], ends[s],
-                                                   center, sphere_radius_m))
+                    pairs.append(
+                        self._sphere_pair(
+                            s, j, clearance, offset, starts[s], ends[s], center, sphere_radius_m
+                        )
+                    )
                 continue
             if s != frame_segment:
                 frame_segment = s
@@ -234,31 +246,55 @@ class PreselectedDistanceIndex(_IndexBase):
                 world_T_obstacle.setTranslation(centers[j])
             segment_T_obstacle = world_T_segment.inverseTimes(world_T_obstacle)
             result.clear()
-            clearance = coal.distance(capsule, self._identity, self._geometries[j],
-                                      segment_T_obstacle, self._request, result)
+            clearance = coal.distance(
+                capsule,
+                self._identity,
+                self._geometries[j],
+                segment_T_obstacle,
+                self._request,
+                result,
+            )
             if clearance >= threshold:
                 least = min(least, clearance)
                 continue
             p_obstacle = result.getNearestPoint2()  # segment frame
             normal = _flipped_unit(result.normal)  # segment frame, obstacle -> segment
             if normal is None:
-                axis_point = np.array([0.0, 0.0, min(max(p_obstacle[2], -half_length),
-                                                     half_length)])
-                normal = _fallback_normal(axis_point - p_obstacle,
-                                          -segment_T_obstacle.getTranslation())
-            pairs.append(ClosestPair(
-                s, j, float(clearance), world_T_segment.transform(result.getNearestPoint1()),
-                world_T_segment.transform(p_obstacle), rotation @ normal))
+                axis_point = np.array(
+                    [0.0, 0.0, min(max(p_obstacle[2], -half_length), half_length)]
+                )
+                normal = _fallback_normal(
+                    axis_point - p_obstacle, -segment_T_obstacle.getTranslation()
+                )
+            pairs.append(
+                ClosestPair(
+                    s,
+                    j,
+                    float(clearance),
+                    world_T_segment.transform(result.getNearestPoint1()),
+                    world_T_segment.transform(p_obstacle),
+                    rotation @ normal,
+                )
+            )
         if not pairs:
             return DistanceReport((), math.inf, True, calls, candidates, least)
         pairs.sort(key=_PAIR_ORDER)
         closest_m = pairs[0].clearance_m
-        return DistanceReport(tuple(pairs), closest_m, False, calls, candidates,
-                              min(least, closest_m))
+        return DistanceReport(
+            tuple(pairs), closest_m, False, calls, candidates, min(least, closest_m)
+        )
 
-    def _sphere_pair(self, s: int, j: int, clearance_m: float,
-                     offset: tuple[float, float, float, float, float], start: list[float],
-                     end: list[float], center: list[float], sphere_radius_m: float) -> ClosestPair:
+    def _sphere_pair(
+        self,
+        s: int,
+        j: int,
+        clearance_m: float,
+        offset: tuple[float, float, float, float, float],
+        start: list[float],
+        end: list[float],
+        center: list[float],
+        sphere_radius_m: float,
+    ) -> ClosestPair:
         """Segment s and sphere j in closed form: the normal runs from the sphere center to the
         closest axis point (coal's choice: the segment frame's x axis when they coincide), the
         witness points are a radius from each along it."""
@@ -273,16 +309,21 @@ class PreselectedDistanceIndex(_IndexBase):
         r = self._segment_radii_m[s]
         cx, cy, cz = center
         return ClosestPair(
-            s, j, clearance_m, np.array([px - r * nx, py - r * ny, pz - r * nz]),
-            np.array([cx + sphere_radius_m * nx, cy + sphere_radius_m * ny,
-                      cz + sphere_radius_m * nz]), np.array([nx, ny, nz]))
+            s,
+            j,
+            clearance_m,
+            np.array([px - r * nx, py - r * ny, pz - r * nz]),
+            np.array(
+                [cx + sphere_radius_m * nx, cy + sphere_radius_m * ny, cz + sphere_radius_m * nz]
+            ),
+            np.array([nx, ny, nz]),
+        )
 
 
 class BruteForceDistanceIndex(_IndexBase):
     """Every moving segment against every obstacle, exact, in world coordinates: the reference."""
 
-    def __init__(self, radii_m: Sequence[float], obstacles: Obstacles,
-                 threshold_m: float) -> None:
+    def __init__(self, radii_m: Sequence[float], obstacles: Obstacles, threshold_m: float) -> None:
         super().__init__(radii_m, obstacles, threshold_m)
         self._capsules = [coal.Capsule(float(r), 0.0) for r in self.radii_m]
 
@@ -297,20 +338,26 @@ class BruteForceDistanceIndex(_IndexBase):
             capsule.halfLength = half_length
             segment_pose = coal.Transform3s(rotation, center)
             axis_a, axis = p_a_m[s], p_b_m[s] - p_a_m[s]
-            for j, (obstacle, pose) in enumerate(zip(self.obstacles.obstacles, transforms,
-                                                     strict=True)):
+            for j, (obstacle, pose) in enumerate(
+                zip(self.obstacles.obstacles, transforms, strict=True)
+            ):
                 result = self._result
                 result.clear()
-                clearance = coal.distance(capsule, segment_pose, obstacle.geometry, pose,
-                                          self._request, result)
+                clearance = coal.distance(
+                    capsule, segment_pose, obstacle.geometry, pose, self._request, result
+                )
                 p_obstacle = result.getNearestPoint2()
                 normal = _flipped_unit(result.normal)
                 if normal is None:
                     axis_point = axis_a + axis * _segment_parameter(axis_a, axis, p_obstacle)
-                    normal = _fallback_normal(axis_point - p_obstacle,
-                                              center - pose.getTranslation())
-                pairs.append(ClosestPair(s, j, float(clearance), result.getNearestPoint1(),
-                                         p_obstacle, normal))
+                    normal = _fallback_normal(
+                        axis_point - p_obstacle, center - pose.getTranslation()
+                    )
+                pairs.append(
+                    ClosestPair(
+                        s, j, float(clearance), result.getNearestPoint1(), p_obstacle, normal
+                    )
+                )
         pairs.sort(key=_PAIR_ORDER)
         return pairs
 
@@ -325,8 +372,9 @@ class BruteForceDistanceIndex(_IndexBase):
         return pairs[0].clearance_m if pairs else math.inf
 
 
-def _axis_offset(start: list[float], end: list[float],
-                 point: list[float]) -> tuple[float, float, float, float, float]:
+def _axis_offset(
+    start: list[float], end: list[float], point: list[float]
+) -> tuple[float, float, float, float, float]:
     """(u, ex, ey, ez, |e|): the point start + u (end - start), u in [0, 1], of the segment
     closest to `point`, and the offset e [m] from it to the point; plain float arithmetic."""
     ax, ay, az = start
@@ -352,16 +400,28 @@ class MarkerPointDistanceIndex(_IndexBase):
     every marker against every obstacle (no pre-selection). Never below the true clearance, and
     above it by at most half the marker spacing."""
 
-    def __init__(self, radii_m: Sequence[float], obstacles: Obstacles,
-                 threshold_m: float, markers_per_segment: int = 10) -> None:
+    def __init__(
+        self,
+        radii_m: Sequence[float],
+        obstacles: Obstacles,
+        threshold_m: float,
+        markers_per_segment: int = 10,
+    ) -> None:
         super().__init__(radii_m, obstacles, threshold_m)
-        if isinstance(markers_per_segment, bool) or not isinstance(markers_per_segment, int) or (
-                markers_per_segment < 1):
+        if (
+            isinstance(markers_per_segment, bool)
+            or not isinstance(markers_per_segment, int)
+            or (markers_per_segment < 1)
+        ):
             raise DistanceIndexError(
-                'markers_per_segment', f'must be an integer >= 1, got {markers_per_segment!r}')
+                'markers_per_segment', f'must be an integer >= 1, got {markers_per_segment!r}'
+            )
         self.markers_per_segment = markers_per_segment
-        self._fractions = (np.linspace(0.0, 1.0, markers_per_segment) if markers_per_segment > 1
-                           else np.array([0.5]))
+        self._fractions = (
+            np.linspace(0.0, 1.0, markers_per_segment)
+            if markers_per_segment > 1
+            else np.array([0.5])
+        )
         self._spheres = [coal.Sphere(float(r)) for r in self.radii_m]
         self._marker_pose = coal.Transform3s()
 
@@ -375,23 +435,27 @@ class MarkerPointDistanceIndex(_IndexBase):
         for s in range(FIRST_MOVING_SEGMENT, N_SEGMENTS):
             markers = p_a_m[s] + self._fractions[:, None] * (p_b_m[s] - p_a_m[s])  # (m, 3)
             sphere = self._spheres[s]
-            for j, (obstacle, pose) in enumerate(zip(self.obstacles.obstacles, transforms,
-                                                     strict=True)):
+            for j, (obstacle, pose) in enumerate(
+                zip(self.obstacles.obstacles, transforms, strict=True)
+            ):
                 best: ClosestPair | None = None
                 for marker in markers:
                     self._marker_pose.setTranslation(marker)
                     result.clear()
-                    clearance = coal.distance(sphere, self._marker_pose, obstacle.geometry, pose,
-                                              self._request, result)
+                    clearance = coal.distance(
+                        sphere, self._marker_pose, obstacle.geometry, pose, self._request, result
+                    )
                     calls += 1
                     if best is None or clearance < best.clearance_m:
                         p_obstacle = result.getNearestPoint2()
                         normal = _flipped_unit(result.normal)
                         if normal is None:
-                            normal = _fallback_normal(marker - p_obstacle,
-                                                      marker - pose.getTranslation())
-                        best = ClosestPair(s, j, float(clearance), result.getNearestPoint1(),
-                                           p_obstacle, normal)
+                            normal = _fallback_normal(
+                                marker - p_obstacle, marker - pose.getTranslation()
+                            )
+                        best = ClosestPair(
+                            s, j, float(clearance), result.getNearestPoint1(), p_obstacle, normal
+                        )
                 if best is not None:
                     pairs.append(best)
         return self._report(pairs, calls, len(pairs))

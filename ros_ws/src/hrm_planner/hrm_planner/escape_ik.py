@@ -54,7 +54,8 @@ class CriticalPoints:
         if self.normal_rows.shape[0] != count or self.obstacle_normal_speeds_m_s.shape != (count,):
             raise ValueError(
                 f'CriticalPoints needs one row and one speed per clearance ({count}), got rows '
-                f'{self.normal_rows.shape} and speeds {self.obstacle_normal_speeds_m_s.shape}')
+                f'{self.normal_rows.shape} and speeds {self.obstacle_normal_speeds_m_s.shape}'
+            )
 
     def __len__(self) -> int:
         return len(self.clearances_m)
@@ -74,8 +75,9 @@ def damped_pinv(A: np.ndarray, singular_floor: float, damping_max: float) -> np.
     gram = A @ A.T
     if m > 3:
         s_min_sq = float(np.linalg.eigvalsh(gram)[0])
-        return np.linalg.solve(gram + _damping_sq(s_min_sq, singular_floor, damping_max)
-                               * np.eye(m), A).T
+        return np.linalg.solve(
+            gram + _damping_sq(s_min_sq, singular_floor, damping_max) * np.eye(m), A
+        ).T
     g = gram.tolist()
     if m == 1:
         s_min_sq = g[0][0]
@@ -120,11 +122,13 @@ def _inverse_symmetric_3(g: list[list[float]], diagonal_add: float) -> np.ndarra
     c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
     c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
     inv_det = 1.0 / (a * c00 + b * c01 + c * c02)
-    return np.array([
-        [c00 * inv_det, c01 * inv_det, c02 * inv_det],
-        [c01 * inv_det, c11 * inv_det, c12 * inv_det],
-        [c02 * inv_det, c12 * inv_det, c22 * inv_det],
-    ])
+    return np.array(
+        [
+            [c00 * inv_det, c01 * inv_det, c02 * inv_det],
+            [c01 * inv_det, c11 * inv_det, c12 * inv_det],
+            [c02 * inv_det, c12 * inv_det, c22 * inv_det],
+        ]
+    )
 
 
 def activation(clearance_m: float, threshold_m: float) -> float:
@@ -170,8 +174,9 @@ def clearance_rate_floors(critical: CriticalPoints, gains: EscapeGains) -> np.nd
     -k (d - d_stop) at contact.
     """
     margins_m = np.array(critical.clearances_m) - gains.stop_distance_m
-    weights = np.array([max(activation(d, gains.threshold_m), 1e-12)
-                        for d in critical.clearances_m])
+    weights = np.array(
+        [max(activation(d, gains.threshold_m), 1e-12) for d in critical.clearances_m]
+    )
     return -gains.damper_gain_1_s * margins_m / weights + critical.obstacle_normal_speeds_m_s
 
 

@@ -69,8 +69,9 @@ class ArmKinematics:
         self._origins_m = np.zeros((N_SEGMENTS + 1, 3))  # frames 0..7 and the tool point
         # Views of data's translations of frames 1..7 and of the tool point, and of its world
         # Jacobian (Pinocchio writes them in place): update copies them with one call.
-        self._translations_m = [self.data.oMi[joint_id].translation
-                                for joint_id in range(1, N_JOINTS + 1)]
+        self._translations_m = [
+            self.data.oMi[joint_id].translation for joint_id in range(1, N_JOINTS + 1)
+        ]
         self._translations_m.append(self.data.oMf[self.tool_frame_id].translation)
         self._origins_out = self._origins_m[1:].reshape(-1)  # (24,) view of frames 1..8
         # Column i: joint i's twist in the world frame at the world origin, [v; w] (6, 7).
@@ -121,8 +122,12 @@ class ArmKinematics:
         out[:, :segment_index] = linear
         return out
 
-    def normal_rows(self, segment_indices: Sequence[int], points_world_m: Sequence[np.ndarray],
-                    normals_world: Sequence[np.ndarray]) -> np.ndarray:
+    def normal_rows(
+        self,
+        segment_indices: Sequence[int],
+        points_world_m: Sequence[np.ndarray],
+        normals_world: Sequence[np.ndarray],
+    ) -> np.ndarray:
         """n^T J (c, 7) of c points, each attached to its segment (as `point_jacobian`), with a
         direction n each: the point's speed along n per joint velocity.
 

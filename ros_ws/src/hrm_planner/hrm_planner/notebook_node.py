@@ -116,11 +116,14 @@ class NotebookConfig:
     vision_timeout_s: float
 
 
-def _float(description: str, low: float, high: float, read_only: bool = False
-           ) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description, read_only=read_only,
-                               floating_point_range=[FloatingPointRange(
-                                   from_value=low, to_value=high, step=0.0)])
+def _float(
+    description: str, low: float, high: float, read_only: bool = False
+) -> ParameterDescriptor:
+    return ParameterDescriptor(
+        description=description,
+        read_only=read_only,
+        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
+    )
 
 
 TARGET_SOURCES = ('scenario', 'vision')
@@ -134,42 +137,61 @@ class NotebookPlannerNode(RigNode):
         super().__init__(node_name, **node_kwargs)
         self.node_time = NodeTime(self, thread_calls=True)
         self.config = self._read_config()
-        self.link_faults = LinkFaultParameters(self, (UDP_CONSOLE_TO_NOTEBOOK,
-                                                      UDP_INSPECTION_TO_NOTEBOOK))
+        self.link_faults = LinkFaultParameters(
+            self, (UDP_CONSOLE_TO_NOTEBOOK, UDP_INSPECTION_TO_NOTEBOOK)
+        )
         key = load_key(self.config.key_file)
-        self.session = NotebookSession(key, self.config.session, PlannerConfig(
-            control_period_s=self.config.session.control_period_s,
-            command_speed_fraction=self.config.command_speed_fraction))
+        self.session = NotebookSession(
+            key,
+            self.config.session,
+            PlannerConfig(
+                control_period_s=self.config.session.control_period_s,
+                command_speed_fraction=self.config.command_speed_fraction,
+            ),
+        )
         # Planning runs in a worker process: seconds of CPU that would otherwise fight the
         # executor thread for the GIL (and it can use another core). At a lower CPU priority:
         # planning has no deadline, the rig's bus frames do.
-        self._pool = ProcessPoolExecutor(max_workers=1,
-                                         mp_context=multiprocessing.get_context('spawn'),
-                                         initializer=os.nice, initargs=(PLANNER_NICENESS,))
+        self._pool = ProcessPoolExecutor(
+            max_workers=1,
+            mp_context=multiprocessing.get_context('spawn'),
+            initializer=os.nice,
+            initargs=(PLANNER_NICENESS,),
+        )
         # Start the worker now: a spawned interpreter takes most of a second to import the
         # planner, which would otherwise delay the first task's answer.
         self._pool.submit(worker_ready)
         clock = self.node_time
         self._plans_in_flight = 0
         self._tick_waits_for_rest = False  # lockstep: a tick deferred until the rest is planned
-        clock.on_admitted(lambda after_ns: self.session.set_sender_id(
-            session_sender_id(self.get_name(), after_ns)))
+        clock.on_admitted(
+            lambda after_ns: self.session.set_sender_id(
+                session_sender_id(self.get_name(), after_ns)
+            )
+        )
         self._to_inspection = clock.publisher(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION)
         self._to_console = clock.publisher(UInt8MultiArray, UDP_NOTEBOOK_TO_CONSOLE)
         self._description_pub = self.create_publisher(
-            String, ROBOT_DESCRIPTION_TOPIC, topic_qos(ROBOT_DESCRIPTION_TOPIC))
-        self._path_pub = self.create_publisher(PathMsg, PLANNER_TOOL_PATH_TOPIC,
-                                               topic_qos(PLANNER_TOOL_PATH_TOPIC))
-        self._trajectory_pub = self.create_publisher(JointTrajectory, PLANNER_TRAJECTORY_TOPIC,
-                                                     topic_qos(PLANNER_TRAJECTORY_TOPIC))
-        self._distance_pub = self.create_publisher(Float64, MIN_DISTANCE_TOPIC,
-                                                   topic_qos(MIN_DISTANCE_TOPIC))
-        self._marker_pub = self.create_publisher(MarkerArray, PLANNER_MARKERS_TOPIC,
-                                                 topic_qos(PLANNER_MARKERS_TOPIC))
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                                      topic_qos(DIAGNOSTICS_TOPIC))
-        self._task_pub = self.create_publisher(String, PLANNER_TASK_TOPIC,
-                                               topic_qos(PLANNER_TASK_TOPIC))
+            String, ROBOT_DESCRIPTION_TOPIC, topic_qos(ROBOT_DESCRIPTION_TOPIC)
+        )
+        self._path_pub = self.create_publisher(
+            PathMsg, PLANNER_TOOL_PATH_TOPIC, topic_qos(PLANNER_TOOL_PATH_TOPIC)
+        )
+        self._trajectory_pub = self.create_publisher(
+            JointTrajectory, PLANNER_TRAJECTORY_TOPIC, topic_qos(PLANNER_TRAJECTORY_TOPIC)
+        )
+        self._distance_pub = self.create_publisher(
+            Float64, MIN_DISTANCE_TOPIC, topic_qos(MIN_DISTANCE_TOPIC)
+        )
+        self._marker_pub = self.create_publisher(
+            MarkerArray, PLANNER_MARKERS_TOPIC, topic_qos(PLANNER_MARKERS_TOPIC)
+        )
+        self._diagnostics_pub = self.create_publisher(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC)
+        )
+        self._task_pub = self.create_publisher(
+            String, PLANNER_TASK_TOPIC, topic_qos(PLANNER_TASK_TOPIC)
+        )
         self._task_shown: tuple[int, int, float | None] | None = None
         self._loaded_s = 0.0
         self._loaded_scenario: Scenario | None = None  # as uploaded: the world the VR shows
@@ -177,99 +199,176 @@ class NotebookPlannerNode(RigNode):
         # the wall deadline of that wait
         self._vision_wait: tuple[LoadRequest, float, float] | None = None
         if self.config.target_source == 'vision':
-            self.create_subscription(String, VISION_TARGET_TOPIC, self._on_estimate,
-                                     topic_qos(VISION_TARGET_TOPIC))
+            self.create_subscription(
+                String, VISION_TARGET_TOPIC, self._on_estimate, topic_qos(VISION_TARGET_TOPIC)
+            )
             self.create_timer(0.2, self._check_vision_timeout)
-        clock.subscription(UInt8MultiArray, UDP_CONSOLE_TO_NOTEBOOK,
-                           self.link_faults.wrap(UDP_CONSOLE_TO_NOTEBOOK, self._on_operator))
-        clock.subscription(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK,
-                           self.link_faults.wrap(UDP_INSPECTION_TO_NOTEBOOK, self._on_telemetry))
+        clock.subscription(
+            UInt8MultiArray,
+            UDP_CONSOLE_TO_NOTEBOOK,
+            self.link_faults.wrap(UDP_CONSOLE_TO_NOTEBOOK, self._on_operator),
+        )
+        clock.subscription(
+            UInt8MultiArray,
+            UDP_INSPECTION_TO_NOTEBOOK,
+            self.link_faults.wrap(UDP_INSPECTION_TO_NOTEBOOK, self._on_telemetry),
+        )
         clock.every(self.config.session.control_period_s, self._on_control)
         clock.every(self.config.marker_period_s, self._on_markers)
         clock.every(self.config.diagnostics_period_s, self._on_diagnostics)
         self._robot = default_robot_spec()
         self._kinematics = ArmKinematics(self._robot)
-        self._publish_description(self._robot, np.radians([DEFAULT_JOINT_LIMIT_DEG] * 7),
-                                  math.radians(DEFAULT_MAX_JOINT_SPEED_DEG_S))
+        self._publish_description(
+            self._robot,
+            np.radians([DEFAULT_JOINT_LIMIT_DEG] * 7),
+            math.radians(DEFAULT_MAX_JOINT_SPEED_DEG_S),
+        )
         self._last_h_dmin_m = math.inf
         self._step_wall_s: list[float] = []
         self._ticks = 0
         self.get_logger().info(
             f'notebook ready: control period {self.config.session.control_period_s:g} s, '
-            f'operator key {self.config.key_file}')
+            f'operator key {self.config.key_file}'
+        )
 
     def _read_config(self) -> NotebookConfig:
         key_file = self.declare_parameter(
-            'key_file', '', ParameterDescriptor(
+            'key_file',
+            '',
+            ParameterDescriptor(
                 description='operator HMAC key file (hex, mode 600); empty: $HRM_KEY_FILE or '
-                            f'{DEFAULT_KEY_FILE}', read_only=True)).value
+                f'{DEFAULT_KEY_FILE}',
+                read_only=True,
+            ),
+        ).value
         period = self.declare_parameter(
-            'control_period_s', 0.05, _float('control step of the closed loop [s, sim time]',
-                                             0.001, 1.0, read_only=True)).value
+            'control_period_s',
+            0.05,
+            _float('control step of the closed loop [s, sim time]', 0.001, 1.0, read_only=True),
+        ).value
         timeout = self.declare_parameter(
-            'telemetry_timeout_s', 0.15, _float(
-                'joint telemetry older than this [s] is stale: the arm holds', 0.001, 60.0)).value
+            'telemetry_timeout_s',
+            0.15,
+            _float('joint telemetry older than this [s] is stale: the arm holds', 0.001, 60.0),
+        ).value
         status_period = self.declare_parameter(
-            'status_period_s', 0.2, _float('period of STATUS to the console [s]', 0.001,
-                                           60.0)).value
+            'status_period_s', 0.2, _float('period of STATUS to the console [s]', 0.001, 60.0)
+        ).value
         tolerance_deg = self.declare_parameter(
-            'start_tolerance_deg', 1.0, _float(
-                'START is refused when a joint is further than this from the task\'s initial '
-                'configuration [deg]', 0.0, 180.0)).value
+            'start_tolerance_deg',
+            1.0,
+            _float(
+                "START is refused when a joint is further than this from the task's initial "
+                'configuration [deg]',
+                0.0,
+                180.0,
+            ),
+        ).value
         lead = self.declare_parameter(
-            'command_lead_s', 0.05, _float(
-                'position command = measured + velocity * this [s]', 0.0, 1.0)).value
+            'command_lead_s',
+            0.05,
+            _float('position command = measured + velocity * this [s]', 0.0, 1.0),
+        ).value
         rig_run_timeout = self.declare_parameter(
-            'rig_run_timeout_s', 2.0, _float(
-                'after START, the rig must report RUN within this [s] or the task fails', 0.001,
-                60.0)).value
+            'rig_run_timeout_s',
+            2.0,
+            _float(
+                'after START, the rig must report RUN within this [s] or the task fails',
+                0.001,
+                60.0,
+            ),
+        ).value
         operator_timeout = self.declare_parameter(
-            'operator_timeout_s', 1.0, _float(
+            'operator_timeout_s',
+            1.0,
+            _float(
                 'operator deadman: a running task whose console sends heartbeats pauses (the arm '
                 'holds) after this long without an operator datagram [s, sim time]; 0 disables',
-                0.0, 60.0, read_only=True)).value
+                0.0,
+                60.0,
+                read_only=True,
+            ),
+        ).value
         marker_period = self.declare_parameter(
-            'marker_period_s', 0.2, _float('period of the marker array [s]', 0.01, 60.0)).value
+            'marker_period_s', 0.2, _float('period of the marker array [s]', 0.01, 60.0)
+        ).value
         diagnostics_period = self.declare_parameter(
-            'diagnostics_period_s', 1.0, _float('period of /diagnostics [s]', 0.05, 60.0)).value
+            'diagnostics_period_s', 1.0, _float('period of /diagnostics [s]', 0.05, 60.0)
+        ).value
         speed_fraction = self.declare_parameter(
-            'command_speed_fraction', 0.97, _float(
+            'command_speed_fraction',
+            0.97,
+            _float(
                 'joint commands stay below this fraction of the scenario speed limit, a margin '
-                'for sampling jitter and servo lag in the measured speeds', 0.5, 1.0,
-                read_only=True)).value
+                'for sampling jitter and servo lag in the measured speeds',
+                0.5,
+                1.0,
+                read_only=True,
+            ),
+        ).value
         samples = self.declare_parameter(
-            'trajectory_samples', 200, ParameterDescriptor(
-                description='points of the published JointTrajectory', integer_range=[
-                    IntegerRange(from_value=2, to_value=10000, step=1)])).value
+            'trajectory_samples',
+            200,
+            ParameterDescriptor(
+                description='points of the published JointTrajectory',
+                integer_range=[IntegerRange(from_value=2, to_value=10000, step=1)],
+            ),
+        ).value
         target_source = self.declare_parameter(
-            'target_source', 'scenario', ParameterDescriptor(
+            'target_source',
+            'scenario',
+            ParameterDescriptor(
                 description="where a task's target state comes from: 'scenario' (the VR "
-                            "method: the virtual model's target state, as uploaded) or "
-                            "'vision' (the machine-vision baseline: the vision node's estimate "
-                            'from the end camera, mark points + PnP + IK)',
-                read_only=True)).value
+                "method: the virtual model's target state, as uploaded) or "
+                "'vision' (the machine-vision baseline: the vision node's estimate "
+                'from the end camera, mark points + PnP + IK)',
+                read_only=True,
+            ),
+        ).value
         if target_source not in TARGET_SOURCES:
             raise ConfigError('target_source', target_source, f'one of {TARGET_SOURCES}')
         frame_period = self.declare_parameter(
-            'camera_frame_period_s', 0.1, _float(
+            'camera_frame_period_s',
+            0.1,
+            _float(
                 "the end camera's frame_period_s [s, sim time]: with target_source 'vision' "
-                'the notebook waits for the frame after the upload', 0.01, 1.0,
-                read_only=True)).value
+                'the notebook waits for the frame after the upload',
+                0.01,
+                1.0,
+                read_only=True,
+            ),
+        ).value
         vision_timeout = self.declare_parameter(
-            'vision_timeout_s', 10.0, _float(
+            'vision_timeout_s',
+            10.0,
+            _float(
                 "with target_source 'vision': a task whose target estimate has not come within "
-                'this [s, wall time] is refused', 0.1, 600.0, read_only=True)).value
+                'this [s, wall time] is refused',
+                0.1,
+                600.0,
+                read_only=True,
+            ),
+        ).value
         session = SessionConfig(
-            control_period_s=float(period), telemetry_timeout_s=float(timeout),
+            control_period_s=float(period),
+            telemetry_timeout_s=float(timeout),
             status_period_s=float(status_period),
             start_tolerance_rad=math.radians(float(tolerance_deg)),
-            command_lead_s=float(lead), rig_run_timeout_s=float(rig_run_timeout),
-            operator_timeout_s=float(operator_timeout))
-        return NotebookConfig(str(key_file) or default_key_file(), session,
-                              float(marker_period), float(diagnostics_period), int(samples),
-                              float(speed_fraction), target_source=str(target_source),
-                              camera_frame_period_s=float(frame_period),
-                              vision_timeout_s=float(vision_timeout))
+            command_lead_s=float(lead),
+            rig_run_timeout_s=float(rig_run_timeout),
+            operator_timeout_s=float(operator_timeout),
+        )
+        return NotebookConfig(
+            str(key_file) or default_key_file(),
+            session,
+            float(marker_period),
+            float(diagnostics_period),
+            int(samples),
+            float(speed_fraction),
+            target_source=str(target_source),
+            camera_frame_period_s=float(frame_period),
+            vision_timeout_s=float(vision_timeout),
+        )
 
     def _now_s(self) -> float:
         return self.node_time.now_s()
@@ -316,8 +415,10 @@ class NotebookPlannerNode(RigNode):
         frame_s = (math.floor(self._loaded_s / period + 1e-9) + 1) * period
         deadline = time.monotonic() + self.config.vision_timeout_s
         self._vision_wait = (request, frame_s, deadline)
-        self.get_logger().info(f'task {request.task_id}: waiting for the vision estimate from '
-                               f'the camera frame at {frame_s:.3f} s')
+        self.get_logger().info(
+            f'task {request.task_id}: waiting for the vision estimate from '
+            f'the camera frame at {frame_s:.3f} s'
+        )
         self.node_time.at(frame_s, lambda: self._hold_for_estimate(request.task_id))
 
     def _hold_for_estimate(self, task_id: int) -> None:
@@ -331,21 +432,27 @@ class NotebookPlannerNode(RigNode):
             self.get_logger().warning(f'bad target estimate: {error}')
             return
         wait = self._vision_wait
-        if wait is None or estimate.task_id != wait[0].task_id or (
-                estimate.frame_stamp_s < wait[1] - 1e-9):
+        if (
+            wait is None
+            or estimate.task_id != wait[0].task_id
+            or (estimate.frame_stamp_s < wait[1] - 1e-9)
+        ):
             return  # another task's, or from a frame before the one awaited
         self._vision_wait = None
         request = wait[0]
         if estimate.q_target_rad is None:
-            self._log(self.session.refuse_load(
-                request.task_id, f'refused: vision: {estimate.reason}'), warn=True)
+            self._log(
+                self.session.refuse_load(request.task_id, f'refused: vision: {estimate.reason}'),
+                warn=True,
+            )
             self.node_time.set_busy(self._plans_in_flight > 0)
             return
         retargeted = self.session.retarget(request.task_id, np.array(estimate.q_target_rad))
         self.get_logger().info(
             f'task {request.task_id}: vision estimate from the frame at '
             f'{estimate.frame_stamp_s:.3f} s ({estimate.compute_wall_s * 1e3:.1f} ms): target '
-            f'{np.round(np.degrees(estimate.q_target_rad), 3).tolist()} deg')
+            f'{np.round(np.degrees(estimate.q_target_rad), 3).tolist()} deg'
+        )
         if retargeted is None:
             self.node_time.set_busy(self._plans_in_flight > 0)
             return
@@ -355,9 +462,14 @@ class NotebookPlannerNode(RigNode):
         wait = self._vision_wait
         if wait is not None and time.monotonic() > wait[2]:
             self._vision_wait = None
-            self._log(self.session.refuse_load(
-                wait[0].task_id, f'refused: vision: no target estimate within '
-                f'{self.config.vision_timeout_s:g} s (is the vision node running?)'), warn=True)
+            self._log(
+                self.session.refuse_load(
+                    wait[0].task_id,
+                    f'refused: vision: no target estimate within '
+                    f'{self.config.vision_timeout_s:g} s (is the vision node running?)',
+                ),
+                warn=True,
+            )
             self.node_time.set_busy(self._plans_in_flight > 0)
 
     def _show_task(self) -> None:
@@ -375,21 +487,26 @@ class NotebookPlannerNode(RigNode):
         if shown == self._task_shown:
             return
         self._task_shown = shown
-        self._task_pub.publish(String(data=TaskView(session.task_id, scenario, self._loaded_s,
-                                                    start_s).to_json()))
+        self._task_pub.publish(
+            String(data=TaskView(session.task_id, scenario, self._loaded_s, start_s).to_json())
+        )
 
     def _start_planning(self, request: LoadRequest) -> None:
         scenario = request.scenario
         self._robot = scenario.robot
         self._kinematics = ArmKinematics(scenario.robot)
-        self._publish_description(scenario.robot, scenario.joint_limits_rad,
-                                  scenario.max_joint_speed_rad_s)
+        self._publish_description(
+            scenario.robot, scenario.joint_limits_rad, scenario.max_joint_speed_rad_s
+        )
         self.get_logger().info(f'task {request.task_id} ({scenario.name!r}) loaded: planning')
         self._plans_in_flight += 1
         self.node_time.set_busy(True)
         future = self._pool.submit(plan_task, request, self.session.planner_config)
-        future.add_done_callback(lambda done: self.node_time.call_soon_threadsafe(
-            lambda: self._take_plan(self._plan_result(request, done))))
+        future.add_done_callback(
+            lambda done: self.node_time.call_soon_threadsafe(
+                lambda: self._take_plan(self._plan_result(request, done))
+            )
+        )
 
     def _take_plan(self, result: PlanResult) -> None:
         """The worker's plan, on the executor thread: READY (or FAILED), then time goes on."""
@@ -399,14 +516,18 @@ class NotebookPlannerNode(RigNode):
         if self.session.plan is result and result.reference is not None:
             stamp = self._stamp()
             self._path_pub.publish(tool_path_msg(result.reference.tool_path.points_m, stamp))
-            self._trajectory_pub.publish(trajectory_msg(result.reference, stamp,
-                                                        self.config.trajectory_samples))
+            self._trajectory_pub.publish(
+                trajectory_msg(result.reference, stamp, self.config.trajectory_samples)
+            )
         if self.session.plan is result and result.prefix is not None:
             # The rest is planned while the arm runs the prefix; the session needs it at
             # commit_s (_on_control holds simulated time there until it has come).
             future = self._pool.submit(plan_rest, result, self.session.planner_config)
-            future.add_done_callback(lambda done: self.node_time.call_soon_threadsafe(
-                lambda: self._take_rest(self._rest_result(result, done))))
+            future.add_done_callback(
+                lambda done: self.node_time.call_soon_threadsafe(
+                    lambda: self._take_rest(self._rest_result(result, done))
+                )
+            )
         self._plans_in_flight -= 1
         self.node_time.set_busy(self._plans_in_flight > 0)  # a task loaded again meanwhile
 
@@ -417,8 +538,9 @@ class NotebookPlannerNode(RigNode):
         if self.session.rest is rest and rest.reference is not None:
             stamp = self._stamp()  # the latched views show the rest (its clock from commit_s)
             self._path_pub.publish(tool_path_msg(rest.reference.tool_path.points_m, stamp))
-            self._trajectory_pub.publish(trajectory_msg(rest.reference, stamp,
-                                                        self.config.trajectory_samples))
+            self._trajectory_pub.publish(
+                trajectory_msg(rest.reference, stamp, self.config.trajectory_samples)
+            )
         if self._tick_waits_for_rest:
             self._tick_waits_for_rest = False
             self._on_control()
@@ -431,8 +553,15 @@ class NotebookPlannerNode(RigNode):
             return done.result()
         except Exception as error:  # a crashed or broken worker: the task cannot go on
             assert plan.prefix is not None
-            return RestPlan(plan.task_id, plan.scenario, plan.prefix.commit_s, None,
-                            f'refused: the planning worker failed: {error!r}', (), 0.0)
+            return RestPlan(
+                plan.task_id,
+                plan.scenario,
+                plan.prefix.commit_s,
+                None,
+                f'refused: the planning worker failed: {error!r}',
+                (),
+                0.0,
+            )
 
     @staticmethod
     def _plan_result(request: LoadRequest, done: Future) -> PlanResult:
@@ -440,22 +569,31 @@ class NotebookPlannerNode(RigNode):
         try:
             return done.result()
         except Exception as error:  # a crashed or broken worker refuses the task
-            return PlanResult(request.task_id, request.scenario, None,
-                              f'refused: the planning worker failed: {error!r}', (), 0.0)
+            return PlanResult(
+                request.task_id,
+                request.scenario,
+                None,
+                f'refused: the planning worker failed: {error!r}',
+                (),
+                0.0,
+            )
 
     def destroy_node(self) -> None:
         """Stop the planning worker too."""
         self._pool.shutdown(wait=False, cancel_futures=True)
         super().destroy_node()
 
-    def _publish_description(self, robot: RobotSpec, limits_rad: np.ndarray,
-                             speed_rad_s: float) -> None:
-        self._description_pub.publish(robot_description_msg(
-            robot_to_urdf(robot, np.asarray(limits_rad), speed_rad_s)))
+    def _publish_description(
+        self, robot: RobotSpec, limits_rad: np.ndarray, speed_rad_s: float
+    ) -> None:
+        self._description_pub.publish(
+            robot_description_msg(robot_to_urdf(robot, np.asarray(limits_rad), speed_rad_s))
+        )
 
     def _on_telemetry(self, msg: UInt8MultiArray) -> None:
-        self._log(self.session.on_telemetry_datagram(datagram_from_msg(msg), self._now_s()),
-                  warn=True)
+        self._log(
+            self.session.on_telemetry_datagram(datagram_from_msg(msg), self._now_s()), warn=True
+        )
 
     def _on_control(self) -> None:
         if self.node_time.lockstep and self.session.rest_due():
@@ -489,10 +627,16 @@ class NotebookPlannerNode(RigNode):
         else:
             kinematics, obstacles, t_s = self._kinematics, [], 0.0
             kinematics.update(np.array(telemetry.positions_rad))
-        report = self.session.last_step.report if (
-            self.session.last_step is not None and planner is not None) else None
-        markers = [*arm_markers(kinematics, self._robot.segment_radius_m, stamp),
-                   *obstacle_markers(obstacles, t_s, stamp), *closest_point_markers(report, stamp)]
+        report = (
+            self.session.last_step.report
+            if (self.session.last_step is not None and planner is not None)
+            else None
+        )
+        markers = [
+            *arm_markers(kinematics, self._robot.segment_radius_m, stamp),
+            *obstacle_markers(obstacles, t_s, stamp),
+            *closest_point_markers(report, stamp),
+        ]
         self._marker_pub.publish(marker_array(markers))
 
     def _on_diagnostics(self) -> None:
@@ -500,13 +644,18 @@ class NotebookPlannerNode(RigNode):
         counters = session.counters
         age = session.telemetry_age_s(now_s)
         injected = self.link_faults.active
-        trouble = session.fault or injected or (age > session.config.telemetry_timeout_s
-                                                and session.state is TaskState.RUNNING)
+        trouble = (
+            session.fault
+            or injected
+            or (age > session.config.telemetry_timeout_s and session.state is TaskState.RUNNING)
+        )
         level = DiagnosticStatus.WARN if trouble else DiagnosticStatus.OK
         steps = sorted(self._step_wall_s)
         self._step_wall_s.clear()
         values: dict[str, object] = {
-            'state': session.state.name, 'task_id': session.task_id, 'fault': session.fault,
+            'state': session.state.name,
+            'task_id': session.task_id,
+            'fault': session.fault,
             'progress': f'{session.progress:.4f}',
             'end_error_m': f'{session.end_error_m:.6f}',
             'min_clearance_m': f'{session.min_clearance_m:.6f}',
@@ -515,31 +664,63 @@ class NotebookPlannerNode(RigNode):
             'control_ticks': self._ticks,
             'step_wall_p50_s': f'{steps[len(steps) // 2]:.6f}' if steps else 'n/a',
             'step_wall_max_s': f'{steps[-1]:.6f}' if steps else 'n/a',
-            **{name: getattr(counters, name) for name in (
-                'operator_datagrams', 'acks', 'naks', 'bad_datagrams', 'tag_failures', 'replays',
-                'telemetry_datagrams', 'bad_telemetry', 'duplicate_telemetry',
-                'out_of_order_telemetry', 'stale_ticks', 'steps', 'commands_sent',
-                'status_sent', 'heartbeats', 'deadman_pauses')},
+            **{
+                name: getattr(counters, name)
+                for name in (
+                    'operator_datagrams',
+                    'acks',
+                    'naks',
+                    'bad_datagrams',
+                    'tag_failures',
+                    'replays',
+                    'telemetry_datagrams',
+                    'bad_telemetry',
+                    'duplicate_telemetry',
+                    'out_of_order_telemetry',
+                    'stale_ticks',
+                    'steps',
+                    'commands_sent',
+                    'status_sent',
+                    'heartbeats',
+                    'deadman_pauses',
+                )
+            },
             'deadman_armed': session.deadman_armed,
             **{f'bad:{key}': count for key, count in sorted(counters.link_errors.items())},
             'failed_joints': counters.failed_joints,
             **self.link_faults.diagnostics(),
         }
         message = (session.fault or session.state.name.lower()) + (
-            ' (link faults injected)' if injected else '')
-        self._diagnostics_pub.publish(diagnostics_msg(
-            self._stamp(), f'{self.get_name()}: task session', 'notebook',
-            level, message, values))
+            ' (link faults injected)' if injected else ''
+        )
+        self._diagnostics_pub.publish(
+            diagnostics_msg(
+                self._stamp(),
+                f'{self.get_name()}: task session',
+                'notebook',
+                level,
+                message,
+                values,
+            )
+        )
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_planner notebook_planner`."""
-    return run_node('notebook_planner', NotebookPlannerNode, args, {
-        SessionError: ('bad parameter', ''), ConfigError: ('bad parameter', ''),
-        KeyFileError: ('operator key',
-                       '(make setup creates it; or set the key_file parameter / HRM_KEY_FILE)')})
+    return run_node(
+        'notebook_planner',
+        NotebookPlannerNode,
+        args,
+        {
+            SessionError: ('bad parameter', ''),
+            ConfigError: ('bad parameter', ''),
+            KeyFileError: (
+                'operator key',
+                '(make setup creates it; or set the key_file parameter / HRM_KEY_FILE)',
+            ),
+        },
+    )
 
 
 if __name__ == '__main__':
     sys.exit(main())
-

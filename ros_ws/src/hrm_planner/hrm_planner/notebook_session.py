@@ -115,10 +115,12 @@ CLEARANCE_CAP_M = 1000.0
 """Status carries finite numbers only: no obstacle (infinite clearance) is sent as this value."""
 _TIME_EPSILON_S = 1e-9
 """Sums of control periods are not exact in binary: time comparisons allow this much."""
-FINAL_STATES = frozenset({TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED,
-                          TaskState.ESTOPPED})
-HOLDING_STATES = frozenset({TaskState.PAUSED, TaskState.SUCCEEDED, TaskState.FAILED,
-                            TaskState.STOPPED})
+FINAL_STATES = frozenset(
+    {TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED, TaskState.ESTOPPED}
+)
+HOLDING_STATES = frozenset(
+    {TaskState.PAUSED, TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED}
+)
 """States in which the session keeps commanding the held position (zero velocity)."""
 
 
@@ -156,8 +158,9 @@ class SessionConfig:
         )
         for name, low, high in checks:
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value)
-                    and low <= value <= high):
+            if not (
+                isinstance(value, int | float) and math.isfinite(value) and low <= value <= high
+            ):
                 raise SessionError(name, value, f'a number in [{low:g}, {high:g}]')
 
 
@@ -211,9 +214,15 @@ def plan_task(request: LoadRequest, config: PlannerConfig) -> PlanResult:
     try:
         prefix = plan_prefix(request.scenario, config)
         if isinstance(prefix, Prefix):
-            return PlanResult(request.task_id, request.scenario, prefix.reference, None, (),
-                              time.perf_counter() - started,
-                              None if prefix.reached else prefix)
+            return PlanResult(
+                request.task_id,
+                request.scenario,
+                prefix.reference,
+                None,
+                (),
+                time.perf_counter() - started,
+                None if prefix.reached else prefix,
+            )
         if isinstance(prefix, str):
             reference, refusal, outcomes = None, prefix, []
         else:
@@ -222,8 +231,14 @@ def plan_task(request: LoadRequest, config: PlannerConfig) -> PlanResult:
         reference, refusal, outcomes = None, f'refused: planning failed: {error}', []
     if reference is None and refusal is None:
         refusal = 'refused: no candidate reference'
-    return PlanResult(request.task_id, request.scenario, reference, refusal, tuple(outcomes),
-                      time.perf_counter() - started)
+    return PlanResult(
+        request.task_id,
+        request.scenario,
+        reference,
+        refusal,
+        tuple(outcomes),
+        time.perf_counter() - started,
+    )
 
 
 def plan_rest(plan: PlanResult, config: PlannerConfig) -> RestPlan:
@@ -238,8 +253,15 @@ def plan_rest(plan: PlanResult, config: PlannerConfig) -> RestPlan:
         reference, refusal, outcomes = None, f'refused: planning failed: {error}', []
     if reference is None and refusal is None:
         refusal = 'refused: no candidate reference'
-    return RestPlan(plan.task_id, rest, plan.prefix.commit_s, reference, refusal,
-                    tuple(outcomes), time.perf_counter() - started)
+    return RestPlan(
+        plan.task_id,
+        rest,
+        plan.prefix.commit_s,
+        reference,
+        refusal,
+        tuple(outcomes),
+        time.perf_counter() - started,
+    )
 
 
 @dataclass(frozen=True)
@@ -308,15 +330,22 @@ class CommandRefused(PlannerError):  # noqa: N818 (a refusal, answered with a NA
 class NotebookSession:
     """The task state machine and the closed-loop step of the simulation notebook."""
 
-    def __init__(self, key: bytes, config: SessionConfig | None = None,
-                 planner_config: PlannerConfig | None = None) -> None:
+    def __init__(
+        self,
+        key: bytes,
+        config: SessionConfig | None = None,
+        planner_config: PlannerConfig | None = None,
+    ) -> None:
         self.config = config or SessionConfig()
         self.planner_config = planner_config or PlannerConfig(
-            control_period_s=self.config.control_period_s)
+            control_period_s=self.config.control_period_s
+        )
         if not math.isclose(self.planner_config.control_period_s, self.config.control_period_s):
-            raise SessionError('planner_config.control_period_s',
-                               self.planner_config.control_period_s,
-                               f'the session period {self.config.control_period_s:g} s')
+            raise SessionError(
+                'planner_config.control_period_s',
+                self.planner_config.control_period_s,
+                f'the session period {self.config.control_period_s:g} s',
+            )
         self._key = key
         # Strictly increasing per sender: an operator command overtaken on the link (a PAUSE
         # that arrives after the RESUME sent after it) is refused, never applied out of order.
@@ -376,15 +405,22 @@ class NotebookSession:
             return CommandOutcome(log=(f'dropped a bad operator datagram: {error}',))
         if datagram.message_type not in OPERATOR_COMMAND_TYPES:
             self.counters.bad_datagrams += 1
-            return self._nak(datagram.sequence, int(datagram.message_type),
-                             f'refused: {datagram.message_type.name} is not an operator command',
-                             now_s)
+            return self._nak(
+                datagram.sequence,
+                int(datagram.message_type),
+                f'refused: {datagram.message_type.name} is not an operator command',
+                now_s,
+            )
         try:
             self._replay_guard.accept(datagram.sender_id, datagram.sequence)
         except ReplayError as error:
             self.counters.replays += 1
-            return self._nak(datagram.sequence, int(datagram.message_type),
-                             f'refused: replayed datagram ({error.reason})', now_s)
+            return self._nak(
+                datagram.sequence,
+                int(datagram.message_type),
+                f'refused: replayed datagram ({error.reason})',
+                now_s,
+            )
         try:
             load, to_inspection, log = self._apply(datagram.payload, now_s)
         except CommandRefused as refusal:
@@ -393,8 +429,9 @@ class NotebookSession:
         if isinstance(datagram.payload, Heartbeat):
             return CommandOutcome(log=log, accepted=True)  # not ACKed
         self.counters.acks += 1
-        reply = self._to_console.encode(Ack(datagram.sequence, int(datagram.message_type)),
-                                        _stamp_ns(now_s))
+        reply = self._to_console.encode(
+            Ack(datagram.sequence, int(datagram.message_type)), _stamp_ns(now_s)
+        )
         return CommandOutcome((reply,), to_inspection, load, log, accepted=True)
 
     def _nak(self, sequence: int, type_code: int, reason: str, now_s: float) -> CommandOutcome:
@@ -402,8 +439,9 @@ class NotebookSession:
         reply = self._to_console.encode(Nak(sequence, type_code, reason), _stamp_ns(now_s))
         return CommandOutcome((reply,), log=(f'NAK {sequence}: {reason}',))
 
-    def _apply(self, payload: Payload, now_s: float
-               ) -> tuple[LoadRequest | None, tuple[bytes, ...], tuple[str, ...]]:
+    def _apply(
+        self, payload: Payload, now_s: float
+    ) -> tuple[LoadRequest | None, tuple[bytes, ...], tuple[str, ...]]:
         if isinstance(payload, TaskChunk):
             return self._apply_chunk(payload), (), ()
         if isinstance(payload, EStop):
@@ -433,17 +471,25 @@ class NotebookSession:
             self._enter(TaskState.RUNNING, '')
             return None, (self._forward(payload, now_s),), (f'task {self.task_id} resumed',)
         if isinstance(payload, Stop):
-            self._check_task(payload.task_id, 'STOP',
-                             (TaskState.READY, TaskState.RUNNING, TaskState.PAUSED))
+            self._check_task(
+                payload.task_id, 'STOP', (TaskState.READY, TaskState.RUNNING, TaskState.PAUSED)
+            )
             self._hold_here()
             self._enter(TaskState.STOPPED, 'stopped by the operator')
             return None, (), (f'task {self.task_id} stopped by the operator',)
         if isinstance(payload, ObstacleUpdate):
-            self._check_task(payload.task_id, 'OBSTACLE_UPDATE',
-                             (TaskState.RUNNING, TaskState.PAUSED))
+            self._check_task(
+                payload.task_id, 'OBSTACLE_UPDATE', (TaskState.RUNNING, TaskState.PAUSED)
+            )
             self._update_obstacle(payload)
-            return None, (), (f'obstacle {payload.index} moved to {payload.position_m} '
-                              f'at {payload.velocity_m_s} m/s',)
+            return (
+                None,
+                (),
+                (
+                    f'obstacle {payload.index} moved to {payload.position_m} '
+                    f'at {payload.velocity_m_s} m/s',
+                ),
+            )
         raise CommandRefused(f'refused: {type(payload).__name__} not handled')
 
     def _heartbeat(self, heartbeat: Heartbeat) -> tuple[str, ...]:
@@ -451,26 +497,30 @@ class NotebookSession:
         RUNNING or PAUSED task."""
         self._check_task(heartbeat.task_id, 'HEARTBEAT', tuple(TaskState))
         self.counters.heartbeats += 1
-        arm = (self.state in (TaskState.RUNNING, TaskState.PAUSED)
-               and self.config.operator_timeout_s > 0.0)
+        arm = (
+            self.state in (TaskState.RUNNING, TaskState.PAUSED)
+            and self.config.operator_timeout_s > 0.0
+        )
         if not arm or self.deadman_armed:
             return ()
         self.deadman_armed = True
-        return (f'task {self.task_id}: operator heartbeat: deadman armed (the task pauses after '
-                f'{self.config.operator_timeout_s:g} s without operator datagrams)',)
+        return (
+            f'task {self.task_id}: operator heartbeat: deadman armed (the task pauses after '
+            f'{self.config.operator_timeout_s:g} s without operator datagrams)',
+        )
 
     def _check_operator_link(self, now_s: float, log: list[str]) -> None:
         """The deadman of a RUNNING task: pause it when armed and no operator datagram was
         accepted for longer than operator_timeout_s."""
         silent_s = now_s - self._operator_seen_s
-        if (not self.deadman_armed
-                or silent_s <= self.config.operator_timeout_s + _TIME_EPSILON_S):
+        if not self.deadman_armed or silent_s <= self.config.operator_timeout_s + _TIME_EPSILON_S:
             return
         self.deadman_armed = False
         self.counters.deadman_pauses += 1
         self._hold_here()
-        self._enter(TaskState.PAUSED,
-                    f'operator link lost: no heartbeat for {silent_s:.2f} s: holding')
+        self._enter(
+            TaskState.PAUSED, f'operator link lost: no heartbeat for {silent_s:.2f} s: holding'
+        )
         log.append(f'task {self.task_id} paused: {self.fault}')
 
     def _forward(self, payload: EStop | Start | Resume, now_s: float) -> bytes:
@@ -485,12 +535,14 @@ class NotebookSession:
         if self.state not in valid:
             raise CommandRefused(
                 f'refused: {command} not valid in state {self.state.name} (valid in '
-                f'{", ".join(s.name for s in valid)})')
+                f'{", ".join(s.name for s in valid)})'
+            )
 
     def _apply_chunk(self, chunk: TaskChunk) -> LoadRequest | None:
         if self.state in (TaskState.RUNNING, TaskState.PAUSED):
-            raise CommandRefused(f'refused: TASK_CHUNK: task {self.task_id} is '
-                                 f'{self.state.name}; stop it first')
+            raise CommandRefused(
+                f'refused: TASK_CHUNK: task {self.task_id} is {self.state.name}; stop it first'
+            )
         if self.state is TaskState.LOADING and self.scenario is not None:
             raise CommandRefused(f'refused: TASK_CHUNK: task {self.task_id} is being planned')
         if self.state is not TaskState.LOADING or chunk.task_id != self.task_id:
@@ -518,11 +570,15 @@ class NotebookSession:
         """The vision baseline's target state (mark points, PnP, IK) replaces the uploaded one
         of the task being loaded: what is planned, run and judged. None when that task is no
         longer loading (replaced, refused)."""
-        if self.state is not TaskState.LOADING or task_id != self.task_id or (
-                self.scenario is None or self.plan is not None):
+        if (
+            self.state is not TaskState.LOADING
+            or task_id != self.task_id
+            or (self.scenario is None or self.plan is not None)
+        ):
             return None
-        self.scenario = dataclasses.replace(self.scenario,
-                                            q_target_rad=np.array(q_target_rad, dtype=float))
+        self.scenario = dataclasses.replace(
+            self.scenario, q_target_rad=np.array(q_target_rad, dtype=float)
+        )
         return LoadRequest(task_id, self.scenario)
 
     def refuse_load(self, task_id: int, reason: str) -> tuple[str, ...]:
@@ -534,37 +590,55 @@ class NotebookSession:
 
     def plan_ready(self, result: PlanResult) -> tuple[str, ...]:
         """Take the worker's plan: READY, or FAILED with the refusal. A stale plan is ignored."""
-        if (self.state is not TaskState.LOADING or result.task_id != self.task_id
-                or self.scenario is None):
-            return (f'ignored the plan of task {result.task_id} (state {self.state.name}, '
-                    f'task {self.task_id})',)
+        if (
+            self.state is not TaskState.LOADING
+            or result.task_id != self.task_id
+            or self.scenario is None
+        ):
+            return (
+                f'ignored the plan of task {result.task_id} (state {self.state.name}, '
+                f'task {self.task_id})',
+            )
         self.plan, self.rest = result, None
         if result.reference is None:
             self._enter(TaskState.FAILED, result.refusal or 'refused')
             return (f'task {result.task_id} refused: {result.refusal}',)
         self._enter(TaskState.READY, '')
         if result.prefix is not None:
-            return (f'task {result.task_id} ready: prefix {result.reference.label!r} until '
-                    f'{result.prefix.commit_s:g} s, proven clear in {result.planning_wall_s:.3f} '
-                    's; planning the rest from where it ends',)
-        return (f'task {result.task_id} ready: reference {result.reference.label!r}, '
-                f'{result.reference.timing.duration_s:.1f} s planned, chosen in '
-                f'{result.planning_wall_s:.2f} s',)
+            return (
+                f'task {result.task_id} ready: prefix {result.reference.label!r} until '
+                f'{result.prefix.commit_s:g} s, proven clear in {result.planning_wall_s:.3f} '
+                's; planning the rest from where it ends',
+            )
+        return (
+            f'task {result.task_id} ready: reference {result.reference.label!r}, '
+            f'{result.reference.timing.duration_s:.1f} s planned, chosen in '
+            f'{result.planning_wall_s:.2f} s',
+        )
 
     def rest_ready(self, rest: RestPlan) -> tuple[str, ...]:
         """Take the worker's plan of the rest (used at commit_s). A stale one is ignored."""
         plan = self.plan
-        if (plan is None or plan.prefix is None or rest.task_id != self.task_id
-                or plan.task_id != rest.task_id or self.rest is not None
-                or self.state not in (TaskState.READY, TaskState.RUNNING, TaskState.PAUSED)):
-            return (f'ignored the plan of the rest of task {rest.task_id} (state '
-                    f'{self.state.name}, task {self.task_id})',)
+        if (
+            plan is None
+            or plan.prefix is None
+            or rest.task_id != self.task_id
+            or plan.task_id != rest.task_id
+            or self.rest is not None
+            or self.state not in (TaskState.READY, TaskState.RUNNING, TaskState.PAUSED)
+        ):
+            return (
+                f'ignored the plan of the rest of task {rest.task_id} (state '
+                f'{self.state.name}, task {self.task_id})',
+            )
         self.rest = rest
         if rest.reference is None:
             return (f'task {rest.task_id}: no plan of the rest: {rest.refusal}',)
-        return (f'task {rest.task_id}: the rest planned from {rest.commit_s:g} s: reference '
-                f'{rest.reference.label!r}, {rest.reference.timing.duration_s:.1f} s planned, '
-                f'chosen in {rest.planning_wall_s:.2f} s',)
+        return (
+            f'task {rest.task_id}: the rest planned from {rest.commit_s:g} s: reference '
+            f'{rest.reference.label!r}, {rest.reference.timing.duration_s:.1f} s planned, '
+            f'chosen in {rest.planning_wall_s:.2f} s',
+        )
 
     def scenario_zero_s(self, now_s: float) -> float | None:
         """The simulated instant the task clock would read 0 at, if it had never paused (what
@@ -584,9 +658,13 @@ class NotebookSession:
 
     def _commit_due(self) -> bool:
         plan = self.plan
-        return (self.state is TaskState.RUNNING and plan is not None
-                and plan.prefix is not None and self._time_offset_s == 0.0
-                and self.task_time_s >= plan.prefix.commit_s - _TIME_EPSILON_S)
+        return (
+            self.state is TaskState.RUNNING
+            and plan is not None
+            and plan.prefix is not None
+            and self._time_offset_s == 0.0
+            and self.task_time_s >= plan.prefix.commit_s - _TIME_EPSILON_S
+        )
 
     def _switch_to_rest(self, log: list[str]) -> None:
         """Track the rest's reference from now on: operator obstacle updates and failed joints
@@ -599,16 +677,23 @@ class NotebookSession:
             return
         new = EscapeVelocityPlanner(rest.scenario, self.planner_config, rest.reference)
         for index, obstacle in enumerate(old.obstacles):
-            new.update_obstacle(index, obstacle.position_m + obstacle.velocity_m_s * rest.commit_s,
-                                obstacle.velocity_m_s, 0.0)
+            new.update_obstacle(
+                index,
+                obstacle.position_m + obstacle.velocity_m_s * rest.commit_s,
+                obstacle.velocity_m_s,
+                0.0,
+            )
         for joint in old.failed_joints:
             new.fail_joint(joint)
         self.planner, self._time_offset_s = new, rest.commit_s
         specs = tuple(o.spec for o in new.obstacles)
-        self._checker = (PlanningChecker(dataclasses.replace(rest.scenario, obstacles=specs))
-                         if specs else None)
-        log.append(f'task {self.task_id}: tracking the rest from {rest.commit_s:g} s '
-                   f'({rest.reference.label!r})')
+        self._checker = (
+            PlanningChecker(dataclasses.replace(rest.scenario, obstacles=specs)) if specs else None
+        )
+        log.append(
+            f'task {self.task_id}: tracking the rest from {rest.commit_s:g} s '
+            f'({rest.reference.label!r})'
+        )
 
     def _require_fresh_telemetry(self, now_s: float, command: str) -> _Telemetry:
         """The latest telemetry, refusing a command when it is older than rig_run_timeout_s
@@ -630,9 +715,10 @@ class NotebookSession:
         far = [int(j) + 1 for j in np.flatnonzero(off > self.config.start_tolerance_rad)]
         if far:
             raise CommandRefused(
-                f'refused: START: the arm is not at the task\'s initial configuration (joints '
+                f"refused: START: the arm is not at the task's initial configuration (joints "
                 f'{far} off by {[round(math.degrees(off[j - 1]), 3) for j in far]} deg, '
-                f'tolerance {math.degrees(self.config.start_tolerance_rad):g} deg)')
+                f'tolerance {math.degrees(self.config.start_tolerance_rad):g} deg)'
+            )
         self.planner = EscapeVelocityPlanner(scenario, self.planner_config, self.plan.reference)
         self._time_offset_s = 0.0
         self._checker = PlanningChecker(scenario) if scenario.obstacles else None
@@ -653,8 +739,12 @@ class NotebookSession:
     def _update_obstacle(self, update: ObstacleUpdate) -> None:
         assert self.planner is not None
         try:
-            self.planner.update_obstacle(update.index, np.array(update.position_m),
-                                         np.array(update.velocity_m_s), self.planner_time_s)
+            self.planner.update_obstacle(
+                update.index,
+                np.array(update.position_m),
+                np.array(update.velocity_m_s),
+                self.planner_time_s,
+            )
         except PlannerError as error:
             raise CommandRefused(f'refused: OBSTACLE_UPDATE: {error}') from None
         scenario = self.planner.scenario
@@ -675,19 +765,25 @@ class NotebookSession:
             return ()  # ACK/NAK of the relay: counted by the node, no state
         self.counters.telemetry_datagrams += 1
         latest = self._telemetry
-        if (latest is not None and latest.sender_id == datagram.sender_id
-                and datagram.sequence == latest.sequence):
+        if (
+            latest is not None
+            and latest.sender_id == datagram.sender_id
+            and datagram.sequence == latest.sequence
+        ):
             self.counters.duplicate_telemetry += 1
             return (f'dropped duplicate telemetry (sequence {datagram.sequence})',)
         if latest is not None and (
-                datagram.payload.sim_time_s < latest.payload.sim_time_s
-                or (latest.sender_id == datagram.sender_id
-                    and datagram.sequence < latest.sequence)):
+            datagram.payload.sim_time_s < latest.payload.sim_time_s
+            or (latest.sender_id == datagram.sender_id and datagram.sequence < latest.sequence)
+        ):
             self.counters.out_of_order_telemetry += 1
-            return (f'dropped out-of-order telemetry stamped {datagram.payload.sim_time_s:.3f} s '
-                    f'(sequence {datagram.sequence})',)
-        self._telemetry = _Telemetry(datagram.payload, now_s, datagram.sender_id,
-                                     datagram.sequence)
+            return (
+                f'dropped out-of-order telemetry stamped {datagram.payload.sim_time_s:.3f} s '
+                f'(sequence {datagram.sequence})',
+            )
+        self._telemetry = _Telemetry(
+            datagram.payload, now_s, datagram.sender_id, datagram.sequence
+        )
         return ()
 
     @property
@@ -704,8 +800,7 @@ class NotebookSession:
         log: list[str] = []
         commands: list[bytes] = []
         step: StepOutput | None = None
-        q_measured = (np.array(self._telemetry.payload.positions_rad) if self._telemetry
-                      else None)
+        q_measured = np.array(self._telemetry.payload.positions_rad) if self._telemetry else None
         if self.state is TaskState.RUNNING:
             self._check_operator_link(now_s, log)
         if self.state is TaskState.RUNNING:
@@ -717,12 +812,18 @@ class NotebookSession:
         period_s = self.config.status_period_s - _TIME_EPSILON_S
         if self._status_due or now_s - self._last_status_s >= period_s:
             to_console.append(self._status_datagram(now_s))
-        return TickOutput(tuple(commands), tuple(to_console), step, q_measured,
-                          self.min_clearance_m if step is not None else math.inf,
-                          tuple(log))
+        return TickOutput(
+            tuple(commands),
+            tuple(to_console),
+            step,
+            q_measured,
+            self.min_clearance_m if step is not None else math.inf,
+            tuple(log),
+        )
 
-    def _running_tick(self, now_s: float, commands: list[bytes], log: list[str]
-                      ) -> StepOutput | None:
+    def _running_tick(
+        self, now_s: float, commands: list[bytes], log: list[str]
+    ) -> StepOutput | None:
         assert self.planner is not None
         age = self.telemetry_age_s(now_s)
         if age > self.config.telemetry_timeout_s + _TIME_EPSILON_S:
@@ -748,9 +849,12 @@ class NotebookSession:
             # or e-stop of the central controller): hold until the rig runs.
             waited_s = now_s - self._started_s
             if waited_s > self.config.rig_run_timeout_s + _TIME_EPSILON_S:
-                self._enter(TaskState.FAILED, f'the rig did not enter RUN within '
-                            f'{self.config.rig_run_timeout_s:g} s (it reports '
-                            f'{telemetry.rig_state.name})')
+                self._enter(
+                    TaskState.FAILED,
+                    f'the rig did not enter RUN within '
+                    f'{self.config.rig_run_timeout_s:g} s (it reports '
+                    f'{telemetry.rig_state.name})',
+                )
                 log.append(self.fault)
             commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
             return None
@@ -789,24 +893,27 @@ class NotebookSession:
         self.last_step = step
         self.progress = min(max(step.progress, 0.0), 1.0)
         self.end_error_m = step.goal_error_m
-        self.min_clearance_m = (self._checker.min_clearance_m(q, step_time_s)
-                                if self._checker else math.inf)
+        self.min_clearance_m = (
+            self._checker.min_clearance_m(q, step_time_s) if self._checker else math.inf
+        )
         if step.status is PlanStatus.RUNNING:
             commands.append(self._command(q, step.qdot_rad_s, now_s))
         else:
             self._hold_q_rad = q
             commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
             if step.status is PlanStatus.REACHED:  # with failed joints, the reason says so
-                self._enter(TaskState.SUCCEEDED,
-                            step.reason if self.planner.failed_joints else '')
+                self._enter(TaskState.SUCCEEDED, step.reason if self.planner.failed_joints else '')
             else:
                 self._enter(TaskState.FAILED, step.reason)
-            log.append(f'task {self.task_id} {self.state.name}: {step.reason} (end error '
-                       f'{step.goal_error_m * 1000:.2f} mm at t = {self.task_time_s:.2f} s)')
+            log.append(
+                f'task {self.task_id} {self.state.name}: {step.reason} (end error '
+                f'{step.goal_error_m * 1000:.2f} mm at t = {self.task_time_s:.2f} s)'
+            )
         return step
 
-    def _apply_joint_faults(self, telemetry: JointTelemetrySet, q: np.ndarray, now_s: float,
-                            log: list[str]) -> str:
+    def _apply_joint_faults(
+        self, telemetry: JointTelemetrySet, q: np.ndarray, now_s: float, log: list[str]
+    ) -> str:
         """Lock the joints whose faults mean they cannot move and, when the rest can still do
         the task, isolate them; the reason when it cannot (see the module docstring)."""
         assert self.planner is not None
@@ -823,16 +930,20 @@ class NotebookSession:
                 continue
             self.planner.fail_joint(joint)
             self._fixed_q_rad[joint] = float(q[index])
-            failed.append(f'joint {joint} failed ({(faults & FAIL_JOINT_FAULTS).name}) at '
-                          f'{math.degrees(q[index]):.1f} deg')
+            failed.append(
+                f'joint {joint} failed ({(faults & FAIL_JOINT_FAULTS).name}) at '
+                f'{math.degrees(q[index]):.1f} deg'
+            )
         if not new:
             return ''
         what = ', '.join(failed)
         moving = [int(j) + 1 for j in np.flatnonzero(self.planner.active)]
         if failed and (not moving or self.planner.task_dimension < self._task_dimension):
-            return (f'{what}: the remaining {len(moving)} joints span '
-                    f'{self.planner.task_dimension} task dimensions of '
-                    f'{self._task_dimension}: task infeasible, holding')
+            return (
+                f'{what}: the remaining {len(moving)} joints span '
+                f'{self.planner.task_dimension} task dimensions of '
+                f'{self._task_dimension}: task infeasible, holding'
+            )
         if failed:
             q_locked = q.copy()
             for joint, angle in self._fixed_q_rad.items():
@@ -841,17 +952,20 @@ class NotebookSession:
             working = ', '.join(str(j) for j in moving)
             closest = f'closest {reach.closest_error_m * 1000:.1f} mm'
             if not reach.reachable:
-                return (f'{what}: the target is out of reach of joints {working} ({closest}): '
-                        'task infeasible, holding')
-            log.append(f'{what}: locked and isolated; the target is within reach of joints '
-                       f'{working} ({closest}): they carry on once the rig runs without it')
+                return (
+                    f'{what}: the target is out of reach of joints {working} ({closest}): '
+                    'task infeasible, holding'
+                )
+            log.append(
+                f'{what}: locked and isolated; the target is within reach of joints '
+                f'{working} ({closest}): they carry on once the rig runs without it'
+            )
         for joint in new:
             self._isolated_mask |= 1 << (joint - 1)
         self._isolated_since_s, self._isolation_fault_seen = now_s, False
         return ''
 
-    def _held_for_fault(self, telemetry: JointTelemetrySet, now_s: float,
-                        log: list[str]) -> bool:
+    def _held_for_fault(self, telemetry: JointTelemetrySet, now_s: float, log: list[str]) -> bool:
         """Whether this tick holds for a rig FAULT: after an isolation, until the rig runs
         again (at most rig_run_timeout_s); any other FAULT ends the task (FAILED)."""
         timeout_s = self.config.rig_run_timeout_s + _TIME_EPSILON_S
@@ -861,19 +975,25 @@ class NotebookSession:
                 self._enter(TaskState.FAILED, 'the rig reports a fault')
                 log.append(self.fault)
             elif now_s - since > timeout_s:
-                isolated = [j for j in range(1, N_JOINTS + 1)
-                            if self._isolated_mask >> (j - 1) & 1]
-                self._enter(TaskState.FAILED, f'the rig did not clear its fault within '
-                            f'{self.config.rig_run_timeout_s:g} s of isolating joints {isolated} '
-                            '(it reports FAULT)')
+                isolated = [
+                    j for j in range(1, N_JOINTS + 1) if self._isolated_mask >> (j - 1) & 1
+                ]
+                self._enter(
+                    TaskState.FAILED,
+                    f'the rig did not clear its fault within '
+                    f'{self.config.rig_run_timeout_s:g} s of isolating joints {isolated} '
+                    '(it reports FAULT)',
+                )
                 log.append(self.fault)
             self._isolation_fault_seen = True
             return True
         if since is not None and (self._isolation_fault_seen or now_s - since > timeout_s):
             if self._isolation_fault_seen:
-                log.append(f'the rig runs again ({telemetry.rig_state.name}) with the failed '
-                           f'joints isolated (mask 0x{self._isolated_mask:02X}): tracking with '
-                           'the rest')
+                log.append(
+                    f'the rig runs again ({telemetry.rig_state.name}) with the failed '
+                    f'joints isolated (mask 0x{self._isolated_mask:02X}): tracking with '
+                    'the rest'
+                )
             self._isolated_since_s = None
         return False
 
@@ -881,8 +1001,9 @@ class NotebookSession:
         position = q_rad + qdot_rad_s * self.config.command_lead_s
         for joint, angle in self._fixed_q_rad.items():
             position[joint - 1] = angle
-        payload = JointCommandSet(now_s, tuple(position.tolist()), tuple(qdot_rad_s.tolist()),
-                                  self._isolated_mask)
+        payload = JointCommandSet(
+            now_s, tuple(position.tolist()), tuple(qdot_rad_s.tolist()), self._isolated_mask
+        )
         return self._to_inspection.encode(payload, _stamp_ns(now_s))
 
     def _enter(self, state: TaskState, fault: str) -> None:
@@ -894,8 +1015,9 @@ class NotebookSession:
     def status(self) -> Status:
         """The Status payload of the session now."""
         clearance = min(self.min_clearance_m, CLEARANCE_CAP_M)
-        return Status(self.task_id, self.state, self.progress, clearance, self.end_error_m,
-                      self.fault)
+        return Status(
+            self.task_id, self.state, self.progress, clearance, self.end_error_m, self.fault
+        )
 
     def due_status(self, now_s: float) -> tuple[bytes, ...]:
         """The STATUS of a state change now rather than at the next tick (READY: the console

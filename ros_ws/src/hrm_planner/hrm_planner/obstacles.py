@@ -23,11 +23,13 @@ def rotation_from_rpy(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.n
     cr, sr = math.cos(roll_rad), math.sin(roll_rad)
     cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
     cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 class Obstacle:
@@ -86,11 +88,16 @@ class ObstacleSet:
         n = len(self.obstacles)
         self.positions_m = np.array([o.position_m for o in self.obstacles]).reshape(n, 3)
         self.velocities_m_s = np.array([o.velocity_m_s for o in self.obstacles]).reshape(n, 3)
-        self.half_extents_m = np.array(
-            [o.aabb_half_extent_m for o in self.obstacles]).reshape(n, 3)
+        self.half_extents_m = np.array([o.aabb_half_extent_m for o in self.obstacles]).reshape(
+            n, 3
+        )
         self.bounding_radii_m = np.array([o.bounding_radius_m for o in self.obstacles])
-        for array in (self.positions_m, self.velocities_m_s, self.half_extents_m,
-                      self.bounding_radii_m):
+        for array in (
+            self.positions_m,
+            self.velocities_m_s,
+            self.half_extents_m,
+            self.bounding_radii_m,
+        ):
             array.setflags(write=False)
         self.any_moving = bool(np.any(self.velocities_m_s != 0.0))
         # Stacked bounds (6, n) = [lower; -upper] at t = 0: "box k overlaps obstacle j" is then the
@@ -119,8 +126,9 @@ class ObstacleSet:
         centers = self.positions_m + self.velocities_m_s * t_s
         return centers - self.half_extents_m, centers + self.half_extents_m
 
-    def candidate_pairs(self, lower_m: np.ndarray, upper_m: np.ndarray,
-                        t_s: float) -> tuple[np.ndarray, np.ndarray]:
+    def candidate_pairs(
+        self, lower_m: np.ndarray, upper_m: np.ndarray, t_s: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(rows, obstacle indices) of every box of the (k, 3) bounds [lower_m, upper_m] whose
         box overlaps (or touches) an obstacle's AABB at time t, sorted by row.
 

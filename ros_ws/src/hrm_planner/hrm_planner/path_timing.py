@@ -90,8 +90,9 @@ class PathTiming:
 
     def __post_init__(self) -> None:
         # Python lists for `at`, which runs every control step: bisect and float arithmetic.
-        object.__setattr__(self, '_lists', (self.sigma.tolist(), self.t_s.tolist(),
-                                            self.sigma_dot.tolist()))
+        object.__setattr__(
+            self, '_lists', (self.sigma.tolist(), self.t_s.tolist(), self.sigma_dot.tolist())
+        )
 
     @property
     def duration_s(self) -> float:

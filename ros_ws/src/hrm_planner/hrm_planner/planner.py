@@ -381,8 +381,9 @@ class EscapeVelocityPlanner:
         yield from self._searched_candidate()
 
     def _joint_polyline(self, vertices_rad: np.ndarray, label: str) -> Reference:
-        return joint_polyline_reference(self.kinematics, self.scenario, self.config,
-                                        vertices_rad, label)
+        return joint_polyline_reference(
+            self.kinematics, self.scenario, self.config, vertices_rad, label
+        )
 
     def _searched_candidate(self) -> Iterator[Reference]:
         """A reference around the obstacles from the joint-space search (none without any)."""

@@ -16,10 +16,18 @@ from matplotlib.figure import Figure
 from hrm_planner.geometry_errors import TrajectoryDataError
 
 
-def plot_fig4(t_s: Sequence[float], q_rad: Sequence[Sequence[float]], moving_joints: Sequence[int],
-              min_clearance_m: Sequence[float], threshold_m: float, title: str,
-              out_path: str | Path, *, max_joint_speed_rad_s: float | None = None,
-              dpi: int = 120) -> Path:
+def plot_fig4(
+    t_s: Sequence[float],
+    q_rad: Sequence[Sequence[float]],
+    moving_joints: Sequence[int],
+    min_clearance_m: Sequence[float],
+    threshold_m: float,
+    title: str,
+    out_path: str | Path,
+    *,
+    max_joint_speed_rad_s: float | None = None,
+    dpi: int = 120,
+) -> Path:
     """Write the three-panel figure as a PNG and return its path.
 
     Panels: angles [deg] of the moving joints (1-based indices); angular velocities [deg/s] by
@@ -48,15 +56,30 @@ def plot_fig4(t_s: Sequence[float], q_rad: Sequence[Sequence[float]], moving_joi
     if max_joint_speed_rad_s is not None:
         limit_deg_s = math.degrees(max_joint_speed_rad_s)
         for sign in (1.0, -1.0):
-            speed_ax.axhline(sign * limit_deg_s, color='black', linestyle='--', linewidth=1.0,
-                             label='speed limit' if sign > 0 else None)
+            speed_ax.axhline(
+                sign * limit_deg_s,
+                color='black',
+                linestyle='--',
+                linewidth=1.0,
+                label='speed limit' if sign > 0 else None,
+            )
     finite = np.isfinite(clearance)
     distance_ax.plot(t[finite], clearance[finite], color='tab:red', label='minimum distance')
     if not finite.any():
-        distance_ax.text(0.5, 0.5, 'no obstacle (distance infinite)', ha='center',
-                         transform=distance_ax.transAxes)
-    distance_ax.axhline(threshold_m, color='black', linestyle='--', linewidth=1.0,
-                        label=f'threshold {threshold_m:g} m')
+        distance_ax.text(
+            0.5,
+            0.5,
+            'no obstacle (distance infinite)',
+            ha='center',
+            transform=distance_ax.transAxes,
+        )
+    distance_ax.axhline(
+        threshold_m,
+        color='black',
+        linestyle='--',
+        linewidth=1.0,
+        label=f'threshold {threshold_m:g} m',
+    )
     angles_ax.set_ylabel('joint angle [deg]')
     speed_ax.set_ylabel('joint angular velocity [deg/s]')
     distance_ax.set_ylabel('minimum distance [m]')

@@ -52,8 +52,9 @@ class RobotSpec:
             )
         for k, radius in enumerate(self.segment_radius_m):
             if not (math.isfinite(radius) and radius >= 0.0):
-                raise ScenarioError(f'robot.segment_radius_m[{k}]',
-                                    f'must be finite and >= 0, got {radius}')
+                raise ScenarioError(
+                    f'robot.segment_radius_m[{k}]', f'must be finite and >= 0, got {radius}'
+                )
         for i, row in enumerate(self.dh_rows):
             values = (row.alpha_rad, row.a_m, row.theta_offset_rad, row.d_m)
             if not all(math.isfinite(v) for v in values):
@@ -111,8 +112,9 @@ def robot_from_dict(block: Any, where: str = 'robot') -> RobotSpec:
             )
         for key in row:
             if key not in _ROW_KEYS:
-                raise ScenarioError(f'{field}.{key}',
-                                    f'unknown key; valid keys: {list(_ROW_KEYS)}')
+                raise ScenarioError(
+                    f'{field}.{key}', f'unknown key; valid keys: {list(_ROW_KEYS)}'
+                )
         for key in _ROW_KEYS:
             if key not in row:
                 raise ScenarioError(f'{field}.{key}', 'missing (required)')

@@ -255,8 +255,9 @@ def plan_prefix(scenario: Scenario, config: PlannerConfig) -> Prefix | str | Non
     if steps <= 0 or not config.avoid_obstacles:
         return None
     line_vertices = np.array([scenario.q_initial_rad, scenario.q_target_rad], dtype=float)
-    line = joint_polyline_reference(ArmKinematics(scenario.robot), scenario, config,
-                                    line_vertices, 'joint line (prefix)')
+    line = joint_polyline_reference(
+        ArmKinematics(scenario.robot), scenario, config, line_vertices, 'joint line (prefix)'
+    )
     refusal = EscapeVelocityPlanner(scenario, config, line).refusal()
     if refusal is not None:
         return refusal
@@ -281,13 +282,22 @@ def continuation(scenario: Scenario, prefix: Prefix) -> Scenario:
     configuration, moving obstacles where they are then, failures and time limit shifted."""
     shift_s = prefix.commit_s
     obstacles = tuple(
-        dataclasses.replace(o, position_m=tuple(
-            float(p + v * shift_s) for p, v in zip(o.position_m, o.velocity_m_s, strict=True)))
-        for o in scenario.obstacles)
+        dataclasses.replace(
+            o,
+            position_m=tuple(
+                float(p + v * shift_s) for p, v in zip(o.position_m, o.velocity_m_s, strict=True)
+            ),
+        )
+        for o in scenario.obstacles
+    )
     failures = tuple(JointFailure(f.joint, f.t_s - shift_s) for f in scenario.joint_failures)
     return dataclasses.replace(
-        scenario, q_initial_rad=prefix.q_commit_rad, obstacles=obstacles,
-        joint_failures=failures, time_limit_s=scenario.time_limit_s - shift_s)
+        scenario,
+        q_initial_rad=prefix.q_commit_rad,
+        obstacles=obstacles,
+        joint_failures=failures,
+        time_limit_s=scenario.time_limit_s - shift_s,
+    )
 
 
 def _joined(scenario: Scenario, prefix: Prefix, rest: RunRecord) -> RunRecord:
@@ -311,8 +321,14 @@ def _joined(scenario: Scenario, prefix: Prefix, rest: RunRecord) -> RunRecord:
 
 
 def _outcome(label: str, record: RunRecord, reference: Reference) -> CandidateOutcome:
-    return CandidateOutcome(label, record.success, record.reason, record.t_s[-1],
-                            reference.tool_path.length_m, min(record.min_clearance_m))
+    return CandidateOutcome(
+        label,
+        record.success,
+        record.reason,
+        record.t_s[-1],
+        reference.tool_path.length_m,
+        min(record.min_clearance_m),
+    )
 
 
 def run_scenario(
@@ -350,18 +366,24 @@ def run_scenario(
             progress(shift + t_s, progress_01)
 
         _, refusal, outcomes, rest = choose_reference(
-            continuation(scenario, prefix), config, shifted if progress else None)
+            continuation(scenario, prefix), config, shifted if progress else None
+        )
         if rest is None:  # cannot happen after the checks of plan_prefix; never silent
             k = prefix.steps
-            rest = RunRecord(scenario, False, f'stopped after the prefix: {refusal}',
-                             t_s=[0.0], q_rad=[prefix.record.q_rad[k]],
-                             qdot_rad_s=[[0.0] * len(prefix.record.q_rad[k])],
-                             min_clearance_m=[prefix.record.min_clearance_m[k]],
-                             step_time_s=[0.0], step_cpu_s=[0.0])
+            rest = RunRecord(
+                scenario,
+                False,
+                f'stopped after the prefix: {refusal}',
+                t_s=[0.0],
+                q_rad=[prefix.record.q_rad[k]],
+                qdot_rad_s=[[0.0] * len(prefix.record.q_rad[k])],
+                min_clearance_m=[prefix.record.min_clearance_m[k]],
+                step_time_s=[0.0],
+                step_cpu_s=[0.0],
+            )
             refusal = None
         record = _joined(scenario, prefix, rest)
-        outcomes = [_outcome(prefix.reference.label, prefix.record, prefix.reference),
-                    *outcomes]
+        outcomes = [_outcome(prefix.reference.label, prefix.record, prefix.reference), *outcomes]
     else:
         _, refusal, outcomes, record = choose_reference(scenario, config, progress)
         response_cpu_s = math.nan

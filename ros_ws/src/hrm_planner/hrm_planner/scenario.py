@@ -41,9 +41,21 @@ DEFAULT_SAFETY_THRESHOLD_M = 0.05
 DEFAULT_TIME_LIMIT_S = 300.0
 
 _TOP_KEYS = (
-    'name', 'description', 'robot', 'locked_joints_deg', 'q_initial_deg', 'q_target_deg',
-    'joint_limits_deg', 'max_joint_speed_deg_s', 'goal_tolerance_m', 'goal_joint_tolerance_deg',
-    'safety_threshold_m', 'time_limit_s', 'obstacles', 'joint_failures', 'target_object',
+    'name',
+    'description',
+    'robot',
+    'locked_joints_deg',
+    'q_initial_deg',
+    'q_target_deg',
+    'joint_limits_deg',
+    'max_joint_speed_deg_s',
+    'goal_tolerance_m',
+    'goal_joint_tolerance_deg',
+    'safety_threshold_m',
+    'time_limit_s',
+    'obstacles',
+    'joint_failures',
+    'target_object',
 )
 _REQUIRED_KEYS = ('name', 'q_initial_deg', 'q_target_deg')
 _OBSTACLE_COMMON_KEYS = ('shape', 'position_m', 'velocity_m_s', 'rpy_deg')
@@ -106,7 +118,11 @@ class TargetObjectSpec:
     standoff_m: float = 0.4
     size_m: Vec3 = (0.16, 0.16, 0.06)
     mark_points_m: tuple[tuple[float, float], ...] = (
-        (-0.05, -0.05), (0.05, -0.05), (0.05, 0.05), (-0.05, 0.05))
+        (-0.05, -0.05),
+        (0.05, -0.05),
+        (0.05, 0.05),
+        (-0.05, 0.05),
+    )
     mark_radius_m: float = 0.01
 
     def __post_init__(self) -> None:
@@ -116,17 +132,21 @@ class TargetObjectSpec:
             if not edge > 0.0:
                 raise ScenarioError(f'target_object.size_m[{i}]', f'must be > 0, got {edge}')
         if not self.mark_radius_m > 0.0:
-            raise ScenarioError('target_object.mark_radius_m',
-                                f'must be > 0, got {self.mark_radius_m}')
+            raise ScenarioError(
+                'target_object.mark_radius_m', f'must be > 0, got {self.mark_radius_m}'
+            )
         if len(self.mark_points_m) < 4:
-            raise ScenarioError('target_object.mark_points_m',
-                                f'needs at least 4 points (PnP), got {len(self.mark_points_m)}')
+            raise ScenarioError(
+                'target_object.mark_points_m',
+                f'needs at least 4 points (PnP), got {len(self.mark_points_m)}',
+            )
         half_w, half_h = self.size_m[0] / 2, self.size_m[1] / 2
         for i, (x, y) in enumerate(self.mark_points_m):
             if abs(x) + self.mark_radius_m > half_w or abs(y) + self.mark_radius_m > half_h:
-                raise ScenarioError(f'target_object.mark_points_m[{i}]',
-                                    f'disc at ({x}, {y}) is not on the {2 * half_w} x '
-                                    f'{2 * half_h} m face')
+                raise ScenarioError(
+                    f'target_object.mark_points_m[{i}]',
+                    f'disc at ({x}, {y}) is not on the {2 * half_w} x {2 * half_h} m face',
+                )
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,8 +174,11 @@ class Scenario:
     target_object: TargetObjectSpec = TargetObjectSpec()
 
     def __post_init__(self) -> None:
-        shapes = {'q_initial_rad': (N_JOINTS,), 'q_target_rad': (N_JOINTS,),
-                  'joint_limits_rad': (N_JOINTS, 2)}
+        shapes = {
+            'q_initial_rad': (N_JOINTS,),
+            'q_target_rad': (N_JOINTS,),
+            'joint_limits_rad': (N_JOINTS, 2),
+        }
         for key, shape in shapes.items():
             array = np.array(getattr(self, key), dtype=float)
             if array.shape != shape:
@@ -256,13 +279,18 @@ def parse_scenario(data: Any) -> Scenario:
         q_initial_rad=np.array(_radians(_numbers(data['q_initial_deg'], 'q_initial_deg', n))),
         q_target_rad=np.array(_radians(_numbers(data['q_target_deg'], 'q_target_deg', n))),
         joint_limits_rad=np.array([_radians(row) for row in limits.tolist()]),
-        max_joint_speed_rad_s=math.radians(_optional_number(
-            data, 'max_joint_speed_deg_s', DEFAULT_MAX_JOINT_SPEED_DEG_S, positive=True)),
+        max_joint_speed_rad_s=math.radians(
+            _optional_number(
+                data, 'max_joint_speed_deg_s', DEFAULT_MAX_JOINT_SPEED_DEG_S, positive=True
+            )
+        ),
         goal_tolerance_m=_optional_number(data, 'goal_tolerance_m', DEFAULT_GOAL_TOLERANCE_M),
-        goal_joint_tolerance_rad=math.radians(_optional_number(
-            data, 'goal_joint_tolerance_deg', DEFAULT_GOAL_JOINT_TOLERANCE_DEG)),
+        goal_joint_tolerance_rad=math.radians(
+            _optional_number(data, 'goal_joint_tolerance_deg', DEFAULT_GOAL_JOINT_TOLERANCE_DEG)
+        ),
         safety_threshold_m=_optional_number(
-            data, 'safety_threshold_m', DEFAULT_SAFETY_THRESHOLD_M),
+            data, 'safety_threshold_m', DEFAULT_SAFETY_THRESHOLD_M
+        ),
         time_limit_s=_optional_number(data, 'time_limit_s', DEFAULT_TIME_LIMIT_S, positive=True),
         obstacles=tuple(_parse_obstacle(o, f'obstacles[{i}]') for i, o in enumerate(obstacles_in)),
         joint_failures=failures,
@@ -305,7 +333,8 @@ def joints_outside_limits(s: Scenario, q_rad: np.ndarray, tolerance_rad: float =
 
 
 def locked_joint_mismatches(
-        s: Scenario, q_rad: np.ndarray, tolerance_rad: float = 1e-9) -> list[int]:
+    s: Scenario, q_rad: np.ndarray, tolerance_rad: float = 1e-9
+) -> list[int]:
     """1-based locked joints whose angle in `q_rad` differs from the locked value."""
     q = np.asarray(q_rad, dtype=float)
     return [j for j, v in s.locked_joints_rad.items() if not abs(q[j - 1] - v) <= tolerance_rad]
@@ -363,7 +392,8 @@ def _numbers(value: Any, field: str, length: int) -> list[float]:
 
 
 def _optional_number(
-        data: dict[str, Any], key: str, default: float, positive: bool = False) -> float:
+    data: dict[str, Any], key: str, default: float, positive: bool = False
+) -> float:
     number = _number(data[key], key) if key in data else default
     if positive and not number > 0.0:
         raise ScenarioError(key, f'must be > 0, got {number}')
@@ -440,17 +470,19 @@ def _parse_target_object(block: Any) -> TargetObjectSpec:
     if 'mark_points_m' in block:
         value = block['mark_points_m']
         if not isinstance(value, list):
-            raise ScenarioError(f'{where}.mark_points_m',
-                                f'must be a list of [x, y] points, got {value!r}')
-        marks = tuple(tuple(_numbers(p, f'{where}.mark_points_m[{i}]', 2))
-                      for i, p in enumerate(value))
+            raise ScenarioError(
+                f'{where}.mark_points_m', f'must be a list of [x, y] points, got {value!r}'
+            )
+        marks = tuple(
+            tuple(_numbers(p, f'{where}.mark_points_m[{i}]', 2)) for i, p in enumerate(value)
+        )
+
     def number(key: str) -> float:
         return _number(block[key], f'{where}.{key}') if key in block else getattr(default, key)
 
     return TargetObjectSpec(  # the ranges are checked by TargetObjectSpec itself
         standoff_m=number('standoff_m'),
-        size_m=_vec3(block['size_m'], f'{where}.size_m') if 'size_m' in block
-        else default.size_m,
+        size_m=_vec3(block['size_m'], f'{where}.size_m') if 'size_m' in block else default.size_m,
         mark_points_m=marks,  # type: ignore[arg-type]
         mark_radius_m=number('mark_radius_m'),
     )

@@ -34,18 +34,27 @@ class TaskView:
         return 0.0 if self.start_sim_s is None else max(0.0, sim_s - self.start_sim_s)
 
     def to_json(self) -> str:
-        return json.dumps({'task_id': self.task_id, 'loaded_sim_s': self.loaded_sim_s,
-                           'start_sim_s': self.start_sim_s,
-                           'scenario': resolve_scenario(self.scenario)}, separators=(',', ':'))
+        return json.dumps(
+            {
+                'task_id': self.task_id,
+                'loaded_sim_s': self.loaded_sim_s,
+                'start_sim_s': self.start_sim_s,
+                'scenario': resolve_scenario(self.scenario),
+            },
+            separators=(',', ':'),
+        )
 
 
 def task_view_from_json(text: str) -> TaskView:
     """Parse a /hrm/planner/task message; ScenarioError names what is wrong."""
     data = _json_object(text, 'task', ('task_id', 'loaded_sim_s', 'start_sim_s', 'scenario'))
     start = data['start_sim_s']
-    return TaskView(_integer(data, 'task', 'task_id'), parse_scenario(data['scenario']),
-                    _finite(data, 'task', 'loaded_sim_s'),
-                    None if start is None else _finite(data, 'task', 'start_sim_s'))
+    return TaskView(
+        _integer(data, 'task', 'task_id'),
+        parse_scenario(data['scenario']),
+        _finite(data, 'task', 'loaded_sim_s'),
+        None if start is None else _finite(data, 'task', 'start_sim_s'),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,29 +69,48 @@ class TargetEstimate:
     compute_wall_s: float = 0.0
 
     def to_json(self) -> str:
-        return json.dumps({'task_id': self.task_id, 'frame_stamp_s': self.frame_stamp_s,
-                           'q_target_rad': self.q_target_rad, 'reason': self.reason,
-                           'compute_wall_s': self.compute_wall_s}, separators=(',', ':'))
+        return json.dumps(
+            {
+                'task_id': self.task_id,
+                'frame_stamp_s': self.frame_stamp_s,
+                'q_target_rad': self.q_target_rad,
+                'reason': self.reason,
+                'compute_wall_s': self.compute_wall_s,
+            },
+            separators=(',', ':'),
+        )
 
 
 def target_estimate_from_json(text: str) -> TargetEstimate:
     """Parse a /hrm/vision/target message; ScenarioError names what is wrong."""
     where = 'target estimate'
-    data = _json_object(text, where, ('task_id', 'frame_stamp_s', 'q_target_rad', 'reason',
-                                      'compute_wall_s'))
+    data = _json_object(
+        text, where, ('task_id', 'frame_stamp_s', 'q_target_rad', 'reason', 'compute_wall_s')
+    )
     q = data['q_target_rad']
     if q is not None:
-        if not isinstance(q, list) or len(q) != N_JOINTS or not all(
+        if (
+            not isinstance(q, list)
+            or len(q) != N_JOINTS
+            or not all(
                 isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                for v in q):
-            raise ScenarioError(f'{where}.q_target_rad',
-                                f'must be {N_JOINTS} finite numbers or null, got {q!r}')
+                for v in q
+            )
+        ):
+            raise ScenarioError(
+                f'{where}.q_target_rad', f'must be {N_JOINTS} finite numbers or null, got {q!r}'
+            )
         q = tuple(float(v) for v in q)
     reason = data['reason']
     if not isinstance(reason, str) or (q is None) != bool(reason):
         raise ScenarioError(f'{where}.reason', 'a reason, exactly when there is no estimate')
-    return TargetEstimate(_integer(data, where, 'task_id'), _finite(data, where, 'frame_stamp_s'),
-                          q, reason, _finite(data, where, 'compute_wall_s'))
+    return TargetEstimate(
+        _integer(data, where, 'task_id'),
+        _finite(data, where, 'frame_stamp_s'),
+        q,
+        reason,
+        _finite(data, where, 'compute_wall_s'),
+    )
 
 
 def _json_object(text: str, where: str, keys: tuple[str, ...]) -> dict[str, Any]:

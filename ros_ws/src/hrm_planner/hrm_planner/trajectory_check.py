@@ -131,8 +131,9 @@ def dh_transforms(dh_rows: Sequence[DHRow], q_rad: np.ndarray) -> np.ndarray:
     return out
 
 
-def fk_points_batch(dh_rows: Sequence[DHRow], tool_offset_m: Sequence[float],
-                    q_rad: np.ndarray) -> np.ndarray:
+def fk_points_batch(
+    dh_rows: Sequence[DHRow], tool_offset_m: Sequence[float], q_rad: np.ndarray
+) -> np.ndarray:
     """Origins of frames 0..7 and the tool point for a batch of configurations: (m, 9, 3)."""
     transforms = dh_transforms(dh_rows, q_rad)
     m = transforms.shape[0]
@@ -145,8 +146,9 @@ def fk_points_batch(dh_rows: Sequence[DHRow], tool_offset_m: Sequence[float],
     return points
 
 
-def fk_points(dh_rows: Sequence[DHRow], tool_offset_m: Sequence[float],
-              q_rad: Sequence[float]) -> np.ndarray:
+def fk_points(
+    dh_rows: Sequence[DHRow], tool_offset_m: Sequence[float], q_rad: Sequence[float]
+) -> np.ndarray:
     """Origins of frames 0..7 and the tool point (9, 3), modified D-H, plain numpy."""
     return fk_points_batch(dh_rows, tool_offset_m, np.asarray(q_rad, dtype=float)[None, :])[0]
 
@@ -160,8 +162,9 @@ def lever_arms_m(robot: RobotReading) -> np.ndarray:
     return np.triu(cumulative[None, :] - before[:, None])
 
 
-def motion_bounds_m(lever_m: np.ndarray, dq_rad: np.ndarray, dt_s: np.ndarray,
-                    obstacle_speed_m_s: np.ndarray) -> np.ndarray:
+def motion_bounds_m(
+    lever_m: np.ndarray, dq_rad: np.ndarray, dt_s: np.ndarray, obstacle_speed_m_s: np.ndarray
+) -> np.ndarray:
     """L (m, 7, n): how far any point of moving segment k may move relative to obstacle j over
     each of m linear steps dq_rad (m, 7) lasting dt_s (m,) [s], for obstacle speeds (n,) [m/s]
     (|dt| so that a step back in time, itself a violation, cannot shrink the bound)."""
@@ -228,8 +231,9 @@ class _Clearances:
         self.shapes = [_coal_shape(o) for o in s.obstacles]
         self.rotations = [o.rotation for o in s.obstacles]
         self.positions = np.array([o.position_m for o in s.obstacles], dtype=float).reshape(-1, 3)
-        self.velocities = np.array([o.velocity_m_s for o in s.obstacles],
-                                   dtype=float).reshape(-1, 3)
+        self.velocities = np.array([o.velocity_m_s for o in s.obstacles], dtype=float).reshape(
+            -1, 3
+        )
         self.speeds_m_s = np.linalg.norm(self.velocities, axis=1)  # (n,)
         self.bounding = np.array([o.bounding_radius_m for o in s.obstacles], dtype=float)
         self.capsules = [coal.Capsule(float(r), 0.0) for r in self.radii]
@@ -253,10 +257,19 @@ class _Clearances:
         """
         a, b = points[:, 1:8], points[:, 2:9]  # (m, 7, 3): segment k joins frame k to k + 1
         centers = self.positions[None] + times[:, None, None] * self.velocities[None]  # (m, n, 3)
-        lower = (_segment_point_distance(a, b, centers) - self.radii[None, :, None]
-                 - self.bounding[None, None, :])
-        return _Poses(times, 0.5 * (a + b), _z_to_batch(b - a),
-                      0.5 * np.linalg.norm(b - a, axis=-1), centers, lower)
+        lower = (
+            _segment_point_distance(a, b, centers)
+            - self.radii[None, :, None]
+            - self.bounding[None, None, :]
+        )
+        return _Poses(
+            times,
+            0.5 * (a + b),
+            _z_to_batch(b - a),
+            0.5 * np.linalg.norm(b - a, axis=-1),
+            centers,
+            lower,
+        )
 
     def evaluate(self, p: _Poses, i: int, required: Sequence[Pair] = ()) -> dict[Pair, float]:
         """Exact clearances at check point i of the pairs that may beat the minimum so far (so
@@ -273,10 +286,16 @@ class _Clearances:
         capsule.halfLength = float(p.half_lengths[i, k])
         self.result.clear()
         self.calls += 1
-        value = float(coal.distance(
-            capsule, coal.Transform3s(p.rotations[i, k], p.centers[i, k]), self.shapes[j],
-            coal.Transform3s(self.rotations[j], p.obstacle_centers[i, j]), self.request,
-            self.result))
+        value = float(
+            coal.distance(
+                capsule,
+                coal.Transform3s(p.rotations[i, k], p.centers[i, k]),
+                self.shapes[j],
+                coal.Transform3s(self.rotations[j], p.obstacle_centers[i, j]),
+                self.request,
+                self.result,
+            )
+        )
         t_s = float(p.times[i])
         if value < self.best:
             self.best, self.best_t = value, t_s
@@ -309,8 +328,9 @@ class _Clearances:
             t_mid = np.array([0.5 * (item[0] + item[2]) for item in level])  # (l,)
             q_mid = np.array([0.5 * (item[1] + item[3]) for item in level])  # (l, 7)
             self.bisections += len(level)
-            mid = self.poses(t_mid, fk_points_batch(self.robot.dh_rows, self.robot.tool_offset_m,
-                                                    q_mid))
+            mid = self.poses(
+                t_mid, fk_points_batch(self.robot.dh_rows, self.robot.tool_offset_m, q_mid)
+            )
             frontier = []
             for index, (t_a, q_a, t_b, q_b, pairs) in enumerate(level):
                 d_mid = self.evaluate(mid, index, list(pairs))
@@ -331,8 +351,9 @@ class _Clearances:
                     frontier.append((t_m, q_m, t_b, q_b, right))
 
 
-def _check_configurations(t: np.ndarray, q: np.ndarray,
-                          max_obstacle_speed_m_s: float) -> tuple[np.ndarray, np.ndarray]:
+def _check_configurations(
+    t: np.ndarray, q: np.ndarray, max_obstacle_speed_m_s: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Samples plus in-between configurations: per step no joint moves more than 0.1 deg and no
     obstacle more than 2 mm."""
     times, configs = [t[:1]], [q[:1]]
@@ -347,8 +368,9 @@ def _check_configurations(t: np.ndarray, q: np.ndarray,
     return np.concatenate(times), np.concatenate(configs)
 
 
-def _collisions(s: ScenarioReading, times: np.ndarray, configs: np.ndarray,
-                points: np.ndarray) -> _Clearances:
+def _collisions(
+    s: ScenarioReading, times: np.ndarray, configs: np.ndarray, points: np.ndarray
+) -> _Clearances:
     """Clearances at the check points, then each interval between two shown clear by the bound
     or bisected; intervals from the first collision on are left (they cannot undo it)."""
     c = _Clearances(s)
@@ -359,8 +381,9 @@ def _collisions(s: ScenarioReading, times: np.ndarray, configs: np.ndarray,
     for i in range(times.size):
         for (k, j), value in c.evaluate(poses, i).items():
             exact[i, k, j] = value
-    bounds = motion_bounds_m(lever_arms_m(s.robot), np.diff(configs, axis=0), np.diff(times),
-                             c.speeds_m_s)  # (m - 1, 7, n)
+    bounds = motion_bounds_m(
+        lever_arms_m(s.robot), np.diff(configs, axis=0), np.diff(times), c.speeds_m_s
+    )  # (m - 1, 7, n)
     lower = np.where(np.isnan(exact), poses.lower_bounds, exact)
     for i, k, j in np.argwhere(lower[:-1] + lower[1:] < bounds).tolist():
         if times[i] >= c.first_problem_t_s:
@@ -370,16 +393,34 @@ def _collisions(s: ScenarioReading, times: np.ndarray, configs: np.ndarray,
                 exact[row, k, j] = c.clearance(poses, row, (k, j))
     lower = np.where(np.isnan(exact), poses.lower_bounds, exact)
     open_ = (lower[:-1] + lower[1:] < bounds) & (lower[:-1] >= 0.0) & (lower[1:] >= 0.0)
-    c.bisect([(float(times[i]), configs[i], float(times[i + 1]), configs[i + 1],
-               {(k, j): (float(lower[i, k, j]), float(lower[i + 1, k, j]),
-                         float(bounds[i, k, j])) for k, j in np.argwhere(open_[i]).tolist()})
-              for i in np.flatnonzero(open_.any(axis=(1, 2))).tolist()])
+    c.bisect(
+        [
+            (
+                float(times[i]),
+                configs[i],
+                float(times[i + 1]),
+                configs[i + 1],
+                {
+                    (k, j): (
+                        float(lower[i, k, j]),
+                        float(lower[i + 1, k, j]),
+                        float(bounds[i, k, j]),
+                    )
+                    for k, j in np.argwhere(open_[i]).tolist()
+                },
+            )
+            for i in np.flatnonzero(open_.any(axis=(1, 2))).tolist()
+        ]
+    )
     return c
 
 
-def check_trajectory(scenario_resolved: Mapping[str, Any], t_s: Sequence[float],
-                     q_rad: Sequence[Sequence[float]],
-                     speed_tolerance_rel: float = SPEED_TOLERANCE_REL) -> CheckReport:
+def check_trajectory(
+    scenario_resolved: Mapping[str, Any],
+    t_s: Sequence[float],
+    q_rad: Sequence[Sequence[float]],
+    speed_tolerance_rel: float = SPEED_TOLERANCE_REL,
+) -> CheckReport:
     """Check a trajectory against its resolved scenario; see the module docstring.
 
     The scenario is read by `checker_scenario.read_scenario` (ScenarioReadError, a ValueError,
@@ -389,8 +430,11 @@ def check_trajectory(scenario_resolved: Mapping[str, Any], t_s: Sequence[float],
     return _check(read_scenario(scenario_resolved), t_s, q_rad, speed_tolerance_rel)
 
 
-def check_result(result: Mapping[str, Any], original_scenario: Mapping[str, Any] | Path,
-                 speed_tolerance_rel: float = SPEED_TOLERANCE_REL) -> CheckReport:
+def check_result(
+    result: Mapping[str, Any],
+    original_scenario: Mapping[str, Any] | Path,
+    speed_tolerance_rel: float = SPEED_TOLERANCE_REL,
+) -> CheckReport:
     """Check a result JSON mapping against the scenario it was run from (a mapping or a YAML
     file), not only against its own `scenario_resolved`.
 
@@ -399,12 +443,17 @@ def check_result(result: Mapping[str, Any], original_scenario: Mapping[str, Any]
     violation `resolved: ...`, which catches a planner that ran another scenario than it was
     given (a resolve, units or rpy bug). A malformed original raises ScenarioReadError.
     """
-    original = (load_scenario_file(original_scenario) if isinstance(original_scenario, Path)
-                else read_scenario(original_scenario))
+    original = (
+        load_scenario_file(original_scenario)
+        if isinstance(original_scenario, Path)
+        else read_scenario(original_scenario)
+    )
     problems = []
     if result.get('scenario') != original.name:
-        problems.append(f"resolved: result names scenario {result.get('scenario')!r}, the "
-                        f'original is {original.name!r}')
+        problems.append(
+            f'resolved: result names scenario {result.get("scenario")!r}, the '
+            f'original is {original.name!r}'
+        )
     if result.get('scenario_resolved') is None:
         problems.append('resolved: the result has no scenario_resolved')
     else:
@@ -414,22 +463,29 @@ def check_result(result: Mapping[str, Any], original_scenario: Mapping[str, Any]
             problems.append(f'resolved: scenario_resolved is unreadable: {exc}')
         else:
             problems += [f'resolved: {d}' for d in scenario_differences(original, resolved)]
-    report = _check(original, result.get('t_s', []), result.get('q_rad', []),
-                    speed_tolerance_rel)
-    return replace(report, ok=report.ok and not problems,
-                   violations=(*problems, *report.violations))
+    report = _check(original, result.get('t_s', []), result.get('q_rad', []), speed_tolerance_rel)
+    return replace(
+        report, ok=report.ok and not problems, violations=(*problems, *report.violations)
+    )
 
 
-def _check(s: ScenarioReading, t_s: Sequence[float], q_rad: Sequence[Sequence[float]],
-           speed_tolerance_rel: float) -> CheckReport:
+def _check(
+    s: ScenarioReading,
+    t_s: Sequence[float],
+    q_rad: Sequence[Sequence[float]],
+    speed_tolerance_rel: float,
+) -> CheckReport:
     t = np.asarray(t_s, dtype=float)
     q = np.asarray(q_rad, dtype=float)
     if t.ndim != 1 or t.size == 0 or q.shape != (t.size, N_JOINTS):
-        return _broken(f'shape: t_s {t.shape} and q_rad {q.shape} are not (N,) and (N, 7), N >= 1',
-                       t.size)
+        return _broken(
+            f'shape: t_s {t.shape} and q_rad {q.shape} are not (N,) and (N, 7), N >= 1', t.size
+        )
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q))):
-        bad = sorted(set(np.flatnonzero(~np.isfinite(t)).tolist())
-                     | set(np.flatnonzero(~np.all(np.isfinite(q), axis=1)).tolist()))
+        bad = sorted(
+            set(np.flatnonzero(~np.isfinite(t)).tolist())
+            | set(np.flatnonzero(~np.all(np.isfinite(q), axis=1)).tolist())
+        )
         return _broken(f'non-finite time or joint angle at samples {bad[:5]}', t.size)
 
     violations: list[str] = []
@@ -437,8 +493,10 @@ def _check(s: ScenarioReading, t_s: Sequence[float], q_rad: Sequence[Sequence[fl
         violations.append(f'time: t_s[0] = {t[0]!r}, must be 0.0')
     dt = np.diff(t)
     if np.any(dt <= 0.0):
-        violations.append(f'time: not strictly increasing at samples '
-                          f'{(np.flatnonzero(dt <= 0.0) + 1).tolist()[:5]}')
+        violations.append(
+            f'time: not strictly increasing at samples '
+            f'{(np.flatnonzero(dt <= 0.0) + 1).tolist()[:5]}'
+        )
     start_error = float(np.max(np.abs(q[0] - np.array(s.q_initial_rad))))
     if start_error > JOINT_MATCH_TOLERANCE_RAD:
         violations.append(f'start: q_rad[0] differs from q_initial by {start_error:.3g} rad')
@@ -451,7 +509,8 @@ def _check(s: ScenarioReading, t_s: Sequence[float], q_rad: Sequence[Sequence[fl
         violations.append(
             f'limits: {int(outside.sum())} sample-joint entries outside the limits; first: '
             f'joint {j + 1} = {math.degrees(q[i, j]):.4f} deg at t = {t[i]:g} s '
-            f'(limits [{math.degrees(lo[j]):g}, {math.degrees(hi[j]):g}] deg)')
+            f'(limits [{math.degrees(lo[j]):g}, {math.degrees(hi[j]):g}] deg)'
+        )
 
     increasing = dt > 0.0
     speeds = np.abs(np.diff(q, axis=0)[increasing]) / dt[increasing][:, None]
@@ -461,7 +520,8 @@ def _check(s: ScenarioReading, t_s: Sequence[float], q_rad: Sequence[Sequence[fl
         violations.append(
             f'speed: {int(too_fast.sum())} interval-joint entries above '
             f'{math.degrees(s.max_joint_speed_rad_s):g} deg/s; max '
-            f'{math.degrees(max_speed):.6g} deg/s')
+            f'{math.degrees(max_speed):.6g} deg/s'
+        )
 
     held = _held_joint_violations(s, t, q)
     if held:
@@ -480,26 +540,37 @@ def _check(s: ScenarioReading, t_s: Sequence[float], q_rad: Sequence[Sequence[fl
     final_joint_error = float(np.max(np.abs(q[-1] - np.array(s.q_target_rad))))
     joint_goal_required = not any(f.t_s <= t[-1] for f in s.joint_failures)
     if final_position_error > s.goal_tolerance_m:
-        violations.append(f'goal: final tool position error {final_position_error:.6g} m > '
-                          f'{s.goal_tolerance_m:g} m')
+        violations.append(
+            f'goal: final tool position error {final_position_error:.6g} m > '
+            f'{s.goal_tolerance_m:g} m'
+        )
     if joint_goal_required and final_joint_error > s.goal_joint_tolerance_rad:
-        violations.append(f'goal: final joint error {math.degrees(final_joint_error):.6g} deg > '
-                          f'{math.degrees(s.goal_joint_tolerance_rad):g} deg')
+        violations.append(
+            f'goal: final joint error {math.degrees(final_joint_error):.6g} deg > '
+            f'{math.degrees(s.goal_joint_tolerance_rad):g} deg'
+        )
     duration = float(t[-1] - t[0])
     if duration > s.time_limit_s:
         violations.append(f'time: duration {duration:g} s > time limit {s.time_limit_s:g} s')
 
     return CheckReport(
-        ok=not violations, violations=tuple(violations),
+        ok=not violations,
+        violations=tuple(violations),
         collision=math.isfinite(first_problem),
         first_collision_t_s=first_problem if math.isfinite(first_problem) else None,
-        min_clearance_m=clearances.best, min_clearance_t_s=clearances.best_t,
-        joint_limit_violations=int(outside.sum()), max_joint_speed_rad_s=max_speed,
-        speed_violations=int(too_fast.sum()), locked_joint_violations=locked_count,
-        final_position_error_m=final_position_error, final_joint_error_rad=final_joint_error,
-        joint_goal_required=joint_goal_required, duration_s=duration,
+        min_clearance_m=clearances.best,
+        min_clearance_t_s=clearances.best_t,
+        joint_limit_violations=int(outside.sum()),
+        max_joint_speed_rad_s=max_speed,
+        speed_violations=int(too_fast.sum()),
+        locked_joint_violations=locked_count,
+        final_position_error_m=final_position_error,
+        final_joint_error_rad=final_joint_error,
+        joint_goal_required=joint_goal_required,
+        duration_s=duration,
         tool_path_length_m=float(np.sum(np.linalg.norm(np.diff(points[:, -1], axis=0), axis=1))),
-        samples=int(t.size), checks=int(times.size) + clearances.bisections,
+        samples=int(t.size),
+        checks=int(times.size) + clearances.bisections,
         narrowphase_calls=clearances.calls,
     )
 
@@ -509,26 +580,36 @@ def _collision_lines(c: _Clearances) -> list[str]:
     the bound could not show clear down to the bisection floor."""
     lines = []
     if math.isfinite(c.first_collision_t_s):
-        lines.append(f'collision: clearance {c.best:.6g} m (minimum at t = {c.best_t:g} s); '
-                     f'first collision at t = {c.first_collision_t_s:g} s')
+        lines.append(
+            f'collision: clearance {c.best:.6g} m (minimum at t = {c.best_t:g} s); '
+            f'first collision at t = {c.first_collision_t_s:g} s'
+        )
     if c.unproven:
         t_a, t_b, (k, j), bound_m = min(c.unproven)
-        lines.append(f'collision: {len(c.unproven)} sub-intervals not shown clear down to the '
-                     f'{BISECTION_FLOOR_M:g} m bisection floor; first t = {t_a:.9g} .. {t_b:.9g}'
-                     f' s, segment {k + 1} and obstacle {j}, clearance bound {bound_m:.3g} m')
+        lines.append(
+            f'collision: {len(c.unproven)} sub-intervals not shown clear down to the '
+            f'{BISECTION_FLOOR_M:g} m bisection floor; first t = {t_a:.9g} .. {t_b:.9g}'
+            f' s, segment {k + 1} and obstacle {j}, clearance bound {bound_m:.3g} m'
+        )
     return lines
 
 
-def _held_joint_violations(s: ScenarioReading, t: np.ndarray,
-                           q: np.ndarray) -> list[tuple[str, int]]:
+def _held_joint_violations(
+    s: ScenarioReading, t: np.ndarray, q: np.ndarray
+) -> list[tuple[str, int]]:
     """Locked joints off their value and failed joints moving after failing: (text, count)."""
     out = []
     for joint, value in s.locked_joints_rad.items():
         off = np.abs(q[:, joint - 1] - value) > JOINT_MATCH_TOLERANCE_RAD
         if off.any():
             i = int(np.argmax(off))
-            out.append((f'locked joint {joint} off its {math.degrees(value):g} deg at '
-                        f'{int(off.sum())} samples, first t = {t[i]:g} s', int(off.sum())))
+            out.append(
+                (
+                    f'locked joint {joint} off its {math.degrees(value):g} deg at '
+                    f'{int(off.sum())} samples, first t = {t[i]:g} s',
+                    int(off.sum()),
+                )
+            )
     for failure in s.joint_failures:
         after = np.flatnonzero(t >= failure.t_s)
         if after.size == 0:
@@ -536,13 +617,36 @@ def _held_joint_violations(s: ScenarioReading, t: np.ndarray,
         held_rad = q[after[0], failure.joint - 1]
         off = np.abs(q[after, failure.joint - 1] - held_rad) > JOINT_MATCH_TOLERANCE_RAD
         if off.any():
-            out.append((f'failed joint {failure.joint} moved after its failure at '
-                        f'{failure.t_s:g} s ({int(off.sum())} samples)', int(off.sum())))
+            out.append(
+                (
+                    f'failed joint {failure.joint} moved after its failure at '
+                    f'{failure.t_s:g} s ({int(off.sum())} samples)',
+                    int(off.sum()),
+                )
+            )
     return out
 
 
 def _broken(problem: str, samples: int) -> CheckReport:
     """Report for input the checker cannot evaluate at all."""
     nan = math.nan
-    return CheckReport(False, (problem,), False, None, nan, None, 0, nan, 0, 0, nan, nan, True,
-                       nan, nan, samples, 0, 0)
+    return CheckReport(
+        False,
+        (problem,),
+        False,
+        None,
+        nan,
+        None,
+        0,
+        nan,
+        0,
+        0,
+        nan,
+        nan,
+        True,
+        nan,
+        nan,
+        samples,
+        0,
+        0,
+    )

@@ -37,8 +37,10 @@ FULL: dict[str, Any] = {
     'name': 'every_key',
     'description': 'all keys given',
     'robot': {
-        'dh_modified': [{'theta_offset_deg': 10.0 * i, 'd_m': 0.1 * i, 'a_m': 0.05 * i,
-                         'alpha_deg': -30.0 * i} for i in range(7)],
+        'dh_modified': [
+            {'theta_offset_deg': 10.0 * i, 'd_m': 0.1 * i, 'a_m': 0.05 * i, 'alpha_deg': -30.0 * i}
+            for i in range(7)
+        ],
         'segment_radius_m': [0.01 * k for k in range(8)],
         'tool_offset_m': [0.01, 0.02, 0.3],
     },
@@ -53,10 +55,20 @@ FULL: dict[str, Any] = {
     'time_limit_s': 99,
     'obstacles': [
         {'shape': 'sphere', 'radius_m': 0.1, 'position_m': [1.0, 0.0, 0.5]},
-        {'shape': 'box', 'size_m': [0.2, 0.3, 0.4], 'position_m': [0, 1, 0],
-         'rpy_deg': [10, 20, 30], 'velocity_m_s': [0.01, 0, 0]},
-        {'shape': 'capsule', 'radius_m': 0.05, 'length_m': 0.4, 'position_m': [0, 0, 2],
-         'rpy_deg': [-40, 75, 170]},
+        {
+            'shape': 'box',
+            'size_m': [0.2, 0.3, 0.4],
+            'position_m': [0, 1, 0],
+            'rpy_deg': [10, 20, 30],
+            'velocity_m_s': [0.01, 0, 0],
+        },
+        {
+            'shape': 'capsule',
+            'radius_m': 0.05,
+            'length_m': 0.4,
+            'position_m': [0, 0, 2],
+            'rpy_deg': [-40, 75, 170],
+        },
     ],
     'joint_failures': [{'joint': 4, 't_s': 20.0}, {'joint': '2', 't_s': 0}],
 }
@@ -71,28 +83,55 @@ def assert_agree(reading: ScenarioReading, s: Scenario) -> None:
     assert (reading.name, reading.description) == (s.name, s.description)
     for mine, theirs in zip(reading.robot.dh_rows, s.robot.dh_rows, strict=True):
         assert (mine.alpha_rad, mine.a_m, mine.theta_offset_rad, mine.d_m) == (
-            theirs.alpha_rad, theirs.a_m, theirs.theta_offset_rad, theirs.d_m)
+            theirs.alpha_rad,
+            theirs.a_m,
+            theirs.theta_offset_rad,
+            theirs.d_m,
+        )
     assert reading.robot.segment_radius_m == tuple(s.robot.segment_radius_m)
     assert reading.robot.tool_offset_m == tuple(s.robot.tool_offset_m)
     assert reading.locked_joints_rad == s.locked_joints_rad
     assert reading.q_initial_rad == tuple(s.q_initial_rad.tolist())
     assert reading.q_target_rad == tuple(s.q_target_rad.tolist())
     assert [list(row) for row in reading.joint_limits_rad] == s.joint_limits_rad.tolist()
-    assert (reading.max_joint_speed_rad_s, reading.goal_tolerance_m,
-            reading.goal_joint_tolerance_rad, reading.safety_threshold_m,
-            reading.time_limit_s) == (s.max_joint_speed_rad_s, s.goal_tolerance_m,
-                                      s.goal_joint_tolerance_rad, s.safety_threshold_m,
-                                      s.time_limit_s)
+    assert (
+        reading.max_joint_speed_rad_s,
+        reading.goal_tolerance_m,
+        reading.goal_joint_tolerance_rad,
+        reading.safety_threshold_m,
+        reading.time_limit_s,
+    ) == (
+        s.max_joint_speed_rad_s,
+        s.goal_tolerance_m,
+        s.goal_joint_tolerance_rad,
+        s.safety_threshold_m,
+        s.time_limit_s,
+    )
     assert len(reading.obstacles) == len(s.obstacles)
     for mine, theirs in zip(reading.obstacles, s.obstacles, strict=True):
-        assert (mine.shape, mine.position_m, mine.velocity_m_s, mine.rpy_rad, mine.radius_m,
-                mine.size_m, mine.length_m) == (
-            theirs.shape, theirs.position_m, theirs.velocity_m_s, theirs.rpy_rad,
-            theirs.radius_m, theirs.size_m, theirs.length_m)
-        np.testing.assert_allclose(mine.rotation, planner_rotation_from_rpy(*theirs.rpy_rad),
-                                   rtol=0.0, atol=1e-15)
+        assert (
+            mine.shape,
+            mine.position_m,
+            mine.velocity_m_s,
+            mine.rpy_rad,
+            mine.radius_m,
+            mine.size_m,
+            mine.length_m,
+        ) == (
+            theirs.shape,
+            theirs.position_m,
+            theirs.velocity_m_s,
+            theirs.rpy_rad,
+            theirs.radius_m,
+            theirs.size_m,
+            theirs.length_m,
+        )
+        np.testing.assert_allclose(
+            mine.rotation, planner_rotation_from_rpy(*theirs.rpy_rad), rtol=0.0, atol=1e-15
+        )
     assert [(f.joint, f.t_s) for f in reading.joint_failures] == [
-        (f.joint, f.t_s) for f in s.joint_failures]
+        (f.joint, f.t_s) for f in s.joint_failures
+    ]
 
 
 @pytest.mark.parametrize('path', SHIPPED, ids=[p.stem for p in SHIPPED])
@@ -123,9 +162,12 @@ vec3 = st.lists(finite, min_size=3, max_size=3)
 def obstacle_blocks(draw: st.DrawFn) -> dict[str, Any]:
     shape = draw(st.sampled_from(['sphere', 'box', 'capsule']))
     size = st.floats(0.0, 10.0, allow_nan=False)
-    out: dict[str, Any] = {'shape': shape, 'position_m': draw(vec3),
-                           'rpy_deg': draw(st.lists(angle, min_size=3, max_size=3)),
-                           'velocity_m_s': draw(vec3)}
+    out: dict[str, Any] = {
+        'shape': shape,
+        'position_m': draw(vec3),
+        'rpy_deg': draw(st.lists(angle, min_size=3, max_size=3)),
+        'velocity_m_s': draw(vec3),
+    }
     if shape != 'box':
         out['radius_m'] = draw(size)
     if shape == 'capsule':
@@ -136,15 +178,27 @@ def obstacle_blocks(draw: st.DrawFn) -> dict[str, Any]:
 
 
 @settings(max_examples=60, deadline=None, derandomize=True)
-@given(st.lists(obstacle_blocks(), max_size=3),
-       st.dictionaries(st.integers(1, 7), st.lists(angle, min_size=2, max_size=2).map(sorted)),
-       st.dictionaries(st.integers(1, 7), angle), st.lists(angle, min_size=7, max_size=7))
-def test_reader_agrees_on_random_scenarios(obstacles: list[dict[str, Any]],
-                                           limits: dict[int, list[float]],
-                                           locked: dict[int, float], q_deg: list[float]) -> None:
+@given(
+    st.lists(obstacle_blocks(), max_size=3),
+    st.dictionaries(st.integers(1, 7), st.lists(angle, min_size=2, max_size=2).map(sorted)),
+    st.dictionaries(st.integers(1, 7), angle),
+    st.lists(angle, min_size=7, max_size=7),
+)
+def test_reader_agrees_on_random_scenarios(
+    obstacles: list[dict[str, Any]],
+    limits: dict[int, list[float]],
+    locked: dict[int, float],
+    q_deg: list[float],
+) -> None:
     """Random obstacles, limits, locked joints and angles read as the planner reads them."""
-    data = {'name': 'random', 'q_initial_deg': q_deg, 'q_target_deg': q_deg[::-1],
-            'obstacles': obstacles, 'joint_limits_deg': limits, 'locked_joints_deg': locked}
+    data = {
+        'name': 'random',
+        'q_initial_deg': q_deg,
+        'q_target_deg': q_deg[::-1],
+        'obstacles': obstacles,
+        'joint_limits_deg': limits,
+        'locked_joints_deg': locked,
+    }
     assert_agree(read_scenario(data), parse_scenario(data))
 
 
@@ -157,16 +211,25 @@ def test_default_robot_copy_matches_the_planner_data() -> None:
 def test_units_indices_and_defaults_by_hand() -> None:
     """Degrees become radians, joint 3 is row 2, unlisted joints get [-270, 270] deg, and the
     scalar defaults of the format apply."""
-    reading = read_scenario({'name': 'n', 'q_initial_deg': [90, 0, 0, 0, 0, 0, 0],
-                             'q_target_deg': [0] * 7, 'joint_limits_deg': {'3': [-10, 20]},
-                             'locked_joints_deg': {7: 45}})
+    reading = read_scenario(
+        {
+            'name': 'n',
+            'q_initial_deg': [90, 0, 0, 0, 0, 0, 0],
+            'q_target_deg': [0] * 7,
+            'joint_limits_deg': {'3': [-10, 20]},
+            'locked_joints_deg': {7: 45},
+        }
+    )
     assert reading.q_initial_rad[0] == math.pi / 2
     assert reading.joint_limits_rad[2] == (math.radians(-10), math.radians(20))
     assert reading.joint_limits_rad[0] == (math.radians(-270), math.radians(270))
     assert reading.locked_joints_rad == {7: math.pi / 4}
     assert reading.max_joint_speed_rad_s == math.radians(2.0)
     assert (reading.goal_tolerance_m, reading.safety_threshold_m, reading.time_limit_s) == (
-        0.01, 0.05, 300.0)
+        0.01,
+        0.05,
+        300.0,
+    )
     assert reading.goal_joint_tolerance_rad == math.radians(0.5)
     assert reading.robot.dh_rows[1].theta_offset_rad == math.pi / 2
     assert reading.robot.dh_rows[3].a_m == 1.0 and reading.robot.tool_offset_m == (0.0, 0.0, 0.15)
@@ -182,9 +245,20 @@ def test_rpy_is_fixed_axis_xyz_by_hand() -> None:
     both = rotation_from_rpy(h, 0, h)
     np.testing.assert_allclose(both @ [0, 1, 0], [0, 0, 1], atol=1e-15)
     np.testing.assert_allclose(both @ [0, 0, 1], [1, 0, 0], atol=1e-15)
-    capsule = read_scenario({**full(), 'obstacles': [
-        {'shape': 'capsule', 'radius_m': 0.1, 'length_m': 0.5, 'position_m': [0, 0, 0],
-         'rpy_deg': [0, 90, 0]}]}).obstacles[0]
+    capsule = read_scenario(
+        {
+            **full(),
+            'obstacles': [
+                {
+                    'shape': 'capsule',
+                    'radius_m': 0.1,
+                    'length_m': 0.5,
+                    'position_m': [0, 0, 0],
+                    'rpy_deg': [0, 90, 0],
+                }
+            ],
+        }
+    ).obstacles[0]
     np.testing.assert_allclose(capsule.rotation[:, 2], [1, 0, 0], atol=1e-15)  # axis along x
     assert capsule.bounding_radius_m == pytest.approx(0.35)
 
@@ -198,30 +272,33 @@ def _set(path: tuple[Any, ...], value: Any) -> dict[str, Any]:
     return data
 
 
-@pytest.mark.parametrize(('path', 'value', 'key'), [
-    (('q_initial_deg',), [0] * 6, 'q_initial_deg'),
-    (('q_target_deg', 2), 'x', 'q_target_deg[2]'),
-    (('goal_tolerance_m',), '1e-3', 'goal_tolerance_m'),
-    (('goal_tolerance_m',), -0.1, 'goal_tolerance_m'),
-    (('time_limit_s',), 0, 'time_limit_s'),
-    (('max_joint_speed_deg_s',), math.inf, 'max_joint_speed_deg_s'),
-    (('joint_limits_deg', 5), [10, -10], 'joint_limits_deg.5'),
-    (('joint_limits_deg', 8), [-10, 10], 'joint_limits_deg.8'),
-    (('locked_joints_deg', 'two'), 0.0, 'locked_joints_deg.two'),
-    (('locked_joints_deg', 2.0), 0.0, 'locked_joints_deg.2.0'),
-    (('obstacles', 1, 'shape'), 'cone', 'obstacles[1].shape'),
-    (('obstacles', 1, 'radius_m'), 0.1, 'obstacles[1].radius_m'),
-    (('obstacles', 2, 'length_m'), -1.0, 'obstacles[2].length_m'),
-    (('obstacles', 1, 'rpy_deg'), [1, 2], 'obstacles[1].rpy_deg'),
-    (('obstacles', 0, 'velocity_m_s'), [0, 0, None], 'obstacles[0].velocity_m_s[2]'),
-    (('joint_failures', 1, 'joint'), 4, 'joint_failures[1].joint'),
-    (('joint_failures', 0, 't_s'), -1.0, 'joint_failures[0].t_s'),
-    (('robot', 'dh_modified'), [], 'robot.dh_modified'),
-    (('robot', 'dh_modified', 3, 'a'), 1.0, 'robot.dh_modified[3].a'),
-    (('robot', 'segment_radius_m', 7), -0.01, 'robot.segment_radius_m[7]'),
-    (('robot', 'tool_offset_m'), [0, 0], 'robot.tool_offset_m'),
-    (('units',), 'mm', 'units'),
-])
+@pytest.mark.parametrize(
+    ('path', 'value', 'key'),
+    [
+        (('q_initial_deg',), [0] * 6, 'q_initial_deg'),
+        (('q_target_deg', 2), 'x', 'q_target_deg[2]'),
+        (('goal_tolerance_m',), '1e-3', 'goal_tolerance_m'),
+        (('goal_tolerance_m',), -0.1, 'goal_tolerance_m'),
+        (('time_limit_s',), 0, 'time_limit_s'),
+        (('max_joint_speed_deg_s',), math.inf, 'max_joint_speed_deg_s'),
+        (('joint_limits_deg', 5), [10, -10], 'joint_limits_deg.5'),
+        (('joint_limits_deg', 8), [-10, 10], 'joint_limits_deg.8'),
+        (('locked_joints_deg', 'two'), 0.0, 'locked_joints_deg.two'),
+        (('locked_joints_deg', 2.0), 0.0, 'locked_joints_deg.2.0'),
+        (('obstacles', 1, 'shape'), 'cone', 'obstacles[1].shape'),
+        (('obstacles', 1, 'radius_m'), 0.1, 'obstacles[1].radius_m'),
+        (('obstacles', 2, 'length_m'), -1.0, 'obstacles[2].length_m'),
+        (('obstacles', 1, 'rpy_deg'), [1, 2], 'obstacles[1].rpy_deg'),
+        (('obstacles', 0, 'velocity_m_s'), [0, 0, None], 'obstacles[0].velocity_m_s[2]'),
+        (('joint_failures', 1, 'joint'), 4, 'joint_failures[1].joint'),
+        (('joint_failures', 0, 't_s'), -1.0, 'joint_failures[0].t_s'),
+        (('robot', 'dh_modified'), [], 'robot.dh_modified'),
+        (('robot', 'dh_modified', 3, 'a'), 1.0, 'robot.dh_modified[3].a'),
+        (('robot', 'segment_radius_m', 7), -0.01, 'robot.segment_radius_m[7]'),
+        (('robot', 'tool_offset_m'), [0, 0], 'robot.tool_offset_m'),
+        (('units',), 'mm', 'units'),
+    ],
+)
 def test_malformed_input_names_the_key(path: tuple[Any, ...], value: Any, key: str) -> None:
     """Each malformed field raises a ScenarioReadError (a ValueError) whose key is its path."""
     with pytest.raises(ValueError, match='scenario key') as info:
@@ -239,19 +316,26 @@ def test_missing_required_and_not_a_mapping() -> None:
         read_scenario([1, 2])
 
 
-@pytest.mark.parametrize(('path', 'value', 'key'), [
-    (('obstacles', 1, 'rpy_deg'), [math.radians(v) for v in (10, 20, 30)], 'obstacles[1].rpy_deg'),
-    (('obstacles', 1, 'rpy_deg'), [30, 20, 10], 'obstacles[1].rpy_deg'),
-    (('obstacles', 0, 'position_m'), [1000.0, 0.0, 500.0], 'obstacles[0].position_m'),
-    (('obstacles', 2, 'length_m'), 0.5, 'obstacles[2].length_m'),
-    (('joint_limits_deg', 3), [-270, 270], 'joint_limits_deg.3'),
-    (('goal_tolerance_m',), 10.0, 'goal_tolerance_m'),
-    (('max_joint_speed_deg_s',), math.radians(3.5), 'max_joint_speed_deg_s'),
-    (('robot', 'dh_modified', 4, 'a_m'), 0.25, 'robot.dh_modified[4] (a, d)'),
-    (('locked_joints_deg', '6'), 12.0, 'locked_joints_deg.6'),
-    (('joint_failures', 0, 't_s'), 21.0, 'joint_failures'),
-    (('name',), 'other', 'name'),
-])
+@pytest.mark.parametrize(
+    ('path', 'value', 'key'),
+    [
+        (
+            ('obstacles', 1, 'rpy_deg'),
+            [math.radians(v) for v in (10, 20, 30)],
+            'obstacles[1].rpy_deg',
+        ),
+        (('obstacles', 1, 'rpy_deg'), [30, 20, 10], 'obstacles[1].rpy_deg'),
+        (('obstacles', 0, 'position_m'), [1000.0, 0.0, 500.0], 'obstacles[0].position_m'),
+        (('obstacles', 2, 'length_m'), 0.5, 'obstacles[2].length_m'),
+        (('joint_limits_deg', 3), [-270, 270], 'joint_limits_deg.3'),
+        (('goal_tolerance_m',), 10.0, 'goal_tolerance_m'),
+        (('max_joint_speed_deg_s',), math.radians(3.5), 'max_joint_speed_deg_s'),
+        (('robot', 'dh_modified', 4, 'a_m'), 0.25, 'robot.dh_modified[4] (a, d)'),
+        (('locked_joints_deg', '6'), 12.0, 'locked_joints_deg.6'),
+        (('joint_failures', 0, 't_s'), 21.0, 'joint_failures'),
+        (('name',), 'other', 'name'),
+    ],
+)
 def test_differences_name_the_key(path: tuple[Any, ...], value: Any, key: str) -> None:
     """A units, convention or value slip in one key is one difference line naming that key."""
     lines = scenario_differences(read_scenario(full()), read_scenario(_set(path, value)))
@@ -268,8 +352,10 @@ def test_equivalent_orientations_and_sphere_rpy_are_no_difference() -> None:
 
 def test_reader_imports_nothing_of_the_planner() -> None:
     """Importing the reader loads no other hrm_planner module, no coal, Pinocchio or rclpy."""
-    code = ('import sys, hrm_planner.checker_scenario; '
-            'own = {m for m in sys.modules if m.startswith("hrm_planner.")}; '
-            'assert own == {"hrm_planner.checker_scenario"}, own; '
-            'bad = {"coal", "pinocchio", "rclpy"} & set(sys.modules); assert not bad, bad')
+    code = (
+        'import sys, hrm_planner.checker_scenario; '
+        'own = {m for m in sys.modules if m.startswith("hrm_planner.")}; '
+        'assert own == {"hrm_planner.checker_scenario"}, own; '
+        'bad = {"coal", "pinocchio", "rclpy"} & set(sys.modules); assert not bad, bad'
+    )
     subprocess.run([sys.executable, '-c', code], check=True)

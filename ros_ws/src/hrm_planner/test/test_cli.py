@@ -16,19 +16,42 @@ from hrm_planner.trajectory_csv import read_trajectory_csv
 
 
 def _hrm_plan(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, '-m', 'hrm_planner.cli', *args], capture_output=True,
-                          text=True, timeout=300, env=os.environ.copy(), check=False)
+    return subprocess.run(
+        [sys.executable, '-m', 'hrm_planner.cli', *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=os.environ.copy(),
+        check=False,
+    )
 
 
 def test_moving_obstacle_run_writes_result_plot_and_csv(tmp_path: Path) -> None:
     """Exit 0; the JSON has every key of the format and passes the checker on its own."""
     out = tmp_path / 'r.json'
-    run = _hrm_plan(str(SCENARIOS_DIR / 'moving_obstacle.yaml'), '--out', str(out), '--plot',
-                    str(tmp_path / 'f.png'), '--csv', str(tmp_path / 't.csv'), '--quiet')
+    run = _hrm_plan(
+        str(SCENARIOS_DIR / 'moving_obstacle.yaml'),
+        '--out',
+        str(out),
+        '--plot',
+        str(tmp_path / 'f.png'),
+        '--csv',
+        str(tmp_path / 't.csv'),
+        '--quiet',
+    )
     assert run.returncode == 0, run.stderr
     result = json.loads(out.read_text())
-    for key in ('scenario', 'success', 'reason', 't_s', 'q_rad', 'min_clearance_m',
-                'final_position_error_m', 'step_time_s', 'scenario_resolved'):
+    for key in (
+        'scenario',
+        'success',
+        'reason',
+        't_s',
+        'q_rad',
+        'min_clearance_m',
+        'final_position_error_m',
+        'step_time_s',
+        'scenario_resolved',
+    ):
         assert key in result
     assert set(result['step_time_s']) == {'mean', 'p50', 'p99', 'max'}
     assert result['t_s'][0] == 0.0 and all(len(q) == 7 for q in result['q_rad'])
@@ -52,16 +75,30 @@ def test_refusal_exit_code_and_result(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ('text', 'field'),
     [
-        ('name: x\nq_initial_deg: [0, 0, 0, 0, 0, 0, .nan]\nq_target_deg: [0, 0, 0, 0, 0, 0, 0]\n',
-         'q_initial_deg[6]'),
-        ('name: x\nq_initial_deg: [0, 0, 0, 0, 0, 0, 0]\nq_target_deg: [0, 0, 0]\n',
-         'q_target_deg'),
-        ('name: x\nq_initial_deg: [0, 0, 0, 0, 0, 0, 0]\nq_target_deg: [0, 0, 0, 0, 0, 0, 0]\n'
-         'speed: 3\n', 'speed'),
-        ('name: x\nq_initial_deg: [0, 0, 0, 0, 0, 0, 1' + '0' * 400 + ']\n'
-         'q_target_deg: [0, 0, 0, 0, 0, 0, 0]\n', 'q_initial_deg[6]'),
-        ('name: x\ndescription: 2001-02-30\nq_initial_deg: [0, 0, 0, 0, 0, 0, 0]\n'
-         'q_target_deg: [0, 0, 0, 0, 0, 0, 0]\n', 's.yaml: not valid YAML'),  # PyYAML ValueError
+        (
+            'name: x\nq_initial_deg: [0, 0, 0, 0, 0, 0, .nan]\n'
+            'q_target_deg: [0, 0, 0, 0, 0, 0, 0]\n',
+            'q_initial_deg[6]',
+        ),
+        (
+            'name: x\nq_initial_deg: [0, 0, 0, 0, 0, 0, 0]\nq_target_deg: [0, 0, 0]\n',
+            'q_target_deg',
+        ),
+        (
+            'name: x\nq_initial_deg: [0, 0, 0, 0, 0, 0, 0]\nq_target_deg: [0, 0, 0, 0, 0, 0, 0]\n'
+            'speed: 3\n',
+            'speed',
+        ),
+        (
+            'name: x\nq_initial_deg: [0, 0, 0, 0, 0, 0, 1' + '0' * 400 + ']\n'
+            'q_target_deg: [0, 0, 0, 0, 0, 0, 0]\n',
+            'q_initial_deg[6]',
+        ),
+        (
+            'name: x\ndescription: 2001-02-30\nq_initial_deg: [0, 0, 0, 0, 0, 0, 0]\n'
+            'q_target_deg: [0, 0, 0, 0, 0, 0, 0]\n',
+            's.yaml: not valid YAML',
+        ),  # PyYAML ValueError
     ],
 )
 def test_malformed_scenario_names_the_field(tmp_path: Path, text: str, field: str) -> None:
@@ -77,9 +114,14 @@ def test_malformed_scenario_names_the_field(tmp_path: Path, text: str, field: st
 
 
 def _hrm_check(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, '-m', 'hrm_planner.check_cli', *args],
-                          capture_output=True, text=True, timeout=120, env=os.environ.copy(),
-                          check=False)
+    return subprocess.run(
+        [sys.executable, '-m', 'hrm_planner.check_cli', *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=os.environ.copy(),
+        check=False,
+    )
 
 
 def test_hrm_check_passes_a_result_and_catches_a_doctored_one(tmp_path: Path) -> None:

@@ -28,23 +28,37 @@ from hrm_planner.robot import default_robot_spec
 from hrm_planner.scenario import parse_scenario
 
 STAMP = Time(sec=3, nanosec=5)
-SCENARIO = parse_scenario({
-    'name': 'conv', 'max_joint_speed_deg_s': 20.0,
-    'locked_joints_deg': {1: 0.0, 2: -180.0, 6: 0.0, 7: 90.0},
-    'q_initial_deg': [0, -180, -136.93, -74.31, 24.57, 0, 90],
-    'q_target_deg': [0, -180, -130.0, -40.0, 30.0, 0, 90],
-    'obstacles': [{'shape': 'sphere', 'radius_m': 0.1, 'position_m': [1, 1, 1]},
-                  {'shape': 'box', 'size_m': [0.1, 0.2, 0.3], 'position_m': [2, 0, 0]},
-                  {'shape': 'capsule', 'radius_m': 0.05, 'length_m': 0.4,
-                   'position_m': [0, 2, 0], 'rpy_deg': [90, 0, 0]}],
-})
+SCENARIO = parse_scenario(
+    {
+        'name': 'conv',
+        'max_joint_speed_deg_s': 20.0,
+        'locked_joints_deg': {1: 0.0, 2: -180.0, 6: 0.0, 7: 90.0},
+        'q_initial_deg': [0, -180, -136.93, -74.31, 24.57, 0, 90],
+        'q_target_deg': [0, -180, -130.0, -40.0, 30.0, 0, 90],
+        'obstacles': [
+            {'shape': 'sphere', 'radius_m': 0.1, 'position_m': [1, 1, 1]},
+            {'shape': 'box', 'size_m': [0.1, 0.2, 0.3], 'position_m': [2, 0, 0]},
+            {
+                'shape': 'capsule',
+                'radius_m': 0.05,
+                'length_m': 0.4,
+                'position_m': [0, 2, 0],
+                'rpy_deg': [90, 0, 0],
+            },
+        ],
+    }
+)
 
 
 def _matrix(q) -> np.ndarray:
     x, y, z, w = q.x, q.y, q.z, q.w
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 @settings(max_examples=200, deadline=None)
@@ -53,7 +67,7 @@ def test_quaternion_round_trip(rpy):
     """The quaternion of any rotation matrix is unit and gives the matrix back."""
     rotation = rotation_from_rpy(*rpy)
     q = _quaternion(rotation)
-    assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0, abs_tol=1e-12)
+    assert math.isclose(q.x**2 + q.y**2 + q.z**2 + q.w**2, 1.0, abs_tol=1e-12)
     np.testing.assert_allclose(_matrix(q), rotation, atol=1e-12)
 
 
@@ -64,8 +78,9 @@ def test_z_axis_rotation(direction):
     rotation = z_axis_rotation(np.array(direction))
     np.testing.assert_allclose(rotation.T @ rotation, np.eye(3), atol=1e-12)
     assert math.isclose(np.linalg.det(rotation), 1.0, abs_tol=1e-12)
-    np.testing.assert_allclose(rotation[:, 2], np.array(direction) / np.linalg.norm(direction),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        rotation[:, 2], np.array(direction) / np.linalg.norm(direction), atol=1e-12
+    )
 
 
 def test_trajectory_and_path():
@@ -102,8 +117,13 @@ def test_markers():
         assert math.isclose(marker.scale.z, lengths[k], rel_tol=1e-12)
         assert math.isclose(marker.scale.x, 2 * SCENARIO.robot.segment_radius_m[k])
     obstacles = obstacle_markers([Obstacle(o) for o in SCENARIO.obstacles], 0.0, STAMP)
-    assert [m.type for m in obstacles] == [Marker.SPHERE, Marker.CUBE, Marker.SPHERE,
-                                          Marker.SPHERE, Marker.CYLINDER]
+    assert [m.type for m in obstacles] == [
+        Marker.SPHERE,
+        Marker.CUBE,
+        Marker.SPHERE,
+        Marker.SPHERE,
+        Marker.CYLINDER,
+    ]
     caps = [m for m in obstacles if m.id in (7, 8)]
     assert sorted(round(c.pose.position.z, 9) for c in caps) == [0.0, 0.0]
     assert sorted(round(c.pose.position.y, 9) for c in caps) == [1.8, 2.2]

@@ -43,15 +43,26 @@ def random_obstacles(rng: np.random.Generator, p_a: np.ndarray, n: int) -> list[
         rpy = tuple(rng.uniform(-math.pi, math.pi, 3))
         shape = rng.choice(['sphere', 'box', 'capsule'])
         if shape == 'sphere':
-            specs.append(ObstacleSpec('sphere', position, velocity, rpy,
-                                      radius_m=rng.uniform(0.0, 0.2)))
+            specs.append(
+                ObstacleSpec('sphere', position, velocity, rpy, radius_m=rng.uniform(0.0, 0.2))
+            )
         elif shape == 'box':
-            specs.append(ObstacleSpec('box', position, velocity, rpy,
-                                      size_m=tuple(rng.uniform(0.01, 0.4, 3))))
+            specs.append(
+                ObstacleSpec(
+                    'box', position, velocity, rpy, size_m=tuple(rng.uniform(0.01, 0.4, 3))
+                )
+            )
         else:
-            specs.append(ObstacleSpec('capsule', position, velocity, rpy,
-                                      radius_m=rng.uniform(0.0, 0.1),
-                                      length_m=rng.uniform(0.0, 0.5)))
+            specs.append(
+                ObstacleSpec(
+                    'capsule',
+                    position,
+                    velocity,
+                    rpy,
+                    radius_m=rng.uniform(0.0, 0.1),
+                    length_m=rng.uniform(0.0, 0.5),
+                )
+            )
     return specs
 
 
@@ -92,16 +103,26 @@ def test_witness_points_and_normal_are_consistent(seed: int, t_s: float) -> None
     rng = np.random.default_rng(seed)
     p_a, p_b, radii = random_arm(rng)
     specs = random_obstacles(rng, p_a, 4)
-    for index in (PreselectedDistanceIndex(radii, specs, 10.0),
-                  BruteForceDistanceIndex(radii, specs, 10.0)):
+    for index in (
+        PreselectedDistanceIndex(radii, specs, 10.0),
+        BruteForceDistanceIndex(radii, specs, 10.0),
+    ):
         for pair in index.query(p_a, p_b, t_s).pairs:
             assert abs(np.linalg.norm(pair.normal) - 1.0) < 1e-9
-            np.testing.assert_allclose(pair.point_on_segment_m - pair.point_on_obstacle_m,
-                                       pair.clearance_m * pair.normal, atol=1e-6)
+            np.testing.assert_allclose(
+                pair.point_on_segment_m - pair.point_on_obstacle_m,
+                pair.clearance_m * pair.normal,
+                atol=1e-6,
+            )
             s = pair.segment_index
             axis = p_b[s] - p_a[s]
-            u = 0.0 if not axis.any() else float(np.clip(
-                (pair.point_on_segment_m - p_a[s]) @ axis / (axis @ axis), 0.0, 1.0))
+            u = (
+                0.0
+                if not axis.any()
+                else float(
+                    np.clip((pair.point_on_segment_m - p_a[s]) @ axis / (axis @ axis), 0.0, 1.0)
+                )
+            )
             off_axis = np.linalg.norm(pair.point_on_segment_m - (p_a[s] + u * axis))
             assert abs(off_axis - radii[s]) < 1e-6
 
@@ -120,7 +141,8 @@ def test_normal_is_the_direction_that_increases_clearance(seed: int) -> None:
         moved_a[pair.segment_index] += eps * pair.normal
         moved_b[pair.segment_index] += eps * pair.normal
         moved = BruteForceDistanceIndex(radii, [specs[pair.obstacle_index]], 10.0).all_pairs(
-            moved_a, moved_b, 0.0)
+            moved_a, moved_b, 0.0
+        )
         after = next(p.clearance_m for p in moved if p.segment_index == pair.segment_index)
         assert after - pair.clearance_m == pytest.approx(eps, rel=0.02)
 
@@ -134,8 +156,10 @@ def test_marker_index_within_sampling_error_and_costlier(seed: int, markers: int
     rng = np.random.default_rng(seed)
     p_a, p_b, radii = random_arm(rng)
     specs = random_obstacles(rng, p_a, 5)
-    truth = {_key(p): p.clearance_m
-             for p in BruteForceDistanceIndex(radii, specs, 100.0).all_pairs(p_a, p_b, 1.0)}
+    truth = {
+        _key(p): p.clearance_m
+        for p in BruteForceDistanceIndex(radii, specs, 100.0).all_pairs(p_a, p_b, 1.0)
+    }
     marker = MarkerPointDistanceIndex(radii, specs, 100.0, markers).query(p_a, p_b, 1.0)
     assert len(marker.pairs) == 7 * 5
     for pair in marker.pairs:
@@ -160,7 +184,8 @@ def test_marker_index_misses_the_minimum_between_markers() -> None:
     assert exact.h_dmin_m == pytest.approx(0.2 - 0.1 - 0.05, abs=1e-12)
     marker = MarkerPointDistanceIndex(radii, sphere, 1.0, markers_per_segment=2)
     assert marker.query(p_a, p_b, 0.0).h_dmin_m == pytest.approx(
-        math.hypot(0.5, 0.2) - 0.15, abs=1e-12)
+        math.hypot(0.5, 0.2) - 0.15, abs=1e-12
+    )
 
 
 def test_zero_length_segment_is_a_sphere() -> None:
@@ -173,8 +198,14 @@ def test_zero_length_segment_is_a_sphere() -> None:
     request = coal.DistanceRequest()
     request.enable_signed_distance = True
     box_pose = coal.Transform3s(rotation_from_rpy(*box.rpy_rad), np.array(box.position_m))
-    expected = coal.distance(coal.Sphere(0.07), coal.Transform3s(np.eye(3), p),
-                             coal.Box(0.2, 0.3, 0.4), box_pose, request, coal.DistanceResult())
+    expected = coal.distance(
+        coal.Sphere(0.07),
+        coal.Transform3s(np.eye(3), p),
+        coal.Box(0.2, 0.3, 0.4),
+        box_pose,
+        request,
+        coal.DistanceResult(),
+    )
     assert {p.segment_index for p in report.pairs} == set(range(1, 8))
     for pair in report.pairs:
         assert pair.clearance_m == pytest.approx(expected, abs=1e-9)
@@ -212,8 +243,14 @@ def test_coaxial_capsule_gets_a_fallback_normal() -> None:
     coaxial = [ObstacleSpec('capsule', (0.0, 0.0, 0.5), radius_m=0.1, length_m=0.4)]
     request, result = coal.DistanceRequest(), coal.DistanceResult()
     request.enable_signed_distance = True
-    coal.distance(coal.Capsule(0.1, 1.0), coal.Transform3s(), coal.Capsule(0.1, 0.4),
-                  coal.Transform3s(), request, result)
+    coal.distance(
+        coal.Capsule(0.1, 1.0),
+        coal.Transform3s(),
+        coal.Capsule(0.1, 0.4),
+        coal.Transform3s(),
+        request,
+        result,
+    )
     assert not result.normal.any()  # the case the fallback exists for
     for cls in (PreselectedDistanceIndex, BruteForceDistanceIndex, MarkerPointDistanceIndex):
         report = cls([0.1] * 8, coaxial, 0.05).query(p_a, p_b, 0.0)
@@ -286,13 +323,15 @@ def test_bad_arguments_raise_with_the_data() -> None:
     with pytest.raises(DistanceIndexError, match='markers_per_segment'):
         MarkerPointDistanceIndex([0.1] * 8, [], 0.05, markers_per_segment=0)
     with pytest.raises(DistanceIndexError, match=r'p_a_m/p_b_m') as caught:
-        PreselectedDistanceIndex([0.1] * 8, [], 0.05).query(np.zeros((7, 3)), np.zeros((8, 3)),
-                                                             0.0)
+        PreselectedDistanceIndex([0.1] * 8, [], 0.05).query(
+            np.zeros((7, 3)), np.zeros((8, 3)), 0.0
+        )
     assert isinstance(caught.value, PlannerError)
 
 
-def _sphere_scene(rng: np.random.Generator, p_a: np.ndarray, p_b: np.ndarray,
-                  n: int) -> list[ObstacleSpec]:
+def _sphere_scene(
+    rng: np.random.Generator, p_a: np.ndarray, p_b: np.ndarray, n: int
+) -> list[ObstacleSpec]:
     """Spheres near the arm, some sunk into a segment, some moving."""
     specs = []
     for _ in range(n):
@@ -300,8 +339,9 @@ def _sphere_scene(rng: np.random.Generator, p_a: np.ndarray, p_b: np.ndarray,
         on_axis = p_a[s] + rng.uniform() * (p_b[s] - p_a[s])
         position = on_axis + rng.normal(0.0, rng.choice([0.03, 0.2]), 3)
         velocity = (0.0, 0.0, 0.0) if rng.random() < 0.6 else tuple(rng.normal(0.0, 0.05, 3))
-        specs.append(ObstacleSpec('sphere', tuple(position), velocity,
-                                  radius_m=rng.uniform(0.0, 0.2)))
+        specs.append(
+            ObstacleSpec('sphere', tuple(position), velocity, radius_m=rng.uniform(0.0, 0.2))
+        )
     return specs
 
 
@@ -320,17 +360,21 @@ def test_sphere_closed_form_equals_coal(seed: int, n: int, t_s: float) -> None:
     assert report.narrowphase_calls == len(report.pairs)
     for pair, expected in zip(report.pairs, reference.pairs, strict=True):
         assert abs(pair.clearance_m - expected.clearance_m) <= 1e-12
-        for got, want in ((pair.point_on_segment_m, expected.point_on_segment_m),
-                          (pair.point_on_obstacle_m, expected.point_on_obstacle_m),
-                          (pair.normal, expected.normal)):
+        for got, want in (
+            (pair.point_on_segment_m, expected.point_on_segment_m),
+            (pair.point_on_obstacle_m, expected.point_on_obstacle_m),
+            (pair.normal, expected.normal),
+        ):
             np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-12)
 
 
 @pytest.mark.parametrize('fraction', [0.0, 0.3, 1.0])
-@pytest.mark.parametrize('axis', [(1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.3, 0.4, 0.5),
-                                  (0.0, 0.0, 0.0)])
+@pytest.mark.parametrize(
+    'axis', [(1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.3, 0.4, 0.5), (0.0, 0.0, 0.0)]
+)
 def test_sphere_centred_on_the_axis_gets_the_segment_frame_normal(
-        fraction: float, axis: tuple[float, float, float]) -> None:
+    fraction: float, axis: tuple[float, float, float]
+) -> None:
     """A sphere centre exactly on a segment axis (any normal would do): the closed form takes
     the segment frame's x axis, as coal does there; clearance -(r + R), witness points a radius
     from the centre along it."""
@@ -344,6 +388,8 @@ def test_sphere_centred_on_the_axis_gets_the_segment_frame_normal(
         np.testing.assert_allclose(pair.normal, normal, atol=1e-15)
         np.testing.assert_allclose(pair.point_on_segment_m, center - 0.05 * normal, atol=1e-15)
         np.testing.assert_allclose(pair.point_on_obstacle_m, center + 0.1 * normal, atol=1e-15)
+
+
 @settings(max_examples=100, deadline=None, derandomize=True)
 @given(seeds, st.floats(0.0, 0.3))
 def test_mixed_shapes_keep_the_pairs_and_bounds(seed: int, threshold_m: float) -> None:

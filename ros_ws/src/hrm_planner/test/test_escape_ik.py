@@ -136,8 +136,9 @@ def test_project_safe_meets_damper_and_box() -> None:
     """The projection makes every damper and the joint box hold."""
     rng = np.random.default_rng(7)
     first, second = _point(rng, 0.01), _point(rng, 0.02)
-    points = CriticalPoints(np.vstack((first.normal_rows, second.normal_rows)), (0.01, 0.02),
-                            np.zeros(2))
+    points = CriticalPoints(
+        np.vstack((first.normal_rows, second.normal_rows)), (0.01, 0.02), np.zeros(2)
+    )
     qdot = rng.normal(size=7)
     lower, upper = -np.full(7, 0.5), np.full(7, 0.5)
     out = project_safe(qdot, points, GAINS, lower, upper, iterations=50)

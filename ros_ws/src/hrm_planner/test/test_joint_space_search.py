@@ -37,8 +37,9 @@ def test_finds_the_gap_and_every_segment_is_clear() -> None:
 
 def test_direct_line_when_nothing_in_the_way() -> None:
     """No obstacle: the two end points only."""
-    path = search_joint_path(np.zeros(7), np.full(7, 0.0) + np.eye(7)[0], ACTIVE, LIMITS, 1.0,
-                             lambda q, t: True)
+    path = search_joint_path(
+        np.zeros(7), np.full(7, 0.0) + np.eye(7)[0], ACTIVE, LIMITS, 1.0, lambda q, t: True
+    )
     assert path is not None and len(path) == 2
 
 

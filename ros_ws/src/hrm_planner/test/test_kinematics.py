@@ -123,8 +123,9 @@ def test_normal_rows_equal_normal_times_point_jacobian(seed: int) -> None:
     points = [rng.normal(0.0, 0.5, 3) for _ in segments]
     normals = [n / np.linalg.norm(n) for n in rng.normal(size=(len(segments), 3))]
     rows = k.normal_rows(segments, points, normals)
-    expected = np.array([n @ k.point_jacobian(s, p)
-                         for s, p, n in zip(segments, points, normals, strict=True)])
+    expected = np.array(
+        [n @ k.point_jacobian(s, p) for s, p, n in zip(segments, points, normals, strict=True)]
+    )
     assert rows.shape == (len(segments), 7)
     np.testing.assert_allclose(rows, expected, rtol=0.0, atol=1e-12)
     assert not rows[0].any()  # the base column never moves

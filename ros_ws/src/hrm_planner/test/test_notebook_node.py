@@ -49,7 +49,8 @@ from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram, split_task_tex
 from hrm_planner.notebook_node import PLANNER_NICENESS, NotebookPlannerNode
 
 SCENARIO = {
-    'name': 'node_test', 'max_joint_speed_deg_s': 20.0,
+    'name': 'node_test',
+    'max_joint_speed_deg_s': 20.0,
     'locked_joints_deg': {1: 0.0, 2: -180.0, 6: 0.0, 7: 90.0},
     'q_initial_deg': [0, -180, -136.93, -74.31, 24.57, 0, 90],
     'q_target_deg': [0, -180, -130.0, -40.0, 30.0, 0, 90],
@@ -68,10 +69,15 @@ class IdealRig(Node):
         self.velocity = np.zeros(7)
         self.commands = 0
         self._writer = DatagramWriter()
-        self._pub = self.create_publisher(UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK,
-                                          topic_qos(UDP_INSPECTION_TO_NOTEBOOK))
-        self.create_subscription(UInt8MultiArray, UDP_NOTEBOOK_TO_INSPECTION, self._on_command,
-                                 topic_qos(UDP_NOTEBOOK_TO_INSPECTION))
+        self._pub = self.create_publisher(
+            UInt8MultiArray, UDP_INSPECTION_TO_NOTEBOOK, topic_qos(UDP_INSPECTION_TO_NOTEBOOK)
+        )
+        self.create_subscription(
+            UInt8MultiArray,
+            UDP_NOTEBOOK_TO_INSPECTION,
+            self._on_command,
+            topic_qos(UDP_NOTEBOOK_TO_INSPECTION),
+        )
         self.create_timer(PERIOD_S, self._on_tick)
 
     def _on_command(self, msg: UInt8MultiArray) -> None:
@@ -83,8 +89,9 @@ class IdealRig(Node):
     def _on_tick(self) -> None:
         self.q_rad = self.q_rad + self.velocity * PERIOD_S
         now_s = self.get_clock().now().nanoseconds * 1e-9
-        payload = JointTelemetrySet(now_s, tuple(self.q_rad), tuple(self.velocity), (0,) * 7,
-                                    RigState.RUN)
+        payload = JointTelemetrySet(
+            now_s, tuple(self.q_rad), tuple(self.velocity), (0,) * 7, RigState.RUN
+        )
         self._pub.publish(datagram_to_msg(self._writer.encode(payload, round(now_s * 1e9))))
 
 
@@ -112,8 +119,10 @@ def test_node_runs_a_task_and_publishes_its_views(key_file: Path):
     rclpy.init(context=context)
     executor = MultiThreadedExecutor(num_threads=3, context=context)
     nodes: list[Node] = []
-    got: dict[str, list] = {name: [] for name in ('description', 'path', 'trajectory', 'distance',
-                                                  'markers', 'diagnostics')}
+    got: dict[str, list] = {
+        name: []
+        for name in ('description', 'path', 'trajectory', 'distance', 'markers', 'diagnostics')
+    }
     stop = threading.Event()
 
     def spin() -> None:  # stops between waits, so shutdown never pulls a wait set away
@@ -122,18 +131,20 @@ def test_node_runs_a_task_and_publishes_its_views(key_file: Path):
 
     spinner = threading.Thread(target=spin, daemon=True)
     try:
-        notebook = NotebookPlannerNode(context=context, parameter_overrides=[
-            Parameter('key_file', value=str(key_file))])
+        notebook = NotebookPlannerNode(
+            context=context, parameter_overrides=[Parameter('key_file', value=str(key_file))]
+        )
         console = OperatorConsoleNode(bytes.fromhex(key_file.read_text()), context=context)
         rig = IdealRig(context)
         viewer = Node('viewer', context=context)
         for topic, kind, name in (
-                (ROBOT_DESCRIPTION_TOPIC, String, 'description'),
-                (PLANNER_TOOL_PATH_TOPIC, PathMsg, 'path'),
-                (PLANNER_TRAJECTORY_TOPIC, JointTrajectory, 'trajectory'),
-                (MIN_DISTANCE_TOPIC, Float64, 'distance'),
-                (PLANNER_MARKERS_TOPIC, MarkerArray, 'markers'),
-                (DIAGNOSTICS_TOPIC, DiagnosticArray, 'diagnostics')):
+            (ROBOT_DESCRIPTION_TOPIC, String, 'description'),
+            (PLANNER_TOOL_PATH_TOPIC, PathMsg, 'path'),
+            (PLANNER_TRAJECTORY_TOPIC, JointTrajectory, 'trajectory'),
+            (MIN_DISTANCE_TOPIC, Float64, 'distance'),
+            (PLANNER_MARKERS_TOPIC, MarkerArray, 'markers'),
+            (DIAGNOSTICS_TOPIC, DiagnosticArray, 'diagnostics'),
+        ):
             viewer.create_subscription(kind, topic, got[name].append, topic_qos(topic))
         nodes += [notebook, console, rig, viewer]
         for node in nodes:
@@ -155,9 +166,15 @@ def test_node_runs_a_task_and_publishes_its_views(key_file: Path):
         assert notebook.session.state is TaskState.SUCCEEDED, notebook.session.fault
         assert console.status is not None
         _wait(lambda: console.status.state is TaskState.SUCCEEDED, 5.0, 'the final STATUS')
-        _wait(lambda: any(s.values and any(kv.key == 'state' and kv.value == 'SUCCEEDED'
-                                           for kv in s.values)
-                          for d in got['diagnostics'] for s in d.status), 5.0, 'diagnostics')
+        _wait(
+            lambda: any(
+                s.values and any(kv.key == 'state' and kv.value == 'SUCCEEDED' for kv in s.values)
+                for d in got['diagnostics']
+                for s in d.status
+            ),
+            5.0,
+            'diagnostics',
+        )
     finally:
         stop.set()
         if spinner.is_alive():
@@ -168,10 +185,14 @@ def test_node_runs_a_task_and_publishes_its_views(key_file: Path):
         rclpy.try_shutdown(context=context)
     assert rig.commands > 10 and len(got['trajectory'][0].points) == 200
     link_keys = {s.name: {kv.key for kv in s.values} for d in got['diagnostics'] for s in d.status}
-    assert {f'link_faults {UDP_CONSOLE_TO_NOTEBOOK}', f'link_faults {UDP_INSPECTION_TO_NOTEBOOK}',
-            'duplicate_telemetry'} <= link_keys['notebook_planner: task session']
+    assert {
+        f'link_faults {UDP_CONSOLE_TO_NOTEBOOK}',
+        f'link_faults {UDP_INSPECTION_TO_NOTEBOOK}',
+        'duplicate_telemetry',
+    } <= link_keys['notebook_planner: task session']
     assert {f'link_faults {UDP_NOTEBOOK_TO_CONSOLE}', 'duplicate_replies'} <= link_keys[
-        'operator_console: UDP link from notebook']
+        'operator_console: UDP link from notebook'
+    ]
     assert got['distance'] and all(2.0 < d.data < 10.0 for d in got['distance'])
     assert got['markers'] and any(m.ns == 'obstacles' for m in got['markers'][-1].markers)
     goal = notebook.session.planner.goal_tool_m
@@ -185,8 +206,9 @@ def test_planning_worker_runs_at_lower_cpu_priority(key_file: Path):
     context = Context()
     rclpy.init(context=context)
     try:
-        notebook = NotebookPlannerNode(context=context, parameter_overrides=[
-            Parameter('key_file', value=str(key_file))])
+        notebook = NotebookPlannerNode(
+            context=context, parameter_overrides=[Parameter('key_file', value=str(key_file))]
+        )
         try:
             worker_nice = notebook._pool.submit(os.nice, 0).result(timeout=60)
             assert worker_nice == min(os.nice(0) + PLANNER_NICENESS, 19)

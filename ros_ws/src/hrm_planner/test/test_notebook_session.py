@@ -55,14 +55,23 @@ PAPER_FREE = {
     'joint_limits_deg': {3: [-165, -90], 4: [-120, 120], 5: [20, 165]},
     'max_joint_speed_deg_s': 2.0,
 }
-SHORT = {**PAPER_FREE, 'name': 'short', 'max_joint_speed_deg_s': 20.0,
-         'q_target_deg': [0, -180, -130.0, -40.0, 30.0, 0, 90]}
-WITH_OBSTACLE = {**SHORT, 'name': 'short_obstacle',
-                 'obstacles': [{'shape': 'sphere', 'radius_m': 0.1,
-                                'position_m': [3.0, 3.0, 3.0]}]}
-FREE_7DOF = {'name': 'free_7dof', 'max_joint_speed_deg_s': 20.0,
-             'q_initial_deg': [3.546, 135.139, -106.752, 134.595, -56.451, -23.002, 98.311],
-             'q_target_deg': [-12.798, 144.066, -191.791, 180.227, -49.585, -53.65, 150.228]}
+SHORT = {
+    **PAPER_FREE,
+    'name': 'short',
+    'max_joint_speed_deg_s': 20.0,
+    'q_target_deg': [0, -180, -130.0, -40.0, 30.0, 0, 90],
+}
+WITH_OBSTACLE = {
+    **SHORT,
+    'name': 'short_obstacle',
+    'obstacles': [{'shape': 'sphere', 'radius_m': 0.1, 'position_m': [3.0, 3.0, 3.0]}],
+}
+FREE_7DOF = {
+    'name': 'free_7dof',
+    'max_joint_speed_deg_s': 20.0,
+    'q_initial_deg': [3.546, 135.139, -106.752, 134.595, -56.451, -23.002, 98.311],
+    'q_target_deg': [-12.798, 144.066, -191.791, 180.227, -49.585, -53.65, 150.228],
+}
 
 
 class Rig:
@@ -84,8 +93,9 @@ class Rig:
         self.rig_state = RigState.FAULT
 
     def telemetry(self, now_s: float) -> bytes:
-        payload = JointTelemetrySet(now_s, tuple(self.q_rad), (0.0,) * 7, tuple(self.faults),
-                                    self.rig_state)
+        payload = JointTelemetrySet(
+            now_s, tuple(self.q_rad), (0.0,) * 7, tuple(self.faults), self.rig_state
+        )
         return self.writer.encode(payload, round(now_s * 1e9))
 
     def apply(self, datagrams: tuple[bytes, ...]) -> None:
@@ -94,8 +104,12 @@ class Rig:
             if isinstance(payload, JointCommandSet):
                 self.last_command = payload
                 isolated = all(payload.isolated_mask >> (j - 1) & 1 for j in self.failed)
-                if self.rig_state is RigState.FAULT and self.failed and isolated and (
-                        self.clears_isolated_fault):
+                if (
+                    self.rig_state is RigState.FAULT
+                    and self.failed
+                    and isolated
+                    and (self.clears_isolated_fault)
+                ):
                     self.rig_state = RigState.RUN  # the relay's RUN, cleared by the controller
                 if self.rig_state is RigState.FAULT:
                     continue  # every joint held
@@ -124,8 +138,15 @@ def statuses(datagrams: tuple[bytes, ...]) -> list[Status]:
     return [decode_datagram(d).payload for d in datagrams]
 
 
-def load(session: NotebookSession, console: Console, scenario: dict, task_id: int,
-         now_s: float = 0.0, chunk_bytes: int = 200, rest_now: bool = True) -> None:
+def load(
+    session: NotebookSession,
+    console: Console,
+    scenario: dict,
+    task_id: int,
+    now_s: float = 0.0,
+    chunk_bytes: int = 200,
+    rest_now: bool = True,
+) -> None:
     """Upload a scenario in small chunks and plan it in this thread (the node uses a worker);
     the plan of the rest after the prefix arrives at once unless `rest_now` is False."""
     text = yaml.safe_dump(scenario)
@@ -152,9 +173,13 @@ def start(session: NotebookSession, scenario: dict, task_id: int) -> tuple[Conso
     return console, rig
 
 
-def run_loop(session: NotebookSession, rig: Rig, start_s: float, max_ticks: int,
-             until: tuple[TaskState, ...] = (TaskState.SUCCEEDED, TaskState.FAILED,
-                                               TaskState.STOPPED)) -> tuple[float, list]:
+def run_loop(
+    session: NotebookSession,
+    rig: Rig,
+    start_s: float,
+    max_ticks: int,
+    until: tuple[TaskState, ...] = (TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED),
+) -> tuple[float, list]:
     """Tick the session with the rig in the loop; returns the time and the commands sent."""
     now_s, commands = start_s, []
     for _ in range(max_ticks):
@@ -175,16 +200,23 @@ def session() -> NotebookSession:
 
 def test_module_does_not_import_rclpy():
     """The session core is pure: importing it loads no rclpy."""
-    code = ('import sys, hrm_planner.notebook_session; '
-            'assert "rclpy" not in sys.modules, "rclpy imported"')
+    code = (
+        'import sys, hrm_planner.notebook_session; '
+        'assert "rclpy" not in sys.modules, "rclpy imported"'
+    )
     subprocess.run([sys.executable, '-c', code], check=True)
 
 
-@pytest.mark.parametrize('field, value', [('control_period_s', 0.0),
-                                          ('telemetry_timeout_s', 0.01),
-                                          ('status_period_s', math.nan),
-                                          ('command_lead_s', 2.0),
-                                          ('operator_timeout_s', -1.0)])
+@pytest.mark.parametrize(
+    'field, value',
+    [
+        ('control_period_s', 0.0),
+        ('telemetry_timeout_s', 0.01),
+        ('status_period_s', math.nan),
+        ('command_lead_s', 2.0),
+        ('operator_timeout_s', -1.0),
+    ],
+)
 def test_config_rejects_bad_values(field, value):
     """A bad setting raises SessionError naming the field."""
     with pytest.raises(SessionError) as caught:
@@ -237,7 +269,8 @@ def test_malformed_scenario_is_refused_naming_the_field(session):
     """A scenario with a bad field: the last chunk is NAKed with the field, the task FAILED."""
     bad = {**SHORT, 'q_initial_deg': [0, 1, 2]}
     outcome = session.on_operator_datagram(
-        Console().send(split_task_text(3, yaml.safe_dump(bad))[0]), 0.0)
+        Console().send(split_task_text(3, yaml.safe_dump(bad))[0]), 0.0
+    )
     nak = reply_of(outcome)
     assert isinstance(nak, Nak) and 'q_initial_deg' in nak.reason
     assert session.state is TaskState.FAILED and session.fault.startswith('refused:')
@@ -331,8 +364,10 @@ def test_failed_joint_on_a_7dof_task_is_isolated_and_the_rest_finish(session, fa
     assert session.state is TaskState.SUCCEEDED, session.fault
     assert session.fault == 'reached the target tool position with failed joints [2]'
     assert session.counters.failed_joints == [2] and rig.q_rad[1] == angle_2
-    assert all(c.isolated_mask == 0b10 and c.positions_rad[1] == angle_2
-               and c.velocities_rad_s[1] == 0.0 for c in commands)
+    assert all(
+        c.isolated_mask == 0b10 and c.positions_rad[1] == angle_2 and c.velocities_rad_s[1] == 0.0
+        for c in commands
+    )
     assert commands[0].velocities_rad_s == (0.0,) * 7  # held while the rig reported FAULT
     tool = session.planner.kinematics.tool_position_at(rig.q_rad)
     assert np.linalg.norm(tool - session.planner.goal_tool_m) < 0.01
@@ -347,8 +382,9 @@ def test_rig_that_keeps_its_fault_after_the_isolation_fails_the_task(session):
     fault_s = now_s
     now_s, commands = run_loop(session, rig, now_s, 100)
     assert session.state is TaskState.FAILED
-    assert session.fault == ('the rig did not clear its fault within 2 s of isolating joints [2] '
-                             '(it reports FAULT)')
+    assert session.fault == (
+        'the rig did not clear its fault within 2 s of isolating joints [2] (it reports FAULT)'
+    )
     assert now_s - fault_s == pytest.approx(2.1, abs=0.06)
     assert all(c.velocities_rad_s == (0.0,) * 7 for c in commands)
 
@@ -364,9 +400,12 @@ def test_paper_task_with_joint_4_failed_mid_motion_is_refused_with_the_reason(se
     rig.fail(4, JointFault.TRACKING_ERROR)
     now_s, commands = run_loop(session, rig, now_s, 3)
     assert session.state is TaskState.STOPPED
-    match = re.fullmatch(r'joint 4 failed \(TRACKING_ERROR\) at (-?\d+\.\d) deg: the target is '
-                         r'out of reach of joints 3, 5 \(closest (\d+\.\d) mm\): task '
-                         r'infeasible, holding', session.fault)
+    match = re.fullmatch(
+        r'joint 4 failed \(TRACKING_ERROR\) at (-?\d+\.\d) deg: the target is '
+        r'out of reach of joints 3, 5 \(closest (\d+\.\d) mm\): task '
+        r'infeasible, holding',
+        session.fault,
+    )
     assert match, session.fault
     assert float(match[1]) == pytest.approx(angle_4, abs=0.05)
     assert float(match[2]) > 1000 * session.scenario.goal_tolerance_m
@@ -384,9 +423,12 @@ def test_two_joints_failing_at_once_lose_a_task_dimension(session):
     rig.fail(5, JointFault.ENCODER)
     run_loop(session, rig, now_s, 3)
     assert session.state is TaskState.STOPPED
-    assert re.fullmatch(r'joint 4 failed \(TRACKING_ERROR\) at -?\d+\.\d deg, joint 5 failed '
-                        r'\(ENCODER\) at -?\d+\.\d deg: the remaining 1 joints span 1 task '
-                        r'dimensions of 2: task infeasible, holding', session.fault), session.fault
+    assert re.fullmatch(
+        r'joint 4 failed \(TRACKING_ERROR\) at -?\d+\.\d deg, joint 5 failed '
+        r'\(ENCODER\) at -?\d+\.\d deg: the remaining 1 joints span 1 task '
+        r'dimensions of 2: task infeasible, holding',
+        session.fault,
+    ), session.fault
     assert session.counters.failed_joints == [4, 5]
 
 
@@ -394,15 +436,13 @@ def test_pause_holds_and_resume_continues(session):
     """PAUSE: hold commands at the paused position, task clock frozen; RESUME tracks again."""
     console, rig = start(session, SHORT, 14)
     now_s, _ = run_loop(session, rig, 0.0, 10)
-    assert isinstance(reply_of(session.on_operator_datagram(console.send(Pause(14)), now_s)),
-                      Ack)
+    assert isinstance(reply_of(session.on_operator_datagram(console.send(Pause(14)), now_s)), Ack)
     paused_q, task_time = rig.q_rad.copy(), session.task_time_s
     now_s, commands = run_loop(session, rig, now_s, 10)
     assert all(c.velocities_rad_s == (0.0,) * 7 for c in commands)
     np.testing.assert_allclose(rig.q_rad, paused_q)
     assert session.task_time_s == task_time and session.state is TaskState.PAUSED
-    assert isinstance(reply_of(session.on_operator_datagram(console.send(Resume(14)), now_s)),
-                      Ack)
+    assert isinstance(reply_of(session.on_operator_datagram(console.send(Resume(14)), now_s)), Ack)
     run_loop(session, rig, now_s, 2000)
     assert session.state is TaskState.SUCCEEDED
 
@@ -443,8 +483,9 @@ def test_obstacle_update_and_status_fields(session):
     now_s, _ = run_loop(session, rig, 0.0, 4)
     update = ObstacleUpdate(16, 0, (2.0, 2.0, 2.0), (0.0, 0.0, 0.0))
     assert isinstance(reply_of(session.on_operator_datagram(console.send(update), now_s)), Ack)
-    np.testing.assert_allclose(session.planner.obstacles[0].position_at(session.task_time_s),
-                               (2.0, 2.0, 2.0))
+    np.testing.assert_allclose(
+        session.planner.obstacles[0].position_at(session.task_time_s), (2.0, 2.0, 2.0)
+    )
     bad = ObstacleUpdate(16, 3, (2.0, 2.0, 2.0), (0.0, 0.0, 0.0))
     nak = reply_of(session.on_operator_datagram(console.send(bad), now_s))
     assert isinstance(nak, Nak) and 'out of range' in nak.reason
@@ -472,8 +513,7 @@ def test_out_of_order_telemetry_is_dropped(session):
     rig.q_rad = rig.q_rad + 0.1
     session.on_telemetry_datagram(rig.telemetry(1.0), 2.05)
     assert session.counters.out_of_order_telemetry == 1
-    np.testing.assert_allclose(session.telemetry.positions_rad,
-                               np.radians(SHORT['q_initial_deg']))
+    np.testing.assert_allclose(session.telemetry.positions_rad, np.radians(SHORT['q_initial_deg']))
 
 
 def test_duplicate_telemetry_does_not_make_the_measurement_look_fresh(session):
@@ -486,11 +526,16 @@ def test_duplicate_telemetry_does_not_make_the_measurement_look_fresh(session):
     assert session.telemetry_age_s(1.2) == pytest.approx(0.2)
 
 
-@pytest.mark.parametrize('faults', [LinkFaultConfig(duplicate_fraction=0.2, seed=1),
-                                    LinkFaultConfig(reorder_fraction=0.2, seed=2),
-                                    LinkFaultConfig(corrupt_fraction=0.2, seed=3),
-                                    LinkFaultConfig(loss_fraction=0.2, seed=4)],
-                         ids=['duplicate', 'reorder', 'corrupt', 'loss'])
+@pytest.mark.parametrize(
+    'faults',
+    [
+        LinkFaultConfig(duplicate_fraction=0.2, seed=1),
+        LinkFaultConfig(reorder_fraction=0.2, seed=2),
+        LinkFaultConfig(corrupt_fraction=0.2, seed=3),
+        LinkFaultConfig(loss_fraction=0.2, seed=4),
+    ],
+    ids=['duplicate', 'reorder', 'corrupt', 'loss'],
+)
 def test_link_faults_on_telemetry_never_step_on_an_older_measurement(session, faults):
     """With 20 % duplication, reordering, corruption or loss on the telemetry link the loop
     only ever takes newer measurements, counts what it refused as the fault injected, and the
@@ -512,8 +557,9 @@ def test_link_faults_on_telemetry_never_step_on_an_older_measurement(session, fa
     assert counts.dropped + counts.duplicated + counts.reordered + counts.corrupted >= 5
     assert counters.duplicate_telemetry == counts.duplicated
     assert counters.out_of_order_telemetry == counts.reordered - counts.held
-    assert counters.link_errors['telemetry:CrcError'] == counters.bad_telemetry == (
-        counts.corrupted)
+    assert (
+        counters.link_errors['telemetry:CrcError'] == counters.bad_telemetry == (counts.corrupted)
+    )
 
 
 def test_scenario_fixture_parses():
@@ -561,8 +607,7 @@ SLOW = {**SHORT, 'name': 'slow', 'max_joint_speed_deg_s': 5.0}  # ~7 s of motion
 """Long enough to stay RUNNING through the deadman's timeouts."""
 
 
-def tick_range(session: NotebookSession, rig: Rig, ticks: range,
-               operator=lambda k: None) -> list:
+def tick_range(session: NotebookSession, rig: Rig, ticks: range, operator=lambda k: None) -> list:
     """Tick at k * PERIOD_S for each k with the rig in the loop; after each tick (the lockstep
     order: an instant's timers first, then its messages) the datagram operator(k) returns, if
     any, goes to the session. Returns the tick outputs."""
@@ -582,8 +627,9 @@ def tick_range(session: NotebookSession, rig: Rig, ticks: range,
 
 def heartbeats(console: Console, task_id: int, last_k: int, every: int = 5):
     """operator(k) of tick_range: a HEARTBEAT every `every` ticks (0.25 s) up to tick last_k."""
-    return lambda k: (console.send(Heartbeat(task_id), k * PERIOD_S)
-                      if k % every == 0 and k <= last_k else None)
+    return lambda k: (
+        console.send(Heartbeat(task_id), k * PERIOD_S) if k % every == 0 and k <= last_k else None
+    )
 
 
 def test_deadman_armed_by_the_first_heartbeat_pauses_exactly_after_the_timeout(session):
@@ -615,8 +661,7 @@ def test_no_deadman_without_heartbeats_or_when_disabled(operator_timeout_s):
     heartbeats: 3 s without operator datagrams and the task RUNNING on to SUCCEEDED."""
     session = NotebookSession(KEY, SessionConfig(operator_timeout_s=operator_timeout_s))
     console, rig = start(session, SLOW, 22)
-    operator = heartbeats(console, 22, last_k=5) if operator_timeout_s == 0.0 else (
-        lambda k: None)
+    operator = heartbeats(console, 22, last_k=5) if operator_timeout_s == 0.0 else (lambda k: None)
     tick_range(session, rig, range(1, 61), operator)
     assert session.state is TaskState.RUNNING and not session.deadman_armed
     run_loop(session, rig, 61 * PERIOD_S, 2000)
@@ -636,8 +681,11 @@ def test_a_refused_heartbeat_does_not_feed_the_deadman(session):
     another task are NAKed naming HEARTBEAT and counted: the task pauses 1 s after the first."""
     console, rig = start(session, SLOW, 24)
     first = console.send(Heartbeat(24), 0.25)
-    refused = {10: Console(secrets.token_bytes(32)).send(Heartbeat(24), 0.5), 15: first,
-               20: console.send(Heartbeat(25), 1.0)}
+    refused = {
+        10: Console(secrets.token_bytes(32)).send(Heartbeat(24), 0.5),
+        15: first,
+        20: console.send(Heartbeat(25), 1.0),
+    }
     naks = []
 
     def operator(k: int) -> bytes | None:

@@ -58,8 +58,9 @@ def test_coal_geometry_follows_the_format() -> None:
 
 def test_linear_motion_and_transform() -> None:
     """Pose at t is position + velocity * t with the constant rotation."""
-    spec = ObstacleSpec('box', (1.0, 2.0, 3.0), (0.1, -0.2, 0.0), (0.1, 0.2, 0.3),
-                        size_m=(1, 1, 1))
+    spec = ObstacleSpec(
+        'box', (1.0, 2.0, 3.0), (0.1, -0.2, 0.0), (0.1, 0.2, 0.3), size_m=(1, 1, 1)
+    )
     o = Obstacle(spec)
     assert o.is_moving
     np.testing.assert_array_equal(o.position_at(10.0), [1.0 + 0.1 * 10.0, 2.0 - 0.2 * 10.0, 3.0])
@@ -71,13 +72,18 @@ def test_linear_motion_and_transform() -> None:
 
 @settings(max_examples=100, deadline=None, derandomize=True)
 @given(rpys, st.tuples(*[st.floats(0.0, 2.0)] * 3))
-def test_box_aabb_is_the_hull_of_its_corners(rpy: tuple[float, float, float],
-                                             size: tuple[float, float, float]) -> None:
+def test_box_aabb_is_the_hull_of_its_corners(
+    rpy: tuple[float, float, float], size: tuple[float, float, float]
+) -> None:
     """A rotated box's AABB is exactly the bounds of its 8 rotated corners."""
     o = Obstacle(ObstacleSpec('box', (0.5, -0.5, 1.0), rpy_rad=rpy, size_m=size))
     half = 0.5 * np.array(size)
-    corners = np.array([o.position_m + o.rotation @ (half * np.array(signs))
-                        for signs in itertools.product((-1, 1), repeat=3)])
+    corners = np.array(
+        [
+            o.position_m + o.rotation @ (half * np.array(signs))
+            for signs in itertools.product((-1, 1), repeat=3)
+        ]
+    )
     lower, upper = o.aabb_at(0.0)
     np.testing.assert_allclose(lower, corners.min(axis=0), atol=1e-12)
     np.testing.assert_allclose(upper, corners.max(axis=0), atol=1e-12)
@@ -85,11 +91,13 @@ def test_box_aabb_is_the_hull_of_its_corners(rpy: tuple[float, float, float],
 
 @settings(max_examples=100, deadline=None, derandomize=True)
 @given(rpys, st.floats(0.0, 1.0), st.floats(0.0, 2.0))
-def test_capsule_aabb_is_exact(rpy: tuple[float, float, float], radius: float,
-                               length: float) -> None:
+def test_capsule_aabb_is_exact(
+    rpy: tuple[float, float, float], radius: float, length: float
+) -> None:
     """A capsule's AABB is its axis end points' bounds grown by the radius."""
-    o = Obstacle(ObstacleSpec('capsule', (0.0, 1.0, 2.0), rpy_rad=rpy, radius_m=radius,
-                              length_m=length))
+    o = Obstacle(
+        ObstacleSpec('capsule', (0.0, 1.0, 2.0), rpy_rad=rpy, radius_m=radius, length_m=length)
+    )
     axis = o.rotation[:, 2] * (0.5 * length)
     ends = np.array([o.position_m + axis, o.position_m - axis])
     lower, upper = o.aabb_at(0.0)
@@ -105,13 +113,24 @@ def _random_specs(rng: np.random.Generator, n: int, spread_m: float) -> list[Obs
         rpy = tuple(rng.uniform(-math.pi, math.pi, 3))
         shape = ('sphere', 'box', 'capsule')[i % 3]
         if shape == 'sphere':
-            specs.append(ObstacleSpec(shape, position, velocity, rpy, radius_m=rng.uniform(0, .3)))
+            specs.append(
+                ObstacleSpec(shape, position, velocity, rpy, radius_m=rng.uniform(0, 0.3))
+            )
         elif shape == 'box':
-            specs.append(ObstacleSpec(shape, position, velocity, rpy,
-                                      size_m=tuple(rng.uniform(0, .5, 3))))
+            specs.append(
+                ObstacleSpec(shape, position, velocity, rpy, size_m=tuple(rng.uniform(0, 0.5, 3)))
+            )
         else:
-            specs.append(ObstacleSpec(shape, position, velocity, rpy,
-                                      radius_m=rng.uniform(0, .2), length_m=rng.uniform(0, .6)))
+            specs.append(
+                ObstacleSpec(
+                    shape,
+                    position,
+                    velocity,
+                    rpy,
+                    radius_m=rng.uniform(0, 0.2),
+                    length_m=rng.uniform(0, 0.6),
+                )
+            )
     return specs
 
 
@@ -140,8 +159,9 @@ def test_set_accepts_obstacles_and_specs() -> None:
     assert rows.size == 0 and columns.size == 0
 
 
-def _pairs_by_loop(obstacle_set: ObstacleSet, lower: np.ndarray, upper: np.ndarray,
-                   t_s: float) -> list[tuple[int, int]]:
+def _pairs_by_loop(
+    obstacle_set: ObstacleSet, lower: np.ndarray, upper: np.ndarray, t_s: float
+) -> list[tuple[int, int]]:
     out = []
     for k in range(len(lower)):
         for j, o in enumerate(obstacle_set.obstacles):
@@ -152,8 +172,11 @@ def _pairs_by_loop(obstacle_set: ObstacleSet, lower: np.ndarray, upper: np.ndarr
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)
-@given(st.integers(0, 2**32 - 1), st.sampled_from([1, 5, SMALL_SET, SMALL_SET + 1, 200]),
-       st.floats(0.0, 20.0))
+@given(
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([1, 5, SMALL_SET, SMALL_SET + 1, 200]),
+    st.floats(0.0, 20.0),
+)
 def test_candidate_pairs_equal_the_pairwise_test(seed: int, n: int, t_s: float) -> None:
     """The vectorized broadphase finds exactly the overlapping (box, obstacle) pairs."""
     rng = np.random.default_rng(seed)
@@ -162,7 +185,8 @@ def test_candidate_pairs_equal_the_pairwise_test(seed: int, n: int, t_s: float) 
     upper = lower + rng.uniform(0.0, 1.5, (7, 3))
     rows, columns = obstacle_set.candidate_pairs(lower, upper, t_s)
     assert list(zip(rows.tolist(), columns.tolist(), strict=True)) == _pairs_by_loop(
-        obstacle_set, lower, upper, t_s)
+        obstacle_set, lower, upper, t_s
+    )
 
 
 def test_touching_boxes_count_as_overlapping() -> None:
@@ -185,7 +209,9 @@ def test_bounding_sphere_holds_the_shape_tightly(
     rng = np.random.default_rng(seed)
     size = tuple(rng.uniform(0.02, 0.5, 3))
     spec = ObstacleSpec(
-        shape, (0.3, -0.2, 0.5), rpy_rad=rpy,
+        shape,
+        (0.3, -0.2, 0.5),
+        rpy_rad=rpy,
         radius_m=None if shape == 'box' else float(size[0]),
         length_m=float(size[1]) if shape == 'capsule' else None,
         size_m=size if shape == 'box' else None,
@@ -196,16 +222,20 @@ def test_bounding_sphere_holds_the_shape_tightly(
     request, result = coal.DistanceRequest(), coal.DistanceResult()
     tightest = math.inf
     directions = rng.normal(size=(400, 3))
-    extreme = obstacle.rotation @ {
-        'sphere': np.array([0.0, 0.0, 1.0]),
-        'box': 0.5 * np.array(size) / np.linalg.norm(0.5 * np.array(size)),
-        'capsule': np.array([0.0, 0.0, 1.0]),
-    }[shape]
+    extreme = (
+        obstacle.rotation
+        @ {
+            'sphere': np.array([0.0, 0.0, 1.0]),
+            'box': 0.5 * np.array(size) / np.linalg.norm(0.5 * np.array(size)),
+            'capsule': np.array([0.0, 0.0, 1.0]),
+        }[shape]
+    )
     for u in [*directions / np.linalg.norm(directions, axis=1)[:, None], extreme]:
         result.clear()
         pose = coal.Transform3s(np.eye(3), obstacle.position_m + far_m * u)
-        d = coal.distance(point, pose, obstacle.geometry, obstacle.transform_at(0.0), request,
-                          result)
+        d = coal.distance(
+            point, pose, obstacle.geometry, obstacle.transform_at(0.0), request, result
+        )
         assert d >= far_m - obstacle.bounding_radius_m - 1e-9
         tightest = min(tightest, d - (far_m - obstacle.bounding_radius_m))
     assert tightest < 1e-6

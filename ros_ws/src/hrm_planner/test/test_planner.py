@@ -25,19 +25,43 @@ def _planner(changes: dict | None = None) -> EscapeVelocityPlanner:
 @pytest.mark.parametrize(
     ('changes', 'expected'),
     [
-        ({'q_initial_deg': [0, -180, -170, -74.31, 24.57, 0, 90]},
-         'refused: start configuration outside the joint limits (joints [3])'),
-        ({'q_target_deg': [0, -180, -139.92, 40.68, 10.0, 0, 90]},
-         'refused: target configuration outside the joint limits (joints [5])'),
-        ({'q_target_deg': [5, -180, -139.92, 40.68, 20.57, 0, 90]},
-         'refused: target configuration moves locked joints [1]'),
+        (
+            {'q_initial_deg': [0, -180, -170, -74.31, 24.57, 0, 90]},
+            'refused: start configuration outside the joint limits (joints [3])',
+        ),
+        (
+            {'q_target_deg': [0, -180, -139.92, 40.68, 10.0, 0, 90]},
+            'refused: target configuration outside the joint limits (joints [5])',
+        ),
+        (
+            {'q_target_deg': [5, -180, -139.92, 40.68, 20.57, 0, 90]},
+            'refused: target configuration moves locked joints [1]',
+        ),
         ({'time_limit_s': 30.0}, 'refused: target unreachable within time_limit_s=30'),
-        ({'obstacles': [{'shape': 'sphere', 'radius_m': 0.2, 'position_m': [0.3, -0.88, 1.03]}]},
-         'refused: start configuration in collision'),
-        ({'obstacles': [{'shape': 'sphere', 'radius_m': 0.2, 'position_m': [0.3, -0.84, 1.07]}]},
-         'refused: start configuration in collision'),
-        ({'obstacles': [{'shape': 'sphere', 'radius_m': 0.1, 'position_m': [0.4, -1.83, 1.23]}]},
-         'refused: target configuration in collision'),
+        (
+            {
+                'obstacles': [
+                    {'shape': 'sphere', 'radius_m': 0.2, 'position_m': [0.3, -0.88, 1.03]}
+                ]
+            },
+            'refused: start configuration in collision',
+        ),
+        (
+            {
+                'obstacles': [
+                    {'shape': 'sphere', 'radius_m': 0.2, 'position_m': [0.3, -0.84, 1.07]}
+                ]
+            },
+            'refused: start configuration in collision',
+        ),
+        (
+            {
+                'obstacles': [
+                    {'shape': 'sphere', 'radius_m': 0.1, 'position_m': [0.4, -1.83, 1.23]}
+                ]
+            },
+            'refused: target configuration in collision',
+        ),
     ],
 )
 def test_refusals_name_the_reason(changes: dict, expected: str) -> None:
@@ -107,7 +131,8 @@ def test_blind_config_has_no_searched_candidate() -> None:
     blind = EscapeVelocityPlanner(parse_scenario(data), PlannerConfig(avoid_obstacles=False))
     seeing = EscapeVelocityPlanner(parse_scenario(data))
     assert [r.label for r in blind.candidate_references()] == [
-        r.label for r in seeing.candidate_references()][:3]
+        r.label for r in seeing.candidate_references()
+    ][:3]
 
 
 def test_reference_table_samples_like_its_paths() -> None:
@@ -148,20 +173,28 @@ def test_target_reachability_agrees_with_a_grid_search() -> None:
     for q3 in np.radians(np.arange(-165.0, -90.0 + 1e-9, 0.5)):
         for q5 in np.radians(np.arange(20.0, 165.0 + 1e-9, 0.5)):
             trial[2], trial[4] = q3, q5
-            grid = min(grid, float(np.linalg.norm(
-                planner.kinematics.tool_position_at(trial) - planner.goal_tool_m)))
+            grid = min(
+                grid,
+                float(
+                    np.linalg.norm(
+                        planner.kinematics.tool_position_at(trial) - planner.goal_tool_m
+                    )
+                ),
+            )
     assert not result.reachable and result.closest_error_m > s.goal_tolerance_m
     assert result.closest_error_m == pytest.approx(grid, abs=5e-4)
     closest = result.q_closest_rad
     assert closest[3] == q[3] and np.all(closest >= s.joint_limits_rad[:, 0])
     assert np.all(closest <= s.joint_limits_rad[:, 1])
-    assert np.linalg.norm(planner.kinematics.tool_position_at(closest)
-                          - planner.goal_tool_m) == pytest.approx(result.closest_error_m)
+    assert np.linalg.norm(
+        planner.kinematics.tool_position_at(closest) - planner.goal_tool_m
+    ) == pytest.approx(result.closest_error_m)
 
 
 @pytest.mark.parametrize(('joint', 'reachable'), [(2, True), (1, False)])
-def test_target_reachability_of_the_free_arm_with_one_joint_failed(joint: int,
-                                                                   reachable: bool) -> None:
+def test_target_reachability_of_the_free_arm_with_one_joint_failed(
+    joint: int, reachable: bool
+) -> None:
     """Free 7-DOF task, one joint failed at its start angle: with joint 2 locked the six others
     still reach the target (the configuration found puts the tool within the tolerance, by
     forward kinematics); with joint 1 locked they cannot (the base rotation is missing)."""
@@ -169,8 +202,9 @@ def test_target_reachability_of_the_free_arm_with_one_joint_failed(joint: int,
     planner.fail_joint(joint)
     q = planner.q_start_rad
     result = planner.target_reachability(q)
-    error = np.linalg.norm(planner.kinematics.tool_position_at(result.q_closest_rad)
-                           - planner.goal_tool_m)
+    error = np.linalg.norm(
+        planner.kinematics.tool_position_at(result.q_closest_rad) - planner.goal_tool_m
+    )
     assert result.reachable is reachable
     assert error == pytest.approx(result.closest_error_m)
     assert bool(error <= planner.scenario.goal_tolerance_m) is reachable
@@ -191,8 +225,9 @@ def test_escape_rows_equal_the_point_jacobian_construction(name: str) -> None:
         report = index.query(*k.segment_endpoints_m(), 3.0)
         pairs = report.pairs[: planner.config.max_critical_points]
         critical = planner._critical_points(report)
-        expected = np.array([p.normal @ k.point_jacobian(p.segment_index, p.point_on_segment_m)
-                             for p in pairs])[:, planner.active]
+        expected = np.array(
+            [p.normal @ k.point_jacobian(p.segment_index, p.point_on_segment_m) for p in pairs]
+        )[:, planner.active]
         np.testing.assert_allclose(critical.normal_rows, expected, rtol=0.0, atol=1e-12)
         assert critical.clearances_m == tuple(p.clearance_m for p in pairs)
         speeds = [p.normal @ planner.obstacles[p.obstacle_index].velocity_m_s for p in pairs]

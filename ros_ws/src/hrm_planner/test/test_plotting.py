@@ -32,10 +32,10 @@ def _png_chunks(data: bytes) -> dict[bytes, bytes]:
     assert data[:8] == PNG_SIGNATURE
     chunks, offset = {}, 8
     while offset < len(data):
-        (length,) = struct.unpack('>I', data[offset:offset + 4])
-        kind = data[offset + 4:offset + 8]
-        body = data[offset + 8:offset + 8 + length]
-        (crc,) = struct.unpack('>I', data[offset + 8 + length:offset + 12 + length])
+        (length,) = struct.unpack('>I', data[offset : offset + 4])
+        kind = data[offset + 4 : offset + 8]
+        body = data[offset + 8 : offset + 8 + length]
+        (crc,) = struct.unpack('>I', data[offset + 8 + length : offset + 12 + length])
         assert zlib.crc32(kind + body) == crc
         chunks.setdefault(kind, body)
         offset += 12 + length
@@ -45,8 +45,16 @@ def _png_chunks(data: bytes) -> dict[bytes, bytes]:
 def test_writes_a_valid_png_of_sane_size(tmp_path) -> None:
     """The figure is a PNG with intact chunks, 960 x 1080 pixels at 120 dpi, not blank."""
     t, q, clearance = _trajectory()
-    path = plot_fig4(t, q, [3, 4, 5], clearance, 0.05, 'paper_fig4', tmp_path / 'fig4.png',
-                     max_joint_speed_rad_s=math.radians(2.0))
+    path = plot_fig4(
+        t,
+        q,
+        [3, 4, 5],
+        clearance,
+        0.05,
+        'paper_fig4',
+        tmp_path / 'fig4.png',
+        max_joint_speed_rad_s=math.radians(2.0),
+    )
     data = path.read_bytes()
     chunks = _png_chunks(data)
     width, height = struct.unpack('>II', chunks[b'IHDR'][:8])
@@ -57,8 +65,9 @@ def test_writes_a_valid_png_of_sane_size(tmp_path) -> None:
 def test_no_obstacle_and_single_sample_still_plot(tmp_path) -> None:
     """Infinite distances (no obstacle) and a one-sample refusal trajectory still give a PNG."""
     t, q, _ = _trajectory(50)
-    path = plot_fig4(t, q, [1, 2, 3, 4, 5, 6, 7], np.full(50, math.inf), 0.05, 'free',
-                     tmp_path / 'free.png')
+    path = plot_fig4(
+        t, q, [1, 2, 3, 4, 5, 6, 7], np.full(50, math.inf), 0.05, 'free', tmp_path / 'free.png'
+    )
     assert path.read_bytes()[:8] == PNG_SIGNATURE
     path = plot_fig4([0.0], q[:1], [3], [0.3], 0.05, 'refused', tmp_path / 'one.png')
     assert path.read_bytes()[:8] == PNG_SIGNATURE
@@ -75,9 +84,11 @@ def test_bad_inputs_raise(tmp_path) -> None:
 
 def test_does_not_need_a_display_or_pyplot() -> None:
     """Plotting works without DISPLAY and never imports pyplot (no global backend)."""
-    code = ('import sys, tempfile, pathlib, numpy as np; from hrm_planner.plotting import '
-            'plot_fig4; d = pathlib.Path(tempfile.mkdtemp()); '
-            'plot_fig4([0, 1], np.zeros((2, 7)), [1], [1.0, 1.0], 0.05, "t", d / "a.png"); '
-            'assert "matplotlib.pyplot" not in sys.modules')
+    code = (
+        'import sys, tempfile, pathlib, numpy as np; from hrm_planner.plotting import '
+        'plot_fig4; d = pathlib.Path(tempfile.mkdtemp()); '
+        'plot_fig4([0, 1], np.zeros((2, 7)), [1], [1.0, 1.0], 0.05, "t", d / "a.png"); '
+        'assert "matplotlib.pyplot" not in sys.modules'
+    )
     env = {k: v for k, v in __import__('os').environ.items() if k != 'DISPLAY'}
     subprocess.run([sys.executable, '-c', code], check=True, env=env)

@@ -50,8 +50,15 @@ def _sphere(center: list[float], radius: float) -> list[tuple]:
 
 def test_straight_line_kept_when_clear() -> None:
     """No obstacle in the way: the path is the straight segment."""
-    vertices = plan_tool_path(np.zeros(3), np.array([1.0, 0, 0]), np.eye(3), 0.05,
-                              _sphere([0.5, 1.0, 0.0], 0.1), np.zeros(3), 5.0)
+    vertices = plan_tool_path(
+        np.zeros(3),
+        np.array([1.0, 0, 0]),
+        np.eye(3),
+        0.05,
+        _sphere([0.5, 1.0, 0.0], 0.1),
+        np.zeros(3),
+        5.0,
+    )
     assert vertices.shape == (2, 3)
 
 
@@ -59,8 +66,9 @@ def test_via_point_found_around_a_sphere_in_the_task_plane() -> None:
     """A sphere on the line: one via point, in the task plane (z = 0), and the path is clear."""
     obstacles = _sphere([0.5, 0.0, 0.0], 0.1)
     basis = np.array([[1.0, 0], [0, 1.0], [0, 0]])
-    vertices = plan_tool_path(np.zeros(3), np.array([1.0, 0, 0]), basis, 0.05, obstacles,
-                              np.zeros(3), 5.0)
+    vertices = plan_tool_path(
+        np.zeros(3), np.array([1.0, 0, 0]), basis, 0.05, obstacles, np.zeros(3), 5.0
+    )
     assert vertices.shape == (3, 3)
     assert vertices[1, 2] == pytest.approx(0.0)
     # Every point of the path keeps the tool sphere (0.05 m) off the sphere (0.1 m at x = 0.5).

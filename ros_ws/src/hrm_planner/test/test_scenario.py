@@ -43,8 +43,13 @@ PAPER: dict[str, Any] = {
     'goal_tolerance_m': 0.010,
     'obstacles': [
         {'shape': 'sphere', 'radius_m': 0.10, 'position_m': [1.0, 0.0, 0.5]},
-        {'shape': 'box', 'size_m': [0.2, 0.3, 0.4], 'position_m': [0, 1, 0],
-         'rpy_deg': [10, 20, 30], 'velocity_m_s': [0.01, 0, 0]},
+        {
+            'shape': 'box',
+            'size_m': [0.2, 0.3, 0.4],
+            'position_m': [0, 1, 0],
+            'rpy_deg': [10, 20, 30],
+            'velocity_m_s': [0.01, 0, 0],
+        },
         {'shape': 'capsule', 'radius_m': 0.05, 'length_m': 0.4, 'position_m': [0, 0, 2]},
     ],
     'joint_failures': [{'joint': 4, 't_s': 20.0}],
@@ -61,8 +66,7 @@ def test_parse_converts_units_and_keeps_values() -> None:
     assert s.name == 'paper_fig4_planar' and s.description == 'air-bearing task'
     assert s.q_initial_rad.tolist() == [math.radians(v) for v in PAPER['q_initial_deg']]
     assert s.q_target_rad.tolist() == [math.radians(v) for v in PAPER['q_target_deg']]
-    assert s.locked_joints_rad == {1: 0.0, 2: math.radians(-180.0), 6: 0.0,
-                                   7: math.radians(90.0)}
+    assert s.locked_joints_rad == {1: 0.0, 2: math.radians(-180.0), 6: 0.0, 7: math.radians(90.0)}
     assert s.joint_limits_rad[2].tolist() == [math.radians(-165), math.radians(-90)]
     assert s.joint_limits_rad[0].tolist() == [math.radians(-270), math.radians(270)]
     assert s.max_joint_speed_rad_s == math.radians(2.0)
@@ -70,8 +74,7 @@ def test_parse_converts_units_and_keeps_values() -> None:
     assert s.obstacles[0] == ObstacleSpec('sphere', (1.0, 0.0, 0.5), radius_m=0.10)
     assert s.obstacles[1].rpy_rad == (math.radians(10), math.radians(20), math.radians(30))
     assert s.obstacles[1].velocity_m_s == (0.01, 0.0, 0.0)
-    assert s.obstacles[2] == ObstacleSpec('capsule', (0.0, 0.0, 2.0), radius_m=0.05,
-                                          length_m=0.4)
+    assert s.obstacles[2] == ObstacleSpec('capsule', (0.0, 0.0, 2.0), radius_m=0.05, length_m=0.4)
     assert s.joint_failures == (JointFailure(4, 20.0),)
     assert s.moving_joints == (3, 4, 5)
 
@@ -96,8 +99,9 @@ def test_arrays_are_read_only_copies() -> None:
         with pytest.raises(ValueError):
             array[0] = 1.0
     q = np.zeros(7)
-    direct = Scenario('d', '', default_robot_spec(), {}, q, q, np.zeros((7, 2)), 1.0, 0.01, 0.01,
-                      0.05, 10.0)
+    direct = Scenario(
+        'd', '', default_robot_spec(), {}, q, q, np.zeros((7, 2)), 1.0, 0.01, 0.01, 0.05, 10.0
+    )
     q[0] = 5.0
     assert direct.q_initial_rad[0] == 0.0
 
@@ -128,7 +132,7 @@ BAD_CASES = [
     (('q_target_deg', 0), '1e-3', False, 'q_target_deg[0]'),
     (('q_target_deg', 0), True, False, 'q_target_deg[0]'),
     (('q_initial_deg', 2), 10**400, False, 'q_initial_deg[2]'),
-    (('time_limit_s',), -10**400, False, 'time_limit_s'),
+    (('time_limit_s',), -(10**400), False, 'time_limit_s'),
     (('q_target_deg',), 'abc', False, 'q_target_deg'),
     (('locked_joints_deg', 8), 0.0, False, 'locked_joints_deg.8'),
     (('locked_joints_deg', 0), 0.0, False, 'locked_joints_deg.0'),
@@ -172,8 +176,9 @@ BAD_CASES = [
 
 
 @pytest.mark.parametrize(('path', 'value', 'delete', 'field'), BAD_CASES)
-def test_malformed_input_names_the_field(path: tuple[Any, ...], value: Any, delete: bool,
-                                         field: str) -> None:
+def test_malformed_input_names_the_field(
+    path: tuple[Any, ...], value: Any, delete: bool, field: str
+) -> None:
     """Each kind of malformed input raises ScenarioError naming the exact field path."""
     with pytest.raises(ScenarioError) as caught:
         parse_scenario(_mutated(path, value, delete))
@@ -184,12 +189,21 @@ def test_malformed_input_names_the_field(path: tuple[Any, ...], value: Any, dele
 
 ROBOT_CASES = [
     (lambda robot: robot['dh_modified'][2].pop('d_m'), 'robot.dh_modified[2].d_m', 'required'),
-    (lambda robot: robot['dh_modified'][0].update(mass_kg=1.0), 'robot.dh_modified[0].mass_kg',
-     "valid keys: ['theta_offset_deg'"),
-    (lambda robot: robot['dh_modified'][5].update(a_m=10**400), 'robot.dh_modified[5].a_m',
-     'must be finite'),
-    (lambda robot: robot['segment_radius_m'].__setitem__(3, -0.01), 'robot.segment_radius_m[3]',
-     '>= 0'),
+    (
+        lambda robot: robot['dh_modified'][0].update(mass_kg=1.0),
+        'robot.dh_modified[0].mass_kg',
+        "valid keys: ['theta_offset_deg'",
+    ),
+    (
+        lambda robot: robot['dh_modified'][5].update(a_m=10**400),
+        'robot.dh_modified[5].a_m',
+        'must be finite',
+    ),
+    (
+        lambda robot: robot['segment_radius_m'].__setitem__(3, -0.01),
+        'robot.segment_radius_m[3]',
+        '>= 0',
+    ),
     (lambda robot: robot.pop('tool_offset_m'), 'robot.tool_offset_m', 'required'),
 ]
 
@@ -207,9 +221,17 @@ def test_malformed_robot_block_names_the_field_and_the_rule(change, field: str, 
     assert rule in caught.value.problem
 
 
-@pytest.mark.parametrize('text', ['description: 2001-02-30\n', 'name: !!int 9.5\n',
-                                  'name: !!float\n', 'name: !!bool x\n', 'name: !!timestamp 93\n',
-                                  '[' * 5000])
+@pytest.mark.parametrize(
+    'text',
+    [
+        'description: 2001-02-30\n',
+        'name: !!int 9.5\n',
+        'name: !!float\n',
+        'name: !!bool x\n',
+        'name: !!timestamp 93\n',
+        '[' * 5000,
+    ],
+)
 def test_text_the_yaml_loader_fails_on_is_a_scenario_error(text: str) -> None:
     """YAML text on which PyYAML's safe loader raises ValueError, IndexError, KeyError,
     AttributeError or RecursionError instead of a YAMLError is a ScenarioError naming the
@@ -253,8 +275,11 @@ def test_unknown_key_lists_the_valid_keys() -> None:
     """An unknown key's message lists the valid keys (top level and obstacle level)."""
     with pytest.raises(ScenarioError, match=r"valid keys: \['name', 'description'"):
         parse_scenario(_mutated(('goal_tolerance',), 0.01))
-    with pytest.raises(ScenarioError, match=r"valid keys: \['shape', 'position_m', 'velocity_m_s',"
-                                            r" 'rpy_deg', 'radius_m'\]"):
+    with pytest.raises(
+        ScenarioError,
+        match=r"valid keys: \['shape', 'position_m', 'velocity_m_s',"
+        r" 'rpy_deg', 'radius_m'\]",
+    ):
         parse_scenario(_mutated(('obstacles', 0, 'length_m'), 0.3))
 
 
@@ -301,13 +326,26 @@ def test_json_string_joint_keys_accepted() -> None:
 
 def test_resolved_has_every_key_and_all_limits() -> None:
     """resolve_scenario writes every key, the robot block and all seven joint limits."""
-    resolved = resolve_scenario(parse_scenario({'name': 'm', 'q_initial_deg': [0] * 7,
-                                                'q_target_deg': [0] * 7}))
+    resolved = resolve_scenario(
+        parse_scenario({'name': 'm', 'q_initial_deg': [0] * 7, 'q_target_deg': [0] * 7})
+    )
     assert list(resolved) == [
-        'name', 'description', 'robot', 'locked_joints_deg', 'q_initial_deg', 'q_target_deg',
-        'joint_limits_deg', 'max_joint_speed_deg_s', 'goal_tolerance_m',
-        'goal_joint_tolerance_deg', 'safety_threshold_m', 'time_limit_s', 'obstacles',
-        'joint_failures', 'target_object']
+        'name',
+        'description',
+        'robot',
+        'locked_joints_deg',
+        'q_initial_deg',
+        'q_target_deg',
+        'joint_limits_deg',
+        'max_joint_speed_deg_s',
+        'goal_tolerance_m',
+        'goal_joint_tolerance_deg',
+        'safety_threshold_m',
+        'time_limit_s',
+        'obstacles',
+        'joint_failures',
+        'target_object',
+    ]
     assert resolved['robot'] == default_robot_spec().to_dict()
     assert resolved['joint_limits_deg'] == {j: [-270.0, 270.0] for j in range(1, 8)}
     assert resolved['max_joint_speed_deg_s'] == 2.0
@@ -367,8 +405,15 @@ def obstacles(draw: st.DrawFn) -> dict[str, Any]:
 def robots(draw: st.DrawFn) -> dict[str, Any]:
     whole_deg = st.integers(-180, 180).map(float)  # RobotSpec.to_dict rounds degrees to 1e-9
     return {
-        'dh_modified': [{'theta_offset_deg': draw(whole_deg), 'd_m': draw(finite),
-                         'a_m': draw(finite), 'alpha_deg': draw(whole_deg)} for _ in range(7)],
+        'dh_modified': [
+            {
+                'theta_offset_deg': draw(whole_deg),
+                'd_m': draw(finite),
+                'a_m': draw(finite),
+                'alpha_deg': draw(whole_deg),
+            }
+            for _ in range(7)
+        ],
         'segment_radius_m': draw(st.lists(non_negative, min_size=8, max_size=8)),
         'tool_offset_m': draw(vec3),
     }
@@ -387,7 +432,8 @@ def scenarios(draw: st.DrawFn) -> dict[str, Any]:
         'robot': robots(),
         'locked_joints_deg': st.dictionaries(joints, angle, max_size=7),
         'joint_limits_deg': st.dictionaries(
-            joints, st.lists(angle, min_size=2, max_size=2).map(sorted), max_size=7),
+            joints, st.lists(angle, min_size=2, max_size=2).map(sorted), max_size=7
+        ),
         'max_joint_speed_deg_s': positive,
         'goal_tolerance_m': non_negative,
         'goal_joint_tolerance_deg': non_negative,
@@ -395,7 +441,8 @@ def scenarios(draw: st.DrawFn) -> dict[str, Any]:
         'time_limit_s': positive,
         'obstacles': st.lists(obstacles(), max_size=4),
         'joint_failures': st.dictionaries(joints, non_negative, max_size=3).map(
-            lambda d: [{'joint': j, 't_s': t} for j, t in d.items()]),
+            lambda d: [{'joint': j, 't_s': t} for j, t in d.items()]
+        ),
     }
     for key, strategy in optional.items():
         if draw(st.booleans()):
@@ -417,10 +464,12 @@ def test_resolve_round_trip(data: dict[str, Any]) -> None:
 
 def test_core_modules_do_not_import_rclpy() -> None:
     """The geometry modules of this package load without rclpy."""
-    code = ('import sys, hrm_planner.scenario, hrm_planner.obstacles, '
-            'hrm_planner.distance_index, hrm_planner.trajectory_check, '
-            'hrm_planner.trajectory_csv, hrm_planner.plotting, hrm_planner.geometry_errors; '
-            'assert "rclpy" not in sys.modules')
+    code = (
+        'import sys, hrm_planner.scenario, hrm_planner.obstacles, '
+        'hrm_planner.distance_index, hrm_planner.trajectory_check, '
+        'hrm_planner.trajectory_csv, hrm_planner.plotting, hrm_planner.geometry_errors; '
+        'assert "rclpy" not in sys.modules'
+    )
     subprocess.run([sys.executable, '-c', code], check=True)
 
 
@@ -428,20 +477,32 @@ def test_target_object_defaults_round_trip_and_bad_values_name_their_field() -> 
     s = parse_scenario(PAPER)
     assert s.target_object.standoff_m == 0.4
     assert len(s.target_object.mark_points_m) == 4
-    custom = {**PAPER, 'target_object': {'standoff_m': 0.3, 'size_m': [0.2, 0.1, 0.04],
-                                        'mark_points_m': [[-0.05, -0.03], [0.05, -0.03],
-                                                          [0.05, 0.03], [-0.05, 0.03],
-                                                          [0.0, 0.0]],
-                                        'mark_radius_m': 0.01}}
+    custom = {
+        **PAPER,
+        'target_object': {
+            'standoff_m': 0.3,
+            'size_m': [0.2, 0.1, 0.04],
+            'mark_points_m': [
+                [-0.05, -0.03],
+                [0.05, -0.03],
+                [0.05, 0.03],
+                [-0.05, 0.03],
+                [0.0, 0.0],
+            ],
+            'mark_radius_m': 0.01,
+        },
+    }
     parsed = parse_scenario(custom)
     assert parse_scenario(resolve_scenario(parsed)) == parsed
     assert parsed.target_object.mark_points_m[4] == (0.0, 0.0)
-    bad = [({'standoff_m': 0.0}, 'target_object.standoff_m'),
-           ({'size_m': [0.1, -0.1, 0.1]}, 'target_object.size_m[1]'),
-           ({'mark_points_m': [[0, 0]] * 3}, 'target_object.mark_points_m'),
-           ({'mark_points_m': [[0.08, 0]] * 4}, 'target_object.mark_points_m[0]'),
-           ({'mark_radius_m': float('nan')}, 'target_object.mark_radius_m'),
-           ({'colour': 'red'}, 'target_object.colour')]
+    bad = [
+        ({'standoff_m': 0.0}, 'target_object.standoff_m'),
+        ({'size_m': [0.1, -0.1, 0.1]}, 'target_object.size_m[1]'),
+        ({'mark_points_m': [[0, 0]] * 3}, 'target_object.mark_points_m'),
+        ({'mark_points_m': [[0.08, 0]] * 4}, 'target_object.mark_points_m[0]'),
+        ({'mark_radius_m': float('nan')}, 'target_object.mark_radius_m'),
+        ({'colour': 'red'}, 'target_object.colour'),
+    ]
     for block, field in bad:
         with pytest.raises(ScenarioError) as caught:
             parse_scenario({**PAPER, 'target_object': block})

@@ -63,14 +63,17 @@ def test_staging_costs_at_most_a_ramp_of_duration(three, staged) -> None:
 def test_continuation_moves_the_clock_obstacles_and_failures(three) -> None:
     """A moving obstacle is where it will be at commit_s; failures and the limit shift with it."""
     moving = dataclasses.replace(three.obstacles[0], velocity_m_s=(0.01, -0.02, 0.0))
-    scenario = dataclasses.replace(three, obstacles=(moving, *three.obstacles[1:]),
-                                   joint_failures=(JointFailure(3, 5.0),))
+    scenario = dataclasses.replace(
+        three, obstacles=(moving, *three.obstacles[1:]), joint_failures=(JointFailure(3, 5.0),)
+    )
     prefix = plan_prefix(scenario, CONFIG)
     assert isinstance(prefix, Prefix)
     rest = continuation(scenario, prefix)
     shift = prefix.commit_s
-    assert np.allclose(rest.obstacles[0].position_m,
-                       np.array(moving.position_m) + shift * np.array(moving.velocity_m_s))
+    assert np.allclose(
+        rest.obstacles[0].position_m,
+        np.array(moving.position_m) + shift * np.array(moving.velocity_m_s),
+    )
     assert rest.obstacles[1:] == three.obstacles[1:]
     assert rest.joint_failures == (JointFailure(3, 5.0 - shift),)
     assert rest.time_limit_s == pytest.approx(three.time_limit_s - shift)

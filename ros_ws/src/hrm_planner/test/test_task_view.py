@@ -32,14 +32,17 @@ def test_task_view_round_trips_and_places_the_scenario_clock() -> None:
     assert loaded.start_sim_s is None and loaded.task_time_s(100.0) == 0.0
 
 
-@pytest.mark.parametrize(('change', 'field'), [
-    ({'task_id': 1.5}, 'task.task_id'),
-    ({'task_id': True}, 'task.task_id'),
-    ({'loaded_sim_s': math.nan}, 'task.loaded_sim_s'),
-    ({'start_sim_s': 'soon'}, 'task.start_sim_s'),
-    ({'extra': 1}, 'task'),
-    ({'scenario': {'name': 'x'}}, 'q_initial_deg'),
-])
+@pytest.mark.parametrize(
+    ('change', 'field'),
+    [
+        ({'task_id': 1.5}, 'task.task_id'),
+        ({'task_id': True}, 'task.task_id'),
+        ({'loaded_sim_s': math.nan}, 'task.loaded_sim_s'),
+        ({'start_sim_s': 'soon'}, 'task.start_sim_s'),
+        ({'extra': 1}, 'task'),
+        ({'scenario': {'name': 'x'}}, 'q_initial_deg'),
+    ],
+)
 def test_bad_task_messages_name_their_field(change: dict, field: str) -> None:
     data = json.loads(TaskView(7, SCENARIO, 1.0).to_json())
     data.update(change)
@@ -61,13 +64,16 @@ def test_target_estimate_round_trips_both_kinds() -> None:
     assert none.q_target_rad is None and none.reason == 'marks not seen'
 
 
-@pytest.mark.parametrize(('change', 'field'), [
-    ({'q_target_rad': [0.0] * 6}, 'target estimate.q_target_rad'),
-    ({'q_target_rad': [0.0] * 6 + [None]}, 'target estimate.q_target_rad'),
-    ({'reason': 'why'}, 'target estimate.reason'),  # a reason beside an estimate
-    ({'q_target_rad': None}, 'target estimate.reason'),  # no estimate and no reason
-    ({'frame_stamp_s': None}, 'target estimate.frame_stamp_s'),
-])
+@pytest.mark.parametrize(
+    ('change', 'field'),
+    [
+        ({'q_target_rad': [0.0] * 6}, 'target estimate.q_target_rad'),
+        ({'q_target_rad': [0.0] * 6 + [None]}, 'target estimate.q_target_rad'),
+        ({'reason': 'why'}, 'target estimate.reason'),  # a reason beside an estimate
+        ({'q_target_rad': None}, 'target estimate.reason'),  # no estimate and no reason
+        ({'frame_stamp_s': None}, 'target estimate.frame_stamp_s'),
+    ],
+)
 def test_bad_estimates_name_their_field(change: dict, field: str) -> None:
     data = json.loads(TargetEstimate(3, 1.6, (0.0,) * 7).to_json())
     data.update(change)

@@ -43,15 +43,18 @@ SPEED_RAD_S = math.radians(2.0)
 def scenario(**overrides: Any) -> dict[str, Any]:
     """A resolved scenario moving Q0 -> Q1 with a far sphere; keys overridable."""
     data: dict[str, Any] = {
-        'name': 'check', 'q_initial_deg': Q0_DEG, 'q_target_deg': Q1_DEG,
+        'name': 'check',
+        'q_initial_deg': Q0_DEG,
+        'q_target_deg': Q1_DEG,
         'obstacles': [{'shape': 'sphere', 'radius_m': 0.1, 'position_m': [5.0, 5.0, 5.0]}],
     }
     data.update(overrides)
     return resolve_scenario(parse_scenario(data))
 
 
-def straight(q0_deg: list[float], q1_deg: list[float], duration_s: float,
-             samples: int) -> tuple[list[float], list[list[float]]]:
+def straight(
+    q0_deg: list[float], q1_deg: list[float], duration_s: float, samples: int
+) -> tuple[list[float], list[list[float]]]:
     """Linear joint motion sampled at `samples` instants over `duration_s`."""
     t = np.linspace(0.0, duration_s, samples)
     q0, q1 = np.radians(q0_deg), np.radians(q1_deg)
@@ -75,14 +78,16 @@ def test_fk_hand_worked_twist_and_offset() -> None:
     """d1 = 1, then alpha1 = 90 deg with d2 = 1: frame 2 at (0, -1, 1), its z is world -y so the
     tool 0.5 along it is at (0, -1.5, 1); a theta offset of 90 deg acts like the joint angle."""
     rows = [DHRow(0.0, 0.0, 0.0, 1.0), DHRow(math.pi / 2, 0.0, 0.0, 1.0)] + [
-        DHRow(0.0, 0.0, 0.0, 0.0)] * 5
+        DHRow(0.0, 0.0, 0.0, 0.0)
+    ] * 5
     points = fk_points(rows, (0.0, 0.0, 0.5), [0.0] * 7)
     np.testing.assert_allclose(points[1], [0, 0, 1], atol=1e-15)
     np.testing.assert_allclose(points[2:8], [[0, -1, 1]] * 6, atol=1e-15)
     np.testing.assert_allclose(points[8], [0, -1.5, 1], atol=1e-15)
     offset_rows = [DHRow(0.0, 0.0, math.pi / 2, 0.0)] + [DHRow(0.0, 1.0, 0.0, 0.0)] * 6
-    np.testing.assert_allclose(fk_points(offset_rows, (1.0, 0.0, 0.0), [0.0] * 7)[8], [0, 7, 0],
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        fk_points(offset_rows, (1.0, 0.0, 0.0), [0.0] * 7)[8], [0, 7, 0], atol=1e-15
+    )
 
 
 @settings(max_examples=30, deadline=None, derandomize=True)
@@ -91,8 +96,9 @@ def test_fk_batch_equals_single(qs: list[list[float]]) -> None:
     """The batched FK gives each configuration's single FK, and link lengths stay fixed."""
     batch = fk_points_batch(ROBOT.dh_rows, ROBOT.tool_offset_m, np.array(qs))
     for q, points in zip(qs, batch, strict=True):
-        np.testing.assert_allclose(points, fk_points(ROBOT.dh_rows, ROBOT.tool_offset_m, q),
-                                   atol=1e-14)
+        np.testing.assert_allclose(
+            points, fk_points(ROBOT.dh_rows, ROBOT.tool_offset_m, q), atol=1e-14
+        )
     lengths = np.linalg.norm(np.diff(batch, axis=1), axis=2)
     np.testing.assert_allclose(lengths, np.broadcast_to(lengths[0], lengths.shape), atol=1e-12)
 
@@ -119,8 +125,12 @@ def _sweep_obstacle() -> tuple[dict[str, Any], float]:
     points = fk_points(ROBOT.dh_rows, ROBOT.tool_offset_m, q_mid)
     center = 0.5 * (points[4] + points[5])
     yaw = math.atan2(center[1], center[0])
-    box = {'shape': 'box', 'size_m': [0.2, 0.01, 0.2], 'position_m': center.tolist(),
-           'rpy_deg': [0.0, 0.0, math.degrees(yaw)]}
+    box = {
+        'shape': 'box',
+        'size_m': [0.2, 0.01, 0.2],
+        'position_m': center.tolist(),
+        'rpy_deg': [0.0, 0.0, math.degrees(yaw)],
+    }
     return box, float(np.linalg.norm(center[:2]))
 
 
@@ -151,10 +161,12 @@ def test_moving_obstacle_is_placed_at_the_interpolated_time() -> None:
     moving = dict(static, velocity_m_s=[0.0, 0.0, -0.1])  # at t = 10 s it is on the forearm
     t = [0.0, 20.0]
     q = [np.radians(q_still).tolist()] * 2
-    clear = check_trajectory(scenario(obstacles=[static], q_initial_deg=q_still,
-                                      q_target_deg=q_still), t, q)
-    hit = check_trajectory(scenario(obstacles=[moving], q_initial_deg=q_still,
-                                    q_target_deg=q_still), t, q)
+    clear = check_trajectory(
+        scenario(obstacles=[static], q_initial_deg=q_still, q_target_deg=q_still), t, q
+    )
+    hit = check_trajectory(
+        scenario(obstacles=[moving], q_initial_deg=q_still, q_target_deg=q_still), t, q
+    )
     assert clear.ok and clear.checks == 2
     assert hit.collision and 5.0 < hit.first_collision_t_s < 10.0
     fixed = 1 + math.ceil(0.1 * 20.0 / 0.002)  # plus a few bisections just before the hit
@@ -166,10 +178,20 @@ def test_min_clearance_agrees_with_brute_force() -> None:
     rng = np.random.default_rng(5)
     obstacles = [
         {'shape': 'sphere', 'radius_m': 0.15, 'position_m': [0.8, 0.3, 0.6]},
-        {'shape': 'box', 'size_m': [0.3, 0.2, 0.1], 'position_m': [0.2, -0.9, 0.5],
-         'rpy_deg': [10.0, 50.0, -30.0]},
-        {'shape': 'capsule', 'radius_m': 0.05, 'length_m': 0.5, 'position_m': [-0.5, 0.5, 1.0],
-         'rpy_deg': [80.0, 0.0, 20.0], 'velocity_m_s': [0.01, 0.0, 0.0]},
+        {
+            'shape': 'box',
+            'size_m': [0.3, 0.2, 0.1],
+            'position_m': [0.2, -0.9, 0.5],
+            'rpy_deg': [10.0, 50.0, -30.0],
+        },
+        {
+            'shape': 'capsule',
+            'radius_m': 0.05,
+            'length_m': 0.5,
+            'position_m': [-0.5, 0.5, 1.0],
+            'rpy_deg': [80.0, 0.0, 20.0],
+            'velocity_m_s': [0.01, 0.0, 0.0],
+        },
     ]
     resolved = scenario(obstacles=obstacles)
     s = parse_scenario(resolved)
@@ -269,16 +291,27 @@ def test_malformed_trajectory_is_reported_not_raised() -> None:
 BOOM_M = 4.0
 
 
-def thin_arm(obstacles: list[dict[str, Any]], q0_deg: list[float],
-             q1_deg: list[float]) -> dict[str, Any]:
+def thin_arm(
+    obstacles: list[dict[str, Any]], q0_deg: list[float], q1_deg: list[float]
+) -> dict[str, Any]:
     """A scenario whose arm is one 4 m boom of radius 1 mm that joint 1 turns in the xy plane
     (frames 2..7 and the tool sit at its tip)."""
-    rows = [{'theta_offset_deg': 0.0, 'd_m': 0.0, 'a_m': BOOM_M if i == 1 else 0.0,
-             'alpha_deg': 0.0} for i in range(7)]
-    return {'name': 'thin_arm', 'q_initial_deg': q0_deg, 'q_target_deg': q1_deg,
-            'robot': {'dh_modified': rows, 'segment_radius_m': [0.001] * 8,
-                      'tool_offset_m': [0.0, 0.0, 0.0]},
-            'max_joint_speed_deg_s': 100.0, 'obstacles': obstacles}
+    rows = [
+        {'theta_offset_deg': 0.0, 'd_m': 0.0, 'a_m': BOOM_M if i == 1 else 0.0, 'alpha_deg': 0.0}
+        for i in range(7)
+    ]
+    return {
+        'name': 'thin_arm',
+        'q_initial_deg': q0_deg,
+        'q_target_deg': q1_deg,
+        'robot': {
+            'dh_modified': rows,
+            'segment_radius_m': [0.001] * 8,
+            'tool_offset_m': [0.0, 0.0, 0.0],
+        },
+        'max_joint_speed_deg_s': 100.0,
+        'obstacles': obstacles,
+    }
 
 
 def test_thin_plate_between_fixed_check_points_is_caught() -> None:
@@ -288,9 +321,12 @@ def test_thin_plate_between_fixed_check_points_is_caught() -> None:
     jump_deg = 2.0
     steps = math.ceil(math.radians(jump_deg) / MAX_CHECK_STEP_RAD)  # the fixed subdivision
     plate_rad = math.radians((steps // 2 + 0.5) / steps * jump_deg)
-    plate = {'shape': 'box', 'size_m': [0.2, 0.001, 0.2],
-             'position_m': [3.9 * math.cos(plate_rad), 3.9 * math.sin(plate_rad), 0.0],
-             'rpy_deg': [0.0, 0.0, math.degrees(plate_rad)]}
+    plate = {
+        'shape': 'box',
+        'size_m': [0.2, 0.001, 0.2],
+        'position_m': [3.9 * math.cos(plate_rad), 3.9 * math.sin(plate_rad), 0.0],
+        'rpy_deg': [0.0, 0.0, math.degrees(plate_rad)],
+    }
     q0, q1 = [0.0] * 7, [jump_deg] + [0.0] * 6
     data = thin_arm([plate], q0, q1)
     for k in range(steps + 1):
@@ -300,7 +336,8 @@ def test_thin_plate_between_fixed_check_points_is_caught() -> None:
     assert report.collision and not report.ok
     assert report.min_clearance_m == pytest.approx(-0.0015, abs=1e-9)  # half plate + radius
     assert report.first_collision_t_s == pytest.approx(
-        0.05 * plate_rad / math.radians(jump_deg), abs=0.05 / steps)
+        0.05 * plate_rad / math.radians(jump_deg), abs=0.05 / steps
+    )
     assert report.checks > steps + 1  # bisection points beyond the fixed ones
 
 
@@ -311,23 +348,26 @@ def test_grazing_pass_is_bisected_down_to_the_floor(gap_m: float, shown_clear: b
     although every checked clearance is positive."""
     sphere = {'shape': 'sphere', 'radius_m': 0.05, 'position_m': [3.0, 0.0, 0.051 + gap_m]}
     q0, q1 = [-5.0] + [0.0] * 6, [5.0] + [0.0] * 6
-    report = check_trajectory(thin_arm([sphere], q0, q1), [0.0, 1.0],
-                              np.radians([q0, q1]).tolist())
+    report = check_trajectory(
+        thin_arm([sphere], q0, q1), [0.0, 1.0], np.radians([q0, q1]).tolist()
+    )
     assert report.min_clearance_m == pytest.approx(gap_m, rel=1e-3)
     assert report.checks > 101  # the fixed 0.1 deg points did not suffice
     assert report.collision is not shown_clear and report.ok is shown_clear
     if not shown_clear:
         assert 0.45 < report.first_collision_t_s < 0.55
-        assert any('not shown clear' in v and f'{BISECTION_FLOOR_M:g} m' in v
-                   for v in report.violations)
+        assert any(
+            'not shown clear' in v and f'{BISECTION_FLOOR_M:g} m' in v for v in report.violations
+        )
 
 
 def test_lever_arms_by_hand() -> None:
     """Default arm: R[i, k] sums the segment lengths i..k (0.2, 0.2, sqrt(1.01) twice, 0.2,
     0.2 and the 0.15 m tool), zero below the diagonal."""
     lengths = [0.2, 0.2, math.sqrt(1.01), math.sqrt(1.01), 0.2, 0.2, 0.15]
-    expected = np.array([[sum(lengths[i:k + 1]) if i <= k else 0.0 for k in range(7)]
-                         for i in range(7)])
+    expected = np.array(
+        [[sum(lengths[i : k + 1]) if i <= k else 0.0 for k in range(7)] for i in range(7)]
+    )
     np.testing.assert_allclose(lever_arms_m(ROBOT), expected, atol=1e-12)
 
 
@@ -336,9 +376,11 @@ def test_motion_bound_is_sound_against_dense_sampling() -> None:
     clearance of every pair at 201 points stays in the cone max(d0 - L s, d1 - L (1 - s)) of
     its bound L, so above (d0 + d1 - L) / 2; and the bound is not vacuous."""
     rng = np.random.default_rng(11)
-    shapes = [{'shape': 'sphere', 'radius_m': 0.08},
-              {'shape': 'box', 'size_m': [0.3, 0.05, 0.2]},
-              {'shape': 'capsule', 'radius_m': 0.04, 'length_m': 0.5}]
+    shapes = [
+        {'shape': 'sphere', 'radius_m': 0.08},
+        {'shape': 'box', 'size_m': [0.3, 0.05, 0.2]},
+        {'shape': 'capsule', 'radius_m': 0.04, 'length_m': 0.5},
+    ]
     s_grid = np.linspace(0.0, 1.0, 201)
     tightest = 0.0
     for _ in range(8):
@@ -350,11 +392,22 @@ def test_motion_bound_is_sound_against_dense_sampling() -> None:
         for shape in shapes:
             k = int(rng.integers(2, 9))
             near = mid_points[k - 1] + rng.uniform(0.0, 1.0) * (mid_points[k] - mid_points[k - 1])
-            obstacles.append({**shape, 'position_m': (near + rng.normal(0.0, 0.15, 3)).tolist(),
-                              'rpy_deg': rng.uniform(-180.0, 180.0, 3).tolist(),
-                              'velocity_m_s': rng.uniform(-0.17, 0.17, 3).tolist()})
-        s = parse_scenario({'name': 'dense', 'q_initial_deg': [0] * 7, 'q_target_deg': [0] * 7,
-                            'obstacles': obstacles})
+            obstacles.append(
+                {
+                    **shape,
+                    'position_m': (near + rng.normal(0.0, 0.15, 3)).tolist(),
+                    'rpy_deg': rng.uniform(-180.0, 180.0, 3).tolist(),
+                    'velocity_m_s': rng.uniform(-0.17, 0.17, 3).tolist(),
+                }
+            )
+        s = parse_scenario(
+            {
+                'name': 'dense',
+                'q_initial_deg': [0] * 7,
+                'q_target_deg': [0] * 7,
+                'obstacles': obstacles,
+            }
+        )
         brute = BruteForceDistanceIndex(ROBOT.segment_radius_m, s.obstacles, 0.05)
         speeds = np.linalg.norm([o['velocity_m_s'] for o in obstacles], axis=1)
         bound = motion_bounds_m(lever_arms_m(ROBOT), dq[None], np.array([dt_s]), speeds)[0]
@@ -364,8 +417,9 @@ def test_motion_bound_is_sound_against_dense_sampling() -> None:
         for i, (frames, fraction) in enumerate(zip(points, s_grid, strict=True)):
             for pair in brute.all_pairs(frames[:8], frames[1:], fraction * dt_s):
                 d[i, pair.segment_index - 1, pair.obstacle_index] = pair.clearance_m
-        cone = np.maximum(d[0] - bound * s_grid[:, None, None],
-                          d[-1] - bound * (1.0 - s_grid[:, None, None]))
+        cone = np.maximum(
+            d[0] - bound * s_grid[:, None, None], d[-1] - bound * (1.0 - s_grid[:, None, None])
+        )
         assert np.all(d >= cone - 1e-7)
         assert np.all(d.min(axis=0) >= 0.5 * (d[0] + d[-1] - bound) - 1e-7)
         slopes = np.abs(np.diff(d, axis=0)) / (bound * (s_grid[1] - s_grid[0]))
@@ -377,8 +431,12 @@ def test_motion_bound_is_sound_against_dense_sampling() -> None:
 def _resolved_result(original: dict[str, Any]) -> dict[str, Any]:
     """A result that stayed at q_initial, with the planner's resolve of `original`."""
     resolved = json.loads(json.dumps(resolve_scenario(parse_scenario(original))))
-    return {'scenario': original['name'], 'scenario_resolved': resolved, 't_s': [0.0],
-            'q_rad': [np.radians(original['q_initial_deg']).tolist()]}
+    return {
+        'scenario': original['name'],
+        'scenario_resolved': resolved,
+        't_s': [0.0],
+        'q_rad': [np.radians(original['q_initial_deg']).tolist()],
+    }
 
 
 def _rpy_in_radians(r: dict[str, Any]) -> None:
@@ -405,11 +463,17 @@ def _boom_lengthened(r: dict[str, Any]) -> None:
     r['robot']['dh_modified'][3]['a_m'] = 1.1
 
 
-@pytest.mark.parametrize(('mutate', 'key'), [
-    (_rpy_in_radians, 'obstacles[4].rpy_deg'), (_rpy_reversed, 'obstacles[4].rpy_deg'),
-    (_position_in_mm, 'obstacles[0].position_m'), (_limit_widened, 'joint_limits_deg.3'),
-    (_tolerance_loosened, 'goal_tolerance_m'), (_boom_lengthened, 'robot.dh_modified[3]'),
-])
+@pytest.mark.parametrize(
+    ('mutate', 'key'),
+    [
+        (_rpy_in_radians, 'obstacles[4].rpy_deg'),
+        (_rpy_reversed, 'obstacles[4].rpy_deg'),
+        (_position_in_mm, 'obstacles[0].position_m'),
+        (_limit_widened, 'joint_limits_deg.3'),
+        (_tolerance_loosened, 'goal_tolerance_m'),
+        (_boom_lengthened, 'robot.dh_modified[3]'),
+    ],
+)
 def test_check_result_reports_a_mis_resolved_scenario(mutate: Any, key: str) -> None:
     """A scenario_resolved with a units, rpy-order, limit, tolerance or robot slip is a
     `resolved:` violation against the original; the trajectory is judged by the original."""
@@ -418,12 +482,19 @@ def test_check_result_reports_a_mis_resolved_scenario(mutate: Any, key: str) -> 
     mutate(result['scenario_resolved'])
     report = check_result(result, original)
     assert not report.ok
-    assert [v for v in report.violations if v.startswith('resolved:')] == [
-        v for v in report.violations if v.startswith(f'resolved: {key}')] != []
+    assert (
+        [v for v in report.violations if v.startswith('resolved:')]
+        == [v for v in report.violations if v.startswith(f'resolved: {key}')]
+        != []
+    )
     if mutate is _tolerance_loosened:  # the original's 10 mm still applies
         assert any(v.startswith('goal: final tool') for v in report.violations)
-        assert not any(v.startswith('goal: final tool') for v in check_trajectory(
-            result['scenario_resolved'], result['t_s'], result['q_rad']).violations)
+        assert not any(
+            v.startswith('goal: final tool')
+            for v in check_trajectory(
+                result['scenario_resolved'], result['t_s'], result['q_rad']
+            ).violations
+        )
 
 
 def test_check_result_of_a_true_resolve_adds_nothing(tmp_path: Path) -> None:
@@ -434,16 +505,22 @@ def test_check_result_of_a_true_resolve_adds_nothing(tmp_path: Path) -> None:
         original = yaml.safe_load(path.read_text())
         result = _resolved_result(original)
         report = check_result(result, path)
-        assert report.violations == check_trajectory(
-            result['scenario_resolved'], result['t_s'], result['q_rad']).violations
+        assert (
+            report.violations
+            == check_trajectory(
+                result['scenario_resolved'], result['t_s'], result['q_rad']
+            ).violations
+        )
         assert check_result(result, original) == report
     bad = {**result, 'scenario': 'other', 'scenario_resolved': None}
     assert [v for v in check_result(bad, original).violations if v.startswith('resolved:')] == [
         "resolved: result names scenario 'other', the original is 'paper_fig4'",
-        'resolved: the result has no scenario_resolved']
+        'resolved: the result has no scenario_resolved',
+    ]
     unreadable = {**result, 'scenario_resolved': {**result['scenario_resolved'], 'units': 'mm'}}
-    assert any('unreadable' in v and 'units' in v
-               for v in check_result(unreadable, original).violations)
+    assert any(
+        'unreadable' in v and 'units' in v for v in check_result(unreadable, original).violations
+    )
     (tmp_path / 'broken.yaml').write_text('name: [')
     with pytest.raises(ValueError, match='not valid YAML'):
         check_result(result, tmp_path / 'broken.yaml')
@@ -453,16 +530,27 @@ def test_checker_imports_nothing_of_the_planner() -> None:
     """Of hrm_planner, importing the checker loads only itself and checker_scenario (no
     scenario, robot, kinematics or distance_index; no Pinocchio or rclpy), and its source and
     the reader's import no other hrm_planner module."""
-    code = ('import sys, hrm_planner.trajectory_check; '
-            'own = {m for m in sys.modules if m.startswith("hrm_planner.")}; '
-            'assert own == {"hrm_planner.trajectory_check", "hrm_planner.checker_scenario"}, own; '
-            'bad = {"pinocchio", "rclpy"} & set(sys.modules); assert not bad, bad')
+    code = (
+        'import sys, hrm_planner.trajectory_check; '
+        'own = {m for m in sys.modules if m.startswith("hrm_planner.")}; '
+        'assert own == {"hrm_planner.trajectory_check", "hrm_planner.checker_scenario"}, own; '
+        'bad = {"pinocchio", "rclpy"} & set(sys.modules); assert not bad, bad'
+    )
     subprocess.run([sys.executable, '-c', code], check=True)
-    for module, allowed in ((trajectory_check, {'hrm_planner.checker_scenario'}),
-                            (checker_scenario, set())):
+    for module, allowed in (
+        (trajectory_check, {'hrm_planner.checker_scenario'}),
+        (checker_scenario, set()),
+    ):
         tree = ast.parse(Path(module.__file__).read_text())
-        imported = {node.module for node in ast.walk(tree)
-                    if isinstance(node, ast.ImportFrom) and node.module}
-        imported |= {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import)
-                     for alias in node.names}
+        imported = {
+            node.module
+            for node in ast.walk(tree)
+            if isinstance(node, ast.ImportFrom) and node.module
+        }
+        imported |= {
+            alias.name
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Import)
+            for alias in node.names
+        }
         assert {m for m in imported if m.startswith('hrm_planner')} == allowed

@@ -32,8 +32,9 @@ class CameraModel:
 
     def __post_init__(self) -> None:
         if self.width_px < 1 or self.height_px < 1:
-            raise ValueError(f'image size must be positive, got {self.width_px} x '
-                             f'{self.height_px}')
+            raise ValueError(
+                f'image size must be positive, got {self.width_px} x {self.height_px}'
+            )
         if not 0.0 < self.fov_x_deg < 180.0:
             raise ValueError(f'fov_x_deg must be in (0, 180), got {self.fov_x_deg}')
 
@@ -60,9 +61,9 @@ class CameraModel:
     @property
     def intrinsics(self) -> np.ndarray:
         """The 3x3 camera matrix K."""
-        return np.array([[self.fx_px, 0.0, self.cx_px],
-                         [0.0, self.fy_px, self.cy_px],
-                         [0.0, 0.0, 1.0]])
+        return np.array(
+            [[self.fx_px, 0.0, self.cx_px], [0.0, self.fy_px, self.cy_px], [0.0, 0.0, 1.0]]
+        )
 
     def project(self, points_cam_m: np.ndarray) -> np.ndarray:
         """Pixels (N, 2) of points (N, 3) in the camera frame; NaN for points not in front
@@ -76,15 +77,15 @@ class CameraModel:
         out[:, 1] = self.fy_px * points[:, 1] * inv_z + self.cy_px
         return out
 
-    def camera_pose(self, T_world_tool: np.ndarray,
-                    mount: np.ndarray | None = None) -> np.ndarray:
+    def camera_pose(self, T_world_tool: np.ndarray, mount: np.ndarray | None = None) -> np.ndarray:
         """T_world_cam (4x4) of a camera fixed on the tool by `mount` = T_tool_cam (identity:
         the camera frame is the tool frame)."""
         T = np.asarray(T_world_tool, dtype=float)
         return T.copy() if mount is None else T @ np.asarray(mount, dtype=float)
 
-    def world_to_pixels(self, T_world_cam: np.ndarray,
-                        points_world_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def world_to_pixels(
+        self, T_world_cam: np.ndarray, points_world_m: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Pixels (N, 2) and depths along the optical axis (N,) [m] of world points (N, 3);
         NaN pixels for points not in front of the camera."""
         points_cam = world_to_camera(T_world_cam, points_world_m)
@@ -122,8 +123,9 @@ def world_to_camera(T_world_cam: np.ndarray, points_world_m: np.ndarray) -> np.n
     return (points - T[:3, 3]) @ T[:3, :3]
 
 
-def look_at(eye_m: np.ndarray, target_m: np.ndarray,
-            up: np.ndarray = (0.0, 0.0, 1.0)) -> np.ndarray:
+def look_at(
+    eye_m: np.ndarray, target_m: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0)
+) -> np.ndarray:
     """T_world_cam (4x4, OpenCV axes) of a camera at `eye_m` looking at `target_m`, image up
     as near `up` as possible: for views from outside the arm (tests, the viewer)."""
     eye, target = np.asarray(eye_m, dtype=float), np.asarray(target_m, dtype=float)
@@ -141,8 +143,9 @@ def look_at(eye_m: np.ndarray, target_m: np.ndarray,
     return T
 
 
-def tool_pose(model: pin.Model, data: pin.Data, q_rad: np.ndarray,
-              frame_id: int | None = None) -> np.ndarray:
+def tool_pose(
+    model: pin.Model, data: pin.Data, q_rad: np.ndarray, frame_id: int | None = None
+) -> np.ndarray:
     """T_world_tool (4x4) at q by Pinocchio's frame forward kinematics (fills `data`)."""
     if frame_id is None:
         frame_id = model.getFrameId(TOOL_FRAME)
@@ -156,8 +159,9 @@ class CameraRig:
     Holds its own Pinocchio model and data, so it never disturbs the planner's ArmKinematics.
     """
 
-    def __init__(self, robot: RobotSpec, camera: CameraModel | None = None,
-                 mount: np.ndarray | None = None) -> None:
+    def __init__(
+        self, robot: RobotSpec, camera: CameraModel | None = None, mount: np.ndarray | None = None
+    ) -> None:
         self.robot = robot
         self.camera = camera if camera is not None else CameraModel()
         self.mount = np.eye(4) if mount is None else np.array(mount, dtype=float)

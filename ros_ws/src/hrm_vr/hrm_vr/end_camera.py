@@ -62,8 +62,9 @@ class EndCamera:
         """Render what the camera sees at this measured state; the next frame is due at the
         next grid instant after `stamp_s`."""
         started = time.perf_counter()
-        rgb, _depth = self.renderer.render(self.primitives(q_rad, stamp_s),
-                                           self._rig.camera_pose(q_rad))
+        rgb, _depth = self.renderer.render(
+            self.primitives(q_rad, stamp_s), self._rig.camera_pose(q_rad)
+        )
         period = self.frame_period_s
         self._next_frame_s = (math.floor(stamp_s / period + _GRID_EPSILON_S) + 1) * period
         return Frame(rgb, stamp_s, time.perf_counter() - started)
@@ -72,5 +73,6 @@ class EndCamera:
         """The world at this state: the task's (obstacles, module, arm) or the bare arm."""
         if self.task is None:
             return arm_primitives(self._rig, q_rad)
-        return world_primitives(self.task.scenario, q_rad, self.task.task_time_s(stamp_s),
-                                self._rig, self._module_pose)
+        return world_primitives(
+            self.task.scenario, q_rad, self.task.task_time_s(stamp_s), self._rig, self._module_pose
+        )

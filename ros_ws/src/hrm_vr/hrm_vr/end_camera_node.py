@@ -50,26 +50,43 @@ class EndCameraNode(RigNode):
 
     def __init__(self, node_name: str = 'end_camera', **node_kwargs: object) -> None:
         super().__init__(node_name, **node_kwargs)
-        period = self.declare_parameter('frame_period_s', 0.1, ParameterDescriptor(
-            description='simulated time between frames [s] (0.1 = 10 Hz)', read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=1.0)])).value
+        period = self.declare_parameter(
+            'frame_period_s',
+            0.1,
+            ParameterDescriptor(
+                description='simulated time between frames [s] (0.1 = 10 Hz)',
+                read_only=True,
+                floating_point_range=[FloatingPointRange(from_value=0.01, to_value=1.0)],
+            ),
+        ).value
         diagnostics_period = self.declare_parameter(
-            'diagnostics_period_s', 1.0, ParameterDescriptor(
-                description='wall time between /diagnostics messages [s]', read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=0.1, to_value=60.0)])).value
+            'diagnostics_period_s',
+            1.0,
+            ParameterDescriptor(
+                description='wall time between /diagnostics messages [s]',
+                read_only=True,
+                floating_point_range=[FloatingPointRange(from_value=0.1, to_value=60.0)],
+            ),
+        ).value
         try:
             self.camera = EndCamera(float(period))
         except ValueError as error:
             raise ConfigError('frame_period_s', period, str(error)) from None
-        self._image_pub = self.create_publisher(Image, CAMERA_IMAGE_TOPIC,
-                                                topic_qos(CAMERA_IMAGE_TOPIC))
-        self._info_pub = self.create_publisher(CameraInfo, CAMERA_INFO_TOPIC,
-                                               topic_qos(CAMERA_INFO_TOPIC))
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                                      topic_qos(DIAGNOSTICS_TOPIC))
+        self._image_pub = self.create_publisher(
+            Image, CAMERA_IMAGE_TOPIC, topic_qos(CAMERA_IMAGE_TOPIC)
+        )
+        self._info_pub = self.create_publisher(
+            CameraInfo, CAMERA_INFO_TOPIC, topic_qos(CAMERA_INFO_TOPIC)
+        )
+        self._diagnostics_pub = self.create_publisher(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC)
+        )
         self.create_subscription(
-            JointState, JOINT_STATES_TOPIC, self._on_joint_state,
-            QoSProfile(depth=JOINT_STATE_QUEUE, reliability=ReliabilityPolicy.RELIABLE))
+            JointState,
+            JOINT_STATES_TOPIC,
+            self._on_joint_state,
+            QoSProfile(depth=JOINT_STATE_QUEUE, reliability=ReliabilityPolicy.RELIABLE),
+        )
         subscribe_task(self, self.camera.set_task, self._reject)
         self.create_timer(float(diagnostics_period), self._on_diagnostics)
         self.frames = 0
@@ -79,7 +96,8 @@ class EndCameraNode(RigNode):
         self.get_logger().info(
             f'end camera: {self.camera.camera.width_px} x {self.camera.camera.height_px}, '
             f'{self.camera.camera.fov_x_deg:g} deg, a frame every {period:g} s of sim time on '
-            f'{CAMERA_IMAGE_TOPIC}')
+            f'{CAMERA_IMAGE_TOPIC}'
+        )
 
     def _on_joint_state(self, msg: JointState) -> None:
         stamp_s = header_stamp_s(msg)
@@ -103,20 +121,29 @@ class EndCameraNode(RigNode):
 
     def _on_diagnostics(self) -> None:
         level = DiagnosticStatus.WARN if self._last_problem else DiagnosticStatus.OK
-        values = {**self._costs.take('render_wall'), 'frames': self.frames,
-                  'bad_inputs': self.bad_inputs,
-                  'task_id': self.camera.task.task_id if self.camera.task else 'none',
-                  'frame_period_s': self.camera.frame_period_s}
-        self._diagnostics_pub.publish(diagnostics_msg(
-            self.get_clock().now().to_msg(), f'{self.get_name()}: end camera', 'end_camera',
-            level, self._last_problem or f'{self.frames} frames', values))
+        values = {
+            **self._costs.take('render_wall'),
+            'frames': self.frames,
+            'bad_inputs': self.bad_inputs,
+            'task_id': self.camera.task.task_id if self.camera.task else 'none',
+            'frame_period_s': self.camera.frame_period_s,
+        }
+        self._diagnostics_pub.publish(
+            diagnostics_msg(
+                self.get_clock().now().to_msg(),
+                f'{self.get_name()}: end camera',
+                'end_camera',
+                level,
+                self._last_problem or f'{self.frames} frames',
+                values,
+            )
+        )
         self._last_problem = ''
 
 
 def main(args: list[str] | None = None) -> int:
     """`ros2 run hrm_vr end_camera [--ros-args ...]`."""
-    return run_node('end_camera', EndCameraNode, args,
-                    {ConfigError: ('bad configuration', '')})
+    return run_node('end_camera', EndCameraNode, args, {ConfigError: ('bad configuration', '')})
 
 
 if __name__ == '__main__':

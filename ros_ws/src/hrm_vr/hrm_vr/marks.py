@@ -53,15 +53,18 @@ class MarkDetection:
         return '; '.join(f'mark {k}: {r}' for k, r in enumerate(self.reasons) if r)
 
 
-def detect_marks(rgb: np.ndarray, n_marks: int = N_DEFAULT_MARKS,
-                 palette: Sequence[RGB] = MARK_COLOURS, tolerance: int = DEFAULT_TOLERANCE,
-                 min_area_px: int = MIN_AREA_PX,
-                 max_outline_deviation_px: float = MAX_OUTLINE_DEVIATION_PX) -> MarkDetection:
+def detect_marks(
+    rgb: np.ndarray,
+    n_marks: int = N_DEFAULT_MARKS,
+    palette: Sequence[RGB] = MARK_COLOURS,
+    tolerance: int = DEFAULT_TOLERANCE,
+    min_area_px: int = MIN_AREA_PX,
+    max_outline_deviation_px: float = MAX_OUTLINE_DEVIATION_PX,
+) -> MarkDetection:
     """Find marks 0..n-1 (mark k has colour palette[k]) in an RGB uint8 image."""
     image = np.asarray(rgb)
     if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
-        raise ValueError(f'rgb must be a uint8 (H, W, 3) image, got {image.dtype} '
-                         f'{image.shape}')
+        raise ValueError(f'rgb must be a uint8 (H, W, 3) image, got {image.dtype} {image.shape}')
     if not 1 <= n_marks <= len(palette):
         raise ValueError(f'{n_marks} marks but {len(palette)} palette colours')
     height, width = image.shape[:2]
@@ -83,7 +86,7 @@ def detect_marks(rgb: np.ndarray, n_marks: int = N_DEFAULT_MARKS,
         x, y, w, h = cv2.boundingRect(outline)
         blob = np.zeros((h, w), dtype=np.uint8)
         cv2.drawContours(blob, [outline], -1, 1, thickness=cv2.FILLED, offset=(-x, -y))
-        blob &= mask[y:y + h, x:x + w] > 0  # holes (something nearer in the middle) stay out
+        blob &= mask[y : y + h, x : x + w] > 0  # holes (something nearer in the middle) stay out
         moments = cv2.moments(blob, binaryImage=True)
         area = moments['m00']
         areas[k] = area
@@ -96,8 +99,9 @@ def detect_marks(rgb: np.ndarray, n_marks: int = N_DEFAULT_MARKS,
         centre = np.array([moments['m10'] / area + x, moments['m01'] / area + y])
         deviation_px = outline_deviation_px(outline.reshape(-1, 2) - centre, moments)
         if deviation_px > max_outline_deviation_px:
-            reasons.append(f'partly hidden (its outline leaves an ellipse by '
-                           f'{deviation_px:.2f} px)')
+            reasons.append(
+                f'partly hidden (its outline leaves an ellipse by {deviation_px:.2f} px)'
+            )
             continue
         centroids[k] = centre
         found[k] = True
@@ -118,8 +122,12 @@ def outline_deviation_px(outline_px: np.ndarray, moments: dict[str, float]) -> f
     if area <= 0.0:
         return math.inf
     # Each pixel adds 1/12 to the variance along each axis (a uniform unit square).
-    cov = np.array([[moments['mu20'] / area + 1.0 / 12.0, moments['mu11'] / area],
-                    [moments['mu11'] / area, moments['mu02'] / area + 1.0 / 12.0]])
+    cov = np.array(
+        [
+            [moments['mu20'] / area + 1.0 / 12.0, moments['mu11'] / area],
+            [moments['mu11'] / area, moments['mu02'] / area + 1.0 / 12.0],
+        ]
+    )
     if not np.linalg.det(cov) > 0.0:
         return math.inf
     offsets = np.asarray(outline_px, dtype=float)
@@ -131,27 +139,32 @@ def outline_deviation_px(outline_px: np.ndarray, moments: dict[str, float]) -> f
     return float(np.nanmax(beyond)) if np.any(np.isfinite(beyond)) else math.inf
 
 
-def solve_module_pose(camera: CameraModel, centroids_px: np.ndarray,
-                      target_object: TargetObjectSpec) -> np.ndarray:
+def solve_module_pose(
+    camera: CameraModel, centroids_px: np.ndarray, target_object: TargetObjectSpec
+) -> np.ndarray:
     """T_cam_module (4x4) from the marks' pixels (K, 2) in mark order; rows with NaN (marks not
     found) are left out. MarkPoseError when fewer than 4 remain or PnP fails."""
     pixels = np.asarray(centroids_px, dtype=float)
     object_points = mark_points_module(target_object)
     if pixels.shape != object_points[:, :2].shape:
-        raise MarkPoseError(f'{len(object_points)} marks need centroids of shape '
-                            f'{object_points[:, :2].shape}, got {pixels.shape}')
+        raise MarkPoseError(
+            f'{len(object_points)} marks need centroids of shape '
+            f'{object_points[:, :2].shape}, got {pixels.shape}'
+        )
     usable = np.all(np.isfinite(pixels), axis=1)
     if np.count_nonzero(usable) < 4:
-        raise MarkPoseError(f'only {np.count_nonzero(usable)} of {len(pixels)} marks found: '
-                            'PnP needs at least 4')
+        raise MarkPoseError(
+            f'only {np.count_nonzero(usable)} of {len(pixels)} marks found: PnP needs at least 4'
+        )
     objects, image, K = object_points[usable], pixels[usable], camera.intrinsics
     # Candidates: IPPE's two planar solutions (it can fail on an exactly face-on square) and
     # SQPnP's global optimum; each refined by Levenberg-Marquardt, the best reprojection wins.
     candidates = []
     for flags in (cv2.SOLVEPNP_IPPE, cv2.SOLVEPNP_SQPNP):
         try:
-            count, rvecs, tvecs, _errors = cv2.solvePnPGeneric(objects, image, K, np.zeros(5),
-                                                                flags=flags)
+            count, rvecs, tvecs, _errors = cv2.solvePnPGeneric(
+                objects, image, K, np.zeros(5), flags=flags
+            )
         except cv2.error:
             continue
         candidates += list(zip(rvecs[:count], tvecs[:count], strict=True))
@@ -159,8 +172,7 @@ def solve_module_pose(camera: CameraModel, centroids_px: np.ndarray,
     for rvec, tvec in candidates:
         if not (np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec))):
             continue
-        rvec, tvec = cv2.solvePnPRefineLM(objects, image, K, np.zeros(5), rvec.copy(),
-                                          tvec.copy())
+        rvec, tvec = cv2.solvePnPRefineLM(objects, image, K, np.zeros(5), rvec.copy(), tvec.copy())
         T = np.eye(4)
         T[:3, :3] = cv2.Rodrigues(rvec)[0]
         T[:3, 3] = tvec.ravel()
@@ -170,13 +182,18 @@ def solve_module_pose(camera: CameraModel, centroids_px: np.ndarray,
         if error < best_error:
             best, best_error = T, error
     if best is None:
-        raise MarkPoseError('PnP (IPPE, SQPnP) found no pose in front of the camera for these '
-                            'marks')
+        raise MarkPoseError(
+            'PnP (IPPE, SQPnP) found no pose in front of the camera for these marks'
+        )
     return best
 
 
-def reprojection_error_px(camera: CameraModel, T_cam_module: np.ndarray,
-                          centroids_px: np.ndarray, target_object: TargetObjectSpec) -> float:
+def reprojection_error_px(
+    camera: CameraModel,
+    T_cam_module: np.ndarray,
+    centroids_px: np.ndarray,
+    target_object: TargetObjectSpec,
+) -> float:
     """Largest distance between the found marks and the marks of a pose projected [px]."""
     points = mark_points_module(target_object)
     points_cam = points @ T_cam_module[:3, :3].T + T_cam_module[:3, 3]

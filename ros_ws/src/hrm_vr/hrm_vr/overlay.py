@@ -40,16 +40,23 @@ def _unit_circle(steps: int, plane: tuple[int, int]) -> np.ndarray:
     return out
 
 
-_SIGNS = np.array([[sx, sy, sz] for sx in (-1.0, 1.0) for sy in (-1.0, 1.0)
-                   for sz in (-1.0, 1.0)])
+_SIGNS = np.array([[sx, sy, sz] for sx in (-1.0, 1.0) for sy in (-1.0, 1.0) for sz in (-1.0, 1.0)])
 # The 12 edges of the box with corners _SIGNS * half: corner pairs differing in one sign.
-_BOX_EDGES = np.array([(_SIGNS[i], _SIGNS[j]) for i in range(8) for j in range(i + 1, 8)
-                       if np.count_nonzero(_SIGNS[i] != _SIGNS[j]) == 1])
-_GREAT_CIRCLES = np.concatenate([_unit_circle(CIRCLE_STEPS, plane)
-                                 for plane in ((0, 1), (1, 2), (2, 0))])
+_BOX_EDGES = np.array(
+    [
+        (_SIGNS[i], _SIGNS[j])
+        for i in range(8)
+        for j in range(i + 1, 8)
+        if np.count_nonzero(_SIGNS[i] != _SIGNS[j]) == 1
+    ]
+)
+_GREAT_CIRCLES = np.concatenate(
+    [_unit_circle(CIRCLE_STEPS, plane) for plane in ((0, 1), (1, 2), (2, 0))]
+)
 _RING = _unit_circle(RING_STEPS, (0, 1))
-_AXIS_LINES = np.array([((c, s, -1.0), (c, s, 1.0))
-                        for c, s in ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))])
+_AXIS_LINES = np.array(
+    [((c, s, -1.0), (c, s, 1.0)) for c, s in ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))]
+)
 
 
 def local_segments(primitive: Primitive) -> np.ndarray:
@@ -84,8 +91,9 @@ def clip_near(segments_cam_m: np.ndarray, near_m: float = NEAR_PLANE_M) -> np.nd
     return seg
 
 
-def clip_2d(segments_px: np.ndarray, lower_px: tuple[float, float],
-            upper_px: tuple[float, float]) -> np.ndarray:
+def clip_2d(
+    segments_px: np.ndarray, lower_px: tuple[float, float], upper_px: tuple[float, float]
+) -> np.ndarray:
     """Liang-Barsky: 2-D segments (M, 2, 2) cut to a rectangle (dropped if wholly outside)."""
     seg = np.asarray(segments_px, dtype=float).reshape(-1, 2, 2)
     p0, delta = seg[:, 0], seg[:, 1] - seg[:, 0]
@@ -93,8 +101,10 @@ def clip_2d(segments_px: np.ndarray, lower_px: tuple[float, float],
     keep = np.ones(len(seg), dtype=bool)
     with np.errstate(divide='ignore', invalid='ignore'):
         for axis in range(2):
-            for p, q in ((-delta[:, axis], p0[:, axis] - lower_px[axis]),
-                         (delta[:, axis], upper_px[axis] - p0[:, axis])):
+            for p, q in (
+                (-delta[:, axis], p0[:, axis] - lower_px[axis]),
+                (delta[:, axis], upper_px[axis] - p0[:, axis]),
+            ):
                 parallel = p == 0.0
                 keep &= ~(parallel & (q < 0.0))
                 r = q / p
@@ -105,8 +115,12 @@ def clip_2d(segments_px: np.ndarray, lower_px: tuple[float, float],
     return np.stack((p0 + t0[:, None] * delta, p0 + t1[:, None] * delta), axis=1)
 
 
-def wireframe_segments(primitives: Sequence[Primitive], camera: CameraModel,
-                       T_world_cam: np.ndarray, near_m: float = NEAR_PLANE_M) -> np.ndarray:
+def wireframe_segments(
+    primitives: Sequence[Primitive],
+    camera: CameraModel,
+    T_world_cam: np.ndarray,
+    near_m: float = NEAR_PLANE_M,
+) -> np.ndarray:
     """Pixel segments (M, 2, 2) [[u0, v0], [u1, v1]] of the primitives' wireframes: box 12
     edges, capsule its two end rings and 4 lines along the axis, sphere three great circles,
     disc its rim; clipped to the near plane, then to a margin around the image."""
@@ -121,8 +135,9 @@ def wireframe_segments(primitives: Sequence[Primitive], camera: CameraModel,
     segments_cam = clip_near(np.concatenate(pieces).reshape(-1, 2, 3), near_m)
     pixels = camera.project(segments_cam.reshape(-1, 3)).reshape(-1, 2, 2)
     margin = _CLIP_MARGIN_PX
-    return clip_2d(pixels, (-margin, -margin),
-                   (camera.width_px - 1 + margin, camera.height_px - 1 + margin))
+    return clip_2d(
+        pixels, (-margin, -margin), (camera.width_px - 1 + margin, camera.height_px - 1 + margin)
+    )
 
 
 def _fixed(points_px: np.ndarray) -> np.ndarray:
@@ -130,11 +145,19 @@ def _fixed(points_px: np.ndarray) -> np.ndarray:
     return np.rint(np.asarray(points_px) * (1 << _SHIFT)).astype(np.int64)
 
 
-def draw_overlay(rgb: np.ndarray, segments_px: np.ndarray, virtual_marks_px: np.ndarray,
-                 seen_marks_px: np.ndarray | None = None, *, thickness_px: int = 1,
-                 wireframe_rgb: RGB = WIREFRAME_RGB, virtual_rgb: RGB = VIRTUAL_MARK_RGB,
-                 seen_rgb: RGB = SEEN_MARK_RGB, marker_size_px: int = 15,
-                 circle_radius_px: float = 8.0) -> np.ndarray:
+def draw_overlay(
+    rgb: np.ndarray,
+    segments_px: np.ndarray,
+    virtual_marks_px: np.ndarray,
+    seen_marks_px: np.ndarray | None = None,
+    *,
+    thickness_px: int = 1,
+    wireframe_rgb: RGB = WIREFRAME_RGB,
+    virtual_rgb: RGB = VIRTUAL_MARK_RGB,
+    seen_rgb: RGB = SEEN_MARK_RGB,
+    marker_size_px: int = 15,
+    circle_radius_px: float = 8.0,
+) -> np.ndarray:
     """A copy of the image with the wireframe (anti-aliased lines), the virtual marks (crosses)
     and the marks seen in the video (circles; NaN rows, marks not found, are left out)."""
     image = np.array(rgb, dtype=np.uint8, copy=True)
@@ -142,16 +165,25 @@ def draw_overlay(rgb: np.ndarray, segments_px: np.ndarray, virtual_marks_px: np.
         raise ValueError(f'rgb must be (H, W, 3), got shape {image.shape}')
     image = np.ascontiguousarray(image)
     height, width = image.shape[:2]
-    segments = clip_2d(np.asarray(segments_px, dtype=float).reshape(-1, 2, 2),
-                       (-_CLIP_MARGIN_PX, -_CLIP_MARGIN_PX),
-                       (width - 1 + _CLIP_MARGIN_PX, height - 1 + _CLIP_MARGIN_PX))
+    segments = clip_2d(
+        np.asarray(segments_px, dtype=float).reshape(-1, 2, 2),
+        (-_CLIP_MARGIN_PX, -_CLIP_MARGIN_PX),
+        (width - 1 + _CLIP_MARGIN_PX, height - 1 + _CLIP_MARGIN_PX),
+    )
     finite = np.all(np.isfinite(segments), axis=(1, 2))
     for (x0, y0), (x1, y1) in _fixed(segments[finite]).tolist():
         cv2.line(image, (x0, y0), (x1, y1), wireframe_rgb, thickness_px, cv2.LINE_AA, _SHIFT)
     for u, v in np.asarray(virtual_marks_px, dtype=float).reshape(-1, 2):
         if np.isfinite(u) and np.isfinite(v) and abs(u) < 1e6 and abs(v) < 1e6:
-            cv2.drawMarker(image, (round(u), round(v)), virtual_rgb, cv2.MARKER_CROSS,
-                           marker_size_px, thickness_px, cv2.LINE_AA)
+            cv2.drawMarker(
+                image,
+                (round(u), round(v)),
+                virtual_rgb,
+                cv2.MARKER_CROSS,
+                marker_size_px,
+                thickness_px,
+                cv2.LINE_AA,
+            )
     if seen_marks_px is not None:
         radius = round(circle_radius_px * (1 << _SHIFT))
         for u, v in np.asarray(seen_marks_px, dtype=float).reshape(-1, 2):
@@ -170,8 +202,9 @@ def mark_pixel_error_px(seen_px: np.ndarray, virtual_px: np.ndarray) -> float:
     seen = np.asarray(seen_px, dtype=float)
     virtual = np.asarray(virtual_px, dtype=float)
     if seen.shape != virtual.shape or seen.ndim != 2 or seen.shape[1] != 2:
-        raise ValueError(f'seen and virtual marks must both be (K, 2), got {seen.shape} and '
-                         f'{virtual.shape}')
+        raise ValueError(
+            f'seen and virtual marks must both be (K, 2), got {seen.shape} and {virtual.shape}'
+        )
     if seen.shape[0] == 0:
         raise ValueError('no marks to compare')
     distances = np.hypot(*(seen - virtual).T)

@@ -29,10 +29,23 @@ AMBIENT = 0.3  # shade of a surface seen edge-on; 1.0 where it faces the camera
 DISC_DEPTH_BIAS = 1e-5  # relative: a disc wins against a surface up to this much nearer
 SHADE_LEVELS = 255  # shading is quantised to 256 steps (a colour look-up table)
 _F32 = np.float32
-_BOX_EDGES = ((0, 1), (2, 3), (4, 5), (6, 7), (0, 2), (1, 3), (4, 6), (5, 7),
-              (0, 4), (1, 5), (2, 6), (3, 7))
-_CORNER_SIGNS = np.array([[sx, sy, sz] for sx in (-1.0, 1.0) for sy in (-1.0, 1.0)
-                          for sz in (-1.0, 1.0)])
+_BOX_EDGES = (
+    (0, 1),
+    (2, 3),
+    (4, 5),
+    (6, 7),
+    (0, 2),
+    (1, 3),
+    (4, 6),
+    (5, 7),
+    (0, 4),
+    (1, 5),
+    (2, 6),
+    (3, 7),
+)
+_CORNER_SIGNS = np.array(
+    [[sx, sy, sz] for sx in (-1.0, 1.0) for sy in (-1.0, 1.0) for sz in (-1.0, 1.0)]
+)
 
 
 @dataclass(frozen=True)
@@ -45,8 +58,12 @@ class RenderResult:
     primitive_index: np.ndarray  # (H, W) int32
 
 
-def screen_rectangle(camera: CameraModel, T_cam_local: np.ndarray, half_extents_m: np.ndarray,
-                     near_m: float = NEAR_PLANE_M) -> tuple[int, int, int, int, float] | None:
+def screen_rectangle(
+    camera: CameraModel,
+    T_cam_local: np.ndarray,
+    half_extents_m: np.ndarray,
+    near_m: float = NEAR_PLANE_M,
+) -> tuple[int, int, int, int, float] | None:
     """(u0, u1, v0, v1, z_min_m): half-open pixel bounds of a local box's projection clipped to
     the near plane and to the image, and the least depth of its corners; None when nothing of it
     is in front of the near plane or in the image. Conservative: the projection of the box
@@ -90,9 +107,8 @@ class _Window:
 
     def _take(self, pool: list[np.ndarray], used: int, dtype: type) -> np.ndarray:
         if used == len(pool):
-            pool.append(np.empty(self._renderer._shape[0] * self._renderer._shape[1],
-                                 dtype=dtype))
-        return pool[used][:self.shape[0] * self.shape[1]].reshape(self.shape)
+            pool.append(np.empty(self._renderer._shape[0] * self._renderer._shape[1], dtype=dtype))
+        return pool[used][: self.shape[0] * self.shape[1]].reshape(self.shape)
 
     def scratch(self) -> np.ndarray:
         """A float32 work array of the window's size (contents undefined)."""
@@ -120,9 +136,10 @@ class _Window:
         if name not in self._cached:
             pool = self._renderer._grid_pool
             if name not in pool:
-                pool[name] = np.empty(self._renderer._shape[0] * self._renderer._shape[1],
-                                      dtype=_F32)
-            out = pool[name][:self.shape[0] * self.shape[1]].reshape(self.shape)
+                pool[name] = np.empty(
+                    self._renderer._shape[0] * self._renderer._shape[1], dtype=_F32
+                )
+            out = pool[name][: self.shape[0] * self.shape[1]].reshape(self.shape)
             np.copyto(out, getattr(self._renderer, name)[self._rows, self._cols])
             self._cached[name] = out
         return self._cached[name]
@@ -146,8 +163,14 @@ class _Window:
         """d . v for a constant vector v (camera frame), in a new work array."""
         out = self.scratch()
         r = self._renderer
-        cv2.addWeighted(r._a_grid[self._rows, self._cols], float(v[0]),
-                        r._b_grid[self._rows, self._cols], float(v[1]), float(v[2]), dst=out)
+        cv2.addWeighted(
+            r._a_grid[self._rows, self._cols],
+            float(v[0]),
+            r._b_grid[self._rows, self._cols],
+            float(v[1]),
+            float(v[2]),
+            dst=out,
+        )
         return out
 
     def cross_sq(self, p: np.ndarray) -> np.ndarray:
@@ -173,8 +196,13 @@ class Renderer:
     """Renders primitives seen from a camera pose; the ray grids and work arrays are kept, so
     one Renderer must not render from two threads at once."""
 
-    def __init__(self, camera: CameraModel | None = None, near_m: float = NEAR_PLANE_M,
-                 background_rgb: RGB = BACKGROUND_RGB, ambient: float = AMBIENT) -> None:
+    def __init__(
+        self,
+        camera: CameraModel | None = None,
+        near_m: float = NEAR_PLANE_M,
+        background_rgb: RGB = BACKGROUND_RGB,
+        ambient: float = AMBIENT,
+    ) -> None:
         self.camera = camera if camera is not None else CameraModel()
         self.near_m = float(near_m)
         self.background_rgb = tuple(int(c) for c in background_rgb)
@@ -194,20 +222,23 @@ class Renderer:
         self._grid_pool: dict[str, np.ndarray] = {}
         self._code = np.empty(self._shape, dtype=np.int32)
 
-    def render(self, primitives: Sequence[Primitive],
-               T_world_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def render(
+        self, primitives: Sequence[Primitive], T_world_cam: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(rgb uint8 (H, W, 3), depth_m float32 (H, W), inf where nothing is hit)."""
         rgb, depth, _ = self._render(primitives, T_world_cam)
         return rgb, depth
 
-    def render_layers(self, primitives: Sequence[Primitive],
-                      T_world_cam: np.ndarray) -> RenderResult:
+    def render_layers(
+        self, primitives: Sequence[Primitive], T_world_cam: np.ndarray
+    ) -> RenderResult:
         """The frame with the per-pixel primitive index as well (tests, picking)."""
         rgb, depth, code = self._render(primitives, T_world_cam)
         return RenderResult(rgb, depth, (code >> 8) - 1)
 
-    def _render(self, primitives: Sequence[Primitive],
-                T_world_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _render(
+        self, primitives: Sequence[Primitive], T_world_cam: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         T_world_cam = np.asarray(T_world_cam, dtype=float)
         if T_world_cam.shape != (4, 4) or not np.all(np.isfinite(T_world_cam)):
             raise ValueError('T_world_cam must be a finite 4x4 matrix')
@@ -220,8 +251,9 @@ class Renderer:
         with np.errstate(invalid='ignore', divide='ignore', over='ignore'):
             for i, primitive in enumerate(primitives):
                 T_cam_local = T_cam_world @ primitive.pose
-                rect = screen_rectangle(self.camera, T_cam_local, primitive.half_extents_m,
-                                        self.near_m)
+                rect = screen_rectangle(
+                    self.camera, T_cam_local, primitive.half_extents_m, self.near_m
+                )
                 if rect is None:
                     continue
                 u0, u1, v0, v1, z_min_m = rect
@@ -257,8 +289,9 @@ class Renderer:
         rgba = np.take(lut.reshape(-1, 4).view(np.uint32).ravel(), code)
         return cv2.cvtColor(rgba.view(np.uint8).reshape(*code.shape, 4), cv2.COLOR_RGBA2RGB)
 
-    def _intersect(self, primitive: Primitive, T_cam_local: np.ndarray, w: _Window,
-                   clipped: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    def _intersect(
+        self, primitive: Primitive, T_cam_local: np.ndarray, w: _Window, clipped: bool
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """Depth of the first hit at or beyond the near plane (NaN: none) and |cos| of the
         angle between the ray and the surface normal there (None for flat primitives)."""
         R, p = T_cam_local[:3, :3], T_cam_local[:3, 3]
@@ -281,8 +314,9 @@ class Renderer:
         np.less(t_near, _F32(self.near_m), out=before)
         np.copyto(t_near, np.nan, where=before)
 
-    def _sphere(self, w: _Window, centre: np.ndarray, radius_m: float,
-                clipped: bool) -> tuple[np.ndarray, np.ndarray]:
+    def _sphere(
+        self, w: _Window, centre: np.ndarray, radius_m: float, clipped: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
         """|t d - c| = r: t = (d.c -+ sqrt(|d|^2 r^2 - |d x c|^2)) / |d|^2."""
         dc = w.dot(centre)
         root = w.cross_sq(centre)
@@ -305,8 +339,9 @@ class Renderer:
         cos *= _F32(1.0 / radius_m)
         return t, cos
 
-    def _box(self, w: _Window, R: np.ndarray, centre: np.ndarray, half_m: np.ndarray,
-             clipped: bool) -> tuple[np.ndarray, np.ndarray]:
+    def _box(
+        self, w: _Window, R: np.ndarray, centre: np.ndarray, half_m: np.ndarray, clipped: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Slab test: the ray's interval inside each pair of faces, intersected. fmax/fmin skip
         the NaN of a ray parallel to a slab through its origin (0 * inf)."""
         origin = -(R.T @ centre)  # the camera centre in the box frame
@@ -345,8 +380,15 @@ class Renderer:
         np.copyto(t, np.nan, where=on_face)
         return t, cos
 
-    def _capsule(self, w: _Window, axis: np.ndarray, centre: np.ndarray, radius_m: float,
-                 length_m: float, clipped: bool) -> tuple[np.ndarray, np.ndarray]:
+    def _capsule(
+        self,
+        w: _Window,
+        axis: np.ndarray,
+        centre: np.ndarray,
+        radius_m: float,
+        length_m: float,
+        clipped: bool,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The cylinder side within the axis segment, then the two end spheres (the union's
         first hit is the least of its parts' first hits)."""
         half_m = 0.5 * length_m
@@ -401,8 +443,7 @@ class Renderer:
             w.release(mark)
         return t, cos
 
-    def _disc(self, w: _Window, R: np.ndarray, centre: np.ndarray,
-              radius_m: float) -> np.ndarray:
+    def _disc(self, w: _Window, R: np.ndarray, centre: np.ndarray, radius_m: float) -> np.ndarray:
         """The disc's plane, t = (n . c) / (n . d), kept within the radius."""
         t = w.dot(R[:, 2])
         np.reciprocal(t, out=t)

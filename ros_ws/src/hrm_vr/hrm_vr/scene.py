@@ -28,8 +28,14 @@ KINDS = ('sphere', 'box', 'capsule', 'disc')
 # channel; no shade of the solids' colours below, nor the background, is within the detector's
 # tolerance (40 per channel) of any of them in every channel.
 MARK_COLOURS: tuple[RGB, ...] = (
-    (255, 0, 0), (0, 0, 255), (255, 255, 0), (255, 0, 255),
-    (0, 255, 255), (255, 128, 0), (128, 0, 255), (0, 255, 0),
+    (255, 0, 0),
+    (0, 0, 255),
+    (255, 255, 0),
+    (255, 0, 255),
+    (0, 255, 255),
+    (255, 128, 0),
+    (128, 0, 255),
+    (0, 255, 0),
 )
 BACKGROUND_RGB: RGB = (24, 26, 34)
 ARM_RGB: RGB = (150, 190, 230)
@@ -106,8 +112,11 @@ def mark_points_module(target: TargetObjectSpec) -> np.ndarray:
     return np.array([(x, y, 0.0) for x, y in target.mark_points_m])
 
 
-def mark_points_world(scenario: Scenario, camera_rig: CameraRig | None = None,
-                      T_world_module: np.ndarray | None = None) -> np.ndarray:
+def mark_points_world(
+    scenario: Scenario,
+    camera_rig: CameraRig | None = None,
+    T_world_module: np.ndarray | None = None,
+) -> np.ndarray:
     """Mark centres in the world, shape (K, 3)."""
     T = module_pose(scenario, camera_rig) if T_world_module is None else T_world_module
     return mark_points_module(scenario.target_object) @ T[:3, :3].T + T[:3, 3]
@@ -123,12 +132,27 @@ def mark_colours(n_marks: int) -> tuple[RGB, ...]:
 def module_primitives(target: TargetObjectSpec, T_world_module: np.ndarray) -> list[Primitive]:
     """The module box and its mark discs (disc k in MARK_COLOURS[k])."""
     width_m, height_m, depth_m = target.size_m
-    out = [Primitive('box', T_world_module @ translation(0.0, 0.0, 0.5 * depth_m),
-                     (width_m, height_m, depth_m), MODULE_RGB, 'module')]
+    out = [
+        Primitive(
+            'box',
+            T_world_module @ translation(0.0, 0.0, 0.5 * depth_m),
+            (width_m, height_m, depth_m),
+            MODULE_RGB,
+            'module',
+        )
+    ]
     colours = mark_colours(len(target.mark_points_m))
     for k, ((x_m, y_m), rgb) in enumerate(zip(target.mark_points_m, colours, strict=True)):
-        out.append(Primitive('disc', T_world_module @ translation(x_m, y_m, 0.0),
-                             (target.mark_radius_m,), rgb, f'mark{k}', flat=True))
+        out.append(
+            Primitive(
+                'disc',
+                T_world_module @ translation(x_m, y_m, 0.0),
+                (target.mark_radius_m,),
+                rgb,
+                f'mark{k}',
+                flat=True,
+            )
+        )
     return out
 
 
@@ -150,8 +174,9 @@ def obstacle_primitives(scenario: Scenario, t_s: float) -> list[Primitive]:
     return out
 
 
-def segment_primitive(p_a_m: np.ndarray, p_b_m: np.ndarray, radius_m: float, rgb: RGB,
-                      name: str) -> Primitive:
+def segment_primitive(
+    p_a_m: np.ndarray, p_b_m: np.ndarray, radius_m: float, rgb: RGB, name: str
+) -> Primitive:
     """The capsule joining two points (a sphere when they coincide)."""
     axis = np.asarray(p_b_m, dtype=float) - np.asarray(p_a_m, dtype=float)
     length_m = float(np.linalg.norm(axis))
@@ -165,9 +190,11 @@ def segment_primitive(p_a_m: np.ndarray, p_b_m: np.ndarray, radius_m: float, rgb
     x = (0.0, -zz, zy) if abs(zx) < 0.9 else (zz, 0.0, -zx)
     norm = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
     xx, xy, xz = x[0] / norm, x[1] / norm, x[2] / norm
-    pose[:3, :3] = ((xx, zy * xz - zz * xy, zx),
-                    (xy, zz * xx - zx * xz, zy),
-                    (xz, zx * xy - zy * xx, zz))
+    pose[:3, :3] = (
+        (xx, zy * xz - zz * xy, zx),
+        (xy, zz * xx - zx * xz, zy),
+        (xz, zx * xy - zy * xx, zz),
+    )
     return Primitive('capsule', pose, (radius_m, length_m), rgb, name)
 
 
@@ -178,8 +205,9 @@ def segment_primitives(radii_m: tuple[float, ...], origins_m: np.ndarray) -> lis
     for k in RENDERED_SEGMENTS:
         radius_m = float(radii_m[k])
         if radius_m > 0.0:
-            out.append(segment_primitive(origins_m[k], origins_m[k + 1], radius_m, ARM_RGB,
-                                         f'segment{k}'))
+            out.append(
+                segment_primitive(origins_m[k], origins_m[k + 1], radius_m, ARM_RGB, f'segment{k}')
+            )
     return out
 
 
@@ -189,20 +217,28 @@ def arm_primitives(camera_rig: CameraRig, q_rad: np.ndarray) -> list[Primitive]:
     return segment_primitives(camera_rig.robot.segment_radius_m, origins_m)
 
 
-def world_primitives(scenario: Scenario, q_rad: np.ndarray, t_s: float,
-                     camera_rig: CameraRig,
-                     T_world_module: np.ndarray | None = None) -> list[Primitive]:
+def world_primitives(
+    scenario: Scenario,
+    q_rad: np.ndarray,
+    t_s: float,
+    camera_rig: CameraRig,
+    T_world_module: np.ndarray | None = None,
+) -> list[Primitive]:
     """Everything the end camera may see at state q and time t: obstacles, segments 0..6, the
     module and its marks. Pass `T_world_module` (module_pose) to skip its FK per frame."""
     _check_rig(scenario, camera_rig)
     arm = arm_primitives(camera_rig, q_rad)
     T_module = module_pose(scenario, camera_rig) if T_world_module is None else T_world_module
-    return [*obstacle_primitives(scenario, t_s), *arm,
-            *module_primitives(scenario.target_object, T_module)]
+    return [
+        *obstacle_primitives(scenario, t_s),
+        *arm,
+        *module_primitives(scenario.target_object, T_module),
+    ]
 
 
 def _check_rig(scenario: Scenario, camera_rig: CameraRig) -> None:
     """The rig must be built for the scenario's arm (else FK and radii would not match)."""
     if camera_rig.robot != scenario.robot:
-        raise ValueError(f'the camera rig is built for another arm than scenario '
-                         f'{scenario.name!r}\'s')
+        raise ValueError(
+            f"the camera rig is built for another arm than scenario {scenario.name!r}'s"
+        )

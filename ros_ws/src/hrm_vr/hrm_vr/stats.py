@@ -18,6 +18,8 @@ class WallCosts:
         self._costs_s.clear()
         if not costs:
             return {f'{prefix}_p50_ms': 'n/a'}
-        return {f'{prefix}_p50_ms': f'{costs[len(costs) // 2] * 1e3:.2f}',
-                f'{prefix}_p99_ms': f'{costs[int(0.99 * (len(costs) - 1))] * 1e3:.2f}',
-                f'{prefix}_max_ms': f'{costs[-1] * 1e3:.2f}'}
+        return {
+            f'{prefix}_p50_ms': f'{costs[len(costs) // 2] * 1e3:.2f}',
+            f'{prefix}_p99_ms': f'{costs[int(0.99 * (len(costs) - 1))] * 1e3:.2f}',
+            f'{prefix}_max_ms': f'{costs[-1] * 1e3:.2f}',
+        }

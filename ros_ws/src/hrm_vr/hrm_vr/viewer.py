@@ -70,8 +70,9 @@ HIDDEN_SCALE = 1e-6
 DEFAULT_CAMERA_EYE_M = (2.9, 2.1, 2.5)
 DEFAULT_CAMERA_TARGET_M = (0.0, 0.0, 1.2)
 
-_Y_TO_Z = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0],
-                    [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+_Y_TO_Z = np.array(
+    [[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+)
 """Rx(+90 deg): meshcat's (three.js) cylinders have their axis along y; ours along z."""
 
 _SERVER_SCRIPT = r'''
@@ -167,9 +168,15 @@ def obstacle_shapes(obstacles: Sequence[ObstacleSpec], t_s: float) -> list[Place
     shapes = []
     for spec in obstacles:
         center = np.array(spec.position_m, dtype=float) + np.array(spec.velocity_m_s) * t_s
-        shapes.append(PlacedShape(spec.shape, pose_matrix(rotation_from_rpy(*spec.rpy_rad),
-                                                          center),
-                                  spec.radius_m, spec.size_m, spec.length_m))
+        shapes.append(
+            PlacedShape(
+                spec.shape,
+                pose_matrix(rotation_from_rpy(*spec.rpy_rad), center),
+                spec.radius_m,
+                spec.size_m,
+                spec.length_m,
+            )
+        )
     return shapes
 
 
@@ -188,8 +195,11 @@ def _marker_pose(marker: Any) -> np.ndarray:
 def obstacles_from_markers(markers: Sequence[Any]) -> list[PlacedShape] | None:
     """The obstacles of a /hrm/planner/markers array (namespace 'obstacles': marker 3i is
     obstacle i, 3i+1 and 3i+2 the caps of a capsule); None when the array has none."""
-    found = [m for m in markers if m.ns == 'obstacles' and m.action not in
-             (MARKER_DELETE, MARKER_DELETEALL)]
+    found = [
+        m
+        for m in markers
+        if m.ns == 'obstacles' and m.action not in (MARKER_DELETE, MARKER_DELETEALL)
+    ]
     if not found:
         return None
     shapes = []
@@ -200,22 +210,28 @@ def obstacles_from_markers(markers: Sequence[Any]) -> list[PlacedShape] | None:
         elif marker.type == MARKER_CUBE:
             shapes.append(PlacedShape('box', pose, size_m=(scale.x, scale.y, scale.z)))
         elif marker.type == MARKER_CYLINDER:
-            shapes.append(PlacedShape('capsule', pose, radius_m=0.5 * scale.x,
-                                      length_m=scale.z))
+            shapes.append(PlacedShape('capsule', pose, radius_m=0.5 * scale.x, length_m=scale.z))
     return shapes
 
 
-def closest_pairs_from_markers(markers: Sequence[Any]
-                               ) -> list[tuple[np.ndarray, np.ndarray]] | None:
+def closest_pairs_from_markers(
+    markers: Sequence[Any],
+) -> list[tuple[np.ndarray, np.ndarray]] | None:
     """(point on obstacle, point on arm) of each arrow in namespace 'closest'; None when the
     array has no 'closest' marker at all (an empty list when it only clears them)."""
     found = [m for m in markers if m.ns == 'closest']
     if not found:
         return None
-    return [(np.array([m.points[0].x, m.points[0].y, m.points[0].z]),
-             np.array([m.points[1].x, m.points[1].y, m.points[1].z]))
-            for m in found if m.type == MARKER_ARROW and m.action not in
-            (MARKER_DELETE, MARKER_DELETEALL) and len(m.points) >= 2]
+    return [
+        (
+            np.array([m.points[0].x, m.points[0].y, m.points[0].z]),
+            np.array([m.points[1].x, m.points[1].y, m.points[1].z]),
+        )
+        for m in found
+        if m.type == MARKER_ARROW
+        and m.action not in (MARKER_DELETE, MARKER_DELETEALL)
+        and len(m.points) >= 2
+    ]
 
 
 class _CommandLink:
@@ -236,13 +252,15 @@ class _CommandLink:
 
     def send(self, command: Any) -> None:
         data = command.lower()
-        self._socket.send_multipart([data['type'].encode('utf-8'),
-                                     data['path'].encode('utf-8'), umsgpack.packb(data)])
+        self._socket.send_multipart(
+            [data['type'].encode('utf-8'), data['path'].encode('utf-8'), umsgpack.packb(data)]
+        )
         if not self._socket.poll(self._timeout_ms):
             self._socket.close()
             self._socket = self._connect()  # a REQ socket without its reply is stuck
-            raise ViewerError(f'the meshcat server at {self.zmq_url} did not answer within '
-                              f'{self._timeout_ms} ms')
+            raise ViewerError(
+                f'the meshcat server at {self.zmq_url} did not answer within {self._timeout_ms} ms'
+            )
         self._socket.recv()
 
     def close(self) -> None:
@@ -250,14 +268,19 @@ class _CommandLink:
         self._context.term()
 
 
-def _start_server(port: int, port_attempts: int, timeout_s: float
-                  ) -> tuple[subprocess.Popen[bytes], str, str, Any]:
+def _start_server(
+    port: int, port_attempts: int, timeout_s: float
+) -> tuple[subprocess.Popen[bytes], str, str, Any]:
     """The server subprocess, its ZMQ and web URLs, and its stderr file (read on failure)."""
     stderr = tempfile.TemporaryFile(prefix='hrm_vr_meshcat_')  # noqa: SIM115 (server's life)
     process = subprocess.Popen(
         [sys.executable, '-u', '-c', _SERVER_SCRIPT, HOST, str(port), str(port_attempts)],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=stderr, start_new_session=True,
-        env={**os.environ, 'PYTHONWARNINGS': 'ignore::DeprecationWarning'})
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=stderr,
+        start_new_session=True,
+        env={**os.environ, 'PYTHONWARNINGS': 'ignore::DeprecationWarning'},
+    )
     lines: dict[str, str] = {}
     pending = b''
     deadline = time.monotonic() + timeout_s
@@ -265,16 +288,21 @@ def _start_server(port: int, port_attempts: int, timeout_s: float
     fd = process.stdout.fileno()  # read unbuffered: select() does not see a buffer's lines
     while 'web_url' not in lines:
         remaining = deadline - time.monotonic()
-        chunk = os.read(fd, 4096) if remaining > 0 and select.select(
-            [fd], [], [], remaining)[0] else b''
+        chunk = (
+            os.read(fd, 4096)
+            if remaining > 0 and select.select([fd], [], [], remaining)[0]
+            else b''
+        )
         if not chunk:  # timed out, or the server exited (EOF)
             _stop_process(process)
             stderr.seek(0)
             detail = stderr.read().decode('utf-8', 'replace').strip().splitlines()[-5:]
             stderr.close()
-            raise ViewerError(f'the meshcat server did not start within {timeout_s:g} s '
-                              f'(exit code {process.returncode}): '
-                              f'{" | ".join(detail) or "no output"}')
+            raise ViewerError(
+                f'the meshcat server did not start within {timeout_s:g} s '
+                f'(exit code {process.returncode}): '
+                f'{" | ".join(detail) or "no output"}'
+            )
         pending += chunk
         *complete, pending = pending.split(b'\n')
         for line in complete:
@@ -300,9 +328,13 @@ class LiveViewer:
     """A meshcat scene served on http://127.0.0.1:PORT/static/: the arm's capsules, obstacles,
     the target module, the planned tool path and the closest points, moved on every call."""
 
-    def __init__(self, port: int = DEFAULT_PORT, port_attempts: int = PORT_ATTEMPTS,
-                 start_timeout_s: float = START_TIMEOUT_S,
-                 reply_timeout_s: float = REPLY_TIMEOUT_S) -> None:
+    def __init__(
+        self,
+        port: int = DEFAULT_PORT,
+        port_attempts: int = PORT_ATTEMPTS,
+        start_timeout_s: float = START_TIMEOUT_S,
+        reply_timeout_s: float = REPLY_TIMEOUT_S,
+    ) -> None:
         if not 0 <= port <= 65535:
             raise ValueError(f'port {port}: expected 0 (any free port) .. 65535')
         self.commands = 0
@@ -317,7 +349,8 @@ class LiveViewer:
         self._closest_shown = 0
         self._closed = False
         self._process, self.zmq_url, self.url, self._stderr = _start_server(
-            port, port_attempts, start_timeout_s)
+            port, port_attempts, start_timeout_s
+        )
         try:
             self.port = int(self.url.rsplit(':', 1)[1].split('/', 1)[0])
             self._link = _CommandLink(self.zmq_url, reply_timeout_s)
@@ -361,8 +394,9 @@ class LiveViewer:
     def _check(self) -> None:
         """Fail at once when the server is gone (a command would wait for the reply timeout)."""
         if self._closed or not self.alive:
-            raise ViewerError(f'the meshcat server of {self.url} is '
-                              f'{"closed" if self._closed else "gone"}')
+            raise ViewerError(
+                f'the meshcat server of {self.url} is {"closed" if self._closed else "gone"}'
+            )
 
     def _object(self, path: str, geometry: Any, material: Any) -> None:
         self._check()
@@ -383,8 +417,11 @@ class LiveViewer:
     def _delete(self, path: str) -> None:
         self._check()
         self._vis[path].delete()
-        self._transforms = {key: value for key, value in self._transforms.items()
-                            if key != path and not key.startswith(path + '/')}
+        self._transforms = {
+            key: value
+            for key, value in self._transforms.items()
+            if key != path and not key.startswith(path + '/')
+        }
         self.commands += 1
 
     def set_camera(self, eye_m: Sequence[float], target_m: Sequence[float]) -> None:
@@ -400,7 +437,8 @@ class LiveViewer:
             self._vis[path].set_transform(shift)
         # the camera sits in meshcat's y-up 'rotated' frame: (x, z, -y) of the world offset
         self._vis['/Cameras/default/rotated/<object>'].set_property(
-            'position', [float(offset[0]), float(offset[2]), float(-offset[1])])
+            'position', [float(offset[0]), float(offset[2]), float(-offset[1])]
+        )
         self.commands += 4
 
     # ---- the arm -----------------------------------------------------------------------------
@@ -413,8 +451,9 @@ class LiveViewer:
         origins = np.asarray(origins_m, dtype=float)
         radii = tuple(float(r) for r in radii_m)
         if origins.shape != (len(radii) + 1, 3):
-            raise ValueError(f'{len(radii)} radii need ({len(radii) + 1}, 3) origins, got '
-                             f'{origins.shape}')
+            raise ValueError(
+                f'{len(radii)} radii need ({len(radii) + 1}, 3) origins, got {origins.shape}'
+            )
         if radii != self._arm_key:
             self._delete('arm')
             for k, radius in enumerate(radii):
@@ -435,13 +474,15 @@ class LiveViewer:
 
     # ---- obstacles ---------------------------------------------------------------------------
 
-    def set_obstacles(self, obstacles: Sequence[ObstacleSpec | PlacedShape],
-                      t_s: float = 0.0) -> None:
+    def set_obstacles(
+        self, obstacles: Sequence[ObstacleSpec | PlacedShape], t_s: float = 0.0
+    ) -> None:
         """The obstacles at task time t (scenario specs) or as placed shapes (markers).
 
         A changed set (count, shapes, sizes) is uploaded again; otherwise only moved."""
-        shapes = [o if isinstance(o, PlacedShape) else obstacle_shapes([o], t_s)[0]
-                  for o in obstacles]
+        shapes = [
+            o if isinstance(o, PlacedShape) else obstacle_shapes([o], t_s)[0] for o in obstacles
+        ]
         keys = [shape.signature for shape in shapes]
         if keys != self._obstacle_keys:
             self._delete('obstacles')
@@ -470,9 +511,13 @@ class LiveViewer:
 
     # ---- the target module -------------------------------------------------------------------
 
-    def set_target_module(self, face_pose: np.ndarray | None, size_m: Sequence[float] = (),
-                          mark_points_m: Sequence[Sequence[float]] = (),
-                          mark_radius_m: float = 0.0) -> None:
+    def set_target_module(
+        self,
+        face_pose: np.ndarray | None,
+        size_m: Sequence[float] = (),
+        mark_points_m: Sequence[Sequence[float]] = (),
+        mark_radius_m: float = 0.0,
+    ) -> None:
         """The module to grab: a box of `size_m` (width x, height y, depth z) whose face is
         centred at `face_pose` (world_T_face) and extends along its +z, with the mark discs on
         the face (toward the tool) at (x, y) from its centre. None removes it."""
@@ -486,14 +531,20 @@ class LiveViewer:
         key = (size, marks, float(mark_radius_m))
         if key != self._module_key:
             self._delete('target')
-            self._object('target/box', g.Box(list(size)),
-                         g.MeshLambertMaterial(color=MODULE_COLOR))
+            self._object(
+                'target/box', g.Box(list(size)), g.MeshLambertMaterial(color=MODULE_COLOR)
+            )
             self._transform('target/box', pose_matrix(np.eye(3), [0.0, 0.0, 0.5 * size[2]]))
             for j, (x, y) in enumerate(marks):
-                self._object(f'target/mark{j}', g.Cylinder(MARK_THICKNESS_M, mark_radius_m),
-                             g.MeshBasicMaterial(color=MARK_COLOR))
-                self._transform(f'target/mark{j}', pose_matrix(np.eye(3), [
-                    x, y, -0.5 * MARK_THICKNESS_M]) @ _Y_TO_Z)
+                self._object(
+                    f'target/mark{j}',
+                    g.Cylinder(MARK_THICKNESS_M, mark_radius_m),
+                    g.MeshBasicMaterial(color=MARK_COLOR),
+                )
+                self._transform(
+                    f'target/mark{j}',
+                    pose_matrix(np.eye(3), [x, y, -0.5 * MARK_THICKNESS_M]) @ _Y_TO_Z,
+                )
             self._module_key = key
         self._transform('target', face_pose)
 
@@ -508,9 +559,14 @@ class LiveViewer:
         if len(points) < 2:
             self._delete('tool_path')
             return
-        self._object('tool_path', g.Line(g.PointsGeometry(points.T.astype(np.float32)),
-                                         g.LineBasicMaterial(color=TOOL_PATH_COLOR,
-                                                             linewidth=2.0)), None)
+        self._object(
+            'tool_path',
+            g.Line(
+                g.PointsGeometry(points.T.astype(np.float32)),
+                g.LineBasicMaterial(color=TOOL_PATH_COLOR, linewidth=2.0),
+            ),
+            None,
+        )
 
     def set_closest_points(self, pairs: Sequence[tuple[np.ndarray, np.ndarray]]) -> None:
         """A short rod from each obstacle point to its arm point, a ball on the arm point.
@@ -541,8 +597,11 @@ def _size(value: float | None) -> float:
 def _rod_transform(length_m: float, start_m: float = 0.0) -> np.ndarray:
     """A unit-height meshcat cylinder (axis y, centred) made a rod from z = start along +z."""
     length = max(length_m, 1e-6)
-    return (pose_matrix(np.eye(3), [0.0, 0.0, start_m + 0.5 * length]) @ _Y_TO_Z
-            @ np.diag([1.0, length, 1.0, 1.0]))
+    return (
+        pose_matrix(np.eye(3), [0.0, 0.0, start_m + 0.5 * length])
+        @ _Y_TO_Z
+        @ np.diag([1.0, length, 1.0, 1.0])
+    )
 
 
 class LiveScene:
@@ -556,8 +615,12 @@ class LiveScene:
     measured state through the FK of the task's robot (the default robot before a task).
     """
 
-    def __init__(self, viewer: LiveViewer, markers_fresh_s: float = 2.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        viewer: LiveViewer,
+        markers_fresh_s: float = 2.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.viewer = viewer
         self.markers_fresh_s = markers_fresh_s
         self._clock = clock
@@ -593,8 +656,9 @@ class LiveScene:
         self._q_rad = np.array(q_rad, dtype=float)
         self._stamp_s = stamp_s
         self._dirty.add('arm')
-        if self.task is not None and any(any(o.velocity_m_s) for o in
-                                         self.task.scenario.obstacles):
+        if self.task is not None and any(
+            any(o.velocity_m_s) for o in self.task.scenario.obstacles
+        ):
             self._dirty.add('obstacles')
 
     def set_markers(self, markers: Sequence[Any]) -> None:
@@ -629,8 +693,12 @@ class LiveScene:
         if 'task' in dirty and self.task is not None:
             scenario = self.task.scenario
             target = scenario.target_object
-            viewer.set_target_module(module_pose(scenario, CameraRig(self._robot)),
-                                     target.size_m, target.mark_points_m, target.mark_radius_m)
+            viewer.set_target_module(
+                module_pose(scenario, CameraRig(self._robot)),
+                target.size_m,
+                target.mark_points_m,
+                target.mark_radius_m,
+            )
         if 'arm' in dirty and self._q_rad is not None:
             self._kinematics.update(self._q_rad)
             viewer.set_arm(self._kinematics.origins_m, self._robot.segment_radius_m)
@@ -638,8 +706,9 @@ class LiveScene:
             if fresh and self._marker_obstacles is not None:
                 viewer.set_obstacles(self._marker_obstacles)
             elif self.task is not None:
-                viewer.set_obstacles(self.task.scenario.obstacles,
-                                     self.task.task_time_s(self._stamp_s))
+                viewer.set_obstacles(
+                    self.task.scenario.obstacles, self.task.task_time_s(self._stamp_s)
+                )
         if 'closest' in dirty:
             viewer.set_closest_points((self._marker_pairs or []) if fresh else [])
         if 'tool_path' in dirty and self._tool_path_m is not None:

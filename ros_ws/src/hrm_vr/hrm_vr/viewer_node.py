@@ -39,35 +39,51 @@ from hrm_vr.viewer import DEFAULT_PORT, LiveScene, LiveViewer, ViewerError
 DIAGNOSTICS_PERIOD_S = 1.0
 
 
-
 class VrViewerNode(RigNode):
     """Feeds the topics into a LiveScene and flushes it on a wall-clock timer."""
 
     def __init__(self, node_name: str = 'vr_viewer', **node_kwargs: object) -> None:
         super().__init__(node_name, **node_kwargs)
-        port = self.declare_parameter('port', DEFAULT_PORT, ParameterDescriptor(
-            description='first TCP port tried for the page on 127.0.0.1 (the next ones when it '
-                        'is taken; 0: any free port)', read_only=True,
-            integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)])).value
-        rate_hz = self.declare_parameter('update_rate_hz', 20.0, ParameterDescriptor(
-            description='most scene updates sent to the browser per wall second [Hz]',
-            read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=60.0)])).value
+        port = self.declare_parameter(
+            'port',
+            DEFAULT_PORT,
+            ParameterDescriptor(
+                description='first TCP port tried for the page on 127.0.0.1 (the next ones when '
+                'it is taken; 0: any free port)',
+                read_only=True,
+                integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)],
+            ),
+        ).value
+        rate_hz = self.declare_parameter(
+            'update_rate_hz',
+            20.0,
+            ParameterDescriptor(
+                description='most scene updates sent to the browser per wall second [Hz]',
+                read_only=True,
+                floating_point_range=[FloatingPointRange(from_value=1.0, to_value=60.0)],
+            ),
+        ).value
         self.update_rate_hz = float(rate_hz)
         self.bad_inputs = 0
         self.viewer_errors = 0
         self._last_problem = ''
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_state,
-                                 topic_qos(JOINT_STATES_TOPIC))
+        self.create_subscription(
+            JointState, JOINT_STATES_TOPIC, self._on_joint_state, topic_qos(JOINT_STATES_TOPIC)
+        )
         subscribe_task(self, lambda view: self.scene.set_task(view), self._reject)
-        self.create_subscription(MarkerArray, PLANNER_MARKERS_TOPIC,
-                                 lambda msg: self.scene.set_markers(msg.markers),
-                                 topic_qos(PLANNER_MARKERS_TOPIC))
-        self.create_subscription(Path, PLANNER_TOOL_PATH_TOPIC, self._on_tool_path,
-                                 topic_qos(PLANNER_TOOL_PATH_TOPIC))
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                                      topic_qos(DIAGNOSTICS_TOPIC))
+        self.create_subscription(
+            MarkerArray,
+            PLANNER_MARKERS_TOPIC,
+            lambda msg: self.scene.set_markers(msg.markers),
+            topic_qos(PLANNER_MARKERS_TOPIC),
+        )
+        self.create_subscription(
+            Path, PLANNER_TOOL_PATH_TOPIC, self._on_tool_path, topic_qos(PLANNER_TOOL_PATH_TOPIC)
+        )
+        self._diagnostics_pub = self.create_publisher(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC)
+        )
         self.create_timer(1.0 / self.update_rate_hz, self._on_update, clock=steady)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics, clock=steady)
         reject_unknown_parameters(self)  # before the server starts and its URL is printed
@@ -94,8 +110,11 @@ class VrViewerNode(RigNode):
         self.scene.set_joint_state(q_rad, header_stamp_s(msg))
 
     def _on_tool_path(self, msg: Path) -> None:
-        self.scene.set_tool_path(np.array([(p.pose.position.x, p.pose.position.y,
-                                            p.pose.position.z) for p in msg.poses]))
+        self.scene.set_tool_path(
+            np.array(
+                [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in msg.poses]
+            )
+        )
 
     def _on_update(self) -> None:
         try:
@@ -114,17 +133,31 @@ class VrViewerNode(RigNode):
         alive = self.viewer.alive
         if not alive:
             self._last_problem = 'the meshcat server exited'
-        level = DiagnosticStatus.OK if not self._last_problem else (
-            DiagnosticStatus.WARN if alive else DiagnosticStatus.ERROR)
+        level = (
+            DiagnosticStatus.OK
+            if not self._last_problem
+            else (DiagnosticStatus.WARN if alive else DiagnosticStatus.ERROR)
+        )
         task = self.scene.task
-        values = {'url': self.viewer.url, 'frames': self.scene.frames,
-                  'commands': self.viewer.commands, 'bad_inputs': self.bad_inputs,
-                  'viewer_errors': self.viewer_errors,
-                  'task_id': task.task_id if task is not None else 'none',
-                  'update_rate_hz': self.update_rate_hz}
-        self._diagnostics_pub.publish(diagnostics_msg(
-            self.get_clock().now().to_msg(), f'{self.get_name()}: live viewer', 'vr_viewer',
-            level, self._last_problem or f'serving {self.viewer.url}', values))
+        values = {
+            'url': self.viewer.url,
+            'frames': self.scene.frames,
+            'commands': self.viewer.commands,
+            'bad_inputs': self.bad_inputs,
+            'viewer_errors': self.viewer_errors,
+            'task_id': task.task_id if task is not None else 'none',
+            'update_rate_hz': self.update_rate_hz,
+        }
+        self._diagnostics_pub.publish(
+            diagnostics_msg(
+                self.get_clock().now().to_msg(),
+                f'{self.get_name()}: live viewer',
+                'vr_viewer',
+                level,
+                self._last_problem or f'serving {self.viewer.url}',
+                values,
+            )
+        )
         self._last_problem = ''
 
     def destroy_node(self) -> None:
@@ -136,8 +169,7 @@ class VrViewerNode(RigNode):
 
 def main(args: list[str] | None = None) -> int:
     """`ros2 run hrm_vr vr_viewer [--ros-args -p port:=7000 -p update_rate_hz:=20.0]`."""
-    return run_node('vr_viewer', VrViewerNode, args,
-                    {ConfigError: ('bad configuration', '')})
+    return run_node('vr_viewer', VrViewerNode, args, {ConfigError: ('bad configuration', '')})
 
 
 if __name__ == '__main__':

@@ -78,31 +78,42 @@ class VisionBaseline:
         self._answered.add(task.task_id)
         return self.estimate(task, rgb, stamp_s, q_rad)
 
-    def estimate(self, task: TaskView, rgb: np.ndarray, stamp_s: float,
-                 q_rad: np.ndarray) -> TargetEstimate:
+    def estimate(
+        self, task: TaskView, rgb: np.ndarray, stamp_s: float, q_rad: np.ndarray
+    ) -> TargetEstimate:
         """Marks -> PnP -> module in the world -> IK: the task's target state, or why not."""
         started = time.perf_counter()
         assert self._rig is not None
         scenario = task.scenario
 
         def refused(reason: str) -> TargetEstimate:
-            return TargetEstimate(task.task_id, stamp_s, None, reason,
-                                  time.perf_counter() - started)
+            return TargetEstimate(
+                task.task_id, stamp_s, None, reason, time.perf_counter() - started
+            )
 
         detection = detect_marks(rgb, len(scenario.target_object.mark_points_m))
         if not detection.all_found:
-            return refused(f'the mark points are not all seen in the frame at {stamp_s:.3f} s '
-                           f'({detection.reason})')
+            return refused(
+                f'the mark points are not all seen in the frame at {stamp_s:.3f} s '
+                f'({detection.reason})'
+            )
         try:
-            T_cam_module = solve_module_pose(self.camera, detection.centroids_px,
-                                             scenario.target_object)
+            T_cam_module = solve_module_pose(
+                self.camera, detection.centroids_px, scenario.target_object
+            )
         except MarkPoseError as error:
             return refused(f'PnP: {error}')
         T_world_module = module_pose_from_camera(self._rig, q_rad, T_cam_module)
-        result = target_state_from_module(self._rig, scenario, T_world_module, q_rad,
-                                          strict=False)
+        result = target_state_from_module(self._rig, scenario, T_world_module, q_rad, strict=False)
         if result.position_error_m > RESIDUAL_LIMIT_M:
-            return refused(f'the moving joints miss the estimated grasp pose by '
-                           f'{result.position_error_m * 1e3:.1f} mm')
-        return TargetEstimate(task.task_id, stamp_s, tuple(float(v) for v in result.q_rad), '',
-                              time.perf_counter() - started)
+            return refused(
+                f'the moving joints miss the estimated grasp pose by '
+                f'{result.position_error_m * 1e3:.1f} mm'
+            )
+        return TargetEstimate(
+            task.task_id,
+            stamp_s,
+            tuple(float(v) for v in result.q_rad),
+            '',
+            time.perf_counter() - started,
+        )

@@ -34,15 +34,20 @@ class VisionTargetNode(RigNode):
     def __init__(self, node_name: str = 'vision_target', **node_kwargs: object) -> None:
         super().__init__(node_name, **node_kwargs)
         self.baseline = VisionBaseline()
-        self._pub = self.create_publisher(String, VISION_TARGET_TOPIC,
-                                          topic_qos(VISION_TARGET_TOPIC))
+        self._pub = self.create_publisher(
+            String, VISION_TARGET_TOPIC, topic_qos(VISION_TARGET_TOPIC)
+        )
         # The task first: a task and a frame both waiting are taken in that order.
         subscribe_task(self, self.baseline.set_task, self.get_logger().warning)
-        self.create_subscription(Image, CAMERA_IMAGE_TOPIC, self._on_image,
-                                 topic_qos(CAMERA_IMAGE_TOPIC))
         self.create_subscription(
-            JointState, JOINT_STATES_TOPIC, self._on_joint_state,
-            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+            Image, CAMERA_IMAGE_TOPIC, self._on_image, topic_qos(CAMERA_IMAGE_TOPIC)
+        )
+        self.create_subscription(
+            JointState,
+            JOINT_STATES_TOPIC,
+            self._on_joint_state,
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+        )
 
     def _on_image(self, msg: Image) -> None:
         try:
@@ -69,7 +74,8 @@ class VisionTargetNode(RigNode):
         else:
             self.get_logger().info(
                 f'task {estimate.task_id}: target estimated from the frame at '
-                f'{estimate.frame_stamp_s:.3f} s in {estimate.compute_wall_s * 1e3:.1f} ms')
+                f'{estimate.frame_stamp_s:.3f} s in {estimate.compute_wall_s * 1e3:.1f} ms'
+            )
 
 
 def main(args: list[str] | None = None) -> int:

@@ -53,22 +53,29 @@ class TargetStateResult:
 def grasp_pose(scenario: Scenario, T_world_module: np.ndarray) -> np.ndarray:
     """T_world_tool (4x4) at which the tool grasps a module at T_world_module."""
     return _checked_pose(T_world_module, 'T_world_module') @ translation(
-        0.0, 0.0, -scenario.target_object.standoff_m)
+        0.0, 0.0, -scenario.target_object.standoff_m
+    )
 
 
-def module_pose_from_camera(camera_rig: CameraRig, q_rad: np.ndarray,
-                            T_cam_module: np.ndarray) -> np.ndarray:
+def module_pose_from_camera(
+    camera_rig: CameraRig, q_rad: np.ndarray, T_cam_module: np.ndarray
+) -> np.ndarray:
     """T_world_module (4x4) of a module seen at T_cam_module from the state q."""
     return camera_rig.camera_pose(q_rad) @ _checked_pose(T_cam_module, 'T_cam_module')
 
 
-def target_state_from_module(camera_rig: CameraRig, scenario: Scenario,
-                             T_world_module: np.ndarray, q_seed_rad: np.ndarray, *,
-                             position_tolerance_m: float = 1e-4,
-                             orientation_tolerance_rad: float = 1e-3,
-                             orientation_weight_m: float | None = None,
-                             max_iterations: int = 200,
-                             strict: bool = True) -> TargetStateResult:
+def target_state_from_module(
+    camera_rig: CameraRig,
+    scenario: Scenario,
+    T_world_module: np.ndarray,
+    q_seed_rad: np.ndarray,
+    *,
+    position_tolerance_m: float = 1e-4,
+    orientation_tolerance_rad: float = 1e-3,
+    orientation_weight_m: float | None = None,
+    max_iterations: int = 200,
+    strict: bool = True,
+) -> TargetStateResult:
     """The joint state (moving joints from the seed, locked joints at their values, within the
     joint limits) whose tool frame is nearest the grasp pose of the module.
 
@@ -79,8 +86,11 @@ def target_state_from_module(camera_rig: CameraRig, scenario: Scenario,
     seed = np.asarray(q_seed_rad, dtype=float)
     if seed.shape != (N_JOINTS,) or not np.all(np.isfinite(seed)):
         raise ValueError(f'q_seed_rad must be {N_JOINTS} finite angles, got {seed!r}')
-    weight_m = (scenario.target_object.standoff_m if orientation_weight_m is None
-                else float(orientation_weight_m))
+    weight_m = (
+        scenario.target_object.standoff_m
+        if orientation_weight_m is None
+        else float(orientation_weight_m)
+    )
     if not weight_m > 0.0:
         raise ValueError(f'orientation_weight_m must be > 0, got {weight_m}')
     weights = np.array([1.0, 1.0, 1.0, weight_m, weight_m, weight_m])
@@ -118,15 +128,19 @@ def target_state_from_module(camera_rig: CameraRig, scenario: Scenario,
     tool_to_goal = data.oMf[frame_id].actInv(goal)
     position_error_m = float(np.linalg.norm(data.oMf[frame_id].translation - goal.translation))
     orientation_error_rad = float(np.linalg.norm(pin.log3(tool_to_goal.rotation)))
-    converged = (position_error_m <= position_tolerance_m
-                 and orientation_error_rad <= orientation_tolerance_rad)
+    converged = (
+        position_error_m <= position_tolerance_m
+        and orientation_error_rad <= orientation_tolerance_rad
+    )
     result = TargetStateResult(q, position_error_m, orientation_error_rad, iterations, converged)
     if strict and not converged:
         raise TargetStateError(
             f'no joint state of the moving joints {list(scenario.moving_joints)} reaches the '
             f'grasp pose: best residual {position_error_m:.3g} m / '
             f'{orientation_error_rad:.3g} rad after {iterations} iterations (tolerances '
-            f'{position_tolerance_m:g} m / {orientation_tolerance_rad:g} rad)', result)
+            f'{position_tolerance_m:g} m / {orientation_tolerance_rad:g} rad)',
+            result,
+        )
     return result
 
 
@@ -136,7 +150,10 @@ def _checked_pose(T: np.ndarray, name: str) -> np.ndarray:
     if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
         raise ValueError(f'{name} must be a finite 4x4 matrix')
     rotation = pose[:3, :3]
-    if (not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-6)
-            or np.linalg.det(rotation) <= 0.0 or not np.allclose(pose[3], (0, 0, 0, 1))):
+    if (
+        not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-6)
+        or np.linalg.det(rotation) <= 0.0
+        or not np.allclose(pose[3], (0, 0, 0, 1))
+    ):
         raise ValueError(f'{name} is not a rigid transform')
     return pose

@@ -56,7 +56,8 @@ class VirtualModel:
         self._target_pose = self._rig.camera_pose(scenario.q_target_rad)
         self._module_pose = module_pose(scenario, self._rig)
         pixels, _depth = self.camera.world_to_pixels(
-            self._target_pose, mark_points_world(scenario, T_world_module=self._module_pose))
+            self._target_pose, mark_points_world(scenario, T_world_module=self._module_pose)
+        )
         self._virtual_marks_px = pixels
 
     @property
@@ -69,30 +70,44 @@ class VirtualModel:
         started = time.perf_counter()
         detection = detect_marks(rgb)
         if self.task is None:
-            return OverlayFrame(rgb.copy(), None, 0, 0, 'no task loaded',
-                                time.perf_counter() - started)
+            return OverlayFrame(
+                rgb.copy(), None, 0, 0, 'no task loaded', time.perf_counter() - started
+            )
         assert self._rig is not None and self._target_pose is not None
         assert self._virtual_marks_px is not None
         scenario = self.task.scenario
-        virtual = world_primitives(scenario, scenario.q_target_rad,
-                                   self.task.task_time_s(stamp_s), self._rig, self._module_pose)
+        virtual = world_primitives(
+            scenario,
+            scenario.q_target_rad,
+            self.task.task_time_s(stamp_s),
+            self._rig,
+            self._module_pose,
+        )
         segments = wireframe_segments(virtual, self.camera, self._target_pose)
         found = np.asarray(detection.found, dtype=bool)
         seen_px = detection.centroids_px[found]
         out = draw_overlay(rgb, segments, self._virtual_marks_px, seen_px)
         total = len(found)
-        error = (mark_pixel_error_px(detection.centroids_px, self._virtual_marks_px)
-                 if found.all() else None)
-        caption = (f'mark error {error:.2f} px' if error is not None
-                   else f'marks seen {int(found.sum())}/{total}')
+        error = (
+            mark_pixel_error_px(detection.centroids_px, self._virtual_marks_px)
+            if found.all()
+            else None
+        )
+        caption = (
+            f'mark error {error:.2f} px'
+            if error is not None
+            else f'marks seen {int(found.sum())}/{total}'
+        )
         _caption(out, f't = {stamp_s:.2f} s   {caption}   (virtual: +, seen: o)')
-        return OverlayFrame(out, error, int(found.sum()), total, detection.reason,
-                            time.perf_counter() - started)
+        return OverlayFrame(
+            out, error, int(found.sum()), total, detection.reason, time.perf_counter() - started
+        )
 
 
 def _caption(rgb: np.ndarray, text: str) -> None:
     """A line of white text on a dark band at the image's foot (in place)."""
     height = rgb.shape[0]
-    rgb[height - 22:, :] //= 3
-    cv2.putText(rgb, text, (8, height - 7), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1,
-                cv2.LINE_AA)
+    rgb[height - 22 :, :] //= 3
+    cv2.putText(
+        rgb, text, (8, height - 7), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA
+    )

@@ -37,18 +37,27 @@ class VrOverlayNode(RigNode):
     def __init__(self, node_name: str = 'vr_overlay', **node_kwargs: object) -> None:
         super().__init__(node_name, **node_kwargs)
         diagnostics_period = self.declare_parameter(
-            'diagnostics_period_s', 1.0, ParameterDescriptor(
-                description='wall time between /diagnostics messages [s]', read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=0.1, to_value=60.0)])).value
+            'diagnostics_period_s',
+            1.0,
+            ParameterDescriptor(
+                description='wall time between /diagnostics messages [s]',
+                read_only=True,
+                floating_point_range=[FloatingPointRange(from_value=0.1, to_value=60.0)],
+            ),
+        ).value
         self.model = VirtualModel()
-        self._overlay_pub = self.create_publisher(Image, VR_OVERLAY_TOPIC,
-                                                  topic_qos(VR_OVERLAY_TOPIC))
-        self._error_pub = self.create_publisher(Float64, VR_MARK_ERROR_TOPIC,
-                                                topic_qos(VR_MARK_ERROR_TOPIC))
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                                      topic_qos(DIAGNOSTICS_TOPIC))
-        self.create_subscription(Image, CAMERA_IMAGE_TOPIC, self._on_image,
-                                 topic_qos(CAMERA_IMAGE_TOPIC))
+        self._overlay_pub = self.create_publisher(
+            Image, VR_OVERLAY_TOPIC, topic_qos(VR_OVERLAY_TOPIC)
+        )
+        self._error_pub = self.create_publisher(
+            Float64, VR_MARK_ERROR_TOPIC, topic_qos(VR_MARK_ERROR_TOPIC)
+        )
+        self._diagnostics_pub = self.create_publisher(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC)
+        )
+        self.create_subscription(
+            Image, CAMERA_IMAGE_TOPIC, self._on_image, topic_qos(CAMERA_IMAGE_TOPIC)
+        )
         subscribe_task(self, self.model.set_task, self._reject)
         self.create_timer(float(diagnostics_period), self._on_diagnostics)
         self.overlays = 0
@@ -80,22 +89,35 @@ class VrOverlayNode(RigNode):
     def _on_diagnostics(self) -> None:
         last = self._last
         values: dict[str, object] = {
-            **self._costs.take('compose_wall'), 'overlays': self.overlays,
+            **self._costs.take('compose_wall'),
+            'overlays': self.overlays,
             'bad_inputs': self.bad_inputs,
             'marks_seen': f'{last.marks_seen}/{last.marks_total}' if last else 'n/a',
-            'mark_pixel_error_px': (f'{last.error_px:.3f}' if last and last.error_px is not None
-                                    else 'n/a')}
+            'mark_pixel_error_px': (
+                f'{last.error_px:.3f}' if last and last.error_px is not None else 'n/a'
+            ),
+        }
         if self._problem:
             level, message = DiagnosticStatus.WARN, self._problem
         elif last is None:
             level, message = DiagnosticStatus.OK, 'no camera image yet'
         else:
             level = DiagnosticStatus.OK
-            message = (f'mark error {last.error_px:.2f} px' if last.error_px is not None
-                       else f'marks seen {last.marks_seen}/{last.marks_total}: {last.reason}')
-        self._diagnostics_pub.publish(diagnostics_msg(
-            self.get_clock().now().to_msg(), f'{self.get_name()}: VR overlay', 'notebook_vr',
-            level, message, values))
+            message = (
+                f'mark error {last.error_px:.2f} px'
+                if last.error_px is not None
+                else f'marks seen {last.marks_seen}/{last.marks_total}: {last.reason}'
+            )
+        self._diagnostics_pub.publish(
+            diagnostics_msg(
+                self.get_clock().now().to_msg(),
+                f'{self.get_name()}: VR overlay',
+                'notebook_vr',
+                level,
+                message,
+                values,
+            )
+        )
         self._problem = ''
 
 

@@ -65,9 +65,12 @@ from hrm_vr.viewer_node import VrViewerNode
 
 CHROMEDRIVER = '/usr/bin/chromedriver'
 CHROMIUM = shutil.which('chromium') or shutil.which('chromium-browser')
-NO_BROWSER = (None if CHROMIUM and os.access(CHROMEDRIVER, os.X_OK) else
-              f'the headless-browser tests need chromium and chromium-driver ({CHROMEDRIVER}): '
-              'apt-get install chromium chromium-driver')
+NO_BROWSER = (
+    None
+    if CHROMIUM and os.access(CHROMEDRIVER, os.X_OK)
+    else f'the headless-browser tests need chromium and chromium-driver ({CHROMEDRIVER}): '
+    'apt-get install chromium chromium-driver'
+)
 
 Q_PAPER_DEG = [0.0, -180.0, -136.93, -74.31, 24.57, 0.0, 90.0]
 SCENARIO = {
@@ -75,9 +78,15 @@ SCENARIO = {
     'locked_joints_deg': {1: 0.0, 2: -180.0, 6: 0.0, 7: 90.0},
     'q_initial_deg': Q_PAPER_DEG,
     'q_target_deg': [0.0, -180.0, -139.92, 40.68, 20.57, 0.0, 90.0],
-    'obstacles': [{'shape': 'sphere', 'radius_m': 0.08, 'position_m': [0.35, -1.8, 2.15]},
-                  {'shape': 'box', 'size_m': [0.3, 0.2, 0.1], 'position_m': [1.0, 1.0, 0.5],
-                   'velocity_m_s': [0.0, 0.0, 0.01]}],
+    'obstacles': [
+        {'shape': 'sphere', 'radius_m': 0.08, 'position_m': [0.35, -1.8, 2.15]},
+        {
+            'shape': 'box',
+            'size_m': [0.3, 0.2, 0.1],
+            'position_m': [1.0, 1.0, 0.5],
+            'velocity_m_s': [0.0, 0.0, 0.01],
+        },
+    ],
 }
 SHOT_ENV = 'HRM_VIEWER_SHOT'
 """Where to save the node test's screenshot (a .png path), when set."""
@@ -91,6 +100,7 @@ MIN_ARM_COVERED = 0.8  # share of the arm's projection (1 px in) whose pixels ch
 
 
 # ---- processes --------------------------------------------------------------------------------
+
 
 def _children() -> dict[int, str]:
     """Live (not zombie) descendants of this process: pid -> command line."""
@@ -129,9 +139,15 @@ def browser(no_leftovers: None) -> Iterator[object]:
 
     options = webdriver.ChromeOptions()
     options.binary_location = CHROMIUM
-    for argument in ('--headless=new', '--no-sandbox', '--disable-gpu', '--window-size=800,600',
-                     # WebGL without a GPU is SwiftShader; Chromium wants the opt-in spelt out
-                     '--enable-unsafe-swiftshader', '--use-angle=swiftshader'):
+    for argument in (
+        '--headless=new',
+        '--no-sandbox',
+        '--disable-gpu',
+        '--window-size=800,600',
+        # WebGL without a GPU is SwiftShader; Chromium wants the opt-in spelt out
+        '--enable-unsafe-swiftshader',
+        '--use-angle=swiftshader',
+    ):
         options.add_argument(argument)
     driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
     driver.set_script_timeout(10.0)
@@ -161,6 +177,7 @@ def viewer() -> Iterator[LiveViewer]:
 
 # ---- the page ---------------------------------------------------------------------------------
 
+
 def _wait(predicate: Callable[[], object], timeout_s: float, what: str) -> None:
     deadline = time.monotonic() + timeout_s
     while not predicate():
@@ -172,9 +189,14 @@ def _wait(predicate: Callable[[], object], timeout_s: float, what: str) -> None:
 def _open(driver, url: str) -> None:
     """Load the page and wait for its websocket to the server."""
     driver.get(url)
-    _wait(lambda: driver.execute_script(
-        'return typeof viewer !== "undefined" && viewer.connection !== undefined '
-        '&& viewer.connection.readyState === 1'), 15.0, 'the page to connect')
+    _wait(
+        lambda: driver.execute_script(
+            'return typeof viewer !== "undefined" && viewer.connection !== undefined '
+            '&& viewer.connection.readyState === 1'
+        ),
+        15.0,
+        'the page to connect',
+    )
 
 
 def _screenshot(driver) -> np.ndarray:
@@ -191,7 +213,8 @@ def _screenshot(driver) -> np.ndarray:
     try:
         driver.execute_async_script(
             'const done = arguments[0];'
-            'requestAnimationFrame(() => requestAnimationFrame(() => done(true)));')
+            'requestAnimationFrame(() => requestAnimationFrame(() => done(true)));'
+        )
     except TimeoutException:
         log = [e['message'][:300] for e in driver.get_log('browser')]
         raise AssertionError(f'the page drew no frame; its console: {log}') from None
@@ -218,8 +241,12 @@ def _project(points_m: np.ndarray, width: int, height: int) -> tuple[np.ndarray,
     return np.column_stack([0.5 * width + focal_px * x / z, 0.5 * height - focal_px * y / z]), z
 
 
-def _arm_band(origins_m: np.ndarray, radii_m: tuple[float, ...], shape: tuple[int, int],
-              slack_px: float = ARM_BAND_PX) -> np.ndarray:
+def _arm_band(
+    origins_m: np.ndarray,
+    radii_m: tuple[float, ...],
+    shape: tuple[int, int],
+    slack_px: float = ARM_BAND_PX,
+) -> np.ndarray:
     """Mask of the pixels within a projected capsule's radius (+ slack) of its axis."""
     height, width = shape
     pixels, depth = _project(origins_m, width, height)
@@ -251,7 +278,9 @@ def _browser_node(driver, path: list[str]) -> dict | None:
         'const drawn = node.children["<object>"] && node.children["<object>"].object;'
         'const position = drawn && drawn.geometry && drawn.geometry.attributes.position;'
         'return {xyz: [e[12], e[13], e[14]], vertices: position ? position.count : 0,'
-        '        children: Object.keys(node.children).length};', path)
+        '        children: Object.keys(node.children).length};',
+        path,
+    )
     if found is None:
         return None
     x, y, z = found['xyz']  # three.js world is y up: meshcat (x, y, z) is three (x, z, -y)
@@ -262,8 +291,12 @@ def _browser_node(driver, path: list[str]) -> dict | None:
 def _tool_path(q_from_rad: np.ndarray, q_to_rad: np.ndarray, points: int = 50) -> np.ndarray:
     """Tool points (points, 3) along the straight joint-space motion."""
     kinematics = ArmKinematics(default_robot_spec())
-    return np.array([kinematics.tool_position_at(q_from_rad + s * (q_to_rad - q_from_rad))
-                     for s in np.linspace(0.0, 1.0, points)])
+    return np.array(
+        [
+            kinematics.tool_position_at(q_from_rad + s * (q_to_rad - q_from_rad))
+            for s in np.linspace(0.0, 1.0, points)
+        ]
+    )
 
 
 def _arm_origins(q_deg: list[float]) -> tuple[np.ndarray, tuple[float, ...]]:
@@ -275,17 +308,25 @@ def _arm_origins(q_deg: list[float]) -> tuple[np.ndarray, tuple[float, ...]]:
 
 # ---- tests ------------------------------------------------------------------------------------
 
+
 def test_server_listens_on_loopback_only_and_serves_the_page_itself(viewer: LiveViewer):
     """Every listening socket of the server is 127.0.0.1 (meshcat's own server binds 0.0.0.0
     and ::); a non-loopback address of this machine refuses the port; the page and meshcat's
     script come from the server (nothing from the internet)."""
     assert viewer.url == f'http://{HOST}:{viewer.port}/static/'
-    listening = [c.laddr for c in psutil.Process(viewer.server_pid).net_connections('all')
-                 if c.status == psutil.CONN_LISTEN]
+    listening = [
+        c.laddr
+        for c in psutil.Process(viewer.server_pid).net_connections('all')
+        if c.status == psutil.CONN_LISTEN
+    ]
     assert {addr.ip for addr in listening} == {HOST}, listening
     assert viewer.port in {addr.port for addr in listening}
-    others = [a.address for addrs in psutil.net_if_addrs().values() for a in addrs
-              if a.family == socket.AF_INET and not a.address.startswith('127.')]
+    others = [
+        a.address
+        for addrs in psutil.net_if_addrs().values()
+        for a in addrs
+        if a.family == socket.AF_INET and not a.address.startswith('127.')
+    ]
     for address in others:
         with pytest.raises(OSError), socket.create_connection((address, viewer.port), 1.0):
             pass
@@ -320,9 +361,11 @@ def test_the_arm_is_drawn_where_it_projects(browser, viewer: LiveViewer):
     changed = _differing(empty, arm)
     band = _arm_band(origins_m, radii_m, changed.shape)
     inside = float((changed & band).sum()) / max(int(changed.sum()), 1)
-    print(f'viewer: {arm.shape[1]} x {arm.shape[0]} px, empty vs empty {same} px differ, '
-          f'empty vs arm {int(changed.sum())} px ({inside:.1%} inside the arm\'s projection, '
-          f'which covers {int(band.sum())} px)')
+    print(
+        f'viewer: {arm.shape[1]} x {arm.shape[0]} px, empty vs empty {same} px differ, '
+        f"empty vs arm {int(changed.sum())} px ({inside:.1%} inside the arm's projection, "
+        f'which covers {int(band.sum())} px)'
+    )
     assert same <= MAX_SAME_PIXELS
     assert changed.sum() >= MIN_ARM_PIXELS
     assert inside >= MIN_IN_ARM_BAND
@@ -338,10 +381,21 @@ def test_the_arm_is_drawn_where_it_projects(browser, viewer: LiveViewer):
 def test_markers_give_obstacles_and_closest_points():
     """The notebook's marker arrays read back as the obstacles (capsules from their cylinder,
     caps skipped) and the closest-point pairs; arrays without them give None."""
-    scenario = parse_scenario({**SCENARIO, 'obstacles': [
-        *SCENARIO['obstacles'],
-        {'shape': 'capsule', 'radius_m': 0.05, 'length_m': 0.4, 'position_m': [0.5, 0.0, 1.0],
-         'rpy_deg': [30.0, 0.0, 45.0]}]})
+    scenario = parse_scenario(
+        {
+            **SCENARIO,
+            'obstacles': [
+                *SCENARIO['obstacles'],
+                {
+                    'shape': 'capsule',
+                    'radius_m': 0.05,
+                    'length_m': 0.4,
+                    'position_m': [0.5, 0.0, 1.0],
+                    'rpy_deg': [30.0, 0.0, 45.0],
+                },
+            ],
+        }
+    )
     obstacles = [Obstacle(spec) for spec in scenario.obstacles]
     stamp = rclpy.time.Time().to_msg()
     shapes = obstacles_from_markers(obstacle_markers(obstacles, 10.0, stamp))
@@ -353,8 +407,9 @@ def test_markers_give_obstacles_and_closest_points():
     assert obstacles_from_markers(closest_point_markers(None, stamp)) is None
     assert closest_pairs_from_markers(closest_point_markers(None, stamp)) == []
     assert closest_pairs_from_markers(obstacle_markers(obstacles, 0.0, stamp)) is None
-    pair = ClosestPair(3, 0, 0.5, np.array([1.0, 2.0, 3.5]), np.array([1.0, 2.0, 3.0]),
-                       np.array([0.0, 0.0, 1.0]))
+    pair = ClosestPair(
+        3, 0, 0.5, np.array([1.0, 2.0, 3.5]), np.array([1.0, 2.0, 3.0]), np.array([0.0, 0.0, 1.0])
+    )
     report = DistanceReport((pair,), 0.5, False, 1, 1)
     pairs = closest_pairs_from_markers(closest_point_markers(report, stamp))
     assert len(pairs) == 1
@@ -379,22 +434,31 @@ def test_node_draws_the_measured_arm_and_the_task_at_most_at_its_rate(browser, c
     spinner = threading.Thread(target=spin, daemon=True)
     nodes: list[Node] = []
     try:
-        node = VrViewerNode(context=context, parameter_overrides=[  # no /clock: wall pacing
-            Parameter('port', value=0), Parameter('update_rate_hz', value=20.0),
-            Parameter('use_sim_time', value=True)])
+        node = VrViewerNode(
+            context=context,
+            parameter_overrides=[  # no /clock: wall pacing
+                Parameter('port', value=0),
+                Parameter('update_rate_hz', value=20.0),
+                Parameter('use_sim_time', value=True),
+            ],
+        )
         nodes.append(node)
         server_pid = node.viewer.server_pid
         assert f'vr_viewer: open {node.url}\n' in capsys.readouterr().out
         feeder = Node('viewer_test_feeder', context=context)
         nodes.append(feeder)
-        task_pub = feeder.create_publisher(String, PLANNER_TASK_TOPIC,
-                                           topic_qos(PLANNER_TASK_TOPIC))
-        joints_pub = feeder.create_publisher(JointState, JOINT_STATES_TOPIC,
-                                             topic_qos(JOINT_STATES_TOPIC))
-        path_pub = feeder.create_publisher(PathMsg, PLANNER_TOOL_PATH_TOPIC,
-                                           topic_qos(PLANNER_TOOL_PATH_TOPIC))
-        markers_pub = feeder.create_publisher(MarkerArray, PLANNER_MARKERS_TOPIC,
-                                              topic_qos(PLANNER_MARKERS_TOPIC))
+        task_pub = feeder.create_publisher(
+            String, PLANNER_TASK_TOPIC, topic_qos(PLANNER_TASK_TOPIC)
+        )
+        joints_pub = feeder.create_publisher(
+            JointState, JOINT_STATES_TOPIC, topic_qos(JOINT_STATES_TOPIC)
+        )
+        path_pub = feeder.create_publisher(
+            PathMsg, PLANNER_TOOL_PATH_TOPIC, topic_qos(PLANNER_TOOL_PATH_TOPIC)
+        )
+        markers_pub = feeder.create_publisher(
+            MarkerArray, PLANNER_MARKERS_TOPIC, topic_qos(PLANNER_MARKERS_TOPIC)
+        )
         for each in nodes:
             executor.add_node(each)
         spinner.start()
@@ -408,11 +472,15 @@ def test_node_draws_the_measured_arm_and_the_task_at_most_at_its_rate(browser, c
         path_pub.publish(tool_path_msg(path_m, stamp))
         sphere = Obstacle(scenario.obstacles[0])
         up_y = np.array([0.0, 1.0, 0.0])  # segment point 0.3 m, obstacle point 0.08 m along +y
-        pair = ClosestPair(6, 0, 0.22, sphere.position_m + 0.3 * up_y,
-                           sphere.position_m + 0.08 * up_y, up_y)
-        markers = marker_array([
-            *obstacle_markers([Obstacle(spec) for spec in scenario.obstacles], 0.0, stamp),
-            *closest_point_markers(DistanceReport((pair,), 0.3, False, 1, 1), stamp)])
+        pair = ClosestPair(
+            6, 0, 0.22, sphere.position_m + 0.3 * up_y, sphere.position_m + 0.08 * up_y, up_y
+        )
+        markers = marker_array(
+            [
+                *obstacle_markers([Obstacle(spec) for spec in scenario.obstacles], 0.0, stamp),
+                *closest_point_markers(DistanceReport((pair,), 0.3, False, 1, 1), stamp),
+            ]
+        )
         feeder.create_timer(0.2, lambda: markers_pub.publish(markers))  # as the notebook does
         _wait(lambda: node.scene.task is not None, 10.0, 'the task')
         _wait(lambda: joints_pub.get_subscription_count() > 0, 10.0, 'the joint states match')
@@ -422,14 +490,18 @@ def test_node_draws_the_measured_arm_and_the_task_at_most_at_its_rate(browser, c
         for i in range(burst):
             q_deg = np.array(Q_PAPER_DEG)
             q_deg[2] += 30.0 * i / burst  # joint 3 sweeps 30 deg
-            msg = JointState(name=list(JOINT_NAMES), position=[float(v) for v in
-                                                               np.radians(q_deg)])
+            msg = JointState(
+                name=list(JOINT_NAMES), position=[float(v) for v in np.radians(q_deg)]
+            )
             msg.header.stamp.sec, milliseconds = divmod(i, 1000)
             msg.header.stamp.nanosec = milliseconds * 1_000_000
             joints_pub.publish(msg)
         last_q = np.radians(q_deg)
-        _wait(lambda: node.scene.q_rad is not None and np.allclose(node.scene.q_rad, last_q),
-              10.0, 'the last joint state')
+        _wait(
+            lambda: node.scene.q_rad is not None and np.allclose(node.scene.q_rad, last_q),
+            10.0,
+            'the last joint state',
+        )
         time.sleep(0.2)  # the next update draws it
         elapsed_s = time.monotonic() - started
         sent = node.scene.frames - frames
@@ -441,9 +513,11 @@ def test_node_draws_the_measured_arm_and_the_task_at_most_at_its_rate(browser, c
         band = _arm_band(origins_m, radii_m, changed.shape)
         core = _arm_band(origins_m, radii_m, changed.shape, slack_px=-1.0)
         covered = float((changed & core).sum()) / core.sum()
-        print(f'node: {burst} joint states in {elapsed_s:.2f} s drawn in {sent} frames; '
-              f'empty vs scene {int(changed.sum())} px differ, {int(changed[~band].sum())} '
-              f'outside the arm, {covered:.1%} of the arm\'s projection changed')
+        print(
+            f'node: {burst} joint states in {elapsed_s:.2f} s drawn in {sent} frames; '
+            f'empty vs scene {int(changed.sum())} px differ, {int(changed[~band].sum())} '
+            f"outside the arm, {covered:.1%} of the arm's projection changed"
+        )
         assert 1 <= sent <= math.ceil(elapsed_s * 20.0) + 2
         assert changed.sum() >= MIN_ARM_PIXELS
         assert covered >= MIN_ARM_COVERED  # the arm is where the last joint state puts it
@@ -451,8 +525,10 @@ def test_node_draws_the_measured_arm_and_the_task_at_most_at_its_rate(browser, c
         # what the page holds, read back from its scene (too thin to count pixels)
         line = _browser_node(browser, ['tool_path'])
         assert line is not None and line['vertices'] == len(path_m)
-        for name, expected_m in (('0', pair.point_on_obstacle_m),
-                                 ('0/end', pair.point_on_segment_m)):
+        for name, expected_m in (
+            ('0', pair.point_on_obstacle_m),
+            ('0/end', pair.point_on_segment_m),
+        ):
             drawn = _browser_node(browser, ['closest', *name.split('/')])
             assert drawn is not None
             np.testing.assert_allclose(drawn['position_m'], expected_m, atol=1e-6)

@@ -34,8 +34,9 @@ def test_intrinsics_from_the_horizontal_fov() -> None:
     assert CAMERA.fx_px == pytest.approx(fx, rel=1e-15)
     assert CAMERA.fy_px == CAMERA.fx_px
     assert (CAMERA.cx_px, CAMERA.cy_px) == (319.5, 239.5)
-    np.testing.assert_allclose(CAMERA.intrinsics,
-                               [[fx, 0.0, 319.5], [0.0, fx, 239.5], [0.0, 0.0, 1.0]])
+    np.testing.assert_allclose(
+        CAMERA.intrinsics, [[fx, 0.0, 319.5], [0.0, fx, 239.5], [0.0, 0.0, 1.0]]
+    )
     vertical_fov_deg = 2.0 * math.degrees(math.atan(240.0 / fx))
     assert vertical_fov_deg == pytest.approx(24.274, abs=0.001)
 
@@ -45,16 +46,18 @@ def test_projection_matches_cv2_project_points() -> None:
     them with the same K and no distortion."""
     rng = np.random.default_rng(3)
     points_cam = np.column_stack((rng.uniform(-0.5, 0.5, (200, 2)), rng.uniform(0.2, 5.0, 200)))
-    expected, _ = cv2.projectPoints(points_cam, np.zeros(3), np.zeros(3), CAMERA.intrinsics,
-                                    np.zeros(5))
+    expected, _ = cv2.projectPoints(
+        points_cam, np.zeros(3), np.zeros(3), CAMERA.intrinsics, np.zeros(5)
+    )
     np.testing.assert_allclose(CAMERA.project(points_cam), expected.reshape(-1, 2), atol=0.01)
     for _ in range(5):
         T_world_cam = _random_pose(rng)
         points_world = points_cam @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]
         T_cam_world = np.linalg.inv(T_world_cam)
         rvec = cv2.Rodrigues(T_cam_world[:3, :3])[0]
-        expected, _ = cv2.projectPoints(points_world, rvec, T_cam_world[:3, 3],
-                                        CAMERA.intrinsics, np.zeros(5))
+        expected, _ = cv2.projectPoints(
+            points_world, rvec, T_cam_world[:3, 3], CAMERA.intrinsics, np.zeros(5)
+        )
         pixels, depth_m = CAMERA.world_to_pixels(T_world_cam, points_world)
         np.testing.assert_allclose(pixels, expected.reshape(-1, 2), atol=0.01)
         np.testing.assert_allclose(depth_m, points_cam[:, 2], atol=1e-12)
@@ -64,12 +67,17 @@ def test_hand_computed_pixels() -> None:
     """The optical axis hits (319.5, 239.5); 16 deg left/right of it the image edges -0.5 and
     639.5; a point (0.1, -0.05, 1) m lands at (cx + 0.1 fx, cy - 0.05 fy)."""
     tan16 = math.tan(math.radians(16.0))
-    points = np.array([[0.0, 0.0, 2.0], [tan16, 0.0, 1.0], [-3.0 * tan16, 0.0, 3.0],
-                       [0.1, -0.05, 1.0]])
+    points = np.array(
+        [[0.0, 0.0, 2.0], [tan16, 0.0, 1.0], [-3.0 * tan16, 0.0, 3.0], [0.1, -0.05, 1.0]]
+    )
     pixels = CAMERA.project(points)
     fx = 320.0 / tan16
-    expected = [[319.5, 239.5], [639.5, 239.5], [-0.5, 239.5],
-                [319.5 + 0.1 * fx, 239.5 - 0.05 * fx]]
+    expected = [
+        [319.5, 239.5],
+        [639.5, 239.5],
+        [-0.5, 239.5],
+        [319.5 + 0.1 * fx, 239.5 - 0.05 * fx],
+    ]
     np.testing.assert_allclose(pixels, expected, atol=1e-9)
 
 
@@ -113,10 +121,11 @@ def test_rig_matches_planner_kinematics() -> None:
         origins, T_world_tool = rig.forward(q)
         np.testing.assert_allclose(origins, kinematics.origins_m, atol=1e-12)
         np.testing.assert_allclose(
-            T_world_tool, kinematics.data.oMf[kinematics.tool_frame_id].homogeneous,
-            atol=1e-12)
-        np.testing.assert_allclose(tool_pose(rig.model, rig.model.createData(), q),
-                                   T_world_tool, atol=1e-12)
+            T_world_tool, kinematics.data.oMf[kinematics.tool_frame_id].homogeneous, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            tool_pose(rig.model, rig.model.createData(), q), T_world_tool, atol=1e-12
+        )
         np.testing.assert_allclose(rig.camera_pose(q), T_world_tool, atol=0.0)
     mount = np.eye(4)
     mount[:3, 3] = (0.0, 0.0, 0.05)

@@ -72,9 +72,15 @@ def target_frame(paper: Scenario, rig: CameraRig, renderer: Renderer) -> np.ndar
 def _analytic_marks_px(paper: Scenario, rig: CameraRig) -> np.ndarray:
     """The face is at the standoff straight ahead, facing the camera: x = cx + fx x_k / s."""
     camera, target = rig.camera, paper.target_object
-    return np.array([(camera.cx_px + camera.fx_px * x / target.standoff_m,
-                      camera.cy_px + camera.fy_px * y / target.standoff_m)
-                     for x, y in target.mark_points_m])
+    return np.array(
+        [
+            (
+                camera.cx_px + camera.fx_px * x / target.standoff_m,
+                camera.cy_px + camera.fy_px * y / target.standoff_m,
+            )
+            for x, y in target.mark_points_m
+        ]
+    )
 
 
 def test_module_sits_ahead_of_the_tool_at_the_target(paper: Scenario, rig: CameraRig) -> None:
@@ -83,17 +89,17 @@ def test_module_sits_ahead_of_the_tool_at_the_target(paper: Scenario, rig: Camer
     T_module = module_pose(paper, rig)
     np.testing.assert_allclose(T_module[:3, :3], T_tool[:3, :3], atol=1e-15)
     ahead_m = paper.target_object.standoff_m
-    np.testing.assert_allclose(T_module[:3, 3], T_tool[:3, 3] + ahead_m * T_tool[:3, 2],
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        T_module[:3, 3], T_tool[:3, 3] + ahead_m * T_tool[:3, 2], atol=1e-15
+    )
     np.testing.assert_allclose(grasp_pose(paper, T_module), T_tool, atol=1e-12)
     # It stays put when the arm moves: fixed by the scenario, not by the current state.
-    assert any(p.name == 'module' for p in world_primitives(paper, paper.q_initial_rad, 0.0,
-                                                            rig))
-    moved = next(p for p in world_primitives(paper, paper.q_initial_rad, 5.0, rig)
-                 if p.name == 'module')
+    assert any(p.name == 'module' for p in world_primitives(paper, paper.q_initial_rad, 0.0, rig))
+    moved = next(
+        p for p in world_primitives(paper, paper.q_initial_rad, 5.0, rig) if p.name == 'module'
+    )
     centre_m = paper.target_object.size_m[2] / 2
-    np.testing.assert_allclose(moved.pose, T_module @ translation(0.0, 0.0, centre_m),
-                               atol=1e-12)
+    np.testing.assert_allclose(moved.pose, T_module @ translation(0.0, 0.0, centre_m), atol=1e-12)
 
 
 def test_mark_pixels_at_the_target_state(paper: Scenario, rig: CameraRig) -> None:
@@ -103,34 +109,42 @@ def test_mark_pixels_at_the_target_state(paper: Scenario, rig: CameraRig) -> Non
     np.testing.assert_allclose(pixels, _analytic_marks_px(paper, rig), atol=1e-9)
     np.testing.assert_allclose(depth, paper.target_object.standoff_m, atol=1e-12)
     assert paper.target_object.mark_points_m[0] == (-0.05, -0.05)  # the defaults, 0.4 m ahead
-    np.testing.assert_allclose(pixels[0], [319.5 - 1115.98 * 0.125, 239.5 - 1115.98 * 0.125],
-                               atol=2e-3)
+    np.testing.assert_allclose(
+        pixels[0], [319.5 - 1115.98 * 0.125, 239.5 - 1115.98 * 0.125], atol=2e-3
+    )
 
 
-def test_detect_marks_at_the_target_state(paper: Scenario, rig: CameraRig,
-                                          target_frame: np.ndarray) -> None:
+def test_detect_marks_at_the_target_state(
+    paper: Scenario, rig: CameraRig, target_frame: np.ndarray
+) -> None:
     """All four marks found within 0.1 px of their projections, in mark order."""
     detection = detect_marks(target_frame)
     assert detection.all_found and detection.reason == ''
     np.testing.assert_allclose(detection.centroids_px, _analytic_marks_px(paper, rig), atol=0.1)
     target = paper.target_object
     radius_px = rig.camera.fx_px * target.mark_radius_m / target.standoff_m
-    np.testing.assert_allclose(detection.areas_px, math.pi * radius_px ** 2, rtol=0.01)
+    np.testing.assert_allclose(detection.areas_px, math.pi * radius_px**2, rtol=0.01)
 
 
-def test_pnp_and_target_state_from_the_image(paper: Scenario, rig: CameraRig,
-                                             target_frame: np.ndarray) -> None:
+def test_pnp_and_target_state_from_the_image(
+    paper: Scenario, rig: CameraRig, target_frame: np.ndarray
+) -> None:
     """PnP on the detected marks gives the module pose within 1 mm / 1 mrad; the target state
     back from it is q_target to the accuracy the 0.02 px centroid error allows."""
     detection = detect_marks(target_frame)
     T_cam_module = solve_module_pose(rig.camera, detection.centroids_px, paper.target_object)
     T_true = np.linalg.inv(rig.camera_pose(paper.q_target_rad)) @ module_pose(paper, rig)
-    np.testing.assert_allclose(T_true, translation(0.0, 0.0, paper.target_object.standoff_m),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        T_true, translation(0.0, 0.0, paper.target_object.standoff_m), atol=1e-12
+    )
     assert np.linalg.norm(T_cam_module[:3, 3] - T_true[:3, 3]) < 1e-3
     assert _angle_rad(T_cam_module[:3, :3], T_true[:3, :3]) < 1e-3
-    assert reprojection_error_px(rig.camera, T_cam_module, detection.centroids_px,
-                                 paper.target_object) < 0.1
+    assert (
+        reprojection_error_px(
+            rig.camera, T_cam_module, detection.centroids_px, paper.target_object
+        )
+        < 0.1
+    )
     T_world_module = module_pose_from_camera(rig, paper.q_target_rad, T_cam_module)
     seed = paper.q_target_rad + np.radians([0.0, 0.0, 6.0, -5.0, 4.0, 0.0, 0.0])
     result = target_state_from_module(rig, paper, T_world_module, seed)
@@ -171,8 +185,9 @@ def test_target_state_out_of_the_arm_plane(paper: Scenario, rig: CameraRig) -> N
         target_state_from_module(rig, paper, T_module, np.full(7, np.nan))
 
 
-def test_marks_out_of_view_at_the_initial_state(paper: Scenario, rig: CameraRig,
-                                                renderer: Renderer) -> None:
+def test_marks_out_of_view_at_the_initial_state(
+    paper: Scenario, rig: CameraRig, renderer: Renderer
+) -> None:
     """From q_initial the camera looks away from the module: no mark found, each with a
     reason, and PnP refuses."""
     q = paper.q_initial_rad
@@ -216,8 +231,9 @@ def test_marks_cut_by_the_border(paper: Scenario, rig: CameraRig, renderer: Rend
     np.testing.assert_allclose(detection.centroids_px[1:3], pixels[1:3], atol=0.1)
 
 
-def test_partly_hidden_and_too_small_marks(paper: Scenario, rig: CameraRig,
-                                           renderer: Renderer) -> None:
+def test_partly_hidden_and_too_small_marks(
+    paper: Scenario, rig: CameraRig, renderer: Renderer
+) -> None:
     """A small sphere in front of mark 1 hides a part of it: rejected as partly hidden (its
     centroid would be off). From 6 m further back (the module alone: the arm would be in the
     way) the marks are a few pixels: too small."""
@@ -231,8 +247,7 @@ def test_partly_hidden_and_too_small_marks(paper: Scenario, rig: CameraRig,
     assert detection.found.tolist() == [True, False, True, True]
     assert 'partly hidden' in detection.reasons[1]
     far = T @ translation(0.0, 0.0, -6.0)
-    rgb, _ = renderer.render(module_primitives(paper.target_object, module_pose(paper, rig)),
-                             far)
+    rgb, _ = renderer.render(module_primitives(paper.target_object, module_pose(paper, rig)), far)
     detection = detect_marks(rgb)
     assert not detection.found.any()
     assert all(r.startswith('too small') for r in detection.reasons)

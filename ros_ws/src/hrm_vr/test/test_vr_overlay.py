@@ -31,8 +31,14 @@ def test_box_wireframe_projects_to_its_corners() -> None:
     box = Primitive('box', translation(0.05, -0.02, 1.0), (0.2, 0.1, 0.3), GREY)
     segments = wireframe_segments([box], CAMERA, np.eye(4))
     assert segments.shape == (12, 2, 2)
-    corners = np.array([[0.05 + sx * 0.1, -0.02 + sy * 0.05, 1.0 + sz * 0.15]
-                        for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    corners = np.array(
+        [
+            [0.05 + sx * 0.1, -0.02 + sy * 0.05, 1.0 + sz * 0.15]
+            for sx in (-1, 1)
+            for sy in (-1, 1)
+            for sz in (-1, 1)
+        ]
+    )
     corner_px = CAMERA.project(corners)
     ends = segments.reshape(-1, 2)
     distance = np.linalg.norm(ends[:, None, :] - corner_px[None, :, :], axis=2)
@@ -55,8 +61,9 @@ def test_segment_counts_of_the_other_kinds() -> None:
     assert len(disc) == 32
     np.testing.assert_allclose(np.linalg.norm(disc[:, 0, :2], axis=1), 0.02)
     # A disc of 0.02 m at 1 m straight ahead: a rim of radius fx * 0.02 about the centre.
-    rim = wireframe_segments([Primitive('disc', pose, (0.02,), GREY, flat=True)], CAMERA,
-                             np.eye(4))
+    rim = wireframe_segments(
+        [Primitive('disc', pose, (0.02,), GREY, flat=True)], CAMERA, np.eye(4)
+    )
     radius_px = np.linalg.norm(rim.reshape(-1, 2) - (319.5, 239.5), axis=1)
     np.testing.assert_allclose(radius_px, CAMERA.fx_px * 0.02, rtol=1e-12)
 
@@ -64,9 +71,13 @@ def test_segment_counts_of_the_other_kinds() -> None:
 def test_near_plane_clipping() -> None:
     """A segment from behind the camera to in front of it is cut at the near plane; one wholly
     behind is dropped; one in front is untouched."""
-    segments = np.array([[[0.1, 0.0, -1.0], [0.1, 0.0, 1.0]],
-                         [[0.0, 0.0, -2.0], [0.0, 0.1, -1.0]],
-                         [[0.0, 0.0, 1.0], [0.0, 0.1, 2.0]]])
+    segments = np.array(
+        [
+            [[0.1, 0.0, -1.0], [0.1, 0.0, 1.0]],
+            [[0.0, 0.0, -2.0], [0.0, 0.1, -1.0]],
+            [[0.0, 0.0, 1.0], [0.0, 0.1, 2.0]],
+        ]
+    )
     clipped = clip_near(segments, near_m=0.01)
     assert clipped.shape == (2, 2, 3)
     np.testing.assert_allclose(clipped[0], [[0.1, 0.0, 0.01], [0.1, 0.0, 1.0]])
@@ -79,8 +90,9 @@ def test_near_plane_clipping() -> None:
 
 def test_2d_clipping() -> None:
     """Liang-Barsky: cut to the rectangle, dropped when outside."""
-    segments = np.array([[[-10.0, 5.0], [10.0, 5.0]], [[-5.0, -5.0], [-1.0, -1.0]],
-                         [[1.0, 1.0], [2.0, 3.0]]])
+    segments = np.array(
+        [[[-10.0, 5.0], [10.0, 5.0]], [[-5.0, -5.0], [-1.0, -1.0]], [[1.0, 1.0], [2.0, 3.0]]]
+    )
     clipped = clip_2d(segments, (0.0, 0.0), (4.0, 8.0))
     np.testing.assert_allclose(clipped, [[[0.0, 5.0], [4.0, 5.0]], [[1.0, 1.0], [2.0, 3.0]]])
 

@@ -61,8 +61,11 @@ def _independent_error_px(q_rad: np.ndarray) -> float:
         T = np.linalg.inv(rig.camera_pose(q))
         cam = marks @ T[:3, :3].T + T[:3, 3]
         fx = 320.0 / np.tan(np.radians(16.0))
-        pixels.append(np.column_stack((319.5 + fx * cam[:, 0] / cam[:, 2],
-                                       239.5 + fx * cam[:, 1] / cam[:, 2])))
+        pixels.append(
+            np.column_stack(
+                (319.5 + fx * cam[:, 0] / cam[:, 2], 239.5 + fx * cam[:, 1] / cam[:, 2])
+            )
+        )
     return float(np.max(np.linalg.norm(pixels[0] - pixels[1], axis=1)))
 
 
@@ -90,7 +93,8 @@ def test_marks_out_of_view_give_no_error_and_say_why() -> None:
     assert overlay.error_px is None and overlay.marks_seen == 0
     assert 'not in the image' in overlay.reason
     assert VirtualModel().compose(np.zeros((480, 640, 3), np.uint8), 0.0).reason == (
-        'no task loaded')
+        'no task loaded'
+    )
 
 
 def test_vision_estimates_the_target_from_the_first_frame_after_the_load() -> None:
@@ -108,8 +112,10 @@ def test_vision_estimates_the_target_from_the_first_frame_after_the_load() -> No
     # in-plane angle among it) is the weak part; the 0.4 m standoff turns it into a fraction of
     # a millimetre at the grasp point.
     rig = CameraRig(PAPER.robot)
-    grasp_error_m = np.linalg.norm(rig.tool_pose(np.array(estimate.q_target_rad))[:3, 3]
-                                   - rig.tool_pose(PAPER.q_target_rad)[:3, 3])
+    grasp_error_m = np.linalg.norm(
+        rig.tool_pose(np.array(estimate.q_target_rad))[:3, 3]
+        - rig.tool_pose(PAPER.q_target_rad)[:3, 3]
+    )
     assert grasp_error_m < 0.002
     np.testing.assert_allclose(estimate.q_target_rad, PAPER.q_target_rad, atol=np.radians(0.2))
     assert vision.on_frame(frame.rgb, 1.2) is None  # one answer per task
@@ -129,8 +135,22 @@ def test_vision_says_why_when_the_marks_are_not_seen() -> None:
 
 def test_core_modules_do_not_import_rclpy() -> None:
     """Camera, renderer, overlay, marks, vision and viewer cores are pure: no rclpy loaded."""
-    modules = ('camera', 'scene', 'render', 'overlay', 'marks', 'vision_target',
-               'vision_baseline', 'end_camera', 'vr_overlay', 'viewer', 'stats')
-    code = ('import sys; ' + '; '.join(f'import hrm_vr.{m}' for m in modules)
-            + '; assert "rclpy" not in sys.modules, "rclpy imported"')
+    modules = (
+        'camera',
+        'scene',
+        'render',
+        'overlay',
+        'marks',
+        'vision_target',
+        'vision_baseline',
+        'end_camera',
+        'vr_overlay',
+        'viewer',
+        'stats',
+    )
+    code = (
+        'import sys; '
+        + '; '.join(f'import hrm_vr.{m}' for m in modules)
+        + '; assert "rclpy" not in sys.modules, "rclpy imported"'
+    )
     subprocess.run([sys.executable, '-c', code], check=True)

@@ -29,8 +29,9 @@ def odd() -> Renderer:
     return Renderer(ODD)
 
 
-def _pose(rotation_vector: tuple[float, float, float], position_m: tuple[float, float, float]
-          ) -> np.ndarray:
+def _pose(
+    rotation_vector: tuple[float, float, float], position_m: tuple[float, float, float]
+) -> np.ndarray:
     T = np.eye(4)
     T[:3, :3] = cv2.Rodrigues(np.array(rotation_vector, dtype=float))[0]
     T[:3, 3] = position_m
@@ -45,20 +46,24 @@ def _sdf(primitive: Primitive, points_m: np.ndarray) -> np.ndarray:
         return np.linalg.norm(local, axis=1) - primitive.dims[0]
     if primitive.kind == 'box':
         q = np.abs(local) - 0.5 * np.asarray(primitive.dims)
-        return (np.linalg.norm(np.maximum(q, 0.0), axis=1)
-                + np.minimum(np.max(q, axis=1), 0.0))
+        return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(np.max(q, axis=1), 0.0)
     radius_m, length_m = primitive.dims
     z = np.clip(local[:, 2], -0.5 * length_m, 0.5 * length_m)
     return np.linalg.norm(local - np.column_stack((0 * z, 0 * z, z)), axis=1) - radius_m
 
 
-def _traced_depth(primitive: Primitive, camera: CameraModel, T_world_cam: np.ndarray,
-                  pixels: np.ndarray) -> np.ndarray:
+def _traced_depth(
+    primitive: Primitive, camera: CameraModel, T_world_cam: np.ndarray, pixels: np.ndarray
+) -> np.ndarray:
     """Depth along the optical axis of the first surface point on each pixel's ray, found by
     sphere tracing (march by the distance to the surface), or inf."""
-    rays = np.column_stack(((pixels[:, 0] - camera.cx_px) / camera.fx_px,
-                            (pixels[:, 1] - camera.cy_px) / camera.fy_px,
-                            np.ones(len(pixels))))
+    rays = np.column_stack(
+        (
+            (pixels[:, 0] - camera.cx_px) / camera.fx_px,
+            (pixels[:, 1] - camera.cy_px) / camera.fy_px,
+            np.ones(len(pixels)),
+        )
+    )
     directions = rays / np.linalg.norm(rays, axis=1, keepdims=True)
     directions_world = directions @ T_world_cam[:3, :3].T
     eye = T_world_cam[:3, 3]
@@ -82,8 +87,7 @@ def test_sphere_straight_ahead(odd: Renderer) -> None:
     v, u = np.nonzero(np.isfinite(depth))
     distance_px = np.hypot(u - 320.0, v - 240.0)
     assert distance_px.max() <= radius_px + 1.0
-    assert np.count_nonzero(np.isfinite(depth)) == pytest.approx(math.pi * radius_px ** 2,
-                                                                 rel=0.02)
+    assert np.count_nonzero(np.isfinite(depth)) == pytest.approx(math.pi * radius_px**2, rel=0.02)
     assert rgb.dtype == np.uint8 and rgb.shape == (481, 641, 3)
     assert tuple(rgb[240, 320]) == GREY  # faces the camera: full brightness
     assert tuple(rgb[0, 0]) == BACKGROUND_RGB
@@ -95,8 +99,9 @@ def test_box_face_and_edge(odd: Renderer) -> None:
     box = Primitive('box', translation(0.0, 0.0, 2.0), (0.4, 0.3, 0.2), GREY)
     _, depth = odd.render([box], np.eye(4))
     assert depth[240, 320] == pytest.approx(1.9, abs=1e-6)
-    turned = Primitive('box', _pose((0.0, math.pi / 4, 0.0), (0.0, 0.0, 2.0)), (0.2, 0.2, 0.2),
-                       GREY)
+    turned = Primitive(
+        'box', _pose((0.0, math.pi / 4, 0.0), (0.0, 0.0, 2.0)), (0.2, 0.2, 0.2), GREY
+    )
     _, depth = odd.render([turned], np.eye(4))
     assert depth[240, 320] == pytest.approx(2.0 - 0.1 * math.sqrt(2.0), abs=1e-6)
     # The face of the first box spans x = +-0.2 m at 1.9 m: columns 320 +- fx 0.2 / 1.9.
@@ -108,8 +113,9 @@ def test_box_face_and_edge(odd: Renderer) -> None:
 
 def test_capsule_side_and_caps(odd: Renderer) -> None:
     """A capsule across the view: the side at the centre, a cap beyond the axis segment."""
-    capsule = Primitive('capsule', _pose((0.0, math.pi / 2, 0.0), (0.0, 0.0, 1.5)), (0.1, 0.4),
-                        GREY)
+    capsule = Primitive(
+        'capsule', _pose((0.0, math.pi / 2, 0.0), (0.0, 0.0, 1.5)), (0.1, 0.4), GREY
+    )
     _, depth = odd.render([capsule], np.eye(4))
     assert depth[240, 320] == pytest.approx(1.4, abs=1e-6)
     # The axis runs along the camera's x from -0.2 to 0.2 m; the cap reaches 0.3 m.
@@ -127,8 +133,9 @@ def test_depth_matches_sphere_tracing(kind: str) -> None:
     rng = np.random.default_rng({'sphere': 1, 'box': 2, 'capsule': 3}[kind])
     dims = {'sphere': (0.3,), 'box': (0.5, 0.3, 0.2), 'capsule': (0.15, 0.5)}[kind]
     for _ in range(4):
-        primitive = Primitive(kind, _pose(tuple(rng.normal(size=3)), tuple(rng.uniform(-1, 1, 3))),
-                              dims, GREY)
+        primitive = Primitive(
+            kind, _pose(tuple(rng.normal(size=3)), tuple(rng.uniform(-1, 1, 3))), dims, GREY
+        )
         eye = primitive.pose[:3, 3] + rng.uniform(1.2, 2.5) * _unit(rng.normal(size=3))
         T_world_cam = look_at(eye, primitive.pose[:3, 3] + rng.uniform(-0.1, 0.1, 3))
         _, depth = renderer.render([primitive], T_world_cam)
@@ -170,9 +177,12 @@ def test_discs_are_exactly_their_colour_and_beat_their_face(odd: Renderer) -> No
     colour, every other pixel of the face is shaded grey."""
     face = translation(0.0, 0.0, 1.0)
     module = Primitive('box', face @ translation(0.0, 0.0, 0.025), (0.3, 0.3, 0.05), GREY)
-    discs = [Primitive('disc', face @ translation(x, y, 0.0), (0.02,), MARK_COLOURS[k],
-                       f'mark{k}', flat=True)
-             for k, (x, y) in enumerate([(-0.08, -0.08), (0.08, -0.08), (0.08, 0.08)])]
+    discs = [
+        Primitive(
+            'disc', face @ translation(x, y, 0.0), (0.02,), MARK_COLOURS[k], f'mark{k}', flat=True
+        )
+        for k, (x, y) in enumerate([(-0.08, -0.08), (0.08, -0.08), (0.08, 0.08)])
+    ]
     for T_world_cam in (np.eye(4), look_at((0.6, 0.3, 0.2), (0.0, 0.0, 1.0))):
         for primitives in ([module, *discs], [*discs, module]):
             layers = odd.render_layers(primitives, T_world_cam)
@@ -224,8 +234,10 @@ def test_screen_rectangles_are_conservative(monkeypatch: pytest.MonkeyPatch) -> 
     primitives = world_primitives(scenario, scenario.q_initial_rad, 0.0, rig)
     origins, _ = rig.forward(scenario.q_initial_rad)
     centre = origins.mean(axis=0)
-    views = [look_at(centre + offset, centre) for offset in
-             ([2.5, 1.0, 0.8], [0.2, -2.5, 0.5], [-1.0, 1.0, -2.0])]
+    views = [
+        look_at(centre + offset, centre)
+        for offset in ([2.5, 1.0, 0.8], [0.2, -2.5, 0.5], [-1.0, 1.0, -2.0])
+    ]
     views.append(rig.camera_pose(scenario.q_initial_rad))
     culled = [Renderer(camera).render(primitives, T) for T in views]
     assert all(np.count_nonzero(np.isfinite(depth)) > 2000 for _, depth in culled[:3])
@@ -263,7 +275,9 @@ def test_frame_cost_of_the_paper_scene(capsys: pytest.CaptureFixture[str]) -> No
             started = time.perf_counter()
             renderer.render(primitives, T)
             times.append(time.perf_counter() - started)
-        lines.append(f'render paper_fig4 at {label}: p50 {1e3 * np.median(times):.2f} ms, '
-                     f'max {1e3 * max(times):.2f} ms')
+        lines.append(
+            f'render paper_fig4 at {label}: p50 {1e3 * np.median(times):.2f} ms, '
+            f'max {1e3 * max(times):.2f} ms'
+        )
     with capsys.disabled():
         print('\n' + '\n'.join(lines))
