@@ -34,7 +34,7 @@ from hrm_planner.distance_index import (
     PreselectedDistanceIndex,
 )
 from hrm_planner.kinematics import ArmKinematics
-from hrm_planner.planner import PlannerConfig
+from hrm_planner.planner_config import PlannerConfig
 from hrm_planner.runner import choose_reference
 from hrm_planner.scenario import parse_scenario
 

@@ -32,7 +32,7 @@ from bench_common import SCENARIO_DIR, markdown_table, stats_us
 from peers import NEO_TUNED, PINK_TUNED, NeoPeer, PeerError, PinkPeer, run_peer
 from scene_generator import random_scene
 
-from hrm_planner.planner import PlannerConfig
+from hrm_planner.planner_config import PlannerConfig
 from hrm_planner.runner import run_scenario
 from hrm_planner.scenario import Scenario, parse_scenario
 from hrm_planner.trajectory_check import check_trajectory

@@ -28,7 +28,7 @@ from bench_common import SCENARIO_DIR, console_task, markdown_table
 
 from hrm_bringup.bringup import RunningGraph
 from hrm_bringup.graph import GraphOptions
-from hrm_planner.planner import PlannerConfig
+from hrm_planner.planner_config import PlannerConfig
 from hrm_planner.runner import plan_prefix
 from hrm_planner.scenario import parse_scenario
 

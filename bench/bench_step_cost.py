@@ -49,7 +49,9 @@ from scene_generator import random_scene
 from hrm_planner.distance_index import PreselectedDistanceIndex
 from hrm_planner.kinematics import ArmKinematics
 from hrm_planner.obstacles import Obstacle
-from hrm_planner.planner import EscapeVelocityPlanner, PlannerConfig, Reference
+from hrm_planner.planner import EscapeVelocityPlanner
+from hrm_planner.planner_config import PlannerConfig
+from hrm_planner.reference import Reference
 from hrm_planner.runner import RunRecord, choose_reference, simulate
 from hrm_planner.scenario import Scenario, load_scenario, parse_scenario
 

@@ -12,7 +12,7 @@ import math
 import sys
 from pathlib import Path
 
-from hrm_planner.planner import PlannerConfig
+from hrm_planner.planner_config import PlannerConfig
 from hrm_planner.plotting import plot_fig4
 from hrm_planner.runner import run_scenario
 from hrm_planner.scenario import load_scenario

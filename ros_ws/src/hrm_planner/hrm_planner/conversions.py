@@ -21,7 +21,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from hrm_planner.distance_index import DistanceReport
 from hrm_planner.kinematics import ArmKinematics
 from hrm_planner.obstacles import Obstacle
-from hrm_planner.planner import Reference
+from hrm_planner.reference import Reference
 from hrm_planner.robot import N_JOINTS
 from hrm_planner.urdf import BASE_LINK
 

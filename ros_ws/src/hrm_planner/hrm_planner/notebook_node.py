@@ -83,7 +83,7 @@ from hrm_planner.notebook_session import (
     plan_task,
     worker_ready,
 )
-from hrm_planner.planner import PlannerConfig
+from hrm_planner.planner_config import PlannerConfig
 from hrm_planner.robot import RobotSpec, default_robot_spec
 from hrm_planner.scenario import (
     DEFAULT_JOINT_LIMIT_DEG,

@@ -88,13 +88,10 @@ from hrm_msgs_py.rig_protocol import (
 )
 from hrm_msgs_py.udp_link import DatagramWriter, ReplayGuard, TaskAssembler, decode_datagram
 from hrm_planner.errors import PlannerError, ScenarioError
-from hrm_planner.planner import (
-    EscapeVelocityPlanner,
-    PlannerConfig,
-    PlanStatus,
-    Reference,
-    StepOutput,
-)
+from hrm_planner.planner import EscapeVelocityPlanner, StepOutput
+from hrm_planner.planner_config import PlannerConfig
+from hrm_planner.progress import PlanStatus
+from hrm_planner.reference import Reference
 from hrm_planner.robot import N_JOINTS
 from hrm_planner.runner import (
     CandidateOutcome,

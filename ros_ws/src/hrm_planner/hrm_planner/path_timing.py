@@ -17,7 +17,7 @@ import numpy as np
 
 from hrm_planner.escape_ik import damped_pinv
 from hrm_planner.kinematics import ArmKinematics
-from hrm_planner.reference import ToolPath, node_slopes, sample_uniform
+from hrm_planner.tool_path import ToolPath, node_slopes, sample_uniform
 
 
 @dataclass(frozen=True)

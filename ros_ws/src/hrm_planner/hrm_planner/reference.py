@@ -1,146 +1,177 @@
-"""The tool path the controller tracks, from FK(q_initial) to FK(q_target).
+"""What the controller tracks (a `Reference`: tool path, joint path, timing) and the candidates
+it is chosen from, in order of preference (`candidate_references`).
 
-A path is sampled on a uniform grid of its parameter sigma in [0, 1], the same parameter the joint
-path and the timing use. Candidates are the shortest clear polyline (the straight line, or one via
-point around the obstacles) and blends of it with the tool curve of the joint-space line, which is
-the one every joint can follow at the speed limit.
+First the shortest clear tool polyline and its blends with the tool curve of the joint-space line
+(short tool paths; their joint paths are swept once with the IK). Then the joint-space line
+itself, and last a joint-space polyline around the obstacles from the search
+(joint_space_search), for obstacles the null space alone cannot avoid. `runner.choose_reference`
+simulates them in closed loop and picks one.
 """
 
 from __future__ import annotations
 
-import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
-import coal
 import numpy as np
 
-
-def node_slopes(points: np.ndarray) -> np.ndarray:
-    """d points / d sigma at the nodes of a uniform grid on [0, 1] (central differences)."""
-    return np.gradient(points, 1.0 / (len(points) - 1), axis=0)
-
-
-def sample_uniform(
-    points: np.ndarray, slopes: np.ndarray, sigma: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """(value, derivative) of a curve sampled on a uniform grid of sigma in [0, 1]: the value
-    interpolated linearly, the derivative interpolated between node slopes, so a velocity
-    feed-forward taken from it has no steps at the grid points."""
-    intervals = len(points) - 1
-    s = min(max(sigma, 0.0), 1.0) * intervals
-    i = min(int(s), intervals - 1)
-    f = s - i
-    value = points[i] + f * (points[i + 1] - points[i])
-    return value, slopes[i] + f * (slopes[i + 1] - slopes[i])
+from hrm_planner.distance_index import PreselectedDistanceIndex
+from hrm_planner.joint_space_search import search_joint_path
+from hrm_planner.kinematics import ArmKinematics
+from hrm_planner.obstacles import Obstacle
+from hrm_planner.path_timing import (
+    JointPath,
+    PathTiming,
+    smooth_corners,
+    sweep_joint_path,
+    time_optimal_timing,
+)
+from hrm_planner.planner_config import PlannerConfig
+from hrm_planner.robot import N_JOINTS
+from hrm_planner.scenario import Scenario
+from hrm_planner.task_space import generic_rank, task_basis
+from hrm_planner.tool_path import ToolPath, node_slopes, plan_tool_path, polyline_samples
 
 
 @dataclass(frozen=True)
-class ToolPath:
-    """Tool points (M+1, 3) at sigma = 0, 1/M, ..., 1."""
+class Reference:
+    """What the controller tracks: tool path, consistent joint path and their timing."""
 
-    points_m: np.ndarray
+    label: str  # how it was made, e.g. 'tool blend 0.5' or 'joint via q3 +30 deg'
+    tool_path: ToolPath
+    joint_path: JointPath
+    timing: PathTiming
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, '_slopes', node_slopes(self.points_m))
+        # Both paths and their slopes on one sigma grid, as rows [tool, q, dtool, dq] (M, 20)
+        # with their forward differences: a control step samples everything with four numpy ops.
+        tool, joints = self.tool_path.points_m, self.joint_path.q_rad
+        table = None
+        if len(tool) == len(joints):
+            values = np.hstack((tool, joints))
+            table = np.hstack((values, node_slopes(values)))
+            object.__setattr__(self, '_steps', np.diff(table, axis=0))
+        object.__setattr__(self, '_table', table)
 
-    @property
-    def length_m(self) -> float:
-        """Total length [m]."""
-        return float(np.sum(np.linalg.norm(np.diff(self.points_m, axis=0), axis=1)))
+    def at(self, sigma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(tool point (3,), its d/dsigma (3,), joints q (7,), dq/dsigma (7,)) at sigma, as
+        `ToolPath.at` and `JointPath.at` give them."""
+        if self._table is None:
+            return (*self.tool_path.at(sigma), *self.joint_path.at(sigma))
+        intervals = len(self._steps)
+        s = min(max(sigma, 0.0), 1.0) * intervals
+        i = min(int(s), intervals - 1)
+        row = self._table[i] + (s - i) * self._steps[i]
+        return row[:3], row[10:13], row[3:10], row[13:]
 
-    def at(self, sigma: float) -> tuple[np.ndarray, np.ndarray]:
-        """(point (3,), d point / d sigma (3,))."""
-        return sample_uniform(self.points_m, self._slopes, sigma)
 
-
-def polyline_samples(vertices_m: np.ndarray, intervals: int) -> ToolPath:
-    """Sample a polyline at uniform arc-length fractions."""
-    pieces = np.linalg.norm(np.diff(vertices_m, axis=0), axis=1)
+def joint_polyline_reference(
+    kinematics: ArmKinematics,
+    scenario: Scenario,
+    config: PlannerConfig,
+    vertices_rad: np.ndarray,
+    label: str,
+) -> Reference:
+    """A joint-space polyline, its tool curve and its time-optimal timing (no IK: a few ms)."""
+    pieces = np.linalg.norm(np.diff(vertices_rad, axis=0), axis=1)
     cumulative = np.concatenate([[0.0], np.cumsum(pieces)])
-    total = cumulative[-1]
-    if total <= 0.0:
-        return ToolPath(np.repeat(vertices_m[:1], intervals + 1, axis=0))
-    targets = np.linspace(0.0, total, intervals + 1)
-    points = np.column_stack([np.interp(targets, cumulative, vertices_m[:, c]) for c in range(3)])
-    return ToolPath(points)
-
-
-def _segment_is_clear(
-    p_a: np.ndarray,
-    p_b: np.ndarray,
-    radius_m: float,
-    obstacles: list[tuple[coal.CollisionGeometry, coal.Transform3s]],
-) -> bool:
-    length = float(np.linalg.norm(p_b - p_a))
-    if length < 1e-9:
-        geometry: coal.CollisionGeometry = coal.Sphere(radius_m)
-        rotation = np.eye(3)
-    else:
-        geometry = coal.Capsule(radius_m, length)
-        axis = (p_b - p_a) / length
-        rotation = coal.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), axis).matrix()
-    pose = coal.Transform3s(rotation, (p_a + p_b) / 2.0)
-    request, result = coal.DistanceRequest(), coal.DistanceResult()
-    for obstacle_geometry, obstacle_pose in obstacles:
-        result.clear()
-        if coal.distance(geometry, pose, obstacle_geometry, obstacle_pose, request, result) <= 0.0:
-            return False
-    return True
-
-
-def plan_tool_path(
-    start_m: np.ndarray,
-    goal_m: np.ndarray,
-    task_basis: np.ndarray,
-    clearance_radius_m: float,
-    obstacles: list[tuple[coal.CollisionGeometry, coal.Transform3s]],
-    workspace_center_m: np.ndarray,
-    workspace_radius_m: float,
-) -> np.ndarray:
-    """Vertices (k, 3) of the straight line when it is clear; otherwise of the shortest clear
-    path through one via point.
-
-    Via points are searched in the task subspace (columns of `task_basis`, (3, r)), around the
-    middle of the line, inside the reachable ball. When nothing clear is found the straight line
-    is kept: the escape term then has to make room on its own.
-    """
-    straight = np.array([start_m, goal_m])
-    if _segment_is_clear(start_m, goal_m, clearance_radius_m, obstacles):
-        return straight
-    line = goal_m - start_m
-    length = float(np.linalg.norm(line))
-    direction = line / length if length > 0 else np.zeros(3)
-    # Directions in the task subspace perpendicular to the line.
-    perpendicular = task_basis - np.outer(direction, direction @ task_basis)
-    u, s, _ = np.linalg.svd(perpendicular, full_matrices=False)
-    normals = u[:, s > 1e-6]
-    if normals.shape[1] == 0:
-        return straight
-    angles = (
-        np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)
-        if normals.shape[1] > 1
-        else np.array([0.0, math.pi])
+    sigma = np.linspace(0.0, 1.0, config.path_intervals + 1)
+    at = sigma * cumulative[-1]
+    q_path = np.column_stack(
+        [np.interp(at, cumulative, vertices_rad[:, j]) for j in range(N_JOINTS)]
     )
-    best: np.ndarray | None = None
-    best_length = math.inf
-    for along in (0.5, 0.35, 0.65):
-        base = start_m + along * line
-        for offset_m in (0.15, 0.3, 0.45, 0.6, 0.8, 1.0):
-            for angle in angles:
-                if normals.shape[1] > 1:
-                    offset = math.cos(angle) * normals[:, 0] + math.sin(angle) * normals[:, 1]
-                else:
-                    offset = normals[:, 0] * math.cos(angle)
-                via = base + offset_m * offset
-                if np.linalg.norm(via - workspace_center_m) > workspace_radius_m:
-                    continue
-                length = float(np.linalg.norm(via - start_m) + np.linalg.norm(goal_m - via))
-                if length >= best_length:
-                    continue
-                if _segment_is_clear(
-                    start_m, via, clearance_radius_m, obstacles
-                ) and _segment_is_clear(via, goal_m, clearance_radius_m, obstacles):
-                    best, best_length = np.array([start_m, via, goal_m]), length
-        if best is not None:
-            return best
-    return straight
+    if len(vertices_rad) > 2:
+        q_path = smooth_corners(q_path, round(config.corner_fraction * config.path_intervals))
+    joint_path = JointPath(sigma, q_path)
+    tool = ToolPath(np.array([kinematics.tool_position_at(q) for q in q_path]))
+    speed_rad_s = config.speed_fraction * scenario.max_joint_speed_rad_s
+    timing = time_optimal_timing(joint_path, speed_rad_s, speed_rad_s / config.ramp_s)
+    return Reference(label, tool, joint_path, timing)
+
+
+def candidate_references(scenario: Scenario, config: PlannerConfig) -> Iterator[Reference]:
+    """References to choose from, in order of preference (see the module docstring)."""
+    cfg, s, k = config, scenario, ArmKinematics(scenario.robot)
+    active = s.moving_mask
+    q_start = np.array(s.q_initial_rad, dtype=float)
+    q_goal = np.array(s.q_target_rad, dtype=float)
+    dimension = generic_rank(k, active, q_start, s.joint_limits_rad)
+
+    def basis_of(J_active: np.ndarray) -> np.ndarray:
+        return task_basis(J_active, dimension)
+
+    k.update(q_start)
+    basis = basis_of(k.tool_jacobian()[:, active])
+    first_moving = int(np.argmax(active)) if active.any() else N_JOINTS - 1
+    origins = k.origins_m
+    reach = float(np.sum(np.linalg.norm(np.diff(origins[first_moving + 1 :], axis=0), axis=1)))
+    tool_radius = s.robot.segment_radius_m[-1] + s.safety_threshold_m
+    obstacles = [Obstacle(spec) for spec in s.obstacles]
+    vertices = plan_tool_path(
+        k.tool_position_at(q_start),
+        k.tool_position_at(q_goal),
+        basis,
+        tool_radius,
+        [(o.geometry, o.transform_at(0.0)) for o in obstacles],
+        origins[first_moving + 1],
+        0.95 * reach,
+    )
+    shortest = polyline_samples(vertices, cfg.path_intervals).points_m
+    line = joint_polyline_reference(k, s, cfg, np.array([q_start, q_goal]), 'joint line')
+    speed_rad_s = cfg.speed_fraction * s.max_joint_speed_rad_s
+    for blend in cfg.blend_candidates:
+        path = ToolPath((1.0 - blend) * line.tool_path.points_m + blend * shortest)
+        joint_path = sweep_joint_path(
+            k, path, q_start, q_goal, active, basis_of, s.joint_limits_rad
+        )
+        timing = time_optimal_timing(joint_path, speed_rad_s, speed_rad_s / cfg.ramp_s)
+        k.update(q_start)
+        yield Reference(f'tool blend {blend:g}', path, joint_path, timing)
+    yield line
+    if obstacles and cfg.avoid_obstacles:
+        yield from _searched_candidate(k, s, cfg, obstacles, active, q_start, q_goal)
+
+
+def _searched_candidate(
+    kinematics: ArmKinematics,
+    scenario: Scenario,
+    config: PlannerConfig,
+    obstacles: list[Obstacle],
+    active: np.ndarray,
+    q_start_rad: np.ndarray,
+    q_goal_rad: np.ndarray,
+) -> Iterator[Reference]:
+    """A reference around the obstacles from the joint-space search (none when it finds none)."""
+    cfg, s, k = config, scenario, kinematics
+    index = PreselectedDistanceIndex(s.robot.segment_radius_m, obstacles, s.safety_threshold_m)
+    margin_m = cfg.plan_clearance_fraction * s.safety_threshold_m
+    time_scale = 1.0 / cfg.speed_fraction  # the time law runs a little under the limit
+    # Moving obstacles are checked over a window around the planned passing time: the
+    # executed timing differs from the estimate (ramps, corners, escape slow-downs).
+    moving = any(o.is_moving for o in obstacles)
+
+    def clear(q: np.ndarray, t_s: float) -> bool:
+        k.update(q)
+        p_a, p_b = k.segment_endpoints_m()
+        t_plan = t_s * time_scale
+        if not moving:
+            return index.query(p_a, p_b, t_plan).h_dmin_m >= margin_m
+        window_s = cfg.moving_time_window_s + cfg.moving_time_window_fraction * t_plan
+        return all(
+            index.query(p_a, p_b, max(t, 0.0)).h_dmin_m >= margin_m
+            for t in (t_plan - window_s, t_plan, t_plan + window_s)
+        )
+
+    q_saved = k.q_rad.copy()
+    vertices = search_joint_path(
+        q_start_rad,
+        q_goal_rad,
+        active,
+        s.joint_limits_rad,
+        s.max_joint_speed_rad_s,
+        clear,
+    )
+    k.update(q_saved)
+    if vertices is not None and len(vertices) > 2:
+        label = f'joint search ({len(vertices) - 2} via points)'
+        yield joint_polyline_reference(k, s, cfg, vertices, label)

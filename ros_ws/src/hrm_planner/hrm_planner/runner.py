@@ -15,16 +15,14 @@ from typing import Any
 
 import numpy as np
 
+from hrm_planner import admission
 from hrm_planner.distance_index import BruteForceDistanceIndex
 from hrm_planner.kinematics import ArmKinematics
 from hrm_planner.obstacles import Obstacle
-from hrm_planner.planner import (
-    EscapeVelocityPlanner,
-    PlannerConfig,
-    PlanStatus,
-    Reference,
-    joint_polyline_reference,
-)
+from hrm_planner.planner import EscapeVelocityPlanner
+from hrm_planner.planner_config import PlannerConfig
+from hrm_planner.progress import PlanStatus
+from hrm_planner.reference import Reference, candidate_references, joint_polyline_reference
 from hrm_planner.scenario import JointFailure, Scenario, resolve_scenario
 
 ProgressCallback = Callable[[float, float], None]  # (simulated time [s], progress 0..1)
@@ -132,9 +130,9 @@ def simulate(
         scenario,
         False,
         '',
-        lower_bound_s=planner.lower_bound_s,
-        tool_path_m=planner.tool_path.points_m[
-            :: max(1, len(planner.tool_path.points_m) // 60)
+        lower_bound_s=admission.lower_bound_s(scenario),
+        tool_path_m=reference.tool_path.points_m[
+            :: max(1, len(reference.tool_path.points_m) // 60)
         ].tolist(),
     )
     q = np.array(scenario.q_initial_rad, dtype=float)
@@ -178,18 +176,17 @@ def choose_reference(
 ) -> tuple[Reference | None, str | None, list[CandidateOutcome], RunRecord | None]:
     """Simulate every candidate reference and pick one: (reference, refusal, outcomes, record).
 
-    Candidates come in order of preference (planner.candidate_references); the first run that
+    Candidates come in order of preference (reference.candidate_references); the first run that
     reaches the target within max_time_ratio x the lower bound is taken; else the fastest run that
     reaches it; else the run that ends closest to the target without collision.
     """
-    planner = EscapeVelocityPlanner(scenario, config)
-    refusal = planner.refusal()
+    refusal = admission.refusal(scenario)
     if refusal is not None:
         return None, refusal, [], None
-    budget_s = config.max_time_ratio * planner.lower_bound_s + 1e-9
+    budget_s = config.max_time_ratio * admission.lower_bound_s(scenario) + 1e-9
     deadline_s = 2.0 * budget_s + 20.0  # a candidate slower than this is not worth finishing
     runs = []
-    for reference in planner.candidate_references():
+    for reference in candidate_references(scenario, config):
         record = simulate(scenario, config, reference, progress, deadline_s)
         outcome = CandidateOutcome(
             reference.label,
@@ -254,13 +251,13 @@ def plan_prefix(scenario: Scenario, config: PlannerConfig) -> Prefix | str | Non
     steps = round(config.commit_s / config.control_period_s)
     if steps <= 0 or not config.avoid_obstacles:
         return None
+    refusal = admission.refusal(scenario)
+    if refusal is not None:
+        return refusal
     line_vertices = np.array([scenario.q_initial_rad, scenario.q_target_rad], dtype=float)
     line = joint_polyline_reference(
         ArmKinematics(scenario.robot), scenario, config, line_vertices, 'joint line (prefix)'
     )
-    refusal = EscapeVelocityPlanner(scenario, config, line).refusal()
-    if refusal is not None:
-        return refusal
     horizon_s = 2 * steps * config.control_period_s
     if any(f.t_s <= horizon_s for f in scenario.joint_failures):
         return None

@@ -208,6 +208,12 @@ class Scenario:
         """1-based indices of the joints that are not locked."""
         return tuple(j for j in range(1, N_JOINTS + 1) if j not in self.locked_joints_rad)
 
+    @property
+    def moving_mask(self) -> np.ndarray:
+        """Mask (7,) of the joints that are not locked (a new array each time: the planner
+        clears a failed joint's entry in its own)."""
+        return np.array([j + 1 not in self.locked_joints_rad for j in range(N_JOINTS)])
+
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and parse a scenario YAML file."""

@@ -12,8 +12,8 @@ from hrm_planner.path_timing import (
     sweep_joint_path,
     time_optimal_timing,
 )
-from hrm_planner.reference import ToolPath
 from hrm_planner.robot import default_robot_spec
+from hrm_planner.tool_path import ToolPath
 
 
 def _line(q0: np.ndarray, q1: np.ndarray, n: int = 200) -> JointPath:

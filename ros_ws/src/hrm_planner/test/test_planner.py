@@ -1,5 +1,5 @@
-"""The online planner: refusals before motion, task dimension from the Jacobian, limits in every
-command, joint failure and obstacle updates."""
+"""The online planner: task dimension from the Jacobian, limits in every command, joint failure
+and obstacle updates, the target's reach after a failure, the escape rows of Eq. 8."""
 
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ from scenarios_dir import shipped
 
 from hrm_planner.distance_index import PreselectedDistanceIndex
 from hrm_planner.errors import PlannerError
-from hrm_planner.planner import EscapeVelocityPlanner, PlannerConfig, PlanStatus
+from hrm_planner.planner import EscapeVelocityPlanner
+from hrm_planner.progress import PlanStatus
 from hrm_planner.scenario import parse_scenario
 
 
@@ -20,58 +21,6 @@ def _planner(changes: dict | None = None) -> EscapeVelocityPlanner:
     data = copy.deepcopy(shipped('paper_fig4'))
     data.update(changes or {})
     return EscapeVelocityPlanner(parse_scenario(data))
-
-
-@pytest.mark.parametrize(
-    ('changes', 'expected'),
-    [
-        (
-            {'q_initial_deg': [0, -180, -170, -74.31, 24.57, 0, 90]},
-            'refused: start configuration outside the joint limits (joints [3])',
-        ),
-        (
-            {'q_target_deg': [0, -180, -139.92, 40.68, 10.0, 0, 90]},
-            'refused: target configuration outside the joint limits (joints [5])',
-        ),
-        (
-            {'q_target_deg': [5, -180, -139.92, 40.68, 20.57, 0, 90]},
-            'refused: target configuration moves locked joints [1]',
-        ),
-        ({'time_limit_s': 30.0}, 'refused: target unreachable within time_limit_s=30'),
-        (
-            {
-                'obstacles': [
-                    {'shape': 'sphere', 'radius_m': 0.2, 'position_m': [0.3, -0.88, 1.03]}
-                ]
-            },
-            'refused: start configuration in collision',
-        ),
-        (
-            {
-                'obstacles': [
-                    {'shape': 'sphere', 'radius_m': 0.2, 'position_m': [0.3, -0.84, 1.07]}
-                ]
-            },
-            'refused: start configuration in collision',
-        ),
-        (
-            {
-                'obstacles': [
-                    {'shape': 'sphere', 'radius_m': 0.1, 'position_m': [0.4, -1.83, 1.23]}
-                ]
-            },
-            'refused: target configuration in collision',
-        ),
-    ],
-)
-def test_refusals_name_the_reason(changes: dict, expected: str) -> None:
-    """Each unsafe task is refused before any motion, with the reason spelled out."""
-    assert _planner(changes).refusal().startswith(expected)
-
-
-def test_paper_task_is_accepted() -> None:
-    """The shipped paper task passes every pre-motion check."""
-    assert _planner().refusal() is None
 
 
 def test_task_dimension_from_the_jacobian_rank() -> None:
@@ -124,30 +73,9 @@ def test_update_obstacle_moves_it_and_rejects_bad_input() -> None:
     np.testing.assert_allclose(planner.obstacles[0].position_at(12.0), [1.0, 0.2, 0.0])
 
 
-def test_blind_config_has_no_searched_candidate() -> None:
-    """avoid_obstacles=False: only the geometric candidates, no joint-space search around
-    obstacles (the seeing planner has it as its last candidate)."""
-    data = copy.deepcopy(shipped('paper_fig4'))
-    blind = EscapeVelocityPlanner(parse_scenario(data), PlannerConfig(avoid_obstacles=False))
-    seeing = EscapeVelocityPlanner(parse_scenario(data))
-    assert [r.label for r in blind.candidate_references()] == [
-        r.label for r in seeing.candidate_references()
-    ][:3]
-
-
-def test_reference_table_samples_like_its_paths() -> None:
-    """Reference.at (one stacked table) equals ToolPath.at and JointPath.at, ends included."""
-    reference = _planner().reference
-    for sigma in [-0.1, 0.0, 1e-9, 0.123456, 0.5, 0.999999, 1.0, 1.3]:
-        x, dx, q, dq = reference.at(sigma)
-        expected = (*reference.tool_path.at(sigma), *reference.joint_path.at(sigma))
-        for got, want in zip((x, dx, q, dq), expected, strict=True):
-            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
-
-
 def test_timing_at_interpolates_the_grid() -> None:
     """PathTiming.at hits the grid values at the grid times and is 1 after the end."""
-    timing = _planner().timing
+    timing = _planner().reference.timing
     for i in (0, 1, len(timing.t_s) // 2, len(timing.t_s) - 2):
         sigma, rate = timing.at(float(timing.t_s[i]) + (1e-12 if i == 0 else 0.0))
         assert sigma == pytest.approx(timing.sigma[i], abs=1e-9)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scenarios_dir import shipped_scenario
 
-from hrm_planner.planner import PlannerConfig
+from hrm_planner.planner_config import PlannerConfig
 from hrm_planner.runner import run_scenario
 from hrm_planner.trajectory_check import check_trajectory
 

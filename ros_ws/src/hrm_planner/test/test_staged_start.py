@@ -10,7 +10,7 @@ import pytest
 from scenarios_dir import shipped_scenario
 
 from hrm_planner.kinematics import ArmKinematics
-from hrm_planner.planner import PlannerConfig
+from hrm_planner.planner_config import PlannerConfig
 from hrm_planner.runner import Prefix, continuation, plan_prefix, run_scenario, simulate
 from hrm_planner.scenario import JointFailure, ObstacleSpec
 from hrm_planner.trajectory_check import check_trajectory
