@@ -81,11 +81,8 @@ from hrm_planner.errors import ScenarioError
 from hrm_planner.notebook_session import (
     CommandOutcome,
     NotebookSession,
-    PlanResult,
     SessionConfig,
     TickOutput,
-    plan_rest,
-    plan_task,
 )
 from hrm_planner.scenario import (
     Scenario,
@@ -93,6 +90,7 @@ from hrm_planner.scenario import (
     resolve_scenario,
     scenario_from_yaml,
 )
+from hrm_planner.task_planning import PlanResult, plan_rest, plan_task
 
 SEED = 12
 OPERATOR_KEY = hashlib.sha256(b'faults_security: the operator key').digest()

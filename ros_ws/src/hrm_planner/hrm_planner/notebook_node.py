@@ -72,23 +72,21 @@ from hrm_planner.conversions import (
 )
 from hrm_planner.errors import ScenarioError
 from hrm_planner.kinematics import ArmKinematics
-from hrm_planner.notebook_session import (
-    LoadRequest,
-    NotebookSession,
-    PlanResult,
-    RestPlan,
-    SessionConfig,
-    SessionError,
-    plan_rest,
-    plan_task,
-    worker_ready,
-)
+from hrm_planner.notebook_session import NotebookSession, SessionConfig, SessionError
 from hrm_planner.planner_config import PlannerConfig
 from hrm_planner.robot import RobotSpec, default_robot_spec
 from hrm_planner.scenario import (
     DEFAULT_JOINT_LIMIT_DEG,
     DEFAULT_MAX_JOINT_SPEED_DEG_S,
     Scenario,
+)
+from hrm_planner.task_planning import (
+    LoadRequest,
+    PlanResult,
+    RestPlan,
+    plan_rest,
+    plan_task,
+    worker_ready,
 )
 from hrm_planner.task_view import TaskView, target_estimate_from_json
 from hrm_planner.urdf import robot_to_urdf

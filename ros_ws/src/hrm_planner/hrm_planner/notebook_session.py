@@ -58,7 +58,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -91,17 +90,10 @@ from hrm_planner.errors import PlannerError, ScenarioError
 from hrm_planner.planner import EscapeVelocityPlanner, StepOutput
 from hrm_planner.planner_config import PlannerConfig
 from hrm_planner.progress import PlanStatus
-from hrm_planner.reference import Reference
 from hrm_planner.robot import N_JOINTS
-from hrm_planner.runner import (
-    CandidateOutcome,
-    PlanningChecker,
-    Prefix,
-    choose_reference,
-    continuation,
-    plan_prefix,
-)
+from hrm_planner.runner import PlanningChecker
 from hrm_planner.scenario import Scenario, scenario_from_yaml
+from hrm_planner.task_planning import LoadRequest, PlanResult, RestPlan
 
 FAIL_JOINT_FAULTS = JointFault.TRACKING_ERROR | JointFault.ENCODER | JointFault.OFFLINE
 """Joint faults after which the joint cannot be moved as commanded: the planner locks it.
@@ -159,106 +151,6 @@ class SessionConfig:
                 isinstance(value, int | float) and math.isfinite(value) and low <= value <= high
             ):
                 raise SessionError(name, value, f'a number in [{low:g}, {high:g}]')
-
-
-@dataclass(frozen=True)
-class LoadRequest:
-    """A complete, parsed task the node must plan (in a worker thread, `plan_task`)."""
-
-    task_id: int
-    scenario: Scenario
-
-
-@dataclass(frozen=True)
-class PlanResult:
-    """What planning a task gave: a reference, or a refusal 'refused: ...'. With a `prefix`
-    the reference is the prefix's, run until prefix.commit_s; the rest comes as a RestPlan."""
-
-    task_id: int
-    scenario: Scenario
-    reference: Reference | None
-    refusal: str | None
-    outcomes: tuple[CandidateOutcome, ...]
-    planning_wall_s: float
-    prefix: Prefix | None = None
-
-
-@dataclass(frozen=True)
-class RestPlan:
-    """The plan of the rest of a task after its prefix: a reference on the continuation's clock
-    (which starts at the prefix's commit_s), or a refusal."""
-
-    task_id: int
-    scenario: Scenario  # runner.continuation of the task
-    commit_s: float
-    reference: Reference | None
-    refusal: str | None
-    outcomes: tuple[CandidateOutcome, ...]
-    planning_wall_s: float
-
-
-def worker_ready() -> bool:
-    """Nothing: submitted at start-up so that the planning worker has imported this module
-    (and the planner with it) before the first task comes."""
-    return True
-
-
-def plan_task(request: LoadRequest, config: PlannerConfig) -> PlanResult:
-    """The first plan of a task, as `hrm-plan` makes it (runner.run_scenario): the prefix
-    (milliseconds), or without one the reference chosen by closed-loop simulation (seconds of
-    CPU: not in a callback)."""
-    started = time.perf_counter()
-    try:
-        prefix = plan_prefix(request.scenario, config)
-        if isinstance(prefix, Prefix):
-            return PlanResult(
-                request.task_id,
-                request.scenario,
-                prefix.reference,
-                None,
-                (),
-                time.perf_counter() - started,
-                None if prefix.reached else prefix,
-            )
-        if isinstance(prefix, str):
-            reference, refusal, outcomes = None, prefix, []
-        else:
-            reference, refusal, outcomes, _ = choose_reference(request.scenario, config)
-    except PlannerError as error:
-        reference, refusal, outcomes = None, f'refused: planning failed: {error}', []
-    if reference is None and refusal is None:
-        refusal = 'refused: no candidate reference'
-    return PlanResult(
-        request.task_id,
-        request.scenario,
-        reference,
-        refusal,
-        tuple(outcomes),
-        time.perf_counter() - started,
-    )
-
-
-def plan_rest(plan: PlanResult, config: PlannerConfig) -> RestPlan:
-    """The rest of a task after its prefix, chosen by closed-loop simulation from where the
-    prefix ends (while the arm runs the prefix)."""
-    assert plan.prefix is not None
-    started = time.perf_counter()
-    rest = continuation(plan.scenario, plan.prefix)
-    try:
-        reference, refusal, outcomes, _ = choose_reference(rest, config)
-    except PlannerError as error:
-        reference, refusal, outcomes = None, f'refused: planning failed: {error}', []
-    if reference is None and refusal is None:
-        refusal = 'refused: no candidate reference'
-    return RestPlan(
-        plan.task_id,
-        rest,
-        plan.prefix.commit_s,
-        reference,
-        refusal,
-        tuple(outcomes),
-        time.perf_counter() - started,
-    )
 
 
 @dataclass(frozen=True)

@@ -15,15 +15,24 @@ from hrm_planner.trajectory_check import check_trajectory
 from hrm_planner.trajectory_csv import read_trajectory_csv
 
 
-def _hrm_plan(*args: str) -> subprocess.CompletedProcess:
+def _run(module: str, *args: str, timeout_s: float) -> subprocess.CompletedProcess:
+    """`python -m MODULE ARGS` as the console script runs it, output captured."""
     return subprocess.run(
-        [sys.executable, '-m', 'hrm_planner.cli', *args],
+        [sys.executable, '-m', module, *args],
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=timeout_s,
         env=os.environ.copy(),
         check=False,
     )
+
+
+def _hrm_plan(*args: str) -> subprocess.CompletedProcess:
+    return _run('hrm_planner.cli', *args, timeout_s=300)
+
+
+def _hrm_check(*args: str) -> subprocess.CompletedProcess:
+    return _run('hrm_planner.check_cli', *args, timeout_s=120)
 
 
 def test_moving_obstacle_run_writes_result_plot_and_csv(tmp_path: Path) -> None:
@@ -111,17 +120,6 @@ def test_malformed_scenario_names_the_field(tmp_path: Path, text: str, field: st
     assert run.returncode == 2
     reason = json.loads(out.read_text())['reason']
     assert reason.startswith('refused: malformed scenario:') and field in reason
-
-
-def _hrm_check(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, '-m', 'hrm_planner.check_cli', *args],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=os.environ.copy(),
-        check=False,
-    )
 
 
 def test_hrm_check_passes_a_result_and_catches_a_doctored_one(tmp_path: Path) -> None:

@@ -40,10 +40,9 @@ from hrm_planner.notebook_session import (
     NotebookSession,
     SessionConfig,
     SessionError,
-    plan_rest,
-    plan_task,
 )
 from hrm_planner.scenario import parse_scenario
+from hrm_planner.task_planning import plan_rest, plan_task
 
 KEY = bytes(range(32))
 PERIOD_S = 0.05
@@ -163,11 +162,18 @@ def load(
         session.rest_ready(plan_rest(plan, session.planner_config))
 
 
-def start(session: NotebookSession, scenario: dict, task_id: int) -> tuple[Console, Rig]:
-    """Load a task, give the session its first telemetry and START it at t = 0."""
+def start(
+    session: NotebookSession,
+    scenario: dict,
+    task_id: int,
+    rig_state: RigState = RigState.RUN,
+) -> tuple[Console, Rig]:
+    """Load a task, give the session its first telemetry (the rig in `rig_state`) and START it
+    at t = 0."""
     console = Console()
     load(session, console, scenario, task_id)
     rig = Rig(scenario['q_initial_deg'])
+    rig.rig_state = rig_state
     session.on_telemetry_datagram(rig.telemetry(0.0), 0.0)
     session.on_operator_datagram(console.send(Start(task_id)), 0.0)
     return console, rig
@@ -475,11 +481,7 @@ def test_estop_from_running_forwards_to_the_rig(session):
 def test_obstacle_update_and_status_fields(session):
     """OBSTACLE_UPDATE in RUNNING moves the planner's obstacle; STATUS carries the true
     clearance; index out of range is NAKed."""
-    console = Console()
-    load(session, console, WITH_OBSTACLE, 16)
-    rig = Rig(SHORT['q_initial_deg'])
-    session.on_telemetry_datagram(rig.telemetry(0.0), 0.0)
-    session.on_operator_datagram(console.send(Start(16)), 0.0)
+    console, rig = start(session, WITH_OBSTACLE, 16)
     now_s, _ = run_loop(session, rig, 0.0, 4)
     update = ObstacleUpdate(16, 0, (2.0, 2.0, 2.0), (0.0, 0.0, 0.0))
     assert isinstance(reply_of(session.on_operator_datagram(console.send(update), now_s)), Ack)
@@ -571,12 +573,7 @@ def test_scenario_fixture_parses():
 def test_waits_for_the_rig_to_run(session):
     """After START the session holds until the rig reports RUN (a start-up FAULT is cleared by
     the RUN that the command stream brings), then steps; a FAULT after that fails the task."""
-    console = Console()
-    load(session, console, SHORT, 17)
-    rig = Rig(SHORT['q_initial_deg'])
-    rig.rig_state = RigState.FAULT
-    session.on_telemetry_datagram(rig.telemetry(0.0), 0.0)
-    session.on_operator_datagram(console.send(Start(17)), 0.0)
+    _, rig = start(session, SHORT, 17, RigState.FAULT)
     now_s, commands = run_loop(session, rig, 0.0, 5)
     assert session.state is TaskState.RUNNING and session.counters.steps == 0
     assert all(c.velocities_rad_s == (0.0,) * 7 for c in commands)
@@ -590,12 +587,7 @@ def test_waits_for_the_rig_to_run(session):
 
 def test_rig_that_never_runs_fails_the_task(session):
     """A rig stuck in WATCHDOG_HOLD: FAILED after rig_run_timeout_s, naming the state."""
-    console = Console()
-    load(session, console, SHORT, 18)
-    rig = Rig(SHORT['q_initial_deg'])
-    rig.rig_state = RigState.WATCHDOG_HOLD
-    session.on_telemetry_datagram(rig.telemetry(0.0), 0.0)
-    session.on_operator_datagram(console.send(Start(18)), 0.0)
+    _, rig = start(session, SHORT, 18, RigState.WATCHDOG_HOLD)
     run_loop(session, rig, 0.0, 100)
     assert session.state is TaskState.FAILED and 'WATCHDOG_HOLD' in session.fault
     assert session.counters.steps == 0
