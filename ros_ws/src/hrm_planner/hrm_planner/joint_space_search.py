@@ -33,28 +33,33 @@ class SearchSettings:
     seed: int = 0
 
 
-def _edge_is_clear(
-    q_a: np.ndarray,
-    q_b: np.ndarray,
-    t_a_s: float,
-    speed_rad_s: float,
-    clear: ClearanceCheck,
-    check_step_rad: float,
-) -> bool:
-    span = float(np.max(np.abs(q_b - q_a)))
-    count = max(1, int(np.ceil(span / check_step_rad)))
-    for i in range(1, count + 1):
-        f = i / count
-        if not clear(q_a + f * (q_b - q_a), t_a_s + f * span / speed_rad_s):
-            return False
-    return True
+@dataclass(frozen=True)
+class _Search:
+    """What every part of one search shares: the working joints, the joint limits (7, 2), the
+    speed limit that turns a joint move into time, the clearance check and the settings."""
 
+    active: np.ndarray
+    limits_rad: np.ndarray
+    speed_rad_s: float
+    clear: ClearanceCheck
+    cfg: SearchSettings
 
-def _path_times(path: list[np.ndarray], speed_rad_s: float) -> list[float]:
-    times = [0.0]
-    for q_a, q_b in itertools.pairwise(path):
-        times.append(times[-1] + float(np.max(np.abs(q_b - q_a))) / speed_rad_s)
-    return times
+    def edge_is_clear(self, q_a: np.ndarray, q_b: np.ndarray, t_a_s: float) -> bool:
+        """The straight move from q_a (reached at t_a) to q_b is clear at every check step."""
+        span = float(np.max(np.abs(q_b - q_a)))
+        count = max(1, int(np.ceil(span / self.cfg.check_step_rad)))
+        for i in range(1, count + 1):
+            f = i / count
+            if not self.clear(q_a + f * (q_b - q_a), t_a_s + f * span / self.speed_rad_s):
+                return False
+        return True
+
+    def path_times(self, path: list[np.ndarray]) -> list[float]:
+        """When each vertex of the polyline is reached at the speed limit."""
+        times = [0.0]
+        for q_a, q_b in itertools.pairwise(path):
+            times.append(times[-1] + float(np.max(np.abs(q_b - q_a))) / self.speed_rad_s)
+        return times
 
 
 def search_joint_path(
@@ -68,34 +73,30 @@ def search_joint_path(
 ) -> np.ndarray | None:
     """Vertices (k, 7) of the quickest clear polyline found, or None when none was found."""
     cfg = settings or SearchSettings()
-    if _edge_is_clear(q_start_rad, q_goal_rad, 0.0, speed_rad_s, clear, cfg.check_step_rad):
+    search = _Search(active, limits_rad, speed_rad_s, clear, cfg)
+    if search.edge_is_clear(q_start_rad, q_goal_rad, 0.0):
         return np.array([q_start_rad, q_goal_rad], dtype=float)
     best: np.ndarray | None = None
     best_s = np.inf
     for attempt in range(cfg.attempts):
         rng = np.random.default_rng(cfg.seed + attempt)
-        path = _search_once(
-            q_start_rad, q_goal_rad, active, limits_rad, speed_rad_s, clear, cfg, rng
-        )
+        path = _search_once(search, q_start_rad, q_goal_rad, rng)
         if path is not None:
-            duration_s = _path_times(list(path), speed_rad_s)[-1]
+            duration_s = search.path_times(list(path))[-1]
             if duration_s < best_s:
                 best, best_s = path, duration_s
     return best
 
 
 def _search_once(
+    search: _Search,
     q_start_rad: np.ndarray,
     q_goal_rad: np.ndarray,
-    active: np.ndarray,
-    limits_rad: np.ndarray,
-    speed_rad_s: float,
-    clear: ClearanceCheck,
-    cfg: SearchSettings,
     rng: np.random.Generator,
 ) -> np.ndarray | None:
     """One RRT run from start toward goal, then shortcutting."""
-    lo, hi = limits_rad[active, 0], limits_rad[active, 1]
+    cfg, active = search.cfg, search.active
+    lo, hi = search.limits_rad[active, 0], search.limits_rad[active, 1]
     nodes = [np.array(q_start_rad, dtype=float)]
     parents = [-1]
     cost_s = [0.0]
@@ -113,14 +114,12 @@ def _search_once(
         if span < 1e-9:
             continue
         new = nodes[near] + step * min(1.0, cfg.step_rad / span)
-        if not _edge_is_clear(
-            nodes[near], new, cost_s[near], speed_rad_s, clear, cfg.check_step_rad
-        ):
+        if not search.edge_is_clear(nodes[near], new, cost_s[near]):
             continue
         nodes.append(new)
         parents.append(near)
-        cost_s.append(cost_s[near] + float(np.max(np.abs(new - nodes[near]))) / speed_rad_s)
-        if _edge_is_clear(new, goal, cost_s[-1], speed_rad_s, clear, cfg.check_step_rad):
+        cost_s.append(cost_s[near] + float(np.max(np.abs(new - nodes[near]))) / search.speed_rad_s)
+        if search.edge_is_clear(new, goal, cost_s[-1]):
             nodes.append(goal)
             parents.append(len(nodes) - 2)
             found = len(nodes) - 1
@@ -133,7 +132,7 @@ def _search_once(
         path.append(nodes[index])
         index = parents[index]
     path.reverse()
-    return np.array(_shortcut(path, speed_rad_s, clear, cfg, rng))
+    return np.array(_shortcut(search, path, rng))
 
 
 def _point_at(path: list[np.ndarray], times: list[float], t_s: float) -> tuple[int, np.ndarray]:
@@ -145,25 +144,21 @@ def _point_at(path: list[np.ndarray], times: list[float], t_s: float) -> tuple[i
 
 
 def _shortcut(
-    path: list[np.ndarray],
-    speed_rad_s: float,
-    clear: ClearanceCheck,
-    cfg: SearchSettings,
-    rng: np.random.Generator,
+    search: _Search, path: list[np.ndarray], rng: np.random.Generator
 ) -> list[np.ndarray]:
     """Partial shortcutting: join two random points of the path (anywhere on its segments) by
     a straight segment where that is clear and quicker; times are recomputed each round."""
-    for _ in range(cfg.shortcut_rounds):
-        times = _path_times(path, speed_rad_s)
+    for _ in range(search.cfg.shortcut_rounds):
+        times = search.path_times(path)
         t_a, t_b = sorted(rng.uniform(0.0, times[-1], size=2))
         i, q_a = _point_at(path, times, t_a)
         j, q_b = _point_at(path, times, t_b)
         if j <= i:
             continue
-        direct_s = float(np.max(np.abs(q_b - q_a))) / speed_rad_s
+        direct_s = float(np.max(np.abs(q_b - q_a))) / search.speed_rad_s
         if direct_s >= t_b - t_a - 1e-9:
             continue
-        if _edge_is_clear(q_a, q_b, t_a, speed_rad_s, clear, cfg.check_step_rad):
+        if search.edge_is_clear(q_a, q_b, t_a):
             path = [*path[: i + 1], q_a, q_b, *path[j + 1 :]]
     return _drop_collinear(path)
 

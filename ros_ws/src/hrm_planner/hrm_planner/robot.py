@@ -120,12 +120,12 @@ def robot_from_dict(block: Any, where: str = 'robot') -> RobotSpec:
                 raise ScenarioError(f'{field}.{key}', 'missing (required)')
         rows.append(
             DHRow(
-                alpha_rad=math.radians(_number(row['alpha_deg'], f'{field}.alpha_deg')),
-                a_m=_number(row['a_m'], f'{field}.a_m'),
+                alpha_rad=math.radians(finite_number(row['alpha_deg'], f'{field}.alpha_deg')),
+                a_m=finite_number(row['a_m'], f'{field}.a_m'),
                 theta_offset_rad=math.radians(
-                    _number(row['theta_offset_deg'], f'{field}.theta_offset_deg')
+                    finite_number(row['theta_offset_deg'], f'{field}.theta_offset_deg')
                 ),
-                d_m=_number(row['d_m'], f'{field}.d_m'),
+                d_m=finite_number(row['d_m'], f'{field}.d_m'),
             )
         )
     radii = _number_list(block['segment_radius_m'], f'{where}.segment_radius_m')
@@ -141,7 +141,9 @@ def default_robot_spec() -> RobotSpec:
     return robot_from_dict(yaml.safe_load(text)['robot'], where='default_robot.robot')
 
 
-def _number(value: Any, field: str) -> float:
+def finite_number(value: Any, field: str) -> float:
+    """A YAML number as a finite float; ScenarioError naming `field` for a bool, a non-number,
+    NaN, an infinity or an integer no float holds."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(field, f'must be a number, got {value!r}')
     if isinstance(value, int) and not -sys.float_info.max <= value <= sys.float_info.max:
@@ -155,7 +157,7 @@ def _number(value: Any, field: str) -> float:
 def _number_list(value: Any, field: str) -> list[float]:
     if not isinstance(value, list):
         raise ScenarioError(field, f'must be a list of numbers, got {value!r}')
-    return [_number(v, f'{field}[{i}]') for i, v in enumerate(value)]
+    return [finite_number(v, f'{field}[{i}]') for i, v in enumerate(value)]
 
 
 def _clean(value_deg: float) -> float:

@@ -21,7 +21,6 @@ value that converts back to the stored radians bit for bit, so parse(resolve(s))
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -30,7 +29,13 @@ import numpy as np
 import yaml
 
 from hrm_planner.errors import ScenarioError
-from hrm_planner.robot import N_JOINTS, RobotSpec, default_robot_spec, robot_from_dict
+from hrm_planner.robot import (
+    N_JOINTS,
+    RobotSpec,
+    default_robot_spec,
+    finite_number,
+    robot_from_dict,
+)
 
 SHAPES = ('sphere', 'box', 'capsule')
 DEFAULT_JOINT_LIMIT_DEG = (-270.0, 270.0)
@@ -376,17 +381,10 @@ def _joint_index(value: Any, field: str) -> int:
 
 
 def _number(value: Any, field: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        hint = ''
-        if isinstance(value, str):
-            hint = ' (YAML 1.1 reads 1e-3 as a string: write 1.0e-3)'
-        raise ScenarioError(field, f'must be a number, got {value!r}{hint}')
-    if isinstance(value, int) and not -sys.float_info.max <= value <= sys.float_info.max:
-        raise ScenarioError(field, 'must be finite, got an integer beyond +-1.8e308')
-    number = float(value)
-    if not math.isfinite(number):
-        raise ScenarioError(field, f'must be finite, got {value!r}')
-    return number
+    if isinstance(value, str):
+        hint = 'YAML 1.1 reads 1e-3 as a string: write 1.0e-3'
+        raise ScenarioError(field, f'must be a number, got {value!r} ({hint})')
+    return finite_number(value, field)
 
 
 def _numbers(value: Any, field: str, length: int) -> list[float]:
