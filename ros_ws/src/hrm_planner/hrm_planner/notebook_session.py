@@ -343,7 +343,7 @@ class NotebookSession:
             # The first command goes out with the START, not at the next control tick: it
             # holds the measured position and brings the rig to RUN (the response time).
             assert self._hold_q_rad is not None
-            first = self._command(self._hold_q_rad, np.zeros(N_JOINTS), now_s)
+            first = self._hold_command(self._hold_q_rad, now_s)
             self.counters.commands_sent += 1
             return None, (self._forward(payload, now_s), first), (f'task {self.task_id} started',)
         if isinstance(payload, Heartbeat):
@@ -695,7 +695,7 @@ class NotebookSession:
         if self.state is TaskState.RUNNING:
             step = self._running_tick(now_s, commands, log)
         elif self.state in HOLDING_STATES and self._hold_q_rad is not None:
-            commands.append(self._command(self._hold_q_rad, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(self._hold_q_rad, now_s))
         self.counters.commands_sent += len(commands)
         to_console = []
         period_s = self.config.status_period_s - _TIME_EPSILON_S
@@ -722,7 +722,7 @@ class NotebookSession:
                 log.append(stale)
             self.fault = 'joint telemetry stale: holding'
             assert self._hold_q_rad is not None
-            commands.append(self._command(self._hold_q_rad, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(self._hold_q_rad, now_s))
             return None
         assert self._telemetry is not None
         telemetry = self._telemetry.payload
@@ -745,35 +745,35 @@ class NotebookSession:
                     f'{telemetry.rig_state.name})',
                 )
                 log.append(self.fault)
-            commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(q, now_s))
             return None
         elif telemetry.rig_state is RigState.ESTOP:
             self._enter(TaskState.ESTOPPED, 'the rig reports an e-stop')
             log.append(self.fault)
-            commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(q, now_s))
             return None
         stop_reason = self._apply_joint_faults(telemetry, q, now_s, log)
         if stop_reason:
             self._hold_q_rad = q
             self._enter(TaskState.STOPPED, stop_reason)
             log.append(stop_reason)
-            commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(q, now_s))
             return None
         if self._held_for_fault(telemetry, now_s, log):
-            commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(q, now_s))
             return None
         if self._commit_due():
             if self.rest is None:  # free-running: the worker is late; lockstep never gets here
                 if self.fault != _WAITING_FOR_REST:
                     self.fault = _WAITING_FOR_REST
                     log.append(f'{_WAITING_FOR_REST} at {self.task_time_s:.2f} s')
-                commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+                commands.append(self._hold_command(q, now_s))
                 return None
             if self.fault == _WAITING_FOR_REST:
                 self.fault = ''
             self._switch_to_rest(log)
             if self.state is not TaskState.RUNNING:
-                commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+                commands.append(self._hold_command(q, now_s))
                 return None
         step_time_s = self.planner_time_s
         step = self.planner.step(step_time_s, q)
@@ -789,7 +789,7 @@ class NotebookSession:
             commands.append(self._command(q, step.qdot_rad_s, now_s))
         else:
             self._hold_q_rad = q
-            commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(q, now_s))
             if step.status is PlanStatus.REACHED:  # with failed joints, the reason says so
                 self._enter(TaskState.SUCCEEDED, step.reason if self.planner.failed_joints else '')
             else:
@@ -885,6 +885,10 @@ class NotebookSession:
                 )
             self._isolated_since_s = None
         return False
+
+    def _hold_command(self, q_rad: np.ndarray, now_s: float) -> bytes:
+        """The command that holds `q_rad` (zero velocity)."""
+        return self._command(q_rad, np.zeros(N_JOINTS), now_s)
 
     def _command(self, q_rad: np.ndarray, qdot_rad_s: np.ndarray, now_s: float) -> bytes:
         position = q_rad + qdot_rad_s * self.config.command_lead_s
