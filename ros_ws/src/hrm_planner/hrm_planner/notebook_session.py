@@ -58,7 +58,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -88,23 +87,13 @@ from hrm_msgs_py.rig_protocol import (
 )
 from hrm_msgs_py.udp_link import DatagramWriter, ReplayGuard, TaskAssembler, decode_datagram
 from hrm_planner.errors import PlannerError, ScenarioError
-from hrm_planner.planner import (
-    EscapeVelocityPlanner,
-    PlannerConfig,
-    PlanStatus,
-    Reference,
-    StepOutput,
-)
+from hrm_planner.planner import EscapeVelocityPlanner, StepOutput
+from hrm_planner.planner_config import PlannerConfig
+from hrm_planner.progress import PlanStatus
 from hrm_planner.robot import N_JOINTS
-from hrm_planner.runner import (
-    CandidateOutcome,
-    PlanningChecker,
-    Prefix,
-    choose_reference,
-    continuation,
-    plan_prefix,
-)
+from hrm_planner.runner import PlanningChecker
 from hrm_planner.scenario import Scenario, scenario_from_yaml
+from hrm_planner.task_planning import LoadRequest, PlanResult, RestPlan
 
 FAIL_JOINT_FAULTS = JointFault.TRACKING_ERROR | JointFault.ENCODER | JointFault.OFFLINE
 """Joint faults after which the joint cannot be moved as commanded: the planner locks it.
@@ -162,106 +151,6 @@ class SessionConfig:
                 isinstance(value, int | float) and math.isfinite(value) and low <= value <= high
             ):
                 raise SessionError(name, value, f'a number in [{low:g}, {high:g}]')
-
-
-@dataclass(frozen=True)
-class LoadRequest:
-    """A complete, parsed task the node must plan (in a worker thread, `plan_task`)."""
-
-    task_id: int
-    scenario: Scenario
-
-
-@dataclass(frozen=True)
-class PlanResult:
-    """What planning a task gave: a reference, or a refusal 'refused: ...'. With a `prefix`
-    the reference is the prefix's, run until prefix.commit_s; the rest comes as a RestPlan."""
-
-    task_id: int
-    scenario: Scenario
-    reference: Reference | None
-    refusal: str | None
-    outcomes: tuple[CandidateOutcome, ...]
-    planning_wall_s: float
-    prefix: Prefix | None = None
-
-
-@dataclass(frozen=True)
-class RestPlan:
-    """The plan of the rest of a task after its prefix: a reference on the continuation's clock
-    (which starts at the prefix's commit_s), or a refusal."""
-
-    task_id: int
-    scenario: Scenario  # runner.continuation of the task
-    commit_s: float
-    reference: Reference | None
-    refusal: str | None
-    outcomes: tuple[CandidateOutcome, ...]
-    planning_wall_s: float
-
-
-def worker_ready() -> bool:
-    """Nothing: submitted at start-up so that the planning worker has imported this module
-    (and the planner with it) before the first task comes."""
-    return True
-
-
-def plan_task(request: LoadRequest, config: PlannerConfig) -> PlanResult:
-    """The first plan of a task, as `hrm-plan` makes it (runner.run_scenario): the prefix
-    (milliseconds), or without one the reference chosen by closed-loop simulation (seconds of
-    CPU: not in a callback)."""
-    started = time.perf_counter()
-    try:
-        prefix = plan_prefix(request.scenario, config)
-        if isinstance(prefix, Prefix):
-            return PlanResult(
-                request.task_id,
-                request.scenario,
-                prefix.reference,
-                None,
-                (),
-                time.perf_counter() - started,
-                None if prefix.reached else prefix,
-            )
-        if isinstance(prefix, str):
-            reference, refusal, outcomes = None, prefix, []
-        else:
-            reference, refusal, outcomes, _ = choose_reference(request.scenario, config)
-    except PlannerError as error:
-        reference, refusal, outcomes = None, f'refused: planning failed: {error}', []
-    if reference is None and refusal is None:
-        refusal = 'refused: no candidate reference'
-    return PlanResult(
-        request.task_id,
-        request.scenario,
-        reference,
-        refusal,
-        tuple(outcomes),
-        time.perf_counter() - started,
-    )
-
-
-def plan_rest(plan: PlanResult, config: PlannerConfig) -> RestPlan:
-    """The rest of a task after its prefix, chosen by closed-loop simulation from where the
-    prefix ends (while the arm runs the prefix)."""
-    assert plan.prefix is not None
-    started = time.perf_counter()
-    rest = continuation(plan.scenario, plan.prefix)
-    try:
-        reference, refusal, outcomes, _ = choose_reference(rest, config)
-    except PlannerError as error:
-        reference, refusal, outcomes = None, f'refused: planning failed: {error}', []
-    if reference is None and refusal is None:
-        refusal = 'refused: no candidate reference'
-    return RestPlan(
-        plan.task_id,
-        rest,
-        plan.prefix.commit_s,
-        reference,
-        refusal,
-        tuple(outcomes),
-        time.perf_counter() - started,
-    )
 
 
 @dataclass(frozen=True)
@@ -454,7 +343,7 @@ class NotebookSession:
             # The first command goes out with the START, not at the next control tick: it
             # holds the measured position and brings the rig to RUN (the response time).
             assert self._hold_q_rad is not None
-            first = self._command(self._hold_q_rad, np.zeros(N_JOINTS), now_s)
+            first = self._hold_command(self._hold_q_rad, now_s)
             self.counters.commands_sent += 1
             return None, (self._forward(payload, now_s), first), (f'task {self.task_id} started',)
         if isinstance(payload, Heartbeat):
@@ -806,7 +695,7 @@ class NotebookSession:
         if self.state is TaskState.RUNNING:
             step = self._running_tick(now_s, commands, log)
         elif self.state in HOLDING_STATES and self._hold_q_rad is not None:
-            commands.append(self._command(self._hold_q_rad, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(self._hold_q_rad, now_s))
         self.counters.commands_sent += len(commands)
         to_console = []
         period_s = self.config.status_period_s - _TIME_EPSILON_S
@@ -833,7 +722,7 @@ class NotebookSession:
                 log.append(stale)
             self.fault = 'joint telemetry stale: holding'
             assert self._hold_q_rad is not None
-            commands.append(self._command(self._hold_q_rad, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(self._hold_q_rad, now_s))
             return None
         assert self._telemetry is not None
         telemetry = self._telemetry.payload
@@ -856,35 +745,35 @@ class NotebookSession:
                     f'{telemetry.rig_state.name})',
                 )
                 log.append(self.fault)
-            commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(q, now_s))
             return None
         elif telemetry.rig_state is RigState.ESTOP:
             self._enter(TaskState.ESTOPPED, 'the rig reports an e-stop')
             log.append(self.fault)
-            commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(q, now_s))
             return None
         stop_reason = self._apply_joint_faults(telemetry, q, now_s, log)
         if stop_reason:
             self._hold_q_rad = q
             self._enter(TaskState.STOPPED, stop_reason)
             log.append(stop_reason)
-            commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(q, now_s))
             return None
         if self._held_for_fault(telemetry, now_s, log):
-            commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(q, now_s))
             return None
         if self._commit_due():
             if self.rest is None:  # free-running: the worker is late; lockstep never gets here
                 if self.fault != _WAITING_FOR_REST:
                     self.fault = _WAITING_FOR_REST
                     log.append(f'{_WAITING_FOR_REST} at {self.task_time_s:.2f} s')
-                commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+                commands.append(self._hold_command(q, now_s))
                 return None
             if self.fault == _WAITING_FOR_REST:
                 self.fault = ''
             self._switch_to_rest(log)
             if self.state is not TaskState.RUNNING:
-                commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+                commands.append(self._hold_command(q, now_s))
                 return None
         step_time_s = self.planner_time_s
         step = self.planner.step(step_time_s, q)
@@ -900,7 +789,7 @@ class NotebookSession:
             commands.append(self._command(q, step.qdot_rad_s, now_s))
         else:
             self._hold_q_rad = q
-            commands.append(self._command(q, np.zeros(N_JOINTS), now_s))
+            commands.append(self._hold_command(q, now_s))
             if step.status is PlanStatus.REACHED:  # with failed joints, the reason says so
                 self._enter(TaskState.SUCCEEDED, step.reason if self.planner.failed_joints else '')
             else:
@@ -996,6 +885,10 @@ class NotebookSession:
                 )
             self._isolated_since_s = None
         return False
+
+    def _hold_command(self, q_rad: np.ndarray, now_s: float) -> bytes:
+        """The command that holds `q_rad` (zero velocity)."""
+        return self._command(q_rad, np.zeros(N_JOINTS), now_s)
 
     def _command(self, q_rad: np.ndarray, qdot_rad_s: np.ndarray, now_s: float) -> bytes:
         position = q_rad + qdot_rad_s * self.config.command_lead_s
