@@ -59,10 +59,10 @@ from hrm_bringup.graph import GraphOptions, graph_children
 from hrm_bringup.process_group import ChildSpec, ProcessGroup
 from hrm_ground_inspection.cdr_canonical import canonical_cdr
 from hrm_ground_inspection.relay import GroundInspectionRelay, RelayConfig, RelayStep
-from hrm_msgs_py import carrier, joint_codec, mil1553
-from hrm_msgs_py import rig_protocol as rp
+from hrm_msgs_py import carrier, mil1553
+from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.errors import KeyFileError, LinkError
-from hrm_msgs_py.rig_protocol import OPERATOR_COMMAND_TYPES, PAYLOAD_CLASSES, MessageType
+from hrm_msgs_py.protocol import OPERATOR_COMMAND_TYPES, PAYLOAD_CLASSES, MessageType, joint_codec
 from hrm_msgs_py.udp_link import (
     CRC_BYTES,
     FLAG_HMAC,
@@ -939,7 +939,7 @@ def _payload_targets(payloads: Sequence[rp.Payload]) -> list[FuzzTarget]:
 
         targets.append(
             FuzzTarget(
-                f'rig_protocol.{cls.__name__}.from_bytes',
+                f'protocol.{cls.__name__}.from_bytes',
                 make,
                 cls.from_bytes,
                 lambda data, p, cls=cls: type(p) is cls and p.to_bytes() == data,
@@ -957,7 +957,7 @@ def _payload_targets(payloads: Sequence[rp.Payload]) -> list[FuzzTarget]:
     targets.insert(
         0,
         FuzzTarget(
-            'rig_protocol.decode_payload',
+            'protocol.decode_payload',
             make_typed,
             lambda x: rp.decode_payload(*x),
             lambda x, p: int(type(p).TYPE) == x[0] and p.to_bytes() == x[1],
@@ -968,9 +968,7 @@ def _payload_targets(payloads: Sequence[rp.Payload]) -> list[FuzzTarget]:
     return targets
 
 
-def _bus_message_samples() -> list[
-    tuple[Callable[[Sequence[int]], Any], Callable[[Any], list[int]], list[int]]
-]:
+def _bus_message_samples() -> list[rp.BusMessage]:
     q_rad = (0.0, -math.pi, -2.39, -1.3, 0.43, 0.0, math.pi / 2)
     qd_rad_s = (0.0, 0.0, 0.01, -0.02, 0.005, 0.0, -0.0)
     health = rp.GroundHealth(
@@ -981,58 +979,32 @@ def _bus_message_samples() -> list[
         rp.BusHealth(),
     )
     return [
-        (
-            rp.decode_joint_command,
-            rp.encode_joint_command,
-            rp.encode_joint_command(rp.JointCommand(rp.JointMode.TRACK, -2.39, 0.01)),
-        ),
-        (
-            rp.decode_joint_telemetry,
-            rp.encode_joint_telemetry,
-            rp.encode_joint_telemetry(rp.JointTelemetry(1.3, -0.02, rp.JointFault.ENCODER, 517)),
-        ),
-        (
-            rp.decode_ground_joint_commands,
-            rp.encode_ground_joint_commands,
-            rp.encode_ground_joint_commands(rp.GroundJointCommands(65535, q_rad, qd_rad_s)),
-        ),
-        (
-            rp.decode_rig_command,
-            rp.encode_rig_command,
-            rp.encode_rig_command(rp.RigCommandMessage(rp.RigCommand.ESTOP, 9)),
-        ),
-        (
-            rp.decode_ground_joint_state,
-            rp.encode_ground_joint_state,
-            rp.encode_ground_joint_state(rp.GroundJointState(4, 65000, q_rad, qd_rad_s)),
-        ),
-        (rp.decode_ground_health, rp.encode_ground_health, rp.encode_ground_health(health)),
+        rp.JointCommand(rp.JointMode.TRACK, -2.39, 0.01),
+        rp.JointTelemetry(1.3, -0.02, rp.JointFault.ENCODER, 517),
+        rp.GroundJointCommands(65535, q_rad, qd_rad_s),
+        rp.RigCommandMessage(rp.RigCommand.ESTOP, 9),
+        rp.GroundJointState(4, 65000, q_rad, qd_rad_s),
+        health,
     ]
 
 
-_ENCODERS: dict[type, Callable[[Any], list[int]]] = {
-    rp.JointCommand: rp.encode_joint_command,
-    rp.JointTelemetry: rp.encode_joint_telemetry,
-    rp.GroundJointCommands: rp.encode_ground_joint_commands,
-    rp.RigCommandMessage: rp.encode_rig_command,
-    rp.GroundJointState: rp.encode_ground_joint_state,
-    rp.GroundHealth: rp.encode_ground_health,
-}
+def _bus_message_target(cls: type[rp.BusMessage], corpus: list[list[int]]) -> FuzzTarget:
+    return FuzzTarget(
+        f'protocol.{cls.__name__}.from_words',
+        _word_input(corpus),
+        cls.from_words,
+        lambda w, m: type(m) is cls and m.to_words() == list(w),
+        (LinkError,),
+        'LinkError',
+    )
 
 
 def _bus_targets() -> list[FuzzTarget]:
     samples = _bus_message_samples()
-    corpus = [words for _, _, words in samples]
+    corpus = [message.to_words() for message in samples]
     targets = [
-        FuzzTarget(
-            f'rig_protocol.{decode.__name__}',
-            _word_input([words, *corpus]),
-            decode,
-            lambda w, m, encode=encode: encode(m) == list(w),
-            (LinkError,),
-            'LinkError',
-        )
-        for decode, encode, words in samples
+        _bus_message_target(type(message), [words, *corpus])
+        for message, words in zip(samples, corpus, strict=True)
     ]
     commands = [
         rp.joint_command_word(5),
@@ -1054,11 +1026,11 @@ def _bus_targets() -> list[FuzzTarget]:
         return kind, command, words(rng)
 
     def is_valid(x: tuple[str, mil1553.CommandWord, list[int]], message: Any) -> bool:
-        return message is None or _ENCODERS[type(message)](message) == list(x[2])
+        return message is None or message.to_words() == list(x[2])
 
     targets.append(
         FuzzTarget(
-            'rig_protocol.decode_bus_message',
+            'protocol.decode_bus_message',
             make,
             lambda x: rp.decode_bus_message(*x),
             is_valid,

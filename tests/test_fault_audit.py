@@ -7,11 +7,10 @@ import math
 import pytest
 
 from hrm_msgs_py.mil1553 import bc_segment
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     JointCommand,
     JointCommandSet,
     JointMode,
-    encode_joint_command,
     joint_command_word,
 )
 from hrm_msgs_py.udp_link import encode_datagram
@@ -53,12 +52,8 @@ def test_setpoints_on_a_sent_command_or_its_extrapolation_pass(audit):
 def test_setpoints_and_commands_are_read_from_the_wire(audit):
     """A TRACK command on the bus and a JointCommandSet datagram decode to what they carry;
     HOLD commands and undecodable datagrams are not set-points or commands."""
-    track = bc_segment(
-        joint_command_word(4), encode_joint_command(JointCommand(JointMode.TRACK, 0.25, 0.01))
-    )
-    hold = bc_segment(
-        joint_command_word(5), encode_joint_command(JointCommand(JointMode.HOLD, 0.5, 0.0))
-    )
+    track = bc_segment(joint_command_word(4), JointCommand(JointMode.TRACK, 0.25, 0.01).to_words())
+    hold = bc_segment(joint_command_word(5), JointCommand(JointMode.HOLD, 0.5, 0.0).to_words())
     points = audit.track_setpoints([(2_000_000_000, [track, hold])])
     assert len(points) == 1 and points[0].joint == 4 and points[0].stamp_s == 2.0
     assert math.isclose(points[0].position_rad, 0.25, abs_tol=2.0**-28)

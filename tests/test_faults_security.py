@@ -9,7 +9,7 @@ from types import ModuleType
 
 import pytest
 
-from hrm_msgs_py import rig_protocol as rp
+from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.udp_link import encode_datagram
 
 PER_TYPE = 20

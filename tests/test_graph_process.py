@@ -26,13 +26,13 @@ from hrm_bringup.hosts import pid_running, stale_namespaces
 from hrm_ground_inspection.bag_compare import compare_streams, topic_streams
 from hrm_msgs_py.conversions import segments_from_msg
 from hrm_msgs_py.mil1553 import Bus, decode_bc_segment
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     SA_GROUND_JOINT_COMMANDS,
     SA_JOINT_COMMAND,
+    GroundJointCommands,
+    JointCommand,
     JointCommandSet,
     JointMode,
-    decode_ground_joint_commands,
-    decode_joint_command,
 )
 from hrm_msgs_py.topics import (
     GROUND_BUS_TOPIC,
@@ -372,10 +372,10 @@ def test_demo_bag_holds_every_link_and_the_commands(two_demos: list[Path]):
                     continue
                 if connection.topic in GROUND_BUS_TOPIC.values():
                     if command.subaddress == SA_GROUND_JOINT_COMMANDS:
-                        message = decode_ground_joint_commands(content.data)
+                        message = GroundJointCommands.from_words(content.data)
                         ground[message.sequence] = message.positions_rad
                 elif command.subaddress == SA_JOINT_COMMAND:
-                    joint = decode_joint_command(content.data)
+                    joint = JointCommand.from_words(content.data)
                     if joint.mode is JointMode.TRACK:
                         joint_bus.append((command.rt_address, joint.position_rad))
     # The relay forwards at most two commands a frame, newest first, so a burst can drop one.

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from enum import IntEnum
 from pathlib import Path
 
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     EStop,
     ObstacleUpdate,
     Pause,

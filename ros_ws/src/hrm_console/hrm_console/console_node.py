@@ -84,7 +84,7 @@ from hrm_msgs_py.node_main import (
     reject_unknown_parameters,
 )
 from hrm_msgs_py.node_time import NodeTime
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     Ack,
     Heartbeat,
     MessageType,

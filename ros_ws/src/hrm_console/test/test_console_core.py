@@ -27,7 +27,7 @@ from hrm_console.console_core import (
     progress_bar,
     task_payloads,
 )
-from hrm_msgs_py.rig_protocol import EStop, ObstacleUpdate, Pause, Start, Status, TaskState
+from hrm_msgs_py.protocol import EStop, ObstacleUpdate, Pause, Start, Status, TaskState
 from hrm_msgs_py.udp_link import TaskAssembler
 
 

@@ -53,7 +53,7 @@ from hrm_ground_inspection.bus_controller import (
 from hrm_ground_inspection.errors import ConfigError
 from hrm_msgs_py.errors import LinkError, ReplayError, TagError
 from hrm_msgs_py.mil1553 import Bus, BusSegment, FrameLoad, frame_load, transfer_time_us
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     SA_GROUND_HEALTH,
     SA_GROUND_JOINT_COMMANDS,
     SA_GROUND_JOINT_STATE,
@@ -72,10 +72,6 @@ from hrm_msgs_py.rig_protocol import (
     RigCommandMessage,
     RigState,
     Start,
-    decode_ground_health,
-    decode_ground_joint_state,
-    encode_ground_joint_commands,
-    encode_rig_command,
     ground_command_word,
 )
 from hrm_msgs_py.udp_link import Datagram, DatagramWriter, ReplayGuard, decode_datagram
@@ -374,7 +370,7 @@ class GroundInspectionRelay:
         rig = self._rig_command(bool(fresh))
         if rig is not None:
             self._rig_sequence = (self._rig_sequence + 1) & 0xFFFF
-            words = encode_rig_command(RigCommandMessage(rig, self._rig_sequence))
+            words = RigCommandMessage(rig, self._rig_sequence).to_words()
             transfers.append(
                 PlannedTransfer(
                     RIG_COMMAND, ground_command_word(False, SA_RIG_COMMAND), tuple(words)
@@ -385,7 +381,7 @@ class GroundInspectionRelay:
                 PlannedTransfer(
                     JOINT_COMMANDS,
                     ground_command_word(False, SA_GROUND_JOINT_COMMANDS),
-                    tuple(encode_ground_joint_commands(command.message)),
+                    tuple(command.message.to_words()),
                 )
             )
         transfers.append(
@@ -427,11 +423,11 @@ class GroundInspectionRelay:
             return
         try:
             if name == JOINT_STATE:
-                self.state = decode_ground_joint_state(result.data)
+                self.state = GroundJointState.from_words(result.data)
                 self.state_stamp_s = now_s
                 self._frame_state_fresh = True
             elif name == HEALTH:
-                self.health = decode_ground_health(result.data)
+                self.health = GroundHealth.from_words(result.data)
                 self._health_frame = self._frame_index
         except LinkError as error:
             self.counters['bad_rt_data'] += 1

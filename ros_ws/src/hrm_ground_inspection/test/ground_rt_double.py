@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from hrm_msgs_py.mil1553 import Bus, BusSegment, StatusWord, decode_bc_segment, rt_segment
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     SA_GROUND_HEALTH,
     SA_GROUND_JOINT_COMMANDS,
     SA_GROUND_JOINT_STATE,
@@ -23,10 +23,6 @@ from hrm_msgs_py.rig_protocol import (
     RigCommand,
     RigCommandMessage,
     RigState,
-    decode_ground_joint_commands,
-    decode_rig_command,
-    encode_ground_health,
-    encode_ground_joint_state,
 )
 from hrm_msgs_py.topics import CENTRAL_CONTROLLER_GROUND_RT_ADDRESS
 
@@ -52,12 +48,12 @@ class GroundRtDouble:
         status = StatusWord(CENTRAL_CONTROLLER_GROUND_RT_ADDRESS)
         sub = head.command.subaddress
         if not head.command.transmit and sub == SA_GROUND_JOINT_COMMANDS:
-            command = decode_ground_joint_commands(head.data)
+            command = GroundJointCommands.from_words(head.data)
             self.commands.append(command)
             self.positions_rad = command.positions_rad
             return rt_segment(status)
         if not head.command.transmit and sub == SA_RIG_COMMAND:
-            rig = decode_rig_command(head.data)
+            rig = RigCommandMessage.from_words(head.data)
             self.rig_commands.append(rig)
             self.rig_state = {
                 RigCommand.RUN: RigState.RUN,
@@ -69,7 +65,7 @@ class GroundRtDouble:
             self.frame_counter = (self.frame_counter + 1) & 0xFFFF
             applied = self.commands[-1].sequence if self.commands else 0
             state = GroundJointState(self.frame_counter, applied, self.positions_rad, (0.01,) * 7)
-            return rt_segment(status, encode_ground_joint_state(state))
+            return rt_segment(status, state.to_words())
         if head.command.transmit and sub == SA_GROUND_HEALTH:
             health = GroundHealth(
                 self.rig_state,
@@ -78,5 +74,5 @@ class GroundRtDouble:
                 BusHealth(5, 1, 0, 1),
                 BusHealth(2, 0, 0, 0),
             )
-            return rt_segment(status, encode_ground_health(health))
+            return rt_segment(status, health.to_words())
         return rt_segment(StatusWord(CENTRAL_CONTROLLER_GROUND_RT_ADDRESS, message_error=True))

@@ -16,7 +16,7 @@ from hrm_ground_inspection.conversions import (
 )
 from hrm_ground_inspection.errors import MessageDefinitionError
 from hrm_ground_inspection.relay import GroundTelemetry
-from hrm_msgs_py.rig_protocol import BusHealth, GroundHealth, GroundJointState, RigState
+from hrm_msgs_py.protocol import BusHealth, GroundHealth, GroundJointState, RigState
 from hrm_msgs_py.topics import JOINT_STATES_TOPIC, STATE_QOS, UnknownTopicError
 
 

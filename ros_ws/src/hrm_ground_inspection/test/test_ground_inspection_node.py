@@ -32,7 +32,7 @@ from hrm_msgs_py.conversions import (
     topic_qos,
 )
 from hrm_msgs_py.mil1553 import Bus
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     GROUND_JOINT_COMMANDS_WORDS,
     JointCommandSet,
     JointTelemetrySet,

@@ -18,10 +18,9 @@ from hrm_ground_inspection.relay import (
     RelayStep,
     worst_case_frame_load,
 )
-from hrm_msgs_py.joint_codec import ANGLE_LSB_RAD, VELOCITY_LSB_RAD_S
 from hrm_msgs_py.link_faults import LinkFaultConfig, LinkFaultInjector
 from hrm_msgs_py.mil1553 import Bus, decode_bc_segment
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     Ack,
     EStop,
     JointCommandSet,
@@ -36,6 +35,7 @@ from hrm_msgs_py.rig_protocol import (
     Status,
     TaskState,
 )
+from hrm_msgs_py.protocol.joint_codec import ANGLE_LSB_RAD, VELOCITY_LSB_RAD_S
 from hrm_msgs_py.topics import UDP_NOTEBOOK_TO_INSPECTION
 from hrm_msgs_py.udp_link import (
     HEADER,

@@ -49,7 +49,7 @@ from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.remote_terminal import RemoteTerminal
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus, BusSegment, decode_bc_segment, transfer_time_us
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     GROUND_HEALTH_WORDS,
     GROUND_JOINT_COMMANDS_WORDS,
     GROUND_JOINT_STATE_WORDS,
@@ -65,14 +65,10 @@ from hrm_msgs_py.rig_protocol import (
     JointCommand,
     JointFault,
     JointMode,
+    JointTelemetry,
     RigCommand,
+    RigCommandMessage,
     RigState,
-    decode_ground_joint_commands,
-    decode_joint_telemetry,
-    decode_rig_command,
-    encode_ground_health,
-    encode_ground_joint_state,
-    encode_joint_command,
     saturate_u16,
     unwrap_sample_time_s,
 )
@@ -184,9 +180,9 @@ class GroundRtApplication:
         try:
             if subaddress == SA_GROUND_JOINT_COMMANDS:
                 return self.controller.ground_joint_commands(
-                    decode_ground_joint_commands(data), now_s
+                    GroundJointCommands.from_words(data), now_s
                 )
-            message = decode_rig_command(data)
+            message = RigCommandMessage.from_words(data)
         except LinkError as error:
             self.controller.record_bad_ground_message(subaddress, error)
             return False
@@ -197,8 +193,8 @@ class GroundRtApplication:
         """Joint state (SA 3) or health (SA 4), from the transmit buffers."""
         state, health = self.controller.ground_transmit_buffers()
         if subaddress == SA_GROUND_JOINT_STATE:
-            return encode_ground_joint_state(state)
-        return encode_ground_health(health)
+            return state.to_words()
+        return health.to_words()
 
     def subsystem_fault(self) -> bool:
         """The rig is in FAULT."""
@@ -451,7 +447,7 @@ class CentralController:
                 frames = self.config.schedule.frames_per_major
                 data = ((self._frame_index // frames) & 0xFFFF,)
             elif transfer.kind is TransferKind.JOINT_COMMAND:
-                data = tuple(encode_joint_command(self.joint_command(transfer.joint, now_s)))
+                data = tuple(self.joint_command(transfer.joint, now_s).to_words())
             items.append((transfer, data))
         self._frame_index += 1
         if self.rig_state is RigState.RUN and self._ground_command is not None:
@@ -617,7 +613,7 @@ class CentralController:
         if outcome.result is TransferResult.OK:
             if transfer.kind is TransferKind.TELEMETRY_POLL:
                 try:
-                    telemetry = decode_joint_telemetry(outcome.data)
+                    telemetry = JointTelemetry.from_words(outcome.data)
                 except LinkError:
                     self.counts['bad_telemetry'] += 1
                     return

@@ -54,14 +54,13 @@ from hrm_msgs_py.mil1553 import (
     decode_wire_word,
     rt_segment,
 )
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     JOINT_COMMAND_WORDS,
     JOINT_TELEMETRY_WORDS,
     SA_JOINT_COMMAND,
     SA_JOINT_TELEMETRY,
+    JointCommand,
     JointTelemetry,
-    decode_joint_command,
-    encode_joint_telemetry,
     sample_time_word,
 )
 
@@ -385,7 +384,7 @@ class JointRtApplication:
     def receive(self, subaddress: int, data: tuple[int, ...], now_s: float) -> bool:
         """Decode and apply a joint command; an undecodable one is refused and recorded."""
         try:
-            command = decode_joint_command(data)
+            command = JointCommand.from_words(data)
         except LinkError:
             self.servo.reject_command()
             return False
@@ -398,14 +397,12 @@ class JointRtApplication:
         self.servo.advance_to(now_s)
         state = self.servo.state()
         self.frame_counter = (self.frame_counter + 1) & 0xFFFF
-        return encode_joint_telemetry(
-            JointTelemetry(
-                state.measured_rad,
-                state.velocity_rad_s,
-                state.faults,
-                sample_time_word(state.time_s),
-            )
-        )
+        return JointTelemetry(
+            state.measured_rad,
+            state.velocity_rad_s,
+            state.faults,
+            sample_time_word(state.time_s),
+        ).to_words()
 
     def subsystem_fault(self) -> bool:
         """Servo fault (tracking error, encoder)."""

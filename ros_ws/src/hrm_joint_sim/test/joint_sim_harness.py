@@ -11,9 +11,8 @@ from hrm_joint_sim.central_controller import CentralConfig, CentralController
 from hrm_joint_sim.remote_terminal import JointRtApplication, RemoteTerminal
 from hrm_joint_sim.servo import Servo, ServoConfig
 from hrm_msgs_py.mil1553 import Bus, bc_segment
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     GroundJointCommands,
-    encode_ground_joint_commands,
     ground_command_word,
 )
 
@@ -44,7 +43,7 @@ class Rig:
         message = GroundJointCommands(
             self.sequence, positions_rad, velocities_rad_s, isolated_mask
         )
-        segment = bc_segment(ground_command_word(False, 1), encode_ground_joint_commands(message))
+        segment = bc_segment(ground_command_word(False, 1), message.to_words())
         assert self.cc.on_ground_segment(Bus.A, segment, self.time_s) is not None
 
     def run_frame(self) -> None:

@@ -11,17 +11,15 @@ from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.remote_terminal import LinkFaults
 from hrm_joint_sim.servo import ServoConfig, ServoFaultInjection
 from hrm_msgs_py.mil1553 import Bus, StatusWord, bc_segment, decode_rt_segment
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
+    GroundHealth,
     GroundJointCommands,
+    GroundJointState,
     JointFault,
     JointMode,
     RigCommand,
     RigCommandMessage,
     RigState,
-    decode_ground_health,
-    decode_ground_joint_state,
-    encode_ground_joint_commands,
-    encode_rig_command,
     ground_command_word,
 )
 
@@ -50,7 +48,7 @@ def _target(t: float) -> float:
 
 def _rig_command(rig: Rig, command: RigCommand, sequence: int) -> None:
     segment = bc_segment(
-        ground_command_word(False, 2), encode_rig_command(RigCommandMessage(command, sequence))
+        ground_command_word(False, 2), RigCommandMessage(command, sequence).to_words()
     )
     rig.cc.on_ground_segment(Bus.A, segment, rig.time_s)
 
@@ -101,7 +99,7 @@ def test_replayed_older_sequence_is_refused_with_message_error():
     rig.ground_command([0.01] * 7, [0.0] * 7)
     old = GroundJointCommands(5, [0.5] * 7, [0.0] * 7)
     answer = rig.cc.on_ground_segment(
-        Bus.B, bc_segment(ground_command_word(False, 1), encode_ground_joint_commands(old)), 0.0
+        Bus.B, bc_segment(ground_command_word(False, 1), old.to_words()), 0.0
     )
     assert decode_rt_segment(answer).status == StatusWord(10, message_error=True)
     assert rig.cc.counts['ground_commands_replayed'] == 1
@@ -230,10 +228,10 @@ def test_ground_state_and_health_answers_decode():
     rig.run_frame()
     state_answer = rig.cc.on_ground_segment(Bus.A, bc_segment(ground_command_word(True, 3)), 0.0)
     content = decode_rt_segment(state_answer, 30, 10)
-    state = decode_ground_joint_state(content.data)
+    state = GroundJointState.from_words(content.data)
     assert state.positions_rad == pytest.approx((0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7), abs=1e-6)
     health_answer = rig.cc.on_ground_segment(Bus.B, bc_segment(ground_command_word(True, 4)), 0.0)
-    health = decode_ground_health(decode_rt_segment(health_answer, 17, 10).data)
+    health = GroundHealth.from_words(decode_rt_segment(health_answer, 17, 10).data)
     assert health.rig_state is RigState.HOLD and health.joints_online_mask == 0x7F
     assert rig.cc.ground_busy_us[Bus.A] == pytest.approx((1 + 1 + 30) * 20 + 8 + 4)
 

@@ -25,9 +25,8 @@ from hrm_msgs_py.conversions import segment_to_msg, topic_qos
 from hrm_msgs_py.mil1553 import Bus, bc_segment
 from hrm_msgs_py.node_main import make_executor
 from hrm_msgs_py.node_time import NodeTime
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     GroundJointCommands,
-    encode_ground_joint_commands,
     ground_command_word,
 )
 from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC, GROUND_BUS_TOPIC, JOINT_STATES_TOPIC
@@ -77,7 +76,7 @@ class GroundFeeder(Node):
         message = GroundJointCommands(self.sequence, [self.target(now)] * 7, [RATE_RAD_S] * 7)
         self.pub.publish(
             segment_to_msg(
-                bc_segment(ground_command_word(False, 1), encode_ground_joint_commands(message)),
+                bc_segment(ground_command_word(False, 1), message.to_words()),
                 self.node_time.now_ns(),
             )
         )

@@ -15,7 +15,7 @@ from std_msgs.msg import UInt32MultiArray
 from hrm_joint_sim.joint_controller_node import joint_index_from_args
 from hrm_msgs_py.conversions import segment_from_msg, segment_to_msg, topic_qos
 from hrm_msgs_py.mil1553 import Bus, StatusWord, bc_segment, decode_rt_segment
-from hrm_msgs_py.rig_protocol import decode_joint_telemetry, joint_telemetry_word
+from hrm_msgs_py.protocol import JointTelemetry, joint_telemetry_word
 from hrm_msgs_py.topics import JOINT_BUS_TOPIC
 
 
@@ -73,7 +73,7 @@ def test_joint_controller_process_answers_its_polls_on_bus_b_only_for_its_addres
         assert len(rt_answers) == 1
         content = decode_rt_segment(rt_answers[0], 6, 3)
         assert content.status == StatusWord(3)
-        assert abs(decode_joint_telemetry(content.data).position_rad - 0.5) <= 2.0**-20
+        assert abs(JointTelemetry.from_words(content.data).position_rad - 0.5) <= 2.0**-20
     finally:
         node.destroy_node()
         rclpy.shutdown(context=context)

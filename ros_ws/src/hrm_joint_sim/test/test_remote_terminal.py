@@ -23,11 +23,10 @@ from hrm_msgs_py.mil1553 import (
     bc_segment,
     decode_rt_segment,
 )
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     JointCommand,
     JointMode,
-    decode_joint_telemetry,
-    encode_joint_command,
+    JointTelemetry,
     joint_command_word,
     joint_telemetry_word,
 )
@@ -42,7 +41,7 @@ def _terminal(position_rad: float = 0.25) -> RemoteTerminal:
 def _command_segment(rt: int = RT, position_rad: float = 0.1) -> BusSegment:
     return bc_segment(
         joint_command_word(rt),
-        encode_joint_command(JointCommand(JointMode.TRACK, position_rad, 0.0)),
+        JointCommand(JointMode.TRACK, position_rad, 0.0).to_words(),
     )
 
 
@@ -51,7 +50,7 @@ def test_telemetry_poll_answers_status_and_six_data_words_in_protocol_units():
     answer = _terminal(0.25).on_bc_segment(Bus.A, bc_segment(joint_telemetry_word(RT)), 70.0123)
     content = decode_rt_segment(answer, 6, RT)
     assert content.status == StatusWord(RT)
-    telemetry = decode_joint_telemetry(content.data)
+    telemetry = JointTelemetry.from_words(content.data)
     assert abs(telemetry.position_rad - 0.25) <= 2.0**-20
     # The servo's own time: the last whole 5 ms step before the poll, in 0.1 ms ticks.
     assert telemetry.sample_time_ticks == 700100 % 65536
@@ -120,7 +119,7 @@ def test_bad_command_word_parity_gets_no_answer():
 def test_undecodable_joint_command_answers_message_error_and_changes_nothing():
     """A mode value the joint does not know: status with ME, command refused and flagged."""
     terminal = _terminal()
-    words = encode_joint_command(JointCommand(JointMode.TRACK, 0.1, 0.0))
+    words = JointCommand(JointMode.TRACK, 0.1, 0.0).to_words()
     words[0] = 7
     answer = terminal.on_bc_segment(Bus.A, bc_segment(joint_command_word(RT), words), 0.0)
     assert decode_rt_segment(answer).status == StatusWord(RT, message_error=True)

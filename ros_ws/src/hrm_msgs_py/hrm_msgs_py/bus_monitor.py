@@ -25,7 +25,7 @@ from hrm_msgs_py.mil1553 import (
     decode_rt_segment,
     parse_transfer,
 )
-from hrm_msgs_py.rig_protocol import decode_bus_message
+from hrm_msgs_py.protocol import decode_bus_message
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,7 @@ def format_value(value: object) -> str:
 
 
 def format_message(message: object) -> str:
-    """'Name field=value ...' of a rig_protocol dataclass."""
+    """'Name field=value ...' of a protocol message dataclass."""
     fields = ' '.join(
         f'{f.name}={format_value(getattr(message, f.name))}' for f in dataclasses.fields(message)
     )

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import BusSegment, decode_bc_segment
-from hrm_msgs_py.rig_protocol import SA_JOINT_COMMAND, JointMode, decode_joint_command
+from hrm_msgs_py.protocol import SA_JOINT_COMMAND, JointCommand, JointMode
 from hrm_msgs_py.topics import JOINT_RT_ADDRESS
 
 _JOINT_OF_RT = {rt: joint for joint, rt in JOINT_RT_ADDRESS.items()}
@@ -35,7 +35,7 @@ def track_commands(segments: Sequence[BusSegment]) -> list[tuple[int, float]]:
             or command.rt_address not in _JOINT_OF_RT
         ):
             continue
-        joint_command = decode_joint_command(content.data)
+        joint_command = JointCommand.from_words(content.data)
         if joint_command.mode is JointMode.TRACK:
             out.append((_JOINT_OF_RT[command.rt_address], joint_command.position_rad))
     return out

@@ -5,13 +5,13 @@ Datagram layout (little-endian), at most 1472 bytes (one Ethernet MTU of UDP pay
     offset  size  field
     0       4     magic b'HRMG'
     4       1     version (1)
-    5       1     type (rig_protocol.MessageType)
+    5       1     type (protocol.udp.MessageType)
     6       1     flags (bit 0: HMAC tag present; other bits zero)
     7       4     sender id (u32, chosen at random per sender session; scopes the sequence)
     11      4     sequence (u32, increasing per sender)
     15      8     sim timestamp (u64 ns)
     23      2     payload length (u16)
-    25      n     payload (rig_protocol dataclass bytes)
+    25      n     payload (protocol.udp payload bytes)
     25+n    32    HMAC-SHA256 over header + payload (operator commands only)
     ...     4     CRC-32 (zlib.crc32) over everything before it
 
@@ -42,7 +42,8 @@ from hrm_msgs_py.errors import (
     TagError,
     UnknownTypeError,
 )
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol.fields import U32, U64
+from hrm_msgs_py.protocol.udp import (
     OPERATOR_COMMAND_TYPES,
     PAYLOAD_CLASSES,
     MessageType,
@@ -61,7 +62,7 @@ CRC_BYTES = 4
 MAX_DATAGRAM_BYTES = 1472
 MAX_PAYLOAD_BYTES = MAX_DATAGRAM_BYTES - HEADER_BYTES - TAG_BYTES - CRC_BYTES
 """Largest payload of any type (the tagged case bounds it), 1411 bytes."""
-TASK_CHUNK_MAX_DATA_BYTES = MAX_PAYLOAD_BYTES - TaskChunk._HEAD.size
+TASK_CHUNK_MAX_DATA_BYTES = MAX_PAYLOAD_BYTES - TaskChunk.HEAD.size
 """Largest scenario text slice per TASK_CHUNK, 1403 bytes."""
 MIN_KEY_BYTES = 16
 
@@ -78,21 +79,14 @@ class Datagram:
     tag_verified: bool
 
 
-def _u32(name: str, value: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 0xFFFFFFFF:
-        raise EncodeRangeError(name, value, 0, 0xFFFFFFFF)
-    return value
-
-
 def encode_datagram(
     payload: Payload, *, sender_id: int, sequence: int, stamp_ns: int, key: bytes | None = None
 ) -> bytes:
     """Frame a payload. Operator commands need `key` (TagError without); others ignore it."""
     message_type = type(payload).TYPE
-    _u32('sender_id', sender_id)
-    _u32('sequence', sequence)
-    if isinstance(stamp_ns, bool) or not isinstance(stamp_ns, int) or not 0 <= stamp_ns < 2**64:
-        raise EncodeRangeError('stamp_ns', stamp_ns, 0, 2**64 - 1)
+    U32.check(sender_id, 'sender_id')
+    U32.check(sequence, 'sequence')
+    U64.check(stamp_ns, 'stamp_ns')
     body = payload.to_bytes()
     if len(body) > MAX_PAYLOAD_BYTES:
         raise LengthError(len(body), f'<= {MAX_PAYLOAD_BYTES}', f'{message_type.name} payload')

@@ -2,7 +2,7 @@
 
 from hypothesis import strategies as st
 
-from hrm_msgs_py import rig_protocol as rp
+from hrm_msgs_py import protocol as rp
 
 u16 = st.integers(0, 0xFFFF)
 u32 = st.integers(0, 0xFFFFFFFF)

@@ -12,7 +12,7 @@ import rclpy
 from rclpy.node import Node
 from std_msgs.msg import UInt32MultiArray
 
-from hrm_msgs_py import rig_protocol as rp
+from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.conversions import segment_to_msg, topic_qos
 from hrm_msgs_py.mil1553 import Bus, BusSegment, StatusWord, bc_segment, rt_segment
 from hrm_msgs_py.topics import GROUND_BUS_TOPIC, JOINT_BUS_TOPIC
@@ -35,14 +35,12 @@ def main() -> int:
                 return 1
             time.sleep(0.05)
         command = rp.JointCommand(rp.JointMode.TRACK, 0.5, -0.25)
-        joint.publish(
-            segment_to_msg(bc_segment(rp.joint_command_word(3), rp.encode_joint_command(command)))
-        )
+        joint.publish(segment_to_msg(bc_segment(rp.joint_command_word(3), command.to_words())))
         joint.publish(segment_to_msg(rt_segment(StatusWord(3))))
         joint.publish(segment_to_msg(bc_segment(rp.joint_telemetry_word(4))))
         poll = bc_segment(rp.ground_command_word(True, rp.SA_GROUND_JOINT_STATE))
         state = rp.GroundJointState(7, 2, (0.1,) * 7, (0.0,) * 7)
-        answer = rt_segment(StatusWord(10), rp.encode_ground_joint_state(state))
+        answer = rt_segment(StatusWord(10), state.to_words())
         ground.publish(segment_to_msg(poll))
         corrupted = BusSegment('rt', (answer.words[0], answer.words[1] ^ 0x8, *answer.words[2:]))
         ground.publish(segment_to_msg(corrupted))

@@ -2,7 +2,7 @@
 
 import pytest
 
-from hrm_msgs_py import rig_protocol as rp
+from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.bus_monitor import BusMonitor, format_message
 from hrm_msgs_py.errors import EncodeRangeError, ParityError, SegmentOrderError
 from hrm_msgs_py.mil1553 import Bus, BusSegment, CommandWord, StatusWord, bc_segment, rt_segment
@@ -17,12 +17,7 @@ def _monitor():
 def test_command_and_answer_make_one_line():
     """BC->RT joint command then its status: one event with decoded values and the status."""
     monitor = _monitor()
-    assert (
-        monitor.on_segment(
-            bc_segment(rp.joint_command_word(3), rp.encode_joint_command(COMMAND)), 1.0
-        )
-        == []
-    )
+    assert monitor.on_segment(bc_segment(rp.joint_command_word(3), COMMAND.to_words()), 1.0) == []
     (event,) = monitor.on_segment(rt_segment(StatusWord(3)), 1.001)
     assert event.line == (
         '[joint A] t=1.000000 BC->RT RT03 R SA01 WC5 | status RT03 ok | '
@@ -39,7 +34,7 @@ def test_telemetry_poll_decoded_from_rt_data():
     telemetry = rp.JointTelemetry(1.0, 0.0, rp.JointFault.SPEED_LIMIT, 12)
     monitor.on_segment(bc_segment(rp.joint_telemetry_word(2)), 0.0)
     (event,) = monitor.on_segment(
-        rt_segment(StatusWord(2, service_request=True), rp.encode_joint_telemetry(telemetry)), 0.0
+        rt_segment(StatusWord(2, service_request=True), telemetry.to_words()), 0.0
     )
     assert event.decoded == telemetry
     assert 'status RT02 SR' in event.line and 'faults=SPEED_LIMIT' in event.line
@@ -61,14 +56,12 @@ def test_back_to_back_commands_pair_by_address_oldest_first():
     the RT that stays silent times out alone."""
     monitor = _monitor()
     telemetry = rp.JointTelemetry(0.5, 0.0)
-    monitor.on_segment(bc_segment(rp.joint_command_word(3), rp.encode_joint_command(COMMAND)), 0.0)
+    monitor.on_segment(bc_segment(rp.joint_command_word(3), COMMAND.to_words()), 0.0)
     monitor.on_segment(bc_segment(rp.joint_telemetry_word(3)), 0.0)
     monitor.on_segment(bc_segment(rp.joint_telemetry_word(4)), 0.0)
     (first,) = monitor.on_segment(rt_segment(StatusWord(3)), 0.001)
     assert first.decoded == COMMAND
-    (second,) = monitor.on_segment(
-        rt_segment(StatusWord(3), rp.encode_joint_telemetry(telemetry)), 0.002
-    )
+    (second,) = monitor.on_segment(rt_segment(StatusWord(3), telemetry.to_words()), 0.002)
     assert second.decoded == telemetry
     (silent,) = monitor.poll(0.2)
     assert 'RT04' in silent.line and silent.transfer.no_response
@@ -79,7 +72,7 @@ def test_bad_segments_give_errors_and_change_nothing():
     """A corrupted or unexpected segment is an error line; the open transfer stays open."""
     monitor = _monitor()
     monitor.on_segment(bc_segment(rp.joint_telemetry_word(2)), 0.0)
-    good = rt_segment(StatusWord(2), rp.encode_joint_telemetry(rp.JointTelemetry(0.0, 0.0)))
+    good = rt_segment(StatusWord(2), rp.JointTelemetry(0.0, 0.0).to_words())
     corrupted = BusSegment('rt', (good.words[0] ^ 1, *good.words[1:]))
     (event,) = monitor.on_segment(corrupted, 0.001)
     assert isinstance(event.error, ParityError) and 'ERROR in RT segment: ParityError' in (

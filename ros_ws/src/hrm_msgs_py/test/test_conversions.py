@@ -3,7 +3,7 @@
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
-from hrm_msgs_py import rig_protocol as rp
+from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.conversions import (
     datagram_from_msg,
     datagram_to_msg,
@@ -60,7 +60,7 @@ def test_segment_source_read_from_cdr_bytes():
     """The label read straight from serialized bytes matches the segment's source."""
     from rclpy.serialization import serialize_message
 
-    from hrm_msgs_py import rig_protocol as rp
+    from hrm_msgs_py import protocol as rp
     from hrm_msgs_py.conversions import segment_source_of_cdr, segment_to_msg
     from hrm_msgs_py.mil1553 import StatusWord, bc_segment, rt_segment
 

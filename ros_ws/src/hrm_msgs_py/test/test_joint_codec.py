@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hrm_msgs_py.errors import EncodeRangeError, WordCountMismatch, WordFormatError
-from hrm_msgs_py.joint_codec import (
+from hrm_msgs_py.protocol.joint_codec import (
     ANGLE_LSB_RAD,
     ANGLE_MAX_RAD,
     ANGLE_MIN_RAD,

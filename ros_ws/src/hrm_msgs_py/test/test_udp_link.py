@@ -9,7 +9,7 @@ from hrm_msgs_py_strategies import payloads
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hrm_msgs_py import rig_protocol as rp
+from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.errors import (
     CrcError,
     HeaderError,

@@ -10,25 +10,16 @@ import zlib
 
 import pytest
 
-from hrm_msgs_py import rig_protocol as rp
+from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.udp_link import decode_datagram, encode_datagram
-
-BUS_ENCODERS = {
-    'JointCommand': (rp.encode_joint_command, rp.decode_joint_command),
-    'JointTelemetry': (rp.encode_joint_telemetry, rp.decode_joint_telemetry),
-    'GroundJointCommands': (rp.encode_ground_joint_commands, rp.decode_ground_joint_commands),
-    'RigCommandMessage': (rp.encode_rig_command, rp.decode_rig_command),
-    'GroundJointState': (rp.encode_ground_joint_state, rp.decode_ground_joint_state),
-    'GroundHealth': (rp.encode_ground_health, rp.decode_ground_health),
-}
 
 
 def _encode_words(message):
-    return BUS_ENCODERS[type(message).__name__][0](message)
+    return message.to_words()
 
 
 def _decode_words(name, words):
-    return BUS_ENCODERS[name][1](words)
+    return getattr(rp, name).from_words(words)
 
 
 Q = (0.0, -math.pi, -2.39, 1.3, 0.43, 7.99, -8.0)
@@ -598,13 +589,21 @@ ERROR_GOLDEN = [
 ]
 
 
+BUS_DECODERS = {
+    'decode_joint_command': rp.JointCommand.from_words,
+    'decode_joint_telemetry': rp.JointTelemetry.from_words,
+    'decode_ground_joint_commands': rp.GroundJointCommands.from_words,
+    'decode_rig_command': rp.RigCommandMessage.from_words,
+    'decode_ground_joint_state': rp.GroundJointState.from_words,
+    'decode_ground_health': rp.GroundHealth.from_words,
+}
+
+
 def _call(name, arg):
     if name == 'decode_datagram':
         return decode_datagram(arg)
-    if name in BUS_ENCODERS:
-        return getattr(rp, name)(*arg)
-    if name.startswith('decode_') and name[7:] != 'payload' and name != 'decode_bus_message':
-        return getattr(rp, name)(arg)
+    if name in BUS_DECODERS:
+        return BUS_DECODERS[name](arg)
     return getattr(rp, name)(*arg)
 
 

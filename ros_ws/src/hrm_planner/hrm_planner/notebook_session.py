@@ -1,7 +1,7 @@
 """The simulation notebook's task session: operator commands, task state machine, closed loop.
 
 Pure Python (no rclpy): the notebook node feeds it datagram bytes and ticks, and sends what it
-returns. States (rig_protocol.TaskState):
+returns. States (protocol.TaskState):
 
     IDLE -> LOADING (TASK_CHUNKs assembled, scenario parsed, reference chosen in a worker)
          -> READY -> RUNNING <-> PAUSED -> SUCCEEDED | FAILED | STOPPED | ESTOPPED
@@ -65,7 +65,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hrm_msgs_py.errors import LinkError, ReplayError, TagError
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     OPERATOR_COMMAND_TYPES,
     Ack,
     EStop,

@@ -25,7 +25,7 @@ from visualization_msgs.msg import MarkerArray
 
 from hrm_console.console_node import OperatorConsoleNode
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     Ack,
     JointCommandSet,
     JointTelemetrySet,

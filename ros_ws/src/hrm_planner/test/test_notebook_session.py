@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from hrm_msgs_py.link_faults import LinkFaultConfig, LinkFaultInjector
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol import (
     Ack,
     EStop,
     Heartbeat,

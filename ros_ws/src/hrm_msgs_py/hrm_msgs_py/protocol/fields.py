@@ -1,0 +1,483 @@
+"""Field tables: each link message's layout written once, as data (after scapy's `fields_desc`).
+
+A message is a frozen dataclass whose fields are declared with `wire(...)`: name, wire type and,
+through the wire type, the range check. Everything else comes from that one table:
+
+- validation: building a message checks and normalises every field, in order (EncodeRangeError
+  naming the field), then the message's own `check` for rules across fields;
+- 1553B data words (`WordMessage.to_words` / `from_words`): fields in order, a value of two
+  words high word first; WordCountMismatch and WordFormatError on decode;
+- UDP payload bytes (`BytePayload.to_bytes` / `from_bytes`): the fixed fields as one
+  little-endian `struct`, then at most one variable tail (`Bytes`, `Text`) as the last field;
+  LengthError on a bad length, PayloadError for a decoded field its check refuses.
+
+Wire types (words on the 1553B links / struct codes on the UDP link):
+
+    Unsigned(bits)     1 word (16 bits)      B, H, I, Q   integer 0 .. 2**bits - 1
+    Enum(E, bits)      1 word                B, H         a member of E
+    Flags(F)           1 word                H            F of a u16
+    JointMask(bits)    1 word                B, H         bit j-1 = joint j, joints 1..JOINT_COUNT
+    Float64            -                     d            finite, optional bounds
+    Angle, Velocity    2 words (joint_codec) -            finite, within the codec's range
+    Vector(wire, n)    n times the element   n codes      n values, each checked as `name[i]`
+    Nested(message)    the message's words   -            a message of that class
+    Bytes, Text        -                     tail         bytes / u16 length + UTF-8
+
+Dispatch (which class a subaddress or a type code stands for) is kept by the subclasses: the
+buses in buses.py, the UDP type codes in udp.py. Pure Python (no rclpy).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import struct
+from collections.abc import Callable, Sequence
+from typing import Any, ClassVar, dataclass_transform
+
+from hrm_msgs_py.errors import (
+    EncodeRangeError,
+    LengthError,
+    PayloadError,
+    WordCountMismatch,
+    WordFormatError,
+)
+from hrm_msgs_py.protocol import joint_codec
+
+
+class Wire:
+    """A wire type: the check of a field's value and how the value travels on each link."""
+
+    words = 0
+    """Data words on a 1553B link (0: not carried on one)."""
+    codes = ''
+    """`struct` codes in a UDP payload's fixed part ('': not carried there)."""
+    items = 1
+    """Values the codes pack (more than one for a vector)."""
+
+    def check(self, value: Any, name: str) -> Any:
+        """The value to store (normalised), or EncodeRangeError naming `name`."""
+        raise NotImplementedError
+
+    def to_words(self, value: Any) -> list[int]:
+        """Data words of a checked value."""
+        raise TypeError(f'{type(self).__name__} is not carried in data words')
+
+    def from_words(self, words: Sequence[int], context: str, label: str) -> Any:
+        """Value from its data words (each 0..0xFFFF); WordFormatError naming `context` and
+        `label` for words that are no value of this type."""
+        raise TypeError(f'{type(self).__name__} is not carried in data words')
+
+    def to_struct(self, value: Any) -> tuple:
+        """Values for `struct.pack` of a checked value."""
+        return (value,)
+
+    def from_struct(self, items: tuple) -> Any:
+        """Value (unchecked: the message's constructor checks it) from unpacked items."""
+        return items[0]
+
+
+class Unsigned(Wire):
+    """An unsigned integer of `bits` bits, at least `minimum`."""
+
+    _CODES: ClassVar[dict[int, str]] = {8: 'B', 16: 'H', 32: 'I', 64: 'Q'}
+
+    def __init__(self, bits: int, minimum: int = 0) -> None:
+        self.maximum = 2**bits - 1
+        self.minimum = minimum
+        self.words = 1 if bits == 16 else 0
+        self.codes = self._CODES[bits]
+
+    def check(self, value: Any, name: str) -> int:
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int)
+            or not self.minimum <= value <= self.maximum
+        ):
+            raise EncodeRangeError(name, value, self.minimum, self.maximum)
+        return value
+
+    def to_words(self, value: int) -> list[int]:
+        return [value]
+
+    def from_words(self, words: Sequence[int], context: str, label: str) -> int:
+        return words[0]
+
+
+U8, U16, U32, U64 = Unsigned(8), Unsigned(16), Unsigned(32), Unsigned(64)
+
+
+class Enum(Wire):
+    """A member of an IntEnum, carried as its integer value."""
+
+    def __init__(self, enum_type: type[enum.IntEnum], bits: int = 16) -> None:
+        self.enum_type = enum_type
+        self.words = 1 if bits == 16 else 0
+        self.codes = Unsigned._CODES[bits]
+
+    def check(self, value: Any, name: str) -> enum.IntEnum:
+        try:
+            return self.enum_type(value)
+        except ValueError:
+            raise EncodeRangeError(name, value, min(self.enum_type), max(self.enum_type)) from None
+
+    def to_words(self, value: enum.IntEnum) -> list[int]:
+        return [int(value)]
+
+    def from_words(self, words: Sequence[int], context: str, label: str) -> enum.IntEnum:
+        try:
+            return self.enum_type(words[0])
+        except ValueError:
+            where = context if context.endswith(label) else f'{context} {label}'
+            raise WordFormatError(words[0], f'{where}: not a {self.enum_type.__name__}') from None
+
+    def to_struct(self, value: enum.IntEnum) -> tuple:
+        return (int(value),)
+
+
+class Flags(Wire):
+    """An IntFlag of 16 bits (bits the type does not name are kept)."""
+
+    words = 1
+    codes = 'H'
+
+    def __init__(self, flag_type: type[enum.IntFlag]) -> None:
+        self.flag_type = flag_type
+
+    def check(self, value: Any, name: str) -> enum.IntFlag:
+        return self.flag_type(U16.check(int(value), name))
+
+    def to_words(self, value: enum.IntFlag) -> list[int]:
+        return [int(value)]
+
+    def from_words(self, words: Sequence[int], context: str, label: str) -> enum.IntFlag:
+        return self.flag_type(words[0])
+
+    def to_struct(self, value: enum.IntFlag) -> tuple:
+        return (int(value),)
+
+
+class JointMask(Wire):
+    """A bit mask of joints in a `bits`-bit field: bit j-1 = joint j, for joints 1..`joints`."""
+
+    def __init__(self, joints: int, bits: int = 16) -> None:
+        self.joints = joints
+        self.maximum = 2**joints - 1
+        self.words = 1 if bits == 16 else 0
+        self.codes = Unsigned._CODES[bits]
+
+    def check(self, value: Any, name: str) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= self.maximum:
+            raise EncodeRangeError(name, value, 0, self.maximum)
+        return value
+
+    def to_words(self, value: int) -> list[int]:
+        return [value]
+
+    def from_words(self, words: Sequence[int], context: str, label: str) -> int:
+        if words[0] > self.maximum:
+            raise WordFormatError(words[0], f'{context}: {label} beyond joint {self.joints}')
+        return words[0]
+
+
+def finite(value: Any, name: str) -> float:
+    """`value` as a float; EncodeRangeError unless it is a finite int or float (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise EncodeRangeError(name, value, '-inf', 'inf (finite)')
+    return float(value)
+
+
+class Float64(Wire):
+    """A finite IEEE 754 double, within [minimum, maximum] when bounds are given."""
+
+    codes = 'd'
+
+    def __init__(self, minimum: float = -math.inf, maximum: float = math.inf) -> None:
+        self.minimum = minimum
+        self.maximum = maximum
+
+    def check(self, value: Any, name: str) -> float:
+        value = finite(value, name)
+        if not self.minimum <= value <= self.maximum:
+            raise EncodeRangeError(name, value, self.minimum, self.maximum)
+        return value
+
+
+F64 = Float64()
+
+
+class JointWords(Wire):
+    """A joint quantity as a scaled 32-bit integer in two data words (see joint_codec)."""
+
+    words = 2
+
+    def __init__(
+        self,
+        encode: Callable[[float], tuple[int, int]],
+        decode: Callable[[Sequence[int]], float],
+    ) -> None:
+        self.encode = encode
+        self.decode = decode
+
+    def check(self, value: Any, name: str) -> float:
+        value = finite(value, name)
+        self.encode(value)
+        return value
+
+    def to_words(self, value: float) -> list[int]:
+        return list(self.encode(value))
+
+    def from_words(self, words: Sequence[int], context: str, label: str) -> float:
+        return self.decode(words)
+
+
+Angle = JointWords(joint_codec.encode_angle_rad, joint_codec.decode_angle_rad)
+Velocity = JointWords(joint_codec.encode_velocity_rad_s, joint_codec.decode_velocity_rad_s)
+
+
+class Vector(Wire):
+    """`count` values of one wire type, as a tuple."""
+
+    def __init__(self, element: Wire, count: int) -> None:
+        self.element = element
+        self.count = count
+        self.words = element.words * count
+        self.codes = f'{count}{element.codes}' if element.codes else ''
+        self.items = count
+
+    def check(self, value: Any, name: str) -> tuple:
+        values = tuple(value)
+        if len(values) != self.count:
+            raise EncodeRangeError(f'len({name})', len(values), self.count, self.count)
+        return tuple(self.element.check(v, f'{name}[{i}]') for i, v in enumerate(values))
+
+    def to_words(self, value: tuple) -> list[int]:
+        return [word for item in value for word in self.element.to_words(item)]
+
+    def from_words(self, words: Sequence[int], context: str, label: str) -> tuple:
+        size = self.element.words
+        return tuple(
+            self.element.from_words(words[i * size : (i + 1) * size], context, label)
+            for i in range(self.count)
+        )
+
+    def to_struct(self, value: tuple) -> tuple:
+        return tuple(item for v in value for item in self.element.to_struct(v))
+
+    def from_struct(self, items: tuple) -> tuple:
+        return tuple(items)
+
+
+class Nested(Wire):
+    """A WordMessage inside another (its words in place)."""
+
+    def __init__(self, message_type: type[WordMessage]) -> None:
+        self.message_type = message_type
+        self.words = message_type.WORDS
+
+    def check(self, value: Any, name: str) -> WordMessage:
+        if not isinstance(value, self.message_type):
+            kind = self.message_type.__name__
+            raise EncodeRangeError(name, value, kind, kind)
+        return value
+
+    def to_words(self, value: WordMessage) -> list[int]:
+        return value.to_words()
+
+    def from_words(self, words: Sequence[int], context: str, label: str) -> WordMessage:
+        return self.message_type._from_checked_words(words)
+
+
+class Tail(Wire):
+    """The variable last field of a UDP payload (not part of the fixed `struct`)."""
+
+    def pack(self, value: Any) -> bytes:
+        """Bytes of a checked value."""
+        raise NotImplementedError
+
+    def unpack(self, data: bytes, offset: int, type_name: str, field: str) -> Any:
+        """Value from the payload bytes from `offset` to the end (LengthError, PayloadError)."""
+        raise NotImplementedError
+
+
+class _Bytes(Tail):
+    """The rest of the payload, as bytes."""
+
+    def check(self, value: Any, name: str) -> bytes:
+        if not isinstance(value, bytes):
+            raise EncodeRangeError(name, type(value).__name__, 'bytes', 'bytes')
+        return value
+
+    def pack(self, value: bytes) -> bytes:
+        return value
+
+    def unpack(self, data: bytes, offset: int, type_name: str, field: str) -> bytes:
+        return bytes(data[offset:])
+
+
+class _Text(Tail):
+    """A u16 length then that many bytes of UTF-8, ending the payload exactly."""
+
+    _LENGTH = struct.Struct('<H')
+
+    def check(self, value: Any, name: str) -> str:
+        if not isinstance(value, str):
+            raise EncodeRangeError(name, value, 'str', 'str')
+        return value
+
+    def pack(self, value: str) -> bytes:
+        raw = value.encode('utf-8')
+        if len(raw) > 0xFFFF:
+            raise EncodeRangeError('text bytes', len(raw), 0, 0xFFFF)
+        return self._LENGTH.pack(len(raw)) + raw
+
+    def unpack(self, data: bytes, offset: int, type_name: str, field: str) -> str:
+        start = offset + self._LENGTH.size
+        if len(data) < start:
+            raise LengthError(len(data), f'>= {start}', f'{type_name} payload')
+        (length,) = self._LENGTH.unpack_from(data, offset)
+        raw = data[start:]
+        if len(raw) != length:
+            raise LengthError(len(data), f'{start + length}', f'{type_name} payload')
+        try:
+            return raw.decode('utf-8')
+        except UnicodeDecodeError as error:
+            raise PayloadError(type_name, field, raw, f'not UTF-8: {error}') from None
+
+
+Bytes, Text = _Bytes(), _Text()
+
+
+@dataclasses.dataclass(frozen=True)
+class Field:
+    """One row of a message's table: name, wire type and the label errors use."""
+
+    name: str
+    wire: Wire
+    label: str
+
+
+def wire(wire_type: Wire, *, default: Any = dataclasses.MISSING, label: str = '') -> Any:
+    """Declare a message field: its wire type, default and label (default: the name, with
+    spaces) for decode errors."""
+    return dataclasses.field(default=default, metadata={'wire': wire_type, 'label': label})
+
+
+@dataclass_transform(frozen_default=True, field_specifiers=(wire,))
+class Layout:
+    """Base of a message: subclasses are frozen dataclasses whose fields are the table."""
+
+    FIELDS: ClassVar[tuple[Field, ...]] = ()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        dataclasses.dataclass(frozen=True)(cls)
+        rows = []
+        for item in dataclasses.fields(cls):
+            if 'wire' not in item.metadata:
+                raise TypeError(f'{cls.__name__}.{item.name} is not declared with wire()')
+            label = item.metadata['label'] or item.name.replace('_', ' ')
+            rows.append(Field(item.name, item.metadata['wire'], label))
+        cls.FIELDS = tuple(rows)
+
+    def __post_init__(self) -> None:
+        for field in self.FIELDS:
+            value = field.wire.check(getattr(self, field.name), field.name)
+            object.__setattr__(self, field.name, value)
+        self.check()
+
+    def check(self) -> None:
+        """Rules across fields, after each field's own check (EncodeRangeError)."""
+
+
+class WordMessage(Layout):
+    """A message in 1553B data words; `NAME` ('joint command') names it in errors."""
+
+    NAME: ClassVar[str] = ''
+    WORDS: ClassVar[int] = 0
+
+    def __init_subclass__(cls, *, name: str = '', **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.NAME = name or cls.NAME
+        for field in cls.FIELDS:
+            if not field.wire.words:
+                raise TypeError(f'{cls.__name__}.{field.name} is not carried in data words')
+        cls.WORDS = sum(field.wire.words for field in cls.FIELDS)
+
+    def to_words(self) -> list[int]:
+        """The data words, fields in table order."""
+        return [word for f in self.FIELDS for word in f.wire.to_words(getattr(self, f.name))]
+
+    @classmethod
+    def from_words(cls, words: Sequence[int]) -> WordMessage:
+        """Message from exactly WORDS data words (WordCountMismatch, WordFormatError)."""
+        words = tuple(words)
+        if len(words) != cls.WORDS:
+            raise WordCountMismatch(cls.WORDS, len(words), cls.NAME)
+        for word in words:
+            if isinstance(word, bool) or not isinstance(word, int) or not 0 <= word <= 0xFFFF:
+                raise WordFormatError(word, f'{cls.NAME}: data word value must be 0..0xFFFF')
+        return cls._from_checked_words(words)
+
+    @classmethod
+    def _from_checked_words(cls, words: Sequence[int]) -> WordMessage:
+        values, offset = [], 0
+        for field in cls.FIELDS:
+            end = offset + field.wire.words
+            values.append(field.wire.from_words(words[offset:end], cls.NAME, field.label))
+            offset = end
+        return cls(*values)
+
+
+class BytePayload(Layout):
+    """A payload in bytes: the fixed fields as one little-endian struct, then an optional tail.
+    `NAME` ('START') names it in errors."""
+
+    NAME: ClassVar[str] = ''
+    HEAD: ClassVar[struct.Struct] = struct.Struct('<')
+    """The fixed part (every field but a tail)."""
+
+    def __init_subclass__(cls, *, name: str = '', **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.NAME = name or cls.NAME
+        for field in cls._head():
+            if not field.wire.codes:
+                raise TypeError(f'{cls.__name__}.{field.name} is not carried in a payload head')
+        cls.HEAD = struct.Struct('<' + ''.join(field.wire.codes for field in cls._head()))
+
+    @classmethod
+    def _head(cls) -> tuple[Field, ...]:
+        return cls.FIELDS[:-1] if cls._tail() else cls.FIELDS
+
+    @classmethod
+    def _tail(cls) -> Field | None:
+        last = cls.FIELDS[-1] if cls.FIELDS else None
+        return last if last is not None and isinstance(last.wire, Tail) else None
+
+    def to_bytes(self) -> bytes:
+        """Payload bytes: the fixed fields packed in table order, then the tail."""
+        items = [item for f in self._head() for item in f.wire.to_struct(getattr(self, f.name))]
+        data = self.HEAD.pack(*items)
+        tail = self._tail()
+        return data if tail is None else data + tail.wire.pack(getattr(self, tail.name))
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> BytePayload:
+        """Decode; LengthError on a bad length, PayloadError for a value a field refuses."""
+        data = bytes(data)
+        tail, size = cls._tail(), cls.HEAD.size
+        if tail is None and len(data) != size:
+            raise LengthError(len(data), f'{size}', f'{cls.NAME} payload')
+        if tail is not None and len(data) < size:
+            raise LengthError(len(data), f'>= {size}', f'{cls.NAME} payload')
+        items, values = cls.HEAD.unpack_from(data), []
+        for field in cls._head():
+            values.append(field.wire.from_struct(items[: field.wire.items]))
+            items = items[field.wire.items :]
+        if tail is not None:
+            values.append(tail.wire.unpack(data, size, cls.NAME, tail.name))
+        try:
+            return cls(*values)
+        except EncodeRangeError as error:
+            raise PayloadError(cls.NAME, error.name, error.value, str(error)) from None
