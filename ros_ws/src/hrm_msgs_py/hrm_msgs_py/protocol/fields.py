@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import itertools
 import math
 import struct
 from collections.abc import Callable, Sequence
@@ -60,7 +61,7 @@ class Wire:
         """The value to store (normalised), or EncodeRangeError naming `name`."""
         raise NotImplementedError
 
-    def to_words(self, value: Any) -> list[int]:
+    def to_words(self, value: Any) -> Sequence[int]:
         """Data words of a checked value."""
         raise TypeError(f'{type(self).__name__} is not carried in data words')
 
@@ -181,9 +182,12 @@ class JointMask(Wire):
         return words[0]
 
 
+_NUMBERS = (int, float)
+
+
 def finite(value: Any, name: str) -> float:
     """`value` as a float; EncodeRangeError unless it is a finite int or float (not a bool)."""
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, _NUMBERS) or not math.isfinite(value):
         raise EncodeRangeError(name, value, '-inf', 'inf (finite)')
     return float(value)
 
@@ -225,8 +229,8 @@ class JointWords(Wire):
         self.encode(value)
         return value
 
-    def to_words(self, value: float) -> list[int]:
-        return list(self.encode(value))
+    def to_words(self, value: float) -> tuple[int, int]:
+        return self.encode(value)
 
     def from_words(self, words: Sequence[int], context: str, label: str) -> float:
         return self.decode(words)
@@ -245,24 +249,31 @@ class Vector(Wire):
         self.words = element.words * count
         self.codes = f'{count}{element.codes}' if element.codes else ''
         self.items = count
+        size = element.words
+        self._slices = tuple(slice(i * size, (i + 1) * size) for i in range(count))
+        self._plain = type(element).to_struct is Wire.to_struct
 
     def check(self, value: Any, name: str) -> tuple:
         values = tuple(value)
         if len(values) != self.count:
             raise EncodeRangeError(f'len({name})', len(values), self.count, self.count)
-        return tuple(self.element.check(v, f'{name}[{i}]') for i, v in enumerate(values))
+        check = self.element.check
+        return tuple([check(v, f'{name}[{i}]') for i, v in enumerate(values)])
 
     def to_words(self, value: tuple) -> list[int]:
-        return [word for item in value for word in self.element.to_words(item)]
+        words: list[int] = []
+        encode = self.element.to_words
+        for item in value:
+            words.extend(encode(item))
+        return words
 
     def from_words(self, words: Sequence[int], context: str, label: str) -> tuple:
-        size = self.element.words
-        return tuple(
-            self.element.from_words(words[i * size : (i + 1) * size], context, label)
-            for i in range(self.count)
-        )
+        decode = self.element.from_words
+        return tuple([decode(words[part], context, label) for part in self._slices])
 
     def to_struct(self, value: tuple) -> tuple:
+        if self._plain:
+            return tuple(value)
         return tuple(item for v in value for item in self.element.to_struct(v))
 
     def from_struct(self, items: tuple) -> tuple:
@@ -369,6 +380,7 @@ class Layout:
     """Base of a message: subclasses are frozen dataclasses whose fields are the table."""
 
     FIELDS: ClassVar[tuple[Field, ...]] = ()
+    _CHECKS: ClassVar[tuple[tuple[str, Callable[[Any, str], Any]], ...]] = ()
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -380,11 +392,12 @@ class Layout:
             label = item.metadata['label'] or item.name.replace('_', ' ')
             rows.append(Field(item.name, item.metadata['wire'], label))
         cls.FIELDS = tuple(rows)
+        cls._CHECKS = tuple((row.name, row.wire.check) for row in rows)
 
     def __post_init__(self) -> None:
-        for field in self.FIELDS:
-            value = field.wire.check(getattr(self, field.name), field.name)
-            object.__setattr__(self, field.name, value)
+        values = self.__dict__
+        for name, check in self._CHECKS:
+            values[name] = check(values[name], name)
         self.check()
 
     def check(self) -> None:
@@ -396,6 +409,8 @@ class WordMessage(Layout):
 
     NAME: ClassVar[str] = ''
     WORDS: ClassVar[int] = 0
+    _ENCODE: ClassVar[tuple] = ()
+    _DECODE: ClassVar[tuple] = ()
 
     def __init_subclass__(cls, *, name: str = '', **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -404,10 +419,20 @@ class WordMessage(Layout):
             if not field.wire.words:
                 raise TypeError(f'{cls.__name__}.{field.name} is not carried in data words')
         cls.WORDS = sum(field.wire.words for field in cls.FIELDS)
+        cls._ENCODE = tuple((field.name, field.wire.to_words) for field in cls.FIELDS)
+        ends = list(itertools.accumulate(field.wire.words for field in cls.FIELDS))
+        cls._DECODE = tuple(
+            (slice(end - field.wire.words, end), field.wire.from_words, field.label)
+            for field, end in zip(cls.FIELDS, ends, strict=True)
+        )
 
     def to_words(self) -> list[int]:
         """The data words, fields in table order."""
-        return [word for f in self.FIELDS for word in f.wire.to_words(getattr(self, f.name))]
+        words: list[int] = []
+        values = self.__dict__
+        for name, encode in self._ENCODE:
+            words.extend(encode(values[name]))
+        return words
 
     @classmethod
     def from_words(cls, words: Sequence[int]) -> WordMessage:
@@ -422,12 +447,8 @@ class WordMessage(Layout):
 
     @classmethod
     def _from_checked_words(cls, words: Sequence[int]) -> WordMessage:
-        values, offset = [], 0
-        for field in cls.FIELDS:
-            end = offset + field.wire.words
-            values.append(field.wire.from_words(words[offset:end], cls.NAME, field.label))
-            offset = end
-        return cls(*values)
+        name = cls.NAME
+        return cls(*[decode(words[part], name, label) for part, decode, label in cls._DECODE])
 
 
 class BytePayload(Layout):
@@ -437,6 +458,8 @@ class BytePayload(Layout):
     NAME: ClassVar[str] = ''
     HEAD: ClassVar[struct.Struct] = struct.Struct('<')
     """The fixed part (every field but a tail)."""
+    _PACK: ClassVar[tuple] = ()
+    _UNPACK: ClassVar[tuple] = ()
 
     def __init_subclass__(cls, *, name: str = '', **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -444,7 +467,14 @@ class BytePayload(Layout):
         for field in cls._head():
             if not field.wire.codes:
                 raise TypeError(f'{cls.__name__}.{field.name} is not carried in a payload head')
-        cls.HEAD = struct.Struct('<' + ''.join(field.wire.codes for field in cls._head()))
+        head = cls._head()
+        cls.HEAD = struct.Struct('<' + ''.join(field.wire.codes for field in head))
+        cls._PACK = tuple((field.name, field.wire.to_struct) for field in head)
+        ends = list(itertools.accumulate(field.wire.items for field in head))
+        cls._UNPACK = tuple(
+            (slice(end - field.wire.items, end), field.wire.from_struct)
+            for field, end in zip(head, ends, strict=True)
+        )
 
     @classmethod
     def _head(cls) -> tuple[Field, ...]:
@@ -457,7 +487,10 @@ class BytePayload(Layout):
 
     def to_bytes(self) -> bytes:
         """Payload bytes: the fixed fields packed in table order, then the tail."""
-        items = [item for f in self._head() for item in f.wire.to_struct(getattr(self, f.name))]
+        items: list[Any] = []
+        values = self.__dict__
+        for name, to_struct in self._PACK:
+            items.extend(to_struct(values[name]))
         data = self.HEAD.pack(*items)
         tail = self._tail()
         return data if tail is None else data + tail.wire.pack(getattr(self, tail.name))
@@ -471,10 +504,8 @@ class BytePayload(Layout):
             raise LengthError(len(data), f'{size}', f'{cls.NAME} payload')
         if tail is not None and len(data) < size:
             raise LengthError(len(data), f'>= {size}', f'{cls.NAME} payload')
-        items, values = cls.HEAD.unpack_from(data), []
-        for field in cls._head():
-            values.append(field.wire.from_struct(items[: field.wire.items]))
-            items = items[field.wire.items :]
+        items = cls.HEAD.unpack_from(data)
+        values = [from_struct(items[part]) for part, from_struct in cls._UNPACK]
         if tail is not None:
             values.append(tail.wire.unpack(data, size, cls.NAME, tail.name))
         try:
