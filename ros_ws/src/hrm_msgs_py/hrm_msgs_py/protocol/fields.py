@@ -80,17 +80,16 @@ class Wire:
 
 
 class Unsigned(Wire):
-    """An unsigned integer of `bits` bits, at least `minimum`."""
+    """An integer of `bits` bits within [minimum, maximum] (default: all of them), in one data
+    word (16 bits) or one struct code; the base of the other integer types."""
 
-    _CODES: ClassVar[dict[int, str]] = {8: 'B', 16: 'H', 32: 'I', 64: 'Q'}
-
-    def __init__(self, bits: int, minimum: int = 0) -> None:
-        self.maximum = 2**bits - 1
+    def __init__(self, bits: int, minimum: int = 0, maximum: int | None = None) -> None:
         self.minimum = minimum
+        self.maximum = 2**bits - 1 if maximum is None else maximum
         self.words = 1 if bits == 16 else 0
-        self.codes = self._CODES[bits]
+        self.codes = {8: 'B', 16: 'H', 32: 'I', 64: 'Q'}[bits]
 
-    def check(self, value: Any, name: str) -> int:
+    def check(self, value: Any, name: str) -> Any:
         if (
             isinstance(value, bool)
             or not isinstance(value, int)
@@ -99,32 +98,28 @@ class Unsigned(Wire):
             raise EncodeRangeError(name, value, self.minimum, self.maximum)
         return value
 
-    def to_words(self, value: int) -> list[int]:
-        return [value]
+    def to_words(self, value: int) -> tuple[int]:
+        return (int(value),)
 
-    def from_words(self, words: Sequence[int], context: str, label: str) -> int:
+    def from_words(self, words: Sequence[int], context: str, label: str) -> Any:
         return words[0]
 
 
 U8, U16, U32, U64 = Unsigned(8), Unsigned(16), Unsigned(32), Unsigned(64)
 
 
-class Enum(Wire):
+class Enum(Unsigned):
     """A member of an IntEnum, carried as its integer value."""
 
     def __init__(self, enum_type: type[enum.IntEnum], bits: int = 16) -> None:
+        super().__init__(bits)
         self.enum_type = enum_type
-        self.words = 1 if bits == 16 else 0
-        self.codes = Unsigned._CODES[bits]
 
     def check(self, value: Any, name: str) -> enum.IntEnum:
         try:
             return self.enum_type(value)
         except ValueError:
             raise EncodeRangeError(name, value, min(self.enum_type), max(self.enum_type)) from None
-
-    def to_words(self, value: enum.IntEnum) -> list[int]:
-        return [int(value)]
 
     def from_words(self, words: Sequence[int], context: str, label: str) -> enum.IntEnum:
         try:
@@ -133,48 +128,27 @@ class Enum(Wire):
             where = context if context.endswith(label) else f'{context} {label}'
             raise WordFormatError(words[0], f'{where}: not a {self.enum_type.__name__}') from None
 
-    def to_struct(self, value: enum.IntEnum) -> tuple:
-        return (int(value),)
 
-
-class Flags(Wire):
+class Flags(Unsigned):
     """An IntFlag of 16 bits (bits the type does not name are kept)."""
 
-    words = 1
-    codes = 'H'
-
     def __init__(self, flag_type: type[enum.IntFlag]) -> None:
+        super().__init__(16)
         self.flag_type = flag_type
 
     def check(self, value: Any, name: str) -> enum.IntFlag:
-        return self.flag_type(U16.check(int(value), name))
-
-    def to_words(self, value: enum.IntFlag) -> list[int]:
-        return [int(value)]
+        return self.flag_type(super().check(int(value), name))
 
     def from_words(self, words: Sequence[int], context: str, label: str) -> enum.IntFlag:
         return self.flag_type(words[0])
 
-    def to_struct(self, value: enum.IntFlag) -> tuple:
-        return (int(value),)
 
-
-class JointMask(Wire):
+class JointMask(Unsigned):
     """A bit mask of joints in a `bits`-bit field: bit j-1 = joint j, for joints 1..`joints`."""
 
     def __init__(self, joints: int, bits: int = 16) -> None:
+        super().__init__(bits, maximum=2**joints - 1)
         self.joints = joints
-        self.maximum = 2**joints - 1
-        self.words = 1 if bits == 16 else 0
-        self.codes = Unsigned._CODES[bits]
-
-    def check(self, value: Any, name: str) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= self.maximum:
-            raise EncodeRangeError(name, value, 0, self.maximum)
-        return value
-
-    def to_words(self, value: int) -> list[int]:
-        return [value]
 
     def from_words(self, words: Sequence[int], context: str, label: str) -> int:
         if words[0] > self.maximum:
@@ -251,7 +225,6 @@ class Vector(Wire):
         self.items = count
         size = element.words
         self._slices = tuple(slice(i * size, (i + 1) * size) for i in range(count))
-        self._plain = type(element).to_struct is Wire.to_struct
 
     def check(self, value: Any, name: str) -> tuple:
         values = tuple(value)
@@ -272,9 +245,7 @@ class Vector(Wire):
         return tuple([decode(words[part], context, label) for part in self._slices])
 
     def to_struct(self, value: tuple) -> tuple:
-        if self._plain:
-            return tuple(value)
-        return tuple(item for v in value for item in self.element.to_struct(v))
+        return value
 
     def from_struct(self, items: tuple) -> tuple:
         return tuple(items)

@@ -1,18 +1,10 @@
 """Ground bus messages: ground inspection = BC, central controller = RT
-`topics.CENTRAL_CONTROLLER_GROUND_RT_ADDRESS`.
-
-    SA 1 receive  GroundJointCommands  30 words: sequence, 7 positions (14), 7 velocities (14),
-                                                 isolated-joints bit mask
-    SA 2 receive  RigCommandMessage     2 words: command (hold/run/e-stop), sequence
-    SA 3 transmit GroundJointState     30 words: frame counter, applied command sequence,
-                                                 7 positions (14), 7 velocities (14)
-    SA 4 transmit GroundHealth         17 words: rig state, 7 joint fault words (OFFLINE set by
-                                                 the central controller), joints-online bit
-                                                 mask, 4 counters for each of bus A and B
+`topics.CENTRAL_CONTROLLER_GROUND_RT_ADDRESS`; SA 1 and 2 receive, SA 3 and 4 transmit.
 
 Bit masks of joints: bit j-1 = joint j (0..127). The isolated mask names the joints the notebook
 has given up (locked after a failure): the central controller holds them and no longer faults
-the rig for them. Counters and sequences are u16 (senders saturate counters with
+the rig for them. In GroundHealth the central controller adds OFFLINE to the fault word of a
+joint it declared offline. Counters and sequences are u16 (senders saturate counters with
 `saturate_u16`; sequences wrap). The telemetry of all joints does not fit in one 32-word message
 with its health data, hence the split over SA 3 and SA 4.
 """

@@ -1,10 +1,5 @@
 """Joint bus messages: central controller = BC, joint controller of joint i = RT
-`topics.JOINT_RT_ADDRESS[i]`.
-
-    SA 1 receive  (BC->RT) JointCommand    5 words: mode, position (2), velocity (2)
-    SA 2 transmit (RT->BC) JointTelemetry  6 words: position (2), velocity (2), faults,
-                                                    sample time
-
+`topics.JOINT_RT_ADDRESS[i]`; SA 1 receive (the command), SA 2 transmit (the telemetry).
 Angles and velocities use joint_codec (two words each).
 """
 

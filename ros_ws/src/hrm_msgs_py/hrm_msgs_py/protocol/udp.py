@@ -1,26 +1,11 @@
-"""UDP payloads: one class per datagram type, each declaring its type code once.
+"""UDP payloads: one class per datagram type, its fields in wire order (little-endian).
 
-    code  type             fields (little-endian)                                  tagged
-    1     TASK_CHUNK       task id u32, index u16, count u16, scenario YAML bytes   yes
-    2-5   START PAUSE      task id u32                                              yes
-          RESUME STOP
-    6     ESTOP            (empty)                                                  yes
-    7     OBSTACLE_UPDATE  task id u32, index u16, position 3 f64, velocity 3 f64   yes
-    8     ACK              sequence u32, acked type u8                              no
-    9     NAK              sequence u32, refused type u8, reason (u16 + UTF-8)      no
-    10    JOINT_COMMAND    sim time f64, 7 positions f64, 7 velocities f64, mask u8 no
-    11    JOINT_TELEMETRY  sim time f64, 7 positions, 7 velocities, 7 faults u16,   no
-                           rig state u8
-    12    STATUS           task id u32, state u8, progress, clearance, error f64,   no
-                           fault (u16 + UTF-8)
-    13    HEARTBEAT        task id u32                                              yes
-
-`MessageType`, `PAYLOAD_CLASSES` and `OPERATOR_COMMAND_TYPES` are built from the classes'
-declarations (`code`, `name`, `operator_command`); the datagram framing is in udp_link. Operator
-commands must carry the HMAC tag. HEARTBEAT is one of them (signed and replay-guarded like the
-others): `console run` sends it for its task every `heartbeat_period_s` from START to the end,
-and the notebook's deadman pauses the task when they stop (notebook_session); it is not ACKed, a
-refused one is NAKed.
+Each class declares its type `code`, its `name` and whether it is an operator command (which
+must carry the HMAC tag); `MessageType`, `PAYLOAD_CLASSES` and `OPERATOR_COMMAND_TYPES` are built
+from those declarations. The datagram framing is in udp_link. HEARTBEAT is an operator command
+(signed and replay-guarded like the others): `console run` sends it for its task every
+`heartbeat_period_s` from START to the end, and the notebook's deadman pauses the task when they
+stop (notebook_session); it is not ACKed, a refused one is NAKed.
 """
 
 from __future__ import annotations
