@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.joint_bus_watch import track_commands
 from hrm_msgs_py.mil1553 import BusSegment
-from hrm_msgs_py.protocol import JointCommandSet
+from hrm_msgs_py.protocol.udp import JointCommandSet
 from hrm_msgs_py.topics import JOINT_COUNT
 from hrm_msgs_py.udp_link import decode_datagram
 

@@ -60,9 +60,9 @@ from hrm_bringup.process_group import ChildSpec, ProcessGroup
 from hrm_ground_inspection.cdr_canonical import canonical_cdr
 from hrm_ground_inspection.relay import GroundInspectionRelay, RelayConfig, RelayStep
 from hrm_msgs_py import carrier, mil1553
-from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.errors import KeyFileError, LinkError
-from hrm_msgs_py.protocol import OPERATOR_COMMAND_TYPES, PAYLOAD_CLASSES, MessageType, joint_codec
+from hrm_msgs_py.protocol import buses, ground_bus, joint_bus, joint_codec, states, udp
+from hrm_msgs_py.protocol.udp import OPERATOR_COMMAND_TYPES, PAYLOAD_CLASSES, MessageType
 from hrm_msgs_py.udp_link import (
     CRC_BYTES,
     FLAG_HMAC,
@@ -144,14 +144,14 @@ def _tag(key: bytes, body: bytes) -> bytes:
     return hmac.new(key, body, hashlib.sha256).digest()
 
 
-def _command(message_type: MessageType, task_id: int, rng: random.Random) -> rp.Payload:
+def _command(message_type: MessageType, task_id: int, rng: random.Random) -> udp.Payload:
     """A command of `message_type` for task `task_id` (random obstacle motion, chunk bytes)."""
     if message_type is MessageType.TASK_CHUNK:
-        return rp.TaskChunk(task_id, 0, 1, rng.randbytes(rng.randrange(1, 200)))
+        return udp.TaskChunk(task_id, 0, 1, rng.randbytes(rng.randrange(1, 200)))
     if message_type is MessageType.ESTOP:
-        return rp.EStop()
+        return udp.EStop()
     if message_type is MessageType.OBSTACLE_UPDATE:
-        return rp.ObstacleUpdate(
+        return udp.ObstacleUpdate(
             task_id,
             0,
             tuple(rng.uniform(-2, 2) for _ in range(3)),
@@ -168,12 +168,12 @@ class AttackKind:
     fault: str
     counter: str  # the SessionCounters field that must count each datagram
     answered: bool  # answered with a NAK (else dropped without a reply)
-    build: Callable[[random.Random, rp.Payload, int, int, int], bytes] | None
+    build: Callable[[random.Random, udp.Payload, int, int, int], bytes] | None
     # build(rng, payload, sender_id, sequence, stamp_ns); None: replay the captured datagrams
 
 
 def _forged(
-    rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int, stamp_ns: int
+    rng: random.Random, payload: udp.Payload, sender_id: int, sequence: int, stamp_ns: int
 ) -> bytes:
     signed = encode_datagram(
         payload, sender_id=sender_id, sequence=sequence, stamp_ns=stamp_ns, key=OPERATOR_KEY
@@ -186,7 +186,7 @@ def _forged(
 
 
 def _wrong_key(
-    rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int, stamp_ns: int
+    rng: random.Random, payload: udp.Payload, sender_id: int, sequence: int, stamp_ns: int
 ) -> bytes:
     return encode_datagram(
         payload, sender_id=sender_id, sequence=sequence, stamp_ns=stamp_ns, key=WRONG_KEY
@@ -194,7 +194,7 @@ def _wrong_key(
 
 
 def _truncated(
-    rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int, stamp_ns: int
+    rng: random.Random, payload: udp.Payload, sender_id: int, sequence: int, stamp_ns: int
 ) -> bytes:
     """A correctly signed datagram cut short; every other one with a CRC recomputed over the
     shorter bytes, so the length checks and not the CRC must refuse it."""
@@ -207,7 +207,7 @@ def _truncated(
 
 
 def _oversized(
-    rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int, stamp_ns: int
+    rng: random.Random, payload: udp.Payload, sender_id: int, sequence: int, stamp_ns: int
 ) -> bytes:
     """Longer than 1472 bytes and otherwise perfect: the payload padded, its length field, HMAC
     tag and CRC all consistent."""
@@ -274,15 +274,19 @@ class _IdealRig:
         self.writer = DatagramWriter(sender_id=RIG_SENDER_ID)
 
     def telemetry(self, now_s: float) -> bytes:
-        payload = rp.JointTelemetrySet(
-            now_s, tuple(self.q_rad), (0.0,) * 7, (rp.JointFault.NONE,) * 7, rp.RigState.RUN
+        payload = udp.JointTelemetrySet(
+            now_s,
+            tuple(self.q_rad),
+            (0.0,) * 7,
+            (states.JointFault.NONE,) * 7,
+            states.RigState.RUN,
         )
         return self.writer.encode(payload, round(now_s * 1e9))
 
     def apply(self, datagrams: Sequence[bytes]) -> None:
         for data in datagrams:
             payload = decode_datagram(data, key=OPERATOR_KEY).payload
-            if isinstance(payload, rp.JointCommandSet):
+            if isinstance(payload, udp.JointCommandSet):
                 self.q_rad = self.q_rad + np.array(payload.velocities_rad_s) * PERIOD_S
 
 
@@ -302,7 +306,7 @@ class _Notebook:
         return cls(session, relay)
 
 
-def _payloads_of(datagrams: Sequence[bytes]) -> list[rp.Payload]:
+def _payloads_of(datagrams: Sequence[bytes]) -> list[udp.Payload]:
     return [decode_datagram(d, verify_tag=False).payload for d in datagrams]
 
 
@@ -428,7 +432,7 @@ class _AttackBench:
         self.fresh_sequence = 1_000_000  # above every sequence the console and notebook use
         self._run_to_running_task()
 
-    def _send(self, payload: rp.Payload, capture: bool = False) -> CommandOutcome:
+    def _send(self, payload: udp.Payload, capture: bool = False) -> CommandOutcome:
         datagram = self.console.encode(payload, round(self.now_s * 1e9))
         if capture:
             self.captured_console[type(payload).TYPE].append(datagram)
@@ -463,12 +467,12 @@ class _AttackBench:
             if rest is not None:
                 notebook.session.rest_ready(rest)
             notebook.session.on_telemetry_datagram(self.rig.telemetry(self.now_s), self.now_s)
-        self._send(rp.Start(TASK_ID), capture=True)
+        self._send(udp.Start(TASK_ID), capture=True)
         for _ in range(WARMUP_TICKS):
             self.tick()
         self._capture_refused_commands([t for t in COMMAND_TYPES if t is not MessageType.ESTOP])
         for notebook in (self.attacked, self.twin):
-            if notebook.session.state is not rp.TaskState.RUNNING:
+            if notebook.session.state is not states.TaskState.RUNNING:
                 raise RuntimeError(
                     f'the attack bench task is {notebook.session.state.name}, '
                     f'not RUNNING: {notebook.session.fault}'
@@ -532,7 +536,7 @@ class _AttackBench:
                 refused += (
                     not outcome.accepted and outcome.load is None and not (outcome.to_inspection)
                 )
-                naks += sum(isinstance(p, rp.Nak) for p in _payloads_of(outcome.replies))
+                naks += sum(isinstance(p, udp.Nak) for p in _payloads_of(outcome.replies))
             for data in to_relay[tick::ATTACK_TICKS]:
                 relay_refused += not relay.on_datagram(data, self.now_s).accepted
             differences += self.tick()
@@ -845,37 +849,37 @@ def _word_input(
 # -- valid encodings
 
 
-def _sample_payloads() -> list[rp.Payload]:
+def _sample_payloads() -> list[udp.Payload]:
     q_rad = (0.0, -math.pi, -2.39, -1.3, 0.43, 0.0, math.pi / 2)
     qd_rad_s = (0.0, 0.0, 0.01, -0.02, 0.005, 0.0, -0.0)
     faults = (
-        rp.JointFault.NONE,
-        rp.JointFault.ENCODER,
-        rp.JointFault(0x8000),
-        *(rp.JointFault.NONE,) * 4,
+        states.JointFault.NONE,
+        states.JointFault.ENCODER,
+        states.JointFault(0x8000),
+        *(states.JointFault.NONE,) * 4,
     )
     return [
-        rp.TaskChunk(TASK_ID, 0, 3, b'name: paper_fig4\nq_initial_deg: [0, -180]\n'),
-        rp.TaskChunk(0xFFFFFFFF, 65534, 65535, bytes(range(256))),
-        rp.TaskChunk(1, 0, 1, b''),
-        rp.Start(TASK_ID),
-        rp.Pause(0),
-        rp.Resume(0xFFFFFFFF),
-        rp.Stop(TASK_ID),
-        rp.Heartbeat(TASK_ID),
-        rp.EStop(),
-        rp.ObstacleUpdate(TASK_ID, 2, (0.5, -1.0, 2.0), (0.0, 0.01, -0.02)),
-        rp.Ack(12, int(MessageType.START)),
-        rp.Nak(13, 6, 'refused: HMAC tag does not match'),
-        rp.Nak(0, 0, ''),
-        rp.JointCommandSet(12.5, q_rad, qd_rad_s),
-        rp.JointTelemetrySet(12.45, q_rad, qd_rad_s, faults, rp.RigState.RUN),
-        rp.Status(TASK_ID, rp.TaskState.RUNNING, 0.25, 0.31, 0.002, 'joint 4 failed: \u00fc'),
-        rp.Status(TASK_ID, rp.TaskState.IDLE, 0.0, 1000.0, 0.0, ''),
+        udp.TaskChunk(TASK_ID, 0, 3, b'name: paper_fig4\nq_initial_deg: [0, -180]\n'),
+        udp.TaskChunk(0xFFFFFFFF, 65534, 65535, bytes(range(256))),
+        udp.TaskChunk(1, 0, 1, b''),
+        udp.Start(TASK_ID),
+        udp.Pause(0),
+        udp.Resume(0xFFFFFFFF),
+        udp.Stop(TASK_ID),
+        udp.Heartbeat(TASK_ID),
+        udp.EStop(),
+        udp.ObstacleUpdate(TASK_ID, 2, (0.5, -1.0, 2.0), (0.0, 0.01, -0.02)),
+        udp.Ack(12, int(MessageType.START)),
+        udp.Nak(13, 6, 'refused: HMAC tag does not match'),
+        udp.Nak(0, 0, ''),
+        udp.JointCommandSet(12.5, q_rad, qd_rad_s),
+        udp.JointTelemetrySet(12.45, q_rad, qd_rad_s, faults, states.RigState.RUN),
+        udp.Status(TASK_ID, states.TaskState.RUNNING, 0.25, 0.31, 0.002, 'joint 4 failed: \u00fc'),
+        udp.Status(TASK_ID, states.TaskState.IDLE, 0.0, 1000.0, 0.0, ''),
     ]
 
 
-def _sample_datagrams(payloads: Sequence[rp.Payload]) -> list[bytes]:
+def _sample_datagrams(payloads: Sequence[udp.Payload]) -> list[bytes]:
     return [
         encode_datagram(
             p, sender_id=0x1234_5678 + i, sequence=i + 1, stamp_ns=i * 50_000_000, key=OPERATOR_KEY
@@ -923,7 +927,7 @@ def _datagram_is_valid(verify_tag: bool) -> Callable[[bytes, Any], bool]:
     return check
 
 
-def _payload_targets(payloads: Sequence[rp.Payload]) -> list[FuzzTarget]:
+def _payload_targets(payloads: Sequence[udp.Payload]) -> list[FuzzTarget]:
     corpus = [p.to_bytes() for p in payloads]
     targets = []
     for cls in PAYLOAD_CLASSES.values():
@@ -959,7 +963,7 @@ def _payload_targets(payloads: Sequence[rp.Payload]) -> list[FuzzTarget]:
         FuzzTarget(
             'protocol.decode_payload',
             make_typed,
-            lambda x: rp.decode_payload(*x),
+            lambda x: udp.decode_payload(*x),
             lambda x, p: int(type(p).TYPE) == x[0] and p.to_bytes() == x[1],
             (LinkError,),
             'LinkError',
@@ -968,27 +972,27 @@ def _payload_targets(payloads: Sequence[rp.Payload]) -> list[FuzzTarget]:
     return targets
 
 
-def _bus_message_samples() -> list[rp.BusMessage]:
+def _bus_message_samples() -> list[buses.BusMessage]:
     q_rad = (0.0, -math.pi, -2.39, -1.3, 0.43, 0.0, math.pi / 2)
     qd_rad_s = (0.0, 0.0, 0.01, -0.02, 0.005, 0.0, -0.0)
-    health = rp.GroundHealth(
-        rp.RigState.RUN,
-        (rp.JointFault.NONE,) * 6 + (rp.JointFault.TRACKING_ERROR,),
+    health = ground_bus.GroundHealth(
+        states.RigState.RUN,
+        (states.JointFault.NONE,) * 6 + (states.JointFault.TRACKING_ERROR,),
         0x7F,
-        rp.BusHealth(120, 1, 2, 3),
-        rp.BusHealth(),
+        ground_bus.BusHealth(120, 1, 2, 3),
+        ground_bus.BusHealth(),
     )
     return [
-        rp.JointCommand(rp.JointMode.TRACK, -2.39, 0.01),
-        rp.JointTelemetry(1.3, -0.02, rp.JointFault.ENCODER, 517),
-        rp.GroundJointCommands(65535, q_rad, qd_rad_s),
-        rp.RigCommandMessage(rp.RigCommand.ESTOP, 9),
-        rp.GroundJointState(4, 65000, q_rad, qd_rad_s),
+        joint_bus.JointCommand(states.JointMode.TRACK, -2.39, 0.01),
+        joint_bus.JointTelemetry(1.3, -0.02, states.JointFault.ENCODER, 517),
+        ground_bus.GroundJointCommands(65535, q_rad, qd_rad_s),
+        ground_bus.RigCommandMessage(states.RigCommand.ESTOP, 9),
+        ground_bus.GroundJointState(4, 65000, q_rad, qd_rad_s),
         health,
     ]
 
 
-def _bus_message_target(cls: type[rp.BusMessage], corpus: list[list[int]]) -> FuzzTarget:
+def _bus_message_target(cls: type[buses.BusMessage], corpus: list[list[int]]) -> FuzzTarget:
     return FuzzTarget(
         f'protocol.{cls.__name__}.from_words',
         _word_input(corpus),
@@ -1007,10 +1011,10 @@ def _bus_targets() -> list[FuzzTarget]:
         for message, words in zip(samples, corpus, strict=True)
     ]
     commands = [
-        rp.joint_command_word(5),
-        rp.joint_telemetry_word(5),
+        joint_bus.joint_command_word(5),
+        joint_bus.joint_telemetry_word(5),
         *(
-            rp.ground_command_word(t, sa)
+            ground_bus.ground_command_word(t, sa)
             for t, sa in ((False, 1), (False, 2), (True, 3), (True, 4))
         ),
         mil1553.CommandWord.mode(5, 17),
@@ -1032,7 +1036,7 @@ def _bus_targets() -> list[FuzzTarget]:
         FuzzTarget(
             'protocol.decode_bus_message',
             make,
-            lambda x: rp.decode_bus_message(*x),
+            lambda x: buses.decode_bus_message(*x),
             is_valid,
             (LinkError,),
             'LinkError',
@@ -1814,17 +1818,17 @@ def _probe_datagrams() -> tuple[list[bytes], list[bytes]]:
     relay a forged ESTOP."""
     console = DatagramWriter(key=OPERATOR_KEY, sender_id=CONSOLE_SENDER_ID)
     rng = random.Random(SEED)
-    forged = _forged(rng, rp.Start(TASK_ID), CONSOLE_SENDER_ID, 10_000, 0)
-    corrupted = bytearray(console.encode(rp.Stop(TASK_ID), 0))
+    forged = _forged(rng, udp.Start(TASK_ID), CONSOLE_SENDER_ID, 10_000, 0)
+    corrupted = bytearray(console.encode(udp.Stop(TASK_ID), 0))
     corrupted[9] ^= 0x10
     to_notebook = [
         forged,
-        console.encode(rp.Start(OTHER_TASK_ID), 0),
+        console.encode(udp.Start(OTHER_TASK_ID), 0),
         *(console.encode(c, 0) for c in split_task_text(3, 'name: [unclosed\n')),
         bytes(corrupted),
-        console.encode(rp.EStop(), 0),
+        console.encode(udp.EStop(), 0),
     ]
-    to_relay = [_forged(rng, rp.EStop(), NOTEBOOK_SENDER_ID, 20_000, 0)]
+    to_relay = [_forged(rng, udp.EStop(), NOTEBOOK_SENDER_ID, 20_000, 0)]
     return to_notebook, to_relay
 
 

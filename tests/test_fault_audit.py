@@ -7,12 +7,9 @@ import math
 import pytest
 
 from hrm_msgs_py.mil1553 import bc_segment
-from hrm_msgs_py.protocol import (
-    JointCommand,
-    JointCommandSet,
-    JointMode,
-    joint_command_word,
-)
+from hrm_msgs_py.protocol.joint_bus import JointCommand, joint_command_word
+from hrm_msgs_py.protocol.states import JointMode
+from hrm_msgs_py.protocol.udp import JointCommandSet
 from hrm_msgs_py.udp_link import encode_datagram
 
 

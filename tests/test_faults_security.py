@@ -9,7 +9,7 @@ from types import ModuleType
 
 import pytest
 
-from hrm_msgs_py import protocol as rp
+from hrm_msgs_py.protocol import udp
 from hrm_msgs_py.udp_link import encode_datagram
 
 PER_TYPE = 20
@@ -72,7 +72,7 @@ def test_an_authentic_command_shows_as_a_change(fs: ModuleType):
     the measurement says so and the row does not hold, so the comparison can fail."""
 
     def authentic(
-        rng: random.Random, payload: rp.Payload, sender_id: int, sequence: int, stamp_ns: int
+        rng: random.Random, payload: udp.Payload, sender_id: int, sequence: int, stamp_ns: int
     ) -> bytes:
         return encode_datagram(
             payload, sender_id=sender_id, sequence=sequence, stamp_ns=stamp_ns, key=fs.OPERATOR_KEY

@@ -28,7 +28,8 @@ from hrm_joint_sim.central_controller_node import CentralControllerNode
 from hrm_joint_sim.joint_controller_node import JointControllerNode
 from hrm_msgs_py.conversions import topic_qos
 from hrm_msgs_py.node_main import make_executor
-from hrm_msgs_py.protocol import Ack, Start, TaskState
+from hrm_msgs_py.protocol.states import TaskState
+from hrm_msgs_py.protocol.udp import Ack, Start
 from hrm_msgs_py.topics import JOINT_STATES_TOPIC
 from hrm_msgs_py.udp_link import split_task_text
 from hrm_planner.notebook_node import NotebookPlannerNode

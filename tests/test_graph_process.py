@@ -26,14 +26,10 @@ from hrm_bringup.hosts import pid_running, stale_namespaces
 from hrm_ground_inspection.bag_compare import compare_streams, topic_streams
 from hrm_msgs_py.conversions import segments_from_msg
 from hrm_msgs_py.mil1553 import Bus, decode_bc_segment
-from hrm_msgs_py.protocol import (
-    SA_GROUND_JOINT_COMMANDS,
-    SA_JOINT_COMMAND,
-    GroundJointCommands,
-    JointCommand,
-    JointCommandSet,
-    JointMode,
-)
+from hrm_msgs_py.protocol.ground_bus import SA_GROUND_JOINT_COMMANDS, GroundJointCommands
+from hrm_msgs_py.protocol.joint_bus import SA_JOINT_COMMAND, JointCommand
+from hrm_msgs_py.protocol.states import JointMode
+from hrm_msgs_py.protocol.udp import JointCommandSet
 from hrm_msgs_py.topics import (
     GROUND_BUS_TOPIC,
     JOINT_BUS_TOPIC,

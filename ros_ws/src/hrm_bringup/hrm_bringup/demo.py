@@ -55,7 +55,8 @@ from hrm_msgs_py.conversions import segments_from_msg, topic_qos
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.joint_bus_watch import track_commands
 from hrm_msgs_py.mil1553 import Bus
-from hrm_msgs_py.protocol import JointCommandSet, MessageType, Status, TaskState
+from hrm_msgs_py.protocol.states import TaskState
+from hrm_msgs_py.protocol.udp import JointCommandSet, MessageType, Status
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     JOINT_BUS_TOPIC,

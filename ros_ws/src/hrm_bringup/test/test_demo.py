@@ -14,7 +14,8 @@ from sensor_msgs.msg import JointState
 from hrm_bringup.demo import BagContents, DemoError, executed_trajectory, read_bag
 from hrm_ground_inspection.recorder import BagRecorder, RecordedTopic
 from hrm_msgs_py.conversions import datagram_to_msg
-from hrm_msgs_py.protocol import JointCommandSet, Start, Status, TaskState
+from hrm_msgs_py.protocol.states import TaskState
+from hrm_msgs_py.protocol.udp import JointCommandSet, Start, Status
 from hrm_msgs_py.topics import (
     JOINT_STATES_TOPIC,
     UDP_CONSOLE_TO_NOTEBOOK,

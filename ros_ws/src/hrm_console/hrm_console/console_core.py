@@ -17,7 +17,8 @@ from dataclasses import dataclass
 from enum import IntEnum
 from pathlib import Path
 
-from hrm_msgs_py.protocol import (
+from hrm_msgs_py.protocol.states import TaskState
+from hrm_msgs_py.protocol.udp import (
     EStop,
     ObstacleUpdate,
     Pause,
@@ -27,7 +28,6 @@ from hrm_msgs_py.protocol import (
     Status,
     Stop,
     TaskChunk,
-    TaskState,
 )
 from hrm_msgs_py.udp_link import split_task_text
 

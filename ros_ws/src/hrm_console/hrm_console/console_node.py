@@ -84,17 +84,8 @@ from hrm_msgs_py.node_main import (
     reject_unknown_parameters,
 )
 from hrm_msgs_py.node_time import NodeTime
-from hrm_msgs_py.protocol import (
-    Ack,
-    Heartbeat,
-    MessageType,
-    Nak,
-    Payload,
-    Start,
-    Status,
-    Stop,
-    TaskState,
-)
+from hrm_msgs_py.protocol.states import TaskState
+from hrm_msgs_py.protocol.udp import Ack, Heartbeat, MessageType, Nak, Payload, Start, Status, Stop
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     JOINT_BUS_TOPIC,

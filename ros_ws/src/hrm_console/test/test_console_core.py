@@ -27,7 +27,8 @@ from hrm_console.console_core import (
     progress_bar,
     task_payloads,
 )
-from hrm_msgs_py.protocol import EStop, ObstacleUpdate, Pause, Start, Status, TaskState
+from hrm_msgs_py.protocol.states import TaskState
+from hrm_msgs_py.protocol.udp import EStop, ObstacleUpdate, Pause, Start, Status
 from hrm_msgs_py.udp_link import TaskAssembler
 
 

@@ -24,7 +24,7 @@ from std_msgs.msg import UInt8MultiArray
 from hrm_console.console_node import OperatorConsoleNode
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
 from hrm_msgs_py.node_main import make_executor
-from hrm_msgs_py.protocol import Heartbeat, MessageType, Nak
+from hrm_msgs_py.protocol.udp import Heartbeat, MessageType, Nak
 from hrm_msgs_py.topics import UDP_CONSOLE_TO_NOTEBOOK
 from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram
 

@@ -68,7 +68,7 @@ from hrm_msgs_py.link_faults_node import LinkFaultParameters
 from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_time import NodeTime, SingleDeadline
-from hrm_msgs_py.protocol import RigState
+from hrm_msgs_py.protocol.states import RigState
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     GROUND_BUS_TOPIC,

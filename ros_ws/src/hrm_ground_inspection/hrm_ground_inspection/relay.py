@@ -53,26 +53,27 @@ from hrm_ground_inspection.bus_controller import (
 from hrm_ground_inspection.errors import ConfigError
 from hrm_msgs_py.errors import LinkError, ReplayError, TagError
 from hrm_msgs_py.mil1553 import Bus, BusSegment, FrameLoad, frame_load, transfer_time_us
-from hrm_msgs_py.protocol import (
+from hrm_msgs_py.protocol.ground_bus import (
     SA_GROUND_HEALTH,
     SA_GROUND_JOINT_COMMANDS,
     SA_GROUND_JOINT_STATE,
     SA_RIG_COMMAND,
-    Ack,
-    EStop,
     GroundHealth,
     GroundJointCommands,
     GroundJointState,
+    RigCommandMessage,
+    ground_command_word,
+)
+from hrm_msgs_py.protocol.states import RigCommand, RigState
+from hrm_msgs_py.protocol.udp import (
+    Ack,
+    EStop,
     JointCommandSet,
     JointTelemetrySet,
     MessageType,
     Nak,
     Resume,
-    RigCommand,
-    RigCommandMessage,
-    RigState,
     Start,
-    ground_command_word,
 )
 from hrm_msgs_py.udp_link import Datagram, DatagramWriter, ReplayGuard, decode_datagram
 

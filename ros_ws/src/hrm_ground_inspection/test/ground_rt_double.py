@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from hrm_msgs_py.mil1553 import Bus, BusSegment, StatusWord, decode_bc_segment, rt_segment
-from hrm_msgs_py.protocol import (
+from hrm_msgs_py.protocol.ground_bus import (
     SA_GROUND_HEALTH,
     SA_GROUND_JOINT_COMMANDS,
     SA_GROUND_JOINT_STATE,
@@ -19,11 +19,9 @@ from hrm_msgs_py.protocol import (
     GroundHealth,
     GroundJointCommands,
     GroundJointState,
-    JointFault,
-    RigCommand,
     RigCommandMessage,
-    RigState,
 )
+from hrm_msgs_py.protocol.states import JointFault, RigCommand, RigState
 from hrm_msgs_py.topics import CENTRAL_CONTROLLER_GROUND_RT_ADDRESS
 
 

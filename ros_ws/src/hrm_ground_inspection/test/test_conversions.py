@@ -16,7 +16,8 @@ from hrm_ground_inspection.conversions import (
 )
 from hrm_ground_inspection.errors import MessageDefinitionError
 from hrm_ground_inspection.relay import GroundTelemetry
-from hrm_msgs_py.protocol import BusHealth, GroundHealth, GroundJointState, RigState
+from hrm_msgs_py.protocol.ground_bus import BusHealth, GroundHealth, GroundJointState
+from hrm_msgs_py.protocol.states import RigState
 from hrm_msgs_py.topics import JOINT_STATES_TOPIC, STATE_QOS, UnknownTopicError
 
 

@@ -32,12 +32,9 @@ from hrm_msgs_py.conversions import (
     topic_qos,
 )
 from hrm_msgs_py.mil1553 import Bus
-from hrm_msgs_py.protocol import (
-    GROUND_JOINT_COMMANDS_WORDS,
-    JointCommandSet,
-    JointTelemetrySet,
-    RigCommand,
-)
+from hrm_msgs_py.protocol.ground_bus import GROUND_JOINT_COMMANDS_WORDS
+from hrm_msgs_py.protocol.states import RigCommand
+from hrm_msgs_py.protocol.udp import JointCommandSet, JointTelemetrySet
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     GROUND_BUS_TOPIC,

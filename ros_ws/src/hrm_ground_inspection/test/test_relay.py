@@ -20,22 +20,19 @@ from hrm_ground_inspection.relay import (
 )
 from hrm_msgs_py.link_faults import LinkFaultConfig, LinkFaultInjector
 from hrm_msgs_py.mil1553 import Bus, decode_bc_segment
-from hrm_msgs_py.protocol import (
+from hrm_msgs_py.protocol.joint_codec import ANGLE_LSB_RAD, VELOCITY_LSB_RAD_S
+from hrm_msgs_py.protocol.states import JointFault, RigCommand, RigState, TaskState
+from hrm_msgs_py.protocol.udp import (
     Ack,
     EStop,
     JointCommandSet,
-    JointFault,
     JointTelemetrySet,
     MessageType,
     Nak,
     Pause,
-    RigCommand,
-    RigState,
     Start,
     Status,
-    TaskState,
 )
-from hrm_msgs_py.protocol.joint_codec import ANGLE_LSB_RAD, VELOCITY_LSB_RAD_S
 from hrm_msgs_py.topics import UDP_NOTEBOOK_TO_INSPECTION
 from hrm_msgs_py.udp_link import (
     HEADER,

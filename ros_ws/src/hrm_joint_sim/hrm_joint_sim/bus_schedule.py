@@ -28,7 +28,7 @@ from hrm_msgs_py.mil1553 import (
     frame_load,
     transfer_time_us,
 )
-from hrm_msgs_py.protocol import joint_command_word, joint_telemetry_word
+from hrm_msgs_py.protocol.joint_bus import joint_command_word, joint_telemetry_word
 from hrm_msgs_py.topics import JOINT_COUNT, JOINT_RT_ADDRESS
 
 

@@ -49,7 +49,7 @@ from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.remote_terminal import RemoteTerminal
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus, BusSegment, decode_bc_segment, transfer_time_us
-from hrm_msgs_py.protocol import (
+from hrm_msgs_py.protocol.ground_bus import (
     GROUND_HEALTH_WORDS,
     GROUND_JOINT_COMMANDS_WORDS,
     GROUND_JOINT_STATE_WORDS,
@@ -62,16 +62,11 @@ from hrm_msgs_py.protocol import (
     GroundHealth,
     GroundJointCommands,
     GroundJointState,
-    JointCommand,
-    JointFault,
-    JointMode,
-    JointTelemetry,
-    RigCommand,
     RigCommandMessage,
-    RigState,
     saturate_u16,
-    unwrap_sample_time_s,
 )
+from hrm_msgs_py.protocol.joint_bus import JointCommand, JointTelemetry, unwrap_sample_time_s
+from hrm_msgs_py.protocol.states import JointFault, JointMode, RigCommand, RigState
 from hrm_msgs_py.topics import CENTRAL_CONTROLLER_GROUND_RT_ADDRESS, JOINT_COUNT, JOINT_RT_ADDRESS
 
 SERVO_FAULTS = JointFault.TRACKING_ERROR | JointFault.ENCODER

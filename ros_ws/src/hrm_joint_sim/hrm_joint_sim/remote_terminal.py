@@ -54,7 +54,7 @@ from hrm_msgs_py.mil1553 import (
     decode_wire_word,
     rt_segment,
 )
-from hrm_msgs_py.protocol import (
+from hrm_msgs_py.protocol.joint_bus import (
     JOINT_COMMAND_WORDS,
     JOINT_TELEMETRY_WORDS,
     SA_JOINT_COMMAND,

@@ -43,7 +43,8 @@ import math
 from dataclasses import dataclass
 
 from hrm_joint_sim.errors import ConfigError
-from hrm_msgs_py.protocol import JointCommand, JointFault, JointMode
+from hrm_msgs_py.protocol.joint_bus import JointCommand
+from hrm_msgs_py.protocol.states import JointFault, JointMode
 
 ENCODER_RANGE_RAD = 7.9
 """Largest encoder reading |angle| the joint reports (inside the link codec's +-8 rad)."""

@@ -11,10 +11,7 @@ from hrm_joint_sim.central_controller import CentralConfig, CentralController
 from hrm_joint_sim.remote_terminal import JointRtApplication, RemoteTerminal
 from hrm_joint_sim.servo import Servo, ServoConfig
 from hrm_msgs_py.mil1553 import Bus, bc_segment
-from hrm_msgs_py.protocol import (
-    GroundJointCommands,
-    ground_command_word,
-)
+from hrm_msgs_py.protocol.ground_bus import GroundJointCommands, ground_command_word
 
 
 class Rig:

@@ -11,17 +11,14 @@ from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.remote_terminal import LinkFaults
 from hrm_joint_sim.servo import ServoConfig, ServoFaultInjection
 from hrm_msgs_py.mil1553 import Bus, StatusWord, bc_segment, decode_rt_segment
-from hrm_msgs_py.protocol import (
+from hrm_msgs_py.protocol.ground_bus import (
     GroundHealth,
     GroundJointCommands,
     GroundJointState,
-    JointFault,
-    JointMode,
-    RigCommand,
     RigCommandMessage,
-    RigState,
     ground_command_word,
 )
+from hrm_msgs_py.protocol.states import JointFault, JointMode, RigCommand, RigState
 
 SPEED = math.radians(2.0)
 FRAME_S = 0.05

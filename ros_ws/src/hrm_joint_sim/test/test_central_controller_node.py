@@ -25,10 +25,7 @@ from hrm_msgs_py.conversions import segment_to_msg, topic_qos
 from hrm_msgs_py.mil1553 import Bus, bc_segment
 from hrm_msgs_py.node_main import make_executor
 from hrm_msgs_py.node_time import NodeTime
-from hrm_msgs_py.protocol import (
-    GroundJointCommands,
-    ground_command_word,
-)
+from hrm_msgs_py.protocol.ground_bus import GroundJointCommands, ground_command_word
 from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC, GROUND_BUS_TOPIC, JOINT_STATES_TOPIC
 
 RATE_RAD_S = math.radians(1.0)

@@ -15,7 +15,7 @@ from std_msgs.msg import UInt32MultiArray
 from hrm_joint_sim.joint_controller_node import joint_index_from_args
 from hrm_msgs_py.conversions import segment_from_msg, segment_to_msg, topic_qos
 from hrm_msgs_py.mil1553 import Bus, StatusWord, bc_segment, decode_rt_segment
-from hrm_msgs_py.protocol import JointTelemetry, joint_telemetry_word
+from hrm_msgs_py.protocol.joint_bus import JointTelemetry, joint_telemetry_word
 from hrm_msgs_py.topics import JOINT_BUS_TOPIC
 
 

@@ -23,13 +23,13 @@ from hrm_msgs_py.mil1553 import (
     bc_segment,
     decode_rt_segment,
 )
-from hrm_msgs_py.protocol import (
+from hrm_msgs_py.protocol.joint_bus import (
     JointCommand,
-    JointMode,
     JointTelemetry,
     joint_command_word,
     joint_telemetry_word,
 )
+from hrm_msgs_py.protocol.states import JointMode
 
 RT = 3
 

@@ -9,7 +9,8 @@ from hypothesis import strategies as st
 
 from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.servo import Servo, ServoConfig, ServoFaultInjection
-from hrm_msgs_py.protocol import JointCommand, JointFault, JointMode
+from hrm_msgs_py.protocol.joint_bus import JointCommand
+from hrm_msgs_py.protocol.states import JointFault, JointMode
 
 CONFIG = ServoConfig(
     position_min_rad=-0.5,

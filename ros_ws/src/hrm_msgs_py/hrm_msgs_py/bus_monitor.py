@@ -25,7 +25,7 @@ from hrm_msgs_py.mil1553 import (
     decode_rt_segment,
     parse_transfer,
 )
-from hrm_msgs_py.protocol import decode_bus_message
+from hrm_msgs_py.protocol.buses import decode_bus_message
 
 
 @dataclass(frozen=True)

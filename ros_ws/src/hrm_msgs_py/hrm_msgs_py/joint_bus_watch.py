@@ -10,7 +10,8 @@ from collections.abc import Sequence
 
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import BusSegment, decode_bc_segment
-from hrm_msgs_py.protocol import SA_JOINT_COMMAND, JointCommand, JointMode
+from hrm_msgs_py.protocol.joint_bus import SA_JOINT_COMMAND, JointCommand
+from hrm_msgs_py.protocol.states import JointMode
 from hrm_msgs_py.topics import JOINT_RT_ADDRESS
 
 _JOINT_OF_RT = {rt: joint for joint, rt in JOINT_RT_ADDRESS.items()}

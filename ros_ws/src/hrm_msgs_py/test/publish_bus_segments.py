@@ -12,9 +12,9 @@ import rclpy
 from rclpy.node import Node
 from std_msgs.msg import UInt32MultiArray
 
-from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.conversions import segment_to_msg, topic_qos
 from hrm_msgs_py.mil1553 import Bus, BusSegment, StatusWord, bc_segment, rt_segment
+from hrm_msgs_py.protocol import ground_bus, joint_bus, states
 from hrm_msgs_py.topics import GROUND_BUS_TOPIC, JOINT_BUS_TOPIC
 
 
@@ -34,12 +34,14 @@ def main() -> int:
             if time.monotonic() > deadline:
                 return 1
             time.sleep(0.05)
-        command = rp.JointCommand(rp.JointMode.TRACK, 0.5, -0.25)
-        joint.publish(segment_to_msg(bc_segment(rp.joint_command_word(3), command.to_words())))
+        command = joint_bus.JointCommand(states.JointMode.TRACK, 0.5, -0.25)
+        joint.publish(
+            segment_to_msg(bc_segment(joint_bus.joint_command_word(3), command.to_words()))
+        )
         joint.publish(segment_to_msg(rt_segment(StatusWord(3))))
-        joint.publish(segment_to_msg(bc_segment(rp.joint_telemetry_word(4))))
-        poll = bc_segment(rp.ground_command_word(True, rp.SA_GROUND_JOINT_STATE))
-        state = rp.GroundJointState(7, 2, (0.1,) * 7, (0.0,) * 7)
+        joint.publish(segment_to_msg(bc_segment(joint_bus.joint_telemetry_word(4))))
+        poll = bc_segment(ground_bus.ground_command_word(True, ground_bus.SA_GROUND_JOINT_STATE))
+        state = ground_bus.GroundJointState(7, 2, (0.1,) * 7, (0.0,) * 7)
         answer = rt_segment(StatusWord(10), state.to_words())
         ground.publish(segment_to_msg(poll))
         corrupted = BusSegment('rt', (answer.words[0], answer.words[1] ^ 0x8, *answer.words[2:]))

@@ -2,12 +2,12 @@
 
 import pytest
 
-from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.bus_monitor import BusMonitor, format_message
 from hrm_msgs_py.errors import EncodeRangeError, ParityError, SegmentOrderError
 from hrm_msgs_py.mil1553 import Bus, BusSegment, CommandWord, StatusWord, bc_segment, rt_segment
+from hrm_msgs_py.protocol import ground_bus, joint_bus, states
 
-COMMAND = rp.JointCommand(rp.JointMode.TRACK, 0.5, -0.25)
+COMMAND = joint_bus.JointCommand(states.JointMode.TRACK, 0.5, -0.25)
 
 
 def _monitor():
@@ -17,7 +17,10 @@ def _monitor():
 def test_command_and_answer_make_one_line():
     """BC->RT joint command then its status: one event with decoded values and the status."""
     monitor = _monitor()
-    assert monitor.on_segment(bc_segment(rp.joint_command_word(3), COMMAND.to_words()), 1.0) == []
+    assert (
+        monitor.on_segment(bc_segment(joint_bus.joint_command_word(3), COMMAND.to_words()), 1.0)
+        == []
+    )
     (event,) = monitor.on_segment(rt_segment(StatusWord(3)), 1.001)
     assert event.line == (
         '[joint A] t=1.000000 BC->RT RT03 R SA01 WC5 | status RT03 ok | '
@@ -31,8 +34,8 @@ def test_command_and_answer_make_one_line():
 def test_telemetry_poll_decoded_from_rt_data():
     """RT->BC telemetry: the data come from the RT segment and decode to JointTelemetry."""
     monitor = _monitor()
-    telemetry = rp.JointTelemetry(1.0, 0.0, rp.JointFault.SPEED_LIMIT, 12)
-    monitor.on_segment(bc_segment(rp.joint_telemetry_word(2)), 0.0)
+    telemetry = joint_bus.JointTelemetry(1.0, 0.0, states.JointFault.SPEED_LIMIT, 12)
+    monitor.on_segment(bc_segment(joint_bus.joint_telemetry_word(2)), 0.0)
     (event,) = monitor.on_segment(
         rt_segment(StatusWord(2, service_request=True), telemetry.to_words()), 0.0
     )
@@ -44,7 +47,7 @@ def test_telemetry_poll_decoded_from_rt_data():
 def test_no_response_by_timeout():
     """An unanswered command ends as NO RESPONSE once it has waited the response timeout."""
     monitor = _monitor()
-    monitor.on_segment(bc_segment(rp.joint_telemetry_word(2)), 0.0)
+    monitor.on_segment(bc_segment(joint_bus.joint_telemetry_word(2)), 0.0)
     assert monitor.poll(0.05) == []
     (event,) = monitor.poll(0.1)
     assert event.line.endswith('| NO RESPONSE') and event.transfer.no_response
@@ -55,10 +58,10 @@ def test_back_to_back_commands_pair_by_address_oldest_first():
     """A frame's commands sent at once: answers close the oldest open transfer of their RT;
     the RT that stays silent times out alone."""
     monitor = _monitor()
-    telemetry = rp.JointTelemetry(0.5, 0.0)
-    monitor.on_segment(bc_segment(rp.joint_command_word(3), COMMAND.to_words()), 0.0)
-    monitor.on_segment(bc_segment(rp.joint_telemetry_word(3)), 0.0)
-    monitor.on_segment(bc_segment(rp.joint_telemetry_word(4)), 0.0)
+    telemetry = joint_bus.JointTelemetry(0.5, 0.0)
+    monitor.on_segment(bc_segment(joint_bus.joint_command_word(3), COMMAND.to_words()), 0.0)
+    monitor.on_segment(bc_segment(joint_bus.joint_telemetry_word(3)), 0.0)
+    monitor.on_segment(bc_segment(joint_bus.joint_telemetry_word(4)), 0.0)
     (first,) = monitor.on_segment(rt_segment(StatusWord(3)), 0.001)
     assert first.decoded == COMMAND
     (second,) = monitor.on_segment(rt_segment(StatusWord(3), telemetry.to_words()), 0.002)
@@ -71,8 +74,8 @@ def test_back_to_back_commands_pair_by_address_oldest_first():
 def test_bad_segments_give_errors_and_change_nothing():
     """A corrupted or unexpected segment is an error line; the open transfer stays open."""
     monitor = _monitor()
-    monitor.on_segment(bc_segment(rp.joint_telemetry_word(2)), 0.0)
-    good = rt_segment(StatusWord(2), rp.JointTelemetry(0.0, 0.0).to_words())
+    monitor.on_segment(bc_segment(joint_bus.joint_telemetry_word(2)), 0.0)
+    good = rt_segment(StatusWord(2), joint_bus.JointTelemetry(0.0, 0.0).to_words())
     corrupted = BusSegment('rt', (good.words[0] ^ 1, *good.words[1:]))
     (event,) = monitor.on_segment(corrupted, 0.001)
     assert isinstance(event.error, ParityError) and 'ERROR in RT segment: ParityError' in (
@@ -100,7 +103,7 @@ def test_broadcast_and_unknown_subaddress():
 def test_bad_data_of_a_known_subaddress():
     """Well-formed words that are not a valid rig message give a DATA ERROR in the line."""
     monitor = _monitor()
-    monitor.on_segment(bc_segment(rp.joint_command_word(1), (9, 0, 0, 0, 0)), 0.0)
+    monitor.on_segment(bc_segment(joint_bus.joint_command_word(1), (9, 0, 0, 0, 0)), 0.0)
     (event,) = monitor.on_segment(rt_segment(StatusWord(1)), 0.0)
     assert '| DATA ERROR WordFormatError' in event.line
     assert monitor.counts['error:WordFormatError'] == 1
@@ -112,6 +115,6 @@ def test_constructor_checks_and_format():
         BusMonitor('air', Bus.A, 0.1)
     with pytest.raises(EncodeRangeError):
         BusMonitor('joint', Bus.A, 0.0)
-    assert format_message(rp.RigCommandMessage(rp.RigCommand.RUN, 4)) == (
+    assert format_message(ground_bus.RigCommandMessage(states.RigCommand.RUN, 4)) == (
         'RigCommandMessage(command=RUN sequence=4)'
     )

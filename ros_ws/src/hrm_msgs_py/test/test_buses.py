@@ -6,9 +6,9 @@ from hrm_msgs_py_strategies import faults, health, joint_mask, seven_faults, u16
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.errors import UnknownTypeError, WordCountMismatch
 from hrm_msgs_py.mil1553 import MAX_DATA_WORDS, CommandWord
+from hrm_msgs_py.protocol import buses, ground_bus, joint_bus, states
 from hrm_msgs_py.protocol.buses import bus_messages
 from hrm_msgs_py.protocol.joint_codec import ANGLE_LSB_RAD, VELOCITY_LSB_RAD_S
 
@@ -16,26 +16,30 @@ angles = st.floats(-4.8, 4.8)
 velocities = st.floats(-10.0, 10.0)
 
 BUS_MESSAGES = {
-    rp.JointCommand: st.builds(
-        rp.JointCommand, st.sampled_from(list(rp.JointMode)), angles, velocities
+    joint_bus.JointCommand: st.builds(
+        joint_bus.JointCommand, st.sampled_from(list(states.JointMode)), angles, velocities
     ),
-    rp.JointTelemetry: st.builds(rp.JointTelemetry, angles, velocities, faults, u16),
-    rp.GroundJointCommands: st.builds(
-        rp.GroundJointCommands,
+    joint_bus.JointTelemetry: st.builds(joint_bus.JointTelemetry, angles, velocities, faults, u16),
+    ground_bus.GroundJointCommands: st.builds(
+        ground_bus.GroundJointCommands,
         u16,
         st.tuples(*[angles] * 7),
         st.tuples(*[velocities] * 7),
         joint_mask,
     ),
-    rp.RigCommandMessage: st.builds(
-        rp.RigCommandMessage, st.sampled_from(list(rp.RigCommand)), u16
+    ground_bus.RigCommandMessage: st.builds(
+        ground_bus.RigCommandMessage, st.sampled_from(list(states.RigCommand)), u16
     ),
-    rp.GroundJointState: st.builds(
-        rp.GroundJointState, u16, u16, st.tuples(*[angles] * 7), st.tuples(*[velocities] * 7)
+    ground_bus.GroundJointState: st.builds(
+        ground_bus.GroundJointState,
+        u16,
+        u16,
+        st.tuples(*[angles] * 7),
+        st.tuples(*[velocities] * 7),
     ),
-    rp.GroundHealth: st.builds(
-        rp.GroundHealth,
-        st.sampled_from(list(rp.RigState)),
+    ground_bus.GroundHealth: st.builds(
+        ground_bus.GroundHealth,
+        st.sampled_from(list(states.RigState)),
         seven_faults,
         st.integers(0, 127),
         health,
@@ -43,12 +47,12 @@ BUS_MESSAGES = {
     ),
 }
 WORD_COUNTS = {
-    rp.JointCommand: rp.JOINT_COMMAND_WORDS,
-    rp.JointTelemetry: rp.JOINT_TELEMETRY_WORDS,
-    rp.GroundJointCommands: rp.GROUND_JOINT_COMMANDS_WORDS,
-    rp.RigCommandMessage: rp.RIG_COMMAND_WORDS,
-    rp.GroundJointState: rp.GROUND_JOINT_STATE_WORDS,
-    rp.GroundHealth: rp.GROUND_HEALTH_WORDS,
+    joint_bus.JointCommand: joint_bus.JOINT_COMMAND_WORDS,
+    joint_bus.JointTelemetry: joint_bus.JOINT_TELEMETRY_WORDS,
+    ground_bus.GroundJointCommands: ground_bus.GROUND_JOINT_COMMANDS_WORDS,
+    ground_bus.RigCommandMessage: ground_bus.RIG_COMMAND_WORDS,
+    ground_bus.GroundJointState: ground_bus.GROUND_JOINT_STATE_WORDS,
+    ground_bus.GroundHealth: ground_bus.GROUND_HEALTH_WORDS,
 }
 
 
@@ -95,24 +99,26 @@ def test_bus_message_wrong_counts_refused(cls):
 def test_each_bus_lists_its_messages_by_subaddress():
     """The registries hold the protocol's six messages at their subaddresses and directions."""
     assert dict(bus_messages('joint')) == {
-        (False, rp.SA_JOINT_COMMAND): rp.JointCommand,
-        (True, rp.SA_JOINT_TELEMETRY): rp.JointTelemetry,
+        (False, joint_bus.SA_JOINT_COMMAND): joint_bus.JointCommand,
+        (True, joint_bus.SA_JOINT_TELEMETRY): joint_bus.JointTelemetry,
     }
     assert dict(bus_messages('ground')) == {
-        (False, rp.SA_GROUND_JOINT_COMMANDS): rp.GroundJointCommands,
-        (False, rp.SA_RIG_COMMAND): rp.RigCommandMessage,
-        (True, rp.SA_GROUND_JOINT_STATE): rp.GroundJointState,
-        (True, rp.SA_GROUND_HEALTH): rp.GroundHealth,
+        (False, ground_bus.SA_GROUND_JOINT_COMMANDS): ground_bus.GroundJointCommands,
+        (False, ground_bus.SA_RIG_COMMAND): ground_bus.RigCommandMessage,
+        (True, ground_bus.SA_GROUND_JOINT_STATE): ground_bus.GroundJointState,
+        (True, ground_bus.SA_GROUND_HEALTH): ground_bus.GroundHealth,
     }
     assert set(BUS_MESSAGES) == {*bus_messages('joint').values(), *bus_messages('ground').values()}
 
 
 def test_decode_bus_message_dispatch():
     """Known subaddresses decode to their dataclass; unknown ones and mode codes give None."""
-    words = rp.JointCommand(rp.JointMode.HOLD, 0.0, 0.0).to_words()
-    decoded = rp.decode_bus_message('joint', rp.joint_command_word(1), words)
-    assert decoded == rp.JointCommand(rp.JointMode.HOLD, 0.0, 0.0)
-    assert rp.decode_bus_message('joint', CommandWord.data_transfer(1, False, 9, 5), words) is None
-    assert rp.decode_bus_message('ground', CommandWord.mode(1, 2), ()) is None
+    words = joint_bus.JointCommand(states.JointMode.HOLD, 0.0, 0.0).to_words()
+    decoded = buses.decode_bus_message('joint', joint_bus.joint_command_word(1), words)
+    assert decoded == joint_bus.JointCommand(states.JointMode.HOLD, 0.0, 0.0)
+    assert (
+        buses.decode_bus_message('joint', CommandWord.data_transfer(1, False, 9, 5), words) is None
+    )
+    assert buses.decode_bus_message('ground', CommandWord.mode(1, 2), ()) is None
     with pytest.raises(UnknownTypeError):
-        rp.decode_bus_message('air', rp.joint_command_word(1), words)
+        buses.decode_bus_message('air', joint_bus.joint_command_word(1), words)

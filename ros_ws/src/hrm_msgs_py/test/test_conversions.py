@@ -3,7 +3,6 @@
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
-from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.conversions import (
     datagram_from_msg,
     datagram_to_msg,
@@ -15,6 +14,7 @@ from hrm_msgs_py.conversions import (
     topic_qos,
 )
 from hrm_msgs_py.mil1553 import StatusWord, rt_segment
+from hrm_msgs_py.protocol import joint_bus, udp
 from hrm_msgs_py.topics import QosSpec
 from hrm_msgs_py.udp_link import encode_datagram
 
@@ -40,7 +40,7 @@ def test_stamp_label_of_non_ascii_digits_is_no_stamp():
 
 def test_datagram_message_round_trip():
     """Datagram bytes become a UInt8MultiArray and come back identical."""
-    raw = encode_datagram(rp.Stop(5), sender_id=1, sequence=2, stamp_ns=3, key=b'k' * 32)
+    raw = encode_datagram(udp.Stop(5), sender_id=1, sequence=2, stamp_ns=3, key=b'k' * 32)
     msg = datagram_to_msg(raw)
     assert isinstance(msg, UInt8MultiArray) and len(msg.data) == len(raw)
     assert datagram_from_msg(msg) == raw
@@ -60,11 +60,10 @@ def test_segment_source_read_from_cdr_bytes():
     """The label read straight from serialized bytes matches the segment's source."""
     from rclpy.serialization import serialize_message
 
-    from hrm_msgs_py import protocol as rp
     from hrm_msgs_py.conversions import segment_source_of_cdr, segment_to_msg
     from hrm_msgs_py.mil1553 import StatusWord, bc_segment, rt_segment
 
-    bc = serialize_message(segment_to_msg(bc_segment(rp.joint_telemetry_word(2))))
+    bc = serialize_message(segment_to_msg(bc_segment(joint_bus.joint_telemetry_word(2))))
     rt = serialize_message(segment_to_msg(rt_segment(StatusWord(2))))
     assert segment_source_of_cdr(bc) == 'bc' and segment_source_of_cdr(rt) == 'rt'
     assert segment_source_of_cdr(rt[:10]) is None

@@ -9,7 +9,6 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.errors import (
     EncodeRangeError,
     LengthError,
@@ -18,6 +17,7 @@ from hrm_msgs_py.errors import (
     WordCountMismatch,
     WordFormatError,
 )
+from hrm_msgs_py.protocol import states, udp
 from hrm_msgs_py.protocol.buses import bus_messages
 from hrm_msgs_py.protocol.fields import (
     F64,
@@ -278,7 +278,7 @@ def test_misdeclared_tables_refused():
 def test_unknown_types_and_buses_refused():
     """An undefined type code or bus kind is an UnknownTypeError listing the known ones."""
     with pytest.raises(UnknownTypeError) as raised:
-        rp.decode_payload(99, b'')
+        udp.decode_payload(99, b'')
     assert raised.value.known[0] == 'TASK_CHUNK' and len(raised.value.known) == 13
     with pytest.raises(UnknownTypeError) as raised:
         bus_messages('air')
@@ -289,20 +289,20 @@ def test_a_type_code_is_taken_once():
     """Declaring a second payload class with a type code in use is refused."""
     with pytest.raises(TypeError, match='type code 2'):
 
-        class Restart(rp.Payload, code=2, name='RESTART'):
+        class Restart(udp.Payload, code=2, name='RESTART'):
             task_id: int = wire(U32)
 
-    assert rp.PAYLOAD_CLASSES[rp.MessageType.START] is rp.Start
+    assert udp.PAYLOAD_CLASSES[udp.MessageType.START] is udp.Start
 
 
 def test_message_types_come_from_the_payload_classes():
     """MessageType, PAYLOAD_CLASSES and OPERATOR_COMMAND_TYPES agree with each class's
     declaration: code order for the enum, definition order for the classes."""
-    assert [int(t) for t in rp.MessageType] == list(range(1, 14))
-    for message_type, cls in rp.PAYLOAD_CLASSES.items():
+    assert [int(t) for t in udp.MessageType] == list(range(1, 14))
+    for message_type, cls in udp.PAYLOAD_CLASSES.items():
         assert cls.TYPE is message_type and message_type.name == cls.NAME
-        assert (message_type in rp.OPERATOR_COMMAND_TYPES) == cls.OPERATOR_COMMAND
-    assert list(rp.PAYLOAD_CLASSES)[5] is rp.MessageType.HEARTBEAT
+        assert (message_type in udp.OPERATOR_COMMAND_TYPES) == cls.OPERATOR_COMMAND
+    assert list(udp.PAYLOAD_CLASSES)[5] is udp.MessageType.HEARTBEAT
 
 
 def test_scalar_floats_are_named_after_their_field():
@@ -310,8 +310,8 @@ def test_scalar_floats_are_named_after_their_field():
     UDP sim time was 'sim_time_s[0]' and the STATUS floats one composite name)."""
     seven = (0.0,) * 7
     with pytest.raises(EncodeRangeError) as raised:
-        rp.JointCommandSet(math.nan, seven, seven)
+        udp.JointCommandSet(math.nan, seven, seven)
     assert raised.value.name == 'sim_time_s'
     with pytest.raises(EncodeRangeError) as raised:
-        rp.Status(1, rp.TaskState.RUNNING, 0.5, math.inf, 0.0)
+        udp.Status(1, states.TaskState.RUNNING, 0.5, math.inf, 0.0)
     assert raised.value.name == 'min_clearance_m'

@@ -4,35 +4,35 @@ import math
 
 import pytest
 
-from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.errors import EncodeRangeError, WordFormatError
 from hrm_msgs_py.mil1553 import CommandWord
+from hrm_msgs_py.protocol import joint_bus, states
 
 
 def test_joint_command_known_words():
     """TRACK, 1 rad, 1 rad/s: mode 1, angle 2**28 counts, velocity 2**24 counts."""
-    words = rp.JointCommand(rp.JointMode.TRACK, 1.0, 1.0).to_words()
+    words = joint_bus.JointCommand(states.JointMode.TRACK, 1.0, 1.0).to_words()
     assert words == [1, 0x1000, 0x0000, 0x0100, 0x0000]
 
 
 def test_bad_mode_word_refused():
     """An undefined mode is a WordFormatError."""
     with pytest.raises(WordFormatError):
-        rp.JointCommand.from_words([7, 0, 0, 0, 0])
+        joint_bus.JointCommand.from_words([7, 0, 0, 0, 0])
 
 
 def test_joint_command_construction_checks():
     """A non-finite or out-of-range angle or velocity is refused when a command is built."""
     with pytest.raises(EncodeRangeError):
-        rp.JointCommand(rp.JointMode.TRACK, math.nan, 0.0)
+        joint_bus.JointCommand(states.JointMode.TRACK, math.nan, 0.0)
     with pytest.raises(EncodeRangeError):
-        rp.JointCommand(rp.JointMode.TRACK, 0.0, 200.0)
+        joint_bus.JointCommand(states.JointMode.TRACK, 0.0, 200.0)
 
 
 def test_joint_command_words():
     """Joint command words have the subaddresses and counts of the protocol."""
-    assert rp.joint_command_word(3) == CommandWord.data_transfer(3, False, 1, 5)
-    assert rp.joint_telemetry_word(3) == CommandWord.data_transfer(3, True, 2, 6)
+    assert joint_bus.joint_command_word(3) == CommandWord.data_transfer(3, False, 1, 5)
+    assert joint_bus.joint_telemetry_word(3) == CommandWord.data_transfer(3, True, 2, 6)
 
 
 def test_sample_time_unwraps_to_the_nearest_time():
@@ -45,6 +45,6 @@ def test_sample_time_unwraps_to_the_nearest_time():
         (1000.0, 999.98),
         (3.0, 3.0),
     ):
-        word = rp.sample_time_word(sample_s)
+        word = joint_bus.sample_time_word(sample_s)
         assert 0 <= word <= 0xFFFF
-        assert rp.unwrap_sample_time_s(word, reader_s) == pytest.approx(sample_s, abs=1e-9)
+        assert joint_bus.unwrap_sample_time_s(word, reader_s) == pytest.approx(sample_s, abs=1e-9)

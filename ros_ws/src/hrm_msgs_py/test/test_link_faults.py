@@ -11,7 +11,8 @@ from hrm_msgs_py.link_faults import (
     LinkFaultConfig,
     LinkFaultInjector,
 )
-from hrm_msgs_py.protocol import JointTelemetrySet, RigState
+from hrm_msgs_py.protocol.states import RigState
+from hrm_msgs_py.protocol.udp import JointTelemetrySet
 from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram
 
 LINK = '/hrm/udp/inspection_to_notebook'

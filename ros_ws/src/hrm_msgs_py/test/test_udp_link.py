@@ -9,7 +9,6 @@ from hrm_msgs_py_strategies import payloads
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hrm_msgs_py import protocol as rp
 from hrm_msgs_py.errors import (
     CrcError,
     HeaderError,
@@ -20,6 +19,7 @@ from hrm_msgs_py.errors import (
     TagError,
     UnknownTypeError,
 )
+from hrm_msgs_py.protocol import udp
 from hrm_msgs_py.udp_link import (
     HEADER_BYTES,
     MAX_DATAGRAM_BYTES,
@@ -59,17 +59,17 @@ def test_datagram_round_trip(payload, sequence, stamp_ns):
         0xA5A5A5A5,
     )
     assert datagram.message_type is payload.TYPE
-    assert datagram.tag_verified == (payload.TYPE in rp.OPERATOR_COMMAND_TYPES)
+    assert datagram.tag_verified == (payload.TYPE in udp.OPERATOR_COMMAND_TYPES)
 
 
 def test_known_layout():
     """START 3 seq 1 ts 2 sender 4: 25-byte header 'HRMG',1,2,1(flag),4,1,2,4; 4-byte payload,
     32-byte tag, CRC-32 of the rest; ACK carries no tag (flags 0)."""
-    raw = _frame(rp.Start(3), sequence=1, stamp_ns=2, sender_id=4)
+    raw = _frame(udp.Start(3), sequence=1, stamp_ns=2, sender_id=4)
     assert len(raw) == 25 + 4 + 32 + 4
     assert raw[:HEADER_BYTES] == b'HRMG\x01\x02\x01' + struct.pack('<IIQH', 4, 1, 2, 4)
     assert struct.unpack('<I', raw[-4:])[0] == zlib.crc32(raw[:-4])
-    ack = _frame(rp.Ack(1, 2), key=None)
+    ack = _frame(udp.Ack(1, 2), key=None)
     assert ack[6] == 0 and len(ack) == 25 + 5 + 4
 
 
@@ -87,20 +87,20 @@ def test_every_single_bit_flip_is_caught(payload):
 
 def test_wrong_key_missing_tag_and_no_key():
     """Wrong key, stripped tag, tag on a non-command and no key to check are TagErrors."""
-    raw = _frame(rp.EStop())
+    raw = _frame(udp.EStop())
     with pytest.raises(TagError, match='does not match'):
         decode_datagram(raw, OTHER_KEY)
     with pytest.raises(TagError, match='no operator key'):
         decode_datagram(raw, None)
     unverified = decode_datagram(raw, None, verify_tag=False)
-    assert unverified.payload == rp.EStop() and not unverified.tag_verified
+    assert unverified.payload == udp.EStop() and not unverified.tag_verified
     head = bytearray(raw[:HEADER_BYTES])
     head[6] = 0
     with pytest.raises(TagError, match='without HMAC'):
         decode_datagram(_recrc(bytes(head)), KEY)
     with pytest.raises(TagError):
-        encode_datagram(rp.Stop(1), sender_id=1, sequence=1, stamp_ns=0, key=None)
-    ack = bytearray(_frame(rp.Ack(1, 1), key=None)[:-4])
+        encode_datagram(udp.Stop(1), sender_id=1, sequence=1, stamp_ns=0, key=None)
+    ack = bytearray(_frame(udp.Ack(1, 1), key=None)[:-4])
     ack[6] = 1
     with pytest.raises(TagError, match='non-command'):
         decode_datagram(_recrc(bytes(ack) + bytes(32)), KEY)
@@ -108,7 +108,7 @@ def test_wrong_key_missing_tag_and_no_key():
 
 def test_bad_header_length_and_type():
     """Bad magic/version/flags, short/long/inconsistent lengths and unknown types are refused."""
-    body = _frame(rp.Ack(1, 1), key=None)[:-4]
+    body = _frame(udp.Ack(1, 1), key=None)[:-4]
     with pytest.raises(HeaderError):
         decode_datagram(_recrc(b'XXXX' + body[4:]))
     with pytest.raises(HeaderError):
@@ -124,9 +124,9 @@ def test_bad_header_length_and_type():
     with pytest.raises(LengthError):
         decode_datagram(b'\x00' * (MAX_DATAGRAM_BYTES + 1))
     with pytest.raises(LengthError):
-        encode_datagram(rp.Nak(1, 1, 'x' * 1500), sender_id=1, sequence=1, stamp_ns=0)
+        encode_datagram(udp.Nak(1, 1, 'x' * 1500), sender_id=1, sequence=1, stamp_ns=0)
     with pytest.raises(PayloadError):
-        nak = _frame(rp.Nak(1, 1, 'ab'), key=None)[:-4]
+        nak = _frame(udp.Nak(1, 1, 'ab'), key=None)[:-4]
         decode_datagram(_recrc(nak[:-2] + b'\xff\xfe'))
 
 
@@ -165,8 +165,8 @@ def test_replay_guard_accepts_each_sequence_at_most_once(sequences):
 def test_writer_and_guard_together():
     """A writer numbers datagrams 1, 2, ...; a replay of the first is refused by the guard."""
     writer = DatagramWriter(key=KEY, sender_id=9)
-    first = writer.encode(rp.Start(1), 0)
-    second = writer.encode(rp.Pause(1), 5)
+    first = writer.encode(udp.Start(1), 0)
+    second = writer.encode(udp.Pause(1), 5)
     assert writer.last_sequence == 2
     guard = ReplayGuard()
     for raw in (first, second):
@@ -211,15 +211,15 @@ def test_task_text_split_and_reassembled(text, chunk_bytes):
 
 def test_task_chunks_fit_a_datagram():
     """A full-size TASK_CHUNK frames into exactly the 1472-byte maximum."""
-    chunk = rp.TaskChunk(1, 0, 1, b'x' * TASK_CHUNK_MAX_DATA_BYTES)
+    chunk = udp.TaskChunk(1, 0, 1, b'x' * TASK_CHUNK_MAX_DATA_BYTES)
     assert len(_frame(chunk)) == MAX_DATAGRAM_BYTES
 
 
 def test_task_assembler_inconsistent_chunks():
     """Chunks of one task with another count or changed bytes are PayloadErrors."""
     assembler = TaskAssembler()
-    assembler.add(rp.TaskChunk(1, 0, 2, b'a'))
+    assembler.add(udp.TaskChunk(1, 0, 2, b'a'))
     with pytest.raises(PayloadError):
-        assembler.add(rp.TaskChunk(1, 1, 3, b'b'))
+        assembler.add(udp.TaskChunk(1, 1, 3, b'b'))
     with pytest.raises(PayloadError):
-        assembler.add(rp.TaskChunk(1, 0, 2, b'c'))
+        assembler.add(udp.TaskChunk(1, 0, 2, b'c'))

@@ -43,7 +43,7 @@ from hrm_msgs_py.errors import ConfigError, KeyFileError
 from hrm_msgs_py.link_faults_node import LinkFaultParameters
 from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_time import NodeTime
-from hrm_msgs_py.protocol import TaskState
+from hrm_msgs_py.protocol.states import TaskState
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     MIN_DISTANCE_TOPIC,

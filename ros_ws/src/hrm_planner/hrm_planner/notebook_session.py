@@ -65,13 +65,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hrm_msgs_py.errors import LinkError, ReplayError, TagError
-from hrm_msgs_py.protocol import (
+from hrm_msgs_py.protocol.states import JointFault, RigState, TaskState
+from hrm_msgs_py.protocol.udp import (
     OPERATOR_COMMAND_TYPES,
     Ack,
     EStop,
     Heartbeat,
     JointCommandSet,
-    JointFault,
     JointTelemetrySet,
     MessageType,
     Nak,
@@ -79,12 +79,10 @@ from hrm_msgs_py.protocol import (
     Pause,
     Payload,
     Resume,
-    RigState,
     Start,
     Status,
     Stop,
     TaskChunk,
-    TaskState,
 )
 from hrm_msgs_py.udp_link import DatagramWriter, ReplayGuard, TaskAssembler, decode_datagram
 from hrm_planner.errors import PlannerError, ScenarioError

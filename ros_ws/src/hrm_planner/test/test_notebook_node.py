@@ -25,14 +25,8 @@ from visualization_msgs.msg import MarkerArray
 
 from hrm_console.console_node import OperatorConsoleNode
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
-from hrm_msgs_py.protocol import (
-    Ack,
-    JointCommandSet,
-    JointTelemetrySet,
-    RigState,
-    Start,
-    TaskState,
-)
+from hrm_msgs_py.protocol.states import RigState, TaskState
+from hrm_msgs_py.protocol.udp import Ack, JointCommandSet, JointTelemetrySet, Start
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     MIN_DISTANCE_TOPIC,

@@ -15,23 +15,21 @@ import pytest
 import yaml
 
 from hrm_msgs_py.link_faults import LinkFaultConfig, LinkFaultInjector
-from hrm_msgs_py.protocol import (
+from hrm_msgs_py.protocol.states import JointFault, RigState, TaskState
+from hrm_msgs_py.protocol.udp import (
     Ack,
     EStop,
     Heartbeat,
     JointCommandSet,
-    JointFault,
     JointTelemetrySet,
     MessageType,
     Nak,
     ObstacleUpdate,
     Pause,
     Resume,
-    RigState,
     Start,
     Status,
     Stop,
-    TaskState,
 )
 from hrm_msgs_py.topics import UDP_INSPECTION_TO_NOTEBOOK
 from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram, split_task_text
