@@ -1,7 +1,7 @@
 """The simulation notebook's task session: operator commands, task state machine, closed loop.
 
 Pure Python (no rclpy): the notebook node feeds it datagram bytes and ticks, and sends what it
-returns. States (rig_protocol.TaskState):
+returns. States (protocol.TaskState):
 
     IDLE -> LOADING (TASK_CHUNKs assembled, scenario parsed, reference chosen in a worker)
          -> READY -> RUNNING <-> PAUSED -> SUCCEEDED | FAILED | STOPPED | ESTOPPED
@@ -64,13 +64,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hrm_msgs_py.errors import LinkError, ReplayError, TagError
-from hrm_msgs_py.rig_protocol import (
+from hrm_msgs_py.protocol.states import JointFault, RigState, TaskState
+from hrm_msgs_py.protocol.udp import (
     OPERATOR_COMMAND_TYPES,
     Ack,
     EStop,
     Heartbeat,
     JointCommandSet,
-    JointFault,
     JointTelemetrySet,
     MessageType,
     Nak,
@@ -78,12 +78,10 @@ from hrm_msgs_py.rig_protocol import (
     Pause,
     Payload,
     Resume,
-    RigState,
     Start,
     Status,
     Stop,
     TaskChunk,
-    TaskState,
 )
 from hrm_msgs_py.udp_link import DatagramWriter, ReplayGuard, TaskAssembler, decode_datagram
 from hrm_planner.errors import PlannerError, ScenarioError
