@@ -10,7 +10,11 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>hrm_msgs_py</exec_depend>
+  <!-- the nodes of the graph it brings up (`ros2 run`) -->
+  <exec_depend>hrm_joint_sim</exec_depend>
+  <exec_depend>hrm_ground_inspection</exec_depend>
   <exec_depend>hrm_planner</exec_depend>
+  <exec_depend>hrm_console</exec_depend>
   <exec_depend>hrm_vr</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

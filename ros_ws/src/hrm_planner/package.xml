@@ -18,6 +18,7 @@
   <exec_depend>hrm_msgs_py</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>hrm_console</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -3,7 +3,8 @@ executor.
 
 A test node, itself a lockstep participant, plays the ground inspection BC (ground joint
 commands on ground bus A at 20 Hz simulated) and checks /joint_states and /diagnostics, then
-injects faults at run time.
+injects faults at run time. Here, not in hrm_joint_sim/test: the lockstep clock is
+hrm_bringup's, which depends on hrm_joint_sim.
 """
 
 import math
