@@ -20,7 +20,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from hrm_bringup.demo import BagContents, executed_trajectory
+from hrm_bringup.demo_readback import BagContents, executed_trajectory
 from hrm_bringup.sim_clock_node import SimClockNode
 from hrm_console.console_node import OperatorConsoleNode
 from hrm_ground_inspection.ground_inspection_node import GroundInspectionNode

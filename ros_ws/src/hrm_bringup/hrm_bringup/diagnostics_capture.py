@@ -1,0 +1,94 @@
+"""What the demo keeps of /diagnostics while the graph runs: the peak bus utilization and the
+growth of the joint bus frame counters over the console run, and the lockstep clock's status.
+
+The subscription lives on the bring-up's watcher node, spun in a background thread (the VR
+capture's callbacks run there too), so every access takes the lock.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+
+from diagnostic_msgs.msg import DiagnosticArray
+
+from hrm_bringup.bringup import RunningGraph
+from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC
+
+
+@dataclass(frozen=True)
+class DiagnosticsRecord:
+    """The diagnostics figures of a run."""
+
+    utilization: dict[str, dict[str, float]]  # status name -> value name -> peak (0..1)
+    frames: dict[str, int]  # FRAME_KEYS -> growth during the run, summed over the statuses
+    lockstep: dict[str, str]  # the clock's last lockstep status values
+
+
+def _number(text: str) -> float | None:
+    """A diagnostics value as a number; None for the ones that are not ('n/a')."""
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+FRAME_KEYS = ('frames', 'missed_frames', 'frame_overruns', 'no_responses')  # counters
+# the central controller's statuses of the joint bus it controls (names end with these)
+JOINT_BUS_STATUSES = (': rig', ': joint bus A', ': joint bus B')
+
+
+class DiagnosticsCollector:
+    """Keeps the peak bus-utilization values (per diagnostics period) and the latest frame
+    counters (frames started and missed, overruns, no-responses) published on /diagnostics
+    during the run."""
+
+    def __init__(self, graph: RunningGraph) -> None:
+        assert graph.watcher is not None
+        self.values: dict[str, dict[str, float]] = {}
+        self.frames: dict[str, dict[str, int]] = {}
+        self.first_frames: dict[str, dict[str, int]] = {}  # as first heard: after bring-up
+        self.lockstep: dict[str, str] = {}  # the clock's last lockstep status values
+        self._lock = threading.Lock()
+        self._watcher = graph.watcher
+        graph.watcher.node.create_subscription(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics, topic_qos(DIAGNOSTICS_TOPIC)
+        )
+        graph.watcher.spin_in_background()
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        with self._lock:
+            for status in msg.status:
+                if status.name.endswith(': lockstep clock'):
+                    self.lockstep = {kv.key: kv.value for kv in status.values}
+                found = {
+                    kv.key: _number(kv.value) for kv in status.values if 'utilization' in kv.key
+                }
+                found = {key: value for key, value in found.items() if value is not None}
+                if found:  # the peak of each figure over the run's diagnostics windows
+                    kept = self.values.setdefault(status.name, {})
+                    for key, value in found.items():
+                        kept[key] = max(value, kept.get(key, value))
+                if not status.name.endswith(JOINT_BUS_STATUSES):
+                    continue
+                frames = {
+                    kv.key: int(_number(kv.value) or 0)
+                    for kv in status.values
+                    if kv.key in FRAME_KEYS
+                }
+                if frames:
+                    self.first_frames.setdefault(status.name, frames)
+                    self.frames[status.name] = frames
+
+    def stop(self) -> DiagnosticsRecord:
+        """Stop listening: the utilization values per status, and how much each frame counter
+        grew while the collector listened (the console run), summed over the statuses."""
+        self._watcher.stop_spinning()
+        with self._lock:
+            totals = dict.fromkeys(FRAME_KEYS, 0)
+            for name, counters in self.frames.items():
+                first = self.first_frames[name]
+                for key, count in counters.items():
+                    totals[key] += count - first.get(key, 0)
+            return DiagnosticsRecord(dict(self.values), totals, dict(self.lockstep))
