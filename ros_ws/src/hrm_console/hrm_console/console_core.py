@@ -13,7 +13,6 @@ import argparse
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
 from enum import IntEnum
 from pathlib import Path
 
@@ -228,61 +227,3 @@ def progress_bar(status: Status, q_rad: Sequence[float] | None, width: int = 30)
     filled = round(width * min(max(status.progress, 0.0), 1.0))
     bar = '#' * filled + '-' * (width - filled)
     return f'[{bar}] {format_status(status, q_rad)}'
-
-
-@dataclass
-class RunSummary:
-    """What `console run` observed, written with --summary-json."""
-
-    task_id: int
-    final_state: str = ''
-    fault: str = ''
-    exit_code: int = int(ExitCode.NO_ANSWER)
-    end_error_m: float | None = None
-    min_clearance_m: float | None = None
-    start_sent_sim_s: float | None = None
-    start_sent_wall_s: float | None = None
-    first_motion_sim_s: float | None = None
-    latency_sim_s: float | None = None
-    latency_wall_s: float | None = None
-    # The response time (the paper's Fig. 5): to the first TRACK joint command on the joint bus,
-    # from START and from the task's upload (a new target: planning included) [s]
-    response_sim_s: float | None = None
-    response_wall_s: float | None = None
-    task_response_sim_s: float | None = None
-    task_response_wall_s: float | None = None
-    run_wall_s: float | None = None
-    statuses: int = 0
-    # joint sample -> console receipt of /joint_states during the run [s, simulated]: p50, p99,
-    # max, count (at the /clock step's resolution)
-    joint_state_latency_sim_s: dict[str, float] | None = None
-
-    def observe(self, status: Status) -> None:
-        """Track the smallest clearance and the latest end error of this task's statuses."""
-        if status.task_id != self.task_id:
-            return
-        self.statuses += 1
-        self.end_error_m = status.end_error_m
-        if status.min_clearance_m < NO_OBSTACLE_CLEARANCE_M:
-            self.min_clearance_m = (
-                status.min_clearance_m
-                if self.min_clearance_m is None
-                else min(self.min_clearance_m, status.min_clearance_m)
-            )
-
-
-def latency_summary(samples_s: Sequence[float]) -> dict[str, float] | None:
-    """p50, p99 (nearest rank), max and count of latency samples [s]; None without samples."""
-    if not samples_s:
-        return None
-    ordered = sorted(samples_s)
-
-    def rank(fraction: float) -> float:
-        return ordered[min(len(ordered) - 1, max(0, math.ceil(fraction * len(ordered)) - 1))]
-
-    return {'p50': rank(0.50), 'p99': rank(0.99), 'max': ordered[-1], 'count': len(ordered)}
-
-
-def motion_started(velocities_rad_s: Sequence[float], threshold_rad_s: float = 1e-5) -> bool:
-    """A joint state shows motion when any joint moves faster than the threshold."""
-    return any(abs(v) > threshold_rad_s for v in velocities_rad_s)

@@ -2,8 +2,9 @@
 
 The node is the console's end of the UDP link to the notebook: it signs every operator datagram
 with the HMAC key, collects ACK/NAK/STATUS datagrams and the measured /joint_states. `main` runs
-one command (see console_core) by spinning the node until the answer it waits for arrives; all
-waits are in wall time and bounded (--timeout, --real-time-timeout), callbacks only store.
+one command (see console_core; `run` is a console_session.RunSession that the node feeds) by
+spinning the node until the answer it waits for arrives; all waits are in wall time and bounded
+(--timeout, --real-time-timeout), callbacks only store.
 
 With use_sim_time the console is a lockstep participant that reports by hand: it tells the clock
 it is done with an instant only when it waits for an answer again, so what it sends in reaction
@@ -28,12 +29,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
-import secrets
 import sys
 import time
-import zlib
 from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
@@ -51,20 +49,23 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
 from hrm_console.console_core import (
-    FINAL_STATES,
     ConsoleError,
     ExitCode,
-    RunSummary,
     command_payload,
-    final_exit_code,
     format_status,
     key_path,
-    latency_summary,
-    motion_started,
     needs_task_id,
     parse_args,
-    progress_bar,
     task_payloads,
+)
+from hrm_console.console_session import (
+    Line,
+    RunLimits,
+    RunningTime,
+    RunSession,
+    RunSummary,
+    SilenceWatch,
+    task_id_for,
 )
 from hrm_msgs_py.conversions import (
     datagram_from_msg,
@@ -93,7 +94,6 @@ from hrm_msgs_py.rig_protocol import (
     Start,
     Status,
     Stop,
-    TaskState,
 )
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
@@ -165,7 +165,7 @@ class OperatorConsoleNode(RigNode):
         self.replies: dict[int, Ack | Nak] = {}
         self.status: Status | None = None
         self.status_count = 0
-        self.status_listeners: list[Callable[[Status], None]] = []
+        self.session: RunSession | None = None  # `console run`: fed what comes in
         self.q_rad: list[float] | None = None
         self.bad_datagrams = 0
         self.link_errors: Counter[str] = Counter()  # error class -> datagrams refused
@@ -173,12 +173,6 @@ class OperatorConsoleNode(RigNode):
         self.duplicate_statuses = 0  # a STATUS with the sequence of the latest kept one
         self.out_of_order_statuses = 0  # ... with an older sequence (overtaken on the link)
         self._status_sequence: tuple[int, int] | None = None  # (sender id, sequence) kept
-        self.motion_after_s: float | None = None  # watch for motion after this wall time
-        self.motion_after_stamp_s = 0.0  # ... and in joint states stamped after this
-        self.final_status_stamp_s = math.inf  # stamp of the first final STATUS
-        self.first_motion: tuple[float, float] | None = None  # (wall time, sim stamp [s])
-        self.first_command: tuple[float, float] | None = None  # TRACK on the joint bus: same
-        self.joint_state_latencies_s: list[tuple[float, float]] = []  # (stamp, receipt - stamp)
         self.heartbeats_sent = 0
         self.heartbeat_naks = 0  # NAKs of heartbeats: counted, not kept as answers
         self._cancel_heartbeat: Callable[[], None] | None = None
@@ -262,12 +256,6 @@ class OperatorConsoleNode(RigNode):
                     self.out_of_order_statuses += 1
                 return
             self._status_sequence = (datagram.sender_id, datagram.sequence)
-        if (
-            isinstance(payload, Status)
-            and payload.state in FINAL_STATES
-            and (self.final_status_stamp_s == math.inf)
-        ):
-            self.final_status_stamp_s = datagram.stamp_ns * 1e-9
         if isinstance(payload, Nak) and payload.refused_type == MessageType.HEARTBEAT:
             self.heartbeat_naks += 1
         elif isinstance(payload, Ack | Nak):
@@ -278,31 +266,28 @@ class OperatorConsoleNode(RigNode):
         elif isinstance(payload, Status):
             self.status = payload
             self.status_count += 1
-            for listener in self.status_listeners:
-                listener(payload)
+            if self.session is not None:
+                self.session.on_status(payload, datagram.stamp_ns * 1e-9)
 
     def _on_joint_state(self, msg: JointState) -> None:
         self.q_rad = list(msg.position)
-        if self.motion_after_s is None:
-            return
-        stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        if stamp_s <= self.motion_after_stamp_s:
-            return
-        self.joint_state_latencies_s.append((stamp_s, self.now_sim_s() - stamp_s))
-        if self.first_motion is None and motion_started(msg.velocity):
-            self.first_motion = (time.monotonic(), stamp_s)
+        if self.session is not None:
+            stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            self.session.on_joint_state(
+                stamp_s, self.now_sim_s(), msg.position, msg.velocity, time.monotonic()
+            )
 
     def _on_joint_bus(self, msg: UInt32MultiArray) -> None:
-        if self.motion_after_s is None or self.first_command is not None:
+        if self.session is None or not self.session.awaits_first_command:
             return
         try:
             stamp_ns = segment_stamp_ns(msg)
             commands = track_commands(segments_from_msg(msg))
         except LinkError:
             return
-        stamp_s = self.now_sim_s() if stamp_ns is None else stamp_ns * 1e-9
-        if commands and stamp_s >= self.motion_after_stamp_s:
-            self.first_command = (time.monotonic(), stamp_s)
+        if commands:
+            stamp_s = self.now_sim_s() if stamp_ns is None else stamp_ns * 1e-9
+            self.session.on_joint_command(stamp_s, time.monotonic())
 
     def now_sim_s(self) -> float:
         """The current instant (lockstep) or the node clock [s]."""
@@ -346,44 +331,6 @@ CLOCK_NODE = 'sim_clock'
 PAUSE_RETRY_S = 1.0  # wall seconds between two requests to pause the clock (idempotent)
 
 
-class RunningTime:
-    """Wall time that passed while simulated time moved (all of it on the wall clock).
-
-    In lockstep an answer cannot come while the clock holds an instant (the notebook planning
-    in it): that wait is not the peer's lateness, so a timeout counts only running time.
-    """
-
-    def __init__(self, node: OperatorConsoleNode) -> None:
-        self.node = node
-        self._wall_s = time.monotonic()
-        self._instant = node.node_time.now_ns()
-        self.running_s = 0.0
-
-    def update(self) -> float:
-        """Running seconds since this was made."""
-        now, instant = time.monotonic(), self.node.node_time.now_ns()
-        if not self.node.node_time.lockstep or instant != self._instant:
-            self.running_s += now - self._wall_s
-        self._wall_s, self._instant = now, instant
-        return self.running_s
-
-
-class NotebookWatch:
-    """Has the notebook been silent (no STATUS) for `timeout_s` of running time?"""
-
-    def __init__(self, node: OperatorConsoleNode, timeout_s: float) -> None:
-        self.node = node
-        self.timeout_s = timeout_s
-        self._count = node.status_count
-        self._since = RunningTime(node)
-
-    def silent(self) -> bool:
-        """True once no STATUS came for `timeout_s` of RunningTime."""
-        if self.node.status_count != self._count:
-            self._count, self._since = self.node.status_count, RunningTime(self.node)
-        return self._since.update() > self.timeout_s
-
-
 class ConsoleRunner:
     """Runs one console command on the node; every wait is bounded in wall time."""
 
@@ -406,20 +353,23 @@ class ConsoleRunner:
         `running` the RunningTime of an answer from the graph. With `watch_notebook`, a
         notebook silent (no STATUS) for the answer timeout ends the wait with NO_ANSWER. With
         `report`, the lockstep clock hears before each wait that this instant's work is done."""
+        node, lockstep = self.node, self.node.node_time.lockstep
         deadline = time.monotonic() + timeout_s
-        watch = NotebookWatch(self.node, self.timeout_s)
-        waited = RunningTime(self.node)
+        instant_ns = node.node_time.now_ns()
+        watch = SilenceWatch(
+            self.timeout_s, lockstep, node.status_count, time.monotonic(), instant_ns
+        )
+        waited = RunningTime(lockstep, time.monotonic(), instant_ns)
         while not done():
             left = deadline - time.monotonic()
             if running:
-                left = timeout_s - waited.update()
+                left = timeout_s - waited.update(time.monotonic(), node.node_time.now_ns())
             if left <= 0.0:
                 return False
-            if watch_notebook and watch.silent():
-                raise ConsoleError(
-                    f'the notebook sent no STATUS for {self.timeout_s:g} s (is it still running?)',
-                    ExitCode.NO_ANSWER,
-                )
+            if watch_notebook and watch.silent(
+                node.status_count, time.monotonic(), node.node_time.now_ns()
+            ):
+                raise watch.error()
             if report:
                 self.node.node_time.flush()
             self.executor.spin_once(timeout_sec=max(min(left, 0.05), 0.0))
@@ -500,130 +450,73 @@ def _print_err(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def task_id_for(scenario_text: str, admitted_after_ns: int | None) -> int:
-    """A new task id: random on the wall clock; in lockstep the same in every run of the
-    scenario from the same instant (odd, 31 bits)."""
-    if admitted_after_ns is None:
-        return secrets.randbits(31) | 1
-    return (zlib.crc32(f'{admitted_after_ns}:{scenario_text}'.encode()) & 0x7FFFFFFF) | 1
+def _show(line: Line) -> None:
+    if line.stream == 'bar':
+        sys.stderr.write(line.text)
+        sys.stderr.flush()
+    else:
+        print(line.text, file=sys.stderr if line.stream == 'err' else sys.stdout, flush=True)
 
 
 def run_task(
     runner: ConsoleRunner, args: argparse.Namespace, scenario_text: str
 ) -> tuple[ExitCode, RunSummary]:
-    """`console run`: load, wait for READY, START, follow the status to a final state."""
+    """`console run`: load, wait for READY, START, follow the status to a final state; the
+    RunSession decides, this wires it to the node and the waits."""
     node = runner.node
     task_id = args.task_id or task_id_for(scenario_text, node.admitted_after_ns)
-    summary = RunSummary(task_id)
-    node.status_listeners.append(summary.observe)
-    started_wall = time.monotonic()
-    upload_sim_s = node.now_sim_s()
-    deadline = started_wall + args.real_time_timeout
-    tty = sys.stderr.isatty()
+    limits = RunLimits(
+        args.real_time_timeout, args.timeout, args.print_period, sys.stderr.isatty()
+    )
+    session = RunSession(
+        task_id, limits, node.node_time.lockstep, time.monotonic(), node.now_sim_s(), node.q_rad
+    )
+    node.session = session
     for chunk in task_payloads(task_id, scenario_text):
         runner.command(chunk)
-    print(f'task {task_id}: {args.scenario} sent, the notebook is planning', flush=True)
-
-    def ours() -> Status | None:
-        status = node.status
-        return status if status is not None and status.task_id == task_id else None
-
-    def settled() -> bool:
-        status = ours()
-        return status is not None and (
-            status.state is TaskState.READY or status.state in FINAL_STATES
-        )
-
-    if not runner.spin_until(settled, deadline - time.monotonic(), watch_notebook=True):
+    _show(session.planning_line(args.scenario))
+    if not runner.spin_until(
+        session.settled, session.wall_left_s(time.monotonic()), watch_notebook=True
+    ):
         raise ConsoleError(f'task {task_id} not READY within the run timeout', ExitCode.NO_ANSWER)
-    status = ours()
-    assert status is not None
-    if status.state in FINAL_STATES:
-        summary.final_state, summary.fault = status.state.name, status.fault
-        code = final_exit_code(status)
-        _print_err(f'task {task_id} {status.state.name}: {status.fault}')
-        return code, summary
-    node.motion_after_s = time.monotonic()
-    node.motion_after_stamp_s = node.now_sim_s()
-    summary.start_sent_sim_s = node.now_sim_s()
-    summary.start_sent_wall_s = time.time()
-    start_wall = time.monotonic()
+    if session.finished():
+        code, line = session.ended_before_start()
+        _show(line)
+        return code, session.summary
+    started = session.start(
+        time.monotonic(), time.time(), node.now_sim_s(), node.node_time.now_ns()
+    )
     runner.command(Start(task_id))
     node.start_heartbeat(task_id)
-    print(f'task {task_id}: started', flush=True)
-    last_line, last_state = 0.0, None
-    watch = NotebookWatch(node, args.timeout)
-
-    def finished() -> bool:
-        status = ours()
-        return status is not None and status.state in FINAL_STATES
-
+    _show(started)
     try:
         while True:
             # Ends without reporting the final STATUS to the clock: the clock cannot move on
             # before pause_clock() below.
-            runner.spin_until(finished, 0.05)
-            if watch.silent():
-                raise ConsoleError(
-                    f'the notebook sent no STATUS for {args.timeout:g} s (is it still running?)',
-                    ExitCode.NO_ANSWER,
-                )
-            status = ours()
-            if status is not None and (
-                status.state is not last_state
-                or time.monotonic() - last_line >= args.print_period
-                or tty
-            ):
-                if tty:
-                    sys.stderr.write('\r' + progress_bar(status, node.q_rad)[:200] + '\x1b[K')
-                    sys.stderr.flush()
-                else:
-                    print(format_status(status, node.q_rad), flush=True)
-                last_line, last_state = time.monotonic(), status.state
-                if status.state in FINAL_STATES:
-                    break
-            if time.monotonic() > deadline:
-                runner.node.send(Stop(task_id))
-                raise ConsoleError(
-                    f'task {task_id} not finished within {args.real_time_timeout:g} s: sent STOP',
-                    ExitCode.NO_ANSWER,
-                )
+            runner.spin_until(session.finished, 0.05)
+            tick = session.tick(time.monotonic(), node.node_time.now_ns())
+            for line in tick.lines:
+                _show(line)
+            if tick.send is not None:
+                node.send(tick.send)
+            if tick.error is not None:
+                raise tick.error
+            if tick.over:
+                break
     except KeyboardInterrupt:
-        runner.node.send(Stop(task_id))
+        node.send(Stop(task_id))
         runner.spin_until(lambda: False, 0.2)
         raise
     finally:
         node.stop_heartbeat()
-        if tty:
+        if limits.tty:
             sys.stderr.write('\n')
-    summary.run_wall_s = time.monotonic() - start_wall
+    ended_wall_s = time.monotonic()
     if args.pause_clock_at_end and node.node_time.lockstep:
         runner.pause_clock()
-    # Joint states stamped before the instant the task ended: those of that instant may come in
-    # after its final STATUS (then the loop above has ended).
-    end_s = node.final_status_stamp_s
-    summary.joint_state_latency_sim_s = latency_summary(
-        [latency for stamp_s, latency in node.joint_state_latencies_s if stamp_s < end_s]
-    )
-    if node.first_motion is not None:
-        summary.first_motion_sim_s = node.first_motion[1]
-        summary.latency_wall_s = node.first_motion[0] - start_wall
-        summary.latency_sim_s = node.first_motion[1] - summary.start_sent_sim_s
-    if node.first_command is not None:
-        command_wall, command_sim_s = node.first_command
-        summary.response_sim_s = command_sim_s - summary.start_sent_sim_s
-        summary.response_wall_s = command_wall - start_wall
-        summary.task_response_sim_s = command_sim_s - upload_sim_s
-        summary.task_response_wall_s = command_wall - started_wall
-    summary.final_state, summary.fault = status.state.name, status.fault
-    code = final_exit_code(status)
-    print(
-        f'task {task_id} {status.state.name}'
-        + (f': {status.fault}' if status.fault else '')
-        + f' (end error {1000 * status.end_error_m:.2f} mm)',
-        flush=True,
-    )
-    return code, summary
+    code, line = session.result(ended_wall_s)
+    _show(line)
+    return code, session.summary
 
 
 def execute(args: argparse.Namespace, node: OperatorConsoleNode) -> ExitCode:

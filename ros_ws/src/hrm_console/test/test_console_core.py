@@ -15,13 +15,10 @@ from hrm_console.console_core import (
     NO_OBSTACLE_CLEARANCE_M,
     ConsoleError,
     ExitCode,
-    RunSummary,
     command_payload,
     final_exit_code,
     format_status,
     key_path,
-    latency_summary,
-    motion_started,
     needs_task_id,
     parse_args,
     progress_bar,
@@ -124,37 +121,3 @@ def test_status_line_and_bar():
     assert progress_bar(status, None, width=10).startswith('[#####-----] ')
     none = Status(5, TaskState.IDLE, 0.0, NO_OBSTACLE_CLEARANCE_M, 0.0)
     assert 'min dist -' in format_status(none, None)
-
-
-def test_summary_tracks_smallest_clearance_of_its_task():
-    """RunSummary keeps the smallest finite clearance and the last error of its own task."""
-    summary = RunSummary(3)
-    for task, clearance, error in (
-        (3, 0.2, 0.5),
-        (4, 0.01, 0.0),
-        (3, 0.1, 0.2),
-        (3, NO_OBSTACLE_CLEARANCE_M, 0.1),
-    ):
-        summary.observe(Status(task, TaskState.RUNNING, 0.1, clearance, error))
-    assert summary.min_clearance_m == 0.1 and summary.end_error_m == 0.1
-    assert summary.statuses == 3
-
-
-def test_motion_threshold():
-    """Motion is any joint faster than the threshold."""
-    assert not motion_started([0.0] * 7) and not motion_started([1e-6] * 7)
-    assert motion_started([0, 0, -2e-5, 0, 0, 0, 0])
-
-
-def test_latency_summary_is_nearest_rank():
-    """p50 and p99 are nearest-rank percentiles of the samples; no samples, no summary."""
-    samples = [0.01 * i for i in range(1, 101)]  # 0.01 .. 1.00 s, shuffled below
-    summary = latency_summary(samples[::-1])
-    assert summary == {
-        'p50': pytest.approx(0.50),
-        'p99': pytest.approx(0.99),
-        'max': pytest.approx(1.0),
-        'count': 100,
-    }
-    assert latency_summary([0.02]) == {'p50': 0.02, 'p99': 0.02, 'max': 0.02, 'count': 1}
-    assert latency_summary([]) is None
