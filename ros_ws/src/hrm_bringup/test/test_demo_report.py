@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -20,16 +20,11 @@ from hrm_bringup.demo_report import (
 )
 from hrm_bringup.diagnostics_capture import DiagnosticsRecord
 from hrm_bringup.vr_capture import VrRecord
-from hrm_planner.scenario import parse_scenario
-from hrm_planner.trajectory_check import CheckReport
+from hrm_planner.scenario import parse_scenario, resolve_scenario
+from hrm_planner.trajectory_check import CheckReport, check_trajectory
 
-SCENARIO = parse_scenario(
-    {
-        'name': 'report_test',
-        'locked_joints_deg': {1: 0.0, 2: -180.0, 6: 0.0, 7: 90.0},
-        'q_initial_deg': [0, -180, -136.93, -74.31, 24.57, 0, 90],
-        'q_target_deg': [0, -180, -139.92, 40.68, 20.57, 0, 90],
-    }
+SCENARIO = parse_scenario(  # joint 4 travels 10 deg at the default 2 deg/s: 5 s at least
+    {'name': 'report_test', 'q_initial_deg': [0] * 7, 'q_target_deg': [0, 0, 0, 10, 0, 0, 0]}
 )
 RUN_FIGURE_KEYS = [
     'camera_image_rate_hz',
@@ -88,16 +83,10 @@ REFUSED_KEYS = [
     'task_duration_sim_s',
     *RUN_FIGURE_KEYS,
 ]
+# camera frames, rate sim / wall [Hz], overlay frames, first / final mark error [px], errors,
+# the last frame's stamp [s], the PNGs
 VR = VrRecord(
-    camera_frames=41,
-    camera_image_rate_hz=10.0,
-    camera_image_rate_wall_hz=5.0,
-    overlay_frames=40,
-    overlay_pixel_error_first_px=150.0,
-    overlay_pixel_error_final_px=2.5,
-    overlay_pixel_errors=40,
-    last_frame_stamp_s=6.0,
-    pngs={'start': 'overlay_start.png (t = 2.00 s sim)'},
+    41, 10.0, 5.0, 40, 150.0, 2.5, 40, 6.0, {'start': 'overlay_start.png (t = 2.00 s sim)'}
 )
 DIAGNOSTICS = DiagnosticsRecord(
     utilization={'central_controller: joint bus A': {'utilization': 0.05}},
@@ -123,40 +112,26 @@ def _executed(bag_path: Path) -> ExecutedRun:
     """START at 2 s, the first TRACK command at 2.25 s, motion from 2.5 s, the end at 6 s."""
     v = np.zeros((4, 7))
     v[2:, 3] = 0.01
-    bag = BagContents(
-        topics={'/joint_states': 4, '/udp': 2},
-        joint_t_s=np.array([1.0, 2.0, 2.5, 3.0]),
-        joint_q_rad=np.zeros((4, 7)),
-        joint_v_rad_s=v,
-        start_s=2.0,
-        first_track_s=2.25,
-        end_s=6.0,
-        notebook_commands=3,
-        joint_bus_a_segments=7,
-    )
-    check = CheckReport(
+    t_s = np.array([1.0, 2.0, 2.5, 3.0])
+    # topics, joint states (t, q, v), START, first TRACK, end, notebook commands, bus A segments
+    topics = {'/joint_states': 4, '/udp': 2}
+    bag = BagContents(topics, t_s, np.zeros((4, 7)), v, 2.0, 2.25, 6.0, 3, 7)
+    check = replace(  # the checker's report of the planned motion, with chosen figures
+        check_trajectory(
+            resolve_scenario(SCENARIO),
+            [0.0, 5.0],
+            [SCENARIO.q_initial_rad.tolist(), SCENARIO.q_target_rad.tolist()],
+        ),
         ok=True,
-        violations=(),
-        collision=False,
-        first_collision_t_s=None,
         min_clearance_m=0.03,
-        min_clearance_t_s=1.0,
-        joint_limit_violations=0,
         max_joint_speed_rad_s=0.03,
-        speed_violations=0,
-        locked_joint_violations=0,
         final_position_error_m=0.0005,
         final_joint_error_rad=0.001,
-        joint_goal_required=True,
-        duration_s=4.0,
-        tool_path_length_m=0.2,
         samples=4,
-        checks=10,
-        narrowphase_calls=5,
     )
     deviations = {'start_deviation_rad': 1e-6, 'locked_joint_max_deviation_rad': 2e-6}
-    t_s = np.array([0.0, 0.5, 1.0, 4.0])
-    return ExecutedRun(bag_path, bag, t_s, np.zeros((4, 7)), deviations, check, [0.1] * 4)
+    executed_t_s = np.array([0.0, 0.5, 1.0, 4.0])
+    return ExecutedRun(bag_path, bag, executed_t_s, np.zeros((4, 7)), deviations, check, [0.1] * 4)
 
 
 CONSOLE = {
@@ -228,7 +203,7 @@ def test_demo_summary_values(tmp_path: Path):
     assert s.latency_text == '500 ms sim, 750 ms wall (bag: 500 ms sim)'
     assert s.bus_utilization_text == 'central_controller: joint bus A: utilization 5.00%'
     assert s.task_duration_sim_s == 4.0
-    assert s.lower_bound_s == pytest.approx((40.68 + 74.31) / 2.0)
+    assert s.lower_bound_s == pytest.approx(5.0)
     assert s.run_wall_s == 8.0 and s.real_time_factor_achieved == 0.5
     assert s.real_time_factor_set == 'max' and s.demo_wall_s == 12.5
     assert asdict(s.bag) == {
