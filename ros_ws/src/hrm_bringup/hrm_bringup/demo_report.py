@@ -19,11 +19,9 @@ import numpy as np
 from hrm_bringup.demo_readback import ExecutedRun
 from hrm_bringup.diagnostics_capture import FRAME_KEYS, DiagnosticsRecord
 from hrm_bringup.vr_capture import VrRecord
+from hrm_console.console_session import MOTION_THRESHOLD_RAD_S
 from hrm_planner.plotting import plot_fig4
 from hrm_planner.scenario import Scenario
-
-MOTION_THRESHOLD_RAD_S = 1e-5
-"""A joint state read back from the bag shows motion above this speed (as the console sees it)."""
 
 
 @dataclass(frozen=True)
@@ -255,7 +253,8 @@ def refused_summary(scenario: Scenario, run: RunCapture, demo_wall_s: float) -> 
 
 
 def _bag_latency_s(executed: ExecutedRun) -> float | None:
-    """START -> the first joint state in the bag that shows motion [s, sim]."""
+    """START -> the first joint state in the bag that shows motion, as the console sees it
+    [s, sim]."""
     bag = executed.bag
     if bag.start_s is None:
         return None

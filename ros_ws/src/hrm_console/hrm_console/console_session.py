@@ -18,6 +18,7 @@ import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 from hrm_console.console_core import (
     FINAL_STATES,
@@ -160,7 +161,7 @@ class Line:
     """Text for the operator: a line on stdout or stderr, or the progress bar (stderr, raw)."""
 
     text: str
-    stream: str = 'out'  # 'out', 'err' or 'bar'
+    stream: Literal['out', 'err', 'bar'] = 'out'
 
 
 @dataclass(frozen=True)
