@@ -70,6 +70,7 @@ from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_time import NodeTime, SingleDeadline
 from hrm_msgs_py.rig_protocol import RigState
 from hrm_msgs_py.topics import (
+    CENTRAL_CONTROLLER_GROUND_RT_ADDRESS,
     DIAGNOSTICS_TOPIC,
     GROUND_BUS_TOPIC,
     GROUND_TELEMETRY_TOPIC,
@@ -479,9 +480,9 @@ class GroundInspectionNode(RigNode):
         name = self.get_name()
         bc = self.relay.bc
         bus_values: dict[str, object] = {
-            'primary_bus': bc.primary.name,
+            'primary_bus': bc.preferred[CENTRAL_CONTROLLER_GROUND_RT_ADDRESS].name,
             'frames': bc.frames,
-            'frame_overruns': bc.frame_overruns,
+            'frame_overruns': bc.overruns,
             'bus_switches': bc.bus_switches,
             'frames_skipped': self.relay.counters['frames_skipped'],
             'last_error': bc.last_error or 'none',
@@ -490,16 +491,16 @@ class GroundInspectionNode(RigNode):
                 f'{worst_case_frame_load(self.config.relay).utilization:.4f}'
             ),
         }
-        for bus, channel in bc.counters.items():
-            for field in (
-                'transfers',
-                'no_responses',
-                'message_errors',
-                'retries',
-                'unexpected_responses',
-                'late_responses',
+        for bus, counts in bc.counts.items():
+            for field, count in (
+                ('transfers', counts['transfers']),
+                ('no_responses', counts['no_responses']),
+                ('message_errors', bc.failed_answers(bus)),
+                ('retries', counts['retries']),
+                ('unexpected_responses', counts['unexpected_answers']),
+                ('late_responses', counts['late_answers']),
             ):
-                bus_values[f'bus_{bus.value}_{field}'] = getattr(channel, field)
+                bus_values[f'bus_{bus.value}_{field}'] = count
             busy_delta = delta.get(f'busy_us_{bus.value}', 0.0)
             bus_values[f'bus_{bus.value}_utilization'] = (
                 f'{busy_delta / (period_s * 1e6):.4f}' if period_s > 0 else 'n/a'
@@ -610,10 +611,11 @@ class GroundInspectionNode(RigNode):
 
     def _snapshot(self) -> dict[str, float]:
         counts: dict[str, float] = dict(self.relay.counters)
-        for bus, channel in self.relay.bc.counters.items():
-            counts[f'busy_us_{bus.value}'] = channel.busy_us
-            counts[f'no_responses_{bus.value}'] = channel.no_responses
-            counts[f'message_errors_{bus.value}'] = channel.message_errors
+        bc = self.relay.bc
+        for bus in Bus:
+            counts[f'busy_us_{bus.value}'] = bc.busy_us[bus]
+            counts[f'no_responses_{bus.value}'] = bc.counts[bus]['no_responses']
+            counts[f'message_errors_{bus.value}'] = bc.failed_answers(bus)
         return counts
 
     def destroy_node(self) -> None:

@@ -32,9 +32,10 @@ a JointTelemetrySet datagram stamped with the poll's sim time goes to the notebo
 (topics.UDP_INSPECTION_TO_NOTEBOOK), and the decoded telemetry is returned for viewing.
 
 Times: `now_s` is simulated time, `wall_s` monotonic wall time (only for the BC's wall guard
-on no-response deadlines, see bus_controller). Frames: the node calls `on_tick` twice per frame
-period (node clock, simulated time); a frame starts on the first tick at or after each multiple
-of `frame_period_s`, the other ticks check the BC's no-response deadline. Pure Python (no rclpy).
+on no-response deadlines, see hrm_msgs_py.mil1553.bus_controller: this relay dispatches one
+transfer at a time). Frames: the node calls `on_tick` twice per frame period (node clock,
+simulated time); a frame starts on the first tick at or after each multiple of
+`frame_period_s`, the other ticks check the BC's no-response deadline. Pure Python (no rclpy).
 """
 
 from __future__ import annotations
@@ -43,16 +44,21 @@ import math
 from collections import Counter, deque
 from dataclasses import dataclass, field
 
-from hrm_ground_inspection.bus_controller import (
-    BcStep,
-    BusController,
-    PlannedTransfer,
-    SendSegment,
-    TransferResult,
-)
 from hrm_ground_inspection.errors import ConfigError
 from hrm_msgs_py.errors import LinkError, ReplayError, TagError
-from hrm_msgs_py.mil1553 import Bus, BusSegment, FrameLoad, frame_load, transfer_time_us
+from hrm_msgs_py.mil1553 import (
+    BcStep,
+    Bus,
+    BusController,
+    BusSegment,
+    Dispatch,
+    FrameLoad,
+    Outcome,
+    PlannedTransfer,
+    Send,
+    frame_load,
+    transfer_time_us,
+)
 from hrm_msgs_py.rig_protocol import (
     SA_GROUND_HEALTH,
     SA_GROUND_JOINT_COMMANDS,
@@ -78,6 +84,7 @@ from hrm_msgs_py.rig_protocol import (
     encode_rig_command,
     ground_command_word,
 )
+from hrm_msgs_py.topics import CENTRAL_CONTROLLER_GROUND_RT_ADDRESS
 from hrm_msgs_py.udp_link import Datagram, DatagramWriter, ReplayGuard, decode_datagram
 
 JOINT_COMMANDS = 'joint_commands'
@@ -170,7 +177,7 @@ class DatagramOutcome:
 class RelayStep:
     """Outputs of one input: bus segments, datagrams to the notebook, telemetry, warnings."""
 
-    bus_sends: tuple[SendSegment, ...] = ()
+    bus_sends: tuple[Send, ...] = ()
     datagrams: tuple[bytes, ...] = ()
     telemetry: GroundTelemetry | None = None
     warnings: tuple[str, ...] = ()
@@ -184,7 +191,7 @@ class _PendingCommand:
 
 @dataclass
 class _Outputs:
-    sends: list[SendSegment] = field(default_factory=list)
+    sends: list[Send] = field(default_factory=list)
     datagrams: list[bytes] = field(default_factory=list)
     telemetry: GroundTelemetry | None = None
     warnings: list[str] = field(default_factory=list)
@@ -207,9 +214,12 @@ class GroundInspectionRelay:
     ) -> None:
         self.config = config
         self.bc = BusController(
+            (CENTRAL_CONTROLLER_GROUND_RT_ADDRESS,),
+            Dispatch.ONE_AT_A_TIME,
             config.response_timeout_s,
+            config.response_timeout_wall_s,
             config.switch_after_failures,
-            response_timeout_wall_s=config.response_timeout_wall_s,
+            retry_busy=True,
         )
         self.counters: Counter[str] = Counter()
         """datagrams_in/out, bad:<error class>, commands_*, estops, rig_command:<name>, ..."""
@@ -351,7 +361,7 @@ class GroundInspectionRelay:
                 out,
             )
         else:
-            self._absorb(self.bc.on_tick(now_s, wall_s), now_s, out)
+            self._absorb(self.bc.poll(now_s, wall_s), now_s, out)
         return out.step()
 
     def on_bus_segment(
@@ -414,16 +424,16 @@ class GroundInspectionRelay:
 
     def _absorb(self, step: BcStep, now_s: float, out: _Outputs) -> None:
         out.sends.extend(step.sends)
-        for result in step.results:
+        for result in step.outcomes:
             self._on_result(result, now_s, out)
-        if step.frame_done and self._frame_state_fresh:
+        if self.bc.frame_done and self._frame_state_fresh:
             self._finish_frame(out, now_s)
 
-    def _on_result(self, result: TransferResult, now_s: float, out: _Outputs) -> None:
-        name = result.transfer.name
+    def _on_result(self, result: Outcome, now_s: float, out: _Outputs) -> None:
+        name = result.transfer.kind
         if not result.ok:
             self.counters[f'failed:{name}'] += 1
-            out.warnings.append(f'{name} transfer failed: {result.failure}')
+            out.warnings.append(f'{name} transfer failed: {result.error}')
             return
         try:
             if name == JOINT_STATE:

@@ -179,7 +179,7 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
             executor.spin_once(timeout_sec=0.01)
         relay = node.relay
         counters = dict(relay.counters)
-        bc_counts = {bus: vars(c).copy() for bus, c in relay.bc.counters.items()}
+        bc_counts = {bus: dict(c) for bus, c in relay.bc.counts.items()}
     finally:
         executor.shutdown()
         for made in (node, rt, notebook):  # none may outlive the test in this process
@@ -208,7 +208,7 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
     # Bus A is dead: it failed and never answered; bus B carried every forwarded command. Which
     # bus the controller ends on is load-dependent on the wall clock (late answers on B under
     # a loaded host count as failures there and can send it back to A).
-    assert bc_counts[Bus.A]['no_responses'] >= 1 and bc_counts[Bus.A]['late_responses'] == 0
+    assert bc_counts[Bus.A]['no_responses'] >= 1 and bc_counts[Bus.A].get('late_answers', 0) == 0
     assert bc_counts[Bus.B]['transfers'] >= len(forwarded)
     # Free-running: each ground frame of the >= 2 s run (40 commands, 50 ms apart) delivers
     # telemetry, or its transfer is counted as failed, or the frame as skipped (a loaded host

@@ -1,4 +1,4 @@
-"""The core modules (bus controller, relay, recorder, canonical CDR, bag comparison, definitions,
+"""The core modules (relay, recorder, canonical CDR, bag comparison, definitions,
 errors) never import rclpy."""
 
 import os
@@ -9,7 +9,6 @@ import pytest
 
 CORE = [
     'errors',
-    'bus_controller',
     'relay',
     'msg_definitions',
     'recorder',

@@ -157,8 +157,8 @@ def test_no_response_on_bus_a_is_retried_on_bus_b():
     buses = [s.bus for st_ in steps for s in st_.bus_sends]
     assert buses[:2] == [Bus.A, Bus.B]
     assert rt.commands and len(datagrams_of(steps)) == 1
-    assert relay.bc.counters[Bus.A].no_responses >= 1
-    assert 1 <= relay.bc.counters[Bus.B].retries <= relay.bc.counters[Bus.A].no_responses
+    assert relay.bc.counts[Bus.A]['no_responses'] >= 1
+    assert 1 <= relay.bc.counts[Bus.B]['retries'] <= relay.bc.counts[Bus.A]['no_responses']
 
 
 def test_queued_commands_each_sent_once_and_stale_ones_dropped():

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 from hrm_joint_sim.errors import ConfigError
 from hrm_msgs_py.mil1553 import (
@@ -25,6 +25,7 @@ from hrm_msgs_py.mil1553 import (
     CommandWord,
     FrameLoad,
     ModeCode,
+    PlannedTransfer,
     frame_load,
     transfer_time_us,
 )
@@ -32,27 +33,13 @@ from hrm_msgs_py.rig_protocol import joint_command_word, joint_telemetry_word
 from hrm_msgs_py.topics import JOINT_COUNT, JOINT_RT_ADDRESS
 
 
-class TransferKind(Enum):
-    """What a scheduled transfer is for."""
+class TransferKind(StrEnum):
+    """What a scheduled transfer is for (its `PlannedTransfer.kind`)."""
 
     SYNC = 'sync'
     JOINT_COMMAND = 'joint_command'
     TELEMETRY_POLL = 'telemetry_poll'
     HEALTH_BIT = 'health_bit'
-
-
-@dataclass(frozen=True)
-class ScheduledTransfer:
-    """One slot of a minor frame: its kind, the joint (None for broadcast) and command word."""
-
-    kind: TransferKind
-    joint: int | None
-    command: CommandWord
-
-    @property
-    def rt_address(self) -> int:
-        """RT address the command goes to (31 for broadcast)."""
-        return self.command.rt_address
 
 
 @dataclass(frozen=True)
@@ -87,39 +74,35 @@ class ScheduleConfig:
 
 
 SYNC_COMMAND = CommandWord.mode(BROADCAST_ADDRESS, ModeCode.SYNCHRONIZE_WITH_DATA_WORD)
+_JOINT_OF_RT = {rt: joint for joint, rt in JOINT_RT_ADDRESS.items()}
 
 
-def minor_frame(config: ScheduleConfig, frame_index: int) -> tuple[ScheduledTransfer, ...]:
-    """The transfers of minor frame `frame_index` (counted from 0 at start-up), in bus order."""
+def transfer_joint(transfer: PlannedTransfer) -> int | None:
+    """The joint a scheduled transfer is for (None for the broadcast sync)."""
+    return _JOINT_OF_RT.get(transfer.rt_address)
+
+
+def minor_frame(config: ScheduleConfig, frame_index: int) -> tuple[PlannedTransfer, ...]:
+    """The transfers of minor frame `frame_index` (counted from 0 at start-up), in bus order;
+    their data words (the sync word's major frame count, the joint commands) are the central
+    controller's to fill in."""
     slot = frame_index % config.frames_per_major
-    transfers: list[ScheduledTransfer] = []
+    transfers: list[PlannedTransfer] = []
     if slot == 0:
-        transfers.append(ScheduledTransfer(TransferKind.SYNC, None, SYNC_COMMAND))
+        transfers.append(PlannedTransfer(TransferKind.SYNC, SYNC_COMMAND))
     for joint in config.joints:
         rt = JOINT_RT_ADDRESS[joint]
-        transfers.append(
-            ScheduledTransfer(TransferKind.JOINT_COMMAND, joint, joint_command_word(rt))
-        )
-        transfers.append(
-            ScheduledTransfer(TransferKind.TELEMETRY_POLL, joint, joint_telemetry_word(rt))
-        )
+        transfers.append(PlannedTransfer(TransferKind.JOINT_COMMAND, joint_command_word(rt)))
+        transfers.append(PlannedTransfer(TransferKind.TELEMETRY_POLL, joint_telemetry_word(rt)))
     if 1 <= slot <= len(config.joints):
         joint = config.joints[slot - 1]
         transfers.append(
-            ScheduledTransfer(
+            PlannedTransfer(
                 TransferKind.HEALTH_BIT,
-                joint,
                 CommandWord.mode(JOINT_RT_ADDRESS[joint], ModeCode.TRANSMIT_BIT_WORD),
             )
         )
     return tuple(transfers)
-
-
-def transfer_duration_us(
-    transfer: ScheduledTransfer, responded: bool = True, timing: BusTiming | None = None
-) -> float:
-    """Bus time of one scheduled transfer per the timing model (gap excluded)."""
-    return transfer_time_us(transfer.command, responded=responded, timing=timing)
 
 
 @dataclass(frozen=True)
@@ -140,10 +123,10 @@ def schedule_load(config: ScheduleConfig, timing: BusTiming | None = None) -> Sc
     worst: FrameLoad | None = None
     for index in range(config.frames_per_major):
         transfers = minor_frame(config, index)
-        times = [transfer_duration_us(t, True, timing) for t in transfers]
+        times = [transfer_time_us(t.command, timing=timing) for t in transfers]
         load = frame_load(times, config.minor_frame_s, timing)
         retry_times = times + [
-            transfer_duration_us(t, False, timing)
+            transfer_time_us(t.command, responded=False, timing=timing)
             for t in transfers
             if t.rt_address != BROADCAST_ADDRESS
         ]
@@ -159,6 +142,6 @@ def major_frame_utilization(config: ScheduleConfig, timing: BusTiming | None = N
     """Average bus utilization over a major frame with every transfer answered."""
     busy_us = 0.0
     for index in range(config.frames_per_major):
-        times = [transfer_duration_us(t, True, timing) for t in minor_frame(config, index)]
+        times = [transfer_time_us(t.command, timing=timing) for t in minor_frame(config, index)]
         busy_us += frame_load(times, config.minor_frame_s, timing).busy_us
     return busy_us / (config.major_frame_s * 1e6)

@@ -35,20 +35,26 @@ from __future__ import annotations
 import math
 from collections import Counter, deque
 from collections.abc import Collection, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
-from hrm_joint_sim.bus_controller import BusController, Outcome, Send, TransferResult
-from hrm_joint_sim.bus_schedule import (
-    ScheduleConfig,
-    ScheduledTransfer,
-    TransferKind,
-    minor_frame,
-)
+from hrm_joint_sim.bus_schedule import ScheduleConfig, TransferKind, minor_frame, transfer_joint
 from hrm_joint_sim.errors import ConfigError
-from hrm_joint_sim.remote_terminal import RemoteTerminal
 from hrm_msgs_py.errors import LinkError
-from hrm_msgs_py.mil1553 import Bus, BusSegment, decode_bc_segment, transfer_time_us
+from hrm_msgs_py.mil1553 import (
+    BcStep,
+    Bus,
+    BusController,
+    BusSegment,
+    Dispatch,
+    Outcome,
+    PlannedTransfer,
+    RemoteTerminal,
+    Send,
+    TransferResult,
+    decode_bc_segment,
+    transfer_time_us,
+)
 from hrm_msgs_py.rig_protocol import (
     GROUND_HEALTH_WORDS,
     GROUND_JOINT_COMMANDS_WORDS,
@@ -265,7 +271,9 @@ class CentralController:
         self.config = config
         joints = config.schedule.joints
         self.bc = BusController(
-            tuple(JOINT_RT_ADDRESS[j] for j in joints), config.response_timeout_s
+            tuple(JOINT_RT_ADDRESS[j] for j in joints),
+            Dispatch.WHOLE_FRAME,
+            config.response_timeout_s,
         )
         self.ground_rt = RemoteTerminal(
             CENTRAL_CONTROLLER_GROUND_RT_ADDRESS, GroundRtApplication(self)
@@ -275,7 +283,7 @@ class CentralController:
         }
         self.counts: Counter[str] = Counter()
         """ground_commands_new / _repeated / _replayed, bad_ground_messages, rig_commands,
-        bad_telemetry, frames, missed_frames, overruns, watchdog_holds, ..."""
+        bad_telemetry, frames, missed_frames, watchdog_holds, ..."""
         self.rig_state = RigState.HOLD
         self._all_joints_mask = sum(1 << (j - 1) for j in joints)
         self._latched: RigState | None = None
@@ -398,7 +406,7 @@ class CentralController:
         return BusHealth(
             saturate_u16(counts['transfers']),
             saturate_u16(counts['no_responses']),
-            saturate_u16(counts['message_errors'] + counts['bad_responses']),
+            saturate_u16(self.bc.failed_answers(bus)),
             saturate_u16(counts['retries']),
         )
 
@@ -429,8 +437,7 @@ class CentralController:
         A previous frame still open is closed first (its leftovers are no-responses) so its
         joint state is still published.
         """
-        self.bc.end_frame()
-        self._absorb(now_s)
+        self._absorb(self.bc.end_frame(now_s), now_s)
         self._update_state(now_s)
         if not self.counts['frames']:
             self._first_frame_s = now_s
@@ -444,37 +451,34 @@ class CentralController:
             ),
         )
         self._frame_start_s = now_s
-        items: list[tuple[ScheduledTransfer, tuple[int, ...]]] = []
+        transfers: list[PlannedTransfer] = []
         for transfer in minor_frame(self.config.schedule, self._frame_index):
-            data: tuple[int, ...] = ()
             if transfer.kind is TransferKind.SYNC:
                 frames = self.config.schedule.frames_per_major
-                data = ((self._frame_index // frames) & 0xFFFF,)
+                transfer = replace(transfer, data=((self._frame_index // frames) & 0xFFFF,))
             elif transfer.kind is TransferKind.JOINT_COMMAND:
-                data = tuple(encode_joint_command(self.joint_command(transfer.joint, now_s)))
-            items.append((transfer, data))
+                command = self.joint_command(transfer_joint(transfer), now_s)
+                transfer = replace(transfer, data=tuple(encode_joint_command(command)))
+            transfers.append(transfer)
         self._frame_index += 1
         if self.rig_state is RigState.RUN and self._ground_command is not None:
             self._applied_sequence = self._ground_command.sequence
-        overruns = self.bc.overruns
-        sends = self.bc.start_frame(items, now_s)
-        if self.bc.overruns > overruns:
-            self.counts['overruns'] += 1
+        step = self.bc.start_frame(transfers, now_s)
         self._frame_publish_pending = True
-        self._absorb(now_s)
-        return sends
+        self._absorb(step, now_s)
+        return list(step.sends)
 
     def on_joint_segment(self, bus: Bus, segment: BusSegment, now_s: float) -> list[Send]:
         """An RT answer on the joint bus."""
-        sends = self.bc.on_rt_segment(bus, segment, now_s)
-        self._absorb(now_s)
-        return sends
+        step = self.bc.on_rt_segment(bus, segment, now_s)
+        self._absorb(step, now_s)
+        return list(step.sends)
 
     def poll(self, now_s: float) -> list[Send]:
         """Deadline check of the open transfer."""
-        sends = self.bc.poll(now_s)
-        self._absorb(now_s)
-        return sends
+        step = self.bc.poll(now_s)
+        self._absorb(step, now_s)
+        return list(step.sends)
 
     def take_joint_state(self) -> JointStateSample | None:
         """The joint state of the frame just completed, once per frame."""
@@ -565,9 +569,9 @@ class CentralController:
         if self.rig_state is RigState.WATCHDOG_HOLD and previous is not RigState.WATCHDOG_HOLD:
             self.counts['watchdog_holds'] += 1
 
-    def _absorb(self, now_s: float) -> None:
-        """Fold completed transfer outcomes into the joint records."""
-        for outcome in self.bc.take_outcomes():
+    def _absorb(self, step: BcStep, now_s: float) -> None:
+        """Fold the step's completed transfer outcomes into the joint records."""
+        for outcome in step.outcomes:
             self._apply(outcome, now_s)
         if self._frame_publish_pending and self.bc.frame_done:
             self._frame_publish_pending = False
@@ -606,9 +610,10 @@ class CentralController:
 
     def _apply(self, outcome: Outcome, now_s: float) -> None:
         transfer = outcome.transfer
-        if transfer.joint is None:
+        joint = transfer_joint(transfer)
+        if joint is None:
             return
-        record = self.joints[transfer.joint]
+        record = self.joints[joint]
         if outcome.status is not None:  # the terminal's own health, on every answer
             if not outcome.status.terminal_flag:
                 record.terminal_flag_since_s = None

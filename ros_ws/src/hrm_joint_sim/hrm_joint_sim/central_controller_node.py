@@ -9,8 +9,9 @@ No-response deadline: in lockstep (use_sim_time) it is the 1553B timing model's 
 whose RT has not answered by its start + command words + 14 us), since every answer sent is
 delivered before simulated time moves on; on the wall clock a transfer not answered
 `response_timeout_s` (default 20 ms) after its command is a no-response (a late answer is then
-counted as one). Either way it is retried on the other bus (see bus_controller). The deadline is
-scheduled only while a transfer is open, so the node does no work between frames.
+counted as one). Either way it is retried on the other bus (see hrm_msgs_py.mil1553's
+bus_controller, whole-frame dispatch). The deadline is scheduled only while a transfer is open,
+so the node does no work between frames.
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ from rcl_interfaces.msg import ParameterDescriptor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt32MultiArray
 
-from hrm_joint_sim.bus_controller import Send
 from hrm_joint_sim.bus_schedule import ScheduleConfig, major_frame_utilization, schedule_load
 from hrm_joint_sim.central_controller import CentralConfig, CentralController
 from hrm_joint_sim.conversions import diagnostic_array, diagnostic_status, joint_state_msg
@@ -31,7 +31,7 @@ from hrm_joint_sim.errors import START_ERRORS, ConfigError
 from hrm_joint_sim.parameters import declare_float, declare_int
 from hrm_msgs_py.conversions import segments_from_msg, segments_to_msg, topic_qos
 from hrm_msgs_py.errors import LinkError
-from hrm_msgs_py.mil1553 import Bus, BusSegment
+from hrm_msgs_py.mil1553 import Bus, BusSegment, Send
 from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_time import NodeTime, SingleDeadline
 from hrm_msgs_py.rig_protocol import RigState

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from hrm_msgs_py.errors import ConfigError as LinkConfigError
+
 
 class JointSimError(Exception):
     """Base of every error raised by hrm_joint_sim (catch this at a node's boundary)."""
@@ -17,5 +19,9 @@ class ConfigError(JointSimError):
         super().__init__(f'parameter {parameter}={value!r} is invalid: expected {expected}')
 
 
-# How the package's executables report a bad configuration (hrm_msgs_py.node_main.run_node).
-START_ERRORS: dict[type[Exception], tuple[str, str]] = {ConfigError: ('bad parameter', '')}
+# How the package's executables report a bad configuration (hrm_msgs_py.node_main.run_node);
+# the fault parameters are checked by hrm_msgs_py.mil1553.LinkFaults.
+START_ERRORS: dict[type[Exception], tuple[str, str]] = {
+    ConfigError: ('bad parameter', ''),
+    LinkConfigError: ('bad parameter', ''),
+}

@@ -29,8 +29,8 @@ from std_msgs.msg import UInt32MultiArray
 
 from hrm_joint_sim.conversions import diagnostic_array, diagnostic_status
 from hrm_joint_sim.errors import START_ERRORS, ConfigError
+from hrm_joint_sim.joint_rt_application import JointRtApplication
 from hrm_joint_sim.parameters import declare_bool, declare_float, declare_int, declare_string
-from hrm_joint_sim.remote_terminal import JointRtApplication, LinkFaults, RemoteTerminal
 from hrm_joint_sim.servo import Servo, ServoConfig, ServoFaultInjection
 from hrm_msgs_py.conversions import (
     segment_source_of_cdr,
@@ -38,8 +38,9 @@ from hrm_msgs_py.conversions import (
     segments_to_msg,
     topic_qos,
 )
+from hrm_msgs_py.errors import ConfigError as LinkConfigError
 from hrm_msgs_py.errors import LinkError
-from hrm_msgs_py.mil1553 import Bus
+from hrm_msgs_py.mil1553 import Bus, LinkFaults, RemoteTerminal
 from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC, JOINT_BUS_TOPIC, JOINT_RT_ADDRESS
@@ -337,7 +338,7 @@ class JointControllerNode(RigNode):
             return SetParametersResult(successful=True)
         try:
             self._apply_faults(values)
-        except (ConfigError, TypeError, ValueError) as error:
+        except (ConfigError, LinkConfigError, TypeError, ValueError) as error:
             return SetParametersResult(successful=False, reason=str(error))
         self.get_logger().warn(f'fault injection now {values}')
         return SetParametersResult(successful=True)

@@ -6,11 +6,10 @@ time; the BC's deadline is polled at `poll_step_s`. No ROS involved.
 
 from __future__ import annotations
 
-from hrm_joint_sim.bus_controller import Send
 from hrm_joint_sim.central_controller import CentralConfig, CentralController
-from hrm_joint_sim.remote_terminal import JointRtApplication, RemoteTerminal
+from hrm_joint_sim.joint_rt_application import JointRtApplication
 from hrm_joint_sim.servo import Servo, ServoConfig
-from hrm_msgs_py.mil1553 import Bus, bc_segment
+from hrm_msgs_py.mil1553 import Bus, RemoteTerminal, Send, bc_segment
 from hrm_msgs_py.rig_protocol import (
     GroundJointCommands,
     encode_ground_joint_commands,

@@ -8,10 +8,10 @@ from hrm_joint_sim.bus_schedule import (
     major_frame_utilization,
     minor_frame,
     schedule_load,
-    transfer_duration_us,
+    transfer_joint,
 )
 from hrm_joint_sim.errors import ConfigError
-from hrm_msgs_py.mil1553 import frame_load
+from hrm_msgs_py.mil1553 import frame_load, transfer_time_us
 
 
 def test_every_minor_frame_commands_and_polls_every_joint_once():
@@ -23,7 +23,7 @@ def test_every_minor_frame_commands_and_polls_every_joint_once():
             kinds = [
                 t.kind
                 for t in transfers
-                if t.joint == joint and t.kind is not TransferKind.HEALTH_BIT
+                if transfer_joint(t) == joint and t.kind is not TransferKind.HEALTH_BIT
             ]
             assert kinds == [TransferKind.JOINT_COMMAND, TransferKind.TELEMETRY_POLL]
 
@@ -33,7 +33,9 @@ def test_sync_once_and_each_rt_health_checked_once_per_major_frame():
     config = ScheduleConfig()
     frames = [minor_frame(config, i) for i in range(config.frames_per_major)]
     syncs = [i for i, f in enumerate(frames) for t in f if t.kind is TransferKind.SYNC]
-    health = sorted(t.joint for f in frames for t in f if t.kind is TransferKind.HEALTH_BIT)
+    health = sorted(
+        transfer_joint(t) for f in frames for t in f if t.kind is TransferKind.HEALTH_BIT
+    )
     assert syncs == [0]
     assert health == list(config.joints)
     assert max(sum(t.kind is TransferKind.HEALTH_BIT for t in f) for f in frames) == 1
@@ -51,8 +53,8 @@ def test_worst_case_with_retries_adds_a_timed_out_attempt_per_transfer():
     """Worst case = nominal + each addressed transfer's no-response time plus a gap."""
     config = ScheduleConfig()
     frame = minor_frame(config, 1)
-    extra = sum(transfer_duration_us(t, responded=False) + 4 for t in frame)
-    nominal = frame_load([transfer_duration_us(t) for t in frame], config.minor_frame_s)
+    extra = sum(transfer_time_us(t.command, responded=False) + 4 for t in frame)
+    nominal = frame_load([transfer_time_us(t.command) for t in frame], config.minor_frame_s)
     assert schedule_load(config).worst_case_retries.busy_us == pytest.approx(
         nominal.busy_us + extra
     )

@@ -7,9 +7,8 @@ import pytest
 
 CORES = [
     'servo',
-    'remote_terminal',
+    'joint_rt_application',
     'bus_schedule',
-    'bus_controller',
     'central_controller',
     'errors',
 ]

@@ -7,6 +7,11 @@ import sys
 PURE_MODULES = (
     'errors',
     'mil1553',
+    'mil1553.words',
+    'mil1553.transfers',
+    'mil1553.timing',
+    'mil1553.remote_terminal',
+    'mil1553.bus_controller',
     'carrier',
     'joint_codec',
     'rig_protocol',

@@ -1,70 +1,62 @@
-"""Tests of remote_terminal: answers exactly per MIL-STD-1553B and ignores other addresses."""
+"""Tests of mil1553.remote_terminal: answers exactly per MIL-STD-1553B, ignores other addresses.
+
+The application behind the terminal is a recording double (mil1553_rt_double); the joint's own
+application is tested in hrm_joint_sim (test_joint_rt_application).
+"""
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from mil1553_rt_double import receive_command, terminal, transmit_command
 
-from hrm_joint_sim.errors import ConfigError
-from hrm_joint_sim.remote_terminal import (
-    RESET_BUSY_S,
-    JointRtApplication,
-    LinkFaults,
-    RemoteTerminal,
-    corrupt_answer,
-)
-from hrm_joint_sim.servo import Servo, ServoConfig, ServoFaultInjection
-from hrm_msgs_py.errors import ParityError, SyncError
+from hrm_msgs_py.errors import ConfigError, ParityError, SyncError
 from hrm_msgs_py.mil1553 import (
+    RESET_BUSY_S,
     Bus,
     BusSegment,
     CommandWord,
+    LinkFaults,
     ModeCode,
+    RemoteTerminal,
     StatusWord,
     bc_segment,
+    corrupt_answer,
     decode_rt_segment,
-)
-from hrm_msgs_py.rig_protocol import (
-    JointCommand,
-    JointMode,
-    decode_joint_telemetry,
-    encode_joint_command,
-    joint_command_word,
-    joint_telemetry_word,
 )
 
 RT = 3
 
 
-def _terminal(position_rad: float = 0.25) -> RemoteTerminal:
-    return RemoteTerminal(RT, JointRtApplication(Servo(ServoConfig(), position_rad)))
+def _terminal() -> RemoteTerminal:
+    return terminal(RT)
 
 
-def _command_segment(rt: int = RT, position_rad: float = 0.1) -> BusSegment:
-    return bc_segment(
-        joint_command_word(rt),
-        encode_joint_command(JointCommand(JointMode.TRACK, position_rad, 0.0)),
-    )
+def _command_segment(rt: int = RT) -> BusSegment:
+    return bc_segment(receive_command(rt), (0x0101, 0x0202, 0x0303, 0x0404, 0x0505))
 
 
-def test_telemetry_poll_answers_status_and_six_data_words_in_protocol_units():
-    """SA 2 transmit: clean status word of RT 3 and telemetry decoding to the joint angle."""
-    answer = _terminal(0.25).on_bc_segment(Bus.A, bc_segment(joint_telemetry_word(RT)), 70.0123)
-    content = decode_rt_segment(answer, 6, RT)
-    assert content.status == StatusWord(RT)
-    telemetry = decode_joint_telemetry(content.data)
-    assert abs(telemetry.position_rad - 0.25) <= 2.0**-20
-    # The servo's own time: the last whole 5 ms step before the poll, in 0.1 ms ticks.
-    assert telemetry.sample_time_ticks == 700100 % 65536
+def _poll() -> BusSegment:
+    return bc_segment(transmit_command(RT))
 
 
-def test_joint_command_is_applied_and_acknowledged_with_status_only():
-    """SA 1 receive: status word alone, and the servo tracks the commanded angle."""
-    terminal = _terminal(0.0)
-    answer = terminal.on_bc_segment(Bus.B, _command_segment(position_rad=0.01), 0.0)
+def test_transmit_answers_status_and_the_application_words():
+    """SA 2 transmit: clean status word of RT 3, then the application's six data words."""
+    content = decode_rt_segment(_terminal().on_bc_segment(Bus.A, _poll(), 0.0), 6, RT)
+    assert content.status == StatusWord(RT) and content.data == (1, 2, 3, 4, 5, 6)
+
+
+def test_receive_is_handed_to_the_application_and_acknowledged_with_status_only():
+    """SA 1 receive: status word alone; the application got the data words and the time."""
+    rt = _terminal()
+    answer = rt.on_bc_segment(Bus.B, _command_segment(), 0.5)
     assert answer.words == (StatusWord(RT).to_wire(),)
-    for k in range(1, 60):
-        terminal.on_bc_segment(Bus.B, _command_segment(position_rad=0.01), k * 0.05)
-    assert terminal.application.servo.state().position_rad == pytest.approx(0.01, abs=2.0**-19)
+    assert rt.application.received == [(1, (0x0101, 0x0202, 0x0303, 0x0404, 0x0505), 0.5)]
+
+
+def test_refused_content_answers_message_error():
+    """A receive message whose content the application refuses: status with ME, no data."""
+    answer = terminal(RT, refuse=True).on_bc_segment(Bus.A, _command_segment(), 0.0)
+    assert decode_rt_segment(answer).status == StatusWord(RT, message_error=True)
 
 
 @settings(max_examples=40, deadline=None)
@@ -78,9 +70,8 @@ def test_other_addresses_are_ignored(address, transmit):
         else (CommandWord.mode(31, ModeCode.SYNCHRONIZE))
     )
     data = () if transmit or address == 31 else (0,) * 5
-    before = terminal.application.servo.state()
     assert terminal.on_bc_segment(Bus.A, bc_segment(command, data), 0.0) is None or (address == 31)
-    assert terminal.application.servo.state() == before
+    assert terminal.application.received == [] and terminal.application.transmitted == 0
     if address != 31:
         assert sum(terminal.counts.values()) == 0
 
@@ -99,12 +90,12 @@ def test_bad_data_word_parity_sets_message_error_and_suppresses_the_status():
     good = _command_segment()
     corrupted = BusSegment('bc', (*good.words[:2], good.words[2] ^ 1, *good.words[3:]))
     assert terminal.on_bc_segment(Bus.A, corrupted, 0.0) is None
-    assert terminal.application.servo.commands_accepted == 0
+    assert terminal.application.received == []
     answer = terminal.on_bc_segment(
         Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.TRANSMIT_STATUS_WORD)), 0.0
     )
     assert decode_rt_segment(answer).status == StatusWord(RT, message_error=True)
-    answer = terminal.on_bc_segment(Bus.A, bc_segment(joint_telemetry_word(RT)), 0.0)
+    answer = terminal.on_bc_segment(Bus.A, _poll(), 0.0)
     assert not decode_rt_segment(answer).status.message_error
 
 
@@ -115,17 +106,6 @@ def test_bad_command_word_parity_gets_no_answer():
     terminal = _terminal()
     assert terminal.on_bc_segment(Bus.A, corrupted, 0.0) is None
     assert sum(terminal.counts.values()) == 0
-
-
-def test_undecodable_joint_command_answers_message_error_and_changes_nothing():
-    """A mode value the joint does not know: status with ME, command refused and flagged."""
-    terminal = _terminal()
-    words = encode_joint_command(JointCommand(JointMode.TRACK, 0.1, 0.0))
-    words[0] = 7
-    answer = terminal.on_bc_segment(Bus.A, bc_segment(joint_command_word(RT), words), 0.0)
-    assert decode_rt_segment(answer).status == StatusWord(RT, message_error=True)
-    servo = terminal.application.servo
-    assert servo.commands_accepted == 0 and servo.commands_rejected == 1
 
 
 @pytest.mark.parametrize(
@@ -153,24 +133,20 @@ def test_broadcast_sync_sets_broadcast_received_without_an_answer():
     assert decode_rt_segment(terminal.on_bc_segment(Bus.A, status_query, 0.0)).status == (
         StatusWord(RT, broadcast_received=True)
     )
-    poll = terminal.on_bc_segment(Bus.A, bc_segment(joint_telemetry_word(RT)), 0.0)
+    poll = terminal.on_bc_segment(Bus.A, _poll(), 0.0)
     assert decode_rt_segment(poll).status == StatusWord(RT)
 
 
-def test_servo_fault_raises_the_subsystem_flag_and_bit_word():
-    """Stuck joint with a tracking error: SSF in the status, fault bits in the BIT word."""
-    terminal = _terminal(0.0)
-    servo = terminal.application.servo
-    servo.set_injection(ServoFaultInjection(stuck=True))
-    for k in range(80):
-        terminal.on_bc_segment(Bus.A, _command_segment(position_rad=0.3), k * 0.05)
+def test_application_fault_raises_the_subsystem_flag_and_bit_word():
+    """A fault of the application: SSF in every status, its fault word as the BIT word."""
+    terminal = _terminal()
+    terminal.application.fault, terminal.application.fault_word = True, 0x0004
     answer = terminal.on_bc_segment(
-        Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.TRANSMIT_BIT_WORD)), 4.0
+        Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.TRANSMIT_BIT_WORD)), 0.0
     )
     content = decode_rt_segment(answer, 1, RT)
-    assert content.status == StatusWord(RT, subsystem_flag=True)
-    assert content.data == (int(servo.faults()),)
-    assert content.data[0] & 0x0004
+    assert content.status == StatusWord(RT, subsystem_flag=True) and content.data == (0x0004,)
+    assert decode_rt_segment(terminal.on_bc_segment(Bus.A, _poll(), 0.0)).status.subsystem_flag
 
 
 def test_reset_answers_then_is_busy_for_a_while():
@@ -178,7 +154,8 @@ def test_reset_answers_then_is_busy_for_a_while():
     terminal = _terminal()
     reset = bc_segment(CommandWord.mode(RT, ModeCode.RESET_REMOTE_TERMINAL))
     assert terminal.on_bc_segment(Bus.A, reset, 1.0).words == (StatusWord(RT).to_wire(),)
-    poll = bc_segment(joint_telemetry_word(RT))
+    assert terminal.application.resets == 1
+    poll = _poll()
     busy = terminal.on_bc_segment(Bus.A, poll, 1.0 + RESET_BUSY_S / 2)
     assert busy.words == (StatusWord(RT, busy=True).to_wire(),)
     assert len(terminal.on_bc_segment(Bus.A, poll, 1.0 + RESET_BUSY_S * 2).words) == 7
@@ -187,17 +164,17 @@ def test_reset_answers_then_is_busy_for_a_while():
 def test_transmit_last_command_returns_the_previous_command_word():
     """TRANSMIT LAST COMMAND: previous status and the previous command word as data."""
     terminal = _terminal()
-    terminal.on_bc_segment(Bus.A, bc_segment(joint_telemetry_word(RT)), 0.0)
+    terminal.on_bc_segment(Bus.A, _poll(), 0.0)
     answer = terminal.on_bc_segment(
         Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.TRANSMIT_LAST_COMMAND)), 0.0
     )
-    assert decode_rt_segment(answer, 1, RT).data == (joint_telemetry_word(RT).to_bits(),)
+    assert decode_rt_segment(answer, 1, RT).data == (transmit_command(RT).to_bits(),)
 
 
 def test_transmitter_shutdown_silences_the_other_bus_until_override():
     """TRANSMITTER SHUTDOWN on A silences B; OVERRIDE on A restores it."""
     terminal = _terminal()
-    poll = bc_segment(joint_telemetry_word(RT))
+    poll = _poll()
     terminal.on_bc_segment(
         Bus.A, bc_segment(CommandWord.mode(RT, ModeCode.TRANSMITTER_SHUTDOWN)), 0.0
     )
@@ -213,7 +190,7 @@ def test_injected_link_faults_silence_the_terminal():
     """no_response silences both buses; dead_bus 'a' only bus A, and the answers on B carry
     the terminal flag (its built-in test knows its transceiver A is dead); healthy: no flag."""
     terminal = _terminal()
-    poll = bc_segment(joint_telemetry_word(RT))
+    poll = _poll()
     assert not decode_rt_segment(
         terminal.on_bc_segment(Bus.A, poll, 0.0), 6, RT
     ).status.terminal_flag
@@ -234,7 +211,7 @@ def test_word_errors_corrupt_every_nth_answer_on_their_bus_only():
         terminal.set_faults(
             LinkFaults(word_error_bus='b', word_error_kind=kind, word_error_every=3)
         )
-        poll = bc_segment(joint_telemetry_word(RT))
+        poll = _poll()
         failed = []
         for index in range(1, 7):
             decode_rt_segment(terminal.on_bc_segment(Bus.A, poll, 0.0), 6, RT)
@@ -248,7 +225,7 @@ def test_word_errors_corrupt_every_nth_answer_on_their_bus_only():
 def test_corrupt_answer_changes_only_the_parity_or_the_sync_bits():
     """A parity error flips bit 16 of the last word; a sync error flips both sync halves of
     the status word; nothing else changes."""
-    answer = _terminal().on_bc_segment(Bus.A, bc_segment(joint_telemetry_word(RT)), 0.0)
+    answer = _terminal().on_bc_segment(Bus.A, _poll(), 0.0)
     parity = corrupt_answer(answer, 'parity')
     assert [a ^ b for a, b in zip(answer.words, parity.words, strict=True)] == [0] * 6 + [1 << 16]
     sync = corrupt_answer(answer, 'sync')

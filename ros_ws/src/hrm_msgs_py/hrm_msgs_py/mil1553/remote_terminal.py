@@ -1,4 +1,4 @@
-"""MIL-STD-1553B remote terminal state machine, and the joint controller's application behind it.
+"""MIL-STD-1553B remote terminal state machine with a pluggable application behind it.
 
 `RemoteTerminal.on_bc_segment(bus, segment, now_s)` returns the segment the terminal transmits in
 answer (on the same bus) or None. What it does, per the standard:
@@ -35,34 +35,20 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
-from typing import ClassVar, Protocol
+from typing import Protocol
 
-from hrm_joint_sim.errors import ConfigError
-from hrm_joint_sim.servo import Servo
-from hrm_msgs_py.errors import LinkError
-from hrm_msgs_py.mil1553 import (
+from hrm_msgs_py.errors import ConfigError, LinkError
+from hrm_msgs_py.mil1553.transfers import BusSegment, decode_bc_segment, rt_segment
+from hrm_msgs_py.mil1553.words import (
     BROADCAST_ADDRESS,
     PARITY_BIT,
     SYNC_BITS,
     Bus,
-    BusSegment,
     CommandWord,
     ModeCode,
     StatusWord,
     SyncType,
-    decode_bc_segment,
     decode_wire_word,
-    rt_segment,
-)
-from hrm_msgs_py.rig_protocol import (
-    JOINT_COMMAND_WORDS,
-    JOINT_TELEMETRY_WORDS,
-    SA_JOINT_COMMAND,
-    SA_JOINT_TELEMETRY,
-    JointTelemetry,
-    decode_joint_command,
-    encode_joint_telemetry,
-    sample_time_word,
 )
 
 RESET_BUSY_S = 0.002
@@ -78,9 +64,6 @@ SUPPORTED_MODE_CODES: frozenset[int] = frozenset(
         ModeCode.TRANSMIT_LAST_COMMAND,
         ModeCode.TRANSMIT_BIT_WORD,
     }
-)
-_STATUS_REPORTING_CODES = frozenset(
-    {ModeCode.TRANSMIT_STATUS_WORD, ModeCode.TRANSMIT_LAST_COMMAND}
 )
 
 
@@ -300,7 +283,7 @@ class RemoteTerminal:
         self._last_status = self._status()
 
     def _execute_mode(self, bus: Bus, code: int, data: tuple[int, ...], now_s: float) -> None:
-        other = Bus.B if bus is Bus.A else Bus.A
+        other = bus.other
         if code == ModeCode.SYNCHRONIZE:
             self.application.synchronize(None, now_s)
         elif code == ModeCode.SYNCHRONIZE_WITH_DATA_WORD:
@@ -364,64 +347,3 @@ class RemoteTerminal:
         status = self._status()
         self._complete(command, status)
         return rt_segment(status)
-
-
-class JointRtApplication:
-    """Joint controller behind its RT: SA 1 receives the set-point, SA 2 transmits telemetry.
-
-    The telemetry frame counter counts the telemetry messages sent (u16, wrapping), so the bus
-    controller can tell fresh telemetry from a repeated one. The BIT word is the fault word.
-    """
-
-    receive_word_counts: ClassVar[dict[int, int]] = {SA_JOINT_COMMAND: JOINT_COMMAND_WORDS}
-    transmit_word_counts: ClassVar[dict[int, int]] = {SA_JOINT_TELEMETRY: JOINT_TELEMETRY_WORDS}
-
-    def __init__(self, servo: Servo) -> None:
-        self.servo = servo
-        self.frame_counter = 0
-        self.sync_word: int | None = None
-        self.sync_count = 0
-
-    def receive(self, subaddress: int, data: tuple[int, ...], now_s: float) -> bool:
-        """Decode and apply a joint command; an undecodable one is refused and recorded."""
-        try:
-            command = decode_joint_command(data)
-        except LinkError:
-            self.servo.reject_command()
-            return False
-        self.servo.command(command, now_s)
-        return True
-
-    def transmit(self, subaddress: int, now_s: float) -> list[int]:
-        """Telemetry words: encoder position, velocity, faults, and the servo's own time of that
-        state (0.1 ms ticks; the servo integrates whole 5 ms steps, so it is not the poll time)."""
-        self.servo.advance_to(now_s)
-        state = self.servo.state()
-        self.frame_counter = (self.frame_counter + 1) & 0xFFFF
-        return encode_joint_telemetry(
-            JointTelemetry(
-                state.measured_rad,
-                state.velocity_rad_s,
-                state.faults,
-                sample_time_word(state.time_s),
-            )
-        )
-
-    def subsystem_fault(self) -> bool:
-        """Servo fault (tracking error, encoder)."""
-        return self.servo.subsystem_fault()
-
-    def bit_word(self) -> int:
-        """The current fault word."""
-        return int(self.servo.faults())
-
-    def synchronize(self, data: int | None, now_s: float) -> None:
-        """Record the BC's synchronize (with its data word, the major frame count)."""
-        self.servo.advance_to(now_s)
-        self.sync_count += 1
-        if data is not None:
-            self.sync_word = data
-
-    def reset(self, now_s: float) -> None:
-        """Reset: the servo holds and clears its latched flags."""
-        self.servo.reset(now_s)
