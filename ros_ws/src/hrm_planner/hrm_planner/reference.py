@@ -125,11 +125,10 @@ def candidate_references(scenario: Scenario, config: PlannerConfig) -> Iterator[
             k, path, q_start, q_goal, active, basis_of, s.joint_limits_rad
         )
         timing = time_optimal_timing(joint_path, speed_rad_s, speed_rad_s / cfg.ramp_s)
-        k.update(q_start)
         yield Reference(f'tool blend {blend:g}', path, joint_path, timing)
     yield line
     if obstacles and cfg.avoid_obstacles:
-        yield from _searched_candidate(k, s, cfg, obstacles, active, q_start, q_goal)
+        yield from _searched_candidate(k, s, cfg, obstacles)
 
 
 def _searched_candidate(
@@ -137,9 +136,6 @@ def _searched_candidate(
     scenario: Scenario,
     config: PlannerConfig,
     obstacles: list[Obstacle],
-    active: np.ndarray,
-    q_start_rad: np.ndarray,
-    q_goal_rad: np.ndarray,
 ) -> Iterator[Reference]:
     """A reference around the obstacles from the joint-space search (none when it finds none)."""
     cfg, s, k = config, scenario, kinematics
@@ -162,16 +158,14 @@ def _searched_candidate(
             for t in (t_plan - window_s, t_plan, t_plan + window_s)
         )
 
-    q_saved = k.q_rad.copy()
     vertices = search_joint_path(
-        q_start_rad,
-        q_goal_rad,
-        active,
+        np.array(s.q_initial_rad, dtype=float),
+        np.array(s.q_target_rad, dtype=float),
+        s.moving_mask,
         s.joint_limits_rad,
         s.max_joint_speed_rad_s,
         clear,
     )
-    k.update(q_saved)
     if vertices is not None and len(vertices) > 2:
         label = f'joint search ({len(vertices) - 2} via points)'
         yield joint_polyline_reference(k, s, cfg, vertices, label)
