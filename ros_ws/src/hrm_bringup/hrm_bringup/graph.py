@@ -20,9 +20,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hrm_bringup.process_group import BringupError, ChildSpec
+from hrm_msgs_py.topics import JOINT_COUNT
+from hrm_planner.parameters import TARGET_SOURCES
 
-JOINT_COUNT = 7
-TARGET_SOURCES = ('scenario', 'vision')
 PAPER_INITIAL_DEG: tuple[float, ...] = (0.0, -180.0, -136.93, -74.31, 24.57, 0.0, 90.0)
 """The paper's initial configuration (section 3): where the joints start by default."""
 

@@ -15,18 +15,10 @@ from __future__ import annotations
 
 import math
 
+from hrm_msgs_py.errors import ConfigError
+
 MAX_REAL_TIME_FACTOR = 1000.0
 UNPACED = 0.0
-
-
-class SimClockError(Exception):
-    """A clock setting out of range (carries the parameter name and value)."""
-
-    def __init__(self, parameter: str, value: object, expected: str) -> None:
-        self.parameter = parameter
-        self.value = value
-        self.expected = expected
-        super().__init__(f'parameter {parameter}={value!r} is invalid: expected {expected}')
 
 
 def check_real_time_factor(real_time_factor: float) -> float:
@@ -38,7 +30,7 @@ def check_real_time_factor(real_time_factor: float) -> float:
             math.isfinite(real_time_factor) and 0.0 <= real_time_factor <= MAX_REAL_TIME_FACTOR
         )
     ):
-        raise SimClockError(
+        raise ConfigError(
             'real_time_factor',
             real_time_factor,
             f'0 (unpaced) or a number in (0, {MAX_REAL_TIME_FACTOR}]',

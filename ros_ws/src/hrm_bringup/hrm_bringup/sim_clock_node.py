@@ -24,17 +24,20 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 
-from hrm_bringup.sim_clock import MAX_REAL_TIME_FACTOR, Pacer, SimClockError
+from hrm_bringup.parameters import SIM_CLOCK
+from hrm_bringup.sim_clock import Pacer
 from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.lockstep import LockstepCoordinator, LockstepError, Report, roster_to_json
 from hrm_msgs_py.node_main import RigNode, run_node
+from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
@@ -43,14 +46,6 @@ from hrm_msgs_py.topics import (
 )
 
 WATCH_PERIOD_S = 0.05  # wall period of pacing releases, grace checks and liveness
-
-
-def _float(description: str, low: float, high: float, read_only: bool) -> ParameterDescriptor:
-    return ParameterDescriptor(
-        description=description,
-        read_only=read_only,
-        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
-    )
 
 
 def _wall_s() -> float:
@@ -63,7 +58,7 @@ class SimClockNode(RigNode):
     def __init__(self, **node_kwargs: object) -> None:
         super().__init__('sim_clock', **node_kwargs)
         if self.get_parameter('use_sim_time').value:
-            raise SimClockError('use_sim_time', True, 'false: the clock node is the time source')
+            raise ConfigError('use_sim_time', True, 'false: the clock node is the time source')
         rtf, paused, grace, expected, settle, diagnostics = self._read_parameters()
         self.pacer = Pacer(rtf, paused=paused)
         self.core = LockstepCoordinator(grace, expected)
@@ -100,85 +95,14 @@ class SimClockNode(RigNode):
         )
 
     def _read_parameters(self) -> tuple[float, bool, float, list[str], float, float]:
-        rtf = self.declare_parameter(
-            'real_time_factor',
-            1.0,
-            _float(
-                'simulated seconds per wall second (1.0 = wall clock, 0 = unpaced: as fast as the '
-                'graph goes); settable at run time',
-                0.0,
-                MAX_REAL_TIME_FACTOR,
-                False,
-            ),
-        ).value
-        start_paused = self.declare_parameter(
-            'start_paused',
-            False,
-            ParameterDescriptor(
-                description='start with simulated time frozen (set paused:=false to run)',
-                read_only=True,
-            ),
-        ).value
-        self.declare_parameter(
-            'paused',
-            bool(start_paused),
-            ParameterDescriptor(
-                description='simulated time frozen; settable at run time', read_only=False
-            ),
-        )
-        self.declare_parameter(
-            'pause_at_s',
-            -1.0,
-            _float(
-                'pause before the first instant at or after this simulated time [s] (-1: never); '
-                'settable: inject a fault or kill a node at a known instant, then resume',
-                -1.0,
-                1e9,
-                False,
-            ),
-        )
-        grace = self.declare_parameter(
-            'grace_s',
-            2.0,
-            _float(
-                'wall seconds a participant may hold the graph without a report before it is '
-                'dropped (dead or hung)',
-                0.05,
-                600.0,
-                True,
-            ),
-        ).value
-        expected = self.declare_parameter(
-            'expected_participants',
-            [''],
-            ParameterDescriptor(
-                description='node names that must join before simulated time starts',
-                read_only=True,
-            ),
-        ).value
-        settle = self.declare_parameter(
-            'start_settle_s',
-            0.3,
-            _float(
-                'wall seconds between the last admission before the start and the first instant '
-                '(DDS endpoint matching between the participants)',
-                0.0,
-                10.0,
-                True,
-            ),
-        ).value
-        diagnostics = self.declare_parameter(
-            'diagnostics_period_s',
-            1.0,
-            _float('/diagnostics period [s, simulated]', 0.05, 60.0, True),
-        ).value
+        values = declare(self, SIM_CLOCK, {'paused': lambda declared: declared['start_paused']})
         return (
-            float(rtf),
-            bool(start_paused),
-            float(grace),
-            [n for n in expected if n],
-            float(settle),
-            float(diagnostics),
+            values['real_time_factor'],
+            values['start_paused'],
+            values['grace_s'],
+            [n for n in values['expected_participants'] if n],
+            values['start_settle_s'],
+            values['diagnostics_period_s'],
         )
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
@@ -196,8 +120,8 @@ class SimClockNode(RigNode):
                     else:
                         self.pacer.resume()
                 elif parameter.name == 'use_sim_time' and parameter.value:
-                    raise SimClockError('use_sim_time', True, 'false: this node is the source')
-            except (SimClockError, TypeError, ValueError) as error:
+                    raise ConfigError('use_sim_time', True, 'false: this node is the source')
+            except (ConfigError, TypeError, ValueError) as error:
                 return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
@@ -347,7 +271,7 @@ class SimClockNode(RigNode):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_bringup sim_clock`."""
-    return run_node('sim_clock', SimClockNode, args, {SimClockError: ('bad parameter', '')})
+    return run_node('sim_clock', SimClockNode, args)
 
 
 if __name__ == '__main__':

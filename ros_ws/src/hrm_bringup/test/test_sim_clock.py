@@ -5,7 +5,8 @@ import sys
 
 import pytest
 
-from hrm_bringup.sim_clock import Pacer, SimClockError
+from hrm_bringup.sim_clock import Pacer
+from hrm_msgs_py.errors import ConfigError
 
 
 def test_paced_instants_are_released_at_the_factor():
@@ -45,10 +46,10 @@ def test_factor_change_and_resume_re_anchor_without_a_jump():
 
 @pytest.mark.parametrize('rtf', [-1.0, float('nan'), float('inf'), 1e6, True, '2'])
 def test_bad_factor_is_refused_naming_the_parameter(rtf):
-    with pytest.raises(SimClockError) as info:
+    with pytest.raises(ConfigError) as info:
         Pacer(rtf)
     assert info.value.parameter == 'real_time_factor'
-    with pytest.raises(SimClockError):
+    with pytest.raises(ConfigError):
         Pacer(1.0).set_real_time_factor(rtf)
 
 

@@ -14,8 +14,8 @@ from rclpy.parameter import Parameter
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
 
-from hrm_bringup.sim_clock import SimClockError
 from hrm_bringup.sim_clock_node import SimClockNode
+from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.node_main import make_executor
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.topics import JOINT_STATES_TOPIC
@@ -151,8 +151,8 @@ def test_message_stamped_before_the_receivers_instant_is_counted_not_waited_for(
 
 
 def test_use_sim_time_is_refused(context):
-    """The clock node is the time source: use_sim_time:=true is a SimClockError."""
-    with pytest.raises(SimClockError, match='use_sim_time'):
+    """The clock node is the time source: use_sim_time:=true is a ConfigError."""
+    with pytest.raises(ConfigError, match='use_sim_time'):
         SimClockNode(context=context, parameter_overrides=[Parameter('use_sim_time', value=True)])
 
 

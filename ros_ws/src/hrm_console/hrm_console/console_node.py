@@ -40,7 +40,6 @@ from dataclasses import asdict
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
@@ -66,6 +65,7 @@ from hrm_console.console_core import (
     progress_bar,
     task_payloads,
 )
+from hrm_console.parameters import INCOMING_LINKS, OPERATOR_CONSOLE
 from hrm_msgs_py.conversions import (
     datagram_from_msg,
     datagram_to_msg,
@@ -83,6 +83,7 @@ from hrm_msgs_py.node_main import (
     make_executor,
     reject_unknown_parameters,
 )
+from hrm_msgs_py.node_parameters import LINK_FAULT_PARAMETERS
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.rig_protocol import (
     Ack,
@@ -95,6 +96,7 @@ from hrm_msgs_py.rig_protocol import (
     Stop,
     TaskState,
 )
+from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     JOINT_BUS_TOPIC,
@@ -120,21 +122,9 @@ class OperatorConsoleNode(RigNode):
     ) -> None:
         super().__init__(node_name, **node_kwargs)
         self.node_time = NodeTime(self, manual_report=manual_report)
-        self.link_faults = LinkFaultParameters(self, (UDP_NOTEBOOK_TO_CONSOLE,))
-        self.heartbeat_period_s = float(
-            self.declare_parameter(
-                'heartbeat_period_s',
-                0.25,
-                ParameterDescriptor(
-                    description='period of HEARTBEAT to the notebook while `console run` follows '
-                    'its task [s, sim time with use_sim_time]; 0: none (no deadman)',
-                    read_only=True,
-                    floating_point_range=[
-                        FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)
-                    ],
-                ),
-            ).value
-        )
+        self.link_faults = LinkFaultParameters(self, INCOMING_LINKS)
+        values = declare(self, OPERATOR_CONSOLE.without(LINK_FAULT_PARAMETERS))
+        self.heartbeat_period_s = values['heartbeat_period_s']
         self._writer = DatagramWriter(key=key)
         self.node_time.on_admitted(self._on_admitted)
         self.admitted_after_ns: int | None = None

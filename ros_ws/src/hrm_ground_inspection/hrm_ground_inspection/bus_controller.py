@@ -29,8 +29,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from hrm_ground_inspection.errors import ConfigError
-from hrm_msgs_py.errors import LinkError, WordCountMismatch
+from hrm_msgs_py.errors import ConfigError, LinkError, WordCountMismatch
 from hrm_msgs_py.mil1553 import (
     Bus,
     BusSegment,

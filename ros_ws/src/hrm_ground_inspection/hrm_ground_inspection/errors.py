@@ -1,7 +1,8 @@
 """Exceptions of the ground inspection package: one base, each carrying what is needed to debug.
 
 Link-level bad input (parity, CRC, tags, replays) is hrm_msgs_py.errors.LinkError and is counted,
-not raised past the node boundary; these are misuse and configuration errors of this package.
+not raised past the node boundary; a bad parameter is hrm_msgs_py.errors.ConfigError, as in every
+package; these are the recorder's and the message definitions' errors.
 """
 
 from __future__ import annotations
@@ -9,16 +10,6 @@ from __future__ import annotations
 
 class GroundInspectionError(Exception):
     """Base of every error raised by hrm_ground_inspection."""
-
-
-class ConfigError(GroundInspectionError):
-    """A parameter outside its valid range: names the parameter, the value and what is valid."""
-
-    def __init__(self, name: str, value: object, expected: str) -> None:
-        self.name = name
-        self.value = value
-        self.expected = expected
-        super().__init__(f'parameter {name}={value!r} is invalid: expected {expected}')
 
 
 class MessageDefinitionError(GroundInspectionError):

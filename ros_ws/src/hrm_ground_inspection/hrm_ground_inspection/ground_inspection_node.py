@@ -31,7 +31,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
@@ -44,7 +43,8 @@ from hrm_ground_inspection.conversions import (
     recorded_topic,
     telemetry_to_joint_state,
 )
-from hrm_ground_inspection.errors import ConfigError, GroundInspectionError
+from hrm_ground_inspection.errors import GroundInspectionError
+from hrm_ground_inspection.parameters import GROUND_INSPECTION, INCOMING_LINKS
 from hrm_ground_inspection.recorder import BagRecorder
 from hrm_ground_inspection.relay import (
     GroundInspectionRelay,
@@ -62,27 +62,24 @@ from hrm_msgs_py.conversions import (
     segments_to_msg,
     topic_qos,
 )
-from hrm_msgs_py.errors import ConfigError as LinkConfigError
-from hrm_msgs_py.errors import LinkError
+from hrm_msgs_py.errors import ConfigError, KeyFileError, LinkError
 from hrm_msgs_py.link_faults_node import LinkFaultParameters
 from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.node_main import RigNode, run_node
+from hrm_msgs_py.node_parameters import LINK_FAULT_PARAMETERS
 from hrm_msgs_py.node_time import NodeTime, SingleDeadline
 from hrm_msgs_py.rig_protocol import RigState
+from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     GROUND_BUS_TOPIC,
     GROUND_TELEMETRY_TOPIC,
-    JOINT_STATES_TOPIC,
-    LINK_TOPICS,
     TOPICS,
     UDP_INSPECTION_TO_NOTEBOOK,
     UDP_NOTEBOOK_TO_INSPECTION,
 )
-from hrm_msgs_py.udp_link import load_key, session_sender_id
+from hrm_msgs_py.udp_link import DEFAULT_KEY_FILE, load_key, session_sender_id
 
-DEFAULT_RECORD_TOPICS: tuple[str, ...] = (*LINK_TOPICS, JOINT_STATES_TOPIC, GROUND_TELEMETRY_TOPIC)
-DEFAULT_KEY_FILE = '~/.config/hrm_ground_test/operator.key'
 _KNOWN_TOPICS = tuple(spec.name for spec in TOPICS)
 _RECORD_STAMPS = {
     'std_msgs/msg/UInt32MultiArray': segment_stamp_of_cdr,
@@ -111,12 +108,6 @@ class GroundInspectionConfig:
     frame_phase_s: float = 0.025
 
     def __post_init__(self) -> None:
-        if not 1024 <= self.bag_chunk_bytes <= 64 * 1024 * 1024:
-            raise ConfigError('bag_chunk_bytes', self.bag_chunk_bytes, '1024 .. 67108864')
-        if not 0.05 <= self.bag_flush_period_s <= 600.0:
-            raise ConfigError('bag_flush_period_s', self.bag_flush_period_s, '0.05 .. 600 s')
-        if not 0.05 <= self.diagnostics_period_s <= 60.0:
-            raise ConfigError('diagnostics_period_s', self.diagnostics_period_s, '0.05 .. 60 s')
         if not 0.0 <= self.frame_phase_s < self.relay.frame_period_s:
             raise ConfigError(
                 'frame_phase_s',
@@ -136,24 +127,6 @@ class GroundInspectionConfig:
             )
 
 
-def _float(
-    description: str, low: float, high: float, read_only: bool = False
-) -> ParameterDescriptor:
-    return ParameterDescriptor(
-        description=description,
-        read_only=read_only,
-        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
-    )
-
-
-def _int(description: str, low: int, high: int, read_only: bool = False) -> ParameterDescriptor:
-    return ParameterDescriptor(
-        description=description,
-        read_only=read_only,
-        integer_range=[IntegerRange(from_value=low, to_value=high, step=1)],
-    )
-
-
 class GroundInspectionNode(RigNode):
     """The ground inspection equipment: ground-bus BC, notebook UDP peer, link recorder."""
 
@@ -161,7 +134,7 @@ class GroundInspectionNode(RigNode):
         super().__init__(node_name, **kwargs)
         self.node_time = NodeTime(self)
         self.config = self._read_config()
-        self.link_faults = LinkFaultParameters(self, (UDP_NOTEBOOK_TO_INSPECTION,))
+        self.link_faults = LinkFaultParameters(self, INCOMING_LINKS)
         key = self._load_key(self.config.key_file)
         self.relay = GroundInspectionRelay(self.config.relay, key)
         self.recorder: BagRecorder | None = None
@@ -238,149 +211,33 @@ class GroundInspectionNode(RigNode):
         )
 
     def _read_config(self) -> GroundInspectionConfig:
-        declare = self.declare_parameter
-        defaults = RelayConfig()
-        # Declared in lockstep too (which uses the 1553B timing model instead), so the shipped
-        # params file, which sets them, is a file of known parameters in either mode.
-        timeout_s = float(
-            declare(
-                'response_timeout_s',
-                defaults.response_timeout_s,
-                _float(
-                    'no-response deadline of a transfer [s] on the wall clock (lockstep: '
-                    'the 1553B timing model)',
-                    1e-4,
-                    1.0,
-                ),
-            ).value
+        values = declare(
+            self,
+            GROUND_INSPECTION.without(LINK_FAULT_PARAMETERS),
+            {
+                'key_file': os.environ.get('HRM_KEY_FILE', DEFAULT_KEY_FILE),
+                'bag_path': default_bag_path(),
+            },
         )
-        timeout_wall_s = float(
-            declare(
-                'response_timeout_wall_s',
-                0.01,
-                _float(
-                    'on the wall clock, a no-response also needs this much wall time [s] '
-                    'since the command (DDS latency guard; 0 = off)',
-                    0.0,
-                    1.0,
-                ),
-            ).value
-        )
+        lockstep = self.node_time.lockstep
         relay = RelayConfig(
-            frame_period_s=float(
-                declare(
-                    'frame_period_s',
-                    defaults.frame_period_s,
-                    _float(
-                        'ground bus frame period [s] (simulated time)', 0.005, 1.0, read_only=True
-                    ),
-                ).value
-            ),
-            health_every_frames=int(
-                declare(
-                    'health_every_frames',
-                    defaults.health_every_frames,
-                    _int(
-                        'poll GroundHealth (SA 4) every this many frames', 1, 100, read_only=True
-                    ),
-                ).value
-            ),
-            response_timeout_s=None if self.node_time.lockstep else timeout_s,
-            command_max_age_s=float(
-                declare(
-                    'command_max_age_s',
-                    defaults.command_max_age_s,
-                    _float('joint commands older than this [s] are not forwarded', 0.005, 10.0),
-                ).value
-            ),
-            max_commands_per_frame=int(
-                declare(
-                    'max_commands_per_frame',
-                    defaults.max_commands_per_frame,
-                    _int('queued joint command sets sent per frame (older ones superseded)', 1, 8),
-                ).value
-            ),
-            response_timeout_wall_s=0.0 if self.node_time.lockstep else timeout_wall_s,
-            switch_after_failures=int(
-                declare(
-                    'switch_after_failures',
-                    defaults.switch_after_failures,
-                    _int(
-                        'consecutive primary-bus failures before the other bus becomes primary',
-                        1,
-                        1000,
-                    ),
-                ).value
-            ),
+            frame_period_s=values['frame_period_s'],
+            health_every_frames=values['health_every_frames'],
+            response_timeout_s=None if lockstep else values['response_timeout_s'],
+            command_max_age_s=values['command_max_age_s'],
+            max_commands_per_frame=values['max_commands_per_frame'],
+            response_timeout_wall_s=0.0 if lockstep else values['response_timeout_wall_s'],
+            switch_after_failures=values['switch_after_failures'],
         )
-        key_file = declare(
-            'key_file',
-            os.environ.get('HRM_KEY_FILE', DEFAULT_KEY_FILE),
-            ParameterDescriptor(
-                description='operator key file (hex, mode 600) to check the '
-                "tags of ESTOP/START/RESUME from the notebook; '' = no key",
-                read_only=True,
-            ),
-        ).value
-        bag_path = declare(
-            'bag_path',
-            default_bag_path(),
-            ParameterDescriptor(
-                description='bag folder to record into (must not exist or be '
-                "empty); '' disables recording",
-                read_only=True,
-            ),
-        ).value
-        chunk = declare(
-            'bag_chunk_bytes',
-            32 * 1024,
-            _int(
-                'MCAP chunk size [bytes]: a crash loses at most one chunk',
-                1024,
-                64 * 1024 * 1024,
-                read_only=True,
-            ),
-        ).value
-        flush = declare(
-            'bag_flush_period_s',
-            1.0,
-            _float(
-                'write out the open chunk and metadata.yaml this often [s]',
-                0.05,
-                600.0,
-                read_only=True,
-            ),
-        ).value
-        topics = declare(
-            'record_topics',
-            list(DEFAULT_RECORD_TOPICS),
-            ParameterDescriptor(
-                description='topics to record (names from hrm_msgs_py.topics)', read_only=True
-            ),
-        ).value
-        diagnostics = declare(
-            'diagnostics_period_s', 1.0, _float('period of /diagnostics [s]', 0.05, 60.0)
-        ).value
-        phase = declare(
-            'frame_phase_s',
-            0.025,
-            _float(
-                'lockstep: ground frames start this far into each frame period '
-                '[s] (half the joint-bus frame by default)',
-                0.0,
-                1.0,
-                read_only=True,
-            ),
-        ).value
         return GroundInspectionConfig(
             relay,
-            str(key_file),
-            str(bag_path),
-            int(chunk),
-            float(flush),
-            tuple(topics),
-            float(diagnostics),
-            float(phase),
+            values['key_file'],
+            values['bag_path'],
+            values['bag_chunk_bytes'],
+            values['bag_flush_period_s'],
+            values['record_topics'],
+            values['diagnostics_period_s'],
+            values['frame_phase_s'],
         )
 
     @staticmethod
@@ -389,7 +246,7 @@ class GroundInspectionNode(RigNode):
             return None
         try:
             return load_key(Path(key_file).expanduser())
-        except LinkError as error:
+        except KeyFileError as error:
             raise ConfigError('key_file', key_file, str(error)) from None
 
     def _now_s(self) -> float:
@@ -630,7 +487,6 @@ def main(args: list[str] | None = None) -> int:
         'ground_inspection',
         GroundInspectionNode,
         args,
-        {ConfigError: ('bad parameter', ''), LinkConfigError: ('bad parameter', '')},
     )
 
 

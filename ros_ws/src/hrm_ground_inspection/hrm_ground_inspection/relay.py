@@ -50,8 +50,7 @@ from hrm_ground_inspection.bus_controller import (
     SendSegment,
     TransferResult,
 )
-from hrm_ground_inspection.errors import ConfigError
-from hrm_msgs_py.errors import LinkError, ReplayError, TagError
+from hrm_msgs_py.errors import ConfigError, EncodeRangeError, LinkError, ReplayError, TagError
 from hrm_msgs_py.mil1553 import Bus, BusSegment, FrameLoad, frame_load, transfer_time_us
 from hrm_msgs_py.rig_protocol import (
     SA_GROUND_HEALTH,
@@ -306,7 +305,7 @@ class GroundInspectionRelay:
                 payload.velocities_rad_s,
                 payload.isolated_mask,
             )
-        except LinkError as error:
+        except EncodeRangeError as error:  # a decoded set the ground bus cannot carry
             return self._bad(error)
         self._last_command_sequence[sender_id] = sequence
         if self.estop_latched:

@@ -10,7 +10,7 @@ from hrm_ground_inspection.bus_controller import (
     SendSegment,
     other_bus,
 )
-from hrm_ground_inspection.errors import ConfigError
+from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.mil1553 import (
     Bus,
     CommandWord,

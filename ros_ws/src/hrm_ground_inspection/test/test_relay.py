@@ -11,13 +11,13 @@ from ground_rt_double import GroundRtDouble
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hrm_ground_inspection.errors import ConfigError
 from hrm_ground_inspection.relay import (
     GroundInspectionRelay,
     RelayConfig,
     RelayStep,
     worst_case_frame_load,
 )
+from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.joint_codec import ANGLE_LSB_RAD, VELOCITY_LSB_RAD_S
 from hrm_msgs_py.link_faults import LinkFaultConfig, LinkFaultInjector
 from hrm_msgs_py.mil1553 import Bus, decode_bc_segment

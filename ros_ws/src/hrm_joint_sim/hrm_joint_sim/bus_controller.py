@@ -37,8 +37,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 from hrm_joint_sim.bus_schedule import ScheduledTransfer, transfer_duration_us
-from hrm_joint_sim.errors import ConfigError
-from hrm_msgs_py.errors import LinkError, ParityError, SyncError
+from hrm_msgs_py.errors import ConfigError, LinkError, ParityError, SyncError
 from hrm_msgs_py.mil1553 import (
     Bus,
     BusSegment,

@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
-from hrm_joint_sim.errors import ConfigError
+from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.mil1553 import (
     BROADCAST_ADDRESS,
     BusTiming,

@@ -45,9 +45,8 @@ from hrm_joint_sim.bus_schedule import (
     TransferKind,
     minor_frame,
 )
-from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.remote_terminal import RemoteTerminal
-from hrm_msgs_py.errors import LinkError
+from hrm_msgs_py.errors import ConfigError, LinkError
 from hrm_msgs_py.mil1553 import Bus, BusSegment, decode_bc_segment, transfer_time_us
 from hrm_msgs_py.rig_protocol import (
     GROUND_HEALTH_WORDS,

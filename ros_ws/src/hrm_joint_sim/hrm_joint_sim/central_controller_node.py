@@ -19,7 +19,6 @@ import sys
 from dataclasses import dataclass, replace
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import ParameterDescriptor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt32MultiArray
 
@@ -27,19 +26,18 @@ from hrm_joint_sim.bus_controller import Send
 from hrm_joint_sim.bus_schedule import ScheduleConfig, major_frame_utilization, schedule_load
 from hrm_joint_sim.central_controller import CentralConfig, CentralController
 from hrm_joint_sim.conversions import diagnostic_array, diagnostic_status, joint_state_msg
-from hrm_joint_sim.errors import START_ERRORS, ConfigError
-from hrm_joint_sim.parameters import declare_float, declare_int
+from hrm_joint_sim.parameters import CENTRAL_CONTROLLER
 from hrm_msgs_py.conversions import segments_from_msg, segments_to_msg, topic_qos
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus, BusSegment
 from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_time import NodeTime, SingleDeadline
 from hrm_msgs_py.rig_protocol import RigState
+from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     GROUND_BUS_TOPIC,
     JOINT_BUS_TOPIC,
-    JOINT_COUNT,
     JOINT_RT_ADDRESS,
     JOINT_STATES_TOPIC,
 )
@@ -51,10 +49,6 @@ class CentralNodeConfig:
 
     core: CentralConfig
     diagnostics_period_s: float
-
-    def __post_init__(self) -> None:
-        if not 0.05 <= self.diagnostics_period_s <= 60.0:
-            raise ConfigError('diagnostics_period_s', self.diagnostics_period_s, 'in [0.05, 60] s')
 
 
 class CentralControllerNode(RigNode):
@@ -109,74 +103,16 @@ class CentralControllerNode(RigNode):
         )
 
     def _read_config(self) -> CentralNodeConfig:
-        minor = declare_float(
-            self,
-            'minor_frame_s',
-            0.05,
-            'joint-bus minor frame = control period [s, simulated]',
-            0.001,
-            1.0,
-        )
-        major = declare_float(
-            self,
-            'major_frame_s',
-            1.0,
-            'joint-bus major frame [s], a whole multiple of minor_frame_s',
-            0.008,
-            60.0,
-        )
-        timeout = declare_float(
-            self,
-            'response_timeout_s',
-            0.02,
-            'no-response deadline after a command [s, simulated], <= 0.45 * minor_frame_s',
-            1e-4,
-            0.45,
-        )
-        watchdog = declare_float(
-            self,
-            'watchdog_s',
-            0.5,
-            'hold the arm when no new ground command came for this long [s]',
-            0.002,
-            60.0,
-            read_only=True,
-        )
-        extrapolation = declare_float(
-            self,
-            'command_extrapolation_s',
-            0.1,
-            'longest extrapolation of a ground set-point [s]',
-            0.0,
-            60.0,
-        )
-        offline = declare_int(
-            self,
-            'offline_after_frames',
-            2,
-            'frames silent on both buses before a joint is offline (FAULT)',
-            1,
-            1000,
-        )
-        initial = self.declare_parameter(
-            'initial_positions_rad',
-            [0.0] * JOINT_COUNT,
-            ParameterDescriptor(
-                description='joint angles [rad] reported until the first poll', read_only=True
-            ),
-        ).value
-        diagnostics = declare_float(
-            self, 'diagnostics_period_s', 1.0, '/diagnostics period [s]', 0.05, 60.0
-        )
+        values = declare(self, CENTRAL_CONTROLLER)
         core = CentralConfig(
-            ScheduleConfig(minor, major),
-            None if self.node_time.lockstep else timeout,
-            watchdog,
-            extrapolation,
-            offline,
-            tuple(float(q) for q in initial),
+            ScheduleConfig(values['minor_frame_s'], values['major_frame_s']),
+            None if self.node_time.lockstep else values['response_timeout_s'],
+            values['watchdog_s'],
+            values['command_extrapolation_s'],
+            values['offline_after_frames'],
+            values['initial_positions_rad'],
         )
-        return CentralNodeConfig(core, diagnostics)
+        return CentralNodeConfig(core, values['diagnostics_period_s'])
 
     def _now_s(self) -> float:
         return self.node_time.now_s()
@@ -384,7 +320,7 @@ class CentralControllerNode(RigNode):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_joint_sim central_controller`."""
-    return run_node('central_controller', CentralControllerNode, args, START_ERRORS)
+    return run_node('central_controller', CentralControllerNode, args)
 
 
 if __name__ == '__main__':

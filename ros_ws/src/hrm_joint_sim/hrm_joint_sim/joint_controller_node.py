@@ -1,6 +1,7 @@
 """Joint controller node (`ros2 run hrm_joint_sim joint_controller --ros-args -p joint_index:=3`).
 
-One process per joint, node name joint_controller_<i>: a 1553B remote terminal (RT address
+One process per joint, node name joint_controller_<i> (`joint_index`, from `-p` or a params
+file, read before the node is created: joint_index_at_start): a 1553B remote terminal (RT address
 `topics.JOINT_RT_ADDRESS[i]`) on joint bus A and B in front of the servo model. Every BC segment
 on either bus is handed to the terminal, which answers on the same bus; the servo is advanced to
 the current time on every transfer. In lockstep (use_sim_time) that is all: the servo state at
@@ -16,20 +17,20 @@ answers on one bus: fault_word_error_bus ('' | 'a' | 'b'), fault_word_error_kind
 
 from __future__ import annotations
 
-import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.context import Context
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import UInt32MultiArray
 
 from hrm_joint_sim.conversions import diagnostic_array, diagnostic_status
-from hrm_joint_sim.errors import START_ERRORS, ConfigError
-from hrm_joint_sim.parameters import declare_bool, declare_float, declare_int, declare_string
+from hrm_joint_sim.parameters import FAULT_PARAMETERS, JOINT_CONTROLLER, SERVO_FIELDS
 from hrm_joint_sim.remote_terminal import JointRtApplication, LinkFaults, RemoteTerminal
 from hrm_joint_sim.servo import Servo, ServoConfig, ServoFaultInjection
 from hrm_msgs_py.conversions import (
@@ -38,21 +39,12 @@ from hrm_msgs_py.conversions import (
     segments_to_msg,
     topic_qos,
 )
-from hrm_msgs_py.errors import LinkError
+from hrm_msgs_py.errors import ConfigError, LinkError
 from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_time import NodeTime
+from hrm_msgs_py.ros_parameters import check_changes, current_values, declare
 from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC, JOINT_BUS_TOPIC, JOINT_RT_ADDRESS
-
-_FAULT_PARAMETERS = (
-    'fault_no_response',
-    'fault_stuck',
-    'fault_drift_rad_s',
-    'fault_dead_bus',
-    'fault_word_error_bus',
-    'fault_word_error_kind',
-    'fault_word_error_every',
-)
 
 
 @dataclass(frozen=True)
@@ -65,38 +57,45 @@ class JointControllerConfig:
     update_period_s: float
     diagnostics_period_s: float
 
+    @classmethod
+    def from_values(cls, values: Mapping[str, object]) -> JointControllerConfig:
+        """The config from the checked values of the JOINT_CONTROLLER table."""
+        servo = ServoConfig(**{field: values[name] for name, field in SERVO_FIELDS.items()})
+        return cls(
+            values['joint_index'],
+            values['initial_position_rad'],
+            servo,
+            values['update_period_s'],
+            values['diagnostics_period_s'],
+        )
+
     def __post_init__(self) -> None:
-        if self.joint_index not in JOINT_RT_ADDRESS:
-            raise ConfigError(
-                'joint_index', self.joint_index, f'one of {sorted(JOINT_RT_ADDRESS)}'
-            )
         if not (
-            math.isfinite(self.initial_position_rad)
-            and self.servo.position_min_rad
-            <= self.initial_position_rad
-            <= self.servo.position_max_rad
+            self.servo.position_min_rad <= self.initial_position_rad <= self.servo.position_max_rad
         ):
             raise ConfigError(
                 'initial_position_rad',
                 self.initial_position_rad,
                 f'within [{self.servo.position_min_rad}, {self.servo.position_max_rad}] rad',
             )
-        if not 0.001 <= self.update_period_s <= 1.0:
-            raise ConfigError('update_period_s', self.update_period_s, 'in [0.001, 1] s')
-        if not 0.05 <= self.diagnostics_period_s <= 60.0:
-            raise ConfigError('diagnostics_period_s', self.diagnostics_period_s, 'in [0.05, 60] s')
 
 
-def joint_index_from_args(args: Sequence[str]) -> int:
-    """joint_index given as `-p joint_index:=N` / `--param joint_index:=N` (1 when absent)."""
-    index = 1
-    for flag, value in zip(args, [*args[1:], ''], strict=True):
-        if flag in ('-p', '--param') and value.startswith('joint_index:='):
-            try:
-                index = int(value.split(':=', 1)[1])
-            except ValueError:
-                raise ConfigError('joint_index', value, 'an integer 1..7') from None
-    return index
+def joint_index_at_start(context: Context | None = None) -> int:
+    """joint_index as the start-up parameters give it (`-p`, a params file), 1 when unset.
+
+    The node is named after its joint, so the index is needed before the node exists: a probe
+    node (no parameter services, no rosout) reads the start-up parameters the way the node will
+    and is destroyed before the node is created.
+    """
+    probe = Node(
+        'joint_controller', context=context, start_parameter_services=False, enable_rosout=False
+    )
+    try:
+        override = probe._parameter_overrides.get('joint_index')  # as node_main reads them
+    finally:
+        probe.destroy_node()
+    row = JOINT_CONTROLLER['joint_index']
+    return row.default if override is None else row.check(override.value)
 
 
 class JointControllerNode(RigNode):
@@ -115,14 +114,13 @@ class JointControllerNode(RigNode):
             raise ConfigError(
                 'joint_index',
                 self.config.joint_index,
-                f'the index the node was named for ({joint_index}); pass it on '
-                'the command line as -p joint_index:=N',
+                f'the index the node was named for ({joint_index})',
             )
         now_s = self._now_s()
         self.servo = Servo(self.config.servo, self.config.initial_position_rad, now_s)
         self.application = JointRtApplication(self.servo)
         self.terminal = RemoteTerminal(JOINT_RT_ADDRESS[joint_index], self.application)
-        self._apply_faults({name: self.get_parameter(name).value for name in _FAULT_PARAMETERS})
+        self._apply_faults(JOINT_CONTROLLER.check(current_values(self, FAULT_PARAMETERS)))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.bad_segments = 0
         clock = self.node_time
@@ -150,195 +148,32 @@ class JointControllerNode(RigNode):
         )
 
     def _read_config(self) -> JointControllerConfig:
-        defaults = ServoConfig()
-        joint_index = declare_int(
-            self, 'joint_index', 1, 'joint 1..7 (picks the RT address)', 1, 7
-        )
-        initial = declare_float(
-            self, 'initial_position_rad', 0.0, 'joint angle [rad] at start-up', -7.9, 7.9
-        )
-        servo = ServoConfig(
-            position_min_rad=declare_float(
-                self,
-                'position_min_rad',
-                defaults.position_min_rad,
-                'hard lower joint limit [rad]',
-                -7.9,
-                0.0,
-            ),
-            position_max_rad=declare_float(
-                self,
-                'position_max_rad',
-                defaults.position_max_rad,
-                'hard upper joint limit [rad]',
-                0.0,
-                7.9,
-            ),
-            speed_limit_rad_s=declare_float(
-                self,
-                'speed_limit_rad_s',
-                defaults.speed_limit_rad_s,
-                'joint speed limit [rad/s]',
-                1e-6,
-                10.0,
-            ),
-            accel_limit_rad_s2=declare_float(
-                self,
-                'accel_limit_rad_s2',
-                defaults.accel_limit_rad_s2,
-                'joint acceleration limit [rad/s^2]',
-                1e-6,
-                100.0,
-            ),
-            encoder_lsb_rad=declare_float(
-                self,
-                'encoder_lsb_rad',
-                defaults.encoder_lsb_rad,
-                'encoder quantization step [rad]',
-                1e-12,
-                0.01,
-            ),
-            position_gain_1_s=declare_float(
-                self,
-                'position_gain_1_s',
-                defaults.position_gain_1_s,
-                'position loop gain [1/s] (<= 0.5/servo_step_s)',
-                0.0,
-                5000.0,
-            ),
-            step_s=declare_float(
-                self,
-                'servo_step_s',
-                defaults.step_s,
-                'servo integration step [s, simulated]',
-                1e-4,
-                0.1,
-            ),
-            watchdog_s=declare_float(
-                self,
-                'watchdog_s',
-                defaults.watchdog_s,
-                'hold when no command arrived for this long [s]',
-                0.01,
-                60.0,
-            ),
-            tracking_error_limit_rad=declare_float(
-                self,
-                'tracking_error_limit_rad',
-                defaults.tracking_error_limit_rad,
-                'set-point error [rad] reported as TRACKING_ERROR',
-                1e-6,
-                1.0,
-            ),
-            stall_time_s=declare_float(
-                self,
-                'stall_time_s',
-                defaults.stall_time_s,
-                'demand without motor motion for this long [s] is a stall (TRACKING_ERROR)',
-                1e-4,
-                10.0,
-            ),
-            encoder_mismatch_limit_rad=declare_float(
-                self,
-                'encoder_mismatch_limit_rad',
-                defaults.encoder_mismatch_limit_rad,
-                'link- vs motor-side encoder disagreement [rad] reported as ENCODER',
-                1e-9,
-                1.0,
-            ),
-        )
-        update = declare_float(
-            self,
-            'update_period_s',
-            0.05,
-            'servo advance period [s] between bus transfers',
-            0.001,
-            1.0,
-        )
-        diagnostics = declare_float(
-            self, 'diagnostics_period_s', 1.0, '/diagnostics period [s]', 0.05, 60.0
-        )
-        declare_bool(
-            self,
-            'fault_no_response',
-            False,
-            'fault injection: the terminal answers on neither bus',
-            read_only=False,
-        )
-        declare_bool(
-            self, 'fault_stuck', False, 'fault injection: the joint does not move', read_only=False
-        )
-        declare_float(
-            self,
-            'fault_drift_rad_s',
-            0.0,
-            'fault injection: encoder drift rate [rad/s]',
-            -1.0,
-            1.0,
-            read_only=False,
-        )
-        declare_string(
-            self,
-            'fault_dead_bus',
-            '',
-            "fault injection: dead bus, '' (none), 'a', 'b' or 'ab' (both)",
-            read_only=False,
-        )
-        declare_string(
-            self,
-            'fault_word_error_bus',
-            '',
-            "fault injection: word errors in the answers on bus '' (none), 'a' or 'b'",
-            read_only=False,
-        )
-        declare_string(
-            self,
-            'fault_word_error_kind',
-            'parity',
-            "fault injection: 'parity' (last word's parity bit) or 'sync' (status "
-            'word sent with a data sync)',
-            read_only=False,
-        )
-        declare_int(
-            self,
-            'fault_word_error_every',
-            1,
-            'fault injection: every n-th answer on that bus has the word error',
-            1,
-            1000,
-            read_only=False,
-        )
-        return JointControllerConfig(joint_index, initial, servo, update, diagnostics)
+        return JointControllerConfig.from_values(declare(self, JOINT_CONTROLLER))
 
-    def _apply_faults(self, values: dict[str, object]) -> None:
-        """Validate then apply the fault parameters (ConfigError names a bad one)."""
+    def _apply_faults(self, values: Mapping[str, object]) -> None:
+        """Apply the checked fault parameters."""
         link = LinkFaults(
-            bool(values['fault_no_response']),
-            str(values['fault_dead_bus']),
-            str(values['fault_word_error_bus']),
-            str(values['fault_word_error_kind']),
+            values['fault_no_response'],
+            values['fault_dead_bus'],
+            values['fault_word_error_bus'],
+            values['fault_word_error_kind'],
             values['fault_word_error_every'],
         )
-        servo = ServoFaultInjection(
-            bool(values['fault_stuck']), float(values['fault_drift_rad_s'])
-        )
+        servo = ServoFaultInjection(values['fault_stuck'], values['fault_drift_rad_s'])
         self.servo.advance_to(self._now_s())
         self.terminal.set_faults(link)
         self.servo.set_injection(servo)
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        values = {name: self.get_parameter(name).value for name in _FAULT_PARAMETERS}
-        changed = False
-        for parameter in parameters:
-            if parameter.name in values:
-                values[parameter.name] = parameter.value
-                changed = True
-        if not changed:
-            return SetParametersResult(successful=True)
         try:
-            self._apply_faults(values)
-        except (ConfigError, TypeError, ValueError) as error:
+            values = check_changes(
+                JOINT_CONTROLLER, current_values(self, FAULT_PARAMETERS), parameters
+            )
+        except ConfigError as error:
             return SetParametersResult(successful=False, reason=str(error))
+        if values is None:
+            return SetParametersResult(successful=True)
+        self._apply_faults(values)
         self.get_logger().warn(f'fault injection now {values}')
         return SetParametersResult(successful=True)
 
@@ -424,13 +259,7 @@ class JointControllerNode(RigNode):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_joint_sim joint_controller`."""
-    argv = sys.argv if args is None else args
-    return run_node(
-        'joint_controller',
-        lambda: JointControllerNode(joint_index_from_args(argv)),
-        argv,
-        START_ERRORS,
-    )
+    return run_node('joint_controller', lambda: JointControllerNode(joint_index_at_start()), args)
 
 
 if __name__ == '__main__':

@@ -37,9 +37,8 @@ from collections import Counter
 from dataclasses import dataclass
 from typing import ClassVar, Protocol
 
-from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.servo import Servo
-from hrm_msgs_py.errors import LinkError
+from hrm_msgs_py.errors import ConfigError, LinkError
 from hrm_msgs_py.mil1553 import (
     BROADCAST_ADDRESS,
     PARITY_BIT,

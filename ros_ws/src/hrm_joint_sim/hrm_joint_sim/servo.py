@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hrm_joint_sim.errors import ConfigError
+from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.rig_protocol import JointCommand, JointFault, JointMode
 
 ENCODER_RANGE_RAD = 7.9

@@ -4,9 +4,9 @@ import pytest
 
 from hrm_joint_sim.bus_controller import BusController, TransferResult, other_bus
 from hrm_joint_sim.bus_schedule import ScheduleConfig, minor_frame, transfer_duration_us
-from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.remote_terminal import JointRtApplication, LinkFaults, RemoteTerminal
 from hrm_joint_sim.servo import Servo, ServoConfig
+from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.mil1553 import Bus, StatusWord, rt_segment
 
 SCHEDULE = ScheduleConfig()

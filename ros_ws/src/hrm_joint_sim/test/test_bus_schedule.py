@@ -10,7 +10,7 @@ from hrm_joint_sim.bus_schedule import (
     schedule_load,
     transfer_duration_us,
 )
-from hrm_joint_sim.errors import ConfigError
+from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.mil1553 import frame_load
 
 

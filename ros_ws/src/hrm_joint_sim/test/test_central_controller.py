@@ -7,9 +7,9 @@ import pytest
 from joint_sim_harness import Rig
 
 from hrm_joint_sim.central_controller import CentralConfig, frame_stamp_s, position_at_stamp
-from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.remote_terminal import LinkFaults
 from hrm_joint_sim.servo import ServoConfig, ServoFaultInjection
+from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.mil1553 import Bus, StatusWord, bc_segment, decode_rt_segment
 from hrm_msgs_py.rig_protocol import (
     GroundJointCommands,

@@ -12,7 +12,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import UInt32MultiArray
 
-from hrm_joint_sim.joint_controller_node import joint_index_from_args
+from hrm_joint_sim.joint_controller_node import joint_index_at_start
 from hrm_msgs_py.conversions import segment_from_msg, segment_to_msg, topic_qos
 from hrm_msgs_py.mil1553 import Bus, StatusWord, bc_segment, decode_rt_segment
 from hrm_msgs_py.rig_protocol import decode_joint_telemetry, joint_telemetry_word
@@ -93,8 +93,20 @@ def test_bad_joint_index_stops_the_process_naming_the_parameter():
     assert 'joint_index' in result.stderr
 
 
-def test_joint_index_is_read_from_the_command_line():
-    """-p / --param joint_index:=N picks the node name; absent means joint 1."""
-    assert joint_index_from_args(['x', '--ros-args', '-p', 'joint_index:=5']) == 5
-    assert joint_index_from_args(['x', '--ros-args', '--param', 'joint_index:=2']) == 2
-    assert joint_index_from_args(['x']) == 1
+def _index_at_start(*ros_args: str) -> int:
+    context = Context()
+    rclpy.init(context=context, args=['joint_controller', '--ros-args', *ros_args])
+    try:
+        return joint_index_at_start(context)
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_joint_index_is_read_from_the_start_up_parameters(tmp_path):
+    """-p / --param joint_index:=N or a params file picks the node name; absent means joint 1."""
+    assert _index_at_start('-p', 'joint_index:=5') == 5
+    assert _index_at_start('--param', 'joint_index:=2') == 2
+    params = tmp_path / 'joint.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    joint_index: 6\n')
+    assert _index_at_start('--params-file', str(params)) == 6
+    assert _index_at_start() == 1

@@ -11,7 +11,7 @@ CORES = [
     'bus_schedule',
     'bus_controller',
     'central_controller',
-    'errors',
+    'parameters',
 ]
 
 

@@ -4,7 +4,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.remote_terminal import (
     RESET_BUSY_S,
     JointRtApplication,
@@ -13,7 +12,7 @@ from hrm_joint_sim.remote_terminal import (
     corrupt_answer,
 )
 from hrm_joint_sim.servo import Servo, ServoConfig, ServoFaultInjection
-from hrm_msgs_py.errors import ParityError, SyncError
+from hrm_msgs_py.errors import ConfigError, ParityError, SyncError
 from hrm_msgs_py.mil1553 import (
     Bus,
     BusSegment,

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hrm_joint_sim.errors import ConfigError
 from hrm_joint_sim.servo import Servo, ServoConfig, ServoFaultInjection
+from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.rig_protocol import JointCommand, JointFault, JointMode
 
 CONFIG = ServoConfig(

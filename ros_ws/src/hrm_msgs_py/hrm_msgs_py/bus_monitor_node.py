@@ -13,27 +13,20 @@ import sys
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from std_msgs.msg import String, UInt32MultiArray
 
 from hrm_msgs_py.bus_monitor import BusMonitor, MonitorEvent
 from hrm_msgs_py.conversions import line_to_msg, segments_from_msg, topic_qos
 from hrm_msgs_py.errors import ConfigError, LinkError
-from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.node_main import RigNode, run_node
+from hrm_msgs_py.node_parameters import BUS_CHANNEL_TOPICS, BUS_MONITOR
 from hrm_msgs_py.node_time import NodeTime
+from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     BUS_MONITOR_TOPIC,
     BUS_TOPICS,
     DIAGNOSTICS_TOPIC,
-    GROUND_BUS_TOPIC,
-    JOINT_BUS_TOPIC,
 )
-
-_CHANNEL_TOPICS = {
-    **{f'joint_{bus.value}': JOINT_BUS_TOPIC[bus] for bus in Bus},
-    **{f'ground_{bus.value}': GROUND_BUS_TOPIC[bus] for bus in Bus},
-}
 
 
 @dataclass(frozen=True)
@@ -46,24 +39,13 @@ class BusMonitorConfig:
     print_lines: bool
 
     def __post_init__(self) -> None:
-        unknown = [c for c in self.channels if c not in _CHANNEL_TOPICS]
+        unknown = [c for c in self.channels if c not in BUS_CHANNEL_TOPICS]
         if unknown or not self.channels or len(set(self.channels)) != len(self.channels):
             raise ConfigError(
                 'channels',
                 self.channels,
-                f'a non-empty list without repeats of {sorted(_CHANNEL_TOPICS)}',
+                f'a non-empty list without repeats of {sorted(BUS_CHANNEL_TOPICS)}',
             )
-        if not 1e-4 <= self.response_timeout_s <= 10.0:
-            raise ConfigError('response_timeout_s', self.response_timeout_s, '1e-4 .. 10 s')
-        if not 0.05 <= self.diagnostics_period_s <= 60.0:
-            raise ConfigError('diagnostics_period_s', self.diagnostics_period_s, '0.05 .. 60 s')
-
-
-def _float_descriptor(description: str, low: float, high: float) -> ParameterDescriptor:
-    return ParameterDescriptor(
-        description=description,
-        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
-    )
 
 
 class BusMonitorNode(RigNode):
@@ -75,7 +57,7 @@ class BusMonitorNode(RigNode):
         self.config = self._read_config()
         self._monitors: dict[str, BusMonitor] = {}
         for channel in self.config.channels:
-            topic = _CHANNEL_TOPICS[channel]
+            topic = BUS_CHANNEL_TOPICS[channel]
             kind, bus = BUS_TOPICS[topic]
             self._monitors[topic] = BusMonitor(kind, bus, self.config.response_timeout_s)
             self.node_time.subscription(
@@ -91,36 +73,17 @@ class BusMonitorNode(RigNode):
         self.node_time.every(self.config.response_timeout_s / 2.0, self._on_poll)
         self.node_time.every(self.config.diagnostics_period_s, self._on_diagnostics)
         self.get_logger().info(
-            f'monitoring {", ".join(_CHANNEL_TOPICS[c] for c in self.config.channels)}'
+            f'monitoring {", ".join(BUS_CHANNEL_TOPICS[c] for c in self.config.channels)}'
         )
 
     def _read_config(self) -> BusMonitorConfig:
-        channels = self.declare_parameter(
-            'channels',
-            list(_CHANNEL_TOPICS),
-            ParameterDescriptor(
-                description=f'bus channels to monitor, of {", ".join(_CHANNEL_TOPICS)}',
-                read_only=True,
-            ),
-        ).value
-        timeout = self.declare_parameter(
-            'response_timeout_s',
-            0.2,
-            _float_descriptor(
-                'time [s] after which an unanswered command is a no-response', 1e-4, 10.0
-            ),
-        ).value
-        period = self.declare_parameter(
-            'diagnostics_period_s',
-            1.0,
-            _float_descriptor('period [s] of the /diagnostics report', 0.05, 60.0),
-        ).value
-        print_lines = self.declare_parameter(
-            'print_lines',
-            True,
-            ParameterDescriptor(description='print one line per transfer on stdout'),
-        ).value
-        return BusMonitorConfig(tuple(channels), float(timeout), float(period), bool(print_lines))
+        values = declare(self, BUS_MONITOR)
+        return BusMonitorConfig(
+            values['channels'],
+            values['response_timeout_s'],
+            values['diagnostics_period_s'],
+            values['print_lines'],
+        )
 
     def _now_s(self) -> float:
         return self.node_time.now_s()
@@ -170,7 +133,7 @@ class BusMonitorNode(RigNode):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_msgs_py bus_monitor`."""
-    return run_node('bus_monitor', BusMonitorNode, args, {ConfigError: ('bad parameter', '')})
+    return run_node('bus_monitor', BusMonitorNode, args)
 
 
 if __name__ == '__main__':

@@ -1,14 +1,40 @@
-"""Exceptions of the link protocols: one base, one class per kind of bad input.
+"""Exceptions of the rig: bad input from a link, and misuse (a bad value, a bad configuration).
 
-Every decoder raises one of these instead of returning a half-decoded value; each exception keeps
-the offending data as attributes so a monitor line or a NAK can name exactly what was wrong.
+Two flat families, in the manner of python-can's `can/exceptions.py`::
+
+    Exception
+     +-- LinkError               bad input from a link: count it, NAK it, go on
+     |    +-- ParityError        a wire word with even parity
+     |    +-- WordFormatError    bits out of range, invalid sync, reserved bits
+     |    +-- SyncError          data sync where a command/status sync belongs, or back
+     |    +-- WordCountMismatch  more or fewer data words than the command says
+     |    +-- AddressMismatch    a status word from another RT
+     |    +-- SegmentOrderError  segments that do not form a transfer
+     |    +-- LengthError        a datagram, payload or segment of the wrong length
+     |    +-- CrcError           a datagram whose CRC-32 does not match
+     |    +-- HeaderError        a datagram header with a wrong magic, version or flags
+     |    +-- UnknownTypeError   a datagram type the protocol does not define
+     |    +-- TagError           an operator command with a missing or wrong HMAC tag
+     |    +-- ReplayError        a sequence number already accepted
+     |    +-- PayloadError       a payload whose content is invalid (bad enum, NaN...)
+     +-- ValueError
+          +-- UsageError         misuse: a programming or set-up error, never link input
+               +-- EncodeRangeError   a value a codec or field cannot represent
+               +-- ConfigError        a node parameter or config field with an invalid value
+               +-- KeyFileError       an operator key file that cannot be used
+               +-- UnknownTopicError  a topic name topics.py does not define
+
+A receiver catches LinkError where bytes from a link are decoded; a UsageError goes up to the
+node's start-up (hrm_msgs_py.node_main.run_node prints it) or fails a test. Every exception
+keeps the offending data as attributes so a monitor line, a NAK or a start-up message can name
+exactly what was wrong.
 """
 
 from __future__ import annotations
 
 
 class LinkError(Exception):
-    """Base of every error raised by hrm_msgs_py (catch this at a node's boundary)."""
+    """Bad input from a link (catch this where a receiver decodes what a link delivered)."""
 
 
 class ParityError(LinkError):
@@ -157,7 +183,11 @@ class PayloadError(LinkError):
         super().__init__(f'bad {type_name} payload field {field}={value!r}: {reason}')
 
 
-class EncodeRangeError(LinkError):
+class UsageError(ValueError):
+    """Misuse: a value the code cannot take or a configuration that cannot work."""
+
+
+class EncodeRangeError(UsageError):
     """A value a codec or field cannot represent (out of range, NaN, infinite, wrong type)."""
 
     def __init__(self, name: str, value: object, minimum: object, maximum: object) -> None:
@@ -168,7 +198,7 @@ class EncodeRangeError(LinkError):
         super().__init__(f'{name}={value!r} cannot be encoded: valid range [{minimum}, {maximum}]')
 
 
-class KeyFileError(LinkError):
+class KeyFileError(UsageError):
     """An operator key file that is missing, unreadable, malformed or readable by group/others."""
 
     def __init__(self, path: str, reason: str) -> None:
@@ -177,7 +207,7 @@ class KeyFileError(LinkError):
         super().__init__(f'operator key file {path}: {reason}')
 
 
-class UnknownTopicError(LinkError):
+class UnknownTopicError(UsageError):
     """A topic name that topics.py does not define."""
 
     def __init__(self, name: str, known: tuple[str, ...]) -> None:
@@ -186,8 +216,12 @@ class UnknownTopicError(LinkError):
         super().__init__(f'unknown topic {name!r}; known: {", ".join(known)}')
 
 
-class ConfigError(LinkError):
-    """A node parameter with an invalid value (stops the node with this message)."""
+class ConfigError(UsageError):
+    """A node parameter or config field with an invalid value (stops the node with this message).
+
+    The one ConfigError of every package of the rig: `parameter` names the parameter (or the
+    config field), `value` is what was given, `expected` says what is valid.
+    """
 
     def __init__(self, parameter: str, value: object, expected: str) -> None:
         self.parameter = parameter

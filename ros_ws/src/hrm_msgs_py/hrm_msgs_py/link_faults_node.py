@@ -21,43 +21,24 @@ the link as it was sent. `diagnostics()` gives the per-link counts for the node'
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from typing import NamedTuple
 
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import UInt8MultiArray
 
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg
 from hrm_msgs_py.errors import ConfigError
-from hrm_msgs_py.link_faults import MAX_REORDER_FRACTION, LinkFaultConfig, LinkFaultInjector
-
-
-class FractionParameter(NamedTuple):
-    """A fault-rate parameter: its LinkFaultConfig field, what it does, its largest value."""
-
-    field: str
-    what: str
-    high: float
-
-
-FRACTION_PARAMETERS: dict[str, FractionParameter] = {
-    'link_fault_loss': FractionParameter('loss_fraction', 'lost', 1.0),
-    'link_fault_duplicate': FractionParameter('duplicate_fraction', 'delivered twice', 1.0),
-    'link_fault_reorder': FractionParameter(
-        'reorder_fraction', 'overtaken by the next one', MAX_REORDER_FRACTION
-    ),
-    'link_fault_corrupt': FractionParameter('corrupt_fraction', 'corrupted by 1-3 bit flips', 1.0),
-}
-SEED_PARAMETER = 'link_fault_seed'
-LINKS_PARAMETER = 'link_fault_links'
-PARAMETERS = (*FRACTION_PARAMETERS, SEED_PARAMETER, LINKS_PARAMETER)
-MAX_SEED = 2**31 - 1
+from hrm_msgs_py.link_faults import LinkFaultConfig, LinkFaultInjector
+from hrm_msgs_py.node_parameters import (
+    LINK_FAULT_FRACTIONS,
+    LINK_FAULT_PARAMETERS,
+    LINKS_PARAMETER,
+    SEED_PARAMETER,
+    link_fault_params,
+)
+from hrm_msgs_py.parameters import ParameterTable
+from hrm_msgs_py.ros_parameters import check_changes, current_values, declare
 
 
 def link_fault_configs(
@@ -74,11 +55,11 @@ def link_fault_configs(
             f"incoming UDP topics of this node ({', '.join(incoming)}) or [''] "
             f'for all; unknown: {unknown}',
         )
-    field_to_parameter = {spec.field: name for name, spec in FRACTION_PARAMETERS.items()}
+    field_to_parameter = {field: name for name, (field, _, _) in LINK_FAULT_FRACTIONS.items()}
     try:
         faults = LinkFaultConfig(
-            **{spec.field: float(values[name]) for name, spec in FRACTION_PARAMETERS.items()},
-            seed=int(values[SEED_PARAMETER]),
+            **{field: values[name] for name, (field, _, _) in LINK_FAULT_FRACTIONS.items()},
+            seed=values[SEED_PARAMETER],
         )
     except ConfigError as error:
         name = field_to_parameter.get(error.parameter, SEED_PARAMETER)
@@ -95,34 +76,8 @@ class LinkFaultParameters:
         self._node = node
         self.incoming = incoming
         self.injectors = {topic: LinkFaultInjector(topic) for topic in incoming}
-        for name, spec in FRACTION_PARAMETERS.items():
-            node.declare_parameter(
-                name,
-                0.0,
-                ParameterDescriptor(
-                    description=f'fault injection: fraction of incoming UDP datagrams '
-                    f'{spec.what} (0 = none); settable at run time',
-                    floating_point_range=[
-                        FloatingPointRange(from_value=0.0, to_value=spec.high, step=0.0)
-                    ],
-                ),
-            )
-        node.declare_parameter(
-            SEED_PARAMETER,
-            0,
-            ParameterDescriptor(
-                description='fault injection: seed of the draws (the same run, the same faults)',
-                integer_range=[IntegerRange(from_value=0, to_value=MAX_SEED, step=1)],
-            ),
-        )
-        node.declare_parameter(
-            LINKS_PARAMETER,
-            [''],
-            ParameterDescriptor(
-                description=f"fault injection: incoming UDP topics the faults apply to; [''] = "
-                f"all of this node's ({', '.join(incoming)})"
-            ),
-        )
+        self.table = ParameterTable(node.get_name(), link_fault_params(incoming))
+        declare(node, self.table)
         self._configure(self._values())
         node.add_on_set_parameters_callback(self._on_set_parameters)
         node.add_post_set_parameters_callback(self._on_parameters_set)
@@ -157,7 +112,7 @@ class LinkFaultParameters:
         return any(injector.config.active for injector in self.injectors.values())
 
     def _values(self) -> dict[str, object]:
-        return {name: self._node.get_parameter(name).value for name in PARAMETERS}
+        return self.table.check(current_values(self._node, LINK_FAULT_PARAMETERS))
 
     def _configure(self, values: Mapping[str, object]) -> None:
         for topic, config in link_fault_configs(values, self.incoming).items():
@@ -165,18 +120,16 @@ class LinkFaultParameters:
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Refuse a change that would give a bad configuration (the old one stays)."""
-        values = self._values()
-        mine = {p.name: p.value for p in parameters if p.name in values}
-        if not mine:
-            return SetParametersResult(successful=True)
         try:
-            link_fault_configs({**values, **mine}, self.incoming)
-        except (ConfigError, TypeError, ValueError) as error:
+            values = check_changes(self.table, self._values(), parameters)
+            if values is not None:
+                link_fault_configs(values, self.incoming)
+        except ConfigError as error:
             return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
     def _on_parameters_set(self, parameters: list[Parameter]) -> None:
-        if any(p.name in PARAMETERS for p in parameters):
+        if any(p.name in LINK_FAULT_PARAMETERS for p in parameters):
             self._configure(self._values())
             self._node.get_logger().warning(
                 'link fault injection now: '

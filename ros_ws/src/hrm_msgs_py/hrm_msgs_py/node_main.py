@@ -25,6 +25,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from hrm_msgs_py.errors import ConfigError
+from hrm_msgs_py.parameters import UnknownParameterError
 
 try:
     from rclpy.experimental import EventsExecutor
@@ -70,10 +71,6 @@ class RigNode(Node):
         return result
 
 
-class UnknownParameterError(ConfigError):
-    """A start-up parameter (`-p`, params file) that the node does not declare."""
-
-
 def reject_unknown_parameters(node: Node) -> None:
     """Raise UnknownParameterError naming the start-up parameters `node` does not declare.
 
@@ -109,15 +106,16 @@ def run_node(
     """Init, build the node, spin until Ctrl-C or shutdown, clean up; 2 on a bad start.
 
     `start_errors` maps the exceptions a node raises for a bad configuration to (what went
-    wrong, a hint), printed as `executable: what: error hint`; a rejected ROS parameter is
-    always 'bad parameter', a start-up parameter the node does not declare 'unknown
-    parameter'. An RCLError (a RuntimeError) raised because the context was shut
-    down under us (a signal arriving while the node is still starting or between two waits) is a
-    shutdown, not a crash.
+    wrong, a hint), printed as `executable: what: error hint`; a rejected ROS parameter or a
+    ConfigError is 'bad parameter' unless `start_errors` says otherwise, a start-up parameter
+    the node does not declare 'unknown parameter'. An RCLError (a RuntimeError) raised because
+    the context was shut down under us (a signal arriving while the node is still starting or
+    between two waits) is a shutdown, not a crash.
     """
     known = {
         InvalidParameterValueException: ('bad parameter', ''),
         UnknownParameterError: ('unknown parameter', ''),
+        ConfigError: ('bad parameter', ''),
         **(start_errors or {}),
     }
     rclpy.init(args=args)

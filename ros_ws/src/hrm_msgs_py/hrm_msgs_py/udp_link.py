@@ -242,6 +242,10 @@ class ReplayGuard:
             self._seen[sender_id] |= 1 << (highest - sequence)
 
 
+DEFAULT_KEY_FILE = '~/.config/hrm_ground_test/operator.key'
+"""The operator key `make setup` writes, used when no option and no $HRM_KEY_FILE name one."""
+
+
 def load_key(path: str | os.PathLike[str]) -> bytes:
     """Read a hex operator key; refuses a file group/others can read or write, or a short key."""
     path = Path(path)

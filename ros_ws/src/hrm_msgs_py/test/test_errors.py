@@ -1,17 +1,34 @@
-"""Tests of errors: one base class, and each error keeps its data and names it."""
+"""Tests of errors: two flat families (link input, misuse), each error keeps its data."""
 
 import inspect
 
 from hrm_msgs_py import errors
 
+MISUSE = {'EncodeRangeError', 'ConfigError', 'KeyFileError', 'UnknownTopicError'}
 
-def test_every_error_derives_from_link_error():
-    """All exception classes of the module are LinkError subclasses."""
-    classes = [
-        c for _n, c in inspect.getmembers(errors, inspect.isclass) if issubclass(c, Exception)
-    ]
-    assert len(classes) >= 15
-    assert all(issubclass(c, errors.LinkError) for c in classes)
+
+def test_link_input_and_misuse_are_separate_families():
+    """Bad link input is a LinkError; misuse is a UsageError (a ValueError), never a LinkError,
+    so `except LinkError` does not swallow a programming or configuration error."""
+    classes = {
+        n: c
+        for n, c in inspect.getmembers(errors, inspect.isclass)
+        if issubclass(c, Exception) and c.__module__ == errors.__name__
+    }
+    assert len(classes) >= 19
+    for name, cls in classes.items():
+        if name in MISUSE:
+            assert issubclass(cls, errors.UsageError) and not issubclass(cls, errors.LinkError)
+        elif name not in ('LinkError', 'UsageError'):
+            assert issubclass(cls, errors.LinkError) and not issubclass(cls, ValueError), name
+    assert issubclass(errors.UsageError, ValueError)
+
+
+def test_config_error_names_parameter_value_and_expectation():
+    """The message and attributes name the parameter, its value and what was expected."""
+    error = errors.ConfigError('watchdog_s', -1.0, 'in [0.1, 60] s')
+    assert (error.parameter, error.value, error.expected) == ('watchdog_s', -1.0, 'in [0.1, 60] s')
+    assert str(error) == 'parameter watchdog_s=-1.0 is invalid: expected in [0.1, 60] s'
 
 
 def test_errors_carry_their_data():

@@ -10,7 +10,8 @@ from rclpy.parameter import Parameter
 
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg
 from hrm_msgs_py.errors import ConfigError
-from hrm_msgs_py.link_faults_node import PARAMETERS, LinkFaultParameters
+from hrm_msgs_py.link_faults_node import LinkFaultParameters
+from hrm_msgs_py.node_parameters import LINK_FAULT_PARAMETERS
 from hrm_msgs_py.topics import UDP_CONSOLE_TO_NOTEBOOK, UDP_INSPECTION_TO_NOTEBOOK
 
 INCOMING = (UDP_CONSOLE_TO_NOTEBOOK, UDP_INSPECTION_TO_NOTEBOOK)
@@ -48,7 +49,7 @@ def test_parameters_are_declared_with_ranges_and_off_by_default(context):
     (reorder 0..0.5); by default nothing is injected on any link."""
     node, faults = make(context)
     try:
-        for name in PARAMETERS:
+        for name in LINK_FAULT_PARAMETERS:
             assert node.describe_parameter(name).description.startswith('fault injection')
         assert (
             node.describe_parameter('link_fault_reorder').floating_point_range[0].to_value == 0.5

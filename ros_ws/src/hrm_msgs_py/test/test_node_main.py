@@ -14,12 +14,12 @@ from rclpy.parameter import Parameter
 
 from hrm_msgs_py.node_main import (
     RigNode,
-    UnknownParameterError,
     make_executor,
     reject_unknown_parameters,
     run_node,
     spin_until_shutdown,
 )
+from hrm_msgs_py.parameters import UnknownParameterError
 
 
 def test_make_executor_gives_the_events_executor_and_spins_until_shutdown():

@@ -33,17 +33,18 @@ from dataclasses import dataclass
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path as PathMsg
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from std_msgs.msg import Float64, String, UInt8MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
-from hrm_msgs_py.errors import ConfigError, KeyFileError
+from hrm_msgs_py.errors import KeyFileError
 from hrm_msgs_py.link_faults_node import LinkFaultParameters
 from hrm_msgs_py.node_main import RigNode, run_node
+from hrm_msgs_py.node_parameters import LINK_FAULT_PARAMETERS
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.rig_protocol import TaskState
+from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     MIN_DISTANCE_TOPIC,
@@ -58,7 +59,7 @@ from hrm_msgs_py.topics import (
     UDP_NOTEBOOK_TO_INSPECTION,
     VISION_TARGET_TOPIC,
 )
-from hrm_msgs_py.udp_link import load_key, session_sender_id
+from hrm_msgs_py.udp_link import DEFAULT_KEY_FILE, load_key, session_sender_id
 from hrm_planner.conversions import (
     arm_markers,
     closest_point_markers,
@@ -83,6 +84,7 @@ from hrm_planner.notebook_session import (
     plan_task,
     worker_ready,
 )
+from hrm_planner.parameters import INCOMING_LINKS, NOTEBOOK_PLANNER
 from hrm_planner.planner import PlannerConfig
 from hrm_planner.robot import RobotSpec, default_robot_spec
 from hrm_planner.scenario import (
@@ -92,8 +94,6 @@ from hrm_planner.scenario import (
 )
 from hrm_planner.task_view import TaskView, target_estimate_from_json
 from hrm_planner.urdf import robot_to_urdf
-
-DEFAULT_KEY_FILE = '~/.config/hrm_ground_test/operator.key'
 
 
 def default_key_file() -> str:
@@ -116,17 +116,6 @@ class NotebookConfig:
     vision_timeout_s: float
 
 
-def _float(
-    description: str, low: float, high: float, read_only: bool = False
-) -> ParameterDescriptor:
-    return ParameterDescriptor(
-        description=description,
-        read_only=read_only,
-        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
-    )
-
-
-TARGET_SOURCES = ('scenario', 'vision')
 PLANNER_NICENESS = 10  # added to the planning worker's nice value (lower CPU priority)
 
 
@@ -137,9 +126,7 @@ class NotebookPlannerNode(RigNode):
         super().__init__(node_name, **node_kwargs)
         self.node_time = NodeTime(self, thread_calls=True)
         self.config = self._read_config()
-        self.link_faults = LinkFaultParameters(
-            self, (UDP_CONSOLE_TO_NOTEBOOK, UDP_INSPECTION_TO_NOTEBOOK)
-        )
+        self.link_faults = LinkFaultParameters(self, INCOMING_LINKS)
         key = load_key(self.config.key_file)
         self.session = NotebookSession(
             key,
@@ -232,142 +219,26 @@ class NotebookPlannerNode(RigNode):
         )
 
     def _read_config(self) -> NotebookConfig:
-        key_file = self.declare_parameter(
-            'key_file',
-            '',
-            ParameterDescriptor(
-                description='operator HMAC key file (hex, mode 600); empty: $HRM_KEY_FILE or '
-                f'{DEFAULT_KEY_FILE}',
-                read_only=True,
-            ),
-        ).value
-        period = self.declare_parameter(
-            'control_period_s',
-            0.05,
-            _float('control step of the closed loop [s, sim time]', 0.001, 1.0, read_only=True),
-        ).value
-        timeout = self.declare_parameter(
-            'telemetry_timeout_s',
-            0.15,
-            _float('joint telemetry older than this [s] is stale: the arm holds', 0.001, 60.0),
-        ).value
-        status_period = self.declare_parameter(
-            'status_period_s', 0.2, _float('period of STATUS to the console [s]', 0.001, 60.0)
-        ).value
-        tolerance_deg = self.declare_parameter(
-            'start_tolerance_deg',
-            1.0,
-            _float(
-                "START is refused when a joint is further than this from the task's initial "
-                'configuration [deg]',
-                0.0,
-                180.0,
-            ),
-        ).value
-        lead = self.declare_parameter(
-            'command_lead_s',
-            0.05,
-            _float('position command = measured + velocity * this [s]', 0.0, 1.0),
-        ).value
-        rig_run_timeout = self.declare_parameter(
-            'rig_run_timeout_s',
-            2.0,
-            _float(
-                'after START, the rig must report RUN within this [s] or the task fails',
-                0.001,
-                60.0,
-            ),
-        ).value
-        operator_timeout = self.declare_parameter(
-            'operator_timeout_s',
-            1.0,
-            _float(
-                'operator deadman: a running task whose console sends heartbeats pauses (the arm '
-                'holds) after this long without an operator datagram [s, sim time]; 0 disables',
-                0.0,
-                60.0,
-                read_only=True,
-            ),
-        ).value
-        marker_period = self.declare_parameter(
-            'marker_period_s', 0.2, _float('period of the marker array [s]', 0.01, 60.0)
-        ).value
-        diagnostics_period = self.declare_parameter(
-            'diagnostics_period_s', 1.0, _float('period of /diagnostics [s]', 0.05, 60.0)
-        ).value
-        speed_fraction = self.declare_parameter(
-            'command_speed_fraction',
-            0.97,
-            _float(
-                'joint commands stay below this fraction of the scenario speed limit, a margin '
-                'for sampling jitter and servo lag in the measured speeds',
-                0.5,
-                1.0,
-                read_only=True,
-            ),
-        ).value
-        samples = self.declare_parameter(
-            'trajectory_samples',
-            200,
-            ParameterDescriptor(
-                description='points of the published JointTrajectory',
-                integer_range=[IntegerRange(from_value=2, to_value=10000, step=1)],
-            ),
-        ).value
-        target_source = self.declare_parameter(
-            'target_source',
-            'scenario',
-            ParameterDescriptor(
-                description="where a task's target state comes from: 'scenario' (the VR "
-                "method: the virtual model's target state, as uploaded) or "
-                "'vision' (the machine-vision baseline: the vision node's estimate "
-                'from the end camera, mark points + PnP + IK)',
-                read_only=True,
-            ),
-        ).value
-        if target_source not in TARGET_SOURCES:
-            raise ConfigError('target_source', target_source, f'one of {TARGET_SOURCES}')
-        frame_period = self.declare_parameter(
-            'camera_frame_period_s',
-            0.1,
-            _float(
-                "the end camera's frame_period_s [s, sim time]: with target_source 'vision' "
-                'the notebook waits for the frame after the upload',
-                0.01,
-                1.0,
-                read_only=True,
-            ),
-        ).value
-        vision_timeout = self.declare_parameter(
-            'vision_timeout_s',
-            10.0,
-            _float(
-                "with target_source 'vision': a task whose target estimate has not come within "
-                'this [s, wall time] is refused',
-                0.1,
-                600.0,
-                read_only=True,
-            ),
-        ).value
+        values = declare(self, NOTEBOOK_PLANNER.without(LINK_FAULT_PARAMETERS))
         session = SessionConfig(
-            control_period_s=float(period),
-            telemetry_timeout_s=float(timeout),
-            status_period_s=float(status_period),
-            start_tolerance_rad=math.radians(float(tolerance_deg)),
-            command_lead_s=float(lead),
-            rig_run_timeout_s=float(rig_run_timeout),
-            operator_timeout_s=float(operator_timeout),
+            control_period_s=values['control_period_s'],
+            telemetry_timeout_s=values['telemetry_timeout_s'],
+            status_period_s=values['status_period_s'],
+            start_tolerance_rad=math.radians(values['start_tolerance_deg']),
+            command_lead_s=values['command_lead_s'],
+            rig_run_timeout_s=values['rig_run_timeout_s'],
+            operator_timeout_s=values['operator_timeout_s'],
         )
         return NotebookConfig(
-            str(key_file) or default_key_file(),
+            values['key_file'] or default_key_file(),
             session,
-            float(marker_period),
-            float(diagnostics_period),
-            int(samples),
-            float(speed_fraction),
-            target_source=str(target_source),
-            camera_frame_period_s=float(frame_period),
-            vision_timeout_s=float(vision_timeout),
+            values['marker_period_s'],
+            values['diagnostics_period_s'],
+            values['trajectory_samples'],
+            values['command_speed_fraction'],
+            target_source=values['target_source'],
+            camera_frame_period_s=values['camera_frame_period_s'],
+            vision_timeout_s=values['vision_timeout_s'],
         )
 
     def _now_s(self) -> float:
@@ -713,7 +584,6 @@ def main(args: list[str] | None = None) -> int:
         args,
         {
             SessionError: ('bad parameter', ''),
-            ConfigError: ('bad parameter', ''),
             KeyFileError: (
                 'operator key',
                 '(make setup creates it; or set the key_file parameter / HRM_KEY_FILE)',

@@ -16,13 +16,13 @@ from __future__ import annotations
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from hrm_msgs_py.conversions import topic_qos
 from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.node_main import RigNode, run_node
+from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     CAMERA_IMAGE_TOPIC,
     CAMERA_INFO_TOPIC,
@@ -38,6 +38,7 @@ from hrm_vr.conversions import (
     subscribe_task,
 )
 from hrm_vr.end_camera import EndCamera
+from hrm_vr.parameters import END_CAMERA
 from hrm_vr.stats import WallCosts
 
 FRAME_ID = 'end_camera'
@@ -50,24 +51,9 @@ class EndCameraNode(RigNode):
 
     def __init__(self, node_name: str = 'end_camera', **node_kwargs: object) -> None:
         super().__init__(node_name, **node_kwargs)
-        period = self.declare_parameter(
-            'frame_period_s',
-            0.1,
-            ParameterDescriptor(
-                description='simulated time between frames [s] (0.1 = 10 Hz)',
-                read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=0.01, to_value=1.0)],
-            ),
-        ).value
-        diagnostics_period = self.declare_parameter(
-            'diagnostics_period_s',
-            1.0,
-            ParameterDescriptor(
-                description='wall time between /diagnostics messages [s]',
-                read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=0.1, to_value=60.0)],
-            ),
-        ).value
+        values = declare(self, END_CAMERA)
+        period = values['frame_period_s']
+        diagnostics_period = values['diagnostics_period_s']
         try:
             self.camera = EndCamera(float(period))
         except ValueError as error:

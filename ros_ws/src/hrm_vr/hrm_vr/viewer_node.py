@@ -18,7 +18,6 @@ import sys
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
@@ -26,6 +25,7 @@ from visualization_msgs.msg import MarkerArray
 from hrm_msgs_py.conversions import topic_qos
 from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.node_main import RigNode, reject_unknown_parameters, run_node
+from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     JOINT_STATES_TOPIC,
@@ -34,7 +34,8 @@ from hrm_msgs_py.topics import (
 )
 from hrm_planner.conversions import diagnostics_msg
 from hrm_vr.conversions import header_stamp_s, joint_positions, subscribe_task
-from hrm_vr.viewer import DEFAULT_PORT, LiveScene, LiveViewer, ViewerError
+from hrm_vr.parameters import VR_VIEWER
+from hrm_vr.viewer import LiveScene, LiveViewer, ViewerError
 
 DIAGNOSTICS_PERIOD_S = 1.0
 
@@ -44,25 +45,9 @@ class VrViewerNode(RigNode):
 
     def __init__(self, node_name: str = 'vr_viewer', **node_kwargs: object) -> None:
         super().__init__(node_name, **node_kwargs)
-        port = self.declare_parameter(
-            'port',
-            DEFAULT_PORT,
-            ParameterDescriptor(
-                description='first TCP port tried for the page on 127.0.0.1 (the next ones when '
-                'it is taken; 0: any free port)',
-                read_only=True,
-                integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)],
-            ),
-        ).value
-        rate_hz = self.declare_parameter(
-            'update_rate_hz',
-            20.0,
-            ParameterDescriptor(
-                description='most scene updates sent to the browser per wall second [Hz]',
-                read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=1.0, to_value=60.0)],
-            ),
-        ).value
+        values = declare(self, VR_VIEWER)
+        port = values['port']
+        rate_hz = values['update_rate_hz']
         self.update_rate_hz = float(rate_hz)
         self.bad_inputs = 0
         self.viewer_errors = 0

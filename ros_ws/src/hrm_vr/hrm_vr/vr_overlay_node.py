@@ -13,12 +13,12 @@ from __future__ import annotations
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from sensor_msgs.msg import Image
 from std_msgs.msg import Float64
 
 from hrm_msgs_py.conversions import topic_qos
 from hrm_msgs_py.node_main import RigNode, run_node
+from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     CAMERA_IMAGE_TOPIC,
     DIAGNOSTICS_TOPIC,
@@ -27,6 +27,7 @@ from hrm_msgs_py.topics import (
 )
 from hrm_planner.conversions import diagnostics_msg
 from hrm_vr.conversions import header_stamp_s, image_msg, rgb_from_msg, subscribe_task
+from hrm_vr.parameters import VR_OVERLAY
 from hrm_vr.stats import WallCosts
 from hrm_vr.vr_overlay import OverlayFrame, VirtualModel
 
@@ -36,15 +37,7 @@ class VrOverlayNode(RigNode):
 
     def __init__(self, node_name: str = 'vr_overlay', **node_kwargs: object) -> None:
         super().__init__(node_name, **node_kwargs)
-        diagnostics_period = self.declare_parameter(
-            'diagnostics_period_s',
-            1.0,
-            ParameterDescriptor(
-                description='wall time between /diagnostics messages [s]',
-                read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=0.1, to_value=60.0)],
-            ),
-        ).value
+        diagnostics_period = declare(self, VR_OVERLAY)['diagnostics_period_s']
         self.model = VirtualModel()
         self._overlay_pub = self.create_publisher(
             Image, VR_OVERLAY_TOPIC, topic_qos(VR_OVERLAY_TOPIC)
