@@ -23,7 +23,7 @@ from __future__ import annotations
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
@@ -34,6 +34,15 @@ from std_msgs.msg import String
 from hrm_bringup.parameters import SIM_CLOCK
 from hrm_bringup.sim_clock import Pacer
 from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.diagnostics import (
+    ERROR,
+    LOCKSTEP_CLOCK_STATUS,
+    OK,
+    WARN,
+    diagnostic_array,
+    diagnostic_status,
+    status_name,
+)
 from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.lockstep import LockstepCoordinator, LockstepError, Report, roster_to_json
 from hrm_msgs_py.node_main import RigNode, run_node
@@ -227,24 +236,15 @@ class SimClockNode(RigNode):
             if self._waiting_since_wall_s is not None
             else 0.0
         )
-        level = (
-            DiagnosticStatus.ERROR
+        level = ERROR if core.dropped else (WARN if waiting_s > 1.0 else OK)
+        message = (
+            'dropped: ' + ', '.join(sorted({d.name for d in core.dropped}))
             if core.dropped
-            else (DiagnosticStatus.WARN if waiting_s > 1.0 else DiagnosticStatus.OK)
+            else f'waiting {waiting_s:.1f} s on {blocker}'
+            if waiting_s > 1.0
+            else f'{len(core.members)} participants'
         )
         rtf = self.pacer.real_time_factor
-        status = DiagnosticStatus(
-            level=level,
-            name=f'{self.get_name()}: lockstep clock',
-            hardware_id=CLOCK_TOPIC,
-            message=(
-                'dropped: ' + ', '.join(sorted({d.name for d in core.dropped}))
-                if core.dropped
-                else f'waiting {waiting_s:.1f} s on {blocker}'
-                if waiting_s > 1.0
-                else f'{len(core.members)} participants'
-            ),
-        )
         values = {
             'sim_time_s': f'{(core.granted_ns or 0) * 1e-9:.6f}',
             'real_time_factor_set': 'max' if rtf == 0.0 else f'{rtf:g}',
@@ -262,11 +262,15 @@ class SimClockNode(RigNode):
             )
             or 'none',
         }
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        array = DiagnosticArray()
-        array.header.stamp = Time(nanoseconds=max(core.granted_ns or 0, 0)).to_msg()
-        array.status = [status]
-        self._diagnostics_pub.publish(array)
+        status = diagnostic_status(
+            status_name(self.get_name(), LOCKSTEP_CLOCK_STATUS),
+            CLOCK_TOPIC,
+            level,
+            message,
+            values,
+        )
+        stamp = Time(nanoseconds=max(core.granted_ns or 0, 0)).to_msg()
+        self._diagnostics_pub.publish(diagnostic_array(stamp, [status]))
 
 
 def main(args: list[str] | None = None) -> int:

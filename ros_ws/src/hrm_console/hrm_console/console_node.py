@@ -39,7 +39,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
@@ -72,6 +72,14 @@ from hrm_msgs_py.conversions import (
     segment_stamp_ns,
     segments_from_msg,
     topic_qos,
+)
+from hrm_msgs_py.diagnostics import (
+    OK,
+    UDP_LINK_FROM_NOTEBOOK_STATUS,
+    WARN,
+    diagnostic_array,
+    diagnostic_status,
+    status_name,
 )
 from hrm_msgs_py.errors import ConfigError, KeyFileError, LinkError
 from hrm_msgs_py.joint_bus_watch import track_commands
@@ -319,17 +327,14 @@ class OperatorConsoleNode(RigNode):
             **{f'bad:{name}': count for name, count in sorted(self.link_errors.items())},
             **self.link_faults.diagnostics(),
         }
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if injected else DiagnosticStatus.OK,
-            name=f'{self.get_name()}: UDP link from notebook',
-            hardware_id='console',
-            message=f'{refused} datagrams refused'
-            + (' (link faults injected)' if injected else ''),
-            values=[KeyValue(key=key, value=str(value)) for key, value in values.items()],
+        status = diagnostic_status(
+            status_name(self.get_name(), UDP_LINK_FROM_NOTEBOOK_STATUS),
+            'console',
+            WARN if injected else OK,
+            f'{refused} datagrams refused' + (' (link faults injected)' if injected else ''),
+            values,
         )
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.node_time.now().to_msg()
-        self._diagnostics_pub.publish(array)
+        self._diagnostics_pub.publish(diagnostic_array(self.node_time.now().to_msg(), [status]))
 
 
 CLOCK_NODE = 'sim_clock'

@@ -1,17 +1,15 @@
 """Conversions between the relay/recorder core types and ROS messages (the package's rclpy side).
 
 Bus segments and datagrams use hrm_msgs_py.conversions; this module adds the decoded telemetry
-JointState, /diagnostics statuses, the message class of a recorded type and the recorder's
+JointState, the message class of a recorded type and the recorder's
 topic specs from topics.py.
 """
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Mapping
 
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from sensor_msgs.msg import JointState
 
 from hrm_ground_inspection.errors import MessageDefinitionError
@@ -38,21 +36,6 @@ def telemetry_to_joint_state(telemetry: GroundTelemetry) -> JointState:
     msg.position = [float(v) for v in telemetry.state.positions_rad]
     msg.velocity = [float(v) for v in telemetry.state.velocities_rad_s]
     return msg
-
-
-def diagnostic_status(
-    name: str, hardware_id: str, level: bytes, message: str, values: Mapping[str, object]
-) -> DiagnosticStatus:
-    """DiagnosticStatus with values as sorted key/value strings."""
-    status = DiagnosticStatus()
-    status.level = level
-    status.name = name
-    status.hardware_id = hardware_id
-    status.message = message
-    status.values = [
-        KeyValue(key=str(key), value=str(value)) for key, value in sorted(values.items())
-    ]
-    return status
 
 
 def message_class(type_name: str) -> type:

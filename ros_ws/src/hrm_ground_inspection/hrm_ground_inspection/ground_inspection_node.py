@@ -30,7 +30,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
@@ -38,7 +38,6 @@ from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
 from hrm_ground_inspection.cdr_canonical import canonical_cdr
 from hrm_ground_inspection.conversions import (
-    diagnostic_status,
     message_class,
     recorded_topic,
     telemetry_to_joint_state,
@@ -61,6 +60,19 @@ from hrm_msgs_py.conversions import (
     segments_from_msg,
     segments_to_msg,
     topic_qos,
+)
+from hrm_msgs_py.diagnostics import (
+    ERROR,
+    GROUND_BUS_STATUS,
+    OK,
+    RECORDER_STATUS,
+    RELAY_STATUS,
+    UDP_LINK_TO_NOTEBOOK_STATUS,
+    WARN,
+    diagnostic_array,
+    diagnostic_status,
+    sorted_values,
+    status_name,
 )
 from hrm_msgs_py.errors import ConfigError, KeyFileError, LinkError
 from hrm_msgs_py.link_faults_node import LinkFaultParameters
@@ -365,13 +377,7 @@ class GroundInspectionNode(RigNode):
             delta.get(f'{k}_{b.value}', 0) for k in ('no_responses', 'message_errors') for b in Bus
         )
         polled = delta.get('telemetry_out', 0) > 0
-        bus_level = (
-            DiagnosticStatus.ERROR
-            if not polled
-            else DiagnosticStatus.WARN
-            if trouble
-            else DiagnosticStatus.OK
-        )
+        bus_level = ERROR if not polled else WARN if trouble else OK
         bus_message = (
             'no joint state polled in the last period'
             if not polled
@@ -420,33 +426,35 @@ class GroundInspectionNode(RigNode):
                     relay_values[f'{label}_{field}'] = getattr(bus_health, field)
         rig_state = health.rig_state if health else None
         relay_level = (
-            DiagnosticStatus.ERROR
+            ERROR
             if rig_state is RigState.FAULT
-            else DiagnosticStatus.WARN
+            else WARN
             if self.relay.estop_latched or rig_state in (RigState.ESTOP, RigState.WATCHDOG_HOLD)
-            else DiagnosticStatus.OK
+            else OK
         )
-        array = DiagnosticArray()
-        array.header.stamp = now.to_msg()
-        array.status = [
+        statuses = [
             diagnostic_status(
-                f'{name}: ground bus', 'ground_bus', bus_level, bus_message, bus_values
+                status_name(name, GROUND_BUS_STATUS),
+                'ground_bus',
+                bus_level,
+                bus_message,
+                sorted_values(bus_values),
             ),
             diagnostic_status(
-                f'{name}: UDP link to notebook',
+                status_name(name, UDP_LINK_TO_NOTEBOOK_STATUS),
                 'udp_notebook',
-                DiagnosticStatus.WARN if bad or injected else DiagnosticStatus.OK,
+                WARN if bad or injected else OK,
                 (f'{bad} bad datagrams in the last period' if bad else 'ok')
                 + (' (link faults injected)' if injected else ''),
-                udp_values,
+                sorted_values(udp_values),
             ),
             diagnostic_status(
-                f'{name}: relay',
+                status_name(name, RELAY_STATUS),
                 'ground_inspection',
                 relay_level,
                 f'rig {relay_values["rig_state"]}'
                 + (', e-stop latched' if self.relay.estop_latched else ''),
-                relay_values,
+                sorted_values(relay_values),
             ),
         ]
         if self.recorder is not None:
@@ -458,12 +466,16 @@ class GroundInspectionNode(RigNode):
                 'chunks': stats.chunks,
                 **{f'count:{topic}': count for topic, count in stats.per_topic.items()},
             }
-            array.status.append(
+            statuses.append(
                 diagnostic_status(
-                    f'{name}: recorder', 'recorder', DiagnosticStatus.OK, 'recording', values
+                    status_name(name, RECORDER_STATUS),
+                    'recorder',
+                    OK,
+                    'recording',
+                    sorted_values(values),
                 )
             )
-        self._diagnostics_pub.publish(array)
+        self._diagnostics_pub.publish(diagnostic_array(now.to_msg(), statuses))
 
     def _snapshot(self) -> dict[str, float]:
         counts: dict[str, float] = dict(self.relay.counters)

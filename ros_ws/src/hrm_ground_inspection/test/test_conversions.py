@@ -1,14 +1,12 @@
-"""Tests of conversions: telemetry JointState, diagnostics statuses, message classes, specs."""
+"""Tests of conversions: telemetry JointState, message classes, specs."""
 
 import pytest
-from diagnostic_msgs.msg import DiagnosticStatus
 from hypothesis import given
 from hypothesis import strategies as st
 from sensor_msgs.msg import JointState
 
 from hrm_ground_inspection.conversions import (
     JOINT_NAMES,
-    diagnostic_status,
     message_class,
     recorded_topic,
     telemetry_to_joint_state,
@@ -39,13 +37,6 @@ def test_telemetry_becomes_a_joint_state():
     assert list(msg.position) == list(state.positions_rad)
     assert list(msg.velocity) == list(state.velocities_rad_s)
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 250_000_000)
-
-
-def test_diagnostic_status_sorts_values_as_strings():
-    """Values become sorted KeyValue strings; level, name and id kept."""
-    status = diagnostic_status('n', 'hw', DiagnosticStatus.WARN, 'msg', {'b': 2, 'a': 1.5})
-    assert [(kv.key, kv.value) for kv in status.values] == [('a', '1.5'), ('b', '2')]
-    assert (status.level, status.name, status.hardware_id) == (DiagnosticStatus.WARN, 'n', 'hw')
 
 
 def test_message_class_and_recorded_topic():

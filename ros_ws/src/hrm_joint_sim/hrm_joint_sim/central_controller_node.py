@@ -25,9 +25,22 @@ from std_msgs.msg import UInt32MultiArray
 from hrm_joint_sim.bus_controller import Send
 from hrm_joint_sim.bus_schedule import ScheduleConfig, major_frame_utilization, schedule_load
 from hrm_joint_sim.central_controller import CentralConfig, CentralController
-from hrm_joint_sim.conversions import diagnostic_array, diagnostic_status, joint_state_msg
+from hrm_joint_sim.conversions import joint_state_msg
 from hrm_joint_sim.parameters import CENTRAL_CONTROLLER
 from hrm_msgs_py.conversions import segments_from_msg, segments_to_msg, topic_qos
+from hrm_msgs_py.diagnostics import (
+    ERROR,
+    GROUND_BUS_RT_STATUS,
+    JOINT_BUS_STATUS,
+    OK,
+    RIG_STATUS,
+    WARN,
+    compact_values,
+    diagnostic_array,
+    diagnostic_status,
+    joint_subject,
+    status_name,
+)
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.mil1553 import Bus, BusSegment
 from hrm_msgs_py.node_main import RigNode, run_node
@@ -186,11 +199,11 @@ class CentralControllerNode(RigNode):
         statuses: list[DiagnosticStatus] = []
         state = core.rig_state
         level = {
-            RigState.RUN: 'ok',
-            RigState.HOLD: 'ok',
-            RigState.WATCHDOG_HOLD: 'warn',
-            RigState.ESTOP: 'error',
-            RigState.FAULT: 'error',
+            RigState.RUN: OK,
+            RigState.HOLD: OK,
+            RigState.WATCHDOG_HOLD: WARN,
+            RigState.ESTOP: ERROR,
+            RigState.FAULT: ERROR,
         }[state]
         message = state.name + (f': {core.last_fault_reason}' if core.last_fault_reason else '')
         isolated = [j for j in sorted(core.joints) if core.is_isolated(j)]
@@ -216,7 +229,11 @@ class CentralControllerNode(RigNode):
         )
         statuses.append(
             diagnostic_status(
-                f'{self.get_name()}: rig', 'central_controller', level, message, rig_values
+                status_name(self.get_name(), RIG_STATUS),
+                'central_controller',
+                level,
+                message,
+                compact_values(rig_values),
             )
         )
         for bus in Bus:
@@ -239,11 +256,11 @@ class CentralControllerNode(RigNode):
             )
             statuses.append(
                 diagnostic_status(
-                    f'{self.get_name()}: joint bus {bus.name}',
+                    status_name(self.get_name(), JOINT_BUS_STATUS[bus]),
                     JOINT_BUS_TOPIC[bus],
-                    'warn' if trouble else 'ok',
+                    WARN if trouble else OK,
                     f'utilization {utilization:.2%}, {trouble} failed transfers',
-                    values,
+                    compact_values(values),
                 )
             )
         for bus in Bus:
@@ -257,11 +274,11 @@ class CentralControllerNode(RigNode):
             values['utilization'] = utilization
             statuses.append(
                 diagnostic_status(
-                    f'{self.get_name()}: ground bus {bus.name} (RT 10)',
+                    status_name(self.get_name(), GROUND_BUS_RT_STATUS[bus]),
                     GROUND_BUS_TOPIC[bus],
-                    'ok',
+                    OK,
                     f'utilization {utilization:.2%}',
-                    values,
+                    compact_values(values),
                 )
             )
         mask = core.joints_online_mask()
@@ -271,11 +288,11 @@ class CentralControllerNode(RigNode):
             isolated = core.is_isolated(joint)
             statuses.append(
                 diagnostic_status(
-                    f'{self.get_name()}: joint{joint}',
-                    f'joint{joint}',
-                    'ok'
+                    status_name(self.get_name(), joint_subject(joint)),
+                    joint_subject(joint),
+                    OK
                     if online and not record.faults and not flagged and not isolated
-                    else ('warn' if online or isolated else 'error'),
+                    else (WARN if online or isolated else ERROR),
                     ('online' if online else 'offline')
                     + f' {record.faults!r}'
                     + (
@@ -288,31 +305,33 @@ class CentralControllerNode(RigNode):
                         if flagged
                         else ''
                     ),
-                    {
-                        'position_rad': record.position_rad,
-                        'velocity_rad_s': record.velocity_rad_s,
-                        'isolated': str(isolated).lower(),
-                        'faults': repr(record.faults),
-                        'bit_word': f'0x{record.bit_word:04X}',
-                        'silent_frames': record.silent_frames,
-                        'offline_since_s': (
-                            'online'
-                            if record.offline_since_s is None
-                            else f'{record.offline_since_s:.6f}'
-                        ),
-                        'servo_fault_since_s': (
-                            'none'
-                            if record.servo_fault_since_s is None
-                            else f'{record.servo_fault_since_s:.6f}'
-                        ),
-                        'terminal_flag_since_s': (
-                            'none'
-                            if record.terminal_flag_since_s is None
-                            else f'{record.terminal_flag_since_s:.6f}'
-                        ),
-                        'telemetry_sample_time_s': record.sample_time_s,
-                        'preferred_bus': core.bc.preferred[JOINT_RT_ADDRESS[joint]].name,
-                    },
+                    compact_values(
+                        {
+                            'position_rad': record.position_rad,
+                            'velocity_rad_s': record.velocity_rad_s,
+                            'isolated': str(isolated).lower(),
+                            'faults': repr(record.faults),
+                            'bit_word': f'0x{record.bit_word:04X}',
+                            'silent_frames': record.silent_frames,
+                            'offline_since_s': (
+                                'online'
+                                if record.offline_since_s is None
+                                else f'{record.offline_since_s:.6f}'
+                            ),
+                            'servo_fault_since_s': (
+                                'none'
+                                if record.servo_fault_since_s is None
+                                else f'{record.servo_fault_since_s:.6f}'
+                            ),
+                            'terminal_flag_since_s': (
+                                'none'
+                                if record.terminal_flag_since_s is None
+                                else f'{record.terminal_flag_since_s:.6f}'
+                            ),
+                            'telemetry_sample_time_s': record.sample_time_s,
+                            'preferred_bus': core.bc.preferred[JOINT_RT_ADDRESS[joint]].name,
+                        }
+                    ),
                 )
             )
         self._diagnostics_pub.publish(diagnostic_array(now.to_msg(), statuses))

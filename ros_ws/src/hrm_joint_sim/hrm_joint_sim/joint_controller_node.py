@@ -29,7 +29,6 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import UInt32MultiArray
 
-from hrm_joint_sim.conversions import diagnostic_array, diagnostic_status
 from hrm_joint_sim.parameters import FAULT_PARAMETERS, JOINT_CONTROLLER, SERVO_FIELDS
 from hrm_joint_sim.remote_terminal import JointRtApplication, LinkFaults, RemoteTerminal
 from hrm_joint_sim.servo import Servo, ServoConfig, ServoFaultInjection
@@ -38,6 +37,17 @@ from hrm_msgs_py.conversions import (
     segments_from_msg,
     segments_to_msg,
     topic_qos,
+)
+from hrm_msgs_py.diagnostics import (
+    ERROR,
+    OK,
+    SERVO_AND_TERMINAL_STATUS,
+    WARN,
+    compact_values,
+    diagnostic_array,
+    diagnostic_status,
+    joint_subject,
+    status_name,
 )
 from hrm_msgs_py.errors import ConfigError, LinkError
 from hrm_msgs_py.mil1553 import Bus
@@ -217,9 +227,7 @@ class JointControllerNode(RigNode):
             or self.servo.injection.stuck
             or (self.servo.injection.drift_rad_s != 0.0)
         )
-        level = (
-            'error' if self.servo.subsystem_fault() else ('warn' if faults or injected else 'ok')
-        )
+        level = ERROR if self.servo.subsystem_fault() else (WARN if faults or injected else OK)
         values: dict[str, object] = {
             'rt_address': self.terminal.rt_address,
             'position_rad': state.position_rad,
@@ -248,11 +256,11 @@ class JointControllerNode(RigNode):
         )
         message = f'{state.mode.name} {faults!r}' + (' (faults injected)' if injected else '')
         status = diagnostic_status(
-            f'{self.get_name()}: servo and remote terminal',
-            f'joint{self.config.joint_index}',
+            status_name(self.get_name(), SERVO_AND_TERMINAL_STATUS),
+            joint_subject(self.config.joint_index),
             level,
             message,
-            values,
+            compact_values(values),
         )
         self._diagnostics_pub.publish(diagnostic_array(now.to_msg(), [status]))
 

@@ -12,11 +12,20 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import String, UInt32MultiArray
 
 from hrm_msgs_py.bus_monitor import BusMonitor, MonitorEvent
 from hrm_msgs_py.conversions import line_to_msg, segments_from_msg, topic_qos
+from hrm_msgs_py.diagnostics import (
+    OK,
+    WARN,
+    bus_channel_subject,
+    diagnostic_array,
+    diagnostic_status,
+    sorted_values,
+    status_name,
+)
 from hrm_msgs_py.errors import ConfigError, LinkError
 from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_parameters import BUS_CHANNEL_TOPICS, BUS_MONITOR
@@ -110,8 +119,7 @@ class BusMonitorNode(RigNode):
             self._summary_pub.publish(line_to_msg(event.line))
 
     def _on_diagnostics(self) -> None:
-        array = DiagnosticArray()
-        array.header.stamp = self.node_time.now().to_msg()
+        statuses = []
         for topic, monitor in self._monitors.items():
             counts = dict(monitor.counts)
             previous = self._last_counts[topic]
@@ -119,16 +127,16 @@ class BusMonitorNode(RigNode):
                 counts.get(key, 0) > previous.get(key, 0) for key in ('errors', 'no_responses')
             )
             self._last_counts[topic] = counts
-            status = DiagnosticStatus()
-            status.level = DiagnosticStatus.WARN if new_trouble else DiagnosticStatus.OK
-            status.name = f'{self.get_name()}: {monitor.channel} bus ({topic})'
-            status.hardware_id = topic
-            status.message = 'errors or no responses in the last period' if new_trouble else 'ok'
-            status.values = [
-                KeyValue(key=key, value=str(value)) for key, value in sorted(counts.items())
-            ]
-            array.status.append(status)
-        self._diagnostics_pub.publish(array)
+            statuses.append(
+                diagnostic_status(
+                    status_name(self.get_name(), bus_channel_subject(monitor.channel, topic)),
+                    topic,
+                    WARN if new_trouble else OK,
+                    'errors or no responses in the last period' if new_trouble else 'ok',
+                    sorted_values(counts),
+                )
+            )
+        self._diagnostics_pub.publish(diagnostic_array(self.node_time.now().to_msg(), statuses))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -11,7 +11,6 @@ from collections.abc import Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3
 from nav_msgs.msg import Path
 from std_msgs.msg import ColorRGBA, Float64, Header, String
@@ -221,12 +220,3 @@ def closest_point_markers(
 def marker_array(markers: Sequence[Marker]) -> MarkerArray:
     """MarkerArray of markers."""
     return MarkerArray(markers=list(markers))
-
-
-def diagnostics_msg(
-    stamp: Time, name: str, hardware_id: str, level: bytes, message: str, values: dict[str, object]
-) -> DiagnosticArray:
-    """A one-status DiagnosticArray; values are shown with str()."""
-    status = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id)
-    status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
-    return DiagnosticArray(header=Header(stamp=stamp), status=[status])

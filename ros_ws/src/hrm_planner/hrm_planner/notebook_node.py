@@ -31,13 +31,21 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
 from std_msgs.msg import Float64, String, UInt8MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
+from hrm_msgs_py.diagnostics import (
+    OK,
+    TASK_SESSION_STATUS,
+    WARN,
+    diagnostic_array,
+    diagnostic_status,
+    status_name,
+)
 from hrm_msgs_py.errors import KeyFileError
 from hrm_msgs_py.link_faults_node import LinkFaultParameters
 from hrm_msgs_py.node_main import RigNode, run_node
@@ -63,7 +71,6 @@ from hrm_msgs_py.udp_link import DEFAULT_KEY_FILE, load_key, session_sender_id
 from hrm_planner.conversions import (
     arm_markers,
     closest_point_markers,
-    diagnostics_msg,
     marker_array,
     min_distance_msg,
     obstacle_markers,
@@ -520,7 +527,7 @@ class NotebookPlannerNode(RigNode):
             or injected
             or (age > session.config.telemetry_timeout_s and session.state is TaskState.RUNNING)
         )
-        level = DiagnosticStatus.WARN if trouble else DiagnosticStatus.OK
+        level = WARN if trouble else OK
         steps = sorted(self._step_wall_s)
         self._step_wall_s.clear()
         values: dict[str, object] = {
@@ -565,13 +572,17 @@ class NotebookPlannerNode(RigNode):
             ' (link faults injected)' if injected else ''
         )
         self._diagnostics_pub.publish(
-            diagnostics_msg(
+            diagnostic_array(
                 self._stamp(),
-                f'{self.get_name()}: task session',
-                'notebook',
-                level,
-                message,
-                values,
+                [
+                    diagnostic_status(
+                        status_name(self.get_name(), TASK_SESSION_STATUS),
+                        'notebook',
+                        level,
+                        message,
+                        values,
+                    )
+                ],
             )
         )
 

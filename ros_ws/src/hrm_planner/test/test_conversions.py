@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticStatus
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from visualization_msgs.msg import Marker
@@ -15,7 +14,6 @@ from hrm_planner.conversions import (
     _quaternion,
     arm_markers,
     closest_point_markers,
-    diagnostics_msg,
     obstacle_markers,
     tool_path_msg,
     trajectory_msg,
@@ -131,11 +129,3 @@ def test_markers():
     near = planner.index.query(*kinematics.segment_endpoints_m(), 0.0)
     arrows = closest_point_markers(near, STAMP)
     assert arrows[0].action == Marker.DELETEALL and len(arrows) == 1 + len(near.pairs[:8])
-
-
-def test_diagnostics_message():
-    """One status with the level, name and values as strings."""
-    msg = diagnostics_msg(STAMP, 'n', 'hw', DiagnosticStatus.WARN, 'm', {'a': 1, 'b': 'x'})
-    [status] = msg.status
-    assert status.level == DiagnosticStatus.WARN and status.name == 'n'
-    assert [(kv.key, kv.value) for kv in status.values] == [('a', '1'), ('b', 'x')]

@@ -15,11 +15,19 @@ from __future__ import annotations
 
 import sys
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.diagnostics import (
+    END_CAMERA_STATUS,
+    OK,
+    WARN,
+    diagnostic_array,
+    diagnostic_status,
+    status_name,
+)
 from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.ros_parameters import declare
@@ -29,7 +37,6 @@ from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     JOINT_STATES_TOPIC,
 )
-from hrm_planner.conversions import diagnostics_msg
 from hrm_vr.conversions import (
     camera_info_msg,
     header_stamp_s,
@@ -106,7 +113,7 @@ class EndCameraNode(RigNode):
         self.get_logger().warning(problem)
 
     def _on_diagnostics(self) -> None:
-        level = DiagnosticStatus.WARN if self._last_problem else DiagnosticStatus.OK
+        level = WARN if self._last_problem else OK
         values = {
             **self._costs.take('render_wall'),
             'frames': self.frames,
@@ -115,13 +122,17 @@ class EndCameraNode(RigNode):
             'frame_period_s': self.camera.frame_period_s,
         }
         self._diagnostics_pub.publish(
-            diagnostics_msg(
+            diagnostic_array(
                 self.get_clock().now().to_msg(),
-                f'{self.get_name()}: end camera',
-                'end_camera',
-                level,
-                self._last_problem or f'{self.frames} frames',
-                values,
+                [
+                    diagnostic_status(
+                        status_name(self.get_name(), END_CAMERA_STATUS),
+                        'end_camera',
+                        level,
+                        self._last_problem or f'{self.frames} frames',
+                        values,
+                    )
+                ],
             )
         )
         self._last_problem = ''

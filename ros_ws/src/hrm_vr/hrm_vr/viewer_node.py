@@ -16,13 +16,22 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.diagnostics import (
+    ERROR,
+    LIVE_VIEWER_STATUS,
+    OK,
+    WARN,
+    diagnostic_array,
+    diagnostic_status,
+    status_name,
+)
 from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.node_main import RigNode, reject_unknown_parameters, run_node
 from hrm_msgs_py.ros_parameters import declare
@@ -32,7 +41,6 @@ from hrm_msgs_py.topics import (
     PLANNER_MARKERS_TOPIC,
     PLANNER_TOOL_PATH_TOPIC,
 )
-from hrm_planner.conversions import diagnostics_msg
 from hrm_vr.conversions import header_stamp_s, joint_positions, subscribe_task
 from hrm_vr.parameters import VR_VIEWER
 from hrm_vr.viewer import LiveScene, LiveViewer, ViewerError
@@ -118,11 +126,7 @@ class VrViewerNode(RigNode):
         alive = self.viewer.alive
         if not alive:
             self._last_problem = 'the meshcat server exited'
-        level = (
-            DiagnosticStatus.OK
-            if not self._last_problem
-            else (DiagnosticStatus.WARN if alive else DiagnosticStatus.ERROR)
-        )
+        level = OK if not self._last_problem else (WARN if alive else ERROR)
         task = self.scene.task
         values = {
             'url': self.viewer.url,
@@ -134,13 +138,17 @@ class VrViewerNode(RigNode):
             'update_rate_hz': self.update_rate_hz,
         }
         self._diagnostics_pub.publish(
-            diagnostics_msg(
+            diagnostic_array(
                 self.get_clock().now().to_msg(),
-                f'{self.get_name()}: live viewer',
-                'vr_viewer',
-                level,
-                self._last_problem or f'serving {self.viewer.url}',
-                values,
+                [
+                    diagnostic_status(
+                        status_name(self.get_name(), LIVE_VIEWER_STATUS),
+                        'vr_viewer',
+                        level,
+                        self._last_problem or f'serving {self.viewer.url}',
+                        values,
+                    )
+                ],
             )
         )
         self._last_problem = ''

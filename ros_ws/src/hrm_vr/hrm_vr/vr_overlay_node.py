@@ -12,11 +12,19 @@ from __future__ import annotations
 
 import sys
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import Image
 from std_msgs.msg import Float64
 
 from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.diagnostics import (
+    OK,
+    VR_OVERLAY_STATUS,
+    WARN,
+    diagnostic_array,
+    diagnostic_status,
+    status_name,
+)
 from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
@@ -25,7 +33,6 @@ from hrm_msgs_py.topics import (
     VR_MARK_ERROR_TOPIC,
     VR_OVERLAY_TOPIC,
 )
-from hrm_planner.conversions import diagnostics_msg
 from hrm_vr.conversions import header_stamp_s, image_msg, rgb_from_msg, subscribe_task
 from hrm_vr.parameters import VR_OVERLAY
 from hrm_vr.stats import WallCosts
@@ -91,24 +98,28 @@ class VrOverlayNode(RigNode):
             ),
         }
         if self._problem:
-            level, message = DiagnosticStatus.WARN, self._problem
+            level, message = WARN, self._problem
         elif last is None:
-            level, message = DiagnosticStatus.OK, 'no camera image yet'
+            level, message = OK, 'no camera image yet'
         else:
-            level = DiagnosticStatus.OK
+            level = OK
             message = (
                 f'mark error {last.error_px:.2f} px'
                 if last.error_px is not None
                 else f'marks seen {last.marks_seen}/{last.marks_total}: {last.reason}'
             )
         self._diagnostics_pub.publish(
-            diagnostics_msg(
+            diagnostic_array(
                 self.get_clock().now().to_msg(),
-                f'{self.get_name()}: VR overlay',
-                'notebook_vr',
-                level,
-                message,
-                values,
+                [
+                    diagnostic_status(
+                        status_name(self.get_name(), VR_OVERLAY_STATUS),
+                        'notebook_vr',
+                        level,
+                        message,
+                        values,
+                    )
+                ],
             )
         )
         self._problem = ''
