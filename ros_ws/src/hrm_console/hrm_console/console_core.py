@@ -29,13 +29,9 @@ from hrm_msgs_py.rig_protocol import (
     TaskChunk,
     TaskState,
 )
-from hrm_msgs_py.udp_link import split_task_text
+from hrm_msgs_py.udp_link import DEFAULT_KEY_FILE, split_task_text
 
-DEFAULT_KEY_FILE = '~/.config/hrm_ground_test/operator.key'
 CONTROL_COMMANDS = {'start': Start, 'pause': Pause, 'resume': Resume, 'stop': Stop}
-FINAL_STATES = frozenset(
-    {TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED, TaskState.ESTOPPED}
-)
 NO_OBSTACLE_CLEARANCE_M = 1000.0
 """The notebook reports 'no obstacle' as this clearance (Status carries finite values only)."""
 

@@ -50,7 +50,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
 from hrm_console.console_core import (
-    FINAL_STATES,
     ConsoleError,
     ExitCode,
     RunSummary,
@@ -94,6 +93,7 @@ from hrm_msgs_py.node_main import (
 from hrm_msgs_py.node_parameters import LINK_FAULT_PARAMETERS
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.rig_protocol import (
+    FINAL_STATES,
     Ack,
     Heartbeat,
     MessageType,

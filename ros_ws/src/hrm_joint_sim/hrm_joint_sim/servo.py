@@ -43,6 +43,7 @@ import math
 from dataclasses import dataclass
 
 from hrm_msgs_py.errors import ConfigError
+from hrm_msgs_py.parameters import strict_float
 from hrm_msgs_py.rig_protocol import JointCommand, JointFault, JointMode
 
 ENCODER_RANGE_RAD = 7.9
@@ -85,12 +86,7 @@ class ServoConfig:
             ('encoder_mismatch_limit_rad', self.encoder_mismatch_limit_rad, 1e-9, 1.0),
         )
         for name, value, low, high in checks:
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, int | float)
-                or not (math.isfinite(value) and low <= value <= high)
-            ):
-                raise ConfigError(name, value, f'a number in [{low}, {high}]')
+            strict_float(name, value, low, high)
         if self.position_min_rad >= self.position_max_rad:
             raise ConfigError(
                 'position_min_rad',

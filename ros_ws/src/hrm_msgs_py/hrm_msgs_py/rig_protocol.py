@@ -135,6 +135,12 @@ class TaskState(IntEnum):
     ESTOPPED = 8
 
 
+FINAL_STATES = frozenset(
+    {TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED, TaskState.ESTOPPED}
+)
+"""The states a task ends in: the notebook holds the arm there, the console's run stops."""
+
+
 def saturate_u16(count: int) -> int:
     """Clamp a non-negative counter to the u16 range of a data word."""
     return max(0, min(int(count), 0xFFFF))

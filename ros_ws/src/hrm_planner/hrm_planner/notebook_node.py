@@ -86,14 +86,13 @@ from hrm_planner.notebook_session import (
     PlanResult,
     RestPlan,
     SessionConfig,
-    SessionError,
     plan_rest,
     plan_task,
     worker_ready,
 )
 from hrm_planner.parameters import INCOMING_LINKS, NOTEBOOK_PLANNER
 from hrm_planner.planner import PlannerConfig
-from hrm_planner.robot import RobotSpec, default_robot_spec
+from hrm_planner.robot import N_JOINTS, RobotSpec, default_robot_spec
 from hrm_planner.scenario import (
     DEFAULT_JOINT_LIMIT_DEG,
     DEFAULT_MAX_JOINT_SPEED_DEG_S,
@@ -214,7 +213,7 @@ class NotebookPlannerNode(RigNode):
         self._kinematics = ArmKinematics(self._robot)
         self._publish_description(
             self._robot,
-            np.radians([DEFAULT_JOINT_LIMIT_DEG] * 7),
+            np.radians([DEFAULT_JOINT_LIMIT_DEG] * N_JOINTS),
             math.radians(DEFAULT_MAX_JOINT_SPEED_DEG_S),
         )
         self._last_h_dmin_m = math.inf
@@ -594,7 +593,6 @@ def main(args: list[str] | None = None) -> int:
         NotebookPlannerNode,
         args,
         {
-            SessionError: ('bad parameter', ''),
             KeyFileError: (
                 'operator key',
                 '(make setup creates it; or set the key_file parameter / HRM_KEY_FILE)',

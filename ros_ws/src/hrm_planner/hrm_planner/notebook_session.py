@@ -64,7 +64,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hrm_msgs_py.errors import LinkError, ReplayError, TagError
+from hrm_msgs_py.errors import ConfigError, LinkError, ReplayError, TagError
+from hrm_msgs_py.parameters import strict_float
 from hrm_msgs_py.rig_protocol import (
     OPERATOR_COMMAND_TYPES,
     Ack,
@@ -115,23 +116,10 @@ CLEARANCE_CAP_M = 1000.0
 """Status carries finite numbers only: no obstacle (infinite clearance) is sent as this value."""
 _TIME_EPSILON_S = 1e-9
 """Sums of control periods are not exact in binary: time comparisons allow this much."""
-FINAL_STATES = frozenset(
-    {TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED, TaskState.ESTOPPED}
-)
 HOLDING_STATES = frozenset(
     {TaskState.PAUSED, TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED}
 )
 """States in which the session keeps commanding the held position (zero velocity)."""
-
-
-class SessionError(PlannerError):
-    """A notebook session misconfigured; `field` names the bad setting."""
-
-    def __init__(self, field: str, value: object, expected: str) -> None:
-        super().__init__(f'{field} = {value!r}: expected {expected}')
-        self.field = field
-        self.value = value
-        self.expected = expected
 
 
 @dataclass(frozen=True)
@@ -157,11 +145,7 @@ class SessionConfig:
             ('operator_timeout_s', 0.0, 60.0),
         )
         for name, low, high in checks:
-            value = getattr(self, name)
-            if not (
-                isinstance(value, int | float) and math.isfinite(value) and low <= value <= high
-            ):
-                raise SessionError(name, value, f'a number in [{low:g}, {high:g}]')
+            strict_float(name, getattr(self, name), low, high)
 
 
 @dataclass(frozen=True)
@@ -341,7 +325,7 @@ class NotebookSession:
             control_period_s=self.config.control_period_s
         )
         if not math.isclose(self.planner_config.control_period_s, self.config.control_period_s):
-            raise SessionError(
+            raise ConfigError(
                 'planner_config.control_period_s',
                 self.planner_config.control_period_s,
                 f'the session period {self.config.control_period_s:g} s',

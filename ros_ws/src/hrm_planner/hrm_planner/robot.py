@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+from hrm_msgs_py.topics import JOINT_COUNT as N_JOINTS  # the rig's joints, as the planner says
 from hrm_planner.errors import ScenarioError
 
-N_JOINTS = 7
 N_SEGMENTS = N_JOINTS + 1  # segment k joins frame k to frame k+1; frame 8 is the tool point
 
 

@@ -13,8 +13,8 @@ from typing import NamedTuple
 import numpy as np
 
 from hrm_planner.geometry_errors import TrajectoryDataError
+from hrm_planner.robot import N_JOINTS
 
-N_JOINTS = 7
 HEADER = (
     ['t_s']
     + [f'q{j}_rad' for j in range(1, N_JOINTS + 1)]

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
+from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.link_faults import LinkFaultConfig, LinkFaultInjector
 from hrm_msgs_py.rig_protocol import (
     Ack,
@@ -39,7 +40,6 @@ from hrm_planner.notebook_session import (
     CLEARANCE_CAP_M,
     NotebookSession,
     SessionConfig,
-    SessionError,
     plan_rest,
     plan_task,
 )
@@ -218,10 +218,10 @@ def test_module_does_not_import_rclpy():
     ],
 )
 def test_config_rejects_bad_values(field, value):
-    """A bad setting raises SessionError naming the field."""
-    with pytest.raises(SessionError) as caught:
+    """A bad setting raises ConfigError naming the field."""
+    with pytest.raises(ConfigError) as caught:
         SessionConfig(**{field: value})
-    assert caught.value.field == field
+    assert caught.value.parameter == field
 
 
 def test_wrong_key_is_refused_and_changes_nothing(session):
