@@ -13,5 +13,5 @@
     # wall seconds between the last admission before the start and the first instant (DDS endpoint
     # matching between the participants) (0 .. 10, read-only)
     start_settle_s: 0.3
-    # /diagnostics period [s, simulated] (0.05 .. 60, read-only)
+    # period of /diagnostics [s] (0.05 .. 60, read-only)
     diagnostics_period_s: 1.0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from hrm_bringup.sim_clock import MAX_REAL_TIME_FACTOR
+from hrm_msgs_py.node_parameters import diagnostics_period
 from hrm_msgs_py.parameters import Param, ParameterTable
 
 SIM_CLOCK = ParameterTable(
@@ -62,7 +63,7 @@ SIM_CLOCK = ParameterTable(
             0.0,
             10.0,
         ),
-        Param('diagnostics_period_s', 1.0, '/diagnostics period [s, simulated]', 0.05, 60.0),
+        diagnostics_period(),
     ),
     config='sim_clock.yaml',
     header='Lockstep clock parameters (the clock node runs on the wall clock; never set\n'

@@ -86,13 +86,11 @@ from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     GROUND_BUS_TOPIC,
     GROUND_TELEMETRY_TOPIC,
-    TOPICS,
     UDP_INSPECTION_TO_NOTEBOOK,
     UDP_NOTEBOOK_TO_INSPECTION,
 )
 from hrm_msgs_py.udp_link import DEFAULT_KEY_FILE, load_key, session_sender_id
 
-_KNOWN_TOPICS = tuple(spec.name for spec in TOPICS)
 _RECORD_STAMPS = {
     'std_msgs/msg/UInt32MultiArray': segment_stamp_of_cdr,
     'std_msgs/msg/UInt8MultiArray': datagram_stamp_of_cdr,
@@ -125,17 +123,6 @@ class GroundInspectionConfig:
                 'frame_phase_s',
                 self.frame_phase_s,
                 f'0 .. below frame_period_s ({self.relay.frame_period_s} s)',
-            )
-        unknown = [t for t in self.record_topics if t not in _KNOWN_TOPICS]
-        if (
-            unknown
-            or not self.record_topics
-            or len(set(self.record_topics)) != len(self.record_topics)
-        ):
-            raise ConfigError(
-                'record_topics',
-                list(self.record_topics),
-                f'a non-empty list without repeats of topics.py names; unknown: {unknown}',
             )
 
 

@@ -6,12 +6,13 @@ get their defaults at start-up ($HRM_KEY_FILE, the time) and are not in the ship
 
 from __future__ import annotations
 
-from hrm_msgs_py.node_parameters import link_fault_params
+from hrm_msgs_py.node_parameters import diagnostics_period, link_fault_params
 from hrm_msgs_py.parameters import Param, ParameterTable
 from hrm_msgs_py.topics import (
     GROUND_TELEMETRY_TOPIC,
     JOINT_STATES_TOPIC,
     LINK_TOPICS,
+    TOPICS,
     UDP_NOTEBOOK_TO_INSPECTION,
 )
 
@@ -112,15 +113,9 @@ GROUND_INSPECTION = ParameterTable(
             DEFAULT_RECORD_TOPICS,
             'topics to record (names from hrm_msgs_py.topics)',
             shipped=False,
+            choices=tuple(spec.name for spec in TOPICS),
         ),
-        Param(
-            'diagnostics_period_s',
-            1.0,
-            'period of /diagnostics [s]',
-            0.05,
-            60.0,
-            read_only=False,
-        ),
+        diagnostics_period(read_only=False),
         Param(
             'frame_phase_s',
             0.025,

@@ -19,5 +19,5 @@
     offline_after_frames: 2
     # joint angles [rad] reported until the first poll (read-only)
     initial_positions_rad: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-    # /diagnostics period [s] (0.05 .. 60, read-only)
+    # period of /diagnostics [s] (0.05 .. 60, read-only)
     diagnostics_period_s: 1.0

@@ -31,7 +31,7 @@
     encoder_mismatch_limit_rad: 0.001
     # servo advance period [s] between bus transfers (0.001 .. 1, read-only)
     update_period_s: 0.05
-    # /diagnostics period [s] (0.05 .. 60, read-only)
+    # period of /diagnostics [s] (0.05 .. 60, read-only)
     diagnostics_period_s: 1.0
     # fault injection: the terminal answers on neither bus
     fault_no_response: false

@@ -7,6 +7,7 @@ the shipped config/<node>.yaml all come from here. The defaults are the core con
 
 from __future__ import annotations
 
+from hrm_msgs_py.node_parameters import diagnostics_period
 from hrm_msgs_py.parameters import Param, ParameterTable
 from hrm_msgs_py.topics import JOINT_COUNT
 
@@ -101,7 +102,7 @@ JOINT_CONTROLLER = ParameterTable(
             0.001,
             1.0,
         ),
-        Param('diagnostics_period_s', 1.0, '/diagnostics period [s]', 0.05, 60.0),
+        diagnostics_period(),
         Param(
             'fault_no_response',
             False,
@@ -229,7 +230,7 @@ CENTRAL_CONTROLLER = ParameterTable(
             (0.0,) * JOINT_COUNT,
             'joint angles [rad] reported until the first poll',
         ),
-        Param('diagnostics_period_s', 1.0, '/diagnostics period [s]', 0.05, 60.0),
+        diagnostics_period(),
     ),
     config='central_controller.yaml',
     header='Central controller parameters (times in simulated seconds). Generated from\n'

@@ -26,7 +26,7 @@ from hrm_msgs_py.diagnostics import (
     sorted_values,
     status_name,
 )
-from hrm_msgs_py.errors import ConfigError, LinkError
+from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_parameters import BUS_CHANNEL_TOPICS, BUS_MONITOR
 from hrm_msgs_py.node_time import NodeTime
@@ -40,21 +40,12 @@ from hrm_msgs_py.topics import (
 
 @dataclass(frozen=True)
 class BusMonitorConfig:
-    """Validated parameters of the bus monitor node."""
+    """Parameters of the bus monitor node (checked by its table, BUS_MONITOR)."""
 
     channels: tuple[str, ...]
     response_timeout_s: float
     diagnostics_period_s: float
     print_lines: bool
-
-    def __post_init__(self) -> None:
-        unknown = [c for c in self.channels if c not in BUS_CHANNEL_TOPICS]
-        if unknown or not self.channels or len(set(self.channels)) != len(self.channels):
-            raise ConfigError(
-                'channels',
-                self.channels,
-                f'a non-empty list without repeats of {sorted(BUS_CHANNEL_TOPICS)}',
-            )
 
 
 class BusMonitorNode(RigNode):

@@ -14,6 +14,14 @@ BUS_CHANNEL_TOPICS = {
 }
 """Bus monitor channel name -> its bus topic."""
 
+
+def diagnostics_period(read_only: bool = True) -> Param:
+    """The `diagnostics_period_s` row of a node on the rig's clock (simulated with lockstep)."""
+    return Param(
+        'diagnostics_period_s', 1.0, 'period of /diagnostics [s]', 0.05, 60.0, read_only=read_only
+    )
+
+
 BUS_MONITOR = ParameterTable(
     'bus_monitor',
     (
@@ -21,6 +29,7 @@ BUS_MONITOR = ParameterTable(
             'channels',
             tuple(BUS_CHANNEL_TOPICS),
             f'bus channels to monitor, of {", ".join(BUS_CHANNEL_TOPICS)}',
+            choices=tuple(BUS_CHANNEL_TOPICS),
         ),
         Param(
             'response_timeout_s',
@@ -30,14 +39,7 @@ BUS_MONITOR = ParameterTable(
             10.0,
             read_only=False,
         ),
-        Param(
-            'diagnostics_period_s',
-            1.0,
-            'period [s] of the /diagnostics report',
-            0.05,
-            60.0,
-            read_only=False,
-        ),
+        diagnostics_period(read_only=False),
         Param('print_lines', True, 'print one line per transfer on stdout', read_only=False),
     ),
 )

@@ -62,7 +62,8 @@ class Param:
     shipped: bool = True
     """Set in the package's shipped params file (False: a per-run or per-process value)."""
     choices: tuple[str, ...] = ()
-    """The values a string parameter may take (empty: any string)."""
+    """The values a string parameter may take, or the items a string array may hold, each at
+    most once (empty: any string)."""
     note: str = ''
     """A remark for the YAML comment only (units in other words, where the value comes from)."""
 
@@ -102,6 +103,14 @@ class Param:
         if kind == 'str[]':
             if not all(isinstance(v, str) for v in items):
                 raise ConfigError(self.name, list(items), 'a list of strings')
+            unknown = [v for v in items if v not in self.choices]
+            if self.choices and (unknown or not items or len(set(items)) != len(items)):
+                raise ConfigError(
+                    self.name,
+                    list(items),
+                    f'a non-empty list without repeats of {list(self.choices)} '
+                    f'(unknown: {unknown})',
+                )
             return items
         if not all(
             not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)

@@ -28,6 +28,7 @@ TABLE = ParameterTable(
         Param('mode', 'a', 'a mode', choices=('a', 'b')),
         Param('angles_rad', (0.0, 1e-06), 'angles [rad]'),
         Param('hidden', '', 'not in the file', shipped=False),
+        Param('links', ('a',), 'some links', shipped=False, choices=('a', 'b')),
     ),
     header='A demo table.',
     yaml_extra=(('use_sim_time', True),),
@@ -48,10 +49,14 @@ TABLE = ParameterTable(
         ('mode', 'c'),
         ('angles_rad', (0.0, math.inf)),
         ('angles_rad', 'ab'),
+        ('links', ('a', 'c')),
+        ('links', ('a', 'a')),
+        ('links', ()),
     ],
 )
 def test_a_bad_value_is_a_config_error_naming_the_parameter(name, value):
-    """Wrong type (a bool is no number), out of range, NaN, not a choice: ConfigError."""
+    """Wrong type (a bool is no number), out of range, NaN, not a choice (an array of choices:
+    unknown, repeated or none), each a ConfigError."""
     with pytest.raises(ConfigError) as raised:
         TABLE.check({name: value})
     assert raised.value.parameter == name and f'parameter {name}=' in str(raised.value)
@@ -68,7 +73,7 @@ def test_good_values_pass_and_arrays_become_tuples():
 
 def test_an_unknown_name_is_refused_listing_the_known_ones():
     """A name the table does not hold is an UnknownParameterError listing the declared ones."""
-    with pytest.raises(UnknownParameterError, match='declares: angles_rad, count'):
+    with pytest.raises(UnknownParameterError, match='declares: angles_rad, count, enabled'):
         TABLE.check({'periods': 0.1})
 
 

@@ -6,7 +6,7 @@ set in degrees, the session keeps radians).
 
 from __future__ import annotations
 
-from hrm_msgs_py.node_parameters import link_fault_params
+from hrm_msgs_py.node_parameters import diagnostics_period, link_fault_params
 from hrm_msgs_py.parameters import Param, ParameterTable
 from hrm_msgs_py.topics import UDP_CONSOLE_TO_NOTEBOOK, UDP_INSPECTION_TO_NOTEBOOK
 from hrm_msgs_py.udp_link import DEFAULT_KEY_FILE
@@ -90,14 +90,7 @@ NOTEBOOK_PLANNER = ParameterTable(
             60.0,
             read_only=False,
         ),
-        Param(
-            'diagnostics_period_s',
-            1.0,
-            'period of /diagnostics [s]',
-            0.05,
-            60.0,
-            read_only=False,
-        ),
+        diagnostics_period(read_only=False),
         Param(
             'command_speed_fraction',
             0.97,
