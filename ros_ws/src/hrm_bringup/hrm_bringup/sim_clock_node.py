@@ -23,18 +23,30 @@ from __future__ import annotations
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 
-from hrm_bringup.sim_clock import MAX_REAL_TIME_FACTOR, Pacer, SimClockError
+from hrm_bringup.parameters import SIM_CLOCK
+from hrm_bringup.sim_clock import Pacer
 from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.diagnostics import (
+    ERROR,
+    LOCKSTEP_CLOCK_STATUS,
+    OK,
+    WARN,
+    diagnostic_array,
+    diagnostic_status,
+    status_name,
+)
+from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.lockstep import LockstepCoordinator, LockstepError, Report, roster_to_json
 from hrm_msgs_py.node_main import RigNode, run_node
+from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
@@ -43,14 +55,6 @@ from hrm_msgs_py.topics import (
 )
 
 WATCH_PERIOD_S = 0.05  # wall period of pacing releases, grace checks and liveness
-
-
-def _float(description: str, low: float, high: float, read_only: bool) -> ParameterDescriptor:
-    return ParameterDescriptor(
-        description=description,
-        read_only=read_only,
-        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
-    )
 
 
 def _wall_s() -> float:
@@ -63,7 +67,7 @@ class SimClockNode(RigNode):
     def __init__(self, **node_kwargs: object) -> None:
         super().__init__('sim_clock', **node_kwargs)
         if self.get_parameter('use_sim_time').value:
-            raise SimClockError('use_sim_time', True, 'false: the clock node is the time source')
+            raise ConfigError('use_sim_time', True, 'false: the clock node is the time source')
         rtf, paused, grace, expected, settle, diagnostics = self._read_parameters()
         self.pacer = Pacer(rtf, paused=paused)
         self.core = LockstepCoordinator(grace, expected)
@@ -100,85 +104,14 @@ class SimClockNode(RigNode):
         )
 
     def _read_parameters(self) -> tuple[float, bool, float, list[str], float, float]:
-        rtf = self.declare_parameter(
-            'real_time_factor',
-            1.0,
-            _float(
-                'simulated seconds per wall second (1.0 = wall clock, 0 = unpaced: as fast as the '
-                'graph goes); settable at run time',
-                0.0,
-                MAX_REAL_TIME_FACTOR,
-                False,
-            ),
-        ).value
-        start_paused = self.declare_parameter(
-            'start_paused',
-            False,
-            ParameterDescriptor(
-                description='start with simulated time frozen (set paused:=false to run)',
-                read_only=True,
-            ),
-        ).value
-        self.declare_parameter(
-            'paused',
-            bool(start_paused),
-            ParameterDescriptor(
-                description='simulated time frozen; settable at run time', read_only=False
-            ),
-        )
-        self.declare_parameter(
-            'pause_at_s',
-            -1.0,
-            _float(
-                'pause before the first instant at or after this simulated time [s] (-1: never); '
-                'settable: inject a fault or kill a node at a known instant, then resume',
-                -1.0,
-                1e9,
-                False,
-            ),
-        )
-        grace = self.declare_parameter(
-            'grace_s',
-            2.0,
-            _float(
-                'wall seconds a participant may hold the graph without a report before it is '
-                'dropped (dead or hung)',
-                0.05,
-                600.0,
-                True,
-            ),
-        ).value
-        expected = self.declare_parameter(
-            'expected_participants',
-            [''],
-            ParameterDescriptor(
-                description='node names that must join before simulated time starts',
-                read_only=True,
-            ),
-        ).value
-        settle = self.declare_parameter(
-            'start_settle_s',
-            0.3,
-            _float(
-                'wall seconds between the last admission before the start and the first instant '
-                '(DDS endpoint matching between the participants)',
-                0.0,
-                10.0,
-                True,
-            ),
-        ).value
-        diagnostics = self.declare_parameter(
-            'diagnostics_period_s',
-            1.0,
-            _float('/diagnostics period [s, simulated]', 0.05, 60.0, True),
-        ).value
+        values = declare(self, SIM_CLOCK, {'paused': lambda declared: declared['start_paused']})
         return (
-            float(rtf),
-            bool(start_paused),
-            float(grace),
-            [n for n in expected if n],
-            float(settle),
-            float(diagnostics),
+            values['real_time_factor'],
+            values['start_paused'],
+            values['grace_s'],
+            [n for n in values['expected_participants'] if n],
+            values['start_settle_s'],
+            values['diagnostics_period_s'],
         )
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
@@ -196,8 +129,8 @@ class SimClockNode(RigNode):
                     else:
                         self.pacer.resume()
                 elif parameter.name == 'use_sim_time' and parameter.value:
-                    raise SimClockError('use_sim_time', True, 'false: this node is the source')
-            except (SimClockError, TypeError, ValueError) as error:
+                    raise ConfigError('use_sim_time', True, 'false: this node is the source')
+            except (ConfigError, TypeError, ValueError) as error:
                 return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
@@ -303,24 +236,15 @@ class SimClockNode(RigNode):
             if self._waiting_since_wall_s is not None
             else 0.0
         )
-        level = (
-            DiagnosticStatus.ERROR
+        level = ERROR if core.dropped else (WARN if waiting_s > 1.0 else OK)
+        message = (
+            'dropped: ' + ', '.join(sorted({d.name for d in core.dropped}))
             if core.dropped
-            else (DiagnosticStatus.WARN if waiting_s > 1.0 else DiagnosticStatus.OK)
+            else f'waiting {waiting_s:.1f} s on {blocker}'
+            if waiting_s > 1.0
+            else f'{len(core.members)} participants'
         )
         rtf = self.pacer.real_time_factor
-        status = DiagnosticStatus(
-            level=level,
-            name=f'{self.get_name()}: lockstep clock',
-            hardware_id=CLOCK_TOPIC,
-            message=(
-                'dropped: ' + ', '.join(sorted({d.name for d in core.dropped}))
-                if core.dropped
-                else f'waiting {waiting_s:.1f} s on {blocker}'
-                if waiting_s > 1.0
-                else f'{len(core.members)} participants'
-            ),
-        )
         values = {
             'sim_time_s': f'{(core.granted_ns or 0) * 1e-9:.6f}',
             'real_time_factor_set': 'max' if rtf == 0.0 else f'{rtf:g}',
@@ -338,16 +262,20 @@ class SimClockNode(RigNode):
             )
             or 'none',
         }
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        array = DiagnosticArray()
-        array.header.stamp = Time(nanoseconds=max(core.granted_ns or 0, 0)).to_msg()
-        array.status = [status]
-        self._diagnostics_pub.publish(array)
+        status = diagnostic_status(
+            status_name(self.get_name(), LOCKSTEP_CLOCK_STATUS),
+            CLOCK_TOPIC,
+            level,
+            message,
+            values,
+        )
+        stamp = Time(nanoseconds=max(core.granted_ns or 0, 0)).to_msg()
+        self._diagnostics_pub.publish(diagnostic_array(stamp, [status]))
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_bringup sim_clock`."""
-    return run_node('sim_clock', SimClockNode, args, {SimClockError: ('bad parameter', '')})
+    return run_node('sim_clock', SimClockNode, args)
 
 
 if __name__ == '__main__':

@@ -37,8 +37,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
@@ -67,12 +66,21 @@ from hrm_console.console_session import (
     SilenceWatch,
     task_id_for,
 )
+from hrm_console.parameters import INCOMING_LINKS, OPERATOR_CONSOLE
 from hrm_msgs_py.conversions import (
     datagram_from_msg,
     datagram_to_msg,
     segment_stamp_ns,
     segments_from_msg,
     topic_qos,
+)
+from hrm_msgs_py.diagnostics import (
+    OK,
+    UDP_LINK_FROM_NOTEBOOK_STATUS,
+    WARN,
+    diagnostic_array,
+    diagnostic_status,
+    status_name,
 )
 from hrm_msgs_py.errors import ConfigError, KeyFileError, LinkError
 from hrm_msgs_py.joint_bus_watch import track_commands
@@ -84,8 +92,10 @@ from hrm_msgs_py.node_main import (
     make_executor,
     reject_unknown_parameters,
 )
+from hrm_msgs_py.node_parameters import LINK_FAULT_PARAMETERS
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.protocol.udp import Ack, Heartbeat, MessageType, Nak, Payload, Start, Status, Stop
+from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     JOINT_BUS_TOPIC,
@@ -111,21 +121,9 @@ class OperatorConsoleNode(RigNode):
     ) -> None:
         super().__init__(node_name, **node_kwargs)
         self.node_time = NodeTime(self, manual_report=manual_report)
-        self.link_faults = LinkFaultParameters(self, (UDP_NOTEBOOK_TO_CONSOLE,))
-        self.heartbeat_period_s = float(
-            self.declare_parameter(
-                'heartbeat_period_s',
-                0.25,
-                ParameterDescriptor(
-                    description='period of HEARTBEAT to the notebook while `console run` follows '
-                    'its task [s, sim time with use_sim_time]; 0: none (no deadman)',
-                    read_only=True,
-                    floating_point_range=[
-                        FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)
-                    ],
-                ),
-            ).value
-        )
+        self.link_faults = LinkFaultParameters(self, INCOMING_LINKS)
+        values = declare(self, OPERATOR_CONSOLE.without(LINK_FAULT_PARAMETERS))
+        self.heartbeat_period_s = values['heartbeat_period_s']
         self._writer = DatagramWriter(key=key)
         self.node_time.on_admitted(self._on_admitted)
         self.admitted_after_ns: int | None = None
@@ -305,17 +303,14 @@ class OperatorConsoleNode(RigNode):
             **{f'bad:{name}': count for name, count in sorted(self.link_errors.items())},
             **self.link_faults.diagnostics(),
         }
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if injected else DiagnosticStatus.OK,
-            name=f'{self.get_name()}: UDP link from notebook',
-            hardware_id='console',
-            message=f'{refused} datagrams refused'
-            + (' (link faults injected)' if injected else ''),
-            values=[KeyValue(key=key, value=str(value)) for key, value in values.items()],
+        status = diagnostic_status(
+            status_name(self.get_name(), UDP_LINK_FROM_NOTEBOOK_STATUS),
+            'console',
+            WARN if injected else OK,
+            f'{refused} datagrams refused' + (' (link faults injected)' if injected else ''),
+            values,
         )
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.node_time.now().to_msg()
-        self._diagnostics_pub.publish(array)
+        self._diagnostics_pub.publish(diagnostic_array(self.node_time.now().to_msg(), [status]))
 
 
 CLOCK_NODE = 'sim_clock'

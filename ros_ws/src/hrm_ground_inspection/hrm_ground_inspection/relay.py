@@ -44,8 +44,7 @@ import math
 from collections import Counter, deque
 from dataclasses import dataclass, field
 
-from hrm_ground_inspection.errors import ConfigError
-from hrm_msgs_py.errors import LinkError, ReplayError, TagError
+from hrm_msgs_py.errors import ConfigError, EncodeRangeError, LinkError, ReplayError, TagError
 from hrm_msgs_py.mil1553 import (
     BcStep,
     Bus,
@@ -313,7 +312,7 @@ class GroundInspectionRelay:
                 payload.velocities_rad_s,
                 payload.isolated_mask,
             )
-        except LinkError as error:
+        except EncodeRangeError as error:  # a decoded set the ground bus cannot carry
             return self._bad(error)
         self._last_command_sequence[sender_id] = sequence
         if self.estop_latched:

@@ -39,8 +39,7 @@ from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
 from hrm_joint_sim.bus_schedule import ScheduleConfig, TransferKind, minor_frame, transfer_joint
-from hrm_joint_sim.errors import ConfigError
-from hrm_msgs_py.errors import LinkError
+from hrm_msgs_py.errors import ConfigError, LinkError
 from hrm_msgs_py.mil1553 import (
     BcStep,
     Bus,

@@ -10,7 +10,7 @@ CORES = [
     'joint_rt_application',
     'bus_schedule',
     'central_controller',
-    'errors',
+    'parameters',
 ]
 
 

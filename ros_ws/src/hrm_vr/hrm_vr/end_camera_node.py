@@ -15,21 +15,28 @@ from __future__ import annotations
 
 import sys
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.diagnostics import (
+    END_CAMERA_STATUS,
+    OK,
+    WARN,
+    diagnostic_array,
+    diagnostic_status,
+    status_name,
+)
 from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.node_main import RigNode, run_node
+from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     CAMERA_IMAGE_TOPIC,
     CAMERA_INFO_TOPIC,
     DIAGNOSTICS_TOPIC,
     JOINT_STATES_TOPIC,
 )
-from hrm_planner.conversions import diagnostics_msg
 from hrm_vr.conversions import (
     camera_info_msg,
     header_stamp_s,
@@ -38,6 +45,7 @@ from hrm_vr.conversions import (
     subscribe_task,
 )
 from hrm_vr.end_camera import EndCamera
+from hrm_vr.parameters import END_CAMERA
 from hrm_vr.stats import WallCosts
 
 FRAME_ID = 'end_camera'
@@ -50,24 +58,9 @@ class EndCameraNode(RigNode):
 
     def __init__(self, node_name: str = 'end_camera', **node_kwargs: object) -> None:
         super().__init__(node_name, **node_kwargs)
-        period = self.declare_parameter(
-            'frame_period_s',
-            0.1,
-            ParameterDescriptor(
-                description='simulated time between frames [s] (0.1 = 10 Hz)',
-                read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=0.01, to_value=1.0)],
-            ),
-        ).value
-        diagnostics_period = self.declare_parameter(
-            'diagnostics_period_s',
-            1.0,
-            ParameterDescriptor(
-                description='wall time between /diagnostics messages [s]',
-                read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=0.1, to_value=60.0)],
-            ),
-        ).value
+        values = declare(self, END_CAMERA)
+        period = values['frame_period_s']
+        diagnostics_period = values['diagnostics_period_s']
         try:
             self.camera = EndCamera(float(period))
         except ValueError as error:
@@ -120,7 +113,7 @@ class EndCameraNode(RigNode):
         self.get_logger().warning(problem)
 
     def _on_diagnostics(self) -> None:
-        level = DiagnosticStatus.WARN if self._last_problem else DiagnosticStatus.OK
+        level = WARN if self._last_problem else OK
         values = {
             **self._costs.take('render_wall'),
             'frames': self.frames,
@@ -129,13 +122,17 @@ class EndCameraNode(RigNode):
             'frame_period_s': self.camera.frame_period_s,
         }
         self._diagnostics_pub.publish(
-            diagnostics_msg(
+            diagnostic_array(
                 self.get_clock().now().to_msg(),
-                f'{self.get_name()}: end camera',
-                'end_camera',
-                level,
-                self._last_problem or f'{self.frames} frames',
-                values,
+                [
+                    diagnostic_status(
+                        status_name(self.get_name(), END_CAMERA_STATUS),
+                        'end_camera',
+                        level,
+                        self._last_problem or f'{self.frames} frames',
+                        values,
+                    )
+                ],
             )
         )
         self._last_problem = ''

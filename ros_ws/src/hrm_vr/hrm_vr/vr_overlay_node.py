@@ -12,21 +12,29 @@ from __future__ import annotations
 
 import sys
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import Image
 from std_msgs.msg import Float64
 
 from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.diagnostics import (
+    OK,
+    VR_OVERLAY_STATUS,
+    WARN,
+    diagnostic_array,
+    diagnostic_status,
+    status_name,
+)
 from hrm_msgs_py.node_main import RigNode, run_node
+from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     CAMERA_IMAGE_TOPIC,
     DIAGNOSTICS_TOPIC,
     VR_MARK_ERROR_TOPIC,
     VR_OVERLAY_TOPIC,
 )
-from hrm_planner.conversions import diagnostics_msg
 from hrm_vr.conversions import header_stamp_s, image_msg, rgb_from_msg, subscribe_task
+from hrm_vr.parameters import VR_OVERLAY
 from hrm_vr.stats import WallCosts
 from hrm_vr.vr_overlay import OverlayFrame, VirtualModel
 
@@ -36,15 +44,7 @@ class VrOverlayNode(RigNode):
 
     def __init__(self, node_name: str = 'vr_overlay', **node_kwargs: object) -> None:
         super().__init__(node_name, **node_kwargs)
-        diagnostics_period = self.declare_parameter(
-            'diagnostics_period_s',
-            1.0,
-            ParameterDescriptor(
-                description='wall time between /diagnostics messages [s]',
-                read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=0.1, to_value=60.0)],
-            ),
-        ).value
+        diagnostics_period = declare(self, VR_OVERLAY)['diagnostics_period_s']
         self.model = VirtualModel()
         self._overlay_pub = self.create_publisher(
             Image, VR_OVERLAY_TOPIC, topic_qos(VR_OVERLAY_TOPIC)
@@ -98,24 +98,28 @@ class VrOverlayNode(RigNode):
             ),
         }
         if self._problem:
-            level, message = DiagnosticStatus.WARN, self._problem
+            level, message = WARN, self._problem
         elif last is None:
-            level, message = DiagnosticStatus.OK, 'no camera image yet'
+            level, message = OK, 'no camera image yet'
         else:
-            level = DiagnosticStatus.OK
+            level = OK
             message = (
                 f'mark error {last.error_px:.2f} px'
                 if last.error_px is not None
                 else f'marks seen {last.marks_seen}/{last.marks_total}: {last.reason}'
             )
         self._diagnostics_pub.publish(
-            diagnostics_msg(
+            diagnostic_array(
                 self.get_clock().now().to_msg(),
-                f'{self.get_name()}: VR overlay',
-                'notebook_vr',
-                level,
-                message,
-                values,
+                [
+                    diagnostic_status(
+                        status_name(self.get_name(), VR_OVERLAY_STATUS),
+                        'notebook_vr',
+                        level,
+                        message,
+                        values,
+                    )
+                ],
             )
         )
         self._problem = ''

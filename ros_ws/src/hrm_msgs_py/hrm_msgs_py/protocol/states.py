@@ -64,3 +64,9 @@ class TaskState(IntEnum):
     FAILED = 6
     STOPPED = 7
     ESTOPPED = 8
+
+
+FINAL_STATES = frozenset(
+    {TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED, TaskState.ESTOPPED}
+)
+"""The states a task ends in: the notebook holds the arm there, the console's run stops."""
