@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Literal
 
 from hrm_console.console_core import (
-    FINAL_STATES,
     NO_OBSTACLE_CLEARANCE_M,
     ConsoleError,
     ExitCode,
@@ -29,7 +28,7 @@ from hrm_console.console_core import (
     format_status,
     progress_bar,
 )
-from hrm_msgs_py.protocol.states import TaskState
+from hrm_msgs_py.protocol.states import FINAL_STATES, TaskState
 from hrm_msgs_py.protocol.udp import Payload, Status, Stop
 
 MOTION_THRESHOLD_RAD_S = 1e-5
