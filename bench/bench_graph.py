@@ -33,6 +33,9 @@ from typing import Any
 import yaml
 from bench_common import SCENARIO_DIR, markdown_table
 
+from hrm_msgs_py.diagnostics import GROUND_BUS_RT_STATUS, JOINT_BUS_STATUS, subject_of
+from hrm_msgs_py.mil1553 import Bus
+
 SUSTAINED_FRACTION = 0.9
 FACTORS = ('1', 'max')
 
@@ -80,17 +83,17 @@ def _utilization(summary: dict[str, Any]) -> str:
     """Measured joint-bus A/B and ground-bus A utilization, and the schedule's busiest frame."""
     values = summary.get('bus_utilization') or {}
 
-    def pick(name_end: str, key: str) -> str:
+    def pick(subject: str, key: str) -> str:
         for name, found in values.items():
-            if name.endswith(name_end) and key in found:
+            if subject_of(name) == subject and key in found:
                 return f'{100 * float(found[key]):.1f}%'
         return '-'
 
+    joint_a, joint_b = JOINT_BUS_STATUS[Bus.A], JOINT_BUS_STATUS[Bus.B]
     return (
-        f'joint A {pick("joint bus A", "utilization")} / B '
-        f'{pick("joint bus B", "utilization")} (schedule '
-        f'{pick("joint bus A", "schedule_busiest_minor_frame_utilization")}), ground A '
-        f'{pick("ground bus A (RT 10)", "utilization")}'
+        f'joint A {pick(joint_a, "utilization")} / B {pick(joint_b, "utilization")} (schedule '
+        f'{pick(joint_a, "schedule_busiest_minor_frame_utilization")}), ground A '
+        f'{pick(GROUND_BUS_RT_STATUS[Bus.A], "utilization")}'
     )
 
 

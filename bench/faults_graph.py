@@ -45,6 +45,7 @@ from hrm_bringup.rig_operator import Report, RigOperator
 from hrm_ground_inspection.recorder import bag_messages, mcap_is_complete, recover_bag
 from hrm_msgs_py.conversions import segments_from_msg, topic_qos
 from hrm_msgs_py.mil1553 import Bus
+from hrm_msgs_py.protocol.states import FINAL_STATES
 from hrm_msgs_py.topics import JOINT_BUS_TOPIC, JOINT_STATES_TOPIC, UDP_NOTEBOOK_TO_INSPECTION
 from hrm_planner.scenario import load_scenario
 
@@ -62,7 +63,8 @@ dropped as dead (seen: the ground inspection after 1 s)."""
 SPEED_TOLERANCE_REL = 0.05  # measured (encoder-quantized, resampled) speeds, as in the demo
 CC = 'central_controller'
 NOTEBOOK_SESSION = 'notebook_planner: task session'
-FINAL_STATES = ('SUCCEEDED', 'FAILED', 'STOPPED', 'ESTOPPED')
+FINAL_STATE_NAMES = frozenset(state.name for state in FINAL_STATES)
+"""The final states as the session's diagnostics spell them."""
 
 
 @dataclass(frozen=True)
@@ -308,7 +310,7 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
                     if 'operator_console' not in killed:
                         return console.poll() is not None
                     session = operator.latest(NOTEBOOK_SESSION)
-                    return session is not None and session.values.get('state') in FINAL_STATES
+                    return session is not None and session.values.get('state') in FINAL_STATE_NAMES
 
                 operator.wait_paused(300.0, f'{trial.name}: the first step', ended)
                 for index, step in enumerate(trial.steps):

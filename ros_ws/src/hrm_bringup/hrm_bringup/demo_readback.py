@@ -25,7 +25,7 @@ from hrm_msgs_py.conversions import segments_from_msg
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.joint_bus_watch import track_commands
 from hrm_msgs_py.mil1553 import Bus
-from hrm_msgs_py.protocol.states import TaskState
+from hrm_msgs_py.protocol.states import FINAL_STATES
 from hrm_msgs_py.protocol.udp import JointCommandSet, MessageType, Status
 from hrm_msgs_py.topics import (
     JOINT_BUS_TOPIC,
@@ -41,7 +41,6 @@ from hrm_planner.trajectory_check import CheckReport, check_trajectory
 
 JOINT_BUS_TOPIC_A = JOINT_BUS_TOPIC[Bus.A]
 JOINT_BUS_TOPICS = frozenset(JOINT_BUS_TOPIC.values())
-FINAL_STATES = {TaskState.SUCCEEDED, TaskState.FAILED, TaskState.STOPPED, TaskState.ESTOPPED}
 
 # Measured joint states are stamped with the joints' own sample times and each position is
 # interpolated between that joint's own samples to the frame's stamp, so finite differences

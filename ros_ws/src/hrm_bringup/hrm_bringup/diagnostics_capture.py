@@ -14,6 +14,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 
 from hrm_bringup.bringup import RunningGraph
 from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.diagnostics import (
+    JOINT_BUS_STATUS,
+    LOCKSTEP_CLOCK_STATUS,
+    RIG_STATUS,
+    subject_of,
+)
 from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC
 
 
@@ -35,8 +41,8 @@ def _number(text: str) -> float | None:
 
 
 FRAME_KEYS = ('frames', 'missed_frames', 'frame_overruns', 'no_responses')  # counters
-# the central controller's statuses of the joint bus it controls (names end with these)
-JOINT_BUS_STATUSES = (': rig', ': joint bus A', ': joint bus B')
+JOINT_BUS_SUBJECTS = frozenset({RIG_STATUS, *JOINT_BUS_STATUS.values()})
+"""The central controller's statuses of the joint bus it controls."""
 
 
 class DiagnosticsCollector:
@@ -60,7 +66,7 @@ class DiagnosticsCollector:
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         with self._lock:
             for status in msg.status:
-                if status.name.endswith(': lockstep clock'):
+                if subject_of(status.name) == LOCKSTEP_CLOCK_STATUS:
                     self.lockstep = {kv.key: kv.value for kv in status.values}
                 found = {
                     kv.key: _number(kv.value) for kv in status.values if 'utilization' in kv.key
@@ -70,7 +76,7 @@ class DiagnosticsCollector:
                     kept = self.values.setdefault(status.name, {})
                     for key, value in found.items():
                         kept[key] = max(value, kept.get(key, value))
-                if not status.name.endswith(JOINT_BUS_STATUSES):
+                if subject_of(status.name) not in JOINT_BUS_SUBJECTS:
                     continue
                 frames = {
                     kv.key: int(_number(kv.value) or 0)

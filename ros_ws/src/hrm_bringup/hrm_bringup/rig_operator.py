@@ -23,6 +23,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 
+from hrm_msgs_py.diagnostics import LOCKSTEP_CLOCK_STATUS, subject_of
 from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC
 
 _LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
@@ -114,7 +115,7 @@ class RigOperator:
         """The newest report of the lockstep clock."""
         for stamp in sorted(self.reports, reverse=True):
             for name, report in self.reports[stamp].items():
-                if name.endswith(': lockstep clock'):
+                if subject_of(name) == LOCKSTEP_CLOCK_STATUS:
                     return report
         return None
 
