@@ -1,7 +1,7 @@
-"""The console process against a notebook planner process (`ros2 run` of both, the notebook on
-wall time: no simulated clock needed for command answers): the answers and exit codes a user
-sees. Here, not in hrm_console/test, because hrm_planner's tests use the console node: a test
-dependency of hrm_console on hrm_planner would make a cycle."""
+"""The console process as a user runs it (`ros2 run`): refusing a bad key file, and against a
+notebook planner process (on wall time: no simulated clock needed for command answers), the
+answers and exit codes a user sees. Here, not in hrm_console/test, because hrm_planner's tests
+use the console node: a test dependency of hrm_console on hrm_planner would make a cycle."""
 
 from __future__ import annotations
 
@@ -39,6 +39,14 @@ def _console(key: Path, *argv: str, timeout_s: float = 60.0) -> subprocess.Compl
         text=True,
         timeout=timeout_s,
     )
+
+
+@pytest.mark.parametrize('mode, message', [(0o644, 'group/others'), (None, 'cannot stat')])
+def test_bad_key_file_exits_2(tmp_path, mode, message):
+    """A too-open or missing key file: a clear error and exit code 2, nothing sent."""
+    key = _key_file(tmp_path / 'k', mode) if mode is not None else tmp_path / 'missing'
+    result = _console(key, 'estop')
+    assert result.returncode == 2 and message in result.stderr
 
 
 @pytest.fixture(scope='module')

@@ -61,7 +61,6 @@ class RunFigures:
 @dataclass(frozen=True)
 class _RefusedHead:
     scenario: str
-    note: str  # a remark on the run; '' (kept: a key of summary.json)
     success: bool
     refused: str | None  # the rig's reason
     console: dict[str, Any]  # the console's summary and its process_exit_code
@@ -113,7 +112,6 @@ class BagFigures:
 @dataclass(frozen=True)
 class _DemoHead:
     scenario: str
-    note: str  # a remark on the run; '' (kept: a key of summary.json)
     success: bool
     console: dict[str, Any]  # the console's summary and its process_exit_code
     final_position_error_m: float
@@ -241,7 +239,6 @@ def refused_summary(scenario: Scenario, run: RunCapture, demo_wall_s: float) -> 
     """The summary of a task refused before any motion."""
     return RefusedSummary(
         scenario=scenario.name,
-        note='',
         success=False,
         refused=run.console.get('fault') or run.console.get('final_state'),
         console=_console(run),
@@ -313,7 +310,6 @@ def demo_summary(
     utilization = run.diagnostics.utilization
     return DemoSummary(
         scenario=scenario.name,
-        note='',
         success=bool(console.get('final_state') == 'SUCCEEDED' and report.ok),
         console=_console(run),
         final_position_error_m=report.final_position_error_m,

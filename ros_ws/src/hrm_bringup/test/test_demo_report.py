@@ -45,7 +45,6 @@ RUN_FIGURE_KEYS = [
 ]
 SUMMARY_KEYS = [  # summary.json of the demo before the typed summary, in its order
     'scenario',
-    'note',
     'success',
     'console',
     'final_position_error_m',
@@ -74,7 +73,6 @@ SUMMARY_KEYS = [  # summary.json of the demo before the typed summary, in its or
 ]
 REFUSED_KEYS = [
     'scenario',
-    'note',
     'success',
     'refused',
     'console',
@@ -179,7 +177,7 @@ def test_demo_summary_has_the_summary_json_keys_in_order(tmp_path: Path):
 def test_demo_summary_values(tmp_path: Path):
     """Each figure of a moved task, from the capture and the read-back."""
     s = demo_summary(SCENARIO, _capture(CONSOLE), _executed(tmp_path), 12.5)
-    assert s.success and s.note == '' and s.console['process_exit_code'] == 0
+    assert s.success and s.console['process_exit_code'] == 0
     assert s.final_position_error_mm == 0.5 and s.final_joint_error_rad == 0.001
     assert s.min_clearance_m == 0.03 and s.min_clearance_m_text == '0.0300 m'
     assert asdict(s.check) == {

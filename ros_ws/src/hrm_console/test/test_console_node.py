@@ -1,15 +1,12 @@
-"""Tests of hrm_console.console_node: the console process refusing a bad key file, and the
-console node in-process for its heartbeats. The console against a notebook process is
+"""Tests of hrm_console.console_node in-process: its heartbeats and how it counts their NAKs.
+The console as a process (a bad key file, against a notebook process) is
 tests/test_console_process.py."""
 
 from __future__ import annotations
 
-import os
 import secrets
-import subprocess
 import time
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 import rclpy
@@ -24,40 +21,6 @@ from hrm_msgs_py.node_main import make_executor
 from hrm_msgs_py.protocol.udp import Heartbeat, MessageType, Nak
 from hrm_msgs_py.topics import UDP_CONSOLE_TO_NOTEBOOK
 from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram
-
-
-def _key_file(path: Path, mode: int = 0o600) -> Path:
-    path.write_text(secrets.token_hex(32) + '\n')
-    path.chmod(mode)
-    return path
-
-
-def _console(key: Path, *argv: str, timeout_s: float = 60.0) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [
-            'ros2',
-            'run',
-            'hrm_console',
-            'console',
-            '--key-file',
-            str(key),
-            '--timeout',
-            '20',
-            *argv,
-        ],
-        env=os.environ.copy(),
-        capture_output=True,
-        text=True,
-        timeout=timeout_s,
-    )
-
-
-@pytest.mark.parametrize('mode, message', [(0o644, 'group/others'), (None, 'cannot stat')])
-def test_bad_key_file_exits_2(tmp_path, mode, message):
-    """A too-open or missing key file: a clear error and exit code 2, nothing sent."""
-    key = _key_file(tmp_path / 'k', mode) if mode is not None else tmp_path / 'missing'
-    result = _console(key, 'estop')
-    assert result.returncode == 2 and message in result.stderr
 
 
 @pytest.fixture
