@@ -18,19 +18,24 @@ case $- in *u*) _hrm_nounset=1; set +u ;; *) _hrm_nounset= ;; esac
 source "$_hrm_root/ros_ws/install/local_setup.bash"
 [ -n "$_hrm_nounset" ] && set -u
 unset _hrm_nounset
-export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-# The discovery range limits whom a node announces itself to, not where it listens: Fast DDS's
-# built-in UDPv4 transport binds every receiving socket to 0.0.0.0. On LOCALHOST a profile
-# (shared memory + UDPv4 whitelisted to 127.0.0.1) binds them to loopback, unless a profile file
+# DDS discovery stays on this machine unless you widen it. The one-host settings are a Fast DDS
+# profile (hrm_bringup config/fastdds_localhost.xml: discovery and every socket on loopback, UDPv4
+# only) with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT, which leaves the transports to the
+# profile: the LOCALHOST range makes rmw_fastrtps add shared memory, whose port allocation fails
+# under load (hrm_bringup/hosts.py localhost_dds_environment sets the same for tests and benches). LOCALHOST (the default) gets them unless a profile file
 # of your own is set (FASTRTPS_/FASTDDS_DEFAULT_PROFILES_FILE; Jazzy's Fast DDS 2.14 reads the
-# first). SUBNET (or any other range) gets no profile; the split rig sets its own (hosts.py).
+# first); SUBNET or any other range gets no profile; the split rig sets its own (hosts.py).
 _hrm_profile="$_hrm_root/ros_ws/install/hrm_bringup/share/hrm_bringup/config/fastdds_localhost.xml"
 if [ "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" = "$_hrm_profile" ]; then
   unset FASTRTPS_DEFAULT_PROFILES_FILE  # ours from an earlier `source env.sh`: decide again
+  if [ "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" = SYSTEM_DEFAULT ]; then
+    export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+  fi
 fi
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 if [ "$ROS_AUTOMATIC_DISCOVERY_RANGE" = LOCALHOST ] && [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ] \
     && [ -z "${FASTDDS_DEFAULT_PROFILES_FILE:-}" ]; then
-  export FASTRTPS_DEFAULT_PROFILES_FILE="$_hrm_profile"
+  export FASTRTPS_DEFAULT_PROFILES_FILE="$_hrm_profile" ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
 fi
 unset _hrm_profile
 export HRM_ROOT="$_hrm_root"

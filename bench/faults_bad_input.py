@@ -61,6 +61,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter, get_parameter_value
 
 from hrm_bringup.domains import claim_domain_id
+from hrm_bringup.hosts import LOCALHOST_PROFILE, localhost_dds_environment, profile_file
 from hrm_bringup.sim_clock_node import SimClockNode
 from hrm_console.console_node import OperatorConsoleNode
 from hrm_ground_inspection.ground_inspection_node import GroundInspectionNode
@@ -727,7 +728,7 @@ def process_environment(domain_id: int) -> dict[str, str]:
     return {
         **os.environ,
         'ROS_DOMAIN_ID': str(domain_id),
-        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+        **localhost_dds_environment(profile_file(LOCALHOST_PROFILE)),
     }
 
 

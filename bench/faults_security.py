@@ -19,8 +19,8 @@ Why each part is measured the way it is:
   inspection expose on an operator's machine: measured on temp files and on the two nodes
   started the way the bring-up starts them (`ros2 run`), on a private ROS_DOMAIN_ID, with the
   DDS settings of `source env.sh` (the row names them). With them every receiving UDP socket
-  binds 127.0.0.1: env.sh's Fast DDS profile (hrm_bringup config/fastdds_localhost.xml: shared
-  memory + UDPv4 whitelisted to 127.0.0.1). Without it (a profile file of the user's, or no
+  binds 127.0.0.1: env.sh's Fast DDS profile (hrm_bringup config/fastdds_localhost.xml: UDPv4
+  alone, whitelisted to 127.0.0.1). Without it (a profile file of the user's, or no
   env.sh) Fast DDS binds them to 0.0.0.0 and the UDP row does not hold. Sockets no thread reads
   (Fast DDS also opens two of those per node, on 0.0.0.0 and on eth0's address) are listed as
   send-only: a datagram sent to one stays in its queue.
@@ -56,6 +56,7 @@ import yaml
 from fault_rows import FaultRow, fault_table
 
 from hrm_bringup.graph import GraphOptions, graph_children
+from hrm_bringup.hosts import LOCALHOST_PROFILE, localhost_dds_environment, profile_file
 from hrm_bringup.process_group import ChildSpec, ProcessGroup
 from hrm_ground_inspection.cdr_canonical import canonical_cdr
 from hrm_ground_inspection.relay import GroundInspectionRelay, RelayConfig, RelayStep
@@ -1915,7 +1916,7 @@ def measure_nodes(ready_timeout_s: float = NODE_READY_TIMEOUT_S) -> NodeMeasurem
             **os.environ,
             'ROS_DOMAIN_ID': str(domain_id),
             'ROS_LOG_DIR': str(ros_log_dir),
-            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+            **localhost_dds_environment(profile_file(LOCALHOST_PROFILE)),
             'HRM_KEY_FILE': str(key_file),
             'PYTHONUNBUFFERED': '1',
         }
@@ -2011,9 +2012,9 @@ def node_rows(m: NodeMeasurement) -> list[FaultRow]:
         holds=not open_udp,
         note=(
             f'{len(open_udp)} receiving sockets bound to 0.0.0.0: RTPS from any host that '
-            'reaches this one is read (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST limits whom '
-            "a participant announces itself to, not where it listens); env.sh's profile "
-            'fastdds_localhost.xml (UDPv4 whitelisted to 127.0.0.1) binds them to loopback'
+            'reaches this one is read (a discovery range limits whom a participant announces '
+            "itself to, not where it listens); env.sh's profile fastdds_localhost.xml (UDPv4 "
+            'whitelisted to 127.0.0.1) binds them to loopback'
             if open_udp
             else ''
         ),

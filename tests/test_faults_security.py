@@ -170,7 +170,7 @@ def test_no_tcp_socket_listens_beyond_loopback(fs: ModuleType, nodes):
 
 def test_every_receiving_udp_socket_binds_loopback(fs: ModuleType, nodes):
     """Every UDP socket the nodes read binds loopback (env.sh's fastdds_localhost.xml profile:
-    shared memory + UDPv4 whitelisted to 127.0.0.1), each node reads some, and the UDP row
+    UDPv4 alone, whitelisted to 127.0.0.1), each node reads some, and the UDP row
     holds."""
     receiving = [s for s in nodes.udp if s.receives]
     assert {s.node for s in receiving} == set(fs.NODES)

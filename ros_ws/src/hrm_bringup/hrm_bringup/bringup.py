@@ -43,6 +43,7 @@ from hrm_bringup.hosts import (
     HOST_MODES,
     SplitNetwork,
     dds_environment,
+    profile_file,
     remove_stale,
 )
 from hrm_bringup.process_group import BringupError, ChildExit, ChildSpec, ProcessGroup
@@ -150,9 +151,7 @@ class RunningGraph:
         children = self.children
         if self.network is not None:
             self.network.create()
-            environment = dds_environment(
-                share_directory('hrm_bringup') / 'config' / HEARTBEAT_PROFILE
-            )
+            environment = dds_environment(profile_file(HEARTBEAT_PROFILE))
             os.environ.update(environment)  # the watcher and what this process starts later
             self.group.env.update(environment)
             self.network.enter('desk')

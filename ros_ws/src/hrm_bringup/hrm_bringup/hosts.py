@@ -39,6 +39,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from ament_index_python.packages import get_package_share_directory
+
 from hrm_bringup.process_group import BringupError
 
 SUBNET_PREFIX_LEN = 24
@@ -46,6 +48,7 @@ CLONE_NEWNET = 0x40000000
 NETNS_DIR = Path('/run/netns')
 LINK_DEVICE = 'eth0'
 HEARTBEAT_PROFILE = 'fastdds_split.xml'
+LOCALHOST_PROFILE = 'fastdds_localhost.xml'
 _NAME = re.compile(r'^hrm(\d+)-(switch|desk|inspection|rig)$')
 _NFT_TABLE = 'hrm_link'
 
@@ -95,6 +98,22 @@ def host_of(node: str) -> Host:
         if host.runs(node):
             return host
     raise BringupError(f'no host of the split rig runs node {node!r}')
+
+
+def profile_file(name: str) -> Path:
+    """An installed Fast DDS profile of hrm_bringup (its config/ folder)."""
+    return Path(get_package_share_directory('hrm_bringup')) / 'config' / name
+
+
+def localhost_dds_environment(profile_file: Path) -> dict[str, str]:
+    """The DDS settings of a one-host run (env.sh sets the same): discovery and data on
+    loopback over UDPv4 alone, all from the profile (LOCALHOST_PROFILE). The range is
+    SYSTEM_DEFAULT, not LOCALHOST: with LOCALHOST rmw_fastrtps adds shared memory to the
+    transports, whose port allocation fails under load (see the profile's comment)."""
+    return {
+        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SYSTEM_DEFAULT',
+        'FASTRTPS_DEFAULT_PROFILES_FILE': str(profile_file),
+    }
 
 
 def dds_environment(profile_file: Path) -> dict[str, str]:

@@ -8,11 +8,14 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 
-from ament_index_python.packages import get_package_share_directory
-
-from hrm_bringup.hosts import HEARTBEAT_PROFILE, HOSTS, dds_environment, running_namespace
+from hrm_bringup.hosts import (
+    HEARTBEAT_PROFILE,
+    HOSTS,
+    dds_environment,
+    profile_file,
+    running_namespace,
+)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -29,8 +32,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
-    profile = Path(get_package_share_directory('hrm_bringup')) / 'config' / HEARTBEAT_PROFILE
-    os.environ.update(dds_environment(profile))
+    os.environ.update(dds_environment(profile_file(HEARTBEAT_PROFILE)))
     os.execvp('ip', ['ip', 'netns', 'exec', namespace, *args[1:]])
     return 1  # not reached: exec replaced this process
 

@@ -60,19 +60,28 @@ def test_joint_controller_process_answers_its_polls_on_bus_b_only_for_its_addres
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
         executor.add_node(node)
         deadline = time.monotonic() + 30.0
-        while node.count_subscribers(topic) < 2 and time.monotonic() < deadline:
+        while (
+            time.monotonic() < deadline
+            and min(node.count_subscribers(topic), node.count_publishers(topic)) < 2
+        ):
             executor.spin_once(timeout_sec=0.1)
-        pub.publish(segment_to_msg(bc_segment(joint_telemetry_word(4))))
-        pub.publish(segment_to_msg(bc_segment(joint_telemetry_word(3))))
+        # The process may match the probe's reader a little after the probe matched its
+        # reader: poll both addresses until an answer comes back, then listen a while longer.
+        polls_of_rt3 = 0
         while time.monotonic() < deadline and not [a for a in answers if a.source == 'rt']:
-            executor.spin_once(timeout_sec=0.1)
+            pub.publish(segment_to_msg(bc_segment(joint_telemetry_word(4))))
+            pub.publish(segment_to_msg(bc_segment(joint_telemetry_word(3))))
+            polls_of_rt3 += 1
+            end = time.monotonic() + 0.5
+            while time.monotonic() < end and not [a for a in answers if a.source == 'rt']:
+                executor.spin_once(timeout_sec=0.05)
         end = time.monotonic() + 1.0
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.1)
         rt_answers = [a for a in answers if a.source == 'rt']
-        assert len(rt_answers) == 1
+        assert 1 <= len(rt_answers) <= polls_of_rt3
+        assert {decode_rt_segment(a, 6, 3).status for a in rt_answers} == {StatusWord(3)}
         content = decode_rt_segment(rt_answers[0], 6, 3)
-        assert content.status == StatusWord(3)
         assert abs(JointTelemetry.from_words(content.data).position_rad - 0.5) <= 2.0**-20
     finally:
         node.destroy_node()

@@ -15,9 +15,9 @@ The next instant is the earliest wake-up any participant asked for (HLA's time-a
 and grant; PX4 SITL and Gazebo lockstep), so simulated time jumps over idle stretches and the
 run's result never depends on how fast the host is. A participant that reports nothing for
 `grace_s` of wall time while the graph waits on it (dead or hung) is dropped, reported, and the
-graph goes on without it; it may have sent a few messages its last report did not count, so
-once a participant was dropped, a surplus (more processed than published) that lasts `grace_s`
-is absorbed.
+graph goes on without it (wall time in which the coordinator itself did not run does not count);
+it may have sent a few messages its last report did not count, so once a participant was
+dropped, a surplus (more processed than published) that lasts `grace_s` is absorbed.
 
 Participants join at a quiescent point: they are *admitted* after the instant the coordinator
 last granted (`after_ns`), count only messages stamped later, and are waited for only once they
@@ -166,6 +166,7 @@ class LockstepCoordinator:
         self._totals: dict[str, int] = {}  # published per topic, every member ever admitted
         self._surplus_since_wall_s: float | None = None
         self._blocked_since_wall_s: float | None = None
+        self._last_check_wall_s: float | None = None
 
     # ---- inputs ------------------------------------------------------------------------------
 
@@ -298,7 +299,17 @@ class LockstepCoordinator:
 
     def check_grace(self, wall_s: float) -> list[Dropped]:
         """Drop members silent for grace_s while the graph waits; once one was dropped, absorb
-        a surplus that lasts grace_s. Returns who was dropped now."""
+        a surplus that lasts grace_s. Returns who was dropped now.
+
+        Silence counts only while the coordinator watched: after a gap of more than grace_s / 2
+        between two checks (its own process was not scheduled, on a loaded host) the reports
+        sent meanwhile are still queued to it, so every member's silence starts again."""
+        last, self._last_check_wall_s = self._last_check_wall_s, wall_s
+        if last is not None and wall_s - last > self.grace_s / 2:
+            for member in self.members.values():
+                member.heard_wall_s = max(member.heard_wall_s, wall_s)
+            self._surplus_since_wall_s = None
+            return []
         if self._blocked_since_wall_s is None:
             return []
         dropped = []

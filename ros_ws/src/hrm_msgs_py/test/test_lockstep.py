@@ -170,6 +170,7 @@ def test_dead_participant_is_dropped_after_the_grace_period_and_its_surplus_abso
     assert core.next_grant(None, 0.0) is None
     assert core.check_grace(0.5) == []  # within grace: a is alive, dead not yet
     core.on_report(a.report(instant=0, wake=50), 0.9)
+    assert core.check_grace(0.9) == []
     dropped = core.check_grace(1.1)
     assert [d.name for d in dropped] == ['dead'] and 'silent' in dropped[0].reason
     assert core.next_grant(None, 1.1) == 50
@@ -179,10 +180,31 @@ def test_dead_participant_is_dropped_after_the_grace_period_and_its_surplus_abso
     core.on_report(a.report(instant=50, wake=100), 1.2)
     assert core.next_grant(None, 1.2) is None
     core.check_grace(1.3)
+    core.check_grace(1.7)
     core.on_report(a.report(instant=50, wake=100), 2.1)  # a's heartbeat: alive
+    assert core.check_grace(2.1) == []
     assert core.check_grace(2.2) == [] and core.next_grant(None, 2.2) is None  # not yet
     core.check_grace(2.4)
     assert core.next_grant(None, 2.4) == 100
+
+
+def test_a_stall_of_the_coordinator_itself_drops_nobody():
+    """The clock's own process not scheduled for 3 grace periods: the members' reports of that
+    time are still queued to it, so the first check after the stall drops nobody; a member that
+    then stays silent while the clock watches is dropped a grace period later."""
+    a, b = Participant('a'), Participant('b')
+    core = started(a, b, wakes={'a': 0, 'b': 0})
+    core.granted(0)
+    core.on_report(a.report(instant=0, wake=50), 0.0)
+    assert core.next_grant(None, 0.0) is None  # waits on b
+    assert core.check_grace(0.0) == []
+    assert core.check_grace(3.0) == []  # 3 s since the last check: the clock was not running
+    core.on_report(a.report(instant=0, wake=50), 3.05)  # the queued heartbeats arrive
+    for wall_s in (3.3, 3.6, 3.9):
+        core.on_report(a.report(instant=0, wake=50), wall_s)
+        assert core.check_grace(wall_s) == []
+    dropped = core.check_grace(4.1)
+    assert [d.name for d in dropped] == ['b'] and 'silent for 1.1 s' in dropped[0].reason
 
 
 def test_restart_under_the_same_name_replaces_the_old_incarnation():
