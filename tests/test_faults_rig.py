@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import pytest
 
+from hrm_msgs_py.diagnostics import LOCKSTEP_CLOCK_STATUS
+
 
 @pytest.fixture(scope='module')
 def cases(bench_module):
@@ -44,8 +46,11 @@ def test_word_errors_are_counted_and_retried_on_the_other_bus(cases, graph, tmp_
     """Parity errors on bus A, then sync errors on bus B, in joint 4's answers: each kind is
     counted on its bus, every failed transfer retried on the other, and the task goes on."""
     run, rows = _rows(cases, graph, 'word_errors_parity_a_sync_b', tmp_path)
+    clock = run.status(f'sim_clock: {LOCKSTEP_CLOCK_STATUS}')
     assert [r.holds for r in rows] == [True, True], [
-        (r.fault, r.diagnostics, r.reaction, r.note) for r in rows
+        *((r.fault, r.diagnostics, r.reaction, r.note) for r in rows),
+        run.setpoints,
+        clock.values if clock else 'no clock report',
     ]
     a_after = run.status('central_controller: joint bus A', 11.0).values
     b_after = run.status('central_controller: joint bus B', 12.0).values

@@ -240,7 +240,11 @@ def two_demos(tmp_path_factory, bench_module) -> list[Path]:
         text=True,
         timeout=400,
     )
-    assert result.returncode == 0, result.stdout + result.stderr
+    task_logs = ''.join(
+        f'\n--- {log.name} (end):\n' + log.read_text(errors='replace')[-1500:]
+        for log in sorted((tmp / 'out').glob('task_*.log'))
+    )
+    assert result.returncode == 0, result.stdout + result.stderr + task_logs
     return [tmp / 'out' / 'task_000', tmp / 'out' / 'task_001']
 
 
