@@ -14,6 +14,7 @@ import dataclasses
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import time
@@ -267,6 +268,9 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
     scenario = load_scenario(trial.scenario)
     out_dir.mkdir(parents=True, exist_ok=True)
     bag_dir, summary_path = out_dir / 'bag', out_dir / 'console_summary.json'
+    if bag_dir.exists():  # an earlier run's: the recorder refuses to write over a bag
+        shutil.rmtree(bag_dir)
+    summary_path.unlink(missing_ok=True)
     options = GraphOptions(
         real_time_factor=0.0,
         bag_path=str(bag_dir),

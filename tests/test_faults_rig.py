@@ -30,8 +30,13 @@ def test_silent_joint_is_offline_within_two_frames_and_the_arm_is_held(cases, gr
     """Joint 4 stops answering mid-motion: offline within 2 frames, FAULT, every joint at rest
     within the hold bound, no foreign set-point, no speed over the limit; the notebook finds
     the paper target out of reach of joints 3 and 5 with joint 4 locked and stops the task
-    (the rig keeps its FAULT)."""
+    (the rig keeps its FAULT). The trial's folder holds an earlier run's bag, as on a second
+    `make faults`: the trial replaces it."""
+    stale = tmp_path / 'joint_no_response' / 'bag'
+    stale.mkdir(parents=True)
+    (stale / 'stale_0.mcap').write_bytes(b'an earlier run')
     run, (row,) = _rows(cases, graph, 'joint_no_response', tmp_path)
+    assert not (stale / 'stale_0.mcap').exists()
     assert row.holds, row
     assert 0 <= float(row.detection_frames) <= 2
     assert run.console['final_state'] == 'STOPPED' and run.setpoints.foreign == 0
