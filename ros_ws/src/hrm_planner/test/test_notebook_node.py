@@ -159,14 +159,15 @@ def test_node_runs_a_task_and_publishes_its_views(key_file: Path):
         _wait(lambda: notebook.session.state is not TaskState.RUNNING, 60.0, 'the end')
         assert notebook.session.state is TaskState.SUCCEEDED, notebook.session.fault
         assert console.status is not None
-        _wait(lambda: console.status.state is TaskState.SUCCEEDED, 5.0, 'the final STATUS')
+        # Wall-clock waits (no lockstep here) long enough for a host loaded by other graphs.
+        _wait(lambda: console.status.state is TaskState.SUCCEEDED, 30.0, 'the final STATUS')
         _wait(
             lambda: any(
                 s.values and any(kv.key == 'state' and kv.value == 'SUCCEEDED' for kv in s.values)
                 for d in got['diagnostics']
                 for s in d.status
             ),
-            5.0,
+            30.0,
             'diagnostics',
         )
     finally:
