@@ -223,6 +223,15 @@ def test_status_word_round_trip(status):
     assert StatusWord.from_bits(status.to_bits()) == status
 
 
+@pytest.mark.parametrize('decode', [CommandWord.from_bits, StatusWord.from_bits])
+@pytest.mark.parametrize('bits', [-5, -1, 0x10000, 1 << 40, True, 1.0, '0x2C01', None])
+def test_bits_that_are_not_16_data_bits_are_a_bad_word(decode, bits):
+    """A decoder fed anything but an int in 0..0xFFFF raises the link's WordFormatError (the
+    fault campaign's fuzz found -5 and -7 raising EncodeRangeError, a usage error)."""
+    with pytest.raises(WordFormatError):
+        decode(bits)
+
+
 @given(st.integers(0, 30), st.integers(1, 7))
 def test_status_word_reserved_bits_refused(address, reserved):
     """A status word with any of the reserved bits 7-5 set is a WordFormatError."""

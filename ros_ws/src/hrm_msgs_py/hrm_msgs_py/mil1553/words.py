@@ -152,6 +152,13 @@ def decode_wire_word(raw: int) -> tuple[SyncType, int]:
     return (SyncType.COMMAND_STATUS if first else SyncType.DATA), value16
 
 
+def _check_data_bits(value16: object) -> None:
+    """Bits taken off the link that are not 16 data bits are a bad word (a LinkError, as
+    decode_wire_word's), not a usage error: a decoder raises only the link's errors."""
+    if isinstance(value16, bool) or not isinstance(value16, int) or not 0 <= value16 <= WORD_MASK:
+        raise WordFormatError(value16, 'data bits are an int in 0..0xFFFF')
+
+
 def data_word(value16: int) -> int:
     """Wire word of one data word (data sync)."""
     return encode_wire_word(SyncType.DATA, value16)
@@ -233,7 +240,7 @@ class CommandWord:
     @classmethod
     def from_bits(cls, value16: int) -> CommandWord:
         """Command word from its 16 data bits (word count 0 means 32)."""
-        check_int('value16', value16, 0, WORD_MASK)
+        _check_data_bits(value16)
         rt_address, transmit = value16 >> 11, bool((value16 >> 10) & 1)
         subaddress, low = (value16 >> 5) & 0x1F, value16 & 0x1F
         if subaddress in MODE_SUBADDRESSES:
@@ -296,7 +303,7 @@ class StatusWord:
     @classmethod
     def from_bits(cls, value16: int) -> StatusWord:
         """Status word from its 16 data bits; reserved bits 7-5 set raise WordFormatError."""
-        check_int('value16', value16, 0, WORD_MASK)
+        _check_data_bits(value16)
         if value16 & cls._RESERVED_MASK:
             raise WordFormatError(value16, 'status word reserved bits 7-5 set')
         if value16 >> 11 == BROADCAST_ADDRESS:
