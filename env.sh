@@ -22,9 +22,10 @@ unset _hrm_nounset
 # profile (hrm_bringup config/fastdds_localhost.xml: discovery and every socket on loopback, UDPv4
 # only) with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT, which leaves the transports to the
 # profile: the LOCALHOST range makes rmw_fastrtps add shared memory, whose port allocation fails
-# under load (hrm_bringup/hosts.py localhost_dds_environment sets the same for tests and benches). LOCALHOST (the default) gets them unless a profile file
-# of your own is set (FASTRTPS_/FASTDDS_DEFAULT_PROFILES_FILE; Jazzy's Fast DDS 2.14 reads the
-# first); SUBNET or any other range gets no profile; the split rig sets its own (hosts.py).
+# under load (hrm_bringup/hosts.py localhost_dds_environment sets the same for tests and
+# benches). LOCALHOST (the default) gets them unless a profile file of your own is set
+# (FASTRTPS_/FASTDDS_DEFAULT_PROFILES_FILE; Jazzy's Fast DDS 2.14 reads the first); SUBNET or
+# any other range gets no profile; the split rig sets its own (hosts.py).
 _hrm_profile="$_hrm_root/ros_ws/install/hrm_bringup/share/hrm_bringup/config/fastdds_localhost.xml"
 if [ "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" = "$_hrm_profile" ]; then
   unset FASTRTPS_DEFAULT_PROFILES_FILE  # ours from an earlier `source env.sh`: decide again
