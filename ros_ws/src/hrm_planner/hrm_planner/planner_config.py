@@ -35,7 +35,7 @@ class PlannerConfig:
     # joint-space line (0.0); runner.choose_reference takes the shortest one that succeeds
     # within max_time_ratio times the lower bound.
     blend_candidates: tuple[float, ...] = (1.0, 0.5)
-    plan_clearance_fraction: float = 0.6  # searched paths keep this fraction of the threshold
+    plan_clearance_fraction: float = 0.5  # searched paths keep this fraction of the threshold
     moving_time_window_s: float = 2.0  # moving obstacles: checked this long around the
     moving_time_window_fraction: float = 0.15  # planned passing time (+ this fraction of it)
     corner_fraction: float = 0.04  # corners of joint polylines are rounded over this much of sigma

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hrm_planner.distance_index import PreselectedDistanceIndex
-from hrm_planner.joint_space_search import search_joint_path
+from hrm_planner.joint_space_search import search_joint_paths
 from hrm_planner.kinematics import ArmKinematics
 from hrm_planner.obstacles import Obstacle
 from hrm_planner.path_timing import (
@@ -137,7 +137,9 @@ def _searched_candidate(
     config: PlannerConfig,
     obstacles: list[Obstacle],
 ) -> Iterator[Reference]:
-    """A reference around the obstacles from the joint-space search (none when it finds none)."""
+    """References around the obstacles from the joint-space search, one per path it found,
+    quickest first (none when it finds none): a path that the closed loop cannot follow (the
+    escape term stalls it near an obstacle) leaves the next one to try."""
     cfg, s, k = config, scenario, kinematics
     index = PreselectedDistanceIndex(s.robot.segment_radius_m, obstacles, s.safety_threshold_m)
     margin_m = cfg.plan_clearance_fraction * s.safety_threshold_m
@@ -158,14 +160,16 @@ def _searched_candidate(
             for t in (t_plan - window_s, t_plan, t_plan + window_s)
         )
 
-    vertices = search_joint_path(
+    paths = search_joint_paths(
         np.array(s.q_initial_rad, dtype=float),
         np.array(s.q_target_rad, dtype=float),
         s.moving_mask,
         s.joint_limits_rad,
         s.max_joint_speed_rad_s,
         clear,
+        time_varying=moving,
     )
-    if vertices is not None and len(vertices) > 2:
-        label = f'joint search ({len(vertices) - 2} via points)'
-        yield joint_polyline_reference(k, s, cfg, vertices, label)
+    for rank, vertices in enumerate(paths, 1):
+        if len(vertices) > 2:
+            label = f'joint search {rank} ({len(vertices) - 2} via points)'
+            yield joint_polyline_reference(k, s, cfg, vertices, label)

@@ -44,6 +44,7 @@ class RunRecord:
     planning_cpu_s: float = math.nan  # process CPU of the reference selection (see run_scenario)
     response_cpu_s: float = math.nan  # process CPU from the task to its first command
     final_position_error_m: float = math.nan
+    cut_short: bool = False  # still running when a deadline before the time limit ended it
     lower_bound_s: float = math.nan
     tool_path_m: list[list[float]] = field(default_factory=list)
     candidates: list[CandidateOutcome] = field(default_factory=list)
@@ -157,6 +158,8 @@ def simulate(
         if out.status is not PlanStatus.RUNNING or k == steps:
             if out.status is not PlanStatus.RUNNING:
                 status, reason = out.status, out.reason
+            else:
+                record.cut_short = end_s < scenario.time_limit_s
             break
         q = q + out.qdot_rad_s * dt
     record.success = status is PlanStatus.REACHED
@@ -178,7 +181,8 @@ def choose_reference(
 
     Candidates come in order of preference (reference.candidate_references); the first run that
     reaches the target within max_time_ratio x the lower bound is taken; else the fastest run that
-    reaches it; else the run that ends closest to the target without collision.
+    reaches it; else, without collision, a run the deadline cut short before one that stopped
+    (it may still get there in the time the scenario allows), closest to the goal first.
     """
     refusal = admission.refusal(scenario)
     if refusal is not None:
@@ -205,10 +209,22 @@ def choose_reference(
     elif reached:
         best = min(reached, key=lambda r: r[1].duration_s)
     else:
-        best = min(runs, key=lambda r: (r[1].min_h_dmin_m < 0.0, r[2].final_position_error_m))
+        best = min(
+            runs, key=lambda r: (r[1].min_h_dmin_m < 0.0, not r[2].cut_short, _shortfall(r[2]))
+        )
         if deadline_s < scenario.time_limit_s:  # give the pick all the time the scenario allows
             best = (best[0], best[1], simulate(scenario, config, best[0], progress))
     return best[0], None, [r[1] for r in runs], best[2]
+
+
+def _shortfall(record: RunRecord) -> float:
+    """How far a run ended from the goal, in tolerances (tool position or joints, the larger)."""
+    s = record.scenario
+    joint_error_rad = float(np.max(np.abs(np.array(record.q_rad[-1]) - s.q_target_rad)))
+    return max(
+        record.final_position_error_m / s.goal_tolerance_m,
+        joint_error_rad / s.goal_joint_tolerance_rad,
+    )
 
 
 @dataclass(frozen=True)

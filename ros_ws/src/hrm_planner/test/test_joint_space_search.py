@@ -5,8 +5,9 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+import pytest
 
-from hrm_planner.joint_space_search import SearchSettings, search_joint_path
+from hrm_planner.joint_space_search import SearchSettings, _bisection_order, search_joint_paths
 
 ACTIVE = np.array([True, True, False, False, False, False, False])
 LIMITS = np.tile([-2.0, 2.0], (7, 1))
@@ -17,30 +18,46 @@ def _wall_with_gap(q: np.ndarray, _t: float) -> bool:
     return not (abs(q[0]) < 0.1 and abs(q[1]) < 1.5 and not 1.0 < q[1] < 1.4)
 
 
-def _segment_clear(a: np.ndarray, b: np.ndarray, clear, step: float = 0.005) -> bool:
+CHECK_STEP_RAD = 0.005
+
+
+def _wall_eroded(q: np.ndarray, _t: float) -> bool:
+    """The wall of `_wall_with_gap` less one check step on every face: the search checks edges
+    at points at most a check step apart, so no point of a path can be deeper in the wall."""
+    e = CHECK_STEP_RAD
+    return not (abs(q[0]) < 0.1 - e and abs(q[1]) < 1.5 - e and not 1.0 - e < q[1] < 1.4 + e)
+
+
+def _segment_clear(a: np.ndarray, b: np.ndarray, clear, step: float = 0.0005) -> bool:
     n = int(np.ceil(np.max(np.abs(b - a)) / step)) + 1
     return all(clear(a + f * (b - a), 0.0) for f in np.linspace(0, 1, n))
 
 
-def test_finds_the_gap_and_every_segment_is_clear() -> None:
+@pytest.mark.parametrize('time_varying', [True, False], ids=['forward RRT', 'RRT-Connect'])
+def test_finds_the_gap_and_every_segment_is_clear(time_varying: bool) -> None:
     """From q1 = -1 to q1 = 1 through the gap; start and goal kept exactly."""
     start, goal = np.zeros(7), np.zeros(7)
     start[0], goal[0] = -1.0, 1.0
-    settings = SearchSettings(check_step_rad=0.005)
-    path = search_joint_path(start, goal, ACTIVE, LIMITS, 1.0, _wall_with_gap, settings)
-    assert path is not None
-    np.testing.assert_array_equal(path[0], start)
-    np.testing.assert_array_equal(path[-1], goal)
-    assert all(_segment_clear(a, b, _wall_with_gap) for a, b in itertools.pairwise(path))
-    assert np.all(path[:, 2:] == 0.0)  # locked joints never move
+    settings = SearchSettings(check_step_rad=CHECK_STEP_RAD)
+    paths = search_joint_paths(
+        start, goal, ACTIVE, LIMITS, 1.0, _wall_with_gap, settings, time_varying
+    )
+    assert 1 <= len(paths) <= settings.attempts
+    durations_s = [float(np.sum(np.max(np.abs(np.diff(p, axis=0)), axis=1))) for p in paths]
+    assert durations_s == sorted(durations_s)  # quickest first (1 rad/s)
+    for path in paths:
+        np.testing.assert_array_equal(path[0], start)
+        np.testing.assert_array_equal(path[-1], goal)
+        assert all(_segment_clear(a, b, _wall_eroded) for a, b in itertools.pairwise(path))
+        assert np.all(path[:, 2:] == 0.0)  # locked joints never move
 
 
 def test_direct_line_when_nothing_in_the_way() -> None:
     """No obstacle: the two end points only."""
-    path = search_joint_path(
+    paths = search_joint_paths(
         np.zeros(7), np.full(7, 0.0) + np.eye(7)[0], ACTIVE, LIMITS, 1.0, lambda q, t: True
     )
-    assert path is not None and len(path) == 2
+    assert len(paths) == 1 and len(paths[0]) == 2
 
 
 def test_none_when_walled_in() -> None:
@@ -51,8 +68,9 @@ def test_none_when_walled_in() -> None:
     def wall(q: np.ndarray, _t: float) -> bool:
         return abs(q[0]) >= 0.1
 
-    settings = SearchSettings(max_nodes=300, attempts=1)
-    assert search_joint_path(start, goal, ACTIVE, LIMITS, 1.0, wall, settings) is None
+    settings = SearchSettings(max_nodes=300, max_extensions=300, attempts=1)
+    assert search_joint_paths(start, goal, ACTIVE, LIMITS, 1.0, wall, settings) == []
+    assert search_joint_paths(start, goal, ACTIVE, LIMITS, 1.0, wall, settings, False) == []
 
 
 def test_moving_obstacle_checked_at_arrival_time() -> None:
@@ -65,6 +83,26 @@ def test_moving_obstacle_checked_at_arrival_time() -> None:
         calls.append(t)
         return t < 5.0 or abs(q[0]) >= 0.1
 
-    path = search_joint_path(start, goal, ACTIVE, LIMITS, 1.0, late_wall)
-    assert path is not None and len(path) == 2
+    paths = search_joint_paths(start, goal, ACTIVE, LIMITS, 1.0, late_wall)
+    assert len(paths) == 1 and len(paths[0]) == 2
     assert max(calls) <= 2.0 + 1e-9  # the straight path takes 2 s at 1 rad/s
+
+
+def test_edges_are_checked_far_end_first_then_by_halving() -> None:
+    """Every check point of an edge once, the far end first, then the midpoint: a blocked edge
+    is refused after a check or two."""
+    assert _bisection_order(8) == (8, 4, 2, 6, 1, 3, 5, 7)
+    for count in range(1, 60):
+        assert sorted(_bisection_order(count)) == list(range(1, count + 1))
+
+    start, goal = np.zeros(7), np.zeros(7)
+    start[0], goal[0] = -1.0, 1.0
+    checked: list[float] = []
+
+    def wall(q: np.ndarray, _t: float) -> bool:
+        checked.append(float(q[0]))
+        return abs(q[0]) >= 0.1
+
+    settings = SearchSettings(max_extensions=0, attempts=1)
+    assert search_joint_paths(start, goal, ACTIVE, LIMITS, 1.0, wall, settings, False) == []
+    assert checked == [1.0, 0.0]  # the goal, then the blocked midpoint: refused

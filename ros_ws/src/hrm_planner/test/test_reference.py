@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 from scenarios_dir import shipped_scenario
 
@@ -24,7 +26,10 @@ def test_candidates_come_in_order_of_preference() -> None:
     candidates = candidate_references(shipped_scenario('paper_fig4'), PlannerConfig())
     labels = [r.label for r in candidates]
     assert labels[:3] == ['tool blend 1', 'tool blend 0.5', 'joint line']
-    assert labels[3].startswith('joint search (') and len(labels) == 4
+    searched = labels[3:]
+    assert 1 <= len(searched) <= 3  # one per attempt of the search that found a path
+    for rank, label in enumerate(searched, 1):  # quickest first
+        assert re.fullmatch(rf'joint search {rank} \(\d+ via points\)', label), label
 
 
 def test_reference_table_samples_like_its_paths() -> None:

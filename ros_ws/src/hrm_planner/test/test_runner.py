@@ -47,15 +47,17 @@ def test_paper_fig4_without_escape_collides() -> None:
     assert report.collision and report.min_clearance_m < 0.0
 
 
-def test_joint_velocity_continuous_across_threshold(paper_run) -> None:
-    """Where the clearance crosses the threshold, theta_dot changes no more than elsewhere."""
-    q = np.array(paper_run.q_rad)
+def test_joint_velocity_continuous_across_threshold() -> None:
+    """Where the clearance crosses the threshold, theta_dot changes no more than elsewhere
+    (a 7-DOF scene that dips under it: the paper task's path now keeps out of the threshold)."""
+    run = run_scenario(shipped_scenario('free_7dof_three_obstacles'))
+    q = np.array(run.q_rad)
     qdot = np.diff(q, axis=0) / 0.05
     jumps = np.abs(np.diff(qdot, axis=0)).max(axis=1)  # per-step change [rad/s]
-    d = np.array(paper_run.min_clearance_m)
-    crossings = np.flatnonzero(np.diff(np.sign(d - 0.05)) != 0)
+    d = np.array(run.min_clearance_m)
+    crossings = np.flatnonzero(np.diff(np.sign(d - run.scenario.safety_threshold_m)) != 0)
     assert len(crossings) >= 2  # the run goes below the threshold and out again
-    limit_rad_s = math.radians(2.0)
+    limit_rad_s = run.scenario.max_joint_speed_rad_s
     for k in crossings:
         window = jumps[max(k - 2, 0) : k + 2]
         assert window.max() < 0.05 * limit_rad_s
