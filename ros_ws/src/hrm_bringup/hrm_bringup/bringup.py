@@ -108,7 +108,8 @@ def wait_until_up(
     group: ProcessGroup, watcher: GraphWatcher, names: Sequence[str], timeout_s: float
 ) -> ChildExit | None:
     """Wait until every name is visible; a child dying first is returned. BringupError on
-    timeout, naming the nodes still missing."""
+    timeout, naming the nodes still missing, with the tails of their logs after each was asked
+    for its Python stacks (ProcessGroup.dump_stacks)."""
     deadline = time.monotonic() + timeout_s
     while True:
         died = group.poll()
@@ -118,7 +119,11 @@ def wait_until_up(
         if not missing:
             return None
         if time.monotonic() > deadline:
-            raise BringupError(f'nodes not up after {timeout_s:g} s: {", ".join(missing)}')
+            children = [n.lstrip('/') for n in missing]
+            group.dump_stacks(children)
+            time.sleep(1.0)  # the dump is written from the signal handler
+            tails = ''.join(f'\n--- {n}.log:\n{group.log_tail(n)}' for n in children)
+            raise BringupError(f'nodes not up after {timeout_s:g} s: {", ".join(missing)}{tails}')
         time.sleep(0.1)
 
 

@@ -139,6 +139,30 @@ class ProcessGroup:
             by_group[group] = by_group.get(group, 0.0) + cpu_ticks / ticks
         return {name: by_group.get(process.pid, 0.0) for name, process in self._children.items()}
 
+    def dump_stacks(self, names: Sequence[str]) -> None:
+        """Ask the nodes of these children for their Python stacks, printed into their logs:
+        SIGUSR1 to each launcher's direct child (the node; hrm_msgs_py.node_main registers
+        faulthandler for it), never to the `ros2 run` launcher, which has no handler."""
+        launchers = {self._children[n].pid for n in names if n in self._children}
+        for stat in Path('/proc').glob('[0-9]*/stat'):
+            try:
+                fields = stat.read_text().rsplit(')', 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) in launchers and int(fields[2]) == int(fields[1]):
+                with contextlib.suppress(ProcessLookupError, PermissionError):
+                    os.kill(int(stat.parent.name), signal.SIGUSR1)
+
+    def log_tail(self, name: str, lines: int = 40) -> str:
+        """The last lines of a child's log ('' without a log directory or log)."""
+        if self.log_dir is None:
+            return ''
+        try:
+            text = (self.log_dir / f'{name}.log').read_text(errors='replace')
+        except OSError:
+            return ''
+        return '\n'.join(text.splitlines()[-lines:])
+
     def alive(self) -> list[str]:
         """Names of the children still running."""
         return [name for name, process in self._children.items() if process.poll() is None]
@@ -172,6 +196,7 @@ class ProcessGroup:
                 with contextlib.suppress(ProcessLookupError):
                     process.send_signal(signal.SIGINT)
         if not self._wait_all(self.interrupt_s):
+            self.dump_stacks(self.alive())
             self._signal_groups(signal.SIGTERM)
             if not self._wait_all(self.terminate_s):
                 self._signal_groups(signal.SIGKILL)

@@ -123,3 +123,24 @@ def test_bad_specs_are_refused():
             group.start(ChildSpec('a', tuple(SLEEPER)))
         with pytest.raises(BringupError, match='cannot start b'):
             group.start(ChildSpec('b', ('/nonexistent/hrm_binary',)))
+
+
+def test_a_node_that_hangs_prints_its_stacks_and_its_launcher_lives_on(tmp_path: Path):
+    """dump_stacks: the launcher's child (a node, node_main imported) prints the stack of the
+    call it is stuck in into the log; the launcher itself (no handler) is not signalled."""
+    node = 'import hrm_msgs_py.node_main, time\nprint("up", flush=True)\ntime.sleep(60)'
+    launcher = (
+        f'import subprocess, sys\nsys.exit(subprocess.call([sys.executable, "-c", {node!r}]))'
+    )
+    group = ProcessGroup(log_dir=tmp_path, interrupt_s=0.5, terminate_s=0.5)
+    pid = group.start(ChildSpec('stuck', (PY, '-c', launcher)))
+    deadline = time.monotonic() + 30.0
+    while 'up' not in group.log_tail('stuck') and time.monotonic() < deadline:
+        time.sleep(0.05)
+    group.dump_stacks(['stuck'])
+    while 'most recent call first' not in group.log_tail('stuck') and time.monotonic() < deadline:
+        time.sleep(0.05)
+    tail = group.log_tail('stuck')
+    assert 'most recent call first' in tail and 'File "<string>", line 3' in tail, tail
+    assert group.alive() == ['stuck'] and _alive(pid)
+    group.stop()

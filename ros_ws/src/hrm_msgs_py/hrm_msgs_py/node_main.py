@@ -6,6 +6,10 @@ it keeps every 50 ms frame clean where the SingleThreadedExecutor (which rebuild
 for every callback) misses most answers. Its `spin()` was measured to busy-loop and not return on
 shutdown in rclpy 7.1.6, so nodes spin with `spin_once` until the context is shut down.
 
+Every node process prints the Python stacks of all its threads to stderr (its log) on SIGUSR1
+(faulthandler, from C: it works while a thread is stuck holding the GIL): the bring-up sends it
+to a node that is not up in time, or that does not stop, before giving up on it.
+
 A node refuses to start with a parameter it does not declare (`-p`, a params file): rclpy keeps
 such an override without a word and never applies it, so a misspelt `-p speed_limt_rad_s:=0.1`
 would otherwise run with the default.
@@ -14,6 +18,8 @@ would otherwise run with the default.
 from __future__ import annotations
 
 import contextlib
+import faulthandler
+import signal
 import sys
 from collections.abc import Callable, Mapping
 
@@ -26,6 +32,8 @@ from rclpy.parameter import Parameter
 
 from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.parameters import UnknownParameterError
+
+faulthandler.register(signal.SIGUSR1, all_threads=True)
 
 try:
     from rclpy.experimental import EventsExecutor
