@@ -48,7 +48,7 @@ class SearchSettings:
     # ones (for a quicker path) what it left
     max_extensions: int = 12000
     shortcut_rounds: int = 300
-    attempts: int = 3  # independent searches; the quickest path is kept
+    attempts: int = 3  # independent searches; every path found is returned, quickest first
     seed: int = 0
 
 

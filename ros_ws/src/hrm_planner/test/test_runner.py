@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 from scenarios_dir import shipped_scenario
 
+from hrm_planner.kinematics import ArmKinematics
 from hrm_planner.planner_config import PlannerConfig
-from hrm_planner.runner import run_scenario
+from hrm_planner.reference import joint_polyline_reference
+from hrm_planner.runner import _shortfall, run_scenario, simulate
 from hrm_planner.trajectory_check import check_trajectory
 
 
@@ -108,3 +111,23 @@ def test_result_reports_planning_and_execution_cpu(paper_run) -> None:
     assert len(paper_run.step_cpu_s) == len(paper_run.t_s)
     assert result['execution_s'] == pytest.approx(sum(paper_run.step_cpu_s))
     assert 0.0 < result['execution_s'] <= result['planning_s']
+
+
+def test_a_run_the_deadline_ends_is_cut_short_and_scored_in_tolerances() -> None:
+    """A run still going at its deadline is cut short (it may finish in the time left); one
+    that meets the scenario's own time limit is not. Its shortfall is in tolerances: the tool
+    error / goal_tolerance_m or the largest joint error / goal_joint_tolerance, the larger."""
+    scenario = shipped_scenario('paper_fig4')
+    config = PlannerConfig()
+    ends = np.array([scenario.q_initial_rad, scenario.q_target_rad])
+    line = joint_polyline_reference(ArmKinematics(scenario.robot), scenario, config, ends, 'line')
+    record = simulate(scenario, config, line, deadline_s=5.0)
+    assert record.cut_short and not record.success and record.t_s[-1] == 5.0
+    joint_error_deg = np.max(
+        np.abs(np.degrees(np.array(record.q_rad[-1]) - scenario.q_target_rad))
+    )
+    expected = max(record.final_position_error_m / 0.010, joint_error_deg / 0.5)
+    assert _shortfall(record) == pytest.approx(expected, rel=1e-12)
+    assert expected > 100.0  # 5 s into a 60 s task: far from the goal
+    short_limit = dataclasses.replace(scenario, time_limit_s=5.0)
+    assert not simulate(short_limit, config, line).cut_short
