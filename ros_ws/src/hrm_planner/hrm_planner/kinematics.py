@@ -64,6 +64,7 @@ class ArmKinematics:
         self.robot = robot
         self.model = build_model(robot)
         self.data = self.model.createData()
+        self._scratch = self.model.createData()  # tool_positions_at's, apart from the step's
         self.tool_frame_id = self.model.getFrameId(TOOL_FRAME)
         self._q_rad = np.zeros(N_JOINTS)
         self._origins_m = np.zeros((N_SEGMENTS + 1, 3))  # frames 0..7 and the tool point
@@ -149,6 +150,17 @@ class ArmKinematics:
 
     def tool_position_at(self, q_rad: np.ndarray) -> np.ndarray:
         """Tool point for a configuration, without disturbing the cached step state."""
-        data = self.model.createData()
-        pin.framesForwardKinematics(self.model, data, np.asarray(q_rad, dtype=float))
-        return data.oMf[self.tool_frame_id].translation.copy()
+        return self.tool_positions_at(np.asarray(q_rad, dtype=float)[None])[0]
+
+    def tool_positions_at(self, q_rad: np.ndarray) -> np.ndarray:
+        """Tool points (n, 3) of configurations (n, 7), without disturbing the cached step
+        state. One scratch Data serves every call, and only the tool frame is placed: a Data
+        made per call cost 8x the kinematics (a 601-sample tool curve took ~20 ms)."""
+        model, data, frame = self.model, self._scratch, self.tool_frame_id
+        placement = data.oMf[frame].translation  # a view Pinocchio writes in place
+        out = np.empty((len(q_rad), 3))
+        for i, q in enumerate(np.asarray(q_rad, dtype=float)):
+            pin.forwardKinematics(model, data, q)
+            pin.updateFramePlacement(model, data, frame)
+            out[i] = placement
+        return out

@@ -83,7 +83,7 @@ def joint_polyline_reference(
     if len(vertices_rad) > 2:
         q_path = smooth_corners(q_path, round(config.corner_fraction * config.path_intervals))
     joint_path = JointPath(sigma, q_path)
-    tool = ToolPath(np.array([kinematics.tool_position_at(q) for q in q_path]))
+    tool = ToolPath(kinematics.tool_positions_at(q_path))
     speed_rad_s = config.speed_fraction * scenario.max_joint_speed_rad_s
     timing = time_optimal_timing(joint_path, speed_rad_s, speed_rad_s / config.ramp_s)
     return Reference(label, tool, joint_path, timing)

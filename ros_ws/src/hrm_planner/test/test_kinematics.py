@@ -99,6 +99,20 @@ def test_tool_position_at_leaves_step_state() -> None:
     np.testing.assert_array_equal(k.tool_position_m, before)
 
 
+def test_tool_positions_at_is_the_independent_fk_and_leaves_step_state() -> None:
+    """The batch of tool points equals the numpy D-H FK of each configuration (the tool point:
+    frame 8), in order; the cached step state is untouched."""
+    robot = default_robot_spec()
+    k = ArmKinematics(robot)
+    k.update(np.full(7, 0.3))
+    before = k.origins_m.copy()
+    q = np.random.default_rng(7).uniform(-4.7, 4.7, (50, 7))
+    expected = np.array([frame_origins(_rows(robot), robot.tool_offset, x)[-1] for x in q])
+    np.testing.assert_allclose(k.tool_positions_at(q), expected, atol=1e-12)
+    np.testing.assert_array_equal(k.origins_m, before)
+    assert k.tool_positions_at(np.empty((0, 7))).shape == (0, 3)
+
+
 def test_tool_frame_survives_model_reduction() -> None:
     """Locking joints 1, 2, 6, 7 (pin.buildReducedModel) keeps the tool frame at the same pose."""
     k = ArmKinematics(default_robot_spec())
