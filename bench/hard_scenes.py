@@ -61,7 +61,7 @@ WALL_WIDTH_M = 3.0  # narrow: each wall box, across the slit; with the slit's le
 WALL_SLIT_M = 6.0  # spans about the arm's reach (2.96 m): a witness going around is discarded
 EVALUATE_SEED_BASE = 1000
 MAX_WORKERS = 2
-PLANNING_BUDGET_CPU_S = 45.0  # per scene; our failing search on a narrow scene takes ~100 CPU s
+PLANNING_BUDGET_CPU_S = 45.0  # per scene, CPU time: a loaded host does not cut runs short
 _DEFAULT_ROBOT = default_robot_spec().to_dict()
 
 
