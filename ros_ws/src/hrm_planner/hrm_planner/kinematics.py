@@ -155,7 +155,7 @@ class ArmKinematics:
     def tool_positions_at(self, q_rad: np.ndarray) -> np.ndarray:
         """Tool points (n, 3) of configurations (n, 7), without disturbing the cached step
         state. One scratch Data serves every call, and only the tool frame is placed: a Data
-        made per call cost 8x the kinematics (a 601-sample tool curve took ~20 ms)."""
+        per configuration with every frame placed cost 27x (601 samples: 50.5 ms, now 1.9 ms)."""
         model, data, frame = self.model, self._scratch, self.tool_frame_id
         placement = data.oMf[frame].translation  # a view Pinocchio writes in place
         out = np.empty((len(q_rad), 3))
