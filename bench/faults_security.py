@@ -57,7 +57,7 @@ from fault_rows import FaultRow, fault_table
 
 from hrm_bringup.graph import GraphOptions, graph_children
 from hrm_bringup.hosts import LOCALHOST_PROFILE, localhost_dds_environment, profile_file
-from hrm_bringup.process_group import ChildSpec, ProcessGroup
+from hrm_bringup.process_group import ChildSpec, ProcessGroup, process_table
 from hrm_ground_inspection.cdr_canonical import canonical_cdr
 from hrm_ground_inspection.relay import GroundInspectionRelay, RelayConfig, RelayStep
 from hrm_msgs_py import carrier, mil1553
@@ -1747,15 +1747,7 @@ class NodeMeasurement:
 
 def _group_pids(leader: int) -> tuple[int, ...]:
     """Every process of the process group `leader` leads (ros2 run, the node, its workers)."""
-    pids = []
-    for proc_stat in Path('/proc').glob('[0-9]*/stat'):
-        try:
-            fields = proc_stat.read_text().rsplit(')', 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[2]) == leader:
-            pids.append(int(proc_stat.parent.name))
-    return tuple(sorted(pids))
+    return tuple(sorted(proc.pid for proc in process_table() if proc.pgrp == leader))
 
 
 def _ss_sockets(pids_by_node: dict[str, tuple[int, ...]]) -> dict[Socket, int]:

@@ -23,6 +23,7 @@ from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
 from hrm_bringup.graph import GraphOptions, graph_children, node_names
 from hrm_bringup.hosts import pid_running, stale_namespaces
+from hrm_bringup.process_group import process_table
 from hrm_ground_inspection.bag_compare import compare_streams, topic_streams
 from hrm_msgs_py.conversions import segments_from_msg
 from hrm_msgs_py.mil1553 import Bus, decode_bc_segment
@@ -50,12 +51,8 @@ EXTRAPOLATION_S = 0.1  # central controller: longest extrapolation of a ground s
 def _descendants(pid: int) -> list[int]:
     """Every live process below pid (from /proc)."""
     children: dict[int, list[int]] = {}
-    for stat in Path('/proc').glob('[0-9]*/stat'):
-        try:
-            fields = stat.read_text().rsplit(')', 1)[1].split()
-        except OSError:
-            continue
-        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    for proc in process_table():
+        children.setdefault(proc.ppid, []).append(proc.pid)
     found, todo = [], [pid]
     while todo:
         for child in children.get(todo.pop(), []):

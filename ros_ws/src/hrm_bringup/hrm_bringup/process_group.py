@@ -26,6 +26,29 @@ class BringupError(Exception):
 
 
 @dataclass(frozen=True)
+class ProcStat:
+    """What /proc/<pid>/stat says of one process that the bring-up needs."""
+
+    pid: int
+    ppid: int
+    pgrp: int
+    cpu_ticks: int  # user + system, in clock ticks
+
+
+def process_table() -> list[ProcStat]:
+    """Every live process, from /proc (a process that exits while it is read is left out)."""
+    table = []
+    for stat in Path('/proc').glob('[0-9]*/stat'):
+        try:
+            fields = stat.read_text().rsplit(')', 1)[1].split()  # after the command's name
+        except OSError:
+            continue
+        cpu_ticks = int(fields[11]) + int(fields[12])
+        table.append(ProcStat(int(stat.parent.name), int(fields[1]), int(fields[2]), cpu_ticks))
+    return table
+
+
+@dataclass(frozen=True)
 class ChildSpec:
     """One child: the ROS node name it brings up and the command line that starts it."""
 
@@ -130,13 +153,8 @@ class ProcessGroup:
         group (the `ros2 run` launcher, the node and any worker it started), from /proc."""
         ticks = os.sysconf('SC_CLK_TCK')
         by_group: dict[int, float] = {}
-        for stat in Path('/proc').glob('[0-9]*/stat'):
-            try:
-                fields = stat.read_text().rsplit(')', 1)[1].split()
-            except OSError:
-                continue
-            group, cpu_ticks = int(fields[2]), int(fields[11]) + int(fields[12])
-            by_group[group] = by_group.get(group, 0.0) + cpu_ticks / ticks
+        for proc in process_table():
+            by_group[proc.pgrp] = by_group.get(proc.pgrp, 0.0) + proc.cpu_ticks / ticks
         return {name: by_group.get(process.pid, 0.0) for name, process in self._children.items()}
 
     def dump_stacks(self, names: Sequence[str]) -> None:
@@ -144,14 +162,10 @@ class ProcessGroup:
         SIGUSR1 to each launcher's direct child (the node; hrm_msgs_py.node_main registers
         faulthandler for it), never to the `ros2 run` launcher, which has no handler."""
         launchers = {self._children[n].pid for n in names if n in self._children}
-        for stat in Path('/proc').glob('[0-9]*/stat'):
-            try:
-                fields = stat.read_text().rsplit(')', 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[1]) in launchers and int(fields[2]) == int(fields[1]):
+        for proc in process_table():
+            if proc.ppid in launchers and proc.pgrp == proc.ppid:
                 with contextlib.suppress(ProcessLookupError, PermissionError):
-                    os.kill(int(stat.parent.name), signal.SIGUSR1)
+                    os.kill(proc.pid, signal.SIGUSR1)
 
     def log_tail(self, name: str, lines: int = 40) -> str:
         """The last lines of a child's log ('' without a log directory or log)."""

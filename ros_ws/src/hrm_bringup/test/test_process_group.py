@@ -12,7 +12,13 @@ from pathlib import Path
 
 import pytest
 
-from hrm_bringup.process_group import BringupError, ChildExit, ChildSpec, ProcessGroup
+from hrm_bringup.process_group import (
+    BringupError,
+    ChildExit,
+    ChildSpec,
+    ProcessGroup,
+    process_table,
+)
 
 PY = sys.executable
 SLEEPER = [PY, '-c', 'import time\nwhile True: time.sleep(0.05)']
@@ -144,3 +150,10 @@ def test_a_node_that_hangs_prints_its_stacks_and_its_launcher_lives_on(tmp_path:
     assert 'most recent call first' in tail and 'File "<string>", line 3' in tail, tail
     assert group.alive() == ['stuck'] and _alive(pid)
     group.stop()
+
+
+def test_process_table_reads_this_process_as_the_kernel_says():
+    """Our own row: parent and process group as os reports them, and CPU ticks counted."""
+    (me,) = [p for p in process_table() if p.pid == os.getpid()]
+    assert (me.ppid, me.pgrp) == (os.getppid(), os.getpgrp())
+    assert me.cpu_ticks > 0
