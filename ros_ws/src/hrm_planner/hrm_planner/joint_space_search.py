@@ -11,8 +11,8 @@ largest are then nearly free in time, which is exactly the freedom an obstacle n
   nodes pressing against the wall. On the narrow scenes of bench/hard_scenes.py (seeds
   1000-1009, a slit 1-3 cm wider than the arm plus twice the threshold), three attempts of 4000
   nodes of the forward RRT found a way through 3 times in 10, three of 4000 extensions of
-  RRT-Connect 9 times, with a fifth of the CPU. Its attempts share one budget of extensions, so
-  a hard scene gets all of it for its first path.
+  RRT-Connect 9 times, with a quarter of the CPU (88 against 361 s). Its attempts share one
+  budget of extensions, so a hard scene gets all of it for its first path.
 - Moving obstacles: a forward RRT, because a configuration is checked at the time it would be
   reached, which only a tree from the start knows.
 Edges are checked in bisection order (the far end, the midpoint, the quarters, ...), so a blocked
