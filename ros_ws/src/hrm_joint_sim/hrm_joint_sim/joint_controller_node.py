@@ -1,12 +1,12 @@
 """Joint controller node (`ros2 run hrm_joint_sim joint_controller --ros-args -p joint_index:=3`).
 
-One process per joint, node name joint_controller_<i> (`joint_index`, from `-p` or a params
-file, read before the node is created: joint_index_at_start): a 1553B remote terminal (RT address
-`topics.JOINT_RT_ADDRESS[i]`) on joint bus A and B in front of the servo model. Every BC segment
-on either bus is handed to the terminal, which answers on the same bus; the servo is advanced to
-the current time on every transfer. In lockstep (use_sim_time) that is all: the servo state at
-any instant follows from its model, so the node works only when the bus speaks. On the wall
-clock a slow timer (`update_period_s`) also advances it, so its own command watchdog holds the
+One process per joint, node name joint_controller_<i> (`joint_index`, from `-p` or a params file,
+read from the arguments before the node is created: joint_index_at_start): a 1553B remote terminal
+(RT address `topics.JOINT_RT_ADDRESS[i]`) on joint bus A and B in front of the servo model. Every
+BC segment on either bus is handed to the terminal, which answers on the same bus; the servo is
+advanced to the current time on every transfer. In lockstep (use_sim_time) that is all: the servo
+state at any instant follows from its model, so the node works only when the bus speaks. On the
+wall clock a slow timer (`update_period_s`) also advances it, so its own command watchdog holds the
 joint when the bus falls silent.
 
 Fault injection parameters, settable at run time with `ros2 param set`: fault_no_response,
@@ -18,13 +18,11 @@ answers on one bus: fault_word_error_bus ('' | 'a' | 'b'), fault_word_error_kind
 from __future__ import annotations
 
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import UInt32MultiArray
@@ -54,6 +52,7 @@ from hrm_msgs_py.mil1553 import Bus, LinkFaults, RemoteTerminal
 from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.node_time import NodeTime
 from hrm_msgs_py.ros_parameters import check_changes, current_values, declare
+from hrm_msgs_py.start_arguments import start_parameter
 from hrm_msgs_py.topics import DIAGNOSTICS_TOPIC, JOINT_BUS_TOPIC, JOINT_RT_ADDRESS
 
 
@@ -90,22 +89,16 @@ class JointControllerConfig:
             )
 
 
-def joint_index_at_start(context: Context | None = None) -> int:
-    """joint_index as the start-up parameters give it (`-p`, a params file), 1 when unset.
+def joint_index_at_start(argv: Sequence[str]) -> int:
+    """joint_index as the start-up arguments give it (`-p`, a params file), 1 when unset.
 
-    The node is named after its joint, so the index is needed before the node exists: a probe
-    node (no parameter services, no rosout) reads the start-up parameters the way the node will
-    and is destroyed before the node is created.
+    The node is named after its joint, so the index is needed before the node exists; it is
+    read from the arguments (hrm_msgs_py.start_arguments: a probe node's destruction could hang)
+    and checked against what the node itself reads.
     """
-    probe = Node(
-        'joint_controller', context=context, start_parameter_services=False, enable_rosout=False
-    )
-    try:
-        override = probe._parameter_overrides.get('joint_index')  # as node_main reads them
-    finally:
-        probe.destroy_node()
+    override = start_parameter(argv, 'joint_index', 'joint_controller')
     row = JOINT_CONTROLLER['joint_index']
-    return row.default if override is None else row.check(override.value)
+    return row.default if override is None else row.check(override)
 
 
 class JointControllerNode(RigNode):
@@ -267,7 +260,10 @@ class JointControllerNode(RigNode):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of `ros2 run hrm_joint_sim joint_controller`."""
-    return run_node('joint_controller', lambda: JointControllerNode(joint_index_at_start()), args)
+    argv = sys.argv if args is None else args
+    return run_node(
+        'joint_controller', lambda: JointControllerNode(joint_index_at_start(argv)), args
+    )
 
 
 if __name__ == '__main__':

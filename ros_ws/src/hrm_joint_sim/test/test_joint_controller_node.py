@@ -103,19 +103,44 @@ def test_bad_joint_index_stops_the_process_naming_the_parameter():
 
 
 def _index_at_start(*ros_args: str) -> int:
+    """joint_index_at_start for these ROS arguments, checked against what a real rclpy node
+    started with them reads (an independent reader: rcl's)."""
+    argv = ['joint_controller', '--ros-args', *ros_args]
+    index = joint_index_at_start(argv)
     context = Context()
-    rclpy.init(context=context, args=['joint_controller', '--ros-args', *ros_args])
+    rclpy.init(context=context, args=argv)
     try:
-        return joint_index_at_start(context)
+        node = Node(
+            'joint_controller',
+            context=context,
+            start_parameter_services=False,
+            enable_rosout=False,
+        )
+        override = node._parameter_overrides.get('joint_index')
+        node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+    assert index == (1 if override is None else override.value)
+    return index
 
 
 def test_joint_index_is_read_from_the_start_up_parameters(tmp_path):
-    """-p / --param joint_index:=N or a params file picks the node name; absent means joint 1."""
+    """-p / --param joint_index:=N or a params file picks the node name, as rcl reads them: the
+    last of them wins, nothing after `--` counts; absent means joint 1."""
     assert _index_at_start('-p', 'joint_index:=5') == 5
     assert _index_at_start('--param', 'joint_index:=2') == 2
     params = tmp_path / 'joint.yaml'
     params.write_text('/**:\n  ros__parameters:\n    joint_index: 6\n')
     assert _index_at_start('--params-file', str(params)) == 6
+    named = tmp_path / 'named.yaml'
+    named.write_text(
+        'joint_controller:\n  ros__parameters:\n    joint_index: 4\n'
+        'other_node:\n  ros__parameters:\n    joint_index: 7\n'
+    )
+    assert _index_at_start('--params-file', str(named)) == 4
+    assert _index_at_start('-p', 'joint_index:=3', '--params-file', str(params)) == 6
+    assert _index_at_start('--params-file', str(params), '-p', 'joint_index:=3') == 3
+    assert _index_at_start('-p', 'joint_index:=3', '-p', 'joint_index:=7') == 7
+    assert _index_at_start('-p', 'joint_index:=3', '--', '-p', 'joint_index:=5') == 3
+    assert _index_at_start('-p', 'initial_position_rad:=0.5') == 1
     assert _index_at_start() == 1

@@ -26,6 +26,7 @@ PURE_MODULES = (
     'bus_monitor',
     'lockstep',
     'link_faults',
+    'start_arguments',
 )
 
 
