@@ -68,8 +68,14 @@ def demo_run(factor: str, scenario: Path, timeout_s: float) -> dict[str, Any]:
             return {'error': f'demo did not finish within {timeout_s + 120:g} s'}
         summary_path = Path(out) / 'summary.json'
         if not summary_path.is_file():
-            tail = (done.stdout + done.stderr).strip().splitlines()[-3:]
-            return {'error': f'exit {done.returncode}: {" | ".join(tail)}'}
+            # The whole output goes to stderr: a bring-up error carries the missing nodes'
+            # stacks and log tails, which the table's cell cannot hold.
+            print(done.stdout + done.stderr, file=sys.stderr, flush=True)
+            first = next(
+                (line for line in done.stderr.splitlines() if line.startswith('demo:')),
+                'see stderr',
+            )
+            return {'error': f'exit {done.returncode}: {first}'}
         summary = json.loads(summary_path.read_text())
         summary['bench_wall_s'] = time.perf_counter() - started
         return summary
