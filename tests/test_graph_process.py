@@ -335,10 +335,10 @@ def test_demo_bag_holds_every_link_and_the_commands(two_demos: list[Path]):
     assert (out / 'fig4.png').stat().st_size > 10_000 and (out / 'scenario.yaml').is_file()
     assert summary['latency_sim_s'] is not None and summary['latency_sim_s'] > 0.0
     # The console's passive probe on the joint buses saw the first TRACK command after START
-    # where the bag has it; it comes before the first motion.
+    # where the bag has it: in START's instant (both buses send it as aperiodic transfers).
     response_s = summary['console']['response_sim_s']
     assert response_s == pytest.approx(summary['response_sim_from_bag_s'], abs=1e-9)
-    assert 0.0 < response_s <= summary['latency_sim_s']
+    assert response_s == 0.0 < summary['latency_sim_s']
 
     notebook: dict[int, JointCommandSet] = {}
     ground: dict[int, tuple[float, ...]] = {}

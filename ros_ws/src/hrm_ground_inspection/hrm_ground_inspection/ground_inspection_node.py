@@ -296,6 +296,7 @@ class GroundInspectionNode(RigNode):
             self.get_logger().info(f'{outcome.kind}: {outcome.reason}')
         for reply in outcome.replies:
             self._udp_pub.publish(datagram_to_msg(reply))
+        self._emit(self.relay.forward_now(self._now_s(), time.monotonic()))
 
     def _on_record(self, topic: str, data: bytes) -> None:
         data = canonical_cdr(recorded_topic(topic).type_name, data)

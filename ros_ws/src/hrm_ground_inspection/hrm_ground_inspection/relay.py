@@ -17,6 +17,11 @@ Notebook -> rig (datagrams on topics.UDP_NOTEBOOK_TO_INSPECTION):
   the last command forwarded isolates joints (the notebook has dealt with a failed joint: the
   central controller clears the fault if the isolated joints are the ones that caused it); at
   most once per health report.
+  A command that finds the rig waiting for RUN (the first of a stream, e.g. after the operator's
+  START, or while the health reports a hold) does not wait for the next frame: the node calls
+  `forward_now`, and RUN and the command go out at once as aperiodic transfers (see
+  hrm_msgs_py.mil1553.bus_controller), so the response to START is the links' latency, not a
+  frame of each bus. While the rig runs, commands take the periodic frames.
 - ESTOP (operator type, HMAC tag checked with the operator key, replay-guarded: each tagged
   datagram must be newer than the last one accepted from its sender, so an older START or RESUME
   delivered late never clears a newer e-stop): RigCommand ESTOP
@@ -369,7 +374,23 @@ class GroundInspectionRelay:
             self._absorb(self.bc.on_rt_segment(bus, segment, now_s, wall_s), now_s, out)
         return out.step()
 
-    def _plan_frame(self, now_s: float, frame_index: int) -> list[PlannedTransfer]:
+    def forward_now(self, now_s: float, wall_s: float = 0.0) -> RelayStep:
+        """Queued commands that find the rig waiting for RUN go out at once, RUN first, as
+        aperiodic transfers (module docstring); nothing otherwise."""
+        out = _Outputs()
+        if (
+            self._pending
+            and not self._estop_pending
+            and self._rig_command(True, count=False) is RigCommand.RUN
+        ):
+            self.counters['commands_forwarded_at_once'] += len(self._pending)
+            transfers = self._command_transfers(now_s)
+            self._absorb(self.bc.send_aperiodic(transfers, now_s, wall_s), now_s, out)
+        return out.step()
+
+    def _command_transfers(self, now_s: float) -> list[PlannedTransfer]:
+        """The rig command due and the queued commands (up to the per-frame limit; stale and
+        superseded ones counted), as transfers; the queue is emptied."""
         fresh = [c for c in self._pending if now_s - c.received_s <= self.config.command_max_age_s]
         self.counters['commands_stale'] += len(self._pending) - len(fresh)
         self._pending.clear()
@@ -394,6 +415,10 @@ class GroundInspectionRelay:
                     tuple(command.message.to_words()),
                 )
             )
+        return transfers
+
+    def _plan_frame(self, now_s: float, frame_index: int) -> list[PlannedTransfer]:
+        transfers = self._command_transfers(now_s)
         transfers.append(
             PlannedTransfer(JOINT_STATE, ground_command_word(True, SA_GROUND_JOINT_STATE))
         )
@@ -401,7 +426,7 @@ class GroundInspectionRelay:
             transfers.append(PlannedTransfer(HEALTH, ground_command_word(True, SA_GROUND_HEALTH)))
         return transfers
 
-    def _rig_command(self, commands_flowing: bool) -> RigCommand | None:
+    def _rig_command(self, commands_flowing: bool, count: bool = True) -> RigCommand | None:
         if self._estop_pending:
             return RigCommand.ESTOP
         if self.estop_latched or not commands_flowing:
@@ -414,7 +439,7 @@ class GroundInspectionRelay:
         isolated = (
             self.health.rig_state is RigState.FAULT and self.last_forwarded_isolated_mask != 0
         )
-        if isolated:
+        if isolated and count:
             self.counters['run_for_isolated_fault'] += 1
         return RigCommand.RUN if held or isolated else None
 

@@ -193,6 +193,62 @@ def test_estop_latches_and_start_clears():
     assert len(rt.commands) == 1
 
 
+def _forward_now(relay: GroundInspectionRelay, rt: GroundRtDouble, now_s: float) -> int:
+    """`forward_now` at now_s, the RT double answering every transfer; the transfers sent."""
+    step = relay.forward_now(now_s)
+    sent = 0
+    while step.bus_sends:
+        send = step.bus_sends[-1]
+        sent += 1
+        step = relay.on_bus_segment(send.bus, rt.answer(send.bus, send.segment), now_s)
+    assert not relay.bc.busy
+    return sent
+
+
+def test_the_first_command_of_a_stream_goes_out_at_once_with_run():
+    """Between frames, RUN and the first command are sent at once (aperiodic); the commands
+    after it, with the rig running, wait for the frames; a hold reported again starts over."""
+    relay, rt, notebook = (
+        GroundInspectionRelay(RelayConfig(health_every_frames=1)),
+        GroundRtDouble(),
+        DatagramWriter(),
+    )
+    run_frame(relay, rt, 0.0)
+    assert _forward_now(relay, rt, 0.01) == 0  # nothing queued
+    relay.on_datagram(notebook.encode(command(1), 0), 0.012)
+    assert _forward_now(relay, rt, 0.012) == 2
+    assert [r.command for r in rt.rig_commands] == [RigCommand.RUN]
+    assert rt.commands[-1].sequence == notebook.last_sequence
+    assert relay.counters['commands_forwarded_at_once'] == 1 and relay.bc.frames == 1
+    rt.rig_state = RigState.RUN
+    run_frame(relay, rt, 0.05)  # polls the health: RUN
+    relay.on_datagram(notebook.encode(command(2), 0), 0.06)
+    assert _forward_now(relay, rt, 0.06) == 0 and len(rt.commands) == 1
+    run_frame(relay, rt, 0.1)
+    assert [c.sequence for c in rt.commands] == [1, 2] and len(rt.rig_commands) == 1
+    rt.rig_state = RigState.WATCHDOG_HOLD
+    run_frame(relay, rt, 0.15)
+    relay.on_datagram(notebook.encode(command(3), 0), 0.16)
+    assert _forward_now(relay, rt, 0.16) == 2 and len(rt.rig_commands) == 2
+
+
+def test_no_command_goes_out_at_once_while_an_estop_is_latched_or_pending():
+    """The e-stop has the bus: no RUN, no command, until the frame has sent ESTOP."""
+    relay, rt = GroundInspectionRelay(RelayConfig(), KEY), GroundRtDouble()
+    operator, notebook = DatagramWriter(key=KEY), DatagramWriter()
+    relay.on_datagram(operator.encode(EStop(), 0), 0.0)
+    relay.on_datagram(notebook.encode(command(1), 0), 0.001)
+    assert _forward_now(relay, rt, 0.001) == 0 and relay.counters['commands_refused_estop'] == 1
+    relay.on_datagram(operator.encode(Start(7), 0), 0.002)  # latch cleared, ESTOP not yet sent
+    relay.on_datagram(notebook.encode(command(2), 0), 0.003)
+    assert _forward_now(relay, rt, 0.003) == 0 and rt.rig_commands == []
+    run_frame(relay, rt, 0.05)  # ESTOP, then the command (the rig is still e-stopped)
+    assert [r.command for r in rt.rig_commands] == [RigCommand.ESTOP] and len(rt.commands) == 1
+    relay.on_datagram(notebook.encode(command(3), 0), 0.06)
+    assert _forward_now(relay, rt, 0.06) == 2
+    assert [r.command for r in rt.rig_commands] == [RigCommand.ESTOP, RigCommand.RUN]
+
+
 def test_run_is_repeated_when_health_still_reports_hold():
     """Commands flowing while the polled rig state says WATCHDOG_HOLD send RUN again."""
     relay, rt, notebook = (

@@ -7,6 +7,9 @@ Minor frame (default 50 ms, the 20 Hz control step), in bus order:
                          6 words)
     frame j = 1..7 of each major frame: TRANSMIT BIT WORD mode code to joint j's RT (health)
 
+Aperiodic, when a ground command takes the rig from a hold into RUN: JOINT COMMAND to each
+joint, in the idle part of the frame (`aperiodic_commands`).
+
 A major frame (default 1 s) is `major_frame_s / minor_frame_s` minor frames; the health mode
 codes are spread over its first frames, one RT per frame, so every RT is checked once per major
 frame without loading any one minor frame.
@@ -103,6 +106,15 @@ def minor_frame(config: ScheduleConfig, frame_index: int) -> tuple[PlannedTransf
             )
         )
     return tuple(transfers)
+
+
+def aperiodic_commands(config: ScheduleConfig) -> tuple[PlannedTransfer, ...]:
+    """The aperiodic transfers that start a motion at once: a JOINT COMMAND to every joint,
+    in bus order (data words the central controller's to fill in)."""
+    return tuple(
+        PlannedTransfer(TransferKind.JOINT_COMMAND, joint_command_word(JOINT_RT_ADDRESS[joint]))
+        for joint in config.joints
+    )
 
 
 @dataclass(frozen=True)

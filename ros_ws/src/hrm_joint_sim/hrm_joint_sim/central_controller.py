@@ -18,6 +18,12 @@ Rig state, evaluated at the start of each minor frame (highest priority first):
     WATCHDOG_HOLD  no new ground joint command (a new sequence number) within `watchdog_s`
     RUN            tracking the latest ground joint commands
 
+A new ground joint command that starts a command stream does not wait for the next minor frame:
+one that finds the rig waiting (HOLD or WATCHDOG_HOLD), or the first after a RigCommand RUN (the
+relay sends RUN before each stream: the operator's START). The node calls `send_on_new_command`,
+the state is evaluated at once and, in RUN, every joint gets its command as aperiodic transfers
+(see hrm_msgs_py.mil1553.bus_controller). The rest of a stream takes the periodic frames.
+
 In every state but RUN each joint gets a HOLD command (it stops within its acceleration limit and
 holds), and so does an isolated joint in RUN. In RUN each other joint gets TRACK with the
 set-point extrapolated from the ground command by its velocity, for at most
@@ -38,7 +44,13 @@ from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
-from hrm_joint_sim.bus_schedule import ScheduleConfig, TransferKind, minor_frame, transfer_joint
+from hrm_joint_sim.bus_schedule import (
+    ScheduleConfig,
+    TransferKind,
+    aperiodic_commands,
+    minor_frame,
+    transfer_joint,
+)
 from hrm_msgs_py.errors import ConfigError, LinkError
 from hrm_msgs_py.mil1553 import (
     BcStep,
@@ -280,6 +292,10 @@ class CentralController:
         self._fault_joints: set[int] = set()  # joints that faulted the rig since the latch
         self._ground_command: GroundJointCommands | None = None
         self._ground_command_time_s: float | None = None
+        self._new_command = False  # a new ground command since send_on_new_command last looked
+        self._run_commanded = (
+            False  # a RigCommand RUN since then: the next command starts a stream
+        )
         self._applied_sequence = 0
         self._last_rig_sequence: int | None = None
         self._frame_index = 0
@@ -325,6 +341,7 @@ class CentralController:
         self.counts['ground_commands_new'] += 1
         self._ground_command = message
         self._ground_command_time_s = now_s
+        self._new_command = True
         return True
 
     def rig_command(self, command: RigCommand, sequence: int, now_s: float) -> None:
@@ -340,6 +357,7 @@ class CentralController:
             if self._latched is None:
                 self._latched = RigState.HOLD
         elif self._latched is not RigState.FAULT or self._fault_clearable():
+            self._run_commanded = True
             self._latched = None
             self._fault_joints.clear()
             self.last_fault_reason = ''
@@ -455,6 +473,28 @@ class CentralController:
             self._applied_sequence = self._ground_command.sequence
         step = self.bc.start_frame(transfers, now_s)
         self._frame_publish_pending = True
+        self._absorb(step, now_s)
+        return list(step.sends)
+
+    def send_on_new_command(self, now_s: float) -> list[Send]:
+        """The aperiodic joint commands of a new ground command that starts a stream (module
+        docstring); nothing for the rest of a stream, or while the rig stays held."""
+        if not self._new_command:
+            return []
+        starts = self._run_commanded or self.rig_state is not RigState.RUN
+        self._new_command = self._run_commanded = False
+        if not starts:
+            return []
+        self._update_state(now_s)
+        if self.rig_state is not RigState.RUN:
+            return []
+        self._applied_sequence = self._ground_command.sequence
+        transfers = [
+            replace(t, data=tuple(self.joint_command(transfer_joint(t), now_s).to_words()))
+            for t in aperiodic_commands(self.config.schedule)
+        ]
+        self.counts['aperiodic_starts'] += 1
+        step = self.bc.send_aperiodic(transfers, now_s)
         self._absorb(step, now_s)
         return list(step.sends)
 

@@ -184,6 +184,7 @@ class CentralControllerNode(RigNode):
         ]
         if answers:
             self._ground_pubs[bus].publish(segments_to_msg(answers, self.node_time.now_ns()))
+        self._publish(self.core.send_on_new_command(self._now_s()))
         if self.core.counts['bad_ground_messages'] > bad_before:
             self.get_logger().warn(f'refused ground message: {self.core.last_bad_ground_message}')
 

@@ -9,7 +9,14 @@ from joint_sim_harness import Rig
 from hrm_joint_sim.central_controller import CentralConfig, frame_stamp_s, position_at_stamp
 from hrm_joint_sim.servo import ServoConfig, ServoFaultInjection
 from hrm_msgs_py.errors import ConfigError
-from hrm_msgs_py.mil1553 import Bus, LinkFaults, StatusWord, bc_segment, decode_rt_segment
+from hrm_msgs_py.mil1553 import (
+    Bus,
+    LinkFaults,
+    StatusWord,
+    bc_segment,
+    decode_bc_segment,
+    decode_rt_segment,
+)
 from hrm_msgs_py.protocol.ground_bus import (
     GroundHealth,
     GroundJointCommands,
@@ -17,6 +24,7 @@ from hrm_msgs_py.protocol.ground_bus import (
     RigCommandMessage,
     ground_command_word,
 )
+from hrm_msgs_py.protocol.joint_bus import JointCommand
 from hrm_msgs_py.protocol.states import JointFault, JointMode, RigCommand, RigState
 
 SPEED = math.radians(2.0)
@@ -216,6 +224,68 @@ def test_rig_holds_until_every_joint_has_answered():
     rig.rts[6].set_faults(LinkFaults())
     _ramp(rig, 2)
     assert rig.cc.rig_state is RigState.RUN
+
+
+def _joint_commands(sends) -> list[tuple[int, JointCommand]]:
+    """(RT address, command) of each JOINT COMMAND among BC sends."""
+    heads = [decode_bc_segment(send.segment) for send in sends]
+    return [
+        (h.command.rt_address, JointCommand.from_words(h.data))
+        for h in heads
+        if not h.command.transmit and h.command.subaddress == 1
+    ]
+
+
+def test_a_command_that_ends_a_hold_is_sent_to_the_joints_at_once():
+    """The first ground command after a hold goes to every joint as aperiodic transfers in the
+    same instant, as TRACK; the terminals take it; while the rig runs nothing extra is sent."""
+    rig = Rig()
+    rig.run_frame()  # every joint has answered: HOLD until a command arrives
+    assert rig.cc.rig_state is RigState.HOLD and rig.cc.send_on_new_command(rig.time_s) == []
+    rig.time_s += 0.012  # mid-frame
+    rig.ground_command([0.01 * j for j in range(7)], [0.0] * 7)
+    sends = rig.cc.send_on_new_command(rig.time_s)
+    assert rig.cc.rig_state is RigState.RUN and rig.cc.counts['aperiodic_starts'] == 1
+    assert {send.bus for send in sends} == {Bus.A}
+    commands = _joint_commands(sends)
+    assert [rt for rt, _ in commands] == list(range(1, 8))
+    for rt, command in commands:
+        assert command.mode is JointMode.TRACK
+        assert command.position_rad == pytest.approx(0.01 * (rt - 1), abs=1e-4)
+    for send in sends:
+        for terminal in rig.rts:
+            answer = terminal.on_bc_segment(send.bus, send.segment, rig.time_s)
+            if answer is not None:
+                assert rig.cc.on_joint_segment(send.bus, answer, rig.time_s) == []
+    assert rig.cc.bc.frame_done and rig.cc.bc.overruns == 0
+    assert all(t.application.servo.state().mode is JointMode.TRACK for t in rig.rts)
+    assert rig.cc.ground_joint_state().applied_sequence == rig.sequence
+    rig.ground_command([0.01 * j for j in range(7)], [0.0] * 7)
+    assert rig.cc.send_on_new_command(rig.time_s) == []  # running: the next frame carries it
+    _rig_command(rig, RigCommand.RUN, 1)  # a new stream (the operator's START) while running
+    rig.ground_command([0.02 * j for j in range(7)], [0.0] * 7)
+    commands = _joint_commands(rig.cc.send_on_new_command(rig.time_s))
+    assert [c.position_rad for _, c in commands] == pytest.approx(
+        [0.02 * j for j in range(7)], abs=1e-4
+    )
+    rig.ground_command([0.03 * j for j in range(7)], [0.0] * 7)
+    assert rig.cc.send_on_new_command(rig.time_s) == []
+
+
+def test_no_command_at_once_while_latched_or_after_a_watchdog_hold_ends():
+    """An e-stopped rig sends nothing on a new command; a watchdog hold ends at once."""
+    rig = Rig()
+    _ramp(rig, 5)
+    for _ in range(12):
+        rig.run_frame()
+    assert rig.cc.rig_state is RigState.WATCHDOG_HOLD
+    rig.ground_command([0.0] * 7, [0.0] * 7)
+    assert len(_joint_commands(rig.cc.send_on_new_command(rig.time_s))) == 7
+    _rig_command(rig, RigCommand.ESTOP, 1)
+    rig.run_frame()
+    rig.ground_command([0.0] * 7, [0.0] * 7)
+    assert rig.cc.send_on_new_command(rig.time_s) == []
+    assert rig.cc.rig_state is RigState.ESTOP
 
 
 def test_ground_state_and_health_answers_decode():

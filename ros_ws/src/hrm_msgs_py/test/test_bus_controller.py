@@ -283,6 +283,41 @@ def test_timing_model_deadlines_queue_the_wave_on_each_bus():
     assert bc.deadline_s() == pytest.approx(expected_us * 1e-6)
 
 
+def test_aperiodic_transfers_queue_behind_the_wave_and_complete_in_the_frame():
+    """Sent mid-frame, an aperiodic transfer starts when the wave is off its bus; it is
+    answered and reported like the wave's, and no frame is counted for it."""
+    bc = _wave((1,), response_timeout_s=None)
+    first, second = _frame()[:2]
+    wave = bc.start_frame([first, second], 0.0).sends
+    extra = PlannedTransfer('command', receive_command(1), (1, 2, 3, 4, 5))
+    sent = bc.send_aperiodic([extra], 0.0001).sends
+    assert [s.bus for s in sent] == [Bus.A] and bc.frames == 1 and bc.aperiodic_transfers == 1
+    assert decode_bc_segment(sent[0].segment).data == (1, 2, 3, 4, 5)
+    wave_us = sum(transfer_time_us(t.command) + 4.0 for t in (first, second))
+    deadlines = sorted(a.deadline_s for a in bc._open)
+    assert deadlines[-1] == pytest.approx(
+        (wave_us + transfer_time_us(extra.command, responded=False)) * 1e-6
+    )
+    rt = terminal(1)
+    outcomes = []
+    for send in [*wave, *sent]:
+        outcomes += bc.on_rt_segment(
+            Bus.A, rt.on_bc_segment(Bus.A, send.segment, 0.0), 0.0
+        ).outcomes
+    assert [o.transfer for o in outcomes] == [first, second, extra]
+    assert all(o.ok for o in outcomes) and bc.frame_done and bc.overruns == 0
+
+
+def test_aperiodic_transfer_unanswered_at_the_next_frame_is_an_overrun():
+    """It belongs to the frame it was sent in."""
+    bc = _wave((1,))
+    bc.start_frame([], 0.0)
+    bc.send_aperiodic([_frame()[0]], 0.01)
+    step = bc.start_frame([], 0.05)
+    assert [o.result for o in step.outcomes] == [TransferResult.NO_RESPONSE]
+    assert bc.overruns == 1
+
+
 # ---- ONE_AT_A_TIME: the ground bus -----------------------------------------------------------
 
 
@@ -386,6 +421,26 @@ def test_primary_switches_after_consecutive_failures():
         now += 0.05
     assert bc.preferred[RT] is Bus.B and bc.bus_switches == 1
     assert bc.start_frame([RECEIVE], now).sends[0].bus is Bus.B
+
+
+def test_aperiodic_transfer_goes_next_or_at_once_when_the_bus_is_idle():
+    """Behind the transfer in flight, ahead of the frame's waiting ones; at once when idle."""
+    bc = _sequential()
+    first = bc.start_frame([RECEIVE, TRANSMIT], 0.0).sends[0]
+    extra = PlannedTransfer('extra', CommandWord.data_transfer(RT, False, 2, 1), (7,))
+    assert bc.send_aperiodic([extra], 0.0001).sends == ()
+    step = bc.on_rt_segment(Bus.A, answer(first), 0.001)
+    assert decode_bc_segment(step.sends[0].segment).command == extra.command
+    step = bc.on_rt_segment(Bus.A, answer(step.sends[0]), 0.002)
+    assert step.outcomes[0].transfer is extra and step.outcomes[0].ok
+    assert decode_bc_segment(step.sends[0].segment).command == TRANSMIT.command
+    bc.on_rt_segment(Bus.A, answer(step.sends[0]), 0.003)
+    assert bc.frame_done
+    idle = bc.send_aperiodic([extra], 0.01)
+    assert decode_bc_segment(idle.sends[0].segment).data == (7,) and bc.busy
+    done = bc.on_rt_segment(Bus.A, answer(idle.sends[0]), 0.0101)
+    assert done.outcomes[0].ok and bc.frame_done
+    assert bc.frames == 1 and bc.aperiodic_transfers == 2
 
 
 def test_unfinished_frame_is_cut_at_the_next_frame():

@@ -31,6 +31,12 @@ with its result. Answers that match no transfer are counted and ignored.
   not done when the next one starts is cut: the transfer in flight (counted a no-response if past
   its deadline) and those not yet sent fail as overruns.
 
+Aperiodic transfers (`send_aperiodic`): a 1553B BC may put event-driven messages into the idle
+part of a minor frame instead of waiting for the next one. WHOLE_FRAME sends them at once, behind
+what is already on each bus (the timing model's bus-free time); ONE_AT_A_TIME puts them first in
+line, after the transfer in flight. They are transfers of the current frame like the others:
+retried, reported, and overruns when still open at the next frame start.
+
 Preferred bus, per RT (A at start): with `switch_after_failures=None` a retry that succeeds on
 the other bus makes that bus the RT's preferred one, so a dead bus costs one deadline once, not
 every frame; with n, the other bus becomes preferred after n consecutive failed first attempts
@@ -197,6 +203,7 @@ class BusController:
         self.busy_us: dict[Bus, float] = dict.fromkeys(Bus, 0.0)
         """Bus time used so far per the timing model (transfers plus inter-message gaps)."""
         self.frames = 0
+        self.aperiodic_transfers = 0
         self.overruns = 0
         self.bus_switches = 0
         self.last_error = ''
@@ -225,6 +232,20 @@ class BusController:
                 self._send_first(transfer, now_s, wall_s, out)
         else:
             self._waiting = list(transfers)
+            self._send_next(now_s, wall_s, out)
+        return out.step()
+
+    def send_aperiodic(
+        self, transfers: Sequence[PlannedTransfer], now_s: float, wall_s: float = 0.0
+    ) -> BcStep:
+        """Transfers that cannot wait for the next frame (see the module docstring)."""
+        out = _StepOut()
+        self.aperiodic_transfers += len(transfers)
+        if self.dispatch is Dispatch.WHOLE_FRAME:
+            for transfer in transfers:
+                self._send_first(transfer, now_s, wall_s, out)
+        else:
+            self._waiting[:0] = transfers
             self._send_next(now_s, wall_s, out)
         return out.step()
 
