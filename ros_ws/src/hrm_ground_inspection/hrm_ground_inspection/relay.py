@@ -234,6 +234,7 @@ class GroundInspectionRelay:
         self.estop_latched = False
         self._estop_pending = False
         self._rig_sent: RigCommand | None = None
+        self._run_queued = False  # a RUN transfer planned and not yet answered or failed
         self._rig_sequence = 0
         self._run_sent_frame = -1
         self.state: GroundJointState | None = None
@@ -375,14 +376,11 @@ class GroundInspectionRelay:
         return out.step()
 
     def forward_now(self, now_s: float, wall_s: float = 0.0) -> RelayStep:
-        """Queued commands that find the rig waiting for RUN go out at once, RUN first, as
-        aperiodic transfers (module docstring); nothing otherwise."""
+        """Queued commands that find the rig waiting for RUN (or its RUN still on the way) go
+        out at once, RUN first, as aperiodic transfers (module docstring); nothing otherwise."""
         out = _Outputs()
-        if (
-            self._pending
-            and not self._estop_pending
-            and self._rig_command(True, count=False) is RigCommand.RUN
-        ):
+        starting = self._run_queued or self._rig_command(True, count=False) is RigCommand.RUN
+        if self._pending and not self._estop_pending and starting:
             self.counters['commands_forwarded_at_once'] += len(self._pending)
             transfers = self._command_transfers(now_s)
             self._absorb(self.bc.send_aperiodic(transfers, now_s, wall_s), now_s, out)
@@ -400,6 +398,7 @@ class GroundInspectionRelay:
         transfers: list[PlannedTransfer] = []
         rig = self._rig_command(bool(fresh))
         if rig is not None:
+            self._run_queued = self._run_queued or rig is RigCommand.RUN
             self._rig_sequence = (self._rig_sequence + 1) & 0xFFFF
             words = RigCommandMessage(rig, self._rig_sequence).to_words()
             transfers.append(
@@ -431,6 +430,8 @@ class GroundInspectionRelay:
             return RigCommand.ESTOP
         if self.estop_latched or not commands_flowing:
             return None
+        if self._run_queued:
+            return None
         if self._rig_sent is not RigCommand.RUN:
             return RigCommand.RUN
         if self.health is None or self._health_frame <= self._run_sent_frame:
@@ -452,6 +453,8 @@ class GroundInspectionRelay:
 
     def _on_result(self, result: Outcome, now_s: float, out: _Outputs) -> None:
         name = result.transfer.kind
+        if name == RIG_COMMAND and RigCommand(result.transfer.data[0]) is RigCommand.RUN:
+            self._run_queued = False
         if not result.ok:
             self.counters[f'failed:{name}'] += 1
             out.warnings.append(f'{name} transfer failed: {result.error}')

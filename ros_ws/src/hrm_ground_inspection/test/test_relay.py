@@ -232,6 +232,33 @@ def test_the_first_command_of_a_stream_goes_out_at_once_with_run():
     assert _forward_now(relay, rt, 0.16) == 2 and len(rt.rig_commands) == 2
 
 
+def test_a_start_while_running_sends_one_run_and_keeps_the_commands_in_order():
+    """The old stream's last command, START, the new stream's first, all before the RUN is
+    answered: one RUN, then both commands oldest first (a newer one never overtakes)."""
+    relay, rt = GroundInspectionRelay(RelayConfig(), KEY), GroundRtDouble()
+    notebook = DatagramWriter(key=KEY)
+    relay.on_datagram(notebook.encode(command(1), 0), 0.0)
+    run_frame(relay, rt, 0.0)
+    rt.rig_state = RigState.RUN
+    run_frame(relay, rt, 0.05)
+    relay.on_datagram(notebook.encode(command(2), 0), 0.06)
+    assert relay.forward_now(0.06).bus_sends == ()  # running: the frame takes it
+    relay.on_datagram(notebook.encode(Start(7), 0), 0.06)
+    pending = list(relay.forward_now(0.06).bus_sends)  # RUN goes out, the command waits
+    relay.on_datagram(notebook.encode(command(3), 0), 0.06)
+    assert relay.forward_now(0.06).bus_sends == ()  # queued behind them, no second RUN
+    while pending:
+        send = pending.pop()
+        pending += relay.on_bus_segment(
+            send.bus, rt.answer(send.bus, send.segment), 0.06
+        ).bus_sends
+    assert [r.command for r in rt.rig_commands] == [RigCommand.RUN, RigCommand.RUN]
+    sequences = [c.sequence for c in rt.commands]
+    assert sequences == sorted(set(sequences)) and len(sequences) == 3
+    assert sequences[-1] == notebook.last_sequence
+    assert relay.counters['failed:joint_commands'] == 0
+
+
 def test_no_command_goes_out_at_once_while_an_estop_is_latched_or_pending():
     """The e-stop has the bus: no RUN, no command, until the frame has sent ESTOP."""
     relay, rt = GroundInspectionRelay(RelayConfig(), KEY), GroundRtDouble()

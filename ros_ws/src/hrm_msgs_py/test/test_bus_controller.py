@@ -423,19 +423,18 @@ def test_primary_switches_after_consecutive_failures():
     assert bc.start_frame([RECEIVE], now).sends[0].bus is Bus.B
 
 
-def test_aperiodic_transfer_goes_next_or_at_once_when_the_bus_is_idle():
-    """Behind the transfer in flight, ahead of the frame's waiting ones; at once when idle."""
+def test_aperiodic_transfer_waits_for_the_frame_or_goes_at_once_when_the_bus_is_idle():
+    """Queued after the frame's waiting transfers (order kept); at once on an idle bus."""
     bc = _sequential()
     first = bc.start_frame([RECEIVE, TRANSMIT], 0.0).sends[0]
     extra = PlannedTransfer('extra', CommandWord.data_transfer(RT, False, 2, 1), (7,))
     assert bc.send_aperiodic([extra], 0.0001).sends == ()
     step = bc.on_rt_segment(Bus.A, answer(first), 0.001)
-    assert decode_bc_segment(step.sends[0].segment).command == extra.command
-    step = bc.on_rt_segment(Bus.A, answer(step.sends[0]), 0.002)
-    assert step.outcomes[0].transfer is extra and step.outcomes[0].ok
     assert decode_bc_segment(step.sends[0].segment).command == TRANSMIT.command
-    bc.on_rt_segment(Bus.A, answer(step.sends[0]), 0.003)
-    assert bc.frame_done
+    step = bc.on_rt_segment(Bus.A, answer(step.sends[0]), 0.002)
+    assert decode_bc_segment(step.sends[0].segment).command == extra.command
+    step = bc.on_rt_segment(Bus.A, answer(step.sends[0]), 0.003)
+    assert step.outcomes[0].transfer is extra and step.outcomes[0].ok and bc.frame_done
     idle = bc.send_aperiodic([extra], 0.01)
     assert decode_bc_segment(idle.sends[0].segment).data == (7,) and bc.busy
     done = bc.on_rt_segment(Bus.A, answer(idle.sends[0]), 0.0101)

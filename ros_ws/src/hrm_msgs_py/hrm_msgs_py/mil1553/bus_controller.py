@@ -33,8 +33,9 @@ with its result. Answers that match no transfer are counted and ignored.
 
 Aperiodic transfers (`send_aperiodic`): a 1553B BC may put event-driven messages into the idle
 part of a minor frame instead of waiting for the next one. WHOLE_FRAME sends them at once, behind
-what is already on each bus (the timing model's bus-free time); ONE_AT_A_TIME puts them first in
-line, after the transfer in flight. They are transfers of the current frame like the others:
+what is already on each bus (the timing model's bus-free time); ONE_AT_A_TIME queues them after
+the frame's transfers still waiting (in order: a newer command never overtakes an older one),
+and sends at once on an idle bus. They are transfers of the current frame like the others:
 retried, reported, and overruns when still open at the next frame start.
 
 Preferred bus, per RT (A at start): with `switch_after_failures=None` a retry that succeeds on
@@ -245,7 +246,7 @@ class BusController:
             for transfer in transfers:
                 self._send_first(transfer, now_s, wall_s, out)
         else:
-            self._waiting[:0] = transfers
+            self._waiting.extend(transfers)
             self._send_next(now_s, wall_s, out)
         return out.step()
 
