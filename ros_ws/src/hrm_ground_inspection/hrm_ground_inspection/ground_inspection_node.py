@@ -151,6 +151,17 @@ class GroundInspectionNode(RigNode):
                 )
             except GroundInspectionError as error:
                 raise ConfigError('bag_path', self.config.bag_path, str(error)) from None
+        try:
+            self._wire(key_loaded=key is not None)
+        except BaseException:
+            # Refused or interrupted (Ctrl-C while starting): run_node gets no node to destroy,
+            # so the bag already open is closed here and stays readable.
+            if self.recorder is not None:
+                self.recorder.close()
+            raise
+
+    def _wire(self, key_loaded: bool) -> None:
+        """Publishers, subscriptions, timers and the recorder's feeds."""
         clock = self.node_time
         clock.on_admitted(
             lambda after_ns: self.relay.set_sender_id(session_sender_id(self.get_name(), after_ns))
@@ -206,7 +217,7 @@ class GroundInspectionNode(RigNode):
         self.get_logger().info(
             f'ground bus BC: frame {self.config.relay.frame_period_s * 1e3:.0f} ms, worst-case '
             f'frame load {load.busy_us:.0f} us ({load.utilization:.1%}); operator key '
-            f'{"loaded" if key else "NOT loaded: ESTOP/START datagrams will be refused"}; '
+            f'{"loaded" if key_loaded else "NOT loaded: ESTOP/START datagrams will be refused"}; '
             f'bag {self.recorder.bag_dir if self.recorder else "disabled"}'
         )
 

@@ -404,3 +404,32 @@ def test_process_closes_its_bag_on_sigint(tmp_path):
     with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.EMPTY)) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert counts[GROUND_BUS_TOPIC[Bus.A]] > 0 and counts[GROUND_BUS_TOPIC[Bus.B]] > 0
+
+
+def test_a_start_interrupted_after_the_bag_opened_leaves_it_complete(tmp_path, monkeypatch):
+    """Ctrl-C while the node is still wiring its topics (after the bag is open): there is no
+    node for run_node to destroy, so the constructor closes the bag, which stays readable."""
+
+    def interrupted(self, key_loaded: bool) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(GroundInspectionNode, '_wire', interrupted)
+    bag = tmp_path / 'bag'
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        try:
+            GroundInspectionNode(
+                context=context,
+                parameter_overrides=[
+                    Parameter('key_file', value=''),
+                    Parameter('bag_path', value=str(bag)),
+                ],
+            )
+        except KeyboardInterrupt:
+            pass
+        else:
+            raise AssertionError('the interrupt did not propagate')
+    finally:
+        rclpy.try_shutdown(context=context)
+    assert mcap_is_complete(bag / 'bag_0.mcap') and (bag / 'metadata.yaml').is_file()
