@@ -104,7 +104,7 @@ def read_bag(bag_dir: Path) -> BagContents:
                 v.append(list(msg.velocity))
             elif topic in JOINT_BUS_TOPICS:
                 segments += topic == JOINT_BUS_TOPIC_A
-                found = start_s is not None and any(t >= start_s for t in track_stamps_s)
+                found = start_s is not None and any(s >= start_s for s in track_stamps_s)
                 if not found and track_commands(
                     segments_from_msg(deserialize_message(raw, UInt32MultiArray))
                 ):

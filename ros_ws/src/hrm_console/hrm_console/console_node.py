@@ -106,8 +106,9 @@ from hrm_msgs_py.topics import (
 from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram, load_key, session_sender_id
 
 DIAGNOSTICS_PERIOD_S = 1.0
-PROBE_MATCH_TIMEOUT_S = 10.0  # wall seconds the response probe may take to match the joint buses
 """Wall period of the console's /diagnostics (a command-line client: not part of the run)."""
+PROBE_MATCH_TIMEOUT_S = 10.0
+"""Wall seconds the response probe may take to match every joint-bus publisher."""
 
 
 class OperatorConsoleNode(RigNode):

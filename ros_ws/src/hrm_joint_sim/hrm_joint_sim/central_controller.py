@@ -292,10 +292,10 @@ class CentralController:
         self._fault_joints: set[int] = set()  # joints that faulted the rig since the latch
         self._ground_command: GroundJointCommands | None = None
         self._ground_command_time_s: float | None = None
-        self._new_command = False  # a new ground command since send_on_new_command last looked
-        self._run_commanded = (
-            False  # a RigCommand RUN since then: the next command starts a stream
-        )
+        # Since send_on_new_command last looked: a new ground command; a RigCommand RUN (the
+        # next command starts a stream).
+        self._new_command = False
+        self._run_commanded = False
         self._applied_sequence = 0
         self._last_rig_sequence: int | None = None
         self._frame_index = 0

@@ -46,6 +46,14 @@ def _ramp(rig: Rig, frames: int, isolated_mask: int = 0) -> None:
         rig.run_frame()
 
 
+def _ramp_then_silence(rig: Rig, ramp_frames: int, silent_frames: int) -> None:
+    """The ramp, then frames without a ground command: the watchdog holds the rig."""
+    _ramp(rig, ramp_frames)
+    for _ in range(silent_frames):
+        rig.run_frame()
+    assert rig.cc.rig_state is RigState.WATCHDOG_HOLD
+
+
 def _target(t: float) -> float:
     return SPEED * max(t - RAMP_START_S, 0.0)
 
@@ -73,10 +81,7 @@ def test_joint_states_follow_a_ramp_within_limits():
 def test_watchdog_holds_every_joint_when_ground_commands_stop():
     """No new ground command for watchdog_s: WATCHDOG_HOLD and the arm comes to rest."""
     rig = Rig()
-    _ramp(rig, 40)
-    for _ in range(40):
-        rig.run_frame()
-    assert rig.cc.rig_state is RigState.WATCHDOG_HOLD
+    _ramp_then_silence(rig, 40, 40)
     still = rig.samples[-1]
     assert all(abs(v) < 1e-9 for v in still.velocities_rad_s)
     rig.run_frame()
@@ -275,10 +280,7 @@ def test_a_command_that_ends_a_hold_is_sent_to_the_joints_at_once():
 def test_no_command_at_once_while_latched_or_after_a_watchdog_hold_ends():
     """An e-stopped rig sends nothing on a new command; a watchdog hold ends at once."""
     rig = Rig()
-    _ramp(rig, 5)
-    for _ in range(12):
-        rig.run_frame()
-    assert rig.cc.rig_state is RigState.WATCHDOG_HOLD
+    _ramp_then_silence(rig, 5, 12)
     rig.ground_command([0.0] * 7, [0.0] * 7)
     assert len(_joint_commands(rig.cc.send_on_new_command(rig.time_s))) == 7
     _rig_command(rig, RigCommand.ESTOP, 1)
