@@ -136,6 +136,17 @@ class FakeNotebook(Node):
             self.telemetry.append(payload)
 
 
+def _telemetry_shows(notebook: FakeNotebook, positions_rad: tuple[float, ...]) -> bool:
+    """The notebook's latest telemetry carries these positions."""
+    return bool(notebook.telemetry) and (
+        max(
+            abs(a - b)
+            for a, b in zip(notebook.telemetry[-1].positions_rad, positions_rad, strict=True)
+        )
+        < 1e-8
+    )
+
+
 def test_node_relays_both_ways_and_records_every_link(tmp_path):
     """On the wall clock (no use_sim_time: the free-running mode): commands reach RT 10 via bus
     B (A dead), telemetry reaches the notebook, the bag has every link."""
@@ -170,6 +181,11 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
         while time.monotonic() < settle and not (
             rt.rt.commands and rt.rt.commands[-1].sequence == len(notebook.sent)
         ):
+            executor.spin_once(timeout_sec=0.01)
+        # Then a frame's telemetry of the final state: on the wall clock a loaded host can cut
+        # frames (overruns) for a while, so wait for it rather than a fixed time.
+        settle = time.monotonic() + 10.0
+        while time.monotonic() < settle and not _telemetry_shows(notebook, rt.rt.positions_rad):
             executor.spin_once(timeout_sec=0.01)
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
@@ -218,11 +234,7 @@ def test_node_relays_both_ways_and_records_every_link(tmp_path):
     assert accounted_frames >= 20, counters
     assert 1 <= len(notebook.telemetry) <= counters['telemetry_out']
     assert len(notebook.joint_states) >= 1
-    last = notebook.telemetry[-1]
-    assert (
-        max(abs(a - b) for a, b in zip(last.positions_rad, rt.rt.positions_rad, strict=True))
-        < 1e-8
-    )
+    assert _telemetry_shows(notebook, rt.rt.positions_rad)
     assert notebook.joint_states[-1].name == [f'joint{i}' for i in range(1, 8)]
     names = {s.name for d in notebook.diagnostics for s in d.status}
     assert {'ground_inspection: ground bus', 'ground_inspection: recorder'} <= names
