@@ -138,15 +138,13 @@ class OperatorConsoleNode(RigNode):
         self.node_time.subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_state)
         # The response probe: a passive listener on the joint buses (not a lockstep subscription:
         # it changes nothing in the run) for the first joint command after an instruction.
-        self._probes = {
-            bus: self.create_subscription(
+        for bus in Bus:
+            self.create_subscription(
                 UInt32MultiArray,
                 JOINT_BUS_TOPIC[bus],
                 self._on_joint_bus,
                 topic_qos(JOINT_BUS_TOPIC[bus]),
             )
-            for bus in Bus
-        }
         self._diagnostics_pub = self.create_publisher(
             DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC)
         )
@@ -269,16 +267,6 @@ class OperatorConsoleNode(RigNode):
             self.session.on_joint_state(
                 stamp_s, self.now_sim_s(), msg.position, msg.velocity, time.monotonic()
             )
-
-    def probe_matched(self) -> bool:
-        """The response probe is matched to every joint-bus publisher the graph shows: it is a
-        volatile subscription, so what is sent before it matches never reaches it (the first
-        command after START goes out in START's instant)."""
-        for bus, subscription in self._probes.items():
-            known = len(self.get_publishers_info_by_topic(JOINT_BUS_TOPIC[bus]))
-            if known == 0 or subscription.get_publisher_count() < known:
-                return False
-        return True
 
     def _on_joint_bus(self, msg: UInt32MultiArray) -> None:
         if self.session is None or not self.session.awaits_first_command:
@@ -472,15 +460,6 @@ def run_task(
         task_id, limits, node.node_time.lockstep, time.monotonic(), node.now_sim_s(), node.q_rad
     )
     node.session = session
-    # Before the first command, while this console still holds the lockstep clock (no report).
-    if not runner.spin_until(node.probe_matched, PROBE_MATCH_TIMEOUT_S, report=False):
-        _show(
-            Line(
-                f'warning: the joint-bus probe is not matched to every publisher after '
-                f'{PROBE_MATCH_TIMEOUT_S:g} s: the response time may be measured late',
-                'err',
-            )
-        )
     for chunk in task_payloads(task_id, scenario_text):
         runner.command(chunk)
     _show(session.planning_line(args.scenario))

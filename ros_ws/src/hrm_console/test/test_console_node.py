@@ -13,14 +13,13 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
+from std_msgs.msg import UInt8MultiArray
 
 from hrm_console.console_node import OperatorConsoleNode
 from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
-from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.node_main import make_executor
 from hrm_msgs_py.protocol.udp import Heartbeat, MessageType, Nak
-from hrm_msgs_py.topics import JOINT_BUS_TOPIC, UDP_CONSOLE_TO_NOTEBOOK
+from hrm_msgs_py.topics import UDP_CONSOLE_TO_NOTEBOOK
 from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram
 
 
@@ -92,40 +91,3 @@ def test_naks_of_heartbeats_are_counted_not_kept_as_answers(console_in_process):
             )
         )
     assert console.heartbeat_naks == 1 and list(console.replies) == [4]
-
-
-def test_the_response_probe_waits_for_every_joint_bus_publisher(console_in_process):
-    """No joint-bus publisher: not matched. A publisher on each bus: matched once discovered;
-    a second one on bus A, not yet matched, makes it wait again until it is."""
-    console, executor, _, _ = console_in_process
-    assert not console.probe_matched()
-    terminal = Node('bus_terminal', context=console.context)
-    executor.add_node(terminal)
-    try:
-        publishers = [
-            terminal.create_publisher(
-                UInt32MultiArray, JOINT_BUS_TOPIC[bus], topic_qos(JOINT_BUS_TOPIC[bus])
-            )
-            for bus in Bus
-        ]
-        assert _spin_until(executor, console.probe_matched, 10.0)
-        publishers.append(
-            terminal.create_publisher(
-                UInt32MultiArray, JOINT_BUS_TOPIC[Bus.A], topic_qos(JOINT_BUS_TOPIC[Bus.A])
-            )
-        )
-        assert _spin_until(
-            executor,
-            lambda: console._probes[Bus.A].get_publisher_count() == 2 and console.probe_matched(),
-            10.0,
-        )
-    finally:
-        executor.remove_node(terminal)
-        terminal.destroy_node()
-
-
-def _spin_until(executor, done, seconds: float) -> bool:
-    end = time.monotonic() + seconds
-    while not done() and time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.01)
-    return done()
