@@ -22,11 +22,11 @@ def test_task_chain_starts_each_task_where_the_last_ended(bench_module):
 
 
 def test_quick_run_measures_every_task(run_bench):
-    """Two tasks through one graph: both end SUCCEEDED with a response in every column; a
-    START's command goes out on both buses at once (aperiodic transfers), seen by the console's
-    probe in START's instant or, when the probe matched the joint bus late, a frame later."""
+    """Two tasks through one graph: both end SUCCEEDED with a response in every column; each
+    START's command goes out on both buses at once (aperiodic transfers), and the console's
+    probe, matched to the joint buses before its task, sees it in START's instant."""
     out = run_bench('bench_response.py', '--quick', timeout_s=400.0)
     rows = [line for line in out.splitlines() if line.startswith(('| 1 |', '| 2 |'))]
     assert len(rows) == 2 and all('SUCCEEDED' in row and '| - |' not in row for row in rows)
-    assert {float(row.split('|')[3]) for row in rows} <= {0.0, 50.0}
+    assert [float(row.split('|')[3]) for row in rows] == [0.0, 0.0]
     assert out.count('- START -> command, sim: p50') == 1

@@ -335,10 +335,9 @@ def test_demo_bag_holds_every_link_and_the_commands(two_demos: list[Path]):
     assert (out / 'fig4.png').stat().st_size > 10_000 and (out / 'scenario.yaml').is_file()
     assert summary['latency_sim_s'] is not None and summary['latency_sim_s'] > 0.0
     # The bag has the first TRACK command after START in START's instant (both buses send it as
-    # aperiodic transfers). The console's passive probe is a volatile subscription: it sees that
-    # command, or, when it matched the joint bus late, the next frame's (README, Limitations).
+    # aperiodic transfers), and the console's passive probe, matched before the task, saw it.
     assert summary['response_sim_from_bag_s'] == 0.0 < summary['latency_sim_s']
-    assert summary['console']['response_sim_s'] in (0.0, pytest.approx(0.05, abs=1e-9))
+    assert summary['console']['response_sim_s'] == 0.0
 
     notebook: dict[int, JointCommandSet] = {}
     ground: dict[int, tuple[float, ...]] = {}

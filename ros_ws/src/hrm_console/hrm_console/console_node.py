@@ -93,7 +93,7 @@ from hrm_msgs_py.node_main import (
     reject_unknown_parameters,
 )
 from hrm_msgs_py.node_parameters import LINK_FAULT_PARAMETERS
-from hrm_msgs_py.node_time import NodeTime
+from hrm_msgs_py.node_time import NodeTime, tracked_qos
 from hrm_msgs_py.protocol.udp import Ack, Heartbeat, MessageType, Nak, Payload, Start, Status, Stop
 from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
@@ -137,13 +137,16 @@ class OperatorConsoleNode(RigNode):
         )
         self.node_time.subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_state)
         # The response probe: a passive listener on the joint buses (not a lockstep subscription:
-        # it changes nothing in the run) for the first joint command after an instruction.
+        # it changes nothing in the run) for the first joint command after an instruction. It is
+        # transient local like the buses' writers: a writer may match it only after START's
+        # command is sent (matched from this side is not matched from the writer's), and then
+        # hands it over from its history.
         for bus in Bus:
             self.create_subscription(
                 UInt32MultiArray,
                 JOINT_BUS_TOPIC[bus],
                 self._on_joint_bus,
-                topic_qos(JOINT_BUS_TOPIC[bus]),
+                tracked_qos(JOINT_BUS_TOPIC[bus]),
             )
         self._diagnostics_pub = self.create_publisher(
             DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC)

@@ -1,6 +1,6 @@
-"""Tests of hrm_console.console_node in-process: its heartbeats and how it counts their NAKs.
-The console as a process (a bad key file, against a notebook process) is
-tests/test_console_process.py."""
+"""Tests of hrm_console.console_node in-process: its heartbeats, how it counts their NAKs, and
+its response probe on the joint bus. The console as a process (a bad key file, against a
+notebook process) is tests/test_console_process.py."""
 
 from __future__ import annotations
 
@@ -13,13 +13,18 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_msgs.msg import UInt8MultiArray
+from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
 from hrm_console.console_node import OperatorConsoleNode
-from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, topic_qos
+from hrm_console.console_session import RunLimits, RunSession
+from hrm_msgs_py.conversions import datagram_from_msg, datagram_to_msg, segment_to_msg, topic_qos
+from hrm_msgs_py.mil1553 import Bus, bc_segment
 from hrm_msgs_py.node_main import make_executor
-from hrm_msgs_py.protocol.udp import Heartbeat, MessageType, Nak
-from hrm_msgs_py.topics import UDP_CONSOLE_TO_NOTEBOOK
+from hrm_msgs_py.node_time import tracked_qos
+from hrm_msgs_py.protocol import joint_bus, states
+from hrm_msgs_py.protocol.states import TaskState
+from hrm_msgs_py.protocol.udp import Heartbeat, MessageType, Nak, Status
+from hrm_msgs_py.topics import JOINT_BUS_TOPIC, UDP_CONSOLE_TO_NOTEBOOK
 from hrm_msgs_py.udp_link import DatagramWriter, decode_datagram
 
 
@@ -91,3 +96,39 @@ def test_naks_of_heartbeats_are_counted_not_kept_as_answers(console_in_process):
             )
         )
     assert console.heartbeat_naks == 1 and list(console.replies) == [4]
+
+
+def test_the_probe_gets_a_command_sent_before_its_writer_matched_it():
+    """The first TRACK command after START, published before the console existed (a writer
+    that matches the probe late): the probe gets it from the writer's history and measures the
+    response from its stamp; the hold command stamped before START is not taken for it."""
+    context = Context()
+    rclpy.init(context=context)
+    executor = make_executor(context)
+    writer = Node('bus_controller', context=context)
+    topic = JOINT_BUS_TOPIC[Bus.A]
+    bus = writer.create_publisher(UInt32MultiArray, topic, tracked_qos(topic))
+    start_ns = time.time_ns()
+    for stamp_ns, q_rad in ((start_ns - 50_000_000, 0.0), (start_ns + 20_000_000, 0.5)):
+        command = joint_bus.JointCommand(states.JointMode.TRACK, q_rad, 0.0)
+        segment = bc_segment(joint_bus.joint_command_word(3), command.to_words())
+        bus.publish(segment_to_msg(segment, stamp_ns))
+    console = OperatorConsoleNode(secrets.token_bytes(32), context=context)
+    nodes = (writer, console)
+    try:
+        session = RunSession(7, RunLimits(60.0, 10.0, 1.0, False), False, time.monotonic(), 0.0)
+        session.start(time.monotonic(), time.time(), start_ns * 1e-9, start_ns)
+        console.session = session
+        for node in nodes:
+            executor.add_node(node)
+        deadline = time.monotonic() + 10.0
+        while session.awaits_first_command and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        session.on_status(Status(7, TaskState.SUCCEEDED, 1.0, 0.5, 0.001), start_ns * 1e-9 + 1.0)
+        session.result(time.monotonic())
+        assert session.summary.response_sim_s == pytest.approx(0.02, abs=1e-6)
+    finally:
+        executor.shutdown(timeout_sec=5.0)
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
