@@ -125,6 +125,28 @@ def test_paused_parameter_freezes_time_and_expected_participants_hold_the_start(
         clock.destroy_node()
 
 
+def test_a_participant_admitted_before_the_start_waits_for_the_first_instant(context):
+    """Admitted before the start, a participant is not past its joining instant until the
+    first instant, which the clock grants only once every expected participant is admitted:
+    what the first one sends from then on cannot reach one that is not (which drops it)."""
+    clock = _clock(context, real_time_factor=0.0, expected_participants=['early', 'late'])
+    early = Ticker('early', 0.05, context=context)
+    nodes = [clock, early]
+    try:
+        _spin(context, nodes, lambda: early.node_time.admitted, 10.0)
+        _spin(context, nodes, lambda: False, 0.5)
+        assert early.node_time.admitted and not early.node_time.past_joining_instant()
+        assert early.instants_ns == [] and 'late' not in clock.core.roster()
+        late = Ticker('late', 0.05, context=context)
+        nodes.append(late)
+        _spin(context, nodes, early.node_time.past_joining_instant, 10.0)
+        assert early.node_time.past_joining_instant() and early.instants_ns[:1] == [0]
+        assert late.node_time.admitted and 'late' in clock.core.roster()
+    finally:
+        for node in reversed(nodes):
+            node.destroy_node()
+
+
 def test_message_stamped_before_the_receivers_instant_is_counted_not_waited_for(context):
     """A participant that publishes outside an instant (a command from another thread while the
     clock ran on) stamps an instant its receiver has passed: the receiver handles and counts it

@@ -173,22 +173,20 @@ class OperatorConsoleNode(RigNode):
 
     def link_ready(self) -> bool:
         """Both directions of the UDP link have a peer and, in lockstep, the console may send:
-        admitted, and past its joining instant when it joined a running graph (what the others
-        send at that instant counts as sent before the console joined, so an answer to a
-        command sent then would never be counted for it and the clock would wait forever)."""
+        past its joining instant. In a running graph, what the others send at that instant
+        counts as sent before the console joined, so an answer to a command sent then would
+        never be counted for it and the clock would wait forever. Before the start, a command
+        sent before the first instant could reach a notebook not yet admitted, which drops it
+        (seen under load: the task was never loaded)."""
         if not (
             self._pub.get_subscription_count() > 0
             and self.count_publishers(UDP_NOTEBOOK_TO_CONSOLE) > 0
         ):
             return False
-        if not self.node_time.lockstep:
+        if not self.node_time.lockstep or self.node_time.past_joining_instant():
             return True
-        after_ns = self.admitted_after_ns
-        if not self.node_time.admitted or after_ns is None:
-            return False
-        if after_ns < 0 or self.node_time.now_ns() > after_ns:
-            return True
-        self.node_time.flush()  # done with the joining instant: the clock may go on
+        if self.node_time.admitted:
+            self.node_time.flush()  # done with the joining instant: the clock may go on
         return False
 
     def _on_admitted(self, after_ns: int) -> None:

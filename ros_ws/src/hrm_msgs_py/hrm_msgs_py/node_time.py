@@ -199,6 +199,12 @@ class NodeTime:
             return max(self._now_ns, 0)
         return self.node.get_clock().now().nanoseconds
 
+    def past_joining_instant(self) -> bool:
+        """Admitted, and granted an instant after the one it joined after. Before the start,
+        that first instant comes only once every participant the clock starts with is admitted
+        and has answered its admission: what this node sends then reaches them all."""
+        return self.admitted and self._now_ns > self._after_ns
+
     def now_s(self) -> float:
         """The current instant [s]."""
         return self.now_ns() * 1e-9
