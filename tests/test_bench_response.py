@@ -24,7 +24,8 @@ def test_task_chain_starts_each_task_where_the_last_ended(bench_module):
 def test_quick_run_measures_every_task(run_bench):
     """Two tasks through one graph: both end SUCCEEDED with a response in every column; each
     START's command goes out on both buses at once (aperiodic transfers), and the console's
-    probe, matched to the joint buses before its task, sees it in START's instant."""
+    probe sees it stamped with START's instant (a writer that matched the probe late hands it
+    over from its history)."""
     out = run_bench('bench_response.py', '--quick', timeout_s=400.0)
     rows = [line for line in out.splitlines() if line.startswith(('| 1 |', '| 2 |'))]
     assert len(rows) == 2 and all('SUCCEEDED' in row and '| - |' not in row for row in rows)

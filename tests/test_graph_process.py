@@ -335,7 +335,7 @@ def test_demo_bag_holds_every_link_and_the_commands(two_demos: list[Path]):
     assert (out / 'fig4.png').stat().st_size > 10_000 and (out / 'scenario.yaml').is_file()
     assert summary['latency_sim_s'] is not None and summary['latency_sim_s'] > 0.0
     # The bag has the first TRACK command after START in START's instant (both buses send it as
-    # aperiodic transfers), and the console's passive probe, matched before the task, saw it.
+    # aperiodic transfers), and the console's passive probe saw it with that stamp.
     assert summary['response_sim_from_bag_s'] == 0.0 < summary['latency_sim_s']
     assert summary['console']['response_sim_s'] == 0.0
 
