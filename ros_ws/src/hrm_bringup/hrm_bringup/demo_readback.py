@@ -88,10 +88,10 @@ def read_bag(bag_dir: Path) -> BagContents:
     trailing alignment padding fails its size check), e.g. a JointState without efforts."""
     typestore = get_typestore(Stores.ROS2_JAZZY)
     t, q, v = [], [], []
-    start_s = end_s = None
-    # Stamps of TRACK joint-bus messages until one is at or after START: within an instant the
-    # bag's order is not causal, so START's own instant may list its TRACK command first.
-    track_stamps_s: list[float] = []
+    start_s = end_s = first_track_s = None
+    # The latest TRACK joint-bus stamp before START is read: within an instant the bag's order
+    # is not causal, so START's own instant may list its TRACK command first.
+    last_track_s: float | None = None
     commands = segments = 0
     with AnyReader([bag_dir], default_typestore=typestore) as reader:
         topics = {c.topic: c.msgcount for c in reader.connections}
@@ -104,11 +104,13 @@ def read_bag(bag_dir: Path) -> BagContents:
                 v.append(list(msg.velocity))
             elif topic in JOINT_BUS_TOPICS:
                 segments += topic == JOINT_BUS_TOPIC_A
-                found = start_s is not None and any(s >= start_s for s in track_stamps_s)
-                if not found and track_commands(
+                if first_track_s is None and track_commands(
                     segments_from_msg(deserialize_message(raw, UInt32MultiArray))
                 ):
-                    track_stamps_s.append(stamp_ns * 1e-9)
+                    if start_s is None:
+                        last_track_s = stamp_ns * 1e-9
+                    elif stamp_ns * 1e-9 >= start_s:
+                        first_track_s = stamp_ns * 1e-9
             elif topic in (
                 UDP_CONSOLE_TO_NOTEBOOK,
                 UDP_NOTEBOOK_TO_CONSOLE,
@@ -123,6 +125,8 @@ def read_bag(bag_dir: Path) -> BagContents:
                     commands += isinstance(datagram.payload, JointCommandSet)
                 elif datagram.message_type is MessageType.START and start_s is None:
                     start_s = stamp_ns * 1e-9
+                    if last_track_s is not None and last_track_s >= start_s:
+                        first_track_s = last_track_s
                 elif (
                     isinstance(datagram.payload, Status)
                     and start_s is not None
@@ -130,9 +134,6 @@ def read_bag(bag_dir: Path) -> BagContents:
                     and datagram.payload.state in FINAL_STATES
                 ):
                     end_s = stamp_ns * 1e-9
-    first_track_s = min(
-        (t_s for t_s in track_stamps_s if start_s is not None and t_s >= start_s), default=None
-    )
     order = np.argsort(t, kind='stable')
     return BagContents(
         topics,

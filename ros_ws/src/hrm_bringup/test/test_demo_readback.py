@@ -19,10 +19,13 @@ from hrm_bringup.demo_readback import (
     read_bag,
 )
 from hrm_ground_inspection.recorder import BagRecorder, RecordedTopic
-from hrm_msgs_py.conversions import datagram_to_msg
-from hrm_msgs_py.protocol.states import TaskState
+from hrm_msgs_py.conversions import datagram_to_msg, segment_to_msg
+from hrm_msgs_py.mil1553 import Bus, bc_segment
+from hrm_msgs_py.protocol.joint_bus import JointCommand, joint_command_word
+from hrm_msgs_py.protocol.states import JointMode, TaskState
 from hrm_msgs_py.protocol.udp import JointCommandSet, Start, Status
 from hrm_msgs_py.topics import (
+    JOINT_BUS_TOPIC,
     JOINT_STATES_TOPIC,
     UDP_CONSOLE_TO_NOTEBOOK,
     UDP_NOTEBOOK_TO_CONSOLE,
@@ -53,8 +56,10 @@ def _joint_state(t_s: float, q: np.ndarray, v: np.ndarray) -> bytes:
 
 
 def _write_bag(bag: Path) -> np.ndarray:
-    """10 s of joint states at 20 Hz, a START at 2 s, 3 commands, SUCCEEDED at 8 s."""
+    """10 s of joint states at 20 Hz, a START at 2 s, 3 commands, SUCCEEDED at 8 s; TRACK joint
+    commands on bus A at 1.95 s (a hold), at 2 s written before START, and at 2.05 s."""
     names = (
+        JOINT_BUS_TOPIC[Bus.A],
         JOINT_STATES_TOPIC,
         UDP_CONSOLE_TO_NOTEBOOK,
         UDP_NOTEBOOK_TO_CONSOLE,
@@ -74,6 +79,10 @@ def _write_bag(bag: Path) -> np.ndarray:
         q[1] += 3e-7  # encoder quantization on a locked joint
         qs.append(q)
         recorder.write(JOINT_STATES_TOPIC, _joint_state(t, q, v), round(t * 1e9))
+    for t in (1.95, 2.0, 2.05):
+        words = JointCommand(JointMode.TRACK, float(q0[3]), 0.0).to_words()
+        msg = segment_to_msg(bc_segment(joint_command_word(4), words), round(t * 1e9))
+        recorder.write(JOINT_BUS_TOPIC[Bus.A], serialize_message(msg), round(t * 1e9))
     for t, payload, topic, writer in (
         (2.0, Start(5), UDP_CONSOLE_TO_NOTEBOOK, console),
         (2.05, JointCommandSet(2.05, tuple(q0), (0.0,) * 7), UDP_NOTEBOOK_TO_INSPECTION, notebook),
@@ -93,11 +102,13 @@ def _write_bag(bag: Path) -> np.ndarray:
 
 def test_read_bag_finds_start_end_and_joint_states(tmp_path: Path):
     """The bag's joint states come back in order; START, the final STATUS and the notebook's
-    commands are found by decoding the UDP datagrams."""
+    commands are found by decoding the UDP datagrams; the first TRACK command at or after
+    START is the one of START's own instant, though the bag lists it before START."""
     qs = _write_bag(tmp_path / 'bag')
     bag = read_bag(tmp_path / 'bag')
     assert bag.topics[JOINT_STATES_TOPIC] == 201 and bag.notebook_commands == 2
     assert bag.start_s == pytest.approx(2.0) and bag.end_s == pytest.approx(8.0)
+    assert bag.first_track_s == bag.start_s and bag.joint_bus_a_segments == 3
     np.testing.assert_allclose(bag.joint_q_rad, qs)
     np.testing.assert_allclose(bag.joint_t_s, 0.05 * np.arange(201), atol=1e-9)
 
