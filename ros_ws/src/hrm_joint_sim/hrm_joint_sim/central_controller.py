@@ -465,8 +465,7 @@ class CentralController:
                 frames = self.config.schedule.frames_per_major
                 transfer = replace(transfer, data=((self._frame_index // frames) & 0xFFFF,))
             elif transfer.kind is TransferKind.JOINT_COMMAND:
-                command = self.joint_command(transfer_joint(transfer), now_s)
-                transfer = replace(transfer, data=tuple(command.to_words()))
+                transfer = self._with_command(transfer, now_s)
             transfers.append(transfer)
         self._frame_index += 1
         if self.rig_state is RigState.RUN and self._ground_command is not None:
@@ -475,6 +474,11 @@ class CentralController:
         self._frame_publish_pending = True
         self._absorb(step, now_s)
         return list(step.sends)
+
+    def _with_command(self, transfer: PlannedTransfer, now_s: float) -> PlannedTransfer:
+        """A JOINT COMMAND transfer carrying its joint's command now."""
+        command = self.joint_command(transfer_joint(transfer), now_s)
+        return replace(transfer, data=tuple(command.to_words()))
 
     def send_on_new_command(self, now_s: float) -> list[Send]:
         """The aperiodic joint commands of a new ground command that starts a stream (module
@@ -490,8 +494,7 @@ class CentralController:
             return []
         self._applied_sequence = self._ground_command.sequence
         transfers = [
-            replace(t, data=tuple(self.joint_command(transfer_joint(t), now_s).to_words()))
-            for t in aperiodic_commands(self.config.schedule)
+            self._with_command(t, now_s) for t in aperiodic_commands(self.config.schedule)
         ]
         self.counts['aperiodic_starts'] += 1
         step = self.bc.send_aperiodic(transfers, now_s)
