@@ -22,19 +22,20 @@ from hrm_bringup.process_group import (
 
 PY = sys.executable
 SLEEPER = [PY, '-c', 'import time\nwhile True: time.sleep(0.05)']
-IGNORES_INT = [
-    PY,
-    '-c',
-    'import signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n'
-    'while True: time.sleep(0.05)',
-]
-IGNORES_INT_TERM = [
-    PY,
-    '-c',
-    'import signal, time\n'
-    'for s in (signal.SIGINT, signal.SIGTERM): signal.signal(s, signal.SIG_IGN)\n'
-    'while True: time.sleep(0.05)',
-]
+
+
+def _ignoring(*signals: str) -> list[str]:
+    """A child that ignores these signals and prints 'ready' once it does."""
+    ignore = ''.join(f'signal.signal(signal.{name}, signal.SIG_IGN)\n' for name in signals)
+    return [
+        PY,
+        '-c',
+        f'import signal, time\n{ignore}print("ready", flush=True)\nwhile True: time.sleep(0.05)',
+    ]
+
+
+IGNORES_INT = _ignoring('SIGINT')
+IGNORES_INT_TERM = _ignoring('SIGINT', 'SIGTERM')
 
 
 def _alive(pid: int) -> bool:
@@ -44,6 +45,17 @@ def _alive(pid: int) -> bool:
         return False
     with open(f'/proc/{pid}/stat') as stat:
         return stat.read().split()[2] != 'Z'
+
+
+def _wait_for_line(log: Path, line: str | None, timeout_s: float = 30.0) -> str:
+    """The first line of the log that is `line` (None: all digits), once it is written."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for found in log.read_text().splitlines() if log.exists() else ():
+            if found == line or (line is None and found.isdigit()):
+                return found
+        time.sleep(0.02)
+    raise AssertionError(f'no line {line or "of digits"} in {log} within {timeout_s:g} s')
 
 
 def _wait_exit(group: ProcessGroup, timeout_s: float = 10.0) -> ChildExit:
@@ -78,9 +90,9 @@ def test_sigkill_is_named_with_the_signal():
     assert ChildExit('n', 1, 247).describe().endswith('code 247 (killed by SIGKILL)')
 
 
-def test_stop_escalates_and_leaves_nothing_behind():
+def test_stop_escalates_and_leaves_nothing_behind(tmp_path: Path):
     """SIGINT stops the polite child; SIGTERM, then SIGKILL, the stubborn ones; every pid gone."""
-    group = ProcessGroup(interrupt_s=1.0, terminate_s=1.0)
+    group = ProcessGroup(log_dir=tmp_path, interrupt_s=1.0, terminate_s=1.0)
     pids = [
         group.start(ChildSpec(name, tuple(argv)))
         for name, argv in (
@@ -89,7 +101,8 @@ def test_stop_escalates_and_leaves_nothing_behind():
             ('no_int_term', IGNORES_INT_TERM),
         )
     ]
-    time.sleep(0.5)  # let the children install their handlers
+    for name in ('no_int', 'no_int_term'):  # their handlers installed (a loaded host is slow)
+        _wait_for_line(tmp_path / f'{name}.log', 'ready')
     started = time.monotonic()
     codes = group.stop()
     assert codes['polite'] != 0 and codes['no_int'] == -signal.SIGTERM
@@ -108,12 +121,7 @@ def test_grandchildren_are_stopped_with_their_group(tmp_path: Path):
     )
     group = ProcessGroup(log_dir=tmp_path, interrupt_s=0.5, terminate_s=0.5)
     group.start(ChildSpec('parent', (PY, '-c', script)))
-    deadline = time.monotonic() + 10.0
-    text = ''
-    while not text.strip() and time.monotonic() < deadline:
-        time.sleep(0.05)
-        text = (tmp_path / 'parent.log').read_text()
-    grandchild = int(text.split()[0])
+    grandchild = int(_wait_for_line(tmp_path / 'parent.log', None))
     assert _alive(grandchild)
     group.stop()
     assert not _alive(grandchild)
