@@ -21,6 +21,11 @@ from hrm_vr.vision_target import module_pose_from_camera, target_state_from_modu
 
 STATES_KEPT = 200
 """Measured states kept by stamp (10 s at 20 Hz): a frame finds the state it was filmed from."""
+FRAMES_KEPT = 10
+"""Camera frames kept by stamp (1 s at 10 Hz): a task message that comes after the first frame
+filmed after its load (a datagram repaired late, a busy host) still finds that frame. The
+notebook holds simulated time at that frame's instant until it has the estimate, so no later
+frame would come to replace it."""
 STAMP_KEY_NS = 1_000_000
 """Stamps match to the millisecond (frames carry their joint state's stamp exactly)."""
 RESIDUAL_LIMIT_M = 0.005
@@ -40,15 +45,17 @@ class VisionBaseline:
         self._answered: set[int] = set()
         self._rig: CameraRig | None = None
         self._states: OrderedDict[int, np.ndarray] = OrderedDict()
-        self._frame: tuple[np.ndarray, float] | None = None
+        self._frames: OrderedDict[int, tuple[np.ndarray, float]] = OrderedDict()
 
-    def set_task(self, task: TaskView) -> None:
-        """A task message: a task not answered yet becomes the pending one."""
+    def set_task(self, task: TaskView) -> TargetEstimate | None:
+        """A task message: a task not answered yet becomes the pending one (answered at once
+        when its frame and that frame's state have come already)."""
         if task.task_id in self._answered:
-            return
+            return None
         if self._rig is None or self._rig.robot != task.scenario.robot:
             self._rig = CameraRig(task.scenario.robot, self.camera)
         self.pending = task
+        return self._try()
 
     def on_joint_state(self, stamp_s: float, q_rad: np.ndarray) -> TargetEstimate | None:
         """Keep a measured state; it may complete a frame that waited for it."""
@@ -58,23 +65,25 @@ class VisionBaseline:
         return self._try()
 
     def on_frame(self, rgb: np.ndarray, stamp_s: float) -> TargetEstimate | None:
-        """A camera frame: the estimate when it is the pending task's first frame."""
-        task = self.pending
-        if task is None or stamp_s <= task.loaded_sim_s + 1e-9:
-            return None
-        if self._frame is None:
-            self._frame = (rgb, stamp_s)
+        """A camera frame (kept): the estimate when it is the pending task's first frame."""
+        self._frames[_key(stamp_s)] = (rgb, stamp_s)
+        while len(self._frames) > FRAMES_KEPT:
+            self._frames.popitem(last=False)
         return self._try()
 
     def _try(self) -> TargetEstimate | None:
-        task, frame = self.pending, self._frame
-        if task is None or frame is None:
+        task = self.pending
+        if task is None:
+            return None
+        after = [f for f in self._frames.values() if f[1] > task.loaded_sim_s + 1e-9]
+        frame = min(after, key=lambda f: f[1], default=None)
+        if frame is None:
             return None
         rgb, stamp_s = frame
         q_rad = self._states.get(_key(stamp_s))
         if q_rad is None:
             return None  # the state this frame was filmed from has not come yet
-        self.pending, self._frame = None, None
+        self.pending = None
         self._answered.add(task.task_id)
         return self.estimate(task, rgb, stamp_s, q_rad)
 

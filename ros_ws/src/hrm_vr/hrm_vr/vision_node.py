@@ -2,7 +2,8 @@
 machine-vision station of the paper's Fig. 5 comparison.
 
 For each task the notebook loads (/hrm/planner/task) it takes the first end-camera frame after
-the load (/hrm/camera/image_raw), detects the mark points, solves PnP for the module's pose,
+the load (/hrm/camera/image_raw; the last second of frames is kept, so a task message that comes
+after that frame still finds it), detects the mark points, solves PnP for the module's pose,
 places it through the camera's pose at the measured state of that frame (/joint_states) and
 solves the target state by IK; the answer (or why there is none) goes to /hrm/vision/target.
 The notebook plans from it when started with `target_source:=vision`.
@@ -23,7 +24,7 @@ from hrm_msgs_py.topics import (
     JOINT_STATES_TOPIC,
     VISION_TARGET_TOPIC,
 )
-from hrm_planner.task_view import TargetEstimate
+from hrm_planner.task_view import TargetEstimate, TaskView
 from hrm_vr.conversions import header_stamp_s, joint_positions, rgb_from_msg, subscribe_task
 from hrm_vr.vision_baseline import VisionBaseline
 
@@ -38,7 +39,7 @@ class VisionTargetNode(RigNode):
             String, VISION_TARGET_TOPIC, topic_qos(VISION_TARGET_TOPIC)
         )
         # The task first: a task and a frame both waiting are taken in that order.
-        subscribe_task(self, self.baseline.set_task, self.get_logger().warning)
+        subscribe_task(self, self._on_task, self.get_logger().warning)
         self.create_subscription(
             Image, CAMERA_IMAGE_TOPIC, self._on_image, topic_qos(CAMERA_IMAGE_TOPIC)
         )
@@ -48,6 +49,9 @@ class VisionTargetNode(RigNode):
             self._on_joint_state,
             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
         )
+
+    def _on_task(self, task: TaskView) -> None:
+        self._answer(self.baseline.set_task(task))
 
     def _on_image(self, msg: Image) -> None:
         try:

@@ -123,6 +123,28 @@ def test_vision_estimates_the_target_from_the_first_frame_after_the_load() -> No
     assert vision.pending is None
 
 
+def test_a_task_that_comes_after_its_frame_is_answered_from_the_kept_frame() -> None:
+    """The task message can reach the vision node after the first frame filmed after the load
+    (a repaired datagram, a busy host); the notebook then holds simulated time at that frame,
+    so no later frame comes. The kept frame answers, and the same estimate as in order."""
+    camera, vision = EndCamera(0.1), VisionBaseline()
+    camera.set_task(TASK)
+    start = _near()
+    frames = {stamp_s: camera.film(start, stamp_s).rgb for stamp_s in (0.9, 1.0, 1.1)}
+    for stamp_s, rgb in frames.items():
+        assert vision.on_joint_state(stamp_s, start) is None
+        assert vision.on_frame(rgb, stamp_s) is None  # no task yet
+    late = vision.set_task(TASK)
+    in_order = VisionBaseline()
+    in_order.set_task(TASK)
+    in_order.on_joint_state(1.1, start)
+    expected = in_order.on_frame(frames[1.1], 1.1)
+    assert late is not None and expected is not None
+    assert late.frame_stamp_s == 1.1  # the first frame after the load at 1.0 s
+    assert late.q_target_rad == expected.q_target_rad
+    assert vision.on_frame(frames[1.1], 1.2) is None  # one answer per task
+
+
 def test_vision_says_why_when_the_marks_are_not_seen() -> None:
     camera, vision = EndCamera(0.1), VisionBaseline()
     camera.set_task(TASK)
