@@ -6,6 +6,12 @@ it keeps every 50 ms frame clean where the SingleThreadedExecutor (which rebuild
 for every callback) misses most answers. Its `spin()` was measured to busy-loop and not return on
 shutdown in rclpy 7.1.6, so nodes spin with `spin_once` until the context is shut down.
 
+SIGINT and SIGTERM stop a node between callbacks, not inside one: rclpy's own handlers raise
+KeyboardInterrupt wherever the interpreter is, and the events executor logged that as a FATAL
+"Exception in 'subscriptions' callback" at many a normal shutdown. The node also still has its
+context when it leaves the lockstep, so the clock hears the leave instead of waiting out its
+grace period. A second signal interrupts at once (a shutdown that hangs).
+
 Every node process prints the Python stacks of all its threads to stderr (its log) on SIGUSR1
 (faulthandler, from C: it works while a thread is stuck holding the GIL): the bring-up sends it
 to a node that is not up in time, or that does not stop, before giving up on it.
@@ -22,6 +28,7 @@ import faulthandler
 import signal
 import sys
 from collections.abc import Callable, Mapping
+from types import FrameType
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
@@ -29,6 +36,7 @@ from rclpy.exceptions import InvalidParameterValueException, ParameterNotDeclare
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.parameters import UnknownParameterError
@@ -48,11 +56,36 @@ def make_executor(context: rclpy.context.Context | None = None) -> Executor:
     return SingleThreadedExecutor(context=context)
 
 
-def spin_until_shutdown(executor: Executor, context: rclpy.context.Context | None = None) -> None:
-    """Process callbacks until the context is shut down (Ctrl-C, SIGTERM handler, shutdown)."""
+class StopSignals:
+    """SIGINT and SIGTERM ask the spin loop to stop once the running callback has returned; a
+    second one raises KeyboardInterrupt where the interpreter is."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous = {n: signal.signal(n, self._on_signal) for n in self.SIGNALS}
+
+    def restore(self) -> None:
+        """Put back the handlers there were before (run_node called in a test process)."""
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+
+    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+
+def spin_until_shutdown(
+    executor: Executor,
+    context: rclpy.context.Context | None = None,
+    stop: StopSignals | None = None,
+) -> None:
+    """Process callbacks until the context is shut down, or `stop` was signalled."""
     context = context or rclpy.get_default_context()
     try:
-        while context.ok():
+        while context.ok() and not (stop is not None and stop.requested):
             executor.spin_once(timeout_sec=0.1)
     except ExternalShutdownException:
         return
@@ -100,7 +133,7 @@ def leave_lockstep(node: Node) -> None:
     """Tell the lockstep clock this node is gone (when it has a NodeTime and can still talk)."""
     node_time = getattr(node, 'node_time', None)
     if node_time is not None:
-        # The context may already be shut down (Ctrl-C): the clock's grace period then tells.
+        # The context may already be shut down (from outside): the clock's grace period tells.
         with contextlib.suppress(Exception):
             node_time.close()
 
@@ -117,8 +150,7 @@ def run_node(
     wrong, a hint), printed as `executable: what: error hint`; a rejected ROS parameter or a
     ConfigError is 'bad parameter' unless `start_errors` says otherwise, a start-up parameter
     the node does not declare 'unknown parameter'. An RCLError (a RuntimeError) raised because
-    the context was shut down under us (a signal arriving while the node is still starting or
-    between two waits) is a shutdown, not a crash.
+    the context was shut down under us is a shutdown, not a crash.
     """
     known = {
         InvalidParameterValueException: ('bad parameter', ''),
@@ -126,14 +158,15 @@ def run_node(
         ConfigError: ('bad parameter', ''),
         **(start_errors or {}),
     }
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopSignals()
     node = None
     executor = make_executor()
     try:
         node = factory()
         reject_unknown_parameters(node)
         executor.add_node(node)
-        spin_until_shutdown(executor)
+        spin_until_shutdown(executor, stop=stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except tuple(known) as error:
@@ -150,4 +183,5 @@ def run_node(
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        stop.restore()
     return 0

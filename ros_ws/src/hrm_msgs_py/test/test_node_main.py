@@ -1,6 +1,9 @@
 """Tests of node_main: executor choice, spin until shutdown, bad or unknown parameters exit 2,
 refusals that name the parameter."""
 
+import signal
+import subprocess
+import sys
 import threading
 
 import pytest
@@ -117,3 +120,47 @@ def test_rig_node_refusals_name_the_parameter():
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+
+
+BUSY_NODE = """
+import sys, time
+from rclpy.node import Node
+from hrm_msgs_py.node_main import run_node
+
+class Busy(Node):
+    def __init__(self):
+        super().__init__('busy_probe')
+        self.create_timer(0.01, self.work)
+
+    def work(self):
+        print('in callback', flush=True)
+        until = time.monotonic() + 1.0
+        while time.monotonic() < until:
+            pass
+        print('callback done', flush=True)
+
+sys.exit(run_node('busy_probe', Busy, sys.argv))
+"""
+
+
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_inside_a_callback_stops_the_node_after_it_cleanly(signum):
+    """rclpy's own handlers raised KeyboardInterrupt inside the running callback, which the
+    events executor logged as a FATAL exception at a normal Ctrl-C. Now the callback finishes,
+    the node stops, exit 0, nothing in stderr."""
+    process = subprocess.Popen(
+        [sys.executable, '-c', BUSY_NODE],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert process.stdout.readline() == 'in callback\n'
+        process.send_signal(signum)
+        out, err = process.communicate(timeout=30)
+    finally:
+        process.kill()
+        process.wait()
+    assert process.returncode == 0, err
+    assert out.startswith('callback done\n')
+    assert 'Exception' not in err and 'KeyboardInterrupt' not in err and 'FATAL' not in err
