@@ -42,6 +42,10 @@ from hrm_planner.task_space import (
     tool_reachability,
 )
 
+GOAL_THRESHOLD_FRACTION = 0.8
+"""At the end of the reference, escape is active below this fraction of the target
+configuration's clearance when that is under the threshold (see `_goal_gains`)."""
+
 
 @dataclass(frozen=True)
 class StepOutput:
@@ -97,6 +101,9 @@ class EscapeVelocityPlanner:
         self._update_active_limits()
         self.reference = reference or next(candidate_references(scenario, self.config))
         self.monitor = ProgressMonitor(scenario, self.config)
+        self._goal_kinematics = ArmKinematics(scenario.robot)
+        self._goal_kinematics.update(self.q_goal_rad)
+        self._static_goal_gains = self._goal_gains(0.0) if not self._moving_obstacles() else None
         self._tau_s = 0.0
         self._rate = 1.0
 
@@ -201,13 +208,16 @@ class EscapeVelocityPlanner:
             J_task, x_dot = basis.T @ J_tool, basis.T @ x_dot  # (r, n), (r,)
         qdot_posture = dq_dsigma * (dsigma * self._rate) + cfg.posture_gain_1_s * posture_error
         critical = self._critical_points(report) if report.pairs and cfg.avoid_obstacles else None
-        qdot = escape_velocity_ik(J_task, x_dot, qdot_posture, critical, self.gains)
+        gains = self.gains
+        if critical is not None and sigma >= 1.0:
+            gains = self._static_goal_gains or self._goal_gains(t_s)
+        qdot = escape_velocity_ik(J_task, x_dot, qdot_posture, critical, gains)
         # Then the limits: the clearance damper and the joint range left, then the speed limit.
         room = cfg.limit_step_fraction / dt
         qdot = project_safe(
             qdot,
             critical,
-            self.gains,
+            gains,
             room * (self._lower_rad - q_working),
             room * (self._upper_rad - q_working),
         )
@@ -234,6 +244,23 @@ class EscapeVelocityPlanner:
             scale,
             report,
         )
+
+    def _moving_obstacles(self) -> bool:
+        return any(obstacle.is_moving for obstacle in self.obstacles)
+
+    def _goal_gains(self, t_s: float) -> EscapeGains:
+        """The escape gains once the reference has ended at the target configuration: when the
+        target itself lies inside the threshold (a goal next to an obstacle), escape starts
+        only below GOAL_THRESHOLD_FRACTION of the target's own clearance. With the full
+        threshold the escape rows and the posture term settle at an equilibrium short of the
+        target (the tool there, joints a degree off), and the run stalls."""
+        goal = self._goal_kinematics
+        p_a, p_b = goal.segment_endpoints_m()
+        goal_clearance_m = self.index.query(p_a, p_b, t_s).h_dmin_m
+        if not goal_clearance_m < self.gains.threshold_m:
+            return self.gains
+        threshold_m = max(GOAL_THRESHOLD_FRACTION * goal_clearance_m, self.gains.stop_distance_m)
+        return dataclasses.replace(self.gains, threshold_m=threshold_m)
 
     def _critical_points(self, report: DistanceReport) -> CriticalPoints:
         """The closest pairs under the threshold, as escape rows n^T J, for Eq. 8."""

@@ -13,6 +13,7 @@ from hrm_planner.kinematics import ArmKinematics
 from hrm_planner.planner_config import PlannerConfig
 from hrm_planner.reference import joint_polyline_reference
 from hrm_planner.runner import _shortfall, run_scenario, simulate
+from hrm_planner.scenario import parse_scenario
 from hrm_planner.trajectory_check import check_trajectory
 
 
@@ -131,3 +132,36 @@ def test_a_run_the_deadline_ends_is_cut_short_and_scored_in_tolerances() -> None
     assert expected > 100.0  # 5 s into a 60 s task: far from the goal
     short_limit = dataclasses.replace(scenario, time_limit_s=5.0)
     assert not simulate(short_limit, config, line).cut_short
+
+
+GOAL_NEXT_TO_A_CAPSULE = {
+    'name': 'goal_next_to_a_capsule',
+    'q_initial_deg': [77.431, 129.298, 72.526, -118.773, 89.354, -146.899, -105.221],
+    'q_target_deg': [62.415, 175.885, 70.315, -160.347, 98.814, -85.983, -91.786],
+    'max_joint_speed_deg_s': 5.0,
+    'time_limit_s': 150.0,
+    'obstacles': [
+        {
+            'shape': 'capsule',
+            'radius_m': 0.039,
+            'length_m': 0.36,
+            'position_m': [0.4451, 0.0528, 0.4787],
+            'rpy_deg': [-9.3, -180.0, 77.9],
+        }
+    ],
+}
+
+
+def test_a_target_inside_the_threshold_is_reached_in_joints_too() -> None:
+    """The target configuration is 31 mm from a capsule (threshold 50 mm), and the straight
+    joint line is clear all the way. With the full threshold at the end, the escape rows held
+    the arm with the tool on the target and joints 1 and 2 about a degree off: 'stalled' after
+    20 s, final joint error 1.1 deg > 0.5. At the end of the reference, escape now starts below
+    0.8 x the target's own clearance."""
+    record = run_scenario(parse_scenario(GOAL_NEXT_TO_A_CAPSULE))
+    result, report = _check(record)
+    assert result['success'], result['reason']
+    assert report.ok, report.violations
+    final_error_deg = np.degrees(np.abs(np.array(record.q_rad[-1]) - record.scenario.q_target_rad))
+    assert final_error_deg.max() <= record.scenario.goal_joint_tolerance_rad * 180 / math.pi
+    assert 0.0 < report.min_clearance_m < record.scenario.safety_threshold_m
