@@ -31,6 +31,8 @@ def generic_rank(
     The task dimension is derived from it (3 for a free 7-DOF arm, 2 on the air-bearing table),
     never assumed. The model's cached state is restored afterwards.
     """
+    if not np.any(active):
+        return 0  # every joint locked or failed: nothing moves the tool
     rng = np.random.default_rng(seed)
     q_saved = kinematics.q_rad.copy()
     rank = 0

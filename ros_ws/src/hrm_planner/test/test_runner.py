@@ -165,3 +165,23 @@ def test_a_target_inside_the_threshold_is_reached_in_joints_too() -> None:
     final_error_deg = np.degrees(np.abs(np.array(record.q_rad[-1]) - record.scenario.q_target_rad))
     assert final_error_deg.max() <= record.scenario.goal_joint_tolerance_rad * 180 / math.pi
     assert 0.0 < report.min_clearance_m < record.scenario.safety_threshold_m
+
+
+def test_every_joint_locked_at_the_target_is_reached_at_once() -> None:
+    """Seven locked joints, the target where they are: done without motion (the task
+    dimension is 0; it raised IndexError from an empty Jacobian)."""
+    q_deg = [91.323, -15.646, -31.395, 85.618, -40.254, 22.988, -91.295]
+    record = run_scenario(
+        parse_scenario(
+            {
+                'name': 'all_locked',
+                'locked_joints_deg': {j + 1: v for j, v in enumerate(q_deg)},
+                'q_initial_deg': q_deg,
+                'q_target_deg': q_deg,
+            }
+        )
+    )
+    result, report = _check(record)
+    assert result['success'] and result['reason'] == 'reached'
+    assert report.ok, report.violations
+    assert np.ptp(np.array(record.q_rad), axis=0).max() == 0.0
