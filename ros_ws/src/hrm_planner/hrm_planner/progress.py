@@ -106,6 +106,20 @@ class ProgressMonitor:
             1.0,
         )
 
+    def at_time_limit(
+        self, q_rad: np.ndarray, goal_error_m: float, active: np.ndarray, failed_joints: list[int]
+    ) -> Stop | None:
+        """The last step the scenario's time allows: reached when the errors are within the
+        scenario's own tolerances (not reach_fraction of them: no later step can close them
+        further, and the result is judged on this sample), else None (a failure)."""
+        joint_error = np.abs(q_rad - self.q_goal_rad)[active]
+        joints_done = bool(failed_joints) or not (
+            joint_error.size and float(joint_error.max()) > self.goal_joint_tolerance_rad
+        )
+        if goal_error_m <= self.goal_tolerance_m and joints_done:
+            return _reached(failed_joints)
+        return None
+
 
 def _reached(failed_joints: list[int]) -> Stop:
     if not failed_joints:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hrm_planner.admission import lower_bound_s
 from hrm_planner.distance_index import PreselectedDistanceIndex
 from hrm_planner.joint_space_search import search_joint_paths
 from hrm_planner.kinematics import ArmKinematics
@@ -65,6 +66,25 @@ class Reference:
         return row[:3], row[10:13], row[3:10], row[13:]
 
 
+MIN_RAMP_S = 0.1
+"""Shortest acceleration ramp of a time law (a tight time limit: see `ramp_for`)."""
+SETTLE_ALLOWANCE_S = 0.5
+"""Time kept free at the end of a tight time limit for the closed loop to settle."""
+
+
+def ramp_for(scenario: Scenario, config: PlannerConfig) -> float:
+    """The time law's acceleration ramp [s]: config.ramp_s, shortened (to MIN_RAMP_S at least)
+    when the time limit leaves less slack than that over the fastest line at the planned speed
+    plus SETTLE_ALLOWANCE_S. The contract bounds joint speed, not acceleration: with a 1 s ramp
+    a task whose limit is 1.1 x the speed-limit lower bound ran out of time 69 mm short."""
+    slack_s = (
+        scenario.time_limit_s
+        - lower_bound_s(scenario) / config.speed_fraction
+        - SETTLE_ALLOWANCE_S
+    )
+    return min(config.ramp_s, max(MIN_RAMP_S, slack_s))
+
+
 def joint_polyline_reference(
     kinematics: ArmKinematics,
     scenario: Scenario,
@@ -85,7 +105,7 @@ def joint_polyline_reference(
     joint_path = JointPath(sigma, q_path)
     tool = ToolPath(kinematics.tool_positions_at(q_path))
     speed_rad_s = config.speed_fraction * scenario.max_joint_speed_rad_s
-    timing = time_optimal_timing(joint_path, speed_rad_s, speed_rad_s / config.ramp_s)
+    timing = time_optimal_timing(joint_path, speed_rad_s, speed_rad_s / ramp_for(scenario, config))
     return Reference(label, tool, joint_path, timing)
 
 
@@ -119,12 +139,13 @@ def candidate_references(scenario: Scenario, config: PlannerConfig) -> Iterator[
     shortest = polyline_samples(vertices, cfg.path_intervals).points_m
     line = joint_polyline_reference(k, s, cfg, np.array([q_start, q_goal]), 'joint line')
     speed_rad_s = cfg.speed_fraction * s.max_joint_speed_rad_s
+    acceleration_rad_s2 = speed_rad_s / ramp_for(s, cfg)
     for blend in cfg.blend_candidates:
         path = ToolPath((1.0 - blend) * line.tool_path.points_m + blend * shortest)
         joint_path = sweep_joint_path(
             k, path, q_start, q_goal, active, basis_of, s.joint_limits_rad
         )
-        timing = time_optimal_timing(joint_path, speed_rad_s, speed_rad_s / cfg.ramp_s)
+        timing = time_optimal_timing(joint_path, speed_rad_s, acceleration_rad_s2)
         yield Reference(f'tool blend {blend:g}', path, joint_path, timing)
     yield line
     if obstacles and cfg.avoid_obstacles:

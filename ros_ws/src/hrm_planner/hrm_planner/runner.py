@@ -158,8 +158,14 @@ def simulate(
         if out.status is not PlanStatus.RUNNING or k == steps:
             if out.status is not PlanStatus.RUNNING:
                 status, reason = out.status, out.reason
+            elif end_s < scenario.time_limit_s:
+                record.cut_short = True
             else:
-                record.cut_short = end_s < scenario.time_limit_s
+                last = planner.monitor.at_time_limit(
+                    q, out.goal_error_m, planner.active, planner.failed_joints
+                )
+                if last is not None:
+                    status, reason = last.status, last.reason
             break
         q = q + out.qdot_rad_s * dt
     record.success = status is PlanStatus.REACHED
@@ -317,10 +323,13 @@ def _joined(scenario: Scenario, prefix: Prefix, rest: RunRecord) -> RunRecord:
     """The prefix's executed steps followed by the rest's run, on the task's clock."""
     head, k = prefix.record, prefix.steps
     shift_s = prefix.commit_s
+    reason = rest.reason
+    if reason.startswith('time limit '):  # the rest's clock starts at commit_s
+        reason = f'time limit {scenario.time_limit_s:g} s reached'
     return RunRecord(
         scenario,
         rest.success,
-        rest.reason,
+        reason,
         t_s=head.t_s[:k] + [round(shift_s + t, 9) for t in rest.t_s],
         q_rad=head.q_rad[:k] + rest.q_rad,
         qdot_rad_s=head.qdot_rad_s[:k] + rest.qdot_rad_s,

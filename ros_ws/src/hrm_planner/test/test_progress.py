@@ -69,3 +69,20 @@ def test_past_the_end_stalls_without_improvement_for_stall_time_s() -> None:
     assert with_failure.stop(60.0, Q_GOAL, 1.0, 1.0, error_m, ACTIVE, [4]) is None
     late = with_failure.stop(80.05, Q_GOAL, 1.0, 1.0, error_m, ACTIVE, [4])
     assert late is not None and late.status is PlanStatus.REACHED
+
+
+def test_the_last_step_the_time_allows_is_judged_on_the_scenario_tolerances() -> None:
+    """At the time limit no later step can close the errors: within the scenario's own
+    tolerances (above reach_fraction of them) it is reached; beyond either, not."""
+    monitor = _monitor(reach_fraction=0.5)
+    tolerance_m = SCENARIO.goal_tolerance_m
+    off = Q_GOAL.copy()
+    off[3] += 0.8 * SCENARIO.goal_joint_tolerance_rad
+    reached = monitor.at_time_limit(off, 0.8 * tolerance_m, ACTIVE, [])
+    assert reached == Stop(PlanStatus.REACHED, 'reached', 1.0)
+    assert monitor.stop(9.0, off, 1.0, 1.0, 0.8 * tolerance_m, ACTIVE, []) is None  # not yet
+    assert monitor.at_time_limit(off, 1.2 * tolerance_m, ACTIVE, []) is None
+    off[3] += 0.4 * SCENARIO.goal_joint_tolerance_rad
+    assert monitor.at_time_limit(off, 0.8 * tolerance_m, ACTIVE, []) is None
+    failed = monitor.at_time_limit(off, 0.8 * tolerance_m, ACTIVE, [4])
+    assert failed is not None and failed.status is PlanStatus.REACHED

@@ -185,3 +185,24 @@ def test_every_joint_locked_at_the_target_is_reached_at_once() -> None:
     assert result['success'] and result['reason'] == 'reached'
     assert report.ok, report.violations
     assert np.ptp(np.array(record.q_rad), axis=0).max() == 0.0
+
+
+def test_a_time_limit_of_1_1_lower_bounds_is_met() -> None:
+    """No acceleration bound in the contract: with a time limit of 1.1 x the speed-limit lower
+    bound (8 s) the time law's ramps shrink to fit. With 1 s ramps the run ended at the limit
+    69 mm short."""
+    scenario = parse_scenario(
+        {
+            'name': 'tight_time_limit',
+            'q_initial_deg': [10.0, 40.0, -20.0, 30.0, 15.0, -10.0, 5.0],
+            'q_target_deg': [50.0, 70.0, 20.0, -10.0, 45.0, 30.0, -25.0],
+            'max_joint_speed_deg_s': 5.0,
+            'time_limit_s': 8.8,
+        }
+    )
+    record = run_scenario(scenario)
+    result, report = _check(record)
+    assert record.lower_bound_s == pytest.approx(8.0)
+    assert result['success'], result['reason']
+    assert report.ok, report.violations
+    assert record.t_s[-1] <= 8.8
