@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -65,7 +66,10 @@ def main(argv: list[str] | None = None) -> int:
     ) as error:
         print(f'hrm-check: cannot read the input: {error}', file=sys.stderr)
         return 2
-    print(_text(str(result.get('scenario', args.result.stem)), report))
+    try:
+        print(_text(str(result.get('scenario', args.result.stem)), report), flush=True)
+    except BrokenPipeError:  # `hrm-check ... | head -1`: the verdict is the exit code
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0 if report.ok else 1
 
 

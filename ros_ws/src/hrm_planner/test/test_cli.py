@@ -141,3 +141,15 @@ def test_hrm_check_passes_a_result_and_catches_a_doctored_one(tmp_path: Path) ->
     assert 'violation: speed' in bad.stdout and 'violation: resolved' in bad.stdout, bad.stdout
     (tmp_path / 'broken.json').write_text('{')
     assert _hrm_check(str(tmp_path / 'broken.json')).returncode == 2
+    # Its output into a pipe closed at once (`| head -0`): the verdict, no traceback.
+    closed = subprocess.run(
+        f'{sys.executable} -m hrm_planner.check_cli {doctored} --scenario {scenario} | head -0;'
+        ' exit ${PIPESTATUS[0]}',
+        shell=True,
+        executable='/bin/bash',
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert closed.returncode == 1 and 'Traceback' not in closed.stderr, closed.stderr
