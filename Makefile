@@ -33,10 +33,11 @@ $(STAMPS)/deps: requirements.txt constraints.txt
 	$(VENV)/bin/python -m pip install -q --disable-pip-version-check -r requirements.txt -c constraints.txt
 	@mkdir -p $(STAMPS) && touch $@
 
-# Our `ros2` subset goes into the venv only when no real ros2 is on PATH outside it.
+# Our `ros2` subset goes into the venv only when no real ros2 is on PATH outside it (the subset
+# of another checkout, from its env.sh, is not a real one).
 $(STAMPS)/ros2cli: $(STAMPS)/deps $(CLI_SOURCES)
-	@if PATH="$$(echo "$$PATH" | tr ':' '\n' | grep -v "$(CURDIR)/$(VENV)/bin" | paste -sd:)" \
-	    command -v ros2 >/dev/null; then \
+	@if other="$$(PATH="$$(echo "$$PATH" | tr ':' '\n' | grep -v "$(CURDIR)/$(VENV)/bin" | paste -sd:)" \
+	    command -v ros2)" && ! grep -qs hrm_ros2cli "$$other"; then \
 	  echo "a real ros2 is on PATH: not installing the hrm_ros2cli subset"; \
 	else \
 	  $(VENV)/bin/python -m pip install -q --disable-pip-version-check --no-deps -e tools/hrm_ros2cli; \

@@ -7,7 +7,9 @@ hrm_bringup.hosts.localhost_dds_environment; no shared memory, so a killed node 
 /dev/shm) and logs under a temporary directory.
 """
 
+import importlib.util
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -18,6 +20,16 @@ from hrm_bringup.hosts import LOCALHOST_PROFILE, localhost_dds_environment, prof
 
 _REPO_ROOT = Path(__file__).resolve().parent
 _DOMAIN_LOCKS: list = []  # open for the whole run: the domain stays ours
+
+if importlib.util.find_spec('hrm_ros2cli') is None:
+    # A real ros2 on PATH: `make` did not install our subset, whose unit tests still run on
+    # its sources, in this process and in the ones they start (the verb tests run the real
+    # ros2).
+    _CLI_SOURCES = str(_REPO_ROOT / 'tools' / 'hrm_ros2cli')
+    sys.path.insert(0, _CLI_SOURCES)
+    os.environ['PYTHONPATH'] = os.pathsep.join(
+        p for p in (_CLI_SOURCES, os.environ.get('PYTHONPATH', '')) if p
+    )
 
 
 def pytest_configure(config: pytest.Config) -> None:
