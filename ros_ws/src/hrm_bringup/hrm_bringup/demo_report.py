@@ -170,7 +170,8 @@ class DemoSummary(RunFigures, _DemoHead):
             ('command-to-first-motion latency', self.latency_text),
             ('bus utilization (peak diagnostics period)', self.bus_utilization_text),
             (
-                'joint bus frames during the run (started / missed / overruns / no-responses)',
+                'joint bus frames since the graph started (started / missed / overruns / '
+                'no-responses)',
                 ' / '.join(str(self.joint_bus_frames[key]) for key in FRAME_KEYS),
             ),
             (

@@ -28,7 +28,7 @@ class DiagnosticsRecord:
     """The diagnostics figures of a run."""
 
     utilization: dict[str, dict[str, float]]  # status name -> value name -> peak (0..1)
-    frames: dict[str, int]  # FRAME_KEYS -> growth during the run, summed over the statuses
+    frames: dict[str, int]  # FRAME_KEYS -> count since the graph started, summed over statuses
     lockstep: dict[str, str]  # the clock's last lockstep status values
 
 
@@ -47,14 +47,17 @@ JOINT_BUS_SUBJECTS = frozenset({RIG_STATUS, *JOINT_BUS_STATUS.values()})
 
 class DiagnosticsCollector:
     """Keeps the peak bus-utilization values (per diagnostics period) and the latest frame
-    counters (frames started and missed, overruns, no-responses) published on /diagnostics
-    during the run."""
+    counters (frames started and missed, overruns, no-responses) published on /diagnostics.
+
+    The counters are the central controller's own, from its start with the graph: the latest
+    one heard before the console paused the clock at the task's end is the same in every run.
+    Growth since the first one heard was not: that one depends on when this subscription
+    matched while the clock ran on (a two-demo test saw 80 and 60 frames, bags identical)."""
 
     def __init__(self, graph: RunningGraph) -> None:
         assert graph.watcher is not None
         self.values: dict[str, dict[str, float]] = {}
         self.frames: dict[str, dict[str, int]] = {}
-        self.first_frames: dict[str, dict[str, int]] = {}  # as first heard: after bring-up
         self.lockstep: dict[str, str] = {}  # the clock's last lockstep status values
         self._lock = threading.Lock()
         self._watcher = graph.watcher
@@ -84,17 +87,15 @@ class DiagnosticsCollector:
                     if kv.key in FRAME_KEYS
                 }
                 if frames:
-                    self.first_frames.setdefault(status.name, frames)
                     self.frames[status.name] = frames
 
     def stop(self) -> DiagnosticsRecord:
-        """Stop listening: the utilization values per status, and how much each frame counter
-        grew while the collector listened (the console run), summed over the statuses."""
+        """Stop listening: the utilization values per status, and each frame counter's latest
+        value, summed over the statuses."""
         self._watcher.stop_spinning()
         with self._lock:
             totals = dict.fromkeys(FRAME_KEYS, 0)
-            for name, counters in self.frames.items():
-                first = self.first_frames[name]
+            for counters in self.frames.values():
                 for key, count in counters.items():
-                    totals[key] += count - first.get(key, 0)
+                    totals[key] += count
             return DiagnosticsRecord(dict(self.values), totals, dict(self.lockstep))

@@ -262,8 +262,8 @@ def test_write_summary_json_and_markdown(tmp_path: Path):
         '| success | True |',
         '| final end error | 0.50 mm |',
         '| VR: final mark pixel error | 2.500 px (overlay_start.png (t = 2.00 s sim)) |',
-        '| joint bus frames during the run (started / missed / overruns / no-responses) | '
-        '80 / 1 / 0 / 2 |',
+        '| joint bus frames since the graph started (started / missed / overruns / '
+        'no-responses) | 80 / 1 / 0 / 2 |',
         '| joint status -> console latency | p50 0 ms, p99 50 ms, max 50 ms sim over 3 joint '
         'states |',
         '| real-time factor achieved (set) | 0.50 (max) |',
