@@ -103,7 +103,7 @@ class EscapeVelocityPlanner:
         self.monitor = ProgressMonitor(scenario, self.config)
         self._goal_kinematics = ArmKinematics(scenario.robot)
         self._goal_kinematics.update(self.q_goal_rad)
-        self._static_goal_gains = self._goal_gains(0.0) if not self._moving_obstacles() else None
+        self._static_goal_gains = self._fixed_goal_gains(0.0)
         self._tau_s = 0.0
         self._rate = 1.0
 
@@ -131,6 +131,7 @@ class EscapeVelocityPlanner:
         self.index = PreselectedDistanceIndex(
             self.scenario.robot.segment_radius_m, self.obstacles, self.scenario.safety_threshold_m
         )
+        self._static_goal_gains = self._fixed_goal_gains(t_s)
 
     def fail_joint(self, joint: int) -> None:
         """Lock a failed joint (1-based) where it is; the remaining joints carry on."""
@@ -245,8 +246,11 @@ class EscapeVelocityPlanner:
             report,
         )
 
-    def _moving_obstacles(self) -> bool:
-        return any(obstacle.is_moving for obstacle in self.obstacles)
+    def _fixed_goal_gains(self, t_s: float) -> EscapeGains | None:
+        """`_goal_gains` once for all when no obstacle moves (None: per step)."""
+        if any(obstacle.is_moving for obstacle in self.obstacles):
+            return None
+        return self._goal_gains(t_s)
 
     def _goal_gains(self, t_s: float) -> EscapeGains:
         """The escape gains once the reference has ended at the target configuration: when the
