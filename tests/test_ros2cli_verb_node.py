@@ -1,13 +1,10 @@
 """Tests of `ros2 node list|info` (hrm_ros2cli.verb_node) against talker.py in another process."""
 
 import importlib.util
-import os
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-
-from hrm_bringup.domains import claim_domain_id
 
 _SPEC = importlib.util.spec_from_file_location(
     'ros2cli_harness', Path(__file__).resolve().parent / 'ros2cli_support' / 'harness.py'
@@ -45,20 +42,10 @@ TALKER_INFO = """/rig/ros2cli_talker
 
 @pytest.fixture(scope='module')
 def talker() -> Iterator[object]:
-    """One talker.py process (nodes /rig/ros2cli_talker and hidden /rig/_hidden_helper), in a
-    ROS domain of its own: a node that an earlier test of this worker SIGKILLed stays in its
-    domain's discovery for the DDS lease (Fast DDS: 20 s), and `node list` showed it (a fresh
-    clone's run listed a killed /ground_inspection)."""
-    domain_id, lock = claim_domain_id()
-    worker_domain = os.environ['ROS_DOMAIN_ID']
-    os.environ['ROS_DOMAIN_ID'] = str(domain_id)
-    try:
-        process = harness.start_talker()
-        yield process
-        process.stop()
-    finally:
-        os.environ['ROS_DOMAIN_ID'] = worker_domain
-        lock.close()
+    """One talker.py process (nodes /rig/ros2cli_talker and hidden /rig/_hidden_helper)."""
+    process = harness.start_talker()
+    yield process
+    process.stop()
 
 
 def test_node_list_hides_hidden_and_own_node(talker: object) -> None:

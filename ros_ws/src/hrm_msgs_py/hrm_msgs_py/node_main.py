@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import faulthandler
+import functools
 import signal
 import sys
 from collections.abc import Callable, Mapping
@@ -99,7 +100,16 @@ class RigNode(Node):
     (its list emptied by `any()` on a generator) before any node callback runs; `ros2 param set`
     shows that reason, so the operator would not learn which parameter was meant. Both
     parameter services go through `set_parameters_atomically`, which this fixes.
+
+    A node whose construction raises (a refused parameter, Ctrl-C while starting) is destroyed
+    before the error goes on: nobody holds it to destroy, and in a process that lives on (a
+    test worker, a composed graph) it stayed in the ROS graph, where `ros2 node list` showed it.
     """
+
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        if '__init__' in cls.__dict__:
+            cls.__init__ = _destroyed_if_it_raises(cls.__dict__['__init__'])
 
     def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
         undeclared = [p.name for p in parameter_list if not self.has_parameter(p.name)]
@@ -110,6 +120,22 @@ class RigNode(Node):
         if not result.successful and not any(name in result.reason for name in names):
             result.reason = f'{", ".join(names)}: {result.reason}'
         return result
+
+
+def _destroyed_if_it_raises(init: Callable[..., None]) -> Callable[..., None]:
+    """`init`, destroying the half-built node when it raises. The base Node's destroy_node: a
+    subclass's own may need what the failed construction never made."""
+
+    @functools.wraps(init)
+    def construct(self: Node, *args: object, **kwargs: object) -> None:
+        try:
+            init(self, *args, **kwargs)
+        except BaseException:
+            with contextlib.suppress(Exception):  # no handle when Node.__init__ itself failed
+                Node.destroy_node(self)
+            raise
+
+    return construct
 
 
 def reject_unknown_parameters(node: Node) -> None:

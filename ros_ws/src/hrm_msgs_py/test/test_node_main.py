@@ -15,6 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.node_main import (
     RigNode,
     make_executor,
@@ -164,3 +165,32 @@ def test_a_signal_inside_a_callback_stops_the_node_after_it_cleanly(signum):
     assert process.returncode == 0, err
     assert out.startswith('callback done\n')
     assert 'Exception' not in err and 'KeyboardInterrupt' not in err and 'FATAL' not in err
+
+
+class _HalfBuilt(RigNode):
+    """Refuses its start after making a timer: the timer's bound callback keeps the node alive
+    (a reference cycle) where garbage collection would free a node with no entities."""
+
+    def __init__(self, **node_kwargs: object) -> None:
+        super().__init__('half_built', **node_kwargs)
+        self.create_timer(1.0, self._tick)
+        raise ConfigError('gain', 3.0, 'refused while starting')
+
+    def _tick(self) -> None:
+        pass
+
+
+def test_a_node_whose_construction_raises_leaves_the_graph():
+    """Nobody holds a node whose constructor raised: RigNode destroys it, or it stays in the
+    ROS graph for the life of the process (a test worker's `ros2 node list` listed a
+    /ground_inspection and a /sim_clock from refused starts of earlier tests)."""
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        with pytest.raises(ConfigError, match='refused while starting'):
+            _HalfBuilt(context=context)
+        probe = Node('probe', context=context)
+        assert probe.get_node_names() == ['probe']
+        probe.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
