@@ -101,8 +101,9 @@ class EscapeVelocityPlanner:
         self._update_active_limits()
         self.reference = reference or next(candidate_references(scenario, self.config))
         self.monitor = ProgressMonitor(scenario, self.config)
-        self._goal_kinematics = ArmKinematics(scenario.robot)
-        self._goal_kinematics.update(self.q_goal_rad)
+        self.kinematics.update(self.q_goal_rad)
+        self._goal_endpoints_m = tuple(p.copy() for p in self.kinematics.segment_endpoints_m())
+        self.kinematics.update(self.q_start_rad)
         self._static_goal_gains = self._fixed_goal_gains(0.0)
         self._tau_s = 0.0
         self._rate = 1.0
@@ -258,9 +259,7 @@ class EscapeVelocityPlanner:
         only below GOAL_THRESHOLD_FRACTION of the target's own clearance. With the full
         threshold the escape rows and the posture term settle at an equilibrium short of the
         target (the tool there, joints a degree off), and the run stalls."""
-        goal = self._goal_kinematics
-        p_a, p_b = goal.segment_endpoints_m()
-        goal_clearance_m = self.index.query(p_a, p_b, t_s).h_dmin_m
+        goal_clearance_m = self.index.query(*self._goal_endpoints_m, t_s).h_dmin_m
         if not goal_clearance_m < self.gains.threshold_m:
             return self.gains
         threshold_m = max(GOAL_THRESHOLD_FRACTION * goal_clearance_m, self.gains.stop_distance_m)

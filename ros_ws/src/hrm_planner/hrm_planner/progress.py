@@ -82,15 +82,7 @@ class ProgressMonitor:
     ) -> Stop | None:
         """Past the end of the path: reached, stalled, or None to keep closing the error."""
         cfg = self.config
-        joint_error = np.abs(q_rad - self.q_goal_rad)[active]
-        max_joint_error = float(joint_error.max()) if joint_error.size else 0.0
-        # With a failed joint the target configuration is out of reach by definition: the task
-        # is then the tool position alone.
-        joints_done = (
-            bool(failed_joints)
-            or max_joint_error <= cfg.reach_fraction * self.goal_joint_tolerance_rad
-        )
-        if goal_error_m <= cfg.reach_fraction * self.goal_tolerance_m and joints_done:
+        if self._within(cfg.reach_fraction, q_rad, goal_error_m, active, failed_joints):
             return _reached(failed_joints)
         if goal_error_m < self._best_goal_error_m - 1e-4:
             self._best_goal_error_m, self._best_error_time_s = goal_error_m, t_s
@@ -112,13 +104,27 @@ class ProgressMonitor:
         """The last step the scenario's time allows: reached when the errors are within the
         scenario's own tolerances (not reach_fraction of them: no later step can close them
         further, and the result is judged on this sample), else None (a failure)."""
-        joint_error = np.abs(q_rad - self.q_goal_rad)[active]
-        joints_done = bool(failed_joints) or not (
-            joint_error.size and float(joint_error.max()) > self.goal_joint_tolerance_rad
-        )
-        if goal_error_m <= self.goal_tolerance_m and joints_done:
+        if self._within(1.0, q_rad, goal_error_m, active, failed_joints):
             return _reached(failed_joints)
         return None
+
+    def _within(
+        self,
+        fraction: float,
+        q_rad: np.ndarray,
+        goal_error_m: float,
+        active: np.ndarray,
+        failed_joints: list[int],
+    ) -> bool:
+        """Tool and working joints within `fraction` of their tolerances. With a failed joint
+        the target configuration is out of reach by definition: the task is then the tool
+        position alone."""
+        joint_error = np.abs(q_rad - self.q_goal_rad)[active]
+        max_joint_error = float(joint_error.max()) if joint_error.size else 0.0
+        joints_done = (
+            bool(failed_joints) or max_joint_error <= fraction * self.goal_joint_tolerance_rad
+        )
+        return goal_error_m <= fraction * self.goal_tolerance_m and joints_done
 
 
 def _reached(failed_joints: list[int]) -> Stop:
