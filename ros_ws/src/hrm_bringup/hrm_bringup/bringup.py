@@ -35,6 +35,7 @@ from ament_index_python.packages import get_package_share_directory
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 from rclpy.utilities import remove_ros_args
 
 from hrm_bringup.graph import PAPER_INITIAL_DEG, GraphOptions, graph_children, node_names
@@ -73,6 +74,21 @@ class GraphWatcher:
         return {
             f'{ns.rstrip("/")}/{name}' for name, ns in self.node.get_node_names_and_namespaces()
         }
+
+    def wait_until_matched(self, subscriptions: Sequence[Subscription], timeout_s: float) -> bool:
+        """Until each subscription of this node has matched every publisher the graph shows on
+        its topic, and at least one; False after `timeout_s`. The watcher has been in the graph
+        since the bring-up, so it knows those publishers; a subscription made later matches
+        them only a moment after, and a volatile topic's messages before that are lost to it."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if all(
+                0 < self.node.count_publishers(s.topic_name) <= s.get_publisher_count()
+                for s in subscriptions
+            ):
+                return True
+            time.sleep(0.02)
+        return False
 
     def spin_in_background(self) -> None:
         """Run the watcher node's callbacks (subscriptions added by readers of the run) on a

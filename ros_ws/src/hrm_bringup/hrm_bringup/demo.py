@@ -49,6 +49,9 @@ from hrm_bringup.vr_capture import VrCapture
 from hrm_planner.errors import PlannerError
 from hrm_planner.scenario import load_scenario, resolve_scenario
 
+READERS_MATCH_TIMEOUT_S = 30.0
+"""Wall time the demo's own readers get to match the graph's publishers before the task."""
+
 
 class DemoError(Exception):
     """The demo could not run to the end; the message says where it stopped."""
@@ -169,6 +172,16 @@ def run_demo(
         print(f'demo: all {len(graph.names)} nodes up; running {scenario_path}', flush=True)
         collector = DiagnosticsCollector(graph)
         vr_capture = VrCapture(graph.watcher.node)  # spun by the collector's thread
+        # Simulated time stands at 0 until the console joins (an expected participant): readers
+        # matched now hear the run from its first message (else the peak bus utilization, the
+        # one of START's period, was missed in one of two runs).
+        if not graph.watcher.wait_until_matched(
+            [collector.subscription, *vr_capture.subscriptions], READERS_MATCH_TIMEOUT_S
+        ):
+            raise DemoError(
+                f"the demo's readers of /diagnostics and the VR topics did not match their "
+                f'publishers within {READERS_MATCH_TIMEOUT_S:g} s'
+            )
         cpu_before = graph.group.cpu_seconds()
         console_code = run_console(
             graph, _console_command(scenario_path, console_summary_path, timeout_s), timeout_s

@@ -61,7 +61,7 @@ class DiagnosticsCollector:
         self.lockstep: dict[str, str] = {}  # the clock's last lockstep status values
         self._lock = threading.Lock()
         self._watcher = graph.watcher
-        graph.watcher.node.create_subscription(
+        self.subscription = graph.watcher.node.create_subscription(
             DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics, topic_qos(DIAGNOSTICS_TOPIC)
         )
         graph.watcher.spin_in_background()

@@ -52,15 +52,17 @@ class VrCapture:
         self._overlay_count = 0
         self._latest_overlay: Image | None = None
         self._errors_px: list[float] = []
-        node.create_subscription(
-            Image, CAMERA_IMAGE_TOPIC, self._on_camera, topic_qos(CAMERA_IMAGE_TOPIC)
-        )
-        node.create_subscription(
-            Image, VR_OVERLAY_TOPIC, self._on_overlay, topic_qos(VR_OVERLAY_TOPIC)
-        )
-        node.create_subscription(
-            Float64, VR_MARK_ERROR_TOPIC, self._on_error, topic_qos(VR_MARK_ERROR_TOPIC)
-        )
+        self.subscriptions = [
+            node.create_subscription(
+                Image, CAMERA_IMAGE_TOPIC, self._on_camera, topic_qos(CAMERA_IMAGE_TOPIC)
+            ),
+            node.create_subscription(
+                Image, VR_OVERLAY_TOPIC, self._on_overlay, topic_qos(VR_OVERLAY_TOPIC)
+            ),
+            node.create_subscription(
+                Float64, VR_MARK_ERROR_TOPIC, self._on_error, topic_qos(VR_MARK_ERROR_TOPIC)
+            ),
+        ]
 
     def _on_camera(self, msg: Image) -> None:
         with self._lock:

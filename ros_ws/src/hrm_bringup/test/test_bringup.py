@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import sys
+import time
 
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
+from std_msgs.msg import String
 
 from hrm_bringup.bringup import GraphWatcher, build_parser, wait_until_up
 from hrm_bringup.process_group import BringupError, ChildSpec, ProcessGroup
@@ -26,6 +28,40 @@ def test_watcher_sees_a_node_and_wait_returns():
     finally:
         watcher.close()
         node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_late_reader_waits_until_it_matched_every_publisher():
+    """A subscription made on the watcher after a publisher appeared: wait_until_matched
+    returns True once it has matched it (then a message sent gets there); without any
+    publisher on the topic it is False after the timeout."""
+    context = Context()
+    rclpy.init(context=context)
+    talker = Node('bringup_test_talker', context=context)
+    publisher = talker.create_publisher(String, '/bringup_test_topic', 10)
+    watcher = GraphWatcher('bringup_test_watcher3')
+    try:
+        deadline = time.monotonic() + 20.0
+        while watcher.node.count_publishers('/bringup_test_topic') == 0:
+            assert time.monotonic() < deadline, 'the watcher never saw the publisher'
+            time.sleep(0.02)
+        heard: list[str] = []
+        late = watcher.node.create_subscription(
+            String, '/bringup_test_topic', lambda m: heard.append(m.data), 10
+        )
+        assert watcher.wait_until_matched([late], 20.0)
+        assert late.get_publisher_count() == 1
+        publisher.publish(String(data='first'))
+        watcher.spin_in_background()
+        deadline = time.monotonic() + 10.0
+        while not heard and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert heard == ['first']
+        lonely = watcher.node.create_subscription(String, '/bringup_nobody', lambda m: None, 10)
+        assert not watcher.wait_until_matched([lonely], 0.3)
+    finally:
+        watcher.close()
+        talker.destroy_node()
         rclpy.try_shutdown(context=context)
 
 
