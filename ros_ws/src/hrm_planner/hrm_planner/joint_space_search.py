@@ -44,6 +44,10 @@ class SearchSettings:
     focus_fraction: float = 0.5
     focus_pad_rad: float = 1.0
     max_nodes: int = 1500  # forward RRT: nodes per attempt
+    # forward RRT: extensions tried per attempt, refused ones included; a tree boxed in by a
+    # moving obstacle otherwise tried for ever (100 000 tries, 50 CPU s per attempt, seen),
+    # where a search that succeeds took at most 1800 edge checks on bench/hard_scenes.py
+    max_tries: int = 6000
     # RRT-Connect: extensions of all attempts together; the first may use them all, the next
     # ones (for a quicker path) what it left
     max_extensions: int = 12000
@@ -119,42 +123,29 @@ def _search_once(
     """One RRT run from start toward goal, then shortcutting."""
     cfg, active = search.cfg, search.active
     lo, hi = search.limits_rad[active, 0], search.limits_rad[active, 1]
-    nodes = [np.array(q_start_rad, dtype=float)]
-    parents = [-1]
+    tree = _Tree(np.array(q_start_rad, dtype=float))
     cost_s = [0.0]
     goal = np.array(q_goal_rad, dtype=float)
-    found = -1
-    while len(nodes) < cfg.max_nodes:
+    for _ in range(cfg.max_tries):
+        if len(tree.parent) >= cfg.max_nodes:
+            break
         target = goal.copy()
         if rng.uniform() >= cfg.goal_bias:
             target[active] = rng.uniform(lo, hi)
-        stacked = np.array(nodes)
-        distances = np.max(np.abs(stacked[:, active] - target[active]), axis=1)
-        near = int(np.argmin(distances))
-        step = target - nodes[near]
+        near = tree.nearest(target, active)
+        q_near = tree.q_rad[near].copy()
+        step = target - q_near
         span = float(np.max(np.abs(step)))
         if span < 1e-9:
             continue
-        new = nodes[near] + step * min(1.0, cfg.step_rad / span)
-        if not search.edge_is_clear(nodes[near], new, cost_s[near]):
+        new = q_near + step * min(1.0, cfg.step_rad / span)
+        if not search.edge_is_clear(q_near, new, cost_s[near]):
             continue
-        nodes.append(new)
-        parents.append(near)
-        cost_s.append(cost_s[near] + float(np.max(np.abs(new - nodes[near]))) / search.speed_rad_s)
+        index = tree.add(new, near)
+        cost_s.append(cost_s[near] + float(np.max(np.abs(new - q_near))) / search.speed_rad_s)
         if search.edge_is_clear(new, goal, cost_s[-1]):
-            nodes.append(goal)
-            parents.append(len(nodes) - 2)
-            found = len(nodes) - 1
-            break
-    if found < 0:
-        return None
-    path = []
-    index = found
-    while index >= 0:
-        path.append(nodes[index])
-        index = parents[index]
-    path.reverse()
-    return np.array(_shortcut(search, path, rng))
+            return np.array(_shortcut(search, tree.branch(tree.add(goal, index)), rng))
+    return None
 
 
 class _Tree:

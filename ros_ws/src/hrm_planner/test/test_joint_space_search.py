@@ -106,3 +106,22 @@ def test_edges_are_checked_far_end_first_then_by_halving() -> None:
     settings = SearchSettings(max_extensions=0, attempts=1)
     assert search_joint_paths(start, goal, ACTIVE, LIMITS, 1.0, wall, settings, False) == []
     assert checked == [1.0, 0.0]  # the goal, then the blocked midpoint: refused
+
+
+def test_a_boxed_in_forward_search_gives_up_after_its_tries() -> None:
+    """Nothing is clear after t = 0 (an obstacle that fills the space at once): every
+    extension is refused, so the forward RRT stops after max_tries per attempt instead of
+    trying until it has max_nodes nodes, which never comes."""
+    times_s: list[float] = []
+
+    def clear_only_at_start(_q: np.ndarray, t_s: float) -> bool:
+        times_s.append(t_s)
+        return t_s == 0.0
+
+    goal = np.eye(7)[0]
+    settings = SearchSettings(max_tries=300, attempts=2)
+    paths = search_joint_paths(
+        np.zeros(7), goal, ACTIVE, LIMITS, 1.0, clear_only_at_start, settings, True
+    )
+    assert paths == []
+    assert 2 * 250 <= len(times_s) <= 1 + 2 * 300  # the line, then one check per try
