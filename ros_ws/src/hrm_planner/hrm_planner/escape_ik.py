@@ -13,7 +13,9 @@ What this module adds to the literal equation, each for a known failure of it:
   normal speed includes the obstacle's own velocity, so an obstacle moving into a link is escaped;
 - a last velocity-damper projection (outside the null space) keeps the clearance from closing
   below a stop distance when the null space alone cannot, and a box projection keeps the joints
-  inside their limits; speed limits then scale the whole vector uniformly (direction preserved).
+  inside their limits; speed limits then scale the whole vector uniformly (direction
+  preserved), and where the damper and the box conflict it is scaled further toward zero, so
+  that no clearance closes past its damper.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ class EscapeGains:
     threshold_m: float  # the paper's "threshold" distance: escape is active below it
     escape_speed_m_s: float = 0.04  # a_o at zero clearance; scaled by the activation below
     stop_distance_m: float = 0.005  # the damper never lets clearance close below this
+    hard_stop_distance_m: float = 0.001  # nor, where the damper cannot be met, below this
     damper_gain_1_s: float = 0.5  # allowed closing speed per metre of clearance above stop
     singular_floor: float = 0.05  # singular value below which damping starts
     damping_max: float = 0.05  # damping at a zero singular value
@@ -166,14 +169,18 @@ def escape_velocity_ik(
     return qdot + damped_pinv(rows_null, gains.singular_floor, gains.damping_max) @ wanted
 
 
-def clearance_rate_floors(critical: CriticalPoints, gains: EscapeGains) -> np.ndarray:
+def clearance_rate_floors(
+    critical: CriticalPoints, gains: EscapeGains, stop_distance_m: float | None = None
+) -> np.ndarray:
     """Lowest allowed d_dot of each link point along its n (velocity damper, NEO style) [m/s].
 
     The bound is divided by the activation a_n(d), so it comes in from minus infinity at the
     threshold (no jump in theta_dot when a distance crosses it) and is the plain damper
-    -k (d - d_stop) at contact.
+    -k (d - d_stop) at contact. d_stop is the gains' stop distance unless given.
     """
-    margins_m = np.array(critical.clearances_m) - gains.stop_distance_m
+    if stop_distance_m is None:
+        stop_distance_m = gains.stop_distance_m
+    margins_m = np.array(critical.clearances_m) - stop_distance_m
     weights = np.array(
         [max(activation(d, gains.threshold_m), 1e-12) for d in critical.clearances_m]
     )
@@ -206,6 +213,33 @@ def project_safe(
         correction = damped_pinv(rows[violated], gains.singular_floor, gains.damping_max)
         out = np.minimum(np.maximum(out + correction @ deficit[violated], qdot_lower), qdot_upper)
     return out
+
+
+def limit_closing(
+    qdot: np.ndarray, critical: CriticalPoints | None, gains: EscapeGains
+) -> tuple[np.ndarray, float]:
+    """The command scaled toward zero until no pair closes faster than a second damper allows,
+    one that stops at the hard stop distance, and none under it closes at all; returns
+    (qdot, scale <= 1).
+
+    Applied to the final command (after the speed limit), for what project_safe cannot always
+    do: meet every damper and the joint box at once. A link squeezed between two obstacles, or
+    pressed by one against a joint limit, crept under the stop distance and was then driven
+    into contact at about 10 mm/s. Zero velocity closes no clearance and lies inside the joint
+    box, so some scale in [0, 1] always meets these bounds: the arm stops short of the obstacle
+    (a stalled run) rather than touching it. Between the two stop distances the arm may still
+    creep, so a run that slides along an obstacle goes on.
+    """
+    if critical is None:
+        return qdot, 1.0
+    speeds = critical.normal_rows @ qdot
+    floors = clearance_rate_floors(critical, gains, gains.hard_stop_distance_m)
+    allowed = np.minimum(floors, 0.0)
+    closing = speeds < allowed - 1e-12
+    if not closing.any():
+        return qdot, 1.0
+    scale = max(float(np.min(allowed[closing] / speeds[closing])), 0.0)
+    return qdot * scale, scale
 
 
 def scale_to_speed_limit(qdot: np.ndarray, max_speed_rad_s: float) -> tuple[np.ndarray, float]:

@@ -24,6 +24,7 @@ from hrm_planner.escape_ik import (
     CriticalPoints,
     EscapeGains,
     escape_velocity_ik,
+    limit_closing,
     project_safe,
     scale_to_speed_limit,
 )
@@ -214,7 +215,8 @@ class EscapeVelocityPlanner:
         if critical is not None and sigma >= 1.0:
             gains = self._static_goal_gains or self._goal_gains(t_s)
         qdot = escape_velocity_ik(J_task, x_dot, qdot_posture, critical, gains)
-        # Then the limits: the clearance damper and the joint range left, then the speed limit.
+        # Then the limits: the clearance damper and the joint range left, the speed limit, and
+        # no clearance closing past its damper (what the projection could not meet).
         room = cfg.limit_step_fraction / dt
         qdot = project_safe(
             qdot,
@@ -225,6 +227,8 @@ class EscapeVelocityPlanner:
         )
         speed_limit_rad_s = cfg.command_speed_fraction * self.scenario.max_joint_speed_rad_s
         qdot, scale = scale_to_speed_limit(qdot, speed_limit_rad_s)
+        qdot, closing_scale = limit_closing(qdot, critical, gains)
+        scale *= closing_scale
         # The reference clock runs only as fast as the arm could follow it, low-pass filtered so
         # that speed scaling and clock rate do not chatter against each other.
         wanted_rate = scale * min(max(1.5 - tool_error / 0.04, 0.1), 1.0)

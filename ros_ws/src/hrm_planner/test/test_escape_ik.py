@@ -14,6 +14,7 @@ from hrm_planner.escape_ik import (
     clearance_rate_floors,
     damped_pinv,
     escape_velocity_ik,
+    limit_closing,
     project_safe,
     scale_to_speed_limit,
 )
@@ -146,6 +147,39 @@ def test_project_safe_meets_damper_and_box() -> None:
     for row, clearance_m in zip(points.normal_rows, points.clearances_m, strict=True):
         floor = -GAINS.damper_gain_1_s * (clearance_m - GAINS.stop_distance_m)
         assert row @ out >= floor - 1e-3
+
+
+def test_a_squeezed_link_closes_no_clearance() -> None:
+    """A link between two obstacles (nearly opposite normals), both near or under the stop
+    distance, 40 seeded cases: the dampers cannot both be met, and the projection alone leaves
+    a clearance closing in some; limit_closing scales the projected command toward zero (so it
+    stays inside the box) until none closes faster than the hard damper allows, and none under
+    the hard stop distance closes at all."""
+    scaled = 0
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        normal_row = rng.normal(size=3)
+        rows = np.array([normal_row, -normal_row + 0.05 * rng.normal(size=3)])
+        points = CriticalPoints(rows, tuple(rng.uniform(0.0, 0.01, size=2)), np.zeros(2))
+        lower, upper = -np.full(3, 0.5), np.full(3, 0.5)
+        projected = project_safe(0.05 * rng.normal(size=3), points, GAINS, lower, upper)
+        out, scale = limit_closing(projected, points, GAINS)
+        hard_floors = clearance_rate_floors(points, GAINS, GAINS.hard_stop_distance_m)
+        assert np.all(rows @ out >= np.minimum(hard_floors, 0.0) - 1e-12), (seed, rows @ out)
+        assert 0.0 <= scale <= 1.0 and np.array_equal(out, scale * projected)
+        scaled += scale < 1.0
+    assert scaled >= 5
+
+
+def test_limit_closing_leaves_a_command_that_meets_the_dampers() -> None:
+    """A command that closes no clearance faster than its damper allows, or no critical point
+    at all: returned as it is, scale 1."""
+    rng = np.random.default_rng(3)
+    point = _point(rng, 0.02)
+    away = point.normal_rows[0] / np.linalg.norm(point.normal_rows[0]) * 0.01
+    for critical in (point, None):
+        out, scale = limit_closing(away, critical, GAINS)
+        assert out is away and scale == 1.0
 
 
 def test_clearance_rate_floors_are_the_per_point_damper() -> None:
