@@ -13,6 +13,9 @@ largest are then nearly free in time, which is exactly the freedom an obstacle n
   nodes of the forward RRT found a way through 3 times in 10, three of 4000 extensions of
   RRT-Connect 9 times, with a quarter of the CPU (88 against 361 s). Its attempts share one
   budget of extensions, so a hard scene gets all of it for its first path.
+- A static scene where RRT-Connect found nothing gets a second round, with a share of its
+  samples on the joint-limit faces: a passage along a joint limit is nearly never sampled
+  otherwise (on the table, obstacles often leave a way only with joint 3 at its limit).
 - Moving obstacles: a forward RRT, because a configuration is checked at the time it would be
   reached, which only a tree from the start knows.
 Edges are checked in bisection order (the far end, the midpoint, the quarters, ...), so a blocked
@@ -51,6 +54,12 @@ class SearchSettings:
     # RRT-Connect: extensions of all attempts together; the first may use them all, the next
     # ones (for a quicker path) what it left
     max_extensions: int = 12000
+    # RRT-Connect, a second round when the first found no path: this share of the samples has
+    # one working joint (drawn at random) limit_face_inset_rad inside one of its limits. A
+    # passage along a joint limit (a table scene through joint 3 half a degree from -165 deg)
+    # is found in 12000 extensions then, and not in 60000 without
+    limit_face_fraction: float = 0.3
+    limit_face_inset_rad: float = 0.01
     shortcut_rounds: int = 300
     attempts: int = 3  # independent searches; every path found is returned, quickest first
     seed: int = 0
@@ -111,6 +120,9 @@ def search_joint_paths(
     else:
         runs = _connect_runs(search, q_start_rad, q_goal_rad)
     paths = [path for path in runs if path is not None]
+    if not paths and not time_varying:
+        runs = _connect_runs(search, q_start_rad, q_goal_rad, along_limits=True)
+        paths = [path for path in runs if path is not None]
     return sorted(paths, key=lambda path: search.path_times(list(path))[-1])
 
 
@@ -178,15 +190,18 @@ class _Tree:
 
 
 def _connect_runs(
-    search: _Search, q_start_rad: np.ndarray, q_goal_rad: np.ndarray
+    search: _Search, q_start_rad: np.ndarray, q_goal_rad: np.ndarray, along_limits: bool = False
 ) -> Iterator[np.ndarray | None]:
-    """The attempts of RRT-Connect, sharing the budget of extensions."""
-    left = search.cfg.max_extensions
-    for attempt in range(search.cfg.attempts):
+    """The attempts of RRT-Connect, sharing the budget of extensions (`along_limits`: the
+    second round, its own seeds and samples on the joint-limit faces)."""
+    cfg = search.cfg
+    left = cfg.max_extensions
+    face_fraction = cfg.limit_face_fraction if along_limits else 0.0
+    for attempt in range(cfg.attempts):
         if left <= 0:
             return
-        rng = np.random.default_rng(search.cfg.seed + attempt)
-        path, used = _connect_once(search, q_start_rad, q_goal_rad, rng, left)
+        rng = np.random.default_rng(cfg.seed + attempt + (cfg.attempts if along_limits else 0))
+        path, used = _connect_once(search, q_start_rad, q_goal_rad, rng, left, face_fraction)
         left -= used
         yield path
 
@@ -197,9 +212,11 @@ def _connect_once(
     q_goal_rad: np.ndarray,
     rng: np.random.Generator,
     budget: int,
+    face_fraction: float = 0.0,
 ) -> tuple[np.ndarray | None, int]:
     """One RRT-Connect run for a static scene (times are not needed), then shortcutting:
-    (the path or None, the extensions it took)."""
+    (the path or None, the extensions it took). `face_fraction` of the samples are put on a
+    joint-limit face."""
     cfg, active = search.cfg, search.active
     lo, hi = search.limits_rad[active, 0], search.limits_rad[active, 1]
     ends = np.array([q_start_rad, q_goal_rad])[:, active]
@@ -211,7 +228,12 @@ def _connect_once(
     for extension in range(1, budget + 1):
         target = grow.q_rad[0].copy()
         focused = rng.uniform() < cfg.focus_fraction
-        target[active] = rng.uniform(focus_lo, focus_hi) if focused else rng.uniform(lo, hi)
+        sample = rng.uniform(focus_lo, focus_hi) if focused else rng.uniform(lo, hi)
+        if face_fraction and rng.uniform() < face_fraction:
+            j = int(rng.integers(sample.size))
+            inset = cfg.limit_face_inset_rad
+            sample[j] = lo[j] + inset if rng.uniform() < 0.5 else hi[j] - inset
+        target[active] = sample
         near = grow.nearest(target, active)
         new = _toward(grow.q_rad[near], target, cfg.connect_step_rad)
         if new is not None and search.edge_is_clear(grow.q_rad[near], new, 0.0):

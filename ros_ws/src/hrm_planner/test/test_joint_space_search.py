@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 
 import numpy as np
@@ -125,3 +126,25 @@ def test_a_boxed_in_forward_search_gives_up_after_its_tries() -> None:
     )
     assert paths == []
     assert 2 * 250 <= len(times_s) <= 1 + 2 * 300  # the line, then one check per try
+
+
+def _wall_with_a_gap_at_the_limit(q: np.ndarray, _t: float) -> bool:
+    """A wall at q1 = 0 with one gap: q2 within 0.015 rad of its upper limit (2)."""
+    return not (abs(q[0]) < 0.1 and q[1] < 1.985)
+
+
+def test_a_passage_along_a_joint_limit_is_found_by_the_second_round() -> None:
+    """Without samples on the limit faces RRT-Connect finds no way through a gap that only
+    exists at a joint limit; the second round, with them, finds one, and every segment of it
+    is clear."""
+    start, goal = np.zeros(7), np.zeros(7)
+    start[0], goal[0] = -1.0, 1.0
+    settings = SearchSettings(max_extensions=3000, check_step_rad=CHECK_STEP_RAD)
+    without = dataclasses.replace(settings, limit_face_fraction=0.0)
+    clear = _wall_with_a_gap_at_the_limit
+    assert search_joint_paths(start, goal, ACTIVE, LIMITS, 1.0, clear, without, False) == []
+    paths = search_joint_paths(start, goal, ACTIVE, LIMITS, 1.0, clear, settings, False)
+    assert paths
+    for path in paths:
+        assert np.all(path[:, :2] <= 2.0) and np.all(path[:, :2] >= -2.0)
+        assert all(_segment_clear(a, b, clear) for a, b in itertools.pairwise(path))
