@@ -197,7 +197,8 @@ def choose_reference(
     deadline_s = 2.0 * budget_s + 20.0  # a candidate slower than this is not worth finishing
     runs = []
     for reference in candidate_references(scenario, config):
-        record = simulate(scenario, config, reference, progress, deadline_s)
+        until_s = _deadline_s(reference, deadline_s)
+        record = simulate(scenario, config, reference, progress, until_s)
         outcome = CandidateOutcome(
             reference.label,
             record.success,
@@ -218,9 +219,17 @@ def choose_reference(
         best = min(
             runs, key=lambda r: (r[1].min_h_dmin_m < 0.0, not r[2].cut_short, _shortfall(r[2]))
         )
-        if deadline_s < scenario.time_limit_s:  # give the pick all the time the scenario allows
+        if best[2].cut_short:  # give the pick all the time the scenario allows
             best = (best[0], best[1], simulate(scenario, config, best[0], progress))
     return best[0], None, [r[1] for r in runs], best[2]
+
+
+def _deadline_s(reference: Reference, deadline_s: float) -> float:
+    """When a candidate's simulation is cut short: at `deadline_s` (from the straight-line
+    lower bound), or later for a reference whose own time law is longer (a detour around an
+    obstacle that blocks every straight motion): a table scene's searched path of 80 s was cut
+    at 45 s, and the run then went on with a blocked candidate."""
+    return max(deadline_s, 2.0 * reference.timing.duration_s + 20.0)
 
 
 def _shortfall(record: RunRecord) -> float:

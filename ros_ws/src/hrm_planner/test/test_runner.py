@@ -167,6 +167,36 @@ def test_a_target_inside_the_threshold_is_reached_in_joints_too() -> None:
     assert 0.0 < report.min_clearance_m < record.scenario.safety_threshold_m
 
 
+A_DETOUR_SIX_TIMES_THE_LINE = {
+    'name': 'table_detour',
+    'locked_joints_deg': {1: 0.0, 2: -180.0, 6: 0.0, 7: 90.0},
+    'q_initial_deg': [0, -180, -152.355, 6.343, 58.882, 0, 90],
+    'q_target_deg': [0, -180, -128.067, 12.45, 37.77, 0, 90],
+    'time_limit_s': 300,
+    'obstacles': [
+        {'shape': 'sphere', 'radius_m': r, 'position_m': p}
+        for r, p in (
+            (0.112, [0.4141, -1.7835, 1.9824]),
+            (0.092, [0.4169, -1.6156, 1.8654]),
+            (0.064, [0.3955, -1.7637, 1.9072]),
+            (0.112, [0.3774, -1.8345, 1.9323]),
+        )
+    ],
+}
+
+
+def test_a_detour_six_times_the_straight_line_is_run_to_the_end() -> None:
+    """On the table, four spheres block every straight motion (lower bound 12 s); the
+    searched way around takes about 90 s. Candidates were cut at 2.2 x the lower bound + 20 s
+    (45 s), the searched ones too, and the run went on with a blocked one: 'stalled' 0.88 m
+    from the target. A candidate now runs to twice its own time law + 20 s."""
+    record = run_scenario(parse_scenario(A_DETOUR_SIX_TIMES_THE_LINE))
+    result, report = _check(record)
+    assert result['success'], result['reason']
+    assert report.ok, report.violations
+    assert record.t_s[-1] > 5 * record.lower_bound_s
+
+
 def test_every_joint_locked_at_the_target_is_reached_at_once() -> None:
     """Seven locked joints, the target where they are: done without motion (the task
     dimension is 0; it raised IndexError from an empty Jacobian)."""
