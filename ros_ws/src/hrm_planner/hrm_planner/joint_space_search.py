@@ -48,9 +48,10 @@ class SearchSettings:
     focus_pad_rad: float = 1.0
     max_nodes: int = 1500  # forward RRT: nodes per attempt
     # forward RRT: extensions tried per attempt, refused ones included; a tree boxed in by a
-    # moving obstacle otherwise tried for ever (100 000 tries, 50 CPU s per attempt, seen),
-    # where a search that succeeds took at most 1800 edge checks on bench/hard_scenes.py
-    max_tries: int = 6000
+    # moving obstacle otherwise tried for ever (100 000 tries, 50 CPU s per attempt, seen).
+    # Successful attempts took up to 1800 edge checks on bench/hard_scenes.py and 7000 on a
+    # table scene with two moving spheres (6000 tries lost it)
+    max_tries: int = 15000
     # RRT-Connect: extensions of all attempts together; the first may use them all, the next
     # ones (for a quicker path) what it left
     max_extensions: int = 12000
