@@ -180,11 +180,21 @@ def clearance_rate_floors(
     """
     if stop_distance_m is None:
         stop_distance_m = gains.stop_distance_m
-    margins_m = np.array(critical.clearances_m) - stop_distance_m
-    weights = np.array(
-        [max(activation(d, gains.threshold_m), 1e-12) for d in critical.clearances_m]
+    speeds = critical.obstacle_normal_speeds_m_s.tolist()
+    return np.array(
+        [
+            _damper_floor(d, v, gains, stop_distance_m)
+            for d, v in zip(critical.clearances_m, speeds, strict=True)
+        ]
     )
-    return -gains.damper_gain_1_s * margins_m / weights + critical.obstacle_normal_speeds_m_s
+
+
+def _damper_floor(
+    clearance_m: float, obstacle_speed_m_s: float, gains: EscapeGains, stop_distance_m: float
+) -> float:
+    """One point's floor of clearance_rate_floors."""
+    weight = max(activation(clearance_m, gains.threshold_m), 1e-12)
+    return -gains.damper_gain_1_s * (clearance_m - stop_distance_m) / weight + obstacle_speed_m_s
 
 
 def project_safe(
@@ -232,13 +242,17 @@ def limit_closing(
     """
     if critical is None:
         return qdot, 1.0
-    speeds = critical.normal_rows @ qdot
-    floors = clearance_rate_floors(critical, gains, gains.hard_stop_distance_m)
-    allowed = np.minimum(floors, 0.0)
-    closing = speeds < allowed - 1e-12
-    if not closing.any():
+    scale = 1.0
+    speeds = (critical.normal_rows @ qdot).tolist()
+    obstacle_speeds = critical.obstacle_normal_speeds_m_s.tolist()
+    for speed, d, v in zip(speeds, critical.clearances_m, obstacle_speeds, strict=True):
+        if speed >= 0.0:  # the bound is at most 0: an opening pair meets it (most of them)
+            continue
+        allowed = min(_damper_floor(d, v, gains, gains.hard_stop_distance_m), 0.0)
+        if speed < allowed - 1e-12:
+            scale = min(scale, allowed / speed)
+    if scale == 1.0:
         return qdot, 1.0
-    scale = max(float(np.min(allowed[closing] / speeds[closing])), 0.0)
     return qdot * scale, scale
 
 

@@ -57,8 +57,9 @@ class SearchSettings:
     max_extensions: int = 12000
     # RRT-Connect, a second round when the first found no path: this share of the samples has
     # one working joint (drawn at random) limit_face_inset_rad inside one of its limits. A
-    # passage along a joint limit (a table scene through joint 3 half a degree from -165 deg)
-    # is found in 12000 extensions then, and not in 60000 without
+    # passage along a joint limit (table scenes through joint 3 half a degree from -165 deg):
+    # not found in 12000 extensions without, found in 12000 with (3.5-4.5 CPU s); 60000
+    # without found it too, in 13-20 CPU s
     limit_face_fraction: float = 0.3
     limit_face_inset_rad: float = 0.01
     shortcut_rounds: int = 300
@@ -121,9 +122,6 @@ def search_joint_paths(
     else:
         runs = _connect_runs(search, q_start_rad, q_goal_rad)
     paths = [path for path in runs if path is not None]
-    if not paths and not time_varying:
-        runs = _connect_runs(search, q_start_rad, q_goal_rad, along_limits=True)
-        paths = [path for path in runs if path is not None]
     return sorted(paths, key=lambda path: search.path_times(list(path))[-1])
 
 
@@ -191,7 +189,19 @@ class _Tree:
 
 
 def _connect_runs(
-    search: _Search, q_start_rad: np.ndarray, q_goal_rad: np.ndarray, along_limits: bool = False
+    search: _Search, q_start_rad: np.ndarray, q_goal_rad: np.ndarray
+) -> list[np.ndarray]:
+    """The paths of RRT-Connect's attempts; when none found one, of a second round's."""
+    for along_limits in (False, True):
+        runs = _connect_round(search, q_start_rad, q_goal_rad, along_limits)
+        paths = [path for path in runs if path is not None]
+        if paths:
+            return paths
+    return []
+
+
+def _connect_round(
+    search: _Search, q_start_rad: np.ndarray, q_goal_rad: np.ndarray, along_limits: bool
 ) -> Iterator[np.ndarray | None]:
     """The attempts of RRT-Connect, sharing the budget of extensions (`along_limits`: the
     second round, its own seeds and samples on the joint-limit faces)."""

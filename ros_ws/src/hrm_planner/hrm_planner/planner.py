@@ -104,7 +104,7 @@ class EscapeVelocityPlanner:
         self.monitor = ProgressMonitor(scenario, self.config)
         self.kinematics.update(self.q_goal_rad)
         self._goal_endpoints_m = tuple(p.copy() for p in self.kinematics.segment_endpoints_m())
-        self.kinematics.update(self.q_start_rad)
+        self.kinematics.update(self.q_start_rad)  # fail_joint may read it before a step
         self._static_goal_gains = self._fixed_goal_gains(0.0)
         self._tau_s = 0.0
         self._rate = 1.0
