@@ -69,7 +69,7 @@ def test_camera_rate_overlays_and_the_final_mark_error(tmp_path: Path) -> None:
     with RunningGraph(options, tmp_path / 'logs', startup_timeout_s=120.0) as graph:
         assert graph.start() is None
         node = graph.watcher.node
-        node.create_subscription(
+        joint_states = node.create_subscription(
             JointState,
             JOINT_STATES_TOPIC,
             lambda msg: states.__setitem__(
@@ -79,6 +79,7 @@ def test_camera_rate_overlays_and_the_final_mark_error(tmp_path: Path) -> None:
         )
         capture = VrCapture(node)
         graph.watcher.spin_in_background()
+        assert graph.watcher.wait_until_matched([joint_states, *capture.subscriptions], 30.0)
         summary_path = tmp_path / 'summary.json'
         code = run_console(graph, _console_command(path, summary_path, 120.0), 120.0)
         assert code == 0, (tmp_path / 'logs').iterdir()

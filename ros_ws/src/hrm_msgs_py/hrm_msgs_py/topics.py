@@ -36,9 +36,11 @@ LATCHED_QOS = QosSpec(depth=1, reliable=True, transient_local=True)
 CLOCK_QOS = QosSpec(depth=10, reliable=True)
 """/clock carries the lockstep grants: reliable (rclpy's own best-effort time source matches)."""
 LOCKSTEP_QOS = QosSpec(depth=100, reliable=True)
-IMAGE_QOS = QosSpec(depth=30, reliable=True)
+IMAGE_QOS = QosSpec(depth=30, reliable=True, transient_local=True)
 """Camera and VR topics: reliable, so a slow reader (unpaced runs) gets every frame in order
-up to 3 s of backlog at 10 Hz; the frames carry their simulated stamp."""
+up to 3 s of backlog at 10 Hz; transient local, so a reader whose discovery is slow still gets
+the frames sent before it matched (a loaded CI host lost the first two overlays of a run). The
+frames carry their simulated stamp."""
 
 JOINT_BUS_TOPIC: dict[Bus, str] = {Bus.A: '/hrm/joint_bus/a', Bus.B: '/hrm/joint_bus/b'}
 GROUND_BUS_TOPIC: dict[Bus, str] = {Bus.A: '/hrm/ground_bus/a', Bus.B: '/hrm/ground_bus/b'}
