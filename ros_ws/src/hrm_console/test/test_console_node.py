@@ -13,6 +13,8 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.time import Time
+from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
 from hrm_console.console_node import OperatorConsoleNode
@@ -132,3 +134,25 @@ def test_the_probe_gets_a_command_sent_before_its_writer_matched_it():
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_the_joint_state_of_the_final_instant_is_never_counted(console_in_process):
+    """A joint state stamped at the final STATUS's instant (64.85 s) stays out of the latency
+    count even when it comes before that STATUS; one stamped before it counts. The stamps are
+    compared as the same float of their ns: sec + nanosec * 1e-9 is 64.85 where the STATUS's
+    64_850_000_000 * 1e-9 is 64.85000000000001, and the count then depended on the order."""
+    console = console_in_process[0]
+    session = RunSession(7, RunLimits(60.0, 10.0, 1.0, False), False, time.monotonic(), 0.0)
+    session.start(time.monotonic(), time.time(), 0.05, 50_000_000)
+    console.session = session
+
+    def joint_state(stamp_ns: int) -> JointState:
+        msg = JointState(position=[0.0] * 7, velocity=[0.0] * 7)
+        msg.header.stamp = Time(nanoseconds=stamp_ns).to_msg()
+        return msg
+
+    console._on_joint_state(joint_state(64_800_000_000))
+    console._on_joint_state(joint_state(64_850_000_000))
+    session.on_status(Status(7, TaskState.SUCCEEDED, 1.0, 0.5, 0.001), 64_850_000_000 * 1e-9)
+    session.result(time.monotonic())
+    assert session.summary.joint_state_latency_sim_s['count'] == 1
