@@ -69,9 +69,10 @@ class Background:
         self.process.send_signal(signum)
         try:
             code = self.process.wait(timeout=timeout_s)
+            # to the pipe's end before stop() closes it: a loaded host lost the last line
+            self._reader.join(timeout=timeout_s)
         finally:
             self.stop()
-        self._reader.join(timeout=2.0)
         while not self._queue.empty():
             self.lines.append(self._queue.get())
         return code, '\n'.join(self.lines) + '\n'

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from diagnostic_msgs.msg import DiagnosticArray
 
 from hrm_bringup.bringup import RunningGraph
-from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.conversions import backlog_qos
 from hrm_msgs_py.diagnostics import (
     JOINT_BUS_STATUS,
     LOCKSTEP_CLOCK_STATUS,
@@ -41,6 +41,9 @@ def _number(text: str) -> float | None:
 
 
 FRAME_KEYS = ('frames', 'missed_frames', 'frame_overruns', 'no_responses')  # counters
+BACKLOG_DEPTH = 1000
+"""Unread diagnostics kept: minutes of the 11 nodes' reports. With the topic's 10, one of two
+demos on a host loaded four times over lost the report of START's window, and so the peak."""
 JOINT_BUS_SUBJECTS = frozenset({RIG_STATUS, *JOINT_BUS_STATUS.values()})
 """The central controller's statuses of the joint bus it controls."""
 
@@ -62,7 +65,10 @@ class DiagnosticsCollector:
         self._lock = threading.Lock()
         self._watcher = graph.watcher
         self.subscription = graph.watcher.node.create_subscription(
-            DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics, topic_qos(DIAGNOSTICS_TOPIC)
+            DiagnosticArray,
+            DIAGNOSTICS_TOPIC,
+            self._on_diagnostics,
+            backlog_qos(DIAGNOSTICS_TOPIC, BACKLOG_DEPTH),
         )
         graph.watcher.spin_in_background()
 

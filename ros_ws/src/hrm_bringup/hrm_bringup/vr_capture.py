@@ -18,12 +18,16 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 from std_msgs.msg import Float64
 
-from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.conversions import backlog_qos
 from hrm_msgs_py.topics import CAMERA_IMAGE_TOPIC, VR_MARK_ERROR_TOPIC, VR_OVERLAY_TOPIC
 from hrm_vr.conversions import header_stamp_s, rgb_from_msg
 
 KEEP_EVERY_S = 1.0
 """Overlay frames kept during the run: the first, one per simulated second, the latest."""
+
+BACKLOG_FRAMES = 100
+"""Unread frames kept per topic (10 s simulated, 92 MB of images at most): the thread that
+reads them also reads /diagnostics."""
 
 
 @dataclass(frozen=True)
@@ -54,13 +58,22 @@ class VrCapture:
         self._errors_px: list[float] = []
         self.subscriptions = [
             node.create_subscription(
-                Image, CAMERA_IMAGE_TOPIC, self._on_camera, topic_qos(CAMERA_IMAGE_TOPIC)
+                Image,
+                CAMERA_IMAGE_TOPIC,
+                self._on_camera,
+                backlog_qos(CAMERA_IMAGE_TOPIC, BACKLOG_FRAMES),
             ),
             node.create_subscription(
-                Image, VR_OVERLAY_TOPIC, self._on_overlay, topic_qos(VR_OVERLAY_TOPIC)
+                Image,
+                VR_OVERLAY_TOPIC,
+                self._on_overlay,
+                backlog_qos(VR_OVERLAY_TOPIC, BACKLOG_FRAMES),
             ),
             node.create_subscription(
-                Float64, VR_MARK_ERROR_TOPIC, self._on_error, topic_qos(VR_MARK_ERROR_TOPIC)
+                Float64,
+                VR_MARK_ERROR_TOPIC,
+                self._on_error,
+                backlog_qos(VR_MARK_ERROR_TOPIC, BACKLOG_FRAMES),
             ),
         ]
 

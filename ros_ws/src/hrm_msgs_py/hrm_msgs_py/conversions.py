@@ -190,6 +190,16 @@ def topic_qos(name: str) -> QoSProfile:
     return qos_profile(topic_spec(name).qos)
 
 
+def backlog_qos(name: str, depth: int) -> QoSProfile:
+    """The topic's QoS with a reader queue of `depth`: a keep-last reader drops its oldest
+    unread message when the queue is full, so a reader whose thread can be busy for seconds
+    (a capture sharing it with others) asks for room for them. Depth is no part of QoS
+    matching; the writers' own history is unchanged."""
+    qos = topic_qos(name)
+    qos.depth = depth
+    return qos
+
+
 def line_to_msg(line: str) -> String:
     """std_msgs/String of one bus monitor line."""
     return String(data=line)
