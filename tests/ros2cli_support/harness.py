@@ -4,6 +4,7 @@ Every process gets os.environ (the test run's ROS_DOMAIN_ID and localhost discov
 killed when stopped, so no process is left behind.
 """
 
+import contextlib
 import os
 import queue
 import signal
@@ -78,14 +79,15 @@ class Background:
         return code, '\n'.join(self.lines) + '\n'
 
     def stop(self) -> None:
-        """SIGINT the whole session, then SIGKILL what is still alive."""
+        """SIGINT the whole session, then SIGKILL what is still alive (its children too, also
+        when the process itself has ended)."""
         if self.process.poll() is None:
             os.killpg(self.process.pid, signal.SIGINT)
-            try:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 self.process.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.process.pid, signal.SIGKILL)
-                self.process.wait(timeout=5.0)
+        with contextlib.suppress(ProcessLookupError):  # the whole session has ended
+            os.killpg(self.process.pid, signal.SIGKILL)
+        self.process.wait(timeout=5.0)
         for stream in (self.process.stdout, self.process.stderr):
             if stream is not None:
                 stream.close()

@@ -26,13 +26,19 @@ def context() -> Iterator[rclpy.Context]:
 
 
 def make(context: rclpy.Context, **overrides: object) -> tuple[Node, LinkFaultParameters]:
-    """A bare node with the link fault parameters (overrides as at start-up)."""
+    """A bare node with the link fault parameters (overrides as at start-up); destroyed when
+    they are refused, or it stays in the graph while the test worker lives (another test's
+    `ros2 node list` in this domain listed it)."""
     node = Node(
         'link_faults_test',
         context=context,
         parameter_overrides=[Parameter(name, value=value) for name, value in overrides.items()],
     )
-    return node, LinkFaultParameters(node, INCOMING)
+    try:
+        return node, LinkFaultParameters(node, INCOMING)
+    except Exception:
+        node.destroy_node()
+        raise
 
 
 def deliver(faults: LinkFaultParameters, topic: str, datagrams: list[bytes]) -> list[bytes]:
