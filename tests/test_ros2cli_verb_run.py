@@ -91,5 +91,5 @@ def test_signals_are_forwarded(fake_prefix: Path, signum: int, code: int) -> Non
         rc, out = process.interrupt(signum)
     finally:
         process.stop()
-    assert f'got {signal.Signals(signum).name}' in out, (rc, out)
+    assert f'got {signal.Signals(signum).name}' in out, (rc, out, process.stderr_text())
     assert rc == code

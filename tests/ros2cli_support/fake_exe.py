@@ -11,11 +11,6 @@ import sys
 import time
 
 
-def _exit_on(signum: int, _frame: object) -> None:
-    print(f'got {signal.Signals(signum).name}', flush=True)
-    sys.exit(42 if signum == signal.SIGINT else 43)
-
-
 def main() -> None:
     """Act as the arguments say."""
     args = sys.argv[1:]
@@ -23,12 +18,18 @@ def main() -> None:
     if args[:1] == ['exit']:
         sys.exit(int(args[1]))
     if args[:1] == ['wait']:
-        signal.signal(signal.SIGINT, _exit_on)
-        signal.signal(signal.SIGTERM, _exit_on)
+        # The handler only notes the signal: printing from it raised "reentrant call inside
+        # BufferedWriter" when the signal came while print('waiting') had not returned yet.
+        received: list[int] = []
+        signal.signal(signal.SIGINT, lambda signum, _frame: received.append(signum))
+        signal.signal(signal.SIGTERM, lambda signum, _frame: received.append(signum))
         print('waiting', flush=True)
         deadline = time.monotonic() + 20.0
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not received:
             time.sleep(0.05)
+        if received:
+            print(f'got {signal.Signals(received[0]).name}', flush=True)
+            sys.exit(42 if received[0] == signal.SIGINT else 43)
         sys.exit(3)
 
 

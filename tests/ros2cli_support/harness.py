@@ -31,7 +31,8 @@ def run_ros2(*args: str, timeout_s: float = RUN_TIMEOUT_S) -> subprocess.Complet
 
 
 class Background:
-    """A child process whose stdout is read line by line on a thread."""
+    """A child process whose stdout is read line by line on a thread (stderr kept whole on
+    another, so a full pipe never blocks it, and a failing test can show it)."""
 
     def __init__(self, command: list[str]) -> None:
         self.process = subprocess.Popen(
@@ -46,11 +47,22 @@ class Background:
         self._queue: queue.Queue[str] = queue.Queue()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
+        self._stderr: list[str] = []
+        self._stderr_reader = threading.Thread(target=self._read_stderr, daemon=True)
+        self._stderr_reader.start()
 
     def _read(self) -> None:
         assert self.process.stdout is not None
         for line in self.process.stdout:
             self._queue.put(line.rstrip('\n'))
+
+    def _read_stderr(self) -> None:
+        assert self.process.stderr is not None
+        self._stderr.extend(self.process.stderr)
+
+    def stderr_text(self) -> str:
+        """What the process and its children wrote on stderr (whole once `stop()` returned)."""
+        return ''.join(self._stderr)
 
     def wait_for_line(self, text: str, timeout_s: float = 15.0) -> bool:
         """True once a stdout line equal to `text` has been printed (within the timeout)."""
@@ -70,8 +82,6 @@ class Background:
         self.process.send_signal(signum)
         try:
             code = self.process.wait(timeout=timeout_s)
-            # to the pipe's end before stop() closes it: a loaded host lost the last line
-            self._reader.join(timeout=timeout_s)
         finally:
             self.stop()
         while not self._queue.empty():
@@ -88,6 +98,8 @@ class Background:
         with contextlib.suppress(ProcessLookupError):  # the whole session has ended
             os.killpg(self.process.pid, signal.SIGKILL)
         self.process.wait(timeout=5.0)
+        for reader in (self._reader, self._stderr_reader):  # at the pipes' end, all being dead
+            reader.join(timeout=5.0)
         for stream in (self.process.stdout, self.process.stderr):
             if stream is not None:
                 stream.close()
