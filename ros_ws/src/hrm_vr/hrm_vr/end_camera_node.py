@@ -16,7 +16,7 @@ from __future__ import annotations
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from hrm_msgs_py.conversions import topic_qos
@@ -74,11 +74,23 @@ class EndCameraNode(RigNode):
         self._diagnostics_pub = self.create_publisher(
             DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC)
         )
+        # Under simulated time (the lockstep graph, whose /joint_states writer is transient
+        # local) the reader is too: the rig's state at t = 0 goes out at bring-up, maybe before
+        # this node has matched its writer (a paced demo filmed 648 frames from 0.10 s, another
+        # 649 from 0.00 s). On the wall clock the writer is volatile, which a transient-local
+        # reader would not match.
+        sim_time = bool(self.get_parameter('use_sim_time').value)
         self.create_subscription(
             JointState,
             JOINT_STATES_TOPIC,
             self._on_joint_state,
-            QoSProfile(depth=JOINT_STATE_QUEUE, reliability=ReliabilityPolicy.RELIABLE),
+            QoSProfile(
+                depth=JOINT_STATE_QUEUE,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=(
+                    DurabilityPolicy.TRANSIENT_LOCAL if sim_time else DurabilityPolicy.VOLATILE
+                ),
+            ),
         )
         subscribe_task(self, self.camera.set_task, self._reject)
         self.create_timer(float(diagnostics_period), self._on_diagnostics)
