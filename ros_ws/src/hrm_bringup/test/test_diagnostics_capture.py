@@ -21,9 +21,9 @@ REPORTS = 50
 
 
 def test_a_busy_collector_keeps_the_peak_of_every_report():
-    """50 reports sent while the collector's thread is held (its lock taken): the first one
-    carries the peak utilization. The topic's own queue of 10 keeps only the last 10, so the
-    peak would be lost; the collector's backlog keeps them all."""
+    """50 reports sent while the collector's thread takes nothing (its spinning stopped, as a
+    busy thread would): the first one carries the peak utilization. The topic's own queue of 10
+    keeps only the last 10, so the peak would be lost; the collector's backlog keeps them all."""
     context = Context()
     rclpy.init(context=context)
     talker = Node('diagnostics_capture_test_talker', context=context)
@@ -37,17 +37,26 @@ def test_a_busy_collector_keeps_the_peak_of_every_report():
     collector = DiagnosticsCollector(SimpleNamespace(watcher=watcher))
     try:
         assert watcher.wait_until_matched([collector.subscription], 20.0)
-        with collector._lock:  # the thread blocks in the first callback
-            for i in range(REPORTS):
-                utilization = 0.9 if i == 0 else 0.1
-                status = diagnostic_status(
-                    'bus: joint bus A', 'test', OK, 'ok', {'utilization': utilization}
-                )
-                publisher.publish(diagnostic_array(talker.get_clock().now().to_msg(), [status]))
-            time.sleep(1.0)  # every report is in the reader's queue
+        watcher.stop_spinning()
+        for i in range(REPORTS):
+            utilization = 0.9 if i == 0 else 0.1
+            status = diagnostic_status(
+                'bus: joint bus A', 'test', OK, 'ok', {'utilization': utilization}
+            )
+            publisher.publish(diagnostic_array(talker.get_clock().now().to_msg(), [status]))
+        time.sleep(1.0)  # every report is in the reader's queue
+        watcher.spin_in_background()
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and not _peak_heard(collector):
+            time.sleep(0.02)
         record = collector.stop()
         assert record.utilization == {'bus: joint bus A': {'utilization': 0.9}}
     finally:
         watcher.close()
         talker.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def _peak_heard(collector: DiagnosticsCollector) -> bool:
+    with collector._lock:
+        return collector.values.get('bus: joint bus A', {}).get('utilization') == 0.9
