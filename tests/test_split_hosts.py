@@ -161,7 +161,11 @@ def test_free_running_graph_on_lossy_links_reports_it_and_ctrl_c_leaves_nothing(
             for b in 'ab'
             for kind in ('no_responses', 'late_responses')
         )
-        assert failed > 0 and int(ground_bus['bus_a_retries']) > 0, ground_bus
+        # a failed first attempt is retried on the other bus, and counted there: on B while A
+        # is preferred, on A only after a switch to B (a loaded run had 31 failed on A, no
+        # switch, and so bus_a_retries 0)
+        retries = sum(int(ground_bus[f'bus_{b}_retries']) for b in 'ab')
+        assert failed > 0 and retries > 0, ground_bus
         dropped = subprocess.run(
             [
                 'ip',
