@@ -44,7 +44,7 @@ from hrm_bringup.bringup import RunningGraph
 from hrm_bringup.graph import GraphOptions
 from hrm_bringup.rig_operator import Report, RigOperator
 from hrm_ground_inspection.recorder import bag_messages, mcap_is_complete, recover_bag
-from hrm_msgs_py.conversions import segments_from_msg, topic_qos
+from hrm_msgs_py.conversions import header_stamp_s, segments_from_msg, topic_qos
 from hrm_msgs_py.mil1553 import Bus
 from hrm_msgs_py.protocol.states import FINAL_STATES
 from hrm_msgs_py.topics import JOINT_BUS_TOPIC, JOINT_STATES_TOPIC, UDP_NOTEBOOK_TO_INSPECTION
@@ -283,7 +283,7 @@ def run_trial(trial: Trial, out_dir: Path, log: Callable[[str], None] = print) -
     live_q: list[list[float]] = []
 
     def on_joint_state(msg: JointState) -> None:
-        live_t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        live_t.append(header_stamp_s(msg))
         live_q.append(list(msg.position))
 
     killed: set[str] = set()
@@ -415,7 +415,7 @@ def _measure(
             )
         elif topic == JOINT_STATES_TOPIC:
             msg = deserialize_message(raw, JointState)
-            joint_t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+            joint_t.append(header_stamp_s(msg))
             joint_q.append(list(msg.position))
     frames.sort(key=lambda f: f[0])
     # A command reaches the joints up to command_max_age_s after it was sent (the relay), and

@@ -22,7 +22,7 @@ from std_msgs.msg import UInt32MultiArray
 from hrm_bringup.sim_clock_node import SimClockNode
 from hrm_joint_sim.central_controller_node import CentralControllerNode
 from hrm_joint_sim.joint_controller_node import JointControllerNode
-from hrm_msgs_py.conversions import segment_to_msg, topic_qos
+from hrm_msgs_py.conversions import header_stamp_s, segment_to_msg, topic_qos
 from hrm_msgs_py.mil1553 import Bus, bc_segment
 from hrm_msgs_py.node_main import make_executor
 from hrm_msgs_py.node_time import NodeTime
@@ -155,7 +155,7 @@ def test_joint_states_follow_the_ground_commands_within_limits(graph):
     )
     _t, last = feeder.states[-1]
     assert list(last.name) == [f'joint{i}' for i in range(1, 8)]
-    stamp_s = last.header.stamp.sec + last.header.stamp.nanosec * 1e-9
+    stamp_s = header_stamp_s(last)
     for q in last.position:
         assert q == pytest.approx(feeder.target(stamp_s), abs=0.01)
     for _t, msg in feeder.states:
@@ -196,7 +196,7 @@ def test_joint3_dead_on_a_retries_on_b_then_silent_faults_and_holds(graph):
     count = len(feeder.states)
     assert spin_until(lambda: len(feeder.states) > count + 20, 300.0)
     _t, msg = feeder.states[-1]
-    stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    stamp_s = header_stamp_s(msg)
     assert msg.position[2] == pytest.approx(feeder.target(stamp_s), abs=0.01)
     assert central.core.rig_state.name == 'RUN'
     joints[2].set_parameters([Parameter('fault_no_response', value=True)])

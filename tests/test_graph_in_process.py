@@ -26,7 +26,7 @@ from hrm_console.console_node import OperatorConsoleNode
 from hrm_ground_inspection.ground_inspection_node import GroundInspectionNode
 from hrm_joint_sim.central_controller_node import CentralControllerNode
 from hrm_joint_sim.joint_controller_node import JointControllerNode
-from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.conversions import header_stamp_s, topic_qos
 from hrm_msgs_py.node_main import make_executor
 from hrm_msgs_py.protocol.states import TaskState
 from hrm_msgs_py.protocol.udp import Ack, Start
@@ -154,7 +154,7 @@ def test_paper_task_through_the_links(key_file: Path):
             JOINT_STATES_TOPIC,
             lambda m: samples.append(
                 (
-                    m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+                    header_stamp_s(m),
                     list(m.position),
                     list(m.velocity),
                 )

@@ -17,11 +17,10 @@ from hrm_bringup.bringup import RunningGraph
 from hrm_bringup.demo import _console_command, run_console
 from hrm_bringup.graph import GraphOptions
 from hrm_bringup.vr_capture import VrCapture
-from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.conversions import header_stamp_s, topic_qos
 from hrm_msgs_py.topics import JOINT_STATES_TOPIC
 from hrm_planner.scenario import parse_scenario
 from hrm_vr.camera import CameraRig
-from hrm_vr.conversions import header_stamp_s
 from hrm_vr.scene import mark_points_world
 
 BENCH_DIR = Path(__file__).resolve().parents[1] / 'bench'

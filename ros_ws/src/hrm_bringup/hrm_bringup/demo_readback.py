@@ -21,7 +21,7 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
 
-from hrm_msgs_py.conversions import segments_from_msg
+from hrm_msgs_py.conversions import header_stamp_s, segments_from_msg
 from hrm_msgs_py.errors import LinkError
 from hrm_msgs_py.joint_bus_watch import track_commands
 from hrm_msgs_py.mil1553 import Bus
@@ -99,7 +99,7 @@ def read_bag(bag_dir: Path) -> BagContents:
             topic = connection.topic
             if topic == JOINT_STATES_TOPIC:
                 msg = deserialize_message(raw, JointState)
-                t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+                t.append(header_stamp_s(msg))
                 q.append(list(msg.position))
                 v.append(list(msg.velocity))
             elif topic in JOINT_BUS_TOPICS:

@@ -18,9 +18,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 from std_msgs.msg import Float64
 
-from hrm_msgs_py.conversions import backlog_qos
+from hrm_msgs_py.conversions import backlog_qos, header_stamp_s
 from hrm_msgs_py.topics import CAMERA_IMAGE_TOPIC, VR_MARK_ERROR_TOPIC, VR_OVERLAY_TOPIC
-from hrm_vr.conversions import header_stamp_s, rgb_from_msg
+from hrm_vr.conversions import rgb_from_msg
 
 KEEP_EVERY_S = 1.0
 """Overlay frames kept during the run: the first, one per simulated second, the latest."""

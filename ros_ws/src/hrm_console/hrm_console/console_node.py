@@ -70,7 +70,7 @@ from hrm_console.parameters import INCOMING_LINKS, OPERATOR_CONSOLE
 from hrm_msgs_py.conversions import (
     datagram_from_msg,
     datagram_to_msg,
-    header_stamp_ns,
+    header_stamp_s,
     segment_stamp_ns,
     segments_from_msg,
     topic_qos,
@@ -265,12 +265,8 @@ class OperatorConsoleNode(RigNode):
     def _on_joint_state(self, msg: JointState) -> None:
         self.q_rad = list(msg.position)
         if self.session is not None:
-            # ns * 1e-9 like every other stamp the session compares it with: sec + nanosec *
-            # 1e-9 gave 64.85 for the STATUS's 64.85000000000001, so the final instant's joint
-            # state counted or not as it came before or after that STATUS.
-            stamp_s = header_stamp_ns(msg) * 1e-9
             self.session.on_joint_state(
-                stamp_s, self.now_sim_s(), msg.position, msg.velocity, time.monotonic()
+                header_stamp_s(msg), self.now_sim_s(), msg.position, msg.velocity, time.monotonic()
             )
 
     def _on_joint_bus(self, msg: UInt32MultiArray) -> None:

@@ -153,6 +153,13 @@ def header_stamp_ns(msg: object) -> int | None:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
+def header_stamp_s(msg: object) -> float:
+    """header.stamp in seconds, as ns * 1e-9 like every other stamp of the rig: sec + nanosec *
+    1e-9 can differ in the last bit (64.85 against 64_850_000_000 * 1e-9 = 64.85000000000001),
+    and a comparison of the two then decides on the order messages came in."""
+    return header_stamp_ns(msg) * 1e-9
+
+
 def header_stamp_of_cdr(raw: bytes) -> int | None:
     """header.stamp of a serialized message that starts with a std_msgs/Header."""
     if len(raw) < 12 or raw[:2] != _CDR_LE_HEADER:

@@ -1,11 +1,14 @@
 """Tests of conversions: segments and datagrams through real std_msgs messages, QoS profiles."""
 
+from types import SimpleNamespace
+
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
-from std_msgs.msg import UInt8MultiArray, UInt32MultiArray
+from std_msgs.msg import Header, UInt8MultiArray, UInt32MultiArray
 
 from hrm_msgs_py.conversions import (
     datagram_from_msg,
     datagram_to_msg,
+    header_stamp_s,
     line_to_msg,
     qos_profile,
     segment_from_msg,
@@ -44,6 +47,15 @@ def test_datagram_message_round_trip():
     msg = datagram_to_msg(raw)
     assert isinstance(msg, UInt8MultiArray) and len(msg.data) == len(raw)
     assert datagram_from_msg(msg) == raw
+
+
+def test_header_stamp_in_seconds_is_the_float_of_its_nanoseconds():
+    """64 s + 850 ms reads as 64_850_000_000 * 1e-9, the float every ns stamp of the rig gives
+    (64.85000000000001), not sec + nanosec * 1e-9 (64.85): compared with each other, those two
+    decided by arrival order whether the final instant's joint state counted."""
+    msg = SimpleNamespace(header=Header())
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 64, 850_000_000
+    assert header_stamp_s(msg) == 64_850_000_000 * 1e-9 != 64 + 850_000_000 * 1e-9
 
 
 def test_qos_profiles():

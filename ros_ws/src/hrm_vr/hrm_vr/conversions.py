@@ -12,7 +12,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Header, String
 
-from hrm_msgs_py.conversions import header_stamp_ns, topic_qos
+from hrm_msgs_py.conversions import topic_qos
 from hrm_msgs_py.topics import PLANNER_TASK_TOPIC
 from hrm_planner.conversions import JOINT_NAMES
 from hrm_planner.errors import ScenarioError
@@ -82,11 +82,6 @@ def subscribe_task(
         take(view)
 
     node.create_subscription(String, PLANNER_TASK_TOPIC, on_task, topic_qos(PLANNER_TASK_TOPIC))
-
-
-def header_stamp_s(msg: object) -> float:
-    """header.stamp of a message in seconds (simulated, in the graph)."""
-    return header_stamp_ns(msg) * 1e-9
 
 
 def joint_positions(msg: JointState) -> np.ndarray:

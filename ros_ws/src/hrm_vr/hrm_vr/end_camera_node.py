@@ -19,7 +19,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
-from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.conversions import header_stamp_s, topic_qos
 from hrm_msgs_py.diagnostics import (
     END_CAMERA_STATUS,
     OK,
@@ -37,13 +37,7 @@ from hrm_msgs_py.topics import (
     DIAGNOSTICS_TOPIC,
     JOINT_STATES_TOPIC,
 )
-from hrm_vr.conversions import (
-    camera_info_msg,
-    header_stamp_s,
-    image_msg,
-    joint_positions,
-    subscribe_task,
-)
+from hrm_vr.conversions import camera_info_msg, image_msg, joint_positions, subscribe_task
 from hrm_vr.end_camera import EndCamera
 from hrm_vr.parameters import END_CAMERA
 from hrm_vr.stats import WallCosts

@@ -22,7 +22,7 @@ from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
-from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.conversions import header_stamp_s, topic_qos
 from hrm_msgs_py.diagnostics import (
     ERROR,
     LIVE_VIEWER_STATUS,
@@ -41,7 +41,7 @@ from hrm_msgs_py.topics import (
     PLANNER_MARKERS_TOPIC,
     PLANNER_TOOL_PATH_TOPIC,
 )
-from hrm_vr.conversions import header_stamp_s, joint_positions, subscribe_task
+from hrm_vr.conversions import joint_positions, subscribe_task
 from hrm_vr.parameters import VR_VIEWER
 from hrm_vr.viewer import LiveScene, LiveViewer, ViewerError
 

@@ -17,7 +17,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import String
 
-from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.conversions import header_stamp_s, topic_qos
 from hrm_msgs_py.node_main import RigNode, run_node
 from hrm_msgs_py.topics import (
     CAMERA_IMAGE_TOPIC,
@@ -25,7 +25,7 @@ from hrm_msgs_py.topics import (
     VISION_TARGET_TOPIC,
 )
 from hrm_planner.task_view import TargetEstimate, TaskView
-from hrm_vr.conversions import header_stamp_s, joint_positions, rgb_from_msg, subscribe_task
+from hrm_vr.conversions import joint_positions, rgb_from_msg, subscribe_task
 from hrm_vr.vision_baseline import VisionBaseline
 
 

@@ -16,7 +16,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import Image
 from std_msgs.msg import Float64
 
-from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.conversions import header_stamp_s, topic_qos
 from hrm_msgs_py.diagnostics import (
     OK,
     VR_OVERLAY_STATUS,
@@ -33,7 +33,7 @@ from hrm_msgs_py.topics import (
     VR_MARK_ERROR_TOPIC,
     VR_OVERLAY_TOPIC,
 )
-from hrm_vr.conversions import header_stamp_s, image_msg, rgb_from_msg, subscribe_task
+from hrm_vr.conversions import image_msg, rgb_from_msg, subscribe_task
 from hrm_vr.parameters import VR_OVERLAY
 from hrm_vr.stats import WallCosts
 from hrm_vr.vr_overlay import OverlayFrame, VirtualModel

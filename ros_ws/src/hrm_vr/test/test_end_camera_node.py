@@ -12,11 +12,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, JointState
 
-from hrm_msgs_py.conversions import topic_qos
+from hrm_msgs_py.conversions import header_stamp_s, topic_qos
 from hrm_msgs_py.node_main import make_executor
 from hrm_msgs_py.node_time import tracked_qos
 from hrm_msgs_py.topics import CAMERA_IMAGE_TOPIC, JOINT_STATES_TOPIC
-from hrm_vr.conversions import header_stamp_s
 from hrm_vr.end_camera_node import EndCameraNode
 
 Q_PAPER_DEG = (0.0, -180.0, -140.0, 40.0, 20.0, 0.0, 90.0)
