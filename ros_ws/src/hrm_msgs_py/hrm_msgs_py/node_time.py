@@ -94,6 +94,15 @@ def tracked_qos(topic: str) -> QoSProfile:
     return qos
 
 
+def graph_qos(topic: str, lockstep: bool) -> QoSProfile:
+    """The QoS the rig's writers give `topic`: a tracked topic's in lockstep, else the topic's.
+    A reader outside the lockstep asks for the same to match them, and in lockstep also gets
+    what was sent before it matched."""
+    return (
+        tracked_qos(topic) if lockstep and topic in LOCKSTEP_TRACKED_TOPICS else topic_qos(topic)
+    )
+
+
 def _remaining(deadline_s: float) -> Duration:
     return Duration(nanoseconds=max(0, round((deadline_s - time.monotonic()) * 1e9)))
 
@@ -266,9 +275,9 @@ class NodeTime:
 
     def publisher(self, msg_type: type, topic: str) -> Any:
         """A publisher on `topic` (counted when the topic is tracked and the node in lockstep)."""
+        publisher = self.node.create_publisher(msg_type, topic, graph_qos(topic, self.lockstep))
         if not (self.lockstep and topic in LOCKSTEP_TRACKED_TOPICS):
-            return self.node.create_publisher(msg_type, topic, topic_qos(topic))
-        publisher = self.node.create_publisher(msg_type, topic, tracked_qos(topic))
+            return publisher
         self._tracked_publishers.append(publisher)
         return _TrackedPublisher(self, publisher, topic, msg_type is UInt32MultiArray)
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from hrm_msgs_py.conversions import header_stamp_s, topic_qos
@@ -30,6 +29,7 @@ from hrm_msgs_py.diagnostics import (
 )
 from hrm_msgs_py.errors import ConfigError
 from hrm_msgs_py.node_main import RigNode, run_node
+from hrm_msgs_py.node_time import graph_qos
 from hrm_msgs_py.ros_parameters import declare
 from hrm_msgs_py.topics import (
     CAMERA_IMAGE_TOPIC,
@@ -68,23 +68,15 @@ class EndCameraNode(RigNode):
         self._diagnostics_pub = self.create_publisher(
             DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC)
         )
-        # Under simulated time (the lockstep graph, whose /joint_states writer is transient
-        # local) the reader is too: the rig's state at t = 0 goes out at bring-up, maybe before
-        # this node has matched its writer (a paced demo filmed 648 frames from 0.10 s, another
-        # 649 from 0.00 s). On the wall clock the writer is volatile, which a transient-local
-        # reader would not match.
-        sim_time = bool(self.get_parameter('use_sim_time').value)
+        # The writers' QoS: in lockstep it gets the rig's state at t = 0, sent at bring-up,
+        # also when it matched the writer later (a paced demo filmed 648 frames from 0.10 s,
+        # another 649 from 0.00 s).
+        joint_states_qos = graph_qos(
+            JOINT_STATES_TOPIC, bool(self.get_parameter('use_sim_time').value)
+        )
+        joint_states_qos.depth = JOINT_STATE_QUEUE
         self.create_subscription(
-            JointState,
-            JOINT_STATES_TOPIC,
-            self._on_joint_state,
-            QoSProfile(
-                depth=JOINT_STATE_QUEUE,
-                reliability=ReliabilityPolicy.RELIABLE,
-                durability=(
-                    DurabilityPolicy.TRANSIENT_LOCAL if sim_time else DurabilityPolicy.VOLATILE
-                ),
-            ),
+            JointState, JOINT_STATES_TOPIC, self._on_joint_state, joint_states_qos
         )
         subscribe_task(self, self.camera.set_task, self._reject)
         self.create_timer(float(diagnostics_period), self._on_diagnostics)
