@@ -170,7 +170,7 @@ def run_demo(
         if died is not None:
             raise DemoError(f'{died.describe()} during start-up')
         print(f'demo: all {len(graph.names)} nodes up; running {scenario_path}', flush=True)
-        collector = DiagnosticsCollector(graph)
+        collector = DiagnosticsCollector(graph.watcher)
         vr_capture = VrCapture(graph.watcher.node)  # spun by the collector's thread
         # Simulated time stands at 0 until the console joins (an expected participant): readers
         # matched now hear the run from its first message (else the peak bus utilization, the

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
 
-from hrm_bringup.bringup import RunningGraph
+from hrm_bringup.bringup import GraphWatcher
 from hrm_msgs_py.conversions import backlog_qos
 from hrm_msgs_py.diagnostics import (
     JOINT_BUS_STATUS,
@@ -57,20 +57,19 @@ class DiagnosticsCollector:
     Growth since the first one heard was not: that one depends on when this subscription
     matched while the clock ran on (a two-demo test saw 80 and 60 frames, bags identical)."""
 
-    def __init__(self, graph: RunningGraph) -> None:
-        assert graph.watcher is not None
+    def __init__(self, watcher: GraphWatcher) -> None:
         self.values: dict[str, dict[str, float]] = {}
         self.frames: dict[str, dict[str, int]] = {}
         self.lockstep: dict[str, str] = {}  # the clock's last lockstep status values
         self._lock = threading.Lock()
-        self._watcher = graph.watcher
-        self.subscription = graph.watcher.node.create_subscription(
+        self._watcher = watcher
+        self.subscription = watcher.node.create_subscription(
             DiagnosticArray,
             DIAGNOSTICS_TOPIC,
             self._on_diagnostics,
             backlog_qos(DIAGNOSTICS_TOPIC, BACKLOG_DEPTH),
         )
-        graph.watcher.spin_in_background()
+        watcher.spin_in_background()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         with self._lock:

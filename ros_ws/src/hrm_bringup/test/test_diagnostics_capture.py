@@ -4,7 +4,6 @@ while its thread is busy."""
 from __future__ import annotations
 
 import time
-from types import SimpleNamespace
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -34,7 +33,7 @@ def test_a_busy_collector_keeps_the_peak_of_every_report():
         QoSProfile(depth=REPORTS, reliability=ReliabilityPolicy.RELIABLE),
     )
     watcher = GraphWatcher('diagnostics_capture_test_watcher')
-    collector = DiagnosticsCollector(SimpleNamespace(watcher=watcher))
+    collector = DiagnosticsCollector(watcher)
     try:
         assert watcher.wait_until_matched([collector.subscription], 20.0)
         watcher.stop_spinning()

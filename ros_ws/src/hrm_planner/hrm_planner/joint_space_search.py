@@ -119,9 +119,9 @@ def search_joint_paths(
     if time_varying:
         rngs = (np.random.default_rng(cfg.seed + attempt) for attempt in range(cfg.attempts))
         runs = (_search_once(search, q_start_rad, q_goal_rad, rng) for rng in rngs)
+        paths = [path for path in runs if path is not None]
     else:
-        runs = _connect_runs(search, q_start_rad, q_goal_rad)
-    paths = [path for path in runs if path is not None]
+        paths = _connect_paths(search, q_start_rad, q_goal_rad)
     return sorted(paths, key=lambda path: search.path_times(list(path))[-1])
 
 
@@ -188,7 +188,7 @@ class _Tree:
         return out[::-1]
 
 
-def _connect_runs(
+def _connect_paths(
     search: _Search, q_start_rad: np.ndarray, q_goal_rad: np.ndarray
 ) -> list[np.ndarray]:
     """The paths of RRT-Connect's attempts; when none found one, of a second round's."""
